@@ -1,0 +1,781 @@
+//! The minimal complete DFA of an LTLf formula: construction, minimisation,
+//! queries, products, and DOT/JSON export.
+//!
+//! Transitions are symbolic: each state has the root of a decision diagram
+//! over the propositions whose terminals are states, and all states share one
+//! node store. Nothing enumerates the `2^|AP|` letters.
+//!
+//! **Invariant:** a [`Dfa`] is minimal and complete, its states are numbered
+//! in a canonical order (breadth-first from the initial state, successors in
+//! diagram order, `false` branch first), and its diagram is reduced and
+//! shared. Two equivalent formulas built with the same proposition order
+//! therefore give identical `Dfa`s (and byte-identical exports).
+
+use std::collections::VecDeque;
+use std::fmt::Write as _;
+
+use serde::Serialize;
+
+use crate::dd::{self, FxHashMap, Node, Ref, Store};
+use crate::order::default_order;
+use crate::progress::Formulas;
+use crate::syntax::Formula;
+
+/// A state of a [`Dfa`].
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct StateId(pub u32);
+
+/// A proposition, by its index in [`Dfa::propositions`] (also its bit in a
+/// valuation bitmask).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub struct PropId(pub u32);
+
+/// A conjunction of literals: `(proposition, required value)`, sorted by
+/// proposition. The empty cube is `true`.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Cube {
+    /// The literals, sorted by proposition.
+    pub literals: Vec<(PropId, bool)>,
+}
+
+impl Cube {
+    /// Whether the valuation `letter` (bit `i` = proposition `i`) satisfies
+    /// the cube.
+    pub fn contains(&self, letter: u64) -> bool {
+        self.literals.iter().all(|&(p, v)| bit(letter, p.0) == v)
+    }
+
+    /// The smallest valuation in the cube: don't-cares are false.
+    pub fn witness(&self) -> u64 {
+        self.literals.iter().filter(|l| l.1 && l.0.0 < 64).fold(0, |acc, l| acc | 1 << l.0.0)
+    }
+
+    /// The cube's literals as strings (`a`, `!b`) with names from `props`.
+    pub fn literal_names(&self, props: &[String]) -> Vec<String> {
+        self.literals
+            .iter()
+            .map(|&(p, v)| {
+                let name = props.get(p.0 as usize).map_or("?", String::as_str);
+                if v { name.to_string() } else { format!("!{name}") }
+            })
+            .collect()
+    }
+
+    /// The cube as a formula string (`a && !b`, or `true`).
+    pub fn display(&self, props: &[String]) -> String {
+        if self.literals.is_empty() {
+            return "true".to_string();
+        }
+        self.literal_names(props).join(" && ")
+    }
+}
+
+#[inline]
+fn bit(letter: u64, var: u32) -> bool {
+    var < 64 && letter >> var & 1 == 1
+}
+
+/// The edges from one state to one target: the letters that lead there, as a
+/// disjoint cover of cubes (the paths of the decision diagram).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Edge {
+    /// The target state.
+    pub target: StateId,
+    /// Pairwise disjoint cubes whose union is the set of letters to `target`.
+    pub guard: Vec<Cube>,
+}
+
+/// Why a DFA could not be built.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DfaError {
+    /// An explicit proposition order lacks a proposition of the formula.
+    #[error("proposition '{0}' of the formula is missing from the proposition order")]
+    MissingProposition(String),
+    /// An explicit proposition order names a proposition twice.
+    #[error("proposition '{0}' appears twice in the proposition order")]
+    DuplicateProposition(String),
+    /// The construction exceeded its node or state budget.
+    #[error("automaton too large: more than {limit} decision-diagram nodes or states (raise the limit)")]
+    TooLarge {
+        /// The limit that was exceeded.
+        limit: usize,
+    },
+    /// The formula nests too deeply to be processed safely.
+    #[error("formula nested more than {limit} levels deep")]
+    TooDeep {
+        /// The depth limit.
+        limit: usize,
+    },
+    /// Two automata combined in a product have different proposition orders.
+    #[error("the automata have different proposition orders: {0:?} and {1:?}")]
+    PropositionMismatch(Vec<String>, Vec<String>),
+}
+
+/// How two languages are combined by [`Dfa::product`].
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum BoolOp {
+    /// Intersection.
+    And,
+    /// Union.
+    Or,
+    /// Symmetric difference (empty iff the languages are equal).
+    Xor,
+    /// `L1 -> L2`: words in `L2` or not in `L1` (universal iff `L1 ⊆ L2`).
+    Implies,
+}
+
+impl BoolOp {
+    fn eval(self, a: bool, b: bool) -> bool {
+        match self {
+            BoolOp::And => a && b,
+            BoolOp::Or => a || b,
+            BoolOp::Xor => a != b,
+            BoolOp::Implies => !a || b,
+        }
+    }
+}
+
+/// The largest formula depth the construction accepts (its passes recurse
+/// over the formula). The parser's own limit is lower.
+pub const MAX_FORMULA_DEPTH: usize = 4 * crate::parse::MAX_DEPTH;
+
+/// Options for building a [`Dfa`].
+#[derive(Clone, Debug)]
+pub struct DfaBuilder {
+    order: Option<Vec<String>>,
+    max_nodes: usize,
+}
+
+impl Default for DfaBuilder {
+    fn default() -> Self {
+        DfaBuilder { order: None, max_nodes: 1 << 26 }
+    }
+}
+
+/// Counters from one construction.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct BuildStats {
+    /// Distinct formulas interned (states and sub-formulas).
+    pub formulas: usize,
+    /// States of the progression automaton before minimisation.
+    pub unminimised_states: usize,
+    /// Decision-diagram nodes created during construction.
+    pub construction_nodes: usize,
+    /// Refinement rounds of the minimisation.
+    pub refinement_rounds: usize,
+}
+
+impl DfaBuilder {
+    /// Default options: heuristic proposition order, 2^26 nodes at most.
+    pub fn new() -> DfaBuilder {
+        DfaBuilder::default()
+    }
+
+    /// Use exactly this proposition order (it may name propositions that the
+    /// formula does not use; they become don't-cares).
+    pub fn proposition_order(mut self, order: Vec<String>) -> DfaBuilder {
+        self.order = Some(order);
+        self
+    }
+
+    /// Give up with [`DfaError::TooLarge`] beyond this many diagram nodes or
+    /// states.
+    pub fn max_nodes(mut self, limit: usize) -> DfaBuilder {
+        self.max_nodes = limit.min(dd::MAX_INDEX);
+        self
+    }
+
+    /// Builds the minimal complete DFA of `f`.
+    pub fn build(&self, f: &Formula) -> Result<Dfa, DfaError> {
+        self.build_with_stats(f).map(|(d, _)| d)
+    }
+
+    /// Builds the minimal complete DFA of `f` and reports counters.
+    pub fn build_with_stats(&self, f: &Formula) -> Result<(Dfa, BuildStats), DfaError> {
+        if formula_depth(f) > MAX_FORMULA_DEPTH {
+            return Err(DfaError::TooDeep { limit: MAX_FORMULA_DEPTH });
+        }
+        let props = match &self.order {
+            Some(order) => {
+                let mut seen = FxHashMap::default();
+                for p in order {
+                    if seen.insert(p.as_str(), ()).is_some() {
+                        return Err(DfaError::DuplicateProposition(p.clone()));
+                    }
+                }
+                if let Some(p) = f.propositions().into_iter().find(|p| !seen.contains_key(p.as_str())) {
+                    return Err(DfaError::MissingProposition(p));
+                }
+                order.clone()
+            }
+            None => default_order(f),
+        };
+        let vars: FxHashMap<String, u32> = props.iter().enumerate().map(|(i, p)| (p.clone(), i as u32)).collect();
+        let mut fs = Formulas::new();
+        let init = fs.from_formula(f, true, &vars, &mut FxHashMap::default());
+
+        // Breadth-first over the reachable formulas.
+        let mut states = vec![init];
+        let mut index: FxHashMap<u32, u32> = FxHashMap::default();
+        index.insert(init, 0);
+        let mut roots = Vec::new();
+        let mut seen_node: Vec<bool> = Vec::new();
+        let mut stack = Vec::new();
+        let mut i = 0;
+        while i < states.len() {
+            let root = fs.delta(states[i]);
+            roots.push(root);
+            if fs.dd.len() > self.max_nodes || states.len() > self.max_nodes {
+                return Err(DfaError::TooLarge { limit: self.max_nodes });
+            }
+            seen_node.resize(fs.dd.len(), false);
+            stack.push(root);
+            while let Some(r) = stack.pop() {
+                if r.is_leaf() {
+                    let next = states.len() as u32;
+                    index.entry(r.payload()).or_insert_with(|| {
+                        states.push(r.payload());
+                        next
+                    });
+                } else if !seen_node[r.index()] {
+                    seen_node[r.index()] = true;
+                    let n = fs.dd.nodes[r.index()];
+                    stack.push(n.hi);
+                    stack.push(n.lo);
+                }
+            }
+            i += 1;
+        }
+
+        // Compact the reachable part, terminals renamed to state indices.
+        let mut compact: Vec<Ref> = vec![Ref::leaf(0); fs.dd.len()];
+        let mut nodes: Vec<Node> = Vec::new();
+        let rename =
+            |r: Ref, compact: &[Ref]| if r.is_leaf() { Ref::leaf(index[&r.payload()]) } else { compact[r.index()] };
+        for (k, n) in fs.dd.nodes.iter().enumerate() {
+            if seen_node[k] {
+                compact[k] = Ref::node(nodes.len() as u32);
+                nodes.push(Node { var: n.var, lo: rename(n.lo, &compact), hi: rename(n.hi, &compact) });
+            }
+        }
+        let raw = Raw {
+            roots: roots.iter().map(|&r| rename(r, &compact)).collect(),
+            accepting: states.iter().map(|&s| fs.accepts_empty(s)).collect(),
+            nodes,
+            initial: 0,
+        };
+        let mut stats = BuildStats {
+            formulas: fs.len(),
+            unminimised_states: states.len(),
+            construction_nodes: fs.dd.len(),
+            refinement_rounds: 0,
+        };
+        drop(fs);
+        let (dfa, rounds) = raw.minimize(props);
+        stats.refinement_rounds = rounds;
+        Ok((dfa, stats))
+    }
+}
+
+/// Formula depth without recursion (API-built formulas may be arbitrarily deep).
+fn formula_depth(f: &Formula) -> usize {
+    let mut max = 0;
+    let mut stack = vec![(f, 1usize)];
+    while let Some((g, d)) = stack.pop() {
+        max = max.max(d);
+        stack.extend(g.children().into_iter().map(|c| (c, d + 1)));
+    }
+    max
+}
+
+/// A complete DFA with symbolic transitions, not necessarily minimal.
+struct Raw {
+    /// Topologically ordered (children first); terminals are state indices.
+    nodes: Vec<Node>,
+    roots: Vec<Ref>,
+    accepting: Vec<bool>,
+    initial: u32,
+}
+
+impl Raw {
+    /// Moore partition refinement over the shared diagram, then the canonical
+    /// quotient. Returns the DFA and the number of refinement rounds.
+    ///
+    /// Each round gives every node a signature: the node's function with
+    /// terminals replaced by the current classes, hash-consed as a reduced
+    /// diagram (so equal functions get equal signatures). A state's new class
+    /// is its old class with the signature of its root. The partition is
+    /// stable when a round creates no new class.
+    fn minimize(self, props: Vec<String>) -> (Dfa, usize) {
+        let n = self.roots.len();
+        let mut class: Vec<u32> = vec![0; n];
+        let mut count = {
+            let mut ids: [Option<u32>; 2] = [None, None];
+            let mut next = 0;
+            for s in 0..n {
+                let slot = &mut ids[usize::from(self.accepting[s])];
+                class[s] = *slot.get_or_insert_with(|| {
+                    next += 1;
+                    next - 1
+                });
+            }
+            next
+        };
+        let mut sig: Vec<Ref> = vec![Ref::leaf(0); self.nodes.len()];
+        let mut table: FxHashMap<(u32, Ref, Ref), u32> = FxHashMap::default();
+        let mut classes: FxHashMap<(u32, Ref), u32> = FxHashMap::default();
+        let mut next_class = vec![0u32; n];
+        let mut rounds = 0;
+        loop {
+            rounds += 1;
+            table.clear();
+            let map = |r: Ref, sig: &[Ref], class: &[u32]| {
+                if r.is_leaf() { Ref::leaf(class[r.payload() as usize]) } else { sig[r.index()] }
+            };
+            for k in 0..self.nodes.len() {
+                let nd = self.nodes[k];
+                let lo = map(nd.lo, &sig, &class);
+                let hi = map(nd.hi, &sig, &class);
+                sig[k] = if lo == hi {
+                    lo
+                } else {
+                    let fresh = table.len() as u32;
+                    Ref::node(*table.entry((nd.var, lo, hi)).or_insert(fresh))
+                };
+            }
+            classes.clear();
+            for s in 0..n {
+                let key = (class[s], map(self.roots[s], &sig, &class));
+                let fresh = classes.len() as u32;
+                next_class[s] = *classes.entry(key).or_insert(fresh);
+            }
+            let new_count = classes.len() as u32;
+            std::mem::swap(&mut class, &mut next_class);
+            if new_count == count {
+                break;
+            }
+            count = new_count;
+        }
+        (self.quotient(&class, count as usize, props), rounds)
+    }
+
+    /// The quotient by a congruence `class`, with canonical numbering.
+    fn quotient(&self, class: &[u32], count: usize, props: Vec<String>) -> Dfa {
+        // A representative per class.
+        let mut rep = vec![u32::MAX; count];
+        for (s, &c) in class.iter().enumerate() {
+            if rep[c as usize] == u32::MAX {
+                rep[c as usize] = s as u32;
+            }
+        }
+        // Canonical numbering: breadth-first from the initial class,
+        // successors in diagram order (false branch first).
+        let mut number = vec![u32::MAX; count];
+        let mut order: Vec<u32> = Vec::with_capacity(count);
+        let start = class[self.initial as usize];
+        number[start as usize] = 0;
+        order.push(start);
+        let mut head = 0;
+        let mut stack = Vec::new();
+        let mut visited = vec![u32::MAX; self.nodes.len()];
+        while head < order.len() {
+            let c = order[head];
+            stack.push(self.roots[rep[c as usize] as usize]);
+            while let Some(r) = stack.pop() {
+                if r.is_leaf() {
+                    let t = class[r.payload() as usize];
+                    if number[t as usize] == u32::MAX {
+                        number[t as usize] = order.len() as u32;
+                        order.push(t);
+                    }
+                } else if visited[r.index()] != head as u32 {
+                    visited[r.index()] = head as u32;
+                    let nd = self.nodes[r.index()];
+                    stack.push(nd.hi);
+                    stack.push(nd.lo);
+                }
+            }
+            head += 1;
+        }
+        // Rebuild the shared diagram over the canonical state numbers.
+        let mut store = Store::with_capacity(self.nodes.len());
+        let mut image: Vec<Ref> = vec![Ref::leaf(0); self.nodes.len()];
+        let mut done = vec![false; self.nodes.len()];
+        let mut roots = Vec::with_capacity(order.len());
+        for &c in &order {
+            let r = self.roots[rep[c as usize] as usize];
+            roots.push(self.rebuild(r, class, &number, &mut store, &mut image, &mut done));
+        }
+        let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
+        Dfa { props, nodes: store.nodes, roots, accepting }
+    }
+
+    /// Copies the diagram below `r` into `store`, terminals renamed by
+    /// class and canonical number. Iterative (post-order).
+    fn rebuild(
+        &self,
+        r: Ref,
+        class: &[u32],
+        number: &[u32],
+        store: &mut Store,
+        image: &mut [Ref],
+        done: &mut [bool],
+    ) -> Ref {
+        let term = |r: Ref| Ref::leaf(number[class[r.payload() as usize] as usize]);
+        if r.is_leaf() {
+            return term(r);
+        }
+        let mut stack = vec![(r, false)];
+        while let Some((x, expanded)) = stack.pop() {
+            if x.is_leaf() || done[x.index()] {
+                continue;
+            }
+            let nd = self.nodes[x.index()];
+            if expanded {
+                let get = |c: Ref, image: &[Ref]| if c.is_leaf() { term(c) } else { image[c.index()] };
+                let (lo, hi) = (get(nd.lo, image), get(nd.hi, image));
+                image[x.index()] = store.mk(nd.var, lo, hi);
+                done[x.index()] = true;
+            } else {
+                stack.push((x, true));
+                stack.push((nd.hi, false));
+                stack.push((nd.lo, false));
+            }
+        }
+        image[r.index()]
+    }
+}
+
+/// A minimal complete deterministic finite automaton over valuations of its
+/// propositions, with transitions as one shared decision diagram.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Dfa {
+    props: Vec<String>,
+    /// Topologically ordered (children first); terminals are state numbers.
+    nodes: Vec<Node>,
+    roots: Vec<Ref>,
+    accepting: Vec<bool>,
+}
+
+impl Dfa {
+    /// The minimal DFA of `f` with default options (see [`DfaBuilder`]).
+    pub fn from_formula(f: &Formula) -> Result<Dfa, DfaError> {
+        DfaBuilder::new().build(f)
+    }
+
+    /// The propositions in diagram order; proposition `i` is bit `i` of a
+    /// valuation.
+    pub fn propositions(&self) -> &[String] {
+        &self.props
+    }
+
+    /// The index of a proposition by name.
+    pub fn prop_id(&self, name: &str) -> Option<PropId> {
+        self.props.iter().position(|p| p == name).map(|i| PropId(i as u32))
+    }
+
+    /// The number of states.
+    pub fn num_states(&self) -> usize {
+        self.roots.len()
+    }
+
+    /// All states, in canonical order.
+    pub fn states(&self) -> impl Iterator<Item = StateId> + '_ {
+        (0..self.roots.len() as u32).map(StateId)
+    }
+
+    /// The initial state (always state 0).
+    pub fn initial(&self) -> StateId {
+        StateId(0)
+    }
+
+    /// Whether `s` is accepting.
+    pub fn is_accepting(&self, s: StateId) -> bool {
+        self.accepting[s.0 as usize]
+    }
+
+    /// The accepting states in increasing order.
+    pub fn accepting_states(&self) -> Vec<StateId> {
+        self.states().filter(|&s| self.is_accepting(s)).collect()
+    }
+
+    /// The number of shared decision-diagram nodes of all transitions.
+    pub fn num_diagram_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The successor of `s` on the valuation `letter` (bit `i` is
+    /// proposition `i`; propositions from the 65th on read as false, use
+    /// [`Dfa::step_with`] for those).
+    pub fn step(&self, s: StateId, letter: u64) -> StateId {
+        StateId(dd::eval(&self.nodes, self.roots[s.0 as usize], |v| bit(letter, v)))
+    }
+
+    /// The successor of `s` on the valuation given by `value`.
+    pub fn step_with(&self, s: StateId, value: impl Fn(PropId) -> bool) -> StateId {
+        StateId(dd::eval(&self.nodes, self.roots[s.0 as usize], |v| value(PropId(v))))
+    }
+
+    /// The state reached from the initial state on `word`.
+    pub fn run(&self, word: &[u64]) -> StateId {
+        word.iter().fold(self.initial(), |s, &l| self.step(s, l))
+    }
+
+    /// Whether `word` is accepted.
+    pub fn accepts(&self, word: &[u64]) -> bool {
+        self.is_accepting(self.run(word))
+    }
+
+    /// The outgoing edges of `s`, one per target, sorted by target; each
+    /// guard is the disjoint cover of cubes given by the diagram's paths.
+    pub fn edges(&self, s: StateId) -> Vec<Edge> {
+        let mut by_target: Vec<(u32, Cube)> = Vec::new();
+        let mut path: Vec<(PropId, bool)> = Vec::new();
+        self.paths(self.roots[s.0 as usize], &mut path, &mut by_target);
+        by_target.sort_by_key(|(t, _)| *t);
+        let mut out: Vec<Edge> = Vec::new();
+        for (t, cube) in by_target {
+            match out.last_mut() {
+                Some(e) if e.target.0 == t => e.guard.push(cube),
+                _ => out.push(Edge { target: StateId(t), guard: vec![cube] }),
+            }
+        }
+        out
+    }
+
+    fn paths(&self, r: Ref, path: &mut Vec<(PropId, bool)>, out: &mut Vec<(u32, Cube)>) {
+        if r.is_leaf() {
+            out.push((r.payload(), Cube { literals: path.clone() }));
+            return;
+        }
+        let nd = self.nodes[r.index()];
+        for (value, child) in [(false, nd.lo), (true, nd.hi)] {
+            path.push((PropId(nd.var), value));
+            self.paths(child, path, out);
+            path.pop();
+        }
+    }
+
+    /// The distinct successors of `s`, in increasing order.
+    pub fn successors(&self, s: StateId) -> Vec<StateId> {
+        let mut out = Vec::new();
+        let mut stack = vec![self.roots[s.0 as usize]];
+        while let Some(r) = stack.pop() {
+            if r.is_leaf() {
+                out.push(StateId(r.payload()));
+            } else {
+                let nd = self.nodes[r.index()];
+                stack.push(nd.lo);
+                stack.push(nd.hi);
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// The automaton of the complement language (same states).
+    pub fn complement(&self) -> Dfa {
+        let mut d = self.clone();
+        d.accepting.iter_mut().for_each(|a| *a = !*a);
+        d
+    }
+
+    /// The minimal DFA of the combination of both languages. Both automata
+    /// must have the same proposition order.
+    pub fn product(&self, other: &Dfa, op: BoolOp) -> Result<Dfa, DfaError> {
+        if self.props != other.props {
+            return Err(DfaError::PropositionMismatch(self.props.clone(), other.props.clone()));
+        }
+        let mut pairs: Vec<(u32, u32)> = vec![(0, 0)];
+        let mut index: FxHashMap<(u32, u32), u32> = FxHashMap::default();
+        index.insert((0, 0), 0);
+        let mut store = Store::default();
+        let mut memo: FxHashMap<(Ref, Ref), Ref> = FxHashMap::default();
+        let mut roots = Vec::new();
+        let mut i = 0;
+        while i < pairs.len() {
+            let (a, b) = pairs[i];
+            let r = self.pair_apply(other, self.roots[a as usize], other.roots[b as usize], &mut store, &mut memo);
+            roots.push(r);
+            i += 1;
+            // Terminals of the product diagram are pair keys packed as
+            // `a * |other| + b`; discover new pairs.
+            let mut stack = vec![r];
+            let mut seen = FxHashMap::default();
+            while let Some(x) = stack.pop() {
+                if x.is_leaf() {
+                    let key = x.payload() as usize;
+                    let pair = ((key / other.num_states()) as u32, (key % other.num_states()) as u32);
+                    let next = pairs.len() as u32;
+                    index.entry(pair).or_insert_with(|| {
+                        pairs.push(pair);
+                        next
+                    });
+                } else if seen.insert(x, ()).is_none() {
+                    let nd = store.nodes[x.index()];
+                    stack.push(nd.lo);
+                    stack.push(nd.hi);
+                }
+            }
+        }
+        let num_b = other.num_states();
+        let to_state = |r: Ref| {
+            let key = r.payload() as usize;
+            Ref::leaf(index[&((key / num_b) as u32, (key % num_b) as u32)])
+        };
+        let nodes: Vec<Node> = store
+            .nodes
+            .iter()
+            .map(|n| Node {
+                var: n.var,
+                lo: if n.lo.is_leaf() { to_state(n.lo) } else { n.lo },
+                hi: if n.hi.is_leaf() { to_state(n.hi) } else { n.hi },
+            })
+            .collect();
+        let raw = Raw {
+            roots: roots.iter().map(|&r| if r.is_leaf() { to_state(r) } else { r }).collect(),
+            accepting: pairs
+                .iter()
+                .map(|&(a, b)| op.eval(self.accepting[a as usize], other.accepting[b as usize]))
+                .collect(),
+            nodes,
+            initial: 0,
+        };
+        Ok(raw.minimize(self.props.clone()).0)
+    }
+
+    fn pair_apply(&self, other: &Dfa, a: Ref, b: Ref, store: &mut Store, memo: &mut FxHashMap<(Ref, Ref), Ref>) -> Ref {
+        if a.is_leaf() && b.is_leaf() {
+            return Ref::leaf(a.payload() * other.num_states() as u32 + b.payload());
+        }
+        if let Some(&r) = memo.get(&(a, b)) {
+            return r;
+        }
+        let va = if a.is_leaf() { u32::MAX } else { self.nodes[a.index()].var };
+        let vb = if b.is_leaf() { u32::MAX } else { other.nodes[b.index()].var };
+        let var = va.min(vb);
+        let (a0, a1) = if va == var { (self.nodes[a.index()].lo, self.nodes[a.index()].hi) } else { (a, a) };
+        let (b0, b1) = if vb == var { (other.nodes[b.index()].lo, other.nodes[b.index()].hi) } else { (b, b) };
+        let lo = self.pair_apply(other, a0, b0, store, memo);
+        let hi = self.pair_apply(other, a1, b1, store, memo);
+        let r = store.mk(var, lo, hi);
+        memo.insert((a, b), r);
+        r
+    }
+
+    /// A shortest accepted word (letters as bitmasks, don't-cares false), or
+    /// `None` if the language is empty.
+    pub fn shortest_accepted_word(&self) -> Option<Vec<u64>> {
+        let n = self.num_states();
+        let mut parent: Vec<Option<(u32, u64)>> = vec![None; n];
+        let mut seen = vec![false; n];
+        let mut queue = VecDeque::from([0u32]);
+        seen[0] = true;
+        while let Some(s) = queue.pop_front() {
+            if self.accepting[s as usize] {
+                let mut word = Vec::new();
+                let mut cur = s;
+                while let Some((p, letter)) = parent[cur as usize] {
+                    word.push(letter);
+                    cur = p;
+                }
+                word.reverse();
+                return Some(word);
+            }
+            for e in self.edges(StateId(s)) {
+                let t = e.target.0 as usize;
+                if !seen[t] {
+                    seen[t] = true;
+                    parent[t] = Some((s, e.guard[0].witness()));
+                    queue.push_back(e.target.0);
+                }
+            }
+        }
+        None
+    }
+
+    /// `None` if both automata accept the same language, otherwise a
+    /// shortest word accepted by exactly one of them.
+    pub fn difference_witness(&self, other: &Dfa) -> Result<Option<Vec<u64>>, DfaError> {
+        Ok(self.product(other, BoolOp::Xor)?.shortest_accepted_word())
+    }
+
+    /// The automaton in Graphviz DOT, one edge per target with its guard.
+    pub fn to_dot(&self) -> String {
+        let mut out = String::from("digraph dfa {\n  rankdir=LR;\n  node [shape=circle];\n  init [shape=point];\n");
+        for s in self.states() {
+            if self.is_accepting(s) {
+                let _ = writeln!(out, "  {} [shape=doublecircle];", s.0);
+            }
+        }
+        let _ = writeln!(out, "  init -> 0;");
+        for s in self.states() {
+            for e in self.edges(s) {
+                let label = e.guard.iter().map(|c| c.display(&self.props)).collect::<Vec<_>>().join(" || ");
+                let label = label.replace('"', "\\\"");
+                let _ = writeln!(out, "  {} -> {} [label=\"{}\"];", s.0, e.target.0, label);
+            }
+        }
+        out.push_str("}\n");
+        out
+    }
+
+    /// The automaton as a JSON-serialisable document (see [`DfaJson`]).
+    pub fn to_json(&self) -> DfaJson {
+        DfaJson {
+            propositions: self.props.clone(),
+            initial: 0,
+            accepting: self.accepting_states().iter().map(|s| s.0).collect(),
+            states: self
+                .states()
+                .map(|s| StateJson {
+                    id: s.0,
+                    accepting: self.is_accepting(s),
+                    edges: self
+                        .edges(s)
+                        .into_iter()
+                        .map(|e| EdgeJson {
+                            to: e.target.0,
+                            guard: e.guard.iter().map(|c| c.literal_names(&self.props)).collect(),
+                        })
+                        .collect(),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// JSON export of a [`Dfa`]: a guard is a list of cubes, a cube a list of
+/// literals (`"a"` or `"!a"`); the empty cube is `true`.
+#[derive(Clone, Debug, Serialize)]
+pub struct DfaJson {
+    /// Propositions in diagram order.
+    pub propositions: Vec<String>,
+    /// The initial state.
+    pub initial: u32,
+    /// The accepting states.
+    pub accepting: Vec<u32>,
+    /// Every state with its edges.
+    pub states: Vec<StateJson>,
+}
+
+/// One state of a [`DfaJson`].
+#[derive(Clone, Debug, Serialize)]
+pub struct StateJson {
+    /// State number.
+    pub id: u32,
+    /// Whether it accepts.
+    pub accepting: bool,
+    /// Edges, one per target, sorted by target.
+    pub edges: Vec<EdgeJson>,
+}
+
+/// One edge of a [`StateJson`].
+#[derive(Clone, Debug, Serialize)]
+pub struct EdgeJson {
+    /// Target state.
+    pub to: u32,
+    /// Disjoint cubes of letters leading to `to`.
+    pub guard: Vec<Vec<String>>,
+}
