@@ -97,11 +97,6 @@ impl Ref {
     pub(crate) fn index(self) -> usize {
         self.0 as usize
     }
-    /// The raw bits, for packing into hash keys.
-    #[inline]
-    pub(crate) fn bits(self) -> u32 {
-        self.0
-    }
 }
 
 /// One decision node: if proposition `var` holds go to `hi`, else to `lo`.

@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::dd::{self, FxHashMap, Node, Ref, Store};
 use crate::order::default_order;
-use crate::progress::Formulas;
+use crate::progress::{MAX_ATOMS, Progression, ReadError, decode, encode};
 use crate::syntax::Formula;
 
 /// A state of a [`Dfa`].
@@ -100,6 +100,12 @@ pub enum DfaError {
         /// The limit that was exceeded.
         limit: usize,
     },
+    /// The formula has more temporal sub-formulas than the construction handles.
+    #[error("formula has more than {limit} distinct temporal sub-formulas and propositions")]
+    TooManyAtoms {
+        /// The atom limit.
+        limit: usize,
+    },
     /// The formula nests too deeply to be processed safely.
     #[error("formula nested more than {limit} levels deep")]
     TooDeep {
@@ -155,8 +161,11 @@ impl Default for DfaBuilder {
 /// Counters from one construction.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct BuildStats {
-    /// Distinct formulas interned (states and sub-formulas).
-    pub formulas: usize,
+    /// Temporal atoms of the formula (literals, `X`, `U`), the variables of
+    /// the state BDDs.
+    pub atoms: usize,
+    /// Nodes of the state BDDs (states and their sub-functions).
+    pub state_bdd_nodes: usize,
     /// States of the progression automaton before minimisation.
     pub unminimised_states: usize,
     /// Decision-diagram nodes created during construction.
@@ -211,35 +220,38 @@ impl DfaBuilder {
             None => default_order(f),
         };
         let vars: FxHashMap<String, u32> = props.iter().enumerate().map(|(i, p)| (p.clone(), i as u32)).collect();
-        let mut fs = Formulas::new();
-        let init = fs.from_formula(f, true, &vars, &mut FxHashMap::default());
+        let mut pg = Progression::new();
+        let init = pg.read(f, &vars, &mut FxHashMap::default()).map_err(|e| match e {
+            ReadError::TooManyAtoms => DfaError::TooManyAtoms { limit: MAX_ATOMS },
+        })?;
 
-        // Breadth-first over the reachable formulas.
-        let mut states = vec![init];
+        // Breadth-first over the reachable states. A state is a state BDD;
+        // terminals of the derivative diagrams are encoded state BDDs.
+        let mut states: Vec<Ref> = vec![init];
         let mut index: FxHashMap<u32, u32> = FxHashMap::default();
-        index.insert(init, 0);
+        index.insert(encode(init).payload(), 0);
         let mut roots = Vec::new();
         let mut seen_node: Vec<bool> = Vec::new();
         let mut stack = Vec::new();
         let mut i = 0;
         while i < states.len() {
-            let root = fs.delta(states[i]);
+            let root = pg.delta(states[i]);
             roots.push(root);
-            if fs.dd.len() > self.max_nodes || states.len() > self.max_nodes {
+            if pg.letters.len() > self.max_nodes || pg.states.len() > self.max_nodes {
                 return Err(DfaError::TooLarge { limit: self.max_nodes });
             }
-            seen_node.resize(fs.dd.len(), false);
+            seen_node.resize(pg.letters.len(), false);
             stack.push(root);
             while let Some(r) = stack.pop() {
                 if r.is_leaf() {
                     let next = states.len() as u32;
                     index.entry(r.payload()).or_insert_with(|| {
-                        states.push(r.payload());
+                        states.push(decode(r.payload()));
                         next
                     });
                 } else if !seen_node[r.index()] {
                     seen_node[r.index()] = true;
-                    let n = fs.dd.nodes[r.index()];
+                    let n = pg.letters.nodes[r.index()];
                     stack.push(n.hi);
                     stack.push(n.lo);
                 }
@@ -248,11 +260,11 @@ impl DfaBuilder {
         }
 
         // Compact the reachable part, terminals renamed to state indices.
-        let mut compact: Vec<Ref> = vec![Ref::leaf(0); fs.dd.len()];
+        let mut compact: Vec<Ref> = vec![Ref::leaf(0); pg.letters.len()];
         let mut nodes: Vec<Node> = Vec::new();
         let rename =
             |r: Ref, compact: &[Ref]| if r.is_leaf() { Ref::leaf(index[&r.payload()]) } else { compact[r.index()] };
-        for (k, n) in fs.dd.nodes.iter().enumerate() {
+        for (k, n) in pg.letters.nodes.iter().enumerate() {
             if seen_node[k] {
                 compact[k] = Ref::node(nodes.len() as u32);
                 nodes.push(Node { var: n.var, lo: rename(n.lo, &compact), hi: rename(n.hi, &compact) });
@@ -260,17 +272,18 @@ impl DfaBuilder {
         }
         let raw = Raw {
             roots: roots.iter().map(|&r| rename(r, &compact)).collect(),
-            accepting: states.iter().map(|&s| fs.accepts_empty(s)).collect(),
+            accepting: states.iter().map(|&s| pg.accepts_empty(s)).collect(),
             nodes,
             initial: 0,
         };
         let mut stats = BuildStats {
-            formulas: fs.len(),
+            atoms: pg.num_atoms(),
+            state_bdd_nodes: pg.states.len(),
             unminimised_states: states.len(),
-            construction_nodes: fs.dd.len(),
+            construction_nodes: pg.letters.len(),
             refinement_rounds: 0,
         };
-        drop(fs);
+        drop(pg);
         let (dfa, rounds) = raw.minimize(props);
         stats.refinement_rounds = rounds;
         Ok((dfa, stats))

@@ -1,473 +1,334 @@
-//! Hash-consed, normalised formulas in negation normal form and their
-//! symbolic derivatives (progression), the states of the unminimised DFA.
+//! States of the unminimised DFA and their symbolic derivatives (progression).
 //!
 //! A state is a formula about the rest of the trace. Reading a letter `σ`
-//! moves from `φ` to `prog(φ, σ)`, and a state accepts when the rest is empty
-//! and `φ` holds on the empty trace (MONA's rule: see `semantics`). Instead of
-//! one letter at a time, [`Formulas::delta`] computes `prog(φ, ·)` for all
-//! letters at once, as a decision diagram whose terminals are formulas.
+//! moves from `φ` to `prog(φ, σ)`; a state accepts when the rest is empty and
+//! `φ` holds on the empty trace (MONA's rule: see `semantics`).
 //!
-//! For `u = σ·u'`: `u ⊨ X ψ` iff `u'` is non-empty and `u' ⊨ ψ`, so
-//! `prog(X ψ) = ψ ∧ F true` (`F true` is "non-empty"); `u ⊨ WX ψ` iff `u'` is
-//! empty or `u' ⊨ ψ`, so `prog(WX ψ) = ψ ∨ G false` (`G false` is "empty");
-//! `U`, `R`, `F`, `G` unfold as usual. Because the empty-trace value is a
-//! Boolean homomorphism, these rules are exact for MONA's semantics.
+//! States are kept **propositionally canonical**: a state is a reduced,
+//! hash-consed BDD over *atoms*, the temporal building blocks of the formula
+//! (positive literals, `X ψ` and `φ U ψ`; `F`, `G`, `R` and `WX` are
+//! expressed through them by `F ψ = true U ψ`, `G ψ = !F !ψ`,
+//! `φ R ψ = !(!φ U !ψ)`, `WX ψ = !X !ψ`). The atoms are fixed once the formula
+//! is read, so there are finitely many states, and Boolean-equivalent states
+//! are one state. (Syntactic normalisation modulo associativity,
+//! commutativity and idempotence is not enough: `WX(a U c) R F b` progresses
+//! into ever deeper `x || (y && (x || ...))`.)
 //!
-//! **Invariant:** formulas are interned: two structurally equal normalised
-//! formulas have the same [`Fid`]. Normalisation flattens `∧`/`∨`, sorts and
-//! deduplicates operands, folds constants and complementary literals, and
-//! drops `F true` from a conjunction that already excludes the empty trace
-//! (dually `G false` from a disjunction that already admits it).
+//! [`Progression::delta`] computes `prog(φ, ·)` for all letters at once, as a
+//! decision diagram over the propositions whose terminals are states. For
+//! `u = σ·u'`: `u ⊨ X ψ` iff `u'` is non-empty and `u' ⊨ ψ`, so
+//! `prog(X ψ) = ψ && F true` (just `ψ` when `ψ` already excludes the empty
+//! trace); `prog(φ U ψ) = prog(ψ) || (prog(φ) && φ U ψ)`; a literal's
+//! derivative tests the letter. `prog` commutes with every Boolean
+//! connective and the empty-trace value is a Boolean homomorphism, so a
+//! state node `ite(atom, hi, lo)` has derivative
+//! `ite(prog(atom), prog(hi), prog(lo))`, taken terminal-wise.
+//!
+//! **Invariant:** an atom's arguments only use atoms created before it, so
+//! atom order (the BDD variable order) is a topological order of the
+//! sub-formula relation.
 
 use crate::dd::{FxHashMap, Ref, Store};
 use crate::syntax::Formula;
 
-/// Index of an interned formula.
-pub(crate) type Fid = u32;
+/// The terminals of the state BDDs.
+pub(crate) const FALSE: Ref = Ref::leaf(0);
+pub(crate) const TRUE: Ref = Ref::leaf(1);
 
-pub(crate) const FALSE: Fid = 0;
-pub(crate) const TRUE: Fid = 1;
+/// The most atoms a formula may have (the BDD operations recurse along
+/// paths through the atoms).
+pub(crate) const MAX_ATOMS: usize = 4096;
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
-enum Kind {
-    False,
-    True,
-    Lit {
-        var: u32,
-        positive: bool,
-    },
-    /// Operands are `kids[start..start + len]`, sorted and distinct.
-    And {
-        start: u32,
-        len: u32,
-    },
-    Or {
-        start: u32,
-        len: u32,
-    },
-    Next(Fid),
-    WeakNext(Fid),
-    Until(Fid, Fid),
-    Release(Fid, Fid),
-    Eventually(Fid),
-    Always(Fid),
+enum Atom {
+    /// A proposition, by variable index.
+    Lit(u32),
+    /// `X ψ`, with `ψ` a state BDD.
+    Next(Ref),
+    /// `φ U ψ`.
+    Until(Ref, Ref),
 }
 
-/// Marks a formula whose derivative is not computed yet.
-const NO_DELTA: Ref = Ref::leaf(u32::MAX >> 1);
+/// Why the formula could not be read.
+#[derive(Debug)]
+pub(crate) enum ReadError {
+    TooManyAtoms,
+}
 
-/// The interned formula store with the memoised derivative of each formula.
-pub(crate) struct Formulas {
-    kinds: Vec<Kind>,
-    /// Whether each formula holds on the empty trace.
+/// Atoms, state BDDs over them, and the derivative diagrams over letters.
+pub(crate) struct Progression {
+    atoms: Vec<Atom>,
+    atom_index: FxHashMap<Atom, u32>,
+    /// State BDDs: variables are atom indices, terminals `FALSE`/`TRUE`.
+    pub(crate) states: Store,
+    /// Empty-trace value of each state-BDD node.
     eps: Vec<bool>,
-    kids: Vec<Fid>,
-    /// Hash of a formula's content -> the first formula with that hash.
-    table: FxHashMap<u64, Fid>,
-    /// Next formula with the same hash (collision chain), or `u32::MAX`.
-    chain: Vec<Fid>,
-    delta: Vec<Ref>,
-    and_memo: FxHashMap<u64, Ref>,
-    or_memo: FxHashMap<u64, Ref>,
-    scratch: Vec<Fid>,
-    /// `F true` and `G false`, the non-empty and empty markers.
-    nonempty: Fid,
-    empty: Fid,
-    /// The decision diagrams of the derivatives.
-    pub(crate) dd: Store,
+    ite_memo: FxHashMap<(Ref, Ref, Ref), Ref>,
+    /// Derivative diagrams: variables are propositions, terminals are
+    /// encoded state BDDs (see [`encode`]).
+    pub(crate) letters: Store,
+    mt_memo: FxHashMap<(Ref, Ref, Ref), Ref>,
+    /// Derivative of each atom and of each state-BDD node (`None`: not yet).
+    atom_delta: Vec<Option<Ref>>,
+    node_delta: Vec<Option<Ref>>,
+    /// The atom `F true` ("the rest is non-empty").
+    nonempty: Ref,
 }
 
-fn content_hash(kind: &Kind, kids: &[Fid]) -> u64 {
-    use std::hash::{Hash, Hasher};
-    let mut h = crate::dd::FxHasher::default();
-    match kind {
-        Kind::And { .. } => {
-            h.write_u8(1);
-            kids.hash(&mut h);
-        }
-        Kind::Or { .. } => {
-            h.write_u8(2);
-            kids.hash(&mut h);
-        }
-        other => other.hash(&mut h),
-    }
-    h.finish()
+/// A state BDD as a derivative-diagram terminal payload.
+pub(crate) fn encode(s: Ref) -> Ref {
+    if s.is_leaf() { Ref::leaf(s.payload()) } else { Ref::leaf(s.index() as u32 + 2) }
 }
 
-impl Formulas {
-    pub(crate) fn new() -> Formulas {
-        let mut f = Formulas {
-            kinds: Vec::new(),
+/// The inverse of [`encode`], from a terminal's payload.
+pub(crate) fn decode(payload: u32) -> Ref {
+    if payload < 2 { Ref::leaf(payload) } else { Ref::node(payload - 2) }
+}
+
+impl Progression {
+    pub(crate) fn new() -> Progression {
+        let mut p = Progression {
+            atoms: Vec::new(),
+            atom_index: FxHashMap::default(),
+            states: Store::default(),
             eps: Vec::new(),
-            kids: Vec::new(),
-            table: FxHashMap::default(),
-            chain: Vec::new(),
-            delta: Vec::new(),
-            and_memo: FxHashMap::default(),
-            or_memo: FxHashMap::default(),
-            scratch: Vec::new(),
-            nonempty: 0,
-            empty: 0,
-            dd: Store::default(),
+            ite_memo: FxHashMap::default(),
+            letters: Store::default(),
+            mt_memo: FxHashMap::default(),
+            atom_delta: Vec::new(),
+            node_delta: Vec::new(),
+            nonempty: FALSE,
         };
-        let fls = f.intern(Kind::False, &[]);
-        let tru = f.intern(Kind::True, &[]);
-        debug_assert_eq!((fls, tru), (FALSE, TRUE));
-        f.nonempty = f.intern(Kind::Eventually(TRUE), &[]);
-        f.empty = f.intern(Kind::Always(FALSE), &[]);
-        f
+        p.nonempty = p.until(TRUE, TRUE).unwrap_or(FALSE);
+        p
     }
 
-    pub(crate) fn len(&self) -> usize {
-        self.kinds.len()
+    pub(crate) fn num_atoms(&self) -> usize {
+        self.atoms.len()
     }
 
-    /// Whether formula `f` holds on the empty trace.
-    pub(crate) fn accepts_empty(&self, f: Fid) -> bool {
-        self.eps[f as usize]
+    /// Whether state `s` holds on the empty trace.
+    pub(crate) fn accepts_empty(&self, s: Ref) -> bool {
+        if s.is_leaf() { s == TRUE } else { self.eps[s.index()] }
     }
 
-    fn operands(&self, f: Fid) -> Option<&[Fid]> {
-        match self.kinds[f as usize] {
-            Kind::And { start, len } | Kind::Or { start, len } => {
-                Some(&self.kids[start as usize..(start + len) as usize])
-            }
-            _ => None,
-        }
-    }
-
-    /// Interns a formula; for `And`/`Or`, `ops` are the operands (already
-    /// normalised) and the `start`/`len` in `kind` are ignored.
-    fn intern(&mut self, kind: Kind, ops: &[Fid]) -> Fid {
-        let hash = content_hash(&kind, ops);
-        let is_and = matches!(kind, Kind::And { .. });
-        let is_nary = matches!(kind, Kind::And { .. } | Kind::Or { .. });
-        let head = self.table.get(&hash).copied();
-        let mut cur = head.unwrap_or(u32::MAX);
-        while cur != u32::MAX {
-            let k = self.kinds[cur as usize];
-            let same = if is_nary {
-                matches!((k, is_and), (Kind::And { .. }, true) | (Kind::Or { .. }, false))
-                    && self.operands(cur) == Some(ops)
-            } else {
-                k == kind
-            };
-            if same {
-                return cur;
-            }
-            cur = self.chain[cur as usize];
-        }
-        let id = self.kinds.len() as Fid;
-        let eps = |f: Fid| self.eps[f as usize];
-        let (kind, e) = match kind {
-            Kind::False => (kind, false),
-            Kind::True => (kind, true),
-            Kind::Lit { .. } => (kind, false),
-            Kind::And { .. } | Kind::Or { .. } => {
-                let e = if is_and { ops.iter().all(|&o| eps(o)) } else { ops.iter().any(|&o| eps(o)) };
-                let start = self.kids.len() as u32;
-                self.kids.extend_from_slice(ops);
-                let len = ops.len() as u32;
-                (if is_and { Kind::And { start, len } } else { Kind::Or { start, len } }, e)
-            }
-            Kind::Next(_) | Kind::Until(..) | Kind::Eventually(_) => (kind, false),
-            Kind::WeakNext(_) | Kind::Release(..) | Kind::Always(_) => (kind, true),
-        };
-        self.kinds.push(kind);
-        self.eps.push(e);
-        self.chain.push(head.unwrap_or(u32::MAX));
-        self.table.insert(hash, id);
-        self.delta.push(NO_DELTA);
-        id
-    }
-
-    fn lit(&mut self, var: u32, positive: bool) -> Fid {
-        self.intern(Kind::Lit { var, positive }, &[])
-    }
-
-    /// The normalised conjunction (`conj = true`) or disjunction of `ops`.
-    pub(crate) fn mk_nary(&mut self, conj: bool, ops: &[Fid]) -> Fid {
-        let (unit, zero) = if conj { (TRUE, FALSE) } else { (FALSE, TRUE) };
-        let mut s = std::mem::take(&mut self.scratch);
-        s.clear();
-        for &o in ops {
-            match (self.kinds[o as usize], conj) {
-                (Kind::And { start, len }, true) | (Kind::Or { start, len }, false) => {
-                    s.extend_from_slice(&self.kids[start as usize..(start + len) as usize]);
+    fn atom(&mut self, a: Atom) -> Result<Ref, ReadError> {
+        let id = match self.atom_index.get(&a) {
+            Some(&id) => id,
+            None => {
+                if self.atoms.len() >= MAX_ATOMS {
+                    return Err(ReadError::TooManyAtoms);
                 }
-                _ => s.push(o),
-            }
-        }
-        s.retain(|&o| o != unit);
-        let result = 'done: {
-            if s.contains(&zero) {
-                break 'done zero;
-            }
-            s.sort_unstable();
-            s.dedup();
-            // x && !x = false, x || !x = true, for literals.
-            for &o in &s {
-                if let Kind::Lit { var, positive } = self.kinds[o as usize] {
-                    let hash = content_hash(&Kind::Lit { var, positive: !positive }, &[]);
-                    if self.table.contains_key(&hash) {
-                        let mut cur = self.table[&hash];
-                        while cur != u32::MAX {
-                            if self.kinds[cur as usize] == (Kind::Lit { var, positive: !positive }) {
-                                if s.binary_search(&cur).is_ok() {
-                                    break 'done zero;
-                                }
-                                break;
-                            }
-                            cur = self.chain[cur as usize];
-                        }
-                    }
-                }
-            }
-            // `F true` is implied by any conjunct that excludes the empty
-            // trace; `G false` implies any disjunct that admits it.
-            let marker = if conj { self.nonempty } else { self.empty };
-            if s.len() > 1 && s.contains(&marker) {
-                let redundant = s.iter().any(|&o| o != marker && self.eps[o as usize] != conj);
-                if redundant {
-                    s.retain(|&o| o != marker);
-                }
-            }
-            match s.len() {
-                0 => unit,
-                1 => s[0],
-                _ => {
-                    let kind = if conj { Kind::And { start: 0, len: 0 } } else { Kind::Or { start: 0, len: 0 } };
-                    let ops = s.clone();
-                    self.intern(kind, &ops)
-                }
+                let id = self.atoms.len() as u32;
+                self.atoms.push(a);
+                self.atom_delta.push(None);
+                self.atom_index.insert(a, id);
+                id
             }
         };
-        self.scratch = s;
-        result
+        Ok(self.mk(id, FALSE, TRUE))
     }
 
-    /// Converts `f` (of polarity `positive`) to negation normal form.
-    /// `vars` maps propositions to variable indices; every proposition of `f`
-    /// must be in it.
-    pub(crate) fn from_formula(
-        &mut self,
-        f: &Formula,
-        positive: bool,
-        vars: &FxHashMap<String, u32>,
-        memo: &mut FxHashMap<(*const Formula, bool), Fid>,
-    ) -> Fid {
-        let key = (f as *const Formula, positive);
-        if let Some(&id) = memo.get(&key) {
-            return id;
+    /// A state-BDD node, recording its empty-trace value when it is new.
+    /// Every atom is false on the empty trace.
+    fn mk(&mut self, var: u32, lo: Ref, hi: Ref) -> Ref {
+        let before = self.states.len();
+        let r = self.states.mk(var, lo, hi);
+        if self.states.len() > before {
+            let e = self.accepts_empty(lo);
+            self.eps.push(e);
+            self.node_delta.push(None);
         }
-        let id = match f {
-            Formula::True => {
-                if positive {
-                    TRUE
-                } else {
-                    FALSE
-                }
-            }
-            Formula::False => {
-                if positive {
-                    FALSE
-                } else {
-                    TRUE
-                }
-            }
-            Formula::Prop(p) => {
-                let var = vars.get(p).copied().unwrap_or(u32::MAX);
-                self.lit(var, positive)
-            }
-            Formula::Not(g) => self.from_formula(g, !positive, vars, memo),
-            Formula::And(gs) | Formula::Or(gs) => {
-                let ops: Vec<Fid> = gs.iter().map(|g| self.from_formula(g, positive, vars, memo)).collect();
-                let conj = matches!(f, Formula::And(_)) == positive;
-                self.mk_nary(conj, &ops)
-            }
-            Formula::Implies(a, b) => {
-                // a -> b  =  !a || b;  !(a -> b) = a && !b
-                let na = self.from_formula(a, !positive, vars, memo);
-                let b = self.from_formula(b, positive, vars, memo);
-                self.mk_nary(!positive, &[na, b])
-            }
-            Formula::Iff(a, b) => {
-                // a <-> b = (a && b) || (!a && !b); !(a <-> b) = (a && !b) || (!a && b)
-                let pa = self.from_formula(a, true, vars, memo);
-                let na = self.from_formula(a, false, vars, memo);
-                let pb = self.from_formula(b, positive, vars, memo);
-                let nb = self.from_formula(b, !positive, vars, memo);
-                let l = self.mk_nary(true, &[pa, pb]);
-                let r = self.mk_nary(true, &[na, nb]);
-                self.mk_nary(false, &[l, r])
-            }
-            Formula::Next(g) => {
-                // !X g = WX !g
-                let g = self.from_formula(g, positive, vars, memo);
-                self.intern(if positive { Kind::Next(g) } else { Kind::WeakNext(g) }, &[])
-            }
-            Formula::WeakNext(g) => {
-                let g = self.from_formula(g, positive, vars, memo);
-                self.intern(if positive { Kind::WeakNext(g) } else { Kind::Next(g) }, &[])
-            }
-            Formula::Until(a, b) | Formula::Release(a, b) => {
-                // !(a U b) = !a R !b
-                let a = self.from_formula(a, positive, vars, memo);
-                let b = self.from_formula(b, positive, vars, memo);
-                let until = matches!(f, Formula::Until(..)) == positive;
-                self.temporal(if until { Kind::Until(a, b) } else { Kind::Release(a, b) })
-            }
-            Formula::Eventually(g) | Formula::Always(g) => {
-                let g = self.from_formula(g, positive, vars, memo);
-                let ev = matches!(f, Formula::Eventually(_)) == positive;
-                self.temporal(if ev { Kind::Eventually(g) } else { Kind::Always(g) })
-            }
-        };
-        memo.insert(key, id);
-        id
+        r
     }
 
-    /// Interns a temporal formula, folding trivial cases.
-    fn temporal(&mut self, kind: Kind) -> Fid {
-        match kind {
-            Kind::Until(_, FALSE) | Kind::Eventually(FALSE) => FALSE,
-            Kind::Release(_, TRUE) | Kind::Always(TRUE) => TRUE,
-            Kind::Until(_, b) if b == TRUE => self.nonempty,
-            Kind::Release(_, FALSE) => self.empty,
-            Kind::Until(TRUE, b) => self.intern(Kind::Eventually(b), &[]),
-            Kind::Release(FALSE, b) => self.intern(Kind::Always(b), &[]),
-            Kind::Eventually(g) if matches!(self.kinds[g as usize], Kind::Eventually(_)) => g,
-            Kind::Always(g) if matches!(self.kinds[g as usize], Kind::Always(_)) => g,
-            k => self.intern(k, &[]),
+    /// `if f then g else h` on state BDDs.
+    pub(crate) fn ite(&mut self, f: Ref, g: Ref, h: Ref) -> Ref {
+        if f == TRUE || g == h {
+            return g;
         }
-    }
-
-    /// Conjunction (`conj`) or disjunction of two derivative diagrams.
-    fn apply(&mut self, conj: bool, a: Ref, b: Ref) -> Ref {
-        let (absorb, unit) = if conj { (FALSE, TRUE) } else { (TRUE, FALSE) };
-        if a.is_leaf() {
-            let p = a.payload();
-            if p == absorb {
-                return a;
-            }
-            if p == unit {
-                return b;
-            }
+        if f == FALSE {
+            return h;
         }
-        if b.is_leaf() {
-            let p = b.payload();
-            if p == absorb {
-                return b;
-            }
-            if p == unit {
-                return a;
-            }
+        if g == TRUE && h == FALSE {
+            return f;
         }
-        if a == b {
-            return a;
-        }
-        let (a, b) = if a <= b { (a, b) } else { (b, a) };
-        if a.is_leaf() && b.is_leaf() {
-            let f = self.mk_nary(conj, &[a.payload(), b.payload()]);
-            return Ref::leaf(f);
-        }
-        let key = (u64::from(a.bits()) << 32) | u64::from(b.bits());
-        let memo = if conj { &self.and_memo } else { &self.or_memo };
-        if let Some(&r) = memo.get(&key) {
+        if let Some(&r) = self.ite_memo.get(&(f, g, h)) {
             return r;
         }
-        let var = self.dd.var(a).min(self.dd.var(b));
-        let (a0, a1) = self.dd.cofactors(a, var);
-        let (b0, b1) = self.dd.cofactors(b, var);
-        let lo = self.apply(conj, a0, b0);
-        let hi = self.apply(conj, a1, b1);
-        let r = self.dd.mk(var, lo, hi);
-        if conj {
-            self.and_memo.insert(key, r);
-        } else {
-            self.or_memo.insert(key, r);
-        }
+        let var = self.states.var(f).min(self.states.var(g)).min(self.states.var(h));
+        let (f0, f1) = self.states.cofactors(f, var);
+        let (g0, g1) = self.states.cofactors(g, var);
+        let (h0, h1) = self.states.cofactors(h, var);
+        let lo = self.ite(f0, g0, h0);
+        let hi = self.ite(f1, g1, h1);
+        let r = self.mk(var, lo, hi);
+        self.ite_memo.insert((f, g, h), r);
         r
     }
 
-    /// The derivative of `f`: a diagram mapping each letter to the formula
-    /// that the rest of the trace must satisfy.
-    pub(crate) fn delta(&mut self, f: Fid) -> Ref {
-        let memo = self.delta[f as usize];
-        if memo != NO_DELTA {
-            return memo;
+    fn and(&mut self, a: Ref, b: Ref) -> Ref {
+        self.ite(a, b, FALSE)
+    }
+
+    fn or(&mut self, a: Ref, b: Ref) -> Ref {
+        self.ite(a, TRUE, b)
+    }
+
+    fn not(&mut self, a: Ref) -> Ref {
+        self.ite(a, FALSE, TRUE)
+    }
+
+    fn until(&mut self, a: Ref, b: Ref) -> Result<Ref, ReadError> {
+        match (a, b) {
+            (_, FALSE) => Ok(FALSE),
+            (_, TRUE) => self.atom(Atom::Until(TRUE, TRUE)),
+            _ => self.atom(Atom::Until(a, b)),
         }
-        let r = match self.kinds[f as usize] {
-            Kind::False | Kind::True => Ref::leaf(f),
-            Kind::Lit { var, positive } => {
-                let (lo, hi) = if positive { (FALSE, TRUE) } else { (TRUE, FALSE) };
-                self.dd.mk(var, Ref::leaf(lo), Ref::leaf(hi))
+    }
+
+    /// The state BDD of `f`; `vars` maps every proposition of `f` to its
+    /// variable index. Sub-formulas shared in the tree are read once.
+    pub(crate) fn read(
+        &mut self,
+        f: &Formula,
+        vars: &FxHashMap<String, u32>,
+        memo: &mut FxHashMap<*const Formula, Ref>,
+    ) -> Result<Ref, ReadError> {
+        if let Some(&r) = memo.get(&(f as *const Formula)) {
+            return Ok(r);
+        }
+        let r = match f {
+            Formula::True => TRUE,
+            Formula::False => FALSE,
+            Formula::Prop(p) => self.atom(Atom::Lit(vars.get(p).copied().unwrap_or(u32::MAX - 1)))?,
+            Formula::Not(g) => {
+                let g = self.read(g, vars, memo)?;
+                self.not(g)
             }
-            Kind::And { start, len } | Kind::Or { start, len } => {
-                let conj = matches!(self.kinds[f as usize], Kind::And { .. });
-                self.delta_nary(conj, start as usize, len as usize)
+            Formula::And(gs) | Formula::Or(gs) => {
+                let conj = matches!(f, Formula::And(_));
+                let mut acc = if conj { TRUE } else { FALSE };
+                for g in gs {
+                    let g = self.read(g, vars, memo)?;
+                    acc = if conj { self.and(acc, g) } else { self.or(acc, g) };
+                }
+                acc
             }
-            Kind::Next(g) => {
-                let g = self.mk_nary(true, &[g, self.nonempty]);
-                Ref::leaf(g)
+            Formula::Implies(a, b) => {
+                let (a, b) = (self.read(a, vars, memo)?, self.read(b, vars, memo)?);
+                self.ite(a, b, TRUE)
             }
-            Kind::WeakNext(g) => {
-                let g = self.mk_nary(false, &[g, self.empty]);
-                Ref::leaf(g)
+            Formula::Iff(a, b) => {
+                let (a, b) = (self.read(a, vars, memo)?, self.read(b, vars, memo)?);
+                let nb = self.not(b);
+                self.ite(a, b, nb)
             }
-            Kind::Eventually(g) => {
-                let dg = self.delta(g);
-                self.apply(false, dg, Ref::leaf(f))
+            Formula::Next(g) => {
+                let g = self.read(g, vars, memo)?;
+                self.atom(Atom::Next(g))?
             }
-            Kind::Always(g) => {
-                let dg = self.delta(g);
-                self.apply(true, dg, Ref::leaf(f))
+            Formula::WeakNext(g) => {
+                let g = self.read(g, vars, memo)?;
+                let ng = self.not(g);
+                let x = self.atom(Atom::Next(ng))?;
+                self.not(x)
             }
-            Kind::Until(a, b) => {
-                let (da, db) = (self.delta(a), self.delta(b));
-                let stay = self.apply(true, da, Ref::leaf(f));
-                self.apply(false, db, stay)
+            Formula::Until(a, b) => {
+                let (a, b) = (self.read(a, vars, memo)?, self.read(b, vars, memo)?);
+                self.until(a, b)?
             }
-            Kind::Release(a, b) => {
-                let (da, db) = (self.delta(a), self.delta(b));
-                let stay = self.apply(false, da, Ref::leaf(f));
-                self.apply(true, db, stay)
+            Formula::Release(a, b) => {
+                let (a, b) = (self.read(a, vars, memo)?, self.read(b, vars, memo)?);
+                let (na, nb) = (self.not(a), self.not(b));
+                let u = self.until(na, nb)?;
+                self.not(u)
+            }
+            Formula::Eventually(g) => {
+                let g = self.read(g, vars, memo)?;
+                self.until(TRUE, g)?
+            }
+            Formula::Always(g) => {
+                let g = self.read(g, vars, memo)?;
+                let ng = self.not(g);
+                let u = self.until(TRUE, ng)?;
+                self.not(u)
             }
         };
-        self.delta[f as usize] = r;
+        memo.insert(f as *const Formula, r);
+        Ok(r)
+    }
+
+    /// `ite` lifted terminal-wise to derivative diagrams.
+    fn mt_ite(&mut self, x: Ref, h: Ref, l: Ref) -> Ref {
+        if x.is_leaf() {
+            let s = decode(x.payload());
+            if s == TRUE {
+                return h;
+            }
+            if s == FALSE {
+                return l;
+            }
+        }
+        if h == l {
+            return h;
+        }
+        if x.is_leaf() && h.is_leaf() && l.is_leaf() {
+            let (sx, sh, sl) = (decode(x.payload()), decode(h.payload()), decode(l.payload()));
+            let s = self.ite(sx, sh, sl);
+            return encode(s);
+        }
+        if let Some(&r) = self.mt_memo.get(&(x, h, l)) {
+            return r;
+        }
+        let var = self.letters.var(x).min(self.letters.var(h)).min(self.letters.var(l));
+        let (x0, x1) = self.letters.cofactors(x, var);
+        let (h0, h1) = self.letters.cofactors(h, var);
+        let (l0, l1) = self.letters.cofactors(l, var);
+        let lo = self.mt_ite(x0, h0, l0);
+        let hi = self.mt_ite(x1, h1, l1);
+        let r = self.letters.mk(var, lo, hi);
+        self.mt_memo.insert((x, h, l), r);
         r
     }
 
-    /// `δ(o_1 ∘ ... ∘ o_k) = δ(o_1) ∘ δ(o_2 ∘ ... ∘ o_k)`: the suffixes are
-    /// interned formulas, so their derivatives are shared between states
-    /// (a state's suffix is often itself a state). Iterative, so that long
-    /// conjunctions cannot exhaust the stack.
-    fn delta_nary(&mut self, conj: bool, start: usize, len: usize) -> Ref {
-        let ops: Vec<Fid> = self.kids[start..start + len].to_vec();
-        // Find the longest suffix whose derivative is already known.
-        let mut suffixes: Vec<Fid> = Vec::new();
-        let mut known = None;
-        for i in 1..len - 1 {
-            let s = self.mk_nary(conj, &ops[i..]);
-            if self.delta[s as usize] != NO_DELTA {
-                known = Some((i, self.delta[s as usize]));
-                break;
-            }
-            suffixes.push(s);
+    /// The derivative of state `s`: a diagram from letters to successor states.
+    pub(crate) fn delta(&mut self, s: Ref) -> Ref {
+        if s.is_leaf() {
+            return encode(s);
         }
-        let (mut i, mut acc) = match known {
-            Some(k) => k,
-            None => (len - 1, self.delta(ops[len - 1])),
+        if let Some(r) = self.node_delta[s.index()] {
+            return r;
+        }
+        let n = self.states.nodes[s.index()];
+        let dx = self.delta_atom(n.var);
+        let dh = self.delta(n.hi);
+        let dl = self.delta(n.lo);
+        let r = self.mt_ite(dx, dh, dl);
+        self.node_delta[s.index()] = Some(r);
+        r
+    }
+
+    fn delta_atom(&mut self, a: u32) -> Ref {
+        if let Some(r) = self.atom_delta[a as usize] {
+            return r;
+        }
+        let r = match self.atoms[a as usize] {
+            Atom::Lit(var) => self.letters.mk(var, encode(FALSE), encode(TRUE)),
+            Atom::Next(g) => {
+                // The rest must be non-empty and satisfy `g`; when `g` already
+                // excludes the empty trace, that is just `g`.
+                let s = if self.accepts_empty(g) { self.and(g, self.nonempty) } else { g };
+                encode(s)
+            }
+            Atom::Until(x, y) => {
+                let me = self.mk(a, FALSE, TRUE);
+                let (dx, dy) = (self.delta(x), self.delta(y));
+                let stay = self.mt_ite(dx, encode(me), encode(FALSE));
+                self.mt_ite(dy, encode(TRUE), stay)
+            }
         };
-        while i > 0 {
-            i -= 1;
-            let d = self.delta(ops[i]);
-            acc = self.apply(conj, d, acc);
-            if i >= 1 {
-                let s = suffixes[i - 1];
-                self.delta[s as usize] = acc;
-            }
-        }
-        acc
+        self.atom_delta[a as usize] = Some(r);
+        r
     }
 }
