@@ -1,1 +1,91 @@
-fn main() {}
+//! Criterion benchmarks of LTLf -> minimal DFA on the two scaling families of
+//! issue 2: `F a1 && ... && F an`, and the study shape
+//! `F a1 && ... && F an && G!(a1 && b1) && ... && G!(an && bn)`.
+//!
+//! `ADVISER_BENCH_MAX_N` caps n for a quick run (default: the full ranges,
+//! n = 4..20 and n = 2..16). The `*_via_product` groups build the same
+//! automata compositionally (product of per-conjunct DFAs), an independent
+//! baseline measured in the same run.
+
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
+use ltlf::{BoolOp, Dfa, DfaBuilder, Formula};
+
+fn goals(n: usize) -> Vec<Formula> {
+    (1..=n).map(|i| Formula::prop(format!("a{i}")).eventually()).collect()
+}
+
+fn safety(n: usize) -> Vec<Formula> {
+    (1..=n)
+        .map(|i| Formula::And(vec![Formula::prop(format!("a{i}")), Formula::prop(format!("b{i}"))]).not().always())
+        .collect()
+}
+
+fn f_family(n: usize) -> Vec<Formula> {
+    goals(n)
+}
+
+fn study_shape(n: usize) -> Vec<Formula> {
+    let mut parts = goals(n);
+    parts.extend(safety(n));
+    parts
+}
+
+fn max_n(default: usize) -> usize {
+    std::env::var("ADVISER_BENCH_MAX_N").ok().and_then(|s| s.parse().ok()).unwrap_or(default).min(default)
+}
+
+fn family(c: &mut Criterion, name: &str, make: fn(usize) -> Vec<Formula>, range: std::ops::RangeInclusive<usize>) {
+    let mut group = c.benchmark_group(name);
+    group.sample_size(10).warm_up_time(Duration::from_millis(500)).sampling_mode(SamplingMode::Flat);
+    for n in *range.start()..=max_n(*range.end()) {
+        let f = Formula::and_all(make(n));
+        let expected = Dfa::from_formula(&f).expect("builds").num_states();
+        group.bench_with_input(BenchmarkId::from_parameter(n), &f, |b, f| {
+            b.iter(|| {
+                let d = Dfa::from_formula(f).expect("builds");
+                assert_eq!(d.num_states(), expected);
+                d
+            })
+        });
+    }
+    group.finish();
+}
+
+/// The same automata as the product of the conjuncts' automata.
+fn via_product(c: &mut Criterion, name: &str, make: fn(usize) -> Vec<Formula>, range: std::ops::RangeInclusive<usize>) {
+    let mut group = c.benchmark_group(name);
+    group.sample_size(10).warm_up_time(Duration::from_millis(500)).sampling_mode(SamplingMode::Flat);
+    for n in *range.start()..=max_n(*range.end()) {
+        let parts = make(n);
+        let order = ltlf::default_order(&Formula::and_all(parts.clone()));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &parts, |b, parts| {
+            b.iter(|| {
+                let builder = DfaBuilder::new().proposition_order(order.clone());
+                let mut acc = builder.build(&parts[0]).expect("builds");
+                for p in &parts[1..] {
+                    acc = acc.product(&builder.build(p).expect("builds"), BoolOp::And).expect("same order");
+                }
+                acc
+            })
+        });
+    }
+    group.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    family(c, "f_family", f_family, 4..=20);
+    family(c, "study_shape", study_shape, 2..=16);
+    via_product(c, "f_family_via_product", f_family, 4..=14);
+    via_product(c, "study_shape_via_product", study_shape, 2..=10);
+}
+
+mod harness {
+    #![allow(missing_docs)]
+    use super::benches;
+    use criterion::{Criterion, criterion_group};
+    criterion_group!(dfa, benches);
+}
+
+criterion_main!(harness::dfa);

@@ -168,6 +168,54 @@ pub(crate) fn eval(nodes: &[Node], mut r: Ref, value: impl Fn(u32) -> bool) -> u
     r.payload()
 }
 
+/// A lossy, direct-mapped memo table for ternary diagram operations (the
+/// "computed table" of BDD packages): one probe per lookup, newer entries
+/// overwrite older ones. Losing an entry only costs a recomputation; results
+/// stay canonical because nodes are hash-consed in a [`Store`].
+pub(crate) struct Cache {
+    slots: Vec<[u32; 4]>,
+    mask: usize,
+}
+
+const EMPTY_SLOT: [u32; 4] = [u32::MAX; 4];
+
+impl Cache {
+    pub(crate) fn new() -> Cache {
+        Cache { slots: vec![EMPTY_SLOT; 1 << 12], mask: (1 << 12) - 1 }
+    }
+
+    #[inline]
+    fn slot(&self, a: Ref, b: Ref, c: Ref) -> usize {
+        let mut h = FxHasher::default();
+        h.write_u64(u64::from(a.0) << 32 | u64::from(b.0));
+        h.write_u32(c.0);
+        (h.finish() as usize) & self.mask
+    }
+
+    #[inline]
+    pub(crate) fn get(&self, a: Ref, b: Ref, c: Ref) -> Option<Ref> {
+        let s = self.slots[self.slot(a, b, c)];
+        (s[0] == a.0 && s[1] == b.0 && s[2] == c.0).then_some(Ref(s[3]))
+    }
+
+    #[inline]
+    pub(crate) fn put(&mut self, a: Ref, b: Ref, c: Ref, r: Ref) {
+        let i = self.slot(a, b, c);
+        self.slots[i] = [a.0, b.0, c.0, r.0];
+    }
+
+    /// Grows the table (dropping its contents) so that it keeps at least
+    /// `live` slots, a quarter of a GiB at most.
+    pub(crate) fn fit(&mut self, live: usize) {
+        const MAX_SLOTS: usize = 1 << 24;
+        if live > self.slots.len() && self.slots.len() < MAX_SLOTS {
+            let size = live.next_power_of_two().min(MAX_SLOTS);
+            self.slots = vec![EMPTY_SLOT; size];
+            self.mask = size - 1;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

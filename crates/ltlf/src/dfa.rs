@@ -7,8 +7,8 @@
 //!
 //! **Invariant:** a [`Dfa`] is minimal and complete, its states are numbered
 //! in a canonical order (breadth-first from the initial state, successors in
-//! diagram order, `false` branch first), and its diagram is reduced and
-//! shared. Two equivalent formulas built with the same proposition order
+//! the order a depth-first walk of the shared diagram meets them, `false`
+//! branch first), and its diagram is reduced and shared. Two equivalent formulas built with the same proposition order
 //! therefore give identical `Dfa`s (and byte-identical exports).
 
 use std::collections::VecDeque;
@@ -228,8 +228,10 @@ impl DfaBuilder {
         // Breadth-first over the reachable states. A state is a state BDD;
         // terminals of the derivative diagrams are encoded state BDDs.
         let mut states: Vec<Ref> = vec![init];
-        let mut index: FxHashMap<u32, u32> = FxHashMap::default();
-        index.insert(encode(init).payload(), 0);
+        // Terminal payload (encoded state BDD) -> state number.
+        const NONE: u32 = u32::MAX;
+        let mut index: Vec<u32> = vec![NONE; pg.states.len() + 2];
+        index[encode(init).payload() as usize] = 0;
         let mut roots = Vec::new();
         let mut seen_node: Vec<bool> = Vec::new();
         let mut stack = Vec::new();
@@ -244,11 +246,14 @@ impl DfaBuilder {
             stack.push(root);
             while let Some(r) = stack.pop() {
                 if r.is_leaf() {
-                    let next = states.len() as u32;
-                    index.entry(r.payload()).or_insert_with(|| {
+                    let p = r.payload() as usize;
+                    if p >= index.len() {
+                        index.resize(pg.states.len() + 2, NONE);
+                    }
+                    if index[p] == NONE {
+                        index[p] = states.len() as u32;
                         states.push(decode(r.payload()));
-                        next
-                    });
+                    }
                 } else if !seen_node[r.index()] {
                     seen_node[r.index()] = true;
                     let n = pg.letters.nodes[r.index()];
@@ -262,8 +267,9 @@ impl DfaBuilder {
         // Compact the reachable part, terminals renamed to state indices.
         let mut compact: Vec<Ref> = vec![Ref::leaf(0); pg.letters.len()];
         let mut nodes: Vec<Node> = Vec::new();
-        let rename =
-            |r: Ref, compact: &[Ref]| if r.is_leaf() { Ref::leaf(index[&r.payload()]) } else { compact[r.index()] };
+        let rename = |r: Ref, compact: &[Ref]| {
+            if r.is_leaf() { Ref::leaf(index[r.payload() as usize]) } else { compact[r.index()] }
+        };
         for (k, n) in pg.letters.nodes.iter().enumerate() {
             if seen_node[k] {
                 compact[k] = Ref::node(nodes.len() as u32);
@@ -336,7 +342,9 @@ impl Raw {
         };
         let mut sig: Vec<Ref> = vec![Ref::leaf(0); self.nodes.len()];
         let mut table: FxHashMap<(u32, Ref, Ref), u32> = FxHashMap::default();
+        table.reserve(self.nodes.len());
         let mut classes: FxHashMap<(u32, Ref), u32> = FxHashMap::default();
+        classes.reserve(n);
         let mut next_class = vec![0u32; n];
         let mut rounds = 0;
         loop {
@@ -364,10 +372,13 @@ impl Raw {
             }
             let new_count = classes.len() as u32;
             std::mem::swap(&mut class, &mut next_class);
-            if new_count == count {
+            // Stable when nothing split, or when every class is a singleton
+            // (a discrete partition cannot split further).
+            let stable = new_count == count || new_count as usize == n;
+            count = new_count;
+            if stable {
                 break;
             }
-            count = new_count;
         }
         (self.quotient(&class, count as usize, props), rounds)
     }
@@ -381,8 +392,11 @@ impl Raw {
                 rep[c as usize] = s as u32;
             }
         }
-        // Canonical numbering: breadth-first from the initial class,
-        // successors in diagram order (false branch first).
+        // Canonical numbering: breadth-first from the initial class; a
+        // state's successors are numbered in the order a depth-first walk of
+        // its diagram (false branch first) meets them, skipping nodes that an
+        // earlier state's walk already explored. That order depends only on
+        // the (canonical) shared diagram, and the walk is linear in its size.
         let mut number = vec![u32::MAX; count];
         let mut order: Vec<u32> = Vec::with_capacity(count);
         let start = class[self.initial as usize];
@@ -390,7 +404,7 @@ impl Raw {
         order.push(start);
         let mut head = 0;
         let mut stack = Vec::new();
-        let mut visited = vec![u32::MAX; self.nodes.len()];
+        let mut visited = vec![false; self.nodes.len()];
         while head < order.len() {
             let c = order[head];
             stack.push(self.roots[rep[c as usize] as usize]);
@@ -401,8 +415,8 @@ impl Raw {
                         number[t as usize] = order.len() as u32;
                         order.push(t);
                     }
-                } else if visited[r.index()] != head as u32 {
-                    visited[r.index()] = head as u32;
+                } else if !visited[r.index()] {
+                    visited[r.index()] = true;
                     let nd = self.nodes[r.index()];
                     stack.push(nd.hi);
                     stack.push(nd.lo);
@@ -410,52 +424,50 @@ impl Raw {
             }
             head += 1;
         }
-        // Rebuild the shared diagram over the canonical state numbers.
-        let mut store = Store::with_capacity(self.nodes.len());
+        // Rebuild the shared diagram over the canonical state numbers, nodes
+        // in post-order from the roots (a canonical order). With a discrete
+        // partition no two nodes can merge, so no hashing is needed.
+        let discrete = count == class.len();
+        let mut store = Store::with_capacity(if discrete { 0 } else { self.nodes.len() });
+        let mut out: Vec<Node> = Vec::with_capacity(if discrete { self.nodes.len() } else { 0 });
         let mut image: Vec<Ref> = vec![Ref::leaf(0); self.nodes.len()];
         let mut done = vec![false; self.nodes.len()];
         let mut roots = Vec::with_capacity(order.len());
+        let term = |r: Ref| Ref::leaf(number[class[r.payload() as usize] as usize]);
+        let mut stack = Vec::new();
         for &c in &order {
             let r = self.roots[rep[c as usize] as usize];
-            roots.push(self.rebuild(r, class, &number, &mut store, &mut image, &mut done));
-        }
-        let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
-        Dfa { props, nodes: store.nodes, roots, accepting }
-    }
-
-    /// Copies the diagram below `r` into `store`, terminals renamed by
-    /// class and canonical number. Iterative (post-order).
-    fn rebuild(
-        &self,
-        r: Ref,
-        class: &[u32],
-        number: &[u32],
-        store: &mut Store,
-        image: &mut [Ref],
-        done: &mut [bool],
-    ) -> Ref {
-        let term = |r: Ref| Ref::leaf(number[class[r.payload() as usize] as usize]);
-        if r.is_leaf() {
-            return term(r);
-        }
-        let mut stack = vec![(r, false)];
-        while let Some((x, expanded)) = stack.pop() {
-            if x.is_leaf() || done[x.index()] {
+            if r.is_leaf() {
+                roots.push(term(r));
                 continue;
             }
-            let nd = self.nodes[x.index()];
-            if expanded {
-                let get = |c: Ref, image: &[Ref]| if c.is_leaf() { term(c) } else { image[c.index()] };
-                let (lo, hi) = (get(nd.lo, image), get(nd.hi, image));
-                image[x.index()] = store.mk(nd.var, lo, hi);
-                done[x.index()] = true;
-            } else {
-                stack.push((x, true));
-                stack.push((nd.hi, false));
-                stack.push((nd.lo, false));
+            stack.push((r, false));
+            while let Some((x, expanded)) = stack.pop() {
+                if x.is_leaf() || done[x.index()] {
+                    continue;
+                }
+                let nd = self.nodes[x.index()];
+                if expanded {
+                    let get = |c: Ref, image: &[Ref]| if c.is_leaf() { term(c) } else { image[c.index()] };
+                    let (lo, hi) = (get(nd.lo, &image), get(nd.hi, &image));
+                    image[x.index()] = if discrete {
+                        out.push(Node { var: nd.var, lo, hi });
+                        Ref::node(out.len() as u32 - 1)
+                    } else {
+                        store.mk(nd.var, lo, hi)
+                    };
+                    done[x.index()] = true;
+                } else {
+                    stack.push((x, true));
+                    stack.push((nd.hi, false));
+                    stack.push((nd.lo, false));
+                }
             }
+            roots.push(image[r.index()]);
         }
-        image[r.index()]
+        let nodes = if discrete { out } else { store.nodes };
+        let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
+        Dfa { props, nodes, roots, accepting }
     }
 }
 

@@ -28,7 +28,7 @@
 //! atom order (the BDD variable order) is a topological order of the
 //! sub-formula relation.
 
-use crate::dd::{FxHashMap, Ref, Store};
+use crate::dd::{Cache, FxHashMap, Ref, Store};
 use crate::syntax::Formula;
 
 /// The terminals of the state BDDs.
@@ -63,11 +63,11 @@ pub(crate) struct Progression {
     pub(crate) states: Store,
     /// Empty-trace value of each state-BDD node.
     eps: Vec<bool>,
-    ite_memo: FxHashMap<(Ref, Ref, Ref), Ref>,
+    ite_memo: Cache,
     /// Derivative diagrams: variables are propositions, terminals are
     /// encoded state BDDs (see [`encode`]).
     pub(crate) letters: Store,
-    mt_memo: FxHashMap<(Ref, Ref, Ref), Ref>,
+    mt_memo: Cache,
     /// Derivative of each atom and of each state-BDD node (`None`: not yet).
     atom_delta: Vec<Option<Ref>>,
     node_delta: Vec<Option<Ref>>,
@@ -92,9 +92,9 @@ impl Progression {
             atom_index: FxHashMap::default(),
             states: Store::default(),
             eps: Vec::new(),
-            ite_memo: FxHashMap::default(),
+            ite_memo: Cache::new(),
             letters: Store::default(),
-            mt_memo: FxHashMap::default(),
+            mt_memo: Cache::new(),
             atom_delta: Vec::new(),
             node_delta: Vec::new(),
             nonempty: FALSE,
@@ -153,7 +153,7 @@ impl Progression {
         if g == TRUE && h == FALSE {
             return f;
         }
-        if let Some(&r) = self.ite_memo.get(&(f, g, h)) {
+        if let Some(r) = self.ite_memo.get(f, g, h) {
             return r;
         }
         let var = self.states.var(f).min(self.states.var(g)).min(self.states.var(h));
@@ -163,7 +163,8 @@ impl Progression {
         let lo = self.ite(f0, g0, h0);
         let hi = self.ite(f1, g1, h1);
         let r = self.mk(var, lo, hi);
-        self.ite_memo.insert((f, g, h), r);
+        self.ite_memo.put(f, g, h, r);
+        self.ite_memo.fit(self.states.len());
         r
     }
 
@@ -278,7 +279,7 @@ impl Progression {
             let s = self.ite(sx, sh, sl);
             return encode(s);
         }
-        if let Some(&r) = self.mt_memo.get(&(x, h, l)) {
+        if let Some(r) = self.mt_memo.get(x, h, l) {
             return r;
         }
         let var = self.letters.var(x).min(self.letters.var(h)).min(self.letters.var(l));
@@ -288,7 +289,8 @@ impl Progression {
         let lo = self.mt_ite(x0, h0, l0);
         let hi = self.mt_ite(x1, h1, l1);
         let r = self.letters.mk(var, lo, hi);
-        self.mt_memo.insert((x, h, l), r);
+        self.mt_memo.put(x, h, l, r);
+        self.mt_memo.fit(self.letters.len());
         r
     }
 

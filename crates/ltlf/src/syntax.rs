@@ -111,10 +111,10 @@ impl Formula {
         let mut out: Vec<String> = Vec::new();
         let mut stack = vec![self];
         while let Some(f) = stack.pop() {
-            if let Formula::Prop(p) = f {
-                if !out.iter().any(|q| q == p) {
-                    out.push(p.clone());
-                }
+            if let Formula::Prop(p) = f
+                && !out.iter().any(|q| q == p)
+            {
+                out.push(p.clone());
             }
             // Push right-to-left so that the leftmost child is visited first.
             stack.extend(f.children().into_iter().rev());
