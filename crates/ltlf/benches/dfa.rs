@@ -9,7 +9,7 @@
 
 use std::time::Duration;
 
-use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_main};
 use ltlf::{BoolOp, Dfa, DfaBuilder, Formula};
 
 fn goals(n: usize) -> Vec<Formula> {
@@ -84,7 +84,7 @@ fn benches(c: &mut Criterion) {
 mod harness {
     #![allow(missing_docs)]
     use super::benches;
-    use criterion::{Criterion, criterion_group};
+    use criterion::criterion_group;
     criterion_group!(dfa, benches);
 }
 
