@@ -1,1 +1,48 @@
-fn main() {}
+//! `adviser`: the researcher-facing command line of the adviser workspace.
+//!
+//! Every subcommand that summarises takes `--json` and then prints exactly one
+//! JSON object on stdout. Exit codes: 0 success, 2 bad input (a malformed
+//! formula, or bad arguments), 1 any other failure.
+
+mod dfa;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Assume-guarantee task planning with a human in the loop.
+#[derive(Parser)]
+#[command(name = "adviser", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Translate an LTLf formula into its minimal complete DFA.
+    Dfa(dfa::DfaArgs),
+}
+
+/// How a subcommand ended, when it did not fail outright.
+pub enum Outcome {
+    /// Success.
+    Ok,
+    /// The input was rejected; the message was already printed.
+    BadInput,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Dfa(args) => dfa::run(&args),
+    };
+    match result {
+        Ok(Outcome::Ok) => ExitCode::SUCCESS,
+        Ok(Outcome::BadInput) => ExitCode::from(2),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -327,6 +327,10 @@ impl Raw {
     /// stable when a round creates no new class.
     fn minimize(self, props: Vec<String>) -> (Dfa, usize) {
         let n = self.roots.len();
+        if self.first_round_is_discrete() {
+            let identity: Vec<u32> = (0..n as u32).collect();
+            return (self.quotient(&identity, n, props), 1);
+        }
         let mut class: Vec<u32> = vec![0; n];
         let mut count = {
             let mut ids: [Option<u32>; 2] = [None, None];
@@ -381,6 +385,29 @@ impl Raw {
             }
         }
         (self.quotient(&class, count as usize, props), rounds)
+    }
+
+    /// Whether the first refinement round (from the partition into accepting
+    /// and rejecting states) already separates every state, decided without
+    /// hash-consing: each node gets a 64-bit hash of its *function* (reduced:
+    /// a node whose children hash equal takes their hash), so equal functions
+    /// always hash equal and distinct hashes prove distinct signatures. If
+    /// all `(accepting, root hash)` pairs differ, the partition after one
+    /// round is discrete, hence final. A hash collision only makes this
+    /// answer `false`, and the exact refinement runs instead.
+    fn first_round_is_discrete(&self) -> bool {
+        let n = self.roots.len();
+        let leaf = |s: u32| mix(u64::from(self.accepting[s as usize]) ^ 0x9e37_79b9_7f4a_7c15);
+        let mut h: Vec<u64> = vec![0; self.nodes.len()];
+        let get = |r: Ref, h: &[u64]| if r.is_leaf() { leaf(r.payload()) } else { h[r.index()] };
+        for k in 0..self.nodes.len() {
+            let nd = self.nodes[k];
+            let (lo, hi) = (get(nd.lo, &h), get(nd.hi, &h));
+            h[k] = if lo == hi { lo } else { mix(mix(mix(u64::from(nd.var) + 1) ^ lo).wrapping_add(hi)) };
+        }
+        let mut seen: FxHashMap<(bool, u64), ()> = FxHashMap::default();
+        seen.reserve(n);
+        (0..n).all(|s| seen.insert((self.accepting[s], get(self.roots[s], &h)), ()).is_none())
     }
 
     /// The quotient by a congruence `class`, with canonical numbering.
@@ -469,6 +496,13 @@ impl Raw {
         let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
         Dfa { props, nodes, roots, accepting }
     }
+}
+
+/// A strong 64-bit mixer (the SplitMix64 finaliser).
+fn mix(mut x: u64) -> u64 {
+    x = (x ^ (x >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    x = (x ^ (x >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    x ^ (x >> 31)
 }
 
 /// A minimal complete deterministic finite automaton over valuations of its

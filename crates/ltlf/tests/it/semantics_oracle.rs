@@ -83,6 +83,9 @@ fn hand_picked_formulas_agree_with_semantics() {
         "!a",
         "X true",
         "WX false",
+        "WX(a U c) R F b",
+        "F (a && X F b) && F b",
+        "(a U b) || (F b && X a)",
     ] {
         let f = ltlf::parse(src).unwrap();
         let props: Vec<String> = f.propositions();

@@ -112,3 +112,29 @@ fn exports_are_deterministic_and_well_formed() {
     assert!(a.to_dot().starts_with("digraph dfa {"));
     assert_eq!(a.to_dot().matches("doublecircle").count(), 1);
 }
+
+#[test]
+fn minimisation_merges_equivalent_progression_states() {
+    // Progression reaches Boolean-distinct but equivalent states here, so the
+    // exact refinement (not the one-round fast path) must merge them.
+    for (src, minimal, unminimised) in [("F (a && X F b) && F b", 3, 5), ("(a U b) || (F b && X a)", 6, 7)] {
+        let (dfa, stats) = DfaBuilder::new().build_with_stats(&parse(src).unwrap()).unwrap();
+        assert_eq!((dfa.num_states(), stats.unminimised_states), (minimal, unminimised), "{src}");
+        assert!(stats.refinement_rounds >= 2, "{src}");
+    }
+}
+
+#[test]
+fn already_minimal_automata_are_confirmed_in_one_round() {
+    let (dfa, stats) = DfaBuilder::new().build_with_stats(&f_family(8)).unwrap();
+    assert_eq!(dfa.num_states(), 256);
+    assert_eq!((stats.unminimised_states, stats.refinement_rounds), (256, 1));
+}
+
+/// Syntactic progression (normalised only modulo associativity,
+/// commutativity and idempotence) never terminates on this formula.
+#[test]
+fn progression_terminates_on_release_of_weak_next() {
+    let dfa = Dfa::from_formula(&parse("WX(a U c) R F b").unwrap()).unwrap();
+    assert_eq!(dfa.num_states(), 6);
+}
