@@ -9,7 +9,7 @@
 //! in a canonical order (breadth-first from the initial state, successors in
 //! the order a depth-first walk of the shared diagram meets them, `false`
 //! branch first), and its diagram is reduced and shared. Two equivalent formulas built with the same proposition order
-//! therefore give identical `Dfa`s (and byte-identical exports).
+//! therefore give equal `Dfa`s (and byte-identical exports).
 
 use std::collections::VecDeque;
 use std::fmt::Write as _;
@@ -451,16 +451,21 @@ impl Raw {
             }
             head += 1;
         }
-        // Rebuild the shared diagram over the canonical state numbers, nodes
-        // in post-order from the roots (a canonical order). With a discrete
-        // partition no two nodes can merge, so no hashing is needed.
-        let discrete = count == class.len();
-        let mut store = Store::with_capacity(if discrete { 0 } else { self.nodes.len() });
-        let mut out: Vec<Node> = Vec::with_capacity(if discrete { self.nodes.len() } else { 0 });
+        let term = |r: Ref| Ref::leaf(number[class[r.payload() as usize] as usize]);
+        // With a discrete partition no two nodes can merge: keep the nodes
+        // (already reduced, distinct and topologically ordered) and rename
+        // their terminals. Otherwise rebuild with hash-consing.
+        if count == class.len() {
+            let rename = |r: Ref| if r.is_leaf() { term(r) } else { r };
+            let nodes = self.nodes.iter().map(|n| Node { var: n.var, lo: rename(n.lo), hi: rename(n.hi) }).collect();
+            let roots = order.iter().map(|&c| rename(self.roots[rep[c as usize] as usize])).collect();
+            let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
+            return Dfa { props, nodes, roots, accepting };
+        }
+        let mut store = Store::with_capacity(self.nodes.len());
         let mut image: Vec<Ref> = vec![Ref::leaf(0); self.nodes.len()];
         let mut done = vec![false; self.nodes.len()];
         let mut roots = Vec::with_capacity(order.len());
-        let term = |r: Ref| Ref::leaf(number[class[r.payload() as usize] as usize]);
         let mut stack = Vec::new();
         for &c in &order {
             let r = self.roots[rep[c as usize] as usize];
@@ -477,12 +482,7 @@ impl Raw {
                 if expanded {
                     let get = |c: Ref, image: &[Ref]| if c.is_leaf() { term(c) } else { image[c.index()] };
                     let (lo, hi) = (get(nd.lo, &image), get(nd.hi, &image));
-                    image[x.index()] = if discrete {
-                        out.push(Node { var: nd.var, lo, hi });
-                        Ref::node(out.len() as u32 - 1)
-                    } else {
-                        store.mk(nd.var, lo, hi)
-                    };
+                    image[x.index()] = store.mk(nd.var, lo, hi);
                     done[x.index()] = true;
                 } else {
                     stack.push((x, true));
@@ -492,7 +492,7 @@ impl Raw {
             }
             roots.push(image[r.index()]);
         }
-        let nodes = if discrete { out } else { store.nodes };
+        let nodes = store.nodes;
         let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
         Dfa { props, nodes, roots, accepting }
     }
@@ -507,7 +507,11 @@ fn mix(mut x: u64) -> u64 {
 
 /// A minimal complete deterministic finite automaton over valuations of its
 /// propositions, with transitions as one shared decision diagram.
-#[derive(Clone, Debug, PartialEq, Eq)]
+///
+/// Equality compares automata, not storage: same propositions, same number
+/// of states, and state by state the same acceptance and the same transition
+/// function (the layout of the node store does not matter).
+#[derive(Clone, Debug)]
 pub struct Dfa {
     props: Vec<String>,
     /// Topologically ordered (children first); terminals are state numbers.
@@ -515,6 +519,43 @@ pub struct Dfa {
     roots: Vec<Ref>,
     accepting: Vec<bool>,
 }
+
+impl PartialEq for Dfa {
+    fn eq(&self, other: &Dfa) -> bool {
+        if self.props != other.props || self.accepting != other.accepting || self.nodes.len() != other.nodes.len() {
+            return false;
+        }
+        // Both diagrams are reduced and ordered, so equal functions have
+        // isomorphic diagrams: match nodes pairwise from the roots.
+        let mut matched: Vec<u32> = vec![u32::MAX; self.nodes.len()];
+        let mut stack: Vec<(Ref, Ref)> = self.roots.iter().copied().zip(other.roots.iter().copied()).collect();
+        while let Some((a, b)) = stack.pop() {
+            match (a.is_leaf(), b.is_leaf()) {
+                (true, true) if a.payload() == b.payload() => {}
+                (false, false) => {
+                    let m = &mut matched[a.index()];
+                    if *m == b.index() as u32 {
+                        continue;
+                    }
+                    if *m != u32::MAX {
+                        return false;
+                    }
+                    *m = b.index() as u32;
+                    let (x, y) = (self.nodes[a.index()], other.nodes[b.index()]);
+                    if x.var != y.var {
+                        return false;
+                    }
+                    stack.push((x.lo, y.lo));
+                    stack.push((x.hi, y.hi));
+                }
+                _ => return false,
+            }
+        }
+        true
+    }
+}
+
+impl Eq for Dfa {}
 
 impl Dfa {
     /// The minimal DFA of `f` with default options (see [`DfaBuilder`]).

@@ -153,6 +153,13 @@ impl Progression {
         if g == TRUE && h == FALSE {
             return f;
         }
+        // `atom && g` with the atom above `g`: one node, no recursion.
+        if !f.is_leaf() && h == FALSE {
+            let n = self.states.nodes[f.index()];
+            if n.lo == FALSE && n.hi == TRUE && n.var < self.states.var(g) {
+                return self.mk(n.var, FALSE, g);
+            }
+        }
         if let Some(r) = self.ite_memo.get(f, g, h) {
             return r;
         }
@@ -279,6 +286,9 @@ impl Progression {
             let s = self.ite(sx, sh, sl);
             return encode(s);
         }
+        if x.is_leaf() && l.is_leaf() {
+            return self.mt_map(x, h, l);
+        }
         if let Some(r) = self.mt_memo.get(x, h, l) {
             return r;
         }
@@ -289,6 +299,25 @@ impl Progression {
         let lo = self.mt_ite(x0, h0, l0);
         let hi = self.mt_ite(x1, h1, l1);
         let r = self.letters.mk(var, lo, hi);
+        self.mt_memo.put(x, h, l, r);
+        self.mt_memo.fit(self.letters.len());
+        r
+    }
+
+    /// [`Self::mt_ite`] when `x` and `l` are terminals, the common case: a
+    /// map over the diagram `h` (the then-branch of a conjunction).
+    fn mt_map(&mut self, x: Ref, h: Ref, l: Ref) -> Ref {
+        if h.is_leaf() {
+            let s = self.ite(decode(x.payload()), decode(h.payload()), decode(l.payload()));
+            return encode(s);
+        }
+        if let Some(r) = self.mt_memo.get(x, h, l) {
+            return r;
+        }
+        let n = self.letters.nodes[h.index()];
+        let lo = self.mt_map(x, n.lo, l);
+        let hi = self.mt_map(x, n.hi, l);
+        let r = self.letters.mk(n.var, lo, hi);
         self.mt_memo.put(x, h, l, r);
         self.mt_memo.fit(self.letters.len());
         r
