@@ -508,6 +508,10 @@ fn mix(mut x: u64) -> u64 {
 /// A minimal complete deterministic finite automaton over valuations of its
 /// propositions, with transitions as one shared decision diagram.
 ///
+/// Methods taking a [`StateId`] panic if it is not a state of this automaton
+/// (like slice indexing); ids from [`Dfa::states`], [`Dfa::step`] and
+/// [`Dfa::edges`] of the same automaton are always valid.
+///
 /// Equality compares automata, not storage: same propositions, same number
 /// of states, and state by state the same acceptance and the same transition
 /// function (the layout of the node store does not matter).
@@ -686,6 +690,10 @@ impl Dfa {
     pub fn product(&self, other: &Dfa, op: BoolOp) -> Result<Dfa, DfaError> {
         if self.props != other.props {
             return Err(DfaError::PropositionMismatch(self.props.clone(), other.props.clone()));
+        }
+        // Pairs are packed into one terminal payload.
+        if self.num_states().saturating_mul(other.num_states()) > dd::MAX_INDEX {
+            return Err(DfaError::TooLarge { limit: dd::MAX_INDEX });
         }
         let mut pairs: Vec<(u32, u32)> = vec![(0, 0)];
         let mut index: FxHashMap<(u32, u32), u32> = FxHashMap::default();

@@ -43,7 +43,7 @@ fn check_all_traces(f: &Formula, props: &[&str]) -> Result<(), String> {
 }
 
 proptest! {
-    #![proptest_config(config(48))]
+    #![proptest_config(config(96))]
 
     #[test]
     fn dfa_agrees_with_semantics_on_all_short_traces(f in formula(&PROPS, 5)) {
