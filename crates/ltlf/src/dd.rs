@@ -153,6 +153,18 @@ impl Store {
         if n.var == var { (n.lo, n.hi) } else { (r, r) }
     }
 
+    /// The topmost variable of three diagrams, with their cofactors by it:
+    /// `(var, [a0, b0, c0], [a1, b1, c1])`. One Shannon-expansion step of a
+    /// ternary operation.
+    #[inline]
+    pub(crate) fn split3(&self, a: Ref, b: Ref, c: Ref) -> (u32, [Ref; 3], [Ref; 3]) {
+        let var = self.var(a).min(self.var(b)).min(self.var(c));
+        let (a0, a1) = self.cofactors(a, var);
+        let (b0, b1) = self.cofactors(b, var);
+        let (c0, c1) = self.cofactors(c, var);
+        (var, [a0, b0, c0], [a1, b1, c1])
+    }
+
     pub(crate) fn len(&self) -> usize {
         self.nodes.len()
     }

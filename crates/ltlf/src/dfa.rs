@@ -201,7 +201,7 @@ impl DfaBuilder {
 
     /// Builds the minimal complete DFA of `f` and reports counters.
     pub fn build_with_stats(&self, f: &Formula) -> Result<(Dfa, BuildStats), DfaError> {
-        if formula_depth(f) > MAX_FORMULA_DEPTH {
+        if f.depth() > MAX_FORMULA_DEPTH {
             return Err(DfaError::TooDeep { limit: MAX_FORMULA_DEPTH });
         }
         let props = match &self.order {
@@ -294,17 +294,6 @@ impl DfaBuilder {
         stats.refinement_rounds = rounds;
         Ok((dfa, stats))
     }
-}
-
-/// Formula depth without recursion (API-built formulas may be arbitrarily deep).
-fn formula_depth(f: &Formula) -> usize {
-    let mut max = 0;
-    let mut stack = vec![(f, 1usize)];
-    while let Some((g, d)) = stack.pop() {
-        max = max.max(d);
-        stack.extend(g.children().into_iter().map(|c| (c, d + 1)));
-    }
-    max
 }
 
 /// A complete DFA with symbolic transitions, not necessarily minimal.

@@ -163,10 +163,7 @@ impl Progression {
         if let Some(r) = self.ite_memo.get(f, g, h) {
             return r;
         }
-        let var = self.states.var(f).min(self.states.var(g)).min(self.states.var(h));
-        let (f0, f1) = self.states.cofactors(f, var);
-        let (g0, g1) = self.states.cofactors(g, var);
-        let (h0, h1) = self.states.cofactors(h, var);
+        let (var, [f0, g0, h0], [f1, g1, h1]) = self.states.split3(f, g, h);
         let lo = self.ite(f0, g0, h0);
         let hi = self.ite(f1, g1, h1);
         let r = self.mk(var, lo, hi);
@@ -292,10 +289,7 @@ impl Progression {
         if let Some(r) = self.mt_memo.get(x, h, l) {
             return r;
         }
-        let var = self.letters.var(x).min(self.letters.var(h)).min(self.letters.var(l));
-        let (x0, x1) = self.letters.cofactors(x, var);
-        let (h0, h1) = self.letters.cofactors(h, var);
-        let (l0, l1) = self.letters.cofactors(l, var);
+        let (var, [x0, h0, l0], [x1, h1, l1]) = self.letters.split3(x, h, l);
         let lo = self.mt_ite(x0, h0, l0);
         let hi = self.mt_ite(x1, h1, l1);
         let r = self.letters.mk(var, lo, hi);

@@ -122,9 +122,15 @@ impl Formula {
         out
     }
 
-    /// Nesting depth: 1 for an atom.
+    /// Nesting depth: 1 for an atom. Iterative, so any depth is safe.
     pub fn depth(&self) -> usize {
-        1 + self.children().iter().map(|c| c.depth()).max().unwrap_or(0)
+        let mut max = 0;
+        let mut stack = vec![(self, 1usize)];
+        while let Some((f, d)) = stack.pop() {
+            max = max.max(d);
+            stack.extend(f.children().into_iter().map(|c| (c, d + 1)));
+        }
+        max
     }
 
     /// Whether the formula uses no temporal operator.
