@@ -651,19 +651,29 @@ impl Dfa {
 
     /// The distinct successors of `s`, in increasing order.
     pub fn successors(&self, s: StateId) -> Vec<StateId> {
-        let mut out = Vec::new();
-        let mut stack = vec![self.roots[s.0 as usize]];
-        while let Some(r) = stack.pop() {
+        self.successor_witnesses(s).into_iter().map(|(t, _)| t).collect()
+    }
+
+    /// The distinct successors of `s` in increasing order, each with one
+    /// letter that leads there (don't-cares false). Visits each node of the
+    /// state's diagram once, unlike [`Dfa::edges`], which lists every path.
+    pub fn successor_witnesses(&self, s: StateId) -> Vec<(StateId, u64)> {
+        let mut out: Vec<(StateId, u64)> = Vec::new();
+        let mut visited: FxHashMap<Ref, ()> = FxHashMap::default();
+        let mut stack = vec![(self.roots[s.0 as usize], 0u64)];
+        while let Some((r, letter)) = stack.pop() {
             if r.is_leaf() {
-                out.push(StateId(r.payload()));
-            } else {
+                out.push((StateId(r.payload()), letter));
+            } else if visited.insert(r, ()).is_none() {
                 let nd = self.nodes[r.index()];
-                stack.push(nd.lo);
-                stack.push(nd.hi);
+                let high = if nd.var < 64 { letter | 1 << nd.var } else { letter };
+                stack.push((nd.hi, high));
+                stack.push((nd.lo, letter));
             }
         }
-        out.sort_unstable();
-        out.dedup();
+        // The first letter found per target is the one kept.
+        out.sort_by_key(|&(t, _)| t);
+        out.dedup_by_key(|&mut (t, _)| t);
         out
     }
 
@@ -690,6 +700,7 @@ impl Dfa {
         let mut store = Store::default();
         let mut memo: FxHashMap<(Ref, Ref), Ref> = FxHashMap::default();
         let mut roots = Vec::new();
+        let mut seen: Vec<bool> = Vec::new();
         let mut i = 0;
         while i < pairs.len() {
             let (a, b) = pairs[i];
@@ -697,9 +708,11 @@ impl Dfa {
             roots.push(r);
             i += 1;
             // Terminals of the product diagram are pair keys packed as
-            // `a * |other| + b`; discover new pairs.
+            // `a * |other| + b`; discover new pairs. Nodes explored for an
+            // earlier pair hold no undiscovered terminal, so one global
+            // visited set keeps the walk linear in the diagram.
+            seen.resize(store.len(), false);
             let mut stack = vec![r];
-            let mut seen = FxHashMap::default();
             while let Some(x) = stack.pop() {
                 if x.is_leaf() {
                     let key = x.payload() as usize;
@@ -709,7 +722,8 @@ impl Dfa {
                         pairs.push(pair);
                         next
                     });
-                } else if seen.insert(x, ()).is_none() {
+                } else if !seen[x.index()] {
+                    seen[x.index()] = true;
                     let nd = store.nodes[x.index()];
                     stack.push(nd.lo);
                     stack.push(nd.hi);
@@ -780,12 +794,11 @@ impl Dfa {
                 word.reverse();
                 return Some(word);
             }
-            for e in self.edges(StateId(s)) {
-                let t = e.target.0 as usize;
-                if !seen[t] {
-                    seen[t] = true;
-                    parent[t] = Some((s, e.guard[0].witness()));
-                    queue.push_back(e.target.0);
+            for (t, letter) in self.successor_witnesses(StateId(s)) {
+                if !seen[t.0 as usize] {
+                    seen[t.0 as usize] = true;
+                    parent[t.0 as usize] = Some((s, letter));
+                    queue.push_back(t.0);
                 }
             }
         }

@@ -91,6 +91,24 @@ proptest! {
         }
     }
 
+    /// Successor witnesses lead to their targets, and the targets are exactly
+    /// the states `step` reaches over the whole alphabet.
+    #[test]
+    fn successor_witnesses_are_sound_and_complete(f in formula(&PROPS, 5)) {
+        let dfa = build(&f);
+        for s in dfa.states() {
+            let witnesses = dfa.successor_witnesses(s);
+            for &(t, letter) in &witnesses {
+                prop_assert_eq!(dfa.step(s, letter), t);
+            }
+            let mut reached: Vec<StateId> = (0..8u64).map(|l| dfa.step(s, l)).collect();
+            reached.sort_unstable();
+            reached.dedup();
+            prop_assert_eq!(witnesses.iter().map(|w| w.0).collect::<Vec<_>>(), reached.clone());
+            prop_assert_eq!(dfa.successors(s), reached);
+        }
+    }
+
     /// The direct construction of a conjunction equals the product of the
     /// conjuncts' automata (canonical numbering makes them identical).
     #[test]
