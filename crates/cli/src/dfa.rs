@@ -65,9 +65,7 @@ pub fn run(args: &DfaArgs) -> Result<Outcome> {
         Ok(f) => f,
         Err(e) => {
             if let Some(path) = origin {
-                let line = source[..e.span.start.min(source.len())].matches('\n').count() + 1;
-                let line_start = source[..e.span.start.min(source.len())].rfind('\n').map_or(0, |i| i + 1);
-                let column = source[line_start..e.span.start.min(source.len())].chars().count() + 1;
+                let (line, column) = e.line_column(&source);
                 eprintln!("{}:{line}:{column}: {}", path.display(), e.render(&source));
             } else {
                 eprintln!("{}", e.render(&source));

@@ -13,7 +13,9 @@ use crate::syntax::Formula;
 /// The heuristic proposition order of `f` (see module docs).
 pub fn default_order(f: &Formula) -> Vec<String> {
     let props = f.propositions();
-    let index = |p: &str| props.iter().position(|q| q == p).unwrap_or(0);
+    let positions: std::collections::HashMap<&str, usize> =
+        props.iter().enumerate().map(|(i, p)| (p.as_str(), i)).collect();
+    let index = |p: &str| positions.get(p).copied().unwrap_or(0);
     // Union-find over first-appearance indices; the root is the smallest index.
     let mut parent: Vec<usize> = (0..props.len()).collect();
     fn find(parent: &mut [usize], mut x: usize) -> usize {

@@ -95,15 +95,26 @@ impl ParseError {
         let line_start = src[..pos].rfind('\n').map_or(0, |i| i + 1);
         let line_end = src[pos..].find('\n').map_or(src.len(), |i| pos + i);
         let line = &src[line_start..line_end];
-        let column = src[line_start..pos].chars().count();
+        let (line_no, column) = self.line_column(src);
         let width = src[pos..self.span.end.clamp(pos, line_end)].chars().count().max(1);
         let mut out = format!("{self}\n");
-        if line_start > 0 {
-            let line_no = src[..line_start].matches('\n').count() + 1;
-            out.push_str(&format!("  (line {line_no}, column {})\n", column + 1));
+        if line_no > 1 {
+            out.push_str(&format!("  (line {line_no}, column {column})\n"));
         }
-        out.push_str(&format!("  {line}\n  {}{}", " ".repeat(column), "^".repeat(width)));
+        out.push_str(&format!("  {line}\n  {}{}", " ".repeat(column - 1), "^".repeat(width)));
         out
+    }
+
+    /// The 1-based line and column (in characters) of the fault in `src`.
+    ///
+    /// ```
+    /// let src = "F a &&\n  G (b ||\n  )";
+    /// assert_eq!(ltlf::parse(src).unwrap_err().line_column(src), (3, 3));
+    /// ```
+    pub fn line_column(&self, src: &str) -> (usize, usize) {
+        let pos = self.span.start.min(src.len());
+        let line_start = src[..pos].rfind('\n').map_or(0, |i| i + 1);
+        (src[..line_start].matches('\n').count() + 1, src[line_start..pos].chars().count() + 1)
     }
 }
 

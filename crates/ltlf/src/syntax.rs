@@ -109,10 +109,11 @@ impl Formula {
     /// appearance (left to right).
     pub fn propositions(&self) -> Vec<String> {
         let mut out: Vec<String> = Vec::new();
+        let mut seen: std::collections::HashSet<&str> = std::collections::HashSet::new();
         let mut stack = vec![self];
         while let Some(f) = stack.pop() {
             if let Formula::Prop(p) = f
-                && !out.iter().any(|q| q == p)
+                && seen.insert(p.as_str())
             {
                 out.push(p.clone());
             }
