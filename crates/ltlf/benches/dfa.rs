@@ -3,14 +3,16 @@
 //! `F a1 && ... && F an && G!(a1 && b1) && ... && G!(an && bn)`.
 //!
 //! `ADVISER_BENCH_MAX_N` caps n for a quick run (default: the full ranges,
-//! n = 4..20 and n = 2..16). The `*_via_product` groups build the same
-//! automata compositionally (product of per-conjunct DFAs), an independent
-//! baseline measured in the same run.
+//! n = 4..20 and n = 2..16). The plain groups measure the default builder
+//! (independent groups of conjuncts built separately, combined by a balanced
+//! product tree); the `*_direct` groups force the direct construction; the
+//! `*_via_product` groups multiply the per-conjunct DFAs one by one in
+//! textual order, a naive compositional baseline. All in the same run.
 
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_main};
-use ltlf::{BoolOp, Dfa, DfaBuilder, Formula};
+use ltlf::{BoolOp, DfaBuilder, Formula};
 
 fn goals(n: usize) -> Vec<Formula> {
     (1..=n).map(|i| Formula::prop(format!("a{i}")).eventually()).collect()
@@ -36,15 +38,21 @@ fn max_n(default: usize) -> usize {
     std::env::var("ADVISER_BENCH_MAX_N").ok().and_then(|s| s.parse().ok()).unwrap_or(default).min(default)
 }
 
-fn family(c: &mut Criterion, name: &str, make: fn(usize) -> Vec<Formula>, range: std::ops::RangeInclusive<usize>) {
+fn family(
+    c: &mut Criterion,
+    name: &str,
+    builder: DfaBuilder,
+    make: fn(usize) -> Vec<Formula>,
+    range: std::ops::RangeInclusive<usize>,
+) {
     let mut group = c.benchmark_group(name);
     group.sample_size(10).warm_up_time(Duration::from_millis(500)).sampling_mode(SamplingMode::Flat);
     for n in *range.start()..=max_n(*range.end()) {
         let f = Formula::and_all(make(n));
-        let expected = Dfa::from_formula(&f).expect("builds").num_states();
+        let expected = builder.build(&f).expect("builds").num_states();
         group.bench_with_input(BenchmarkId::from_parameter(n), &f, |b, f| {
             b.iter(|| {
-                let d = Dfa::from_formula(f).expect("builds");
+                let d = builder.build(f).expect("builds");
                 assert_eq!(d.num_states(), expected);
                 d
             })
@@ -75,8 +83,10 @@ fn via_product(c: &mut Criterion, name: &str, make: fn(usize) -> Vec<Formula>, r
 }
 
 fn benches(c: &mut Criterion) {
-    family(c, "f_family", f_family, 4..=20);
-    family(c, "study_shape", study_shape, 2..=16);
+    family(c, "f_family", DfaBuilder::new(), f_family, 4..=20);
+    family(c, "study_shape", DfaBuilder::new(), study_shape, 2..=16);
+    family(c, "f_family_direct", DfaBuilder::new().compositional(false), f_family, 4..=16);
+    family(c, "study_shape_direct", DfaBuilder::new().compositional(false), study_shape, 2..=12);
     via_product(c, "f_family_via_product", f_family, 4..=14);
     via_product(c, "study_shape_via_product", study_shape, 2..=10);
 }

@@ -150,11 +150,12 @@ pub const MAX_FORMULA_DEPTH: usize = 4 * crate::parse::MAX_DEPTH;
 pub struct DfaBuilder {
     order: Option<Vec<String>>,
     max_nodes: usize,
+    compositional: bool,
 }
 
 impl Default for DfaBuilder {
     fn default() -> Self {
-        DfaBuilder { order: None, max_nodes: 1 << 26 }
+        DfaBuilder { order: None, max_nodes: 1 << 26, compositional: true }
     }
 }
 
@@ -170,8 +171,12 @@ pub struct BuildStats {
     pub unminimised_states: usize,
     /// Decision-diagram nodes created during construction.
     pub construction_nodes: usize,
-    /// Refinement rounds of the minimisation.
+    /// Refinement rounds of the minimisation (the most of any component).
     pub refinement_rounds: usize,
+    /// Independent components built separately and combined by products
+    /// (1 for a direct construction). The other counters are sums over the
+    /// components' direct constructions.
+    pub components: usize,
 }
 
 impl DfaBuilder {
@@ -199,6 +204,15 @@ impl DfaBuilder {
         self.build_with_stats(f).map(|(d, _)| d)
     }
 
+    /// Whether a top-level conjunction whose conjuncts fall into groups with
+    /// disjoint propositions is built group by group and combined with a
+    /// balanced tree of products (default: yes; usually faster, because each
+    /// group's tables stay small). The result is the same either way.
+    pub fn compositional(mut self, on: bool) -> DfaBuilder {
+        self.compositional = on;
+        self
+    }
+
     /// Builds the minimal complete DFA of `f` and reports counters.
     pub fn build_with_stats(&self, f: &Formula) -> Result<(Dfa, BuildStats), DfaError> {
         if f.depth() > MAX_FORMULA_DEPTH {
@@ -219,6 +233,49 @@ impl DfaBuilder {
             }
             None => default_order(f),
         };
+        let groups = if self.compositional { independent_groups(f) } else { Vec::new() };
+        if groups.len() > 1 {
+            return self.build_components(groups, props);
+        }
+        self.build_direct(f, props)
+    }
+
+    /// Builds each group directly (over the whole proposition order) and
+    /// combines them pairwise, left to right, level by level.
+    fn build_components(&self, groups: Vec<Formula>, props: Vec<String>) -> Result<(Dfa, BuildStats), DfaError> {
+        let mut stats = BuildStats { components: groups.len(), ..BuildStats::default() };
+        let mut level = Vec::with_capacity(groups.len());
+        for g in &groups {
+            let (dfa, s) = self.build_direct(g, props.clone())?;
+            stats.atoms += s.atoms;
+            stats.state_bdd_nodes += s.state_bdd_nodes;
+            stats.unminimised_states += s.unminimised_states;
+            stats.construction_nodes += s.construction_nodes;
+            stats.refinement_rounds = stats.refinement_rounds.max(s.refinement_rounds);
+            level.push(dfa);
+        }
+        while level.len() > 1 {
+            let mut next = Vec::with_capacity(level.len().div_ceil(2));
+            let mut it = level.into_iter();
+            while let Some(a) = it.next() {
+                let combined = match it.next() {
+                    Some(b) => a.product(&b, BoolOp::And)?,
+                    None => a,
+                };
+                if combined.num_diagram_nodes() > self.max_nodes || combined.num_states() > self.max_nodes {
+                    return Err(DfaError::TooLarge { limit: self.max_nodes });
+                }
+                next.push(combined);
+            }
+            level = next;
+        }
+        let dfa = level.pop().expect("at least two groups");
+        Ok((dfa, stats))
+    }
+
+    /// The direct construction: derivatives of canonical states, then
+    /// minimisation.
+    fn build_direct(&self, f: &Formula, props: Vec<String>) -> Result<(Dfa, BuildStats), DfaError> {
         let vars: FxHashMap<String, u32> = props.iter().enumerate().map(|(i, p)| (p.clone(), i as u32)).collect();
         let mut pg = Progression::new();
         let init = pg.read(f, &vars, &mut FxHashMap::default()).map_err(|e| match e {
@@ -288,12 +345,65 @@ impl DfaBuilder {
             unminimised_states: states.len(),
             construction_nodes: pg.letters.len(),
             refinement_rounds: 0,
+            components: 1,
         };
         drop(pg);
         let (dfa, rounds) = raw.minimize(props);
         stats.refinement_rounds = rounds;
         Ok((dfa, stats))
     }
+}
+
+/// The conjuncts of `f` (nested `And`s flattened) grouped into connected
+/// components of "share a proposition", in order of first conjunct; each
+/// group as one formula. Conjuncts without propositions form a group of
+/// their own. Fewer than two groups means there is nothing to split.
+fn independent_groups(f: &Formula) -> Vec<Formula> {
+    let Formula::And(_) = f else { return Vec::new() };
+    let mut conjuncts: Vec<&Formula> = Vec::new();
+    let mut stack = vec![f];
+    while let Some(g) = stack.pop() {
+        match g {
+            Formula::And(parts) => stack.extend(parts.iter().rev()),
+            other => conjuncts.push(other),
+        }
+    }
+    // Union-find over conjunct indices; the root is the smallest index.
+    let mut parent: Vec<usize> = (0..conjuncts.len()).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    let mut owner: FxHashMap<String, usize> = FxHashMap::default();
+    let mut propless: Option<usize> = None;
+    for (i, c) in conjuncts.iter().enumerate() {
+        let props = c.propositions();
+        if props.is_empty() {
+            let first = *propless.get_or_insert(i);
+            let (a, b) = (find(&mut parent, first), find(&mut parent, i));
+            parent[a.max(b)] = a.min(b);
+        }
+        for p in props {
+            let j = *owner.entry(p).or_insert(i);
+            let (a, b) = (find(&mut parent, j), find(&mut parent, i));
+            parent[a.max(b)] = a.min(b);
+        }
+    }
+    let mut groups: Vec<Vec<Formula>> = Vec::new();
+    let mut group_of_root: FxHashMap<usize, usize> = FxHashMap::default();
+    for (i, c) in conjuncts.iter().enumerate() {
+        let root = find(&mut parent, i);
+        let next = groups.len();
+        let g = *group_of_root.entry(root).or_insert(next);
+        if g == groups.len() {
+            groups.push(Vec::new());
+        }
+        groups[g].push((*c).clone());
+    }
+    groups.into_iter().map(Formula::and_all).collect()
 }
 
 /// A complete DFA with symbolic transitions, not necessarily minimal.

@@ -113,7 +113,11 @@ proptest! {
     /// conjuncts' automata (canonical numbering makes them identical).
     #[test]
     fn conjunction_equals_product_of_conjuncts(f in formula(&PROPS, 4), g in formula(&PROPS, 4)) {
-        let direct = build(&Formula::And(vec![f.clone(), g.clone()]));
+        let direct = DfaBuilder::new()
+            .proposition_order(abc())
+            .compositional(false)
+            .build(&Formula::And(vec![f.clone(), g.clone()]))
+            .unwrap();
         let product = build(&f).product(&build(&g), BoolOp::And).unwrap();
         prop_assert_eq!(&direct, &product);
         let disj = build(&Formula::Or(vec![f.clone(), g.clone()]));

@@ -13,7 +13,19 @@ const MAX_LEN: usize = 6;
 /// bitmasks over `props`; the DFA is built with exactly that order.
 fn check_all_traces(f: &Formula, props: &[&str]) -> Result<(), String> {
     let order: Vec<String> = props.iter().map(|p| p.to_string()).collect();
-    let dfa = DfaBuilder::new().proposition_order(order).build(f).map_err(|e| e.to_string())?;
+    // Both construction routes: direct, and by components where it applies.
+    for compositional in [false, true] {
+        let dfa = DfaBuilder::new()
+            .proposition_order(order.clone())
+            .compositional(compositional)
+            .build(f)
+            .map_err(|e| e.to_string())?;
+        check_dfa(&dfa, f, props)?;
+    }
+    Ok(())
+}
+
+fn check_dfa(dfa: &Dfa, f: &Formula, props: &[&str]) -> Result<(), String> {
     let letters = 1u64 << props.len();
     let mut trace: Vec<u64> = Vec::new();
     // Depth-first over all traces, carrying the DFA state of each prefix.
@@ -39,7 +51,7 @@ fn check_all_traces(f: &Formula, props: &[&str]) -> Result<(), String> {
         }
         Ok(())
     }
-    walk(&dfa, f, props, letters, &mut trace, dfa.initial())
+    walk(dfa, f, props, letters, &mut trace, dfa.initial())
 }
 
 proptest! {

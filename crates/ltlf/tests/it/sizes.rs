@@ -126,9 +126,40 @@ fn minimisation_merges_equivalent_progression_states() {
 
 #[test]
 fn already_minimal_automata_are_confirmed_in_one_round() {
-    let (dfa, stats) = DfaBuilder::new().build_with_stats(&f_family(8)).unwrap();
+    let (dfa, stats) = DfaBuilder::new().compositional(false).build_with_stats(&f_family(8)).unwrap();
     assert_eq!(dfa.num_states(), 256);
-    assert_eq!((stats.unminimised_states, stats.refinement_rounds), (256, 1));
+    assert_eq!((stats.unminimised_states, stats.refinement_rounds, stats.components), (256, 1, 1));
+}
+
+fn study_shape(n: usize) -> Formula {
+    let goals = (1..=n).map(|i| Formula::prop(format!("a{i}")).eventually());
+    let safety = (1..=n)
+        .map(|i| Formula::And(vec![Formula::prop(format!("a{i}")), Formula::prop(format!("b{i}"))]).not().always());
+    Formula::and_all(goals.chain(safety))
+}
+
+#[test]
+fn independent_conjuncts_are_built_by_components_with_the_same_result() {
+    for (f, components) in [(f_family(9), 9), (study_shape(6), 6), (parse(STUDY).unwrap(), 5)] {
+        let (by_parts, stats) = DfaBuilder::new().build_with_stats(&f).unwrap();
+        assert_eq!(stats.components, components, "{f}");
+        let direct = DfaBuilder::new().compositional(false).build(&f).unwrap();
+        assert_eq!(by_parts, direct, "{f}");
+        assert_eq!(
+            serde_json::to_string(&by_parts.to_json()).unwrap(),
+            serde_json::to_string(&direct.to_json()).unwrap()
+        );
+    }
+    // Proposition-free conjuncts form one group of their own.
+    let (d, stats) = DfaBuilder::new().build_with_stats(&parse("F a && X true && F b && WX false").unwrap()).unwrap();
+    assert_eq!(stats.components, 3);
+    assert_eq!(
+        d,
+        DfaBuilder::new().compositional(false).build(&parse("F a && X true && F b && WX false").unwrap()).unwrap()
+    );
+    // Shared propositions keep conjuncts together.
+    let (_, stats) = DfaBuilder::new().build_with_stats(&parse("F a && G (a -> b) && F c").unwrap()).unwrap();
+    assert_eq!(stats.components, 2);
 }
 
 /// Syntactic progression (normalised only modulo associativity,
