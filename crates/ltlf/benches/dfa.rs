@@ -4,8 +4,8 @@
 //!
 //! `ADVISER_BENCH_MAX_N` caps n for a quick run (default: the full ranges,
 //! n = 4..20 and n = 2..16). The plain groups measure the default builder
-//! (independent groups of conjuncts built separately, combined by a balanced
-//! product tree); the `*_direct` groups force the direct construction; the
+//! (from 12 independent groups of conjuncts on, halved recursively and the
+//! halves combined by products); the `*_direct` groups force the direct construction; the
 //! `*_via_product` groups multiply the per-conjunct DFAs one by one in
 //! textual order, a naive compositional baseline. All in the same run.
 

@@ -193,7 +193,7 @@ const EMPTY_SLOT: [u32; 4] = [u32::MAX; 4];
 
 impl Cache {
     pub(crate) fn new() -> Cache {
-        Cache { slots: vec![EMPTY_SLOT; 1 << 12], mask: (1 << 12) - 1 }
+        Cache { slots: vec![EMPTY_SLOT; 1 << 6], mask: (1 << 6) - 1 }
     }
 
     #[inline]

@@ -145,17 +145,22 @@ impl BoolOp {
 /// over the formula). The parser's own limit is lower.
 pub const MAX_FORMULA_DEPTH: usize = 4 * crate::parse::MAX_DEPTH;
 
+/// See [`DfaBuilder::split_threshold`]: measured on the benchmark families,
+/// halving pays off from about 12 independent groups.
+const DEFAULT_SPLIT_THRESHOLD: usize = 12;
+
 /// Options for building a [`Dfa`].
 #[derive(Clone, Debug)]
 pub struct DfaBuilder {
     order: Option<Vec<String>>,
     max_nodes: usize,
     compositional: bool,
+    split_threshold: usize,
 }
 
 impl Default for DfaBuilder {
     fn default() -> Self {
-        DfaBuilder { order: None, max_nodes: 1 << 26, compositional: true }
+        DfaBuilder { order: None, max_nodes: 1 << 26, compositional: true, split_threshold: DEFAULT_SPLIT_THRESHOLD }
     }
 }
 
@@ -173,9 +178,9 @@ pub struct BuildStats {
     pub construction_nodes: usize,
     /// Refinement rounds of the minimisation (the most of any component).
     pub refinement_rounds: usize,
-    /// Independent components built separately and combined by products
-    /// (1 for a direct construction). The other counters are sums over the
-    /// components' direct constructions.
+    /// Parts built directly and combined by products (1 when the formula
+    /// was built directly as a whole). The other counters are sums over the
+    /// parts' direct constructions.
     pub components: usize,
 }
 
@@ -204,12 +209,21 @@ impl DfaBuilder {
         self.build_with_stats(f).map(|(d, _)| d)
     }
 
-    /// Whether a top-level conjunction whose conjuncts fall into groups with
-    /// disjoint propositions is built group by group and combined with a
-    /// balanced tree of products (default: yes; usually faster, because each
-    /// group's tables stay small). The result is the same either way.
+    /// Whether a top-level conjunction of many independent groups of
+    /// conjuncts (groups with disjoint propositions) may be split: while a
+    /// list has at least [`DfaBuilder::split_threshold`] groups it is halved,
+    /// each half built on its own, and the halves combined by a product
+    /// (default: yes; large automata build faster from smaller tables).
+    /// The result is the same either way.
     pub fn compositional(mut self, on: bool) -> DfaBuilder {
         self.compositional = on;
+        self
+    }
+
+    /// The fewest independent groups worth splitting (default 12, at
+    /// least 2). Below it the direct construction is faster.
+    pub fn split_threshold(mut self, groups: usize) -> DfaBuilder {
+        self.split_threshold = groups.max(2);
         self
     }
 
@@ -234,43 +248,36 @@ impl DfaBuilder {
             None => default_order(f),
         };
         let groups = if self.compositional { independent_groups(f) } else { Vec::new() };
-        if groups.len() > 1 {
-            return self.build_components(groups, props);
+        if groups.len() >= self.split_threshold {
+            let mut stats = BuildStats::default();
+            let dfa = self.build_split(&groups, &props, &mut stats)?;
+            return Ok((dfa, stats));
         }
         self.build_direct(f, props)
     }
 
-    /// Builds each group directly (over the whole proposition order) and
-    /// combines them pairwise, left to right, level by level.
-    fn build_components(&self, groups: Vec<Formula>, props: Vec<String>) -> Result<(Dfa, BuildStats), DfaError> {
-        let mut stats = BuildStats { components: groups.len(), ..BuildStats::default() };
-        let mut level = Vec::with_capacity(groups.len());
-        for g in &groups {
-            let (dfa, s) = self.build_direct(g, props.clone())?;
+    /// Halves `groups` while it has at least `split_threshold` groups, builds
+    /// each part directly (over the whole proposition order) and combines
+    /// the parts by products. Counters are summed over the direct builds.
+    fn build_split(&self, groups: &[Formula], props: &[String], stats: &mut BuildStats) -> Result<Dfa, DfaError> {
+        if groups.len() < self.split_threshold {
+            let (dfa, s) = self.build_direct(&Formula::and_all(groups.to_vec()), props.to_vec())?;
             stats.atoms += s.atoms;
             stats.state_bdd_nodes += s.state_bdd_nodes;
             stats.unminimised_states += s.unminimised_states;
             stats.construction_nodes += s.construction_nodes;
             stats.refinement_rounds = stats.refinement_rounds.max(s.refinement_rounds);
-            level.push(dfa);
+            stats.components += 1;
+            return Ok(dfa);
         }
-        while level.len() > 1 {
-            let mut next = Vec::with_capacity(level.len().div_ceil(2));
-            let mut it = level.into_iter();
-            while let Some(a) = it.next() {
-                let combined = match it.next() {
-                    Some(b) => a.product(&b, BoolOp::And)?,
-                    None => a,
-                };
-                if combined.num_diagram_nodes() > self.max_nodes || combined.num_states() > self.max_nodes {
-                    return Err(DfaError::TooLarge { limit: self.max_nodes });
-                }
-                next.push(combined);
-            }
-            level = next;
+        let (left, right) = groups.split_at(groups.len() / 2);
+        let a = self.build_split(left, props, stats)?;
+        let b = self.build_split(right, props, stats)?;
+        let combined = a.product(&b, BoolOp::And)?;
+        if combined.num_diagram_nodes() > self.max_nodes || combined.num_states() > self.max_nodes {
+            return Err(DfaError::TooLarge { limit: self.max_nodes });
         }
-        let dfa = level.pop().expect("at least two groups");
-        Ok((dfa, stats))
+        Ok(combined)
     }
 
     /// The direct construction: derivatives of canonical states, then

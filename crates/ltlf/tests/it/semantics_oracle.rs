@@ -14,10 +14,13 @@ const MAX_LEN: usize = 6;
 fn check_all_traces(f: &Formula, props: &[&str]) -> Result<(), String> {
     let order: Vec<String> = props.iter().map(|p| p.to_string()).collect();
     // Both construction routes: direct, and by components where it applies.
+    // (Splitting at 2 groups forces the compositional route wherever a
+    // formula has independent conjuncts.)
     for compositional in [false, true] {
         let dfa = DfaBuilder::new()
             .proposition_order(order.clone())
             .compositional(compositional)
+            .split_threshold(2)
             .build(f)
             .map_err(|e| e.to_string())?;
         check_dfa(&dfa, f, props)?;

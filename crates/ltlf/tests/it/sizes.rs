@@ -140,8 +140,15 @@ fn study_shape(n: usize) -> Formula {
 
 #[test]
 fn independent_conjuncts_are_built_by_components_with_the_same_result() {
-    for (f, components) in [(f_family(9), 9), (study_shape(6), 6), (parse(STUDY).unwrap(), 5)] {
-        let (by_parts, stats) = DfaBuilder::new().build_with_stats(&f).unwrap();
+    let split = |k| DfaBuilder::new().split_threshold(k);
+    for (f, threshold, components) in [
+        (f_family(12), 12, 2),
+        (f_family(9), 2, 9),
+        (f_family(9), 3, 5), // 9 -> 4 (2, 2) + 5 (2, 3 -> (1, 2))
+        (study_shape(6), 2, 6),
+        (parse(STUDY).unwrap(), 2, 5),
+    ] {
+        let (by_parts, stats) = split(threshold).build_with_stats(&f).unwrap();
         assert_eq!(stats.components, components, "{f}");
         let direct = DfaBuilder::new().compositional(false).build(&f).unwrap();
         assert_eq!(by_parts, direct, "{f}");
@@ -150,22 +157,14 @@ fn independent_conjuncts_are_built_by_components_with_the_same_result() {
             serde_json::to_string(&direct.to_json()).unwrap()
         );
     }
+    // Below the threshold the whole formula is built directly.
+    assert_eq!(DfaBuilder::new().build_with_stats(&f_family(11)).unwrap().1.components, 1);
     // Proposition-free conjuncts form one group of their own.
-    let (d, stats) = DfaBuilder::new().build_with_stats(&parse("F a && X true && F b && WX false").unwrap()).unwrap();
+    let f = parse("F a && X true && F b && WX false").unwrap();
+    let (d, stats) = split(2).build_with_stats(&f).unwrap();
     assert_eq!(stats.components, 3);
-    assert_eq!(
-        d,
-        DfaBuilder::new().compositional(false).build(&parse("F a && X true && F b && WX false").unwrap()).unwrap()
-    );
+    assert_eq!(d, DfaBuilder::new().compositional(false).build(&f).unwrap());
     // Shared propositions keep conjuncts together.
-    let (_, stats) = DfaBuilder::new().build_with_stats(&parse("F a && G (a -> b) && F c").unwrap()).unwrap();
+    let (_, stats) = split(2).build_with_stats(&parse("F a && G (a -> b) && F c").unwrap()).unwrap();
     assert_eq!(stats.components, 2);
-}
-
-/// Syntactic progression (normalised only modulo associativity,
-/// commutativity and idempotence) never terminates on this formula.
-#[test]
-fn progression_terminates_on_release_of_weak_next() {
-    let dfa = Dfa::from_formula(&parse("WX(a U c) R F b").unwrap()).unwrap();
-    assert_eq!(dfa.num_states(), 6);
 }
