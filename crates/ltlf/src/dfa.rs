@@ -17,7 +17,7 @@ use std::fmt::Write as _;
 use serde::Serialize;
 
 use crate::dd::{self, FxHashMap, Node, Ref, Store};
-use crate::order::default_order;
+use crate::order::{UnionFind, default_order};
 use crate::progress::{MAX_ATOMS, Progression, ReadError, decode, encode};
 use crate::syntax::Formula;
 
@@ -375,34 +375,22 @@ fn independent_groups(f: &Formula) -> Vec<Formula> {
             other => conjuncts.push(other),
         }
     }
-    // Union-find over conjunct indices; the root is the smallest index.
-    let mut parent: Vec<usize> = (0..conjuncts.len()).collect();
-    fn find(parent: &mut [usize], mut x: usize) -> usize {
-        while parent[x] != x {
-            parent[x] = parent[parent[x]];
-            x = parent[x];
-        }
-        x
-    }
+    let mut sets = UnionFind::new(conjuncts.len());
     let mut owner: FxHashMap<String, usize> = FxHashMap::default();
     let mut propless: Option<usize> = None;
     for (i, c) in conjuncts.iter().enumerate() {
         let props = c.propositions();
         if props.is_empty() {
-            let first = *propless.get_or_insert(i);
-            let (a, b) = (find(&mut parent, first), find(&mut parent, i));
-            parent[a.max(b)] = a.min(b);
+            sets.union(*propless.get_or_insert(i), i);
         }
         for p in props {
-            let j = *owner.entry(p).or_insert(i);
-            let (a, b) = (find(&mut parent, j), find(&mut parent, i));
-            parent[a.max(b)] = a.min(b);
+            sets.union(*owner.entry(p).or_insert(i), i);
         }
     }
     let mut groups: Vec<Vec<Formula>> = Vec::new();
     let mut group_of_root: FxHashMap<usize, usize> = FxHashMap::default();
     for (i, c) in conjuncts.iter().enumerate() {
-        let root = find(&mut parent, i);
+        let root = sets.find(i);
         let next = groups.len();
         let g = *group_of_root.entry(root).or_insert(next);
         if g == groups.len() {

@@ -16,31 +16,49 @@ pub fn default_order(f: &Formula) -> Vec<String> {
     let positions: std::collections::HashMap<&str, usize> =
         props.iter().enumerate().map(|(i, p)| (p.as_str(), i)).collect();
     let index = |p: &str| positions.get(p).copied().unwrap_or(0);
-    // Union-find over first-appearance indices; the root is the smallest index.
-    let mut parent: Vec<usize> = (0..props.len()).collect();
-    fn find(parent: &mut [usize], mut x: usize) -> usize {
-        while parent[x] != x {
-            parent[x] = parent[parent[x]];
-            x = parent[x];
-        }
-        x
-    }
+    // Union-find over first-appearance indices.
+    let mut sets = UnionFind::new(props.len());
     let mut stack = vec![f];
     while let Some(g) = stack.pop() {
         if g.is_propositional() {
             let ps = g.propositions();
             for pair in ps.windows(2) {
-                let a = find(&mut parent, index(&pair[0]));
-                let b = find(&mut parent, index(&pair[1]));
-                parent[a.max(b)] = a.min(b);
+                sets.union(index(&pair[0]), index(&pair[1]));
             }
         } else {
             stack.extend(g.children());
         }
     }
-    let mut keyed: Vec<(usize, usize)> = (0..props.len()).map(|i| (find(&mut parent, i), i)).collect();
+    let mut keyed: Vec<(usize, usize)> = (0..props.len()).map(|i| (sets.find(i), i)).collect();
     keyed.sort_unstable();
     keyed.into_iter().map(|(_, i)| props[i].clone()).collect()
+}
+
+/// Disjoint sets over `0..n` whose representative is always the smallest
+/// member, so grouping by representative keeps first-appearance order.
+pub(crate) struct UnionFind {
+    parent: Vec<usize>,
+}
+
+impl UnionFind {
+    pub(crate) fn new(n: usize) -> UnionFind {
+        UnionFind { parent: (0..n).collect() }
+    }
+
+    /// The representative (smallest member) of `x`'s set.
+    pub(crate) fn find(&mut self, mut x: usize) -> usize {
+        while self.parent[x] != x {
+            self.parent[x] = self.parent[self.parent[x]];
+            x = self.parent[x];
+        }
+        x
+    }
+
+    /// Merges the sets of `a` and `b`.
+    pub(crate) fn union(&mut self, a: usize, b: usize) {
+        let (a, b) = (self.find(a), self.find(b));
+        self.parent[a.max(b)] = a.min(b);
+    }
 }
 
 #[cfg(test)]
