@@ -5,6 +5,7 @@
 //! formula, or bad arguments), 1 any other failure.
 
 mod dfa;
+mod synth;
 
 use std::process::ExitCode;
 
@@ -22,6 +23,10 @@ struct Cli {
 enum Command {
     /// Translate an LTLf formula into its minimal complete DFA.
     Dfa(dfa::DfaArgs),
+    /// Synthesize advice tables from a scenario file: the game, the weakest
+    /// safety and a minimal fairness assumption, the robot strategy, the
+    /// delivery and NextMove plans.
+    Synth(synth::SynthArgs),
 }
 
 /// How a subcommand ended, when it did not fail outright.
@@ -36,6 +41,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Dfa(args) => dfa::run(&args),
+        Command::Synth(args) => synth::run(&args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

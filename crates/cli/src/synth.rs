@@ -1,0 +1,133 @@
+//! `adviser synth`: scenario file -> advice tables (JSON) and a summary.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use layout::{ScenarioError, parse_scenario};
+use serde::Serialize;
+use synthesis::{Options, PHASES, SynthError, synthesize_timed};
+
+use crate::Outcome;
+
+/// Arguments of `adviser synth`.
+#[derive(Args)]
+pub struct SynthArgs {
+    /// The scenario file (TOML), e.g. assets/scenarios/burger-study.toml.
+    scenario: PathBuf,
+    /// Write the tables (one JSON document) to FILE.
+    #[arg(short, long, value_name = "FILE")]
+    output: Option<PathBuf>,
+    /// Print a JSON summary on stdout (counts and per-phase timings).
+    #[arg(long)]
+    json: bool,
+    /// Search for a proven minimum-cardinality fairness assumption.
+    #[arg(long)]
+    exact_fairness: bool,
+    /// Budget of sufficiency checks for --exact-fairness.
+    #[arg(long, value_name = "N", default_value_t = 20_000)]
+    fairness_budget: u64,
+    /// Do not compute the NextMove plan.
+    #[arg(long)]
+    no_next_move: bool,
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    scenario: &'a str,
+    #[serde(flatten)]
+    summary: &'a synthesis::Summary,
+    content_hash: &'a str,
+    timings_ms: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Runs `adviser synth`.
+pub fn run(args: &SynthArgs) -> Result<Outcome> {
+    let file = args.scenario.display().to_string();
+    let src = std::fs::read_to_string(&args.scenario).with_context(|| format!("cannot read scenario {file}"))?;
+    let started = Instant::now();
+    let scenario = match parse_scenario(&src) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("{}", e.render(&file, &src));
+            return Ok(Outcome::BadInput);
+        }
+    };
+    let opts = Options {
+        fairness: synthesis::FairnessOptions { exact: args.exact_fairness, exact_budget: args.fairness_budget },
+        skip_next_move: args.no_next_move,
+        ..Options::default()
+    };
+    let mut marks: Vec<(&'static str, f64)> = Vec::new();
+    let mut last = started;
+    let result = synthesize_timed(&scenario, &opts, &mut |phase| {
+        let now = Instant::now();
+        marks.push((phase, (now - last).as_secs_f64() * 1e3));
+        last = now;
+    });
+    let out = match result {
+        Ok(out) => out,
+        Err(e) => {
+            let err = match &e {
+                SynthError::Formula { error, offset } => ScenarioError::at(
+                    offset + error.span.start..offset + error.span.end.max(error.span.start + 1),
+                    format!("in the formula: {}", error.kind),
+                ),
+                other => match other.offset() {
+                    Some(at) => ScenarioError::at(at..at + 1, other.to_string()),
+                    None => ScenarioError::whole(other.to_string()),
+                },
+            };
+            eprintln!("{}", err.render(&file, &src));
+            return Ok(Outcome::BadInput);
+        }
+    };
+    let total = started.elapsed().as_secs_f64() * 1e3;
+    let tables = &out.tables;
+    if let Some(path) = &args.output {
+        std::fs::write(path, tables.to_json()).with_context(|| format!("cannot write tables to {}", path.display()))?;
+    }
+    let s = &tables.summary;
+    if args.json {
+        let mut timings = serde_json::Map::new();
+        for phase in PHASES {
+            let ms: f64 = marks.iter().filter(|m| m.0 == phase).map(|m| m.1).sum();
+            timings.insert(phase.to_string(), serde_json::json!(ms));
+        }
+        timings.insert("total".to_string(), serde_json::json!(total));
+        let report = Report { scenario: &scenario.id, summary: s, content_hash: &tables.content_hash, timings_ms: timings };
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("scenario {} ({})", scenario.id, scenario.title);
+        println!("  DFA states            {}", s.dfa_states);
+        println!("  robot                 {} states, {} actions", s.robot_states, s.robot_actions);
+        println!(
+            "  game (Def. 9)         {} player-1, {} player-2, {} random states",
+            s.states.player1, s.states.player2, s.states.random
+        );
+        println!(
+            "  after safety          {} player-1, {} player-2, {} random states",
+            s.states_after_safety.player1, s.states_after_safety.player2, s.states_after_safety.random
+        );
+        if s.robot_wins_alone {
+            println!("  the robot wins alone: no assumption on the human is needed");
+        } else {
+            println!("  safety assumption     {} edges at {} player-2 states", s.safety_edges, s.safety_states);
+            let proven = match s.fairness_proven_minimum {
+                Some(true) => " (proven minimum)",
+                Some(false) => " (minimum not proven within the budget)",
+                None => " (locally minimal)",
+            };
+            println!("  fairness assumption   {} edges{proven}", s.fairness_edges);
+        }
+        match (s.next_move_cycle_steps, &tables.next_move_error) {
+            (Some(c), _) => println!("  NextMove plan         {c}-step cycle after {} steps", s.next_move_prefix_steps.unwrap_or(0)),
+            (None, Some(e)) => println!("  NextMove plan         none: {e}"),
+            (None, None) => {}
+        }
+        println!("  tables                {} ({} bytes)", tables.content_hash, tables.to_json().len());
+        println!("  time                  {total:.2} ms");
+    }
+    Ok(Outcome::Ok)
+}

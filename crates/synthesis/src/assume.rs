@@ -1,0 +1,342 @@
+//! Assumptions on the human (paper Def. 10): the unique weakest safety
+//! assumption, a locally minimal (optionally a proven minimum) sufficient
+//! fairness assumption, and progress strategies that prefer fewer expected
+//! steps.
+
+use crate::game::{Game, GroupId};
+use crate::solve::{Graph, Kind, Mode, Solution, almost_sure, almost_sure_with};
+
+/// The weakest safety assumption and the regions it is computed from.
+#[derive(Clone, Debug)]
+pub struct Safety {
+    /// Cooperative almost-sure winning region on the full game graph.
+    pub coop: Solution,
+    /// Per group: it leaves the cooperative region from a cooperatively winning node.
+    pub removed: Vec<bool>,
+}
+
+/// `E_s`: the player-2 edges from cooperatively winning player-2 nodes into
+/// nodes from which even cooperation cannot win almost surely. It is the
+/// unique weakest sufficient safety assumption.
+pub fn safety(game: &Game) -> Safety {
+    let (g, target) = game.graph(None, None);
+    let coop = almost_sure(&g, &target, Mode::Cooperative);
+    let removed = game
+        .groups
+        .iter()
+        .enumerate()
+        .map(|(e, grp)| {
+            coop.win[game.node_of_p2(grp.p2) as usize] && !coop.win[game.node_of_group(GroupId(e as u32)) as usize]
+        })
+        .collect();
+    Safety { coop, removed }
+}
+
+/// Whether player 1 wins almost surely from every cooperatively winnable root
+/// when the groups in `removed` are never taken and those in `live` are taken fairly.
+pub fn sufficient(game: &Game, coop: &Solution, removed: &[bool], live: &[bool]) -> bool {
+    let (g, target) = game.graph(Some(removed), Some(live));
+    let sol = almost_sure(&g, &target, Mode::Adversarial);
+    game.roots.iter().all(|r| !coop.win[r.0 as usize] || sol.win[r.0 as usize])
+}
+
+/// Options for the fairness computation.
+#[derive(Clone, Copy, Debug)]
+pub struct FairnessOptions {
+    /// Search for a proven minimum-cardinality set.
+    pub exact: bool,
+    /// Budget of sufficiency checks for the exact search.
+    pub exact_budget: u64,
+}
+
+impl Default for FairnessOptions {
+    fn default() -> FairnessOptions {
+        FairnessOptions { exact: false, exact_budget: 20_000 }
+    }
+}
+
+/// A sufficient fairness assumption.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Fairness {
+    /// The live edges, sorted.
+    pub edges: Vec<GroupId>,
+    /// Number of candidate edges (player-2 edges from nodes that are
+    /// cooperatively winning but not winning for the robot alone).
+    pub candidates: usize,
+    /// Sufficiency checks (game solves) spent.
+    pub checks: u64,
+    /// With the exact search: whether `edges` is proven minimum.
+    pub proven_minimum: Option<bool>,
+}
+
+/// Why no fairness assumption could be found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FairnessError {
+    /// Not even cooperation wins from the initial node.
+    Unrealizable,
+}
+
+/// The robot's own almost-sure winning region once the safety edges are removed.
+pub fn robot_alone(game: &Game, removed: &[bool]) -> Solution {
+    let (g, target) = game.graph(Some(removed), None);
+    almost_sure(&g, &target, Mode::Adversarial)
+}
+
+/// A locally minimal sufficient fairness assumption (removing any one edge
+/// breaks sufficiency), computed deterministically; with
+/// [`FairnessOptions::exact`] a minimum-cardinality one when the search
+/// finishes within its budget.
+pub fn fairness(
+    game: &Game,
+    safety: &Safety,
+    alone: &Solution,
+    opts: FairnessOptions,
+) -> Result<Fairness, FairnessError> {
+    let coop = &safety.coop;
+    let removed = &safety.removed;
+    if !coop.win[game.roots[0].0 as usize] {
+        return Err(FairnessError::Unrealizable);
+    }
+    let ng = game.groups.len();
+    let cand: Vec<u32> = (0..ng as u32)
+        .filter(|&e| {
+            let u = game.node_of_p2(game.groups[e as usize].p2) as usize;
+            !removed[e as usize] && coop.win[u] && !alone.win[u]
+        })
+        .collect();
+    let mut checks = 0u64;
+    let needs = game.roots.iter().any(|r| coop.win[r.0 as usize] && !alone.win[r.0 as usize]);
+    if !needs {
+        return Ok(Fairness { edges: Vec::new(), candidates: cand.len(), checks, proven_minimum: Some(true) });
+    }
+    let mut check = |live: &[u32]| {
+        checks += 1;
+        let mut mask = vec![false; ng];
+        for &e in live {
+            mask[e as usize] = true;
+        }
+        sufficient(game, coop, removed, &mask)
+    };
+    // All candidates live is sufficient whenever the root is cooperatively winning.
+    let mut set = cand.clone();
+    if !check(&set) {
+        return Err(FairnessError::Unrealizable);
+    }
+    // Narrow to the progress edges that the rank strategy of the all-live game visits.
+    let narrowed = progress_edges(game, removed, &set);
+    if narrowed.len() < set.len() && check(&narrowed) {
+        set = narrowed;
+    }
+    // Greedy deletion: sufficiency is monotone in the live set, so the result
+    // is locally minimal.
+    let mut i = 0;
+    while i < set.len() {
+        let mut trial = set.clone();
+        trial.remove(i);
+        if check(&trial) {
+            set = trial;
+        } else {
+            i += 1;
+        }
+    }
+    let mut proven = None;
+    if opts.exact {
+        let budget = opts.exact_budget;
+        let mut spent = 0u64;
+        let mut found: Option<Vec<u32>> = None;
+        'sizes: for k in 0..set.len() {
+            let mut idx: Vec<usize> = (0..k).collect();
+            loop {
+                if spent >= budget {
+                    break 'sizes;
+                }
+                spent += 1;
+                let trial: Vec<u32> = idx.iter().map(|&i| cand[i]).collect();
+                if check(&trial) {
+                    found = Some(trial);
+                    break 'sizes;
+                }
+                if !next_combination(&mut idx, cand.len()) {
+                    break;
+                }
+            }
+        }
+        match found {
+            Some(smaller) => {
+                set = smaller;
+                proven = Some(true);
+            }
+            None => proven = Some(spent < budget),
+        }
+    }
+    set.sort_unstable();
+    Ok(Fairness { edges: set.into_iter().map(GroupId).collect(), candidates: cand.len(), checks, proven_minimum: proven })
+}
+
+fn next_combination(idx: &mut [usize], n: usize) -> bool {
+    let k = idx.len();
+    let mut i = k;
+    while i > 0 {
+        i -= 1;
+        if idx[i] < n - k + i {
+            idx[i] += 1;
+            for j in i + 1..k {
+                idx[j] = idx[j - 1] + 1;
+            }
+            return true;
+        }
+    }
+    false
+}
+
+/// For each fair node that the rank strategy of the game with `live` visits
+/// from the roots, its lowest-ranked live edge.
+fn progress_edges(game: &Game, removed: &[bool], live: &[u32]) -> Vec<u32> {
+    let mut mask = vec![false; game.groups.len()];
+    for &e in live {
+        mask[e as usize] = true;
+    }
+    let (g, target) = game.graph(Some(removed), Some(&mask));
+    let sol = almost_sure(&g, &target, Mode::Adversarial);
+    let n1 = game.p1.len() as u32;
+    let n2 = game.p2.len() as u32;
+    let mut seen = vec![false; g.len()];
+    let mut stack: Vec<u32> = game.roots.iter().map(|r| r.0).filter(|&r| sol.win[r as usize]).collect();
+    for &r in &stack {
+        seen[r as usize] = true;
+    }
+    let mut out = Vec::new();
+    while let Some(v) = stack.pop() {
+        if target[v as usize] {
+            continue;
+        }
+        let succ = g.successors(v);
+        let next: Vec<u32> = match g.kind[v as usize] {
+            Kind::P1 => succ.iter().copied().min_by_key(|&w| (sol.rank[w as usize], w)).into_iter().collect(),
+            _ => succ.to_vec(),
+        };
+        if (n1..n1 + n2).contains(&v) && g.kind[v as usize] == Kind::Random {
+            // A fair node: its live edges are the successors after the copy.
+            let best = succ[1..].iter().copied().min_by_key(|&w| (sol.rank[w as usize], w));
+            if let Some(w) = best {
+                out.push(w - n1 - n2);
+            }
+        }
+        for w in next {
+            if !seen[w as usize] {
+                seen[w as usize] = true;
+                stack.push(w);
+            }
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Expected number of robot steps to the target, per node, for the strategy
+/// that only takes rank-decreasing player-1 edges and picks the lowest value,
+/// against a player 2 maximising it. Losing nodes get `f64::INFINITY`.
+pub fn expected_steps(g: &Graph, target: &[bool], sol: &Solution) -> Vec<f64> {
+    let n = g.len();
+    let mut order: Vec<u32> = (0..n as u32).filter(|&v| sol.win[v as usize] && !target[v as usize]).collect();
+    order.sort_by_key(|&v| (sol.rank[v as usize], v));
+    let mut val: Vec<f64> = (0..n).map(|v| if sol.win[v] { 0.0 } else { f64::INFINITY }).collect();
+    for _sweep in 0..10_000 {
+        let mut delta: f64 = 0.0;
+        for &v in &order {
+            let vi = v as usize;
+            let succ = g.successors(v);
+            let r = sol.rank[vi];
+            let new = match g.kind[vi] {
+                Kind::P1 => {
+                    1.0 + succ
+                        .iter()
+                        .filter(|&&w| sol.rank[w as usize] < r)
+                        .map(|&w| val[w as usize])
+                        .fold(f64::INFINITY, f64::min)
+                }
+                Kind::P2 => succ.iter().map(|&w| val[w as usize]).fold(0.0, f64::max),
+                Kind::Random => succ.iter().zip(g.probabilities(v)).map(|(&w, &p)| p * val[w as usize]).sum(),
+            };
+            delta = delta.max((new - val[vi]).abs() / (1.0 + new.abs()));
+            val[vi] = new;
+        }
+        if delta < 1e-12 {
+            break;
+        }
+    }
+    val
+}
+
+/// How a player-1 node's action was chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Guarantee {
+    /// Almost-sure winning under the assumptions.
+    Winning,
+    /// Outside the assumption-winning region, but cooperation can still win: a cooperative progress move.
+    Cooperative,
+    /// The task can no longer be achieved.
+    Lost,
+    /// The DFA already accepts (the delivery plan takes over).
+    Accepted,
+}
+
+/// The robot's strategy: per player-1 node, the index of the chosen action.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Strategy {
+    /// Chosen action index per player-1 node.
+    pub action: Vec<u32>,
+    /// How it was chosen.
+    pub guarantee: Vec<Guarantee>,
+    /// Expected robot steps to acceptance under the assumptions (worst case
+    /// over the human's allowed choices, fair choices at probability 1/2).
+    pub expected_steps: Vec<f64>,
+}
+
+/// The robot strategy in the game with `removed` edges never taken and `live`
+/// edges taken fairly: rank-decreasing, fewest expected steps first, then
+/// lowest rank, then first action.
+pub fn strategy(game: &Game, coop: &Solution, removed: &[bool], live: &[GroupId]) -> (Strategy, Solution) {
+    let mut mask = vec![false; game.groups.len()];
+    for e in live {
+        mask[e.0 as usize] = true;
+    }
+    let (g, target) = game.graph(Some(removed), Some(&mask));
+    let (ps, pr) = g.predecessors();
+    let sol = almost_sure_with(&g, &ps, &pr, &target, Mode::Adversarial);
+    let val = expected_steps(&g, &target, &sol);
+    let n = game.p1.len();
+    let mut action = vec![0u32; n];
+    let mut guarantee = vec![Guarantee::Lost; n];
+    let mut steps = vec![f64::INFINITY; n];
+    for v in 0..n {
+        let succ = g.successors(v as u32);
+        if game.accepting[v] {
+            guarantee[v] = Guarantee::Accepted;
+            steps[v] = 0.0;
+            continue;
+        }
+        let pick = |rank: &[u32], value: Option<&[f64]>| -> Option<u32> {
+            let r = rank[v];
+            (0..succ.len() as u32).filter(|&i| rank[succ[i as usize] as usize] < r).min_by(|&a, &b| {
+                let (wa, wb) = (succ[a as usize] as usize, succ[b as usize] as usize);
+                let va = value.map_or(0.0, |x| x[wa]);
+                let vb = value.map_or(0.0, |x| x[wb]);
+                va.total_cmp(&vb).then(rank[wa].cmp(&rank[wb])).then(a.cmp(&b))
+            })
+        };
+        if sol.win[v] {
+            action[v] = pick(&sol.rank, Some(&val)).expect("winning nodes have a progress move");
+            guarantee[v] = Guarantee::Winning;
+            steps[v] = val[v];
+        } else if coop.win[v] {
+            if let Some(a) = pick(&coop.rank, None) {
+                action[v] = a;
+                guarantee[v] = Guarantee::Cooperative;
+            }
+        }
+    }
+    (Strategy { action, guarantee, expected_steps: steps }, sol)
+}

@@ -1,0 +1,373 @@
+//! The synthesis game (paper Defs. 8-9): robot MDP x human valuations x DFA,
+//! built from the initial state (and restart states), with player-2
+//! valuations grouped by the successor distribution they cause.
+
+use ltlf::{Dfa, StateId};
+use serde::Serialize;
+
+use crate::mdp::{Mdp, RobotStateId};
+use crate::solve::{Graph, Kind};
+
+/// A player-1 node: robot decision state and DFA state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub struct P1Id(pub u32);
+
+/// A player-2 node: robot state, chosen action, DFA state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub struct P2Id(pub u32);
+
+/// A grouped player-2 edge (and the random node it leads to): all
+/// valuations that cause the same successor distribution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub struct GroupId(pub u32);
+
+/// A player-1 node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct P1Node {
+    /// Robot decision state.
+    pub robot: RobotStateId,
+    /// DFA state.
+    pub q: StateId,
+    /// First player-2 child (one per robot action, consecutive).
+    pub first_p2: u32,
+}
+
+/// A player-2 node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct P2Node {
+    /// The player-1 node it comes from.
+    pub p1: P1Id,
+    /// Index of the robot action in its state's action list.
+    pub action: u32,
+    /// First group (consecutive).
+    pub first_group: u32,
+    /// Number of groups.
+    pub groups: u32,
+}
+
+/// A grouped player-2 edge with its random successor distribution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Group {
+    /// The player-2 node it leaves.
+    pub p2: P2Id,
+    /// Number of human valuations in the group.
+    pub size: u32,
+    /// The smallest valuation in the group.
+    pub witness: u32,
+    /// First successor in [`Game::succ`].
+    pub first_succ: u32,
+    /// Number of successors.
+    pub succs: u32,
+}
+
+/// Limit on the number of human propositions (2^16 valuations per step).
+pub const MAX_HUMAN_PROPOSITIONS: usize = 16;
+
+/// The synthesis game.
+#[derive(Clone, Debug)]
+pub struct Game {
+    /// Human propositions; bit `i` of a valuation is proposition `i`.
+    pub human: Vec<String>,
+    /// Player-1 nodes in construction (breadth-first) order; `p1[0]` is the initial node.
+    pub p1: Vec<P1Node>,
+    /// Player-2 nodes.
+    pub p2: Vec<P2Node>,
+    /// Grouped player-2 edges.
+    pub groups: Vec<Group>,
+    /// Random successors of groups: player-1 node and probability.
+    pub succ: Vec<(P1Id, f64)>,
+    /// DFA state of each player-1 node is accepting.
+    pub accepting: Vec<bool>,
+    /// The roots the game was built from (the initial node first).
+    pub roots: Vec<P1Id>,
+    /// Per robot state, the DFA letter bits of its label.
+    robot_letter: Vec<u64>,
+    /// Per human valuation, its DFA letter bits.
+    human_letter: Vec<u64>,
+    /// `p1_index[robot * nq + q]`, or `u32::MAX`.
+    p1_index: Vec<u32>,
+    nq: usize,
+}
+
+/// Cache of DFA successors per (DFA state, robot label) for all valuations.
+struct StepCache {
+    labels: Vec<u64>,
+    label_of: Vec<u32>,
+    rows: Vec<Option<Box<[u32]>>>,
+}
+
+impl Game {
+    /// Build the reachable synthesis game from `(mdp.initial, dfa.initial)` and
+    /// the extra `restarts` (robot states from which the task restarts at the
+    /// DFA's initial state).
+    pub fn build(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId]) -> Game {
+        assert!(human.len() <= MAX_HUMAN_PROPOSITIONS, "checked by the caller");
+        let nq = dfa.num_states();
+        let bit_of = |name: &str| dfa.prop_id(name).map_or(0, |p| 1u64 << p.0);
+        let robot_letter: Vec<u64> = mdp
+            .states
+            .iter()
+            .map(|s| {
+                (0..mdp.propositions.len())
+                    .filter(|&i| s.label >> i & 1 == 1)
+                    .fold(0, |acc, i| acc | bit_of(&mdp.propositions[i]))
+            })
+            .collect();
+        let hbits: Vec<u64> = human.iter().map(|h| bit_of(h)).collect();
+        let nv = 1usize << human.len();
+        let human_letter: Vec<u64> =
+            (0..nv).map(|v| (0..human.len()).filter(|&i| v >> i & 1 == 1).fold(0, |acc, i| acc | hbits[i])).collect();
+        let mut labels: Vec<u64> = robot_letter.clone();
+        labels.sort_unstable();
+        labels.dedup();
+        let label_of = robot_letter.iter().map(|l| labels.binary_search(l).expect("present") as u32).collect();
+        let mut cache = StepCache { rows: vec![None; labels.len() * nq], labels, label_of };
+        let mut g = Game {
+            human: human.to_vec(),
+            p1: Vec::new(),
+            p2: Vec::new(),
+            groups: Vec::new(),
+            succ: Vec::new(),
+            accepting: Vec::new(),
+            roots: Vec::new(),
+            robot_letter,
+            human_letter,
+            p1_index: vec![u32::MAX; mdp.num_states() * nq],
+            nq,
+        };
+        let q0 = dfa.initial();
+        let mut roots = vec![mdp.initial];
+        roots.extend(restarts.iter().copied().filter(|&r| r != mdp.initial));
+        for r in roots {
+            let id = g.intern(r, q0, dfa);
+            if !g.roots.contains(&id) {
+                g.roots.push(id);
+            }
+        }
+        // Group scratch: per DFA-state tuple, the group index.
+        let mut stamp = vec![u32::MAX; nq];
+        let mut slot = vec![0u32; nq];
+        let mut multi: std::collections::HashMap<Vec<u32>, u32> = std::collections::HashMap::new();
+        let mut next = 0usize;
+        while next < g.p1.len() {
+            let v = P1Id(next as u32);
+            next += 1;
+            let node = g.p1[v.0 as usize];
+            let state = &mdp.states[node.robot.0 as usize];
+            g.p1[v.0 as usize].first_p2 = g.p2.len() as u32;
+            for (ai, action) in state.actions.iter().enumerate() {
+                let p2 = P2Id(g.p2.len() as u32);
+                let first_group = g.groups.len() as u32;
+                for &(s, _) in &action.outcomes {
+                    cache.row(dfa, node.q, s, &g.robot_letter, &g.human_letter);
+                }
+                let rows: Vec<&[u32]> = action.outcomes.iter().map(|&(s, _)| cache.get(node.q, s)).collect();
+                // Partition valuations by the tuple of DFA successors.
+                let mut reps: Vec<u32> = Vec::new();
+                let mut sizes: Vec<u32> = Vec::new();
+                if rows.len() == 1 {
+                    let row = rows[0];
+                    let tag = p2.0;
+                    for vv in 0..nv {
+                        let q = row[vv] as usize;
+                        if stamp[q] != tag {
+                            stamp[q] = tag;
+                            slot[q] = reps.len() as u32;
+                            reps.push(vv as u32);
+                            sizes.push(0);
+                        }
+                        sizes[slot[q] as usize] += 1;
+                    }
+                } else {
+                    multi.clear();
+                    for vv in 0..nv {
+                        let key: Vec<u32> = rows.iter().map(|r| r[vv]).collect();
+                        let k = *multi.entry(key).or_insert_with(|| {
+                            reps.push(vv as u32);
+                            sizes.push(0);
+                            (reps.len() - 1) as u32
+                        });
+                        sizes[k as usize] += 1;
+                    }
+                }
+                let rows: Vec<Vec<u32>> = reps.iter().map(|&rep| rows.iter().map(|r| r[rep as usize]).collect()).collect();
+                for (gi, targets) in rows.iter().enumerate() {
+                    let first_succ = g.succ.len() as u32;
+                    for (oi, &(s, p)) in action.outcomes.iter().enumerate() {
+                        let t = g.intern(s, StateId(targets[oi]), dfa);
+                        g.succ.push((t, p));
+                    }
+                    g.groups.push(Group {
+                        p2,
+                        size: sizes[gi],
+                        witness: reps[gi],
+                        first_succ,
+                        succs: action.outcomes.len() as u32,
+                    });
+                }
+                g.p2.push(P2Node { p1: v, action: ai as u32, first_group, groups: reps.len() as u32 });
+            }
+        }
+        g
+    }
+
+    fn intern(&mut self, robot: RobotStateId, q: StateId, dfa: &Dfa) -> P1Id {
+        let key = robot.0 as usize * self.nq + q.0 as usize;
+        if self.p1_index[key] == u32::MAX {
+            self.p1_index[key] = self.p1.len() as u32;
+            self.p1.push(P1Node { robot, q, first_p2: 0 });
+            self.accepting.push(dfa.is_accepting(q));
+        }
+        P1Id(self.p1_index[key])
+    }
+
+    /// The player-1 node for `(robot, q)`, if reachable.
+    pub fn p1_of(&self, robot: RobotStateId, q: StateId) -> Option<P1Id> {
+        let i = *self.p1_index.get(robot.0 as usize * self.nq + q.0 as usize)?;
+        (i != u32::MAX).then_some(P1Id(i))
+    }
+
+    /// The player-2 children of a player-1 node, one per robot action.
+    pub fn actions(&self, v: P1Id) -> std::ops::Range<u32> {
+        let first = self.p1[v.0 as usize].first_p2;
+        let end = self.p1.get(v.0 as usize + 1).map_or(self.p2.len() as u32, |n| n.first_p2);
+        // P1 nodes are expanded in id order, so children are consecutive.
+        first..end.max(first)
+    }
+
+    /// The groups of a player-2 node.
+    pub fn groups_of(&self, u: P2Id) -> std::ops::Range<u32> {
+        let n = self.p2[u.0 as usize];
+        n.first_group..n.first_group + n.groups
+    }
+
+    /// The random successors of a group.
+    pub fn successors(&self, e: GroupId) -> &[(P1Id, f64)] {
+        let g = self.groups[e.0 as usize];
+        &self.succ[g.first_succ as usize..(g.first_succ + g.succs) as usize]
+    }
+
+    /// The DFA letter for human valuation `v` and robot state `s`.
+    pub fn letter(&self, v: u32, s: RobotStateId) -> u64 {
+        self.human_letter[v as usize] | self.robot_letter[s.0 as usize]
+    }
+
+    /// Number of human valuations per step, `2^|human|`.
+    pub fn valuations(&self) -> u32 {
+        1 << self.human.len()
+    }
+
+    /// The valuations in a group, in increasing order (recomputed from the DFA).
+    pub fn valuations_of(&self, e: GroupId, mdp: &Mdp, dfa: &Dfa) -> Vec<u32> {
+        let g = self.groups[e.0 as usize];
+        let p2 = self.p2[g.p2.0 as usize];
+        let p1 = self.p1[p2.p1.0 as usize];
+        let action = &mdp.states[p1.robot.0 as usize].actions[p2.action as usize];
+        let target: Vec<StateId> = self.successors(e).iter().map(|&(t, _)| self.p1[t.0 as usize].q).collect();
+        (0..self.valuations())
+            .filter(|&v| action.outcomes.iter().zip(&target).all(|(&(s, _), &t)| dfa.step(p1.q, self.letter(v, s)) == t))
+            .collect()
+    }
+
+    /// Node numbering of [`Game::graph`]: player-1 nodes, then player-2, then groups.
+    pub fn node_of_p2(&self, u: P2Id) -> u32 {
+        self.p1.len() as u32 + u.0
+    }
+
+    /// See [`Game::node_of_p2`].
+    pub fn node_of_group(&self, e: GroupId) -> u32 {
+        (self.p1.len() + self.p2.len()) as u32 + e.0
+    }
+
+    /// The solver graph, without the groups in `removed`, and with the
+    /// player-2 nodes that have a group in `live` turned into fair nodes
+    /// (the "fair game": a random node choosing between a copy of the
+    /// player-2 node with all its remaining edges and each live edge).
+    /// Copies are appended after the groups; returns the graph and the
+    /// target flags.
+    pub fn graph(&self, removed: Option<&[bool]>, live: Option<&[bool]>) -> (Graph, Vec<bool>) {
+        let n1 = self.p1.len() as u32;
+        let n2 = self.p2.len() as u32;
+        let ng = self.groups.len() as u32;
+        let is_removed = |e: u32| removed.is_some_and(|r| r[e as usize]);
+        let is_live = |e: u32| live.is_some_and(|l| l[e as usize]) && !is_removed(e);
+        let mut g = Graph::with_capacity((n1 + n2 + ng) as usize, self.succ.len() + 2 * self.groups.len());
+        let mut target = Vec::with_capacity((n1 + n2 + ng) as usize);
+        for (i, n) in self.p1.iter().enumerate() {
+            g.push(Kind::P1, self.actions(P1Id(i as u32)).map(|u| n1 + u));
+            let _ = n;
+            target.push(self.accepting[i]);
+        }
+        let mut copies: Vec<u32> = Vec::new();
+        for (ui, u) in self.p2.iter().enumerate() {
+            let edges = self.groups_of(P2Id(ui as u32)).filter(|&e| !is_removed(e));
+            let acc = self.accepting[u.p1.0 as usize];
+            if self.groups_of(P2Id(ui as u32)).any(is_live) {
+                let copy = n1 + n2 + ng + copies.len() as u32;
+                copies.push(ui as u32);
+                let live_edges = self.groups_of(P2Id(ui as u32)).filter(|&e| is_live(e)).map(|e| n1 + n2 + e);
+                g.push(Kind::Random, std::iter::once(copy).chain(live_edges));
+            } else {
+                g.push(Kind::P2, edges.map(|e| n1 + n2 + e));
+            }
+            target.push(acc);
+        }
+        for (ei, e) in self.groups.iter().enumerate() {
+            let _ = ei;
+            let acc = self.accepting[self.p2[e.p2.0 as usize].p1.0 as usize];
+            let succ = &self.succ[e.first_succ as usize..(e.first_succ + e.succs) as usize];
+            g.push_random(succ.iter().map(|&(t, p)| (t.0, p)));
+            target.push(acc);
+        }
+        for &ui in &copies {
+            let acc = self.accepting[self.p2[ui as usize].p1.0 as usize];
+            g.push(Kind::P2, self.groups_of(P2Id(ui)).filter(|&e| !is_removed(e)).map(|e| n1 + n2 + e));
+            target.push(acc);
+        }
+        (g, target)
+    }
+
+    /// Player-1 nodes reachable from the initial node only (for counting as in Def. 9),
+    /// without the groups in `removed`. Returns (player-1, player-2, valuation edges) counts.
+    pub fn reachable_counts(&self, removed: Option<&[bool]>) -> (usize, usize, u64) {
+        let mut seen = vec![false; self.p1.len()];
+        let mut stack = vec![self.roots[0]];
+        seen[self.roots[0].0 as usize] = true;
+        let (mut n1, mut n2, mut nv) = (0usize, 0usize, 0u64);
+        while let Some(v) = stack.pop() {
+            n1 += 1;
+            for u in self.actions(v) {
+                n2 += 1;
+                for e in self.groups_of(P2Id(u)) {
+                    if removed.is_some_and(|r| r[e as usize]) {
+                        continue;
+                    }
+                    nv += self.groups[e as usize].size as u64;
+                    for &(t, _) in self.successors(GroupId(e)) {
+                        if !seen[t.0 as usize] {
+                            seen[t.0 as usize] = true;
+                            stack.push(t);
+                        }
+                    }
+                }
+            }
+        }
+        (n1, n2, nv)
+    }
+}
+
+impl StepCache {
+    fn row(&mut self, dfa: &Dfa, q: StateId, s: RobotStateId, robot_letter: &[u64], human_letter: &[u64]) {
+        let li = self.label_of[s.0 as usize] as usize;
+        let idx = q.0 as usize * self.labels.len() + li;
+        if self.rows[idx].is_none() {
+            let rl = robot_letter[s.0 as usize];
+            self.rows[idx] = Some(human_letter.iter().map(|&h| dfa.step(q, h | rl).0).collect());
+        }
+    }
+
+    fn get(&self, q: StateId, s: RobotStateId) -> &[u32] {
+        let li = self.label_of[s.0 as usize] as usize;
+        self.rows[q.0 as usize * self.labels.len() + li].as_deref().expect("filled by row()")
+    }
+}

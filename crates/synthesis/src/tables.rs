@@ -1,0 +1,275 @@
+//! The advice tables: one versioned JSON document with everything the game
+//! needs at runtime, byte-identical for the same scenario, with a content hash.
+
+use layout::GridModel;
+use serde::{Deserialize, Serialize};
+
+use crate::assume::Guarantee;
+use crate::cover::BitCube;
+use crate::mdp::Mdp;
+use crate::plan::{Delivery, NextMovePlan};
+
+/// Format name in [`Tables::format`].
+pub const FORMAT: &str = "adviser-tables";
+/// Current format version.
+pub const VERSION: u32 = 1;
+
+/// A cube with its literals by proposition name.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NamedCube {
+    /// Propositions that must be true.
+    pub pos: Vec<String>,
+    /// Propositions that must be false.
+    pub neg: Vec<String>,
+}
+
+impl NamedCube {
+    /// From a bit cube over `names`.
+    pub fn from_bits(c: BitCube, names: &[String]) -> NamedCube {
+        let (pos, neg) = c.split_names(names);
+        NamedCube { pos, neg }
+    }
+
+    /// Whether the set of true propositions `truth` satisfies the cube.
+    pub fn holds(&self, truth: impl Fn(&str) -> bool) -> bool {
+        self.pos.iter().all(|p| truth(p)) && self.neg.iter().all(|p| !truth(p))
+    }
+
+    /// `a && !b`, or `true`.
+    pub fn display(&self) -> String {
+        let lits: Vec<String> = self.pos.iter().cloned().chain(self.neg.iter().map(|n| format!("!{n}"))).collect();
+        if lits.is_empty() { "true".to_string() } else { lits.join(" && ") }
+    }
+}
+
+/// Scenario identity.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ScenarioInfo {
+    /// Scenario id.
+    pub id: String,
+    /// Title.
+    pub title: String,
+    /// The task formula as written.
+    pub formula: String,
+}
+
+/// Proposition lists.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Propositions {
+    /// The DFA's propositions in bit order.
+    pub dfa: Vec<String>,
+    /// The robot's propositions (bits of robot state labels).
+    pub robot: Vec<String>,
+    /// The human propositions of the game (bits of human valuations).
+    pub human: Vec<String>,
+}
+
+/// One DFA edge: target and guard as disjoint cubes over the DFA propositions.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DfaEdge {
+    /// Target state.
+    pub target: u32,
+    /// Guard cubes (disjoint), each `[care, value]`: a letter `l` (bit `i` =
+    /// DFA proposition `i`) is in the cube when `l & care == value`.
+    pub cubes: Vec<[u64; 2]>,
+}
+
+/// The task DFA, for stepping at runtime.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DfaTable {
+    /// Propositions in bit order.
+    pub propositions: Vec<String>,
+    /// Initial state.
+    pub initial: u32,
+    /// Accepting states.
+    pub accepting: Vec<u32>,
+    /// Per state, its edges.
+    pub states: Vec<Vec<DfaEdge>>,
+}
+
+/// The robot's choice at a player-1 node.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StrategyEntry {
+    /// Robot state.
+    pub robot: u32,
+    /// DFA state.
+    pub dfa: u32,
+    /// Action index in the robot state's action list.
+    pub action: u32,
+    /// How it was chosen.
+    pub guarantee: Guarantee,
+}
+
+/// Advice at a player-2 node (robot state, its chosen action, DFA state).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AdviceEntry {
+    /// Robot state.
+    pub robot: u32,
+    /// Action index.
+    pub action: u32,
+    /// DFA state.
+    pub dfa: u32,
+    /// Safety advice: the human must not make any of these true (a minimal prime cover).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub forbidden: Vec<NamedCube>,
+    /// Fairness advice: the human should eventually choose one of these (a minimal prime cover per fair edge).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub encouraged: Vec<NamedCube>,
+}
+
+/// Counts of a synthesis run (no timings: tables are byte-identical).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// States of the minimal DFA.
+    pub dfa_states: usize,
+    /// Robot decision states.
+    pub robot_states: usize,
+    /// Robot actions over all states.
+    pub robot_actions: usize,
+    /// Def. 9 states reachable from the initial state before any assumption.
+    pub states: StateCounts,
+    /// Likewise, with the safety edges removed.
+    pub states_after_safety: StateCounts,
+    /// Grouped player-2 edges (all valuations with the same successor distribution are one edge).
+    pub player2_edges: usize,
+    /// Player-2 edges per valuation (Def. 9).
+    pub player2_valuation_edges: u64,
+    /// Grouped player-2 edges in the safety assumption.
+    pub safety_edges: usize,
+    /// Player-2 nodes with safety advice.
+    pub safety_states: usize,
+    /// Grouped player-2 edges in the fairness assumption.
+    pub fairness_edges: usize,
+    /// Candidates the fairness search started from.
+    pub fairness_candidates: usize,
+    /// Whether the fairness set is a proven minimum (`null` without `--exact-fairness`).
+    pub fairness_proven_minimum: Option<bool>,
+    /// The robot wins without any assumption.
+    pub robot_wins_alone: bool,
+    /// Steps of the NextMove cycle (`null` when there is none).
+    pub next_move_cycle_steps: Option<usize>,
+    /// Steps of the NextMove prefix before the cycle.
+    pub next_move_prefix_steps: Option<usize>,
+    /// Worst-case expected robot steps from the initial state to acceptance under the assumptions.
+    pub expected_steps: Option<f64>,
+}
+
+/// Player counts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StateCounts {
+    /// Player-1 states.
+    pub player1: usize,
+    /// Player-2 states.
+    pub player2: usize,
+    /// Random states (one per player-2 state and human valuation).
+    pub random: u64,
+}
+
+/// Everything the game needs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tables {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// Format version, [`VERSION`].
+    pub version: u32,
+    /// `fnv1a64:<hex>` of the document with this field empty.
+    pub content_hash: String,
+    /// Scenario identity.
+    pub scenario: ScenarioInfo,
+    /// Propositions.
+    pub propositions: Propositions,
+    /// The kitchen, for grid scenarios.
+    pub kitchen: Option<GridModel>,
+    /// The robot MDP.
+    pub robot: Mdp,
+    /// The task DFA.
+    pub dfa: DfaTable,
+    /// The robot's strategy, sorted by (robot, dfa).
+    pub strategy: Vec<StrategyEntry>,
+    /// Advice per player-2 node (only nodes with advice), sorted by (robot, action, dfa).
+    pub advice: Vec<AdviceEntry>,
+    /// The delivery plan after acceptance.
+    pub delivery: Option<Delivery>,
+    /// The NextMove plan.
+    pub next_move: Option<NextMovePlan>,
+    /// Why there is no NextMove plan, if there is none.
+    pub next_move_error: Option<String>,
+    /// Counts.
+    pub summary: Summary,
+}
+
+/// 64-bit FNV-1a.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// Why tables could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum TablesError {
+    /// Not JSON of the expected shape.
+    #[error("not adviser tables: {0}")]
+    Json(#[from] serde_json::Error),
+    /// Another format or version.
+    #[error("unsupported tables format `{0}` version {1} (expected `{FORMAT}` version {VERSION})")]
+    Version(String, u32),
+    /// The content hash does not match.
+    #[error("tables content hash mismatch: file says {stored}, content is {computed}")]
+    Hash {
+        /// As stored.
+        stored: String,
+        /// As computed.
+        computed: String,
+    },
+}
+
+impl DfaTable {
+    /// The successor of `q` on `letter`, or `None` if no edge matches (malformed tables).
+    pub fn step(&self, q: u32, letter: u64) -> Option<u32> {
+        self.states
+            .get(q as usize)?
+            .iter()
+            .find(|e| e.cubes.iter().any(|&[care, value]| letter & care == value))
+            .map(|e| e.target)
+    }
+
+    /// The letter in which exactly the propositions for which `truth` holds are true.
+    pub fn letter(&self, truth: impl Fn(&str) -> bool) -> u64 {
+        self.propositions.iter().enumerate().filter(|(_, p)| truth(p)).fold(0, |acc, (i, _)| acc | 1 << i)
+    }
+}
+
+impl Tables {
+    /// The content hash of these tables (computed with `content_hash` empty).
+    pub fn compute_hash(&self) -> String {
+        let mut t = self.clone();
+        t.seal();
+        t.content_hash
+    }
+
+    /// Set `content_hash` from the content.
+    pub fn seal(&mut self) {
+        self.content_hash = String::new();
+        let json = serde_json::to_string(&self).expect("tables serialise");
+        self.content_hash = format!("fnv1a64:{:016x}", fnv1a64(json.as_bytes()));
+    }
+
+    /// The compact JSON document (with a trailing newline).
+    pub fn to_json(&self) -> String {
+        let mut s = serde_json::to_string(self).expect("tables serialise");
+        s.push('\n');
+        s
+    }
+
+    /// Read tables and check format, version and content hash.
+    pub fn from_json(src: &str) -> Result<Tables, TablesError> {
+        let t: Tables = serde_json::from_str(src)?;
+        if t.format != FORMAT || t.version != VERSION {
+            return Err(TablesError::Version(t.format, t.version));
+        }
+        let computed = t.compute_hash();
+        if computed != t.content_hash {
+            return Err(TablesError::Hash { stored: t.content_hash, computed });
+        }
+        Ok(t)
+    }
+}
