@@ -290,41 +290,35 @@ impl Game {
         let n2 = self.p2.len() as u32;
         let ng = self.groups.len() as u32;
         let is_removed = |e: u32| removed.is_some_and(|r| r[e as usize]);
-        let is_live = |e: u32| live.is_some_and(|l| l[e as usize]) && !is_removed(e);
         let mut g = Graph::with_capacity((n1 + n2 + ng) as usize, self.succ.len() + 2 * self.groups.len());
         let mut target = Vec::with_capacity((n1 + n2 + ng) as usize);
-        for (i, n) in self.p1.iter().enumerate() {
-            g.push(Kind::P1, self.actions(P1Id(i as u32)).map(|u| n1 + u));
-            let _ = n;
+        let mut live_edge: Vec<bool> = Vec::new();
+        for (i, _) in self.p1.iter().enumerate() {
+            let k = g.push(Kind::P1, self.actions(P1Id(i as u32)).map(|u| n1 + u));
+            live_edge.resize(g.succ.len(), false);
             target.push(self.accepting[i]);
+            let _ = k;
         }
-        let mut copies: Vec<u32> = Vec::new();
         for (ui, u) in self.p2.iter().enumerate() {
-            let edges = self.groups_of(P2Id(ui as u32)).filter(|&e| !is_removed(e));
-            let acc = self.accepting[u.p1.0 as usize];
-            if self.groups_of(P2Id(ui as u32)).any(is_live) {
-                let copy = n1 + n2 + ng + copies.len() as u32;
-                copies.push(ui as u32);
-                let live_edges = self.groups_of(P2Id(ui as u32)).filter(|&e| is_live(e)).map(|e| n1 + n2 + e);
-                g.push(Kind::Random, std::iter::once(copy).chain(live_edges));
-            } else {
-                g.push(Kind::P2, edges.map(|e| n1 + n2 + e));
-            }
-            target.push(acc);
+            let edges: Vec<u32> = self.groups_of(P2Id(ui as u32)).filter(|&e| !is_removed(e)).collect();
+            g.push(Kind::P2, edges.iter().map(|&e| n1 + n2 + e));
+            live_edge.extend(edges.iter().map(|&e| live.is_some_and(|l| l[e as usize])));
+            target.push(self.accepting[u.p1.0 as usize]);
         }
-        for (ei, e) in self.groups.iter().enumerate() {
-            let _ = ei;
-            let acc = self.accepting[self.p2[e.p2.0 as usize].p1.0 as usize];
+        for e in &self.groups {
             let succ = &self.succ[e.first_succ as usize..(e.first_succ + e.succs) as usize];
             g.push_random(succ.iter().map(|&(t, p)| (t.0, p)));
-            target.push(acc);
+            live_edge.resize(g.succ.len(), false);
+            target.push(self.accepting[self.p2[e.p2.0 as usize].p1.0 as usize]);
         }
-        for &ui in &copies {
-            let acc = self.accepting[self.p2[ui as usize].p1.0 as usize];
-            g.push(Kind::P2, self.groups_of(P2Id(ui)).filter(|&e| !is_removed(e)).map(|e| n1 + n2 + e));
-            target.push(acc);
+        if live.is_none_or(|l| !l.iter().any(|&x| x)) {
+            return (g, target);
         }
-        (g, target)
+        let (fg, copies) = crate::solve::fair_graph(&g, &live_edge);
+        for &v in &copies {
+            target.push(target[v as usize]);
+        }
+        (fg, target)
     }
 
     /// Player-1 nodes reachable from the initial node only (for counting as in Def. 9),

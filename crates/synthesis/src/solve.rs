@@ -104,6 +104,42 @@ impl Graph {
     }
 }
 
+/// The "fair game" for strong fairness on player-2 edges: every player-2 node
+/// with a live edge (`live` is aligned with [`Graph::succ`]) becomes a random
+/// node whose successors are a copy of itself (a player-2 node with all its
+/// edges, appended after the existing nodes) and the targets of its live
+/// edges. Player 1 wins almost surely in the result exactly when it wins
+/// almost surely in `g` against every player 2 that takes each live edge
+/// infinitely often when its source is visited infinitely often.
+///
+/// Returns the new graph and, per appended copy, the node it copies.
+pub fn fair_graph(g: &Graph, live: &[bool]) -> (Graph, Vec<u32>) {
+    let n = g.len() as u32;
+    let mut out = Graph::with_capacity(g.len(), g.succ.len() * 2);
+    let mut copies = Vec::new();
+    for v in 0..n {
+        let range = g.start[v as usize] as usize..g.start[v as usize + 1] as usize;
+        let has_live = g.kind[v as usize] == Kind::P2 && live[range.clone()].iter().any(|&l| l);
+        if has_live {
+            let copy = n + copies.len() as u32;
+            copies.push(v);
+            let targets = range.filter(|&i| live[i]).map(|i| g.succ[i]);
+            out.push(Kind::Random, std::iter::once(copy).chain(targets));
+        } else {
+            let id = out.kind.len() as u32;
+            out.kind.push(g.kind[v as usize]);
+            out.succ.extend_from_slice(g.successors(v));
+            out.prob.extend_from_slice(g.probabilities(v));
+            out.start.push(out.succ.len() as u32);
+            debug_assert_eq!(id, v);
+        }
+    }
+    for &v in &copies {
+        out.push(Kind::P2, g.successors(v).iter().copied());
+    }
+    (out, copies)
+}
+
 /// Whether player 2 works against player 1 or with it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
