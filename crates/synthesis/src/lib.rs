@@ -18,6 +18,7 @@
 //! formula = "F (salt_r && salt_h) && G !(pepper_r && pepper_h) && F pepper_r"
 //! [kitchen]
 //! map = ["hH#", "...", "SP#", "...", "rR#"]
+//! robot_plate_from = [[1, 0]]
 //! trays = [{ symbol = "S", ingredient = "salt", needs_help = true },
 //!          { symbol = "P", ingredient = "pepper" }]
 //! "##;
@@ -376,7 +377,9 @@ fn make_tables(
         robot_wins_alone,
         next_move_cycle_steps: next_move.as_ref().map(|p| p.cycle.len()),
         next_move_prefix_steps: next_move.as_ref().map(|p| p.prefix.len()),
-        expected_steps: Some(strategy.expected_steps[game.roots[0].0 as usize]).filter(|v| v.is_finite()),
+        expected_steps: Some(strategy.expected_steps[game.roots[0].0 as usize])
+            .filter(|v| v.is_finite())
+            .map(|v| (v * 1e6).round() / 1e6),
     };
     let kitchen = match &scenario.robot {
         RobotModel::Grid(g) => Some(g.clone()),

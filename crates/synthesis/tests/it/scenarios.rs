@@ -1,1 +1,76 @@
-//! scenarios
+//! Scenario-level errors (formula, ownership, unrealizable), and the tables:
+//! deterministic bytes, round trip with hash check, tamper detection.
+
+use layout::{line_column, parse_scenario};
+use synthesis::{Options, SynthError, Tables, synthesize};
+
+use crate::{scenario_path, shipped};
+
+const KITCHEN: &str = r##"[kitchen]
+map = ["hH#", "...", "#S#", "...", "rR#"]
+trays = [{ symbol = "S", ingredient = "salt" }]
+"##;
+
+fn synth_err(formula: &str) -> (SynthError, String) {
+    let src = format!("id = \"t\"\nformula = \"{formula}\"\n{KITCHEN}");
+    let e = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap_err();
+    (e, src)
+}
+
+#[test]
+fn formula_syntax_error_points_into_the_scenario_file() {
+    let (e, src) = synth_err("F (salt_r && )");
+    let at = e.offset().expect("an offset");
+    assert_eq!(line_column(&src, at), (2, 25));
+    assert!(matches!(e, SynthError::Formula { .. }));
+}
+
+#[test]
+fn unowned_proposition_is_named_with_its_position() {
+    let (e, src) = synth_err("F salt_r && G !pepper_h");
+    let SynthError::UnknownProposition { ref name, .. } = e else { panic!("{e:?}") };
+    assert_eq!(name, "pepper_h");
+    assert_eq!(line_column(&src, e.offset().unwrap()), (2, 27));
+    assert!(e.to_string().contains("salt_h"), "{e}");
+}
+
+#[test]
+fn unrealizable_and_trivial_tasks_are_reported() {
+    // The robot can never take salt while the human must be... it can: but never both reach and not reach.
+    let (e, _) = synth_err("F salt_r && G !salt_r");
+    assert_eq!(e, SynthError::Unrealizable);
+    let src = format!("id = \"t\"\nformula = \"F salt_r\"\n{KITCHEN}");
+    let out = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap();
+    assert!(out.tables.summary.robot_wins_alone);
+    assert_eq!((out.tables.summary.safety_edges, out.tables.summary.fairness_edges), (0, 0));
+    assert!(out.tables.advice.is_empty());
+}
+
+#[test]
+fn tables_are_byte_identical_and_round_trip_with_their_hash() {
+    for (name, src) in shipped() {
+        let a = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap().tables.to_json();
+        let b = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap().tables.to_json();
+        assert_eq!(a, b, "{name}");
+        let t = Tables::from_json(&a).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(t.to_json(), a, "{name}: re-serialised tables differ");
+        // Any change to the content is detected.
+        let tampered = a.replacen("\"action\":0", "\"action\":1", 1);
+        assert_ne!(tampered, a);
+        assert!(Tables::from_json(&tampered).is_err(), "{name}");
+    }
+}
+
+#[test]
+fn study_tables_golden_summary() {
+    let src = std::fs::read_to_string(scenario_path("burger-study.toml")).unwrap();
+    let t = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap().tables;
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/burger-study.summary.json");
+    let now = serde_json::to_string_pretty(&t.summary).unwrap();
+    if std::env::var_os("UPDATE_GOLDEN").is_some() {
+        std::fs::write(path, format!("{now}\n")).unwrap();
+    }
+    let golden = std::fs::read_to_string(path).unwrap();
+    assert_eq!(now.trim(), golden.trim(), "summary changed; if intended, update tests/data/burger-study.summary.json");
+    assert!(t.to_json().len() < 100_000, "tables should stay small");
+}
