@@ -15,7 +15,11 @@ use crate::Outcome;
 #[derive(Args)]
 pub struct SynthArgs {
     /// The scenario file (TOML), e.g. assets/scenarios/burger-study.toml.
-    scenario: PathBuf,
+    #[arg(required_unless_present = "generated", conflicts_with = "generated")]
+    scenario: Option<PathBuf>,
+    /// Instead of a file, a generated study-like kitchen with N ingredients (3..=20).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(3..=20))]
+    generated: Option<u8>,
     /// Write the tables (one JSON document) to FILE.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -44,8 +48,15 @@ struct Report<'a> {
 
 /// Runs `adviser synth`.
 pub fn run(args: &SynthArgs) -> Result<Outcome> {
-    let file = args.scenario.display().to_string();
-    let src = std::fs::read_to_string(&args.scenario).with_context(|| format!("cannot read scenario {file}"))?;
+    let (file, src) = match (&args.scenario, args.generated) {
+        (Some(path), _) => {
+            let file = path.display().to_string();
+            let src = std::fs::read_to_string(path).with_context(|| format!("cannot read scenario {file}"))?;
+            (file, src)
+        }
+        (None, Some(n)) => (format!("<generated-{n}>"), layout::generated_kitchen(n as usize)),
+        (None, None) => unreachable!("clap requires a scenario or --generated"),
+    };
     let started = Instant::now();
     let scenario = match parse_scenario(&src) {
         Ok(s) => s,
@@ -96,7 +107,8 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
             timings.insert(phase.to_string(), serde_json::json!(ms));
         }
         timings.insert("total".to_string(), serde_json::json!(total));
-        let report = Report { scenario: &scenario.id, summary: s, content_hash: &tables.content_hash, timings_ms: timings };
+        let report =
+            Report { scenario: &scenario.id, summary: s, content_hash: &tables.content_hash, timings_ms: timings };
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!("scenario {} ({})", scenario.id, scenario.title);
@@ -122,7 +134,9 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
             println!("  fairness assumption   {} edges{proven}", s.fairness_edges);
         }
         match (s.next_move_cycle_steps, &tables.next_move_error) {
-            (Some(c), _) => println!("  NextMove plan         {c}-step cycle after {} steps", s.next_move_prefix_steps.unwrap_or(0)),
+            (Some(c), _) => {
+                println!("  NextMove plan         {c}-step cycle after {} steps", s.next_move_prefix_steps.unwrap_or(0))
+            }
             (None, Some(e)) => println!("  NextMove plan         none: {e}"),
             (None, None) => {}
         }

@@ -41,5 +41,6 @@ pub use grid::{
     Target, Tray, TrayId,
 };
 pub use scenario::{
-    ExplicitMdp, ExplicitState, GridModel, RobotModel, Scenario, ScenarioError, line_column, parse_scenario,
+    ExplicitMdp, ExplicitState, GridModel, RobotModel, Scenario, ScenarioError, generated_kitchen, line_column,
+    parse_scenario,
 };

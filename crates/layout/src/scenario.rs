@@ -102,12 +102,7 @@ impl ScenarioError {
         let text = src.lines().nth(line - 1).unwrap_or("");
         let width = self.span.as_ref().map_or(1, |s| src.get(s.clone()).map_or(1, |t| t.chars().count().clamp(1, 60)));
         let width = width.min(text.chars().count().saturating_sub(col - 1).max(1));
-        format!(
-            "{file}:{line}:{col}: error: {}\n{text}\n{}{}",
-            self.message,
-            " ".repeat(col - 1),
-            "^".repeat(width)
-        )
+        format!("{file}:{line}:{col}: error: {}\n{text}\n{}{}", self.message, " ".repeat(col - 1), "^".repeat(width))
     }
 }
 
@@ -256,7 +251,10 @@ fn check_name(s: &Spanned<String>, what: &str) -> Result<(), ScenarioError> {
     if ok {
         Ok(())
     } else {
-        Err(ScenarioError::at(s.span(), format!("{what} `{name}` must be letters, digits and `_`, starting with a letter")))
+        Err(ScenarioError::at(
+            s.span(),
+            format!("{what} `{name}` must be letters, digits and `_`, starting with a letter"),
+        ))
     }
 }
 
@@ -266,10 +264,8 @@ fn check_name(s: &Spanned<String>, what: &str) -> Result<(), ScenarioError> {
 /// propositions are checked against the owners by the synthesis crate, which
 /// uses [`Scenario::formula_offset`] to point into the file.
 pub fn parse_scenario(src: &str) -> Result<Scenario, ScenarioError> {
-    let raw: RawScenario = toml::from_str(src).map_err(|e| ScenarioError {
-        message: e.message().trim_end().to_string(),
-        span: e.span(),
-    })?;
+    let raw: RawScenario = toml::from_str(src)
+        .map_err(|e| ScenarioError { message: e.message().trim_end().to_string(), span: e.span() })?;
     let id = raw.id.get_ref();
     if id.is_empty() || !id.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_') {
         return Err(ScenarioError::at(raw.id.span(), "a scenario id is letters, digits, `-` and `_`"));
@@ -279,7 +275,10 @@ pub fn parse_scenario(src: &str) -> Result<Scenario, ScenarioError> {
         (Some(k), None) => RobotModel::Grid(parse_kitchen(src, &k, raw.robot.as_ref())?),
         (None, Some(m)) => {
             if raw.robot.is_some() {
-                return Err(ScenarioError::at(m.span(), "`[robot]` outcome settings apply only to `[kitchen]` scenarios"));
+                return Err(ScenarioError::at(
+                    m.span(),
+                    "`[robot]` outcome settings apply only to `[kitchen]` scenarios",
+                ));
             }
             RobotModel::Explicit(parse_mdp(&m)?)
         }
@@ -318,7 +317,10 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
             return Err(ScenarioError::at(t.symbol.span(), "a tray symbol is one character"));
         };
         if ".#RHrh".contains(c) || c.is_whitespace() {
-            return Err(ScenarioError::at(t.symbol.span(), format!("`{c}` is reserved in maps; pick another tray symbol")));
+            return Err(ScenarioError::at(
+                t.symbol.span(),
+                format!("`{c}` is reserved in maps; pick another tray symbol"),
+            ));
         }
         if tray_by_symbol.insert(c, i).is_some() {
             return Err(ScenarioError::at(t.symbol.span(), format!("tray symbol `{c}` is used twice")));
@@ -328,7 +330,10 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
             return Err(ScenarioError::at(t.ingredient.span(), "`delivery` is reserved for the plates"));
         }
         if !ingredients.insert(t.ingredient.get_ref().clone()) {
-            return Err(ScenarioError::at(t.ingredient.span(), format!("ingredient `{}` appears twice", t.ingredient.get_ref())));
+            return Err(ScenarioError::at(
+                t.ingredient.span(),
+                format!("ingredient `{}` appears twice", t.ingredient.get_ref()),
+            ));
         }
     }
     if kitchen.trays.len() > 24 {
@@ -383,7 +388,8 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
                             return Err(ScenarioError::at(here, format!("tray `{c}` appears twice in the map")));
                         }
                         let t = kitchen.trays[i].get_ref();
-                        trays[i] = Some(Tray { ingredient: t.ingredient.get_ref().clone(), pos, needs_help: t.needs_help });
+                        trays[i] =
+                            Some(Tray { ingredient: t.ingredient.get_ref().clone(), pos, needs_help: t.needs_help });
                         Cell::Tray(TrayId(i as u8))
                     }
                     None => {
@@ -410,11 +416,17 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
     let mut start_pos = [Pos::new(0, 0); 2];
     for a in 0..2 {
         let Some((p, _)) = &starts[a] else {
-            return Err(ScenarioError::at(kitchen.map.span(), format!("the map has no {} start cell `{}`", names[a], ["R", "H"][a])));
+            return Err(ScenarioError::at(
+                kitchen.map.span(),
+                format!("the map has no {} start cell `{}`", names[a], ["R", "H"][a]),
+            ));
         };
         start_pos[a] = *p;
         if plates[a].is_none() {
-            return Err(ScenarioError::at(kitchen.map.span(), format!("the map has no {} plate `{}`", names[a], ["r", "h"][a])));
+            return Err(ScenarioError::at(
+                kitchen.map.span(),
+                format!("the map has no {} plate `{}`", names[a], ["r", "h"][a]),
+            ));
         }
     }
     // Flood the floor from each start.
@@ -427,7 +439,9 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
                 if other != a {
                     return Err(ScenarioError::at(
                         kitchen.map.span(),
-                        format!("the robot's and the human's floor are connected (at {p}); separate them with trays or walls"),
+                        format!(
+                            "the robot's and the human's floor are connected (at {p}); separate them with trays or walls"
+                        ),
                     ));
                 }
                 continue;
@@ -443,14 +457,18 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
     for &p in &floor {
         match side_of.get(&p) {
             Some(&a) => {
-                cells[p.y as usize * width + p.x as usize] = Cell::Floor(if a == 0 { Actor::Robot } else { Actor::Human })
+                cells[p.y as usize * width + p.x as usize] =
+                    Cell::Floor(if a == 0 { Actor::Robot } else { Actor::Human })
             }
             None => {
                 let (r, x) = (height - 1 - p.y as usize, p.x as usize);
                 let row = &rows[r];
                 let base = text_offset(src, &row.span(), row.get_ref());
                 let byte = row.get_ref().char_indices().nth(x).map_or(0, |(b, _)| b);
-                return Err(ScenarioError::at(base + byte..base + byte + 1, format!("floor cell {p} cannot be reached from either start")));
+                return Err(ScenarioError::at(
+                    base + byte..base + byte + 1,
+                    format!("floor cell {p} cannot be reached from either start"),
+                ));
             }
         }
     }
@@ -460,7 +478,11 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
         let adjacent: Vec<Pos> = Dir::ALL
             .iter()
             .filter_map(|&d| plate.step(d))
-            .filter(|&q| q.x < width as u8 && q.y < height as u8 && cells[q.y as usize * width + q.x as usize] == Cell::Floor(actor))
+            .filter(|&q| {
+                q.x < width as u8
+                    && q.y < height as u8
+                    && cells[q.y as usize * width + q.x as usize] == Cell::Floor(actor)
+            })
             .collect();
         let mut out = match given {
             None => adjacent.clone(),
@@ -482,15 +504,25 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
         out.sort();
         out.dedup();
         if out.is_empty() {
-            return Err(ScenarioError::at(kitchen.map.span(), format!("the {} plate at {plate} cannot be reached", names[a])));
+            return Err(ScenarioError::at(
+                kitchen.map.span(),
+                format!("the {} plate at {plate} cannot be reached", names[a]),
+            ));
         }
         Ok(out)
     };
-    let robot_side =
-        Side { start: start_pos[0], plate: plates[0].expect("checked"), plate_from: plate_from(0, &kitchen.robot_plate_from)? };
-    let human_side =
-        Side { start: start_pos[1], plate: plates[1].expect("checked"), plate_from: plate_from(1, &kitchen.human_plate_from)? };
-    let layout = Layout { width: width as u8, height: height as u8, cells, trays, robot: robot_side, human: human_side };
+    let robot_side = Side {
+        start: start_pos[0],
+        plate: plates[0].expect("checked"),
+        plate_from: plate_from(0, &kitchen.robot_plate_from)?,
+    };
+    let human_side = Side {
+        start: start_pos[1],
+        plate: plates[1].expect("checked"),
+        plate_from: plate_from(1, &kitchen.human_plate_from)?,
+    };
+    let layout =
+        Layout { width: width as u8, height: height as u8, cells, trays, robot: robot_side, human: human_side };
     // Every robot cell has at most one target; every tray reachable by both.
     for p in layout.floor(Actor::Robot) {
         let ts = layout.targets_from(Actor::Robot, p);
@@ -507,9 +539,10 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
     }
     for (i, t) in layout.trays.iter().enumerate() {
         for actor in [Actor::Robot, Actor::Human] {
-            let reachable = layout.floor(actor).iter().any(|&p| {
-                layout.targets_from(actor, p).iter().any(|&(_, x)| x == Target::Tray(TrayId(i as u8)))
-            });
+            let reachable = layout
+                .floor(actor)
+                .iter()
+                .any(|&p| layout.targets_from(actor, p).iter().any(|&(_, x)| x == Target::Tray(TrayId(i as u8))));
             if !reachable {
                 return Err(ScenarioError::at(
                     kitchen.trays[i].span(),
@@ -570,7 +603,10 @@ fn parse_mdp(m: &Spanned<RawMdp>) -> Result<ExplicitMdp, ScenarioError> {
         for p in list {
             check_name(p, "proposition")?;
             if human.contains(p.get_ref()) {
-                return Err(ScenarioError::at(p.span(), format!("proposition `{}` is both the robot's and the human's", p.get_ref())));
+                return Err(ScenarioError::at(
+                    p.span(),
+                    format!("proposition `{}` is both the robot's and the human's", p.get_ref()),
+                ));
             }
             if v.contains(p.get_ref()) {
                 return Err(ScenarioError::at(p.span(), format!("proposition `{}` listed twice", p.get_ref())));
@@ -587,12 +623,18 @@ fn parse_mdp(m: &Spanned<RawMdp>) -> Result<ExplicitMdp, ScenarioError> {
         for l in &s.labels {
             check_name(l, "proposition")?;
             if human.contains(l.get_ref()) {
-                return Err(ScenarioError::at(l.span(), format!("`{}` is a human proposition; robot states cannot be labelled with it", l.get_ref())));
+                return Err(ScenarioError::at(
+                    l.span(),
+                    format!("`{}` is a human proposition; robot states cannot be labelled with it", l.get_ref()),
+                ));
             }
             if let Some(rp) = &robot_props
                 && !rp.contains(l.get_ref())
             {
-                return Err(ScenarioError::at(l.span(), format!("unknown proposition `{}`: not in `robot_propositions`", l.get_ref())));
+                return Err(ScenarioError::at(
+                    l.span(),
+                    format!("unknown proposition `{}`: not in `robot_propositions`", l.get_ref()),
+                ));
             }
             if !labels.contains(l.get_ref()) {
                 labels.push(l.get_ref().clone());
@@ -607,7 +649,10 @@ fn parse_mdp(m: &Spanned<RawMdp>) -> Result<ExplicitMdp, ScenarioError> {
         for a in &s.actions {
             let a = a.get_ref();
             if actions.iter().any(|(n, _)| n == a.name.get_ref()) {
-                return Err(ScenarioError::at(a.name.span(), format!("action `{}` defined twice in this state", a.name.get_ref())));
+                return Err(ScenarioError::at(
+                    a.name.span(),
+                    format!("action `{}` defined twice in this state", a.name.get_ref()),
+                ));
             }
             for k in a.outcomes.get_ref().keys() {
                 if !index.contains_key(k.get_ref()) {
@@ -615,15 +660,16 @@ fn parse_mdp(m: &Spanned<RawMdp>) -> Result<ExplicitMdp, ScenarioError> {
                 }
             }
             let dist = check_distribution(&a.outcomes, &[], "outcome")?;
-            let mut out: Vec<(usize, f64)> = dist.into_iter().filter(|&(_, p)| p > 0.0).map(|(k, p)| (index[&k], p)).collect();
+            let mut out: Vec<(usize, f64)> =
+                dist.into_iter().filter(|&(_, p)| p > 0.0).map(|(k, p)| (index[&k], p)).collect();
             out.sort_by_key(|&(i, _)| i);
             actions.push((a.name.get_ref().clone(), out));
         }
         states.push(ExplicitState { name: s.name.get_ref().clone(), labels, actions });
     }
-    let initial = *index
-        .get(mdp.initial.get_ref())
-        .ok_or_else(|| ScenarioError::at(mdp.initial.span(), format!("unknown initial state `{}`", mdp.initial.get_ref())))?;
+    let initial = *index.get(mdp.initial.get_ref()).ok_or_else(|| {
+        ScenarioError::at(mdp.initial.span(), format!("unknown initial state `{}`", mdp.initial.get_ref()))
+    })?;
     Ok(ExplicitMdp {
         robot_propositions: robot_props.unwrap_or_else(|| used.into_iter().collect()),
         human_propositions: human,
@@ -656,4 +702,40 @@ impl Scenario {
             RobotModel::Explicit(_) => None,
         }
     }
+}
+
+/// A generated study-like kitchen with `n >= 3` ingredient trays in one row
+/// (tray 3, or the last when `n == 3`, needs the human's help, like the
+/// study's ketchup), and the matching task formula: take every ingredient,
+/// the help tray only together with the human, and never reach into a tray
+/// the human reaches into. `generated_kitchen(5)` has the study's shape.
+pub fn generated_kitchen(n: usize) -> String {
+    assert!((3..=20).contains(&n), "3 to 20 ingredients");
+    let symbols: Vec<char> = ('A'..='Z').filter(|c| !"RH".contains(*c)).take(n).collect();
+    let help = if n > 3 { 3 } else { n - 1 };
+    let name = |i: usize| format!("ing{i}");
+    let mut goals = Vec::new();
+    let mut safety = Vec::new();
+    for i in 0..n {
+        if i == help {
+            goals.push(format!("F ({0}_r && {0}_h)", name(i)));
+        } else {
+            goals.push(format!("F {}_r", name(i)));
+            safety.push(format!("G !({0}_r && {0}_h)", name(i)));
+        }
+    }
+    let formula = goals.into_iter().chain(safety).collect::<Vec<_>>().join(" && ");
+    let pad = "#".repeat(n - 3);
+    let floor = ".".repeat(n);
+    let trays: Vec<String> = (0..n)
+        .map(|i| {
+            let help = if i == help { ", needs_help = true" } else { "" };
+            format!("  {{ symbol = \"{}\", ingredient = \"{}\"{help} }},", symbols[i], name(i))
+        })
+        .collect();
+    format!(
+        "id = \"generated-{n}\"\ntitle = \"Generated kitchen with {n} ingredients\"\nformula = \"{formula}\"\n\n[kitchen]\nmap = [\n  \"#hH{pad}\",\n  \"{floor}\",\n  \"{}\",\n  \"{floor}\",\n  \"#rR{pad}\",\n]\ntrays = [\n{}\n]\nrobot_plate_from = [[2, 0]]\nhuman_plate_from = [[2, 4]]\n",
+        symbols.iter().collect::<String>(),
+        trays.join("\n")
+    )
 }

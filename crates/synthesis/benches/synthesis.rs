@@ -1,2 +1,49 @@
-//! Benchmarks.
-fn main() {}
+//! Criterion benchmarks: the study scenario end to end (scenario parse,
+//! formula, DFA, product, safety, fairness, strategy, NextMove, tables JSON),
+//! the same without the NextMove planner as a same-run baseline, and a
+//! scaling series of generated kitchens (`ADVISER_BENCH_MAX_N`, default 8).
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{BenchmarkId, Criterion, criterion_main};
+use synthesis::{Options, synthesize};
+
+fn end_to_end(src: &str, opts: &Options) -> usize {
+    let scenario = layout::parse_scenario(src).expect("valid scenario");
+    let out = synthesize(&scenario, opts).expect("synthesis");
+    out.tables.to_json().len()
+}
+
+fn study(c: &mut Criterion) {
+    let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenarios/burger-study.toml"))
+        .expect("study scenario");
+    let mut g = c.benchmark_group("study");
+    g.measurement_time(Duration::from_secs(8));
+    g.bench_function("end_to_end", |b| b.iter(|| end_to_end(black_box(&src), &Options::default())));
+    let no_plan = Options { skip_next_move: true, ..Options::default() };
+    g.bench_function("without_next_move", |b| b.iter(|| end_to_end(black_box(&src), &no_plan)));
+    g.finish();
+}
+
+fn scaling(c: &mut Criterion) {
+    let max_n: usize = std::env::var("ADVISER_BENCH_MAX_N").ok().and_then(|v| v.parse().ok()).unwrap_or(8);
+    let mut g = c.benchmark_group("generated_kitchen");
+    g.sample_size(10);
+    for n in 3..=max_n.min(20) {
+        let src = layout::generated_kitchen(n);
+        g.bench_with_input(BenchmarkId::from_parameter(n), &src, |b, src| {
+            b.iter(|| end_to_end(black_box(src), &Options::default()))
+        });
+    }
+    g.finish();
+}
+
+mod group {
+    //! The benchmark group (a module so that the generated function may go undocumented).
+    #![allow(missing_docs)]
+    use criterion::criterion_group;
+    criterion_group!(benches, super::study, super::scaling);
+}
+
+criterion_main!(group::benches);

@@ -170,7 +170,12 @@ pub fn fairness(
         }
     }
     set.sort_unstable();
-    Ok(Fairness { edges: set.into_iter().map(GroupId).collect(), candidates: cand.len(), checks, proven_minimum: proven })
+    Ok(Fairness {
+        edges: set.into_iter().map(GroupId).collect(),
+        candidates: cand.len(),
+        checks,
+        proven_minimum: proven,
+    })
 }
 
 fn next_combination(idx: &mut [usize], n: usize) -> bool {
@@ -331,11 +336,11 @@ pub fn strategy(game: &Game, coop: &Solution, removed: &[bool], live: &[GroupId]
             action[v] = pick(&sol.rank, Some(&val)).expect("winning nodes have a progress move");
             guarantee[v] = Guarantee::Winning;
             steps[v] = val[v];
-        } else if coop.win[v] {
-            if let Some(a) = pick(&coop.rank, None) {
-                action[v] = a;
-                guarantee[v] = Guarantee::Cooperative;
-            }
+        } else if coop.win[v]
+            && let Some(a) = pick(&coop.rank, None)
+        {
+            action[v] = a;
+            guarantee[v] = Guarantee::Cooperative;
         }
     }
     (Strategy { action, guarantee, expected_steps: steps }, sol)

@@ -49,7 +49,7 @@ impl BitCube {
 }
 
 /// Largest number of non-essential primes for which the cover is searched exhaustively.
-const EXACT_LIMIT: usize = 20;
+const EXACT_LIMIT: usize = 12;
 
 /// All prime implicants of the set `on` (valuations over `n` variables).
 pub fn primes(on: &[u32], n: u32) -> Vec<BitCube> {

@@ -168,8 +168,8 @@ impl Game {
                 if rows.len() == 1 {
                     let row = rows[0];
                     let tag = p2.0;
-                    for vv in 0..nv {
-                        let q = row[vv] as usize;
+                    for (vv, &q) in row.iter().enumerate() {
+                        let q = q as usize;
                         if stamp[q] != tag {
                             stamp[q] = tag;
                             slot[q] = reps.len() as u32;
@@ -190,7 +190,8 @@ impl Game {
                         sizes[k as usize] += 1;
                     }
                 }
-                let rows: Vec<Vec<u32>> = reps.iter().map(|&rep| rows.iter().map(|r| r[rep as usize]).collect()).collect();
+                let rows: Vec<Vec<u32>> =
+                    reps.iter().map(|&rep| rows.iter().map(|r| r[rep as usize]).collect()).collect();
                 for (gi, targets) in rows.iter().enumerate() {
                     let first_succ = g.succ.len() as u32;
                     for (oi, &(s, p)) in action.outcomes.iter().enumerate() {
@@ -265,7 +266,9 @@ impl Game {
         let action = &mdp.states[p1.robot.0 as usize].actions[p2.action as usize];
         let target: Vec<StateId> = self.successors(e).iter().map(|&(t, _)| self.p1[t.0 as usize].q).collect();
         (0..self.valuations())
-            .filter(|&v| action.outcomes.iter().zip(&target).all(|(&(s, _), &t)| dfa.step(p1.q, self.letter(v, s)) == t))
+            .filter(|&v| {
+                action.outcomes.iter().zip(&target).all(|(&(s, _), &t)| dfa.step(p1.q, self.letter(v, s)) == t)
+            })
             .collect()
     }
 

@@ -220,11 +220,8 @@ pub fn synthesize_timed(
     }
     let plain = assume::robot_alone(&game, &vec![false; game.groups.len()]);
     let robot_wins_alone = game.roots.iter().all(|r| plain.win[r.0 as usize]);
-    let safety = if robot_wins_alone {
-        Safety { coop: safety0.coop, removed: vec![false; game.groups.len()] }
-    } else {
-        safety0
-    };
+    let safety =
+        if robot_wins_alone { Safety { coop: safety0.coop, removed: vec![false; game.groups.len()] } } else { safety0 };
     let alone = if robot_wins_alone { plain } else { assume::robot_alone(&game, &safety.removed) };
     phase_done("safety");
     let fairness = assume::fairness(&game, &safety, &alone, opts.fairness).map_err(|_| SynthError::Unrealizable)?;
@@ -330,6 +327,16 @@ fn make_tables(
     }
     let mut advice: BTreeMap<(u32, u32, u32), AdviceEntry> = BTreeMap::new();
     let mut safety_states = 0;
+    // Many player-2 nodes share the same valuation sets: cover each set once.
+    let mut covers: std::collections::HashMap<Vec<u32>, Vec<NamedCube>> = std::collections::HashMap::new();
+    let mut cover = |vals: Vec<u32>| -> Vec<NamedCube> {
+        covers
+            .entry(vals)
+            .or_insert_with_key(|v| {
+                minimal_cover(v, h).into_iter().map(|c| NamedCube::from_bits(c, &game.human)).collect()
+            })
+            .clone()
+    };
     for (ui, u) in game.p2.iter().enumerate() {
         let groups = game.groups_of(P2Id(ui as u32));
         let forb: Vec<u32> = groups.clone().filter(|&e| safety.removed[e as usize]).collect();
@@ -342,12 +349,11 @@ fn make_tables(
         }
         let mut bad: Vec<u32> = forb.iter().flat_map(|&e| game.valuations_of(GroupId(e), mdp, dfa)).collect();
         bad.sort_unstable();
-        let forbidden = minimal_cover(&bad, h).into_iter().map(|c| NamedCube::from_bits(c, &game.human)).collect();
+        let forbidden = cover(bad);
         let mut encouraged: Vec<NamedCube> = Vec::new();
         for &e in &enc {
             let vals = game.valuations_of(GroupId(e), mdp, dfa);
-            for c in minimal_cover(&vals, h) {
-                let nc = NamedCube::from_bits(c, &game.human);
+            for nc in cover(vals) {
                 if !encouraged.contains(&nc) {
                     encouraged.push(nc);
                 }

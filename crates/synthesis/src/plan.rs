@@ -301,7 +301,8 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     let mut id_of: HashMap<u64, u32, BuildHasherDefault<Fx>> = HashMap::default();
     let mut keys = vec![k0];
     id_of.insert(k0, 0);
-    let mut parent: Vec<(u32, Succ)> = vec![(u32::MAX, Succ { key: k0, human_burger: false, robot_delivers: false, mv: 0 })];
+    let mut parent: Vec<(u32, Succ)> =
+        vec![(u32::MAX, Succ { key: k0, human_burger: false, robot_delivers: false, mv: 0 })];
     let mut start: Vec<u32> = vec![0];
     let mut adj: Vec<(u32, Succ)> = Vec::new();
     let mut anchors: Vec<u32> = Vec::new();
@@ -387,7 +388,8 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     }
     prefix_path.reverse();
     let src_of = |ei: u32| start.partition_point(|&st| st <= ei) as u32 - 1;
-    let cycle: Vec<(u64, Succ)> = cycle_edges.iter().map(|&ei| (keys[src_of(ei) as usize], adj[ei as usize].1)).collect();
+    let cycle: Vec<(u64, Succ)> =
+        cycle_edges.iter().map(|&ei| (keys[src_of(ei) as usize], adj[ei as usize].1)).collect();
     let prefix = prefix_path.into_iter().map(|(p, s)| pl.step_record(p, s)).collect();
     let cycle = cycle.into_iter().map(|(p, s)| pl.step_record(p, s)).collect();
     Ok(NextMovePlan { prefix, cycle, nominal: pl.nominal })

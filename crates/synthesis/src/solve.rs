@@ -49,7 +49,12 @@ impl Graph {
     pub fn with_capacity(nodes: usize, edges: usize) -> Graph {
         let mut start = Vec::with_capacity(nodes + 1);
         start.push(0);
-        Graph { kind: Vec::with_capacity(nodes), start, succ: Vec::with_capacity(edges), prob: Vec::with_capacity(edges) }
+        Graph {
+            kind: Vec::with_capacity(nodes),
+            start,
+            succ: Vec::with_capacity(edges),
+            prob: Vec::with_capacity(edges),
+        }
     }
 
     /// Append a node with its successors; a random node picks them uniformly. Returns its id.

@@ -86,7 +86,9 @@ fn ragged_map_and_missing_start() {
 fn connected_floors_and_ambiguous_robot_cells() {
     let src = with_head(&GOOD_KITCHEN.replace("\"#S#\"", "\".S#\""));
     assert!(err(&src).2.contains("are connected"));
-    let src = with_head("[kitchen]\nmap = [\"hH#\", \"...\", \"#S#\", \"...\", \"#rR\"]\ntrays = [{ symbol = \"S\", ingredient = \"salt\" }]\n");
+    let src = with_head(
+        "[kitchen]\nmap = [\"hH#\", \"...\", \"#S#\", \"...\", \"#rR\"]\ntrays = [{ symbol = \"S\", ingredient = \"salt\" }]\n",
+    );
     // (1,1) is next to the tray above and the plate below.
     assert!(err(&src).2.contains("could reach"), "{}", err(&src).2);
 }
@@ -99,7 +101,8 @@ fn unknown_fields_tables_and_explicit_mdp_errors() {
     let (l, c, m) = err(&with_head(mdp));
     assert_eq!((l, c), (8, 40), "{m}");
     assert!(m.contains("unknown state `b`"), "{m}");
-    let mdp2 = mdp.replace("outcomes = { b = 1.0 }", "outcomes = { a = 1.0 }").replace("initial = \"a\"", "initial = \"z\"");
+    let mdp2 =
+        mdp.replace("outcomes = { b = 1.0 }", "outcomes = { a = 1.0 }").replace("initial = \"a\"", "initial = \"z\"");
     assert!(err(&with_head(&mdp2)).2.contains("unknown initial state `z`"));
     assert!(err("id = \"t\"\nformula = \"a\"\n").2.contains("needs a `[kitchen]` or an `[mdp]`"));
 }

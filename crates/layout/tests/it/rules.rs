@@ -1,8 +1,8 @@
 //! The study kitchen as `study-kitchen.md` describes it, and the shared rules.
 
 use layout::{
-    Actor, Cell, Dir, HumanInput, HumanMove, Inventories, Inventory, Pos, Pose, RobotAction, RobotModel, Target, TrayId,
-    parse_scenario,
+    Actor, Cell, Dir, HumanInput, HumanMove, Inventories, Inventory, Pos, Pose, RobotAction, RobotModel, Target,
+    TrayId, parse_scenario,
 };
 
 fn study() -> layout::Scenario {
@@ -88,4 +88,16 @@ fn ketchup_help_collisions_and_burgers() {
     assert!(ex.human_burger && !ex.robot_burger);
     let after = k.apply(&ex, full);
     assert!(after.human.is_empty() && after.robot == Inventory(0b1));
+}
+
+#[test]
+fn generated_kitchen_of_five_has_the_study_shape() {
+    let g = parse_scenario(&layout::generated_kitchen(5)).unwrap();
+    let s = study();
+    assert_eq!(g.layout().unwrap().cells, s.layout().unwrap().cells);
+    for n in 3..=10 {
+        let k = parse_scenario(&layout::generated_kitchen(n)).unwrap();
+        assert_eq!(k.layout().unwrap().trays.len(), n);
+        assert_eq!(k.layout().unwrap().poses(Actor::Robot).len(), 2 * (n + 1));
+    }
 }

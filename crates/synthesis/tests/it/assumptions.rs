@@ -5,7 +5,7 @@
 
 use layout::parse_scenario;
 use synthesis::assume::sufficient;
-use synthesis::{GroupId, Options, Synthesis, SynthError, synthesize};
+use synthesis::{GroupId, Options, SynthError, Synthesis, synthesize};
 
 use crate::{Rng, shipped};
 
@@ -40,8 +40,11 @@ fn random_scenario(rng: &mut Rng) -> String {
         for a in 0..1 + rng.below(3) {
             let t1 = rng.below(n);
             let t2 = rng.below(n);
-            let outcomes =
-                if t1 == t2 || rng.below(2) == 0 { format!("s{t1} = 1.0") } else { format!("s{t1} = 0.5, s{t2} = 0.5") };
+            let outcomes = if t1 == t2 || rng.below(2) == 0 {
+                format!("s{t1} = 1.0")
+            } else {
+                format!("s{t1} = 0.5, s{t2} = 0.5")
+            };
             src.push_str(&format!("  {{ name = \"a{a}\", outcomes = {{ {outcomes} }} }},\n"));
         }
         src.push_str("]\n");
@@ -106,7 +109,10 @@ fn random_explicit_scenarios_have_sufficient_and_necessary_assumptions() {
         }
     }
     // The generator must exercise every outcome.
-    assert!(solved > 100 && unrealizable > 10 && alone > 10 && with_fairness > 10, "{solved} {unrealizable} {alone} {with_fairness}");
+    assert!(
+        solved > 100 && unrealizable > 10 && alone > 10 && with_fairness > 10,
+        "{solved} {unrealizable} {alone} {with_fairness}"
+    );
 }
 
 #[test]

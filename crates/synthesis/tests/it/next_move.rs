@@ -26,7 +26,7 @@ fn replay(t: &Tables, cycles: usize) {
             None => delivery.action[robot as usize].expect("delivery action"),
         };
         let outcomes = &t.robot.states[robot as usize].actions[action as usize].outcomes;
-        let next = outcomes.iter().copied().reduce(|a, b| if b.1 > a.1 { b } else { a }).unwrap().0 .0;
+        let next = outcomes.iter().copied().reduce(|a, b| if b.1 > a.1 { b } else { a }).unwrap().0.0;
         let (pose, mv) = kitchen.human_step(human, step.human_move.input()).expect("the advised move is possible");
         assert_eq!(mv, step.human_move, "step {i}");
         assert_eq!(pose, step.human, "step {i}");
@@ -39,7 +39,10 @@ fn replay(t: &Tables, cycles: usize) {
         match q {
             Some(cur) => {
                 let letter = t.dfa.letter(|p| {
-                    t.robot.states[next as usize].pose.and_then(|x| x.reach).is_some_and(|r| kitchen.robot_proposition(r) == p)
+                    t.robot.states[next as usize]
+                        .pose
+                        .and_then(|x| x.reach)
+                        .is_some_and(|r| kitchen.robot_proposition(r) == p)
                         || pose.reach.is_some_and(|r| kitchen.human_proposition(r) == p)
                 });
                 let q2 = t.dfa.step(cur, letter).expect("dfa edge");

@@ -221,7 +221,10 @@ fn rank_strategies_are_almost_sure_winning() {
         for s in 0..g.len() as u32 {
             if sol.win[s as usize] {
                 for c2 in &s2 {
-                    assert!(chain_almost_sure(&g, &merge(&c1, c2, &g), &target, s), "rank strategy loses from {s} in {g:?}");
+                    assert!(
+                        chain_almost_sure(&g, &merge(&c1, c2, &g), &target, s),
+                        "rank strategy loses from {s} in {g:?}"
+                    );
                 }
             }
         }
