@@ -285,8 +285,8 @@ impl<'a> Planner<'a> {
     }
 }
 
-/// The shortest cyclic NextMove plan: a prefix from the initial state and a
-/// cycle, as short as possible, in which the robot (following its strategy and
+/// The shortest cyclic NextMove plan: a cycle, as short as possible, entered
+/// by the shortest prefix from the initial state, in which the robot (following its strategy and
 /// delivery plan) completes its task and delivers, and the human completes
 /// and delivers a burger, with no collision and no step out of the
 /// cooperative region. Ties go to the earliest-found cycle (moves in the fixed
@@ -378,7 +378,17 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
             best = Some((depth, a, edges));
         }
     }
-    let Some((_, anchor, cycle_edges)) = best else { return Err(PlanError::NoCycle) };
+    let Some((_, _, mut cycle_edges)) = best else { return Err(PlanError::NoCycle) };
+    // Enter the cycle where it is closest to the initial state: rotate it to
+    // start at that state (ids are in breadth-first order, so parents come first).
+    let src_of = |ei: u32| start.partition_point(|&st| st <= ei) as u32 - 1;
+    let mut dist = vec![0u32; n];
+    for v in 1..n {
+        dist[v] = dist[parent[v].0 as usize] + 1;
+    }
+    let entry = (0..cycle_edges.len()).min_by_key(|&i| (dist[src_of(cycle_edges[i]) as usize], i)).expect("a cycle");
+    cycle_edges.rotate_left(entry);
+    let anchor = src_of(cycle_edges[0]);
     let mut prefix_path = Vec::new();
     let mut v = anchor;
     while v != 0 {
@@ -387,7 +397,6 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
         v = p;
     }
     prefix_path.reverse();
-    let src_of = |ei: u32| start.partition_point(|&st| st <= ei) as u32 - 1;
     let cycle: Vec<(u64, Succ)> =
         cycle_edges.iter().map(|&ei| (keys[src_of(ei) as usize], adj[ei as usize].1)).collect();
     let prefix = prefix_path.into_iter().map(|(p, s)| pl.step_record(p, s)).collect();
