@@ -1,0 +1,193 @@
+//! Simulated participants that play through the same step function as
+//! people: seeded and deterministic.
+
+use std::collections::VecDeque;
+
+use layout::{HumanInput, Inventory, Layout, Pose, Target, TrayId};
+use serde::{Deserialize, Serialize};
+
+use crate::session::{Advice, Session};
+
+/// How a simulated participant behaves.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BotKind {
+    /// Plays for its own burger by shortest path, obeys every advice, and
+    /// goes to help when fairness advice asks.
+    Compliant,
+    /// Makes the advised NextMove move (plays like `compliant` when none is shown).
+    NextmoveFollower,
+    /// Plays for its own burger and ignores all advice.
+    Ignorer,
+    /// Picks a possible move uniformly at random.
+    Random,
+    /// At each step with advice, obeys it with probability p (else ignores it).
+    Compliance(f64),
+}
+
+/// A bot name that is not known.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown bot `{0}`; expected compliant, nextmove-follower, ignorer, random or compliance=P with 0 <= P <= 1")]
+pub struct UnknownBot(pub String);
+
+impl std::str::FromStr for BotKind {
+    type Err = UnknownBot;
+    fn from_str(s: &str) -> Result<BotKind, UnknownBot> {
+        Ok(match s {
+            "compliant" => BotKind::Compliant,
+            "nextmove-follower" => BotKind::NextmoveFollower,
+            "ignorer" => BotKind::Ignorer,
+            "random" => BotKind::Random,
+            _ => match s.strip_prefix("compliance=").and_then(|p| p.parse::<f64>().ok()) {
+                Some(p) if (0.0..=1.0).contains(&p) => BotKind::Compliance(p),
+                _ => return Err(UnknownBot(s.to_string())),
+            },
+        })
+    }
+}
+
+impl std::fmt::Display for BotKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            BotKind::Compliant => f.write_str("compliant"),
+            BotKind::NextmoveFollower => f.write_str("nextmove-follower"),
+            BotKind::Ignorer => f.write_str("ignorer"),
+            BotKind::Random => f.write_str("random"),
+            BotKind::Compliance(p) => write!(f, "compliance={p}"),
+        }
+    }
+}
+
+/// A simulated participant.
+#[derive(Clone, Debug)]
+pub struct Bot {
+    kind: BotKind,
+    rng: u64,
+}
+
+fn next(rng: &mut u64) -> u64 {
+    *rng = rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *rng;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// The first input of a shortest walk from `from` to a pose reaching `goal`.
+fn towards(layout: &Layout, from: Pose, goal: Target) -> Option<HumanInput> {
+    let mut seen: Vec<Pose> = vec![from];
+    let mut queue: VecDeque<(Pose, Option<HumanInput>)> = VecDeque::from([(from, None)]);
+    while let Some((p, first)) = queue.pop_front() {
+        if p.reach == Some(goal) {
+            return first;
+        }
+        for (q, m) in layout.human_moves(p) {
+            if !seen.contains(&q) {
+                seen.push(q);
+                queue.push_back((q, first.or(Some(m.input()))));
+            }
+        }
+    }
+    None
+}
+
+impl Bot {
+    /// A bot of `kind` with its own seed.
+    pub fn new(kind: BotKind, seed: u64) -> Bot {
+        Bot { kind, rng: seed ^ 0x6a09_e667_f3bc_c908 }
+    }
+
+    /// The kind.
+    pub fn kind(&self) -> BotKind {
+        self.kind
+    }
+
+    fn unit(&mut self) -> f64 {
+        (next(&mut self.rng) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// The input for the coming step.
+    pub fn choose(&mut self, session: &Session) -> HumanInput {
+        let layout = session.kitchen().layout();
+        let state = session.state();
+        if state.human.reach.is_some() {
+            return HumanInput::None; // the automatic withdrawal
+        }
+        let advice = session.advice();
+        let obey = match self.kind {
+            BotKind::Compliant | BotKind::NextmoveFollower => true,
+            BotKind::Ignorer => false,
+            BotKind::Random => {
+                let moves = layout.human_moves(state.human);
+                let i = (next(&mut self.rng) % moves.len() as u64) as usize;
+                return moves[i].1.input();
+            }
+            BotKind::Compliance(p) => advice.is_shown() && self.unit() < p,
+        };
+        let tray_of = |name: &str| -> Option<Target> {
+            layout.trays.iter().position(|t| t.ingredient == name).map(|i| Target::Tray(TrayId(i as u8)))
+        };
+        if obey {
+            match &advice {
+                Advice::NextMove { human_move } => return human_move.input(),
+                Advice::LeastLimiting { forbidden, encouraged } => {
+                    let wanted = encouraged.first().and_then(|e| tray_of(e));
+                    let plan = match wanted {
+                        Some(t) => towards(layout, state.human, t),
+                        None => self.own_burger(layout, state.human, state.human_inventory),
+                    };
+                    let input = plan.unwrap_or(HumanInput::Wait);
+                    // Never make a forbidden reach: wait instead.
+                    if let Some((pose, _)) = layout.human_step(state.human, input)
+                        && let Some(Target::Tray(t)) = pose.reach
+                        && forbidden.contains(&layout.trays[t.0 as usize].ingredient)
+                    {
+                        return HumanInput::Wait;
+                    }
+                    return input;
+                }
+                Advice::None => {}
+            }
+        }
+        self.own_burger(layout, state.human, state.human_inventory).unwrap_or(HumanInput::Wait)
+    }
+
+    /// Towards the nearest missing ingredient, or the plate when complete.
+    fn own_burger(&mut self, layout: &Layout, from: Pose, inv: Inventory) -> Option<HumanInput> {
+        if inv == layout.full_inventory() {
+            return towards(layout, from, Target::Plate);
+        }
+        // Nearest missing tray by walking distance; ties in tray order.
+        let mut best: Option<(usize, HumanInput)> = None;
+        for i in 0..layout.trays.len() {
+            if inv.has(TrayId(i as u8)) {
+                continue;
+            }
+            let goal = Target::Tray(TrayId(i as u8));
+            if let Some(d) = distance(layout, from, goal)
+                && best.is_none_or(|b| d < b.0)
+                && let Some(first) = towards(layout, from, goal)
+            {
+                best = Some((d, first));
+            }
+        }
+        best.map(|b| b.1)
+    }
+}
+
+fn distance(layout: &Layout, from: Pose, goal: Target) -> Option<usize> {
+    let mut seen: Vec<Pose> = vec![from];
+    let mut queue: VecDeque<(Pose, usize)> = VecDeque::from([(from, 0)]);
+    while let Some((p, d)) = queue.pop_front() {
+        if p.reach == Some(goal) {
+            return Some(d);
+        }
+        for (q, _) in layout.human_moves(p) {
+            if !seen.contains(&q) {
+                seen.push(q);
+                queue.push_back((q, d + 1));
+            }
+        }
+    }
+    None
+}

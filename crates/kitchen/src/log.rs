@@ -1,0 +1,305 @@
+//! The session log (JSON lines: a header, one record per step, an end line),
+//! deterministic replay with precise divergence reports, and the
+//! per-participant result derived from a log.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::condition::{Condition, Options};
+use crate::session::{Kitchen, Session, StepOutcome, StepRecord};
+
+/// Format name in the header.
+pub const LOG_FORMAT: &str = "adviser-log";
+/// Current log format version.
+pub const LOG_VERSION: u32 = 1;
+
+/// The first line of a log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogHeader {
+    /// Always [`LOG_FORMAT`].
+    pub format: String,
+    /// [`LOG_VERSION`].
+    pub version: u32,
+    /// Scenario id of the tables.
+    pub scenario: String,
+    /// Content hash of the tables.
+    pub tables_hash: String,
+    /// The condition.
+    pub condition: Condition,
+    /// Seed of the session's random generator.
+    pub seed: u64,
+    /// Session options.
+    pub options: Options,
+    /// Participant id.
+    pub participant_id: String,
+    /// Version of the software that recorded it.
+    pub build: String,
+}
+
+/// The last line of a complete log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LogEnd {
+    /// Session length in milliseconds, as the front-end measured it (or steps x step time).
+    pub duration_ms: f64,
+    /// Steps taken.
+    pub steps: u32,
+}
+
+#[derive(Serialize, Deserialize)]
+struct EndLine {
+    end: LogEnd,
+}
+
+/// A whole session log.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Log {
+    /// The header.
+    pub header: LogHeader,
+    /// One record per step.
+    pub steps: Vec<StepRecord>,
+    /// Present when the session finished.
+    pub end: Option<LogEnd>,
+}
+
+/// The version string of this build.
+pub fn build_version() -> String {
+    format!("adviser-kitchen {}", env!("CARGO_PKG_VERSION"))
+}
+
+impl Log {
+    /// A new log for a session.
+    pub fn new(session: &Session, seed: u64, participant_id: &str) -> Log {
+        let t = session.kitchen().tables();
+        Log {
+            header: LogHeader {
+                format: LOG_FORMAT.to_string(),
+                version: LOG_VERSION,
+                scenario: t.scenario.id.clone(),
+                tables_hash: t.content_hash.clone(),
+                condition: session.condition(),
+                seed,
+                options: *session.options(),
+                participant_id: participant_id.to_string(),
+                build: build_version(),
+            },
+            steps: Vec::new(),
+            end: None,
+        }
+    }
+
+    /// JSON lines: header, steps, end.
+    pub fn to_jsonl(&self) -> String {
+        let mut out = serde_json::to_string(&self.header).expect("header serialises");
+        out.push('\n');
+        for s in &self.steps {
+            out.push_str(&serde_json::to_string(s).expect("record serialises"));
+            out.push('\n');
+        }
+        if let Some(end) = &self.end {
+            out.push_str(&serde_json::to_string(&EndLine { end: end.clone() }).expect("end serialises"));
+            out.push('\n');
+        }
+        out
+    }
+
+    /// Parse JSON lines; errors name the line.
+    pub fn from_jsonl(src: &str) -> Result<Log, LogError> {
+        let mut lines = src.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let Some((_, first)) = lines.next() else { return Err(LogError::Empty) };
+        let header: LogHeader =
+            serde_json::from_str(first).map_err(|e| LogError::Malformed { line: 1, message: e.to_string() })?;
+        if header.format != LOG_FORMAT || header.version != LOG_VERSION {
+            return Err(LogError::Version(header.format, header.version));
+        }
+        let mut steps = Vec::new();
+        let mut end = None;
+        for (i, line) in lines {
+            if end.is_some() {
+                return Err(LogError::Malformed { line: i + 1, message: "a line after the end line".into() });
+            }
+            if line.starts_with("{\"end\"") {
+                let e: EndLine = serde_json::from_str(line)
+                    .map_err(|e| LogError::Malformed { line: i + 1, message: e.to_string() })?;
+                end = Some(e.end);
+                continue;
+            }
+            let r: StepRecord =
+                serde_json::from_str(line).map_err(|e| LogError::Malformed { line: i + 1, message: e.to_string() })?;
+            if r.index as usize != steps.len() {
+                return Err(LogError::Malformed {
+                    line: i + 1,
+                    message: format!("step index {} where {} was expected", r.index, steps.len()),
+                });
+            }
+            steps.push(r);
+        }
+        Ok(Log { header, steps, end })
+    }
+
+    /// The per-participant result.
+    pub fn result(&self) -> SessionResult {
+        let last = self.steps.last();
+        let count = |f: fn(&StepRecord) -> bool| self.steps.iter().filter(|s| f(s)).count() as u32;
+        SessionResult {
+            participant_id: self.header.participant_id.clone(),
+            condition: self.header.condition,
+            steps_taken: self.steps.len() as u32,
+            violations: count(|s| s.violation),
+            human_burgers: last.map_or(0, |s| s.human_burgers),
+            robot_burgers: last.map_or(0, |s| s.robot_burgers),
+            collisions: count(|s| s.collision),
+            advice_shown: count(|s| s.advice.is_shown()),
+            advice_followed: count(|s| s.followed == Some(true)),
+            duration_ms: self
+                .end
+                .as_ref()
+                .map_or_else(|| self.steps.len() as f64 * self.header.options.step_ms as f64, |e| e.duration_ms),
+        }
+    }
+}
+
+/// One participant's result, derived from the log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SessionResult {
+    /// Participant id.
+    pub participant_id: String,
+    /// Condition.
+    pub condition: Condition,
+    /// Steps taken.
+    pub steps_taken: u32,
+    /// Violations.
+    pub violations: u32,
+    /// Human burgers.
+    pub human_burgers: u32,
+    /// Robot burgers.
+    pub robot_burgers: u32,
+    /// Collisions.
+    pub collisions: u32,
+    /// Steps with advice shown.
+    pub advice_shown: u32,
+    /// Steps where the shown advice was followed.
+    pub advice_followed: u32,
+    /// Session length in milliseconds.
+    pub duration_ms: f64,
+}
+
+/// Why a log could not be read or replayed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LogError {
+    /// No lines.
+    #[error("the log is empty")]
+    Empty,
+    /// A line that is not a valid record.
+    #[error("line {line}: {message}")]
+    Malformed {
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// Another format or version.
+    #[error("unsupported log format `{0}` version {1} (expected `{LOG_FORMAT}` version {LOG_VERSION})")]
+    Version(String, u32),
+    /// The log was recorded with other tables.
+    #[error("the log was recorded with tables {logged}, these are {given}")]
+    TablesMismatch {
+        /// In the log.
+        logged: String,
+        /// Of the tables given.
+        given: String,
+    },
+    /// Re-simulation differs.
+    #[error("step {step}: `{field}` differs: the log says {expected}, the replay gives {found}")]
+    Divergence {
+        /// Step index.
+        step: u32,
+        /// Field name.
+        field: String,
+        /// Logged value (JSON).
+        expected: String,
+        /// Re-simulated value (JSON).
+        found: String,
+    },
+}
+
+/// What a successful replay checked.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ReplayReport {
+    /// Steps re-simulated.
+    pub steps: u32,
+    /// The final state hash.
+    pub final_hash: String,
+    /// The result derived from the log.
+    pub result: SessionResult,
+}
+
+/// Re-simulate `log` with `kitchen` and compare every field of every step.
+pub fn replay(kitchen: &Arc<Kitchen>, log: &Log) -> Result<ReplayReport, LogError> {
+    let h = &log.header;
+    let given = &kitchen.tables().content_hash;
+    if *given != h.tables_hash {
+        return Err(LogError::TablesMismatch { logged: h.tables_hash.clone(), given: given.clone() });
+    }
+    let mut session = Session::new(Arc::clone(kitchen), h.condition, h.seed, h.options);
+    for logged in &log.steps {
+        let StepOutcome::Stepped(rec) = session.step_at(logged.input, logged.time_ms) else {
+            return Err(LogError::Divergence {
+                step: logged.index,
+                field: "input".into(),
+                expected: "a step".into(),
+                found: "the input is ignored".into(),
+            });
+        };
+        compare(logged, &rec)?;
+    }
+    Ok(ReplayReport {
+        steps: log.steps.len() as u32,
+        final_hash: log.steps.last().map_or_else(|| session.state().hash(), |s| s.state_hash.clone()),
+        result: log.result(),
+    })
+}
+
+fn compare(logged: &StepRecord, replayed: &StepRecord) -> Result<(), LogError> {
+    let a = serde_json::to_value(logged).expect("record serialises");
+    let b = serde_json::to_value(replayed).expect("record serialises");
+    let (serde_json::Value::Object(a), serde_json::Value::Object(b)) = (a, b) else {
+        unreachable!("records are objects")
+    };
+    // Field order of the record type (serde_json's map is sorted; use the struct's order).
+    const FIELDS: [&str; 20] = [
+        "index",
+        "time_ms",
+        "input",
+        "human_move",
+        "robot_move",
+        "human",
+        "robot",
+        "robot_pose",
+        "valuation",
+        "dfa",
+        "advice",
+        "followed",
+        "collision",
+        "violation",
+        "reset",
+        "human_inventory",
+        "robot_inventory",
+        "human_burgers",
+        "robot_burgers",
+        "state_hash",
+    ];
+    for f in FIELDS {
+        let (x, y) = (a.get(f), b.get(f));
+        if x != y {
+            let show = |v: Option<&serde_json::Value>| v.map_or("nothing".to_string(), |v| v.to_string());
+            return Err(LogError::Divergence {
+                step: logged.index,
+                field: f.to_string(),
+                expected: show(x),
+                found: show(y),
+            });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,638 @@
+//! A study session: the robot and the participant in lockstep, advice per
+//! condition, collisions, violations and resets, and one log record per step.
+
+use std::sync::Arc;
+
+use layout::{HumanInput, HumanMove, Inventories, Inventory, Layout, Pose, Target, TrayId};
+use serde::{Deserialize, Serialize};
+use synthesis::tables::fnv1a64;
+use synthesis::{NamedCube, RobotStateId, Tables};
+
+use crate::condition::{Condition, Options, ViolationRule};
+
+/// Why a kitchen cannot be made from tables.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum KitchenError {
+    /// The tables are for an explicit MDP, not a kitchen.
+    #[error("the tables have no kitchen layout (scenario `{0}` is an explicit MDP)")]
+    NoKitchen(String),
+    /// The robot has no delivery plan.
+    #[error("the tables have no delivery plan")]
+    NoDelivery,
+    /// The tables do not fit together.
+    #[error("inconsistent tables: {0}")]
+    Inconsistent(String),
+}
+
+const NONE: u32 = u32::MAX;
+
+/// The runtime form of advice tables: dense lookups for the step function.
+#[derive(Debug)]
+pub struct Kitchen {
+    tables: Tables,
+    nq: usize,
+    /// `strategy[robot * nq + q]`: action index or NONE.
+    strategy: Vec<u32>,
+    /// `advice[(action_base[robot] + action) * nq + q]`: index into `tables.advice` or NONE.
+    advice: Vec<u32>,
+    action_base: Vec<u32>,
+    /// Per tray, the bit of its human proposition in DFA letters (0 if unused).
+    human_bit: Vec<u64>,
+    /// Per tray, the index of its human proposition in `propositions.human`.
+    human_prop: Vec<Option<usize>>,
+    /// Per robot state, its label as a DFA letter.
+    robot_letter: Vec<u64>,
+    delivering: Vec<bool>,
+}
+
+impl Kitchen {
+    /// Index the tables for fast stepping.
+    pub fn new(tables: Tables) -> Result<Kitchen, KitchenError> {
+        let Some(kitchen) = &tables.kitchen else { return Err(KitchenError::NoKitchen(tables.scenario.id.clone())) };
+        let layout = &kitchen.layout;
+        let delivery = tables.delivery.as_ref().ok_or(KitchenError::NoDelivery)?;
+        let nr = tables.robot.states.len();
+        let nq = tables.dfa.states.len();
+        if delivery.action.len() != nr {
+            return Err(KitchenError::Inconsistent("delivery plan size".into()));
+        }
+        let mut strategy = vec![NONE; nr * nq];
+        for e in &tables.strategy {
+            let (r, q) = (e.robot as usize, e.dfa as usize);
+            if r >= nr || q >= nq || e.action as usize >= tables.robot.states[r].actions.len() {
+                return Err(KitchenError::Inconsistent(format!("strategy entry {r},{q}")));
+            }
+            strategy[r * nq + q] = e.action;
+        }
+        let mut action_base = Vec::with_capacity(nr);
+        let mut total = 0u32;
+        for s in &tables.robot.states {
+            action_base.push(total);
+            total += s.actions.len() as u32;
+        }
+        let mut advice = vec![NONE; total as usize * nq];
+        for (i, a) in tables.advice.iter().enumerate() {
+            let (r, q) = (a.robot as usize, a.dfa as usize);
+            if r >= nr || q >= nq || a.action as usize >= tables.robot.states[r].actions.len() {
+                return Err(KitchenError::Inconsistent(format!("advice entry {r},{q}")));
+            }
+            advice[(action_base[r] + a.action) as usize * nq + q] = i as u32;
+        }
+        let dprop = |name: &str| tables.dfa.propositions.iter().position(|p| p == name);
+        let human_bit = (0..layout.trays.len())
+            .map(|i| dprop(&layout.human_proposition(Target::Tray(TrayId(i as u8)))).map_or(0, |b| 1u64 << b))
+            .collect();
+        let human_prop = (0..layout.trays.len())
+            .map(|i| {
+                let name = layout.human_proposition(Target::Tray(TrayId(i as u8)));
+                tables.propositions.human.iter().position(|p| *p == name)
+            })
+            .collect();
+        let mut robot_letter = Vec::with_capacity(nr);
+        for s in &tables.robot.states {
+            let pose =
+                s.pose.ok_or_else(|| KitchenError::Inconsistent(format!("robot state {} has no pose", s.name)))?;
+            robot_letter.push(pose.reach.and_then(|t| dprop(&layout.robot_proposition(t))).map_or(0, |b| 1u64 << b));
+        }
+        let mut delivering = vec![false; nr];
+        for s in &delivery.delivery_states {
+            *delivering.get_mut(s.0 as usize).ok_or_else(|| KitchenError::Inconsistent("delivery state".into()))? =
+                true;
+        }
+        Ok(Kitchen { tables, nq, strategy, advice, action_base, human_bit, human_prop, robot_letter, delivering })
+    }
+
+    /// The tables.
+    pub fn tables(&self) -> &Tables {
+        &self.tables
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> &Layout {
+        &self.tables.kitchen.as_ref().expect("checked in new").layout
+    }
+
+    fn robot_pose(&self, s: RobotStateId) -> Pose {
+        self.tables.robot.states[s.0 as usize].pose.expect("checked in new")
+    }
+
+    fn initial_robot(&self) -> RobotStateId {
+        self.tables.robot.initial
+    }
+}
+
+/// What the robot is doing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Phase {
+    /// Working on the task; the DFA state.
+    Task(u32),
+    /// The task is done; walking to the plate to deliver.
+    Delivering,
+}
+
+/// The advice shown for the coming step.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Advice {
+    /// Nothing is shown.
+    None,
+    /// LeastLimiting: red crosses (do not reach into these trays now) and
+    /// green arrows (come and help here), as ingredient names.
+    LeastLimiting {
+        /// Ingredients whose tray the human must not reach into now.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        forbidden: Vec<String>,
+        /// Ingredients whose tray the human is asked to reach into (eventually).
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        encouraged: Vec<String>,
+    },
+    /// NextMove: the move to make now.
+    NextMove {
+        /// The advised move.
+        human_move: HumanMove,
+    },
+}
+
+impl Advice {
+    /// Whether anything is shown.
+    pub fn is_shown(&self) -> bool {
+        match self {
+            Advice::None => false,
+            Advice::LeastLimiting { forbidden, encouraged } => !forbidden.is_empty() || !encouraged.is_empty(),
+            Advice::NextMove { .. } => true,
+        }
+    }
+}
+
+/// The direction of the NextMove arrow pictogram.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Arrow {
+    /// Up.
+    Up,
+    /// Down (also every reach into a tray).
+    Down,
+    /// Left.
+    Left,
+    /// Right.
+    Right,
+    /// Wait (or the automatic withdrawal).
+    Idle,
+}
+
+impl Arrow {
+    /// The arrow for an advised move: a reach shows its direction (a tray is
+    /// always below the human), waiting and withdrawing the idle symbol.
+    pub fn of(m: HumanMove) -> Arrow {
+        let d = match m {
+            HumanMove::Move(d) | HumanMove::Reach(d) => d,
+            HumanMove::Wait | HumanMove::Withdraw => return Arrow::Idle,
+        };
+        match d {
+            layout::Dir::Up => Arrow::Up,
+            layout::Dir::Down => Arrow::Down,
+            layout::Dir::Left => Arrow::Left,
+            layout::Dir::Right => Arrow::Right,
+        }
+    }
+}
+
+/// Running totals of a session.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct Counters {
+    /// Steps taken.
+    pub steps: u32,
+    /// Violations (per the condition's rule).
+    pub violations: u32,
+    /// Collisions (both reached into the same non-help tray).
+    pub collisions: u32,
+    /// Human burgers delivered.
+    pub human_burgers: u32,
+    /// Robot burgers delivered.
+    pub robot_burgers: u32,
+    /// Steps in which advice was shown.
+    pub advice_shown: u32,
+    /// Steps in which shown advice was followed.
+    pub advice_followed: u32,
+}
+
+/// The full state of a session (everything the next step depends on).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct State {
+    /// Robot decision state.
+    pub robot: RobotStateId,
+    /// Task or delivery.
+    pub phase: Phase,
+    /// Where the human is.
+    pub human: Pose,
+    /// Both inventories.
+    pub human_inventory: Inventory,
+    /// The robot's inventory.
+    pub robot_inventory: Inventory,
+    /// Position in the NextMove plan (prefix, then cycle).
+    pub plan_pos: u32,
+    /// The random generator's state (robot action outcomes).
+    pub rng: u64,
+    /// A reset happened in the last step (the screen fades).
+    pub fading: bool,
+    /// Totals.
+    pub counters: Counters,
+}
+
+impl State {
+    /// A 64-bit FNV-1a hash of the canonical JSON of the state.
+    pub fn hash(&self) -> String {
+        let json = serde_json::to_string(self).expect("state serialises");
+        format!("{:016x}", fnv1a64(json.as_bytes()))
+    }
+}
+
+/// What the participant must see before the coming step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct View {
+    /// Steps taken so far.
+    pub step: u32,
+    /// The robot's pose.
+    pub robot: Pose,
+    /// The robot's move for the coming step (`idle`, `up`, `interact`, ...).
+    pub robot_next: String,
+    /// The human's pose.
+    pub human: Pose,
+    /// The human's ingredients, in tray order.
+    pub human_inventory: Vec<String>,
+    /// The robot's ingredients, in tray order.
+    pub robot_inventory: Vec<String>,
+    /// Human burgers delivered.
+    pub human_burgers: u32,
+    /// Robot burgers delivered.
+    pub robot_burgers: u32,
+    /// Violations so far.
+    pub violations: u32,
+    /// Advice for the coming step.
+    pub advice: Advice,
+    /// The NextMove arrow, when the condition shows one.
+    pub arrow: Option<Arrow>,
+    /// The marker over the human's plate: the human's inventory is complete.
+    pub delivery_marker: bool,
+    /// A reset just happened: fade to black.
+    pub fading: bool,
+    /// The robot is delivering (task done).
+    pub delivering: bool,
+    /// The human is reaching in; the next step is the automatic withdrawal.
+    pub withdrawing: bool,
+}
+
+/// One step of the log.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// Step index, from 0.
+    pub index: u32,
+    /// Milliseconds since the session started, if the front-end recorded it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_ms: Option<f64>,
+    /// The input.
+    pub input: HumanInput,
+    /// The human's move.
+    pub human_move: HumanMove,
+    /// The robot's action (name).
+    pub robot_move: String,
+    /// The human's pose after the step (before any reset).
+    pub human: Pose,
+    /// The robot's state after the step (before any reset).
+    pub robot: RobotStateId,
+    /// The robot's pose after the step.
+    pub robot_pose: Pose,
+    /// Human propositions true in this step.
+    pub valuation: Vec<String>,
+    /// DFA state after the step (`None` while delivering).
+    pub dfa: Option<u32>,
+    /// The advice that was shown for this step.
+    pub advice: Advice,
+    /// Whether shown advice was followed (`None` if none was shown).
+    pub followed: Option<bool>,
+    /// Both reached into the same non-help tray.
+    pub collision: bool,
+    /// A violation per the condition's rule.
+    pub violation: bool,
+    /// Positions, inventories and the task were reset.
+    pub reset: bool,
+    /// The human's inventory after the step.
+    pub human_inventory: Vec<String>,
+    /// The robot's inventory after the step.
+    pub robot_inventory: Vec<String>,
+    /// Human burgers so far.
+    pub human_burgers: u32,
+    /// Robot burgers so far.
+    pub robot_burgers: u32,
+    /// Hash of the full session state after the step.
+    pub state_hash: String,
+}
+
+/// The result of a step.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepOutcome {
+    /// The input does nothing (a key into a wall, or no key while not reaching); no step.
+    Ignored,
+    /// A step was taken.
+    Stepped(Box<StepRecord>),
+}
+
+/// A session in progress.
+#[derive(Clone, Debug)]
+pub struct Session {
+    kitchen: Arc<Kitchen>,
+    condition: Condition,
+    options: Options,
+    state: State,
+}
+
+fn splitmix(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+impl Session {
+    /// A new session at the start cells.
+    pub fn new(kitchen: Arc<Kitchen>, condition: Condition, seed: u64, options: Options) -> Session {
+        let state = State {
+            robot: kitchen.initial_robot(),
+            phase: Phase::Task(kitchen.tables.dfa.initial),
+            human: Pose::at(kitchen.layout().human.start),
+            human_inventory: Inventory::default(),
+            robot_inventory: Inventory::default(),
+            plan_pos: 0,
+            rng: seed,
+            fading: false,
+            counters: Counters::default(),
+        };
+        Session { kitchen, condition, options, state }
+    }
+
+    /// The kitchen.
+    pub fn kitchen(&self) -> &Arc<Kitchen> {
+        &self.kitchen
+    }
+
+    /// The condition.
+    pub fn condition(&self) -> Condition {
+        self.condition
+    }
+
+    /// The options.
+    pub fn options(&self) -> &Options {
+        &self.options
+    }
+
+    /// The full state.
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// The robot's action index for the coming step.
+    fn robot_action(&self) -> u32 {
+        let k = &self.kitchen;
+        let s = &self.state;
+        match s.phase {
+            Phase::Task(q) => {
+                let a = k.strategy[s.robot.0 as usize * k.nq + q as usize];
+                if a == NONE { 0 } else { a }
+            }
+            Phase::Delivering => k.tables.delivery.as_ref().expect("checked").action[s.robot.0 as usize].unwrap_or(0),
+        }
+    }
+
+    fn advice_entry(&self, action: u32) -> Option<&synthesis::tables::AdviceEntry> {
+        let k = &self.kitchen;
+        let Phase::Task(q) = self.state.phase else { return None };
+        let i = k.advice[(k.action_base[self.state.robot.0 as usize] + action) as usize * k.nq + q as usize];
+        (i != NONE).then(|| &k.tables.advice[i as usize])
+    }
+
+    fn plan_step(&self) -> Option<&synthesis::PlanStep> {
+        let plan = self.kitchen.tables.next_move.as_ref()?;
+        let p = self.state.plan_pos as usize;
+        if p < plan.prefix.len() { plan.prefix.get(p) } else { plan.cycle.get(p - plan.prefix.len()) }
+    }
+
+    fn ingredients(&self, cubes: &[NamedCube]) -> Vec<String> {
+        let layout = self.kitchen.layout();
+        let mut out: Vec<(usize, String)> = Vec::new();
+        for c in cubes {
+            // A cube with one positive human literal names a tray; others
+            // (two trays at once) cannot be made by one person and are not shown.
+            if let [p] = c.pos.as_slice() {
+                for (i, t) in layout.trays.iter().enumerate() {
+                    if layout.human_proposition(Target::Tray(TrayId(i as u8))) == *p && !out.iter().any(|o| o.0 == i) {
+                        out.push((i, t.ingredient.clone()));
+                    }
+                }
+            }
+        }
+        out.sort();
+        out.into_iter().map(|o| o.1).collect()
+    }
+
+    /// The advice for the coming step, per the condition.
+    pub fn advice(&self) -> Advice {
+        match self.condition {
+            Condition::NoAdvice => Advice::None,
+            Condition::LeastLimiting => match self.advice_entry(self.robot_action()) {
+                Some(a) => Advice::LeastLimiting {
+                    forbidden: self.ingredients(&a.forbidden),
+                    encouraged: self.ingredients(&a.encouraged),
+                },
+                None => Advice::None,
+            },
+            Condition::NextMove => match self.plan_step() {
+                Some(p) => Advice::NextMove { human_move: p.human_move },
+                None => Advice::None,
+            },
+        }
+    }
+
+    fn names(&self, inv: Inventory) -> Vec<String> {
+        let layout = self.kitchen.layout();
+        (0..layout.trays.len())
+            .filter(|&i| inv.has(TrayId(i as u8)))
+            .map(|i| layout.trays[i].ingredient.clone())
+            .collect()
+    }
+
+    /// What the participant must see now.
+    pub fn view(&self) -> View {
+        let s = &self.state;
+        let k = &self.kitchen;
+        let advice = self.advice();
+        let arrow = match &advice {
+            Advice::NextMove { human_move } => Some(Arrow::of(*human_move)),
+            _ => None,
+        };
+        let action = self.robot_action();
+        View {
+            step: s.counters.steps,
+            robot: k.robot_pose(s.robot),
+            robot_next: k.tables.robot.states[s.robot.0 as usize].actions[action as usize].name.clone(),
+            human: s.human,
+            human_inventory: self.names(s.human_inventory),
+            robot_inventory: self.names(s.robot_inventory),
+            human_burgers: s.counters.human_burgers,
+            robot_burgers: s.counters.robot_burgers,
+            violations: s.counters.violations,
+            advice,
+            arrow,
+            delivery_marker: s.human_inventory == k.layout().full_inventory(),
+            fading: s.fading,
+            delivering: s.phase == Phase::Delivering,
+            withdrawing: s.human.reach.is_some(),
+        }
+    }
+
+    /// One lockstep step: the robot's decided move and the participant's input.
+    pub fn step(&mut self, input: HumanInput) -> StepOutcome {
+        self.step_at(input, None)
+    }
+
+    /// [`Session::step`] with a timestamp (milliseconds since the start) for the log.
+    pub fn step_at(&mut self, input: HumanInput, time_ms: Option<f64>) -> StepOutcome {
+        let kitchen = Arc::clone(&self.kitchen);
+        let k = &*kitchen;
+        let layout = k.layout();
+        let Some((pose, human_move)) = layout.human_step(self.state.human, input) else { return StepOutcome::Ignored };
+        let advice = self.advice();
+        let action = self.robot_action();
+        let entry = self.advice_entry(action).cloned();
+        let plan_move = self.plan_step().map(|p| p.human_move);
+        let s = &mut self.state;
+        s.fading = false;
+        // Chance resolves the robot's action.
+        let robot_state = &k.tables.robot.states[s.robot.0 as usize];
+        let outcomes = &robot_state.actions[action as usize].outcomes;
+        let next = if outcomes.len() == 1 {
+            outcomes[0].0
+        } else {
+            let x = (splitmix(&mut s.rng) >> 11) as f64 / (1u64 << 53) as f64;
+            let mut acc = 0.0;
+            let mut pick = outcomes[outcomes.len() - 1].0;
+            for &(t, p) in outcomes {
+                acc += p;
+                if x < acc {
+                    pick = t;
+                    break;
+                }
+            }
+            pick
+        };
+        let robot_move = robot_state.actions[action as usize].name.clone();
+        let robot_pose = k.robot_pose(next);
+        // Trays and plates.
+        let inv = Inventories { human: s.human_inventory, robot: s.robot_inventory };
+        let ex = layout.exchange(pose.reach, robot_pose.reach, inv);
+        let inv = layout.apply(&ex, inv);
+        let human_tray = Layout::reach_tray(pose.reach);
+        let valuation: Vec<String> = human_tray
+            .and_then(|t| k.human_prop[t.0 as usize].map(|i| k.tables.propositions.human[i].clone()))
+            .into_iter()
+            .collect();
+        let human_letter = human_tray.map_or(0, |t| k.human_bit[t.0 as usize]);
+        let sigma_true = |c: &NamedCube| c.holds(|p| valuation.iter().any(|v| v == p));
+        // Advice followed, and violations.
+        let forbidden_taken = entry.as_ref().is_some_and(|e| e.forbidden.iter().any(sigma_true));
+        let encouraged_taken = entry.as_ref().is_some_and(|e| e.encouraged.iter().any(sigma_true));
+        let followed = match &advice {
+            Advice::None => None,
+            Advice::LeastLimiting { encouraged, .. } => {
+                Some(!forbidden_taken && (encouraged.is_empty() || encouraged_taken))
+            }
+            Advice::NextMove { human_move: m } => Some(*m == human_move),
+        };
+        let collision = ex.collision.is_some();
+        let violation = match (self.options.violation, self.condition) {
+            (ViolationRule::CollisionOnly, _) => collision,
+            (ViolationRule::Study, Condition::NextMove) => plan_move.map_or(collision, |m| m != human_move),
+            (ViolationRule::Study, _) => forbidden_taken || collision,
+        };
+        // The task automaton.
+        let mut phase = s.phase;
+        let mut dfa = None;
+        match s.phase {
+            Phase::Task(q) => {
+                let letter = human_letter | k.robot_letter[next.0 as usize];
+                let q2 = k.tables.dfa.step(q, letter).unwrap_or(q);
+                dfa = Some(q2);
+                phase = if k.tables.dfa.accepting.contains(&q2) { Phase::Delivering } else { Phase::Task(q2) };
+            }
+            Phase::Delivering => {
+                if k.delivering[next.0 as usize] {
+                    phase = Phase::Task(k.tables.dfa.initial);
+                    dfa = Some(k.tables.dfa.initial);
+                }
+            }
+        }
+        // A task that can no longer be won restarts (only without resets).
+        if let Phase::Task(q) = phase
+            && k.strategy[next.0 as usize * k.nq + q as usize] == NONE
+        {
+            phase = Phase::Task(k.tables.dfa.initial);
+        }
+        s.robot = next;
+        s.human = pose;
+        s.human_inventory = inv.human;
+        s.robot_inventory = inv.robot;
+        s.phase = phase;
+        s.counters.steps += 1;
+        s.counters.collisions += u32::from(collision);
+        s.counters.violations += u32::from(violation);
+        s.counters.human_burgers += u32::from(ex.human_burger);
+        s.counters.robot_burgers += u32::from(ex.robot_burger);
+        s.counters.advice_shown += u32::from(advice.is_shown());
+        s.counters.advice_followed += u32::from(followed == Some(true));
+        // The NextMove plan advances, wrapping into its cycle.
+        if let Some(plan) = &k.tables.next_move {
+            let (p, c) = (plan.prefix.len() as u32, plan.cycle.len() as u32);
+            s.plan_pos += 1;
+            if c > 0 && s.plan_pos >= p + c {
+                s.plan_pos = p;
+            }
+        }
+        let reset = violation && self.options.reset_on_violation;
+        let record_human = pose;
+        if reset {
+            s.robot = k.initial_robot();
+            s.human = Pose::at(layout.human.start);
+            s.human_inventory = Inventory::default();
+            s.robot_inventory = Inventory::default();
+            s.phase = Phase::Task(k.tables.dfa.initial);
+            s.plan_pos = 0;
+            s.fading = true;
+        }
+        let state_hash = s.hash();
+        let (hi, ri) = (inv.human, inv.robot);
+        let record = StepRecord {
+            index: s.counters.steps - 1,
+            time_ms,
+            input,
+            human_move,
+            robot_move,
+            human: record_human,
+            robot: next,
+            robot_pose,
+            valuation,
+            dfa,
+            advice,
+            followed,
+            collision,
+            violation,
+            reset,
+            human_inventory: self.names(hi),
+            robot_inventory: self.names(ri),
+            human_burgers: self.state.counters.human_burgers,
+            robot_burgers: self.state.counters.robot_burgers,
+            state_hash,
+        };
+        StepOutcome::Stepped(Box::new(record))
+    }
+}
