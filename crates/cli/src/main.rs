@@ -5,6 +5,7 @@
 //! formula, or bad arguments), 1 any other failure.
 
 mod dfa;
+mod sim;
 mod synth;
 
 use std::process::ExitCode;
@@ -27,6 +28,10 @@ enum Command {
     /// safety and a minimal fairness assumption, the robot strategy, the
     /// delivery and NextMove plans.
     Synth(synth::SynthArgs),
+    /// Simulate participants playing a kitchen session; print their results.
+    Simulate(sim::SimulateArgs),
+    /// Re-simulate a session log and check every step.
+    Replay(sim::ReplayArgs),
 }
 
 /// How a subcommand ended, when it did not fail outright.
@@ -42,6 +47,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Dfa(args) => dfa::run(&args),
         Command::Synth(args) => synth::run(&args),
+        Command::Simulate(args) => sim::run_simulate(&args),
+        Command::Replay(args) => sim::run_replay(&args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

@@ -73,25 +73,18 @@ fn next(rng: &mut u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The first input of a shortest walk from `from` to a pose reaching `goal`.
-fn towards(layout: &Layout, from: Pose, goal: Target) -> Option<HumanInput> {
-    let mut seen: Vec<Pose> = vec![from];
-    let mut queue: VecDeque<(Pose, Option<HumanInput>)> = VecDeque::from([(from, None)]);
-    while let Some((p, first)) = queue.pop_front() {
-        if p.reach == Some(goal) {
-            return first;
-        }
-        for (q, m) in layout.human_moves(p) {
-            if !seen.contains(&q) {
-                seen.push(q);
-                queue.push_back((q, first.or(Some(m.input()))));
-            }
-        }
-    }
-    None
+/// The inputs that start a shortest walk from `from` to a pose reaching `goal`.
+fn towards_all(layout: &Layout, from: Pose, goal: Target) -> Vec<HumanInput> {
+    let moves = layout.human_moves(from);
+    let dists: Vec<Option<usize>> = moves.iter().map(|&(q, _)| distance(layout, q, goal)).collect();
+    let Some(best) = dists.iter().flatten().min().copied() else { return Vec::new() };
+    moves.iter().zip(&dists).filter(|(_, d)| **d == Some(best)).map(|((_, m), _)| m.input()).collect()
 }
 
 impl Bot {
+    /// Probability that a playing (not advice-following) bot hesitates and waits a step.
+    pub const HESITATION: f64 = 0.1;
+
     /// A bot of `kind` with its own seed.
     pub fn new(kind: BotKind, seed: u64) -> Bot {
         Bot { kind, rng: seed ^ 0x6a09_e667_f3bc_c908 }
@@ -104,6 +97,16 @@ impl Bot {
 
     fn unit(&mut self) -> f64 {
         (next(&mut self.rng) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn pick<T: Copy>(&mut self, xs: &[T]) -> Option<T> {
+        if xs.is_empty() { None } else { Some(xs[(next(&mut self.rng) % xs.len() as u64) as usize]) }
+    }
+
+    /// A shortest-walk input towards `goal`, ties broken at random.
+    fn towards(&mut self, layout: &Layout, from: Pose, goal: Target) -> Option<HumanInput> {
+        let all = towards_all(layout, from, goal);
+        self.pick(&all)
     }
 
     /// The input for the coming step.
@@ -133,8 +136,8 @@ impl Bot {
                 Advice::LeastLimiting { forbidden, encouraged } => {
                     let wanted = encouraged.first().and_then(|e| tray_of(e));
                     let plan = match wanted {
-                        Some(t) => towards(layout, state.human, t),
-                        None => self.own_burger(layout, state.human, state.human_inventory),
+                        Some(t) => self.towards(layout, state.human, t),
+                        None => self.play(layout, state.human, state.human_inventory),
                     };
                     let input = plan.unwrap_or(HumanInput::Wait);
                     // Never make a forbidden reach: wait instead.
@@ -149,29 +152,33 @@ impl Bot {
                 Advice::None => {}
             }
         }
-        self.own_burger(layout, state.human, state.human_inventory).unwrap_or(HumanInput::Wait)
+        self.play(layout, state.human, state.human_inventory).unwrap_or(HumanInput::Wait)
     }
 
-    /// Towards the nearest missing ingredient, or the plate when complete.
+    /// Play for the own burger, hesitating now and then.
+    fn play(&mut self, layout: &Layout, from: Pose, inv: Inventory) -> Option<HumanInput> {
+        if self.unit() < Bot::HESITATION {
+            return Some(HumanInput::Wait);
+        }
+        self.own_burger(layout, from, inv)
+    }
+
+    /// Towards the nearest missing ingredient (ties at random), or the plate when complete.
     fn own_burger(&mut self, layout: &Layout, from: Pose, inv: Inventory) -> Option<HumanInput> {
         if inv == layout.full_inventory() {
-            return towards(layout, from, Target::Plate);
+            return self.towards(layout, from, Target::Plate);
         }
-        // Nearest missing tray by walking distance; ties in tray order.
-        let mut best: Option<(usize, HumanInput)> = None;
-        for i in 0..layout.trays.len() {
-            if inv.has(TrayId(i as u8)) {
-                continue;
-            }
-            let goal = Target::Tray(TrayId(i as u8));
-            if let Some(d) = distance(layout, from, goal)
-                && best.is_none_or(|b| d < b.0)
-                && let Some(first) = towards(layout, from, goal)
-            {
-                best = Some((d, first));
-            }
-        }
-        best.map(|b| b.1)
+        let missing: Vec<(usize, Target)> = (0..layout.trays.len())
+            .filter(|&i| !inv.has(TrayId(i as u8)))
+            .filter_map(|i| {
+                let goal = Target::Tray(TrayId(i as u8));
+                distance(layout, from, goal).map(|d| (d, goal))
+            })
+            .collect();
+        let best = missing.iter().map(|m| m.0).min()?;
+        let nearest: Vec<Target> = missing.iter().filter(|m| m.0 == best).map(|m| m.1).collect();
+        let goal = self.pick(&nearest)?;
+        self.towards(layout, from, goal)
     }
 }
 

@@ -372,6 +372,12 @@ impl Session {
         Session { kitchen, condition, options, state }
     }
 
+    /// A session that continues from `state` (for tests and tools; a real
+    /// session starts with [`Session::new`]).
+    pub fn with_state(kitchen: Arc<Kitchen>, condition: Condition, options: Options, state: State) -> Session {
+        Session { kitchen, condition, options, state }
+    }
+
     /// The kitchen.
     pub fn kitchen(&self) -> &Arc<Kitchen> {
         &self.kitchen

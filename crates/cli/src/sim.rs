@@ -1,0 +1,265 @@
+//! `adviser simulate` (simulated participants) and `adviser replay` (check a
+//! session log step by step).
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use kitchen::{BotKind, Condition, Kitchen, Log, Options, SessionResult, ViolationRule, replay, simulate};
+use serde::Serialize;
+use synthesis::Tables;
+
+use crate::Outcome;
+
+/// Arguments of `adviser simulate`.
+#[derive(Args)]
+pub struct SimulateArgs {
+    /// The scenario file (TOML).
+    #[arg(long, value_name = "FILE")]
+    scenario: PathBuf,
+    /// Tables from `adviser synth` (default: synthesize from the scenario).
+    #[arg(long, value_name = "FILE")]
+    tables: Option<PathBuf>,
+    /// least-limiting, next-move or no-advice.
+    #[arg(long)]
+    condition: Condition,
+    /// compliant, nextmove-follower, ignorer, random, or compliance=P.
+    #[arg(long)]
+    bot: BotKind,
+    /// Number of simulated participants.
+    #[arg(long, default_value_t = 1)]
+    participants: u32,
+    /// Seed of the whole run (each participant's seed is derived from it).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Steps per session (default: the study's 120 s at 400 ms per step = 300).
+    #[arg(long, value_name = "M")]
+    duration_steps: Option<u32>,
+    /// Count only collisions as violations (default: the study's rule).
+    #[arg(long)]
+    collision_only: bool,
+    /// Do not reset after a violation.
+    #[arg(long)]
+    no_reset: bool,
+    /// Print `{"participants": [rows]}` on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Write one log per participant (`<participant_id>.jsonl`) into DIR.
+    #[arg(long, value_name = "DIR")]
+    logs: Option<PathBuf>,
+    /// Write the rows as CSV (the original study's column names, then ours).
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+}
+
+/// A results row with the original study's column names first.
+#[derive(Serialize)]
+struct Row {
+    participant_id: String,
+    adviser_mode: String,
+    steps_taken: u32,
+    safety_violated: u32,
+    human_burgers: u32,
+    robot_burgers: u32,
+    collisions: u32,
+    advice_shown: u32,
+    advice_followed: u32,
+    duration_ms: f64,
+    bot: String,
+    seed: u64,
+}
+
+fn mix(x: u64) -> u64 {
+    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Read tables, or synthesize them from a scenario; checks that they belong together.
+fn load_kitchen(scenario: &Path, tables: Option<&Path>) -> Result<Result<Arc<Kitchen>, String>> {
+    let file = scenario.display().to_string();
+    let src = std::fs::read_to_string(scenario).with_context(|| format!("cannot read scenario {file}"))?;
+    let sc = match layout::parse_scenario(&src) {
+        Ok(s) => s,
+        Err(e) => return Ok(Err(e.render(&file, &src))),
+    };
+    let t = match tables {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read tables {}", p.display()))?;
+            let t = match Tables::from_json(&text) {
+                Ok(t) => t,
+                Err(e) => return Ok(Err(format!("{}: {e}", p.display()))),
+            };
+            if t.scenario.id != sc.id || t.kitchen.as_ref().map(|k| &k.layout) != sc.layout() {
+                return Ok(Err(format!("{} were synthesized for another scenario ({})", p.display(), t.scenario.id)));
+            }
+            t
+        }
+        None => match synthesis::synthesize(&sc, &synthesis::Options::default()) {
+            Ok(out) => out.tables,
+            Err(e) => return Ok(Err(format!("{file}: {e}"))),
+        },
+    };
+    Ok(Kitchen::new(t).map(Arc::new).map_err(|e| e.to_string()))
+}
+
+/// Runs `adviser simulate`.
+pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
+    let kitchen = match load_kitchen(&args.scenario, args.tables.as_deref())? {
+        Ok(k) => k,
+        Err(msg) => {
+            eprintln!("{msg}");
+            return Ok(Outcome::BadInput);
+        }
+    };
+    let mut opts = Options::default();
+    if args.collision_only {
+        opts.violation = ViolationRule::CollisionOnly;
+    }
+    opts.reset_on_violation = !args.no_reset;
+    let steps = args.duration_steps.unwrap_or_else(|| opts.max_steps());
+    if let Some(dir) = &args.logs {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let mut rows = Vec::new();
+    let mut used_ids = std::collections::BTreeSet::new();
+    for i in 0..args.participants {
+        let seed = mix(args.seed ^ mix(i as u64));
+        // A 6-digit participant id, unique within the run.
+        let mut id = 100_000 + mix(seed) % 900_000;
+        while !used_ids.insert(id) {
+            id = 100_000 + (id - 100_000 + 1) % 900_000;
+        }
+        let pid = id.to_string();
+        let log = simulate(&kitchen, args.condition, args.bot, seed, &pid, steps, opts);
+        if let Some(dir) = &args.logs {
+            let path = dir.join(format!("{pid}.jsonl"));
+            std::fs::write(&path, log.to_jsonl()).with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        let r: SessionResult = log.result();
+        rows.push(Row {
+            participant_id: r.participant_id,
+            adviser_mode: r.condition.name().to_string(),
+            steps_taken: r.steps_taken,
+            safety_violated: r.violations,
+            human_burgers: r.human_burgers,
+            robot_burgers: r.robot_burgers,
+            collisions: r.collisions,
+            advice_shown: r.advice_shown,
+            advice_followed: r.advice_followed,
+            duration_ms: r.duration_ms,
+            bot: args.bot.to_string(),
+            seed,
+        });
+    }
+    if let Some(path) = &args.csv {
+        let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+        for r in &rows {
+            w.serialize(r)?;
+        }
+        w.flush()?;
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&serde_json::json!({ "participants": rows }))?);
+    } else {
+        println!(
+            "{:>14} {:>15} {:>11} {:>15} {:>13} {:>13} {:>10}",
+            "participant_id",
+            "adviser_mode",
+            "steps_taken",
+            "safety_violated",
+            "human_burgers",
+            "robot_burgers",
+            "collisions"
+        );
+        for r in &rows {
+            println!(
+                "{:>14} {:>15} {:>11} {:>15} {:>13} {:>13} {:>10}",
+                r.participant_id,
+                r.adviser_mode,
+                r.steps_taken,
+                r.safety_violated,
+                r.human_burgers,
+                r.robot_burgers,
+                r.collisions
+            );
+        }
+        let sum = |f: fn(&Row) -> u32| rows.iter().map(f).sum::<u32>();
+        println!(
+            "{} participants: {} violations, {} human and {} robot burgers",
+            rows.len(),
+            sum(|r| r.safety_violated),
+            sum(|r| r.human_burgers),
+            sum(|r| r.robot_burgers)
+        );
+    }
+    Ok(Outcome::Ok)
+}
+
+/// Arguments of `adviser replay`.
+#[derive(Args)]
+pub struct ReplayArgs {
+    /// A session log (JSON lines).
+    log: PathBuf,
+    /// The tables it was recorded with (default: synthesize
+    /// `assets/scenarios/<scenario>.toml` of the log's header).
+    #[arg(long, value_name = "FILE")]
+    tables: Option<PathBuf>,
+    /// Scenario to synthesize the tables from, instead of the default path.
+    #[arg(long, value_name = "FILE")]
+    scenario: Option<PathBuf>,
+    /// Print the report as one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `adviser replay`.
+pub fn run_replay(args: &ReplayArgs) -> Result<Outcome> {
+    let file = args.log.display().to_string();
+    let text = std::fs::read_to_string(&args.log).with_context(|| format!("cannot read log {file}"))?;
+    let fail = |json: bool, msg: String| -> Result<Outcome> {
+        if json {
+            println!("{}", serde_json::json!({ "ok": false, "error": msg }));
+        }
+        eprintln!("{file}: {msg}");
+        Ok(Outcome::BadInput)
+    };
+    let log = match Log::from_jsonl(&text) {
+        Ok(l) => l,
+        Err(e) => return fail(args.json, e.to_string()),
+    };
+    let scenario = args.scenario.clone().unwrap_or_else(|| {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../assets/scenarios")
+            .join(format!("{}.toml", log.header.scenario))
+    });
+    if args.tables.is_none() && !scenario.exists() {
+        bail!("no tables given and no scenario {} to synthesize them from", scenario.display());
+    }
+    let kitchen = match load_kitchen(&scenario, args.tables.as_deref())? {
+        Ok(k) => k,
+        Err(msg) => return fail(args.json, msg),
+    };
+    match replay(&kitchen, &log) {
+        Ok(report) => {
+            if args.json {
+                println!("{}", serde_json::to_string(&serde_json::json!({ "ok": true, "report": report }))?);
+            } else {
+                println!(
+                    "{file}: {} steps replay identically (final state {}); participant {} in {}: {} violations, {} human and {} robot burgers",
+                    report.steps,
+                    report.final_hash,
+                    report.result.participant_id,
+                    report.result.condition,
+                    report.result.violations,
+                    report.result.human_burgers,
+                    report.result.robot_burgers
+                );
+            }
+            Ok(Outcome::Ok)
+        }
+        Err(e) => fail(args.json, e.to_string()),
+    }
+}

@@ -1,0 +1,80 @@
+//! The guarantee as the paper states it, on counts over many seeds with the
+//! study's session length (300 steps of 400 ms in 120 s).
+
+use kitchen::{BotKind, Condition, Options, simulate};
+
+use crate::{sandwich, slippery, study};
+
+const SEEDS: u64 = 1000;
+
+#[test]
+fn compliant_participants_never_violate_under_least_limiting_and_the_robot_delivers() {
+    let opts = Options::default();
+    for (name, k) in [("study", study()), ("slippery", slippery()), ("sandwich", sandwich())] {
+        let (mut robot, mut human, mut helped) = (0u64, 0u64, 0u64);
+        for seed in 0..SEEDS {
+            let log = simulate(&k, Condition::LeastLimiting, BotKind::Compliant, seed, "p", opts.max_steps(), opts);
+            let r = log.result();
+            assert_eq!(r.steps_taken, 300, "{name} seed {seed}");
+            assert_eq!(r.violations, 0, "{name} seed {seed}");
+            assert_eq!(r.collisions, 0, "{name} seed {seed}");
+            assert!(r.robot_burgers >= 2, "{name} seed {seed}: robot made {} burgers", r.robot_burgers);
+            robot += r.robot_burgers as u64;
+            human += r.human_burgers as u64;
+            helped += log.steps.iter().filter(|s| matches!(&s.advice, kitchen::Advice::LeastLimiting { encouraged, .. } if !encouraged.is_empty())).count() as u64;
+        }
+        assert!(human > 0 && helped > 0, "{name}: {human} human burgers, {helped} help requests");
+        let _ = robot;
+    }
+}
+
+#[test]
+fn next_move_followers_never_violate_and_both_make_burgers() {
+    let opts = Options::default();
+    for seed in 0..SEEDS {
+        let r = simulate(&study(), Condition::NextMove, BotKind::NextmoveFollower, seed, "p", 300, opts).result();
+        assert_eq!((r.violations, r.collisions), (0, 0), "seed {seed}");
+        // 1 prefix step, then a 24-step cycle with one burger each: 12 each in 300 steps.
+        assert_eq!((r.human_burgers, r.robot_burgers), (12, 12), "seed {seed}");
+        assert_eq!(r.advice_followed, r.steps_taken);
+    }
+}
+
+#[test]
+fn ignorers_without_advice_do_collide() {
+    let opts = Options::default();
+    let mut total = 0;
+    let mut sessions_with = 0;
+    for seed in 0..SEEDS {
+        let r = simulate(&study(), Condition::NoAdvice, BotKind::Ignorer, seed, "p", 300, opts).result();
+        assert_eq!(r.violations, r.collisions, "no-advice counts collisions");
+        assert_eq!(r.advice_shown, 0);
+        total += r.violations;
+        sessions_with += u32::from(r.violations > 0);
+    }
+    assert!(total > SEEDS as u32 && sessions_with > SEEDS as u32 / 2, "{total} violations in {sessions_with} sessions");
+}
+
+#[test]
+fn partial_compliance_sits_between() {
+    let opts = Options::default();
+    let v = |bot| -> u32 {
+        (0..200)
+            .map(|seed| simulate(&study(), Condition::LeastLimiting, bot, seed, "p", 300, opts).result().violations)
+            .sum()
+    };
+    let (full, half, none) = (v(BotKind::Compliance(1.0)), v(BotKind::Compliance(0.5)), v(BotKind::Ignorer));
+    assert_eq!(full, 0);
+    assert!(half > 0 && half < none, "{full} {half} {none}");
+}
+
+#[test]
+fn random_participants_run_and_are_deterministic() {
+    let opts = Options::default();
+    for c in Condition::ALL {
+        let a = simulate(&study(), c, BotKind::Random, 42, "p", 300, opts);
+        let b = simulate(&study(), c, BotKind::Random, 42, "p", 300, opts);
+        assert_eq!(a.to_jsonl(), b.to_jsonl());
+        assert_eq!(a.steps.len(), 300);
+    }
+}
