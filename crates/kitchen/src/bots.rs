@@ -1,12 +1,10 @@
 //! Simulated participants that play through the same step function as
 //! people: seeded and deterministic.
 
-use std::collections::VecDeque;
-
-use layout::{HumanInput, Inventory, Layout, Pose, Target, TrayId};
+use layout::{HumanInput, HumanMove, Inventory, Pose, Target, TrayId};
 use serde::{Deserialize, Serialize};
 
-use crate::session::{Advice, Session};
+use crate::session::{Advice, Kitchen, Session};
 
 /// How a simulated participant behaves.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -74,11 +72,12 @@ fn next(rng: &mut u64) -> u64 {
 }
 
 /// The inputs that start a shortest walk from `from` to a pose reaching `goal`.
-fn towards_all(layout: &Layout, from: Pose, goal: Target) -> Vec<HumanInput> {
-    let moves = layout.human_moves(from);
-    let dists: Vec<Option<usize>> = moves.iter().map(|&(q, _)| distance(layout, q, goal)).collect();
-    let Some(best) = dists.iter().flatten().min().copied() else { return Vec::new() };
-    moves.iter().zip(&dists).filter(|(_, d)| **d == Some(best)).map(|((_, m), _)| m.input()).collect()
+fn towards_all(k: &Kitchen, from: Pose, goal: Target) -> Vec<HumanInput> {
+    let Some(best) = k.human_distance(from, goal) else { return Vec::new() };
+    if best == 0 {
+        return Vec::new();
+    }
+    k.human_moves(from).filter(|&(q, _)| k.human_distance(q, goal) == Some(best - 1)).map(|(_, m)| m.input()).collect()
 }
 
 impl Bot {
@@ -104,14 +103,15 @@ impl Bot {
     }
 
     /// A shortest-walk input towards `goal`, ties broken at random.
-    fn towards(&mut self, layout: &Layout, from: Pose, goal: Target) -> Option<HumanInput> {
-        let all = towards_all(layout, from, goal);
+    fn towards(&mut self, k: &Kitchen, from: Pose, goal: Target) -> Option<HumanInput> {
+        let all = towards_all(k, from, goal);
         self.pick(&all)
     }
 
     /// The input for the coming step.
     pub fn choose(&mut self, session: &Session) -> HumanInput {
-        let layout = session.kitchen().layout();
+        let k = session.kitchen();
+        let layout = k.layout();
         let state = session.state();
         if state.human.reach.is_some() {
             return HumanInput::None; // the automatic withdrawal
@@ -121,9 +121,9 @@ impl Bot {
             BotKind::Compliant | BotKind::NextmoveFollower => true,
             BotKind::Ignorer => false,
             BotKind::Random => {
-                let moves = layout.human_moves(state.human);
+                let moves: Vec<HumanMove> = k.human_moves(state.human).map(|m| m.1).collect();
                 let i = (next(&mut self.rng) % moves.len() as u64) as usize;
-                return moves[i].1.input();
+                return moves[i].input();
             }
             BotKind::Compliance(p) => advice.is_shown() && self.unit() < p,
         };
@@ -136,8 +136,8 @@ impl Bot {
                 Advice::LeastLimiting { forbidden, encouraged } => {
                     let wanted = encouraged.first().and_then(|e| tray_of(e));
                     let plan = match wanted {
-                        Some(t) => self.towards(layout, state.human, t),
-                        None => self.play(layout, state.human, state.human_inventory),
+                        Some(t) => self.towards(k, state.human, t),
+                        None => self.play(k, state.human, state.human_inventory),
                     };
                     let input = plan.unwrap_or(HumanInput::Wait);
                     // Never make a forbidden reach: wait instead.
@@ -152,49 +152,33 @@ impl Bot {
                 Advice::None => {}
             }
         }
-        self.play(layout, state.human, state.human_inventory).unwrap_or(HumanInput::Wait)
+        self.play(k, state.human, state.human_inventory).unwrap_or(HumanInput::Wait)
     }
 
     /// Play for the own burger, hesitating now and then.
-    fn play(&mut self, layout: &Layout, from: Pose, inv: Inventory) -> Option<HumanInput> {
+    fn play(&mut self, k: &Kitchen, from: Pose, inv: Inventory) -> Option<HumanInput> {
         if self.unit() < Bot::HESITATION {
             return Some(HumanInput::Wait);
         }
-        self.own_burger(layout, from, inv)
+        self.own_burger(k, from, inv)
     }
 
     /// Towards the nearest missing ingredient (ties at random), or the plate when complete.
-    fn own_burger(&mut self, layout: &Layout, from: Pose, inv: Inventory) -> Option<HumanInput> {
+    fn own_burger(&mut self, k: &Kitchen, from: Pose, inv: Inventory) -> Option<HumanInput> {
+        let layout = k.layout();
         if inv == layout.full_inventory() {
-            return self.towards(layout, from, Target::Plate);
+            return self.towards(k, from, Target::Plate);
         }
-        let missing: Vec<(usize, Target)> = (0..layout.trays.len())
+        let missing: Vec<(u32, Target)> = (0..layout.trays.len())
             .filter(|&i| !inv.has(TrayId(i as u8)))
             .filter_map(|i| {
                 let goal = Target::Tray(TrayId(i as u8));
-                distance(layout, from, goal).map(|d| (d, goal))
+                k.human_distance(from, goal).map(|d| (d, goal))
             })
             .collect();
         let best = missing.iter().map(|m| m.0).min()?;
         let nearest: Vec<Target> = missing.iter().filter(|m| m.0 == best).map(|m| m.1).collect();
         let goal = self.pick(&nearest)?;
-        self.towards(layout, from, goal)
+        self.towards(k, from, goal)
     }
-}
-
-fn distance(layout: &Layout, from: Pose, goal: Target) -> Option<usize> {
-    let mut seen: Vec<Pose> = vec![from];
-    let mut queue: VecDeque<(Pose, usize)> = VecDeque::from([(from, 0)]);
-    while let Some((p, d)) = queue.pop_front() {
-        if p.reach == Some(goal) {
-            return Some(d);
-        }
-        for (q, _) in layout.human_moves(p) {
-            if !seen.contains(&q) {
-                seen.push(q);
-                queue.push_back((q, d + 1));
-            }
-        }
-    }
-    None
 }

@@ -43,6 +43,11 @@ pub struct Kitchen {
     /// Per robot state, its label as a DFA letter.
     robot_letter: Vec<u64>,
     delivering: Vec<bool>,
+    /// The human's poses, their moves (target pose index, move), and the
+    /// walking distance from each pose to reach each target (trays, then the plate).
+    human_poses: Vec<Pose>,
+    human_moves: Vec<Vec<(u32, HumanMove)>>,
+    human_dist: Vec<Vec<u32>>,
 }
 
 impl Kitchen {
@@ -99,7 +104,72 @@ impl Kitchen {
             *delivering.get_mut(s.0 as usize).ok_or_else(|| KitchenError::Inconsistent("delivery state".into()))? =
                 true;
         }
-        Ok(Kitchen { tables, nq, strategy, advice, action_base, human_bit, human_prop, robot_letter, delivering })
+        let human_poses = layout.human_poses();
+        let index = |p: Pose| human_poses.iter().position(|&q| q == p).map(|i| i as u32);
+        let human_moves: Vec<Vec<(u32, HumanMove)>> = human_poses
+            .iter()
+            .map(|&p| layout.human_moves(p).into_iter().filter_map(|(q, m)| index(q).map(|i| (i, m))).collect())
+            .collect();
+        // Backward breadth-first search from the poses that reach each target.
+        let targets: Vec<Target> =
+            (0..layout.trays.len()).map(|i| Target::Tray(TrayId(i as u8))).chain([Target::Plate]).collect();
+        let n = human_poses.len();
+        let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for (v, ms) in human_moves.iter().enumerate() {
+            for &(w, _) in ms {
+                preds[w as usize].push(v as u32);
+            }
+        }
+        let human_dist = targets
+            .iter()
+            .map(|&t| {
+                let mut d = vec![u32::MAX; n];
+                let mut queue: std::collections::VecDeque<u32> = (0..n as u32)
+                    .filter(|&i| human_poses[i as usize].reach == Some(t))
+                    .inspect(|&i| d[i as usize] = 0)
+                    .collect();
+                while let Some(w) = queue.pop_front() {
+                    for &v in &preds[w as usize] {
+                        if d[v as usize] == u32::MAX {
+                            d[v as usize] = d[w as usize] + 1;
+                            queue.push_back(v);
+                        }
+                    }
+                }
+                d
+            })
+            .collect();
+        Ok(Kitchen {
+            tables,
+            nq,
+            strategy,
+            advice,
+            action_base,
+            human_bit,
+            human_prop,
+            robot_letter,
+            delivering,
+            human_poses,
+            human_moves,
+            human_dist,
+        })
+    }
+
+    /// The human's possible steps from `pose`: (next pose, move), in the layout's order.
+    pub fn human_moves(&self, pose: Pose) -> impl Iterator<Item = (Pose, HumanMove)> + '_ {
+        let i = self.human_poses.iter().position(|&q| q == pose);
+        i.into_iter().flat_map(move |i| self.human_moves[i].iter().map(|&(w, m)| (self.human_poses[w as usize], m)))
+    }
+
+    /// Steps for the human from `pose` until it reaches into `target`, if possible.
+    pub fn human_distance(&self, pose: Pose, target: Target) -> Option<u32> {
+        let i = self.human_poses.iter().position(|&q| q == pose)?;
+        let t = match target {
+            Target::Tray(id) => id.0 as usize,
+            Target::Plate => self.human_dist.len() - 1,
+        };
+        let d = *self.human_dist.get(t)?.get(i)?;
+        (d != u32::MAX).then_some(d)
     }
 
     /// The tables.
@@ -241,10 +311,41 @@ pub struct State {
 }
 
 impl State {
-    /// A 64-bit FNV-1a hash of the canonical JSON of the state.
+    /// A 64-bit FNV-1a hash over a fixed little-endian encoding of every field.
     pub fn hash(&self) -> String {
-        let json = serde_json::to_string(self).expect("state serialises");
-        format!("{:016x}", fnv1a64(json.as_bytes()))
+        let c = &self.counters;
+        let (phase, q) = match self.phase {
+            Phase::Task(q) => (0u32, q),
+            Phase::Delivering => (1, 0),
+        };
+        let reach = match self.human.reach {
+            None => 0u32,
+            Some(Target::Plate) => 1,
+            Some(Target::Tray(t)) => 2 + t.0 as u32,
+        };
+        let words: [u64; 16] = [
+            self.robot.0 as u64,
+            phase as u64,
+            q as u64,
+            self.human.pos.x as u64 | (self.human.pos.y as u64) << 8 | (reach as u64) << 16,
+            self.human_inventory.0 as u64,
+            self.robot_inventory.0 as u64,
+            self.plan_pos as u64,
+            self.rng,
+            self.fading as u64,
+            c.steps as u64,
+            c.violations as u64,
+            c.collisions as u64,
+            c.human_burgers as u64,
+            c.robot_burgers as u64,
+            c.advice_shown as u64,
+            c.advice_followed as u64,
+        ];
+        let mut bytes = [0u8; 128];
+        for (i, w) in words.iter().enumerate() {
+            bytes[i * 8..i * 8 + 8].copy_from_slice(&w.to_le_bytes());
+        }
+        format!("{:016x}", fnv1a64(&bytes))
     }
 }
 
