@@ -1,6 +1,7 @@
 //! Integration tests of the `adviser` binary, run as a subprocess.
 
 mod dfa;
+mod simulate;
 mod synth;
 
 use std::process::{Command, Output};

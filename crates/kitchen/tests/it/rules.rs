@@ -15,9 +15,8 @@ fn robot_at(k: &Kitchen, pose: Pose) -> RobotStateId {
 }
 
 fn start_state(k: &Kitchen) -> State {
-    Session::new(Arc::new(Kitchen::new(k.tables().clone()).unwrap()), Condition::NoAdvice, 0, Options::default())
+    *Session::new(Arc::new(Kitchen::new(k.tables().clone()).unwrap()), Condition::NoAdvice, 0, Options::default())
         .state()
-        .clone()
 }
 
 fn step(k: &Arc<Kitchen>, c: Condition, opts: Options, state: State, input: HumanInput) -> (Session, StepRecord) {
@@ -51,7 +50,7 @@ fn automatic_withdrawal() {
     let mut st = start_state(&k);
     st.human = Pose { pos: Pos::new(0, 3), reach: Some(Target::Tray(TrayId(0))) };
     for input in [HumanInput::None, HumanInput::Wait, HumanInput::Key(Dir::Right)] {
-        let (s, r) = step(&k, Condition::NoAdvice, Options::default(), st.clone(), input);
+        let (s, r) = step(&k, Condition::NoAdvice, Options::default(), st, input);
         assert_eq!(r.human_move, HumanMove::Withdraw);
         assert_eq!(s.state().human, Pose::at(Pos::new(0, 3)));
     }
@@ -71,7 +70,7 @@ fn ketchup_needs_help_and_the_helper_takes_none() {
     st.phase = Phase::Task(fair.dfa);
     st.robot_inventory = Inventory(0b00111); // what the strategy took before ketchup
     st.human = above(3);
-    let (s, r) = step(&k, Condition::LeastLimiting, Options::default(), st.clone(), HumanInput::Key(Dir::Down));
+    let (s, r) = step(&k, Condition::LeastLimiting, Options::default(), st, HumanInput::Key(Dir::Down));
     assert!(!r.collision && !r.violation);
     assert_eq!(r.followed, Some(true));
     assert_eq!(r.robot_inventory, ["patty", "buns", "tomato", "ketchup"]);
@@ -155,27 +154,27 @@ fn violation_rules_per_condition() {
     let st = start_state(&k);
     let opts = Options::default();
     // NextMove: any deviation from the advised move is a violation (and resets).
-    let s = Session::with_state(k.clone(), Condition::NextMove, opts, st.clone());
+    let s = Session::with_state(k.clone(), Condition::NextMove, opts, st);
     let kitchen::Advice::NextMove { human_move } = s.view().advice else { panic!("NextMove shows a move") };
-    let (_, r) = step(&k, Condition::NextMove, opts, st.clone(), human_move.input());
+    let (_, r) = step(&k, Condition::NextMove, opts, st, human_move.input());
     assert!(!r.violation && r.followed == Some(true));
     let other = if human_move == HumanMove::Wait { HumanInput::Key(Dir::Down) } else { HumanInput::Wait };
-    let (s2, r) = step(&k, Condition::NextMove, opts, st.clone(), other);
+    let (s2, r) = step(&k, Condition::NextMove, opts, st, other);
     assert!(r.violation && r.reset && !r.collision);
     assert_eq!(s2.state().plan_pos, 0, "the plan restarts");
     // With the collision-only rule, deviating is fine.
     let co = Options { violation: ViolationRule::CollisionOnly, ..opts };
-    let (_, r) = step(&k, Condition::NextMove, co, st.clone(), other);
+    let (_, r) = step(&k, Condition::NextMove, co, st, other);
     assert!(!r.violation);
     // Without resets a violation is counted but nothing is reset.
     let nr = Options { reset_on_violation: false, ..opts };
-    let (s3, r) = step(&k, Condition::NextMove, nr, st.clone(), other);
+    let (s3, r) = step(&k, Condition::NextMove, nr, st, other);
     assert!(r.violation && !r.reset);
     assert_eq!(s3.state().counters.violations, 1);
     assert_eq!(s3.state().plan_pos, 1, "the plan was not restarted");
     // LeastLimiting and NoAdvice: an allowed move is no violation.
     for c in [Condition::LeastLimiting, Condition::NoAdvice] {
-        let (_, r) = step(&k, c, opts, st.clone(), HumanInput::Key(Dir::Down));
+        let (_, r) = step(&k, c, opts, st, HumanInput::Key(Dir::Down));
         assert!(!r.violation, "{c}");
     }
 }

@@ -1,0 +1,109 @@
+//! `adviser simulate` and `adviser replay`.
+
+use crate::adviser;
+
+fn scenario(name: &str) -> String {
+    format!("{}/../../assets/scenarios/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8(b.to_vec()).unwrap()
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("adviser-sim-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn simulate_json_csv_and_logs_then_replay_them() {
+    let dir = tmp("run");
+    let csv = dir.join("rows.csv");
+    let logs = dir.join("logs");
+    let study = scenario("burger-study.toml");
+    let args = [
+        "simulate",
+        "--scenario",
+        &study,
+        "--condition",
+        "least-limiting",
+        "--bot",
+        "compliant",
+        "--participants",
+        "4",
+        "--seed",
+        "9",
+        "--duration-steps",
+        "120",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--logs",
+        logs.to_str().unwrap(),
+    ];
+    let o = adviser(&args);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    let rows = v["participants"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    for r in rows {
+        for k in ["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"]
+        {
+            assert!(!r[k].is_null(), "{k}");
+        }
+        assert_eq!(r["steps_taken"], 120);
+        assert_eq!(r["safety_violated"], 0);
+        assert_eq!(r["participant_id"].as_str().unwrap().len(), 6);
+    }
+    let header = std::fs::read_to_string(&csv).unwrap();
+    assert!(header.starts_with("participant_id,adviser_mode,steps_taken,safety_violated,human_burgers,robot_burgers,"));
+    assert_eq!(header.lines().count(), 5);
+    // Same seed, same output.
+    let again = adviser(&args);
+    assert_eq!(again.stdout, o.stdout);
+    // Every log replays.
+    let mut n = 0;
+    for e in std::fs::read_dir(&logs).unwrap() {
+        let p = e.unwrap().path();
+        let o = adviser(&["replay", p.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+        assert_eq!(v["ok"], true);
+        assert_eq!(v["report"]["steps"], 120);
+        n += 1;
+    }
+    assert_eq!(n, 4);
+    // A tampered log fails at its step with exit code 2, naming the step and the field.
+    let p = std::fs::read_dir(&logs).unwrap().next().unwrap().unwrap().path();
+    let src = std::fs::read_to_string(&p).unwrap();
+    let mut lines: Vec<String> = src.lines().map(String::from).collect();
+    lines[31] = lines[31].replacen("\"human_burgers\":", "\"human_burgers\":7", 1);
+    std::fs::write(&p, lines.join("\n")).unwrap();
+    let o = adviser(&["replay", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(err.contains("step 30") && err.contains("human_burgers"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_arguments_and_malformed_logs() {
+    let study = scenario("burger-study.toml");
+    let o = adviser(&["simulate", "--scenario", &study, "--condition", "LeastLimiting", "--bot", "compliant"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("least-limiting"), "{}", text(&o.stderr));
+    let o = adviser(&["simulate", "--scenario", &study, "--condition", "no-advice", "--bot", "compliance=2"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o =
+        adviser(&["simulate", "--scenario", &scenario("door-mdp.toml"), "--condition", "no-advice", "--bot", "random"]);
+    assert_eq!(o.status.code(), Some(2), "explicit MDPs have no kitchen");
+    assert!(text(&o.stderr).contains("no kitchen"), "{}", text(&o.stderr));
+    let dir = tmp("bad");
+    let p = dir.join("bad.jsonl");
+    std::fs::write(&p, "{\"format\":\"adviser-log\"}\n").unwrap();
+    let o = adviser(&["replay", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("line 1"), "{}", text(&o.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}
