@@ -1,0 +1,263 @@
+//! The browser game: a fixed-step loop that feeds the participant's keys to
+//! `kitchen::Session::step` and draws `Session::view` with macroquad; all
+//! rules live in the kitchen crate.
+
+mod params;
+mod render;
+mod web;
+
+use std::sync::Arc;
+
+use kitchen::{Kitchen, Log, LogEnd, Options, Session, StepOutcome, StepRecord, View};
+use layout::{Dir, HumanInput};
+use macroquad::prelude::*;
+
+use crate::params::Params;
+
+/// Which screen is up.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Screen {
+    /// Something is wrong (bad URL parameter, missing tables).
+    Error(String),
+    /// Instructions, legend and the Start button.
+    Start,
+    /// The game.
+    Playing,
+    /// Participant id and what to do next.
+    End,
+}
+
+impl Screen {
+    fn name(&self) -> &'static str {
+        match self {
+            Screen::Error(_) => "error",
+            Screen::Start => "start",
+            Screen::Playing => "playing",
+            Screen::End => "end",
+        }
+    }
+}
+
+/// The running game.
+pub struct App {
+    /// Current screen.
+    pub screen: Screen,
+    /// URL parameters.
+    pub params: Option<Params>,
+    /// The session, once started.
+    pub session: Option<Session>,
+    /// The log so far.
+    pub log: Option<Log>,
+    log_text: String,
+    /// Participant id shown at the end.
+    pub participant_id: String,
+    /// When the session started (ms).
+    started: f64,
+    /// When the current step animation ends (ms).
+    anim_end: f64,
+    /// When the current fade ends (ms).
+    fade_end: f64,
+    /// The view before the last step (for the animation).
+    pub prev: Option<View>,
+    /// The current view.
+    pub view: Option<View>,
+    /// Time now (ms).
+    pub now: f64,
+}
+
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+impl App {
+    fn options(&self) -> Options {
+        let mut o = Options::default();
+        if let Some(p) = &self.params {
+            o.duration_s = p.duration_s;
+        }
+        o
+    }
+
+    /// Seconds left in the session.
+    pub fn remaining_s(&self) -> f64 {
+        let total = self.options().duration_s as f64;
+        match self.screen {
+            Screen::Playing => (total - (self.now - self.started) / 1000.0).max(0.0),
+            Screen::End => 0.0,
+            _ => total,
+        }
+    }
+
+    /// Fraction of the step animation done (1 when idle).
+    pub fn anim_t(&self) -> f32 {
+        let step = self.options().step_ms as f64;
+        (1.0 - ((self.anim_end - self.now) / step).clamp(0.0, 1.0)) as f32
+    }
+
+    /// Fade-to-black strength (0 = none).
+    pub fn fade(&self) -> f32 {
+        let fade = self.options().fade_ms as f64;
+        (((self.fade_end - self.now) / fade).clamp(0.0, 1.0)) as f32
+    }
+
+    fn start(&mut self, kitchen: Arc<Kitchen>) {
+        let Some(p) = self.params.clone() else { return };
+        let seed = p.seed.unwrap_or_else(|| {
+            let n: u64 = web::storage_get("adviser-sessions").and_then(|s| s.parse().ok()).unwrap_or(0);
+            web::storage_set("adviser-sessions", &(n + 1).to_string());
+            mix(self.now.to_bits() ^ mix(n))
+        });
+        self.participant_id =
+            p.participant_id.clone().unwrap_or_else(|| format!("{:06}", 100_000 + mix(seed) % 900_000));
+        let session = Session::new(kitchen, p.condition, seed, self.options());
+        let log = Log::new(&session, seed, &self.participant_id);
+        self.log_text = log.to_jsonl();
+        self.view = Some(session.view());
+        self.prev = self.view.clone();
+        self.session = Some(session);
+        self.log = Some(log);
+        self.started = self.now;
+        self.screen = Screen::Playing;
+    }
+
+    fn record(&mut self, r: StepRecord) {
+        let line = serde_json::to_string(&r).expect("record serialises");
+        self.log_text.push_str(&line);
+        self.log_text.push('\n');
+        let step = self.options().step_ms as f64;
+        if r.reset {
+            self.fade_end = self.now + self.options().fade_ms as f64;
+            self.anim_end = self.now;
+        } else {
+            self.anim_end = self.now + step;
+        }
+        if let Some(log) = &mut self.log {
+            log.steps.push(r);
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(log) = &mut self.log {
+            let n = log.steps.len() as u32;
+            let end = LogEnd { duration_ms: self.now - self.started, steps: n };
+            self.log_text.push_str(&format!("{{\"end\":{}}}\n", serde_json::to_string(&end).expect("end serialises")));
+            log.end = Some(end);
+        }
+        self.screen = Screen::End;
+    }
+
+    /// The session log (JSON lines), as recorded so far: the one function a
+    /// study server needs to send it.
+    pub fn log_text(&self) -> &str {
+        &self.log_text
+    }
+
+    /// One frame of game logic: time, then at most one step.
+    fn update(&mut self, key: Option<HumanInput>) {
+        if self.screen != Screen::Playing {
+            return;
+        }
+        if self.remaining_s() <= 0.0 {
+            self.finish();
+            return;
+        }
+        if self.now < self.anim_end || self.now < self.fade_end {
+            return; // keys during the animation or the fade are ignored
+        }
+        let Some(session) = &mut self.session else { return };
+        let withdrawing = session.state().human.reach.is_some();
+        let input = if withdrawing { Some(HumanInput::None) } else { key };
+        let Some(input) = input else { return };
+        let before = session.view();
+        let t = self.now - self.started;
+        if let StepOutcome::Stepped(r) = session.step_at(input, Some((t * 1000.0).round() / 1000.0)) {
+            let after = session.view();
+            self.prev = Some(if r.reset { after.clone() } else { before });
+            self.view = Some(after);
+            self.record(*r);
+        }
+    }
+}
+
+fn key_input() -> Option<HumanInput> {
+    [
+        (KeyCode::Up, HumanInput::Key(Dir::Up)),
+        (KeyCode::Down, HumanInput::Key(Dir::Down)),
+        (KeyCode::Left, HumanInput::Key(Dir::Left)),
+        (KeyCode::Right, HumanInput::Key(Dir::Right)),
+        (KeyCode::Space, HumanInput::Wait),
+    ]
+    .into_iter()
+    .find(|(k, _)| is_key_pressed(*k))
+    .map(|(_, i)| i)
+}
+
+fn window_conf() -> Conf {
+    Conf {
+        window_title: "adviser".to_string(),
+        window_width: 1366,
+        window_height: 768,
+        high_dpi: true,
+        ..Default::default()
+    }
+}
+
+#[macroquad::main(window_conf)]
+async fn main() {
+    web::install_hook();
+    render::warm_font_cache();
+    let mut app = App {
+        screen: Screen::Start,
+        params: None,
+        session: None,
+        log: None,
+        log_text: String::new(),
+        participant_id: String::new(),
+        started: 0.0,
+        anim_end: 0.0,
+        fade_end: 0.0,
+        prev: None,
+        view: None,
+        now: web::now_ms(),
+    };
+    let mut kitchen: Option<Arc<Kitchen>> = None;
+    match params::parse(&web::query(), None) {
+        Ok(p) => {
+            let path = format!("tables/{}.json", p.scenario);
+            app.params = Some(p);
+            match macroquad::file::load_string(&path).await {
+                Ok(text) => match synthesis::Tables::from_json(&text)
+                    .map_err(|e| e.to_string())
+                    .and_then(|t| Kitchen::new(t).map_err(|e| e.to_string()))
+                {
+                    Ok(k) => kitchen = Some(Arc::new(k)),
+                    Err(e) => app.screen = Screen::Error(format!("The advice tables {path} cannot be used: {e}")),
+                },
+                Err(e) => app.screen = Screen::Error(format!("The advice tables {path} could not be loaded: {e}")),
+            }
+        }
+        Err(e) => app.screen = Screen::Error(e.to_string()),
+    }
+    loop {
+        app.now = web::now_ms();
+        let key = key_input();
+        if app.screen == Screen::Start
+            && let Some(k) = &kitchen
+            && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
+        {
+            app.start(k.clone());
+        } else {
+            app.update(key);
+        }
+        if app.screen == Screen::End && render::download_clicked() {
+            web::download(&format!("adviser-{}.jsonl", app.participant_id), app.log_text());
+        }
+        render::draw(&app, kitchen.as_deref());
+        let view = app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default();
+        web::publish(&view, app.log_text(), app.screen.name());
+        next_frame().await;
+    }
+}

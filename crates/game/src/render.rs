@@ -1,0 +1,442 @@
+//! Drawing: reads the app and the session view, never changes them. All art
+//! is drawn with macroquad primitives (no images).
+
+use kitchen::{Advice, Arrow, Condition, Kitchen, View};
+use layout::{Cell, HumanMove, Layout, Pos, Pose};
+use macroquad::prelude::*;
+
+use crate::{App, Screen};
+
+const INK: Color = Color::new(0.12, 0.12, 0.14, 1.0);
+const PAPER: Color = Color::new(0.97, 0.96, 0.93, 1.0);
+const RED: Color = Color::new(0.85, 0.1, 0.1, 1.0);
+const GREEN: Color = Color::new(0.1, 0.62, 0.2, 1.0);
+
+fn ingredient_color(name: &str) -> Color {
+    match name {
+        "patty" => Color::new(0.45, 0.25, 0.12, 1.0),
+        "buns" => Color::new(0.93, 0.72, 0.38, 1.0),
+        "tomato" => Color::new(0.9, 0.2, 0.15, 1.0),
+        "ketchup" => Color::new(0.65, 0.02, 0.05, 1.0),
+        "lettuce" => Color::new(0.35, 0.75, 0.25, 1.0),
+        other => {
+            let h = other.bytes().fold(7u32, |h, b| h.wrapping_mul(31).wrapping_add(b as u32));
+            Color::new(0.3 + (h % 7) as f32 * 0.1, 0.3 + (h / 7 % 7) as f32 * 0.1, 0.3 + (h / 49 % 7) as f32 * 0.1, 1.0)
+        }
+    }
+}
+
+/// Where the board goes: top-left corner and cell size.
+struct Board {
+    x: f32,
+    y: f32,
+    cell: f32,
+    h: u8,
+}
+
+impl Board {
+    fn new(layout: &Layout) -> Board {
+        let (w, h) = (screen_width(), screen_height());
+        let cell = (w * 0.56 / layout.width as f32).min(h * 0.86 / layout.height as f32);
+        let bw = cell * layout.width as f32;
+        Board { x: (w - bw) / 2.0, y: (h - cell * layout.height as f32) / 2.0, cell, h: layout.height }
+    }
+
+    /// Centre of a cell on screen.
+    fn centre(&self, p: Pos) -> Vec2 {
+        vec2(self.x + (p.x as f32 + 0.5) * self.cell, self.y + ((self.h - 1 - p.y) as f32 + 0.5) * self.cell)
+    }
+}
+
+/// Glyph sizes kept in the font atlas; every text is one of them, scaled.
+/// (A growing atlas is re-created mid-frame, which WebGL reports as an error.)
+const BASE_SIZES: [u16; 4] = [16, 24, 32, 48];
+
+fn base(size: f32) -> (u16, f32) {
+    let b = BASE_SIZES.iter().copied().find(|&b| b as f32 >= size).unwrap_or(48);
+    (b, size / b as f32)
+}
+
+/// Fill the font atlas once, at start-up.
+pub fn warm_font_cache() {
+    let chars: Vec<char> = (' '..='~').collect();
+    let font = get_default_font();
+    for b in BASE_SIZES {
+        font.populate_font_cache(&chars, b);
+    }
+}
+
+fn txt(text: &str, x: f32, y: f32, size: f32, color: Color) {
+    let (font_size, font_scale) = base(size);
+    draw_text_ex(text, x, y, TextParams { font_size, font_scale, color, ..Default::default() });
+}
+
+fn measure(text: &str, size: f32) -> TextDimensions {
+    let (b, scale) = base(size);
+    measure_text(text, None, b, scale)
+}
+
+fn text_centered(text: &str, x: f32, y: f32, size: f32, color: Color) {
+    let d = measure(text, size);
+    txt(text, x - d.width / 2.0, y, size, color);
+}
+
+fn wrap(text: &str, x: f32, mut y: f32, width: f32, size: f32, color: Color) -> f32 {
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        let trial = if line.is_empty() { word.to_string() } else { format!("{line} {word}") };
+        if measure(&trial, size).width > width && !line.is_empty() {
+            txt(&line, x, y, size, color);
+            y += size * 1.25;
+            line = word.to_string();
+        } else {
+            line = trial;
+        }
+    }
+    if !line.is_empty() {
+        txt(&line, x, y, size, color);
+        y += size * 1.25;
+    }
+    y
+}
+
+/// An ingredient icon of size `s` centred at `c`.
+fn ingredient(name: &str, c: Vec2, s: f32) {
+    let col = ingredient_color(name);
+    match name {
+        "buns" => {
+            draw_rectangle(c.x - s * 0.42, c.y - s * 0.05, s * 0.84, s * 0.28, col);
+            draw_circle(c.x, c.y - s * 0.05, s * 0.42, col);
+            draw_rectangle(c.x - s * 0.45, c.y - s * 0.02, s * 0.9, s * 0.06, Color::new(0.8, 0.55, 0.25, 1.0));
+        }
+        "patty" => draw_rectangle(c.x - s * 0.42, c.y - s * 0.16, s * 0.84, s * 0.32, col),
+        "lettuce" => {
+            for i in 0..4 {
+                draw_circle(c.x - s * 0.3 + i as f32 * s * 0.2, c.y, s * 0.18, col);
+            }
+        }
+        "ketchup" => {
+            draw_rectangle(c.x - s * 0.16, c.y - s * 0.2, s * 0.32, s * 0.56, col);
+            draw_triangle(
+                vec2(c.x - s * 0.16, c.y - s * 0.2),
+                vec2(c.x + s * 0.16, c.y - s * 0.2),
+                vec2(c.x, c.y - s * 0.45),
+                col,
+            );
+        }
+        _ => draw_circle(c.x, c.y, s * 0.36, col),
+    }
+}
+
+fn person(c: Vec2, s: f32, col: Color) {
+    draw_circle(c.x, c.y - s * 0.22, s * 0.18, col);
+    draw_triangle(
+        vec2(c.x - s * 0.28, c.y + s * 0.4),
+        vec2(c.x + s * 0.28, c.y + s * 0.4),
+        vec2(c.x, c.y - s * 0.05),
+        col,
+    );
+}
+
+fn robot(c: Vec2, s: f32) {
+    let body = Color::new(0.35, 0.45, 0.6, 1.0);
+    draw_rectangle(c.x - s * 0.32, c.y - s * 0.3, s * 0.64, s * 0.6, body);
+    draw_line(c.x, c.y - s * 0.3, c.x, c.y - s * 0.45, 3.0, body);
+    draw_circle(c.x, c.y - s * 0.47, s * 0.05, RED);
+    draw_circle(c.x - s * 0.13, c.y - s * 0.08, s * 0.07, WHITE);
+    draw_circle(c.x + s * 0.13, c.y - s * 0.08, s * 0.07, WHITE);
+    draw_rectangle(c.x - s * 0.15, c.y + s * 0.1, s * 0.3, s * 0.06, WHITE);
+}
+
+fn cross(c: Vec2, s: f32) {
+    let t = s * 0.14;
+    draw_line(c.x - s * 0.4, c.y - s * 0.4, c.x + s * 0.4, c.y + s * 0.4, t, RED);
+    draw_line(c.x - s * 0.4, c.y + s * 0.4, c.x + s * 0.4, c.y - s * 0.4, t, RED);
+}
+
+/// An arrow pointing along `dir` (unit vector, screen coordinates).
+fn arrow(c: Vec2, s: f32, dir: Vec2, col: Color) {
+    let tip = c + dir * s * 0.45;
+    let tail = c - dir * s * 0.45;
+    let side = vec2(-dir.y, dir.x);
+    draw_line(tail.x, tail.y, (tip - dir * s * 0.2).x, (tip - dir * s * 0.2).y, s * 0.14, col);
+    draw_triangle(tip, tip - dir * s * 0.35 + side * s * 0.25, tip - dir * s * 0.35 - side * s * 0.25, col);
+}
+
+fn idle_symbol(c: Vec2, s: f32) {
+    draw_circle_lines(c.x, c.y, s * 0.38, s * 0.1, INK);
+    draw_rectangle(c.x - s * 0.14, c.y - s * 0.18, s * 0.09, s * 0.36, INK);
+    draw_rectangle(c.x + s * 0.05, c.y - s * 0.18, s * 0.09, s * 0.36, INK);
+}
+
+fn arrow_dir(a: Arrow) -> Option<Vec2> {
+    match a {
+        Arrow::Up => Some(vec2(0.0, -1.0)),
+        Arrow::Down => Some(vec2(0.0, 1.0)),
+        Arrow::Left => Some(vec2(-1.0, 0.0)),
+        Arrow::Right => Some(vec2(1.0, 0.0)),
+        Arrow::Idle => None,
+    }
+}
+
+fn button_rect(y_frac: f32) -> Rect {
+    let (w, h) = (screen_width(), screen_height());
+    let bw = (w * 0.22).max(220.0);
+    Rect::new((w - bw) / 2.0, h * y_frac, bw, (h * 0.08).max(48.0))
+}
+
+fn button(r: Rect, label: &str) {
+    let hover = r.contains(mouse_position().into());
+    draw_rectangle(r.x, r.y, r.w, r.h, if hover { Color::new(0.2, 0.5, 0.25, 1.0) } else { GREEN });
+    text_centered(label, r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
+}
+
+fn clicked(r: Rect) -> bool {
+    is_mouse_button_pressed(MouseButton::Left) && r.contains(mouse_position().into())
+}
+
+const START_BUTTON: f32 = 0.78;
+const DOWNLOAD_BUTTON: f32 = 0.62;
+
+/// The Start button was clicked this frame.
+pub fn start_clicked() -> bool {
+    clicked(button_rect(START_BUTTON))
+}
+
+/// The download button was clicked this frame.
+pub fn download_clicked() -> bool {
+    clicked(button_rect(DOWNLOAD_BUTTON))
+}
+
+/// Draw the whole frame.
+pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
+    clear_background(PAPER);
+    match (&app.screen, kitchen) {
+        (Screen::Error(msg), _) => draw_error(msg),
+        (Screen::Start, Some(k)) => draw_start(app, k),
+        (Screen::Start, None) => text_centered("Loading...", screen_width() / 2.0, screen_height() / 2.0, 40.0, INK),
+        (Screen::Playing, Some(k)) => draw_game(app, k),
+        (Screen::End, _) => draw_end(app),
+        (Screen::Playing, None) => {}
+    }
+}
+
+fn draw_error(msg: &str) {
+    let (w, h) = (screen_width(), screen_height());
+    text_centered("This study link is not valid", w / 2.0, h * 0.3, 48.0, RED);
+    wrap(msg, w * 0.2, h * 0.42, w * 0.6, 30.0, INK);
+    wrap("Please check the link you were given, or contact the researchers.", w * 0.2, h * 0.6, w * 0.6, 26.0, INK);
+}
+
+fn draw_start(app: &App, k: &Kitchen) {
+    let (w, h) = (screen_width(), screen_height());
+    let size = (h / 28.0).max(18.0);
+    text_centered("Make burgers with the robot", w / 2.0, h * 0.1, size * 1.8, INK);
+    let x = w * 0.18;
+    let mut y = h * 0.18;
+    let trays: Vec<&str> = k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect();
+    let lines = [
+        format!(
+            "You and the robot share a kitchen. Collect one of each ingredient ({}) from the trays and deliver your burger to your plate. Make as many burgers as you can together.",
+            trays.join(", ")
+        ),
+        "Arrow keys move you; press down above a tray to take from it, and left next to your plate to deliver. Space waits. Every time you move, the robot moves.".to_string(),
+        "Never reach into the tray the robot is reaching into: you would collide, and everything resets. The robot needs your help with the ketchup: reach in while it does.".to_string(),
+        format!("The game lasts {} seconds.", app.params.as_ref().map_or(120, |p| p.duration_s)),
+    ];
+    for l in &lines {
+        y = wrap(l, x, y, w * 0.64, size, INK) + size * 0.4;
+    }
+    let s = (h * 0.08).max(48.0);
+    let legend_y = y + s * 0.6;
+    match app.params.as_ref().map(|p| p.condition) {
+        Some(Condition::LeastLimiting) => {
+            txt("The robot gives advice in a speech bubble:", x, y + size * 0.2, size, INK);
+            person(vec2(x + s * 0.5, legend_y + s * 0.5), s, INK);
+            cross(vec2(x + s * 1.5, legend_y + s * 0.5), s);
+            ingredient("patty", vec2(x + s * 2.5, legend_y + s * 0.5), s);
+            txt("do not reach into this tray now", x + s * 3.2, legend_y + s * 0.6, size, INK);
+            person(vec2(x + s * 0.5, legend_y + s * 1.6), s, INK);
+            arrow(vec2(x + s * 1.5, legend_y + s * 1.6), s, vec2(1.0, 0.0), GREEN);
+            ingredient("ketchup", vec2(x + s * 2.5, legend_y + s * 1.6), s);
+            txt("please come and help me here", x + s * 3.2, legend_y + s * 1.7, size, INK);
+        }
+        Some(Condition::NextMove) => {
+            txt("The robot shows you your next move in a speech bubble:", x, y + size * 0.2, size, INK);
+            person(vec2(x + s * 0.5, legend_y + s * 0.5), s, INK);
+            arrow(vec2(x + s * 1.5, legend_y + s * 0.5), s, vec2(0.0, 1.0), INK);
+            txt("press this arrow key (down above a tray: take from it)", x + s * 2.2, legend_y + s * 0.6, size, INK);
+            person(vec2(x + s * 0.5, legend_y + s * 1.6), s, INK);
+            idle_symbol(vec2(x + s * 1.5, legend_y + s * 1.6), s);
+            txt("wait (space)", x + s * 2.2, legend_y + s * 1.7, size, INK);
+        }
+        _ => {}
+    }
+    button(button_rect(START_BUTTON), "Start");
+}
+
+fn draw_end(app: &App) {
+    let (w, h) = (screen_width(), screen_height());
+    text_centered("Thank you! The game is over.", w / 2.0, h * 0.18, h / 14.0, INK);
+    text_centered("Your participant id:", w / 2.0, h * 0.32, h / 22.0, INK);
+    text_centered(&app.participant_id, w / 2.0, h * 0.47, h / 7.0, GREEN);
+    button(button_rect(DOWNLOAD_BUTTON), "Download log");
+    if let Some(v) = &app.view {
+        text_centered(
+            &format!("Burgers: you {}, robot {}", v.human_burgers, v.robot_burgers),
+            w / 2.0,
+            h * 0.8,
+            h / 26.0,
+            INK,
+        );
+    }
+    text_centered("Please enter this id in the questionnaire to continue.", w / 2.0, h * 0.88, h / 26.0, INK);
+}
+
+fn lerp_pose(board: &Board, a: Pose, b: Pose, t: f32) -> Vec2 {
+    board.centre(a.pos).lerp(board.centre(b.pos), t)
+}
+
+fn reach_line(board: &Board, layout: &Layout, who: layout::Actor, from: Vec2, pose: Pose, col: Color) {
+    if let Some(t) = pose.reach {
+        let to = board.centre(layout.target_pos(who, t));
+        let p = from.lerp(to, 0.6);
+        draw_line(from.x, from.y, p.x, p.y, board.cell * 0.09, col);
+        draw_circle(p.x, p.y, board.cell * 0.08, col);
+    }
+}
+
+fn draw_game(app: &App, k: &Kitchen) {
+    let Some(view) = &app.view else { return };
+    let layout = k.layout();
+    let board = Board::new(layout);
+    let c = board.cell;
+    // Cells.
+    for y in 0..layout.height {
+        for x in 0..layout.width {
+            let p = Pos::new(x, y);
+            let ctr = board.centre(p);
+            let (x0, y0) = (ctr.x - c / 2.0, ctr.y - c / 2.0);
+            match layout.cell(p).unwrap_or(Cell::Wall) {
+                Cell::Wall => draw_rectangle(x0, y0, c, c, Color::new(0.3, 0.3, 0.32, 1.0)),
+                Cell::Floor(layout::Actor::Robot) => draw_rectangle(x0, y0, c, c, Color::new(0.82, 0.84, 0.88, 1.0)),
+                Cell::Floor(layout::Actor::Human) => draw_rectangle(x0, y0, c, c, Color::new(0.93, 0.88, 0.78, 1.0)),
+                Cell::Tray(t) => {
+                    draw_rectangle(x0, y0, c, c, Color::new(0.6, 0.45, 0.3, 1.0));
+                    draw_rectangle(x0 + c * 0.08, y0 + c * 0.08, c * 0.84, c * 0.84, Color::new(0.95, 0.95, 0.95, 1.0));
+                    ingredient(&layout.trays[t.0 as usize].ingredient, ctr, c * 0.6);
+                }
+                Cell::Plate(owner) => {
+                    draw_rectangle(x0, y0, c, c, Color::new(0.6, 0.45, 0.3, 1.0));
+                    draw_circle(ctr.x, ctr.y, c * 0.36, WHITE);
+                    draw_circle_lines(ctr.x, ctr.y, c * 0.36, 3.0, Color::new(0.7, 0.7, 0.7, 1.0));
+                    if owner == layout::Actor::Human && view.delivery_marker {
+                        draw_circle_lines(ctr.x, ctr.y, c * 0.46, c * 0.07, Color::new(1.0, 0.8, 0.0, 1.0));
+                        text_centered("deliver!", ctr.x, y0 + c * 0.16, c * 0.2, INK);
+                    }
+                }
+            }
+            draw_rectangle_lines(x0, y0, c, c, 1.0, Color::new(0.0, 0.0, 0.0, 0.15));
+        }
+    }
+    // Actors, animated over the step.
+    let t = app.anim_t();
+    let prev = app.prev.as_ref().unwrap_or(view);
+    let rpos = lerp_pose(&board, prev.robot, view.robot, t);
+    let hpos = lerp_pose(&board, prev.human, view.human, t);
+    reach_line(&board, layout, layout::Actor::Robot, rpos, view.robot, Color::new(0.35, 0.45, 0.6, 1.0));
+    reach_line(&board, layout, layout::Actor::Human, hpos, view.human, INK);
+    robot(rpos, c * 0.8);
+    person(hpos, c * 0.8, Color::new(0.15, 0.3, 0.75, 1.0));
+    // The speech bubble, beside the robot.
+    speech_bubble(view, rpos, c);
+    // Side panels.
+    let (w, h) = (screen_width(), screen_height());
+    let size = (h / 30.0).max(16.0);
+    let left = board.x * 0.08;
+    inventory_panel("Your ingredients", &view.human_inventory, layout, left, h * 0.12, board.x * 0.86, size);
+    inventory_panel("Robot's ingredients", &view.robot_inventory, layout, left, h * 0.55, board.x * 0.86, size);
+    let right = board.x + board.cell * layout.width as f32 + board.x * 0.1;
+    let secs = app.remaining_s().ceil() as u32;
+    txt("Time left", right, h * 0.15, size, INK);
+    txt(&format!("{}:{:02}", secs / 60, secs % 60), right, h * 0.15 + size * 2.2, size * 2.2, INK);
+    txt("Burgers", right, h * 0.4, size, INK);
+    txt(&format!("{}", view.human_burgers + view.robot_burgers), right, h * 0.4 + size * 2.2, size * 2.2, INK);
+    txt(
+        &format!("you {} / robot {}", view.human_burgers, view.robot_burgers),
+        right,
+        h * 0.4 + size * 3.4,
+        size * 0.8,
+        INK,
+    );
+    let _ = w;
+    // Fade to black after a reset.
+    let f = app.fade();
+    if f > 0.0 {
+        draw_rectangle(0.0, 0.0, screen_width(), screen_height(), Color::new(0.0, 0.0, 0.0, f));
+    }
+}
+
+fn inventory_panel(title: &str, items: &[String], layout: &Layout, x: f32, y: f32, width: f32, size: f32) {
+    txt(title, x, y, size, INK);
+    let s = (width / 3.2).min(size * 2.6);
+    for (i, t) in layout.trays.iter().enumerate() {
+        let has = items.contains(&t.ingredient);
+        let c = vec2(x + s * 0.6 + (i % 3) as f32 * s * 1.05, y + size + s * 0.6 + (i / 3) as f32 * s * 1.1);
+        draw_rectangle_lines(c.x - s / 2.0, c.y - s / 2.0, s, s, 2.0, Color::new(0.0, 0.0, 0.0, 0.25));
+        if has {
+            ingredient(&t.ingredient, c, s * 0.8);
+        }
+    }
+}
+
+fn speech_bubble(view: &View, robot_at: Vec2, c: f32) {
+    let rows: Vec<Vec<Icon>> = match &view.advice {
+        Advice::None => return,
+        Advice::LeastLimiting { forbidden, encouraged } => forbidden
+            .iter()
+            .map(|i| vec![Icon::Person, Icon::Cross, Icon::Ingredient(i.clone())])
+            .chain(encouraged.iter().map(|i| vec![Icon::Person, Icon::Help, Icon::Ingredient(i.clone())]))
+            .collect(),
+        Advice::NextMove { human_move } => vec![vec![Icon::Person, Icon::Move(*human_move)]],
+    };
+    if rows.is_empty() {
+        return;
+    }
+    let s = (c * 0.55).max(48.0);
+    let bw = s * 3.4;
+    let bh = s * 1.15 * rows.len() as f32 + s * 0.2;
+    let x = robot_at.x + c * 0.55;
+    let y = robot_at.y - c * 0.3 - bh;
+    draw_rectangle(x, y, bw, bh, WHITE);
+    draw_rectangle_lines(x, y, bw, bh, 3.0, INK);
+    draw_triangle(
+        vec2(x + s * 0.2, y + bh),
+        vec2(x + s * 0.7, y + bh),
+        vec2(robot_at.x + c * 0.3, robot_at.y - c * 0.2),
+        WHITE,
+    );
+    for (r, row) in rows.iter().enumerate() {
+        for (i, icon) in row.iter().enumerate() {
+            let ctr = vec2(x + s * (0.6 + i as f32 * 1.05), y + s * (0.7 + r as f32 * 1.15));
+            match icon {
+                Icon::Person => person(ctr, s, INK),
+                Icon::Cross => cross(ctr, s),
+                Icon::Help => arrow(ctr, s, vec2(1.0, 0.0), GREEN),
+                Icon::Ingredient(n) => ingredient(n, ctr, s),
+                Icon::Move(m) => match arrow_dir(Arrow::of(*m)) {
+                    Some(d) => arrow(ctr, s, d, INK),
+                    None => idle_symbol(ctr, s),
+                },
+            }
+        }
+    }
+}
+
+enum Icon {
+    Person,
+    Cross,
+    Help,
+    Ingredient(String),
+    Move(HumanMove),
+}

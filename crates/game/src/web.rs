@@ -1,0 +1,123 @@
+//! The page around the canvas, through wasm-bindgen and web-sys: URL
+//! parameters, the clock, localStorage, the test hook and the log download.
+//! Natively (for development) the same functions fall back to plain values.
+
+#[cfg(target_arch = "wasm32")]
+mod imp {
+    use std::cell::RefCell;
+
+    use wasm_bindgen::JsCast;
+    use wasm_bindgen::prelude::*;
+
+    thread_local! {
+        static HOOK: RefCell<(String, String, String)> = const { RefCell::new((String::new(), String::new(), String::new())) };
+    }
+
+    /// The query string of the page (`?a=b`).
+    pub fn query() -> String {
+        web_sys::window().and_then(|w| w.location().search().ok()).unwrap_or_default()
+    }
+
+    /// Milliseconds from the page's time origin.
+    pub fn now_ms() -> f64 {
+        web_sys::window().and_then(|w| w.performance()).map_or(0.0, |p| p.now())
+    }
+
+    /// A stored value.
+    pub fn storage_get(key: &str) -> Option<String> {
+        web_sys::window()?.local_storage().ok()??.get_item(key).ok()?
+    }
+
+    /// Store a value (best effort).
+    pub fn storage_set(key: &str, value: &str) {
+        if let Some(s) = web_sys::window().and_then(|w| w.local_storage().ok().flatten()) {
+            let _ = s.set_item(key, value);
+        }
+    }
+
+    /// Install `window.adviser = { view(), log(), screen() }` for tests and the study server.
+    pub fn install_hook() {
+        let Some(window) = web_sys::window() else { return };
+        let obj = js_sys::Object::new();
+        let view = Closure::<dyn Fn() -> String>::new(|| HOOK.with(|h| h.borrow().0.clone()));
+        let log = Closure::<dyn Fn() -> String>::new(|| HOOK.with(|h| h.borrow().1.clone()));
+        let screen = Closure::<dyn Fn() -> String>::new(|| HOOK.with(|h| h.borrow().2.clone()));
+        let _ = js_sys::Reflect::set(&obj, &"view".into(), view.as_ref());
+        let _ = js_sys::Reflect::set(&obj, &"log".into(), log.as_ref());
+        let _ = js_sys::Reflect::set(&obj, &"screen".into(), screen.as_ref());
+        view.forget();
+        log.forget();
+        screen.forget();
+        let _ = js_sys::Reflect::set(&window, &"adviser".into(), &obj);
+    }
+
+    /// Publish the current view (JSON), log (JSON lines) and screen name to the hook.
+    pub fn publish(view: &str, log: &str, screen: &str) {
+        HOOK.with(|h| {
+            let mut h = h.borrow_mut();
+            if h.0 != view {
+                h.0 = view.to_string();
+            }
+            if h.1.len() != log.len() {
+                h.1 = log.to_string();
+            }
+            if h.2 != screen {
+                h.2 = screen.to_string();
+            }
+        });
+    }
+
+    /// Offer `text` as a file download.
+    pub fn download(name: &str, text: &str) {
+        let run = || -> Option<()> {
+            let parts = js_sys::Array::of1(&JsValue::from_str(text));
+            let opts = web_sys::BlobPropertyBag::new();
+            opts.set_type("application/x-ndjson");
+            let blob = web_sys::Blob::new_with_str_sequence_and_options(&parts, &opts).ok()?;
+            let url = web_sys::Url::create_object_url_with_blob(&blob).ok()?;
+            let doc = web_sys::window()?.document()?;
+            let a: web_sys::HtmlAnchorElement = doc.create_element("a").ok()?.dyn_into().ok()?;
+            a.set_href(&url);
+            a.set_download(name);
+            doc.body()?.append_child(&a).ok()?;
+            a.click();
+            a.remove();
+            Some(())
+        };
+        let _ = run();
+    }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+mod imp {
+    /// The query string: `ADVISER_QUERY` natively.
+    pub fn query() -> String {
+        std::env::var("ADVISER_QUERY").unwrap_or_else(|_| "?condition=least-limiting".to_string())
+    }
+
+    /// Milliseconds from the start.
+    pub fn now_ms() -> f64 {
+        macroquad::time::get_time() * 1000.0
+    }
+
+    /// No storage natively.
+    pub fn storage_get(_key: &str) -> Option<String> {
+        None
+    }
+
+    /// No storage natively.
+    pub fn storage_set(_key: &str, _value: &str) {}
+
+    /// No hook natively.
+    pub fn install_hook() {}
+
+    /// No hook natively.
+    pub fn publish(_view: &str, _log: &str, _screen: &str) {}
+
+    /// Natively the log is written to the current directory.
+    pub fn download(name: &str, text: &str) {
+        let _ = std::fs::write(name, text);
+    }
+}
+
+pub use imp::*;

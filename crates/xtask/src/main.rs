@@ -1,0 +1,178 @@
+//! `cargo xtask web` builds the browser game into `target/web/`;
+//! `cargo xtask serve` builds it and serves it on 127.0.0.1.
+
+mod serve;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("workspace root")
+}
+
+fn run(cmd: &mut Command) -> Result<()> {
+    let status = cmd.status().with_context(|| format!("cannot run {cmd:?}"))?;
+    if !status.success() {
+        bail!("{cmd:?} failed with {status}");
+    }
+    Ok(())
+}
+
+/// Where miniquad's `gl.js` is (it ships inside the crate source).
+fn gl_js(root: &Path) -> Result<PathBuf> {
+    let out = Command::new(env!("CARGO"))
+        .args(["metadata", "--format-version", "1", "--locked"])
+        .current_dir(root)
+        .output()
+        .context("cargo metadata")?;
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).context("cargo metadata output")?;
+    let pkg = meta["packages"]
+        .as_array()
+        .and_then(|ps| ps.iter().find(|p| p["name"] == "miniquad"))
+        .context("miniquad is not in the dependency graph")?;
+    let manifest = PathBuf::from(pkg["manifest_path"].as_str().context("manifest path")?);
+    let js = manifest.parent().context("miniquad folder")?.join("js/gl.js");
+    if !js.exists() {
+        bail!("{} does not exist", js.display());
+    }
+    Ok(js)
+}
+
+/// Make wasm-bindgen's ES-module glue share one module with miniquad's
+/// loader (`gl.js`): drop its imports of `env` (miniquad provides `env`),
+/// hand its own imports to the loader through a miniquad plugin, and on init
+/// only point the glue at the instance and fill the externref table: the
+/// glue's own init would call `__wbindgen_start`, i.e. run `main` a second
+/// time after miniquad's `load()` already did.
+pub fn patch_glue(js: &str) -> Result<String> {
+    let mut out = String::with_capacity(js.len() + 2048);
+    let (mut imports, mut entries) = (0, 0);
+    for line in js.lines() {
+        let t = line.trim();
+        if t.starts_with("import * as import") && t.ends_with("from \"env\"") {
+            imports += 1;
+            continue;
+        }
+        if t.starts_with("\"env\": import") {
+            entries += 1;
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    for needed in [
+        "function __wbg_get_imports()",
+        "let wasmModule, wasmInstance, wasm;",
+        "__wbindgen_init_externref_table",
+        "\"./game_bg.js\"",
+    ] {
+        if !out.contains(needed) {
+            bail!("unexpected wasm-bindgen output (pinned 0.2.130): `{needed}` not found");
+        }
+    }
+    if imports != entries {
+        bail!("unexpected wasm-bindgen output: {imports} env imports but {entries} env entries");
+    }
+    out.push_str(
+        r#"
+// adviser: hand the wasm-bindgen imports to miniquad's loader (gl.js).
+let adviserImports = null;
+miniquad_add_plugin({
+    name: "wasm_bindgen",
+    version: 1,
+    register_plugin: function (importObject) {
+        adviserImports = __wbg_get_imports();
+        for (const module of Object.keys(adviserImports)) {
+            importObject[module] = adviserImports[module];
+            // gl.js stubs every import it does not find in `env`, with a warning each.
+            for (const name of Object.keys(adviserImports[module])) {
+                if (!(name in importObject.env)) importObject.env[name] = adviserImports[module][name];
+            }
+        }
+    },
+    on_init: function () {
+        wasm = wasm_exports;
+        cachedDataViewMemory0 = null;
+        cachedUint8ArrayMemory0 = null;
+        adviserImports["./game_bg.js"].__wbindgen_init_externref_table();
+    },
+});
+"#,
+    );
+    Ok(out)
+}
+
+fn web() -> Result<PathBuf> {
+    let root = root();
+    run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))?;
+    run(Command::new(env!("CARGO"))
+        .args(["build", "-p", "game", "--target", "wasm32-unknown-unknown", "--profile", "wasm-release", "--locked"])
+        .current_dir(&root))?;
+    let wasm = root.join("target/wasm32-unknown-unknown/wasm-release/game.wasm");
+    let out = root.join("target/web");
+    if out.exists() {
+        std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
+    }
+    std::fs::create_dir_all(out.join("tables"))?;
+    let gen_dir = root.join("target/web-bindgen");
+    std::fs::create_dir_all(&gen_dir)?;
+    wasm_bindgen_cli_support::Bindgen::new()
+        .input_path(&wasm)
+        .web(true)?
+        .out_name("game")
+        .typescript(false)
+        .generate(&gen_dir)
+        .context("wasm-bindgen")?;
+    let js = std::fs::read_to_string(gen_dir.join("game.js"))?;
+    std::fs::write(out.join("game.js"), patch_glue(&js)?)?;
+    std::fs::copy(gen_dir.join("game_bg.wasm"), out.join("game_bg.wasm"))?;
+    std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
+    std::fs::copy(root.join("index.html"), out.join("index.html"))?;
+    // Tables for every shipped kitchen scenario.
+    let dir = root.join("assets/scenarios");
+    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    names.sort();
+    for path in names.iter().filter(|p| p.extension().is_some_and(|x| x == "toml")) {
+        let src = std::fs::read_to_string(path)?;
+        let scenario =
+            layout::parse_scenario(&src).map_err(|e| anyhow::anyhow!(e.render(&path.display().to_string(), &src)))?;
+        if scenario.layout().is_none() {
+            continue;
+        }
+        let tables = synthesis::synthesize(&scenario, &synthesis::Options::default())
+            .with_context(|| format!("synthesizing {}", path.display()))?
+            .tables;
+        std::fs::write(out.join("tables").join(format!("{}.json", scenario.id)), tables.to_json())?;
+    }
+    let total: u64 = walk(&out)?.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
+    println!("built {} ({} bytes)", out.display(), total);
+    Ok(out)
+}
+
+fn walk(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir)? {
+        let p = e?.path();
+        if p.is_dir() { out.extend(walk(&p)?) } else { out.push(p) }
+    }
+    out.sort();
+    Ok(out)
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    match args.first().map(String::as_str) {
+        Some("web") => web().map(|_| ()),
+        Some("serve") => {
+            let dir = web()?;
+            let port = args.get(1).and_then(|p| p.parse().ok()).unwrap_or(8080u16);
+            serve::serve(&dir, port)
+        }
+        _ => {
+            eprintln!("usage: cargo xtask web | cargo xtask serve [PORT]");
+            std::process::exit(2);
+        }
+    }
+}
