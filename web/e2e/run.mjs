@@ -78,15 +78,20 @@ function decodePng(buf) {
   return { width, height, bpp, px: out };
 }
 
+// Colours (16 levels per channel), strongly red samples, and "ink": the
+// share of samples that differ from the most common colour (0 = blank).
 function stats(png) {
-  const colours = new Set();
-  let red = 0;
+  const counts = new Map();
+  let red = 0, n = 0;
   for (let i = 0; i < png.px.length; i += png.bpp * 7) {
     const r = png.px[i], g = png.px[i + 1], b = png.px[i + 2];
-    colours.add((r >> 4) << 8 | (g >> 4) << 4 | (b >> 4));
+    const key = (r >> 4) << 8 | (g >> 4) << 4 | (b >> 4);
+    counts.set(key, (counts.get(key) || 0) + 1);
     if (r > 190 && g < 50 && b < 50) red += 1;
+    n += 1;
   }
-  return { colours: colours.size, red };
+  const top = Math.max(...counts.values());
+  return { colours: counts.size, red, ink: 1 - top / n };
 }
 
 async function shot(page, name) {
@@ -138,11 +143,11 @@ for (const condition of ["least-limiting", "next-move", "no-advice"]) {
   perf[condition] = firstFrameMs;
   check((await screen(page)) === "start", `${condition}: the start screen comes up`);
   const start = await shot(page, `${condition}-start`);
-  check(start.colours > 8, `${condition}: the start screen is drawn (${start.colours} colours)`);
+  check(start.ink > 0.01 && start.colours > 3, `${condition}: the start screen is drawn (${(start.ink * 100).toFixed(1)}% ink, ${start.colours} colours)`);
   await startGame(page);
   await page.waitForTimeout(100);
   const g = await shot(page, `${condition}-game`);
-  check(g.colours > 20, `${condition}: the game is drawn (${g.colours} colours)`);
+  check(g.ink > 0.3 && g.colours > 20, `${condition}: the game is drawn (${(g.ink * 100).toFixed(1)}% ink, ${g.colours} colours)`);
   const v0 = await view(page);
   // Under next-move any other key is a violation (and a reset), so press the advised one.
   const arrowKeys = { up: "ArrowUp", down: "ArrowDown", left: "ArrowLeft", right: "ArrowRight", idle: "Space" };
@@ -183,7 +188,7 @@ for (const condition of ["least-limiting", "next-move", "no-advice"]) {
   const { page, errors } = await open("?condition=LeastLimiting");
   check((await screen(page)) === "error", "an invalid condition shows the error screen");
   const e = await shot(page, "invalid-condition");
-  check(e.colours > 3, "the error screen is drawn");
+  check(e.ink > 0.005, `the error screen is drawn (${(e.ink * 100).toFixed(1)}% ink)`);
   check(errors.length === 0, "no console errors on the error screen");
   await page.close();
 }

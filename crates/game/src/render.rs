@@ -195,7 +195,7 @@ fn clicked(r: Rect) -> bool {
     is_mouse_button_pressed(MouseButton::Left) && r.contains(mouse_position().into())
 }
 
-const START_BUTTON: f32 = 0.78;
+const START_BUTTON: f32 = 0.88;
 const DOWNLOAD_BUTTON: f32 = 0.62;
 
 /// The Start button was clicked this frame.
@@ -247,8 +247,8 @@ fn draw_start(app: &App, k: &Kitchen) {
     for l in &lines {
         y = wrap(l, x, y, w * 0.64, size, INK) + size * 0.4;
     }
-    let s = (h * 0.08).max(48.0);
-    let legend_y = y + s * 0.6;
+    let s = (h * 0.065).max(48.0);
+    let legend_y = y + s * 0.4;
     match app.params.as_ref().map(|p| p.condition) {
         Some(Condition::LeastLimiting) => {
             txt("The robot gives advice in a speech bubble:", x, y + size * 0.2, size, INK);
@@ -404,7 +404,8 @@ fn speech_bubble(view: &View, robot_at: Vec2, c: f32) {
         return;
     }
     let s = (c * 0.55).max(48.0);
-    let bw = s * 3.4;
+    let widest = rows.iter().map(Vec::len).max().unwrap_or(1) as f32;
+    let bw = s * (0.15 + 1.05 * widest);
     let bh = s * 1.15 * rows.len() as f32 + s * 0.2;
     let x = robot_at.x + c * 0.55;
     let y = robot_at.y - c * 0.3 - bh;
