@@ -4,6 +4,7 @@
 //! JSON object on stdout. Exit codes: 0 success, 2 bad input (a malformed
 //! formula, or bad arguments), 1 any other failure.
 
+mod analyze;
 mod dfa;
 mod sim;
 mod synth;
@@ -32,6 +33,8 @@ enum Command {
     Simulate(sim::SimulateArgs),
     /// Re-simulate a session log and check every step.
     Replay(sim::ReplayArgs),
+    /// The paper's statistics (Table I, ANOVAs, Tukey HSD, Poisson regression) from a per-participant CSV.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// How a subcommand ended, when it did not fail outright.
@@ -49,6 +52,7 @@ fn main() -> ExitCode {
         Command::Synth(args) => synth::run(&args),
         Command::Simulate(args) => sim::run_simulate(&args),
         Command::Replay(args) => sim::run_replay(&args),
+        Command::Analyze(args) => analyze::run(&args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

@@ -1,5 +1,6 @@
 //! Integration tests of the `adviser` binary, run as a subprocess.
 
+mod analyze;
 mod dfa;
 mod simulate;
 mod synth;

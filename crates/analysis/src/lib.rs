@@ -1,0 +1,538 @@
+//! The statistics of the paper's user study (Sec. IV-C) from a
+//! per-participant CSV: exclusion, Table I, the perceived-safety and
+//! perceived-intelligence composites, one-way ANOVAs with generalized eta
+//! squared and Tukey-Kramer comparisons (exact studentized range, as R's
+//! `ptukey`), and a Poisson regression of violations on condition with Wald
+//! and profile-likelihood intervals.
+//!
+//! ```
+//! let csv = "participant_id,adviser_mode,steps_taken,safety_violated,human_burgers,robot_burgers\n\
+//!            1,LeastLimiting,50,0,3,4\n2,LeastLimiting,60,1,2,4\n3,NextMove,70,4,1,2\n\
+//!            4,NextMove,40,6,0,1\n5,None,3,0,0,0\n6,None,55,2,2,3\n7,None,65,3,1,3\n";
+//! let data = analysis::read_csv(csv.as_bytes(), &analysis::Options::default()).unwrap();
+//! let out = analysis::analyze(&data).unwrap();
+//! assert_eq!(out.excluded.len(), 1); // participant 5 took only 3 steps
+//! assert_eq!(out.violations_total["NextMove"], 10);
+//! ```
+
+pub mod ptukey;
+pub mod stats;
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::stats::{Anova, Summary, anova, poisson, profile_ci, summary, wald, z_p};
+
+/// The Likert items of the questionnaire (1-5), in Table I order.
+pub const ITEMS: [&str; 11] = [
+    "IncompetentCompetent",
+    "IgnorantKnowledgeable",
+    "IrresponsibleResponsible",
+    "UnintelligentIntelligent",
+    "FoolishSensible",
+    "AnxiousRelaxed",
+    "AgitatedCalm",
+    "QuiescentSurprised",
+    "UnpredictablePredictable",
+    "IncompliantCompliant",
+    "UnrestrictiveRestrictive",
+];
+
+const INTELLIGENCE: [&str; 5] = [
+    "IncompetentCompetent",
+    "IgnorantKnowledgeable",
+    "IrresponsibleResponsible",
+    "UnintelligentIntelligent",
+    "FoolishSensible",
+];
+
+/// Columns every input must have.
+pub const REQUIRED: [&str; 6] =
+    ["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"];
+
+/// Reading options.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Keep participants with more than this many steps (the paper: 5).
+    pub min_steps: f64,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options { min_steps: 5.0 }
+    }
+}
+
+/// One participant's row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Participant id.
+    pub participant_id: String,
+    /// Condition as written in the data.
+    pub condition: String,
+    /// Steps taken (`None` without game data).
+    pub steps: Option<f64>,
+    /// Violations.
+    pub violations: Option<f64>,
+    /// Human burgers.
+    pub human_burgers: Option<f64>,
+    /// Robot burgers.
+    pub robot_burgers: Option<f64>,
+    /// Likert answers by item (missing items absent).
+    pub items: BTreeMap<String, f64>,
+}
+
+/// Data ready for analysis.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Data {
+    /// Kept rows.
+    pub rows: Vec<Row>,
+    /// Excluded rows: (participant id, reason).
+    pub excluded: Vec<(String, String)>,
+    /// Likert items present as columns.
+    pub items: Vec<String>,
+}
+
+/// Why the data cannot be read.
+#[derive(Debug, thiserror::Error)]
+pub enum DataError {
+    /// A CSV-level problem.
+    #[error("{0}")]
+    Csv(#[from] csv::Error),
+    /// A required column is missing.
+    #[error("missing column `{0}` (required: {req})", req = REQUIRED.join(", "))]
+    MissingColumn(String),
+    /// A cell that should be a number.
+    #[error("line {line}, column `{column}`: `{value}` is not a number")]
+    NotNumber {
+        /// 1-based line.
+        line: u64,
+        /// Column name.
+        column: String,
+        /// The cell.
+        value: String,
+    },
+    /// A Likert answer outside 1..5.
+    #[error("line {line}, column `{column}`: {value} is not a Likert answer from 1 to 5")]
+    NotLikert {
+        /// 1-based line.
+        line: u64,
+        /// Column name.
+        column: String,
+        /// The value.
+        value: f64,
+    },
+    /// An unknown or empty condition.
+    #[error(
+        "line {line}: condition `{value}` is not one of LeastLimiting, NextMove, None (or least-limiting, next-move, no-advice)"
+    )]
+    BadCondition {
+        /// 1-based line.
+        line: u64,
+        /// The cell.
+        value: String,
+    },
+    /// Nothing to analyse.
+    #[error("after exclusion {0} condition(s) remain; the analysis compares at least two")]
+    TooFewConditions(usize),
+}
+
+fn condition_ok(c: &str) -> bool {
+    ["LeastLimiting", "NextMove", "None", "least-limiting", "next-move", "no-advice"].contains(&c)
+}
+
+/// Read a per-participant CSV (ours or the original study's layout) and apply the exclusion rule.
+pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, DataError> {
+    let mut r = csv::ReaderBuilder::new().flexible(false).from_reader(reader);
+    let headers = r.headers()?.clone();
+    let col = |name: &str| headers.iter().position(|h| h.trim() == name);
+    let mut idx = BTreeMap::new();
+    for name in REQUIRED {
+        idx.insert(name, col(name).ok_or_else(|| DataError::MissingColumn(name.to_string()))?);
+    }
+    let items: Vec<String> = ITEMS.iter().filter(|i| col(i).is_some()).map(|s| s.to_string()).collect();
+    let mut rows = Vec::new();
+    let mut excluded = Vec::new();
+    for rec in r.records() {
+        let rec = rec?;
+        let line = rec.position().map_or(0, |p| p.line());
+        let cell = |c: usize| rec.get(c).unwrap_or("").trim();
+        let num = |name: &str, c: usize| -> Result<Option<f64>, DataError> {
+            let v = cell(c);
+            if v.is_empty() || v == "NA" || v.eq_ignore_ascii_case("nan") {
+                return Ok(None);
+            }
+            v.parse::<f64>().map(Some).map_err(|_| DataError::NotNumber {
+                line,
+                column: name.to_string(),
+                value: v.to_string(),
+            })
+        };
+        let pid = cell(idx["participant_id"]).to_string();
+        let condition = cell(idx["adviser_mode"]).to_string();
+        let no_game = cell(idx["steps_taken"]).is_empty() || cell(idx["steps_taken"]) == "NA";
+        if no_game && condition.is_empty() {
+            excluded.push((pid, "no game data".to_string()));
+            continue;
+        }
+        if !condition_ok(&condition) {
+            return Err(DataError::BadCondition { line, value: condition });
+        }
+        let count = |name: &str| -> Result<Option<f64>, DataError> {
+            let v = num(name, idx[name])?;
+            match v {
+                Some(x) if x < 0.0 || x.fract() != 0.0 => {
+                    Err(DataError::NotNumber { line, column: name.to_string(), value: format!("{x} (not a count)") })
+                }
+                _ => Ok(v),
+            }
+        };
+        let steps = count("steps_taken")?;
+        let mut row = Row {
+            participant_id: pid.clone(),
+            condition,
+            steps,
+            violations: count("safety_violated")?,
+            human_burgers: count("human_burgers")?,
+            robot_burgers: count("robot_burgers")?,
+            items: BTreeMap::new(),
+        };
+        for item in &items {
+            if let Some(v) = num(item, col(item).expect("present"))? {
+                if !(1.0..=5.0).contains(&v) {
+                    return Err(DataError::NotLikert { line, column: item.clone(), value: v });
+                }
+                row.items.insert(item.clone(), v);
+            }
+        }
+        match steps {
+            None => excluded.push((pid, "no game data".to_string())),
+            Some(s) if s <= opts.min_steps => {
+                excluded.push((pid, format!("{s} steps (at most {} are excluded)", opts.min_steps)))
+            }
+            Some(_) => rows.push(row),
+        }
+    }
+    let conds: std::collections::BTreeSet<&str> = rows.iter().map(|r| r.condition.as_str()).collect();
+    if conds.len() < 2 {
+        return Err(DataError::TooFewConditions(conds.len()));
+    }
+    Ok(Data { rows, excluded, items })
+}
+
+/// A Poisson coefficient (difference to the reference condition).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Coefficient {
+    /// Log rate ratio.
+    pub b: f64,
+    /// Standard error.
+    pub se: f64,
+    /// Wald z.
+    pub z: f64,
+    /// Two-sided p-value.
+    pub p: f64,
+    /// Wald 95% interval.
+    pub ci_wald: [f64; 2],
+    /// Profile-likelihood 95% interval.
+    pub ci_profile: [f64; 2],
+}
+
+/// The Poisson regression of violations on condition.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PoissonReport {
+    /// Reference condition.
+    pub reference: String,
+    /// Intercept (log rate of the reference).
+    pub intercept: Coefficient,
+    /// One coefficient per other condition.
+    pub coefficients: BTreeMap<String, Coefficient>,
+    /// Residual deviance.
+    pub deviance: f64,
+    /// Null deviance.
+    pub null_deviance: f64,
+    /// Residual degrees of freedom.
+    pub df_residual: usize,
+}
+
+/// An ANOVA in the JSON layout (Tukey pairs as a map).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AnovaReport {
+    /// F.
+    #[serde(rename = "F")]
+    pub f: f64,
+    /// Numerator df.
+    pub df1: f64,
+    /// Denominator df.
+    pub df2: f64,
+    /// MSE.
+    #[serde(rename = "MSE")]
+    pub mse: f64,
+    /// p.
+    pub p: f64,
+    /// Generalized eta squared.
+    pub ges: f64,
+    /// Tukey-Kramer pairs.
+    pub tukey: BTreeMap<String, stats::Pair>,
+    /// Group sizes used.
+    pub n: BTreeMap<String, usize>,
+}
+
+/// An excluded participant.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Excluded {
+    /// Participant id.
+    pub participant_id: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// Everything the analysis computes (the `--json` layout).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Analysis {
+    /// Kept participants per condition.
+    pub n_per_condition: BTreeMap<String, usize>,
+    /// Who was excluded and why.
+    pub excluded: Vec<Excluded>,
+    /// Mean, SD and n per item and condition.
+    pub table1: BTreeMap<String, BTreeMap<String, Summary>>,
+    /// ANOVAs: `perceived_safety`, `perceived_intelligence`, `IncompliantCompliant` (when present).
+    pub anova: BTreeMap<String, AnovaReport>,
+    /// Why an ANOVA is missing, if one is.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub notes: BTreeMap<String, String>,
+    /// Poisson regression of violations.
+    pub poisson: Option<PoissonReport>,
+    /// Human plus robot burgers per condition.
+    pub burgers_total: BTreeMap<String, u64>,
+    /// Violations per condition.
+    pub violations_total: BTreeMap<String, u64>,
+}
+
+fn reference_of(levels: &[String]) -> String {
+    for r in ["LeastLimiting", "least-limiting"] {
+        if levels.iter().any(|l| l == r) {
+            return r.to_string();
+        }
+    }
+    levels[0].clone()
+}
+
+/// Run the whole analysis.
+pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
+    // Levels in R's default order (sorted).
+    let mut levels: Vec<String> = data.rows.iter().map(|r| r.condition.clone()).collect();
+    levels.sort();
+    levels.dedup();
+    if levels.len() < 2 {
+        return Err(DataError::TooFewConditions(levels.len()));
+    }
+    let by = |c: &String| -> Vec<&Row> { data.rows.iter().filter(|r| r.condition == *c).collect() };
+    let n_per_condition = levels.iter().map(|l| (l.clone(), by(l).len())).collect();
+    let mut table1 = BTreeMap::new();
+    for item in &data.items {
+        let per: BTreeMap<String, Summary> = levels
+            .iter()
+            .filter_map(|l| {
+                let xs: Vec<f64> = by(l).into_iter().filter_map(|r| r.items.get(item).copied()).collect();
+                (!xs.is_empty()).then(|| (l.clone(), summary(&xs)))
+            })
+            .collect();
+        table1.insert(item.clone(), per);
+    }
+    // Composites: rows with a missing item are left out of that composite only.
+    let composite = |r: &Row, parts: &[(&str, bool)]| -> Option<f64> {
+        let mut s = 0.0;
+        for &(item, reverse) in parts {
+            let v = *r.items.get(item)?;
+            s += if reverse { 6.0 - v } else { v };
+        }
+        Some(s / parts.len() as f64)
+    };
+    let safety_parts = [("AnxiousRelaxed", false), ("AgitatedCalm", false), ("QuiescentSurprised", true)];
+    let intel_parts: Vec<(&str, bool)> = INTELLIGENCE.iter().map(|&i| (i, false)).collect();
+    let mut anovas = BTreeMap::new();
+    let mut notes = BTreeMap::new();
+    type Measure<'a> = Box<dyn Fn(&Row) -> Option<f64> + 'a>;
+    let measures: [(&str, Measure); 3] = [
+        ("perceived_safety", Box::new(|r: &Row| composite(r, &safety_parts))),
+        ("perceived_intelligence", Box::new(|r: &Row| composite(r, &intel_parts))),
+        ("IncompliantCompliant", Box::new(|r: &Row| r.items.get("IncompliantCompliant").copied())),
+    ];
+    for (name, f) in measures.iter() {
+        let groups: Vec<(String, Vec<f64>)> = levels
+            .iter()
+            .map(|l| (l.clone(), by(l).into_iter().filter_map(f).collect::<Vec<f64>>()))
+            .filter(|g| !g.1.is_empty())
+            .collect();
+        if groups.iter().all(|g| g.1.is_empty()) {
+            notes.insert(name.to_string(), "no questionnaire data".to_string());
+            continue;
+        }
+        match anova(&groups) {
+            Ok(a) => {
+                let Anova { f, df1, df2, mse, p, ges, tukey, .. } = a;
+                anovas.insert(
+                    name.to_string(),
+                    AnovaReport {
+                        f,
+                        df1,
+                        df2,
+                        mse,
+                        p,
+                        ges,
+                        tukey: tukey.into_iter().collect(),
+                        n: groups.iter().map(|g| (g.0.clone(), g.1.len())).collect(),
+                    },
+                );
+            }
+            Err(e) => {
+                notes.insert(name.to_string(), e.to_string());
+            }
+        }
+    }
+    // Poisson regression, treatment coding against the reference.
+    let reference = reference_of(&levels);
+    let others: Vec<&String> = levels.iter().filter(|l| **l != reference).collect();
+    let rows: Vec<&Row> = data.rows.iter().filter(|r| r.violations.is_some()).collect();
+    let x: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| std::iter::once(1.0).chain(others.iter().map(|o| f64::from(r.condition == **o))).collect())
+        .collect();
+    let y: Vec<f64> = rows.iter().map(|r| r.violations.expect("filtered")).collect();
+    let poisson_report = match poisson(&x, &y) {
+        Ok(fit) => {
+            let coef = |j: usize| {
+                let (b, se) = (fit.beta[j], fit.se[j]);
+                Coefficient {
+                    b,
+                    se,
+                    z: b / se,
+                    p: z_p(b / se),
+                    ci_wald: wald(b, se, 0.95),
+                    ci_profile: profile_ci(&x, &y, &fit, j, 0.95),
+                }
+            };
+            Some(PoissonReport {
+                reference: reference.clone(),
+                intercept: coef(0),
+                coefficients: others.iter().enumerate().map(|(k, o)| ((*o).clone(), coef(k + 1))).collect(),
+                deviance: fit.deviance,
+                null_deviance: fit.null_deviance,
+                df_residual: y.len() - fit.beta.len(),
+            })
+        }
+        Err(e) => {
+            notes.insert("poisson".to_string(), e.to_string());
+            None
+        }
+    };
+    let total = |f: fn(&Row) -> f64| -> BTreeMap<String, u64> {
+        levels.iter().map(|l| (l.clone(), by(l).into_iter().map(f).sum::<f64>().round() as u64)).collect()
+    };
+    Ok(Analysis {
+        n_per_condition,
+        excluded: data
+            .excluded
+            .iter()
+            .map(|(p, r)| Excluded { participant_id: p.clone(), reason: r.clone() })
+            .collect(),
+        table1,
+        anova: anovas,
+        notes,
+        poisson: poisson_report,
+        burgers_total: total(|r| r.human_burgers.unwrap_or(0.0) + r.robot_burgers.unwrap_or(0.0)),
+        violations_total: total(|r| r.violations.unwrap_or(0.0)),
+    })
+}
+
+fn fmt(x: f64, d: usize) -> String {
+    if x.is_finite() { format!("{x:.d$}") } else { format!("{x}") }
+}
+
+fn p_text(p: f64) -> String {
+    if p < 0.001 { "< .001".to_string() } else { format!("= {}", fmt(p, 3)) }
+}
+
+/// The human-readable report (Markdown), laid out like Table I and the paper's text.
+pub fn markdown(a: &Analysis) -> String {
+    let mut s = String::new();
+    let levels: Vec<&String> = a.n_per_condition.keys().collect();
+    s.push_str("# Study analysis\n\n");
+    s.push_str(&format!(
+        "Participants kept: {} ({}); excluded: {}.\n\n",
+        a.n_per_condition.values().sum::<usize>(),
+        a.n_per_condition.iter().map(|(c, n)| format!("{c} {n}")).collect::<Vec<_>>().join(", "),
+        a.excluded.len()
+    ));
+    if !a.table1.is_empty() {
+        s.push_str("## Table I: mean (SD) per item and condition\n\n| Item |");
+        for l in &levels {
+            s.push_str(&format!(" {l} |"));
+        }
+        s.push_str("\n|---|");
+        s.push_str(&"---|".repeat(levels.len()));
+        s.push('\n');
+        for item in ITEMS {
+            let Some(per) = a.table1.get(item) else { continue };
+            s.push_str(&format!("| {item} |"));
+            for l in &levels {
+                match per.get(*l) {
+                    Some(m) => s.push_str(&format!(" {} ({}) |", fmt(m.mean, 2), fmt(m.sd, 2))),
+                    None => s.push_str(" - |"),
+                }
+            }
+            s.push('\n');
+        }
+        s.push('\n');
+    }
+    for (name, an) in &a.anova {
+        s.push_str(&format!(
+            "## {name}\n\nF({}, {}) = {}, MSE = {}, p {}, generalized eta squared = {}.\n\n| Tukey HSD | diff | q | p adj |\n|---|---|---|---|\n",
+            an.df1, an.df2, fmt(an.f, 2), fmt(an.mse, 2), p_text(an.p), fmt(an.ges, 3)
+        ));
+        for (pair, t) in &an.tukey {
+            s.push_str(&format!("| {pair} | {} | {} | {} |\n", fmt(t.diff, 3), fmt(t.q, 3), fmt(t.p_adj, 4)));
+        }
+        s.push('\n');
+    }
+    for (name, note) in &a.notes {
+        s.push_str(&format!("*{name}: {note}.*\n\n"));
+    }
+    if let Some(p) = &a.poisson {
+        s.push_str(&format!(
+            "## Violations: Poisson regression (reference {})\n\n| Condition | b | SE | z | p | 95% CI (profile) | 95% CI (Wald) |\n|---|---|---|---|---|---|---|\n",
+            p.reference
+        ));
+        for (c, k) in std::iter::once((&"(intercept)".to_string(), &p.intercept)).chain(p.coefficients.iter()) {
+            s.push_str(&format!(
+                "| {c} | {} | {} | {} | {} | [{}, {}] | [{}, {}] |\n",
+                fmt(k.b, 3),
+                fmt(k.se, 3),
+                fmt(k.z, 2),
+                fmt(k.p, 4),
+                fmt(k.ci_profile[0], 3),
+                fmt(k.ci_profile[1], 3),
+                fmt(k.ci_wald[0], 3),
+                fmt(k.ci_wald[1], 3)
+            ));
+        }
+        s.push_str(&format!(
+            "\nResidual deviance {} on {} degrees of freedom (null {}).\n\n",
+            fmt(p.deviance, 3),
+            p.df_residual,
+            fmt(p.null_deviance, 3)
+        ));
+    }
+    s.push_str("## Totals\n\n| Condition | burgers (human + robot) | violations |\n|---|---|---|\n");
+    for l in &levels {
+        s.push_str(&format!("| {l} | {} | {} |\n", a.burgers_total[*l], a.violations_total[*l]));
+    }
+    if !a.excluded.is_empty() {
+        s.push_str("\n## Excluded\n\n");
+        for e in &a.excluded {
+            s.push_str(&format!("- {}: {}\n", e.participant_id, e.reason));
+        }
+    }
+    s
+}

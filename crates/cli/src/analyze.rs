@@ -1,0 +1,55 @@
+//! `adviser analyze`: the paper's statistics from a per-participant CSV.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Args;
+
+use crate::Outcome;
+
+/// Arguments of `adviser analyze`.
+#[derive(Args)]
+pub struct AnalyzeArgs {
+    /// Per-participant CSV (`adviser simulate --csv`, the server's export, or
+    /// the original study's `processed_data.csv`).
+    csv: PathBuf,
+    /// Print every number as one JSON object instead of the Markdown report.
+    #[arg(long)]
+    json: bool,
+    /// Write the Markdown report to FILE (and print nothing else).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Exclude participants with at most N steps (the paper: 5).
+    #[arg(long, value_name = "N", default_value_t = 5.0)]
+    min_steps: f64,
+}
+
+/// Runs `adviser analyze`.
+pub fn run(args: &AnalyzeArgs) -> Result<Outcome> {
+    let file = args.csv.display().to_string();
+    let f = std::fs::File::open(&args.csv).with_context(|| format!("cannot read {file}"))?;
+    let data = match analysis::read_csv(f, &analysis::Options { min_steps: args.min_steps }) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("{file}: {e}");
+            return Ok(Outcome::BadInput);
+        }
+    };
+    let a = match analysis::analyze(&data) {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("{file}: {e}");
+            return Ok(Outcome::BadInput);
+        }
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&a)?);
+    }
+    let md = analysis::markdown(&a);
+    match &args.out {
+        Some(path) => std::fs::write(path, md).with_context(|| format!("cannot write {}", path.display()))?,
+        None if !args.json => print!("{md}"),
+        None => {}
+    }
+    Ok(Outcome::Ok)
+}

@@ -1,0 +1,89 @@
+//! `adviser analyze`, and the whole pipeline: simulate every condition, analyse the CSV.
+
+use crate::adviser;
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8(b.to_vec()).unwrap()
+}
+
+#[test]
+fn simulated_study_goes_through_the_analysis() {
+    let dir = std::env::temp_dir().join(format!("adviser-analyze-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let study = format!("{}/../../assets/scenarios/burger-study.toml", env!("CARGO_MANIFEST_DIR"));
+    let mut rows = String::new();
+    for (i, (condition, bot)) in
+        [("least-limiting", "compliance=0.9"), ("next-move", "compliance=0.9"), ("no-advice", "ignorer")]
+            .iter()
+            .enumerate()
+    {
+        let csv = dir.join(format!("{condition}.csv"));
+        let o = adviser(&[
+            "simulate",
+            "--scenario",
+            &study,
+            "--condition",
+            condition,
+            "--bot",
+            bot,
+            "--participants",
+            "12",
+            "--seed",
+            &i.to_string(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let body = std::fs::read_to_string(&csv).unwrap();
+        let mut lines = body.lines();
+        let header = lines.next().unwrap();
+        if rows.is_empty() {
+            rows.push_str(header);
+            rows.push('\n');
+        }
+        for l in lines {
+            rows.push_str(l);
+            rows.push('\n');
+        }
+    }
+    let all = dir.join("all.csv");
+    std::fs::write(&all, rows).unwrap();
+    let o = adviser(&["analyze", all.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    for c in ["least-limiting", "next-move", "no-advice"] {
+        assert_eq!(v["n_per_condition"][c], 12);
+        assert!(v["burgers_total"][c].as_u64().unwrap() > 0);
+    }
+    let p = &v["poisson"];
+    assert_eq!(p["reference"], "least-limiting");
+    for c in ["next-move", "no-advice"] {
+        let k = &p["coefficients"][c];
+        for key in ["b", "se", "z", "p"] {
+            assert!(k[key].is_number(), "{c} {key}");
+        }
+        assert!(k["ci_profile"][0].as_f64().unwrap() < k["b"].as_f64().unwrap());
+        assert!(k["ci_wald"][1].as_f64().unwrap() > k["b"].as_f64().unwrap());
+    }
+    // Simulated rows have no questionnaire: no ANOVA, and a note saying so.
+    assert_eq!(v["anova"].as_object().unwrap().len(), 0);
+    // The Markdown report.
+    let md = dir.join("report.md");
+    let o = adviser(&["analyze", all.to_str().unwrap(), "--out", md.to_str().unwrap()]);
+    assert!(o.status.success());
+    let report = std::fs::read_to_string(&md).unwrap();
+    assert!(report.contains("Poisson regression (reference least-limiting)"), "{report}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bad_csv_exits_2_with_a_clear_message() {
+    let dir = std::env::temp_dir().join(format!("adviser-badcsv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("bad.csv");
+    std::fs::write(&p, "participant_id,adviser_mode,steps_taken\n1,None,10\n").unwrap();
+    let o = adviser(&["analyze", p.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("missing column `safety_violated`"), "{}", text(&o.stderr));
+    std::fs::remove_dir_all(&dir).ok();
+}
