@@ -15,6 +15,8 @@
 //! assert_eq!(out.violations_total["NextMove"], 10);
 //! ```
 
+mod font;
+pub mod plot;
 pub mod ptukey;
 pub mod stats;
 

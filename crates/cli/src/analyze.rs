@@ -19,6 +19,9 @@ pub struct AnalyzeArgs {
     /// Write the Markdown report to FILE (and print nothing else).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Write plots (SVG and PNG: Likert items, violations, burgers) into DIR.
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
     /// Exclude participants with at most N steps (the paper: 5).
     #[arg(long, value_name = "N", default_value_t = 5.0)]
     min_steps: f64,
@@ -42,6 +45,12 @@ pub fn run(args: &AnalyzeArgs) -> Result<Outcome> {
             return Ok(Outcome::BadInput);
         }
     };
+    if let Some(dir) = &args.plots {
+        let files = analysis::plot::write_plots(&data, dir)?;
+        for f in files {
+            eprintln!("wrote {f}");
+        }
+    }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&a)?);
     }

@@ -95,3 +95,40 @@ fn profile_intervals_sit_where_the_deviance_rises_by_the_chi_square_quantile() {
     close(ci[0], -0.8577018, 1e-4);
     close(ci[1], -0.0625584, 1e-4);
 }
+
+#[test]
+fn plots_are_written_as_svg_and_png() {
+    let mut csv = String::from(
+        "participant_id,adviser_mode,steps_taken,safety_violated,human_burgers,robot_burgers,AnxiousRelaxed,AgitatedCalm,QuiescentSurprised\n",
+    );
+    for i in 0..30 {
+        let c = ["LeastLimiting", "NextMove", "None"][i % 3];
+        csv.push_str(&format!(
+            "{i},{c},{},{},{},{},{},{},{}\n",
+            20 + i,
+            i % 4,
+            i % 3,
+            2,
+            1 + i % 5,
+            1 + (i * 7) % 5,
+            1 + (i * 3) % 5
+        ));
+    }
+    let data = analysis::read_csv(csv.as_bytes(), &analysis::Options::default()).unwrap();
+    let dir = std::env::temp_dir().join(format!("adviser-plots-{}", std::process::id()));
+    let files = analysis::plot::write_plots(&data, &dir).unwrap();
+    assert_eq!(files.len(), 6);
+    let svg = std::fs::read_to_string(dir.join("violations.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("NextMove"), "labels are text in the SVG");
+    let png = std::fs::read(dir.join("likert.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    assert!(png.len() > 5_000, "a drawn PNG, {} bytes", png.len());
+    std::fs::remove_dir_all(&dir).ok();
+    // Exact Poisson interval: 0 events in 10 units -> [0, 0.3689]; 20 in 10 -> [1.2217, 3.0888].
+    let (lo, hi) = analysis::plot::poisson_interval(0.0, 10);
+    close(lo, 0.0, 1e-12);
+    close(hi, 0.368_887_945, 1e-6);
+    let (lo, hi) = analysis::plot::poisson_interval(20.0, 10);
+    close(lo, 1.221_652, 1e-5);
+    close(hi, 3.088_843, 1e-5);
+}
