@@ -202,6 +202,44 @@ pub fn poisson_interval(total: f64, n: usize) -> (f64, f64) {
     (lo / n as f64, hi / n as f64)
 }
 
+/// The frame of a bar chart with one segment per condition.
+type Bars<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<
+        plotters::coord::ranged1d::SegmentedCoord<plotters::coord::types::RangedCoordusize>,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
+fn bar_frame<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    y_desc: &str,
+    names: &[String],
+    top: f64,
+) -> Result<Bars<'a, DB>, Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d((0..names.len() - 1).into_segmented(), 0f64..top)?;
+    chart
+        .configure_mesh()
+        .disable_x_mesh()
+        .x_label_formatter(&|v| match v {
+            SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+            _ => String::new(),
+        })
+        .y_desc(y_desc)
+        .draw()?;
+    Ok(chart)
+}
+
 fn violations<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, data: &Data) -> DrawResult
 where
     DB::ErrorType: 'static,
@@ -218,22 +256,7 @@ where
         })
         .collect();
     let top = stats.iter().map(|s| s.1.1).fold(1.0, f64::max) * 1.15;
-    let mut chart = ChartBuilder::on(root)
-        .caption("Violations per participant (mean, exact 95% CI)", ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(50)
-        .build_cartesian_2d((0..lv.len() - 1).into_segmented(), 0f64..top)?;
-    let names = lv.clone();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_label_formatter(&|v| match v {
-            SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
-            _ => String::new(),
-        })
-        .y_desc("violations")
-        .draw()?;
+    let mut chart = bar_frame(root, "Violations per participant (mean, exact 95% CI)", "violations", &lv, top)?;
     for (i, (mean, (lo, hi))) in stats.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         chart.draw_series(std::iter::once(Rectangle::new(
@@ -265,22 +288,7 @@ where
         })
         .collect();
     let top = sums.iter().map(|s| s.0 + s.1).fold(1.0, f64::max) * 1.15;
-    let mut chart = ChartBuilder::on(root)
-        .caption("Burgers per condition (human + robot)", ("sans-serif", 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(50)
-        .build_cartesian_2d((0..lv.len() - 1).into_segmented(), 0f64..top)?;
-    let names = lv.clone();
-    chart
-        .configure_mesh()
-        .disable_x_mesh()
-        .x_label_formatter(&|v| match v {
-            SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
-            _ => String::new(),
-        })
-        .y_desc("burgers")
-        .draw()?;
+    let mut chart = bar_frame(root, "Burgers per condition (human + robot)", "burgers", &lv, top)?;
     let human = RGBColor(31, 119, 180);
     let robot = RGBColor(255, 127, 14);
     for (i, (h, r)) in sums.iter().enumerate() {

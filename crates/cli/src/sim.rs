@@ -70,11 +70,10 @@ struct Row {
     seed: u64,
 }
 
+/// One splitmix64 output for `x` (a seed derived from another).
 fn mix(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    let mut state = x;
+    kitchen::splitmix64(&mut state)
 }
 
 /// Read tables, or synthesize them from a scenario; checks that they belong together.

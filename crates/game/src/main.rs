@@ -65,11 +65,10 @@ pub struct App {
     pub now: f64,
 }
 
-fn mix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+/// One splitmix64 output for `x` (a seed derived from another).
+fn mix(x: u64) -> u64 {
+    let mut state = x;
+    kitchen::splitmix64(&mut state)
 }
 
 impl App {

@@ -4,7 +4,7 @@
 use layout::{HumanInput, HumanMove, Inventory, Pose, Target, TrayId};
 use serde::{Deserialize, Serialize};
 
-use crate::session::{Advice, Kitchen, Session};
+use crate::session::{Advice, Kitchen, Session, splitmix64};
 
 /// How a simulated participant behaves.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -63,14 +63,6 @@ pub struct Bot {
     rng: u64,
 }
 
-fn next(rng: &mut u64) -> u64 {
-    *rng = rng.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *rng;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
-
 /// The inputs that start a shortest walk from `from` to a pose reaching `goal`.
 fn towards_all(k: &Kitchen, from: Pose, goal: Target) -> Vec<HumanInput> {
     let Some(best) = k.human_distance(from, goal) else { return Vec::new() };
@@ -95,11 +87,11 @@ impl Bot {
     }
 
     fn unit(&mut self) -> f64 {
-        (next(&mut self.rng) >> 11) as f64 / (1u64 << 53) as f64
+        (splitmix64(&mut self.rng) >> 11) as f64 / (1u64 << 53) as f64
     }
 
     fn pick<T: Copy>(&mut self, xs: &[T]) -> Option<T> {
-        if xs.is_empty() { None } else { Some(xs[(next(&mut self.rng) % xs.len() as u64) as usize]) }
+        if xs.is_empty() { None } else { Some(xs[(splitmix64(&mut self.rng) % xs.len() as u64) as usize]) }
     }
 
     /// A shortest-walk input towards `goal`, ties broken at random.
@@ -122,7 +114,7 @@ impl Bot {
             BotKind::Ignorer => false,
             BotKind::Random => {
                 let moves: Vec<HumanMove> = k.human_moves(state.human).map(|m| m.1).collect();
-                let i = (next(&mut self.rng) % moves.len() as u64) as usize;
+                let i = (splitmix64(&mut self.rng) % moves.len() as u64) as usize;
                 return moves[i].input();
             }
             BotKind::Compliance(p) => advice.is_shown() && self.unit() < p,

@@ -44,7 +44,7 @@ pub use log::{
     LOG_FORMAT, LOG_VERSION, Log, LogEnd, LogError, LogHeader, ReplayReport, SessionResult, build_version, replay,
 };
 pub use session::{
-    Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, View,
+    Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, View, splitmix64,
 };
 
 /// Run one simulated participant for up to `steps` steps; returns its log (with an end line).

@@ -448,7 +448,9 @@ pub struct Session {
     state: State,
 }
 
-fn splitmix(state: &mut u64) -> u64 {
+/// The kitchen's random generator (splitmix64): advances `state` and returns
+/// 64 fresh bits. Every seeded choice in sessions, bots and tools uses it.
+pub fn splitmix64(state: &mut u64) -> u64 {
     *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
     let mut z = *state;
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -621,7 +623,7 @@ impl Session {
         let next = if outcomes.len() == 1 {
             outcomes[0].0
         } else {
-            let x = (splitmix(&mut s.rng) >> 11) as f64 / (1u64 << 53) as f64;
+            let x = (splitmix64(&mut s.rng) >> 11) as f64 / (1u64 << 53) as f64;
             let mut acc = 0.0;
             let mut pick = outcomes[outcomes.len() - 1].0;
             for &(t, p) in outcomes {
