@@ -117,9 +117,13 @@ async function open(query) {
   page.on("pageerror", (e) => errors.push(String(e)));
   const t0 = Date.now();
   await page.goto(`${base}/${query}`);
-  await page.waitForFunction(() => window.adviser && window.adviser.screen() !== "", null, { timeout: 20000 });
-  const firstFrameMs = Date.now() - t0;
-  return { page, errors, firstFrameMs };
+  await page.waitForFunction(() => window.adviser && window.adviser.screen() !== "", null, { timeout: 20000, polling: 10 });
+  // Time to the first drawn frame as the page sees it (from navigation start;
+  // the game publishes to the hook right after drawing its first frame), and
+  // as the test driver sees it (including playwright's own overhead).
+  const firstFrameMs = await page.evaluate(() => performance.now());
+  const wallMs = Date.now() - t0;
+  return { page, errors, firstFrameMs, wallMs };
 }
 
 const view = (page) => page.evaluate(() => JSON.parse(window.adviser.view() || "null"));
@@ -139,8 +143,8 @@ async function startGame(page) {
 
 const perf = {};
 for (const condition of ["least-limiting", "next-move", "no-advice"]) {
-  const { page, errors, firstFrameMs } = await open(`?condition=${condition}&seed=3&pid=e2e${condition.length}`);
-  perf[condition] = firstFrameMs;
+  const { page, errors, firstFrameMs, wallMs } = await open(`?condition=${condition}&seed=3&pid=e2e${condition.length}`);
+  perf[condition] = { first_frame_ms: Math.round(firstFrameMs), driver_wall_ms: wallMs };
   check((await screen(page)) === "start", `${condition}: the start screen comes up`);
   const start = await shot(page, `${condition}-start`);
   check(start.ink > 0.01 && start.colours > 3, `${condition}: the start screen is drawn (${(start.ink * 100).toFixed(1)}% ink, ${start.colours} colours)`);
@@ -240,7 +244,9 @@ for (const [name, body] of served) {
   raw += body.length;
   gz += zlib.gzipSync(body, { level: 9 }).length;
 }
-const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, first_frame_ms: perf, frame_ms: perf.frame_ms };
+const frameMs = perf.frame_ms;
+delete perf.frame_ms;
+const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, pages: perf, frame_ms: frameMs };
 fs.writeFileSync(path.join(shots, "perf.json"), JSON.stringify(report, null, 2));
 console.log(JSON.stringify(report));
 check(gz < 400 * 1024, `the page transfers ${gz} bytes gzipped (goal: under 400 KB)`);
