@@ -157,11 +157,15 @@ for (const condition of ["least-limiting", "next-move", "no-advice"]) {
   const arrowKeys = { up: "ArrowUp", down: "ArrowDown", left: "ArrowLeft", right: "ArrowRight", idle: "Space" };
   const key = condition === "next-move" ? arrowKeys[v0.arrow] : "ArrowDown";
   await press(page, key);
+  const first = JSON.parse((await logText(page)).trim().split("\n")[1]);
+  // A reach is followed by the automatic withdrawal step, hence 1 or 2 steps;
+  // wait for it rather than for a fixed time (frames are slow under load).
+  const auto = first.human.reach !== null ? 2 : 1;
+  await page.waitForFunction((n) => window.adviser.log().trim().split("\n").length >= n + 1, auto, { timeout: 5000 }).catch(() => {});
+  await page.waitForTimeout(450); // let the last step's animation finish
   const v1 = await view(page);
   const log1 = (await logText(page)).trim().split("\n");
   const r0 = JSON.parse(log1[1]);
-  // A reach is followed by the automatic withdrawal step, hence 1 or 2 steps.
-  const auto = r0.human.reach !== null ? 2 : 1;
   check(v1.step === auto && log1.length === auto + 1, `${condition}: one key, ${auto} step(s) (${v1.step} steps, ${log1.length - 1} records)`);
   check(JSON.stringify(r0.human) !== JSON.stringify(v0.human), `${condition}: the human moved (${key})`);
   check(v1.violations === 0, `${condition}: no violation`);
