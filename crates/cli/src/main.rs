@@ -6,12 +6,18 @@
 
 mod analyze;
 mod dfa;
+mod serve;
 mod sim;
 mod synth;
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+// The study server and the load generator allocate many small strings per
+// request; mimalloc makes that markedly cheaper than the system allocator.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 /// Assume-guarantee task planning with a human in the loop.
 #[derive(Parser)]
@@ -35,6 +41,11 @@ enum Command {
     Replay(sim::ReplayArgs),
     /// The paper's statistics (Table I, ANOVAs, Tukey HSD, Poisson regression) from a per-participant CSV.
     Analyze(analyze::AnalyzeArgs),
+    /// Run the study server: consent, instructions, the game, the
+    /// questionnaire and the completion code; every step stored in SQLite.
+    Serve(serve::ServeArgs),
+    /// Simulated participants posting their sessions to a study server on this machine.
+    Loadtest(serve::LoadtestArgs),
 }
 
 /// How a subcommand ended, when it did not fail outright.
@@ -53,6 +64,8 @@ fn main() -> ExitCode {
         Command::Simulate(args) => sim::run_simulate(&args),
         Command::Replay(args) => sim::run_replay(&args),
         Command::Analyze(args) => analyze::run(&args),
+        Command::Serve(args) => serve::run_serve(&args),
+        Command::Loadtest(args) => serve::run_loadtest(&args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

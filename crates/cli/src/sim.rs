@@ -33,7 +33,23 @@ pub struct SimulateArgs {
     /// Seed of the whole run (each participant's seed is derived from it).
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Steps per session (default: the study's 120 s at 400 ms per step = 300).
+    /// The one participant's session seed, exactly (as a study server
+    /// assigned it; needs --participants 1). Default: derived from --seed.
+    #[arg(long, value_name = "S")]
+    session_seed: Option<u64>,
+    /// The one participant's id (needs --participants 1). Default: a random 6-digit id.
+    #[arg(long, value_name = "P")]
+    participant_id: Option<String>,
+    /// The crowdsourcing study id (`STUDY_ID`) to record in the log header.
+    #[arg(long, value_name = "ID")]
+    study_id: Option<String>,
+    /// The crowdsourcing session id (`SESSION_ID`) to record in the log header.
+    #[arg(long, value_name = "ID")]
+    session_id: Option<String>,
+    /// Session length in seconds (default: the study's 120).
+    #[arg(long, value_name = "S")]
+    duration_s: Option<u32>,
+    /// Steps per session (default: the session length at 400 ms per step, 300 for 120 s).
     #[arg(long, value_name = "M")]
     duration_steps: Option<u32>,
     /// Count only collisions as violations (default: the study's rule).
@@ -118,6 +134,23 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
         opts.violation = ViolationRule::CollisionOnly;
     }
     opts.reset_on_violation = !args.no_reset;
+    if let Some(d) = args.duration_s {
+        if !(1..=86_400).contains(&d) {
+            eprintln!("--duration-s must be from 1 to 86400 seconds");
+            return Ok(Outcome::BadInput);
+        }
+        opts.duration_s = d;
+    }
+    if args.participants != 1 && (args.session_seed.is_some() || args.participant_id.is_some()) {
+        eprintln!("--session-seed and --participant-id describe one participant: use them with --participants 1");
+        return Ok(Outcome::BadInput);
+    }
+    if let Some(p) = &args.participant_id
+        && (p.is_empty() || p.len() > 128 || p.chars().any(char::is_control))
+    {
+        eprintln!("--participant-id must be 1 to 128 characters without control characters");
+        return Ok(Outcome::BadInput);
+    }
     let steps = args.duration_steps.unwrap_or_else(|| opts.max_steps());
     if let Some(dir) = &args.logs {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -125,16 +158,25 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
     let mut rows = Vec::new();
     let mut used_ids = std::collections::BTreeSet::new();
     for i in 0..args.participants {
-        let seed = mix(args.seed ^ mix(i as u64));
-        // A 6-digit participant id, unique within the run.
-        let mut id = 100_000 + mix(seed) % 900_000;
-        while !used_ids.insert(id) {
-            id = 100_000 + (id - 100_000 + 1) % 900_000;
-        }
-        let pid = id.to_string();
-        let log = simulate(&kitchen, args.condition, args.bot, seed, &pid, steps, opts);
+        let seed = args.session_seed.unwrap_or_else(|| mix(args.seed ^ mix(i as u64)));
+        let pid = match &args.participant_id {
+            Some(p) => p.clone(),
+            None => {
+                // A 6-digit participant id, unique within the run.
+                let mut id = 100_000 + mix(seed) % 900_000;
+                while !used_ids.insert(id) {
+                    id = 100_000 + (id - 100_000 + 1) % 900_000;
+                }
+                id.to_string()
+            }
+        };
+        let mut log = simulate(&kitchen, args.condition, args.bot, seed, &pid, steps, opts);
+        log.header.study_id = args.study_id.clone();
+        log.header.session_id = args.session_id.clone();
         if let Some(dir) = &args.logs {
-            let path = dir.join(format!("{pid}.jsonl"));
+            let safe: String =
+                pid.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+            let path = dir.join(format!("{safe}.jsonl"));
             std::fs::write(&path, log.to_jsonl()).with_context(|| format!("cannot write {}", path.display()))?;
         }
         let r: SessionResult = log.result();

@@ -41,7 +41,8 @@ mod session;
 pub use bots::{Bot, BotKind, UnknownBot};
 pub use condition::{Condition, Options, UnknownCondition, ViolationRule};
 pub use log::{
-    LOG_FORMAT, LOG_VERSION, Log, LogEnd, LogError, LogHeader, ReplayReport, SessionResult, build_version, replay,
+    LOG_FORMAT, LOG_VERSION, Log, LogEnd, LogError, LogHeader, ReplayReport, SessionResult, build_version, check_step,
+    check_step_line, replay,
 };
 pub use session::{
     Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, View, splitmix64,

@@ -33,6 +33,12 @@ pub struct LogHeader {
     pub options: Options,
     /// Participant id.
     pub participant_id: String,
+    /// The crowdsourcing platform's study id (`STUDY_ID`), when the session has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study_id: Option<String>,
+    /// The crowdsourcing platform's session id (`SESSION_ID`), when the session has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub session_id: Option<String>,
     /// Version of the software that recorded it.
     pub build: String,
 }
@@ -47,8 +53,24 @@ pub struct LogEnd {
 }
 
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct EndLine {
     end: LogEnd,
+}
+
+impl LogEnd {
+    /// The end line of a log (`{"end":{...}}`).
+    pub fn to_line(&self) -> String {
+        serde_json::to_string(&EndLine { end: self.clone() }).expect("end serialises")
+    }
+
+    /// Parse an end line; `None` if the line is not one.
+    pub fn from_line(line: &str) -> Option<Result<LogEnd, String>> {
+        if !line.trim_start().starts_with("{\"end\"") {
+            return None;
+        }
+        Some(serde_json::from_str::<EndLine>(line).map(|e| e.end).map_err(|e| e.to_string()))
+    }
 }
 
 /// A whole session log.
@@ -81,6 +103,8 @@ impl Log {
                 seed,
                 options: *session.options(),
                 participant_id: participant_id.to_string(),
+                study_id: None,
+                session_id: None,
                 build: build_version(),
             },
             steps: Vec::new(),
@@ -97,7 +121,7 @@ impl Log {
             out.push('\n');
         }
         if let Some(end) = &self.end {
-            out.push_str(&serde_json::to_string(&EndLine { end: end.clone() }).expect("end serialises"));
+            out.push_str(&end.to_line());
             out.push('\n');
         }
         out
@@ -118,10 +142,8 @@ impl Log {
             if end.is_some() {
                 return Err(LogError::Malformed { line: i + 1, message: "a line after the end line".into() });
             }
-            if line.starts_with("{\"end\"") {
-                let e: EndLine = serde_json::from_str(line)
-                    .map_err(|e| LogError::Malformed { line: i + 1, message: e.to_string() })?;
-                end = Some(e.end);
+            if let Some(e) = LogEnd::from_line(line) {
+                end = Some(e.map_err(|message| LogError::Malformed { line: i + 1, message })?);
                 continue;
             }
             let r: StepRecord =
@@ -243,15 +265,7 @@ pub fn replay(kitchen: &Arc<Kitchen>, log: &Log) -> Result<ReplayReport, LogErro
     }
     let mut session = Session::new(Arc::clone(kitchen), h.condition, h.seed, h.options);
     for logged in &log.steps {
-        let StepOutcome::Stepped(rec) = session.step_at(logged.input, logged.time_ms) else {
-            return Err(LogError::Divergence {
-                step: logged.index,
-                field: "input".into(),
-                expected: "a step".into(),
-                found: "the input is ignored".into(),
-            });
-        };
-        compare(logged, &rec)?;
+        check_step(&mut session, logged)?;
     }
     Ok(ReplayReport {
         steps: log.steps.len() as u32,
@@ -260,7 +274,69 @@ pub fn replay(kitchen: &Arc<Kitchen>, log: &Log) -> Result<ReplayReport, LogErro
     })
 }
 
+/// Step `session` with a logged record's input and time, and check that it
+/// reproduces the record field by field (the record's index included). On
+/// success the session has taken that step; on a divergence it has taken
+/// the replayed step (discard it).
+pub fn check_step(session: &mut Session, logged: &StepRecord) -> Result<(), LogError> {
+    let StepOutcome::Stepped(rec) = session.step_at(logged.input, logged.time_ms) else {
+        return Err(LogError::Divergence {
+            step: logged.index,
+            field: "input".into(),
+            expected: "a step".into(),
+            found: "the input is ignored".into(),
+        });
+    };
+    compare(logged, &rec)
+}
+
+/// The fields of a step line that drive the step.
+#[derive(Deserialize)]
+struct StepHead {
+    index: u32,
+    #[serde(default)]
+    time_ms: Option<f64>,
+    input: layout::HumanInput,
+}
+
+/// [`check_step`] for one JSON line of a log, as a server receives it:
+/// reads the record's index, time and input, steps `session`, and checks the
+/// line against the replayed record, first by comparing it with the
+/// replayed record's serialization byte for byte (the common case: the line
+/// was written by the kitchen), else field by field. `index` is the step
+/// index the line must have. Returns the line's time.
+pub fn check_step_line(session: &mut Session, index: u32, line: &str) -> Result<Option<f64>, LogError> {
+    let head: StepHead = serde_json::from_str(line)
+        .map_err(|e| LogError::Malformed { line: index as usize + 2, message: format!("not a step record: {e}") })?;
+    if head.index != index {
+        return Err(LogError::Divergence {
+            step: index,
+            field: "index".into(),
+            expected: head.index.to_string(),
+            found: index.to_string(),
+        });
+    }
+    let StepOutcome::Stepped(rec) = session.step_at(head.input, head.time_ms) else {
+        return Err(LogError::Divergence {
+            step: index,
+            field: "input".into(),
+            expected: "a step".into(),
+            found: "the input is ignored".into(),
+        });
+    };
+    if serde_json::to_string(&*rec).is_ok_and(|t| t == line) {
+        return Ok(head.time_ms);
+    }
+    let logged: StepRecord = serde_json::from_str(line)
+        .map_err(|e| LogError::Malformed { line: index as usize + 2, message: format!("not a step record: {e}") })?;
+    compare(&logged, &rec)?;
+    Ok(head.time_ms)
+}
+
 fn compare(logged: &StepRecord, replayed: &StepRecord) -> Result<(), LogError> {
+    if logged == replayed {
+        return Ok(());
+    }
     let a = serde_json::to_value(logged).expect("record serialises");
     let b = serde_json::to_value(replayed).expect("record serialises");
     let (serde_json::Value::Object(a), serde_json::Value::Object(b)) = (a, b) else {

@@ -1,0 +1,162 @@
+//! `adviser serve` (the study server) and `adviser loadtest` (simulated
+//! participants posting to it over loopback).
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use kitchen::BotKind;
+
+use crate::Outcome;
+
+/// Durability of commits.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Synchronous {
+    /// An acknowledged record survives power loss (the default).
+    Full,
+    /// Survives a crash of the server, not of the machine (a baseline for measurements).
+    Normal,
+}
+
+/// Arguments of `adviser serve`.
+#[derive(Args)]
+pub struct ServeArgs {
+    /// The study file (TOML).
+    #[arg(long, value_name = "FILE", default_value = "assets/studies/burger-study.toml")]
+    study: PathBuf,
+    /// The data folder: the database `study.sqlite` and the `researcher-token`.
+    #[arg(long, value_name = "DIR", default_value = "study-data")]
+    data: PathBuf,
+    /// Address to listen on (port 0: any free port).
+    #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
+    bind: SocketAddr,
+    /// The built game (`cargo xtask web`).
+    #[arg(long, value_name = "DIR", default_value = "target/web")]
+    web: PathBuf,
+    /// Where the scenario files are (default: `scenarios/` beside the study file's folder).
+    #[arg(long, value_name = "DIR")]
+    scenarios: Option<PathBuf>,
+    /// SQLite's `synchronous` setting.
+    #[arg(long, value_enum, default_value = "full")]
+    synchronous: Synchronous,
+    /// Make a new researcher token (the old one stops working).
+    #[arg(long)]
+    new_token: bool,
+}
+
+/// Runs `adviser serve`.
+pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
+    let mut config = server::Config::new(&args.study, &args.data);
+    config.bind = args.bind;
+    config.web = args.web.clone();
+    if let Some(s) = &args.scenarios {
+        config.scenarios = s.clone();
+    }
+    config.sync = match args.synchronous {
+        Synchronous::Full => server::store::Sync::Full,
+        Synchronous::Normal => server::store::Sync::Normal,
+    };
+    config.new_token = args.new_token;
+    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("tokio runtime")?;
+    rt.block_on(async move {
+        let server = match server::Server::start(config).await {
+            Ok(s) => s,
+            Err(server::StartError::Invalid(msg)) => {
+                eprintln!("{msg}");
+                return Ok(Outcome::BadInput);
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context("cannot start the study server")),
+        };
+        if !args.web.join("index.html").exists() {
+            eprintln!("warning: {} has no index.html (build the game with `cargo xtask web`)", args.web.display());
+        }
+        print!("{}", server.banner());
+        use std::io::Write;
+        let _ = std::io::stdout().flush();
+        tokio::select! {
+            r = server.serve() => r.context("serving")?,
+            _ = tokio::signal::ctrl_c() => eprintln!("stopping"),
+        }
+        Ok(Outcome::Ok)
+    })
+}
+
+/// Arguments of `adviser loadtest`.
+#[derive(Args)]
+pub struct LoadtestArgs {
+    /// The server (loopback only), e.g. http://127.0.0.1:8080.
+    #[arg(long)]
+    url: String,
+    /// Participants in all.
+    #[arg(long, default_value_t = 500)]
+    participants: u32,
+    /// Participants playing at once.
+    #[arg(long, default_value_t = 500)]
+    concurrency: u32,
+    /// Log lines per batch.
+    #[arg(long, default_value_t = 10)]
+    batch: u32,
+    /// Pause between one participant's batches, in milliseconds (0: none).
+    #[arg(long, default_value_t = 0)]
+    interval_ms: u64,
+    /// Stop after this many seconds, done or not.
+    #[arg(long, default_value_t = 300)]
+    max_seconds: u64,
+    /// How the simulated participants play.
+    #[arg(long, default_value = "compliance=0.9")]
+    bot: BotKind,
+    /// Do not answer the questionnaire and finish.
+    #[arg(long)]
+    no_finish: bool,
+    /// Print the report as one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `adviser loadtest`.
+pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
+    if let Err(e) = server::client::loopback_addr(&args.url) {
+        eprintln!("{e}");
+        return Ok(Outcome::BadInput);
+    }
+    if args.participants == 0 || args.concurrency == 0 || args.batch == 0 || args.participants > 1_000_000 {
+        eprintln!("--participants (1 to 1000000), --concurrency and --batch must be positive");
+        return Ok(Outcome::BadInput);
+    }
+    let opts = server::loadtest::LoadOptions {
+        url: args.url.clone(),
+        participants: args.participants,
+        concurrency: args.concurrency,
+        batch: args.batch,
+        interval_ms: args.interval_ms,
+        max_seconds: args.max_seconds.clamp(1, 3600),
+        bot: args.bot,
+        finish: !args.no_finish,
+    };
+    // One thread: the server gets the other core, and the generator's tasks
+    // never contend with each other for a lock or a cache line.
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().context("tokio runtime")?;
+    let report = rt.block_on(server::loadtest::run(opts)).context("load test")?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        let l = &report.log_latency_ms;
+        println!(
+            "{} participants ({} completed) in {:.2} s: {} lines acknowledged ({:.0} lines/s, {:.0} batches/s), {} lost, {} errors",
+            report.participants,
+            report.completed,
+            report.seconds,
+            report.lines_acknowledged,
+            report.lines_per_second,
+            report.requests_per_second,
+            report.lines_lost,
+            report.errors
+        );
+        println!(
+            "log batch latency: p50 {:.2} ms, p90 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+            l.p50, l.p90, l.p99, l.max
+        );
+    }
+    Ok(if report.lines_lost == 0 && !report.timed_out { Outcome::Ok } else { Outcome::BadInput })
+}

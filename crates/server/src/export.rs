@@ -1,0 +1,434 @@
+//! Streaming exports: `sessions.csv` (one row per participant, the original
+//! study's columns first), `steps.csv` (one row per step), `sessions.json`,
+//! and a consistent copy of the database. Rows are read on a blocking thread
+//! and sent in chunks through a small channel, so memory stays flat however
+//! many sessions there are.
+
+use std::sync::Arc;
+
+use axum::body::Body;
+use axum::extract::{Query, State};
+use axum::http::{HeaderMap, header};
+use axum::response::{IntoResponse, Response};
+use bytes::Bytes;
+use kitchen::StepRecord;
+use serde::Deserialize;
+use serde_json::Value;
+use tokio::sync::mpsc;
+
+use crate::AppState;
+use crate::api::authorize;
+use crate::error::AppError;
+use crate::questionnaire::COLUMNS as ANSWER_COLUMNS;
+use crate::store::{SessionRow, Store};
+
+const CHUNK: usize = 64 << 10;
+
+/// The columns of `sessions.csv`.
+pub fn session_columns() -> Vec<&'static str> {
+    let mut c =
+        vec!["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"];
+    c.extend(ANSWER_COLUMNS);
+    c.extend([
+        "attention_minutes",
+        "condition",
+        "status",
+        "seed",
+        "session",
+        "study_id",
+        "session_id",
+        "started",
+        "finished",
+        "WorkTimeInSeconds",
+        "stored_lines",
+        "collisions",
+        "advice_shown",
+        "advice_followed",
+        "duration_ms",
+        "user_agent",
+    ]);
+    c
+}
+
+/// The columns of `steps.csv`.
+pub const STEP_COLUMNS: [&str; 29] = [
+    "participant_id",
+    "session",
+    "condition",
+    "step",
+    "time_ms",
+    "input",
+    "human_move",
+    "robot_move",
+    "human_x",
+    "human_y",
+    "human_reach",
+    "robot_state",
+    "robot_x",
+    "robot_y",
+    "robot_reach",
+    "valuation",
+    "dfa",
+    "advice",
+    "advice_forbidden",
+    "advice_encouraged",
+    "followed",
+    "collision",
+    "violation",
+    "reset",
+    "human_inventory",
+    "robot_inventory",
+    "human_burgers",
+    "robot_burgers",
+    "state_hash",
+];
+
+/// ISO 8601 UTC (`2026-12-16T13:50:18.123Z`) of Unix milliseconds.
+pub fn iso8601(ms: i64) -> String {
+    let secs = ms.div_euclid(1000);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{:03}Z", rem / 3600, rem % 3600 / 60, rem % 60, ms.rem_euclid(1000))
+}
+
+/// A session's state for people: `finished`, `questionnaire` (log complete),
+/// `playing`, `abandoned` or `consented` (no log yet).
+pub fn status(row: &SessionRow, abandoned_before_ms: i64) -> &'static str {
+    if row.finished_ms.is_some() {
+        "finished"
+    } else if row.last_seen_ms < abandoned_before_ms {
+        "abandoned"
+    } else if row.ended {
+        "questionnaire"
+    } else if row.stored > 0 {
+        "playing"
+    } else {
+        "consented"
+    }
+}
+
+/// One `sessions.csv` row.
+pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i64) -> Vec<String> {
+    let p = &row.progress;
+    let game = row.stored > 1;
+    let num = |v: u32| if game { v.to_string() } else { String::new() };
+    let answers: serde_json::Map<String, Value> =
+        row.answers.as_deref().and_then(|a| serde_json::from_str(a).ok()).unwrap_or_default();
+    let mut out = vec![
+        row.participant_id.clone(),
+        row.condition.study_name().to_string(),
+        num(p.steps),
+        num(p.violations),
+        num(p.human_burgers),
+        num(p.robot_burgers),
+    ];
+    for c in ANSWER_COLUMNS {
+        let cell = match (c, answers.get(c)) {
+            (_, None) => String::new(),
+            ("attention_check", Some(v)) => {
+                if v.as_u64() == Some(state.study.attention_minutes() as u64) { "True" } else { "False" }.to_string()
+            }
+            (_, Some(Value::String(s))) => s.clone(),
+            (_, Some(v)) => v.to_string(),
+        };
+        out.push(cell);
+    }
+    out.extend([
+        answers.get("attention_check").map_or_else(String::new, |v| v.to_string()),
+        row.condition.name().to_string(),
+        status(row, abandoned_before_ms).to_string(),
+        row.seed.to_string(),
+        row.session.clone(),
+        row.platform_study_id.clone().unwrap_or_default(),
+        row.platform_session_id.clone().unwrap_or_default(),
+        iso8601(row.created_ms),
+        row.finished_ms.map(iso8601).unwrap_or_default(),
+        row.finished_ms.map(|f| ((f - row.created_ms) / 1000).to_string()).unwrap_or_default(),
+        row.stored.to_string(),
+        num(p.collisions),
+        num(p.advice_shown),
+        num(p.advice_followed),
+        p.duration_ms.map(|d| d.to_string()).unwrap_or_default(),
+        row.user_agent.clone(),
+    ]);
+    out
+}
+
+fn stream(
+    store: Store,
+    content_type: &'static str,
+    filename: &str,
+    produce: impl FnOnce(&rusqlite::Connection, &mut dyn FnMut(&[u8]) -> bool) -> Result<(), crate::store::StoreError>
+    + Send
+    + 'static,
+) -> Response {
+    let (tx, rx) = mpsc::channel::<Result<Bytes, std::io::Error>>(4);
+    tokio::spawn(async move {
+        let tx2 = tx.clone();
+        let r = store
+            .read(move |conn| {
+                let mut buf: Vec<u8> = Vec::with_capacity(CHUNK * 2);
+                let mut open = true;
+                let mut sink = |b: &[u8]| {
+                    buf.extend_from_slice(b);
+                    if buf.len() >= CHUNK {
+                        open = tx2.blocking_send(Ok(Bytes::from(std::mem::take(&mut buf)))).is_ok();
+                    }
+                    open
+                };
+                produce(conn, &mut sink)?;
+                if !buf.is_empty() {
+                    let _ = tx2.blocking_send(Ok(Bytes::from(buf)));
+                }
+                Ok(())
+            })
+            .await;
+        if let Err(e) = r {
+            eprintln!("export failed: {e}");
+            let _ = tx.send(Err(std::io::Error::other("export failed"))).await;
+        }
+    });
+    let body =
+        Body::from_stream(futures_util::stream::unfold(
+            rx,
+            |mut rx| async move { rx.recv().await.map(|item| (item, rx)) },
+        ));
+    (
+        [
+            (header::CONTENT_TYPE, content_type.to_string()),
+            (header::CONTENT_DISPOSITION, format!("attachment; filename=\"{filename}\"")),
+        ],
+        body,
+    )
+        .into_response()
+}
+
+fn csv_line(cells: &[String]) -> Vec<u8> {
+    let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+    w.write_record(cells).expect("in-memory CSV");
+    w.into_inner().expect("in-memory CSV")
+}
+
+/// `GET /api/export/sessions.csv`.
+pub async fn sessions_csv(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
+    authorize(&state, &headers)?;
+    let st = Arc::clone(&state);
+    let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |conn, sink| {
+        let cols: Vec<String> = session_columns().iter().map(|s| s.to_string()).collect();
+        if !sink(&csv_line(&cols)) {
+            return Ok(());
+        }
+        Store::for_each_session(conn, &st.study.id, |row| sink(&csv_line(&session_record(&st, &row, cutoff))))
+    }))
+}
+
+fn pose_cells(state: &AppState, pose: &layout::Pose) -> [String; 3] {
+    let reach = match pose.reach {
+        None => String::new(),
+        Some(layout::Target::Plate) => "plate".into(),
+        Some(layout::Target::Tray(t)) => state
+            .kitchen
+            .layout()
+            .trays
+            .get(t.0 as usize)
+            .map_or_else(|| format!("tray {}", t.0), |t| t.ingredient.clone()),
+    };
+    [pose.pos.x.to_string(), pose.pos.y.to_string(), reach]
+}
+
+fn name_of<T: serde::Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(Value::String(s)) => s,
+        Ok(Value::Object(m)) => m.iter().map(|(k, v)| format!("{k}-{}", v.as_str().unwrap_or(""))).collect(),
+        Ok(other) => other.to_string(),
+        Err(_) => String::new(),
+    }
+}
+
+/// One `steps.csv` row of a step record.
+pub fn step_record(state: &AppState, pid: &str, session: &str, condition: &str, r: &StepRecord) -> Vec<String> {
+    let b = |v: bool| if v { "True" } else { "False" }.to_string();
+    let [hx, hy, hr] = pose_cells(state, &r.human);
+    let [rx, ry, rr] = pose_cells(state, &r.robot_pose);
+    let (advice, forbidden, encouraged) = match &r.advice {
+        kitchen::Advice::None => ("none".to_string(), String::new(), String::new()),
+        kitchen::Advice::LeastLimiting { forbidden, encouraged } => {
+            ("least-limiting".to_string(), forbidden.join(";"), encouraged.join(";"))
+        }
+        kitchen::Advice::NextMove { human_move } => {
+            (format!("next-move:{}", name_of(human_move)), String::new(), String::new())
+        }
+    };
+    vec![
+        pid.to_string(),
+        session.to_string(),
+        condition.to_string(),
+        r.index.to_string(),
+        r.time_ms.map(|t| t.to_string()).unwrap_or_default(),
+        name_of(&r.input),
+        name_of(&r.human_move),
+        r.robot_move.clone(),
+        hx,
+        hy,
+        hr,
+        r.robot.0.to_string(),
+        rx,
+        ry,
+        rr,
+        r.valuation.join(";"),
+        r.dfa.map(|q| q.to_string()).unwrap_or_default(),
+        advice,
+        forbidden,
+        encouraged,
+        r.followed.map(b).unwrap_or_default(),
+        b(r.collision),
+        b(r.violation),
+        b(r.reset),
+        r.human_inventory.join(";"),
+        r.robot_inventory.join(";"),
+        r.human_burgers.to_string(),
+        r.robot_burgers.to_string(),
+        r.state_hash.clone(),
+    ]
+}
+
+/// `GET /api/export/steps.csv`.
+pub async fn steps_csv(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
+    authorize(&state, &headers)?;
+    let st = Arc::clone(&state);
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |conn, sink| {
+        let cols: Vec<String> = STEP_COLUMNS.iter().map(|s| s.to_string()).collect();
+        if !sink(&csv_line(&cols)) {
+            return Ok(());
+        }
+        Store::for_each_line(conn, &st.study.id, |l| {
+            if l.n == 0 || kitchen::LogEnd::from_line(l.text).is_some() {
+                return true;
+            }
+            match serde_json::from_str::<StepRecord>(l.text) {
+                Ok(r) => sink(&csv_line(&step_record(&st, l.participant_id, l.session, l.condition, &r))),
+                Err(_) => true,
+            }
+        })
+    }))
+}
+
+/// Query of `sessions.json`.
+#[derive(Deserialize)]
+pub struct JsonQuery {
+    /// Include every session's log lines.
+    log: Option<bool>,
+}
+
+/// `GET /api/export/sessions.json` (`?log=true` adds each session's log lines).
+pub async fn sessions_json(
+    State(state): State<Arc<AppState>>,
+    headers: HeaderMap,
+    Query(q): Query<JsonQuery>,
+) -> Result<Response, AppError> {
+    authorize(&state, &headers)?;
+    let st = Arc::clone(&state);
+    let with_log = q.log.unwrap_or(false);
+    let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
+    Ok(stream(state.store.clone(), "application/json", "sessions.json", move |conn, sink| {
+        let cols = session_columns();
+        let mut first = true;
+        if !sink(b"[") {
+            return Ok(());
+        }
+        let mut lines_stmt = conn.prepare("SELECT text FROM lines WHERE sid = ?1 ORDER BY n")?;
+        let mut err = None;
+        Store::for_each_session(conn, &st.study.id, |row| {
+            let cells = session_record(&st, &row, cutoff);
+            let mut obj = serde_json::Map::new();
+            for (c, v) in cols.iter().zip(cells) {
+                obj.insert(c.to_string(), Value::String(v));
+            }
+            // Typed values where the CSV has text.
+            obj.insert("seed".into(), row.seed.into());
+            obj.insert("stored_lines".into(), row.stored.into());
+            obj.insert(
+                "answers".into(),
+                row.answers.as_deref().and_then(|a| serde_json::from_str(a).ok()).unwrap_or(Value::Null),
+            );
+            if with_log {
+                let lines: Result<Vec<String>, _> =
+                    lines_stmt.query_map([row.id], |r| r.get(0)).and_then(|m| m.collect());
+                match lines {
+                    Ok(l) => {
+                        obj.insert("log".into(), l.into());
+                    }
+                    Err(e) => {
+                        err = Some(e);
+                        return false;
+                    }
+                }
+            }
+            let mut text = if first { String::from("\n") } else { String::from(",\n") };
+            first = false;
+            text.push_str(&serde_json::to_string(&Value::Object(obj)).expect("JSON"));
+            sink(text.as_bytes())
+        })?;
+        if let Some(e) = err {
+            return Err(e.into());
+        }
+        sink(b"\n]\n");
+        Ok(())
+    }))
+}
+
+/// `GET /api/export/study.sqlite`: SQLite's online backup, taken while the study runs.
+pub async fn sqlite(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
+    authorize(&state, &headers)?;
+    let dir = state.store.path().parent().map(|p| p.to_path_buf()).unwrap_or_default();
+    let dest = dir.join(format!(".backup-{}.sqlite", crate::random_hex(8)));
+    state.store.backup(dest.clone()).await?;
+    let (tx, rx) = mpsc::channel::<Result<Bytes, std::io::Error>>(4);
+    tokio::task::spawn_blocking(move || {
+        use std::io::Read;
+        let run = || -> std::io::Result<()> {
+            let mut f = std::fs::File::open(&dest)?;
+            // The copy is unlinked at once; the open handle keeps it readable.
+            let _ = std::fs::remove_file(&dest);
+            loop {
+                let mut buf = vec![0u8; CHUNK];
+                let n = f.read(&mut buf)?;
+                if n == 0 {
+                    return Ok(());
+                }
+                buf.truncate(n);
+                if tx.blocking_send(Ok(Bytes::from(buf))).is_err() {
+                    return Ok(());
+                }
+            }
+        };
+        if let Err(e) = run() {
+            eprintln!("database copy failed: {e}");
+            let _ = tx.blocking_send(Err(e));
+        }
+        let _ = std::fs::remove_file(&dest);
+    });
+    let body =
+        Body::from_stream(futures_util::stream::unfold(
+            rx,
+            |mut rx| async move { rx.recv().await.map(|item| (item, rx)) },
+        ));
+    Ok((
+        [
+            (header::CONTENT_TYPE, "application/vnd.sqlite3".to_string()),
+            (header::CONTENT_DISPOSITION, format!("attachment; filename=\"{}.sqlite\"", state.study.id)),
+        ],
+        body,
+    )
+        .into_response())
+}

@@ -1,0 +1,271 @@
+//! The study server: a study file, the participant flow's API (sessions,
+//! log batches checked by server-side replay, the questionnaire, the
+//! completion code), durable storage in embedded SQLite, streaming exports
+//! in the original study's columns, and the researcher page.
+//!
+//! Participants' logs arrive in batches while they play; every new step is
+//! re-simulated through `kitchen` before it is stored, so what the database
+//! holds is exactly what the kitchen's rules produce, and every result row is
+//! derived from the stored log, never taken from the client.
+//!
+//! ```no_run
+//! # async fn run() -> Result<(), Box<dyn std::error::Error>> {
+//! let config = server::Config::new("assets/studies/burger-study.toml", "study-data");
+//! let server = server::Server::start(config).await?;
+//! println!("listening on {}", server.addr);
+//! server.serve().await?;
+//! # Ok(()) }
+//! ```
+
+pub mod api;
+pub mod client;
+pub mod error;
+pub mod export;
+pub mod loadtest;
+pub mod pages;
+pub mod questionnaire;
+pub mod store;
+pub mod study;
+
+use std::collections::HashMap;
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use kitchen::Kitchen;
+use sha2::{Digest, Sha256};
+
+pub use crate::study::{Completion, Study, parse_study};
+
+/// How to run the server.
+#[derive(Clone, Debug)]
+pub struct Config {
+    /// The study file.
+    pub study: PathBuf,
+    /// The data folder (database, researcher token).
+    pub data: PathBuf,
+    /// Address to listen on.
+    pub bind: SocketAddr,
+    /// The built game (`cargo xtask web`), served at `/`.
+    pub web: PathBuf,
+    /// Where scenario files are (`<id>.toml`).
+    pub scenarios: PathBuf,
+    /// Commit durability.
+    pub sync: store::Sync,
+    /// Replace the researcher token with a new one.
+    pub new_token: bool,
+}
+
+impl Config {
+    /// Defaults for a study file and data folder: 127.0.0.1:8080, `target/web`,
+    /// scenarios next to the study folder (`../scenarios`), `synchronous=FULL`.
+    pub fn new(study: impl Into<PathBuf>, data: impl Into<PathBuf>) -> Config {
+        let study: PathBuf = study.into();
+        let scenarios =
+            study.parent().and_then(Path::parent).map_or_else(|| PathBuf::from("scenarios"), |p| p.join("scenarios"));
+        Config {
+            study,
+            data: data.into(),
+            bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
+            web: PathBuf::from("target/web"),
+            scenarios,
+            sync: store::Sync::Full,
+            new_token: false,
+        }
+    }
+}
+
+/// Why the server cannot start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// A file that cannot be read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The cause.
+        source: std::io::Error,
+    },
+    /// A study or scenario file with an error (already rendered with position and caret).
+    #[error("{0}")]
+    Invalid(String),
+    /// Storage.
+    #[error("{0}")]
+    Store(#[from] store::StoreError),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StartError + '_ {
+    move |source| StartError::Io { path: path.to_path_buf(), source }
+}
+
+/// 128 random bits as 32 hex digits.
+pub fn random_hex(bytes: usize) -> String {
+    let mut buf = vec![0u8; bytes];
+    getrandom::fill(&mut buf).expect("the operating system's random source");
+    buf.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// 64 random bits.
+pub fn random_u64() -> u64 {
+    let mut buf = [0u8; 8];
+    getrandom::fill(&mut buf).expect("the operating system's random source");
+    u64::from_le_bytes(buf)
+}
+
+/// SHA-256 of a token, hex.
+pub fn token_hash(token: &str) -> String {
+    Sha256::digest(token.trim().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Milliseconds since the Unix epoch.
+pub fn now_ms() -> i64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as i64)
+}
+
+/// Everything the handlers share.
+pub struct AppState {
+    /// The study.
+    pub study: Study,
+    /// The study's kitchen (tables indexed for stepping).
+    pub kitchen: Arc<Kitchen>,
+    /// The tables as served to the game (`/tables/<scenario>.json`).
+    pub tables_json: String,
+    /// Storage.
+    pub store: store::Store,
+    /// SHA-256 of the researcher token.
+    pub token_sha256: String,
+    /// The built game.
+    pub web: PathBuf,
+    /// Sessions being played, checked against their replayed state.
+    pub live: std::sync::Mutex<HashMap<String, Arc<tokio::sync::Mutex<Option<api::Live>>>>>,
+}
+
+/// What the token set-up did (for the start message).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TokenStatus {
+    /// A new token; shown once.
+    Created(String),
+    /// The token in the file is the one the database knows.
+    Existing,
+    /// The database knows a token but the file is gone or differs.
+    Unknown,
+}
+
+/// A bound server, not yet serving.
+pub struct Server {
+    /// The address it listens on.
+    pub addr: SocketAddr,
+    /// Shared state.
+    pub state: Arc<AppState>,
+    /// The token.
+    pub token: TokenStatus,
+    /// Where the researcher token is.
+    pub token_file: PathBuf,
+    listener: tokio::net::TcpListener,
+}
+
+impl Server {
+    /// Read the study, synthesize its tables, open the database, set up the token, bind.
+    pub async fn start(config: Config) -> Result<Server, StartError> {
+        let src = std::fs::read_to_string(&config.study).map_err(io(&config.study))?;
+        let base = config.study.parent().unwrap_or(Path::new("."));
+        let study = parse_study(&src, base)
+            .map_err(|e| StartError::Invalid(e.render(&config.study.display().to_string(), &src)))?;
+        let scenario_path = config.scenarios.join(format!("{}.toml", study.scenario));
+        let ssrc = std::fs::read_to_string(&scenario_path).map_err(io(&scenario_path))?;
+        let scenario = layout::parse_scenario(&ssrc)
+            .map_err(|e| StartError::Invalid(e.render(&scenario_path.display().to_string(), &ssrc)))?;
+        let tables = synthesis::synthesize(&scenario, &synthesis::Options::default())
+            .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?
+            .tables;
+        let tables_json = tables.to_json();
+        let kitchen =
+            Kitchen::new(tables).map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
+        std::fs::create_dir_all(&config.data).map_err(io(&config.data))?;
+        let db = config.data.join("study.sqlite");
+        let store = store::Store::open(&db, config.sync)?;
+        let token_file = config.data.join("researcher-token");
+        let (token_sha256, token) = setup_token(&store, &token_file, config.new_token).await?;
+        let listener = tokio::net::TcpListener::bind(config.bind)
+            .await
+            .map_err(|source| StartError::Io { path: PathBuf::from(config.bind.to_string()), source })?;
+        let addr = listener.local_addr().map_err(|source| StartError::Io { path: PathBuf::from("socket"), source })?;
+        let state = Arc::new(AppState {
+            study,
+            kitchen: Arc::new(kitchen),
+            tables_json,
+            store,
+            token_sha256,
+            web: config.web.clone(),
+            live: Default::default(),
+        });
+        Ok(Server { addr, state, token, token_file, listener })
+    }
+
+    /// The lines a researcher needs: one participant URL per condition, the
+    /// researcher page and where the token is.
+    pub fn banner(&self) -> String {
+        let mut out = String::new();
+        let base = format!("http://{}", self.addr);
+        out.push_str(&format!(
+            "study `{}` ({}), database {}\n",
+            self.state.study.id,
+            self.state.study.title,
+            self.state.store.path().display()
+        ));
+        out.push_str(&format!("participants (condition assigned by the server): {base}/?PROLIFIC_PID=<id>\n"));
+        for c in &self.state.study.conditions {
+            out.push_str(&format!("{base}/?condition={c}\n"));
+        }
+        out.push_str(&format!("researcher page: {base}/researcher\n"));
+        match &self.token {
+            TokenStatus::Created(t) => out.push_str(&format!(
+                "researcher token (shown once; also in {} with mode 0600): {t}\n",
+                self.token_file.display()
+            )),
+            TokenStatus::Existing => out.push_str(&format!("researcher token: in {}\n", self.token_file.display())),
+            TokenStatus::Unknown => out.push_str(&format!(
+                "researcher token: {} is missing or not the database's token; start with --new-token to make a new one\n",
+                self.token_file.display()
+            )),
+        }
+        out
+    }
+
+    /// Serve until the process ends.
+    pub async fn serve(self) -> std::io::Result<()> {
+        axum::serve(self.listener, api::router(self.state)).await
+    }
+}
+
+async fn setup_token(store: &store::Store, file: &Path, renew: bool) -> Result<(String, TokenStatus), StartError> {
+    let known = store.meta("researcher_token_sha256").await?;
+    if let Some(h) = &known
+        && !renew
+    {
+        let matches = std::fs::read_to_string(file).is_ok_and(|t| token_hash(&t) == *h);
+        return Ok((h.clone(), if matches { TokenStatus::Existing } else { TokenStatus::Unknown }));
+    }
+    let token = random_hex(32);
+    write_private(file, &format!("{token}\n")).map_err(io(file))?;
+    let h = token_hash(&token);
+    store.set_meta("researcher_token_sha256", &h).await?;
+    Ok((h, TokenStatus::Created(token)))
+}
+
+fn write_private(path: &Path, text: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let tmp = path.with_extension("tmp");
+    let _ = std::fs::remove_file(&tmp);
+    let mut opts = std::fs::OpenOptions::new();
+    opts.write(true).create_new(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        opts.mode(0o600);
+    }
+    let mut f = opts.open(&tmp)?;
+    f.write_all(text.as_bytes())?;
+    f.sync_all()?;
+    std::fs::rename(&tmp, path)
+}

@@ -1,0 +1,732 @@
+//! Durable storage, behind one narrow interface (`Store`): embedded SQLite in
+//! WAL mode with `synchronous=FULL`, numbered migrations, one writer thread
+//! that commits many requests' records in one transaction (group commit),
+//! and a pool of read connections. A request is acknowledged only after the
+//! transaction holding its records has committed.
+//!
+//! Another backend (PostgreSQL) would implement the same methods; nothing
+//! outside this module sees SQL.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+use kitchen::Condition;
+use rusqlite::{Connection, OptionalExtension, params};
+use tokio::sync::{mpsc, oneshot};
+
+/// The numbered migrations, applied in order; `PRAGMA user_version` is the
+/// number applied.
+const MIGRATIONS: [&str; 1] = [include_str!("../migrations/0001_init.sql")];
+
+/// The most jobs one transaction takes.
+const MAX_GROUP: usize = 1024;
+
+/// A storage failure (logged by the server and answered 500).
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// SQLite said no.
+    #[error("sqlite: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    /// The writer thread is gone.
+    #[error("the storage writer has stopped")]
+    WriterGone,
+    /// A file operation failed.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    /// The database is from a newer version of adviser.
+    #[error("the database has schema version {0}; this build knows up to {1}")]
+    TooNew(i64, usize),
+}
+
+/// Durability of a commit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sync {
+    /// `synchronous=FULL`: an acknowledged record survives power loss.
+    Full,
+    /// `synchronous=NORMAL`: survives a crash of the process, not of the machine (baseline only).
+    Normal,
+}
+
+/// One session as stored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SessionRow {
+    /// Row id (internal).
+    pub id: i64,
+    /// Session key (hex).
+    pub session: String,
+    /// Study id.
+    pub study: String,
+    /// Participant id.
+    pub participant_id: String,
+    /// Platform `STUDY_ID`.
+    pub platform_study_id: Option<String>,
+    /// Platform `SESSION_ID`.
+    pub platform_session_id: Option<String>,
+    /// Condition.
+    pub condition: Condition,
+    /// Seed.
+    pub seed: u64,
+    /// Scenario id.
+    pub scenario: String,
+    /// Tables hash.
+    pub tables_hash: String,
+    /// Session length (s).
+    pub duration_s: u32,
+    /// The browser's user agent at creation.
+    pub user_agent: String,
+    /// Created (Unix ms).
+    pub created_ms: i64,
+    /// Last activity (Unix ms).
+    pub last_seen_ms: i64,
+    /// Log lines held.
+    pub stored: u32,
+    /// The end line is stored.
+    pub ended: bool,
+    /// Result counters derived by replay.
+    pub progress: Progress,
+    /// Validated answers (JSON object), if saved.
+    pub answers: Option<String>,
+    /// When the answers were saved.
+    pub answers_ms: Option<i64>,
+    /// When the participant finished.
+    pub finished_ms: Option<i64>,
+    /// The completion code given out.
+    pub completion_code: Option<String>,
+}
+
+/// What replaying the stored log gives (the per-participant result).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Progress {
+    /// Steps.
+    pub steps: u32,
+    /// Violations.
+    pub violations: u32,
+    /// Collisions.
+    pub collisions: u32,
+    /// Human burgers.
+    pub human_burgers: u32,
+    /// Robot burgers.
+    pub robot_burgers: u32,
+    /// Steps with advice shown.
+    pub advice_shown: u32,
+    /// Steps with advice followed.
+    pub advice_followed: u32,
+    /// Session length from the end line.
+    pub duration_ms: Option<f64>,
+}
+
+impl Progress {
+    /// From a session's counters.
+    pub fn of(c: &kitchen::Counters, duration_ms: Option<f64>) -> Progress {
+        Progress {
+            steps: c.steps,
+            violations: c.violations,
+            collisions: c.collisions,
+            human_burgers: c.human_burgers,
+            robot_burgers: c.robot_burgers,
+            advice_shown: c.advice_shown,
+            advice_followed: c.advice_followed,
+            duration_ms,
+        }
+    }
+}
+
+/// A session to create (assignment happens in the writer, so it is serialised).
+#[derive(Clone, Debug)]
+pub struct NewSession {
+    /// Fresh key.
+    pub session: String,
+    /// Study id.
+    pub study: String,
+    /// Participant id.
+    pub participant_id: String,
+    /// Platform `STUDY_ID`.
+    pub platform_study_id: Option<String>,
+    /// Platform `SESSION_ID`.
+    pub platform_session_id: Option<String>,
+    /// The conditions to balance over (the study's).
+    pub conditions: Vec<Condition>,
+    /// A forced condition (must be one of `conditions`).
+    pub forced: Option<Condition>,
+    /// Fresh seed.
+    pub seed: u64,
+    /// Random bits to break ties between equally filled conditions.
+    pub tie_break: u64,
+    /// Scenario id.
+    pub scenario: String,
+    /// Tables hash.
+    pub tables_hash: String,
+    /// Session length.
+    pub duration_s: u32,
+    /// User agent.
+    pub user_agent: String,
+    /// Now (Unix ms).
+    pub now_ms: i64,
+    /// Sessions idle since before this and unfinished are abandoned.
+    pub abandoned_before_ms: i64,
+    /// The study's cap.
+    pub max_participants: Option<u32>,
+}
+
+/// The outcome of a session request.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Created {
+    /// A new session.
+    New(SessionRow),
+    /// The participant's unfinished session, resumed.
+    Resumed(SessionRow),
+    /// The participant has finished a session already.
+    AlreadyParticipated,
+    /// The study has its participants.
+    Full,
+}
+
+/// Log lines to append after the server has checked them.
+#[derive(Clone, Debug)]
+pub struct Append {
+    /// Session row id.
+    pub sid: i64,
+    /// Line number of `lines[0]`.
+    pub from: u32,
+    /// The lines, verbatim.
+    pub lines: Vec<String>,
+    /// Replay results after the last of them.
+    pub progress: Progress,
+    /// The last line is the end line.
+    pub ended: bool,
+    /// Now (Unix ms).
+    pub now_ms: i64,
+}
+
+enum Job {
+    Create(Box<NewSession>, oneshot::Sender<Result<Created, StoreError>>),
+    Append(Append, oneshot::Sender<Result<bool, StoreError>>),
+    Answers(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
+    Finish(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
+    Delete(String, oneshot::Sender<Result<u32, StoreError>>),
+    SetMeta(String, String, oneshot::Sender<Result<bool, StoreError>>),
+}
+
+/// Counts per condition.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ConditionCounts {
+    /// Sessions created.
+    pub started: u32,
+    /// Sessions finished.
+    pub finished: u32,
+    /// Unfinished and idle past the study's limit.
+    pub abandoned: u32,
+}
+
+/// One stored log line with its session's identity.
+#[derive(Clone, Copy, Debug)]
+pub struct LineRef<'a> {
+    /// Session key.
+    pub session: &'a str,
+    /// Participant id.
+    pub participant_id: &'a str,
+    /// Condition name.
+    pub condition: &'a str,
+    /// Line number (0: header).
+    pub n: u32,
+    /// The line.
+    pub text: &'a str,
+}
+
+/// The storage handle (cheap to clone).
+#[derive(Clone)]
+pub struct Store {
+    jobs: mpsc::UnboundedSender<Job>,
+    readers: Arc<Mutex<Vec<Connection>>>,
+    path: PathBuf,
+}
+
+fn open(path: &Path, sync: Sync) -> Result<Connection, StoreError> {
+    let conn = Connection::open(path)?;
+    conn.busy_timeout(std::time::Duration::from_secs(30))?;
+    conn.pragma_update(None, "journal_mode", "WAL")?;
+    conn.pragma_update(None, "synchronous", if sync == Sync::Full { "FULL" } else { "NORMAL" })?;
+    conn.pragma_update(None, "foreign_keys", "ON")?;
+    // Withdrawn participants' data is overwritten, not only unlinked.
+    conn.pragma_update(None, "secure_delete", "ON")?;
+    conn.pragma_update(None, "cache_size", -65536)?; // 64 MiB
+    Ok(conn)
+}
+
+fn migrate(conn: &mut Connection) -> Result<(), StoreError> {
+    let version: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0))?;
+    if version as usize > MIGRATIONS.len() {
+        return Err(StoreError::TooNew(version, MIGRATIONS.len()));
+    }
+    for (i, sql) in MIGRATIONS.iter().enumerate().skip(version as usize) {
+        let tx = conn.transaction()?;
+        tx.execute_batch(sql)?;
+        tx.pragma_update(None, "user_version", (i + 1) as i64)?;
+        tx.commit()?;
+    }
+    Ok(())
+}
+
+fn condition(s: String) -> rusqlite::Result<Condition> {
+    s.parse().map_err(|e: kitchen::UnknownCondition| {
+        rusqlite::Error::FromSqlConversionFailure(0, rusqlite::types::Type::Text, Box::new(e))
+    })
+}
+
+const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
+     scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
+     collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
+     finished_ms, completion_code";
+
+fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
+    Ok(SessionRow {
+        id: r.get(0)?,
+        session: r.get(1)?,
+        study: r.get(2)?,
+        participant_id: r.get(3)?,
+        platform_study_id: r.get(4)?,
+        platform_session_id: r.get(5)?,
+        condition: condition(r.get(6)?)?,
+        seed: r.get::<_, i64>(7)? as u64,
+        scenario: r.get(8)?,
+        tables_hash: r.get(9)?,
+        duration_s: r.get(10)?,
+        user_agent: r.get(11)?,
+        created_ms: r.get(12)?,
+        last_seen_ms: r.get(13)?,
+        stored: r.get(14)?,
+        ended: r.get(15)?,
+        progress: Progress {
+            steps: r.get(16)?,
+            violations: r.get(17)?,
+            collisions: r.get(18)?,
+            human_burgers: r.get(19)?,
+            robot_burgers: r.get(20)?,
+            advice_shown: r.get(21)?,
+            advice_followed: r.get(22)?,
+            duration_ms: r.get(23)?,
+        },
+        answers: r.get(24)?,
+        answers_ms: r.get(25)?,
+        finished_ms: r.get(26)?,
+        completion_code: r.get(27)?,
+    })
+}
+
+fn get_session(conn: &Connection, session: &str) -> rusqlite::Result<Option<SessionRow>> {
+    conn.prepare_cached(&format!("SELECT {SESSION_COLUMNS} FROM sessions WHERE session = ?1"))?
+        .query_row([session], session_row)
+        .optional()
+}
+
+fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
+    let existing = conn
+        .prepare_cached(&format!("SELECT {SESSION_COLUMNS} FROM sessions WHERE study = ?1 AND participant_id = ?2"))?
+        .query_row([&n.study, &n.participant_id], session_row)
+        .optional()?;
+    if let Some(row) = existing {
+        if row.finished_ms.is_some() {
+            return Ok(Created::AlreadyParticipated);
+        }
+        conn.prepare_cached("UPDATE sessions SET last_seen_ms = ?2 WHERE session = ?1")?
+            .execute(params![row.session, n.now_ms])?;
+        return Ok(Created::Resumed(SessionRow { last_seen_ms: n.now_ms, ..row }));
+    }
+    // Started and not abandoned, per condition.
+    let mut counts: Vec<(Condition, u32)> = n.conditions.iter().map(|&c| (c, 0)).collect();
+    let mut stmt = conn.prepare_cached(
+        "SELECT condition, COUNT(*) FROM sessions WHERE study = ?1 AND (finished_ms IS NOT NULL OR last_seen_ms >= ?2) \
+         GROUP BY condition",
+    )?;
+    let mut rows = stmt.query(params![n.study, n.abandoned_before_ms])?;
+    let mut active = 0u32;
+    while let Some(r) = rows.next()? {
+        let (c, k): (String, u32) = (r.get(0)?, r.get(1)?);
+        active += k;
+        if let Some(e) = counts.iter_mut().find(|e| e.0.name() == c) {
+            e.1 = k;
+        }
+    }
+    if n.max_participants.is_some_and(|m| active >= m) {
+        return Ok(Created::Full);
+    }
+    let cond = match n.forced {
+        Some(c) => c,
+        None => {
+            let least = counts.iter().map(|e| e.1).min().unwrap_or(0);
+            let tied: Vec<Condition> = counts.iter().filter(|e| e.1 == least).map(|e| e.0).collect();
+            tied[(n.tie_break % tied.len() as u64) as usize]
+        }
+    };
+    conn.prepare_cached(
+        "INSERT INTO sessions (session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
+         scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?12)",
+    )?
+    .execute(params![
+        n.session,
+        n.study,
+        n.participant_id,
+        n.platform_study_id,
+        n.platform_session_id,
+        cond.name(),
+        n.seed as i64,
+        n.scenario,
+        n.tables_hash,
+        n.duration_s,
+        n.user_agent,
+        n.now_ms
+    ])?;
+    Ok(Created::New(get_session(conn, &n.session)?.expect("just inserted")))
+}
+
+fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
+    let p = &a.progress;
+    let changed = conn
+        .prepare_cached(
+            "UPDATE sessions SET stored = ?2, ended = ?3, steps = ?4, violations = ?5, collisions = ?6, \
+             human_burgers = ?7, robot_burgers = ?8, advice_shown = ?9, advice_followed = ?10, duration_ms = ?11, \
+             last_seen_ms = ?12 WHERE id = ?1 AND stored = ?13",
+        )?
+        .execute(params![
+            a.sid,
+            a.from + a.lines.len() as u32,
+            a.ended,
+            p.steps,
+            p.violations,
+            p.collisions,
+            p.human_burgers,
+            p.robot_burgers,
+            p.advice_shown,
+            p.advice_followed,
+            p.duration_ms,
+            a.now_ms,
+            a.from
+        ])?;
+    if changed == 0 {
+        return Ok(false); // withdrawn meanwhile, or not where the caller thought
+    }
+    let mut ins = conn.prepare_cached("INSERT INTO lines (sid, n, text) VALUES (?1, ?2, ?3)")?;
+    for (i, l) in a.lines.iter().enumerate() {
+        ins.execute(params![a.sid, a.from + i as u32, l])?;
+    }
+    Ok(true)
+}
+
+/// What a job gave, before its reply is sent.
+enum Done {
+    Created(Created),
+    Flag(bool),
+    Count(u32),
+}
+
+fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
+    Ok(match job {
+        Job::Create(n, _) => Done::Created(create(conn, n)?),
+        Job::Append(a, _) => Done::Flag(append(conn, a)?),
+        Job::Answers(s, json, now, _) => Done::Flag(
+            conn.prepare_cached(
+                "UPDATE sessions SET answers = ?2, answers_ms = ?3, last_seen_ms = ?3 \
+                 WHERE session = ?1 AND finished_ms IS NULL",
+            )?
+            .execute(params![s, json, now])?
+                == 1,
+        ),
+        Job::Finish(s, code, now, _) => Done::Flag(
+            conn.prepare_cached(
+                "UPDATE sessions SET finished_ms = ?3, completion_code = ?2, last_seen_ms = ?3 \
+                 WHERE session = ?1 AND finished_ms IS NULL AND ended = 1 AND answers IS NOT NULL",
+            )?
+            .execute(params![s, code, now])?
+                == 1,
+        ),
+        Job::Delete(s, _) => {
+            let lines: u32 = conn.query_row(
+                "SELECT COUNT(*) FROM lines WHERE sid = (SELECT id FROM sessions WHERE session = ?1)",
+                [s],
+                |r| r.get(0),
+            )?;
+            let n = conn.execute("DELETE FROM sessions WHERE session = ?1", [s])?;
+            Done::Count(if n == 0 { u32::MAX } else { lines })
+        }
+        Job::SetMeta(k, v, _) => {
+            conn.execute(
+                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO UPDATE SET value = ?2",
+                [k, v],
+            )?;
+            Done::Flag(true)
+        }
+    })
+}
+
+fn reply(job: Job, r: Result<Done, StoreError>) {
+    match (job, r) {
+        (Job::Create(_, tx), Ok(Done::Created(c))) => drop(tx.send(Ok(c))),
+        (Job::Create(_, tx), Err(e)) => drop(tx.send(Err(e))),
+        (Job::Delete(_, tx), Ok(Done::Count(n))) => drop(tx.send(Ok(n))),
+        (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),
+        (Job::Append(_, tx) | Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, tx), r) => {
+            drop(tx.send(r.map(|d| matches!(d, Done::Flag(true)))))
+        }
+        (_, Ok(_)) => unreachable!("each job kind gives its own result"),
+    }
+}
+
+/// Run `jobs` in one transaction; `None` if any of them failed (the transaction is rolled back).
+fn group(conn: &mut Connection, jobs: &[Job]) -> Result<Option<Vec<Done>>, StoreError> {
+    let tx = conn.transaction()?;
+    let mut out = Vec::with_capacity(jobs.len());
+    for j in jobs {
+        match exec(&tx, j) {
+            Ok(d) => out.push(d),
+            Err(_) => return Ok(None), // dropping `tx` rolls back
+        }
+    }
+    tx.commit()?;
+    Ok(Some(out))
+}
+
+fn writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
+    while let Some(first) = rx.blocking_recv() {
+        let mut jobs = vec![first];
+        while jobs.len() < MAX_GROUP {
+            match rx.try_recv() {
+                Ok(j) => jobs.push(j),
+                Err(_) => break,
+            }
+        }
+        let deletes = jobs.iter().any(|j| matches!(j, Job::Delete(..)));
+        match group(&mut conn, &jobs) {
+            Ok(Some(done)) => {
+                for (j, d) in jobs.into_iter().zip(done) {
+                    reply(j, Ok(d));
+                }
+            }
+            Ok(None) => {
+                // Some job failed: run each on its own, so the others still commit.
+                for j in jobs {
+                    let r = conn.transaction().map_err(StoreError::from).and_then(|tx| {
+                        let d = exec(&tx, &j)?;
+                        tx.commit()?;
+                        Ok(d)
+                    });
+                    reply(j, r);
+                }
+            }
+            Err(e) => {
+                let msg = e.to_string();
+                for j in jobs {
+                    reply(j, Err(StoreError::Io(std::io::Error::other(msg.clone()))));
+                }
+            }
+        }
+        if deletes {
+            // Withdrawn data also leaves the write-ahead log.
+            let _ = conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()));
+        }
+    }
+}
+
+impl Store {
+    /// Open (creating and migrating) the database at `path` and start its writer.
+    pub fn open(path: &Path, sync: Sync) -> Result<Store, StoreError> {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        let mut conn = open(path, sync)?;
+        migrate(&mut conn)?;
+        let (tx, rx) = mpsc::unbounded_channel();
+        std::thread::Builder::new().name("sqlite-writer".into()).spawn(move || writer(conn, rx))?;
+        Ok(Store { jobs: tx, readers: Arc::new(Mutex::new(Vec::new())), path: path.to_path_buf() })
+    }
+
+    /// The database file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    async fn send<T>(&self, make: impl FnOnce(oneshot::Sender<Result<T, StoreError>>) -> Job) -> Result<T, StoreError> {
+        let (tx, rx) = oneshot::channel();
+        self.jobs.send(make(tx)).map_err(|_| StoreError::WriterGone)?;
+        rx.await.map_err(|_| StoreError::WriterGone)?
+    }
+
+    /// Run `f` with a read connection on a blocking thread.
+    pub async fn read<T: Send + 'static>(
+        &self,
+        f: impl FnOnce(&Connection) -> Result<T, StoreError> + Send + 'static,
+    ) -> Result<T, StoreError> {
+        let readers = Arc::clone(&self.readers);
+        let path = self.path.clone();
+        tokio::task::spawn_blocking(move || {
+            let conn = readers.lock().expect("reader pool").pop();
+            let conn = match conn {
+                Some(c) => c,
+                None => {
+                    let c = Connection::open_with_flags(
+                        &path,
+                        rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY | rusqlite::OpenFlags::SQLITE_OPEN_NO_MUTEX,
+                    )?;
+                    c.busy_timeout(std::time::Duration::from_secs(30))?;
+                    c
+                }
+            };
+            let out = f(&conn);
+            let mut pool = readers.lock().expect("reader pool");
+            if pool.len() < 8 {
+                pool.push(conn);
+            }
+            out
+        })
+        .await
+        .map_err(|e| StoreError::Io(std::io::Error::other(e.to_string())))?
+    }
+
+    /// Create a session for a participant, or find theirs.
+    pub async fn create_session(&self, n: NewSession) -> Result<Created, StoreError> {
+        self.send(|r| Job::Create(Box::new(n), r)).await
+    }
+
+    /// Append checked lines; `false` if the session is gone or not at `from`.
+    pub async fn append(&self, a: Append) -> Result<bool, StoreError> {
+        self.send(|r| Job::Append(a, r)).await
+    }
+
+    /// Save answers (JSON); `false` if the session is gone or finished.
+    pub async fn save_answers(&self, session: &str, json: String, now_ms: i64) -> Result<bool, StoreError> {
+        self.send(|r| Job::Answers(session.to_string(), json, now_ms, r)).await
+    }
+
+    /// Mark finished with `code`; `false` unless it was ended, answered and unfinished.
+    pub async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
+        self.send(|r| Job::Finish(session.to_string(), code.to_string(), now_ms, r)).await
+    }
+
+    /// Delete a session and everything of it; the number of lines removed, `None` if unknown.
+    pub async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {
+        self.send(|r| Job::Delete(session.to_string(), r)).await.map(|n| (n != u32::MAX).then_some(n))
+    }
+
+    /// Set a metadata value.
+    pub async fn set_meta(&self, key: &str, value: &str) -> Result<(), StoreError> {
+        self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), r)).await.map(|_| ())
+    }
+
+    /// A metadata value.
+    pub async fn meta(&self, key: &str) -> Result<Option<String>, StoreError> {
+        let key = key.to_string();
+        self.read(move |c| Ok(c.query_row("SELECT value FROM meta WHERE key = ?1", [key], |r| r.get(0)).optional()?))
+            .await
+    }
+
+    /// One session.
+    pub async fn session(&self, session: &str) -> Result<Option<SessionRow>, StoreError> {
+        let s = session.to_string();
+        self.read(move |c| Ok(get_session(c, &s)?)).await
+    }
+
+    /// Lines `from..to` of a session's log.
+    pub async fn lines(&self, session: &str, from: u32, to: u32) -> Result<Vec<String>, StoreError> {
+        let s = session.to_string();
+        self.read(move |c| {
+            let mut stmt = c.prepare_cached(
+                "SELECT text FROM lines WHERE sid = (SELECT id FROM sessions WHERE session = ?1) AND n >= ?2 AND n < ?3 \
+                 ORDER BY n",
+            )?;
+            let rows = stmt.query_map(params![s, from, to], |r| r.get(0))?;
+            Ok(rows.collect::<Result<Vec<String>, _>>()?)
+        })
+        .await
+    }
+
+    /// Counts per condition of a study (`abandoned_before_ms`: idle limit).
+    pub async fn counts(
+        &self,
+        study: &str,
+        abandoned_before_ms: i64,
+    ) -> Result<Vec<(Condition, ConditionCounts)>, StoreError> {
+        let study = study.to_string();
+        self.read(move |c| {
+            let mut stmt = c.prepare_cached(
+                "SELECT condition, COUNT(*), COUNT(finished_ms), \
+                 SUM(finished_ms IS NULL AND last_seen_ms < ?2) FROM sessions WHERE study = ?1 \
+                 GROUP BY condition ORDER BY condition",
+            )?;
+            let rows = stmt.query_map(params![study, abandoned_before_ms], |r| {
+                Ok((
+                    condition(r.get(0)?)?,
+                    ConditionCounts { started: r.get(1)?, finished: r.get(2)?, abandoned: r.get(3)? },
+                ))
+            })?;
+            Ok(rows.collect::<Result<Vec<_>, _>>()?)
+        })
+        .await
+    }
+
+    /// The latest `n` sessions of a study, newest first.
+    pub async fn recent(&self, study: &str, n: u32) -> Result<Vec<SessionRow>, StoreError> {
+        let study = study.to_string();
+        self.read(move |c| {
+            let mut stmt = c.prepare_cached(&format!(
+                "SELECT {SESSION_COLUMNS} FROM sessions WHERE study = ?1 ORDER BY created_ms DESC, session LIMIT ?2"
+            ))?;
+            let rows = stmt.query_map(params![study, n], session_row)?;
+            Ok(rows.collect::<Result<Vec<_>, _>>()?)
+        })
+        .await
+    }
+
+    /// Call `each` for every session of a study in creation order (streaming; no list in memory).
+    pub fn for_each_session(
+        conn: &Connection,
+        study: &str,
+        mut each: impl FnMut(SessionRow) -> bool,
+    ) -> Result<(), StoreError> {
+        let mut stmt = conn.prepare(&format!(
+            "SELECT {SESSION_COLUMNS} FROM sessions WHERE study = ?1 ORDER BY created_ms, session"
+        ))?;
+        let mut rows = stmt.query([study])?;
+        while let Some(r) = rows.next()? {
+            if !each(session_row(r)?) {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Call `each` for every line of a study's logs, sessions in creation order, lines in order.
+    pub fn for_each_line(
+        conn: &Connection,
+        study: &str,
+        mut each: impl FnMut(LineRef<'_>) -> bool,
+    ) -> Result<(), StoreError> {
+        let mut stmt = conn.prepare(
+            "SELECT s.session, s.participant_id, s.condition, l.n, l.text FROM sessions s \
+             JOIN lines l ON l.sid = s.id WHERE s.study = ?1 ORDER BY s.created_ms, s.session, l.n",
+        )?;
+        let mut rows = stmt.query([study])?;
+        while let Some(r) = rows.next()? {
+            let (session, pid, cond, n, text): (String, String, String, u32, String) =
+                (r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?);
+            let line = LineRef { session: &session, participant_id: &pid, condition: &cond, n, text: &text };
+            if !each(line) {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// A consistent copy of the whole database at `dest`, by SQLite's online backup.
+    pub async fn backup(&self, dest: PathBuf) -> Result<(), StoreError> {
+        self.read(move |c| {
+            let mut out = Connection::open(&dest)?;
+            {
+                let b = rusqlite::backup::Backup::new(c, &mut out)?;
+                b.run_to_completion(256, std::time::Duration::from_millis(0), None)?;
+            }
+            out.pragma_update(None, "journal_mode", "DELETE")?;
+            Ok(())
+        })
+        .await
+    }
+}

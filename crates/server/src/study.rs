@@ -1,0 +1,264 @@
+//! Study files (TOML): which scenario, which conditions, how long, what the
+//! participant consents to and where they go at the end. Errors carry a byte
+//! span and render as `FILE:LINE:COL` with a caret, like scenario files.
+
+use std::path::Path;
+
+use kitchen::Condition;
+use layout::ScenarioError;
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A study, as the server runs it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Study {
+    /// Study id (letters, digits, `-`, `_`).
+    pub id: String,
+    /// Title shown to participants.
+    pub title: String,
+    /// Scenario id under `assets/scenarios`.
+    pub scenario: String,
+    /// Conditions participants are assigned to, in the file's order.
+    pub conditions: Vec<Condition>,
+    /// Session length in seconds.
+    pub duration_s: u32,
+    /// How participants finish.
+    pub completion: Completion,
+    /// Consent text (Markdown).
+    pub consent_markdown: String,
+    /// At most this many participants (finished or in progress, not abandoned).
+    pub max_participants: Option<u32>,
+    /// A session with no activity for this long that has not finished is abandoned.
+    pub abandon_after_s: u32,
+    /// Whether a condition given by the client (URL) is honoured (piloting).
+    pub allow_condition_override: bool,
+}
+
+/// How a participant finishes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Completion {
+    /// The same code for everyone.
+    Code(String),
+    /// A redirect; `{code}` is replaced by the completion code (fixed, or per session).
+    Url {
+        /// The URL template.
+        template: String,
+        /// A fixed code, if given.
+        code: Option<String>,
+    },
+    /// A fresh random code per session.
+    PerSession,
+}
+
+impl Study {
+    /// The completion code for a new session (`fresh` is a random code).
+    pub fn completion_code(&self, fresh: &str) -> String {
+        match &self.completion {
+            Completion::Code(c) | Completion::Url { code: Some(c), .. } => c.clone(),
+            _ => fresh.to_string(),
+        }
+    }
+
+    /// Where to send the participant with `code`, if anywhere.
+    pub fn redirect(&self, code: &str) -> Option<String> {
+        match &self.completion {
+            Completion::Url { template, .. } => Some(template.replace("{code}", &percent_encode(code))),
+            _ => None,
+        }
+    }
+
+    /// The consent text as HTML; raw HTML in the Markdown is shown as text, never interpreted.
+    pub fn consent_html(&self) -> String {
+        use pulldown_cmark::{Event, Parser, html};
+        let events = Parser::new(&self.consent_markdown).map(|e| match e {
+            Event::Html(t) | Event::InlineHtml(t) => Event::Text(t),
+            e => e,
+        });
+        let mut out = String::new();
+        html::push_html(&mut out, events);
+        out
+    }
+
+    /// The attention-check answer (minutes) that matches the session length.
+    pub fn attention_minutes(&self) -> u32 {
+        ((self.duration_s as f64 / 60.0).round() as u32).clamp(1, 3)
+    }
+}
+
+fn percent_encode(s: &str) -> String {
+    let mut out = String::new();
+    for b in s.bytes() {
+        if b.is_ascii_alphanumeric() || b"-_.~".contains(&b) {
+            out.push(b as char);
+        } else {
+            out.push_str(&format!("%{b:02X}"));
+        }
+    }
+    out
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Raw {
+    id: Spanned<String>,
+    title: Spanned<String>,
+    scenario: Spanned<String>,
+    conditions: Spanned<Vec<Spanned<String>>>,
+    duration_s: Spanned<i64>,
+    completion_code: Option<Spanned<String>>,
+    completion_url: Option<Spanned<String>>,
+    consent: Spanned<String>,
+    max_participants: Option<Spanned<i64>>,
+    abandon_after_s: Option<Spanned<i64>>,
+    allow_condition_override: Option<bool>,
+}
+
+fn ident_ok(s: &str) -> bool {
+    !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+}
+
+/// Parse a study file. `base` is the folder that a consent file path is relative to.
+pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
+    let raw: Raw = toml::from_str(src).map_err(|e| match e.span() {
+        Some(span) => ScenarioError::at(span, e.message().to_string()),
+        None => ScenarioError::whole(e.message().to_string()),
+    })?;
+    let at = |s: &std::ops::Range<usize>, m: String| ScenarioError::at(s.clone(), m);
+    for (name, v) in [("id", &raw.id), ("scenario", &raw.scenario)] {
+        if !ident_ok(v.get_ref()) {
+            return Err(at(&v.span(), format!("`{name}` must be 1 to 64 letters, digits, '-' or '_'")));
+        }
+    }
+    if raw.title.get_ref().trim().is_empty() {
+        return Err(at(&raw.title.span(), "`title` is empty".into()));
+    }
+    let mut conditions = Vec::new();
+    for c in raw.conditions.get_ref() {
+        let cond: Condition =
+            c.get_ref().parse().map_err(|e: kitchen::UnknownCondition| at(&c.span(), e.to_string()))?;
+        if conditions.contains(&cond) {
+            return Err(at(&c.span(), format!("condition `{cond}` is listed twice")));
+        }
+        conditions.push(cond);
+    }
+    if conditions.is_empty() {
+        return Err(at(&raw.conditions.span(), "`conditions` needs at least one condition".into()));
+    }
+    let duration_s = *raw.duration_s.get_ref();
+    if !(10..=3600).contains(&duration_s) {
+        return Err(at(&raw.duration_s.span(), "`duration_s` must be from 10 to 3600 seconds".into()));
+    }
+    let code = match &raw.completion_code {
+        Some(c) => {
+            let t = c.get_ref();
+            if t.is_empty() || t.len() > 64 || !t.chars().all(|c| c.is_ascii_graphic()) {
+                return Err(at(&c.span(), "`completion_code` must be 1 to 64 printable ASCII characters".into()));
+            }
+            Some(t.clone())
+        }
+        None => None,
+    };
+    let completion = match &raw.completion_url {
+        Some(u) => {
+            let t = u.get_ref();
+            if !(t.starts_with("https://") || t.starts_with("http://")) {
+                return Err(at(&u.span(), "`completion_url` must start with https:// or http://".into()));
+            }
+            if !t.contains("{code}") {
+                return Err(at(
+                    &u.span(),
+                    "`completion_url` must contain `{code}` where the completion code goes".into(),
+                ));
+            }
+            if t.chars().any(|c| c.is_whitespace() || c == '"' || c == '<' || c == '>') {
+                return Err(at(&u.span(), "`completion_url` contains a space, quote or angle bracket".into()));
+            }
+            Completion::Url { template: t.clone(), code }
+        }
+        None => code.map_or(Completion::PerSession, Completion::Code),
+    };
+    let consent = raw.consent.get_ref();
+    let consent_markdown = if !consent.contains('\n') && consent.trim_end().ends_with(".md") {
+        let path = base.join(consent.trim());
+        std::fs::read_to_string(&path)
+            .map_err(|e| at(&raw.consent.span(), format!("cannot read the consent file {}: {e}", path.display())))?
+    } else {
+        consent.clone()
+    };
+    if consent_markdown.trim().is_empty() {
+        return Err(at(&raw.consent.span(), "`consent` is empty".into()));
+    }
+    let max_participants = match &raw.max_participants {
+        Some(m) if !(1..=10_000_000).contains(m.get_ref()) => {
+            return Err(at(&m.span(), "`max_participants` must be from 1 to 10000000".into()));
+        }
+        Some(m) => Some(*m.get_ref() as u32),
+        None => None,
+    };
+    let abandon_after_s = match &raw.abandon_after_s {
+        Some(a) if *a.get_ref() < duration_s || *a.get_ref() > 7 * 86_400 => {
+            return Err(at(&a.span(), "`abandon_after_s` must be at least `duration_s` and at most a week".into()));
+        }
+        Some(a) => *a.get_ref() as u32,
+        None => 1800u32.max(duration_s as u32 * 2),
+    };
+    Ok(Study {
+        id: raw.id.into_inner(),
+        title: raw.title.into_inner(),
+        scenario: raw.scenario.into_inner(),
+        conditions,
+        duration_s: duration_s as u32,
+        completion,
+        consent_markdown,
+        max_participants,
+        abandon_after_s,
+        allow_condition_override: raw.allow_condition_override.unwrap_or(true),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const OK: &str = r#"
+id = "s1"
+title = "Cooking with a robot"
+scenario = "burger-study"
+conditions = ["least-limiting", "next-move"]
+duration_s = 120
+completion_url = "https://app.example/complete?cc={code}"
+completion_code = "C0DE"
+consent = "I agree to **take part**. <script>x</script>"
+"#;
+
+    #[test]
+    fn a_study_parses() {
+        let s = parse_study(OK, Path::new(".")).unwrap();
+        assert_eq!(s.conditions, [Condition::LeastLimiting, Condition::NextMove]);
+        assert_eq!(s.completion_code("fresh"), "C0DE");
+        assert_eq!(s.redirect("C0DE").as_deref(), Some("https://app.example/complete?cc=C0DE"));
+        assert_eq!(s.attention_minutes(), 2);
+        let html = s.consent_html();
+        assert!(html.contains("<strong>take part</strong>"), "{html}");
+        assert!(html.contains("&lt;script&gt;") && !html.contains("<script>"), "{html}");
+    }
+
+    #[test]
+    fn errors_have_positions() {
+        let cases = [
+            (OK.replace("\"next-move\"", "\"nextmove\""), 5, "unknown condition"),
+            (OK.replace("120", "5"), 6, "duration_s"),
+            (OK.replace("?cc={code}", ""), 7, "{code}"),
+            (OK.replace("id = \"s1\"", "id = \"s 1\""), 2, "id"),
+            (OK.replace("title", "titel"), 3, "titel"),
+            (OK.replace("\"least-limiting\", ", "\"next-move\", "), 5, "twice"),
+        ];
+        for (src, line, want) in cases {
+            let e = parse_study(&src, Path::new(".")).unwrap_err();
+            let text = e.render("study.toml", &src);
+            assert!(text.starts_with(&format!("study.toml:{line}:")), "{text}");
+            assert!(text.contains(want), "{text}");
+            assert!(text.contains('^'), "{text}");
+        }
+    }
+}
