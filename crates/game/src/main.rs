@@ -23,8 +23,33 @@ pub enum Screen {
     Start,
     /// The game.
     Playing,
-    /// Participant id and what to do next.
+    /// Participant id and what to do next (pilot), or "saving" (study).
     End,
+}
+
+/// What the study page hands the game (`window.adviserStudy`): the session
+/// the server assigned, and the log lines held so far when it resumes.
+#[derive(Clone, Debug, serde::Deserialize)]
+pub struct StudyConfig {
+    /// Condition.
+    pub condition: kitchen::Condition,
+    /// Seed.
+    pub seed: u64,
+    /// Participant id.
+    pub participant_id: String,
+    /// Platform `STUDY_ID`.
+    #[serde(default)]
+    pub study_id: Option<String>,
+    /// Platform `SESSION_ID`.
+    #[serde(default)]
+    pub session_id: Option<String>,
+    /// Session length (s).
+    pub duration_s: u32,
+    /// Scenario id.
+    pub scenario: String,
+    /// The log so far (header first), to continue after a reload.
+    #[serde(default)]
+    pub resume: Vec<String>,
 }
 
 impl Screen {
@@ -63,6 +88,10 @@ pub struct App {
     pub view: Option<View>,
     /// Time now (ms).
     pub now: f64,
+    /// Lines of an earlier run of this session (study mode, after a reload).
+    pub resume: Vec<String>,
+    /// The page runs a server-assigned session.
+    pub study: bool,
 }
 
 /// One splitmix64 output for `x` (a seed derived from another).
@@ -111,19 +140,61 @@ impl App {
         });
         self.participant_id =
             p.participant_id.clone().unwrap_or_else(|| format!("{:06}", 100_000 + mix(seed) % 900_000));
-        let session = Session::new(kitchen, p.condition, seed, self.options());
-        let log = Log::new(&session, seed, &self.participant_id);
-        self.log_text = log.to_jsonl();
+        let mut session = Session::new(kitchen, p.condition, seed, self.options());
+        let mut log = Log::new(&session, seed, &self.participant_id);
+        log.header.study_id = p.study_id.clone();
+        log.header.session_id = p.session_id.clone();
+        let mut elapsed = 0.0;
+        if self.resume.is_empty() {
+            self.log_text = log.to_jsonl();
+            web::emit_line(0, self.log_text.trim_end());
+        } else {
+            // Continue the session the server (or this browser) holds: re-run its steps.
+            match self.continue_from(&mut session, &mut log) {
+                Ok(t) => elapsed = t,
+                Err(e) => {
+                    self.screen = Screen::Error(format!("The saved game cannot be continued: {e}"));
+                    return;
+                }
+            }
+        }
         self.view = Some(session.view());
         self.prev = self.view.clone();
         self.session = Some(session);
         self.log = Some(log);
-        self.started = self.now;
+        self.started = self.now - elapsed;
         self.screen = Screen::Playing;
+    }
+
+    /// Replay the resumed lines into `session` and `log`; returns the active time they cover (ms).
+    fn continue_from(&mut self, session: &mut Session, log: &mut Log) -> Result<f64, String> {
+        let header: kitchen::LogHeader = serde_json::from_str(&self.resume[0]).map_err(|e| format!("line 0: {e}"))?;
+        if header.seed != log.header.seed || header.condition != log.header.condition {
+            return Err("the saved log belongs to another session".into());
+        }
+        log.header = header;
+        let mut text = String::new();
+        text.push_str(&self.resume[0]);
+        text.push('\n');
+        let mut last = 0.0;
+        for (i, line) in self.resume[1..].iter().enumerate() {
+            if kitchen::LogEnd::from_line(line).is_some() {
+                break;
+            }
+            let t = kitchen::check_step_line(session, i as u32, line).map_err(|e| e.to_string())?;
+            let rec: StepRecord = serde_json::from_str(line).map_err(|e| e.to_string())?;
+            log.steps.push(rec);
+            last = t.unwrap_or(last);
+            text.push_str(line);
+            text.push('\n');
+        }
+        self.log_text = text;
+        Ok(last)
     }
 
     fn record(&mut self, r: StepRecord) {
         let line = serde_json::to_string(&r).expect("record serialises");
+        web::emit_line(r.index + 1, &line);
         self.log_text.push_str(&line);
         self.log_text.push('\n');
         let step = self.options().step_ms as f64;
@@ -141,8 +212,11 @@ impl App {
     fn finish(&mut self) {
         if let Some(log) = &mut self.log {
             let n = log.steps.len() as u32;
-            let end = LogEnd { duration_ms: self.now - self.started, steps: n };
-            self.log_text.push_str(&format!("{{\"end\":{}}}\n", serde_json::to_string(&end).expect("end serialises")));
+            let end = LogEnd { duration_ms: ((self.now - self.started) * 1000.0).round() / 1000.0, steps: n };
+            let line = end.to_line();
+            web::emit_line(n + 1, &line);
+            self.log_text.push_str(&line);
+            self.log_text.push('\n');
             log.end = Some(end);
         }
         self.screen = Screen::End;
@@ -221,9 +295,31 @@ async fn main() {
         prev: None,
         view: None,
         now: web::now_ms(),
+        resume: Vec::new(),
+        study: false,
     };
     let mut kitchen: Option<Arc<Kitchen>> = None;
-    match params::parse(&web::query(), None) {
+    // A study page hands over the server's session; otherwise the URL decides (pilot mode).
+    let parsed = match web::study_config() {
+        Some(json) => match serde_json::from_str::<StudyConfig>(&json) {
+            Ok(c) => {
+                app.study = true;
+                app.resume = c.resume;
+                Ok(params::Params {
+                    condition: c.condition,
+                    participant_id: Some(c.participant_id),
+                    study_id: c.study_id,
+                    session_id: c.session_id,
+                    seed: Some(c.seed),
+                    duration_s: c.duration_s,
+                    scenario: c.scenario,
+                })
+            }
+            Err(e) => Err(format!("The study page passed a configuration the game cannot read: {e}")),
+        },
+        None => params::parse(&web::query(), None).map_err(|e| e.to_string()),
+    };
+    match parsed {
         Ok(p) => {
             let path = format!("tables/{}.json", p.scenario);
             app.params = Some(p);
@@ -238,7 +334,7 @@ async fn main() {
                 Err(e) => app.screen = Screen::Error(format!("The advice tables {path} could not be loaded: {e}")),
             }
         }
-        Err(e) => app.screen = Screen::Error(e.to_string()),
+        Err(e) => app.screen = Screen::Error(e),
     }
     loop {
         app.now = web::now_ms();
@@ -251,7 +347,7 @@ async fn main() {
         } else {
             app.update(key);
         }
-        if app.screen == Screen::End && render::download_clicked() {
+        if app.screen == Screen::End && !app.study && render::download_clicked() {
             web::download(&format!("adviser-{}.jsonl", app.participant_id), app.log_text());
         }
         render::draw(&app, kitchen.as_deref());

@@ -272,11 +272,17 @@ fn draw_start(app: &App, k: &Kitchen) {
         }
         _ => {}
     }
-    button(button_rect(START_BUTTON), "Start");
+    button(button_rect(START_BUTTON), if app.resume.is_empty() { "Start" } else { "Continue" });
 }
 
 fn draw_end(app: &App) {
     let (w, h) = (screen_width(), screen_height());
+    if app.study {
+        // The study page takes over (saving, then the questionnaire).
+        text_centered("Thank you! The game is over.", w / 2.0, h * 0.3, h / 14.0, INK);
+        text_centered("Saving your game...", w / 2.0, h * 0.5, h / 22.0, INK);
+        return;
+    }
     text_centered("Thank you! The game is over.", w / 2.0, h * 0.18, h / 14.0, INK);
     text_centered("Your participant id:", w / 2.0, h * 0.32, h / 22.0, INK);
     text_centered(&app.participant_id, w / 2.0, h * 0.47, h / 7.0, GREEN);

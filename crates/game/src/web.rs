@@ -35,6 +35,27 @@ mod imp {
         }
     }
 
+    /// The study page's configuration (`window.adviserStudy`, as JSON), when
+    /// the page runs a server-assigned session.
+    pub fn study_config() -> Option<String> {
+        let window = web_sys::window()?;
+        let v = js_sys::Reflect::get(&window, &"adviserStudy".into()).ok()?;
+        if v.is_undefined() || v.is_null() {
+            return None;
+        }
+        js_sys::JSON::stringify(&v).ok()?.as_string()
+    }
+
+    /// Hand log line `n` to the page (`window.adviserLine(n, text)`), which
+    /// keeps it until the server has it.
+    pub fn emit_line(n: u32, text: &str) {
+        let Some(window) = web_sys::window() else { return };
+        let Ok(f) = js_sys::Reflect::get(&window, &"adviserLine".into()) else { return };
+        if let Some(f) = f.dyn_ref::<js_sys::Function>() {
+            let _ = f.call2(&JsValue::NULL, &JsValue::from(n), &JsValue::from_str(text));
+        }
+    }
+
     /// Install `window.adviser = { view(), log(), screen() }` for tests and the study server.
     pub fn install_hook() {
         let Some(window) = web_sys::window() else { return };
@@ -107,6 +128,14 @@ mod imp {
 
     /// No storage natively.
     pub fn storage_set(_key: &str, _value: &str) {}
+
+    /// The study configuration: `ADVISER_STUDY` natively.
+    pub fn study_config() -> Option<String> {
+        std::env::var("ADVISER_STUDY").ok()
+    }
+
+    /// Natively lines go nowhere.
+    pub fn emit_line(_n: u32, _text: &str) {}
 
     /// No hook natively.
     pub fn install_hook() {}

@@ -39,6 +39,8 @@ CREATE TABLE sessions (
 
 CREATE UNIQUE INDEX sessions_participant ON sessions (study, participant_id);
 CREATE INDEX sessions_created ON sessions (created_ms);
+-- Covers the balanced assignment's count per condition.
+CREATE INDEX sessions_balance ON sessions (study, condition, finished_ms, last_seen_ms);
 
 -- Rows are appended in arrival order (rowid), so a commit writes few pages;
 -- the index finds one session's lines.

@@ -1,8 +1,9 @@
 //! `cargo xtask web` builds the browser game into `target/web/`;
-//! `cargo xtask serve` builds it and serves it on 127.0.0.1;
+//! `cargo xtask serve` builds it (when missing or stale) and runs the study
+//! server (`adviser serve`) on 127.0.0.1;
+//! `cargo xtask loadtest` measures the server with `synchronous=FULL` and the
+//! `NORMAL` baseline in one run;
 //! `cargo xtask study-data` regenerates the example analysis in `study-data/example/`.
-
-mod serve;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -113,6 +114,10 @@ fn web() -> Result<PathBuf> {
         .current_dir(&root))?;
     let wasm = root.join("target/wasm32-unknown-unknown/wasm-release/game.wasm");
     let out = root.join("target/web");
+    if fresh(&root, &wasm, &out) {
+        println!("{} is up to date", out.display());
+        return Ok(out);
+    }
     if out.exists() {
         std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
     }
@@ -131,6 +136,7 @@ fn web() -> Result<PathBuf> {
     std::fs::copy(gen_dir.join("game_bg.wasm"), out.join("game_bg.wasm"))?;
     std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
     std::fs::copy(root.join("index.html"), out.join("index.html"))?;
+    std::fs::copy(root.join("web/flow.js"), out.join("flow.js"))?;
     // Tables for every shipped kitchen scenario.
     let dir = root.join("assets/scenarios");
     let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
@@ -148,8 +154,126 @@ fn web() -> Result<PathBuf> {
         std::fs::write(out.join("tables").join(format!("{}.json", scenario.id)), tables.to_json())?;
     }
     let total: u64 = walk(&out)?.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
+    std::fs::write(out.join(".stamp"), stamp(&root, &wasm)?)?;
     println!("built {} ({} bytes)", out.display(), total);
     Ok(out)
+}
+
+/// What `target/web` was built from: the wasm's size and time, the page
+/// files, the scenarios and this tool (any change rebuilds).
+fn stamp(root: &Path, wasm: &Path) -> Result<String> {
+    let mut s = String::new();
+    let meta = std::fs::metadata(wasm).with_context(|| format!("{}", wasm.display()))?;
+    s.push_str(&format!("wasm {} {:?}\n", meta.len(), meta.modified()?));
+    let mut inputs = vec![root.join("index.html"), root.join("web/flow.js"), std::env::current_exe()?];
+    inputs.extend(walk(&root.join("assets/scenarios"))?);
+    for p in inputs {
+        let m = std::fs::metadata(&p).with_context(|| format!("{}", p.display()))?;
+        s.push_str(&format!("{} {} {:?}\n", p.display(), m.len(), m.modified()?));
+    }
+    Ok(s)
+}
+
+fn fresh(root: &Path, wasm: &Path, out: &Path) -> bool {
+    match (stamp(root, wasm), std::fs::read_to_string(out.join(".stamp"))) {
+        (Ok(now), Ok(then)) => now == then,
+        _ => false,
+    }
+}
+
+fn adviser(root: &Path) -> Result<PathBuf> {
+    run(Command::new(env!("CARGO")).args(["build", "--release", "-p", "adviser-cli", "--locked"]).current_dir(root))?;
+    Ok(root.join("target/release/adviser"))
+}
+
+/// `cargo xtask serve [PORT] [ADVISER SERVE OPTIONS]`: the game, then the study server.
+fn serve(args: &[String]) -> Result<()> {
+    let root = root();
+    let web = web()?;
+    let adviser = adviser(&root)?;
+    let mut cmd = Command::new(adviser);
+    cmd.arg("serve").arg("--web").arg(&web).current_dir(&root);
+    let mut rest = args;
+    if let Some(port) = args.first().and_then(|p| p.parse::<u16>().ok()) {
+        cmd.arg("--bind").arg(format!("127.0.0.1:{port}"));
+        rest = &args[1..];
+    }
+    cmd.args(rest);
+    // Run it in the foreground; its exit status is ours.
+    let status = cmd.status().context("adviser serve")?;
+    if !status.success() {
+        bail!("adviser serve exited with {status}");
+    }
+    Ok(())
+}
+
+/// `cargo xtask loadtest [LOADTEST OPTIONS]`: start `adviser serve` on a free
+/// loopback port with a fresh database, once with `synchronous=full` and once
+/// with `normal`, run `adviser loadtest` against each, and print both reports.
+fn loadtest(args: &[String]) -> Result<()> {
+    let root = root();
+    let adviser = adviser(&root)?;
+    let mut reports = Vec::new();
+    for sync in ["full", "normal"] {
+        let data = root.join(format!("target/loadtest-{sync}"));
+        let _ = std::fs::remove_dir_all(&data);
+        let port = {
+            let l = std::net::TcpListener::bind("127.0.0.1:0")?;
+            l.local_addr()?.port()
+        };
+        let mut server = Command::new(&adviser)
+            .args(["serve", "--synchronous", sync, "--bind", &format!("127.0.0.1:{port}")])
+            .arg("--data")
+            .arg(&data)
+            .current_dir(&root)
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .context("adviser serve")?;
+        let url = format!("http://127.0.0.1:{port}");
+        let mut up = false;
+        for _ in 0..200 {
+            if std::net::TcpStream::connect(("127.0.0.1", port)).is_ok() {
+                up = true;
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        }
+        if !up {
+            let _ = server.kill();
+            bail!("adviser serve did not come up on {url}");
+        }
+        let out = Command::new(&adviser).args(["loadtest", "--url", &url, "--json"]).args(args).output();
+        let _ = server.kill();
+        let _ = server.wait();
+        let out = out.context("adviser loadtest")?;
+        let text = String::from_utf8_lossy(&out.stdout).trim().to_string();
+        if text.is_empty() {
+            bail!("adviser loadtest printed nothing: {}", String::from_utf8_lossy(&out.stderr));
+        }
+        println!("synchronous={sync}: {text}");
+        let v: serde_json::Value = serde_json::from_str(&text).context("loadtest JSON")?;
+        reports.push((sync, v));
+    }
+    println!("\n| synchronous | lines/s | batches/s | p50 ms | p99 ms | max ms | lost | errors |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (sync, v) in &reports {
+        let l = &v["log_latency_ms"];
+        println!(
+            "| {sync} | {:.0} | {:.0} | {:.1} | {:.1} | {:.1} | {} | {} |",
+            v["lines_per_second"].as_f64().unwrap_or(0.0),
+            v["requests_per_second"].as_f64().unwrap_or(0.0),
+            l["p50"].as_f64().unwrap_or(0.0),
+            l["p99"].as_f64().unwrap_or(0.0),
+            l["max"].as_f64().unwrap_or(0.0),
+            v["lines_lost"],
+            v["errors"]
+        );
+    }
+    if let [(_, full), (_, normal)] = reports.as_slice() {
+        let r = full["lines_per_second"].as_f64().unwrap_or(0.0) / normal["lines_per_second"].as_f64().unwrap_or(1.0);
+        println!("\nFULL / NORMAL throughput: {r:.2}");
+    }
+    Ok(())
 }
 
 fn walk(dir: &Path) -> Result<Vec<PathBuf>> {
@@ -168,8 +292,7 @@ fn study_data() -> Result<()> {
     let root = root();
     let out = root.join("study-data/example");
     std::fs::create_dir_all(out.join("plots"))?;
-    run(Command::new(env!("CARGO")).args(["build", "--release", "-p", "adviser-cli", "--locked"]).current_dir(&root))?;
-    let adviser = root.join("target/release/adviser");
+    let adviser = adviser(&root)?;
     let scenario = root.join("assets/scenarios/burger-study.toml");
     let tmp = root.join("target/study-data");
     std::fs::create_dir_all(&tmp)?;
@@ -235,13 +358,13 @@ fn main() -> Result<()> {
     match args.first().map(String::as_str) {
         Some("web") => web().map(|_| ()),
         Some("study-data") => study_data(),
-        Some("serve") => {
-            let dir = web()?;
-            let port = args.get(1).and_then(|p| p.parse().ok()).unwrap_or(8080u16);
-            serve::serve(&dir, port)
-        }
+        Some("serve") => serve(&args[1..]),
+        Some("loadtest") => loadtest(&args[1..]),
         _ => {
-            eprintln!("usage: cargo xtask web | cargo xtask serve [PORT] | cargo xtask study-data");
+            eprintln!(
+                "usage: cargo xtask web | cargo xtask serve [PORT] [adviser serve options] | \
+                 cargo xtask loadtest [adviser loadtest options] | cargo xtask study-data"
+            );
             std::process::exit(2);
         }
     }

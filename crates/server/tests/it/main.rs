@@ -1,1 +1,8 @@
+//! Integration tests of the study server: a real server on 127.0.0.1:0 with a
+//! real SQLite file in a temporary folder, driven over HTTP.
 
+mod api;
+mod bad_input;
+mod exports;
+mod retries;
+mod support;

@@ -1,0 +1,151 @@
+//! A test server, participants that play through the API, and helpers.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use kitchen::{BotKind, Condition, Kitchen, Log};
+use serde_json::{Value, json};
+use server::client::{Client, Reply};
+
+pub fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// A study file for tests (inline consent), with extra lines appended.
+pub fn study_toml(extra: &str) -> String {
+    format!(
+        "id = \"test-study\"\ntitle = \"Test study\"\nscenario = \"burger-study\"\n\
+         conditions = [\"least-limiting\", \"next-move\", \"no-advice\"]\nduration_s = 120\n\
+         consent = \"I agree <b>now</b>.\"\n{extra}\n"
+    )
+}
+
+pub struct TestServer {
+    pub addr: SocketAddr,
+    pub token: String,
+    pub dir: tempfile::TempDir,
+    pub kitchen: Arc<Kitchen>,
+    task: tokio::task::JoinHandle<()>,
+}
+
+impl TestServer {
+    pub async fn start(study: &str) -> TestServer {
+        let dir = tempfile::tempdir().unwrap();
+        TestServer::start_in(dir, study).await
+    }
+
+    pub async fn start_in(dir: tempfile::TempDir, study: &str) -> TestServer {
+        let path = dir.path().join("study.toml");
+        std::fs::write(&path, study).unwrap();
+        let mut config = server::Config::new(&path, dir.path().join("data"));
+        config.bind = "127.0.0.1:0".parse().unwrap();
+        config.scenarios = repo().join("assets/scenarios");
+        config.web = dir.path().join("web");
+        let s = server::Server::start(config).await.unwrap();
+        let token = std::fs::read_to_string(dir.path().join("data/researcher-token")).unwrap().trim().to_string();
+        let addr = s.addr;
+        let kitchen = Arc::clone(&s.state.kitchen);
+        let task = tokio::spawn(async move {
+            s.serve().await.unwrap();
+        });
+        TestServer { addr, token, dir, kitchen, task }
+    }
+
+    /// Stop serving and hand back the data folder.
+    pub async fn stop(self) -> tempfile::TempDir {
+        self.task.abort();
+        let _ = self.task.await;
+        // Let the writer finish what it has (it stops when the state is dropped).
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        self.dir
+    }
+
+    pub fn client(&self) -> Client {
+        Client::new(self.addr)
+    }
+
+    pub fn researcher(&self) -> Client {
+        let mut c = Client::new(self.addr);
+        c.authorization = Some(format!("Bearer {}", self.token));
+        c
+    }
+}
+
+/// A participant's session as the server assigned it.
+#[derive(Clone, Debug)]
+pub struct Assigned {
+    pub session: String,
+    pub condition: Condition,
+    pub seed: u64,
+    pub pid: String,
+}
+
+pub async fn create(c: &mut Client, pid: &str) -> (Reply, Option<Assigned>) {
+    let r = c.post("/api/sessions", &json!({ "participant_id": pid })).await.unwrap();
+    let v = r.json();
+    let a = v["session"].as_str().map(|s| Assigned {
+        session: s.to_string(),
+        condition: v["condition"].as_str().unwrap().parse().unwrap(),
+        seed: v["seed"].as_u64().unwrap(),
+        pid: pid.to_string(),
+    });
+    (r, a)
+}
+
+/// The log a bot plays for an assigned session (what the game would send).
+pub fn play(kitchen: &Arc<Kitchen>, a: &Assigned, bot: BotKind, steps: u32) -> Log {
+    kitchen::simulate(kitchen, a.condition, bot, a.seed, &a.pid, steps, kitchen::Options::default())
+}
+
+pub fn lines(log: &Log) -> Vec<String> {
+    log.to_jsonl().lines().map(str::to_string).collect()
+}
+
+pub async fn post_lines(c: &mut Client, session: &str, from: usize, lines: &[String]) -> Reply {
+    c.post(&format!("/api/sessions/{session}/log"), &json!({ "from": from, "lines": lines })).await.unwrap()
+}
+
+pub fn answers() -> Value {
+    let mut a = serde_json::Map::new();
+    for item in server::questionnaire::ITEMS {
+        a.insert(item.column.into(), 4.into());
+    }
+    a.insert("attention_check".into(), 2.into());
+    a.insert("Age".into(), 33.into());
+    a.insert("Gender".into(), "Female".into());
+    a.insert("Fluency".into(), "Native".into());
+    a.insert("VideoGameHabit".into(), "Monthly".into());
+    Value::Object(a)
+}
+
+/// Post a whole log in batches, answer, finish; returns the completion reply.
+pub async fn complete(c: &mut Client, a: &Assigned, lines: &[String], batch: usize) -> Reply {
+    let mut from = 0;
+    while from < lines.len() {
+        let to = (from + batch).min(lines.len());
+        let r = post_lines(c, &a.session, from, &lines[from..to]).await;
+        assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+        from = to;
+    }
+    let r =
+        c.post(&format!("/api/sessions/{}/questionnaire", a.session), &json!({ "answers": answers() })).await.unwrap();
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    c.post(&format!("/api/sessions/{}/finish", a.session), &json!({})).await.unwrap()
+}
+
+pub async fn stored(c: &mut Client, session: &str) -> u64 {
+    c.get(&format!("/api/sessions/{session}")).await.unwrap().json()["stored"].as_u64().unwrap()
+}
+
+/// Parse CSV text into header and rows.
+pub fn csv_rows(text: &[u8]) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_reader(text);
+    let header = r.headers().unwrap().iter().map(str::to_string).collect();
+    let rows = r.records().map(|x| x.unwrap().iter().map(str::to_string).collect()).collect();
+    (header, rows)
+}
+
+pub fn col(header: &[String], name: &str) -> usize {
+    header.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name} in {header:?}"))
+}

@@ -1,0 +1,323 @@
+// adviser: the participant flow around the game. With a study server it
+// runs consent -> game -> questionnaire -> completion code, and keeps every
+// log line in localStorage until the server has acknowledged it (batches
+// during play, retried with backoff, also after a reload or a crash of the
+// tab). Without a server (a static build) the game plays in pilot mode.
+"use strict";
+
+const params = new URLSearchParams(location.search);
+const $ = (id) => document.getElementById(id);
+const pages = ["page-consent", "page-saving", "page-questionnaire", "page-done", "page-error"];
+
+function show(page) {
+  document.body.className = page === "game" ? "game" : "flow";
+  for (const p of pages) $(p).hidden = p !== page;
+  if (page === "game") $("glcanvas").focus();
+}
+
+function fail(message) {
+  $("flow-error-text").textContent = message;
+  show("page-error");
+}
+
+let gameLoaded = false;
+async function loadGame() {
+  if (gameLoaded) return;
+  gameLoaded = true;
+  const canvas = $("glcanvas");
+  canvas.addEventListener("click", () => canvas.focus());
+  await import("./game.js");
+  // gl.js's loader; the glue above registered itself as its plugin.
+  window.load("game_bg.wasm");
+  canvas.focus();
+}
+
+async function api(method, path, body) {
+  const init = { method, headers: {}, cache: "no-store" };
+  if (body !== undefined) {
+    init.headers["Content-Type"] = "application/json";
+    init.body = JSON.stringify(body);
+  }
+  const r = await fetch(path, init);
+  let data = null;
+  try { data = await r.json(); } catch (e) { data = null; }
+  return { status: r.status, ok: r.ok, data: data || {} };
+}
+
+// --- the outbox: log lines wait here until the server holds them ----------
+class Outbox {
+  constructor(session) {
+    this.session = session;
+    this.key = `adviser-outbox:${session}`;
+    const saved = JSON.parse(localStorage.getItem(this.key) || "null");
+    this.acked = saved ? saved.acked : 0; // lines the server acknowledged
+    this.pending = saved ? saved.pending : []; // lines acked.. not yet acknowledged
+    this.sending = false;
+    this.failingSince = null;
+    this.delay = 500;
+    this.timer = null;
+    this.fatal = null;
+    this.listeners = [];
+  }
+  total() { return this.acked + this.pending.length; }
+  persist() {
+    try {
+      localStorage.setItem(this.key, JSON.stringify({ acked: this.acked, pending: this.pending }));
+    } catch (e) {
+      console.warn("localStorage is full or unavailable; lines are kept in memory", e);
+    }
+  }
+  push(n, text) {
+    if (n < this.total()) return; // already held (a resumed game re-announces nothing, but be safe)
+    if (n > this.total()) { console.warn(`log line ${n} arrived before line ${this.total()}`); return; }
+    this.pending.push(text);
+    this.persist();
+    const ending = text.startsWith('{"end"');
+    if (ending || this.pending.length >= 5) this.flush();
+    else this.schedule(1000);
+  }
+  schedule(ms) {
+    if (this.timer) return;
+    this.timer = setTimeout(() => { this.timer = null; this.flush(); }, ms);
+  }
+  notify() { for (const f of this.listeners) f(this); }
+  async flush() {
+    if (this.sending || this.fatal || this.pending.length === 0) return;
+    this.sending = true;
+    const batch = this.pending.slice(0, 500);
+    try {
+      const r = await api("POST", `api/sessions/${this.session}/log`, { from: this.acked, lines: batch });
+      if (r.ok || (r.status === 409 && r.data.code === "gap")) {
+        const stored = r.data.stored;
+        if (stored > this.acked) {
+          this.pending = this.pending.slice(stored - this.acked);
+          this.acked = stored;
+          this.persist();
+        }
+        if (r.status === 409 && stored < this.acked) {
+          this.fatal = "The server holds fewer lines of this game than it acknowledged.";
+        }
+        this.failingSince = null;
+        this.delay = 500;
+      } else if (r.status >= 400 && r.status < 500) {
+        this.fatal = `${r.data.code || r.status}: ${r.data.message || "refused"}`;
+        console.error("the server refused the log:", r.data);
+      } else {
+        throw new Error(`HTTP ${r.status}`);
+      }
+    } catch (e) {
+      if (this.failingSince === null) this.failingSince = Date.now();
+      this.delay = Math.min(this.delay * 2, 30000);
+    }
+    this.sending = false;
+    this.notify();
+    if (!this.fatal && this.pending.length > 0) this.schedule(this.failingSince === null ? 0 : this.delay);
+  }
+}
+
+function banner(outbox) {
+  const b = $("net-banner");
+  const long = outbox.failingSince !== null && Date.now() - outbox.failingSince > 8000;
+  b.hidden = !long;
+  if (long) b.textContent = "The connection to the study server is lost. Your game is kept in this browser and is sent as soon as the connection is back. Please keep this page open.";
+}
+
+// --- pilot mode ----------------------------------------------------------------
+async function pilot() {
+  show("game");
+  await loadGame();
+}
+
+// --- study mode ------------------------------------------------------------------
+async function studyFlow(study) {
+  document.title = study.title;
+  $("study-title").textContent = study.title;
+  const stateKey = `adviser-flow:${study.id}`;
+  const urlPid = params.get("PROLIFIC_PID") || params.get("pid");
+  const remembered = JSON.parse(localStorage.getItem(stateKey) || "null");
+  const ids = { study_id: params.get("STUDY_ID") || undefined, session_id: params.get("SESSION_ID") || undefined };
+
+  async function enter(info) {
+    localStorage.setItem(stateKey, JSON.stringify({ pid: info.participant_id, session: info.session }));
+    if (info.finished) return finish(info);
+    const outbox = new Outbox(info.session);
+    outbox.listeners.push(banner);
+    setInterval(() => { banner(outbox); outbox.flush(); }, 2000);
+    window.addEventListener("online", () => outbox.flush());
+    if (info.ended && outbox.pending.length === 0) return questionnaire(info, outbox);
+    // Resume: the server's lines, then any this browser still holds.
+    let lines = [];
+    if (info.stored > 0) {
+      const r = await api("GET", `api/sessions/${info.session}/log`);
+      if (!r.ok) return fail("The saved game could not be loaded. Please reload the page.");
+      lines = r.data.lines;
+    }
+    if (outbox.acked > lines.length) outbox.acked = lines.length; // never skip what the server lacks
+    if (outbox.acked < lines.length) {
+      outbox.pending = outbox.pending.slice(lines.length - outbox.acked);
+      outbox.acked = lines.length;
+    }
+    outbox.persist();
+    const all = lines.concat(outbox.pending);
+    outbox.flush();
+    if (all.length > 0 && all[all.length - 1].startsWith('{"end"')) return saving(info, outbox);
+    window.adviserLine = (n, text) => {
+      outbox.push(n, text);
+      if (text.startsWith('{"end"')) saving(info, outbox);
+    };
+    window.adviserStudy = {
+      condition: info.condition,
+      seed: info.seed,
+      participant_id: info.participant_id,
+      study_id: info.study_id || undefined,
+      session_id: info.session_id || undefined,
+      duration_s: info.duration_s,
+      scenario: info.scenario,
+      resume: all,
+    };
+    window.adviserFlow = { session: info.session, outbox };
+    show("game");
+    await loadGame();
+  }
+
+  function saving(info, outbox) {
+    show("page-saving");
+    const status = $("save-status");
+    const update = () => {
+      if (outbox.fatal) { status.textContent = `Your game could not be saved (${outbox.fatal}). Please contact the researchers.`; return; }
+      if (outbox.pending.length === 0) {
+        status.textContent = "Saved.";
+        outbox.listeners = [banner];
+        setTimeout(() => questionnaire(info, outbox), 400);
+      } else {
+        status.textContent = outbox.failingSince === null ? "Saving..." : "Saving... (waiting for the connection to the study server)";
+      }
+    };
+    outbox.listeners = [banner, update];
+    update();
+    outbox.flush();
+  }
+
+  function questionnaire(info) {
+    const page = $("page-questionnaire");
+    if (!page.firstChild) page.innerHTML = study.questionnaire_html;
+    show("page-questionnaire");
+    const form = $("questionnaire");
+    form.onsubmit = async (e) => {
+      e.preventDefault();
+      const error = $("questionnaire-error");
+      const answers = {};
+      let missing = null;
+      for (const el of form.elements) {
+        if (!el.name || el.type === "submit") continue;
+        if (el.type === "radio") {
+          if (el.checked) answers[el.name] = el.value;
+          else if (!(el.name in answers) && !form.querySelector(`input[name="${el.name}"]:checked`) && !missing) missing = el;
+        } else if (el.name === "comments") {
+          if (el.value.trim() !== "") answers.comments = el.value;
+        } else {
+          if (el.value.trim() === "" && !missing) missing = el;
+          answers[el.name] = el.value.trim();
+        }
+      }
+      if (missing) {
+        error.textContent = "Please answer every question (only the comments are optional).";
+        missing.focus();
+        return;
+      }
+      const ints = ["attention_check", "Age", ...Array.from(form.querySelectorAll("fieldset.scale input")).map((i) => i.name)];
+      for (const k of ints) if (k in answers) answers[k] = Number(answers[k]);
+      if (!Number.isInteger(answers.Age) || answers.Age < 18 || answers.Age > 99) {
+        error.textContent = "Please give your age in whole years (18 to 99).";
+        $("q-Age").focus();
+        return;
+      }
+      const button = form.querySelector("button[type=submit]");
+      button.disabled = true;
+      error.textContent = "Sending...";
+      for (let delay = 500; ; delay = Math.min(delay * 2, 15000)) {
+        try {
+          const r = await api("POST", `api/sessions/${info.session}/questionnaire`, { answers });
+          if (r.ok) break;
+          if (r.status >= 400 && r.status < 500) {
+            error.textContent = r.data.message || "Please check your answers.";
+            button.disabled = false;
+            return;
+          }
+        } catch (err) { /* retry */ }
+        error.textContent = "Sending... (waiting for the connection to the study server)";
+        await new Promise((res) => setTimeout(res, delay));
+      }
+      finish(info);
+    };
+  }
+
+  async function finish(info) {
+    for (let delay = 500; ; delay = Math.min(delay * 2, 15000)) {
+      try {
+        const r = await api("POST", `api/sessions/${info.session}/finish`, {});
+        if (r.ok) {
+          $("completion-code").textContent = r.data.completion_code;
+          show("page-done");
+          if (r.data.redirect) {
+            $("redirect-link").href = r.data.redirect;
+            $("redirect-note").hidden = false;
+            setTimeout(() => location.assign(r.data.redirect), 3000);
+          }
+          return;
+        }
+        if (r.status === 409 && (r.data.missing || []).includes("questionnaire")) return questionnaire(info);
+        if (r.status >= 400 && r.status < 500) return fail(r.data.message || "The study could not be completed.");
+      } catch (e) { /* retry */ }
+      await new Promise((res) => setTimeout(res, delay));
+    }
+  }
+
+  // A reload (or a crash of the tab) comes back to the same session.
+  if (remembered && (!urlPid || urlPid === remembered.pid)) {
+    try {
+      const r = await api("GET", `api/sessions/${remembered.session}`);
+      if (r.ok) return enter(r.data);
+    } catch (e) { /* fall through to the consent page */ }
+  }
+
+  $("consent-text").innerHTML = study.consent_html;
+  $("pid-field").hidden = !!urlPid;
+  show("page-consent");
+  const form = $("consent-form");
+  form.onsubmit = async (e) => {
+    e.preventDefault();
+    const error = $("consent-error");
+    const pid = urlPid || $("participant_id").value.trim();
+    if (!pid) { error.textContent = "Please enter your participant id."; $("participant_id").focus(); return; }
+    if (!$("consent").checked) { error.textContent = "Please tick the box to agree before you continue."; $("consent").focus(); return; }
+    error.textContent = "";
+    const body = { participant_id: pid, ...ids };
+    if (params.get("condition")) body.condition = params.get("condition");
+    let r;
+    try {
+      r = await api("POST", "api/sessions", body);
+    } catch (err) {
+      error.textContent = "The study server cannot be reached. Please check your connection and try again.";
+      return;
+    }
+    if (r.ok) return enter(r.data);
+    if (r.data.code === "already_participated") return fail("You have already taken part in this study. Thank you!");
+    if (r.data.code === "study_full") return fail("This study has all the participants it needs. Thank you for your interest!");
+    error.textContent = r.data.message || `The server refused (${r.status}).`;
+  };
+}
+
+async function main() {
+  let study = null;
+  try {
+    const r = await fetch("api/study", { cache: "no-store" });
+    if (r.ok && (r.headers.get("content-type") || "").includes("json")) study = await r.json();
+  } catch (e) {
+    study = null; // no server: pilot mode
+  }
+  if (study && study.id) studyFlow(study);
+  else pilot();
+}
+
+main();
