@@ -309,15 +309,18 @@ async function studyFlow(study) {
 }
 
 async function main() {
+  // The study server marks the page it serves; a static copy has no mark (pilot mode).
+  const mark = document.querySelector('meta[name="adviser-server"]');
+  if (!mark) return pilot();
   let study = null;
-  try {
-    const r = await fetch("api/study", { cache: "no-store" });
-    if (r.ok && (r.headers.get("content-type") || "").includes("json")) study = await r.json();
-  } catch (e) {
-    study = null; // no server: pilot mode
+  for (let delay = 500; !study; delay = Math.min(delay * 2, 10000)) {
+    try {
+      const r = await fetch("api/study", { cache: "no-store" });
+      if (r.ok) study = await r.json();
+    } catch (e) { /* retry: the server is there, the connection is not */ }
+    if (!study) await new Promise((res) => setTimeout(res, delay));
   }
-  if (study && study.id) studyFlow(study);
-  else pilot();
+  studyFlow(study);
 }
 
 main();

@@ -9,7 +9,7 @@ import http from "node:http";
 import fs from "node:fs";
 import path from "node:path";
 import zlib from "node:zlib";
-import { execFileSync } from "node:child_process";
+import { execFileSync, spawn } from "node:child_process";
 import { fileURLToPath } from "node:url";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
@@ -235,6 +235,180 @@ for (const condition of ["least-limiting", "next-move", "no-advice"]) {
   perf.frame_ms = frame;
   check(errors.length === 0, `whole session: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
   await page.close();
+}
+
+// RFC 4180 CSV (quoted fields with commas, quotes and newlines).
+function parseCsv(text) {
+  const rows = [];
+  let row = [], field = "", quoted = false;
+  for (let i = 0; i < text.length; i++) {
+    const c = text[i];
+    if (quoted) {
+      if (c === '"' && text[i + 1] === '"') { field += '"'; i++; }
+      else if (c === '"') quoted = false;
+      else field += c;
+    } else if (c === '"') quoted = true;
+    else if (c === ",") { row.push(field); field = ""; }
+    else if (c === "\n") { row.push(field); rows.push(row); row = []; field = ""; }
+    else if (c !== "\r") field += c;
+  }
+  if (field !== "" || row.length) { row.push(field); rows.push(row); }
+  return rows;
+}
+
+// --- the whole study flow against `adviser serve` ---------------------------------
+{
+  const dataDir = fs.mkdtempSync(path.join(root, "target/e2e/study-"));
+  const studyFile = path.join(dataDir, "study.toml");
+  fs.writeFileSync(studyFile, [
+    'id = "e2e-study"', 'title = "Cooking with a robot (e2e)"', 'scenario = "burger-study"',
+    'conditions = ["least-limiting", "next-move", "no-advice"]', "duration_s = 10",
+    'consent = "Please read this. You agree to **take part** in a test. <script>window.pwned = 1</script>"',
+  ].join("\n") + "\n");
+  const adviserBin = path.join(root, "target/release/adviser");
+  const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
+    "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
+  const studyBase = await new Promise((resolve, reject) => {
+    let buf = "";
+    srv.stdout.on("data", (d) => {
+      buf += d;
+      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+)\/researcher/);
+      if (m) resolve(m[1]);
+    });
+    srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
+  });
+  const token = fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim();
+  const researcher = async (p) => {
+    const r = await fetch(`${studyBase}${p}`, { headers: { Authorization: `Bearer ${token}` } });
+    return r;
+  };
+  const arrowKeys = { up: "ArrowUp", down: "ArrowDown", left: "ArrowLeft", right: "ArrowRight", idle: "Space" };
+  // A key that keeps the participant compliant: the advised move under next-move, else down/space.
+  async function goodKey(page, condition, i) {
+    const v = await view(page);
+    if (condition === "next-move" && v && v.arrow) return arrowKeys[v.arrow];
+    return i % 3 === 0 ? "Space" : "ArrowDown";
+  }
+  const serverStored = (page) => page.evaluate(async () => {
+    const r = await fetch(`api/sessions/${window.adviserFlow.session}`);
+    return (await r.json()).stored;
+  });
+  for (const condition of ["least-limiting", "next-move", "no-advice"]) {
+    const pid = `e2e-${condition}`;
+    const page = await browser.newPage();
+    let errors = [];
+    let offline = 0;
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(`${studyBase}/?PROLIFIC_PID=${pid}&STUDY_ID=st-1&SESSION_ID=se-${condition.length}&condition=${condition}`);
+    await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
+    const consent = await page.textContent("#consent-text");
+    check(consent.includes("take part") && consent.includes("<script>") && !(await page.evaluate(() => window.pwned)),
+      `${condition}: the consent text is shown, its HTML as text`);
+    check(await page.isHidden("#pid-field"), `${condition}: no id is asked when the URL has PROLIFIC_PID`);
+    await page.click("#consent-form button[type=submit]");
+    check((await page.textContent("#consent-error")).includes("tick the box"), `${condition}: consent is required`);
+    await page.check("#consent");
+    await page.keyboard.press("Enter"); // the form is keyboard-usable
+    await page.waitForFunction(() => window.adviser && window.adviser.screen() === "start", null, { timeout: 20000, polling: 20 });
+    const session = await page.evaluate(() => window.adviserFlow.session);
+    check(/^[0-9a-f]{32}$/.test(session), `${condition}: the server assigned session ${session}`);
+    await startGame(page);
+    const v0 = await view(page);
+    check(v0 && v0.step === 0, `${condition}: the game starts at step 0`);
+    for (let i = 0; i < 6; i++) await press(page, await goodKey(page, condition, i));
+    const before = await view(page);
+    let held = 0;
+    for (let t = 0; t < 100 && (held = await serverStored(page)) < before.step + 1; t++) await page.waitForTimeout(100);
+    check(held === before.step + 1, `${condition}: the server holds the header and all ${before.step} steps during play (${held} lines)`);
+    if (condition === "least-limiting") {
+      // Offline for a while: lines wait in localStorage and go out when the connection is back.
+      await browser.setOffline(true);
+      for (let i = 0; i < 3; i++) await press(page, "Space");
+      await page.waitForTimeout(300);
+      const pending = await page.evaluate(() => window.adviserFlow.outbox.pending.length);
+      const stash = await page.evaluate((s) => JSON.parse(localStorage.getItem(`adviser-outbox:${s}`)).pending.length, session);
+      check(pending >= 3 && stash === pending, `offline: ${pending} lines wait in localStorage`);
+      await browser.setOffline(false);
+      offline = errors.length; // requests that failed while offline are expected
+      await page.waitForFunction(() => window.adviserFlow.outbox.pending.length === 0, null, { timeout: 15000, polling: 100 }).catch(() => {});
+      const v = await view(page);
+      check((await serverStored(page)) === v.step + 1, `online again: the server holds all ${v.step + 1} lines`);
+    }
+    // A reload in the middle of the game resumes the same session where it was.
+    const mid = await view(page);
+    await page.reload();
+    await page.waitForFunction(() => window.adviser && window.adviser.screen() === "start", null, { timeout: 20000, polling: 20 });
+    check((await page.evaluate(() => window.adviserFlow.session)) === session, `${condition}: the reload resumes session ${session}`);
+    await startGame(page);
+    const resumed = await view(page);
+    check(resumed.step === mid.step && JSON.stringify(resumed.human) === JSON.stringify(mid.human),
+      `${condition}: the resumed game continues at step ${resumed.step} (was ${mid.step})`);
+    // Play until the time is up.
+    for (let i = 0; (await screen(page)) === "playing" && i < 60; i++) await press(page, await goodKey(page, condition, i));
+    await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
+    check(true, `${condition}: the game ends, the log is saved, the questionnaire comes up`);
+    const holds = await researcher(`/api/sessions/${session}`);
+    const hv = await holds.json();
+    check(hv.ended === true, `${condition}: the server holds the whole log (${hv.stored} lines) before the questionnaire`);
+    await shot(page, `study-${condition}-questionnaire`);
+    await page.click("#questionnaire button[type=submit]");
+    check((await page.textContent("#questionnaire-error")).includes("answer every question"), `${condition}: answers are required`);
+    const items = await page.$$eval("fieldset.scale input[type=radio][value='4']", (els) => els.map((e) => e.name));
+    for (const name of items) await page.check(`input[name="${name}"][value="4"]`);
+    await page.check('input[name="attention_check"][value="1"]'); // a 10 s game is nearest to 1 minute
+    await page.fill('input[name="Age"]', "34");
+    await page.check('input[name="Gender"][value="NonBinary"]');
+    await page.check('input[name="Fluency"][value="Fluent"]');
+    await page.check('input[name="VideoGameHabit"][value="Weekly"]');
+    await page.fill('textarea[name="comments"]', `<b>bold</b> comment from ${condition}`);
+    await page.click("#questionnaire button[type=submit]");
+    await page.waitForSelector("#page-done:not([hidden])", { timeout: 15000 });
+    const code = (await page.textContent("#completion-code")).trim();
+    check(/^[0-9A-F]{10}$/.test(code), `${condition}: completion code ${code}`);
+    await shot(page, `study-${condition}-done`);
+    errors = errors.filter((e, i) => i >= offline || !e.includes("ERR_INTERNET_DISCONNECTED"));
+    check(errors.length === 0, `${condition} study flow: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
+    await page.close();
+  }
+  // The stored rows and logs.
+  const csvText = await (await researcher("/api/export/sessions.csv")).text();
+  const [cols, ...rows] = parseCsv(csvText);
+  const at = (row, name) => row[cols.indexOf(name)];
+  check(rows.length === 3, `sessions.csv has the 3 participants (${rows.length})`);
+  for (const row of rows) {
+    check(at(row, "status") === "finished" && Number(at(row, "steps_taken")) > 5 && at(row, "attention_check") === "True"
+      && at(row, "study_id") === "st-1",
+      `sessions.csv: ${at(row, "participant_id")} finished ${at(row, "steps_taken")} steps as ${at(row, "adviser_mode")}`);
+  }
+  const modes = rows.map((r) => at(r, "adviser_mode")).sort().join(",");
+  check(modes === "LeastLimiting,NextMove,None", `one participant per condition (${modes})`);
+  const all = await (await researcher("/api/export/sessions.json?log=true")).json();
+  for (const s of all) {
+    const file = path.join(dataDir, `${s.session}.jsonl`);
+    fs.writeFileSync(file, s.log.join("\n") + "\n");
+    try {
+      const out = execFileSync(adviserBin, ["replay", file, "--scenario", path.join(root, "assets/scenarios/burger-study.toml")], { encoding: "utf8" });
+      check(out.includes("replay identically"), `the stored log of ${s.participant_id} replays: ${out.trim()}`);
+    } catch (e) {
+      check(false, `adviser replay of ${s.participant_id} failed: ${e.stderr || e}`);
+    }
+    check(s.answers.comments === `<b>bold</b> comment from ${s.condition}`, `${s.participant_id}: the comment is stored verbatim`);
+  }
+  // The researcher page asks for the token, then shows the counts, escaped.
+  {
+    const page = await browser.newPage();
+    await page.goto(`${studyBase}/researcher`);
+    await page.fill("#token", token);
+    await page.click("#token-form button[type=submit]");
+    await page.waitForSelector("#counts", { timeout: 10000 });
+    const counts = await page.$$eval("#counts tbody tr", (trs) => trs.map((tr) => [...tr.children].map((td) => td.textContent)));
+    check(counts.length === 3 && counts.every((c) => c[1] === "1" && c[2] === "1"), `the researcher page counts one finished per condition ${JSON.stringify(counts)}`);
+    await shot(page, "researcher");
+    await page.close();
+  }
+  srv.kill("SIGTERM");
+  fs.rmSync(dataDir, { recursive: true, force: true });
 }
 
 await browser.close();

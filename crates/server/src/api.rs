@@ -645,6 +645,20 @@ async fn tables(State(state): State<Shared>, Path(file): Path<String>) -> Result
         .into_response())
 }
 
+/// The game's page, marked as served by the study server (so the page runs the study flow).
+async fn index(State(state): State<Shared>) -> Result<Response, AppError> {
+    let path = state.web.join("index.html");
+    let html = tokio::fs::read_to_string(&path).await.map_err(|_| {
+        AppError::new(
+            StatusCode::NOT_FOUND,
+            "not_built",
+            format!("{} is missing: build the game with `cargo xtask web`", path.display()),
+        )
+    })?;
+    let marked = html.replacen("<head>", "<head>\n  <meta name=\"adviser-server\" content=\"study\">", 1);
+    Ok(([(header::CONTENT_TYPE, "text/html; charset=utf-8")], marked).into_response())
+}
+
 async fn api_not_found() -> AppError {
     AppError::new(StatusCode::NOT_FOUND, "not_found", "no such API route")
 }
@@ -676,6 +690,8 @@ pub fn router(state: Shared) -> Router {
     Router::new()
         .nest("/api", api)
         .route("/healthz", get(healthz))
+        .route("/", get(index))
+        .route("/index.html", get(index))
         .route("/researcher", get(|| async { Html(crate::pages::RESEARCHER_PAGE) }))
         .route("/tables/{file}", get(tables))
         .fallback_service(serve_dir)
