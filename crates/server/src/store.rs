@@ -415,14 +415,14 @@ fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
 
 /// What a job gave, before its reply is sent.
 enum Done {
-    Created(Created),
+    Created(Box<Created>),
     Flag(bool),
     Count(u32),
 }
 
 fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
     Ok(match job {
-        Job::Create(n, _) => Done::Created(create(conn, n)?),
+        Job::Create(n, _) => Done::Created(Box::new(create(conn, n)?)),
         Job::Append(a, _) => Done::Flag(append(conn, a)?),
         Job::Answers(s, json, now, _) => Done::Flag(
             conn.prepare_cached(
@@ -461,7 +461,7 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
 
 fn reply(job: Job, r: Result<Done, StoreError>) {
     match (job, r) {
-        (Job::Create(_, tx), Ok(Done::Created(c))) => drop(tx.send(Ok(c))),
+        (Job::Create(_, tx), Ok(Done::Created(c))) => drop(tx.send(Ok(*c))),
         (Job::Create(_, tx), Err(e)) => drop(tx.send(Err(e))),
         (Job::Delete(_, tx), Ok(Done::Count(n))) => drop(tx.send(Ok(n))),
         (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),

@@ -80,8 +80,11 @@ fn simulated_sessions_round_trip_through_the_server_into_analyze() {
             let r = c.post("/api/sessions", &json!({ "participant_id": pid, "study_id": "S1" })).await.unwrap();
             assert_eq!(r.status, 201);
             let v = r.json();
-            let (session, seed, condition) =
-                (v["session"].as_str().unwrap().to_string(), v["seed"].as_u64().unwrap(), v["condition"].as_str().unwrap().to_string());
+            let (session, seed, condition) = (
+                v["session"].as_str().unwrap().to_string(),
+                v["seed"].as_u64().unwrap(),
+                v["condition"].as_str().unwrap().to_string(),
+            );
             let logs = dir.path().join("logs");
             let out = adviser(&[
                 "simulate",
@@ -108,10 +111,19 @@ fn simulated_sessions_round_trip_through_the_server_into_analyze() {
             let lines: Vec<&str> = text.lines().collect();
             for chunk in (0..lines.len()).step_by(10) {
                 let to = (chunk + 10).min(lines.len());
-                let r = c.post(&format!("/api/sessions/{session}/log"), &json!({ "from": chunk, "lines": &lines[chunk..to] })).await.unwrap();
+                let r = c
+                    .post(
+                        &format!("/api/sessions/{session}/log"),
+                        &json!({ "from": chunk, "lines": &lines[chunk..to] }),
+                    )
+                    .await
+                    .unwrap();
                 assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
             }
-            assert_eq!(c.post(&format!("/api/sessions/{session}/questionnaire"), &answers()).await.unwrap().status, 200);
+            assert_eq!(
+                c.post(&format!("/api/sessions/{session}/questionnaire"), &answers()).await.unwrap().status,
+                200
+            );
             assert_eq!(c.post(&format!("/api/sessions/{session}/finish"), &json!({})).await.unwrap().status, 200);
             printed.push(row);
         }
@@ -161,7 +173,9 @@ fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
     let kitchen = rt.block_on(async {
         let mut c = Client::new(addr);
         let t = c.get("/tables/burger-study.json").await.unwrap();
-        Arc::new(kitchen::Kitchen::new(synthesis::Tables::from_json(&String::from_utf8_lossy(&t.body)).unwrap()).unwrap())
+        Arc::new(
+            kitchen::Kitchen::new(synthesis::Tables::from_json(&String::from_utf8_lossy(&t.body)).unwrap()).unwrap(),
+        )
     });
     // 50 participants: sessions and their whole logs.
     let people: Vec<(String, Vec<String>)> = rt.block_on(async {
@@ -179,7 +193,10 @@ fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
                 300,
                 kitchen::Options::default(),
             );
-            out.push((v["session"].as_str().unwrap().to_string(), log.to_jsonl().lines().map(str::to_string).collect()));
+            out.push((
+                v["session"].as_str().unwrap().to_string(),
+                log.to_jsonl().lines().map(str::to_string).collect(),
+            ));
         }
         out
     });
@@ -195,7 +212,13 @@ fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
                 let mut acked = 0usize;
                 while acked < lines.len() {
                     let to = (acked + 5).min(lines.len());
-                    match c.post(&format!("/api/sessions/{session}/log"), &json!({ "from": acked, "lines": &lines[acked..to] })).await {
+                    match c
+                        .post(
+                            &format!("/api/sessions/{session}/log"),
+                            &json!({ "from": acked, "lines": &lines[acked..to] }),
+                        )
+                        .await
+                    {
                         Ok(r) if r.status == 200 => {
                             let now = r.json()["stored"].as_u64().unwrap() as usize;
                             progress.fetch_add(now - acked, std::sync::atomic::Ordering::Relaxed);
@@ -230,9 +253,15 @@ fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
             let s = c.get(&format!("/api/sessions/{session}")).await.unwrap().json();
             let stored = s["stored"].as_u64().unwrap() as usize;
             assert!(stored >= *acked, "{session}: {acked} lines acknowledged, {stored} stored");
-            let r = c.post(&format!("/api/sessions/{session}/log"), &json!({ "from": stored, "lines": &lines[stored..] })).await.unwrap();
+            let r = c
+                .post(&format!("/api/sessions/{session}/log"), &json!({ "from": stored, "lines": &lines[stored..] }))
+                .await
+                .unwrap();
             assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
-            assert_eq!(c.post(&format!("/api/sessions/{session}/questionnaire"), &answers()).await.unwrap().status, 200);
+            assert_eq!(
+                c.post(&format!("/api/sessions/{session}/questionnaire"), &answers()).await.unwrap().status,
+                200
+            );
             assert_eq!(c.post(&format!("/api/sessions/{session}/finish"), &json!({})).await.unwrap().status, 200);
         }
         // Every stored log replays and is exactly what the participant sent.

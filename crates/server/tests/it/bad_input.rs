@@ -12,7 +12,9 @@ async fn each_refusal_class_has_its_status_and_code() {
     let (_, a) = create(&mut c, "b").await;
     let a = a.unwrap();
     let log = format!("/api/sessions/{}/log", a.session);
-    let cases: Vec<(&str, String, Option<(&str, Vec<u8>)>, u16, &str)> = vec![
+    /// Method, path, (content type, body), expected status and code.
+    type Case<'a> = (&'a str, String, Option<(&'a str, Vec<u8>)>, u16, &'a str);
+    let cases: Vec<Case> = vec![
         (
             "POST",
             "/api/sessions".into(),
