@@ -82,6 +82,8 @@ struct Row {
     advice_shown: u32,
     advice_followed: u32,
     duration_ms: f64,
+    pauses: u32,
+    paused_ms: f64,
     bot: String,
     seed: u64,
 }
@@ -191,6 +193,8 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
             advice_shown: r.advice_shown,
             advice_followed: r.advice_followed,
             duration_ms: r.duration_ms,
+            pauses: r.pauses,
+            paused_ms: r.paused_ms,
             bot: args.bot.to_string(),
             seed,
         });

@@ -92,6 +92,12 @@ pub struct App {
     pub resume: Vec<String>,
     /// The page runs a server-assigned session.
     pub study: bool,
+    /// Log lines so far (header, steps, pauses, resumes, end).
+    lines: u32,
+    /// While paused: when it began (wall clock, ms) and why.
+    pub paused: Option<(f64, kitchen::PauseReason)>,
+    /// When the page loaded (ms).
+    page_loaded: f64,
 }
 
 /// One splitmix64 output for `x` (a seed derived from another).
@@ -109,11 +115,12 @@ impl App {
         o
     }
 
-    /// Seconds left in the session.
+    /// Seconds left in the session (the clock stands still while paused).
     pub fn remaining_s(&self) -> f64 {
         let total = self.options().duration_s as f64;
+        let now = self.paused.map_or(self.now, |(since, _)| since);
         match self.screen {
-            Screen::Playing => (total - (self.now - self.started) / 1000.0).max(0.0),
+            Screen::Playing => (total - (now - self.started) / 1000.0).max(0.0),
             Screen::End => 0.0,
             _ => total,
         }
@@ -146,8 +153,10 @@ impl App {
         log.header.session_id = p.session_id.clone();
         let mut elapsed = 0.0;
         if self.resume.is_empty() {
-            self.log_text = log.to_jsonl();
-            web::emit_line(0, self.log_text.trim_end());
+            self.log_text = String::new();
+            self.lines = 0;
+            let header = log.to_jsonl();
+            self.emit(header.trim_end());
         } else {
             // Continue the session the server (or this browser) holds: re-run its steps.
             match self.continue_from(&mut session, &mut log) {
@@ -164,6 +173,46 @@ impl App {
         self.log = Some(log);
         self.started = self.now - elapsed;
         self.screen = Screen::Playing;
+        // A session reloaded while paused resumes now (the pause counts from the reload).
+        if let Some(p) = self.log.as_ref().and_then(|l| l.pauses.last()).filter(|p| p.paused_ms.is_none()) {
+            self.paused = Some((self.page_loaded, p.reason));
+            self.resume_clock();
+        }
+    }
+
+    /// Append a line to the log text and hand it to the page.
+    fn emit(&mut self, line: &str) {
+        web::emit_line(self.lines, line);
+        self.lines += 1;
+        self.log_text.push_str(line);
+        self.log_text.push('\n');
+    }
+
+    /// Stop the clock: the page was hidden or the game lost focus.
+    fn pause(&mut self, reason: kitchen::PauseReason) {
+        let t = ((self.now - self.started) * 1000.0).round() / 1000.0;
+        let Some(log) = &mut self.log else { return };
+        // The clock cannot stop before the last step's time.
+        let t = log.steps.last().and_then(|s| s.time_ms).map_or(t, |l| t.max(l));
+        log.pauses.push(kitchen::Pause { after_steps: log.steps.len() as u32, time_ms: t, reason, paused_ms: None });
+        let line = kitchen::EventLine::Pause { time_ms: t, reason }.to_line();
+        self.emit(&line);
+        self.paused = Some((self.now, reason));
+    }
+
+    /// Start the clock again; the paused time does not count.
+    fn resume_clock(&mut self) {
+        let Some((since, _)) = self.paused.take() else { return };
+        let d = ((self.now - since).max(0.0) * 1000.0).round() / 1000.0;
+        let Some(log) = &mut self.log else { return };
+        let Some(p) = log.pauses.last_mut() else { return };
+        p.paused_ms = Some(d);
+        let line = kitchen::EventLine::Resume { time_ms: p.time_ms, paused_ms: d }.to_line();
+        // The active clock stood still at the pause's time.
+        self.started = self.now - p.time_ms;
+        self.anim_end = self.anim_end.max(self.now);
+        self.fade_end = if self.fade_end > since { self.fade_end + d } else { self.fade_end };
+        self.emit(&line);
     }
 
     /// Replay the resumed lines into `session` and `log`; returns the active time they cover (ms).
@@ -177,26 +226,42 @@ impl App {
         text.push_str(&self.resume[0]);
         text.push('\n');
         let mut last = 0.0;
+        let mut check = kitchen::EventCheck::default();
         for (i, line) in self.resume[1..].iter().enumerate() {
-            if kitchen::LogEnd::from_line(line).is_some() {
-                break;
+            let steps = log.steps.len() as u32;
+            if let Some(e) = kitchen::EventLine::from_line(line) {
+                let e = e.map_err(|m| format!("line {}: {m}", i + 1))?;
+                check.event(&e, steps).map_err(|m| format!("line {}: {m}", i + 1))?;
+                match e {
+                    kitchen::EventLine::Pause { time_ms, reason } => {
+                        log.pauses.push(kitchen::Pause { after_steps: steps, time_ms, reason, paused_ms: None });
+                        last = time_ms;
+                    }
+                    kitchen::EventLine::Resume { paused_ms, .. } => {
+                        if let Some(p) = log.pauses.last_mut() {
+                            p.paused_ms = Some(paused_ms);
+                        }
+                    }
+                    kitchen::EventLine::End(_) => break,
+                }
+            } else {
+                let t = kitchen::check_step_line(session, steps, line).map_err(|e| e.to_string())?;
+                check.step(t).map_err(|m| format!("line {}: {m}", i + 1))?;
+                let rec: StepRecord = serde_json::from_str(line).map_err(|e| e.to_string())?;
+                log.steps.push(rec);
+                last = t.unwrap_or(last);
             }
-            let t = kitchen::check_step_line(session, i as u32, line).map_err(|e| e.to_string())?;
-            let rec: StepRecord = serde_json::from_str(line).map_err(|e| e.to_string())?;
-            log.steps.push(rec);
-            last = t.unwrap_or(last);
             text.push_str(line);
             text.push('\n');
         }
         self.log_text = text;
+        self.lines = self.resume.len() as u32;
         Ok(last)
     }
 
     fn record(&mut self, r: StepRecord) {
         let line = serde_json::to_string(&r).expect("record serialises");
-        web::emit_line(r.index + 1, &line);
-        self.log_text.push_str(&line);
-        self.log_text.push('\n');
+        self.emit(&line);
         let step = self.options().step_ms as f64;
         if r.reset {
             self.fade_end = self.now + self.options().fade_ms as f64;
@@ -212,12 +277,15 @@ impl App {
     fn finish(&mut self) {
         if let Some(log) = &mut self.log {
             let n = log.steps.len() as u32;
-            let end = LogEnd { duration_ms: ((self.now - self.started) * 1000.0).round() / 1000.0, steps: n };
+            let end = LogEnd {
+                duration_ms: ((self.now - self.started) * 1000.0).round() / 1000.0,
+                steps: n,
+                pauses: log.pauses.len() as u32,
+                paused_ms: log.pauses.iter().filter_map(|p| p.paused_ms).sum(),
+            };
+            log.end = Some(end.clone());
             let line = end.to_line();
-            web::emit_line(n + 1, &line);
-            self.log_text.push_str(&line);
-            self.log_text.push('\n');
-            log.end = Some(end);
+            self.emit(&line);
         }
         self.screen = Screen::End;
     }
@@ -229,8 +297,22 @@ impl App {
     }
 
     /// One frame of game logic: time, then at most one step.
-    fn update(&mut self, key: Option<HumanInput>) {
+    fn update(&mut self, key: Option<HumanInput>, any_input: bool) {
         if self.screen != Screen::Playing {
+            return;
+        }
+        // Hidden page or lost focus: the clock stops and keys are ignored
+        // until the participant comes back and clicks or presses a key.
+        let hidden = web::page_hidden();
+        let focused = web::canvas_focused();
+        if self.paused.is_none() && (hidden || !focused) {
+            self.pause(if hidden { kitchen::PauseReason::Hidden } else { kitchen::PauseReason::Blur });
+            return;
+        }
+        if self.paused.is_some() {
+            if !hidden && focused && any_input {
+                self.resume_clock();
+            }
             return;
         }
         if self.remaining_s() <= 0.0 {
@@ -297,6 +379,9 @@ async fn main() {
         now: web::now_ms(),
         resume: Vec::new(),
         study: false,
+        lines: 0,
+        paused: None,
+        page_loaded: web::now_ms(),
     };
     let mut kitchen: Option<Arc<Kitchen>> = None;
     // A study page hands over the server's session; otherwise the URL decides (pilot mode).
@@ -345,14 +430,15 @@ async fn main() {
         {
             app.start(k.clone());
         } else {
-            app.update(key);
+            let any = key.is_some() || get_last_key_pressed().is_some() || is_mouse_button_pressed(MouseButton::Left);
+            app.update(key, any);
         }
         if app.screen == Screen::End && !app.study && render::download_clicked() {
             web::download(&format!("adviser-{}.jsonl", app.participant_id), app.log_text());
         }
         render::draw(&app, kitchen.as_deref());
         let view = app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default();
-        web::publish(&view, app.log_text(), app.screen.name());
+        web::publish(&view, app.log_text(), if app.paused.is_some() { "paused" } else { app.screen.name() });
         next_frame().await;
     }
 }

@@ -215,7 +215,20 @@ pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
         (Screen::Error(msg), _) => draw_error(msg),
         (Screen::Start, Some(k)) => draw_start(app, k),
         (Screen::Start, None) => text_centered("Loading...", screen_width() / 2.0, screen_height() / 2.0, 40.0, INK),
-        (Screen::Playing, Some(k)) => draw_game(app, k),
+        (Screen::Playing, Some(k)) => {
+            draw_game(app, k);
+            if app.paused.is_some() {
+                let (w, h) = (screen_width(), screen_height());
+                draw_rectangle(0.0, 0.0, w, h, Color::new(0.0, 0.0, 0.0, 0.55));
+                text_centered(
+                    "Paused - click or press a key to continue",
+                    w / 2.0,
+                    h / 2.0,
+                    (h / 16.0).max(28.0),
+                    WHITE,
+                );
+            }
+        }
         (Screen::End, _) => draw_end(app),
         (Screen::Playing, None) => {}
     }

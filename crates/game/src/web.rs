@@ -35,6 +35,17 @@ mod imp {
         }
     }
 
+    /// The page is hidden (another tab, a minimised window).
+    pub fn page_hidden() -> bool {
+        web_sys::window().and_then(|w| w.document()).is_some_and(|d| d.hidden())
+    }
+
+    /// The game's canvas has the keyboard focus, in a focused page.
+    pub fn canvas_focused() -> bool {
+        let Some(doc) = web_sys::window().and_then(|w| w.document()) else { return true };
+        doc.has_focus().unwrap_or(true) && doc.active_element().is_some_and(|e| e.id() == "glcanvas")
+    }
+
     /// The study page's configuration (`window.adviserStudy`, as JSON), when
     /// the page runs a server-assigned session.
     pub fn study_config() -> Option<String> {
@@ -128,6 +139,16 @@ mod imp {
 
     /// No storage natively.
     pub fn storage_set(_key: &str, _value: &str) {}
+
+    /// Natively the window is never hidden.
+    pub fn page_hidden() -> bool {
+        false
+    }
+
+    /// Natively the window has the focus.
+    pub fn canvas_focused() -> bool {
+        true
+    }
 
     /// The study configuration: `ADVISER_STUDY` natively.
     pub fn study_config() -> Option<String> {

@@ -41,8 +41,8 @@ mod session;
 pub use bots::{Bot, BotKind, UnknownBot};
 pub use condition::{Condition, Options, UnknownCondition, ViolationRule};
 pub use log::{
-    LOG_FORMAT, LOG_VERSION, Log, LogEnd, LogError, LogHeader, ReplayReport, SessionResult, build_version, check_step,
-    check_step_line, replay,
+    EventCheck, EventLine, LOG_FORMAT, LOG_VERSION, Log, LogEnd, LogError, LogHeader, Pause, PauseReason, ReplayReport,
+    SessionResult, build_version, check_step, check_step_line, replay,
 };
 pub use session::{
     Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, View, splitmix64,
@@ -72,6 +72,6 @@ pub fn simulate(
         }
     }
     let n = log.steps.len() as u32;
-    log.end = Some(LogEnd { duration_ms: n as f64 * options.step_ms as f64, steps: n });
+    log.end = Some(LogEnd::new(n as f64 * options.step_ms as f64, n));
     log
 }

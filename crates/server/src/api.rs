@@ -9,7 +9,7 @@ use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use kitchen::{Condition, LogEnd, LogHeader, Options, Session};
+use kitchen::{Condition, EventCheck, EventLine, LogHeader, Options, Session};
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::{Value, json};
@@ -72,12 +72,15 @@ pub struct Live {
     row: SessionRow,
     /// The replayed session after the last stored step (once the header is stored).
     session: Option<Session>,
-    last_time: Option<f64>,
+    /// Pauses, times and the end line, as checked so far.
+    events: EventCheck,
 }
 
 impl Live {
     fn progress(&self, duration_ms: Option<f64>) -> Progress {
-        self.session.as_ref().map_or_else(Progress::default, |s| Progress::of(&s.state().counters, duration_ms))
+        self.session
+            .as_ref()
+            .map_or_else(Progress::default, |s| Progress::of(&s.state().counters, duration_ms, &self.events))
     }
 }
 
@@ -121,19 +124,22 @@ async fn with_live<T>(
 }
 
 async fn rebuild(state: &Shared, row: SessionRow) -> Result<Live, AppError> {
-    let mut live = Live { session: None, last_time: None, row };
+    let mut live = Live { session: None, events: EventCheck::default(), row };
     if live.row.stored == 0 || live.row.tables_hash != state.kitchen.tables().content_hash {
         return Ok(live);
     }
     let lines = state.store.lines(&live.row.session, 0, live.row.stored).await?;
     let header: LogHeader = serde_json::from_str(&lines[0]).map_err(AppError::internal)?;
     let mut session = Session::new(Arc::clone(&state.kitchen), header.condition, header.seed, header.options);
-    for (i, l) in lines[1..].iter().enumerate() {
-        if LogEnd::from_line(l).is_some() {
-            break;
+    for l in &lines[1..] {
+        let steps = session.state().counters.steps;
+        if let Some(e) = EventLine::from_line(l) {
+            let e = e.map_err(AppError::internal)?;
+            live.events.event(&e, steps).map_err(AppError::internal)?;
+            continue;
         }
-        let t = kitchen::check_step_line(&mut session, i as u32, l).map_err(AppError::internal)?;
-        live.last_time = t.or(live.last_time);
+        let t = kitchen::check_step_line(&mut session, steps, l).map_err(AppError::internal)?;
+        live.events.step(t).map_err(AppError::internal)?;
     }
     live.session = Some(session);
     Ok(live)
@@ -395,8 +401,8 @@ async fn post_log(
         }
         // Check every new line by replay, on a copy of the live state.
         let mut session = live.session.clone();
-        let mut last_time = live.last_time;
-        let mut ended = None;
+        let mut events = live.events.clone();
+        let mut end_ms = None;
         let max_steps = expected_options(&s).max_steps();
         for (i, text) in new.iter().enumerate() {
             let n = stored + i as u32;
@@ -414,34 +420,31 @@ async fn post_log(
                 continue;
             }
             let sess = session.as_mut().expect("the header comes first");
-            if ended.is_some() {
-                return Err(mismatch(n, "end", "a line after the end line".into()));
-            }
-            if let Some(end) = LogEnd::from_line(text) {
-                let end = end.map_err(|e| mismatch(n, "end", format!("not an end line: {e}")))?;
-                let steps = sess.state().counters.steps;
-                if end.steps != steps {
-                    return Err(mismatch(
-                        n,
-                        "end.steps",
-                        format!("the end line says {} steps, the log has {steps}", end.steps),
-                    ));
+            let steps = sess.state().counters.steps;
+            if let Some(e) = EventLine::from_line(text) {
+                let field = match &e {
+                    Ok(EventLine::Pause { .. }) => "pause",
+                    Ok(EventLine::Resume { .. }) => "resume",
+                    _ => "end",
+                };
+                let e = e.map_err(|m| mismatch(n, field, format!("not a {field} line: {m}")))?;
+                events.event(&e, steps).map_err(|m| mismatch(n, field, m))?;
+                if let EventLine::End(end) = e {
+                    end_ms = Some(end.duration_ms);
                 }
-                if !end.duration_ms.is_finite() || end.duration_ms < 0.0 || end.duration_ms > 86_400_000.0 {
-                    return Err(mismatch(n, "end.duration_ms", format!("{} is not a session length", end.duration_ms)));
-                }
-                ended = Some(end);
                 continue;
             }
-            let index = n - 1;
-            if index >= max_steps {
+            if events.ended {
+                return Err(mismatch(n, "end", "a line after the end line".into()));
+            }
+            if steps >= max_steps {
                 return Err(mismatch(
                     n,
                     "index",
                     format!("a session of {} s has at most {max_steps} steps", s.study.duration_s),
                 ));
             }
-            let t = kitchen::check_step_line(sess, index, text).map_err(|e| match e {
+            let t = kitchen::check_step_line(sess, steps, text).map_err(|e| match e {
                 kitchen::LogError::Divergence { field, expected, found, .. } => AppError::new(
                     StatusCode::UNPROCESSABLE_ENTITY,
                     "replay_mismatch",
@@ -454,15 +457,10 @@ async fn post_log(
                 }
                 other => mismatch(n, "record", other.to_string()),
             })?;
-            if let Some(t) = t {
-                if !t.is_finite() || t < 0.0 || last_time.is_some_and(|l| t < l) {
-                    return Err(mismatch(n, "time_ms", format!("{t} is not after the previous step's time")));
-                }
-                last_time = Some(t);
-            }
+            events.step(t).map_err(|m| mismatch(n, "time_ms", m))?;
         }
         let progress = match &session {
-            Some(sess) => Progress::of(&sess.state().counters, ended.as_ref().map(|e| e.duration_ms)),
+            Some(sess) => Progress::of(&sess.state().counters, end_ms, &events),
             None => live.progress(None),
         };
         let now = now_ms();
@@ -473,7 +471,7 @@ async fn post_log(
                 from: stored,
                 lines: new.to_vec(),
                 progress,
-                ended: ended.is_some(),
+                ended: events.ended,
                 now_ms: now,
             })
             .await?;
@@ -481,9 +479,9 @@ async fn post_log(
             return Err(AppError::unknown_session());
         }
         live.session = session;
-        live.last_time = last_time;
         live.row.stored = stored + new.len() as u32;
-        live.row.ended = ended.is_some();
+        live.row.ended = events.ended;
+        live.events = events;
         live.row.progress = progress;
         live.row.last_seen_ms = now;
         Ok(Json(json!({ "stored": live.row.stored })))

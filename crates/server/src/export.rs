@@ -45,6 +45,8 @@ pub fn session_columns() -> Vec<&'static str> {
         "advice_shown",
         "advice_followed",
         "duration_ms",
+        "pauses",
+        "paused_ms",
         "user_agent",
     ]);
     c
@@ -158,6 +160,8 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
         num(p.advice_shown),
         num(p.advice_followed),
         p.duration_ms.map(|d| d.to_string()).unwrap_or_default(),
+        if game { p.pauses.to_string() } else { String::new() },
+        if game { p.paused_ms.to_string() } else { String::new() },
         row.user_agent.clone(),
     ]);
     out
@@ -312,7 +316,7 @@ pub async fn steps_csv(State(state): State<Arc<AppState>>, headers: HeaderMap) -
             return Ok(());
         }
         Store::for_each_line(conn, &st.study.id, |l| {
-            if l.n == 0 || kitchen::LogEnd::from_line(l.text).is_some() {
+            if l.n == 0 || kitchen::EventLine::from_line(l.text).is_some() {
                 return true;
             }
             match serde_json::from_str::<StepRecord>(l.text) {

@@ -192,7 +192,7 @@ async fn participant(
     while !(done && from >= lines.len()) && Instant::now() < deadline {
         while !done && lines.len() < from + opts.batch as usize {
             if steps >= max_steps || idle >= 16 {
-                let end = kitchen::LogEnd { duration_ms: steps as f64 * options.step_ms as f64, steps };
+                let end = kitchen::LogEnd::new(steps as f64 * options.step_ms as f64, steps);
                 lines.push(quoted(&end.to_line()));
                 done = true;
                 break;

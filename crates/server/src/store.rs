@@ -16,7 +16,8 @@ use tokio::sync::{mpsc, oneshot};
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 1] = [include_str!("../migrations/0001_init.sql")];
+const MIGRATIONS: [&str; 2] =
+    [include_str!("../migrations/0001_init.sql"), include_str!("../migrations/0002_pauses.sql")];
 
 /// The most jobs one transaction takes.
 const MAX_GROUP: usize = 1024;
@@ -113,12 +114,18 @@ pub struct Progress {
     pub advice_followed: u32,
     /// Session length from the end line.
     pub duration_ms: Option<f64>,
+    /// Pauses of the game clock.
+    pub pauses: u32,
+    /// Time paused (ms).
+    pub paused_ms: f64,
 }
 
 impl Progress {
-    /// From a session's counters.
-    pub fn of(c: &kitchen::Counters, duration_ms: Option<f64>) -> Progress {
+    /// From a session's counters and the log's pauses.
+    pub fn of(c: &kitchen::Counters, duration_ms: Option<f64>, events: &kitchen::EventCheck) -> Progress {
         Progress {
+            pauses: events.pauses,
+            paused_ms: events.paused_ms,
             steps: c.steps,
             violations: c.violations,
             collisions: c.collisions,
@@ -276,7 +283,7 @@ fn condition(s: String) -> rusqlite::Result<Condition> {
 const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
      scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
      collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
-     finished_ms, completion_code";
+     finished_ms, completion_code, pauses, paused_ms";
 
 fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
     Ok(SessionRow {
@@ -305,6 +312,8 @@ fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
             advice_shown: r.get(21)?,
             advice_followed: r.get(22)?,
             duration_ms: r.get(23)?,
+            pauses: r.get(28)?,
+            paused_ms: r.get(29)?,
         },
         answers: r.get(24)?,
         answers_ms: r.get(25)?,
@@ -386,7 +395,7 @@ fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
         .prepare_cached(
             "UPDATE sessions SET stored = ?2, ended = ?3, steps = ?4, violations = ?5, collisions = ?6, \
              human_burgers = ?7, robot_burgers = ?8, advice_shown = ?9, advice_followed = ?10, duration_ms = ?11, \
-             last_seen_ms = ?12 WHERE id = ?1 AND stored = ?13",
+             last_seen_ms = ?12, pauses = ?14, paused_ms = ?15 WHERE id = ?1 AND stored = ?13",
         )?
         .execute(params![
             a.sid,
@@ -401,7 +410,9 @@ fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
             p.advice_followed,
             p.duration_ms,
             a.now_ms,
-            a.from
+            a.from,
+            p.pauses,
+            p.paused_ms
         ])?;
     if changed == 0 {
         return Ok(false); // withdrawn meanwhile, or not where the caller thought

@@ -109,3 +109,54 @@ fn golden_logs_guard_the_format() {
         &simulate(&study(), Condition::NoAdvice, BotKind::Ignorer, 11, "424244", 60, Options::default()),
     );
 }
+
+#[test]
+fn pauses_round_trip_and_are_checked_by_replay() {
+    let kitchen = study();
+    let mut log =
+        kitchen::simulate(&kitchen, Condition::LeastLimiting, BotKind::Compliant, 3, "p", 40, Options::default());
+    for (i, s) in log.steps.iter_mut().enumerate() {
+        s.time_ms = Some(i as f64 * 400.0);
+    }
+    // Paused after step 10 for 2.5 s (hidden), and after step 20 for 0.75 s (focus lost).
+    log.pauses = vec![
+        kitchen::Pause {
+            after_steps: 10,
+            time_ms: 4000.0,
+            reason: kitchen::PauseReason::Hidden,
+            paused_ms: Some(2500.0),
+        },
+        kitchen::Pause { after_steps: 20, time_ms: 7700.0, reason: kitchen::PauseReason::Blur, paused_ms: Some(750.0) },
+    ];
+    let end = log.end.as_mut().unwrap();
+    end.pauses = 2;
+    end.paused_ms = 3250.0;
+    let text = log.to_jsonl();
+    assert!(text.contains("{\"pause\":{\"time_ms\":4000.0,\"reason\":\"hidden\"}}\n{\"resume\":{\"time_ms\":4000.0,\"paused_ms\":2500.0}}\n"));
+    let back = Log::from_jsonl(&text).unwrap();
+    assert_eq!(back, log);
+    let rep = replay(&kitchen, &back).unwrap();
+    assert_eq!((rep.result.pauses, rep.result.paused_ms), (2, 3250.0));
+    // Broken pause structure is refused with the line.
+    let lines: Vec<&str> = text.lines().collect();
+    let bad = |ls: Vec<&str>| Log::from_jsonl(&(ls.join("\n") + "\n")).unwrap_err().to_string();
+    // A step while paused (the resume line dropped).
+    let mut ls = lines.clone();
+    ls.remove(12);
+    assert!(bad(ls).contains("while the game is paused"));
+    // The end line's totals must match.
+    let mut ls = lines.clone();
+    let last = ls.len() - 1;
+    let wrong = ls[last].replace("3250.0", "3000.0");
+    ls[last] = &wrong;
+    assert!(bad(ls).contains("pauses of 3000"));
+    // A pause time before the last step.
+    let mut ls = lines.clone();
+    let early = ls[11].replace("4000.0", "100.0");
+    ls[11] = &early;
+    assert!(bad(ls).contains("before the previous"));
+    // An in-memory log with a pause out of order fails replay too.
+    let mut l2 = log.clone();
+    l2.pauses[1].time_ms = 1.0;
+    assert!(matches!(replay(&kitchen, &l2), Err(LogError::Malformed { .. })));
+}

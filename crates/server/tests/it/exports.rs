@@ -162,3 +162,34 @@ async fn exports_of_ten_thousand_sessions_stream_in_chunks() {
     let steps = r.get("/api/export/steps.csv").await.unwrap();
     assert_eq!(steps.body.iter().filter(|&&b| b == b'\n').count(), 30_001);
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn pauses_are_checked_stored_and_exported() {
+    let srv = TestServer::start(&study_toml("")).await;
+    let mut c = srv.client();
+    let (_, a) = create(&mut c, "pauser").await;
+    let a = a.unwrap();
+    let mut log = play(&srv.kitchen, &a, BotKind::Compliant, 50);
+    for (i, s) in log.steps.iter_mut().enumerate() {
+        s.time_ms = Some(i as f64 * 410.0);
+    }
+    log.pauses = vec![kitchen::Pause {
+        after_steps: 25,
+        time_ms: 10_000.0,
+        reason: kitchen::PauseReason::Hidden,
+        paused_ms: Some(4_200.5),
+    }];
+    let end = log.end.as_mut().unwrap();
+    end.pauses = 1;
+    end.paused_ms = 4_200.5;
+    let all = lines(&log);
+    assert_eq!(all.len(), 54);
+    assert_eq!(complete(&mut c, &a, &all, 9).await.status, 200);
+    let csv = srv.researcher().get("/api/export/sessions.csv").await.unwrap();
+    let (h, rows) = csv_rows(&csv.body);
+    assert_eq!(rows[0][col(&h, "pauses")], "1");
+    assert_eq!(rows[0][col(&h, "paused_ms")], "4200.5");
+    assert_eq!(rows[0][col(&h, "steps_taken")], "50");
+    let steps = srv.researcher().get("/api/export/steps.csv").await.unwrap();
+    assert_eq!(csv_rows(&steps.body).1.len(), 50, "pause lines are not steps");
+}

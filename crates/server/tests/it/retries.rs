@@ -84,7 +84,13 @@ async fn gaps_conflicts_tampering_and_batches_after_finish() {
     );
     // An end line with the wrong step count.
     let r = post_lines(&mut c, &a.session, 20, &["{\"end\":{\"duration_ms\":1000.0,\"steps\":3}}".to_string()]).await;
-    assert_eq!((r.status, r.json()["field"].as_str()), (422, Some("end.steps")));
+    assert_eq!((r.status, r.json()["field"].as_str()), (422, Some("end")));
+    // A resume without a pause, and a step while paused.
+    let r = post_lines(&mut c, &a.session, 20, &["{\"resume\":{\"time_ms\":1.0,\"paused_ms\":5.0}}".to_string()]).await;
+    assert_eq!((r.status, r.json()["field"].as_str()), (422, Some("resume")));
+    let pause = "{\"pause\":{\"time_ms\":999999.0,\"reason\":\"hidden\"}}".to_string();
+    let r = post_lines(&mut c, &a.session, 20, &[pause, all[20].clone()]).await;
+    assert_eq!((r.status, r.json()["field"].as_str(), r.json()["line"].as_u64()), (422, Some("time_ms"), Some(21)));
     // The rest, then finish; afterwards identical lines are acknowledged, new ones refused.
     let r = complete(&mut c, &a, &all, 25).await;
     assert_eq!(r.status, 200);
