@@ -344,6 +344,35 @@ function parseCsv(text) {
     const resumed = await view(page);
     check(resumed.step === mid.step && JSON.stringify(resumed.human) === JSON.stringify(mid.human),
       `${condition}: the resumed game continues at step ${resumed.step} (was ${mid.step})`);
+    if (condition === "no-advice") {
+      // Losing focus pauses: the clock stops, keys do nothing, a click resumes.
+      const stepsBefore = (await view(page)).step;
+      await page.evaluate(() => document.getElementById("glcanvas").blur());
+      await page.waitForFunction(() => window.adviser.screen() === "paused", null, { timeout: 5000 }).catch(() => {});
+      check((await screen(page)) === "paused", "focus lost: the game pauses");
+      await shot(page, "paused");
+      await page.keyboard.press("ArrowDown");
+      await page.waitForTimeout(700);
+      check((await view(page)).step === stepsBefore, "paused: keys are ignored");
+      await page.click("#glcanvas", { position: { x: 683, y: 300 } });
+      await page.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 5000 }).catch(() => {});
+      check((await screen(page)) === "playing", "a click resumes the game");
+      // A hidden page pauses too; a key press resumes it (and is not a move).
+      await page.evaluate(() => Object.defineProperty(document, "hidden", { configurable: true, get: () => true }));
+      await page.waitForFunction(() => window.adviser.screen() === "paused", null, { timeout: 5000 }).catch(() => {});
+      check((await screen(page)) === "paused", "hidden page: the game pauses");
+      await page.waitForTimeout(500);
+      await page.evaluate(() => delete document.hidden);
+      await page.keyboard.press("Space");
+      await page.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 5000 }).catch(() => {});
+      check((await screen(page)) === "playing" && (await view(page)).step === stepsBefore, "a key resumes it, and is not a move");
+      const events = (await logText(page)).trim().split("\n").filter((l) => l.startsWith('{"pause"') || l.startsWith('{"resume"')).map((l) => JSON.parse(l));
+      const kinds = events.map((e) => e.pause ? `pause:${e.pause.reason}` : "resume").join(",");
+      check(kinds === "pause:blur,resume,pause:hidden,resume", `the log has the pauses and resumes (${kinds})`);
+      const long = events.filter((e) => e.resume).map((e) => e.resume.paused_ms);
+      check(long.length === 2 && long[0] >= 600 && long[1] >= 400, `the logged pause lengths (${long.join(", ")} ms)`);
+      check(events[0].pause.time_ms === events[1].resume.time_ms, "the clock stands still while paused");
+    }
     // Play until the time is up.
     for (let i = 0; (await screen(page)) === "playing" && i < 60; i++) await press(page, await goodKey(page, condition, i));
     await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
@@ -381,6 +410,9 @@ function parseCsv(text) {
       && at(row, "study_id") === "st-1",
       `sessions.csv: ${at(row, "participant_id")} finished ${at(row, "steps_taken")} steps as ${at(row, "adviser_mode")}`);
   }
+  const pausedRow = rows.find((r) => at(r, "participant_id") === "e2e-no-advice");
+  check(pausedRow && at(pausedRow, "pauses") === "2" && Number(at(pausedRow, "paused_ms")) >= 1000,
+    `sessions.csv: the paused participant has pauses=${pausedRow && at(pausedRow, "pauses")}, paused_ms=${pausedRow && at(pausedRow, "paused_ms")}`);
   const modes = rows.map((r) => at(r, "adviser_mode")).sort().join(",");
   check(modes === "LeastLimiting,NextMove,None", `one participant per condition (${modes})`);
   const all = await (await researcher("/api/export/sessions.json?log=true")).json();
