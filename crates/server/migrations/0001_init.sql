@@ -39,8 +39,10 @@ CREATE TABLE sessions (
 
 CREATE UNIQUE INDEX sessions_participant ON sessions (study, participant_id);
 CREATE INDEX sessions_created ON sessions (created_ms);
--- Covers the balanced assignment's count per condition.
-CREATE INDEX sessions_balance ON sessions (study, condition, finished_ms, last_seen_ms);
+-- The balanced assignment's count per condition: finished sessions from the
+-- index alone, the few unfinished ones by their last activity. (No column
+-- that every log batch updates is indexed, so a batch rewrites one row.)
+CREATE INDEX sessions_balance ON sessions (study, condition, finished_ms);
 
 -- Rows are appended in arrival order (rowid), so a commit writes few pages;
 -- the index finds one session's lines.

@@ -26,6 +26,9 @@ pub const MAX_BODY: usize = 64 << 10;
 pub const MAX_BATCH_LINES: usize = 2000;
 /// Longest log line (bytes).
 pub const MAX_LINE: usize = 64 << 10;
+/// A body over its cap is still read (and dropped) up to this size, so the
+/// client gets its 413; beyond it the connection is closed.
+pub const MAX_DRAIN: usize = 16 << 20;
 
 type Shared = Arc<AppState>;
 
@@ -40,11 +43,6 @@ impl<T: DeserializeOwned, S: Send + Sync, const CAP: usize> FromRequest<S> for B
             req.headers().get(header::CONTENT_TYPE).and_then(|v| v.to_str().ok()).is_some_and(|t| {
                 t.split(';').next().is_some_and(|m| m.trim().eq_ignore_ascii_case("application/json"))
             });
-        if let Some(len) = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()?.parse::<u64>().ok())
-            && len > CAP as u64
-        {
-            return Err(too_large(CAP));
-        }
         if !json_type {
             return Err(AppError::new(
                 StatusCode::UNSUPPORTED_MEDIA_TYPE,
@@ -52,7 +50,27 @@ impl<T: DeserializeOwned, S: Send + Sync, const CAP: usize> FromRequest<S> for B
                 "the body must be JSON (Content-Type: application/json)",
             ));
         }
-        let bytes = axum::body::to_bytes(req.into_body(), CAP).await.map_err(|_| too_large(CAP))?;
+        // Read up to the cap; past it, keep reading (and dropping) up to
+        // MAX_DRAIN so that the client, still sending, gets the 413 instead
+        // of a reset connection.
+        use http_body_util::BodyExt;
+        let hint = req.headers().get(header::CONTENT_LENGTH).and_then(|v| v.to_str().ok()?.parse::<usize>().ok());
+        let mut body = req.into_body();
+        let mut bytes = Vec::with_capacity(hint.unwrap_or(0).min(CAP));
+        let mut seen = 0usize;
+        while let Some(frame) = body.frame().await {
+            let Ok(frame) = frame else { return Err(AppError::malformed("the body could not be read")) };
+            let Ok(data) = frame.into_data() else { continue };
+            seen += data.len();
+            if seen <= CAP {
+                bytes.extend_from_slice(&data);
+            } else if seen > MAX_DRAIN {
+                break;
+            }
+        }
+        if seen > CAP {
+            return Err(too_large(CAP));
+        }
         serde_json::from_slice(&bytes).map(Body).map_err(|e| {
             use serde_json::error::Category;
             match e.classify() {

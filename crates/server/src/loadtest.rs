@@ -189,6 +189,7 @@ async fn participant(
     let path = format!("/api/sessions/{key}/log");
     let mut from = 0usize;
     let mut retries = 0;
+    let mut jitter = seed ^ 0x5eed;
     while !(done && from >= lines.len()) && Instant::now() < deadline {
         while !done && lines.len() < from + opts.batch as usize {
             if steps >= max_steps || idle >= 16 {
@@ -223,7 +224,11 @@ async fn participant(
                 from = stored.max(from);
                 retries = 0;
                 if opts.interval_ms > 0 {
-                    tokio::time::sleep(Duration::from_millis(opts.interval_ms)).await;
+                    // Uniform in [0.5, 1.5] x the interval: people do not post in lockstep
+                    // (a fixed pause would make every group commit's clients arrive together again).
+                    let u = (kitchen::splitmix64(&mut jitter) >> 11) as f64 / (1u64 << 53) as f64;
+                    tokio::time::sleep(Duration::from_micros((opts.interval_ms as f64 * 1000.0 * (0.5 + u)) as u64))
+                        .await;
                 }
             }
             Ok(r) if r.status == 409 && r.json()["stored"].is_u64() => {

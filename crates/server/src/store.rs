@@ -257,6 +257,8 @@ fn open(path: &Path, sync: Sync) -> Result<Connection, StoreError> {
     // Withdrawn participants' data is overwritten, not only unlinked.
     conn.pragma_update(None, "secure_delete", "ON")?;
     conn.pragma_update(None, "cache_size", -65536)?; // 64 MiB
+    // Once checkpointed, the write-ahead log shrinks back to at most 64 MiB.
+    conn.pragma_update(None, "journal_size_limit", 64 << 20)?;
     Ok(conn)
 }
 

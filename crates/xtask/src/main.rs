@@ -212,6 +212,14 @@ fn serve(args: &[String]) -> Result<()> {
 /// with `normal`, run `adviser loadtest` against each, and print both reports.
 fn loadtest(args: &[String]) -> Result<()> {
     let root = root();
+    // The goal: 500 participants at once, 10-line batches, each
+    // posting about every 200 ms (jittered), 1000 participants in all.
+    let defaults: Vec<String> =
+        ["--participants", "1000", "--concurrency", "500", "--batch", "10", "--interval-ms", "200"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+    let args = if args.is_empty() { &defaults[..] } else { args };
     let adviser = adviser(&root)?;
     let mut reports = Vec::new();
     for sync in ["full", "normal"] {
