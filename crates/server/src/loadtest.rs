@@ -121,16 +121,7 @@ struct Tally {
 }
 
 fn answers() -> serde_json::Value {
-    let mut a = serde_json::Map::new();
-    for item in crate::questionnaire::ITEMS {
-        a.insert(item.column.into(), 3.into());
-    }
-    a.insert("attention_check".into(), 2.into());
-    a.insert("Age".into(), 30.into());
-    a.insert("Gender".into(), "PreferNotToSay".into());
-    a.insert("Fluency".into(), "Fluent".into());
-    a.insert("VideoGameHabit".into(), "Weekly".into());
-    json!({ "answers": a })
+    json!({ "answers": crate::questionnaire::example_answers(3, 2) })
 }
 
 async fn timed(

@@ -119,6 +119,22 @@ fn choice(field: &str, v: &Value, allowed: &[&str]) -> Result<Answer, AnswerErro
     }
 }
 
+/// A complete, valid set of answers (every item `item`, the attention check
+/// `minutes`, and fixed demographics): for simulated participants, load
+/// generation and tests.
+pub fn example_answers(item: i64, minutes: i64) -> serde_json::Map<String, Value> {
+    let mut a = serde_json::Map::new();
+    for i in ITEMS {
+        a.insert(i.column.into(), item.clamp(1, 5).into());
+    }
+    a.insert("attention_check".into(), minutes.clamp(1, 3).into());
+    a.insert("Age".into(), 30.into());
+    a.insert("Gender".into(), GENDERS[3].into());
+    a.insert("Fluency".into(), FLUENCY[2].into());
+    a.insert("VideoGameHabit".into(), VIDEO_GAME_HABIT[1].into());
+    a
+}
+
 /// Validate answers: every item, the attention check and the demographics
 /// are required; `comments` is optional free text (stored verbatim). Unknown
 /// fields are refused.
@@ -167,16 +183,7 @@ mod tests {
     use super::*;
 
     fn full() -> serde_json::Map<String, Value> {
-        let mut m = serde_json::Map::new();
-        for i in ITEMS {
-            m.insert(i.column.into(), 3.into());
-        }
-        m.insert("attention_check".into(), 2.into());
-        m.insert("Age".into(), 30.into());
-        m.insert("Gender".into(), "NonBinary".into());
-        m.insert("Fluency".into(), "Native-Like".into());
-        m.insert("VideoGameHabit".into(), "Never".into());
-        m
+        example_answers(3, 2)
     }
 
     #[test]

@@ -50,16 +50,7 @@ fn token(data: &Path) -> String {
 }
 
 fn answers() -> Value {
-    let mut a = serde_json::Map::new();
-    for item in server::questionnaire::ITEMS {
-        a.insert(item.column.into(), 2.into());
-    }
-    for (k, v) in [("attention_check", json!(3)), ("Age", json!(41)), ("Gender", json!("Male"))] {
-        a.insert(k.into(), v);
-    }
-    a.insert("Fluency".into(), "Fluent".into());
-    a.insert("VideoGameHabit".into(), "Daily".into());
-    json!({ "answers": a })
+    json!({ "answers": server::questionnaire::example_answers(2, 3) })
 }
 
 fn rt() -> tokio::runtime::Runtime {

@@ -107,15 +107,9 @@ pub async fn post_lines(c: &mut Client, session: &str, from: usize, lines: &[Str
 }
 
 pub fn answers() -> Value {
-    let mut a = serde_json::Map::new();
-    for item in server::questionnaire::ITEMS {
-        a.insert(item.column.into(), 4.into());
-    }
-    a.insert("attention_check".into(), 2.into());
+    let mut a = server::questionnaire::example_answers(4, 2);
     a.insert("Age".into(), 33.into());
     a.insert("Gender".into(), "Female".into());
-    a.insert("Fluency".into(), "Native".into());
-    a.insert("VideoGameHabit".into(), "Monthly".into());
     Value::Object(a)
 }
 
