@@ -191,6 +191,36 @@ for (const condition of ["least-limiting", "next-move", "no-advice"]) {
   await page.close();
 }
 
+// The speech bubble never covers a tray, a plate or an actor, in every shipped kitchen.
+{
+  const overlap = (a, b) => a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3];
+  for (const scenario of ["burger-study", "burger-slippery", "sandwich-3"]) {
+    for (const condition of ["least-limiting", "next-move"]) {
+      const { page } = await open(`?condition=${condition}&seed=11&pid=bubble&scenario=${scenario}`);
+      await startGame(page);
+      let seen = 0, bad = [];
+      for (let i = 0; i < 24 && (await screen(page)) === "playing"; i++) {
+        await page.waitForTimeout(60);
+        const g = JSON.parse(await page.evaluate(() => window.adviser.geometry()) || "null");
+        if (g && g.bubble) {
+          seen += 1;
+          const b = g.bubble;
+          const inside = b[0] >= 0 && b[1] >= 0 && b[0] + b[2] <= g.screen[0] + 0.5 && b[1] + b[3] <= g.screen[1] + 0.5;
+          const hits = [...g.trays.map((r) => ["tray", r]), ...g.plates.map((r) => ["plate", r]), ["robot", g.robot], ["human", g.human]]
+            .filter(([, r]) => overlap(b, r)).map(([n]) => n);
+          if (!inside || hits.length) bad.push({ step: i, bubble: b, hits, inside });
+        }
+        const v = await view(page);
+        const key = condition === "next-move" && v.arrow ? { up: "ArrowUp", down: "ArrowDown", left: "ArrowLeft", right: "ArrowRight", idle: "Space" }[v.arrow] : "Space";
+        await press(page, key);
+      }
+      check(seen > 0 && bad.length === 0, `${scenario} ${condition}: the bubble (shown in ${seen} frames) covers no tray, plate or actor ${bad.length ? JSON.stringify(bad[0]) : ""}`);
+      if (scenario === "burger-study" && condition === "least-limiting") await shot(page, "bubble-least-limiting");
+      await page.close();
+    }
+  }
+}
+
 // An invalid condition shows the error screen.
 {
   const { page, errors } = await open("?condition=LeastLimiting");

@@ -367,8 +367,10 @@ fn draw_game(app: &App, k: &Kitchen) {
     reach_line(&board, layout, layout::Actor::Human, hpos, view.human, INK);
     robot(rpos, c * 0.8);
     person(hpos, c * 0.8, Color::new(0.15, 0.3, 0.75, 1.0));
-    // The speech bubble, beside the robot.
-    speech_bubble(view, rpos, c);
+    // The speech bubble: beside the kitchen, level with the robot, with a
+    // tail pointing at it, so it never covers a tray, a plate or an actor.
+    let bubble = speech_bubble(view, rpos, &board, layout);
+    publish_geometry(&board, layout, rpos, hpos, bubble);
     // Side panels.
     let (w, h) = (screen_width(), screen_height());
     let size = (h / 30.0).max(16.0);
@@ -409,9 +411,44 @@ fn inventory_panel(title: &str, items: &[String], layout: &Layout, x: f32, y: f3
     }
 }
 
-fn speech_bubble(view: &View, robot_at: Vec2, c: f32) {
+/// Rectangles as `[x, y, w, h]` in CSS pixels (macroquad's logical pixels).
+fn rect(x: f32, y: f32, w: f32, h: f32) -> [f32; 4] {
+    [x, y, w, h]
+}
+
+/// Where the trays, plates, actors and the bubble are, for the browser test.
+fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Vec2, bubble: Option<[f32; 4]>) {
+    let c = board.cell;
+    let mut trays = Vec::new();
+    let mut plates = Vec::new();
+    for y in 0..layout.height {
+        for x in 0..layout.width {
+            let p = Pos::new(x, y);
+            let ctr = board.centre(p);
+            let r = rect(ctr.x - c / 2.0, ctr.y - c / 2.0, c, c);
+            match layout.cell(p) {
+                Some(Cell::Tray(_)) => trays.push(r),
+                Some(Cell::Plate(_)) => plates.push(r),
+                _ => {}
+            }
+        }
+    }
+    let actor = |v: Vec2| rect(v.x - c * 0.4, v.y - c * 0.4, c * 0.8, c * 0.8);
+    let g = serde_json::json!({
+        "screen": [screen_width(), screen_height()],
+        "board": rect(board.x, board.y, c * layout.width as f32, c * layout.height as f32),
+        "trays": trays,
+        "plates": plates,
+        "robot": actor(robot_at),
+        "human": actor(human_at),
+        "bubble": bubble,
+    });
+    crate::web::publish_geometry(&g.to_string());
+}
+
+fn speech_bubble(view: &View, robot_at: Vec2, board: &Board, layout: &Layout) -> Option<[f32; 4]> {
     let rows: Vec<Vec<Icon>> = match &view.advice {
-        Advice::None => return,
+        Advice::None => return None,
         Advice::LeastLimiting { forbidden, encouraged } => forbidden
             .iter()
             .map(|i| vec![Icon::Person, Icon::Cross, Icon::Ingredient(i.clone())])
@@ -420,22 +457,28 @@ fn speech_bubble(view: &View, robot_at: Vec2, c: f32) {
         Advice::NextMove { human_move } => vec![vec![Icon::Person, Icon::Move(*human_move)]],
     };
     if rows.is_empty() {
-        return;
+        return None;
     }
-    let s = (c * 0.55).max(48.0);
+    let c = board.cell;
+    let (sw, sh) = (screen_width(), screen_height());
     let widest = rows.iter().map(Vec::len).max().unwrap_or(1) as f32;
+    // Right of the kitchen; the icons shrink if the margin is narrow.
+    let right = board.x + c * layout.width as f32;
+    let gap = (board.x * 0.12).max(8.0);
+    let room = (sw - right - 2.0 * gap).max(1.0);
+    let s = (c * 0.55).max(48.0).min(room / (0.15 + 1.05 * widest));
     let bw = s * (0.15 + 1.05 * widest);
     let bh = s * 1.15 * rows.len() as f32 + s * 0.2;
-    let x = robot_at.x + c * 0.55;
-    let y = robot_at.y - c * 0.3 - bh;
+    let x = right + gap;
+    // Level with the robot, below the time and burger counts, inside the screen.
+    let y = (robot_at.y - bh / 2.0).max(sh * 0.56).min(sh - bh - 4.0).max(0.0);
+    // The tail: from the bubble's left edge to the kitchen's edge, at the robot's height.
+    let tip = vec2(right + 2.0, robot_at.y);
+    let (a, b) = (y + bh * 0.35, y + bh * 0.65);
+    draw_triangle(vec2(x + 1.0, a), vec2(x + 1.0, b), tip, INK);
+    draw_triangle(vec2(x + 3.0, a + 3.0), vec2(x + 3.0, b - 3.0), vec2(tip.x + 5.0, tip.y), WHITE);
     draw_rectangle(x, y, bw, bh, WHITE);
     draw_rectangle_lines(x, y, bw, bh, 3.0, INK);
-    draw_triangle(
-        vec2(x + s * 0.2, y + bh),
-        vec2(x + s * 0.7, y + bh),
-        vec2(robot_at.x + c * 0.3, robot_at.y - c * 0.2),
-        WHITE,
-    );
     for (r, row) in rows.iter().enumerate() {
         for (i, icon) in row.iter().enumerate() {
             let ctr = vec2(x + s * (0.6 + i as f32 * 1.05), y + s * (0.7 + r as f32 * 1.15));
@@ -451,6 +494,7 @@ fn speech_bubble(view: &View, robot_at: Vec2, c: f32) {
             }
         }
     }
+    Some(rect(x, y, bw, bh))
 }
 
 enum Icon {

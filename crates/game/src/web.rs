@@ -11,6 +11,7 @@ mod imp {
 
     thread_local! {
         static HOOK: RefCell<(String, String, String)> = const { RefCell::new((String::new(), String::new(), String::new())) };
+        static GEOMETRY: RefCell<String> = const { RefCell::new(String::new()) };
     }
 
     /// The query string of the page (`?a=b`).
@@ -74,6 +75,9 @@ mod imp {
         let view = Closure::<dyn Fn() -> String>::new(|| HOOK.with(|h| h.borrow().0.clone()));
         let log = Closure::<dyn Fn() -> String>::new(|| HOOK.with(|h| h.borrow().1.clone()));
         let screen = Closure::<dyn Fn() -> String>::new(|| HOOK.with(|h| h.borrow().2.clone()));
+        let geometry = Closure::<dyn Fn() -> String>::new(|| GEOMETRY.with(|g| g.borrow().clone()));
+        let _ = js_sys::Reflect::set(&obj, &"geometry".into(), geometry.as_ref());
+        geometry.forget();
         let _ = js_sys::Reflect::set(&obj, &"view".into(), view.as_ref());
         let _ = js_sys::Reflect::set(&obj, &"log".into(), log.as_ref());
         let _ = js_sys::Reflect::set(&obj, &"screen".into(), screen.as_ref());
@@ -81,6 +85,16 @@ mod imp {
         log.forget();
         screen.forget();
         let _ = js_sys::Reflect::set(&window, &"adviser".into(), &obj);
+    }
+
+    /// Publish where things were drawn in the last frame (JSON, CSS pixels).
+    pub fn publish_geometry(json: &str) {
+        GEOMETRY.with(|g| {
+            let mut g = g.borrow_mut();
+            if *g != json {
+                *g = json.to_string();
+            }
+        });
     }
 
     /// Publish the current view (JSON), log (JSON lines) and screen name to the hook.
@@ -163,6 +177,9 @@ mod imp {
 
     /// No hook natively.
     pub fn publish(_view: &str, _log: &str, _screen: &str) {}
+
+    /// No hook natively.
+    pub fn publish_geometry(_json: &str) {}
 
     /// Natively the log is written to the current directory.
     pub fn download(name: &str, text: &str) {
