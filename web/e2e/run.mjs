@@ -469,6 +469,23 @@ function parseCsv(text) {
     await shot(page, "researcher");
     await page.close();
   }
+  // Without an id in the URL the page asks for one; a participant who has finished cannot start again.
+  {
+    const page = await browser.newPage();
+    await page.goto(`${studyBase}/healthz`);
+    await page.evaluate(() => localStorage.clear()); // a browser that has not been here
+    await page.goto(`${studyBase}/`);
+    await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
+    check(await page.isVisible("#participant_id"), "no id in the URL: the consent page asks for one");
+    await page.check("#consent");
+    await page.click("#consent-form button[type=submit]");
+    check((await page.textContent("#consent-error")).includes("participant id"), "the id is required");
+    await page.fill("#participant_id", "e2e-no-advice");
+    await page.click("#consent-form button[type=submit]");
+    await page.waitForSelector("#page-error:not([hidden])", { timeout: 10000 });
+    check((await page.textContent("#flow-error-text")).includes("already taken part"), "a finished participant is told so");
+    await page.close();
+  }
   srv.kill("SIGTERM");
   fs.rmSync(dataDir, { recursive: true, force: true });
 }
