@@ -20,7 +20,7 @@ use crate::AppState;
 use crate::api::authorize;
 use crate::error::AppError;
 use crate::questionnaire::COLUMNS as ANSWER_COLUMNS;
-use crate::store::{SessionRow, Store};
+use crate::store::{SessionRow, Snapshot, Store};
 
 const CHUNK: usize = 64 << 10;
 
@@ -171,7 +171,7 @@ fn stream(
     store: Store,
     content_type: &'static str,
     filename: &str,
-    produce: impl FnOnce(&rusqlite::Connection, &mut dyn FnMut(&[u8]) -> bool) -> Result<(), crate::store::StoreError>
+    produce: impl FnOnce(&Snapshot<'_>, &mut dyn FnMut(&[u8]) -> bool) -> Result<(), crate::store::StoreError>
     + Send
     + 'static,
 ) -> Response {
@@ -179,7 +179,7 @@ fn stream(
     tokio::spawn(async move {
         let tx2 = tx.clone();
         let r = store
-            .read(move |conn| {
+            .snapshot(move |db| {
                 let mut buf: Vec<u8> = Vec::with_capacity(CHUNK * 2);
                 let mut open = true;
                 let mut sink = |b: &[u8]| {
@@ -189,7 +189,7 @@ fn stream(
                     }
                     open
                 };
-                produce(conn, &mut sink)?;
+                produce(db, &mut sink)?;
                 if !buf.is_empty() {
                     let _ = tx2.blocking_send(Ok(Bytes::from(buf)));
                 }
@@ -227,12 +227,12 @@ pub async fn sessions_csv(State(state): State<Arc<AppState>>, headers: HeaderMap
     authorize(&state, &headers)?;
     let st = Arc::clone(&state);
     let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
-    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |conn, sink| {
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
         let cols: Vec<String> = session_columns().iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
             return Ok(());
         }
-        Store::for_each_session(conn, &st.study.id, |row| sink(&csv_line(&session_record(&st, &row, cutoff))))
+        db.for_each_session(&st.study.id, |row| sink(&csv_line(&session_record(&st, &row, cutoff))))
     }))
 }
 
@@ -310,12 +310,12 @@ pub fn step_record(state: &AppState, pid: &str, session: &str, condition: &str, 
 pub async fn steps_csv(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
     authorize(&state, &headers)?;
     let st = Arc::clone(&state);
-    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |conn, sink| {
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |db, sink| {
         let cols: Vec<String> = STEP_COLUMNS.iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
             return Ok(());
         }
-        Store::for_each_line(conn, &st.study.id, |l| {
+        db.for_each_line(&st.study.id, |l| {
             if l.n == 0 || kitchen::EventLine::from_line(l.text).is_some() {
                 return true;
             }
@@ -344,15 +344,14 @@ pub async fn sessions_json(
     let st = Arc::clone(&state);
     let with_log = q.log.unwrap_or(false);
     let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
-    Ok(stream(state.store.clone(), "application/json", "sessions.json", move |conn, sink| {
+    Ok(stream(state.store.clone(), "application/json", "sessions.json", move |db, sink| {
         let cols = session_columns();
         let mut first = true;
         if !sink(b"[") {
             return Ok(());
         }
-        let mut lines_stmt = conn.prepare("SELECT text FROM lines WHERE sid = ?1 ORDER BY n")?;
         let mut err = None;
-        Store::for_each_session(conn, &st.study.id, |row| {
+        db.for_each_session(&st.study.id, |row| {
             let cells = session_record(&st, &row, cutoff);
             let mut obj = serde_json::Map::new();
             for (c, v) in cols.iter().zip(cells) {
@@ -366,9 +365,7 @@ pub async fn sessions_json(
                 row.answers.as_deref().and_then(|a| serde_json::from_str(a).ok()).unwrap_or(Value::Null),
             );
             if with_log {
-                let lines: Result<Vec<String>, _> =
-                    lines_stmt.query_map([row.id], |r| r.get(0)).and_then(|m| m.collect());
-                match lines {
+                match db.log_lines(row.id) {
                     Ok(l) => {
                         obj.insert("log".into(), l.into());
                     }
@@ -384,7 +381,7 @@ pub async fn sessions_json(
             sink(text.as_bytes())
         })?;
         if let Some(e) = err {
-            return Err(e.into());
+            return Err(e);
         }
         sink(b"\n]\n");
         Ok(())

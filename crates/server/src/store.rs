@@ -240,6 +240,50 @@ pub struct LineRef<'a> {
     pub text: &'a str,
 }
 
+/// A consistent read-only view of the database, for streaming exports.
+pub struct Snapshot<'a>(&'a Connection);
+
+impl Snapshot<'_> {
+    /// Call `each` for every session of a study in creation order (streaming; no list in memory).
+    pub fn for_each_session(&self, study: &str, mut each: impl FnMut(SessionRow) -> bool) -> Result<(), StoreError> {
+        let mut stmt = self.0.prepare(&format!(
+            "SELECT {SESSION_COLUMNS} FROM sessions WHERE study = ?1 ORDER BY created_ms, session"
+        ))?;
+        let mut rows = stmt.query([study])?;
+        while let Some(r) = rows.next()? {
+            if !each(session_row(r)?) {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Call `each` for every line of a study's logs, sessions in creation order, lines in order.
+    pub fn for_each_line(&self, study: &str, mut each: impl FnMut(LineRef<'_>) -> bool) -> Result<(), StoreError> {
+        let mut stmt = self.0.prepare(
+            "SELECT s.session, s.participant_id, s.condition, l.n, l.text FROM sessions s \
+             JOIN lines l ON l.sid = s.id WHERE s.study = ?1 ORDER BY s.created_ms, s.session, l.n",
+        )?;
+        let mut rows = stmt.query([study])?;
+        while let Some(r) = rows.next()? {
+            let (session, pid, cond, n, text): (String, String, String, u32, String) =
+                (r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?);
+            let line = LineRef { session: &session, participant_id: &pid, condition: &cond, n, text: &text };
+            if !each(line) {
+                break;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every line of one session's log, in order.
+    pub fn log_lines(&self, id: i64) -> Result<Vec<String>, StoreError> {
+        let mut stmt = self.0.prepare_cached("SELECT text FROM lines WHERE sid = ?1 ORDER BY n")?;
+        let rows = stmt.query_map([id], |r| r.get(0))?;
+        Ok(rows.collect::<Result<Vec<String>, _>>()?)
+    }
+}
+
 /// The storage handle (cheap to clone).
 #[derive(Clone)]
 pub struct Store {
@@ -565,7 +609,7 @@ impl Store {
     }
 
     /// Run `f` with a read connection on a blocking thread.
-    pub async fn read<T: Send + 'static>(
+    async fn read<T: Send + 'static>(
         &self,
         f: impl FnOnce(&Connection) -> Result<T, StoreError> + Send + 'static,
     ) -> Result<T, StoreError> {
@@ -689,44 +733,19 @@ impl Store {
         .await
     }
 
-    /// Call `each` for every session of a study in creation order (streaming; no list in memory).
-    pub fn for_each_session(
-        conn: &Connection,
-        study: &str,
-        mut each: impl FnMut(SessionRow) -> bool,
-    ) -> Result<(), StoreError> {
-        let mut stmt = conn.prepare(&format!(
-            "SELECT {SESSION_COLUMNS} FROM sessions WHERE study = ?1 ORDER BY created_ms, session"
-        ))?;
-        let mut rows = stmt.query([study])?;
-        while let Some(r) = rows.next()? {
-            if !each(session_row(r)?) {
-                break;
-            }
-        }
-        Ok(())
-    }
-
-    /// Call `each` for every line of a study's logs, sessions in creation order, lines in order.
-    pub fn for_each_line(
-        conn: &Connection,
-        study: &str,
-        mut each: impl FnMut(LineRef<'_>) -> bool,
-    ) -> Result<(), StoreError> {
-        let mut stmt = conn.prepare(
-            "SELECT s.session, s.participant_id, s.condition, l.n, l.text FROM sessions s \
-             JOIN lines l ON l.sid = s.id WHERE s.study = ?1 ORDER BY s.created_ms, s.session, l.n",
-        )?;
-        let mut rows = stmt.query([study])?;
-        while let Some(r) = rows.next()? {
-            let (session, pid, cond, n, text): (String, String, String, u32, String) =
-                (r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?);
-            let line = LineRef { session: &session, participant_id: &pid, condition: &cond, n, text: &text };
-            if !each(line) {
-                break;
-            }
-        }
-        Ok(())
+    /// Run `f` over one consistent snapshot of the database (a read
+    /// transaction), on a blocking thread: exports stream from it.
+    pub async fn snapshot<T: Send + 'static>(
+        &self,
+        f: impl FnOnce(&Snapshot<'_>) -> Result<T, StoreError> + Send + 'static,
+    ) -> Result<T, StoreError> {
+        self.read(move |c| {
+            let tx = c.unchecked_transaction()?;
+            let out = f(&Snapshot(&tx));
+            drop(tx); // read only: nothing to commit
+            out
+        })
+        .await
     }
 
     /// A consistent copy of the whole database at `dest`, by SQLite's online backup.
