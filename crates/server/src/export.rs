@@ -161,7 +161,8 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
         num(p.advice_followed),
         p.duration_ms.map(|d| d.to_string()).unwrap_or_default(),
         if game { p.pauses.to_string() } else { String::new() },
-        if game { p.paused_ms.to_string() } else { String::new() },
+        // A sum of millisecond times: shown to the microsecond, without float noise.
+        if game { ((p.paused_ms * 1000.0).round() / 1000.0).to_string() } else { String::new() },
         row.user_agent.clone(),
     ]);
     out
