@@ -217,46 +217,17 @@ impl App {
 
     /// Replay the resumed lines into `session` and `log`; returns the active time they cover (ms).
     fn continue_from(&mut self, session: &mut Session, log: &mut Log) -> Result<f64, String> {
-        let header: kitchen::LogHeader = serde_json::from_str(&self.resume[0]).map_err(|e| format!("line 0: {e}"))?;
-        if header.seed != log.header.seed || header.condition != log.header.condition {
+        let text: String = self.resume.iter().map(|l| format!("{l}\n")).collect();
+        let saved = Log::from_jsonl(&text).map_err(|e| e.to_string())?;
+        if saved.header.seed != log.header.seed || saved.header.condition != log.header.condition {
             return Err("the saved log belongs to another session".into());
         }
-        log.header = header;
-        let mut text = String::new();
-        text.push_str(&self.resume[0]);
-        text.push('\n');
-        let mut last = 0.0;
-        let mut check = kitchen::EventCheck::default();
-        for (i, line) in self.resume[1..].iter().enumerate() {
-            let steps = log.steps.len() as u32;
-            if let Some(e) = kitchen::EventLine::from_line(line) {
-                let e = e.map_err(|m| format!("line {}: {m}", i + 1))?;
-                check.event(&e, steps).map_err(|m| format!("line {}: {m}", i + 1))?;
-                match e {
-                    kitchen::EventLine::Pause { time_ms, reason } => {
-                        log.pauses.push(kitchen::Pause { after_steps: steps, time_ms, reason, paused_ms: None });
-                        last = time_ms;
-                    }
-                    kitchen::EventLine::Resume { paused_ms, .. } => {
-                        if let Some(p) = log.pauses.last_mut() {
-                            p.paused_ms = Some(paused_ms);
-                        }
-                    }
-                    kitchen::EventLine::End(_) => break,
-                }
-            } else {
-                let t = kitchen::check_step_line(session, steps, line).map_err(|e| e.to_string())?;
-                check.step(t).map_err(|m| format!("line {}: {m}", i + 1))?;
-                let rec: StepRecord = serde_json::from_str(line).map_err(|e| e.to_string())?;
-                log.steps.push(rec);
-                last = t.unwrap_or(last);
-            }
-            text.push_str(line);
-            text.push('\n');
-        }
+        let (replayed, events) = kitchen::replay_session(session.kitchen(), &saved).map_err(|e| e.to_string())?;
+        *session = replayed;
+        *log = saved;
         self.log_text = text;
         self.lines = self.resume.len() as u32;
-        Ok(last)
+        Ok(events.last_time.unwrap_or(0.0))
     }
 
     fn record(&mut self, r: StepRecord) {

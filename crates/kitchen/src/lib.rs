@@ -42,7 +42,7 @@ pub use bots::{Bot, BotKind, UnknownBot};
 pub use condition::{Condition, Options, UnknownCondition, ViolationRule};
 pub use log::{
     EventCheck, EventLine, LOG_FORMAT, LOG_VERSION, Log, LogEnd, LogError, LogHeader, Pause, PauseReason, ReplayReport,
-    SessionResult, build_version, check_step, check_step_line, replay,
+    SessionResult, build_version, check_step, check_step_line, replay, replay_session,
 };
 pub use session::{
     Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, View, splitmix64,

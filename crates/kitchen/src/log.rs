@@ -401,8 +401,9 @@ impl Log {
     }
 
     /// Check the order and times of steps, pauses, resumes and the end line
-    /// (the rules of [`EventCheck`]); errors name the line.
-    pub fn check_events(&self) -> Result<(), LogError> {
+    /// (the rules of [`EventCheck`]); errors name the line. Returns the
+    /// checker's state after the last line (to go on checking new lines).
+    pub fn check_events(&self) -> Result<EventCheck, LogError> {
         let mut check = EventCheck::default();
         let mut line = 1usize;
         let mut pauses = self.pauses.iter().peekable();
@@ -434,7 +435,7 @@ impl Log {
                 .event(&EventLine::End(end.clone()), self.steps.len() as u32)
                 .map_err(|message| LogError::Malformed { line, message })?;
         }
-        Ok(())
+        Ok(check)
     }
 
     /// The per-participant result.
@@ -544,21 +545,29 @@ pub struct ReplayReport {
 
 /// Re-simulate `log` with `kitchen` and compare every field of every step.
 pub fn replay(kitchen: &Arc<Kitchen>, log: &Log) -> Result<ReplayReport, LogError> {
-    let h = &log.header;
-    let given = &kitchen.tables().content_hash;
-    if *given != h.tables_hash {
-        return Err(LogError::TablesMismatch { logged: h.tables_hash.clone(), given: given.clone() });
-    }
-    log.check_events()?;
-    let mut session = Session::new(Arc::clone(kitchen), h.condition, h.seed, h.options);
-    for logged in &log.steps {
-        check_step(&mut session, logged)?;
-    }
+    let (session, _) = replay_session(kitchen, log)?;
     Ok(ReplayReport {
         steps: log.steps.len() as u32,
         final_hash: log.steps.last().map_or_else(|| session.state().hash(), |s| s.state_hash.clone()),
         result: log.result(),
     })
+}
+
+/// [`replay`], handing back the session after the log's last step and the
+/// event checker's state, so that a front-end or a server can go on from
+/// where the log ends.
+pub fn replay_session(kitchen: &Arc<Kitchen>, log: &Log) -> Result<(Session, EventCheck), LogError> {
+    let h = &log.header;
+    let given = &kitchen.tables().content_hash;
+    if *given != h.tables_hash {
+        return Err(LogError::TablesMismatch { logged: h.tables_hash.clone(), given: given.clone() });
+    }
+    let events = log.check_events()?;
+    let mut session = Session::new(Arc::clone(kitchen), h.condition, h.seed, h.options);
+    for logged in &log.steps {
+        check_step(&mut session, logged)?;
+    }
+    Ok((session, events))
 }
 
 /// Step `session` with a logged record's input and time, and check that it

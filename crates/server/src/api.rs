@@ -147,18 +147,9 @@ async fn rebuild(state: &Shared, row: SessionRow) -> Result<Live, AppError> {
         return Ok(live);
     }
     let lines = state.store.lines(&live.row.session, 0, live.row.stored).await?;
-    let header: LogHeader = serde_json::from_str(&lines[0]).map_err(AppError::internal)?;
-    let mut session = Session::new(Arc::clone(&state.kitchen), header.condition, header.seed, header.options);
-    for l in &lines[1..] {
-        let steps = session.state().counters.steps;
-        if let Some(e) = EventLine::from_line(l) {
-            let e = e.map_err(AppError::internal)?;
-            live.events.event(&e, steps).map_err(AppError::internal)?;
-            continue;
-        }
-        let t = kitchen::check_step_line(&mut session, steps, l).map_err(AppError::internal)?;
-        live.events.step(t).map_err(AppError::internal)?;
-    }
+    let log = kitchen::Log::from_jsonl(&lines.join("\n")).map_err(AppError::internal)?;
+    let (session, events) = kitchen::replay_session(&state.kitchen, &log).map_err(AppError::internal)?;
+    live.events = events;
     live.session = Some(session);
     Ok(live)
 }
@@ -398,7 +389,8 @@ async fn post_log(
                 }
             }
         }
-        let new = &body.lines[overlap..];
+        let mut lines = body.lines;
+        let new = lines.split_off(overlap);
         if new.is_empty() {
             return Ok(Json(json!({ "stored": stored })));
         }
@@ -477,6 +469,7 @@ async fn post_log(
             })?;
             events.step(t).map_err(|m| mismatch(n, "time_ms", m))?;
         }
+        let added = new.len() as u32;
         let progress = match &session {
             Some(sess) => Progress::of(&sess.state().counters, end_ms, &events),
             None => live.progress(None),
@@ -484,20 +477,13 @@ async fn post_log(
         let now = now_ms();
         let ok = s
             .store
-            .append(Append {
-                sid: live.row.id,
-                from: stored,
-                lines: new.to_vec(),
-                progress,
-                ended: events.ended,
-                now_ms: now,
-            })
+            .append(Append { sid: live.row.id, from: stored, lines: new, progress, ended: events.ended, now_ms: now })
             .await?;
         if !ok {
             return Err(AppError::unknown_session());
         }
         live.session = session;
-        live.row.stored = stored + new.len() as u32;
+        live.row.stored = stored + added;
         live.row.ended = events.ended;
         live.events = events;
         live.row.progress = progress;

@@ -202,11 +202,7 @@ fn stream(
             let _ = tx.send(Err(std::io::Error::other("export failed"))).await;
         }
     });
-    let body =
-        Body::from_stream(futures_util::stream::unfold(
-            rx,
-            |mut rx| async move { rx.recv().await.map(|item| (item, rx)) },
-        ));
+    let body = body_of(rx);
     (
         [
             (header::CONTENT_TYPE, content_type.to_string()),
@@ -215,6 +211,11 @@ fn stream(
         body,
     )
         .into_response()
+}
+
+/// A response body that streams what arrives on `rx`.
+fn body_of(rx: mpsc::Receiver<Result<Bytes, std::io::Error>>) -> Body {
+    Body::from_stream(futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) }))
 }
 
 fn csv_line(cells: &[String]) -> Vec<u8> {
@@ -420,11 +421,7 @@ pub async fn sqlite(State(state): State<Arc<AppState>>, headers: HeaderMap) -> R
         }
         let _ = std::fs::remove_file(&dest);
     });
-    let body =
-        Body::from_stream(futures_util::stream::unfold(
-            rx,
-            |mut rx| async move { rx.recv().await.map(|item| (item, rx)) },
-        ));
+    let body = body_of(rx);
     Ok((
         [
             (header::CONTENT_TYPE, "application/vnd.sqlite3".to_string()),

@@ -53,6 +53,14 @@ fn answers() -> Value {
     json!({ "answers": server::questionnaire::example_answers(2, 3) })
 }
 
+/// Post the questionnaire and finish; both must succeed.
+async fn answer_and_finish(c: &mut Client, session: &str) {
+    let r = c.post(&format!("/api/sessions/{session}/questionnaire"), &answers()).await.unwrap();
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let r = c.post(&format!("/api/sessions/{session}/finish"), &json!({})).await.unwrap();
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+}
+
 fn rt() -> tokio::runtime::Runtime {
     tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap()
 }
@@ -111,11 +119,7 @@ fn simulated_sessions_round_trip_through_the_server_into_analyze() {
                     .unwrap();
                 assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
             }
-            assert_eq!(
-                c.post(&format!("/api/sessions/{session}/questionnaire"), &answers()).await.unwrap().status,
-                200
-            );
-            assert_eq!(c.post(&format!("/api/sessions/{session}/finish"), &json!({})).await.unwrap().status, 200);
+            answer_and_finish(&mut c, &session).await;
             printed.push(row);
         }
         c.authorization = Some(token(&data));
@@ -249,11 +253,7 @@ fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
                 .await
                 .unwrap();
             assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
-            assert_eq!(
-                c.post(&format!("/api/sessions/{session}/questionnaire"), &answers()).await.unwrap().status,
-                200
-            );
-            assert_eq!(c.post(&format!("/api/sessions/{session}/finish"), &json!({})).await.unwrap().status, 200);
+            answer_and_finish(&mut c, session).await;
         }
         // Every stored log replays and is exactly what the participant sent.
         c.authorization = Some(token(&data));
