@@ -197,8 +197,10 @@ impl Kitchen {
 pub enum Phase {
     /// Working on the task; the DFA state.
     Task(u32),
-    /// The task is done; walking to the plate to deliver.
-    Delivering,
+    /// The task is done; walking to the plate to deliver. The DFA state (the
+    /// accepting one, or where a step after acceptance led): the task's
+    /// safety, and so its advice, holds on the way too.
+    Delivering(u32),
 }
 
 /// The advice shown for the coming step.
@@ -316,7 +318,7 @@ impl State {
         let c = &self.counters;
         let (phase, q) = match self.phase {
             Phase::Task(q) => (0u32, q),
-            Phase::Delivering => (1, 0),
+            Phase::Delivering(q) => (1, q),
         };
         let reach = match self.human.reach {
             None => 0u32,
@@ -406,7 +408,8 @@ pub struct StepRecord {
     pub robot_pose: Pose,
     /// Human propositions true in this step.
     pub valuation: Vec<String>,
-    /// DFA state after the step (`None` while delivering).
+    /// DFA state after the step (on the way to deliver too; the initial state
+    /// once delivered).
     pub dfa: Option<u32>,
     /// The advice that was shown for this step.
     pub advice: Advice,
@@ -510,13 +513,15 @@ impl Session {
                 let a = k.strategy[s.robot.0 as usize * k.nq + q as usize];
                 if a == NONE { 0 } else { a }
             }
-            Phase::Delivering => k.tables.delivery.as_ref().expect("checked").action[s.robot.0 as usize].unwrap_or(0),
+            Phase::Delivering(_) => {
+                k.tables.delivery.as_ref().expect("checked").action[s.robot.0 as usize].unwrap_or(0)
+            }
         }
     }
 
     fn advice_entry(&self, action: u32) -> Option<&synthesis::tables::AdviceEntry> {
         let k = &self.kitchen;
-        let Phase::Task(q) = self.state.phase else { return None };
+        let (Phase::Task(q) | Phase::Delivering(q)) = self.state.phase;
         let i = k.advice[(k.action_base[self.state.robot.0 as usize] + action) as usize * k.nq + q as usize];
         (i != NONE).then(|| &k.tables.advice[i as usize])
     }
@@ -595,7 +600,7 @@ impl Session {
             arrow,
             delivery_marker: s.human_inventory == k.layout().full_inventory(),
             fading: s.fading,
-            delivering: s.phase == Phase::Delivering,
+            delivering: matches!(s.phase, Phase::Delivering(_)),
             withdrawing: s.human.reach.is_some(),
         }
     }
@@ -665,22 +670,17 @@ impl Session {
             (ViolationRule::Study, _) => forbidden_taken || collision,
         };
         // The task automaton.
-        let mut phase = s.phase;
-        let mut dfa = None;
-        match s.phase {
+        let letter = human_letter | k.robot_letter[next.0 as usize];
+        let mut phase = match s.phase {
             Phase::Task(q) => {
-                let letter = human_letter | k.robot_letter[next.0 as usize];
                 let q2 = k.tables.dfa.step(q, letter).unwrap_or(q);
-                dfa = Some(q2);
-                phase = if k.tables.dfa.accepting.contains(&q2) { Phase::Delivering } else { Phase::Task(q2) };
+                if k.tables.dfa.accepting.contains(&q2) { Phase::Delivering(q2) } else { Phase::Task(q2) }
             }
-            Phase::Delivering => {
-                if k.delivering[next.0 as usize] {
-                    phase = Phase::Task(k.tables.dfa.initial);
-                    dfa = Some(k.tables.dfa.initial);
-                }
-            }
-        }
+            Phase::Delivering(_) if k.delivering[next.0 as usize] => Phase::Task(k.tables.dfa.initial),
+            Phase::Delivering(q) => Phase::Delivering(k.tables.dfa.step(q, letter).unwrap_or(q)),
+        };
+        let (Phase::Task(q2) | Phase::Delivering(q2)) = phase;
+        let dfa = Some(q2);
         // A task that can no longer be won restarts (only without resets).
         if let Phase::Task(q) = phase
             && k.strategy[next.0 as usize * k.nq + q as usize] == NONE

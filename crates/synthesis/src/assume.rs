@@ -3,7 +3,7 @@
 //! fairness assumption, and progress strategies that prefer fewer expected
 //! steps.
 
-use crate::game::{Game, GroupId};
+use crate::game::{Game, GroupId, P2Id};
 use crate::solve::{Graph, Kind, Mode, Solution, almost_sure, almost_sure_with};
 
 /// The weakest safety assumption and the regions it is computed from.
@@ -18,18 +18,51 @@ pub struct Safety {
 /// `E_s`: the player-2 edges from cooperatively winning player-2 nodes into
 /// nodes from which even cooperation cannot win almost surely. It is the
 /// unique weakest sufficient safety assumption.
+///
+/// A player-2 node with an accepting DFA state is a goal, not a licence: the
+/// game goes on after acceptance (the robot delivers, then the task
+/// restarts), and a `G` conjunct holds at every step. So at such a node the
+/// edges that may lead to a player-1 node outside the cooperative region (a
+/// DFA state from which the task can no longer be accepted, such as the sink
+/// after a collision) are forbidden too, as long as some edge of the node
+/// avoids them: an assumption the human cannot meet would be no assumption.
 pub fn safety(game: &Game) -> Safety {
     let (g, target) = game.graph(None, None);
     let coop = almost_sure(&g, &target, Mode::Cooperative);
-    let removed = game
-        .groups
-        .iter()
-        .enumerate()
-        .map(|(e, grp)| {
-            coop.win[game.node_of_p2(grp.p2) as usize] && !coop.win[game.node_of_group(GroupId(e as u32)) as usize]
-        })
-        .collect();
+    let mut removed = vec![false; game.groups.len()];
+    let stays = |e: u32| game.successors(GroupId(e)).iter().all(|&(t, _)| coop.win[t.0 as usize]);
+    for (ui, u) in game.p2.iter().enumerate() {
+        let uid = P2Id(ui as u32);
+        if !coop.win[game.node_of_p2(uid) as usize] {
+            continue;
+        }
+        let groups = game.groups_of(uid);
+        if game.accepting[u.p1.0 as usize] {
+            if groups.clone().any(stays) {
+                for e in groups.filter(|&e| !stays(e)) {
+                    removed[e as usize] = true;
+                }
+            }
+        } else {
+            for e in groups {
+                removed[e as usize] = !coop.win[game.node_of_group(GroupId(e)) as usize];
+            }
+        }
+    }
     Safety { coop, removed }
+}
+
+/// The part of `safety` at player-2 nodes with an accepting DFA state: what
+/// stays assumed when the robot wins the task alone (the task's `G`
+/// conjuncts after acceptance still need the human).
+pub fn after_acceptance(game: &Game, safety: &Safety) -> Vec<bool> {
+    let mut removed = safety.removed.clone();
+    for (e, grp) in game.groups.iter().enumerate() {
+        if !game.accepting[game.p2[grp.p2.0 as usize].p1.0 as usize] {
+            removed[e] = false;
+        }
+    }
+    removed
 }
 
 /// Whether player 1 wins almost surely from every cooperatively winnable root

@@ -220,8 +220,12 @@ pub fn synthesize_timed(
     }
     let plain = assume::robot_alone(&game, &vec![false; game.groups.len()]);
     let robot_wins_alone = game.roots.iter().all(|r| plain.win[r.0 as usize]);
-    let safety =
-        if robot_wins_alone { Safety { coop: safety0.coop, removed: vec![false; game.groups.len()] } } else { safety0 };
+    let safety = if robot_wins_alone {
+        let removed = assume::after_acceptance(&game, &safety0);
+        Safety { coop: safety0.coop, removed }
+    } else {
+        safety0
+    };
     let alone = if robot_wins_alone { plain } else { assume::robot_alone(&game, &safety.removed) };
     phase_done("safety");
     let fairness = assume::fairness(&game, &safety, &alone, opts.fairness).map_err(|_| SynthError::Unrealizable)?;

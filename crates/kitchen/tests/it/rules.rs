@@ -186,7 +186,7 @@ fn the_robot_delivers_and_restarts_the_task() {
     let d = t.delivery.as_ref().unwrap();
     // The robot at (2,0), plain, with everything: its delivery plan interacts with the plate.
     let mut st = start_state(&k);
-    st.phase = Phase::Delivering;
+    st.phase = Phase::Delivering(t.dfa.accepting[0]);
     st.robot = robot_at(&k, Pose::at(Pos::new(2, 0)));
     st.robot_inventory = Inventory(0b11111);
     let (s, r) = step(&k, Condition::NoAdvice, Options::default(), st, HumanInput::Wait);

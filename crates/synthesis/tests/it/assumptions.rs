@@ -57,23 +57,32 @@ fn check(out: &Synthesis, what: &str) {
     let coop = &out.safety.coop;
     let removed = &out.safety.removed;
     let summary = &out.tables.summary;
+    // Safety is exactly the edges from cooperatively winning player-2 nodes
+    // into cooperatively losing nodes: each one, if taken, loses cooperative
+    // winning; every other edge from such a node keeps it. At a node with an
+    // accepting DFA state (a goal, where the game goes on) they are the edges
+    // that may lead out of the cooperative region, when the node has another.
+    // When the robot wins alone, only the latter remain.
+    let stays = |e: u32| game.successors(GroupId(e)).iter().all(|&(t, _)| coop.win[t.0 as usize]);
+    for (e, grp) in game.groups.iter().enumerate() {
+        let src_win = coop.win[game.node_of_p2(grp.p2) as usize];
+        let accepting = game.accepting[game.p2[grp.p2.0 as usize].p1.0 as usize];
+        let want = if accepting {
+            src_win && !stays(e as u32) && game.groups_of(grp.p2).any(stays)
+        } else {
+            let dst_win = coop.win[game.node_of_group(GroupId(e as u32)) as usize];
+            !summary.robot_wins_alone && src_win && !dst_win
+        };
+        assert_eq!(removed[e], want, "{what}: safety edge {e}");
+        if removed[e] {
+            assert!(!stays(e as u32), "{what}: safety edge {e} must lead out of the cooperative region");
+        }
+    }
     if summary.robot_wins_alone {
-        assert!(removed.iter().all(|r| !r) && out.fairness.edges.is_empty(), "{what}: no assumption when alone");
+        assert!(out.fairness.edges.is_empty(), "{what}: no fairness when alone");
         let none = vec![false; game.groups.len()];
         assert!(sufficient(game, coop, &none, &none), "{what}: robot wins alone");
         return;
-    }
-    // Safety is exactly the edges from cooperatively winning player-2 nodes
-    // into cooperatively losing nodes: each one, if taken, loses cooperative
-    // winning; every other edge from such a node keeps it.
-    for (e, grp) in game.groups.iter().enumerate() {
-        let src_win = coop.win[game.node_of_p2(grp.p2) as usize];
-        let dst_win = coop.win[game.node_of_group(GroupId(e as u32)) as usize];
-        assert_eq!(removed[e], src_win && !dst_win, "{what}: safety edge {e}");
-        if removed[e] {
-            let lost = game.successors(GroupId(e as u32)).iter().any(|&(t, _)| !coop.win[t.0 as usize]);
-            assert!(lost, "{what}: safety edge {e} must lead out of the cooperative region");
-        }
     }
     // Sufficient together.
     let mut live = vec![false; game.groups.len()];
@@ -141,6 +150,47 @@ fn shipped_scenarios_have_sufficient_and_necessary_assumptions() {
         let out = synthesize(&scenario, &Options::default()).unwrap();
         check(&out, &name);
         assert!(!out.tables.summary.robot_wins_alone, "{name}");
+    }
+}
+
+#[test]
+fn every_reach_into_a_non_help_tray_forbids_that_tray_also_after_acceptance() {
+    for (name, src) in shipped() {
+        let scenario = parse_scenario(&src).unwrap();
+        let layout::RobotModel::Grid(grid) = &scenario.robot else { continue };
+        let out = synthesize(&scenario, &Options::default()).unwrap();
+        let (game, t) = (&out.game, &out.tables);
+        let layout = &grid.layout;
+        let (mut checked, mut accepting) = (0, 0);
+        for (ui, u) in game.p2.iter().enumerate() {
+            if !out.safety.coop.win[game.node_of_p2(synthesis::P2Id(ui as u32)) as usize] {
+                continue;
+            }
+            let p1 = game.p1[u.p1.0 as usize];
+            let action = &t.robot.states[p1.robot.0 as usize].actions[u.action as usize];
+            for &(s2, _) in &action.outcomes {
+                let Some(layout::Target::Tray(tray)) = t.robot.states[s2.0 as usize].pose.and_then(|p| p.reach) else {
+                    continue;
+                };
+                if layout.trays[tray.0 as usize].needs_help {
+                    continue;
+                }
+                let prop = layout.human_proposition(layout::Target::Tray(tray));
+                if !game.human.contains(&prop) {
+                    continue;
+                }
+                let entry = t.advice.iter().find(|a| (a.robot, a.action, a.dfa) == (p1.robot.0, u.action, p1.q.0));
+                let forbids = entry.is_some_and(|a| a.forbidden.iter().any(|c| c.holds(|p| p == prop)));
+                assert!(
+                    forbids,
+                    "{name}: robot {} action {} DFA {} (accepting: {}) reaches into {prop:?} unforbidden",
+                    p1.robot.0, action.name, p1.q.0, game.accepting[u.p1.0 as usize]
+                );
+                checked += 1;
+                accepting += usize::from(game.accepting[u.p1.0 as usize]);
+            }
+        }
+        assert!(checked > 0 && accepting > 0, "{name}: {checked} checked, {accepting} accepting");
     }
 }
 
