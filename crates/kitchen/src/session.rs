@@ -48,6 +48,8 @@ pub struct Kitchen {
     human_poses: Vec<Pose>,
     human_moves: Vec<Vec<(u32, HumanMove)>>,
     human_dist: Vec<Vec<u32>>,
+    /// The NextMove policy, decoded: sorted keys and their moves.
+    policy: Option<(Vec<u64>, Vec<HumanMove>)>,
 }
 
 impl Kitchen {
@@ -104,6 +106,19 @@ impl Kitchen {
             *delivering.get_mut(s.0 as usize).ok_or_else(|| KitchenError::Inconsistent("delivery state".into()))? =
                 true;
         }
+        let policy = match &tables.next_move {
+            Some(plan) => {
+                let p = &plan.policy;
+                if p.dfa_states as usize != nq
+                    || p.trays as usize != layout.trays.len()
+                    || p.poses != layout.human_poses()
+                {
+                    return Err(KitchenError::Inconsistent("NextMove policy dimensions".into()));
+                }
+                Some(p.decode().map_err(|e| KitchenError::Inconsistent(e.to_string()))?)
+            }
+            None => None,
+        };
         let human_poses = layout.human_poses();
         let index = |p: Pose| human_poses.iter().position(|&q| q == p).map(|i| i as u32);
         let human_moves: Vec<Vec<(u32, HumanMove)>> = human_poses
@@ -152,6 +167,7 @@ impl Kitchen {
             human_poses,
             human_moves,
             human_dist,
+            policy,
         })
     }
 
@@ -302,8 +318,9 @@ pub struct State {
     pub human_inventory: Inventory,
     /// The robot's inventory.
     pub robot_inventory: Inventory,
-    /// Position in the NextMove plan (prefix, then cycle).
-    pub plan_pos: u32,
+    /// The NextMove round's progress: bit 0 the robot delivered, bit 1 the
+    /// human made a burger (both: a new round, 0).
+    pub progress: u8,
     /// The random generator's state (robot action outcomes).
     pub rng: u64,
     /// A reset happened in the last step (the screen fades).
@@ -332,7 +349,7 @@ impl State {
             self.human.pos.x as u64 | (self.human.pos.y as u64) << 8 | (reach as u64) << 16,
             self.human_inventory.0 as u64,
             self.robot_inventory.0 as u64,
-            self.plan_pos as u64,
+            self.progress as u64,
             self.rng,
             self.fading as u64,
             c.steps as u64,
@@ -470,7 +487,7 @@ impl Session {
             human: Pose::at(kitchen.layout().human.start),
             human_inventory: Inventory::default(),
             robot_inventory: Inventory::default(),
-            plan_pos: 0,
+            progress: 0,
             rng: seed,
             fading: false,
             counters: Counters::default(),
@@ -526,10 +543,19 @@ impl Session {
         (i != NONE).then(|| &k.tables.advice[i as usize])
     }
 
-    fn plan_step(&self) -> Option<&synthesis::PlanStep> {
-        let plan = self.kitchen.tables.next_move.as_ref()?;
-        let p = self.state.plan_pos as usize;
-        if p < plan.prefix.len() { plan.prefix.get(p) } else { plan.cycle.get(p - plan.prefix.len()) }
+    /// The NextMove policy's move in the current joint state.
+    fn policy_move(&self) -> Option<HumanMove> {
+        let k = &self.kitchen;
+        let (keys, moves) = k.policy.as_ref()?;
+        let plan = k.tables.next_move.as_ref()?;
+        let s = &self.state;
+        let (q, delivering) = match s.phase {
+            Phase::Task(q) => (q, false),
+            Phase::Delivering(q) => (q, true),
+        };
+        let pose = k.human_poses.iter().position(|&p| p == s.human)? as u32;
+        let key = plan.policy.key(s.robot.0, q, delivering, pose, s.human_inventory.0, s.progress);
+        keys.binary_search(&key).ok().map(|i| moves[i])
     }
 
     fn ingredients(&self, cubes: &[NamedCube]) -> Vec<String> {
@@ -561,8 +587,8 @@ impl Session {
                 },
                 None => Advice::None,
             },
-            Condition::NextMove => match self.plan_step() {
-                Some(p) => Advice::NextMove { human_move: p.human_move },
+            Condition::NextMove => match self.policy_move() {
+                Some(m) => Advice::NextMove { human_move: m },
                 None => Advice::None,
             },
         }
@@ -619,7 +645,7 @@ impl Session {
         let advice = self.advice();
         let action = self.robot_action();
         let entry = self.advice_entry(action).cloned();
-        let plan_move = self.plan_step().map(|p| p.human_move);
+        let plan_move = self.policy_move();
         let s = &mut self.state;
         s.fading = false;
         // Chance resolves the robot's action.
@@ -671,6 +697,7 @@ impl Session {
         };
         // The task automaton.
         let letter = human_letter | k.robot_letter[next.0 as usize];
+        let delivered = matches!(s.phase, Phase::Delivering(_)) && k.delivering[next.0 as usize];
         let mut phase = match s.phase {
             Phase::Task(q) => {
                 let q2 = k.tables.dfa.step(q, letter).unwrap_or(q);
@@ -699,13 +726,10 @@ impl Session {
         s.counters.robot_burgers += u32::from(ex.robot_burger);
         s.counters.advice_shown += u32::from(advice.is_shown());
         s.counters.advice_followed += u32::from(followed == Some(true));
-        // The NextMove plan advances, wrapping into its cycle.
-        if let Some(plan) = &k.tables.next_move {
-            let (p, c) = (plan.prefix.len() as u32, plan.cycle.len() as u32);
-            s.plan_pos += 1;
-            if c > 0 && s.plan_pos >= p + c {
-                s.plan_pos = p;
-            }
+        // The NextMove round: a robot delivery and a human burger.
+        s.progress |= u8::from(delivered) | u8::from(ex.human_burger) << 1;
+        if s.progress == 3 {
+            s.progress = 0;
         }
         let reset = violation && self.options.reset_on_violation;
         let record_human = pose;
@@ -715,7 +739,7 @@ impl Session {
             s.human_inventory = Inventory::default();
             s.robot_inventory = Inventory::default();
             s.phase = Phase::Task(k.tables.dfa.initial);
-            s.plan_pos = 0;
+            s.progress = 0;
             s.fading = true;
         }
         let state_hash = s.hash();

@@ -1,6 +1,8 @@
 //! Plans computed from the model: the robot's delivery walk after the task is
-//! accepted, and the NextMove advice, a shortest cyclic plan of concrete human
-//! moves (the human treated as fully controllable).
+//! accepted, and the NextMove advice, a policy of concrete human moves over
+//! the joint state of robot, task automaton and human (the human treated as
+//! fully controllable, the robot's outcomes as chance), so that the advice
+//! re-plans from wherever a robot outcome leaves both.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
@@ -10,9 +12,10 @@ use ltlf::Dfa;
 use serde::{Deserialize, Serialize};
 
 use crate::assume::{Strategy, expected_steps};
-use crate::game::{Game, P1Id};
+use crate::game::Game;
 use crate::mdp::{Mdp, RobotStateId};
 use crate::solve::{Graph, Kind, Mode, Solution, almost_sure};
+use crate::tables::MovePolicy;
 
 /// The robot's delivery plan: per robot state, the action to take, or `None`
 /// when the plate cannot be reached almost surely from there.
@@ -68,7 +71,7 @@ pub fn delivery(mdp: &Mdp) -> Option<Delivery> {
     Some(Delivery { action, delivery_states: targets })
 }
 
-/// One step of the NextMove plan and the state it leads to.
+/// One step of the NextMove plan's nominal run and the state it leads to.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct PlanStep {
     /// The advised human move (`up`, `reach-down`, `wait`, `withdraw`, ...).
@@ -79,8 +82,7 @@ pub struct PlanStep {
     pub human: Pose,
     /// The robot's state after the step.
     pub robot: RobotStateId,
-    /// The DFA state after the step (of the restarted task after a delivery;
-    /// `None` while the robot walks to deliver).
+    /// The DFA state after the step (the restarted task's after a delivery).
     pub dfa: Option<u32>,
     /// The human delivers a burger in this step.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
@@ -90,15 +92,20 @@ pub struct PlanStep {
     pub robot_delivers: bool,
 }
 
-/// The NextMove advice: a prefix from the initial state, then a cycle repeated forever.
+/// The NextMove advice: a policy over the joint state, and its nominal run
+/// from the initial state (a prefix, then a cycle repeated forever).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NextMovePlan {
-    /// Steps from the initial state to the start of the cycle.
+    /// The nominal run's steps from the initial state to the start of its cycle.
     pub prefix: Vec<PlanStep>,
-    /// The cycle; each pass completes the robot's task and delivery and one human burger.
+    /// The nominal run's cycle.
     pub cycle: Vec<PlanStep>,
-    /// Robot outcomes were resolved to their most likely outcome (stochastic robots).
+    /// The robot is stochastic: the nominal run resolves each robot action to
+    /// its most likely outcome (the policy covers every outcome).
     pub nominal: bool,
+    /// The advised move in every joint state the game can reach without a
+    /// violation.
+    pub policy: MovePolicy,
 }
 
 /// Why no NextMove plan was produced.
@@ -150,16 +157,46 @@ impl Hasher for Fx {
     }
 }
 
-const FLAG_ROBOT: u64 = 1 << 62;
-const FLAG_HUMAN: u64 = 1 << 63;
-const KEY_MASK: u64 = !(FLAG_ROBOT | FLAG_HUMAN);
+/// A joint state: the player-1 node (robot state and DFA state), whether the
+/// robot is on its way to deliver, the human's pose and inventory, and the
+/// progress of the current round (1: the robot delivered, 2: the human made
+/// a burger; a round ends when both happened).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub(crate) struct Joint {
+    pub p1: u32,
+    pub delivering: bool,
+    pub pose: u32,
+    pub inv: Inventory,
+    pub progress: u8,
+}
 
-#[derive(Clone, Copy)]
-struct Succ {
-    key: u64,
+impl Joint {
+    fn key(self) -> u64 {
+        (self.p1 as u64) << 40
+            | u64::from(self.delivering) << 39
+            | (self.pose as u64) << 26
+            | (self.progress as u64) << 24
+            | self.inv.0 as u64
+    }
+}
+
+/// One robot outcome of a human move.
+#[derive(Clone, Copy, Debug)]
+struct Out {
+    to: u32,
+    p: f64,
+    /// The round ends in this step.
+    completes: bool,
     human_burger: bool,
     robot_delivers: bool,
+}
+
+/// A human move that is safe whatever the robot's outcome.
+#[derive(Clone, Copy, Debug)]
+struct Edge {
     mv: u8,
+    first: u32,
+    len: u32,
 }
 
 struct Planner<'a> {
@@ -167,17 +204,6 @@ struct Planner<'a> {
     poses: Vec<Pose>,
     /// Per pose: (next pose index, move, human valuation bits).
     moves: Vec<Vec<(u32, HumanMove, u32)>>,
-    n1: u32,
-    nominal: bool,
-}
-
-fn key(phase: u32, pose: u32, inv: Inventory) -> u64 {
-    (phase as u64) << 40 | (pose as u64) << 24 | inv.0 as u64
-}
-
-fn unkey(k: u64) -> (u32, u32, Inventory) {
-    let k = k & KEY_MASK;
-    ((k >> 40) as u32, (k >> 24 & 0xffff) as u32, Inventory((k & 0xff_ffff) as u32))
 }
 
 impl<'a> Planner<'a> {
@@ -195,211 +221,248 @@ impl<'a> Planner<'a> {
             .iter()
             .map(|&p| layout.human_moves(p).into_iter().map(|(q, m)| (index(q), m, hv(q.reach))).collect())
             .collect();
-        Planner { inp, poses, moves, n1: inp.game.p1.len() as u32, nominal: false }
+        Planner { inp, poses, moves }
     }
 
-    fn nominal_outcome(&mut self, s: RobotStateId, a: u32) -> RobotStateId {
-        let out = &self.inp.mdp.states[s.0 as usize].actions[a as usize].outcomes;
-        if out.len() > 1 {
-            self.nominal = true;
-        }
-        out.iter().copied().reduce(|x, y| if y.1 > x.1 { y } else { x }).expect("an outcome").0
-    }
-
-    fn successors(&mut self, k: u64) -> Vec<Succ> {
-        let k = k & KEY_MASK;
-        let inp = self.inp;
-        let (phase, pose, inv) = unkey(k);
-        let (robot, action) = if phase < self.n1 {
-            let v = inp.game.p1[phase as usize];
-            (v.robot, inp.strategy.action[phase as usize])
+    /// The robot's state and action in a joint state (as the kitchen plays it).
+    fn robot(&self, j: Joint) -> (RobotStateId, u32) {
+        let v = self.inp.game.p1[j.p1 as usize];
+        let action = if j.delivering {
+            self.inp.delivery.action[v.robot.0 as usize].unwrap_or(0)
         } else {
-            let s = RobotStateId(phase - self.n1);
-            (s, inp.delivery.action[s.0 as usize].unwrap_or(0))
+            self.inp.strategy.action[j.p1 as usize]
         };
-        let s2 = self.nominal_outcome(robot, action);
+        (v.robot, action)
+    }
+
+    /// The joint state after human move `mi` and robot outcome `s2`, or
+    /// `None` if that step collides or leaves the cooperative region.
+    fn next(&self, j: Joint, mi: usize, s2: RobotStateId) -> Option<(Joint, Out)> {
+        let inp = self.inp;
+        let (np, _, sigma) = self.moves[j.pose as usize][mi];
         let robot_reach = inp.mdp.states[s2.0 as usize].pose.and_then(|p| p.reach);
-        let mut out = Vec::new();
-        for (mi, &(np, _, sigma)) in self.moves[pose as usize].iter().enumerate() {
-            let human_reach = self.poses[np as usize].reach;
-            let inv2 = Inventories { human: inv, robot: Inventory::default() };
-            let ex = inp.layout.exchange(human_reach, robot_reach, inv2);
-            if ex.collision.is_some() {
-                continue;
+        let inv = Inventories { human: j.inv, robot: Inventory::default() };
+        let ex = inp.layout.exchange(self.poses[np as usize].reach, robot_reach, inv);
+        if ex.collision.is_some() {
+            return None;
+        }
+        let inv2 = inp.layout.apply(&ex, inv).human;
+        let v = inp.game.p1[j.p1 as usize];
+        let q2 = inp.dfa.step(v.q, inp.game.letter(sigma, s2));
+        let (w, delivering, delivered) = if j.delivering && inp.delivery.delivery_states.contains(&s2) {
+            (inp.game.p1_of(s2, inp.dfa.initial())?, false, true)
+        } else {
+            let w = inp.game.p1_of(s2, q2)?;
+            if !inp.coop.win[w.0 as usize] {
+                return None;
             }
-            let inv_next = inp.layout.apply(&ex, inv2).human;
-            let (phase2, delivered) = if phase < self.n1 {
-                let v = inp.game.p1[phase as usize];
-                let q2 = inp.dfa.step(v.q, inp.game.letter(sigma, s2));
-                let Some(w) = inp.game.p1_of(s2, q2) else { continue };
-                if !inp.coop.win[w.0 as usize] {
-                    continue;
-                }
-                if inp.game.accepting[w.0 as usize] { (self.n1 + s2.0, false) } else { (w.0, false) }
-            } else if inp.delivery.delivery_states.contains(&s2) {
-                match inp.game.p1_of(s2, inp.dfa.initial()) {
-                    Some(w) => (w.0, true),
-                    None => continue,
-                }
-            } else {
-                (self.n1 + s2.0, false)
-            };
-            out.push(Succ {
-                key: key(phase2, np, inv_next),
-                human_burger: ex.human_burger,
-                robot_delivers: delivered,
-                mv: mi as u8,
-            });
-        }
-        out
-    }
-
-    fn step_record(&mut self, from: u64, s: Succ) -> PlanStep {
-        let inp = self.inp;
-        let (phase, pose, _) = unkey(from);
-        let (robot, action) = if phase < self.n1 {
-            (inp.game.p1[phase as usize].robot, inp.strategy.action[phase as usize])
-        } else {
-            let r = RobotStateId(phase - self.n1);
-            (r, inp.delivery.action[r.0 as usize].unwrap_or(0))
+            (w, j.delivering || inp.game.accepting[w.0 as usize], false)
         };
-        let (phase2, pose2, _) = unkey(s.key);
-        let robot2 = if phase2 < self.n1 { inp.game.p1[phase2 as usize].robot } else { RobotStateId(phase2 - self.n1) };
-        let sigma = self.moves[pose as usize][s.mv as usize].2;
-        let dfa = if phase < self.n1 {
-            Some(inp.dfa.step(inp.game.p1[phase as usize].q, inp.game.letter(sigma, robot2)).0)
-        } else if s.robot_delivers {
-            Some(inp.dfa.initial().0)
-        } else {
-            None
-        };
-        PlanStep {
-            human_move: self.moves[pose as usize][s.mv as usize].1,
-            robot_action: inp.mdp.states[robot.0 as usize].actions[action as usize].name.clone(),
-            human: self.poses[pose2 as usize],
-            robot: robot2,
-            dfa,
-            human_burger: s.human_burger,
-            robot_delivers: s.robot_delivers,
-        }
+        let progress = j.progress | u8::from(delivered) | u8::from(ex.human_burger) << 1;
+        let completes = progress == 3;
+        let next = Joint { p1: w.0, delivering, pose: np, inv: inv2, progress: if completes { 0 } else { progress } };
+        Some((next, Out { to: 0, p: 0.0, completes, human_burger: ex.human_burger, robot_delivers: delivered }))
     }
 }
 
-/// The shortest cyclic NextMove plan: a cycle, as short as possible, entered
-/// by the shortest prefix from the initial state, in which the robot (following its strategy and
-/// delivery plan) completes its task and delivers, and the human completes
-/// and delivers a burger, with no collision and no step out of the
-/// cooperative region. Ties go to the earliest-found cycle (moves in the fixed
-/// order up, down, left, right, wait).
+/// The NextMove policy and its nominal run.
+///
+/// The joint states are those the game reaches from its initial state
+/// without a collision or a step out of the cooperative region, under every
+/// robot outcome and every human move. A move is *safe* in a joint state
+/// when no robot outcome makes it collide or leave the cooperative region.
+/// In each joint state the policy advises, in this order of preference:
+/// 1. if a round (a robot delivery and a human burger) can be completed
+///    almost surely by safe moves, the safe move of fewest expected steps to
+///    the end of the round (ties to the first move in the order up, down,
+///    left, right, wait);
+/// 2. else a safe move after which safe moves can go on forever;
+/// 3. else any safe move; else nothing.
+///
+/// The nominal run follows the policy from the initial state with each
+/// robot action resolved to its most likely outcome, until a joint state
+/// repeats.
 pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
-    let mut pl = Planner::new(inp);
+    let pl = Planner::new(inp);
     let start_pose = pl.poses.iter().position(|&p| p == Pose::at(inp.layout.human.start)).expect("start pose") as u32;
-    let root: P1Id = inp.game.roots[0];
-    let k0 = key(root.0, start_pose, Inventory::default());
-    // Forward search from the initial state; joint states get dense ids in
-    // discovery order, and their successors a compressed adjacency.
+    let root =
+        Joint { p1: inp.game.roots[0].0, delivering: false, pose: start_pose, inv: Inventory::default(), progress: 0 };
     let mut id_of: HashMap<u64, u32, BuildHasherDefault<Fx>> = HashMap::default();
-    let mut keys = vec![k0];
-    id_of.insert(k0, 0);
-    let mut parent: Vec<(u32, Succ)> =
-        vec![(u32::MAX, Succ { key: k0, human_burger: false, robot_delivers: false, mv: 0 })];
-    let mut start: Vec<u32> = vec![0];
-    let mut adj: Vec<(u32, Succ)> = Vec::new();
-    let mut anchors: Vec<u32> = Vec::new();
+    let mut joints = vec![root];
+    id_of.insert(root.key(), 0);
+    // Per joint state, its safe moves (consecutive in `edges`), each with its outcomes in `outs`.
+    let mut first_edge: Vec<u32> = Vec::new();
+    let mut edges: Vec<Edge> = Vec::new();
+    let mut outs: Vec<Out> = Vec::new();
+    let mut stochastic = false;
     let mut head = 0;
-    while head < keys.len() {
-        let k = keys[head];
-        for s in pl.successors(k) {
-            let next_id = keys.len() as u32;
-            let id = *id_of.entry(s.key).or_insert(next_id);
-            if id == next_id {
-                keys.push(s.key);
-                parent.push((head as u32, s));
-                if keys.len() > inp.max_states {
-                    return Err(PlanError::TooLarge(inp.max_states));
-                }
-            }
-            if s.human_burger && !anchors.contains(&id) {
-                anchors.push(id);
-            }
-            adj.push((id, s));
-        }
-        start.push(adj.len() as u32);
+    let mut scratch: Vec<Option<(Joint, Out)>> = Vec::new();
+    while head < joints.len() {
+        let j = joints[head];
         head += 1;
-    }
-    let n = keys.len();
-    // Shortest cycle through each anchor (a state right after a human burger)
-    // that contains a robot delivery and a human burger: breadth-first over
-    // (state, flags), flags = 1 robot delivered, 2 human burger.
-    let mut stamp = vec![u32::MAX; 4 * n];
-    let mut back = vec![(0u32, 0u32); 4 * n]; // (previous node*4+flags, edge index)
-    let mut best: Option<(usize, u32, Vec<u32>)> = None; // (length, anchor, edge indices)
-    for (ai, &a) in anchors.iter().enumerate() {
-        let bound = best.as_ref().map_or(usize::MAX, |b| b.0);
-        let goal = a as usize * 4 + 3;
-        let mut frontier = vec![a * 4];
-        stamp[a as usize * 4] = ai as u32;
-        let mut depth = 0;
-        let mut found = false;
-        while !frontier.is_empty() && depth + 1 < bound && !found {
-            depth += 1;
-            let mut next = Vec::new();
-            'level: for &x in &frontier {
-                let (v, flags) = ((x / 4) as usize, x % 4);
-                for ei in start[v]..start[v + 1] {
-                    let (w, s) = adj[ei as usize];
-                    let f = flags | u32::from(s.robot_delivers) | u32::from(s.human_burger) << 1;
-                    let y = w as usize * 4 + f as usize;
-                    if stamp[y] != ai as u32 {
-                        stamp[y] = ai as u32;
-                        back[y] = (x, ei);
-                        if y == goal {
-                            found = true;
-                            break 'level;
-                        }
-                        next.push(y as u32);
+        first_edge.push(edges.len() as u32);
+        let (robot, action) = pl.robot(j);
+        let outcomes = &inp.mdp.states[robot.0 as usize].actions[action as usize].outcomes;
+        stochastic |= outcomes.len() > 1;
+        for mi in 0..pl.moves[j.pose as usize].len() {
+            scratch.clear();
+            scratch.extend(outcomes.iter().map(|&(s2, p)| pl.next(j, mi, s2).map(|(n, o)| (n, Out { p, ..o }))));
+            let safe = scratch.iter().all(Option::is_some);
+            let first = outs.len() as u32;
+            for (n, o) in scratch.iter().flatten() {
+                let fresh = joints.len() as u32;
+                let id = *id_of.entry(n.key()).or_insert(fresh);
+                if id == fresh {
+                    joints.push(*n);
+                    if joints.len() > inp.max_states {
+                        return Err(PlanError::TooLarge(inp.max_states));
                     }
                 }
-            }
-            frontier = next;
-        }
-        if found {
-            let mut edges = Vec::new();
-            let mut y = goal as u32;
-            loop {
-                let (x, ei) = back[y as usize];
-                edges.push(ei);
-                if x == a * 4 {
-                    break;
+                if safe {
+                    outs.push(Out { to: id, ..*o });
                 }
-                y = x;
             }
-            edges.reverse();
-            best = Some((depth, a, edges));
+            if safe {
+                edges.push(Edge { mv: mi as u8, first, len: outs.len() as u32 - first });
+            }
         }
     }
-    let Some((_, _, mut cycle_edges)) = best else { return Err(PlanError::NoCycle) };
-    // Enter the cycle where it is closest to the initial state: rotate it to
-    // start at that state (ids are in breadth-first order, so parents come first).
-    let src_of = |ei: u32| start.partition_point(|&st| st <= ei) as u32 - 1;
-    let mut dist = vec![0u32; n];
-    for v in 1..n {
-        dist[v] = dist[parent[v].0 as usize] + 1;
+    let n = joints.len();
+    first_edge.push(edges.len() as u32);
+    let edges_of = |x: usize| &edges[first_edge[x] as usize..first_edge[x + 1] as usize];
+    let outs_of = |e: &Edge| &outs[e.first as usize..(e.first + e.len) as usize];
+    // The safe core: joint states from which safe moves can go on forever.
+    let mut core = vec![true; n];
+    loop {
+        let mut changed = false;
+        for x in (0..n).rev() {
+            if core[x] && !edges_of(x).iter().any(|e| outs_of(e).iter().all(|o| core[o.to as usize])) {
+                core[x] = false;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
     }
-    let entry = (0..cycle_edges.len()).min_by_key(|&i| (dist[src_of(cycle_edges[i]) as usize], i)).expect("a cycle");
-    cycle_edges.rotate_left(entry);
-    let anchor = src_of(cycle_edges[0]);
-    let mut prefix_path = Vec::new();
-    let mut v = anchor;
-    while v != 0 {
-        let (p, s) = parent[v as usize];
-        prefix_path.push((keys[p as usize], s));
-        v = p;
+    // Almost-sure completion of a round inside the core: joint states are
+    // the human's (player-1) nodes, each core move a random node, and one
+    // target node stands for "the round is complete".
+    let core_edges: Vec<Vec<u32>> = (0..n)
+        .map(|x| {
+            (first_edge[x]..first_edge[x + 1])
+                .filter(|&e| core[x] && outs_of(&edges[e as usize]).iter().all(|o| o.completes || core[o.to as usize]))
+                .collect()
+        })
+        .collect();
+    let ne = edges.len() as u32;
+    let t = n as u32 + ne;
+    let mut g = Graph::with_capacity(n + edges.len() + 1, outs.len() + edges.len() + 1);
+    for ce in &core_edges {
+        g.push(Kind::P1, ce.iter().map(|&e| n as u32 + e));
     }
-    prefix_path.reverse();
-    let cycle: Vec<(u64, Succ)> =
-        cycle_edges.iter().map(|&ei| (keys[src_of(ei) as usize], adj[ei as usize].1)).collect();
-    let prefix = prefix_path.into_iter().map(|(p, s)| pl.step_record(p, s)).collect();
-    let cycle = cycle.into_iter().map(|(p, s)| pl.step_record(p, s)).collect();
-    Ok(NextMovePlan { prefix, cycle, nominal: pl.nominal })
+    for e in &edges {
+        g.push_random(outs_of(e).iter().map(|o| (if o.completes { t } else { o.to }, o.p)));
+    }
+    g.push(Kind::P1, [t]);
+    let mut target = vec![false; g.len()];
+    target[t as usize] = true;
+    let sol = almost_sure(&g, &target, Mode::Adversarial);
+    // Fewest expected steps to the end of the round: value iteration from
+    // the rank strategy's values (an upper bound of a proper policy), so
+    // every iterate stays proper.
+    let mut val = expected_steps(&g, &target, &sol);
+    let mut order: Vec<u32> = (0..n as u32).filter(|&x| sol.win[x as usize]).collect();
+    order.sort_by_key(|&x| (sol.rank[x as usize], x));
+    let value = |val: &[f64], e: u32| -> f64 {
+        1.0 + outs_of(&edges[e as usize])
+            .iter()
+            .map(|o| if o.completes { 0.0 } else { o.p * val[o.to as usize] })
+            .sum::<f64>()
+    };
+    for _sweep in 0..10_000 {
+        let mut delta: f64 = 0.0;
+        for &x in &order {
+            let best = core_edges[x as usize]
+                .iter()
+                .filter(|&&e| sol.win[n + e as usize])
+                .map(|&e| value(&val, e))
+                .fold(f64::INFINITY, f64::min);
+            delta = delta.max((val[x as usize] - best).abs() / (1.0 + best));
+            val[x as usize] = best;
+        }
+        if delta < 1e-12 {
+            break;
+        }
+    }
+    let choice: Vec<Option<u32>> = (0..n)
+        .map(|x| {
+            if sol.win[x] {
+                let best = val[x];
+                core_edges[x]
+                    .iter()
+                    .copied()
+                    .find(|&e| sol.win[n + e as usize] && value(&val, e) <= best + 1e-9 * (1.0 + best))
+            } else if core[x] {
+                core_edges[x].first().copied()
+            } else {
+                edges_of(x).first().map(|_| first_edge[x])
+            }
+        })
+        .collect();
+    if !sol.win[0] {
+        return Err(PlanError::NoCycle);
+    }
+    // The nominal run.
+    let mut seen = vec![u32::MAX; n];
+    let mut run: Vec<(u32, u32, usize)> = Vec::new(); // (joint, edge, outcome)
+    let mut x = 0u32;
+    while seen[x as usize] == u32::MAX {
+        seen[x as usize] = run.len() as u32;
+        let Some(e) = choice[x as usize] else { return Err(PlanError::NoCycle) };
+        let os = outs_of(&edges[e as usize]);
+        let oi = (0..os.len()).reduce(|a, b| if os[b].p > os[a].p { b } else { a }).expect("an outcome");
+        run.push((x, e, oi));
+        x = os[oi].to;
+    }
+    let entry = seen[x as usize] as usize;
+    let record = |&(x, e, oi): &(u32, u32, usize)| -> PlanStep {
+        let j = joints[x as usize];
+        let edge = edges[e as usize];
+        let o = outs_of(&edge)[oi];
+        let next = joints[o.to as usize];
+        let (robot, action) = pl.robot(j);
+        let v2 = inp.game.p1[next.p1 as usize];
+        PlanStep {
+            human_move: pl.moves[j.pose as usize][edge.mv as usize].1,
+            robot_action: inp.mdp.states[robot.0 as usize].actions[action as usize].name.clone(),
+            human: pl.poses[next.pose as usize],
+            robot: v2.robot,
+            dfa: Some(v2.q.0),
+            human_burger: o.human_burger,
+            robot_delivers: o.robot_delivers,
+        }
+    };
+    let prefix: Vec<PlanStep> = run[..entry].iter().map(record).collect();
+    let cycle: Vec<PlanStep> = run[entry..].iter().map(record).collect();
+    let mut policy = MovePolicy {
+        dfa_states: inp.dfa.num_states() as u32,
+        trays: inp.layout.trays.len() as u32,
+        poses: pl.poses.clone(),
+        keys: String::new(),
+        moves: String::new(),
+    };
+    let mut entries: Vec<(u64, HumanMove)> = (0..n)
+        .filter_map(|x| {
+            let j = joints[x];
+            let e = choice[x]?;
+            let v = inp.game.p1[j.p1 as usize];
+            let k = policy.key(v.robot.0, v.q.0, j.delivering, j.pose, j.inv.0, j.progress);
+            Some((k, pl.moves[j.pose as usize][edges[e as usize].mv as usize].1))
+        })
+        .collect();
+    entries.sort_unstable_by_key(|e| e.0);
+    let (dfa_states, trays) = (policy.dfa_states, policy.trays);
+    policy = MovePolicy::encode(dfa_states, trays, std::mem::take(&mut policy.poses), &entries);
+    Ok(NextMovePlan { prefix, cycle, nominal: stochastic, policy })
 }

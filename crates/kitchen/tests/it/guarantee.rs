@@ -3,7 +3,7 @@
 
 use kitchen::{BotKind, Condition, Options, simulate};
 
-use crate::{sandwich, slippery, study};
+use crate::{sandwich, slippery, study, very_slippery};
 
 const SEEDS: u64 = 1000;
 
@@ -29,14 +29,33 @@ fn compliant_participants_never_violate_under_least_limiting_and_the_robot_deliv
 }
 
 #[test]
-fn next_move_followers_never_violate_and_both_make_burgers() {
+fn next_move_followers_never_violate_in_any_kitchen_and_both_make_burgers() {
     let opts = Options::default();
-    for seed in 0..SEEDS {
-        let r = simulate(&study(), Condition::NextMove, BotKind::NextmoveFollower, seed, "p", 300, opts).result();
-        assert_eq!((r.violations, r.collisions), (0, 0), "seed {seed}");
-        // 1 prefix step, then a 24-step cycle with one burger each: 12 each in 300 steps.
-        assert_eq!((r.human_burgers, r.robot_burgers), (12, 12), "seed {seed}");
-        assert_eq!(r.advice_followed, r.steps_taken);
+    let kitchens = [
+        ("study", study(), 12.0),
+        ("slippery", slippery(), 10.0),
+        ("sandwich", sandwich(), 12.0),
+        ("very slippery", very_slippery(), 4.0),
+    ];
+    for (name, k, min_rate) in kitchens {
+        let (mut human, mut robot, mut fewest, mut most) = (0u64, 0u64, u32::MAX, 0);
+        for seed in 0..SEEDS {
+            let r = simulate(&k, Condition::NextMove, BotKind::NextmoveFollower, seed, "p", 300, opts).result();
+            assert_eq!((r.violations, r.collisions), (0, 0), "{name} seed {seed}");
+            // The policy advises in every state a follower reaches, whatever the robot's outcomes.
+            assert_eq!((r.advice_shown, r.advice_followed), (r.steps_taken, r.steps_taken), "{name} seed {seed}");
+            assert!(r.human_burgers >= 1 && r.robot_burgers >= 1, "{name} seed {seed}: {r:?}");
+            human += r.human_burgers as u64;
+            robot += r.robot_burgers as u64;
+            fewest = fewest.min(r.human_burgers);
+            most = most.max(r.human_burgers);
+        }
+        // Burgers per 300-step session, human and robot (reported by `cargo test -- --nocapture`).
+        let (h, r) = (human as f64 / SEEDS as f64, robot as f64 / SEEDS as f64);
+        println!(
+            "{name}: NextMove follower makes {h:.2} human ({fewest} to {most}) and {r:.2} robot burgers per 300 steps"
+        );
+        assert!(h >= min_rate && r >= min_rate, "{name}: {h} human, {r} robot burgers per session");
     }
 }
 

@@ -161,7 +161,8 @@ fn violation_rules_per_condition() {
     let other = if human_move == HumanMove::Wait { HumanInput::Key(Dir::Down) } else { HumanInput::Wait };
     let (s2, r) = step(&k, Condition::NextMove, opts, st, other);
     assert!(r.violation && r.reset && !r.collision);
-    assert_eq!(s2.state().plan_pos, 0, "the plan restarts");
+    assert_eq!(s2.state().progress, 0, "the round restarts");
+    assert_eq!(s2.state().human, st.human, "back to the start");
     // With the collision-only rule, deviating is fine.
     let co = Options { violation: ViolationRule::CollisionOnly, ..opts };
     let (_, r) = step(&k, Condition::NextMove, co, st, other);
@@ -171,7 +172,8 @@ fn violation_rules_per_condition() {
     let (s3, r) = step(&k, Condition::NextMove, nr, st, other);
     assert!(r.violation && !r.reset);
     assert_eq!(s3.state().counters.violations, 1);
-    assert_eq!(s3.state().plan_pos, 1, "the plan was not restarted");
+    assert!(!s3.state().fading, "nothing was reset");
+    assert!(matches!(s3.view().advice, kitchen::Advice::NextMove { .. }), "the policy advises from where both are");
     // LeastLimiting and NoAdvice: an allowed move is no violation.
     for c in [Condition::LeastLimiting, Condition::NoAdvice] {
         let (_, r) = step(&k, c, opts, st, HumanInput::Key(Dir::Down));

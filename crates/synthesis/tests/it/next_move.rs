@@ -1,6 +1,6 @@
-//! The NextMove plan replayed from the tables alone with the kitchen rules:
-//! no collision, no violation, and each cycle completes the robot's task and
-//! delivery and one human burger.
+//! The NextMove plan's nominal run replayed from the tables alone with the
+//! kitchen rules: it is the policy's, with no collision and no violation, and
+//! its cycle completes rounds of a robot delivery and a human burger.
 
 use layout::{Inventories, Inventory, Pose, parse_scenario};
 use synthesis::{Options, Tables, synthesize};
@@ -15,16 +15,23 @@ fn replay(t: &Tables, cycles: usize) {
         t.strategy.iter().find(|e| e.robot == robot && e.dfa == q).map(|e| e.action).expect("strategy entry")
     };
     let mut robot = t.robot.initial.0;
-    let mut q = Some(t.dfa.initial);
+    let mut q = t.dfa.initial;
+    let mut delivering = false;
     let mut human = Pose::at(kitchen.human.start);
     let mut inv = Inventories { human: Inventory::default(), robot: Inventory::default() };
     let steps = plan.prefix.iter().chain(plan.cycle.iter().cycle().take(plan.cycle.len() * cycles));
     let (mut human_burgers, mut robot_deliveries) = (0, 0);
+    let (keys, moves) = plan.policy.decode().expect("the policy decodes");
+    let poses = kitchen.human_poses();
+    let mut progress = 0u8;
     for (i, step) in steps.enumerate() {
-        let action = match q {
-            Some(q) => strategy(robot, q),
-            None => delivery.action[robot as usize].expect("delivery action"),
-        };
+        // The run is the policy's.
+        let pose_index = poses.iter().position(|&p| p == human).unwrap() as u32;
+        let key = plan.policy.key(robot, q, delivering, pose_index, inv.human.0, progress);
+        let advised = keys.binary_search(&key).map(|k| moves[k]);
+        assert_eq!(advised, Ok(step.human_move), "step {i}: the run follows the policy");
+        let action =
+            if delivering { delivery.action[robot as usize].expect("delivery action") } else { strategy(robot, q) };
         let outcomes = &t.robot.states[robot as usize].actions[action as usize].outcomes;
         let next = outcomes.iter().copied().reduce(|a, b| if b.1 > a.1 { b } else { a }).unwrap().0.0;
         let (pose, mv) = kitchen.human_step(human, step.human_move.input()).expect("the advised move is possible");
@@ -36,39 +43,36 @@ fn replay(t: &Tables, cycles: usize) {
         assert!(ex.collision.is_none(), "step {i}: collision");
         inv = kitchen.apply(&ex, inv);
         human_burgers += usize::from(ex.human_burger);
-        match q {
-            Some(cur) => {
-                let letter = t.dfa.letter(|p| {
-                    t.robot.states[next as usize]
-                        .pose
-                        .and_then(|x| x.reach)
-                        .is_some_and(|r| kitchen.robot_proposition(r) == p)
-                        || pose.reach.is_some_and(|r| kitchen.human_proposition(r) == p)
-                });
-                let q2 = t.dfa.step(cur, letter).expect("dfa edge");
-                assert_eq!(Some(q2), step.dfa, "step {i}");
-                let advised = t.strategy.iter().find(|e| e.robot == next && e.dfa == q2);
-                if t.dfa.accepting.contains(&q2) {
-                    q = None;
-                } else {
-                    let g = advised.map(|e| e.guarantee);
-                    assert_eq!(g, Some(synthesis::Guarantee::Winning), "step {i}: left the winning region");
-                    q = Some(q2);
-                }
+        let delivered = delivering && delivery.delivery_states.iter().any(|s| s.0 == next);
+        if delivered {
+            robot_deliveries += 1;
+            q = t.dfa.initial;
+            delivering = false;
+        } else {
+            let letter = t.dfa.letter(|p| {
+                robot_reach.is_some_and(|r| kitchen.robot_proposition(r) == p)
+                    || pose.reach.is_some_and(|r| kitchen.human_proposition(r) == p)
+            });
+            q = t.dfa.step(q, letter).expect("dfa edge");
+            if t.dfa.accepting.contains(&q) {
+                delivering = true;
+            } else {
+                let g = t.strategy.iter().find(|e| e.robot == next && e.dfa == q).map(|e| e.guarantee);
+                assert_eq!(g, Some(synthesis::Guarantee::Winning), "step {i}: left the winning region");
             }
-            None => {
-                if delivery.delivery_states.iter().any(|s| s.0 == next) {
-                    robot_deliveries += 1;
-                    q = Some(t.dfa.initial);
-                    assert!(step.robot_delivers, "step {i}");
-                }
-            }
+        }
+        assert_eq!(step.robot_delivers, delivered, "step {i}");
+        assert_eq!(step.dfa, Some(q), "step {i}");
+        progress |= u8::from(delivered) | u8::from(ex.human_burger) << 1;
+        if progress == 3 {
+            progress = 0;
         }
         robot = next;
         human = pose;
     }
-    assert!(human_burgers >= cycles && human_burgers <= cycles + 1, "{human_burgers} burgers in {cycles} cycles");
-    assert!(robot_deliveries >= cycles && robot_deliveries <= cycles + 1, "{robot_deliveries} deliveries");
+    let rounds = plan.cycle.iter().filter(|s| s.human_burger).count();
+    assert!(human_burgers >= cycles * rounds && human_burgers <= (cycles + 1) * rounds, "{human_burgers} burgers");
+    assert!(robot_deliveries >= cycles * rounds && robot_deliveries <= (cycles + 1) * rounds, "{robot_deliveries}");
 }
 
 #[test]
@@ -81,12 +85,11 @@ fn next_move_plans_replay_without_violation_and_complete_both_burgers() {
             continue;
         }
         let plan = out.tables.next_move.as_ref().unwrap_or_else(|| panic!("{name}: {:?}", out.tables.next_move_error));
-        // Each cycle has exactly one robot delivery and one human burger.
-        assert_eq!(plan.cycle.iter().filter(|s| s.robot_delivers).count(), 1, "{name}");
-        assert_eq!(plan.cycle.iter().filter(|s| s.human_burger).count(), 1, "{name}");
-        if !plan.nominal {
-            replay(&out.tables, 5);
-        }
+        // The nominal run's cycle completes rounds: as many robot deliveries as human burgers.
+        let burgers = plan.cycle.iter().filter(|s| s.human_burger).count();
+        assert!(burgers >= 1, "{name}");
+        assert_eq!(plan.cycle.iter().filter(|s| s.robot_delivers).count(), burgers, "{name}");
+        replay(&out.tables, 5);
         planned += 1;
     }
     assert!(planned >= 3);
