@@ -11,8 +11,9 @@ use crate::plan::{Delivery, NextMovePlan};
 
 /// Format name in [`Tables::format`].
 pub const FORMAT: &str = "adviser-tables";
-/// Current format version.
-pub const VERSION: u32 = 1;
+/// Current format version (2: the NextMove advice is a policy, and advice
+/// covers accepting DFA states).
+pub const VERSION: u32 = 2;
 
 /// A cube with its literals by proposition name.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -262,10 +263,16 @@ impl Tables {
 
     /// Read tables and check format, version and content hash.
     pub fn from_json(src: &str) -> Result<Tables, TablesError> {
-        let t: Tables = serde_json::from_str(src)?;
-        if t.format != FORMAT || t.version != VERSION {
-            return Err(TablesError::Version(t.format, t.version));
+        #[derive(Deserialize)]
+        struct Head {
+            format: String,
+            version: u32,
         }
+        let head: Head = serde_json::from_str(src)?;
+        if head.format != FORMAT || head.version != VERSION {
+            return Err(TablesError::Version(head.format, head.version));
+        }
+        let t: Tables = serde_json::from_str(src)?;
         let computed = t.compute_hash();
         if computed != t.content_hash {
             return Err(TablesError::Hash { stored: t.content_hash, computed });
