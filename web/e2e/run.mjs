@@ -142,7 +142,7 @@ async function startGame(page) {
 }
 
 const perf = {};
-for (const condition of ["least-limiting", "next-move", "no-advice"]) {
+for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
   const { page, errors, firstFrameMs, wallMs } = await open(`?condition=${condition}&seed=3&pid=e2e${condition.length}`);
   perf[condition] = { first_frame_ms: Math.round(firstFrameMs), driver_wall_ms: wallMs };
   check((await screen(page)) === "start", `${condition}: the start screen comes up`);
@@ -181,6 +181,20 @@ for (const condition of ["least-limiting", "next-move", "no-advice"]) {
     const s = await shot(page, "least-limiting-safety-advice");
     check(s.red > g.red + 20, `least-limiting: the red cross is visible (${g.red} -> ${s.red} red samples)`);
   }
+  if (condition === "text") {
+    // The same moments as least-limiting, in words.
+    let v = v1;
+    for (let i = 0; i < 12 && !(v.advice.kind === "text" && (v.advice.forbidden || []).length > 0); i++) {
+      await press(page, "Space");
+      v = await view(page);
+    }
+    const said = v.advice.sentence || "";
+    check(v.advice.kind === "text" && said === `Please don't reach into the ${v.advice.forbidden[0]} tray now.`, `text: the robot says ${JSON.stringify(said)}`);
+    const geo = JSON.parse(await page.evaluate(() => window.adviser.geometry()) || "null");
+    check(geo && geo.bubble && geo.bubble[2] > 100, `text: the sentence's bubble is drawn (${JSON.stringify(geo && geo.bubble)})`);
+    const s = await shot(page, "text-safety-advice");
+    check(s.red <= g.red + 20, `text: words, not a red cross (${g.red} -> ${s.red} red samples)`);
+  }
   if (condition === "next-move") {
     check(v1.arrow !== null && v1.advice.kind === "next-move", `next-move: the arrow is shown (${v1.arrow})`);
   }
@@ -195,7 +209,7 @@ for (const condition of ["least-limiting", "next-move", "no-advice"]) {
 {
   const overlap = (a, b) => a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3];
   for (const scenario of ["burger-study", "burger-slippery", "sandwich-3"]) {
-    for (const condition of ["least-limiting", "next-move"]) {
+    for (const condition of ["least-limiting", "next-move", "text"]) {
       const { page } = await open(`?condition=${condition}&seed=11&pid=bubble&scenario=${scenario}`);
       await startGame(page);
       let seen = 0, bad = [];

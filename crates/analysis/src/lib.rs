@@ -127,7 +127,7 @@ pub enum DataError {
     },
     /// An unknown or empty condition.
     #[error(
-        "line {line}: condition `{value}` is not one of LeastLimiting, NextMove, None (or least-limiting, next-move, no-advice)"
+        "line {line}: condition `{value}` is not one of LeastLimiting, NextMove, None, Text (or least-limiting, next-move, no-advice, text)"
     )]
     BadCondition {
         /// 1-based line.
@@ -141,7 +141,7 @@ pub enum DataError {
 }
 
 fn condition_ok(c: &str) -> bool {
-    ["LeastLimiting", "NextMove", "None", "least-limiting", "next-move", "no-advice"].contains(&c)
+    ["LeastLimiting", "NextMove", "None", "Text", "least-limiting", "next-move", "no-advice", "text"].contains(&c)
 }
 
 /// Read a per-participant CSV (ours or the original study's layout) and apply the exclusion rule.

@@ -21,7 +21,7 @@ pub struct SimulateArgs {
     /// Tables from `adviser synth` (default: synthesize from the scenario).
     #[arg(long, value_name = "FILE")]
     tables: Option<PathBuf>,
-    /// least-limiting, next-move or no-advice.
+    /// least-limiting, next-move, no-advice or text.
     #[arg(long)]
     condition: Condition,
     /// compliant, nextmove-follower, ignorer, random, or compliance=P.

@@ -94,10 +94,8 @@ pub fn parse(query: &str, default_condition: Option<Condition>) -> Result<Params
         allowed: allowed.to_string(),
     };
     let condition = match get("condition") {
-        Some(v) => {
-            v.parse::<Condition>().map_err(|_| err("condition", Some(v), "least-limiting, next-move, no-advice"))?
-        }
-        None => default_condition.ok_or_else(|| err("condition", None, "least-limiting, next-move, no-advice"))?,
+        Some(v) => v.parse::<Condition>().map_err(|_| err("condition", Some(v), Condition::NAMES))?,
+        None => default_condition.ok_or_else(|| err("condition", None, Condition::NAMES))?,
     };
     let ident = |k: &str| -> Result<Option<String>, ParamError> {
         match get(k) {
@@ -155,7 +153,8 @@ mod tests {
     fn bad_values_name_the_parameter_and_the_allowed_values() {
         let e = parse("?condition=LeastLimiting", None).unwrap_err();
         assert_eq!(e.param, "condition");
-        assert!(e.to_string().contains("least-limiting, next-move, no-advice"), "{e}");
+        assert!(e.to_string().contains("least-limiting, next-move, no-advice, text"), "{e}");
+        assert_eq!(parse("?condition=text", None).unwrap().condition, Condition::Text);
         assert_eq!(parse("", None).unwrap_err().value, None);
         assert_eq!(parse("condition=no-advice&seed=-1", None).unwrap_err().param, "seed");
         assert_eq!(parse("condition=no-advice&duration=5", None).unwrap_err().param, "duration");

@@ -81,19 +81,26 @@ fn text_centered(text: &str, x: f32, y: f32, size: f32, color: Color) {
     txt(text, x - d.width / 2.0, y, size, color);
 }
 
-fn wrap(text: &str, x: f32, mut y: f32, width: f32, size: f32, color: Color) -> f32 {
+/// `text` broken into lines no wider than `width` at `size`.
+fn wrap_lines(text: &str, width: f32, size: f32) -> Vec<String> {
+    let mut lines = Vec::new();
     let mut line = String::new();
     for word in text.split_whitespace() {
         let trial = if line.is_empty() { word.to_string() } else { format!("{line} {word}") };
         if measure(&trial, size).width > width && !line.is_empty() {
-            txt(&line, x, y, size, color);
-            y += size * 1.25;
-            line = word.to_string();
+            lines.push(std::mem::replace(&mut line, word.to_string()));
         } else {
             line = trial;
         }
     }
     if !line.is_empty() {
+        lines.push(line);
+    }
+    lines
+}
+
+fn wrap(text: &str, x: f32, mut y: f32, width: f32, size: f32, color: Color) -> f32 {
+    for line in wrap_lines(text, width, size) {
         txt(&line, x, y, size, color);
         y += size * 1.25;
     }
@@ -274,6 +281,19 @@ fn draw_start(app: &App, k: &Kitchen) {
             ingredient("ketchup", vec2(x + s * 2.5, legend_y + s * 1.6), s);
             txt("please come and help me here", x + s * 3.2, legend_y + s * 1.7, size, INK);
         }
+        Some(Condition::Text) => {
+            txt(
+                "The robot tells you in words, in a speech bubble, what it needs, for example:",
+                x,
+                y + size * 0.2,
+                size,
+                INK,
+            );
+            let mut ly = legend_y + size * 1.2;
+            for example in text_examples(k) {
+                ly = wrap(&format!("\u{201c}{example}\u{201d}"), x + s * 0.5, ly, w * 0.6, size, INK) + size * 0.2;
+            }
+        }
         Some(Condition::NextMove) => {
             txt("The robot shows you your next move in a speech bubble:", x, y + size * 0.2, size, INK);
             person(vec2(x + s * 0.5, legend_y + s * 0.5), s, INK);
@@ -446,7 +466,65 @@ fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Ve
     crate::web::publish_geometry(&g.to_string());
 }
 
+/// Examples of advice in words for the start screen, generated from this
+/// kitchen's trays as the game generates them: a forbidden tray (the first
+/// that needs no help) and a tray to help at (the first that does).
+fn text_examples(k: &Kitchen) -> Vec<String> {
+    let layout = k.layout();
+    let names = kitchen::words::Names::new(
+        layout
+            .trays
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8))), t))
+            .collect::<Vec<_>>()
+            .iter()
+            .map(|(p, t)| (p.as_str(), Some(t.ingredient.as_str()))),
+    );
+    let cube = |i: usize| synthesis::NamedCube {
+        pos: vec![layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8)))],
+        neg: Vec::new(),
+    };
+    let mut out = Vec::new();
+    if let Some(i) = layout.trays.iter().position(|t| !t.needs_help) {
+        out.push(kitchen::words::forbidden(&[cube(i)], &names));
+    }
+    if let Some(i) = layout.trays.iter().position(|t| t.needs_help) {
+        out.push(kitchen::words::encouraged(&[cube(i)], &names));
+    }
+    out
+}
+
+/// The bubble for advice in words: the sentence, wrapped, right of the kitchen.
+fn text_bubble(sentence: &str, robot_at: Vec2, board: &Board, layout: &Layout) -> [f32; 4] {
+    let c = board.cell;
+    let (sw, sh) = (screen_width(), screen_height());
+    let right = board.x + c * layout.width as f32;
+    let gap = (board.x * 0.12).max(8.0);
+    let room = (sw - right - 2.0 * gap).max(1.0);
+    let size = (c * 0.22).clamp(16.0, 30.0).min(room / 8.0).max(10.0);
+    let pad = size * 0.6;
+    let bw = room.min(size * 17.0);
+    let lines = wrap_lines(sentence, bw - 2.0 * pad, size);
+    let bh = lines.len() as f32 * size * 1.25 + 2.0 * pad;
+    let x = right + gap;
+    let y = (robot_at.y - bh / 2.0).max(sh * 0.56).min(sh - bh - 4.0).max(0.0);
+    let tip = vec2(right + 2.0, robot_at.y);
+    let (a, b) = (y + bh * 0.35, y + bh * 0.65);
+    draw_triangle(vec2(x + 1.0, a), vec2(x + 1.0, b), tip, INK);
+    draw_triangle(vec2(x + 3.0, a + 3.0), vec2(x + 3.0, b - 3.0), vec2(tip.x + 5.0, tip.y), WHITE);
+    draw_rectangle(x, y, bw, bh, WHITE);
+    draw_rectangle_lines(x, y, bw, bh, 3.0, INK);
+    for (i, line) in lines.iter().enumerate() {
+        txt(line, x + pad, y + pad + size * (0.9 + 1.25 * i as f32), size, INK);
+    }
+    rect(x, y, bw, bh)
+}
+
 fn speech_bubble(view: &View, robot_at: Vec2, board: &Board, layout: &Layout) -> Option<[f32; 4]> {
+    if let Advice::Text { sentence, .. } = &view.advice {
+        return (!sentence.is_empty()).then(|| text_bubble(sentence, robot_at, board, layout));
+    }
     let rows: Vec<Vec<Icon>> = match &view.advice {
         Advice::None => return None,
         Advice::LeastLimiting { forbidden, encouraged } => forbidden
@@ -455,6 +533,7 @@ fn speech_bubble(view: &View, robot_at: Vec2, board: &Board, layout: &Layout) ->
             .chain(encouraged.iter().map(|i| vec![Icon::Person, Icon::Help, Icon::Ingredient(i.clone())]))
             .collect(),
         Advice::NextMove { human_move } => vec![vec![Icon::Person, Icon::Move(*human_move)]],
+        Advice::Text { .. } => return None,
     };
     if rows.is_empty() {
         return None;

@@ -125,7 +125,7 @@ impl Bot {
         if obey {
             match &advice {
                 Advice::NextMove { human_move } => return human_move.input(),
-                Advice::LeastLimiting { forbidden, encouraged } => {
+                Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } => {
                     let wanted = encouraged.first().and_then(|e| tray_of(e));
                     let plan = match wanted {
                         Some(t) => self.towards(k, state.human, t),

@@ -14,11 +14,19 @@ pub enum Condition {
     /// No advice shown: `no-advice`.
     #[serde(rename = "no-advice")]
     NoAdvice,
+    /// The least-limiting advice at the same moments, counted the same way,
+    /// in words instead of pictograms: `text`.
+    #[serde(rename = "text")]
+    Text,
 }
 
 impl Condition {
-    /// All conditions, in the paper's order.
-    pub const ALL: [Condition; 3] = [Condition::LeastLimiting, Condition::NextMove, Condition::NoAdvice];
+    /// All conditions: the paper's three in its order, then advice in words.
+    pub const ALL: [Condition; 4] =
+        [Condition::LeastLimiting, Condition::NextMove, Condition::NoAdvice, Condition::Text];
+
+    /// The names of [`Condition::ALL`], comma-separated (for messages).
+    pub const NAMES: &'static str = "least-limiting, next-move, no-advice, text";
 
     /// The name used in URLs, the CLI and logs.
     pub fn name(self) -> &'static str {
@@ -26,22 +34,25 @@ impl Condition {
             Condition::LeastLimiting => "least-limiting",
             Condition::NextMove => "next-move",
             Condition::NoAdvice => "no-advice",
+            Condition::Text => "text",
         }
     }
 
-    /// The name in the original study's data (`LeastLimiting`, `NextMove`, `None`).
+    /// The name in the original study's data (`LeastLimiting`, `NextMove`,
+    /// `None`; and `Text` for the fourth condition).
     pub fn study_name(self) -> &'static str {
         match self {
             Condition::LeastLimiting => "LeastLimiting",
             Condition::NextMove => "NextMove",
             Condition::NoAdvice => "None",
+            Condition::Text => "Text",
         }
     }
 }
 
 /// An unknown condition name.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown condition `{0}`; expected one of: least-limiting, next-move, no-advice")]
+#[error("unknown condition `{0}`; expected one of: least-limiting, next-move, no-advice, text")]
 pub struct UnknownCondition(pub String);
 
 impl std::str::FromStr for Condition {
@@ -61,9 +72,9 @@ impl std::fmt::Display for Condition {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ViolationRule {
-    /// As in the study: under LeastLimiting and NoAdvice a choice the safety
-    /// advice forbids (a collision); under NextMove any deviation from the
-    /// advised move.
+    /// As in the study: under LeastLimiting, Text and NoAdvice a choice the
+    /// safety advice forbids (a collision); under NextMove any deviation from
+    /// the advised move.
     Study,
     /// Only collisions, in every condition (for new studies).
     CollisionOnly,

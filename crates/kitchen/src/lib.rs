@@ -37,6 +37,7 @@ mod bots;
 mod condition;
 mod log;
 mod session;
+pub mod words;
 
 pub use bots::{Bot, BotKind, UnknownBot};
 pub use condition::{Condition, Options, UnknownCondition, ViolationRule};

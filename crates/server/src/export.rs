@@ -53,7 +53,7 @@ pub fn session_columns() -> Vec<&'static str> {
 }
 
 /// The columns of `steps.csv`.
-pub const STEP_COLUMNS: [&str; 29] = [
+pub const STEP_COLUMNS: [&str; 30] = [
     "participant_id",
     "session",
     "condition",
@@ -74,6 +74,7 @@ pub const STEP_COLUMNS: [&str; 29] = [
     "advice",
     "advice_forbidden",
     "advice_encouraged",
+    "advice_text",
     "followed",
     "collision",
     "violation",
@@ -266,13 +267,16 @@ pub fn step_record(state: &AppState, pid: &str, session: &str, condition: &str, 
     let b = |v: bool| if v { "True" } else { "False" }.to_string();
     let [hx, hy, hr] = pose_cells(state, &r.human);
     let [rx, ry, rr] = pose_cells(state, &r.robot_pose);
-    let (advice, forbidden, encouraged) = match &r.advice {
-        kitchen::Advice::None => ("none".to_string(), String::new(), String::new()),
+    let (advice, forbidden, encouraged, text) = match &r.advice {
+        kitchen::Advice::None => ("none".to_string(), String::new(), String::new(), String::new()),
         kitchen::Advice::LeastLimiting { forbidden, encouraged } => {
-            ("least-limiting".to_string(), forbidden.join(";"), encouraged.join(";"))
+            ("least-limiting".to_string(), forbidden.join(";"), encouraged.join(";"), String::new())
         }
         kitchen::Advice::NextMove { human_move } => {
-            (format!("next-move:{}", name_of(human_move)), String::new(), String::new())
+            (format!("next-move:{}", name_of(human_move)), String::new(), String::new(), String::new())
+        }
+        kitchen::Advice::Text { forbidden, encouraged, sentence } => {
+            ("text".to_string(), forbidden.join(";"), encouraged.join(";"), sentence.clone())
         }
     };
     vec![
@@ -296,6 +300,7 @@ pub fn step_record(state: &AppState, pid: &str, session: &str, condition: &str, 
         advice,
         forbidden,
         encouraged,
+        text,
         r.followed.map(b).unwrap_or_default(),
         b(r.collision),
         b(r.violation),

@@ -4,6 +4,7 @@
 
 mod bad_input;
 mod distributions;
+mod four;
 mod textbook;
 
 /// `|a - b| <= tol`, with a message.

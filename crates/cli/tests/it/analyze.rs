@@ -12,10 +12,14 @@ fn simulated_study_goes_through_the_analysis() {
     std::fs::create_dir_all(&dir).unwrap();
     let study = format!("{}/../../assets/scenarios/burger-study.toml", env!("CARGO_MANIFEST_DIR"));
     let mut rows = String::new();
-    for (i, (condition, bot)) in
-        [("least-limiting", "compliance=0.9"), ("next-move", "compliance=0.9"), ("no-advice", "ignorer")]
-            .iter()
-            .enumerate()
+    for (i, (condition, bot)) in [
+        ("least-limiting", "compliance=0.9"),
+        ("next-move", "compliance=0.9"),
+        ("no-advice", "ignorer"),
+        ("text", "compliance=0.9"),
+    ]
+    .iter()
+    .enumerate()
     {
         let csv = dir.join(format!("{condition}.csv"));
         let o = adviser(&[
@@ -51,13 +55,14 @@ fn simulated_study_goes_through_the_analysis() {
     let o = adviser(&["analyze", all.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
-    for c in ["least-limiting", "next-move", "no-advice"] {
+    for c in ["least-limiting", "next-move", "no-advice", "text"] {
         assert_eq!(v["n_per_condition"][c], 12);
         assert!(v["burgers_total"][c].as_u64().unwrap() > 0);
     }
     let p = &v["poisson"];
     assert_eq!(p["reference"], "least-limiting");
-    for c in ["next-move", "no-advice"] {
+    assert_eq!(p["coefficients"].as_object().unwrap().len(), 3);
+    for c in ["next-move", "no-advice", "text"] {
         let k = &p["coefficients"][c];
         for key in ["b", "se", "z", "p"] {
             assert!(k[key].is_number(), "{c} {key}");

@@ -107,3 +107,43 @@ fn bad_arguments_and_malformed_logs() {
     assert!(text(&o.stderr).contains("line 1"), "{}", text(&o.stderr));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn text_condition_simulates_and_replays_with_sentences_in_the_log() {
+    let dir = tmp("text");
+    let logs = dir.join("logs");
+    let study = scenario("burger-study.toml");
+    let o = adviser(&[
+        "simulate",
+        "--scenario",
+        &study,
+        "--condition",
+        "text",
+        "--bot",
+        "compliant",
+        "--participants",
+        "2",
+        "--json",
+        "--logs",
+        logs.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    for r in v["participants"].as_array().unwrap() {
+        assert_eq!(r["adviser_mode"], "text");
+        assert_eq!(r["safety_violated"], 0);
+    }
+    for e in std::fs::read_dir(&logs).unwrap() {
+        let p = e.unwrap().path();
+        let log = std::fs::read_to_string(&p).unwrap();
+        assert!(log.contains(r#""kind":"text""#) && log.contains("Please don't reach into the"), "{}", &log[..400]);
+        let o = adviser(&["replay", p.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        // A changed sentence is a mismatch.
+        std::fs::write(&p, log.replacen("Please don't", "Please do", 1)).unwrap();
+        let o = adviser(&["replay", p.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+        assert!(text(&o.stderr).contains("advice"), "{}", text(&o.stderr));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -97,3 +97,74 @@ fn random_participants_run_and_are_deterministic() {
         assert_eq!(a.steps.len(), 300);
     }
 }
+
+#[test]
+fn text_is_least_limiting_in_words_at_the_same_moments_and_counted_the_same() {
+    let opts = Options::default();
+    for (name, k) in [("study", study()), ("slippery", slippery()), ("sandwich", sandwich())] {
+        let mut sentences = std::collections::BTreeSet::new();
+        for seed in 0..200 {
+            for bot in [BotKind::Compliant, BotKind::Compliance(0.5), BotKind::Ignorer] {
+                let ll = simulate(&k, Condition::LeastLimiting, bot, seed, "p", 300, opts);
+                let tx = simulate(&k, Condition::Text, bot, seed, "p", 300, opts);
+                let (a, b) = (ll.result(), tx.result());
+                assert_eq!(
+                    (a.violations, a.collisions, a.advice_shown, a.advice_followed, a.human_burgers, a.robot_burgers),
+                    (b.violations, b.collisions, b.advice_shown, b.advice_followed, b.human_burgers, b.robot_burgers),
+                    "{name} seed {seed} {bot}"
+                );
+                for (x, y) in ll.steps.iter().zip(&tx.steps) {
+                    assert_eq!(
+                        (x.violation, x.followed, x.human, x.robot),
+                        (y.violation, y.followed, y.human, y.robot)
+                    );
+                    match (&x.advice, &y.advice) {
+                        (kitchen::Advice::None, kitchen::Advice::None) => {}
+                        (
+                            kitchen::Advice::LeastLimiting { forbidden, encouraged },
+                            kitchen::Advice::Text { forbidden: f2, encouraged: e2, sentence },
+                        ) => {
+                            assert_eq!((forbidden, encouraged), (f2, e2));
+                            assert!(!sentence.is_empty());
+                            sentences.insert(sentence.clone());
+                        }
+                        other => panic!("{name}: {other:?}"),
+                    }
+                }
+            }
+        }
+        let layout = k.layout();
+        // Every sentence names the ingredients of its advice.
+        for t in &layout.trays {
+            let help = format!("Please come and help me with the {}.", t.ingredient);
+            let dont = format!("Please don't reach into the {} tray now.", t.ingredient);
+            if t.needs_help {
+                assert!(sentences.contains(&help), "{name}: {sentences:?}");
+            } else {
+                assert!(sentences.contains(&dont), "{name}: {sentences:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn text_sentences_come_from_the_cubes_also_for_covers_of_several_trays() {
+    // Near the bread the robot also forbids the cheese tray: a cover of two cubes.
+    let src = crate::source("sandwich-3").replace(
+        "G !(bread_r && bread_h) && G !(ham_r && ham_h)",
+        "G !(bread_r && bread_h) && G !(ham_r && ham_h) && G !(bread_r && cheese_h)",
+    );
+    assert!(src.contains("G !(bread_r && cheese_h)"));
+    let k = crate::build_from(&src);
+    let mut seen = std::collections::BTreeSet::new();
+    for seed in 0..50 {
+        let log = simulate(&k, Condition::Text, BotKind::Compliant, seed, "p", 300, Options::default());
+        assert_eq!(log.result().violations, 0);
+        for s in &log.steps {
+            if let kitchen::Advice::Text { sentence, .. } = &s.advice {
+                seen.insert(sentence.clone());
+            }
+        }
+    }
+    assert!(seen.contains("Please don't reach into the bread tray or the cheese tray now."), "{seen:?}");
+}

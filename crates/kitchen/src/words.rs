@@ -1,0 +1,225 @@
+//! Advice in words (the `text` condition): sentences generated from the
+//! tables' cubes over the human's propositions and the kitchen's names, for
+//! any scenario, including cubes with several or negated literals and covers
+//! of several cubes.
+//!
+//! A *forbidden* cover lists the cubes the human's choice must not satisfy
+//! now; an *encouraged* cover the cubes of which the human is asked to
+//! satisfy one (eventually, the fairness assumption).
+//!
+//! ```
+//! use kitchen::words::{Names, sentence};
+//! use synthesis::NamedCube;
+//!
+//! let names = Names::new([("patty_h", Some("patty")), ("ketchup_h", Some("ketchup"))]);
+//! let cube = |p: &[&str], n: &[&str]| NamedCube {
+//!     pos: p.iter().map(|s| s.to_string()).collect(),
+//!     neg: n.iter().map(|s| s.to_string()).collect(),
+//! };
+//! assert_eq!(sentence(&[cube(&["patty_h"], &[])], &[], &names), "Please don't reach into the patty tray now.");
+//! assert_eq!(sentence(&[], &[cube(&["ketchup_h"], &[])], &names), "Please come and help me with the ketchup.");
+//! ```
+
+use synthesis::NamedCube;
+
+/// What each human proposition is about: a tray's ingredient, or the
+/// human's plate (`None`).
+#[derive(Clone, Debug, Default)]
+pub struct Names {
+    things: Vec<(String, Option<String>)>,
+}
+
+impl Names {
+    /// From `(proposition, ingredient)` pairs; `None` is the human's plate.
+    pub fn new<'a>(pairs: impl IntoIterator<Item = (&'a str, Option<&'a str>)>) -> Names {
+        Names { things: pairs.into_iter().map(|(p, i)| (p.to_string(), i.map(str::to_string))).collect() }
+    }
+
+    fn thing(&self, prop: &str) -> Option<&Option<String>> {
+        self.things.iter().find(|(p, _)| p == prop).map(|(_, t)| t)
+    }
+
+    /// "the patty tray", "your plate", or the proposition itself.
+    fn place(&self, prop: &str) -> String {
+        match self.thing(prop) {
+            Some(Some(i)) => format!("the {i} tray"),
+            Some(None) => "your plate".to_string(),
+            None => format!("`{prop}`"),
+        }
+    }
+
+    /// "the ketchup", "your plate", or the proposition itself.
+    fn help(&self, prop: &str) -> String {
+        match self.thing(prop) {
+            Some(Some(i)) => format!("the {i}"),
+            Some(None) => "your plate".to_string(),
+            None => format!("`{prop}`"),
+        }
+    }
+}
+
+/// `a`, `a or b`, `a, b or c`.
+fn list(items: &[String], word: &str) -> String {
+    match items {
+        [] => String::new(),
+        [a] => a.clone(),
+        [init @ .., last] => format!("{} {word} {last}", init.join(", ")),
+    }
+}
+
+/// "reach into the a tray", "reach into the a tray and the b tray at the same time".
+fn reach(pos: &[String], names: &Names) -> String {
+    let places: Vec<String> = pos.iter().map(|p| names.place(p)).collect();
+    let both = if places.len() > 1 { " at the same time" } else { "" };
+    format!("reach into {}{both}", list(&places, "and"))
+}
+
+/// ", without reaching into the b tray" (empty without negative literals).
+fn without(neg: &[String], names: &Names) -> String {
+    if neg.is_empty() {
+        return String::new();
+    }
+    let places: Vec<String> = neg.iter().map(|p| names.place(p)).collect();
+    format!(" without reaching into {}", list(&places, "or"))
+}
+
+/// The sentence for a forbidden cover: the human must satisfy none of the cubes now.
+pub fn forbidden(cubes: &[NamedCube], names: &Names) -> String {
+    let mut single: Vec<String> = Vec::new(); // one positive literal: merged into one "reach into a or b"
+    let mut clauses: Vec<String> = Vec::new();
+    let mut required: Vec<String> = Vec::new();
+    for c in cubes {
+        match (c.pos.as_slice(), c.neg.is_empty()) {
+            ([p], true) => single.push(names.place(p)),
+            ([], false) => {
+                // Forbidding "none of these" asks for one of them.
+                let places: Vec<String> = c.neg.iter().map(|p| names.place(p)).collect();
+                required.push(format!("Please reach into {} now.", list(&places, "or")));
+            }
+            ([], true) => return "Please wait: whatever you do now, I cannot finish my task.".to_string(),
+            (pos, _) => clauses.push(format!("{}{}", reach(pos, names), without(&c.neg, names))),
+        }
+    }
+    if !single.is_empty() {
+        clauses.insert(0, format!("reach into {}", list(&single, "or")));
+    }
+    let mut out: Vec<String> = Vec::new();
+    if !clauses.is_empty() {
+        out.push(format!("Please don't {} now.", list(&clauses, "or")));
+    }
+    out.extend(required);
+    out.join(" ")
+}
+
+/// The sentence for an encouraged cover: the human is asked to satisfy one of the cubes.
+pub fn encouraged(cubes: &[NamedCube], names: &Names) -> String {
+    let mut single: Vec<String> = Vec::new();
+    let mut clauses: Vec<String> = Vec::new();
+    let mut keep_out: Vec<String> = Vec::new();
+    for c in cubes {
+        match (c.pos.as_slice(), c.neg.is_empty()) {
+            ([p], true) => single.push(names.help(p)),
+            ([], false) => keep_out.extend(c.neg.iter().map(|p| names.place(p))),
+            ([], true) => {}
+            (pos, _) => {
+                let things: Vec<String> = pos.iter().map(|p| names.help(p)).collect();
+                let both = if things.len() > 1 { " at the same time" } else { "" };
+                clauses.push(format!("{}{both}{}", list(&things, "and"), without(&c.neg, names)));
+            }
+        }
+    }
+    if !single.is_empty() {
+        clauses.insert(0, list(&single, "or"));
+    }
+    let mut out: Vec<String> = Vec::new();
+    if !clauses.is_empty() {
+        out.push(format!("Please come and help me with {}.", list(&clauses, "or")));
+    }
+    if !keep_out.is_empty() {
+        out.push(format!("Please keep out of {} for a moment.", list(&keep_out, "or")));
+    }
+    out.join(" ")
+}
+
+/// The whole advice: the forbidden sentence, then the encouraged one (empty
+/// when neither cover has a cube).
+pub fn sentence(forbidden_cubes: &[NamedCube], encouraged_cubes: &[NamedCube], names: &Names) -> String {
+    let parts = [forbidden(forbidden_cubes, names), encouraged(encouraged_cubes, names)];
+    parts.into_iter().filter(|p| !p.is_empty()).collect::<Vec<_>>().join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(p: &[&str], n: &[&str]) -> NamedCube {
+        NamedCube { pos: p.iter().map(|s| s.to_string()).collect(), neg: n.iter().map(|s| s.to_string()).collect() }
+    }
+
+    fn names() -> Names {
+        Names::new([
+            ("cheese_h", Some("cheese")),
+            ("ham_h", Some("ham")),
+            ("bread_h", Some("bread")),
+            ("ketchup_h", Some("ketchup")),
+            ("plate_h", None),
+        ])
+    }
+
+    #[test]
+    fn single_trays_and_covers_of_several_cubes() {
+        let n = names();
+        assert_eq!(forbidden(&[cube(&["cheese_h"], &[])], &n), "Please don't reach into the cheese tray now.");
+        assert_eq!(
+            forbidden(&[cube(&["cheese_h"], &[]), cube(&["ham_h"], &[])], &n),
+            "Please don't reach into the cheese tray or the ham tray now."
+        );
+        assert_eq!(
+            forbidden(&[cube(&["cheese_h"], &[]), cube(&["ham_h"], &[]), cube(&["bread_h"], &[])], &n),
+            "Please don't reach into the cheese tray, the ham tray or the bread tray now."
+        );
+        assert_eq!(encouraged(&[cube(&["ketchup_h"], &[])], &n), "Please come and help me with the ketchup.");
+        assert_eq!(
+            encouraged(&[cube(&["ketchup_h"], &[]), cube(&["cheese_h"], &[])], &n),
+            "Please come and help me with the ketchup or the cheese."
+        );
+    }
+
+    #[test]
+    fn several_and_negated_literals() {
+        let n = names();
+        assert_eq!(
+            forbidden(&[cube(&["cheese_h", "ham_h"], &[])], &n),
+            "Please don't reach into the cheese tray and the ham tray at the same time now."
+        );
+        assert_eq!(
+            forbidden(&[cube(&["cheese_h"], &["ham_h"])], &n),
+            "Please don't reach into the cheese tray without reaching into the ham tray now."
+        );
+        assert_eq!(
+            forbidden(&[cube(&["bread_h"], &[]), cube(&["cheese_h"], &["ham_h", "plate_h"])], &n),
+            "Please don't reach into the bread tray or reach into the cheese tray without reaching into the ham tray or your plate now."
+        );
+        assert_eq!(forbidden(&[cube(&[], &["ketchup_h"])], &n), "Please reach into the ketchup tray now.");
+        assert_eq!(
+            encouraged(&[cube(&["ketchup_h"], &["cheese_h"])], &n),
+            "Please come and help me with the ketchup without reaching into the cheese tray."
+        );
+        assert_eq!(encouraged(&[cube(&[], &["ham_h"])], &n), "Please keep out of the ham tray for a moment.");
+        assert_eq!(
+            encouraged(&[cube(&["plate_h", "ketchup_h"], &[])], &n),
+            "Please come and help me with your plate and the ketchup at the same time."
+        );
+    }
+
+    #[test]
+    fn both_covers_and_none() {
+        let n = names();
+        assert_eq!(
+            sentence(&[cube(&["ham_h"], &[])], &[cube(&["cheese_h"], &[])], &n),
+            "Please don't reach into the ham tray now. Please come and help me with the cheese."
+        );
+        assert_eq!(sentence(&[], &[], &n), "");
+        assert_eq!(forbidden(&[cube(&["x_h"], &[])], &n), "Please don't reach into `x_h` now.");
+    }
+}
