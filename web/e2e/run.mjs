@@ -121,9 +121,12 @@ async function open(query) {
   // Time to the first drawn frame as the page sees it (from navigation start;
   // the game publishes to the hook right after drawing its first frame), and
   // as the test driver sees it (including playwright's own overhead).
-  const firstFrameMs = await page.evaluate(() => performance.now());
+  const firstFrameMs = await page.evaluate(() => window.adviser.firstFrame());
   const wallMs = Date.now() - t0;
-  return { page, errors, firstFrameMs, wallMs };
+  // The start screen is drawn before the tables are there; then its Start button works.
+  await page.waitForFunction(() => window.adviser.screen() !== "loading", null, { timeout: 20000, polling: 10 });
+  const readyMs = await page.evaluate(() => performance.now());
+  return { page, errors, firstFrameMs, wallMs, readyMs };
 }
 
 const view = (page) => page.evaluate(() => JSON.parse(window.adviser.view() || "null"));
@@ -143,8 +146,8 @@ async function startGame(page) {
 
 const perf = {};
 for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
-  const { page, errors, firstFrameMs, wallMs } = await open(`?condition=${condition}&seed=3&pid=e2e${condition.length}`);
-  perf[condition] = { first_frame_ms: Math.round(firstFrameMs), driver_wall_ms: wallMs };
+  const { page, errors, firstFrameMs, wallMs, readyMs } = await open(`?condition=${condition}&seed=3&pid=e2e${condition.length}`);
+  perf[condition] = { first_frame_ms: Math.round(firstFrameMs), tables_ready_ms: Math.round(readyMs), driver_wall_ms: wallMs };
   check((await screen(page)) === "start", `${condition}: the start screen comes up`);
   const start = await shot(page, `${condition}-start`);
   check(start.ink > 0.01 && start.colours > 3, `${condition}: the start screen is drawn (${(start.ink * 100).toFixed(1)}% ink, ${start.colours} colours)`);
@@ -368,7 +371,10 @@ function parseCsv(text) {
     if (condition === "least-limiting") {
       // Offline for a while: lines wait in localStorage and go out when the connection is back.
       await browser.setOffline(true);
-      for (let i = 0; i < 3; i++) await press(page, "Space");
+      // (A key during a step's animation is ignored, so press until three steps are waiting.)
+      for (let i = 0; i < 8 && (await page.evaluate(() => window.adviserFlow.outbox.pending.length)) < 3; i++) {
+        await press(page, "Space");
+      }
       await page.waitForTimeout(300);
       const pending = await page.evaluate(() => window.adviserFlow.outbox.pending.length);
       const stash = await page.evaluate((s) => JSON.parse(localStorage.getItem(`adviser-outbox:${s}`)).pending.length, session);

@@ -334,7 +334,6 @@ fn window_conf() -> Conf {
 #[macroquad::main(window_conf)]
 async fn main() {
     web::install_hook();
-    render::warm_font_cache();
     let mut app = App {
         screen: Screen::Start,
         params: None,
@@ -375,24 +374,45 @@ async fn main() {
         },
         None => params::parse(&web::query(), None).map_err(|e| e.to_string()),
     };
+    // The tables load while the start screen is up (its Start button waits for them).
+    let mut loading = None;
     match parsed {
         Ok(p) => {
             let path = format!("tables/{}.json", p.scenario);
             app.params = Some(p);
-            match macroquad::file::load_string(&path).await {
-                Ok(text) => match synthesis::Tables::from_json(&text)
-                    .map_err(|e| e.to_string())
-                    .and_then(|t| Kitchen::new(t).map_err(|e| e.to_string()))
-                {
-                    Ok(k) => kitchen = Some(Arc::new(k)),
-                    Err(e) => app.screen = Screen::Error(format!("The advice tables {path} cannot be used: {e}")),
-                },
-                Err(e) => app.screen = Screen::Error(format!("The advice tables {path} could not be loaded: {e}")),
-            }
+            loading = Some(macroquad::experimental::coroutines::start_coroutine(async move {
+                match macroquad::file::load_string(&path).await {
+                    Ok(text) => synthesis::Tables::from_json_as_written(&text)
+                        .map_err(|e| e.to_string())
+                        .and_then(|t| Kitchen::new(t).map_err(|e| e.to_string()))
+                        .map_err(|e| format!("The advice tables {path} cannot be used: {e}")),
+                    Err(e) => Err(format!("The advice tables {path} could not be loaded: {e}")),
+                }
+            }));
         }
         Err(e) => app.screen = Screen::Error(e),
     }
+    let mut frames = 0u64;
+    let mut warmed = false;
+    let mut ready_frame = 0u64; // the first frame drawn with the tables
     loop {
+        if let Some(done) = loading.as_ref().and_then(|c| c.retrieve()) {
+            loading = None;
+            match done {
+                Ok(k) => kitchen = Some(Arc::new(k)),
+                Err(e) => app.screen = Screen::Error(e),
+            }
+        }
+        if kitchen.is_none() {
+            ready_frame = frames + 1;
+        }
+        if !warmed && frames > ready_frame {
+            // Once the start screen is complete: the glyphs of every size the game uses
+            // (rasterising them takes a while, so not before the first frames).
+            render::warm_font_cache();
+            warmed = true;
+        }
+        frames += 1;
         app.now = web::now_ms();
         let key = key_input();
         if app.screen == Screen::Start
@@ -409,7 +429,12 @@ async fn main() {
         }
         render::draw(&app, kitchen.as_deref());
         let view = app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default();
-        web::publish(&view, app.log_text(), if app.paused.is_some() { "paused" } else { app.screen.name() });
+        let screen = match (&app.screen, &kitchen) {
+            _ if app.paused.is_some() => "paused",
+            (Screen::Start, None) => "loading", // the start screen, its tables on the way
+            (s, _) => s.name(),
+        };
+        web::publish(&view, app.log_text(), screen);
         next_frame().await;
     }
 }

@@ -220,8 +220,7 @@ pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
     clear_background(PAPER);
     match (&app.screen, kitchen) {
         (Screen::Error(msg), _) => draw_error(msg),
-        (Screen::Start, Some(k)) => draw_start(app, k),
-        (Screen::Start, None) => text_centered("Loading...", screen_width() / 2.0, screen_height() / 2.0, 40.0, INK),
+        (Screen::Start, k) => draw_start(app, k),
         (Screen::Playing, Some(k)) => {
             draw_game(app, k);
             if app.paused.is_some() {
@@ -248,20 +247,31 @@ fn draw_error(msg: &str) {
     wrap("Please check the link you were given, or contact the researchers.", w * 0.2, h * 0.6, w * 0.6, 26.0, INK);
 }
 
-fn draw_start(app: &App, k: &Kitchen) {
+/// The start screen: instructions and the advice legend at once, the
+/// kitchen's own names as soon as its tables are there (until then the Start
+/// button waits).
+fn draw_start(app: &App, k: Option<&Kitchen>) {
     let (w, h) = (screen_width(), screen_height());
     let size = (h / 28.0).max(18.0);
     text_centered("Make burgers with the robot", w / 2.0, h * 0.1, size * 1.8, INK);
     let x = w * 0.18;
     let mut y = h * 0.18;
-    let trays: Vec<&str> = k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect();
+    let trays: Vec<&str> = k.map_or(Vec::new(), |k| k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect());
+    let helped: Vec<&str> = k.map_or(Vec::new(), |k| {
+        k.layout().trays.iter().filter(|t| t.needs_help).map(|t| t.ingredient.as_str()).collect()
+    });
+    let listed = if trays.is_empty() { String::new() } else { format!(" ({})", trays.join(", ")) };
+    let help = match helped.as_slice() {
+        [] => String::new(),
+        [one] => format!(" The robot needs your help with the {one}: reach in while it does."),
+        many => format!(" The robot needs your help with the {}: reach in while it does.", many.join(" and the ")),
+    };
     let lines = [
         format!(
-            "You and the robot share a kitchen. Collect one of each ingredient ({}) from the trays and deliver your burger to your plate. Make as many burgers as you can together.",
-            trays.join(", ")
+            "You and the robot share a kitchen. Collect one of each ingredient{listed} from the trays and deliver your burger to your plate. Make as many burgers as you can together."
         ),
         "Arrow keys move you; press down above a tray to take from it, and left next to your plate to deliver. Space waits. Every time you move, the robot moves.".to_string(),
-        "Never reach into the tray the robot is reaching into: you would collide, and everything resets. The robot needs your help with the ketchup: reach in while it does.".to_string(),
+        format!("Never reach into the tray the robot is reaching into: you would collide, and everything resets.{help}"),
         format!("The game lasts {} seconds.", app.params.as_ref().map_or(120, |p| p.duration_s)),
     ];
     for l in &lines {
@@ -290,7 +300,7 @@ fn draw_start(app: &App, k: &Kitchen) {
                 INK,
             );
             let mut ly = legend_y + size * 1.2;
-            for example in text_examples(k) {
+            for example in k.map_or(Vec::new(), text_examples) {
                 ly = wrap(&format!("\u{201c}{example}\u{201d}"), x + s * 0.5, ly, w * 0.6, size, INK) + size * 0.2;
             }
         }
@@ -305,7 +315,14 @@ fn draw_start(app: &App, k: &Kitchen) {
         }
         _ => {}
     }
-    button(button_rect(START_BUTTON), if app.resume.is_empty() { "Start" } else { "Continue" });
+    match k {
+        Some(_) => button(button_rect(START_BUTTON), if app.resume.is_empty() { "Start" } else { "Continue" }),
+        None => {
+            let r = button_rect(START_BUTTON);
+            draw_rectangle(r.x, r.y, r.w, r.h, Color::new(0.6, 0.6, 0.6, 1.0));
+            text_centered("Loading...", r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
+        }
+    }
 }
 
 fn draw_end(app: &App) {

@@ -11,6 +11,8 @@ mod imp {
 
     thread_local! {
         static HOOK: RefCell<(String, String, String)> = const { RefCell::new((String::new(), String::new(), String::new())) };
+        /// When the first frame was drawn (ms since navigation), for `window.adviser.firstFrame()`.
+        static FIRST_FRAME: std::cell::Cell<f64> = const { std::cell::Cell::new(-1.0) };
         static GEOMETRY: RefCell<String> = const { RefCell::new(String::new()) };
     }
 
@@ -68,7 +70,9 @@ mod imp {
         }
     }
 
-    /// Install `window.adviser = { view(), log(), screen() }` for tests and the study server.
+    /// Install `window.adviser = { view(), log(), screen(), geometry(), firstFrame() }` for
+    /// tests and the study server (`firstFrame()`: when the first frame was drawn, in ms
+    /// since navigation, or -1).
     pub fn install_hook() {
         let Some(window) = web_sys::window() else { return };
         let obj = js_sys::Object::new();
@@ -78,6 +82,9 @@ mod imp {
         let geometry = Closure::<dyn Fn() -> String>::new(|| GEOMETRY.with(|g| g.borrow().clone()));
         let _ = js_sys::Reflect::set(&obj, &"geometry".into(), geometry.as_ref());
         geometry.forget();
+        let first = Closure::<dyn Fn() -> f64>::new(|| FIRST_FRAME.with(|f| f.get()));
+        let _ = js_sys::Reflect::set(&obj, &"firstFrame".into(), first.as_ref());
+        first.forget();
         let _ = js_sys::Reflect::set(&obj, &"view".into(), view.as_ref());
         let _ = js_sys::Reflect::set(&obj, &"log".into(), log.as_ref());
         let _ = js_sys::Reflect::set(&obj, &"screen".into(), screen.as_ref());
@@ -108,6 +115,9 @@ mod imp {
                 h.1 = log.to_string();
             }
             if h.2 != screen {
+                if h.2.is_empty() {
+                    FIRST_FRAME.with(|f| f.set(now_ms()));
+                }
                 h.2 = screen.to_string();
             }
         });

@@ -639,12 +639,37 @@ async fn healthz(State(state): State<Shared>) -> Json<Value> {
     Json(json!({ "ok": true, "study": state.study.id }))
 }
 
-async fn tables(State(state): State<Shared>, Path(file): Path<String>) -> Result<Response, AppError> {
+async fn tables(
+    State(state): State<Shared>,
+    Path(file): Path<String>,
+    headers: axum::http::HeaderMap,
+) -> Result<Response, AppError> {
     if file != format!("{}.json", state.study.scenario) {
         return Err(AppError::new(StatusCode::NOT_FOUND, "not_found", "this server serves its study's tables only"));
     }
-    Ok(([(header::CONTENT_TYPE, "application/json"), (header::CACHE_CONTROL, "no-store")], state.tables_json.clone())
-        .into_response())
+    let gzip = accepts_gzip(&headers);
+    let json = [(header::CONTENT_TYPE, "application/json"), (header::CACHE_CONTROL, "no-store")];
+    Ok(if gzip {
+        (json, [(header::CONTENT_ENCODING, "gzip"), (header::VARY, "accept-encoding")], state.tables_gz.clone())
+            .into_response()
+    } else {
+        (json, [(header::VARY, "accept-encoding")], state.tables_json.clone()).into_response()
+    })
+}
+
+/// Whether `Accept-Encoding` takes gzip (with a q-value above 0, if any).
+fn accepts_gzip(headers: &axum::http::HeaderMap) -> bool {
+    headers.get_all(header::ACCEPT_ENCODING).iter().filter_map(|v| v.to_str().ok()).flat_map(|v| v.split(',')).any(
+        |e| {
+            let mut parts = e.split(';');
+            let name = parts.next().unwrap_or("").trim();
+            let q = parts
+                .filter_map(|p| p.trim().strip_prefix("q="))
+                .next()
+                .map_or(1.0, |q| q.trim().parse::<f32>().unwrap_or(0.0));
+            (name.eq_ignore_ascii_case("gzip") || name == "*") && q > 0.0
+        },
+    )
 }
 
 /// The game's page, marked as served by the study server (so the page runs the study flow).
@@ -671,7 +696,9 @@ async fn method_not_allowed() -> AppError {
 
 /// The router: API, researcher page, tables, then the static game.
 pub fn router(state: Shared) -> Router {
-    let serve_dir = tower_http::services::ServeDir::new(&state.web).append_index_html_on_directories(true);
+    // `cargo xtask web` writes a `.gz` beside each file; browsers that take gzip get it.
+    let serve_dir =
+        tower_http::services::ServeDir::new(&state.web).append_index_html_on_directories(true).precompressed_gzip();
     let no_store = tower_http::set_header::SetResponseHeaderLayer::if_not_present(
         header::CACHE_CONTROL,
         HeaderValue::from_static("no-store"),
@@ -699,4 +726,25 @@ pub fn router(state: Shared) -> Router {
         .fallback_service(serve_dir)
         .layer(no_store)
         .with_state(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with(value: &str) -> axum::http::HeaderMap {
+        let mut h = axum::http::HeaderMap::new();
+        h.insert(header::ACCEPT_ENCODING, HeaderValue::from_str(value).unwrap());
+        h
+    }
+
+    #[test]
+    fn gzip_is_sent_only_to_clients_that_take_it() {
+        assert!(accepts_gzip(&with("gzip, deflate, br, zstd")));
+        assert!(accepts_gzip(&with("br;q=1.0, gzip;q=0.5")));
+        assert!(accepts_gzip(&with("*")));
+        assert!(!accepts_gzip(&with("gzip;q=0")));
+        assert!(!accepts_gzip(&with("br, identity")));
+        assert!(!accepts_gzip(&axum::http::HeaderMap::new()));
+    }
 }

@@ -130,6 +130,8 @@ pub struct AppState {
     pub kitchen: Arc<Kitchen>,
     /// The tables as served to the game (`/tables/<scenario>.json`).
     pub tables_json: String,
+    /// The same, gzipped (sent to clients that accept gzip).
+    pub tables_gz: axum::body::Bytes,
     /// Storage.
     pub store: store::Store,
     /// SHA-256 of the researcher token.
@@ -179,6 +181,11 @@ impl Server {
             .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?
             .tables;
         let tables_json = tables.to_json();
+        let tables_gz = {
+            let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+            std::io::Write::write_all(&mut enc, tables_json.as_bytes()).expect("writing to memory");
+            axum::body::Bytes::from(enc.finish().expect("writing to memory"))
+        };
         let kitchen =
             Kitchen::new(tables).map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
         std::fs::create_dir_all(&config.data).map_err(io(&config.data))?;
@@ -194,6 +201,7 @@ impl Server {
             study,
             kitchen: Arc::new(kitchen),
             tables_json,
+            tables_gz,
             store,
             token_sha256,
             web: config.web.clone(),

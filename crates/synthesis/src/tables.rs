@@ -199,6 +199,13 @@ pub struct Tables {
     pub summary: Summary,
 }
 
+/// The format and version, read before the rest.
+#[derive(Deserialize)]
+struct Head {
+    format: String,
+    version: u32,
+}
+
 /// 64-bit FNV-1a.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
@@ -261,13 +268,38 @@ impl Tables {
         s
     }
 
+    /// Read tables as [`Tables::to_json`] wrote them, checking the content
+    /// hash on the text itself (no re-serialisation: the browser game's way,
+    /// which keeps the serialiser out of its wasm). Any change to the text,
+    /// reformatting included, is a hash mismatch.
+    pub fn from_json_as_written(src: &str) -> Result<Tables, TablesError> {
+        let head: Head = serde_json::from_str(src)?;
+        if head.format != FORMAT || head.version != VERSION {
+            return Err(TablesError::Version(head.format, head.version));
+        }
+        let body = src.strip_suffix('\n').unwrap_or(src);
+        const KEY: &str = "\"content_hash\":\"";
+        let computed = match body.find(KEY) {
+            Some(at) => {
+                let from = at + KEY.len();
+                let to = body[from..].find('"').map_or(body.len(), |i| from + i);
+                let mut h = fnv1a64(&body.as_bytes()[..from]);
+                for &b in &body.as_bytes()[to..] {
+                    h = (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3);
+                }
+                format!("fnv1a64:{h:016x}")
+            }
+            None => String::new(),
+        };
+        let t: Tables = serde_json::from_str(src)?;
+        if computed != t.content_hash {
+            return Err(TablesError::Hash { stored: t.content_hash, computed });
+        }
+        Ok(t)
+    }
+
     /// Read tables and check format, version and content hash.
     pub fn from_json(src: &str) -> Result<Tables, TablesError> {
-        #[derive(Deserialize)]
-        struct Head {
-            format: String,
-            version: u32,
-        }
         let head: Head = serde_json::from_str(src)?;
         if head.format != FORMAT || head.version != VERSION {
             return Err(TablesError::Version(head.format, head.version));

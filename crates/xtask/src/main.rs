@@ -133,7 +133,7 @@ fn web() -> Result<PathBuf> {
         .context("wasm-bindgen")?;
     let js = std::fs::read_to_string(gen_dir.join("game.js"))?;
     std::fs::write(out.join("game.js"), patch_glue(&js)?)?;
-    std::fs::copy(gen_dir.join("game_bg.wasm"), out.join("game_bg.wasm"))?;
+    optimise_wasm(&gen_dir.join("game_bg.wasm"), &out.join("game_bg.wasm"))?;
     std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
     std::fs::copy(root.join("index.html"), out.join("index.html"))?;
     std::fs::copy(root.join("web/flow.js"), out.join("flow.js"))?;
@@ -153,10 +153,182 @@ fn web() -> Result<PathBuf> {
             .tables;
         std::fs::write(out.join("tables").join(format!("{}.json", scenario.id)), tables.to_json())?;
     }
-    let total: u64 = walk(&out)?.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
+    // Precompressed copies, which the study server sends to browsers that take gzip.
+    let files = walk(&out)?;
+    let total: u64 = files.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
+    let mut gz_total = 0;
+    for p in
+        files.iter().filter(|p| p.extension().is_some_and(|x| x == "wasm" || x == "js" || x == "html" || x == "json"))
+    {
+        let body = std::fs::read(p)?;
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        std::io::Write::write_all(&mut enc, &body)?;
+        let gz = enc.finish()?;
+        gz_total += gz.len() as u64;
+        let mut name = p.as_os_str().to_owned();
+        name.push(".gz");
+        std::fs::write(PathBuf::from(name), gz)?;
+    }
     std::fs::write(out.join(".stamp"), stamp(&root, &wasm)?)?;
-    println!("built {} ({} bytes)", out.display(), total);
+    println!("built {} ({} bytes, {} gzipped)", out.display(), total, gz_total);
     Ok(out)
+}
+
+/// Shrink the wasm with Binaryen's `wasm-opt -Oz` where it is installed
+/// (Debian's `binaryen`); without it, copy it as it is.
+fn optimise_wasm(from: &Path, to: &Path) -> Result<()> {
+    let status = Command::new("wasm-opt")
+        .args(["-Oz", "--enable-bulk-memory", "--enable-sign-ext", "--enable-mutable-globals"])
+        .args(["--enable-nontrapping-float-to-int", "--enable-reference-types", "--enable-multivalue"])
+        .arg(from)
+        .arg("-o")
+        .arg(to)
+        .status();
+    match status {
+        Ok(s) if s.success() => {
+            let original = std::fs::read(from)?;
+            let mut optimised = std::fs::read(to)?;
+            match fix_table_exports(&original, &mut optimised) {
+                Ok(fixed) => {
+                    if fixed > 0 {
+                        println!("wasm-opt: {fixed} table export(s) pointed at the wrong table; fixed");
+                    }
+                    std::fs::write(to, &optimised)?;
+                    println!("wasm-opt -Oz: {} -> {} bytes", original.len(), optimised.len());
+                }
+                Err(e) => {
+                    println!("wasm-opt output unusable ({e}): the wasm is not size-optimised");
+                    std::fs::copy(from, to)?;
+                }
+            }
+            Ok(())
+        }
+        Ok(s) => anyhow::bail!("wasm-opt failed ({s})"),
+        Err(_) => {
+            println!("wasm-opt not found (Debian: apt-get install binaryen): the wasm is not size-optimised");
+            std::fs::copy(from, to)?;
+            Ok(())
+        }
+    }
+}
+
+/// A table export: name, table index, and the offset of the index's byte.
+type TableExport = (String, u32, usize);
+
+/// A module's table types (imported tables first) and its table exports, read from the binary.
+fn wasm_tables(m: &[u8]) -> Result<(Vec<u8>, Vec<TableExport>)> {
+    fn leb(m: &[u8], i: &mut usize) -> Result<u32> {
+        let (mut r, mut shift) = (0u32, 0);
+        loop {
+            let b = *m.get(*i).context("truncated module")?;
+            *i += 1;
+            r |= u32::from(b & 0x7f) << shift;
+            if b < 0x80 {
+                return Ok(r);
+            }
+            shift += 7;
+            anyhow::ensure!(shift < 35, "bad LEB128");
+        }
+    }
+    anyhow::ensure!(m.starts_with(b"\0asm"), "not a wasm module");
+    let (mut types, mut exports) = (Vec::new(), Vec::new());
+    let mut i = 8;
+    while i < m.len() {
+        let id = m[i];
+        i += 1;
+        let size = leb(m, &mut i)? as usize;
+        let end = i + size;
+        let mut j = i;
+        match id {
+            2 => {
+                for _ in 0..leb(m, &mut j)? {
+                    for _ in 0..2 {
+                        let n = leb(m, &mut j)? as usize;
+                        j += n;
+                    }
+                    let kind = m[j];
+                    j += 1;
+                    match kind {
+                        0 => drop(leb(m, &mut j)?),
+                        1 => {
+                            types.push(m[j]);
+                            let flags = m[j + 1];
+                            j += 2;
+                            leb(m, &mut j)?;
+                            if flags & 1 == 1 {
+                                leb(m, &mut j)?;
+                            }
+                        }
+                        2 => {
+                            let flags = m[j];
+                            j += 1;
+                            leb(m, &mut j)?;
+                            if flags & 1 == 1 {
+                                leb(m, &mut j)?;
+                            }
+                        }
+                        3 => j += 2,
+                        _ => anyhow::bail!("unknown import kind {kind}"),
+                    }
+                }
+            }
+            4 => {
+                for _ in 0..leb(m, &mut j)? {
+                    types.push(m[j]);
+                    let flags = m[j + 1];
+                    j += 2;
+                    leb(m, &mut j)?;
+                    if flags & 1 == 1 {
+                        leb(m, &mut j)?;
+                    }
+                }
+            }
+            7 => {
+                for _ in 0..leb(m, &mut j)? {
+                    let n = leb(m, &mut j)? as usize;
+                    let name = String::from_utf8_lossy(&m[j..j + n]).into_owned();
+                    j += n;
+                    let kind = m[j];
+                    j += 1;
+                    let at = j;
+                    let index = leb(m, &mut j)?;
+                    if kind == 1 {
+                        anyhow::ensure!(j == at + 1, "a table index of more than one byte");
+                        exports.push((name, index, at));
+                    }
+                }
+            }
+            _ => {}
+        }
+        i = end;
+    }
+    Ok((types, exports))
+}
+
+/// Debian's wasm-opt 108 writes the export of wasm-bindgen's externref table
+/// with the index of the function table. Point every table export of
+/// `optimised` back at a table of the type it had in `original`; returns
+/// how many were fixed.
+fn fix_table_exports(original: &[u8], optimised: &mut [u8]) -> Result<usize> {
+    let (types0, exports0) = wasm_tables(original)?;
+    let (types1, exports1) = wasm_tables(optimised)?;
+    let mut fixed = 0;
+    for (name, index, at) in exports1 {
+        let want = exports0
+            .iter()
+            .find(|e| e.0 == name)
+            .and_then(|e| types0.get(e.1 as usize))
+            .copied()
+            .with_context(|| format!("table export {name} is not in the original"))?;
+        if types1.get(index as usize) == Some(&want) {
+            continue;
+        }
+        let candidates: Vec<usize> = (0..types1.len()).filter(|&t| types1[t] == want).collect();
+        anyhow::ensure!(candidates.len() == 1 && candidates[0] < 128, "cannot tell which table {name} is");
+        optimised[at] = candidates[0] as u8;
+        fixed += 1;
+    }
+    Ok(fixed)
 }
 
 /// What `target/web` was built from: the wasm's size and time, the page
@@ -165,6 +337,9 @@ fn stamp(root: &Path, wasm: &Path) -> Result<String> {
     let mut s = String::new();
     let meta = std::fs::metadata(wasm).with_context(|| format!("{}", wasm.display()))?;
     s.push_str(&format!("wasm {} {:?}\n", meta.len(), meta.modified()?));
+    let opt =
+        Command::new("wasm-opt").arg("--version").output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
+    s.push_str(&format!("wasm-opt {}\n", opt.unwrap_or_default().trim()));
     let mut inputs = vec![root.join("index.html"), root.join("web/flow.js"), std::env::current_exe()?];
     inputs.extend(walk(&root.join("assets/scenarios"))?);
     for p in inputs {

@@ -58,6 +58,14 @@ fn tables_are_byte_identical_and_round_trip_with_their_hash() {
         let tampered = a.replacen("\"action\":0", "\"action\":1", 1);
         assert_ne!(tampered, a);
         assert!(Tables::from_json(&tampered).is_err(), "{name}");
+        // The text check (the browser's) agrees: it accepts what `to_json`
+        // wrote and rejects any change, a reformatting included.
+        assert_eq!(Tables::from_json_as_written(&a).unwrap_or_else(|e| panic!("{name}: {e}")), t, "{name}");
+        assert!(matches!(Tables::from_json_as_written(&tampered), Err(synthesis::tables::TablesError::Hash { .. })));
+        let pretty = serde_json::to_string_pretty(&t).unwrap();
+        assert!(Tables::from_json(&pretty).is_ok() && Tables::from_json_as_written(&pretty).is_err(), "{name}");
+        let old = a.replacen("\"version\":2", "\"version\":1", 1);
+        assert!(matches!(Tables::from_json_as_written(&old), Err(synthesis::tables::TablesError::Version(..))));
     }
 }
 
