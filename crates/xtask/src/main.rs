@@ -470,7 +470,7 @@ fn walk(dir: &Path) -> Result<Vec<PathBuf>> {
 }
 
 /// `cargo xtask study-data`: the example analysis of a simulated study in
-/// `study-data/example/` (36 simulated participants per condition).
+/// `study-data/example/` (36 simulated participants per condition, all four).
 fn study_data() -> Result<()> {
     let root = root();
     let out = root.join("study-data/example");
@@ -480,10 +480,14 @@ fn study_data() -> Result<()> {
     let tmp = root.join("target/study-data");
     std::fs::create_dir_all(&tmp)?;
     let mut rows = String::new();
-    for (i, (condition, bot)) in
-        [("least-limiting", "compliance=0.9"), ("next-move", "compliance=0.9"), ("no-advice", "ignorer")]
-            .iter()
-            .enumerate()
+    for (i, (condition, bot)) in [
+        ("least-limiting", "compliance=0.9"),
+        ("next-move", "compliance=0.9"),
+        ("no-advice", "ignorer"),
+        ("text", "compliance=0.9"),
+    ]
+    .iter()
+    .enumerate()
     {
         let csv = tmp.join(format!("{condition}.csv"));
         run(Command::new(&adviser)
