@@ -46,7 +46,8 @@ pub use log::{
     SessionResult, build_version, check_step, check_step_line, replay, replay_session,
 };
 pub use session::{
-    Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, View, splitmix64,
+    Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, Stepped, View,
+    splitmix64,
 };
 
 /// Run one simulated participant for up to `steps` steps; returns its log (with an end line).

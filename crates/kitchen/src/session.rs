@@ -52,6 +52,8 @@ pub struct Kitchen {
     policy: Option<(Vec<u64>, Vec<HumanMove>)>,
     /// Per advice entry, its sentence (the `text` condition).
     advice_text: Vec<String>,
+    /// Per advice entry, its cubes as bits.
+    advice_bits: Vec<AdviceBits>,
 }
 
 impl Kitchen {
@@ -169,6 +171,33 @@ impl Kitchen {
                 d
             })
             .collect();
+        let tray_props: Vec<String> =
+            (0..layout.trays.len()).map(|i| layout.human_proposition(Target::Tray(TrayId(i as u8)))).collect();
+        let names_a_tray = |c: &NamedCube| matches!(c.pos.as_slice(), [p] if tray_props.contains(p));
+        let bit = |name: &String| tables.propositions.human.iter().position(|h| h == name).map(|i| 1u32 << i);
+        let bits = |cubes: &[NamedCube]| -> Vec<(u32, u32)> {
+            cubes
+                .iter()
+                .filter_map(|c| {
+                    // An unknown positive literal never holds; an unknown negative one always does.
+                    let pos = c.pos.iter().map(bit).collect::<Option<Vec<u32>>>()?.into_iter().fold(0, |a, b| a | b);
+                    let neg = c.neg.iter().filter_map(bit).fold(0, |a, b| a | b);
+                    Some((pos | neg, pos))
+                })
+                .collect()
+        };
+        let advice_bits = tables
+            .advice
+            .iter()
+            .zip(&advice_text)
+            .map(|(a, text): (&synthesis::tables::AdviceEntry, &String)| AdviceBits {
+                forbidden: bits(&a.forbidden),
+                encouraged: bits(&a.encouraged),
+                pictograms_shown: a.forbidden.iter().chain(&a.encouraged).any(names_a_tray),
+                encouraged_listed: a.encouraged.iter().any(names_a_tray),
+                text_shown: !text.is_empty(),
+            })
+            .collect();
         Ok(Kitchen {
             tables,
             nq,
@@ -183,6 +212,7 @@ impl Kitchen {
             human_moves,
             human_dist,
             policy,
+            advice_bits,
             advice_text,
         })
     }
@@ -233,6 +263,55 @@ pub enum Phase {
     /// accepting one, or where a step after acceptance led): the task's
     /// safety, and so its advice, holds on the way too.
     Delivering(u32),
+}
+
+/// What one step did ([`Session::step_fast`]): the parts of its record that
+/// need no strings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Stepped {
+    /// The move the human made.
+    pub human_move: HumanMove,
+    /// Both reached into the same non-help tray.
+    pub collision: bool,
+    /// The condition's violation rule fired.
+    pub violation: bool,
+    /// The session was reset (a violation, with resets on).
+    pub reset: bool,
+    /// The human delivered a burger.
+    pub human_burger: bool,
+    /// The robot delivered a burger.
+    pub robot_burger: bool,
+    /// Whether the advice shown was followed (`None` without advice).
+    pub followed: Option<bool>,
+    /// Advice was on screen for this step.
+    pub shown: bool,
+}
+
+/// One step's state change, with what the record needs.
+struct Transition {
+    step: Stepped,
+    from: RobotStateId,
+    action: u32,
+    robot: RobotStateId,
+    /// The human's pose after the step (before a reset).
+    human: Pose,
+    dfa: u32,
+    /// Both inventories after the step (before a reset).
+    inventories: Inventories,
+}
+
+/// An advice entry as bit cubes over the human propositions (bit `i`:
+/// `propositions.human[i]`), and what its pictograms and sentence show.
+#[derive(Clone, Debug)]
+struct AdviceBits {
+    forbidden: Vec<(u32, u32)>,
+    encouraged: Vec<(u32, u32)>,
+    /// Some cube names a tray (LeastLimiting shows it).
+    pictograms_shown: bool,
+    /// An encouraged tray is named (so following means taking it).
+    encouraged_listed: bool,
+    /// The sentence is not empty.
+    text_shown: bool,
 }
 
 /// The advice shown for the coming step.
@@ -681,16 +760,61 @@ impl Session {
 
     /// [`Session::step`] with a timestamp (milliseconds since the start) for the log.
     pub fn step_at(&mut self, input: HumanInput, time_ms: Option<f64>) -> StepOutcome {
+        let advice = self.advice();
+        let Some(t) = self.transition(input) else { return StepOutcome::Ignored };
+        let k = &*self.kitchen;
+        let s = &self.state;
+        let valuation: Vec<String> = Layout::reach_tray(t.human.reach)
+            .and_then(|tr| k.human_prop[tr.0 as usize].map(|i| k.tables.propositions.human[i].clone()))
+            .into_iter()
+            .collect();
+        let robot_move = k.tables.robot.states[t.from.0 as usize].actions[t.action as usize].name.clone();
+        let record = StepRecord {
+            index: s.counters.steps - 1,
+            time_ms,
+            input,
+            human_move: t.step.human_move,
+            robot_move,
+            human: t.human,
+            robot: t.robot,
+            robot_pose: k.robot_pose(t.robot),
+            valuation,
+            dfa: Some(t.dfa),
+            advice,
+            followed: t.step.followed,
+            collision: t.step.collision,
+            violation: t.step.violation,
+            reset: t.step.reset,
+            human_inventory: self.names(t.inventories.human),
+            robot_inventory: self.names(t.inventories.robot),
+            human_burgers: s.counters.human_burgers,
+            robot_burgers: s.counters.robot_burgers,
+            state_hash: s.hash(),
+        };
+        StepOutcome::Stepped(Box::new(record))
+    }
+
+    /// [`Session::step`] without the step record: the same state change and
+    /// counters, and what happened, with no string built (simulation and
+    /// learning at speed). `None` if the input is not possible (nothing changes).
+    pub fn step_fast(&mut self, input: HumanInput) -> Option<Stepped> {
+        self.transition(input).map(|t| t.step)
+    }
+
+    /// The state change of one step; [`Session::step_at`] and
+    /// [`Session::step_fast`] share it.
+    fn transition(&mut self, input: HumanInput) -> Option<Transition> {
         let kitchen = Arc::clone(&self.kitchen);
         let k = &*kitchen;
         let layout = k.layout();
-        let Some((pose, human_move)) = layout.human_step(self.state.human, input) else { return StepOutcome::Ignored };
-        let advice = self.advice();
+        let (pose, human_move) = layout.human_step(self.state.human, input)?;
         let action = self.robot_action();
-        let entry = self.advice_entry(action).cloned();
+        let entry = self.advice_index(action).filter(|_| matches!(self.condition, Condition::LeastLimiting | Condition::Text));
+        let safety = self.advice_index(action).map(|i| &k.advice_bits[i]);
         let plan_move = self.policy_move();
         let s = &mut self.state;
         s.fading = false;
+        let from = s.robot;
         // Chance resolves the robot's action.
         let robot_state = &k.tables.robot.states[s.robot.0 as usize];
         let outcomes = &robot_state.actions[action as usize].outcomes;
@@ -709,28 +833,24 @@ impl Session {
             }
             pick
         };
-        let robot_move = robot_state.actions[action as usize].name.clone();
         let robot_pose = k.robot_pose(next);
         // Trays and plates.
         let inv = Inventories { human: s.human_inventory, robot: s.robot_inventory };
         let ex = layout.exchange(pose.reach, robot_pose.reach, inv);
         let inv = layout.apply(&ex, inv);
         let human_tray = Layout::reach_tray(pose.reach);
-        let valuation: Vec<String> = human_tray
-            .and_then(|t| k.human_prop[t.0 as usize].map(|i| k.tables.propositions.human[i].clone()))
-            .into_iter()
-            .collect();
+        let sigma = human_tray.and_then(|t| k.human_prop[t.0 as usize]).map_or(0u32, |i| 1 << i);
         let human_letter = human_tray.map_or(0, |t| k.human_bit[t.0 as usize]);
-        let sigma_true = |c: &NamedCube| c.holds(|p| valuation.iter().any(|v| v == p));
-        // Advice followed, and violations.
-        let forbidden_taken = entry.as_ref().is_some_and(|e| e.forbidden.iter().any(sigma_true));
-        let encouraged_taken = entry.as_ref().is_some_and(|e| e.encouraged.iter().any(sigma_true));
-        let followed = match &advice {
-            Advice::None => None,
-            Advice::LeastLimiting { encouraged, .. } | Advice::Text { encouraged, .. } => {
-                Some(!forbidden_taken && (encouraged.is_empty() || encouraged_taken))
+        // Advice followed, and violations (the safety advice holds in every condition).
+        let forbidden_taken = safety.is_some_and(|b| b.forbidden.iter().any(|&(care, value)| sigma & care == value));
+        let (followed, shown) = match (self.condition, entry.map(|i| &k.advice_bits[i])) {
+            (Condition::NoAdvice, _) | (Condition::LeastLimiting | Condition::Text, None) => (None, false),
+            (Condition::LeastLimiting | Condition::Text, Some(b)) => {
+                let encouraged_taken = b.encouraged.iter().any(|&(care, value)| sigma & care == value);
+                let shown = if self.condition == Condition::Text { b.text_shown } else { b.pictograms_shown };
+                (Some(!forbidden_taken && (!b.encouraged_listed || encouraged_taken)), shown)
             }
-            Advice::NextMove { human_move: m } => Some(*m == human_move),
+            (Condition::NextMove, _) => (plan_move.map(|m| m == human_move), plan_move.is_some()),
         };
         let collision = ex.collision.is_some();
         let violation = match (self.options.violation, self.condition) {
@@ -750,7 +870,6 @@ impl Session {
             Phase::Delivering(q) => Phase::Delivering(k.tables.dfa.step(q, letter).unwrap_or(q)),
         };
         let (Phase::Task(q2) | Phase::Delivering(q2)) = phase;
-        let dfa = Some(q2);
         // A task that can no longer be won restarts (only without resets).
         if let Phase::Task(q) = phase
             && k.strategy[next.0 as usize * k.nq + q as usize] == NONE
@@ -767,7 +886,7 @@ impl Session {
         s.counters.violations += u32::from(violation);
         s.counters.human_burgers += u32::from(ex.human_burger);
         s.counters.robot_burgers += u32::from(ex.robot_burger);
-        s.counters.advice_shown += u32::from(advice.is_shown());
+        s.counters.advice_shown += u32::from(shown);
         s.counters.advice_followed += u32::from(followed == Some(true));
         // The NextMove round: a robot delivery and a human burger.
         s.progress |= u8::from(delivered) | u8::from(ex.human_burger) << 1;
@@ -775,7 +894,6 @@ impl Session {
             s.progress = 0;
         }
         let reset = violation && self.options.reset_on_violation;
-        let record_human = pose;
         if reset {
             s.robot = k.initial_robot();
             s.human = Pose::at(layout.human.start);
@@ -785,30 +903,16 @@ impl Session {
             s.progress = 0;
             s.fading = true;
         }
-        let state_hash = s.hash();
-        let (hi, ri) = (inv.human, inv.robot);
-        let record = StepRecord {
-            index: s.counters.steps - 1,
-            time_ms,
-            input,
+        let step = Stepped {
             human_move,
-            robot_move,
-            human: record_human,
-            robot: next,
-            robot_pose,
-            valuation,
-            dfa,
-            advice,
-            followed,
             collision,
             violation,
             reset,
-            human_inventory: self.names(hi),
-            robot_inventory: self.names(ri),
-            human_burgers: self.state.counters.human_burgers,
-            robot_burgers: self.state.counters.robot_burgers,
-            state_hash,
+            human_burger: ex.human_burger,
+            robot_burger: ex.robot_burger,
+            followed,
+            shown,
         };
-        StepOutcome::Stepped(Box::new(record))
+        Some(Transition { step, from, action, robot: next, human: pose, dfa: q2, inventories: inv })
     }
 }

@@ -221,3 +221,38 @@ fn condition_names_parse_and_print() {
     assert!("LeastLimiting".parse::<Condition>().is_err());
     assert_eq!(Options::default().max_steps(), 300);
 }
+
+#[test]
+fn step_fast_changes_the_state_exactly_as_step() {
+    use kitchen::{Bot, BotKind, Condition, Options, Session, StepOutcome};
+    for (name, k) in [("study", study()), ("slippery", crate::slippery()), ("sandwich", crate::sandwich())] {
+        for c in Condition::ALL {
+            for (seed, bot) in [(1, BotKind::Random), (2, BotKind::Compliance(0.5)), (3, BotKind::Ignorer)] {
+                for reset_on_violation in [true, false] {
+                    let opts = Options { reset_on_violation, ..Options::default() };
+                    let mut a = Session::new(k.clone(), c, seed, opts);
+                    let mut b = Session::new(k.clone(), c, seed, opts);
+                    let mut bot = Bot::new(bot, seed);
+                    for i in 0..400 {
+                        let input = bot.choose(&a);
+                        let full = a.step(input);
+                        let fast = b.step_fast(input);
+                        match (full, fast) {
+                            (StepOutcome::Ignored, None) => {}
+                            (StepOutcome::Stepped(r), Some(f)) => {
+                                assert_eq!(
+                                    (r.human_move, r.collision, r.violation, r.reset, r.followed),
+                                    (f.human_move, f.collision, f.violation, f.reset, f.followed),
+                                    "{name} {c} step {i}"
+                                );
+                                assert_eq!(f.shown, r.advice.is_shown(), "{name} {c} step {i}");
+                            }
+                            (x, y) => panic!("{name} {c} step {i}: {x:?} vs {y:?}"),
+                        }
+                        assert_eq!(a.state(), b.state(), "{name} {c} step {i}");
+                    }
+                }
+            }
+        }
+    }
+}
