@@ -88,12 +88,6 @@ struct Row {
     seed: u64,
 }
 
-/// One splitmix64 output for `x` (a seed derived from another).
-fn mix(x: u64) -> u64 {
-    let mut state = x;
-    kitchen::splitmix64(&mut state)
-}
-
 /// Read tables, or synthesize them from a scenario; checks that they belong together.
 fn load_kitchen(scenario: &Path, tables: Option<&Path>) -> Result<Result<Arc<Kitchen>, String>> {
     let file = scenario.display().to_string();
@@ -158,20 +152,12 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     let mut rows = Vec::new();
-    let mut used_ids = std::collections::BTreeSet::new();
-    for i in 0..args.participants {
-        let seed = args.session_seed.unwrap_or_else(|| mix(args.seed ^ mix(i as u64)));
-        let pid = match &args.participant_id {
-            Some(p) => p.clone(),
-            None => {
-                // A 6-digit participant id, unique within the run.
-                let mut id = 100_000 + mix(seed) % 900_000;
-                while !used_ids.insert(id) {
-                    id = 100_000 + (id - 100_000 + 1) % 900_000;
-                }
-                id.to_string()
-            }
-        };
+    let seeds: Vec<u64> = (0..args.participants)
+        .map(|i| args.session_seed.unwrap_or_else(|| kitchen::participant_seed(args.seed, i as u64)))
+        .collect();
+    let ids = kitchen::participant_ids(&seeds);
+    for (seed, id) in seeds.into_iter().zip(ids) {
+        let pid = args.participant_id.clone().unwrap_or(id);
         let mut log = simulate(&kitchen, args.condition, args.bot, seed, &pid, steps, opts);
         log.header.study_id = args.study_id.clone();
         log.header.session_id = args.session_id.clone();

@@ -46,8 +46,8 @@ pub use log::{
     SessionResult, build_version, check_step, check_step_line, replay, replay_session,
 };
 pub use session::{
-    Advice, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord, Stepped, View,
-    splitmix64,
+    Advice, AdviceMasks, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord,
+    Stepped, View, splitmix64,
 };
 
 /// Run one simulated participant for up to `steps` steps; returns its log (with an end line).
@@ -76,4 +76,31 @@ pub fn simulate(
     let n = log.steps.len() as u32;
     log.end = Some(LogEnd::new(n as f64 * options.step_ms as f64, n));
     log
+}
+
+fn mix(x: u64) -> u64 {
+    let mut state = x;
+    splitmix64(&mut state)
+}
+
+/// The session seed of participant `i` in a simulated run seeded `seed`
+/// (`adviser simulate --seed`, and the Python package's `simulate`).
+pub fn participant_seed(seed: u64, i: u64) -> u64 {
+    mix(seed ^ mix(i))
+}
+
+/// A 6-digit participant id per session seed, unique within the list (as
+/// `adviser simulate` makes them).
+pub fn participant_ids(seeds: &[u64]) -> Vec<String> {
+    let mut used = std::collections::BTreeSet::new();
+    seeds
+        .iter()
+        .map(|&seed| {
+            let mut id = 100_000 + mix(seed) % 900_000;
+            while !used.insert(id) {
+                id = 100_000 + (id - 100_000 + 1) % 900_000;
+            }
+            id.to_string()
+        })
+        .collect()
 }

@@ -244,7 +244,8 @@ impl Kitchen {
         &self.tables.kitchen.as_ref().expect("checked in new").layout
     }
 
-    fn robot_pose(&self, s: RobotStateId) -> Pose {
+    /// The pose of robot state `s`.
+    pub fn robot_pose(&self, s: RobotStateId) -> Pose {
         self.tables.robot.states[s.0 as usize].pose.expect("checked in new")
     }
 
@@ -285,6 +286,17 @@ pub struct Stepped {
     pub followed: Option<bool>,
     /// Advice was on screen for this step.
     pub shown: bool,
+}
+
+/// [`Session::advice_masks`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct AdviceMasks {
+    /// Human propositions of forbidden cubes (positive literals).
+    pub forbidden: u32,
+    /// Human propositions of encouraged cubes (positive literals).
+    pub encouraged: u32,
+    /// The NextMove advice.
+    pub next_move: Option<HumanMove>,
 }
 
 /// One step's state change, with what the record needs.
@@ -687,6 +699,26 @@ impl Session {
         out.into_iter().map(|o| o.1).collect()
     }
 
+    /// The advice for the coming step as bit masks over the human
+    /// propositions (bit `i`: `propositions.human[i]` is a positive literal of
+    /// a forbidden, or an encouraged, cube) and the NextMove move, per the
+    /// condition: what [`Session::advice`] says, without strings.
+    pub fn advice_masks(&self) -> AdviceMasks {
+        let mut m = AdviceMasks::default();
+        match self.condition {
+            Condition::NoAdvice => {}
+            Condition::LeastLimiting | Condition::Text => {
+                if let Some(i) = self.advice_index(self.robot_action()) {
+                    let b = &self.kitchen.advice_bits[i];
+                    m.forbidden = b.forbidden.iter().fold(0, |acc, &(_, value)| acc | value);
+                    m.encouraged = b.encouraged.iter().fold(0, |acc, &(_, value)| acc | value);
+                }
+            }
+            Condition::NextMove => m.next_move = self.policy_move(),
+        }
+        m
+    }
+
     /// The advice for the coming step, per the condition.
     pub fn advice(&self) -> Advice {
         match self.condition {
@@ -809,9 +841,10 @@ impl Session {
         let layout = k.layout();
         let (pose, human_move) = layout.human_step(self.state.human, input)?;
         let action = self.robot_action();
-        let entry = self.advice_index(action).filter(|_| matches!(self.condition, Condition::LeastLimiting | Condition::Text));
+        let entry =
+            self.advice_index(action).filter(|_| matches!(self.condition, Condition::LeastLimiting | Condition::Text));
         let safety = self.advice_index(action).map(|i| &k.advice_bits[i]);
-        let plan_move = self.policy_move();
+        let plan_move = if self.condition == Condition::NextMove { self.policy_move() } else { None };
         let s = &mut self.state;
         s.fading = false;
         let from = s.robot;

@@ -145,7 +145,10 @@ struct Fx(u64);
 
 impl Hasher for Fx {
     fn finish(&self) -> u64 {
-        self.0
+        // The keys differ mostly in their high bits: mix them down into the
+        // low bits the table indexes by.
+        let x = (self.0 ^ self.0 >> 31).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        x ^ x >> 29
     }
     fn write(&mut self, bytes: &[u8]) {
         for &b in bytes {
@@ -355,54 +358,25 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
                 .collect()
         })
         .collect();
-    let ne = edges.len() as u32;
-    let t = n as u32 + ne;
-    let mut g = Graph::with_capacity(n + edges.len() + 1, outs.len() + edges.len() + 1);
-    for ce in &core_edges {
-        g.push(Kind::P1, ce.iter().map(|&e| n as u32 + e));
-    }
-    for e in &edges {
-        g.push_random(outs_of(e).iter().map(|o| (if o.completes { t } else { o.to }, o.p)));
-    }
-    g.push(Kind::P1, [t]);
-    let mut target = vec![false; g.len()];
-    target[t as usize] = true;
-    let sol = almost_sure(&g, &target, Mode::Adversarial);
-    // Fewest expected steps to the end of the round: value iteration from
-    // the rank strategy's values (an upper bound of a proper policy), so
-    // every iterate stays proper.
-    let mut val = expected_steps(&g, &target, &sol);
-    let mut order: Vec<u32> = (0..n as u32).filter(|&x| sol.win[x as usize]).collect();
-    order.sort_by_key(|&x| (sol.rank[x as usize], x));
+    let (win, val) = if stochastic {
+        round_values_stochastic(n, &edges, &outs, &core_edges)
+    } else {
+        round_values_deterministic(n, &edges, &outs, &core_edges)
+    };
     let value = |val: &[f64], e: u32| -> f64 {
         1.0 + outs_of(&edges[e as usize])
             .iter()
             .map(|o| if o.completes { 0.0 } else { o.p * val[o.to as usize] })
             .sum::<f64>()
     };
-    for _sweep in 0..10_000 {
-        let mut delta: f64 = 0.0;
-        for &x in &order {
-            let best = core_edges[x as usize]
-                .iter()
-                .filter(|&&e| sol.win[n + e as usize])
-                .map(|&e| value(&val, e))
-                .fold(f64::INFINITY, f64::min);
-            delta = delta.max((val[x as usize] - best).abs() / (1.0 + best));
-            val[x as usize] = best;
-        }
-        if delta < 1e-12 {
-            break;
-        }
-    }
     let choice: Vec<Option<u32>> = (0..n)
         .map(|x| {
-            if sol.win[x] {
+            if win[x] {
                 let best = val[x];
                 core_edges[x]
                     .iter()
                     .copied()
-                    .find(|&e| sol.win[n + e as usize] && value(&val, e) <= best + 1e-9 * (1.0 + best))
+                    .find(|&e| win[n + e as usize] && value(&val, e) <= best + 1e-9 * (1.0 + best))
             } else if core[x] {
                 core_edges[x].first().copied()
             } else {
@@ -410,7 +384,7 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
             }
         })
         .collect();
-    if !sol.win[0] {
+    if !win[0] {
         return Err(PlanError::NoCycle);
     }
     // The nominal run.
@@ -465,4 +439,113 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     let (dfa_states, trays) = (policy.dfa_states, policy.trays);
     policy = MovePolicy::encode(dfa_states, trays, std::mem::take(&mut policy.poses), &entries);
     Ok(NextMovePlan { prefix, cycle, nominal: stochastic, policy })
+}
+
+/// Which joint states (then which moves: indices `n + e`) complete a round
+/// almost surely, and the fewest expected steps to the end of the round, for
+/// a robot with random outcomes: almost-sure reachability (the human as
+/// player 1, outcomes as chance), then value iteration from the rank
+/// strategy's values (an upper bound of a proper policy, so every iterate
+/// stays proper).
+fn round_values_stochastic(n: usize, edges: &[Edge], outs: &[Out], core_edges: &[Vec<u32>]) -> (Vec<bool>, Vec<f64>) {
+    let outs_of = |e: &Edge| &outs[e.first as usize..(e.first + e.len) as usize];
+    let t = (n + edges.len()) as u32;
+    let mut g = Graph::with_capacity(n + edges.len() + 1, outs.len() + edges.len() + 1);
+    for ce in core_edges {
+        g.push(Kind::P1, ce.iter().map(|&e| n as u32 + e));
+    }
+    for e in edges {
+        g.push_random(outs_of(e).iter().map(|o| (if o.completes { t } else { o.to }, o.p)));
+    }
+    g.push(Kind::P1, [t]);
+    let mut target = vec![false; g.len()];
+    target[t as usize] = true;
+    let sol = almost_sure(&g, &target, Mode::Adversarial);
+    let mut val = expected_steps(&g, &target, &sol);
+    let mut order: Vec<u32> = (0..n as u32).filter(|&x| sol.win[x as usize]).collect();
+    order.sort_by_key(|&x| (sol.rank[x as usize], x));
+    let value = |val: &[f64], e: u32| -> f64 {
+        1.0 + outs_of(&edges[e as usize])
+            .iter()
+            .map(|o| if o.completes { 0.0 } else { o.p * val[o.to as usize] })
+            .sum::<f64>()
+    };
+    for _sweep in 0..10_000 {
+        let mut delta: f64 = 0.0;
+        for &x in &order {
+            let best = core_edges[x as usize]
+                .iter()
+                .filter(|&&e| sol.win[n + e as usize])
+                .map(|&e| value(&val, e))
+                .fold(f64::INFINITY, f64::min);
+            delta = delta.max((val[x as usize] - best).abs() / (1.0 + best));
+            val[x as usize] = best;
+        }
+        if delta < 1e-12 {
+            break;
+        }
+    }
+    let mut win = sol.win;
+    win.truncate(n + edges.len());
+    val.truncate(n);
+    (win, val)
+}
+
+/// [`round_values_stochastic`] for a robot whose actions have one outcome:
+/// a breadth-first search back from the moves that end a round gives the
+/// same regions and the exact step counts.
+fn round_values_deterministic(
+    n: usize,
+    edges: &[Edge],
+    outs: &[Out],
+    core_edges: &[Vec<u32>],
+) -> (Vec<bool>, Vec<f64>) {
+    let mut dist = vec![u32::MAX; n];
+    let mut rev_start = vec![0u32; n + 1];
+    let mut queue: Vec<u32> = Vec::new();
+    for (x, ce) in core_edges.iter().enumerate() {
+        for &e in ce {
+            let o = outs[edges[e as usize].first as usize];
+            if o.completes {
+                if dist[x] == u32::MAX {
+                    dist[x] = 1;
+                    queue.push(x as u32);
+                }
+            } else {
+                rev_start[o.to as usize + 1] += 1;
+            }
+        }
+    }
+    for i in 0..n {
+        rev_start[i + 1] += rev_start[i];
+    }
+    let mut fill = rev_start.clone();
+    let mut rev = vec![0u32; rev_start[n] as usize];
+    for (x, ce) in core_edges.iter().enumerate() {
+        for &e in ce {
+            let o = outs[edges[e as usize].first as usize];
+            if !o.completes {
+                rev[fill[o.to as usize] as usize] = x as u32;
+                fill[o.to as usize] += 1;
+            }
+        }
+    }
+    let mut head = 0;
+    while head < queue.len() {
+        let y = queue[head] as usize;
+        head += 1;
+        for &x in &rev[rev_start[y] as usize..rev_start[y + 1] as usize] {
+            if dist[x as usize] == u32::MAX {
+                dist[x as usize] = dist[y] + 1;
+                queue.push(x);
+            }
+        }
+    }
+    let mut win: Vec<bool> = dist.iter().map(|&d| d != u32::MAX).collect();
+    win.extend(edges.iter().map(|e| {
+        let o = outs[e.first as usize];
+        o.completes || dist[o.to as usize] != u32::MAX
+    }));
+    let val = dist.iter().map(|&d| if d == u32::MAX { f64::INFINITY } else { d as f64 }).collect();
+    (win, val)
 }
