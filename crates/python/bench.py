@@ -1,0 +1,53 @@
+"""Speed of adviser from Python, measured in one run (python bench.py):
+synthesis of the study kitchen, KitchenEnv.step with observations, and
+KitchenVecEnv steps per second."""
+
+import json
+import time
+
+import numpy as np
+
+import adviser
+from adviser.gym import KitchenEnv, KitchenVecEnv
+
+
+def best(f, n):
+    return min(f() for _ in range(n))
+
+
+def synth():
+    t0 = time.perf_counter()
+    adviser.synthesize("burger-study")
+    return time.perf_counter() - t0
+
+
+def env_steps(steps=200_000):
+    env = KitchenEnv()
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).integers(0, 5, size=steps).tolist()
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, _, trunc, _ = env.step(a)
+        if trunc:
+            env.reset()
+    return steps / (time.perf_counter() - t0)
+
+
+def vec_steps(num_envs=4096, calls=300, copy=False):
+    venv = KitchenVecEnv(num_envs, copy=copy)
+    venv.reset(seed=0)
+    actions = np.random.default_rng(0).integers(0, 5, size=(calls, num_envs))
+    t0 = time.perf_counter()
+    for a in actions:
+        venv.step(a)
+    return num_envs * calls / (time.perf_counter() - t0)
+
+
+if __name__ == "__main__":
+    report = {
+        "synthesize_study_ms": round(best(synth, 20) * 1e3, 2),
+        "kitchen_env_steps_per_s": round(best(lambda: -env_steps(), 3) * -1),
+        "kitchen_vec_env_steps_per_s": round(best(lambda: -vec_steps(), 3) * -1),
+        "kitchen_vec_env_copy_steps_per_s": round(best(lambda: -vec_steps(copy=True), 3) * -1),
+    }
+    print(json.dumps(report, indent=2))

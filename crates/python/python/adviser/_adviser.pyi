@@ -1,0 +1,129 @@
+"""Type stubs of the Rust core (`adviser._adviser`)."""
+
+import os
+from typing import Any, Iterable, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+class FormulaError(ValueError):
+    """An LTLf formula that does not parse."""
+    line: int
+    column: int
+    message: str
+    caret: str
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used (line and column 0: the whole scenario)."""
+    file: str
+    line: int
+    column: int
+    message: str
+
+class TablesError(ValueError):
+    """Tables that cannot be read: not tables JSON, another version, or a content hash mismatch."""
+
+class LogError(ValueError):
+    """A session log that cannot be read or does not belong to the tables."""
+
+class ReplayMismatch(Exception):
+    """A replayed step differs from the log."""
+    step: int
+    field: str
+    expected: str
+    found: str
+
+class Dfa:
+    """The minimal DFA of an LTLf formula."""
+    @staticmethod
+    def from_formula(text: str) -> "Dfa": ...
+    @property
+    def states(self) -> int: ...
+    @property
+    def initial(self) -> int: ...
+    @property
+    def accepting(self) -> list[int]: ...
+    @property
+    def propositions(self) -> list[str]: ...
+    def step(self, state: int, valuation: Union[int, Iterable[str]]) -> int: ...
+    def to_dot(self) -> str: ...
+    def to_json(self) -> str: ...
+
+class Tables:
+    """Synthesized advice tables."""
+    @staticmethod
+    def from_json(text: str) -> "Tables": ...
+    @property
+    def summary(self) -> dict[str, Any]: ...
+    @property
+    def content_hash(self) -> str: ...
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def human_propositions(self) -> list[str]: ...
+    def to_json(self) -> str: ...
+    def strategy(self, robot_state: int, dfa_state: int) -> Optional[dict[str, Any]]: ...
+    def advice(self, robot_state: int, dfa_state: int) -> Optional[dict[str, Any]]: ...
+
+class Session:
+    """One participant's kitchen session."""
+    def __init__(
+        self,
+        tables: Tables,
+        condition: str,
+        seed: int,
+        *,
+        step_ms: Optional[int] = ...,
+        fade_ms: Optional[int] = ...,
+        duration_s: Optional[int] = ...,
+        reset_on_violation: Optional[bool] = ...,
+        violation: Optional[str] = ...,
+        participant_id: Optional[str] = ...,
+    ) -> None: ...
+    def step(self, input: str) -> Optional[dict[str, Any]]: ...
+    def view(self) -> dict[str, Any]: ...
+    def log(self) -> str: ...
+    def result(self) -> dict[str, Any]: ...
+    @property
+    def steps(self) -> int: ...
+
+class KitchenCore:
+    """The Gymnasium environments' Rust core (see adviser.gym)."""
+    def __init__(
+        self,
+        tables: Tables,
+        condition: str,
+        num_envs: int,
+        max_steps: int,
+        violation_penalty: float,
+        reset_on_violation: bool = ...,
+    ) -> None: ...
+    @property
+    def observation_width(self) -> int: ...
+    @property
+    def dims(self) -> tuple[int, int, int, int]: ...
+    @property
+    def num_envs(self) -> int: ...
+    def reset(self, i: int, seed: int, obs: npt.NDArray[np.int64]) -> None: ...
+    def step(self, i: int, action: int, obs: npt.NDArray[np.int64]) -> tuple[float, bool]: ...
+    def step_all(
+        self,
+        actions: npt.NDArray[np.int64],
+        seeds: npt.NDArray[np.uint64],
+        done: npt.NDArray[np.bool_],
+        obs: npt.NDArray[np.int64],
+        rewards: npt.NDArray[np.float64],
+        truncated: npt.NDArray[np.bool_],
+    ) -> None: ...
+    def observe(self, i: int, obs: npt.NDArray[np.int64]) -> None: ...
+    def render(self, i: int) -> str: ...
+
+def scenarios() -> list[str]: ...
+def scenario_text(name: str) -> str: ...
+def synthesize(scenario: Union[str, os.PathLike[str]]) -> Tables: ...
+def replay(log_text: str, tables: Tables) -> dict[str, Any]: ...
+def simulate(
+    tables: Tables, condition: str, bot: str, participants: int, seed: int, *, steps: Optional[int] = ...
+) -> list[dict[str, Any]]: ...
