@@ -512,6 +512,21 @@ fn text_examples(k: &Kitchen) -> Vec<String> {
     out
 }
 
+/// A speech bubble's frame `bw` x `bh` at `x`: level with the robot, below the
+/// time and burger counts, inside the screen (height `sh`), with a tail from
+/// its left edge to the kitchen's right edge `right` at the robot's height.
+/// Returns its top-left corner.
+fn bubble_frame(x: f32, bw: f32, bh: f32, right: f32, robot_at: Vec2, sh: f32) -> (f32, f32) {
+    let y = (robot_at.y - bh / 2.0).max(sh * 0.56).min(sh - bh - 4.0).max(0.0);
+    let tip = vec2(right + 2.0, robot_at.y);
+    let (a, b) = (y + bh * 0.35, y + bh * 0.65);
+    draw_triangle(vec2(x + 1.0, a), vec2(x + 1.0, b), tip, INK);
+    draw_triangle(vec2(x + 3.0, a + 3.0), vec2(x + 3.0, b - 3.0), vec2(tip.x + 5.0, tip.y), WHITE);
+    draw_rectangle(x, y, bw, bh, WHITE);
+    draw_rectangle_lines(x, y, bw, bh, 3.0, INK);
+    (x, y)
+}
+
 /// The bubble for advice in words: the sentence, wrapped, right of the kitchen.
 fn text_bubble(sentence: &str, robot_at: Vec2, board: &Board, layout: &Layout) -> [f32; 4] {
     let c = board.cell;
@@ -524,14 +539,7 @@ fn text_bubble(sentence: &str, robot_at: Vec2, board: &Board, layout: &Layout) -
     let bw = room.min(size * 17.0);
     let lines = wrap_lines(sentence, bw - 2.0 * pad, size);
     let bh = lines.len() as f32 * size * 1.25 + 2.0 * pad;
-    let x = right + gap;
-    let y = (robot_at.y - bh / 2.0).max(sh * 0.56).min(sh - bh - 4.0).max(0.0);
-    let tip = vec2(right + 2.0, robot_at.y);
-    let (a, b) = (y + bh * 0.35, y + bh * 0.65);
-    draw_triangle(vec2(x + 1.0, a), vec2(x + 1.0, b), tip, INK);
-    draw_triangle(vec2(x + 3.0, a + 3.0), vec2(x + 3.0, b - 3.0), vec2(tip.x + 5.0, tip.y), WHITE);
-    draw_rectangle(x, y, bw, bh, WHITE);
-    draw_rectangle_lines(x, y, bw, bh, 3.0, INK);
+    let (x, y) = bubble_frame(right + gap, bw, bh, right, robot_at, sh);
     for (i, line) in lines.iter().enumerate() {
         txt(line, x + pad, y + pad + size * (0.9 + 1.25 * i as f32), size, INK);
     }
@@ -565,16 +573,7 @@ fn speech_bubble(view: &View, robot_at: Vec2, board: &Board, layout: &Layout) ->
     let s = (c * 0.55).max(48.0).min(room / (0.15 + 1.05 * widest));
     let bw = s * (0.15 + 1.05 * widest);
     let bh = s * 1.15 * rows.len() as f32 + s * 0.2;
-    let x = right + gap;
-    // Level with the robot, below the time and burger counts, inside the screen.
-    let y = (robot_at.y - bh / 2.0).max(sh * 0.56).min(sh - bh - 4.0).max(0.0);
-    // The tail: from the bubble's left edge to the kitchen's edge, at the robot's height.
-    let tip = vec2(right + 2.0, robot_at.y);
-    let (a, b) = (y + bh * 0.35, y + bh * 0.65);
-    draw_triangle(vec2(x + 1.0, a), vec2(x + 1.0, b), tip, INK);
-    draw_triangle(vec2(x + 3.0, a + 3.0), vec2(x + 3.0, b - 3.0), vec2(tip.x + 5.0, tip.y), WHITE);
-    draw_rectangle(x, y, bw, bh, WHITE);
-    draw_rectangle_lines(x, y, bw, bh, 3.0, INK);
+    let (x, y) = bubble_frame(right + gap, bw, bh, right, robot_at, sh);
     for (r, row) in rows.iter().enumerate() {
         for (i, icon) in row.iter().enumerate() {
             let ctr = vec2(x + s * (0.6 + i as f32 * 1.05), y + s * (0.7 + r as f32 * 1.15));

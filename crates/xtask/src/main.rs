@@ -230,6 +230,16 @@ fn wasm_tables(m: &[u8]) -> Result<(Vec<u8>, Vec<TableExport>)> {
             anyhow::ensure!(shift < 35, "bad LEB128");
         }
     }
+    // Table or memory limits: a flags byte, the minimum, and the maximum when flagged.
+    fn limits(m: &[u8], i: &mut usize) -> Result<()> {
+        let flags = *m.get(*i).context("truncated module")?;
+        *i += 1;
+        leb(m, i)?;
+        if flags & 1 == 1 {
+            leb(m, i)?;
+        }
+        Ok(())
+    }
     anyhow::ensure!(m.starts_with(b"\0asm"), "not a wasm module");
     let (mut types, mut exports) = (Vec::new(), Vec::new());
     let mut i = 8;
@@ -252,21 +262,10 @@ fn wasm_tables(m: &[u8]) -> Result<(Vec<u8>, Vec<TableExport>)> {
                         0 => drop(leb(m, &mut j)?),
                         1 => {
                             types.push(m[j]);
-                            let flags = m[j + 1];
-                            j += 2;
-                            leb(m, &mut j)?;
-                            if flags & 1 == 1 {
-                                leb(m, &mut j)?;
-                            }
-                        }
-                        2 => {
-                            let flags = m[j];
                             j += 1;
-                            leb(m, &mut j)?;
-                            if flags & 1 == 1 {
-                                leb(m, &mut j)?;
-                            }
+                            limits(m, &mut j)?;
                         }
+                        2 => limits(m, &mut j)?,
                         3 => j += 2,
                         _ => anyhow::bail!("unknown import kind {kind}"),
                     }
@@ -275,12 +274,8 @@ fn wasm_tables(m: &[u8]) -> Result<(Vec<u8>, Vec<TableExport>)> {
             4 => {
                 for _ in 0..leb(m, &mut j)? {
                     types.push(m[j]);
-                    let flags = m[j + 1];
-                    j += 2;
-                    leb(m, &mut j)?;
-                    if flags & 1 == 1 {
-                        leb(m, &mut j)?;
-                    }
+                    j += 1;
+                    limits(m, &mut j)?;
                 }
             }
             7 => {
