@@ -488,16 +488,7 @@ fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Ve
 /// that needs no help) and a tray to help at (the first that does).
 fn text_examples(k: &Kitchen) -> Vec<String> {
     let layout = k.layout();
-    let names = kitchen::words::Names::new(
-        layout
-            .trays
-            .iter()
-            .enumerate()
-            .map(|(i, t)| (layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8))), t))
-            .collect::<Vec<_>>()
-            .iter()
-            .map(|(p, t)| (p.as_str(), Some(t.ingredient.as_str()))),
-    );
+    let names = kitchen::words::Names::of_layout(layout);
     let cube = |i: usize| synthesis::NamedCube {
         pos: vec![layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8)))],
         neg: Vec::new(),

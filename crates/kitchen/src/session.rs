@@ -123,17 +123,7 @@ impl Kitchen {
             }
             None => None,
         };
-        let names = crate::words::Names::new(
-            layout
-                .trays
-                .iter()
-                .enumerate()
-                .map(|(i, t)| (layout.human_proposition(Target::Tray(TrayId(i as u8))), Some(t.ingredient.as_str())))
-                .chain([(layout.human_proposition(Target::Plate), None)])
-                .collect::<Vec<_>>()
-                .iter()
-                .map(|(p, i)| (p.as_str(), *i)),
-        );
+        let names = crate::words::Names::of_layout(layout);
         let advice_text =
             tables.advice.iter().map(|a| crate::words::sentence(&a.forbidden, &a.encouraged, &names)).collect();
         let human_poses = layout.human_poses();
@@ -841,9 +831,9 @@ impl Session {
         let layout = k.layout();
         let (pose, human_move) = layout.human_step(self.state.human, input)?;
         let action = self.robot_action();
-        let entry =
-            self.advice_index(action).filter(|_| matches!(self.condition, Condition::LeastLimiting | Condition::Text));
-        let safety = self.advice_index(action).map(|i| &k.advice_bits[i]);
+        let index = self.advice_index(action);
+        let entry = index.filter(|_| matches!(self.condition, Condition::LeastLimiting | Condition::Text));
+        let safety = index.map(|i| &k.advice_bits[i]);
         let plan_move = if self.condition == Condition::NextMove { self.policy_move() } else { None };
         let s = &mut self.state;
         s.fading = false;

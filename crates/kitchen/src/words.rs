@@ -35,6 +35,20 @@ impl Names {
         Names { things: pairs.into_iter().map(|(p, i)| (p.to_string(), i.map(str::to_string))).collect() }
     }
 
+    /// The names of a kitchen: each tray's human proposition is about its
+    /// ingredient, the plate's about the human's plate.
+    pub fn of_layout(layout: &layout::Layout) -> Names {
+        let tray = |i: usize| layout::Target::Tray(layout::TrayId(i as u8));
+        let mut things: Vec<(String, Option<String>)> = layout
+            .trays
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (layout.human_proposition(tray(i)), Some(t.ingredient.clone())))
+            .collect();
+        things.push((layout.human_proposition(layout::Target::Plate), None));
+        Names { things }
+    }
+
     fn thing(&self, prop: &str) -> Option<&Option<String>> {
         self.things.iter().find(|(p, _)| p == prop).map(|(_, t)| t)
     }
