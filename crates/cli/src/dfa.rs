@@ -97,6 +97,14 @@ pub fn run(args: &DfaArgs) -> Result<Outcome> {
             stats.construction_nodes,
             stats.refinement_rounds
         );
+        eprintln!(
+            "routes: {} direct builds in {:.3} ms, {} products in {:.3} ms (largest: {} state pairs before minimisation)",
+            stats.components,
+            stats.direct_us as f64 / 1e3,
+            stats.products,
+            stats.product_us as f64 / 1e3,
+            stats.largest_product
+        );
     }
     if let Some(path) = &args.dot {
         std::fs::write(path, dfa.to_dot()).with_context(|| format!("cannot write {}", path.display()))?;

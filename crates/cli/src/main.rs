@@ -14,11 +14,6 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-// The study server and the load generator allocate many small strings per
-// request; mimalloc makes that markedly cheaper than the system allocator.
-#[global_allocator]
-static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
-
 /// Assume-guarantee task planning with a human in the loop.
 #[derive(Parser)]
 #[command(name = "adviser", version, about, long_about = None)]

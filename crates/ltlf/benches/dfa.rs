@@ -1,37 +1,42 @@
-//! Criterion benchmarks of LTLf -> minimal DFA on the two scaling families of
-//! issue 2: `F a1 && ... && F an`, and the study shape
-//! `F a1 && ... && F an && G!(a1 && b1) && ... && G!(an && bn)`.
+//! Criterion benchmarks of LTLf -> minimal DFA on the families of
+//! `ltlf::families`: `F a1 && ... && F an`, the study shape
+//! `F a1 && ... && F an && G!(a1 && b1) && ... && G!(an && bn)`, and the
+//! SYNTCOMP-style arbiter with n clients, with and without its assumption.
 //!
 //! `ADVISER_BENCH_MAX_N` caps n for a quick run (default: the full ranges,
-//! n = 4..20 and n = 2..16). The plain groups measure the default builder
-//! (from 12 independent groups of conjuncts on, halved recursively and the
-//! halves combined by products); the `*_direct` groups force the direct construction; the
-//! `*_via_product` groups multiply the per-conjunct DFAs one by one in
-//! textual order, a naive compositional baseline. All in the same run.
+//! n = 4..20, 2..16 and 2..12). The plain groups measure the default builder
+//! (independent groups halved from 12 on, heavy dependent groups taken apart
+//! and combined by minimised products); the `*_direct` groups force the
+//! direct construction, the baseline of the same run; the `*_via_product`
+//! groups multiply the per-conjunct DFAs one by one in textual order, a
+//! naive compositional baseline.
 
 use std::time::Duration;
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_main};
-use ltlf::{BoolOp, DfaBuilder, Formula};
-
-fn goals(n: usize) -> Vec<Formula> {
-    (1..=n).map(|i| Formula::prop(format!("a{i}")).eventually()).collect()
-}
-
-fn safety(n: usize) -> Vec<Formula> {
-    (1..=n)
-        .map(|i| Formula::And(vec![Formula::prop(format!("a{i}")), Formula::prop(format!("b{i}"))]).not().always())
-        .collect()
-}
+use ltlf::{BoolOp, DfaBuilder, Formula, families};
 
 fn f_family(n: usize) -> Vec<Formula> {
-    goals(n)
+    conjuncts(families::f_family(n))
 }
 
 fn study_shape(n: usize) -> Vec<Formula> {
-    let mut parts = goals(n);
-    parts.extend(safety(n));
-    parts
+    conjuncts(families::study_shape(n))
+}
+
+fn arbiter(n: usize) -> Vec<Formula> {
+    vec![families::arbiter(n, false)]
+}
+
+fn arbiter_assume(n: usize) -> Vec<Formula> {
+    vec![families::arbiter(n, true)]
+}
+
+fn conjuncts(f: Formula) -> Vec<Formula> {
+    match f {
+        Formula::And(parts) => parts,
+        other => vec![other],
+    }
 }
 
 fn max_n(default: usize) -> usize {
@@ -89,6 +94,10 @@ fn benches(c: &mut Criterion) {
     family(c, "study_shape_direct", DfaBuilder::new().compositional(false), study_shape, 2..=12);
     via_product(c, "f_family_via_product", f_family, 4..=14);
     via_product(c, "study_shape_via_product", study_shape, 2..=10);
+    family(c, "arbiter", DfaBuilder::new(), arbiter, 2..=12);
+    family(c, "arbiter_assume", DfaBuilder::new(), arbiter_assume, 2..=12);
+    family(c, "arbiter_direct", DfaBuilder::new().compositional(false), arbiter, 2..=7);
+    family(c, "arbiter_assume_direct", DfaBuilder::new().compositional(false), arbiter_assume, 2..=7);
 }
 
 mod harness {

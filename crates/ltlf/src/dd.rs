@@ -65,7 +65,7 @@ pub(crate) type FxHashMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
 /// A reference to a diagram node or a terminal.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub(crate) struct Ref(u32);
+pub(crate) struct Ref(pub(crate) u32);
 
 const LEAF_BIT: u32 = 1 << 31;
 

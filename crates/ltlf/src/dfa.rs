@@ -16,8 +16,9 @@ use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use crate::compose::Composer;
 use crate::dd::{self, FxHashMap, Node, Ref, Store};
-use crate::order::{UnionFind, default_order};
+use crate::order::default_order;
 use crate::progress::{MAX_ATOMS, Progression, ReadError, decode, encode};
 use crate::syntax::Formula;
 
@@ -153,14 +154,21 @@ const DEFAULT_SPLIT_THRESHOLD: usize = 12;
 #[derive(Clone, Debug)]
 pub struct DfaBuilder {
     order: Option<Vec<String>>,
-    max_nodes: usize,
-    compositional: bool,
-    split_threshold: usize,
+    pub(crate) max_nodes: usize,
+    pub(crate) compositional: bool,
+    pub(crate) split_threshold: usize,
+    pub(crate) decompose_above: usize,
 }
 
 impl Default for DfaBuilder {
     fn default() -> Self {
-        DfaBuilder { order: None, max_nodes: 1 << 26, compositional: true, split_threshold: DEFAULT_SPLIT_THRESHOLD }
+        DfaBuilder {
+            order: None,
+            max_nodes: 1 << 26,
+            compositional: true,
+            split_threshold: DEFAULT_SPLIT_THRESHOLD,
+            decompose_above: crate::compose::HEAVY,
+        }
     }
 }
 
@@ -179,9 +187,18 @@ pub struct BuildStats {
     /// Refinement rounds of the minimisation (the most of any component).
     pub refinement_rounds: usize,
     /// Parts built directly and combined by products (1 when the formula
-    /// was built directly as a whole). The other counters are sums over the
+    /// was built directly as a whole). The counters above are sums over the
     /// parts' direct constructions.
     pub components: usize,
+    /// Products taken to combine the parts (each one minimised).
+    pub products: usize,
+    /// The most state pairs one product reached before its minimisation.
+    pub largest_product: usize,
+    /// Time spent in direct constructions, in microseconds (0 where the
+    /// platform has no clock).
+    pub direct_us: u64,
+    /// Time spent in products, in microseconds.
+    pub product_us: u64,
 }
 
 impl DfaBuilder {
@@ -209,12 +226,14 @@ impl DfaBuilder {
         self.build_with_stats(f).map(|(d, _)| d)
     }
 
-    /// Whether a top-level conjunction of many independent groups of
-    /// conjuncts (groups with disjoint propositions) may be split: while a
-    /// list has at least [`DfaBuilder::split_threshold`] groups it is halved,
-    /// each half built on its own, and the halves combined by a product
-    /// (default: yes; large automata build faster from smaller tables).
-    /// The result is the same either way.
+    /// Whether the construction may take the formula apart (default: yes).
+    /// With it, a conjunction of many independent groups of conjuncts
+    /// (groups with disjoint propositions) is halved while it has at least
+    /// [`DfaBuilder::split_threshold`] groups, and a group whose atoms
+    /// interact too much for the direct construction is taken apart at its
+    /// Boolean structure; the parts' minimal DFAs are combined by minimised
+    /// products. Without it, the whole formula is built by derivatives. The
+    /// result is the same either way; only the time differs.
     pub fn compositional(mut self, on: bool) -> DfaBuilder {
         self.compositional = on;
         self
@@ -224,6 +243,16 @@ impl DfaBuilder {
     /// least 2). Below it the direct construction is faster.
     pub fn split_threshold(mut self, groups: usize) -> DfaBuilder {
         self.split_threshold = groups.max(2);
+        self
+    }
+
+    /// The weight above which a group of conjuncts that share propositions
+    /// is taken apart rather than built directly (default 24). The weight
+    /// is the number of distinct propositions and temporal sub-formulas, the
+    /// atoms the direct construction would use. 0 takes every Boolean
+    /// connective apart; `usize::MAX` never does. The result is the same.
+    pub fn decompose_above(mut self, atoms: usize) -> DfaBuilder {
+        self.decompose_above = atoms;
         self
     }
 
@@ -247,42 +276,14 @@ impl DfaBuilder {
             }
             None => default_order(f),
         };
-        let groups = if self.compositional { independent_groups(f) } else { Vec::new() };
-        if groups.len() >= self.split_threshold {
-            let mut stats = BuildStats::default();
-            let dfa = self.build_split(&groups, &props, &mut stats)?;
-            return Ok((dfa, stats));
-        }
-        self.build_direct(f, props)
-    }
-
-    /// Halves `groups` while it has at least `split_threshold` groups, builds
-    /// each part directly (over the whole proposition order) and combines
-    /// the parts by products. Counters are summed over the direct builds.
-    fn build_split(&self, groups: &[Formula], props: &[String], stats: &mut BuildStats) -> Result<Dfa, DfaError> {
-        if groups.len() < self.split_threshold {
-            let (dfa, s) = self.build_direct(&Formula::and_all(groups.to_vec()), props.to_vec())?;
-            stats.atoms += s.atoms;
-            stats.state_bdd_nodes += s.state_bdd_nodes;
-            stats.unminimised_states += s.unminimised_states;
-            stats.construction_nodes += s.construction_nodes;
-            stats.refinement_rounds = stats.refinement_rounds.max(s.refinement_rounds);
-            stats.components += 1;
-            return Ok(dfa);
-        }
-        let (left, right) = groups.split_at(groups.len() / 2);
-        let a = self.build_split(left, props, stats)?;
-        let b = self.build_split(right, props, stats)?;
-        let combined = a.product(&b, BoolOp::And)?;
-        if combined.num_diagram_nodes() > self.max_nodes || combined.num_states() > self.max_nodes {
-            return Err(DfaError::TooLarge { limit: self.max_nodes });
-        }
-        Ok(combined)
+        let mut composer = Composer::new(self, &props);
+        let dfa = composer.build(f)?;
+        Ok((dfa, composer.stats))
     }
 
     /// The direct construction: derivatives of canonical states, then
     /// minimisation.
-    fn build_direct(&self, f: &Formula, props: Vec<String>) -> Result<(Dfa, BuildStats), DfaError> {
+    pub(crate) fn build_direct(&self, f: &Formula, props: Vec<String>) -> Result<(Dfa, BuildStats), DfaError> {
         let vars: FxHashMap<String, u32> = props.iter().enumerate().map(|(i, p)| (p.clone(), i as u32)).collect();
         let mut pg = Progression::new();
         let init = pg.read(f, &vars, &mut FxHashMap::default()).map_err(|e| match e {
@@ -353,52 +354,13 @@ impl DfaBuilder {
             construction_nodes: pg.letters.len(),
             refinement_rounds: 0,
             components: 1,
+            ..BuildStats::default()
         };
         drop(pg);
         let (dfa, rounds) = raw.minimize(props);
         stats.refinement_rounds = rounds;
         Ok((dfa, stats))
     }
-}
-
-/// The conjuncts of `f` (nested `And`s flattened) grouped into connected
-/// components of "share a proposition", in order of first conjunct; each
-/// group as one formula. Conjuncts without propositions form a group of
-/// their own. Fewer than two groups means there is nothing to split.
-fn independent_groups(f: &Formula) -> Vec<Formula> {
-    let Formula::And(_) = f else { return Vec::new() };
-    let mut conjuncts: Vec<&Formula> = Vec::new();
-    let mut stack = vec![f];
-    while let Some(g) = stack.pop() {
-        match g {
-            Formula::And(parts) => stack.extend(parts.iter().rev()),
-            other => conjuncts.push(other),
-        }
-    }
-    let mut sets = UnionFind::new(conjuncts.len());
-    let mut owner: FxHashMap<String, usize> = FxHashMap::default();
-    let mut propless: Option<usize> = None;
-    for (i, c) in conjuncts.iter().enumerate() {
-        let props = c.propositions();
-        if props.is_empty() {
-            sets.union(*propless.get_or_insert(i), i);
-        }
-        for p in props {
-            sets.union(*owner.entry(p).or_insert(i), i);
-        }
-    }
-    let mut groups: Vec<Vec<Formula>> = Vec::new();
-    let mut group_of_root: FxHashMap<usize, usize> = FxHashMap::default();
-    for (i, c) in conjuncts.iter().enumerate() {
-        let root = sets.find(i);
-        let next = groups.len();
-        let g = *group_of_root.entry(root).or_insert(next);
-        if g == groups.len() {
-            groups.push(Vec::new());
-        }
-        groups[g].push((*c).clone());
-    }
-    groups.into_iter().map(Formula::and_all).collect()
 }
 
 /// A complete DFA with symbolic transitions, not necessarily minimal.
@@ -589,6 +551,42 @@ impl Raw {
         let nodes = store.nodes;
         let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
         Dfa { props, nodes, roots, accepting }
+    }
+}
+
+/// Product state numbers by pair key: a flat table while the key space is
+/// small, a hash map beyond.
+enum PairIndex {
+    Dense(Vec<u32>),
+    Sparse(FxHashMap<u32, u32>),
+}
+
+impl PairIndex {
+    /// Key spaces up to this size get a flat table (4 MiB).
+    const DENSE_MAX: usize = 1 << 20;
+
+    fn new(keys: usize) -> PairIndex {
+        if keys <= Self::DENSE_MAX {
+            PairIndex::Dense(vec![u32::MAX; keys])
+        } else {
+            PairIndex::Sparse(FxHashMap::default())
+        }
+    }
+
+    fn get(&self, key: u32) -> Option<u32> {
+        match self {
+            PairIndex::Dense(v) => v.get(key as usize).copied().filter(|&s| s != u32::MAX),
+            PairIndex::Sparse(m) => m.get(&key).copied(),
+        }
+    }
+
+    fn insert(&mut self, key: u32, state: u32) {
+        match self {
+            PairIndex::Dense(v) => v[key as usize] = state,
+            PairIndex::Sparse(m) => {
+                m.insert(key, state);
+            }
+        }
     }
 }
 
@@ -789,9 +787,32 @@ impl Dfa {
         d
     }
 
+    /// The one-state automaton of the empty language (`accept` false) or of
+    /// every word (`accept` true) over `props`.
+    pub fn constant(props: Vec<String>, accept: bool) -> Dfa {
+        Dfa { props, nodes: Vec::new(), roots: vec![Ref::leaf(0)], accepting: vec![accept] }
+    }
+
+    /// Whether the language is empty (minimality makes that one rejecting
+    /// state).
+    pub fn is_empty(&self) -> bool {
+        self.roots.len() == 1 && !self.accepting[0]
+    }
+
+    /// Whether every word is accepted.
+    pub fn is_universal(&self) -> bool {
+        self.roots.len() == 1 && self.accepting[0]
+    }
+
     /// The minimal DFA of the combination of both languages. Both automata
     /// must have the same proposition order.
     pub fn product(&self, other: &Dfa, op: BoolOp) -> Result<Dfa, DfaError> {
+        self.product_counted(other, op).map(|(d, _)| d)
+    }
+
+    /// [`Dfa::product`], also returning the number of reachable state pairs
+    /// before minimisation.
+    pub(crate) fn product_counted(&self, other: &Dfa, op: BoolOp) -> Result<(Dfa, usize), DfaError> {
         if self.props != other.props {
             return Err(DfaError::PropositionMismatch(self.props.clone(), other.props.clone()));
         }
@@ -799,34 +820,36 @@ impl Dfa {
         if self.num_states().saturating_mul(other.num_states()) > dd::MAX_INDEX {
             return Err(DfaError::TooLarge { limit: dd::MAX_INDEX });
         }
+        let num_b = other.num_states() as u32;
         let mut pairs: Vec<(u32, u32)> = vec![(0, 0)];
-        let mut index: FxHashMap<(u32, u32), u32> = FxHashMap::default();
-        index.insert((0, 0), 0);
-        let mut store = Store::default();
-        let mut memo: FxHashMap<(Ref, Ref), Ref> = FxHashMap::default();
+        // Pair key `a * |other| + b` -> product state.
+        let mut index = PairIndex::new(self.num_states() * other.num_states());
+        index.insert(0, 0);
+        let mut store = Store::with_capacity(self.nodes.len() + other.nodes.len());
+        let mut memo: FxHashMap<u64, Ref> = FxHashMap::default();
+        memo.reserve(4 * (self.nodes.len() + other.nodes.len()));
         let mut roots = Vec::new();
         let mut seen: Vec<bool> = Vec::new();
+        let mut stack = Vec::new();
         let mut i = 0;
         while i < pairs.len() {
             let (a, b) = pairs[i];
             let r = self.pair_apply(other, self.roots[a as usize], other.roots[b as usize], &mut store, &mut memo);
             roots.push(r);
             i += 1;
-            // Terminals of the product diagram are pair keys packed as
-            // `a * |other| + b`; discover new pairs. Nodes explored for an
-            // earlier pair hold no undiscovered terminal, so one global
-            // visited set keeps the walk linear in the diagram.
+            // Terminals of the product diagram are pair keys; discover new
+            // pairs. Nodes explored for an earlier pair hold no undiscovered
+            // terminal, so one global visited set keeps the walk linear in
+            // the diagram.
             seen.resize(store.len(), false);
-            let mut stack = vec![r];
+            stack.push(r);
             while let Some(x) = stack.pop() {
                 if x.is_leaf() {
-                    let key = x.payload() as usize;
-                    let pair = ((key / other.num_states()) as u32, (key % other.num_states()) as u32);
-                    let next = pairs.len() as u32;
-                    index.entry(pair).or_insert_with(|| {
-                        pairs.push(pair);
-                        next
-                    });
+                    let key = x.payload();
+                    if index.get(key).is_none() {
+                        index.insert(key, pairs.len() as u32);
+                        pairs.push((key / num_b, key % num_b));
+                    }
                 } else if !seen[x.index()] {
                     seen[x.index()] = true;
                     let nd = store.nodes[x.index()];
@@ -835,22 +858,11 @@ impl Dfa {
                 }
             }
         }
-        let num_b = other.num_states();
-        let to_state = |r: Ref| {
-            let key = r.payload() as usize;
-            Ref::leaf(index[&((key / num_b) as u32, (key % num_b) as u32)])
-        };
-        let nodes: Vec<Node> = store
-            .nodes
-            .iter()
-            .map(|n| Node {
-                var: n.var,
-                lo: if n.lo.is_leaf() { to_state(n.lo) } else { n.lo },
-                hi: if n.hi.is_leaf() { to_state(n.hi) } else { n.hi },
-            })
-            .collect();
+        let to_state = |r: Ref| if r.is_leaf() { Ref::leaf(index.get(r.payload()).unwrap_or(0)) } else { r };
+        let nodes: Vec<Node> =
+            store.nodes.iter().map(|n| Node { var: n.var, lo: to_state(n.lo), hi: to_state(n.hi) }).collect();
         let raw = Raw {
-            roots: roots.iter().map(|&r| if r.is_leaf() { to_state(r) } else { r }).collect(),
+            roots: roots.iter().map(|&r| to_state(r)).collect(),
             accepting: pairs
                 .iter()
                 .map(|&(a, b)| op.eval(self.accepting[a as usize], other.accepting[b as usize]))
@@ -858,14 +870,17 @@ impl Dfa {
             nodes,
             initial: 0,
         };
-        Ok(raw.minimize(self.props.clone()).0)
+        let pairs = raw.roots.len();
+        Ok((raw.minimize(self.props.clone()).0, pairs))
     }
 
-    fn pair_apply(&self, other: &Dfa, a: Ref, b: Ref, store: &mut Store, memo: &mut FxHashMap<(Ref, Ref), Ref>) -> Ref {
+    fn pair_apply(&self, other: &Dfa, a: Ref, b: Ref, store: &mut Store, memo: &mut FxHashMap<u64, Ref>) -> Ref {
         if a.is_leaf() && b.is_leaf() {
             return Ref::leaf(a.payload() * other.num_states() as u32 + b.payload());
         }
-        if let Some(&r) = memo.get(&(a, b)) {
+        // The third key component is unused by this binary operation.
+        let key = u64::from(a.0) << 32 | u64::from(b.0);
+        if let Some(&r) = memo.get(&key) {
             return r;
         }
         let va = if a.is_leaf() { u32::MAX } else { self.nodes[a.index()].var };
@@ -876,7 +891,7 @@ impl Dfa {
         let lo = self.pair_apply(other, a0, b0, store, memo);
         let hi = self.pair_apply(other, a1, b1, store, memo);
         let r = store.mk(var, lo, hi);
-        memo.insert((a, b), r);
+        memo.insert(key, r);
         r
     }
 

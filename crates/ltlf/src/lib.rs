@@ -48,8 +48,10 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod compose;
 mod dd;
 mod dfa;
+pub mod families;
 mod order;
 mod parse;
 mod progress;

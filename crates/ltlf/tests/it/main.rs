@@ -3,6 +3,7 @@
 //! known answer.
 
 mod bad_input;
+mod compositional;
 mod minimality;
 mod semantics_oracle;
 mod sizes;

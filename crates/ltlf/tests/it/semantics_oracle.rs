@@ -13,16 +13,17 @@ const MAX_LEN: usize = 6;
 /// bitmasks over `props`; the DFA is built with exactly that order.
 fn check_all_traces(f: &Formula, props: &[&str]) -> Result<(), String> {
     let order: Vec<String> = props.iter().map(|p| p.to_string()).collect();
-    // Both construction routes: direct, and by components where it applies.
-    // (Splitting at 2 groups forces the compositional route wherever a
-    // formula has independent conjuncts.)
-    for compositional in [false, true] {
-        let dfa = DfaBuilder::new()
-            .proposition_order(order.clone())
-            .compositional(compositional)
-            .split_threshold(2)
-            .build(f)
-            .map_err(|e| e.to_string())?;
+    // Every construction route: direct; by components where the formula
+    // has independent conjuncts (splitting at 2 groups forces it); and taken
+    // apart at every Boolean connective, its parts combined by products
+    // (decomposing above 0 atoms forces it).
+    let routes = [
+        DfaBuilder::new().compositional(false),
+        DfaBuilder::new().split_threshold(2),
+        DfaBuilder::new().split_threshold(2).decompose_above(0),
+    ];
+    for builder in routes {
+        let dfa = builder.proposition_order(order.clone()).build(f).map_err(|e| e.to_string())?;
         check_dfa(&dfa, f, props)?;
     }
     Ok(())

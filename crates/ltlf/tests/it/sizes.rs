@@ -159,10 +159,12 @@ fn independent_conjuncts_are_built_by_components_with_the_same_result() {
     }
     // Below the threshold the whole formula is built directly.
     assert_eq!(DfaBuilder::new().build_with_stats(&f_family(11)).unwrap().1.components, 1);
-    // Proposition-free conjuncts form one group of their own.
+    // Proposition-free conjuncts form one group of their own; here it is
+    // empty (`X true && WX false`), which stops the conjunction before `F b`.
     let f = parse("F a && X true && F b && WX false").unwrap();
     let (d, stats) = split(2).build_with_stats(&f).unwrap();
-    assert_eq!(stats.components, 3);
+    assert_eq!(stats.components, 2);
+    assert!(d.is_empty());
     assert_eq!(d, DfaBuilder::new().compositional(false).build(&f).unwrap());
     // Shared propositions keep conjuncts together.
     let (_, stats) = split(2).build_with_stats(&parse("F a && G (a -> b) && F c").unwrap()).unwrap();
