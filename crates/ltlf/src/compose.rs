@@ -16,7 +16,10 @@
 //! over `||`), each part built the same way, and the parts' minimal DFAs
 //! combined by products, the two smallest first, each product minimised.
 //! A conjunction with an empty part or a disjunction with a universal part
-//! stops there, and so does an implication with an empty antecedent.
+//! stops there, and so does an implication with an empty antecedent; an
+//! implication with a small antecedent is distributed over the conjuncts of
+//! its consequent, so that guarantees which hold under the assumption one
+//! by one drop out without their product ever being built.
 //!
 //! Every route gives the same minimal DFA with the same canonical numbering
 //! (see [`Dfa`]'s invariant); the route only decides the time.
@@ -32,6 +35,10 @@ use crate::syntax::Formula;
 /// than this many atoms is taken apart rather than built directly (measured
 /// on the arbiter family; see the benches).
 pub(crate) const HEAVY: usize = 24;
+
+/// Antecedents with fewer states than this are distributed over the
+/// conjuncts of their consequent (see [`Composer::implied_conjuncts`]).
+const DISTRIBUTE_BELOW: usize = 16;
 
 /// A clock that is absent where `std::time::Instant` is unavailable
 /// (wasm32-unknown-unknown): timings then read zero.
@@ -137,14 +144,7 @@ impl<'a> Composer<'a> {
                 let op = if conj { BoolOp::And } else { BoolOp::Or };
                 let mut parts = Vec::new();
                 for chunk in pack(&items, self.builder.decompose_above) {
-                    let d = match chunk.as_slice() {
-                        [one] => self.build(one)?,
-                        many => self.direct(&if conj {
-                            Formula::and_all(many.iter().cloned())
-                        } else {
-                            Formula::or_all(many.iter().cloned())
-                        })?,
-                    };
+                    let d = self.chunk(&chunk, conj)?;
                     // An empty conjunct or a universal disjunct decides it.
                     if (conj && d.is_empty()) || (!conj && d.is_universal()) {
                         return Ok(d);
@@ -159,6 +159,13 @@ impl<'a> Composer<'a> {
                 if a.is_empty() {
                     return Ok(self.constant(true));
                 }
+                if a.is_universal() {
+                    return self.build(b);
+                }
+                let items = flatten(b, true, true);
+                if items.len() >= 2 && a.num_states() < DISTRIBUTE_BELOW {
+                    return self.implied_conjuncts(&a, &items);
+                }
                 let b = self.build(b)?;
                 if a.is_universal() || b.is_universal() {
                     return Ok(b);
@@ -171,6 +178,42 @@ impl<'a> Composer<'a> {
                 Ok(self.product(&a, &b, BoolOp::Xor)?.complement())
             }
             _ => self.direct(f),
+        }
+    }
+
+    /// `a -> (b1 && ... && bk)` as `(a -> b1) && ... && (a -> bk)`, for a
+    /// small antecedent: each part has at most `|a|` times the states of its
+    /// conjunct, so does every partial conjunction (it is `a` implying the
+    /// conjunction so far), and parts that are valid drop out, often all of
+    /// them (an assumption the guarantees hold under one by one).
+    fn implied_conjuncts(&mut self, a: &Dfa, items: &[Formula]) -> Result<Dfa, DfaError> {
+        let mut parts = Vec::new();
+        for chunk in pack(items, self.builder.decompose_above) {
+            let b = self.chunk(&chunk, true)?;
+            if b.is_universal() {
+                continue;
+            }
+            let part = self.product(a, &b, BoolOp::Implies)?;
+            if part.is_empty() {
+                return Ok(part);
+            }
+            if !part.is_universal() {
+                parts.push(part);
+            }
+        }
+        self.combine(parts, BoolOp::And)
+    }
+
+    /// One chunk of [`pack`]: a single operand by [`Composer::build`],
+    /// several light ones (joined by `&&` when `conj`, else `||`) directly.
+    fn chunk(&mut self, chunk: &[Formula], conj: bool) -> Result<Dfa, DfaError> {
+        match chunk {
+            [one] => self.build(one),
+            many => self.direct(&if conj {
+                Formula::and_all(many.iter().cloned())
+            } else {
+                Formula::or_all(many.iter().cloned())
+            }),
         }
     }
 
