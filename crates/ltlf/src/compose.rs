@@ -24,9 +24,10 @@
 //! Every route gives the same minimal DFA with the same canonical numbering
 //! (see [`Dfa`]'s invariant); the route only decides the time.
 
-use std::collections::HashSet;
+use std::hash::{Hash, Hasher};
 
-use crate::dd::FxHashMap;
+use crate::dd::{FxHashMap, FxHashSet, FxHasher};
+use crate::dfa::mix;
 use crate::dfa::{BoolOp, BuildStats, Dfa, DfaBuilder, DfaError};
 use crate::order::UnionFind;
 use crate::syntax::Formula;
@@ -85,7 +86,18 @@ impl<'a> Composer<'a> {
         match f {
             Formula::And(_) => {
                 let conjuncts = flatten(f, true, false);
+                let limit = self.builder.decompose_above;
+                // Fewer conjuncts than the split threshold, light in all: no
+                // grouping can change the route.
+                if conjuncts.len() < self.builder.split_threshold && weight(f) <= limit {
+                    return self.direct(f);
+                }
                 let groups = independent_groups(&conjuncts);
+                if groups.len() < self.builder.split_threshold && groups.iter().all(|g| weight(g) <= limit) {
+                    // As written: conjunct order is atom order, which the
+                    // direct construction's speed depends on.
+                    return self.direct(f);
+                }
                 self.groups(&groups)
             }
             _ if weight(f) <= self.builder.decompose_above => self.direct(f),
@@ -325,26 +337,43 @@ fn pack(items: &[Formula], limit: usize) -> Vec<Vec<Formula>> {
 }
 
 /// The atoms the direct construction would use for `f`, estimated
-/// syntactically: distinct propositions and distinct temporal sub-formulas.
+/// syntactically: distinct propositions and distinct temporal sub-formulas
+/// (told apart by a structural hash; a collision only lowers the estimate).
 pub(crate) fn weight(f: &Formula) -> usize {
-    let mut seen: HashSet<&Formula> = HashSet::new();
-    let mut stack = vec![f];
-    while let Some(g) = stack.pop() {
-        let counts = matches!(
-            g,
-            Formula::Prop(_)
-                | Formula::Next(_)
-                | Formula::WeakNext(_)
-                | Formula::Until(..)
-                | Formula::Release(..)
-                | Formula::Eventually(_)
-                | Formula::Always(_)
-        );
-        if counts && !seen.insert(g) {
-            continue;
+    fn walk(f: &Formula, seen: &mut FxHashSet<u64>) -> u64 {
+        let (tag, temporal) = match f {
+            Formula::True => (1, false),
+            Formula::False => (2, false),
+            Formula::Prop(p) => {
+                let mut h = FxHasher::default();
+                p.hash(&mut h);
+                let x = mix(h.finish() ^ 3);
+                seen.insert(x);
+                return x;
+            }
+            Formula::Not(_) => (4, false),
+            Formula::And(_) => (5, false),
+            Formula::Or(_) => (6, false),
+            Formula::Implies(..) => (7, false),
+            Formula::Iff(..) => (8, false),
+            Formula::Next(_) => (9, true),
+            Formula::WeakNext(_) => (10, true),
+            Formula::Until(..) => (11, true),
+            Formula::Release(..) => (12, true),
+            Formula::Eventually(_) => (13, true),
+            Formula::Always(_) => (14, true),
+        };
+        let mut x = mix(tag);
+        for c in f.children() {
+            x = mix(x.rotate_left(5) ^ walk(c, seen));
         }
-        stack.extend(g.children());
+        if temporal {
+            seen.insert(x);
+        }
+        x
     }
+    let mut seen = FxHashSet::default();
+    walk(f, &mut seen);
     seen.len()
 }
 
