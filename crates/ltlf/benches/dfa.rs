@@ -87,7 +87,25 @@ fn via_product(c: &mut Criterion, name: &str, make: fn(usize) -> Vec<Formula>, r
     group.finish();
 }
 
+/// The published formulas of `tests/data`, by the default builder.
+fn published(c: &mut Criterion) {
+    let mut group = c.benchmark_group("benchmark");
+    group.sample_size(10).warm_up_time(Duration::from_millis(500)).sampling_mode(SamplingMode::Flat);
+    for (name, src) in [
+        ("arbiter-515", include_str!("../tests/data/arbiter-515.ltlf")),
+        ("arbiter-valid", include_str!("../tests/data/arbiter-valid.ltlf")),
+        ("lisa-3375", include_str!("../tests/data/lisa-3375.ltlf")),
+    ] {
+        let f = ltlf::parse(src).expect("parses");
+        group.bench_with_input(BenchmarkId::from_parameter(name), &f, |b, f| {
+            b.iter(|| DfaBuilder::new().build(f).expect("builds"))
+        });
+    }
+    group.finish();
+}
+
 fn benches(c: &mut Criterion) {
+    published(c);
     family(c, "f_family", DfaBuilder::new(), f_family, 4..=20);
     family(c, "study_shape", DfaBuilder::new(), study_shape, 2..=16);
     family(c, "f_family_direct", DfaBuilder::new().compositional(false), f_family, 4..=16);

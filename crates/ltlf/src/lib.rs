@@ -11,7 +11,13 @@
 //!   DFA**: derivatives of hash-consed normalised formulas, computed for all
 //!   letters at once as multi-terminal decision diagrams whose nodes are
 //!   shared by all states, then Moore partition refinement over the shared
-//!   diagram. The alphabet `2^|AP|` is never enumerated.
+//!   diagram. The alphabet `2^|AP|` is never enumerated. Where many temporal
+//!   atoms interact (the long conjunctions of real specifications), the
+//!   formula is taken apart at its Boolean structure and the parts' minimal
+//!   DFAs combined by minimised products, as MONA does; the result is the
+//!   same automaton ([`DfaBuilder::decompose_above`]).
+//! - [`families`] generates the benchmark families, among them
+//!   SYNTCOMP-style arbiter specifications.
 //!
 //! # Example
 //!
