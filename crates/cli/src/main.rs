@@ -51,9 +51,29 @@ pub enum Outcome {
     BadInput,
 }
 
+// `adviser dfa` alone. It runs once per formula, often on many formulas in
+// a row, and building the parsers of every subcommand is a measurable part
+// of its start, so `main` parses its arguments with this narrower parser.
+// Help and errors read the same.
+#[derive(Parser)]
+#[command(
+    name = "adviser dfa",
+    bin_name = "adviser dfa",
+    about = "Translate an LTLf formula into its minimal complete DFA"
+)]
+struct DfaOnly {
+    #[command(flatten)]
+    args: dfa::DfaArgs,
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    let result = match cli.command {
+    let dfa_only = std::env::args_os().nth(1).is_some_and(|a| a == "dfa");
+    let command = if dfa_only {
+        Command::Dfa(DfaOnly::parse_from(std::env::args_os().skip(1)).args)
+    } else {
+        Cli::parse().command
+    };
+    let result = match command {
         Command::Dfa(args) => dfa::run(&args),
         Command::Synth(args) => synth::run(&args),
         Command::Simulate(args) => sim::run_simulate(&args),
