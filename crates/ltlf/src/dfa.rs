@@ -406,10 +406,14 @@ impl Raw {
         let mut classes: FxHashMap<(u32, Ref), u32> = FxHashMap::default();
         classes.reserve(n);
         let mut next_class = vec![0u32; n];
+        // The signature diagram of the current round, in creation order
+        // (children first).
+        let mut sig_nodes: Vec<Node> = Vec::new();
         let mut rounds = 0;
         loop {
             rounds += 1;
             table.clear();
+            sig_nodes.clear();
             let map = |r: Ref, sig: &[Ref], class: &[u32]| {
                 if r.is_leaf() { Ref::leaf(class[r.payload() as usize]) } else { sig[r.index()] }
             };
@@ -421,7 +425,11 @@ impl Raw {
                     lo
                 } else {
                     let fresh = table.len() as u32;
-                    Ref::node(*table.entry((nd.var, lo, hi)).or_insert(fresh))
+                    let id = *table.entry((nd.var, lo, hi)).or_insert(fresh);
+                    if id == fresh {
+                        sig_nodes.push(Node { var: nd.var, lo, hi });
+                    }
+                    Ref::node(id)
                 };
             }
             classes.clear();
@@ -431,16 +439,79 @@ impl Raw {
                 next_class[s] = *classes.entry(key).or_insert(fresh);
             }
             let new_count = classes.len() as u32;
+            if new_count == count {
+                // Nothing split: this round's signatures, over the classes
+                // it started from, are the quotient's diagram.
+                let roots: Vec<Ref> = self.roots.iter().map(|&r| map(r, &sig, &class)).collect();
+                return (self.quotient_by_signatures(&class, count as usize, &roots, sig_nodes, props), rounds);
+            }
             std::mem::swap(&mut class, &mut next_class);
-            // Stable when nothing split, or when every class is a singleton
-            // (a discrete partition cannot split further).
-            let stable = new_count == count || new_count as usize == n;
             count = new_count;
-            if stable {
+            // A discrete partition cannot split further.
+            if new_count as usize == n {
                 break;
             }
         }
         (self.quotient(&class, count as usize, props), rounds)
+    }
+
+    /// The quotient by the stable partition `class` from the signature
+    /// diagram of its last refinement round: `nodes` (reduced, distinct,
+    /// children first; terminals are classes) and each state's root in it,
+    /// equal within a class. Renaming the terminals bijectively to the
+    /// canonical numbering (see [`Raw::quotient`]) keeps the diagram
+    /// reduced and distinct, so no second hash-consing pass is needed.
+    fn quotient_by_signatures(
+        &self,
+        class: &[u32],
+        count: usize,
+        roots: &[Ref],
+        mut nodes: Vec<Node>,
+        props: Vec<String>,
+    ) -> Dfa {
+        let mut rep = vec![u32::MAX; count];
+        for (s, &c) in class.iter().enumerate() {
+            if rep[c as usize] == u32::MAX {
+                rep[c as usize] = s as u32;
+            }
+        }
+        let mut number = vec![u32::MAX; count];
+        let mut order: Vec<u32> = Vec::with_capacity(count);
+        let start = class[self.initial as usize];
+        number[start as usize] = 0;
+        order.push(start);
+        let mut head = 0;
+        let mut stack = Vec::new();
+        let mut visited = vec![false; nodes.len()];
+        while head < order.len() {
+            stack.push(roots[rep[order[head] as usize] as usize]);
+            while let Some(r) = stack.pop() {
+                if r.is_leaf() {
+                    let t = r.payload() as usize;
+                    if number[t] == u32::MAX {
+                        number[t] = order.len() as u32;
+                        order.push(t as u32);
+                    }
+                } else if !visited[r.index()] {
+                    visited[r.index()] = true;
+                    let nd = nodes[r.index()];
+                    stack.push(nd.hi);
+                    stack.push(nd.lo);
+                }
+            }
+            head += 1;
+        }
+        // Every signature node is the image of a node under some state's
+        // root, so the walk met them all.
+        debug_assert!(visited.iter().all(|&v| v), "unreachable signature nodes");
+        let rename = |r: Ref| if r.is_leaf() { Ref::leaf(number[r.payload() as usize]) } else { r };
+        for nd in &mut nodes {
+            nd.lo = rename(nd.lo);
+            nd.hi = rename(nd.hi);
+        }
+        let roots = order.iter().map(|&c| rename(roots[rep[c as usize] as usize])).collect();
+        let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
+        Dfa { props, nodes, roots, accepting }
     }
 
     /// Whether the first refinement round (from the partition into accepting
@@ -554,8 +625,32 @@ impl Raw {
     }
 }
 
-/// Product state numbers by pair key: a flat table while the key space is
-/// small, a hash map beyond.
+/// The states of a product as they are met: their pairs, in order, and the
+/// number of each pair.
+struct PairStates {
+    index: PairIndex,
+    pairs: Vec<(u32, u32)>,
+    num_b: u32,
+}
+
+impl PairStates {
+    /// The number of the pair `(a, b)`, a fresh one when it is new.
+    fn number(&mut self, a: u32, b: u32) -> u32 {
+        let key = a * self.num_b + b;
+        match self.index.get(key) {
+            Some(s) => s,
+            None => {
+                let s = self.pairs.len() as u32;
+                self.index.insert(key, s);
+                self.pairs.push((a, b));
+                s
+            }
+        }
+    }
+}
+
+/// Product state numbers by pair key `a * |other| + b`: a flat table while
+/// the key space is small, a hash map beyond.
 enum PairIndex {
     Dense(Vec<u32>),
     Sparse(FxHashMap<u32, u32>),
@@ -820,49 +915,29 @@ impl Dfa {
         if self.num_states().saturating_mul(other.num_states()) > dd::MAX_INDEX {
             return Err(DfaError::TooLarge { limit: dd::MAX_INDEX });
         }
-        let num_b = other.num_states() as u32;
-        let mut pairs: Vec<(u32, u32)> = vec![(0, 0)];
-        // Pair key `a * |other| + b` -> product state.
-        let mut index = PairIndex::new(self.num_states() * other.num_states());
-        index.insert(0, 0);
+        // Product states are numbered as their pair is first met; the
+        // diagram's terminals are those numbers.
+        let mut states = PairStates {
+            index: PairIndex::new(self.num_states() * other.num_states()),
+            pairs: Vec::new(),
+            num_b: other.num_states() as u32,
+        };
+        states.number(0, 0);
         let mut store = Store::with_capacity(self.nodes.len() + other.nodes.len());
         let mut memo: FxHashMap<u64, Ref> = FxHashMap::default();
         memo.reserve(4 * (self.nodes.len() + other.nodes.len()));
         let mut roots = Vec::new();
-        let mut seen: Vec<bool> = Vec::new();
-        let mut stack = Vec::new();
         let mut i = 0;
-        while i < pairs.len() {
-            let (a, b) = pairs[i];
-            let r = self.pair_apply(other, self.roots[a as usize], other.roots[b as usize], &mut store, &mut memo);
-            roots.push(r);
+        while i < states.pairs.len() {
+            let (a, b) = states.pairs[i];
+            let (ra, rb) = (self.roots[a as usize], other.roots[b as usize]);
+            roots.push(self.pair_apply(other, ra, rb, &mut store, &mut memo, &mut states));
             i += 1;
-            // Terminals of the product diagram are pair keys; discover new
-            // pairs. Nodes explored for an earlier pair hold no undiscovered
-            // terminal, so one global visited set keeps the walk linear in
-            // the diagram.
-            seen.resize(store.len(), false);
-            stack.push(r);
-            while let Some(x) = stack.pop() {
-                if x.is_leaf() {
-                    let key = x.payload();
-                    if index.get(key).is_none() {
-                        index.insert(key, pairs.len() as u32);
-                        pairs.push((key / num_b, key % num_b));
-                    }
-                } else if !seen[x.index()] {
-                    seen[x.index()] = true;
-                    let nd = store.nodes[x.index()];
-                    stack.push(nd.lo);
-                    stack.push(nd.hi);
-                }
-            }
         }
-        let to_state = |r: Ref| if r.is_leaf() { Ref::leaf(index.get(r.payload()).unwrap_or(0)) } else { r };
-        let nodes: Vec<Node> =
-            store.nodes.iter().map(|n| Node { var: n.var, lo: to_state(n.lo), hi: to_state(n.hi) }).collect();
+        let pairs = states.pairs;
+        let nodes = store.nodes;
         let raw = Raw {
-            roots: roots.iter().map(|&r| to_state(r)).collect(),
+            roots,
             accepting: pairs
                 .iter()
                 .map(|&(a, b)| op.eval(self.accepting[a as usize], other.accepting[b as usize]))
@@ -874,9 +949,17 @@ impl Dfa {
         Ok((raw.minimize(self.props.clone()).0, pairs))
     }
 
-    fn pair_apply(&self, other: &Dfa, a: Ref, b: Ref, store: &mut Store, memo: &mut FxHashMap<u64, Ref>) -> Ref {
+    fn pair_apply(
+        &self,
+        other: &Dfa,
+        a: Ref,
+        b: Ref,
+        store: &mut Store,
+        memo: &mut FxHashMap<u64, Ref>,
+        states: &mut PairStates,
+    ) -> Ref {
         if a.is_leaf() && b.is_leaf() {
-            return Ref::leaf(a.payload() * other.num_states() as u32 + b.payload());
+            return Ref::leaf(states.number(a.payload(), b.payload()));
         }
         // The third key component is unused by this binary operation.
         let key = u64::from(a.0) << 32 | u64::from(b.0);
@@ -888,8 +971,8 @@ impl Dfa {
         let var = va.min(vb);
         let (a0, a1) = if va == var { (self.nodes[a.index()].lo, self.nodes[a.index()].hi) } else { (a, a) };
         let (b0, b1) = if vb == var { (other.nodes[b.index()].lo, other.nodes[b.index()].hi) } else { (b, b) };
-        let lo = self.pair_apply(other, a0, b0, store, memo);
-        let hi = self.pair_apply(other, a1, b1, store, memo);
+        let lo = self.pair_apply(other, a0, b0, store, memo, states);
+        let hi = self.pair_apply(other, a1, b1, store, memo, states);
         let r = store.mk(var, lo, hi);
         memo.insert(key, r);
         r
