@@ -383,23 +383,13 @@ impl Raw {
     /// stable when a round creates no new class.
     fn minimize(self, props: Vec<String>) -> (Dfa, usize) {
         let n = self.roots.len();
-        if self.first_round_is_discrete() {
-            let identity: Vec<u32> = (0..n as u32).collect();
-            return (self.quotient(&identity, n, props), 1);
+        // Hashed rounds first: cheap, and usually they prove the automaton
+        // minimal, or leave one exact round to confirm their partition.
+        let (mut class, hashed_count, mut rounds) = self.hashed_partition();
+        if hashed_count == n {
+            return (self.quotient(&class, n, props), rounds);
         }
-        let mut class: Vec<u32> = vec![0; n];
-        let mut count = {
-            let mut ids: [Option<u32>; 2] = [None, None];
-            let mut next = 0;
-            for s in 0..n {
-                let slot = &mut ids[usize::from(self.accepting[s])];
-                class[s] = *slot.get_or_insert_with(|| {
-                    next += 1;
-                    next - 1
-                });
-            }
-            next
-        };
+        let mut count = hashed_count as u32;
         let mut sig: Vec<Ref> = vec![Ref::leaf(0); self.nodes.len()];
         let mut table: FxHashMap<(u32, Ref, Ref), u32> = FxHashMap::default();
         table.reserve(self.nodes.len());
@@ -409,7 +399,6 @@ impl Raw {
         // The signature diagram of the current round, in creation order
         // (children first).
         let mut sig_nodes: Vec<Node> = Vec::new();
-        let mut rounds = 0;
         loop {
             rounds += 1;
             table.clear();
@@ -514,27 +503,52 @@ impl Raw {
         Dfa { props, nodes, roots, accepting }
     }
 
-    /// Whether the first refinement round (from the partition into accepting
-    /// and rejecting states) already separates every state, decided without
-    /// hash-consing: each node gets a 64-bit hash of its *function* (reduced:
-    /// a node whose children hash equal takes their hash), so equal functions
-    /// always hash equal and distinct hashes prove distinct signatures. If
-    /// all `(accepting, root hash)` pairs differ, the partition after one
-    /// round is discrete, hence final. A hash collision only makes this
-    /// answer `false`, and the exact refinement runs instead.
-    fn first_round_is_discrete(&self) -> bool {
+    /// Moore refinement on 64-bit hashes instead of hash-consed
+    /// signatures: each round gives every node a hash of its *function* with
+    /// terminals replaced by their state's current hash (reduced: a node
+    /// whose children hash equal takes their hash), and every state the hash
+    /// of its old hash and its root's; rounds go on while they split. Equal
+    /// functions always hash equal, so equivalent states always share a hash
+    /// and the partition by `(accepting, hash)` is never finer than the
+    /// minimal automaton's; distinct hashes prove distinct states, so a
+    /// discrete result is final. A collision can only make the partition
+    /// coarser, which the exact refinement that starts from it repairs.
+    /// Returns the classes (numbered by first state), their count, and the
+    /// rounds taken.
+    fn hashed_partition(&self) -> (Vec<u32>, usize, usize) {
         let n = self.roots.len();
-        let leaf = |s: u32| mix(u64::from(self.accepting[s as usize]) ^ 0x9e37_79b9_7f4a_7c15);
+        let mut state: Vec<u64> = (0..n).map(|s| mix(u64::from(self.accepting[s]) ^ 0x9e37_79b9_7f4a_7c15)).collect();
+        let mut next: Vec<u64> = vec![0; n];
         let mut h: Vec<u64> = vec![0; self.nodes.len()];
-        let get = |r: Ref, h: &[u64]| if r.is_leaf() { leaf(r.payload()) } else { h[r.index()] };
-        for k in 0..self.nodes.len() {
-            let nd = self.nodes[k];
-            let (lo, hi) = (get(nd.lo, &h), get(nd.hi, &h));
-            h[k] = if lo == hi { lo } else { mix(mix(mix(u64::from(nd.var) + 1) ^ lo).wrapping_add(hi)) };
+        let mut ids: FxHashMap<(bool, u64), u32> = FxHashMap::default();
+        ids.reserve(n);
+        let mut class = vec![0u32; n];
+        let mut count =
+            usize::from(self.accepting.iter().any(|&a| a)) + usize::from(self.accepting.iter().any(|&a| !a));
+        let mut rounds = 0;
+        loop {
+            rounds += 1;
+            let get =
+                |r: Ref, h: &[u64], state: &[u64]| if r.is_leaf() { state[r.payload() as usize] } else { h[r.index()] };
+            for k in 0..self.nodes.len() {
+                let nd = self.nodes[k];
+                let (lo, hi) = (get(nd.lo, &h, &state), get(nd.hi, &h, &state));
+                h[k] = if lo == hi { lo } else { mix(mix(mix(u64::from(nd.var) + 1) ^ lo).wrapping_add(hi)) };
+            }
+            ids.clear();
+            for s in 0..n {
+                next[s] = mix(state[s].rotate_left(29) ^ get(self.roots[s], &h, &state));
+                let fresh = ids.len() as u32;
+                class[s] = *ids.entry((self.accepting[s], next[s])).or_insert(fresh);
+            }
+            std::mem::swap(&mut state, &mut next);
+            let new_count = ids.len();
+            let settled = new_count == count || new_count == n;
+            count = new_count;
+            if settled {
+                return (class, count, rounds);
+            }
         }
-        let mut seen: FxHashMap<(bool, u64), ()> = FxHashMap::default();
-        seen.reserve(n);
-        (0..n).all(|s| seen.insert((self.accepting[s], get(self.roots[s], &h)), ()).is_none())
     }
 
     /// The quotient by a congruence `class`, with canonical numbering.
