@@ -34,10 +34,16 @@ def timed(cmd, reps):
         proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, check=False)
         best = min(best, time.perf_counter() - start)
         out = proc.stdout.decode()
-    # One more run for the peak memory, from the child's own rusage.
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    _, _, usage = os.wait4(proc.pid, 0)
-    return best, out, usage.ru_maxrss
+    # One more run for the peak memory, measured by GNU time: a child's own
+    # rusage here would count the interpreter it was forked from.
+    with tempfile.NamedTemporaryFile("r") as report:
+        subprocess.run(
+            ["/usr/bin/time", "-o", report.name, "-f", "%M", *cmd],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            check=False,
+        )
+        return best, out, int(report.read().split()[-1])
 
 
 def mona_states(output):
