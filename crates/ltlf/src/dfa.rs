@@ -448,7 +448,7 @@ impl Raw {
     /// diagram of its last refinement round: `nodes` (reduced, distinct,
     /// children first; terminals are classes) and each state's root in it,
     /// equal within a class. Renaming the terminals bijectively to the
-    /// canonical numbering (see [`Raw::quotient`]) keeps the diagram
+    /// canonical numbering (see `canonical_order`) keeps the diagram
     /// reduced and distinct, so no second hash-consing pass is needed.
     fn quotient_by_signatures(
         &self,
@@ -458,38 +458,10 @@ impl Raw {
         mut nodes: Vec<Node>,
         props: Vec<String>,
     ) -> Dfa {
-        let mut rep = vec![u32::MAX; count];
-        for (s, &c) in class.iter().enumerate() {
-            if rep[c as usize] == u32::MAX {
-                rep[c as usize] = s as u32;
-            }
-        }
-        let mut number = vec![u32::MAX; count];
-        let mut order: Vec<u32> = Vec::with_capacity(count);
+        let rep = representatives(class, count);
         let start = class[self.initial as usize];
-        number[start as usize] = 0;
-        order.push(start);
-        let mut head = 0;
-        let mut stack = Vec::new();
-        let mut visited = vec![false; nodes.len()];
-        while head < order.len() {
-            stack.push(roots[rep[order[head] as usize] as usize]);
-            while let Some(r) = stack.pop() {
-                if r.is_leaf() {
-                    let t = r.payload() as usize;
-                    if number[t] == u32::MAX {
-                        number[t] = order.len() as u32;
-                        order.push(t as u32);
-                    }
-                } else if !visited[r.index()] {
-                    visited[r.index()] = true;
-                    let nd = nodes[r.index()];
-                    stack.push(nd.hi);
-                    stack.push(nd.lo);
-                }
-            }
-            head += 1;
-        }
+        let (number, order, visited) =
+            canonical_order(&nodes, start, count, |c| roots[rep[c as usize] as usize], |t| t);
         // Every signature node is the image of a node under some state's
         // root, so the walk met them all.
         debug_assert!(visited.iter().all(|&v| v), "unreachable signature nodes");
@@ -553,45 +525,10 @@ impl Raw {
 
     /// The quotient by a congruence `class`, with canonical numbering.
     fn quotient(&self, class: &[u32], count: usize, props: Vec<String>) -> Dfa {
-        // A representative per class.
-        let mut rep = vec![u32::MAX; count];
-        for (s, &c) in class.iter().enumerate() {
-            if rep[c as usize] == u32::MAX {
-                rep[c as usize] = s as u32;
-            }
-        }
-        // Canonical numbering: breadth-first from the initial class; a
-        // state's successors are numbered in the order a depth-first walk of
-        // its diagram (false branch first) meets them, skipping nodes that an
-        // earlier state's walk already explored. That order depends only on
-        // the (canonical) shared diagram, and the walk is linear in its size.
-        let mut number = vec![u32::MAX; count];
-        let mut order: Vec<u32> = Vec::with_capacity(count);
+        let rep = representatives(class, count);
         let start = class[self.initial as usize];
-        number[start as usize] = 0;
-        order.push(start);
-        let mut head = 0;
-        let mut stack = Vec::new();
-        let mut visited = vec![false; self.nodes.len()];
-        while head < order.len() {
-            let c = order[head];
-            stack.push(self.roots[rep[c as usize] as usize]);
-            while let Some(r) = stack.pop() {
-                if r.is_leaf() {
-                    let t = class[r.payload() as usize];
-                    if number[t as usize] == u32::MAX {
-                        number[t as usize] = order.len() as u32;
-                        order.push(t);
-                    }
-                } else if !visited[r.index()] {
-                    visited[r.index()] = true;
-                    let nd = self.nodes[r.index()];
-                    stack.push(nd.hi);
-                    stack.push(nd.lo);
-                }
-            }
-            head += 1;
-        }
+        let (number, order, _) =
+            canonical_order(&self.nodes, start, count, |c| self.roots[rep[c as usize] as usize], |s| class[s as usize]);
         let term = |r: Ref| Ref::leaf(number[class[r.payload() as usize] as usize]);
         // With a discrete partition no two nodes can merge: keep the nodes
         // (already reduced, distinct and topologically ordered) and rename
@@ -637,6 +574,60 @@ impl Raw {
         let accepting = order.iter().map(|&c| self.accepting[rep[c as usize] as usize]).collect();
         Dfa { props, nodes, roots, accepting }
     }
+}
+
+/// The first state of each of `count` classes.
+fn representatives(class: &[u32], count: usize) -> Vec<u32> {
+    let mut rep = vec![u32::MAX; count];
+    for (s, &c) in class.iter().enumerate() {
+        if rep[c as usize] == u32::MAX {
+            rep[c as usize] = s as u32;
+        }
+    }
+    rep
+}
+
+/// The canonical numbering of `count` classes over the diagram `nodes`:
+/// breadth-first from class `start`; a class's successors are numbered in
+/// the order a depth-first walk of its diagram (`root` of the class, false
+/// branch first) meets them, skipping nodes that an earlier walk already
+/// explored. That order depends only on the (canonical) shared diagram, and
+/// the walk is linear in its size. `leaf_class` maps a terminal's payload to
+/// its class. Returns each class's number, the classes in that order, and
+/// which nodes the walks met.
+fn canonical_order(
+    nodes: &[Node],
+    start: u32,
+    count: usize,
+    root: impl Fn(u32) -> Ref,
+    leaf_class: impl Fn(u32) -> u32,
+) -> (Vec<u32>, Vec<u32>, Vec<bool>) {
+    let mut number = vec![u32::MAX; count];
+    let mut order: Vec<u32> = Vec::with_capacity(count);
+    number[start as usize] = 0;
+    order.push(start);
+    let mut head = 0;
+    let mut stack = Vec::new();
+    let mut visited = vec![false; nodes.len()];
+    while head < order.len() {
+        stack.push(root(order[head]));
+        while let Some(r) = stack.pop() {
+            if r.is_leaf() {
+                let t = leaf_class(r.payload());
+                if number[t as usize] == u32::MAX {
+                    number[t as usize] = order.len() as u32;
+                    order.push(t);
+                }
+            } else if !visited[r.index()] {
+                visited[r.index()] = true;
+                let nd = nodes[r.index()];
+                stack.push(nd.hi);
+                stack.push(nd.lo);
+            }
+        }
+        head += 1;
+    }
+    (number, order, visited)
 }
 
 /// The states of a product as they are met: their pairs, in order, and the
