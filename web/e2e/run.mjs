@@ -364,9 +364,15 @@ function parseCsv(text) {
     const v0 = await view(page);
     check(v0 && v0.step === 0, `${condition}: the game starts at step 0`);
     for (let i = 0; i < 6; i++) await press(page, await goodKey(page, condition, i));
-    const before = await view(page);
+    // The game may still be applying the last key when the view is first
+    // read, so both the step and the stored count are read afresh until
+    // they agree.
+    let before = await view(page);
     let held = 0;
-    for (let t = 0; t < 100 && (held = await serverStored(page)) < before.step + 1; t++) await page.waitForTimeout(100);
+    for (let t = 0; t < 100 && (held = await serverStored(page)) !== before.step + 1; t++) {
+      await page.waitForTimeout(100);
+      before = await view(page);
+    }
     check(held === before.step + 1, `${condition}: the server holds the header and all ${before.step} steps during play (${held} lines)`);
     if (condition === "least-limiting") {
       // Offline for a while: lines wait in localStorage and go out when the connection is back.
