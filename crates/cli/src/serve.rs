@@ -54,8 +54,8 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
         config.scenarios = s.clone();
     }
     config.sync = match args.synchronous {
-        Synchronous::Full => server::store::Sync::Full,
-        Synchronous::Normal => server::store::Sync::Normal,
+        Synchronous::Full => server::store::Durability::Full,
+        Synchronous::Normal => server::store::Durability::Normal,
     };
     config.new_token = args.new_token;
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("tokio runtime")?;

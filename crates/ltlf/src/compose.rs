@@ -10,7 +10,7 @@
 //! automaton. So the cost estimate is the **weight** of a group: its
 //! distinct propositions and temporal sub-formulas, the atoms that the direct
 //! construction would use. A formula whose every dependent group weighs at
-//! most [`HEAVY`] atoms (by default; see [`DfaBuilder::decompose_above`]) is
+//! most [`HEAVY`] atoms (by default; see [`crate::DfaBuilder::decompose_above`]) is
 //! built directly; a heavier one is taken apart at its
 //! Boolean structure (`&&`, `||`, `!`, `->`, `<->`, and `G` over `&&`, `F`
 //! over `||`), each part built the same way, and the parts' minimal DFAs
@@ -27,12 +27,16 @@
 use std::hash::{Hash, Hasher};
 
 use crate::dd::{FxHashMap, FxHashSet, FxHasher};
-use crate::dfa::mix;
-use crate::dfa::{BoolOp, BuildStats, Dfa, DfaBuilder, DfaError};
-use crate::order::UnionFind;
+use crate::dd::mix;
+use crate::dfa::Dfa;
+use crate::direct;
+use crate::error::DfaError;
+use crate::product::BoolOp;
+use crate::stats::BuildStats;
+use crate::union_find::UnionFind;
 use crate::syntax::Formula;
 
-/// The default of [`DfaBuilder::decompose_above`]: a dependent group heavier
+/// The default of [`crate::DfaBuilder::decompose_above`]: a dependent group heavier
 /// than this many atoms is taken apart rather than built directly (measured
 /// on the arbiter family; see the benches).
 pub(crate) const HEAVY: usize = 24;
@@ -66,15 +70,29 @@ impl Clock {
     }
 }
 
+/// The options of a construction that the composer reads (set through
+/// [`crate::DfaBuilder`]).
+#[derive(Clone, Debug)]
+pub(crate) struct Options {
+    /// See [`crate::DfaBuilder::max_nodes`].
+    pub(crate) max_nodes: usize,
+    /// See [`crate::DfaBuilder::compositional`].
+    pub(crate) compositional: bool,
+    /// See [`crate::DfaBuilder::split_threshold`].
+    pub(crate) split_threshold: usize,
+    /// See [`crate::DfaBuilder::decompose_above`].
+    pub(crate) decompose_above: usize,
+}
+
 /// One construction: the options, the proposition order and the counters.
 pub(crate) struct Composer<'a> {
-    builder: &'a DfaBuilder,
+    builder: &'a Options,
     props: &'a [String],
     pub(crate) stats: BuildStats,
 }
 
 impl<'a> Composer<'a> {
-    pub(crate) fn new(builder: &'a DfaBuilder, props: &'a [String]) -> Composer<'a> {
+    pub(crate) fn new(builder: &'a Options, props: &'a [String]) -> Composer<'a> {
         Composer { builder, props, stats: BuildStats::default() }
     }
 
@@ -263,7 +281,7 @@ impl<'a> Composer<'a> {
 
     fn direct(&mut self, f: &Formula) -> Result<Dfa, DfaError> {
         let clock = Clock::start();
-        let (dfa, s) = self.builder.build_direct(f, self.props.to_vec())?;
+        let (dfa, s) = direct::build(f, self.props.to_vec(), self.builder.max_nodes)?;
         let st = &mut self.stats;
         st.atoms += s.atoms;
         st.state_bdd_nodes += s.state_bdd_nodes;

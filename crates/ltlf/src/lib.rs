@@ -54,20 +54,30 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod builder;
 mod compose;
 mod dd;
 mod dfa;
+mod direct;
+mod error;
+mod export;
 pub mod families;
+mod minimize;
 mod order;
 mod parse;
+mod product;
 mod progress;
 pub mod semantics;
+mod stats;
 mod syntax;
+mod union_find;
 
-pub use dfa::{
-    BoolOp, BuildStats, Cube, Dfa, DfaBuilder, DfaError, DfaJson, Edge, EdgeJson, MAX_FORMULA_DEPTH, PropId, StateId,
-    StateJson,
-};
+pub use builder::{DfaBuilder, MAX_FORMULA_DEPTH};
+pub use dfa::{Cube, Dfa, Edge, PropId, StateId};
+pub use error::DfaError;
+pub use export::{DfaJson, EdgeJson, StateJson};
+pub use product::BoolOp;
+pub use stats::BuildStats;
 pub use order::default_order;
 pub use parse::{MAX_DEPTH, ParseError, ParseErrorKind, parse};
 pub use syntax::Formula;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use axum::body::Body;
 use axum::extract::{Query, State};
-use axum::http::{HeaderMap, header};
+use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use bytes::Bytes;
 use kitchen::StepRecord;
@@ -17,7 +17,7 @@ use serde_json::Value;
 use tokio::sync::mpsc;
 
 use crate::AppState;
-use crate::api::authorize;
+use crate::auth::Researcher;
 use crate::error::AppError;
 use crate::questionnaire::COLUMNS as ANSWER_COLUMNS;
 use crate::store::{SessionRow, Snapshot, Store};
@@ -86,39 +86,6 @@ pub const STEP_COLUMNS: [&str; 30] = [
     "state_hash",
 ];
 
-/// ISO 8601 UTC (`2026-12-16T13:50:18.123Z`) of Unix milliseconds.
-pub fn iso8601(ms: i64) -> String {
-    let secs = ms.div_euclid(1000);
-    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
-    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{:03}Z", rem / 3600, rem % 3600 / 60, rem % 60, ms.rem_euclid(1000))
-}
-
-/// A session's state for people: `finished`, `questionnaire` (log complete),
-/// `playing`, `abandoned` or `consented` (no log yet).
-pub fn status(row: &SessionRow, abandoned_before_ms: i64) -> &'static str {
-    if row.finished_ms.is_some() {
-        "finished"
-    } else if row.last_seen_ms < abandoned_before_ms {
-        "abandoned"
-    } else if row.ended {
-        "questionnaire"
-    } else if row.stored > 0 {
-        "playing"
-    } else {
-        "consented"
-    }
-}
-
 /// One `sessions.csv` row.
 pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i64) -> Vec<String> {
     let p = &row.progress;
@@ -148,13 +115,13 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
     out.extend([
         answers.get("attention_check").map_or_else(String::new, |v| v.to_string()),
         row.condition.name().to_string(),
-        status(row, abandoned_before_ms).to_string(),
+        row.status(abandoned_before_ms).to_string(),
         row.seed.to_string(),
         row.session.clone(),
         row.platform_study_id.clone().unwrap_or_default(),
         row.platform_session_id.clone().unwrap_or_default(),
-        iso8601(row.created_ms),
-        row.finished_ms.map(iso8601).unwrap_or_default(),
+        row.created_iso8601(),
+        row.finished_iso8601(),
         row.finished_ms.map(|f| ((f - row.created_ms) / 1000).to_string()).unwrap_or_default(),
         row.stored.to_string(),
         num(p.collisions),
@@ -226,8 +193,7 @@ fn csv_line(cells: &[String]) -> Vec<u8> {
 }
 
 /// `GET /api/export/sessions.csv`.
-pub async fn sessions_csv(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
-    authorize(&state, &headers)?;
+pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let st = Arc::clone(&state);
     let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
@@ -314,8 +280,7 @@ pub fn step_record(state: &AppState, pid: &str, session: &str, condition: &str, 
 }
 
 /// `GET /api/export/steps.csv`.
-pub async fn steps_csv(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
-    authorize(&state, &headers)?;
+pub async fn steps_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let st = Arc::clone(&state);
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |db, sink| {
         let cols: Vec<String> = STEP_COLUMNS.iter().map(|s| s.to_string()).collect();
@@ -344,10 +309,9 @@ pub struct JsonQuery {
 /// `GET /api/export/sessions.json` (`?log=true` adds each session's log lines).
 pub async fn sessions_json(
     State(state): State<Arc<AppState>>,
-    headers: HeaderMap,
     Query(q): Query<JsonQuery>,
+    _: Researcher,
 ) -> Result<Response, AppError> {
-    authorize(&state, &headers)?;
     let st = Arc::clone(&state);
     let with_log = q.log.unwrap_or(false);
     let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
@@ -396,8 +360,7 @@ pub async fn sessions_json(
 }
 
 /// `GET /api/export/study.sqlite`: SQLite's online backup, taken while the study runs.
-pub async fn sqlite(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
-    authorize(&state, &headers)?;
+pub async fn sqlite(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let dir = state.store.path().parent().map(|p| p.to_path_buf()).unwrap_or_default();
     let dest = dir.join(format!(".backup-{}.sqlite", crate::random_hex(8)));
     state.store.backup(dest.clone()).await?;

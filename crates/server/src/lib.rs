@@ -18,12 +18,19 @@
 //! ```
 
 pub mod api;
+pub mod auth;
+pub mod batch;
+pub mod body;
 pub mod client;
 pub mod error;
 pub mod export;
+pub mod files;
+pub mod live;
 pub mod loadtest;
 pub mod pages;
 pub mod questionnaire;
+pub mod routes;
+pub mod rows;
 pub mod store;
 pub mod study;
 
@@ -51,7 +58,7 @@ pub struct Config {
     /// Where scenario files are (`<id>.toml`).
     pub scenarios: PathBuf,
     /// Commit durability.
-    pub sync: store::Sync,
+    pub sync: store::Durability,
     /// Replace the researcher token with a new one.
     pub new_token: bool,
 }
@@ -69,7 +76,7 @@ impl Config {
             bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
             web: PathBuf::from("target/web"),
             scenarios,
-            sync: store::Sync::Full,
+            sync: store::Durability::Full,
             new_token: false,
         }
     }
@@ -139,7 +146,7 @@ pub struct AppState {
     /// The built game.
     pub web: PathBuf,
     /// Sessions being played, checked against their replayed state.
-    pub live: std::sync::Mutex<HashMap<String, Arc<tokio::sync::Mutex<Option<api::Live>>>>>,
+    pub live: std::sync::Mutex<HashMap<String, Arc<tokio::sync::Mutex<Option<live::Live>>>>>,
 }
 
 /// What the token set-up did (for the start message).
@@ -242,7 +249,7 @@ impl Server {
 
     /// Serve until the process ends.
     pub async fn serve(self) -> std::io::Result<()> {
-        axum::serve(self.listener, api::router(self.state)).await
+        axum::serve(self.listener, routes::router(self.state)).await
     }
 }
 

@@ -6,13 +6,11 @@
 use std::sync::Arc;
 
 use axum::extract::State;
-use axum::http::HeaderMap;
 use axum::response::Html;
 
 use crate::AppState;
-use crate::api::authorize;
+use crate::auth::Researcher;
 use crate::error::AppError;
-use crate::export::{iso8601, status};
 use crate::questionnaire::{FLUENCY, GENDERS, ITEMS, VIDEO_GAME_HABIT};
 
 /// Escape text for HTML element content and attribute values.
@@ -105,8 +103,7 @@ pub fn questionnaire_form() -> String {
 }
 
 /// `GET /api/researcher/overview`: the researcher page's content (HTML fragment).
-pub async fn overview(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Html<String>, AppError> {
-    authorize(&state, &headers)?;
+pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Html<String>, AppError> {
     let st = &state.study;
     let cutoff = crate::now_ms() - st.abandon_after_s as i64 * 1000;
     let counts = state.store.counts(&st.id, cutoff).await?;
@@ -147,10 +144,10 @@ pub async fn overview(State(state): State<Arc<AppState>>, headers: HeaderMap) ->
         out.push_str(&format!(
             "<tr data-session=\"{s}\"><td>{}</td><td class=\"pid\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
              <td><button type=\"button\" data-withdraw=\"{s}\" data-pid=\"{pid}\">Withdraw</button></td></tr>\n",
-            iso8601(r.created_ms),
+            r.created_iso8601(),
             escape(&r.participant_id),
             r.condition,
-            status(r, cutoff),
+            r.status(cutoff),
             r.progress.steps,
             r.progress.violations,
             r.stored,

@@ -14,6 +14,8 @@ use kitchen::Condition;
 use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::{mpsc, oneshot};
 
+pub use crate::rows::{Append, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionRow};
+
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
 const MIGRATIONS: [&str; 2] =
@@ -39,172 +41,6 @@ pub enum StoreError {
     TooNew(i64, usize),
 }
 
-/// Durability of a commit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Sync {
-    /// `synchronous=FULL`: an acknowledged record survives power loss.
-    Full,
-    /// `synchronous=NORMAL`: survives a crash of the process, not of the machine (baseline only).
-    Normal,
-}
-
-/// One session as stored.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SessionRow {
-    /// Row id (internal).
-    pub id: i64,
-    /// Session key (hex).
-    pub session: String,
-    /// Study id.
-    pub study: String,
-    /// Participant id.
-    pub participant_id: String,
-    /// Platform `STUDY_ID`.
-    pub platform_study_id: Option<String>,
-    /// Platform `SESSION_ID`.
-    pub platform_session_id: Option<String>,
-    /// Condition.
-    pub condition: Condition,
-    /// Seed.
-    pub seed: u64,
-    /// Scenario id.
-    pub scenario: String,
-    /// Tables hash.
-    pub tables_hash: String,
-    /// Session length (s).
-    pub duration_s: u32,
-    /// The browser's user agent at creation.
-    pub user_agent: String,
-    /// Created (Unix ms).
-    pub created_ms: i64,
-    /// Last activity (Unix ms).
-    pub last_seen_ms: i64,
-    /// Log lines held.
-    pub stored: u32,
-    /// The end line is stored.
-    pub ended: bool,
-    /// Result counters derived by replay.
-    pub progress: Progress,
-    /// Validated answers (JSON object), if saved.
-    pub answers: Option<String>,
-    /// When the answers were saved.
-    pub answers_ms: Option<i64>,
-    /// When the participant finished.
-    pub finished_ms: Option<i64>,
-    /// The completion code given out.
-    pub completion_code: Option<String>,
-}
-
-/// What replaying the stored log gives (the per-participant result).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Progress {
-    /// Steps.
-    pub steps: u32,
-    /// Violations.
-    pub violations: u32,
-    /// Collisions.
-    pub collisions: u32,
-    /// Human burgers.
-    pub human_burgers: u32,
-    /// Robot burgers.
-    pub robot_burgers: u32,
-    /// Steps with advice shown.
-    pub advice_shown: u32,
-    /// Steps with advice followed.
-    pub advice_followed: u32,
-    /// Session length from the end line.
-    pub duration_ms: Option<f64>,
-    /// Pauses of the game clock.
-    pub pauses: u32,
-    /// Time paused (ms).
-    pub paused_ms: f64,
-}
-
-impl Progress {
-    /// From a session's counters and the log's pauses.
-    pub fn of(c: &kitchen::Counters, duration_ms: Option<f64>, events: &kitchen::EventCheck) -> Progress {
-        Progress {
-            pauses: events.pauses,
-            paused_ms: events.paused_ms,
-            steps: c.steps,
-            violations: c.violations,
-            collisions: c.collisions,
-            human_burgers: c.human_burgers,
-            robot_burgers: c.robot_burgers,
-            advice_shown: c.advice_shown,
-            advice_followed: c.advice_followed,
-            duration_ms,
-        }
-    }
-}
-
-/// A session to create (assignment happens in the writer, so it is serialised).
-#[derive(Clone, Debug)]
-pub struct NewSession {
-    /// Fresh key.
-    pub session: String,
-    /// Study id.
-    pub study: String,
-    /// Participant id.
-    pub participant_id: String,
-    /// Platform `STUDY_ID`.
-    pub platform_study_id: Option<String>,
-    /// Platform `SESSION_ID`.
-    pub platform_session_id: Option<String>,
-    /// The conditions to balance over (the study's).
-    pub conditions: Vec<Condition>,
-    /// A forced condition (must be one of `conditions`).
-    pub forced: Option<Condition>,
-    /// Fresh seed.
-    pub seed: u64,
-    /// Random bits to break ties between equally filled conditions.
-    pub tie_break: u64,
-    /// Scenario id.
-    pub scenario: String,
-    /// Tables hash.
-    pub tables_hash: String,
-    /// Session length.
-    pub duration_s: u32,
-    /// User agent.
-    pub user_agent: String,
-    /// Now (Unix ms).
-    pub now_ms: i64,
-    /// Sessions idle since before this and unfinished are abandoned.
-    pub abandoned_before_ms: i64,
-    /// The study's cap.
-    pub max_participants: Option<u32>,
-}
-
-/// The outcome of a session request.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Created {
-    /// A new session.
-    New(SessionRow),
-    /// The participant's unfinished session, resumed.
-    Resumed(SessionRow),
-    /// The participant has finished a session already.
-    AlreadyParticipated,
-    /// The study has its participants.
-    Full,
-}
-
-/// Log lines to append after the server has checked them.
-#[derive(Clone, Debug)]
-pub struct Append {
-    /// Session row id.
-    pub sid: i64,
-    /// Line number of `lines[0]`.
-    pub from: u32,
-    /// The lines, verbatim.
-    pub lines: Vec<String>,
-    /// Replay results after the last of them.
-    pub progress: Progress,
-    /// The last line is the end line.
-    pub ended: bool,
-    /// Now (Unix ms).
-    pub now_ms: i64,
-}
-
 enum Job {
     Create(Box<NewSession>, oneshot::Sender<Result<Created, StoreError>>),
     Append(Append, oneshot::Sender<Result<bool, StoreError>>),
@@ -212,32 +48,6 @@ enum Job {
     Finish(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
     Delete(String, oneshot::Sender<Result<u32, StoreError>>),
     SetMeta(String, String, oneshot::Sender<Result<bool, StoreError>>),
-}
-
-/// Counts per condition.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct ConditionCounts {
-    /// Sessions created.
-    pub started: u32,
-    /// Sessions finished.
-    pub finished: u32,
-    /// Unfinished and idle past the study's limit.
-    pub abandoned: u32,
-}
-
-/// One stored log line with its session's identity.
-#[derive(Clone, Copy, Debug)]
-pub struct LineRef<'a> {
-    /// Session key.
-    pub session: &'a str,
-    /// Participant id.
-    pub participant_id: &'a str,
-    /// Condition name.
-    pub condition: &'a str,
-    /// Line number (0: header).
-    pub n: u32,
-    /// The line.
-    pub text: &'a str,
 }
 
 /// A consistent read-only view of the database, for streaming exports.
@@ -292,11 +102,11 @@ pub struct Store {
     path: PathBuf,
 }
 
-fn open(path: &Path, sync: Sync) -> Result<Connection, StoreError> {
+fn open(path: &Path, sync: Durability) -> Result<Connection, StoreError> {
     let conn = Connection::open(path)?;
     conn.busy_timeout(std::time::Duration::from_secs(30))?;
     conn.pragma_update(None, "journal_mode", "WAL")?;
-    conn.pragma_update(None, "synchronous", if sync == Sync::Full { "FULL" } else { "NORMAL" })?;
+    conn.pragma_update(None, "synchronous", if sync == Durability::Full { "FULL" } else { "NORMAL" })?;
     conn.pragma_update(None, "foreign_keys", "ON")?;
     // Withdrawn participants' data is overwritten, not only unlinked.
     conn.pragma_update(None, "secure_delete", "ON")?;
@@ -586,7 +396,7 @@ fn writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
 
 impl Store {
     /// Open (creating and migrating) the database at `path` and start its writer.
-    pub fn open(path: &Path, sync: Sync) -> Result<Store, StoreError> {
+    pub fn open(path: &Path, sync: Durability) -> Result<Store, StoreError> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }

@@ -9,23 +9,13 @@ use std::hash::{BuildHasherDefault, Hasher};
 
 use layout::{HumanMove, Inventories, Inventory, Layout, Pose, Target};
 use ltlf::Dfa;
-use serde::{Deserialize, Serialize};
 
 use crate::assume::{Strategy, expected_steps};
 use crate::game::Game;
 use crate::mdp::{Mdp, RobotStateId};
 use crate::solve::{Graph, Kind, Mode, Solution, almost_sure};
 use crate::tables::MovePolicy;
-
-/// The robot's delivery plan: per robot state, the action to take, or `None`
-/// when the plate cannot be reached almost surely from there.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Delivery {
-    /// Action index per robot state.
-    pub action: Vec<Option<u32>>,
-    /// Robot states that deliver (labelled `delivery_r`).
-    pub delivery_states: Vec<RobotStateId>,
-}
+pub use crate::tables::{Delivery, NextMovePlan, PlanStep};
 
 /// The delivery plan: almost-sure reachability of a `delivery_r` state in the
 /// robot MDP, fewest expected steps first. `None` if the robot owns no `delivery_r`.
@@ -69,43 +59,6 @@ pub fn delivery(mdp: &Mdp) -> Option<Delivery> {
         })
         .collect();
     Some(Delivery { action, delivery_states: targets })
-}
-
-/// One step of the NextMove plan's nominal run and the state it leads to.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct PlanStep {
-    /// The advised human move (`up`, `reach-down`, `wait`, `withdraw`, ...).
-    pub human_move: HumanMove,
-    /// The robot's action in this step (its name).
-    pub robot_action: String,
-    /// The human's pose after the step.
-    pub human: Pose,
-    /// The robot's state after the step.
-    pub robot: RobotStateId,
-    /// The DFA state after the step (the restarted task's after a delivery).
-    pub dfa: Option<u32>,
-    /// The human delivers a burger in this step.
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub human_burger: bool,
-    /// The robot delivers in this step (the task restarts).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub robot_delivers: bool,
-}
-
-/// The NextMove advice: a policy over the joint state, and its nominal run
-/// from the initial state (a prefix, then a cycle repeated forever).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct NextMovePlan {
-    /// The nominal run's steps from the initial state to the start of its cycle.
-    pub prefix: Vec<PlanStep>,
-    /// The nominal run's cycle.
-    pub cycle: Vec<PlanStep>,
-    /// The robot is stochastic: the nominal run resolves each robot action to
-    /// its most likely outcome (the policy covers every outcome).
-    pub nominal: bool,
-    /// The advised move in every joint state the game can reach without a
-    /// violation.
-    pub policy: MovePolicy,
 }
 
 /// Why no NextMove plan was produced.

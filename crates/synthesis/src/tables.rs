@@ -1,13 +1,15 @@
 //! The advice tables: one versioned JSON document with everything the game
 //! needs at runtime, byte-identical for the same scenario, with a content hash.
+//! This module is the whole wire schema: every type serialised into the
+//! tables is defined here ([`crate::plan`] computes the plans, it does not
+//! define their form).
 
-use layout::GridModel;
+use layout::{GridModel, HumanMove, Pose};
 use serde::{Deserialize, Serialize};
 
 use crate::assume::Guarantee;
 use crate::cover::BitCube;
-use crate::mdp::Mdp;
-use crate::plan::{Delivery, NextMovePlan};
+use crate::mdp::{Mdp, RobotStateId};
 
 /// Format name in [`Tables::format`].
 pub const FORMAT: &str = "adviser-tables";
@@ -445,4 +447,51 @@ impl MovePolicy {
         }
         Ok((keys, moves))
     }
+}
+
+/// The robot's delivery plan: per robot state, the action to take, or `None`
+/// when the plate cannot be reached almost surely from there.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Delivery {
+    /// Action index per robot state.
+    pub action: Vec<Option<u32>>,
+    /// Robot states that deliver (labelled `delivery_r`).
+    pub delivery_states: Vec<RobotStateId>,
+}
+
+/// One step of the NextMove plan's nominal run and the state it leads to.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PlanStep {
+    /// The advised human move (`up`, `reach-down`, `wait`, `withdraw`, ...).
+    pub human_move: HumanMove,
+    /// The robot's action in this step (its name).
+    pub robot_action: String,
+    /// The human's pose after the step.
+    pub human: Pose,
+    /// The robot's state after the step.
+    pub robot: RobotStateId,
+    /// The DFA state after the step (the restarted task's after a delivery).
+    pub dfa: Option<u32>,
+    /// The human delivers a burger in this step.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub human_burger: bool,
+    /// The robot delivers in this step (the task restarts).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub robot_delivers: bool,
+}
+
+/// The NextMove advice: a policy over the joint state, and its nominal run
+/// from the initial state (a prefix, then a cycle repeated forever).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NextMovePlan {
+    /// The nominal run's steps from the initial state to the start of its cycle.
+    pub prefix: Vec<PlanStep>,
+    /// The nominal run's cycle.
+    pub cycle: Vec<PlanStep>,
+    /// The robot is stochastic: the nominal run resolves each robot action to
+    /// its most likely outcome (the policy covers every outcome).
+    pub nominal: bool,
+    /// The advised move in every joint state the game can reach without a
+    /// violation.
+    pub policy: MovePolicy,
 }

@@ -1,0 +1,199 @@
+//! The check of a log batch, as pure functions of the stored row, the
+//! replayed state and the sent lines (no HTTP, no storage): where the batch
+//! may start, whether it agrees with the held lines, whether the log is still
+//! open, and every new line re-simulated by replay before it may be stored.
+
+use std::sync::Arc;
+
+use kitchen::{EventCheck, EventLine, Kitchen, LogHeader, Options, Session};
+use serde_json::json;
+
+use crate::body::MAX_LINE;
+use crate::error::{AppError, ErrorCode};
+use crate::store::SessionRow;
+
+/// What the checks need of the study.
+#[derive(Clone, Debug)]
+pub struct Rules<'a> {
+    /// The study's kitchen.
+    pub kitchen: &'a Arc<Kitchen>,
+    /// The session options every log must have.
+    pub options: Options,
+    /// The study's session length (for messages).
+    pub duration_s: u32,
+}
+
+/// The replayed state after a prefix of a log.
+#[derive(Clone, Debug, Default)]
+pub struct Replayed {
+    /// The session after the last step (once the header is checked).
+    pub session: Option<Session>,
+    /// Pauses, times and the end line.
+    pub events: EventCheck,
+    /// The end line's duration, when the checked lines hold it.
+    pub end_ms: Option<f64>,
+}
+
+/// A batch may start at a stored line or right after the last one: 409 `gap`
+/// otherwise.
+pub fn check_start(from: u32, stored: u32) -> Result<(), AppError> {
+    if from > stored {
+        return Err(AppError::new(
+            ErrorCode::Gap,
+            format!("the batch starts at line {from} but the server holds {stored} lines"),
+        )
+        .with(json!({ "stored": stored })));
+    }
+    Ok(())
+}
+
+/// The sent lines that overlap the stored ones (`held`, from line `from` on)
+/// must be identical: 409 `conflict` at the first that differs.
+pub fn check_overlap(from: u32, stored: u32, held: &[String], sent: &[String]) -> Result<(), AppError> {
+    for (i, (a, b)) in held.iter().zip(sent).enumerate() {
+        if a != b {
+            let n = from + i as u32;
+            return Err(AppError::new(ErrorCode::Conflict, format!("line {n} differs from the line the server holds"))
+                .with(json!({ "line": n, "stored": stored })));
+        }
+    }
+    Ok(())
+}
+
+/// New lines go only to an open log: 409 `finished`, `log_complete` or
+/// `tables_changed` (the server's tables hash is `tables_hash`).
+pub fn check_open(row: &SessionRow, tables_hash: &str) -> Result<(), AppError> {
+    let stored = row.stored;
+    if row.finished_ms.is_some() {
+        return Err(AppError::new(ErrorCode::Finished, "the session is finished; its log is closed")
+            .with(json!({ "stored": stored })));
+    }
+    if row.ended {
+        return Err(AppError::new(ErrorCode::LogComplete, "the log's end line is stored already")
+            .with(json!({ "stored": stored })));
+    }
+    if row.tables_hash != tables_hash {
+        return Err(AppError::new(
+            ErrorCode::TablesChanged,
+            "the server's tables changed since this session started; it cannot go on",
+        ));
+    }
+    Ok(())
+}
+
+fn mismatch(line: u32, field: &str, message: String) -> AppError {
+    AppError::new(ErrorCode::ReplayMismatch, format!("line {line}: {message}"))
+        .with(json!({ "line": line, "field": field }))
+}
+
+fn header_mismatch(field: &str, logged: impl std::fmt::Display, want: impl std::fmt::Display) -> AppError {
+    AppError::new(ErrorCode::HeaderMismatch, format!("line 0: the header's `{field}` is {logged}, the session's is {want}"))
+        .with(json!({ "line": 0, "field": field }))
+}
+
+/// Line 0 must be a log header that matches the session's row and the
+/// study's options.
+pub fn check_header(rules: &Rules<'_>, row: &SessionRow, text: &str) -> Result<LogHeader, AppError> {
+    let h: LogHeader = serde_json::from_str(text).map_err(|e| {
+        AppError::new(ErrorCode::MalformedLine, format!("line 0: not a log header: {e}")).with(json!({ "line": 0 }))
+    })?;
+    let show = |o: &Option<String>| o.as_deref().map_or_else(|| "absent".to_string(), |s| format!("\"{s}\""));
+    if h.format != kitchen::LOG_FORMAT || h.version != kitchen::LOG_VERSION {
+        return Err(header_mismatch("version", format!("{} {}", h.format, h.version), kitchen::LOG_VERSION));
+    }
+    if h.scenario != row.scenario {
+        return Err(header_mismatch("scenario", &h.scenario, &row.scenario));
+    }
+    if h.tables_hash != row.tables_hash {
+        return Err(header_mismatch("tables_hash", &h.tables_hash, &row.tables_hash));
+    }
+    if h.condition != row.condition {
+        return Err(header_mismatch("condition", h.condition, row.condition));
+    }
+    if h.seed != row.seed {
+        return Err(header_mismatch("seed", h.seed, row.seed));
+    }
+    if h.participant_id != row.participant_id {
+        return Err(header_mismatch("participant_id", &h.participant_id, &row.participant_id));
+    }
+    if h.study_id != row.platform_study_id {
+        return Err(header_mismatch("study_id", show(&h.study_id), show(&row.platform_study_id)));
+    }
+    if h.session_id != row.platform_session_id {
+        return Err(header_mismatch("session_id", show(&h.session_id), show(&row.platform_session_id)));
+    }
+    if h.options != rules.options {
+        return Err(header_mismatch(
+            "options",
+            serde_json::to_string(&h.options).unwrap_or_default(),
+            serde_json::to_string(&rules.options).unwrap_or_default(),
+        ));
+    }
+    Ok(h)
+}
+
+/// Checks `new`, the lines from line `stored` on, by replay from `state`
+/// (the replay of the stored lines); returns the state after them. The
+/// first refused line ends the check (422 `malformed_line`,
+/// `header_mismatch` or `replay_mismatch`, with its line number).
+pub fn check_new_lines(
+    rules: &Rules<'_>,
+    row: &SessionRow,
+    mut state: Replayed,
+    stored: u32,
+    new: &[String],
+) -> Result<Replayed, AppError> {
+    let max_steps = rules.options.max_steps();
+    for (i, text) in new.iter().enumerate() {
+        let n = stored + i as u32;
+        if text.len() > MAX_LINE {
+            return Err(AppError::new(ErrorCode::MalformedLine, format!("line {n} is over {MAX_LINE} bytes"))
+                .with(json!({ "line": n })));
+        }
+        if n == 0 {
+            let h = check_header(rules, row, text)?;
+            state.session = Some(Session::new(Arc::clone(rules.kitchen), h.condition, h.seed, h.options));
+            continue;
+        }
+        let Some(sess) = state.session.as_mut() else {
+            return Err(mismatch(n, "header", "no log header before this line".into()));
+        };
+        let steps = sess.state().counters.steps;
+        if let Some(e) = EventLine::from_line(text) {
+            let field = match &e {
+                Ok(EventLine::Pause { .. }) => "pause",
+                Ok(EventLine::Resume { .. }) => "resume",
+                _ => "end",
+            };
+            let e = e.map_err(|m| mismatch(n, field, format!("not a {field} line: {m}")))?;
+            state.events.event(&e, steps).map_err(|m| mismatch(n, field, m))?;
+            if let EventLine::End(end) = e {
+                state.end_ms = Some(end.duration_ms);
+            }
+            continue;
+        }
+        if state.events.ended {
+            return Err(mismatch(n, "end", "a line after the end line".into()));
+        }
+        if steps >= max_steps {
+            return Err(mismatch(
+                n,
+                "index",
+                format!("a session of {} s has at most {max_steps} steps", rules.duration_s),
+            ));
+        }
+        let t = kitchen::check_step_line(sess, steps, text).map_err(|e| match e {
+            kitchen::LogError::Divergence { field, expected, found, .. } => AppError::new(
+                ErrorCode::ReplayMismatch,
+                format!("line {n}: `{field}` differs: the log says {expected}, the replay gives {found}"),
+            )
+            .with(json!({ "line": n, "field": field, "logged": expected, "replayed": found })),
+            kitchen::LogError::Malformed { message, .. } => {
+                AppError::new(ErrorCode::MalformedLine, format!("line {n}: {message}")).with(json!({ "line": n }))
+            }
+            other => mismatch(n, "record", other.to_string()),
+        })?;
+        state.events.step(t).map_err(|m| mismatch(n, "time_ms", m))?;
+    }
+    Ok(state)
+}

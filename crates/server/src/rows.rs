@@ -1,0 +1,243 @@
+//! The records the store reads and writes (no SQL here: `store` owns that),
+//! and what a stored row says about itself: its status and its times.
+
+use kitchen::Condition;
+
+/// Durability of a commit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Durability {
+    /// `synchronous=FULL`: an acknowledged record survives power loss.
+    Full,
+    /// `synchronous=NORMAL`: survives a crash of the process, not of the machine (baseline only).
+    Normal,
+}
+
+/// One session as stored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SessionRow {
+    /// Row id (internal).
+    pub id: i64,
+    /// Session key (hex).
+    pub session: String,
+    /// Study id.
+    pub study: String,
+    /// Participant id.
+    pub participant_id: String,
+    /// Platform `STUDY_ID`.
+    pub platform_study_id: Option<String>,
+    /// Platform `SESSION_ID`.
+    pub platform_session_id: Option<String>,
+    /// Condition.
+    pub condition: Condition,
+    /// Seed.
+    pub seed: u64,
+    /// Scenario id.
+    pub scenario: String,
+    /// Tables hash.
+    pub tables_hash: String,
+    /// Session length (s).
+    pub duration_s: u32,
+    /// The browser's user agent at creation.
+    pub user_agent: String,
+    /// Created (Unix ms).
+    pub created_ms: i64,
+    /// Last activity (Unix ms).
+    pub last_seen_ms: i64,
+    /// Log lines held.
+    pub stored: u32,
+    /// The end line is stored.
+    pub ended: bool,
+    /// Result counters derived by replay.
+    pub progress: Progress,
+    /// Validated answers (JSON object), if saved.
+    pub answers: Option<String>,
+    /// When the answers were saved.
+    pub answers_ms: Option<i64>,
+    /// When the participant finished.
+    pub finished_ms: Option<i64>,
+    /// The completion code given out.
+    pub completion_code: Option<String>,
+}
+
+/// What replaying the stored log gives (the per-participant result).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Progress {
+    /// Steps.
+    pub steps: u32,
+    /// Violations.
+    pub violations: u32,
+    /// Collisions.
+    pub collisions: u32,
+    /// Human burgers.
+    pub human_burgers: u32,
+    /// Robot burgers.
+    pub robot_burgers: u32,
+    /// Steps with advice shown.
+    pub advice_shown: u32,
+    /// Steps with advice followed.
+    pub advice_followed: u32,
+    /// Session length from the end line.
+    pub duration_ms: Option<f64>,
+    /// Pauses of the game clock.
+    pub pauses: u32,
+    /// Time paused (ms).
+    pub paused_ms: f64,
+}
+
+impl Progress {
+    /// From a session's counters and the log's pauses.
+    pub fn of(c: &kitchen::Counters, duration_ms: Option<f64>, events: &kitchen::EventCheck) -> Progress {
+        Progress {
+            pauses: events.pauses,
+            paused_ms: events.paused_ms,
+            steps: c.steps,
+            violations: c.violations,
+            collisions: c.collisions,
+            human_burgers: c.human_burgers,
+            robot_burgers: c.robot_burgers,
+            advice_shown: c.advice_shown,
+            advice_followed: c.advice_followed,
+            duration_ms,
+        }
+    }
+}
+
+/// A session to create (assignment happens in the writer, so it is serialised).
+#[derive(Clone, Debug)]
+pub struct NewSession {
+    /// Fresh key.
+    pub session: String,
+    /// Study id.
+    pub study: String,
+    /// Participant id.
+    pub participant_id: String,
+    /// Platform `STUDY_ID`.
+    pub platform_study_id: Option<String>,
+    /// Platform `SESSION_ID`.
+    pub platform_session_id: Option<String>,
+    /// The conditions to balance over (the study's).
+    pub conditions: Vec<Condition>,
+    /// A forced condition (must be one of `conditions`).
+    pub forced: Option<Condition>,
+    /// Fresh seed.
+    pub seed: u64,
+    /// Random bits to break ties between equally filled conditions.
+    pub tie_break: u64,
+    /// Scenario id.
+    pub scenario: String,
+    /// Tables hash.
+    pub tables_hash: String,
+    /// Session length.
+    pub duration_s: u32,
+    /// User agent.
+    pub user_agent: String,
+    /// Now (Unix ms).
+    pub now_ms: i64,
+    /// Sessions idle since before this and unfinished are abandoned.
+    pub abandoned_before_ms: i64,
+    /// The study's cap.
+    pub max_participants: Option<u32>,
+}
+
+/// The outcome of a session request.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Created {
+    /// A new session.
+    New(SessionRow),
+    /// The participant's unfinished session, resumed.
+    Resumed(SessionRow),
+    /// The participant has finished a session already.
+    AlreadyParticipated,
+    /// The study has its participants.
+    Full,
+}
+
+/// Log lines to append after the server has checked them.
+#[derive(Clone, Debug)]
+pub struct Append {
+    /// Session row id.
+    pub sid: i64,
+    /// Line number of `lines[0]`.
+    pub from: u32,
+    /// The lines, verbatim.
+    pub lines: Vec<String>,
+    /// Replay results after the last of them.
+    pub progress: Progress,
+    /// The last line is the end line.
+    pub ended: bool,
+    /// Now (Unix ms).
+    pub now_ms: i64,
+}
+
+/// Counts per condition.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ConditionCounts {
+    /// Sessions created.
+    pub started: u32,
+    /// Sessions finished.
+    pub finished: u32,
+    /// Unfinished and idle past the study's limit.
+    pub abandoned: u32,
+}
+
+/// One stored log line with its session's identity.
+#[derive(Clone, Copy, Debug)]
+pub struct LineRef<'a> {
+    /// Session key.
+    pub session: &'a str,
+    /// Participant id.
+    pub participant_id: &'a str,
+    /// Condition name.
+    pub condition: &'a str,
+    /// Line number (0: header).
+    pub n: u32,
+    /// The line.
+    pub text: &'a str,
+}
+
+impl SessionRow {
+    /// The session's state for people: `finished`, `questionnaire` (log
+    /// complete), `playing`, `abandoned` or `consented` (no log yet);
+    /// unfinished sessions idle since before `abandoned_before_ms` are
+    /// abandoned.
+    pub fn status(&self, abandoned_before_ms: i64) -> &'static str {
+        if self.finished_ms.is_some() {
+            "finished"
+        } else if self.last_seen_ms < abandoned_before_ms {
+            "abandoned"
+        } else if self.ended {
+            "questionnaire"
+        } else if self.stored > 0 {
+            "playing"
+        } else {
+            "consented"
+        }
+    }
+
+    /// When the session was created, ISO 8601 UTC.
+    pub fn created_iso8601(&self) -> String {
+        iso8601(self.created_ms)
+    }
+
+    /// When the session finished, ISO 8601 UTC; empty while it has not.
+    pub fn finished_iso8601(&self) -> String {
+        self.finished_ms.map(iso8601).unwrap_or_default()
+    }
+}
+
+/// ISO 8601 UTC (`2026-12-16T13:50:18.123Z`) of Unix milliseconds.
+pub fn iso8601(ms: i64) -> String {
+    let secs = ms.div_euclid(1000);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{:03}Z", rem / 3600, rem % 3600 / 60, rem % 60, ms.rem_euclid(1000))
+}
