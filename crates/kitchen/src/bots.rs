@@ -4,7 +4,10 @@
 use layout::{HumanInput, HumanMove, Inventory, Pose, Target, TrayId};
 use serde::{Deserialize, Serialize};
 
-use crate::session::{Advice, Kitchen, Session, splitmix64};
+use crate::advice::Advice;
+use crate::kitchen::Kitchen;
+use crate::rng::splitmix64;
+use crate::session::Session;
 
 /// How a simulated participant behaves.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

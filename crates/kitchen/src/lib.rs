@@ -33,22 +33,30 @@
 //! replay(&kitchen, &log).unwrap();
 //! ```
 
+mod advice;
 mod bots;
 mod condition;
+mod events;
+mod kitchen;
 mod log;
+mod record;
+mod replay;
+mod rng;
 mod session;
+mod state;
 pub mod words;
 
 pub use bots::{Bot, BotKind, UnknownBot};
 pub use condition::{Condition, Options, UnknownCondition, ViolationRule};
-pub use log::{
-    EventCheck, EventLine, LOG_FORMAT, LOG_VERSION, Log, LogEnd, LogError, LogHeader, Pause, PauseReason, ReplayReport,
-    SessionResult, build_version, check_step, check_step_line, replay, replay_session,
-};
-pub use session::{
-    Advice, AdviceMasks, Arrow, Counters, Kitchen, KitchenError, Phase, Session, State, StepOutcome, StepRecord,
-    Stepped, View, splitmix64,
-};
+pub use advice::{Advice, AdviceMasks, Arrow};
+pub use events::{EventCheck, EventLine, LogEnd, Pause, PauseReason};
+pub use kitchen::{Kitchen, KitchenError};
+pub use log::{LOG_FORMAT, LOG_VERSION, Log, LogError, LogHeader, SessionResult, build_version};
+pub use record::{StepOutcome, StepRecord, View};
+pub use replay::{ReplayReport, check_step, check_step_line, replay, replay_session};
+pub use rng::splitmix64;
+pub use session::{Session, StepSummary};
+pub use state::{Counters, Phase, State};
 
 /// Run one simulated participant for up to `steps` steps; returns its log (with an end line).
 pub fn simulate(

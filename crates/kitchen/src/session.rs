@@ -4,262 +4,19 @@
 use std::sync::Arc;
 
 use layout::{HumanInput, HumanMove, Inventories, Inventory, Layout, Pose, Target, TrayId};
-use serde::{Deserialize, Serialize};
-use synthesis::tables::fnv1a64;
-use synthesis::{NamedCube, RobotStateId, Tables};
+use synthesis::{NamedCube, RobotStateId};
 
+use crate::advice::{Advice, AdviceMasks, Arrow};
 use crate::condition::{Condition, Options, ViolationRule};
-
-/// Why a kitchen cannot be made from tables.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-pub enum KitchenError {
-    /// The tables are for an explicit MDP, not a kitchen.
-    #[error("the tables have no kitchen layout (scenario `{0}` is an explicit MDP)")]
-    NoKitchen(String),
-    /// The robot has no delivery plan.
-    #[error("the tables have no delivery plan")]
-    NoDelivery,
-    /// The tables do not fit together.
-    #[error("inconsistent tables: {0}")]
-    Inconsistent(String),
-}
-
-const NONE: u32 = u32::MAX;
-
-/// The runtime form of advice tables: dense lookups for the step function.
-#[derive(Debug)]
-pub struct Kitchen {
-    tables: Tables,
-    nq: usize,
-    /// `strategy[robot * nq + q]`: action index or NONE.
-    strategy: Vec<u32>,
-    /// `advice[(action_base[robot] + action) * nq + q]`: index into `tables.advice` or NONE.
-    advice: Vec<u32>,
-    action_base: Vec<u32>,
-    /// Per tray, the bit of its human proposition in DFA letters (0 if unused).
-    human_bit: Vec<u64>,
-    /// Per tray, the index of its human proposition in `propositions.human`.
-    human_prop: Vec<Option<usize>>,
-    /// Per robot state, its label as a DFA letter.
-    robot_letter: Vec<u64>,
-    delivering: Vec<bool>,
-    /// The human's poses, their moves (target pose index, move), and the
-    /// walking distance from each pose to reach each target (trays, then the plate).
-    human_poses: Vec<Pose>,
-    human_moves: Vec<Vec<(u32, HumanMove)>>,
-    human_dist: Vec<Vec<u32>>,
-    /// The NextMove policy, decoded: sorted keys and their moves.
-    policy: Option<(Vec<u64>, Vec<HumanMove>)>,
-    /// Per advice entry, its sentence (the `text` condition).
-    advice_text: Vec<String>,
-    /// Per advice entry, its cubes as bits.
-    advice_bits: Vec<AdviceBits>,
-}
-
-impl Kitchen {
-    /// Index the tables for fast stepping.
-    pub fn new(tables: Tables) -> Result<Kitchen, KitchenError> {
-        let Some(kitchen) = &tables.kitchen else { return Err(KitchenError::NoKitchen(tables.scenario.id.clone())) };
-        let layout = &kitchen.layout;
-        let delivery = tables.delivery.as_ref().ok_or(KitchenError::NoDelivery)?;
-        let nr = tables.robot.states.len();
-        let nq = tables.dfa.states.len();
-        if delivery.action.len() != nr {
-            return Err(KitchenError::Inconsistent("delivery plan size".into()));
-        }
-        let mut strategy = vec![NONE; nr * nq];
-        for e in &tables.strategy {
-            let (r, q) = (e.robot as usize, e.dfa as usize);
-            if r >= nr || q >= nq || e.action as usize >= tables.robot.states[r].actions.len() {
-                return Err(KitchenError::Inconsistent(format!("strategy entry {r},{q}")));
-            }
-            strategy[r * nq + q] = e.action;
-        }
-        let mut action_base = Vec::with_capacity(nr);
-        let mut total = 0u32;
-        for s in &tables.robot.states {
-            action_base.push(total);
-            total += s.actions.len() as u32;
-        }
-        let mut advice = vec![NONE; total as usize * nq];
-        for (i, a) in tables.advice.iter().enumerate() {
-            let (r, q) = (a.robot as usize, a.dfa as usize);
-            if r >= nr || q >= nq || a.action as usize >= tables.robot.states[r].actions.len() {
-                return Err(KitchenError::Inconsistent(format!("advice entry {r},{q}")));
-            }
-            advice[(action_base[r] + a.action) as usize * nq + q] = i as u32;
-        }
-        let dprop = |name: &str| tables.dfa.propositions.iter().position(|p| p == name);
-        let human_bit = (0..layout.trays.len())
-            .map(|i| dprop(&layout.human_proposition(Target::Tray(TrayId(i as u8)))).map_or(0, |b| 1u64 << b))
-            .collect();
-        let human_prop = (0..layout.trays.len())
-            .map(|i| {
-                let name = layout.human_proposition(Target::Tray(TrayId(i as u8)));
-                tables.propositions.human.iter().position(|p| *p == name)
-            })
-            .collect();
-        let mut robot_letter = Vec::with_capacity(nr);
-        for s in &tables.robot.states {
-            let pose =
-                s.pose.ok_or_else(|| KitchenError::Inconsistent(format!("robot state {} has no pose", s.name)))?;
-            robot_letter.push(pose.reach.and_then(|t| dprop(&layout.robot_proposition(t))).map_or(0, |b| 1u64 << b));
-        }
-        let mut delivering = vec![false; nr];
-        for s in &delivery.delivery_states {
-            *delivering.get_mut(s.0 as usize).ok_or_else(|| KitchenError::Inconsistent("delivery state".into()))? =
-                true;
-        }
-        let policy = match &tables.next_move {
-            Some(plan) => {
-                let p = &plan.policy;
-                if p.dfa_states as usize != nq
-                    || p.trays as usize != layout.trays.len()
-                    || p.poses != layout.human_poses()
-                {
-                    return Err(KitchenError::Inconsistent("NextMove policy dimensions".into()));
-                }
-                Some(p.decode().map_err(|e| KitchenError::Inconsistent(e.to_string()))?)
-            }
-            None => None,
-        };
-        let names = crate::words::Names::of_layout(layout);
-        let advice_text =
-            tables.advice.iter().map(|a| crate::words::sentence(&a.forbidden, &a.encouraged, &names)).collect();
-        let human_poses = layout.human_poses();
-        let index = |p: Pose| human_poses.iter().position(|&q| q == p).map(|i| i as u32);
-        let human_moves: Vec<Vec<(u32, HumanMove)>> = human_poses
-            .iter()
-            .map(|&p| layout.human_moves(p).into_iter().filter_map(|(q, m)| index(q).map(|i| (i, m))).collect())
-            .collect();
-        // Backward breadth-first search from the poses that reach each target.
-        let targets: Vec<Target> =
-            (0..layout.trays.len()).map(|i| Target::Tray(TrayId(i as u8))).chain([Target::Plate]).collect();
-        let n = human_poses.len();
-        let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for (v, ms) in human_moves.iter().enumerate() {
-            for &(w, _) in ms {
-                preds[w as usize].push(v as u32);
-            }
-        }
-        let human_dist = targets
-            .iter()
-            .map(|&t| {
-                let mut d = vec![u32::MAX; n];
-                let mut queue: std::collections::VecDeque<u32> = (0..n as u32)
-                    .filter(|&i| human_poses[i as usize].reach == Some(t))
-                    .inspect(|&i| d[i as usize] = 0)
-                    .collect();
-                while let Some(w) = queue.pop_front() {
-                    for &v in &preds[w as usize] {
-                        if d[v as usize] == u32::MAX {
-                            d[v as usize] = d[w as usize] + 1;
-                            queue.push_back(v);
-                        }
-                    }
-                }
-                d
-            })
-            .collect();
-        let tray_props: Vec<String> =
-            (0..layout.trays.len()).map(|i| layout.human_proposition(Target::Tray(TrayId(i as u8)))).collect();
-        let names_a_tray = |c: &NamedCube| matches!(c.pos.as_slice(), [p] if tray_props.contains(p));
-        let bit = |name: &String| tables.propositions.human.iter().position(|h| h == name).map(|i| 1u32 << i);
-        let bits = |cubes: &[NamedCube]| -> Vec<(u32, u32)> {
-            cubes
-                .iter()
-                .filter_map(|c| {
-                    // An unknown positive literal never holds; an unknown negative one always does.
-                    let pos = c.pos.iter().map(bit).collect::<Option<Vec<u32>>>()?.into_iter().fold(0, |a, b| a | b);
-                    let neg = c.neg.iter().filter_map(bit).fold(0, |a, b| a | b);
-                    Some((pos | neg, pos))
-                })
-                .collect()
-        };
-        let advice_bits = tables
-            .advice
-            .iter()
-            .zip(&advice_text)
-            .map(|(a, text): (&synthesis::tables::AdviceEntry, &String)| AdviceBits {
-                forbidden: bits(&a.forbidden),
-                encouraged: bits(&a.encouraged),
-                pictograms_shown: a.forbidden.iter().chain(&a.encouraged).any(names_a_tray),
-                encouraged_listed: a.encouraged.iter().any(names_a_tray),
-                text_shown: !text.is_empty(),
-            })
-            .collect();
-        Ok(Kitchen {
-            tables,
-            nq,
-            strategy,
-            advice,
-            action_base,
-            human_bit,
-            human_prop,
-            robot_letter,
-            delivering,
-            human_poses,
-            human_moves,
-            human_dist,
-            policy,
-            advice_bits,
-            advice_text,
-        })
-    }
-
-    /// The human's possible steps from `pose`: (next pose, move), in the layout's order.
-    pub fn human_moves(&self, pose: Pose) -> impl Iterator<Item = (Pose, HumanMove)> + '_ {
-        let i = self.human_poses.iter().position(|&q| q == pose);
-        i.into_iter().flat_map(move |i| self.human_moves[i].iter().map(|&(w, m)| (self.human_poses[w as usize], m)))
-    }
-
-    /// Steps for the human from `pose` until it reaches into `target`, if possible.
-    pub fn human_distance(&self, pose: Pose, target: Target) -> Option<u32> {
-        let i = self.human_poses.iter().position(|&q| q == pose)?;
-        let t = match target {
-            Target::Tray(id) => id.0 as usize,
-            Target::Plate => self.human_dist.len() - 1,
-        };
-        let d = *self.human_dist.get(t)?.get(i)?;
-        (d != u32::MAX).then_some(d)
-    }
-
-    /// The tables.
-    pub fn tables(&self) -> &Tables {
-        &self.tables
-    }
-
-    /// The layout.
-    pub fn layout(&self) -> &Layout {
-        &self.tables.kitchen.as_ref().expect("checked in new").layout
-    }
-
-    /// The pose of robot state `s`.
-    pub fn robot_pose(&self, s: RobotStateId) -> Pose {
-        self.tables.robot.states[s.0 as usize].pose.expect("checked in new")
-    }
-
-    fn initial_robot(&self) -> RobotStateId {
-        self.tables.robot.initial
-    }
-}
-
-/// What the robot is doing.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Phase {
-    /// Working on the task; the DFA state.
-    Task(u32),
-    /// The task is done; walking to the plate to deliver. The DFA state (the
-    /// accepting one, or where a step after acceptance led): the task's
-    /// safety, and so its advice, holds on the way too.
-    Delivering(u32),
-}
+use crate::kitchen::{Kitchen, NONE};
+use crate::record::{StepOutcome, StepRecord, View};
+use crate::rng::splitmix64;
+use crate::state::{Counters, Phase, State};
 
 /// What one step did ([`Session::step_fast`]): the parts of its record that
 /// need no strings.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Stepped {
+pub struct StepSummary {
     /// The move the human made.
     pub human_move: HumanMove,
     /// Both reached into the same non-help tray.
@@ -278,20 +35,9 @@ pub struct Stepped {
     pub shown: bool,
 }
 
-/// [`Session::advice_masks`].
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct AdviceMasks {
-    /// Human propositions of forbidden cubes (positive literals).
-    pub forbidden: u32,
-    /// Human propositions of encouraged cubes (positive literals).
-    pub encouraged: u32,
-    /// The NextMove advice.
-    pub next_move: Option<HumanMove>,
-}
-
 /// One step's state change, with what the record needs.
 struct Transition {
-    step: Stepped,
+    step: StepSummary,
     from: RobotStateId,
     action: u32,
     robot: RobotStateId,
@@ -302,272 +48,6 @@ struct Transition {
     inventories: Inventories,
 }
 
-/// An advice entry as bit cubes over the human propositions (bit `i`:
-/// `propositions.human[i]`), and what its pictograms and sentence show.
-#[derive(Clone, Debug)]
-struct AdviceBits {
-    forbidden: Vec<(u32, u32)>,
-    encouraged: Vec<(u32, u32)>,
-    /// Some cube names a tray (LeastLimiting shows it).
-    pictograms_shown: bool,
-    /// An encouraged tray is named (so following means taking it).
-    encouraged_listed: bool,
-    /// The sentence is not empty.
-    text_shown: bool,
-}
-
-/// The advice shown for the coming step.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-pub enum Advice {
-    /// Nothing is shown.
-    None,
-    /// LeastLimiting: red crosses (do not reach into these trays now) and
-    /// green arrows (come and help here), as ingredient names.
-    LeastLimiting {
-        /// Ingredients whose tray the human must not reach into now.
-        #[serde(default, skip_serializing_if = "Vec::is_empty")]
-        forbidden: Vec<String>,
-        /// Ingredients whose tray the human is asked to reach into (eventually).
-        #[serde(default, skip_serializing_if = "Vec::is_empty")]
-        encouraged: Vec<String>,
-    },
-    /// NextMove: the move to make now.
-    NextMove {
-        /// The advised move.
-        human_move: HumanMove,
-    },
-    /// Text: the least-limiting advice as a sentence.
-    Text {
-        /// As in [`Advice::LeastLimiting`].
-        #[serde(default, skip_serializing_if = "Vec::is_empty")]
-        forbidden: Vec<String>,
-        /// As in [`Advice::LeastLimiting`].
-        #[serde(default, skip_serializing_if = "Vec::is_empty")]
-        encouraged: Vec<String>,
-        /// What the robot says (generated by [`crate::words`] from the cubes).
-        sentence: String,
-    },
-}
-
-impl Advice {
-    /// Whether anything is shown.
-    pub fn is_shown(&self) -> bool {
-        match self {
-            Advice::None => false,
-            Advice::LeastLimiting { forbidden, encouraged } => !forbidden.is_empty() || !encouraged.is_empty(),
-            Advice::NextMove { .. } => true,
-            Advice::Text { sentence, .. } => !sentence.is_empty(),
-        }
-    }
-}
-
-/// The direction of the NextMove arrow pictogram.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Arrow {
-    /// Up.
-    Up,
-    /// Down (also every reach into a tray).
-    Down,
-    /// Left.
-    Left,
-    /// Right.
-    Right,
-    /// Wait (or the automatic withdrawal).
-    Idle,
-}
-
-impl Arrow {
-    /// The arrow for an advised move: a reach shows its direction (a tray is
-    /// always below the human), waiting and withdrawing the idle symbol.
-    pub fn of(m: HumanMove) -> Arrow {
-        let d = match m {
-            HumanMove::Move(d) | HumanMove::Reach(d) => d,
-            HumanMove::Wait | HumanMove::Withdraw => return Arrow::Idle,
-        };
-        match d {
-            layout::Dir::Up => Arrow::Up,
-            layout::Dir::Down => Arrow::Down,
-            layout::Dir::Left => Arrow::Left,
-            layout::Dir::Right => Arrow::Right,
-        }
-    }
-}
-
-/// Running totals of a session.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub struct Counters {
-    /// Steps taken.
-    pub steps: u32,
-    /// Violations (per the condition's rule).
-    pub violations: u32,
-    /// Collisions (both reached into the same non-help tray).
-    pub collisions: u32,
-    /// Human burgers delivered.
-    pub human_burgers: u32,
-    /// Robot burgers delivered.
-    pub robot_burgers: u32,
-    /// Steps in which advice was shown.
-    pub advice_shown: u32,
-    /// Steps in which shown advice was followed.
-    pub advice_followed: u32,
-}
-
-/// The full state of a session (everything the next step depends on).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub struct State {
-    /// Robot decision state.
-    pub robot: RobotStateId,
-    /// Task or delivery.
-    pub phase: Phase,
-    /// Where the human is.
-    pub human: Pose,
-    /// Both inventories.
-    pub human_inventory: Inventory,
-    /// The robot's inventory.
-    pub robot_inventory: Inventory,
-    /// The NextMove round's progress: bit 0 the robot delivered, bit 1 the
-    /// human made a burger (both: a new round, 0).
-    pub progress: u8,
-    /// The random generator's state (robot action outcomes).
-    pub rng: u64,
-    /// A reset happened in the last step (the screen fades).
-    pub fading: bool,
-    /// Totals.
-    pub counters: Counters,
-}
-
-impl State {
-    /// A 64-bit FNV-1a hash over a fixed little-endian encoding of every field.
-    pub fn hash(&self) -> String {
-        let c = &self.counters;
-        let (phase, q) = match self.phase {
-            Phase::Task(q) => (0u32, q),
-            Phase::Delivering(q) => (1, q),
-        };
-        let reach = match self.human.reach {
-            None => 0u32,
-            Some(Target::Plate) => 1,
-            Some(Target::Tray(t)) => 2 + t.0 as u32,
-        };
-        let words: [u64; 16] = [
-            self.robot.0 as u64,
-            phase as u64,
-            q as u64,
-            self.human.pos.x as u64 | (self.human.pos.y as u64) << 8 | (reach as u64) << 16,
-            self.human_inventory.0 as u64,
-            self.robot_inventory.0 as u64,
-            self.progress as u64,
-            self.rng,
-            self.fading as u64,
-            c.steps as u64,
-            c.violations as u64,
-            c.collisions as u64,
-            c.human_burgers as u64,
-            c.robot_burgers as u64,
-            c.advice_shown as u64,
-            c.advice_followed as u64,
-        ];
-        let mut bytes = [0u8; 128];
-        for (i, w) in words.iter().enumerate() {
-            bytes[i * 8..i * 8 + 8].copy_from_slice(&w.to_le_bytes());
-        }
-        format!("{:016x}", fnv1a64(&bytes))
-    }
-}
-
-/// What the participant must see before the coming step.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct View {
-    /// Steps taken so far.
-    pub step: u32,
-    /// The robot's pose.
-    pub robot: Pose,
-    /// The robot's move for the coming step (`idle`, `up`, `interact`, ...).
-    pub robot_next: String,
-    /// The human's pose.
-    pub human: Pose,
-    /// The human's ingredients, in tray order.
-    pub human_inventory: Vec<String>,
-    /// The robot's ingredients, in tray order.
-    pub robot_inventory: Vec<String>,
-    /// Human burgers delivered.
-    pub human_burgers: u32,
-    /// Robot burgers delivered.
-    pub robot_burgers: u32,
-    /// Violations so far.
-    pub violations: u32,
-    /// Advice for the coming step.
-    pub advice: Advice,
-    /// The NextMove arrow, when the condition shows one.
-    pub arrow: Option<Arrow>,
-    /// The marker over the human's plate: the human's inventory is complete.
-    pub delivery_marker: bool,
-    /// A reset just happened: fade to black.
-    pub fading: bool,
-    /// The robot is delivering (task done).
-    pub delivering: bool,
-    /// The human is reaching in; the next step is the automatic withdrawal.
-    pub withdrawing: bool,
-}
-
-/// One step of the log.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct StepRecord {
-    /// Step index, from 0.
-    pub index: u32,
-    /// Milliseconds since the session started, if the front-end recorded it.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub time_ms: Option<f64>,
-    /// The input.
-    pub input: HumanInput,
-    /// The human's move.
-    pub human_move: HumanMove,
-    /// The robot's action (name).
-    pub robot_move: String,
-    /// The human's pose after the step (before any reset).
-    pub human: Pose,
-    /// The robot's state after the step (before any reset).
-    pub robot: RobotStateId,
-    /// The robot's pose after the step.
-    pub robot_pose: Pose,
-    /// Human propositions true in this step.
-    pub valuation: Vec<String>,
-    /// DFA state after the step (on the way to deliver too; the initial state
-    /// once delivered).
-    pub dfa: Option<u32>,
-    /// The advice that was shown for this step.
-    pub advice: Advice,
-    /// Whether shown advice was followed (`None` if none was shown).
-    pub followed: Option<bool>,
-    /// Both reached into the same non-help tray.
-    pub collision: bool,
-    /// A violation per the condition's rule.
-    pub violation: bool,
-    /// Positions, inventories and the task were reset.
-    pub reset: bool,
-    /// The human's inventory after the step.
-    pub human_inventory: Vec<String>,
-    /// The robot's inventory after the step.
-    pub robot_inventory: Vec<String>,
-    /// Human burgers so far.
-    pub human_burgers: u32,
-    /// Robot burgers so far.
-    pub robot_burgers: u32,
-    /// Hash of the full session state after the step.
-    pub state_hash: String,
-}
-
-/// The result of a step.
-#[derive(Clone, Debug, PartialEq)]
-pub enum StepOutcome {
-    /// The input does nothing (a key into a wall, or no key while not reaching); no step.
-    Ignored,
-    /// A step was taken.
-    Stepped(Box<StepRecord>),
-}
-
 /// A session in progress.
 #[derive(Clone, Debug)]
 pub struct Session {
@@ -575,16 +55,6 @@ pub struct Session {
     condition: Condition,
     options: Options,
     state: State,
-}
-
-/// The kitchen's random generator (splitmix64): advances `state` and returns
-/// 64 fresh bits. Every seeded choice in sessions, bots and tools uses it.
-pub fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 impl Session {
@@ -819,7 +289,7 @@ impl Session {
     /// [`Session::step`] without the step record: the same state change and
     /// counters, and what happened, with no string built (simulation and
     /// learning at speed). `None` if the input is not possible (nothing changes).
-    pub fn step_fast(&mut self, input: HumanInput) -> Option<Stepped> {
+    pub fn step_fast(&mut self, input: HumanInput) -> Option<StepSummary> {
         self.transition(input).map(|t| t.step)
     }
 
@@ -926,7 +396,7 @@ impl Session {
             s.progress = 0;
             s.fading = true;
         }
-        let step = Stepped {
+        let step = StepSummary {
             human_move,
             collision,
             violation,

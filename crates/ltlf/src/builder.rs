@@ -118,3 +118,10 @@ impl DfaBuilder {
         Ok((dfa, composer.stats))
     }
 }
+
+impl Dfa {
+    /// The minimal DFA of `f` with default options (see [`DfaBuilder`]).
+    pub fn from_formula(f: &Formula) -> Result<Dfa, DfaError> {
+        DfaBuilder::new().build(f)
+    }
+}

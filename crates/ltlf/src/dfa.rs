@@ -18,10 +18,7 @@ use std::collections::VecDeque;
 
 use serde::Serialize;
 
-use crate::builder::DfaBuilder;
 use crate::dd::{self, FxHashMap, Node, Ref};
-use crate::error::DfaError;
-use crate::syntax::Formula;
 
 /// A state of a [`Dfa`].
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
@@ -147,11 +144,6 @@ impl Dfa {
     /// An automaton from its parts (the caller guarantees the invariant).
     pub(crate) fn from_parts(props: Vec<String>, nodes: Vec<Node>, roots: Vec<Ref>, accepting: Vec<bool>) -> Dfa {
         Dfa { props, nodes, roots, accepting }
-    }
-
-    /// The minimal DFA of `f` with default options (see [`DfaBuilder`]).
-    pub fn from_formula(f: &Formula) -> Result<Dfa, DfaError> {
-        DfaBuilder::new().build(f)
     }
 
     /// The propositions in diagram order; proposition `i` is bit `i` of a

@@ -1,0 +1,255 @@
+//! [`Kitchen`]: advice tables indexed for stepping (dense strategy and
+//! advice lookups, the human's moves and distances, the decoded NextMove
+//! policy, advice cubes as bits and as sentences).
+
+use layout::{HumanMove, Layout, Pose, Target, TrayId};
+use synthesis::{NamedCube, RobotStateId, Tables};
+
+/// Why a kitchen cannot be made from tables.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum KitchenError {
+    /// The tables are for an explicit MDP, not a kitchen.
+    #[error("the tables have no kitchen layout (scenario `{0}` is an explicit MDP)")]
+    NoKitchen(String),
+    /// The robot has no delivery plan.
+    #[error("the tables have no delivery plan")]
+    NoDelivery,
+    /// The tables do not fit together.
+    #[error("inconsistent tables: {0}")]
+    Inconsistent(String),
+}
+
+/// "No entry" in the dense lookups.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// The runtime form of advice tables: dense lookups for the step function.
+#[derive(Debug)]
+pub struct Kitchen {
+    pub(crate) tables: Tables,
+    pub(crate) nq: usize,
+    /// `strategy[robot * nq + q]`: action index or NONE.
+    pub(crate) strategy: Vec<u32>,
+    /// `advice[(action_base[robot] + action) * nq + q]`: index into `tables.advice` or NONE.
+    pub(crate) advice: Vec<u32>,
+    pub(crate) action_base: Vec<u32>,
+    /// Per tray, the bit of its human proposition in DFA letters (0 if unused).
+    pub(crate) human_bit: Vec<u64>,
+    /// Per tray, the index of its human proposition in `propositions.human`.
+    pub(crate) human_prop: Vec<Option<usize>>,
+    /// Per robot state, its label as a DFA letter.
+    pub(crate) robot_letter: Vec<u64>,
+    pub(crate) delivering: Vec<bool>,
+    /// The human's poses, their moves (target pose index, move), and the
+    /// walking distance from each pose to reach each target (trays, then the plate).
+    pub(crate) human_poses: Vec<Pose>,
+    pub(crate) human_moves: Vec<Vec<(u32, HumanMove)>>,
+    pub(crate) human_dist: Vec<Vec<u32>>,
+    /// The NextMove policy, decoded: sorted keys and their moves.
+    pub(crate) policy: Option<(Vec<u64>, Vec<HumanMove>)>,
+    /// Per advice entry, its sentence (the `text` condition).
+    pub(crate) advice_text: Vec<String>,
+    /// Per advice entry, its cubes as bits.
+    pub(crate) advice_bits: Vec<AdviceBits>,
+}
+
+impl Kitchen {
+    /// Index the tables for fast stepping.
+    pub fn new(tables: Tables) -> Result<Kitchen, KitchenError> {
+        let Some(kitchen) = &tables.kitchen else { return Err(KitchenError::NoKitchen(tables.scenario.id.clone())) };
+        let layout = &kitchen.layout;
+        let delivery = tables.delivery.as_ref().ok_or(KitchenError::NoDelivery)?;
+        let nr = tables.robot.states.len();
+        let nq = tables.dfa.states.len();
+        if delivery.action.len() != nr {
+            return Err(KitchenError::Inconsistent("delivery plan size".into()));
+        }
+        let mut strategy = vec![NONE; nr * nq];
+        for e in &tables.strategy {
+            let (r, q) = (e.robot as usize, e.dfa as usize);
+            if r >= nr || q >= nq || e.action as usize >= tables.robot.states[r].actions.len() {
+                return Err(KitchenError::Inconsistent(format!("strategy entry {r},{q}")));
+            }
+            strategy[r * nq + q] = e.action;
+        }
+        let mut action_base = Vec::with_capacity(nr);
+        let mut total = 0u32;
+        for s in &tables.robot.states {
+            action_base.push(total);
+            total += s.actions.len() as u32;
+        }
+        let mut advice = vec![NONE; total as usize * nq];
+        for (i, a) in tables.advice.iter().enumerate() {
+            let (r, q) = (a.robot as usize, a.dfa as usize);
+            if r >= nr || q >= nq || a.action as usize >= tables.robot.states[r].actions.len() {
+                return Err(KitchenError::Inconsistent(format!("advice entry {r},{q}")));
+            }
+            advice[(action_base[r] + a.action) as usize * nq + q] = i as u32;
+        }
+        let dprop = |name: &str| tables.dfa.propositions.iter().position(|p| p == name);
+        let human_bit = (0..layout.trays.len())
+            .map(|i| dprop(&layout.human_proposition(Target::Tray(TrayId(i as u8)))).map_or(0, |b| 1u64 << b))
+            .collect();
+        let human_prop = (0..layout.trays.len())
+            .map(|i| {
+                let name = layout.human_proposition(Target::Tray(TrayId(i as u8)));
+                tables.propositions.human.iter().position(|p| *p == name)
+            })
+            .collect();
+        let mut robot_letter = Vec::with_capacity(nr);
+        for s in &tables.robot.states {
+            let pose =
+                s.pose.ok_or_else(|| KitchenError::Inconsistent(format!("robot state {} has no pose", s.name)))?;
+            robot_letter.push(pose.reach.and_then(|t| dprop(&layout.robot_proposition(t))).map_or(0, |b| 1u64 << b));
+        }
+        let mut delivering = vec![false; nr];
+        for s in &delivery.delivery_states {
+            *delivering.get_mut(s.0 as usize).ok_or_else(|| KitchenError::Inconsistent("delivery state".into()))? =
+                true;
+        }
+        let policy = match &tables.next_move {
+            Some(plan) => {
+                let p = &plan.policy;
+                if p.dfa_states as usize != nq
+                    || p.trays as usize != layout.trays.len()
+                    || p.poses != layout.human_poses()
+                {
+                    return Err(KitchenError::Inconsistent("NextMove policy dimensions".into()));
+                }
+                Some(p.decode().map_err(|e| KitchenError::Inconsistent(e.to_string()))?)
+            }
+            None => None,
+        };
+        let names = crate::words::Names::of_layout(layout);
+        let advice_text =
+            tables.advice.iter().map(|a| crate::words::sentence(&a.forbidden, &a.encouraged, &names)).collect();
+        let human_poses = layout.human_poses();
+        let index = |p: Pose| human_poses.iter().position(|&q| q == p).map(|i| i as u32);
+        let human_moves: Vec<Vec<(u32, HumanMove)>> = human_poses
+            .iter()
+            .map(|&p| layout.human_moves(p).into_iter().filter_map(|(q, m)| index(q).map(|i| (i, m))).collect())
+            .collect();
+        // Backward breadth-first search from the poses that reach each target.
+        let targets: Vec<Target> =
+            (0..layout.trays.len()).map(|i| Target::Tray(TrayId(i as u8))).chain([Target::Plate]).collect();
+        let n = human_poses.len();
+        let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for (v, ms) in human_moves.iter().enumerate() {
+            for &(w, _) in ms {
+                preds[w as usize].push(v as u32);
+            }
+        }
+        let human_dist = targets
+            .iter()
+            .map(|&t| {
+                let mut d = vec![u32::MAX; n];
+                let mut queue: std::collections::VecDeque<u32> = (0..n as u32)
+                    .filter(|&i| human_poses[i as usize].reach == Some(t))
+                    .inspect(|&i| d[i as usize] = 0)
+                    .collect();
+                while let Some(w) = queue.pop_front() {
+                    for &v in &preds[w as usize] {
+                        if d[v as usize] == u32::MAX {
+                            d[v as usize] = d[w as usize] + 1;
+                            queue.push_back(v);
+                        }
+                    }
+                }
+                d
+            })
+            .collect();
+        let tray_props: Vec<String> =
+            (0..layout.trays.len()).map(|i| layout.human_proposition(Target::Tray(TrayId(i as u8)))).collect();
+        let names_a_tray = |c: &NamedCube| matches!(c.pos.as_slice(), [p] if tray_props.contains(p));
+        let bit = |name: &String| tables.propositions.human.iter().position(|h| h == name).map(|i| 1u32 << i);
+        let bits = |cubes: &[NamedCube]| -> Vec<(u32, u32)> {
+            cubes
+                .iter()
+                .filter_map(|c| {
+                    // An unknown positive literal never holds; an unknown negative one always does.
+                    let pos = c.pos.iter().map(bit).collect::<Option<Vec<u32>>>()?.into_iter().fold(0, |a, b| a | b);
+                    let neg = c.neg.iter().filter_map(bit).fold(0, |a, b| a | b);
+                    Some((pos | neg, pos))
+                })
+                .collect()
+        };
+        let advice_bits = tables
+            .advice
+            .iter()
+            .zip(&advice_text)
+            .map(|(a, text): (&synthesis::tables::AdviceEntry, &String)| AdviceBits {
+                forbidden: bits(&a.forbidden),
+                encouraged: bits(&a.encouraged),
+                pictograms_shown: a.forbidden.iter().chain(&a.encouraged).any(names_a_tray),
+                encouraged_listed: a.encouraged.iter().any(names_a_tray),
+                text_shown: !text.is_empty(),
+            })
+            .collect();
+        Ok(Kitchen {
+            tables,
+            nq,
+            strategy,
+            advice,
+            action_base,
+            human_bit,
+            human_prop,
+            robot_letter,
+            delivering,
+            human_poses,
+            human_moves,
+            human_dist,
+            policy,
+            advice_bits,
+            advice_text,
+        })
+    }
+
+    /// The human's possible steps from `pose`: (next pose, move), in the layout's order.
+    pub fn human_moves(&self, pose: Pose) -> impl Iterator<Item = (Pose, HumanMove)> + '_ {
+        let i = self.human_poses.iter().position(|&q| q == pose);
+        i.into_iter().flat_map(move |i| self.human_moves[i].iter().map(|&(w, m)| (self.human_poses[w as usize], m)))
+    }
+
+    /// Steps for the human from `pose` until it reaches into `target`, if possible.
+    pub fn human_distance(&self, pose: Pose, target: Target) -> Option<u32> {
+        let i = self.human_poses.iter().position(|&q| q == pose)?;
+        let t = match target {
+            Target::Tray(id) => id.0 as usize,
+            Target::Plate => self.human_dist.len() - 1,
+        };
+        let d = *self.human_dist.get(t)?.get(i)?;
+        (d != u32::MAX).then_some(d)
+    }
+
+    /// The tables.
+    pub fn tables(&self) -> &Tables {
+        &self.tables
+    }
+
+    /// The layout.
+    pub fn layout(&self) -> &Layout {
+        &self.tables.kitchen.as_ref().expect("checked in new").layout
+    }
+
+    /// The pose of robot state `s`.
+    pub fn robot_pose(&self, s: RobotStateId) -> Pose {
+        self.tables.robot.states[s.0 as usize].pose.expect("checked in new")
+    }
+
+    pub(crate) fn initial_robot(&self) -> RobotStateId {
+        self.tables.robot.initial
+    }
+}
+
+/// An advice entry as bit cubes over the human propositions (bit `i`:
+/// `propositions.human[i]`), and what its pictograms and sentence show.
+#[derive(Clone, Debug)]
+pub(crate) struct AdviceBits {
+    pub(crate) forbidden: Vec<(u32, u32)>,
+    pub(crate) encouraged: Vec<(u32, u32)>,
+    /// Some cube names a tray (LeastLimiting shows it).
+    pub(crate) pictograms_shown: bool,
+    /// An encouraged tray is named (so following means taking it).
+    pub(crate) encouraged_listed: bool,
+    /// The sentence is not empty.
+    pub(crate) text_shown: bool,
+}
