@@ -46,9 +46,9 @@ mod session;
 mod state;
 pub mod words;
 
+pub use advice::{Advice, AdviceMasks, Arrow};
 pub use bots::{Bot, BotKind, UnknownBot};
 pub use condition::{Condition, Options, UnknownCondition, ViolationRule};
-pub use advice::{Advice, AdviceMasks, Arrow};
 pub use events::{EventCheck, EventLine, LogEnd, Pause, PauseReason};
 pub use kitchen::{Kitchen, KitchenError};
 pub use log::{LOG_FORMAT, LOG_VERSION, Log, LogError, LogHeader, SessionResult, build_version};

@@ -26,15 +26,15 @@
 
 use std::hash::{Hash, Hasher};
 
-use crate::dd::{FxHashMap, FxHashSet, FxHasher};
 use crate::dd::mix;
+use crate::dd::{FxHashMap, FxHashSet, FxHasher};
 use crate::dfa::Dfa;
 use crate::direct;
 use crate::error::DfaError;
 use crate::product::BoolOp;
 use crate::stats::BuildStats;
-use crate::union_find::UnionFind;
 use crate::syntax::Formula;
+use crate::union_find::UnionFind;
 
 /// The default of [`crate::DfaBuilder::decompose_above`]: a dependent group heavier
 /// than this many atoms is taken apart rather than built directly (measured

@@ -85,4 +85,3 @@ pub struct EdgeJson {
     /// Disjoint cubes of letters leading to `to`.
     pub guard: Vec<Vec<String>>,
 }
-

@@ -271,4 +271,3 @@ fn canonical_order(
     }
     (number, order, visited)
 }
-

@@ -30,7 +30,6 @@ impl BoolOp {
     }
 }
 
-
 /// The states of a product as they are met: their pairs, in order, and the
 /// number of each pair.
 struct PairStates {

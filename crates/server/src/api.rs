@@ -12,10 +12,10 @@ use kitchen::Condition;
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::auth::Researcher;
 use crate::batch::{self, Replayed, Rules};
 use crate::body::{JsonBody, too_large};
+pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::error::{AppError, ErrorCode};
 pub use crate::live::Live;
 use crate::live::{check_key, expected_options, with_live};
@@ -126,13 +126,10 @@ pub(crate) async fn create_session(
             v["resumed"] = true.into();
             Ok((StatusCode::OK, Json(v)).into_response())
         }
-        Created::AlreadyParticipated => Err(AppError::new(
-            ErrorCode::AlreadyParticipated,
-            "this participant id has already finished this study",
-        )),
-        Created::Full => {
-            Err(AppError::new(ErrorCode::StudyFull, "the study has all the participants it needs"))
+        Created::AlreadyParticipated => {
+            Err(AppError::new(ErrorCode::AlreadyParticipated, "this participant id has already finished this study"))
         }
+        Created::Full => Err(AppError::new(ErrorCode::StudyFull, "the study has all the participants it needs")),
     }
 }
 
@@ -205,7 +202,8 @@ pub(crate) async fn post_log(
         };
         let ended = checked.events.ended;
         let now = now_ms();
-        let ok = s.store.append(Append { sid: live.row.id, from: stored, lines: new, progress, ended, now_ms: now }).await?;
+        let ok =
+            s.store.append(Append { sid: live.row.id, from: stored, lines: new, progress, ended, now_ms: now }).await?;
         if !ok {
             return Err(AppError::unknown_session());
         }
@@ -231,10 +229,8 @@ pub(crate) async fn post_questionnaire(
     Path(key): Path<String>,
     JsonBody(body): JsonBody<AnswersBody, MAX_BODY>,
 ) -> Result<Json<Value>, AppError> {
-    let answers = crate::questionnaire::validate(&body.answers).map_err(|e| {
-        AppError::new(ErrorCode::InvalidAnswer, e.to_string())
-            .with(json!({ "field": e.field }))
-    })?;
+    let answers = crate::questionnaire::validate(&body.answers)
+        .map_err(|e| AppError::new(ErrorCode::InvalidAnswer, e.to_string()).with(json!({ "field": e.field })))?;
     let obj: serde_json::Map<String, Value> = answers.iter().map(|(k, v)| (k.clone(), v.json())).collect();
     let text = serde_json::to_string(&obj).expect("answers serialise");
     let s = Arc::clone(&state);
@@ -243,10 +239,7 @@ pub(crate) async fn post_questionnaire(
             if live.row.answers.as_deref() == Some(text.as_str()) {
                 return Ok(Json(json!({ "saved": true })));
             }
-            return Err(AppError::new(
-                ErrorCode::Finished,
-                "the session is finished; its answers are final",
-            ));
+            return Err(AppError::new(ErrorCode::Finished, "the session is finished; its answers are final"));
         }
         let now = now_ms();
         if !s.store.save_answers(&live.row.session, text.clone(), now).await? {
@@ -348,4 +341,3 @@ pub(crate) async fn study_info(State(state): State<Shared>) -> Json<Value> {
 pub(crate) async fn healthz(State(state): State<Shared>) -> Json<Value> {
     Json(json!({ "ok": true, "study": state.study.id }))
 }
-

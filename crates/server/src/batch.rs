@@ -87,8 +87,11 @@ fn mismatch(line: u32, field: &str, message: String) -> AppError {
 }
 
 fn header_mismatch(field: &str, logged: impl std::fmt::Display, want: impl std::fmt::Display) -> AppError {
-    AppError::new(ErrorCode::HeaderMismatch, format!("line 0: the header's `{field}` is {logged}, the session's is {want}"))
-        .with(json!({ "line": 0, "field": field }))
+    AppError::new(
+        ErrorCode::HeaderMismatch,
+        format!("line 0: the header's `{field}` is {logged}, the session's is {want}"),
+    )
+    .with(json!({ "line": 0, "field": field }))
 }
 
 /// Line 0 must be a log header that matches the session's row and the

@@ -70,4 +70,3 @@ impl<T: DeserializeOwned, S: Send + Sync, const CAP: usize> FromRequest<S> for J
 pub fn too_large(cap: usize) -> AppError {
     AppError::new(ErrorCode::BodyTooLarge, format!("the body is over {cap} bytes"))
 }
-

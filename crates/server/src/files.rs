@@ -58,7 +58,6 @@ pub async fn index(State(state): State<Arc<AppState>>) -> Result<Response, AppEr
     Ok(([(header::CONTENT_TYPE, "text/html; charset=utf-8")], marked).into_response())
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -85,4 +85,3 @@ async fn rebuild(state: &Shared, row: SessionRow) -> Result<Live, AppError> {
     live.session = Some(session);
     Ok(live)
 }
-

@@ -57,4 +57,3 @@ pub fn router(state: Arc<AppState>) -> Router {
         .layer(no_store)
         .with_state(state)
 }
-

@@ -1,0 +1,189 @@
+//! `cargo xtask web`: the browser game in `target/web/` (the wasm through
+//! wasm-bindgen and wasm-opt, the page, miniquad's `gl.js`, tables for every
+//! shipped kitchen, gzipped copies), rebuilt only when an input changed.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+
+use crate::wasm_opt::optimise_wasm;
+use crate::{root, run, walk};
+
+/// Where miniquad's `gl.js` is (it ships inside the crate source).
+fn gl_js(root: &Path) -> Result<PathBuf> {
+    let out = Command::new(env!("CARGO"))
+        .args(["metadata", "--format-version", "1", "--locked"])
+        .current_dir(root)
+        .output()
+        .context("cargo metadata")?;
+    let meta: serde_json::Value = serde_json::from_slice(&out.stdout).context("cargo metadata output")?;
+    let pkg = meta["packages"]
+        .as_array()
+        .and_then(|ps| ps.iter().find(|p| p["name"] == "miniquad"))
+        .context("miniquad is not in the dependency graph")?;
+    let manifest = PathBuf::from(pkg["manifest_path"].as_str().context("manifest path")?);
+    let js = manifest.parent().context("miniquad folder")?.join("js/gl.js");
+    if !js.exists() {
+        bail!("{} does not exist", js.display());
+    }
+    Ok(js)
+}
+
+/// Make wasm-bindgen's ES-module glue share one module with miniquad's
+/// loader (`gl.js`): drop its imports of `env` (miniquad provides `env`),
+/// hand its own imports to the loader through a miniquad plugin, and on init
+/// only point the glue at the instance and fill the externref table: the
+/// glue's own init would call `__wbindgen_start`, i.e. run `main` a second
+/// time after miniquad's `load()` already did.
+pub fn patch_glue(js: &str) -> Result<String> {
+    let mut out = String::with_capacity(js.len() + 2048);
+    let (mut imports, mut entries) = (0, 0);
+    for line in js.lines() {
+        let t = line.trim();
+        if t.starts_with("import * as import") && t.ends_with("from \"env\"") {
+            imports += 1;
+            continue;
+        }
+        if t.starts_with("\"env\": import") {
+            entries += 1;
+            continue;
+        }
+        out.push_str(line);
+        out.push('\n');
+    }
+    for needed in [
+        "function __wbg_get_imports()",
+        "let wasmModule, wasmInstance, wasm;",
+        "__wbindgen_init_externref_table",
+        "\"./game_bg.js\"",
+    ] {
+        if !out.contains(needed) {
+            bail!("unexpected wasm-bindgen output (pinned 0.2.130): `{needed}` not found");
+        }
+    }
+    if imports != entries {
+        bail!("unexpected wasm-bindgen output: {imports} env imports but {entries} env entries");
+    }
+    out.push_str(
+        r#"
+// adviser: hand the wasm-bindgen imports to miniquad's loader (gl.js).
+let adviserImports = null;
+miniquad_add_plugin({
+    name: "wasm_bindgen",
+    version: 1,
+    register_plugin: function (importObject) {
+        adviserImports = __wbg_get_imports();
+        for (const module of Object.keys(adviserImports)) {
+            importObject[module] = adviserImports[module];
+            // gl.js stubs every import it does not find in `env`, with a warning each.
+            for (const name of Object.keys(adviserImports[module])) {
+                if (!(name in importObject.env)) importObject.env[name] = adviserImports[module][name];
+            }
+        }
+    },
+    on_init: function () {
+        wasm = wasm_exports;
+        cachedDataViewMemory0 = null;
+        cachedUint8ArrayMemory0 = null;
+        adviserImports["./game_bg.js"].__wbindgen_init_externref_table();
+    },
+});
+"#,
+    );
+    Ok(out)
+}
+
+/// Builds the game (when stale) and returns its folder.
+pub fn web() -> Result<PathBuf> {
+    let root = root();
+    run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))?;
+    run(Command::new(env!("CARGO"))
+        .args(["build", "-p", "game", "--target", "wasm32-unknown-unknown", "--profile", "wasm-release", "--locked"])
+        .current_dir(&root))?;
+    let wasm = root.join("target/wasm32-unknown-unknown/wasm-release/game.wasm");
+    let out = root.join("target/web");
+    if fresh(&root, &wasm, &out) {
+        println!("{} is up to date", out.display());
+        return Ok(out);
+    }
+    if out.exists() {
+        std::fs::remove_dir_all(&out).with_context(|| format!("cannot clear {}", out.display()))?;
+    }
+    std::fs::create_dir_all(out.join("tables"))?;
+    let gen_dir = root.join("target/web-bindgen");
+    std::fs::create_dir_all(&gen_dir)?;
+    wasm_bindgen_cli_support::Bindgen::new()
+        .input_path(&wasm)
+        .web(true)?
+        .out_name("game")
+        .typescript(false)
+        .generate(&gen_dir)
+        .context("wasm-bindgen")?;
+    let js = std::fs::read_to_string(gen_dir.join("game.js"))?;
+    std::fs::write(out.join("game.js"), patch_glue(&js)?)?;
+    optimise_wasm(&gen_dir.join("game_bg.wasm"), &out.join("game_bg.wasm"))?;
+    std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
+    std::fs::copy(root.join("index.html"), out.join("index.html"))?;
+    std::fs::copy(root.join("web/flow.js"), out.join("flow.js"))?;
+    // Tables for every shipped kitchen scenario.
+    let dir = root.join("assets/scenarios");
+    let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    names.sort();
+    for path in names.iter().filter(|p| p.extension().is_some_and(|x| x == "toml")) {
+        let src = std::fs::read_to_string(path)?;
+        let scenario =
+            layout::parse_scenario(&src).map_err(|e| anyhow::anyhow!(e.render(&path.display().to_string(), &src)))?;
+        if scenario.layout().is_none() {
+            continue;
+        }
+        let tables = synthesis::synthesize(&scenario, &synthesis::Options::default())
+            .with_context(|| format!("synthesizing {}", path.display()))?
+            .tables;
+        std::fs::write(out.join("tables").join(format!("{}.json", scenario.id)), tables.to_json())?;
+    }
+    // Precompressed copies, which the study server sends to browsers that take gzip.
+    let files = walk(&out)?;
+    let total: u64 = files.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
+    let mut gz_total = 0;
+    for p in
+        files.iter().filter(|p| p.extension().is_some_and(|x| x == "wasm" || x == "js" || x == "html" || x == "json"))
+    {
+        let body = std::fs::read(p)?;
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+        std::io::Write::write_all(&mut enc, &body)?;
+        let gz = enc.finish()?;
+        gz_total += gz.len() as u64;
+        let mut name = p.as_os_str().to_owned();
+        name.push(".gz");
+        std::fs::write(PathBuf::from(name), gz)?;
+    }
+    std::fs::write(out.join(".stamp"), stamp(&root, &wasm)?)?;
+    println!("built {} ({} bytes, {} gzipped)", out.display(), total, gz_total);
+    Ok(out)
+}
+
+/// What `target/web` was built from: the wasm's size and time, the page
+/// files, the scenarios and this tool (any change rebuilds).
+fn stamp(root: &Path, wasm: &Path) -> Result<String> {
+    let mut s = String::new();
+    let meta = std::fs::metadata(wasm).with_context(|| format!("{}", wasm.display()))?;
+    s.push_str(&format!("wasm {} {:?}\n", meta.len(), meta.modified()?));
+    let opt =
+        Command::new("wasm-opt").arg("--version").output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
+    s.push_str(&format!("wasm-opt {}\n", opt.unwrap_or_default().trim()));
+    let mut inputs = vec![root.join("index.html"), root.join("web/flow.js"), std::env::current_exe()?];
+    inputs.extend(walk(&root.join("assets/scenarios"))?);
+    for p in inputs {
+        let m = std::fs::metadata(&p).with_context(|| format!("{}", p.display()))?;
+        s.push_str(&format!("{} {} {:?}\n", p.display(), m.len(), m.modified()?));
+    }
+    Ok(s)
+}
+
+fn fresh(root: &Path, wasm: &Path, out: &Path) -> bool {
+    match (stamp(root, wasm), std::fs::read_to_string(out.join(".stamp"))) {
+        (Ok(now), Ok(then)) => now == then,
+        _ => false,
+    }
+}
