@@ -5,6 +5,23 @@
 // tab). Without a server (a static build) the game plays in pilot mode.
 "use strict";
 
+import { Outbox } from "./outbox.js";
+
+/** The flow's timings, in milliseconds (the outbox's are in outbox.js). */
+const TIMING = Object.freeze({
+  /** How often the connection banner is refreshed and the outbox nudged. */
+  BANNER_MS: 2000,
+  /** "Saved." stays this long before the questionnaire. */
+  SAVED_MS: 400,
+  /** The completion page waits this long before the platform's redirect. */
+  REDIRECT_MS: 3000,
+  /** Retries of the questionnaire and the finish start here and double up to this. */
+  RETRY_FIRST_MS: 500,
+  RETRY_MAX_MS: 15000,
+  /** Retries of the study's description at start double up to this. */
+  STUDY_RETRY_MAX_MS: 10000,
+});
+
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
 const pages = ["page-consent", "page-saving", "page-questionnaire", "page-done", "page-error"];
@@ -44,80 +61,9 @@ async function api(method, path, body) {
   return { status: r.status, ok: r.ok, data: data || {} };
 }
 
-// --- the outbox: log lines wait here until the server holds them ----------
-class Outbox {
-  constructor(session) {
-    this.session = session;
-    this.key = `adviser-outbox:${session}`;
-    const saved = JSON.parse(localStorage.getItem(this.key) || "null");
-    this.acked = saved ? saved.acked : 0; // lines the server acknowledged
-    this.pending = saved ? saved.pending : []; // lines acked.. not yet acknowledged
-    this.sending = false;
-    this.failingSince = null;
-    this.delay = 500;
-    this.timer = null;
-    this.fatal = null;
-    this.listeners = [];
-  }
-  total() { return this.acked + this.pending.length; }
-  persist() {
-    try {
-      localStorage.setItem(this.key, JSON.stringify({ acked: this.acked, pending: this.pending }));
-    } catch (e) {
-      console.warn("localStorage is full or unavailable; lines are kept in memory", e);
-    }
-  }
-  push(n, text) {
-    if (n < this.total()) return; // already held (a resumed game re-announces nothing, but be safe)
-    if (n > this.total()) { console.warn(`log line ${n} arrived before line ${this.total()}`); return; }
-    this.pending.push(text);
-    this.persist();
-    const ending = text.startsWith('{"end"');
-    if (ending || this.pending.length >= 5) this.flush();
-    else this.schedule(1000);
-  }
-  schedule(ms) {
-    if (this.timer) return;
-    this.timer = setTimeout(() => { this.timer = null; this.flush(); }, ms);
-  }
-  notify() { for (const f of this.listeners) f(this); }
-  async flush() {
-    if (this.sending || this.fatal || this.pending.length === 0) return;
-    this.sending = true;
-    const batch = this.pending.slice(0, 500);
-    try {
-      const r = await api("POST", `api/sessions/${this.session}/log`, { from: this.acked, lines: batch });
-      if (r.ok || (r.status === 409 && r.data.code === "gap")) {
-        const stored = r.data.stored;
-        if (stored > this.acked) {
-          this.pending = this.pending.slice(stored - this.acked);
-          this.acked = stored;
-          this.persist();
-        }
-        if (r.status === 409 && stored < this.acked) {
-          this.fatal = "The server holds fewer lines of this game than it acknowledged.";
-        }
-        this.failingSince = null;
-        this.delay = 500;
-      } else if (r.status >= 400 && r.status < 500) {
-        this.fatal = `${r.data.code || r.status}: ${r.data.message || "refused"}`;
-        console.error("the server refused the log:", r.data);
-      } else {
-        throw new Error(`HTTP ${r.status}`);
-      }
-    } catch (e) {
-      if (this.failingSince === null) this.failingSince = Date.now();
-      this.delay = Math.min(this.delay * 2, 30000);
-    }
-    this.sending = false;
-    this.notify();
-    if (!this.fatal && this.pending.length > 0) this.schedule(this.failingSince === null ? 0 : this.delay);
-  }
-}
-
 function banner(outbox) {
   const b = $("net-banner");
-  const long = outbox.failingSince !== null && Date.now() - outbox.failingSince > 8000;
+  const long = outbox.lost();
   b.hidden = !long;
   if (long) b.textContent = "The connection to the study server is lost. Your game is kept in this browser and is sent as soon as the connection is back. Please keep this page open.";
 }
@@ -140,9 +86,9 @@ async function studyFlow(study) {
   async function enter(info) {
     localStorage.setItem(stateKey, JSON.stringify({ pid: info.participant_id, session: info.session }));
     if (info.finished) return finish(info);
-    const outbox = new Outbox(info.session);
+    const outbox = new Outbox(info.session, { post: (path, body) => api("POST", path, body) });
     outbox.listeners.push(banner);
-    setInterval(() => { banner(outbox); outbox.flush(); }, 2000);
+    setInterval(() => { banner(outbox); outbox.flush(); }, TIMING.BANNER_MS);
     window.addEventListener("online", () => outbox.flush());
     if (info.ended && outbox.pending.length === 0) return questionnaire(info, outbox);
     // Resume: the server's lines, then any this browser still holds.
@@ -188,7 +134,7 @@ async function studyFlow(study) {
       if (outbox.pending.length === 0) {
         status.textContent = "Saved.";
         outbox.listeners = [banner];
-        setTimeout(() => questionnaire(info, outbox), 400);
+        setTimeout(() => questionnaire(info, outbox), TIMING.SAVED_MS);
       } else {
         status.textContent = outbox.failingSince === null ? "Saving..." : "Saving... (waiting for the connection to the study server)";
       }
@@ -235,7 +181,7 @@ async function studyFlow(study) {
       const button = form.querySelector("button[type=submit]");
       button.disabled = true;
       error.textContent = "Sending...";
-      for (let delay = 500; ; delay = Math.min(delay * 2, 15000)) {
+      for (let delay = TIMING.RETRY_FIRST_MS; ; delay = Math.min(delay * 2, TIMING.RETRY_MAX_MS)) {
         try {
           const r = await api("POST", `api/sessions/${info.session}/questionnaire`, { answers });
           if (r.ok) break;
@@ -253,7 +199,7 @@ async function studyFlow(study) {
   }
 
   async function finish(info) {
-    for (let delay = 500; ; delay = Math.min(delay * 2, 15000)) {
+    for (let delay = TIMING.RETRY_FIRST_MS; ; delay = Math.min(delay * 2, TIMING.RETRY_MAX_MS)) {
       try {
         const r = await api("POST", `api/sessions/${info.session}/finish`, {});
         if (r.ok) {
@@ -262,7 +208,7 @@ async function studyFlow(study) {
           if (r.data.redirect) {
             $("redirect-link").href = r.data.redirect;
             $("redirect-note").hidden = false;
-            setTimeout(() => location.assign(r.data.redirect), 3000);
+            setTimeout(() => location.assign(r.data.redirect), TIMING.REDIRECT_MS);
           }
           return;
         }
@@ -313,7 +259,7 @@ async function main() {
   const mark = document.querySelector('meta[name="adviser-server"]');
   if (!mark) return pilot();
   let study = null;
-  for (let delay = 500; !study; delay = Math.min(delay * 2, 10000)) {
+  for (let delay = TIMING.RETRY_FIRST_MS; !study; delay = Math.min(delay * 2, TIMING.STUDY_RETRY_MAX_MS)) {
     try {
       const r = await fetch("api/study", { cache: "no-store" });
       if (r.ok) study = await r.json();

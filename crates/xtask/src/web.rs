@@ -125,7 +125,9 @@ pub fn web() -> Result<PathBuf> {
     optimise_wasm(&gen_dir.join("game_bg.wasm"), &out.join("game_bg.wasm"))?;
     std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
     std::fs::copy(root.join("index.html"), out.join("index.html"))?;
-    std::fs::copy(root.join("web/flow.js"), out.join("flow.js"))?;
+    for page_script in ["flow.js", "outbox.js"] {
+        std::fs::copy(root.join("web").join(page_script), out.join(page_script))?;
+    }
     // Tables for every shipped kitchen scenario.
     let dir = root.join("assets/scenarios");
     let mut names: Vec<PathBuf> = std::fs::read_dir(&dir)?.filter_map(|e| e.ok().map(|e| e.path())).collect();
@@ -172,7 +174,8 @@ fn stamp(root: &Path, wasm: &Path) -> Result<String> {
     let opt =
         Command::new("wasm-opt").arg("--version").output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
     s.push_str(&format!("wasm-opt {}\n", opt.unwrap_or_default().trim()));
-    let mut inputs = vec![root.join("index.html"), root.join("web/flow.js"), std::env::current_exe()?];
+    let mut inputs =
+        vec![root.join("index.html"), root.join("web/flow.js"), root.join("web/outbox.js"), std::env::current_exe()?];
     inputs.extend(walk(&root.join("assets/scenarios"))?);
     for p in inputs {
         let m = std::fs::metadata(&p).with_context(|| format!("{}", p.display()))?;
