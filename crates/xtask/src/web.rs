@@ -190,3 +190,25 @@ fn fresh(root: &Path, wasm: &Path, out: &Path) -> bool {
         _ => false,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The page's outbox against its fake server (`web/outbox.test.mjs`),
+    /// where Node.js is installed; CI always runs it (`node --test web/`).
+    #[test]
+    fn outbox_node_test() {
+        let root = root();
+        let Ok(out) = Command::new("node").arg("--test").arg(root.join("web/outbox.test.mjs")).output() else {
+            eprintln!("SKIPPED outbox_node_test: no `node` on this machine (.ci/run installs and runs it)");
+            return;
+        };
+        assert!(
+            out.status.success(),
+            "node --test web/outbox.test.mjs failed:\n{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
