@@ -37,13 +37,44 @@ function fail(message) {
   show("page-error");
 }
 
+// The game is fetched and compiled while the participant reads the consent
+// text (prepareGame), so that its start screen appears at once afterwards.
+let prepared = null;
+function prepareGame() {
+  if (prepared) return prepared;
+  const glue = import("./game.js");
+  const module = typeof WebAssembly.compileStreaming === "function"
+    ? WebAssembly.compileStreaming(fetch("game_bg.wasm")).catch(() => null)
+    : Promise.resolve(null);
+  prepared = { glue, module };
+  return prepared;
+}
+
 let gameLoaded = false;
 async function loadGame() {
   if (gameLoaded) return;
   gameLoaded = true;
   const canvas = $("glcanvas");
   canvas.addEventListener("click", () => canvas.focus());
-  await import("./game.js");
+  const { glue, module } = prepareGame();
+  await glue;
+  const compiled = await module;
+  if (compiled) {
+    // gl.js's loader fetches the wasm and compiles it; hand it the module
+    // compiled during consent instead, without a second request (both
+    // overrides undo themselves on their first call, which is gl.js's).
+    const fetch0 = window.fetch;
+    window.fetch = (url, init) => {
+      if (url !== "game_bg.wasm") return fetch0(url, init);
+      window.fetch = fetch0;
+      return Promise.resolve(new Response(null));
+    };
+    const compileStreaming = WebAssembly.compileStreaming;
+    WebAssembly.compileStreaming = () => {
+      WebAssembly.compileStreaming = compileStreaming;
+      return Promise.resolve(compiled);
+    };
+  }
   // gl.js's loader; the glue above registered itself as its plugin.
   window.load("game_bg.wasm");
   canvas.focus();
@@ -76,6 +107,7 @@ async function pilot() {
 
 // --- study mode ------------------------------------------------------------------
 async function studyFlow(study) {
+  prepareGame();
   document.title = study.title;
   $("study-title").textContent = study.title;
   const stateKey = `adviser-flow:${study.id}`;
@@ -230,6 +262,7 @@ async function studyFlow(study) {
   $("consent-text").innerHTML = study.consent_html;
   $("pid-field").hidden = !!urlPid;
   show("page-consent");
+  prepareGame();
   const form = $("consent-form");
   form.onsubmit = async (e) => {
     e.preventDefault();
@@ -240,6 +273,7 @@ async function studyFlow(study) {
     error.textContent = "";
     const body = { participant_id: pid, ...ids };
     if (params.get("condition")) body.condition = params.get("condition");
+    if (params.get("pilot")) body.pilot = params.get("pilot"); // a pilot link signs its condition
     let r;
     try {
       r = await api("POST", "api/sessions", body);

@@ -315,15 +315,41 @@ function parseCsv(text) {
   const adviserBin = path.join(root, "target/release/adviser");
   const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
     "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
+  const pilotLinks = {};
   const studyBase = await new Promise((resolve, reject) => {
     let buf = "";
     srv.stdout.on("data", (d) => {
       buf += d;
       const m = buf.match(/researcher page: (http:\/\/[0-9.:]+)\/researcher/);
-      if (m) resolve(m[1]);
+      if (m) {
+        for (const [, token, c] of buf.matchAll(/\/\?pilot=([0-9a-f]+)&condition=([a-z-]+)/g)) pilotLinks[c] = token;
+        resolve(m[1]);
+      }
     });
     srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
   });
+  check(Object.keys(pilotLinks).length === 3, `adviser serve prints a pilot link per condition (${Object.keys(pilotLinks)})`);
+  // Security headers on the page, the researcher page and the API.
+  {
+    const page = await fetch(`${studyBase}/`);
+    const csp = page.headers.get("content-security-policy") || "";
+    check(csp.includes("script-src 'self' 'wasm-unsafe-eval';") && !/script-src[^;]*unsafe-inline/.test(csp),
+      `the page has a Content-Security-Policy without inline script (${csp})`);
+    check(page.headers.get("x-content-type-options") === "nosniff" && page.headers.get("referrer-policy") === "no-referrer",
+      "the page is sent with nosniff and no-referrer");
+    check(page.headers.get("cache-control") === "no-store", "the page is never cached");
+    const rp = await fetch(`${studyBase}/researcher`);
+    check((rp.headers.get("content-security-policy") || "").includes("frame-ancestors 'none'"), "the researcher page cannot be framed");
+    const wasm = await fetch(`${studyBase}/game_bg.wasm`, { headers: { "Accept-Encoding": "br, gzip" } });
+    check(wasm.headers.get("cache-control") === "no-cache" && wasm.headers.get("last-modified"),
+      `the wasm is cached and revalidated (${wasm.headers.get("cache-control")}, ${wasm.headers.get("last-modified")})`);
+    const again = await fetch(`${studyBase}/game_bg.wasm`, { headers: { "If-Modified-Since": wasm.headers.get("last-modified") } });
+    check(again.status === 304, `a revalidated wasm is 304 Not Modified (${again.status})`);
+    // An unsigned ?condition= is ignored (the server assigns), a forged pilot link refused.
+    const forged = await fetch(`${studyBase}/api/sessions`, { method: "POST", headers: { "Content-Type": "application/json" },
+      body: JSON.stringify({ participant_id: "forger", condition: "next-move", pilot: "0".repeat(32) }) });
+    check(forged.status === 403 && (await forged.json()).code === "pilot_link_invalid", `a forged pilot link is refused (${forged.status})`);
+  }
   const token = fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim();
   const researcher = async (p) => {
     const r = await fetch(`${studyBase}${p}`, { headers: { Authorization: `Bearer ${token}` } });
@@ -347,7 +373,8 @@ function parseCsv(text) {
     let offline = 0;
     page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
     page.on("pageerror", (e) => errors.push(String(e)));
-    await page.goto(`${studyBase}/?PROLIFIC_PID=${pid}&STUDY_ID=st-1&SESSION_ID=se-${condition.length}&condition=${condition}`);
+    // The researcher pilots each condition through its pilot link.
+    await page.goto(`${studyBase}/?PROLIFIC_PID=${pid}&STUDY_ID=st-1&SESSION_ID=se-${condition.length}&pilot=${pilotLinks[condition]}&condition=${condition}`);
     await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
     const consent = await page.textContent("#consent-text");
     check(consent.includes("take part") && consent.includes("<script>") && !(await page.evaluate(() => window.pwned)),
@@ -360,6 +387,8 @@ function parseCsv(text) {
     await page.waitForFunction(() => window.adviser && window.adviser.screen() === "start", null, { timeout: 20000, polling: 20 });
     const session = await page.evaluate(() => window.adviserFlow.session);
     check(/^[0-9a-f]{32}$/.test(session), `${condition}: the server assigned session ${session}`);
+    const assigned = await page.evaluate(() => window.adviserStudy.condition);
+    check(assigned === condition, `${condition}: the pilot link's condition is the session's (${assigned})`);
     await startGame(page);
     const v0 = await view(page);
     check(v0 && v0.step === 0, `${condition}: the game starts at step 0`);
@@ -463,7 +492,7 @@ function parseCsv(text) {
   check(rows.length === 3, `sessions.csv has the 3 participants (${rows.length})`);
   for (const row of rows) {
     check(at(row, "status") === "finished" && Number(at(row, "steps_taken")) > 5 && at(row, "attention_check") === "True"
-      && at(row, "study_id") === "st-1",
+      && at(row, "study_id") === "st-1" && at(row, "pilot") === "True",
       `sessions.csv: ${at(row, "participant_id")} finished ${at(row, "steps_taken")} steps as ${at(row, "adviser_mode")}`);
   }
   const pausedRow = rows.find((r) => at(r, "participant_id") === "e2e-no-advice");
@@ -491,7 +520,10 @@ function parseCsv(text) {
     await page.click("#token-form button[type=submit]");
     await page.waitForSelector("#counts", { timeout: 10000 });
     const counts = await page.$$eval("#counts tbody tr", (trs) => trs.map((tr) => [...tr.children].map((td) => td.textContent)));
-    check(counts.length === 3 && counts.every((c) => c[1] === "1" && c[2] === "1"), `the researcher page counts one finished per condition ${JSON.stringify(counts)}`);
+    check(counts.length === 3 && counts.every((c) => c[1] === "0" && c[4] === "1"),
+      `the researcher page counts the pilot sessions apart, one per condition ${JSON.stringify(counts)}`);
+    const badges = await page.$$eval("#sessions .badge", (b) => b.map((x) => x.textContent));
+    check(badges.length === 3 && badges.every((b) => b === "pilot"), `the latest sessions carry a pilot badge (${badges})`);
     await shot(page, "researcher");
     await page.close();
   }
@@ -510,6 +542,24 @@ function parseCsv(text) {
     await page.click("#consent-form button[type=submit]");
     await page.waitForSelector("#page-error:not([hidden])", { timeout: 10000 });
     check((await page.textContent("#flow-error-text")).includes("already taken part"), "a finished participant is told so");
+    await page.close();
+  }
+  // Pilot sessions go in one action.
+  {
+    const page = await browser.newPage();
+    const errors = [];
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    page.on("dialog", (d) => d.accept());
+    await page.goto(`${studyBase}/researcher`);
+    await page.fill("#token", token);
+    await page.click("#token-form button[type=submit]");
+    await page.waitForSelector("#counts", { timeout: 10000 });
+    await page.click("button[data-remove-pilot]");
+    await page.waitForFunction(() => document.getElementById("overview").dataset.removed !== undefined, null, { timeout: 10000 });
+    await page.waitForFunction(() => document.getElementById("pilot-count") && document.getElementById("pilot-count").textContent === "0", null, { timeout: 10000 });
+    const left = parseCsv(await (await researcher("/api/export/sessions.csv")).text()).length - 1;
+    check(left === 0, `after "Remove pilot sessions" no session is left (${left})`);
+    check(errors.length === 0, `the researcher page: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
     await page.close();
   }
   srv.kill("SIGTERM");

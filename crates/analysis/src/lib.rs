@@ -58,11 +58,13 @@ pub const REQUIRED: [&str; 6] =
 pub struct Options {
     /// Keep participants with more than this many steps (the paper: 5).
     pub min_steps: f64,
+    /// Keep rows whose `pilot` column is true (default: skip them).
+    pub include_pilot: bool,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { min_steps: 5.0 }
+        Options { min_steps: 5.0, include_pilot: false }
     }
 }
 
@@ -94,6 +96,8 @@ pub struct Data {
     pub excluded: Vec<(String, String)>,
     /// Likert items present as columns.
     pub items: Vec<String>,
+    /// Pilot rows skipped (a `pilot` column true, without `include_pilot`).
+    pub pilot_skipped: usize,
 }
 
 /// Why the data cannot be read.
@@ -154,6 +158,8 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
         idx.insert(name, col(name).ok_or_else(|| DataError::MissingColumn(name.to_string()))?);
     }
     let items: Vec<String> = ITEMS.iter().filter(|i| col(i).is_some()).map(|s| s.to_string()).collect();
+    let pilot_col = col("pilot");
+    let mut pilot_skipped = 0;
     let mut rows = Vec::new();
     let mut excluded = Vec::new();
     for rec in r.records() {
@@ -171,6 +177,24 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
                 value: v.to_string(),
             })
         };
+        if let Some(c) = pilot_col {
+            let v = cell(c);
+            let pilot = match v {
+                "" | "False" | "false" | "0" | "FALSE" => false,
+                "True" | "true" | "1" | "TRUE" => true,
+                other => {
+                    return Err(DataError::NotNumber {
+                        line,
+                        column: "pilot".into(),
+                        value: format!("{other} (not True or False)"),
+                    });
+                }
+            };
+            if pilot && !opts.include_pilot {
+                pilot_skipped += 1;
+                continue;
+            }
+        }
         let pid = cell(idx["participant_id"]).to_string();
         let condition = cell(idx["adviser_mode"]).to_string();
         let no_game = cell(idx["steps_taken"]).is_empty() || cell(idx["steps_taken"]) == "NA";
@@ -220,7 +244,7 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
     if conds.len() < 2 {
         return Err(DataError::TooFewConditions(conds.len()));
     }
-    Ok(Data { rows, excluded, items })
+    Ok(Data { rows, excluded, items, pilot_skipped })
 }
 
 /// A Poisson coefficient (difference to the reference condition).
@@ -296,6 +320,9 @@ pub struct Analysis {
     pub n_per_condition: BTreeMap<String, usize>,
     /// Who was excluded and why.
     pub excluded: Vec<Excluded>,
+    /// Pilot sessions skipped before the analysis.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub pilot_skipped: usize,
     /// Mean, SD and n per item and condition.
     pub table1: BTreeMap<String, BTreeMap<String, Summary>>,
     /// ANOVAs: `perceived_safety`, `perceived_intelligence`, `IncompliantCompliant` (when present).
@@ -434,6 +461,7 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
     };
     Ok(Analysis {
         n_per_condition,
+        pilot_skipped: data.pilot_skipped,
         excluded: data
             .excluded
             .iter()
@@ -446,6 +474,10 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
         burgers_total: total(|r| r.human_burgers.unwrap_or(0.0) + r.robot_burgers.unwrap_or(0.0)),
         violations_total: total(|r| r.violations.unwrap_or(0.0)),
     })
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 fn fmt(x: f64, d: usize) -> String {
@@ -467,6 +499,9 @@ pub fn markdown(a: &Analysis) -> String {
         a.n_per_condition.iter().map(|(c, n)| format!("{c} {n}")).collect::<Vec<_>>().join(", "),
         a.excluded.len()
     ));
+    if a.pilot_skipped > 0 {
+        s.push_str(&format!("Pilot sessions skipped: {} (`--include-pilot` keeps them).\n\n", a.pilot_skipped));
+    }
     if !a.table1.is_empty() {
         s.push_str("## Table I: mean (SD) per item and condition\n\n| Item |");
         for l in &levels {

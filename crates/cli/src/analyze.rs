@@ -25,19 +25,28 @@ pub struct AnalyzeArgs {
     /// Exclude participants with at most N steps (the paper: 5).
     #[arg(long, value_name = "N", default_value_t = 5.0)]
     min_steps: f64,
+    /// Keep pilot sessions (rows whose `pilot` column is true); by default they are skipped.
+    #[arg(long)]
+    include_pilot: bool,
 }
 
 /// Runs `adviser analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<Outcome> {
     let file = args.csv.display().to_string();
     let f = std::fs::File::open(&args.csv).with_context(|| format!("cannot read {file}"))?;
-    let data = match analysis::read_csv(f, &analysis::Options { min_steps: args.min_steps }) {
+    let data = match analysis::read_csv(
+        f,
+        &analysis::Options { min_steps: args.min_steps, include_pilot: args.include_pilot },
+    ) {
         Ok(d) => d,
         Err(e) => {
             eprintln!("{file}: {e}");
             return Ok(Outcome::BadInput);
         }
     };
+    if data.pilot_skipped > 0 {
+        eprintln!("{file}: skipped {} pilot session(s) (--include-pilot keeps them)", data.pilot_skipped);
+    }
     let a = match analysis::analyze(&data) {
         Ok(a) => a,
         Err(e) => {

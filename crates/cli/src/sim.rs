@@ -170,7 +170,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
         let r: SessionResult = log.result();
         rows.push(Row {
             participant_id: r.participant_id,
-            adviser_mode: r.condition.name().to_string(),
+            adviser_mode: r.condition.study_name().to_string(),
             steps_taken: r.steps_taken,
             safety_violated: r.violations,
             human_burgers: r.human_burgers,

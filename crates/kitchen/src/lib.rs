@@ -53,7 +53,7 @@ pub use events::{EventCheck, EventLine, LogEnd, Pause, PauseReason};
 pub use kitchen::{Kitchen, KitchenError};
 pub use log::{LOG_FORMAT, LOG_VERSION, Log, LogError, LogHeader, SessionResult, build_version};
 pub use record::{StepOutcome, StepRecord, View};
-pub use replay::{ReplayReport, check_step, check_step_line, replay, replay_session};
+pub use replay::{ReplayReport, check_canonical_step_line, check_step, check_step_line, replay, replay_session};
 pub use rng::splitmix64;
 pub use session::{Session, StepSummary};
 pub use state::{Counters, Phase, State};

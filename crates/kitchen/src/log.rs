@@ -209,7 +209,8 @@ impl Log {
                 .as_ref()
                 .map_or_else(|| self.steps.len() as f64 * self.header.options.step_ms as f64, |e| e.duration_ms),
             pauses: self.pauses.iter().filter(|p| p.paused_ms.is_some()).count() as u32,
-            paused_ms: self.pauses.iter().filter_map(|p| p.paused_ms).sum(),
+            // A fold from +0.0: an empty float sum is -0.0, which prints as "-0.0".
+            paused_ms: self.pauses.iter().filter_map(|p| p.paused_ms).fold(0.0, |a, b| a + b),
         }
     }
 }

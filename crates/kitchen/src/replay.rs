@@ -82,6 +82,25 @@ struct StepHead {
 /// was written by the kitchen), else field by field. `index` is the step
 /// index the line must have. Returns the line's time.
 pub fn check_step_line(session: &mut Session, index: u32, line: &str) -> Result<Option<f64>, LogError> {
+    step_line(session, index, line).map(|(t, _)| t)
+}
+
+/// [`check_step_line`], and the line must also be the record's own
+/// serialization, byte for byte (one line, the record's field order, no
+/// other spacing): what a store of JSON lines keeps. A record that only
+/// differs in form is refused as [`LogError::Malformed`].
+pub fn check_canonical_step_line(session: &mut Session, index: u32, line: &str) -> Result<Option<f64>, LogError> {
+    match step_line(session, index, line)? {
+        (t, true) => Ok(t),
+        (_, false) => Err(LogError::Malformed {
+            line: index as usize + 2,
+            message: "the step record is not in its canonical form (one line, as the kitchen serializes it)".into(),
+        }),
+    }
+}
+
+/// The check; also whether the line was byte-identical to the replay's.
+fn step_line(session: &mut Session, index: u32, line: &str) -> Result<(Option<f64>, bool), LogError> {
     let head: StepHead = serde_json::from_str(line)
         .map_err(|e| LogError::Malformed { line: index as usize + 2, message: format!("not a step record: {e}") })?;
     if head.index != index {
@@ -101,12 +120,12 @@ pub fn check_step_line(session: &mut Session, index: u32, line: &str) -> Result<
         });
     };
     if serde_json::to_string(&*rec).is_ok_and(|t| t == line) {
-        return Ok(head.time_ms);
+        return Ok((head.time_ms, true));
     }
     let logged: StepRecord = serde_json::from_str(line)
         .map_err(|e| LogError::Malformed { line: index as usize + 2, message: format!("not a step record: {e}") })?;
     compare(&logged, &rec)?;
-    Ok(head.time_ms)
+    Ok((head.time_ms, false))
 }
 
 fn compare(logged: &StepRecord, replayed: &StepRecord) -> Result<(), LogError> {

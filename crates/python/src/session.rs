@@ -154,7 +154,7 @@ pub(crate) fn simulate(
                 let r = kitchen::simulate(&k, condition, bot, s, &id, steps, opts).result();
                 serde_json::json!({
                     "participant_id": r.participant_id,
-                    "adviser_mode": r.condition.name(),
+                    "adviser_mode": r.condition.study_name(),
                     "steps_taken": r.steps_taken,
                     "safety_violated": r.violations,
                     "human_burgers": r.human_burgers,

@@ -19,6 +19,7 @@ pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BO
 use crate::error::{AppError, ErrorCode};
 pub use crate::live::Live;
 use crate::live::{check_key, expected_options, with_live};
+use crate::ratelimit::ClientAddr;
 use crate::store::{Append, Created, NewSession, Progress};
 use crate::{AppState, now_ms, random_hex, random_u64};
 
@@ -40,6 +41,7 @@ fn session_json(state: &AppState, row: &crate::store::SessionRow) -> Value {
         "answered": row.answers.is_some(),
         "finished": row.finished_ms.is_some(),
         "playable": row.tables_hash == state.kitchen.tables().content_hash,
+        "pilot": row.pilot,
     })
 }
 
@@ -58,10 +60,57 @@ pub(crate) struct CreateBody {
     study_id: Option<String>,
     session_id: Option<String>,
     condition: Option<String>,
+    /// A pilot link's token (`?pilot=`), signing `condition`.
+    pilot: Option<String>,
+}
+
+/// The condition a new session is given (`None`: assigned in balance) and
+/// whether it is a pilot session. A pilot link's token must sign its
+/// condition (403 otherwise); an unsigned condition is honoured only where
+/// the study allows it, and otherwise ignored.
+fn assignment(
+    study: &crate::Study,
+    key: &crate::pilot::PilotKey,
+    body: &CreateBody,
+) -> Result<(Option<Condition>, bool), AppError> {
+    let parse = |c: &str| -> Result<Condition, AppError> {
+        let cond: Condition = c.parse().map_err(|e: kitchen::UnknownCondition| {
+            AppError::invalid(e.to_string()).with(json!({ "field": "condition" }))
+        })?;
+        if !study.conditions.contains(&cond) {
+            return Err(AppError::new(
+                ErrorCode::ConditionNotAllowed,
+                format!("`{cond}` is not one of the study's conditions"),
+            )
+            .with(json!({ "field": "condition" })));
+        }
+        Ok(cond)
+    };
+    match (&body.condition, &body.pilot) {
+        (Some(c), Some(token)) => {
+            let cond = parse(c)?;
+            if !key.verify(&study.id, cond, token) {
+                return Err(AppError::new(
+                    ErrorCode::PilotLinkInvalid,
+                    "this pilot link is not valid (a new pilot secret was made, or the link was changed)",
+                )
+                .with(json!({ "field": "pilot" })));
+            }
+            Ok((Some(cond), true))
+        }
+        (None, Some(_)) => {
+            Err(AppError::invalid("a pilot link names its condition (`condition`)")
+                .with(json!({ "field": "condition" })))
+        }
+        (Some(c), None) if study.allow_condition_override => Ok((Some(parse(c)?), false)),
+        // Unsigned, and the study does not take it: assigned as usual.
+        (Some(_), None) | (None, None) => Ok((None, false)),
+    }
 }
 
 pub(crate) async fn create_session(
     State(state): State<Shared>,
+    client: ClientAddr,
     headers: HeaderMap,
     JsonBody(body): JsonBody<CreateBody, MAX_BODY>,
 ) -> Result<Response, AppError> {
@@ -72,25 +121,16 @@ pub(crate) async fn create_session(
         }
     }
     let study = &state.study;
-    let forced = match &body.condition {
-        None => None,
-        Some(c) => {
-            let cond: Condition = c.parse().map_err(|e: kitchen::UnknownCondition| {
-                AppError::invalid(e.to_string()).with(json!({ "field": "condition" }))
-            })?;
-            if !study.conditions.contains(&cond) || !study.allow_condition_override {
-                return Err(AppError::new(
-                    ErrorCode::ConditionNotAllowed,
-                    format!(
-                        "this study does not allow choosing the condition `{cond}`{}",
-                        if study.allow_condition_override { "; it is not one of the study's conditions" } else { "" }
-                    ),
-                )
-                .with(json!({ "field": "condition" })));
-            }
-            Some(cond)
-        }
-    };
+    if let Some(ip) = client.0
+        && let Err(wait) = state.session_limit.take(ip, now_ms())
+    {
+        return Err(AppError::new(
+            ErrorCode::TooManySessions,
+            format!("too many new sessions from this address; try again in {wait} s"),
+        )
+        .retry_after(wait));
+    }
+    let (forced, pilot) = assignment(study, &state.pilot, &body)?;
     let ua = headers.get(header::USER_AGENT).and_then(|v| v.to_str().ok()).unwrap_or("");
     let now = now_ms();
     let created = state
@@ -113,6 +153,8 @@ pub(crate) async fn create_session(
             now_ms: now,
             abandoned_before_ms: now - study.abandon_after_s as i64 * 1000,
             max_participants: study.max_participants,
+            unstarted_before_ms: now - study.unstarted_expire_s as i64 * 1000,
+            pilot,
         })
         .await?;
     match created {
@@ -321,6 +363,20 @@ pub(crate) async fn delete_session(
         Some(lines) => Ok(Json(json!({ "deleted": true, "lines": lines }))),
         None => Err(AppError::unknown_session()),
     }
+}
+
+/// `DELETE /api/pilot-sessions` (researcher): every pilot session of the
+/// study, with its lines and answers.
+pub(crate) async fn delete_pilot_sessions(_: Researcher, State(state): State<Shared>) -> Result<Json<Value>, AppError> {
+    let keys = state.store.delete_pilot(&state.study.id).await?;
+    for key in &keys {
+        let entry = state.live.lock().expect("live map").get(key).cloned();
+        if let Some(entry) = entry {
+            *entry.lock().await = None;
+        }
+        state.live.lock().expect("live map").remove(key);
+    }
+    Ok(Json(json!({ "deleted": keys.len() })))
 }
 
 pub(crate) async fn study_info(State(state): State<Shared>) -> Json<Value> {

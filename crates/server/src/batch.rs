@@ -81,6 +81,16 @@ pub fn check_open(row: &SessionRow, tables_hash: &str) -> Result<(), AppError> {
     Ok(())
 }
 
+/// 422 `malformed_line`: the record is right but not written as its
+/// canonical line (the store keeps exactly one JSON line per record).
+fn not_canonical(line: u32, what: &str) -> AppError {
+    AppError::new(
+        ErrorCode::MalformedLine,
+        format!("line {line}: {what} is not in its canonical form (one line, as the kitchen serializes it)"),
+    )
+    .with(json!({ "line": line, "canonical": false }))
+}
+
 fn mismatch(line: u32, field: &str, message: String) -> AppError {
     AppError::new(ErrorCode::ReplayMismatch, format!("line {line}: {message}"))
         .with(json!({ "line": line, "field": field }))
@@ -138,7 +148,9 @@ pub fn check_header(rules: &Rules<'_>, row: &SessionRow, text: &str) -> Result<L
 /// Checks `new`, the lines from line `stored` on, by replay from `state`
 /// (the replay of the stored lines); returns the state after them. The
 /// first refused line ends the check (422 `malformed_line`,
-/// `header_mismatch` or `replay_mismatch`, with its line number).
+/// `header_mismatch` or `replay_mismatch`, with its line number). Every
+/// line must be its record's canonical serialization: a stored log is
+/// always JSON lines that every reader (and `adviser replay`) can read.
 pub fn check_new_lines(
     rules: &Rules<'_>,
     row: &SessionRow,
@@ -155,6 +167,9 @@ pub fn check_new_lines(
         }
         if n == 0 {
             let h = check_header(rules, row, text)?;
+            if serde_json::to_string(&h).ok().as_deref() != Some(text.as_str()) {
+                return Err(not_canonical(n, "the log header"));
+            }
             state.session = Some(Session::new(Arc::clone(rules.kitchen), h.condition, h.seed, h.options));
             continue;
         }
@@ -169,6 +184,9 @@ pub fn check_new_lines(
                 _ => "end",
             };
             let e = e.map_err(|m| mismatch(n, field, format!("not a {field} line: {m}")))?;
+            if e.to_line() != *text {
+                return Err(not_canonical(n, &format!("the {field} line")));
+            }
             state.events.event(&e, steps).map_err(|m| mismatch(n, field, m))?;
             if let EventLine::End(end) = e {
                 state.end_ms = Some(end.duration_ms);
@@ -185,7 +203,7 @@ pub fn check_new_lines(
                 format!("a session of {} s has at most {max_steps} steps", rules.duration_s),
             ));
         }
-        let t = kitchen::check_step_line(sess, steps, text).map_err(|e| match e {
+        let t = kitchen::check_canonical_step_line(sess, steps, text).map_err(|e| match e {
             kitchen::LogError::Divergence { field, expected, found, .. } => AppError::new(
                 ErrorCode::ReplayMismatch,
                 format!("line {n}: `{field}` differs: the log says {expected}, the replay gives {found}"),
@@ -199,4 +217,135 @@ pub fn check_new_lines(
         state.events.step(t).map_err(|m| mismatch(n, "time_ms", m))?;
     }
     Ok(state)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kitchen::{BotKind, Condition};
+
+    use crate::store::Progress;
+
+    fn kitchen() -> Arc<Kitchen> {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenarios/burger-study.toml");
+        let src = std::fs::read_to_string(path).unwrap();
+        let scenario = layout::parse_scenario(&src).unwrap();
+        let tables = synthesis::synthesize(&scenario, &synthesis::Options::default()).unwrap().tables;
+        Arc::new(Kitchen::new(tables).unwrap())
+    }
+
+    /// A session row and a simulated log of `steps` steps that belongs to it.
+    fn fixture(k: &Arc<Kitchen>, steps: u32) -> (SessionRow, Vec<String>, Options) {
+        let options = Options { duration_s: 120, ..Options::default() };
+        let log = kitchen::simulate(k, Condition::LeastLimiting, BotKind::Compliant, 7, "p1", steps, options);
+        let row = SessionRow {
+            id: 1,
+            session: "0".repeat(32),
+            study: "s".into(),
+            participant_id: "p1".into(),
+            platform_study_id: None,
+            platform_session_id: None,
+            condition: Condition::LeastLimiting,
+            seed: 7,
+            scenario: k.tables().scenario.id.clone(),
+            tables_hash: k.tables().content_hash.clone(),
+            duration_s: 120,
+            user_agent: String::new(),
+            created_ms: 0,
+            last_seen_ms: 0,
+            stored: 0,
+            ended: false,
+            progress: Progress::default(),
+            answers: None,
+            answers_ms: None,
+            finished_ms: None,
+            completion_code: None,
+            pilot: false,
+        };
+        let lines = log.to_jsonl().lines().map(str::to_string).collect();
+        (row, lines, options)
+    }
+
+    fn code(r: Result<Replayed, AppError>) -> &'static str {
+        r.err().map_or("ok", |e| e.code.as_str())
+    }
+
+    #[test]
+    fn a_simulated_log_passes_whole_and_in_batches() {
+        let k = kitchen();
+        let (row, lines, options) = fixture(&k, 30);
+        let rules = Rules { kitchen: &k, options, duration_s: 120 };
+        let whole = check_new_lines(&rules, &row, Replayed::default(), 0, &lines).unwrap();
+        assert!(whole.events.ended);
+        assert_eq!(whole.session.as_ref().unwrap().state().counters.steps, 30);
+        assert!(whole.end_ms.is_some());
+        // The same lines in batches of 7, each from the state the last one left.
+        let mut state = Replayed::default();
+        for (i, chunk) in lines.chunks(7).enumerate() {
+            state = check_new_lines(&rules, &row, state, (i * 7) as u32, chunk).unwrap();
+        }
+        assert_eq!(state.session.unwrap().state(), whole.session.unwrap().state());
+    }
+
+    /// Regression: a pretty-printed step line (the same record, only
+    /// whitespace differs) was stored verbatim, line breaks included.
+    #[test]
+    fn pretty_printed_lines_are_refused_not_stored() {
+        let k = kitchen();
+        let (row, lines, options) = fixture(&k, 5);
+        let rules = Rules { kitchen: &k, options, duration_s: 120 };
+        for n in [0, 3, lines.len() - 1] {
+            let mut bad = lines.clone();
+            let v: serde_json::Value = serde_json::from_str(&bad[n]).unwrap();
+            bad[n] = serde_json::to_string_pretty(&v).unwrap();
+            assert!(bad[n].contains('\n'));
+            let e = check_new_lines(&rules, &row, Replayed::default(), 0, &bad).unwrap_err();
+            assert_eq!(e.code, ErrorCode::MalformedLine, "line {n}: {}", e.message);
+            assert_eq!(e.details["line"], n);
+            // The header and a step are read and found not canonical; a
+            // pretty-printed end line is not even an end line.
+            assert!(n == lines.len() - 1 || e.message.contains("canonical"), "{}", e.message);
+        }
+    }
+
+    #[test]
+    fn a_changed_step_is_a_replay_mismatch_and_a_foreign_header_a_header_mismatch() {
+        let k = kitchen();
+        let (row, lines, options) = fixture(&k, 5);
+        let rules = Rules { kitchen: &k, options, duration_s: 120 };
+        let mut bad = lines.clone();
+        bad[2] = bad[2].replace("\"collision\":false", "\"collision\":true");
+        assert_eq!(code(check_new_lines(&rules, &row, Replayed::default(), 0, &bad)), "replay_mismatch");
+        let other = SessionRow { seed: 8, ..row.clone() };
+        assert_eq!(code(check_new_lines(&rules, &other, Replayed::default(), 0, &lines)), "header_mismatch");
+        // A line after the end line.
+        let mut after = lines.clone();
+        after.push(lines[1].clone());
+        assert_eq!(code(check_new_lines(&rules, &row, Replayed::default(), 0, &after)), "replay_mismatch");
+    }
+
+    #[test]
+    fn where_a_batch_may_start_and_what_it_may_repeat() {
+        assert!(check_start(3, 3).is_ok());
+        assert!(check_start(0, 3).is_ok());
+        let gap = check_start(4, 3).unwrap_err();
+        assert_eq!((gap.code, gap.details["stored"].as_u64()), (ErrorCode::Gap, Some(3)));
+        let held = ["a".to_string(), "b".to_string()];
+        assert!(check_overlap(1, 3, &held, &["a".into(), "b".into(), "c".into()]).is_ok());
+        let e = check_overlap(1, 3, &held, &["a".into(), "x".into()]).unwrap_err();
+        assert_eq!((e.code, e.details["line"].as_u64()), (ErrorCode::Conflict, Some(2)));
+    }
+
+    #[test]
+    fn only_an_open_log_takes_lines() {
+        let k = kitchen();
+        let (row, _, _) = fixture(&k, 1);
+        let hash = row.tables_hash.clone();
+        assert!(check_open(&row, &hash).is_ok());
+        let finished = SessionRow { finished_ms: Some(1), ..row.clone() };
+        assert_eq!(check_open(&finished, &hash).unwrap_err().code, ErrorCode::Finished);
+        let ended = SessionRow { ended: true, ..row.clone() };
+        assert_eq!(check_open(&ended, &hash).unwrap_err().code, ErrorCode::LogComplete);
+        assert_eq!(check_open(&row, "other").unwrap_err().code, ErrorCode::TablesChanged);
+    }
 }

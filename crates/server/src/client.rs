@@ -29,8 +29,17 @@ pub enum ClientError {
 pub struct Reply {
     /// Status code.
     pub status: u16,
+    /// Response headers.
+    pub headers: hyper::HeaderMap,
     /// Body.
     pub body: Bytes,
+}
+
+impl Reply {
+    /// A header's value as text (`""` when absent).
+    pub fn header(&self, name: &str) -> &str {
+        self.headers.get(name).and_then(|v| v.to_str().ok()).unwrap_or("")
+    }
 }
 
 impl Reply {
@@ -92,8 +101,22 @@ impl Client {
 
     /// Send a request; `body` is JSON if given.
     pub async fn request(&mut self, method: &str, path: &str, body: Option<Vec<u8>>) -> Result<Reply, ClientError> {
+        self.request_with(method, path, body, &[]).await
+    }
+
+    /// [`Client::request`] with extra request headers.
+    pub async fn request_with(
+        &mut self,
+        method: &str,
+        path: &str,
+        body: Option<Vec<u8>>,
+        headers: &[(&str, &str)],
+    ) -> Result<Reply, ClientError> {
         let host = self.addr.to_string();
         let mut b = hyper::Request::builder().method(method).uri(path).header("host", host);
+        for (k, v) in headers {
+            b = b.header(*k, *v);
+        }
         if body.is_some() {
             b = b.header("content-type", "application/json");
         }
@@ -111,8 +134,9 @@ impl Client {
             }
         };
         let status = resp.status().as_u16();
+        let headers = resp.headers().clone();
         let body = resp.into_body().collect().await?.to_bytes();
-        Ok(Reply { status, body })
+        Ok(Reply { status, headers, body })
     }
 
     /// GET.

@@ -56,13 +56,17 @@ pub enum ErrorCode {
     NotBuilt,
     /// 405: the route does not take this method.
     MethodNotAllowed,
+    /// 403: a pilot link whose token does not sign its condition.
+    PilotLinkInvalid,
+    /// 429: too many sessions from one address; `Retry-After` says when to try again.
+    TooManySessions,
     /// 500: an internal error (logged).
     Internal,
 }
 
 impl ErrorCode {
     /// Every code, in declaration order.
-    pub const ALL: [ErrorCode; 23] = [
+    pub const ALL: [ErrorCode; 25] = [
         ErrorCode::MalformedJson,
         ErrorCode::InvalidBody,
         ErrorCode::UnsupportedMediaType,
@@ -85,6 +89,8 @@ impl ErrorCode {
         ErrorCode::NotFound,
         ErrorCode::NotBuilt,
         ErrorCode::MethodNotAllowed,
+        ErrorCode::PilotLinkInvalid,
+        ErrorCode::TooManySessions,
         ErrorCode::Internal,
     ];
 
@@ -113,6 +119,8 @@ impl ErrorCode {
             ErrorCode::NotFound => "not_found",
             ErrorCode::NotBuilt => "not_built",
             ErrorCode::MethodNotAllowed => "method_not_allowed",
+            ErrorCode::PilotLinkInvalid => "pilot_link_invalid",
+            ErrorCode::TooManySessions => "too_many_sessions",
             ErrorCode::Internal => "internal",
         }
     }
@@ -124,6 +132,8 @@ impl ErrorCode {
             ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
             ErrorCode::UnknownSession | ErrorCode::NotFound | ErrorCode::NotBuilt => StatusCode::NOT_FOUND,
             ErrorCode::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
+            ErrorCode::PilotLinkInvalid => StatusCode::FORBIDDEN,
+            ErrorCode::TooManySessions => StatusCode::TOO_MANY_REQUESTS,
             ErrorCode::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
             ErrorCode::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
             ErrorCode::InvalidBody
@@ -162,17 +172,25 @@ pub struct AppError {
     pub message: String,
     /// Extra fields merged into the body (`stored`, `line`, `field`, ...).
     pub details: Value,
+    /// Seconds for a `Retry-After` header.
+    pub retry_after_s: Option<u64>,
 }
 
 impl AppError {
     /// A refusal with the code's status.
     pub fn new(code: ErrorCode, message: impl Into<String>) -> AppError {
-        AppError { status: code.status(), code, message: message.into(), details: Value::Null }
+        AppError { status: code.status(), code, message: message.into(), details: Value::Null, retry_after_s: None }
     }
 
     /// With extra body fields.
     pub fn with(mut self, details: Value) -> AppError {
         self.details = details;
+        self
+    }
+
+    /// With a `Retry-After` header of `seconds` (also `retry_after_s` in the body).
+    pub fn retry_after(mut self, seconds: u64) -> AppError {
+        self.retry_after_s = Some(seconds);
         self
     }
 
@@ -217,7 +235,14 @@ impl IntoResponse for AppError {
                 b.insert(k, v);
             }
         }
-        (self.status, axum::Json(body)).into_response()
+        if let (Some(s), Value::Object(b)) = (self.retry_after_s, &mut body) {
+            b.insert("retry_after_s".into(), s.into());
+        }
+        let mut resp = (self.status, axum::Json(body)).into_response();
+        if let Some(s) = self.retry_after_s {
+            resp.headers_mut().insert(axum::http::header::RETRY_AFTER, s.into());
+        }
+        resp
     }
 }
 
@@ -254,6 +279,8 @@ mod tests {
                 "not_found",
                 "not_built",
                 "method_not_allowed",
+                "pilot_link_invalid",
+                "too_many_sessions",
                 "internal",
             ]
         );

@@ -48,12 +48,13 @@ pub fn session_columns() -> Vec<&'static str> {
         "pauses",
         "paused_ms",
         "user_agent",
+        "pilot",
     ]);
     c
 }
 
 /// The columns of `steps.csv`.
-pub const STEP_COLUMNS: [&str; 30] = [
+pub const STEP_COLUMNS: [&str; 31] = [
     "participant_id",
     "session",
     "condition",
@@ -84,6 +85,7 @@ pub const STEP_COLUMNS: [&str; 30] = [
     "human_burgers",
     "robot_burgers",
     "state_hash",
+    "pilot",
 ];
 
 /// One `sessions.csv` row.
@@ -132,6 +134,7 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
         // A sum of millisecond times: shown to the microsecond, without float noise.
         if game { ((p.paused_ms * 1000.0).round() / 1000.0).to_string() } else { String::new() },
         row.user_agent.clone(),
+        if row.pilot { "True" } else { "False" }.to_string(),
     ]);
     out
 }
@@ -229,7 +232,14 @@ fn name_of<T: serde::Serialize>(v: &T) -> String {
 }
 
 /// One `steps.csv` row of a step record.
-pub fn step_record(state: &AppState, pid: &str, session: &str, condition: &str, r: &StepRecord) -> Vec<String> {
+pub fn step_record(
+    state: &AppState,
+    pid: &str,
+    session: &str,
+    condition: &str,
+    pilot: bool,
+    r: &StepRecord,
+) -> Vec<String> {
     let b = |v: bool| if v { "True" } else { "False" }.to_string();
     let [hx, hy, hr] = pose_cells(state, &r.human);
     let [rx, ry, rr] = pose_cells(state, &r.robot_pose);
@@ -276,6 +286,7 @@ pub fn step_record(state: &AppState, pid: &str, session: &str, condition: &str, 
         r.human_burgers.to_string(),
         r.robot_burgers.to_string(),
         r.state_hash.clone(),
+        b(pilot),
     ]
 }
 
@@ -292,7 +303,7 @@ pub async fn steps_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Res
                 return true;
             }
             match serde_json::from_str::<StepRecord>(l.text) {
-                Ok(r) => sink(&csv_line(&step_record(&st, l.participant_id, l.session, l.condition, &r))),
+                Ok(r) => sink(&csv_line(&step_record(&st, l.participant_id, l.session, l.condition, l.pilot, &r))),
                 Err(_) => true,
             }
         })

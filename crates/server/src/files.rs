@@ -1,37 +1,30 @@
 //! The files the server serves besides the API: the game's page (marked as
-//! the study server's), the study's tables (gzipped for clients that take
-//! it), and the built game's static files.
+//! the study server's, never cached), the study's tables (revalidated by
+//! their hash, Brotli or gzip for clients that take it), and the built
+//! game's static files (see `routes`).
 
 use std::sync::Arc;
 
 use axum::extract::{Path, State};
-use axum::http::{HeaderMap, header};
+use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
 use crate::AppState;
 use crate::error::{AppError, ErrorCode};
 
-/// `GET /tables/{file}`: the study's tables, nothing else.
-pub async fn tables(
-    State(state): State<Arc<AppState>>,
-    Path(file): Path<String>,
-    headers: HeaderMap,
-) -> Result<Response, AppError> {
-    if file != format!("{}.json", state.study.scenario) {
-        return Err(AppError::new(ErrorCode::NotFound, "this server serves its study's tables only"));
-    }
-    let gzip = accepts_gzip(&headers);
-    let json = [(header::CONTENT_TYPE, "application/json"), (header::CACHE_CONTROL, "no-store")];
-    Ok(if gzip {
-        (json, [(header::CONTENT_ENCODING, "gzip"), (header::VARY, "accept-encoding")], state.tables_gz.clone())
-            .into_response()
-    } else {
-        (json, [(header::VARY, "accept-encoding")], state.tables_json.clone()).into_response()
-    })
+/// A compressed body a client can take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Encoding {
+    /// Brotli (`br`).
+    Brotli,
+    /// gzip.
+    Gzip,
+    /// As it is.
+    Identity,
 }
 
-/// Whether `Accept-Encoding` takes gzip (with a q-value above 0, if any).
-fn accepts_gzip(headers: &HeaderMap) -> bool {
+/// Whether `Accept-Encoding` takes the coding `want` (with a q-value above 0, if any).
+fn takes(headers: &HeaderMap, want: &str) -> bool {
     headers.get_all(header::ACCEPT_ENCODING).iter().filter_map(|v| v.to_str().ok()).flat_map(|v| v.split(',')).any(
         |e| {
             let mut parts = e.split(';');
@@ -40,9 +33,53 @@ fn accepts_gzip(headers: &HeaderMap) -> bool {
                 .filter_map(|p| p.trim().strip_prefix("q="))
                 .next()
                 .map_or(1.0, |q| q.trim().parse::<f32>().unwrap_or(0.0));
-            (name.eq_ignore_ascii_case("gzip") || name == "*") && q > 0.0
+            (name.eq_ignore_ascii_case(want) || name == "*") && q > 0.0
         },
     )
+}
+
+/// The best encoding of ours that `Accept-Encoding` takes: Brotli, then gzip.
+pub fn best_encoding(headers: &HeaderMap) -> Encoding {
+    if takes(headers, "br") {
+        Encoding::Brotli
+    } else if takes(headers, "gzip") {
+        Encoding::Gzip
+    } else {
+        Encoding::Identity
+    }
+}
+
+/// `GET /tables/{file}`: the study's tables, nothing else; revalidated by
+/// their content hash (`ETag`), Brotli or gzip where the client takes it.
+pub async fn tables(
+    State(state): State<Arc<AppState>>,
+    Path(file): Path<String>,
+    headers: HeaderMap,
+) -> Result<Response, AppError> {
+    if file != format!("{}.json", state.study.scenario) {
+        return Err(AppError::new(ErrorCode::NotFound, "this server serves its study's tables only"));
+    }
+    let etag = format!("\"{}\"", state.kitchen.tables().content_hash);
+    let cache = [
+        (header::CACHE_CONTROL, "no-cache".to_string()),
+        (header::ETAG, etag.clone()),
+        (header::VARY, "accept-encoding".to_string()),
+    ];
+    let matches = headers
+        .get_all(header::IF_NONE_MATCH)
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(','))
+        .any(|t| t.trim() == etag || t.trim() == "*");
+    if matches {
+        return Ok((StatusCode::NOT_MODIFIED, cache).into_response());
+    }
+    let json = [(header::CONTENT_TYPE, "application/json")];
+    Ok(match best_encoding(&headers) {
+        Encoding::Brotli => (json, cache, [(header::CONTENT_ENCODING, "br")], state.tables_br.clone()).into_response(),
+        Encoding::Gzip => (json, cache, [(header::CONTENT_ENCODING, "gzip")], state.tables_gz.clone()).into_response(),
+        Encoding::Identity => (json, cache, state.tables_json.clone()).into_response(),
+    })
 }
 
 /// The game's page, marked as served by the study server (so the page runs the study flow).
@@ -55,7 +92,8 @@ pub async fn index(State(state): State<Arc<AppState>>) -> Result<Response, AppEr
         )
     })?;
     let marked = html.replacen("<head>", "<head>\n  <meta name=\"adviser-server\" content=\"study\">", 1);
-    Ok(([(header::CONTENT_TYPE, "text/html; charset=utf-8")], marked).into_response())
+    Ok(([(header::CONTENT_TYPE, "text/html; charset=utf-8"), (header::CACHE_CONTROL, "no-store")], marked)
+        .into_response())
 }
 
 #[cfg(test)]
@@ -63,6 +101,10 @@ mod tests {
     use super::*;
 
     use axum::http::HeaderValue;
+
+    fn takes_gzip(h: &HeaderMap) -> bool {
+        takes(h, "gzip")
+    }
 
     fn with(value: &str) -> HeaderMap {
         let mut h = HeaderMap::new();
@@ -72,11 +114,18 @@ mod tests {
 
     #[test]
     fn gzip_is_sent_only_to_clients_that_take_it() {
-        assert!(accepts_gzip(&with("gzip, deflate, br, zstd")));
-        assert!(accepts_gzip(&with("br;q=1.0, gzip;q=0.5")));
-        assert!(accepts_gzip(&with("*")));
-        assert!(!accepts_gzip(&with("gzip;q=0")));
-        assert!(!accepts_gzip(&with("br, identity")));
-        assert!(!accepts_gzip(&HeaderMap::new()));
+        assert!(takes_gzip(&with("gzip, deflate, br, zstd")));
+        assert!(takes_gzip(&with("br;q=1.0, gzip;q=0.5")));
+        assert!(takes_gzip(&with("*")));
+        assert!(!takes_gzip(&with("gzip;q=0")));
+        assert!(!takes_gzip(&with("br, identity")));
+        assert!(!takes_gzip(&HeaderMap::new()));
+    }
+
+    #[test]
+    fn brotli_is_preferred_where_it_is_taken() {
+        assert_eq!(best_encoding(&with("gzip, deflate, br, zstd")), Encoding::Brotli);
+        assert_eq!(best_encoding(&with("br;q=0, gzip")), Encoding::Gzip);
+        assert_eq!(best_encoding(&with("identity")), Encoding::Identity);
     }
 }

@@ -28,7 +28,9 @@ pub mod files;
 pub mod live;
 pub mod loadtest;
 pub mod pages;
+pub mod pilot;
 pub mod questionnaire;
+pub mod ratelimit;
 pub mod routes;
 pub mod rows;
 pub mod store;
@@ -85,13 +87,17 @@ impl Config {
 /// Why the server cannot start.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
-    /// A file that cannot be read or written.
-    #[error("{path}: {source}")]
+    /// A file, folder or address that cannot be used.
+    #[error("{what} {path} ({set_by}): {cause}")]
     Io {
-        /// The file.
+        /// What it is for (`cannot read the study file`, ...).
+        what: &'static str,
+        /// The path or address.
         path: PathBuf,
-        /// The cause.
-        source: std::io::Error,
+        /// The option or setting that names it.
+        set_by: &'static str,
+        /// The operating system's error (part of the message, not a separate source).
+        cause: std::io::Error,
     },
     /// A study or scenario file with an error (already rendered with position and caret).
     #[error("{0}")]
@@ -101,8 +107,8 @@ pub enum StartError {
     Store(#[from] store::StoreError),
 }
 
-fn io(path: &Path) -> impl FnOnce(std::io::Error) -> StartError + '_ {
-    move |source| StartError::Io { path: path.to_path_buf(), source }
+fn io<'a>(what: &'static str, path: &'a Path, set_by: &'static str) -> impl FnOnce(std::io::Error) -> StartError + 'a {
+    move |cause| StartError::Io { what, path: path.to_path_buf(), set_by, cause }
 }
 
 /// 128 random bits as 32 hex digits.
@@ -139,6 +145,8 @@ pub struct AppState {
     pub tables_json: String,
     /// The same, gzipped (sent to clients that accept gzip).
     pub tables_gz: axum::body::Bytes,
+    /// The same, Brotli (sent to clients that accept it).
+    pub tables_br: axum::body::Bytes,
     /// Storage.
     pub store: store::Store,
     /// SHA-256 of the researcher token.
@@ -147,6 +155,10 @@ pub struct AppState {
     pub web: PathBuf,
     /// Sessions being played, checked against their replayed state.
     pub live: std::sync::Mutex<HashMap<String, Arc<tokio::sync::Mutex<Option<live::Live>>>>>,
+    /// Signs and checks pilot links.
+    pub pilot: pilot::PilotKey,
+    /// Session creations per client address.
+    pub session_limit: ratelimit::Limiter,
 }
 
 /// What the token set-up did (for the start message).
@@ -170,18 +182,29 @@ pub struct Server {
     pub token: TokenStatus,
     /// Where the researcher token is.
     pub token_file: PathBuf,
+    /// Things the researcher should know at start (a data folder others can read).
+    pub warnings: Vec<String>,
     listener: tokio::net::TcpListener,
 }
 
 impl Server {
     /// Read the study, synthesize its tables, open the database, set up the token, bind.
     pub async fn start(config: Config) -> Result<Server, StartError> {
-        let src = std::fs::read_to_string(&config.study).map_err(io(&config.study))?;
+        let src = std::fs::read_to_string(&config.study).map_err(io(
+            "cannot read the study file",
+            &config.study,
+            "--study",
+        ))?;
         let base = config.study.parent().unwrap_or(Path::new("."));
         let study = parse_study(&src, base)
             .map_err(|e| StartError::Invalid(e.render(&config.study.display().to_string(), &src)))?;
+        let study_limit = study.sessions_per_minute;
         let scenario_path = config.scenarios.join(format!("{}.toml", study.scenario));
-        let ssrc = std::fs::read_to_string(&scenario_path).map_err(io(&scenario_path))?;
+        let ssrc = std::fs::read_to_string(&scenario_path).map_err(io(
+            "cannot read the scenario file",
+            &scenario_path,
+            "the study's `scenario` in the folder --scenarios",
+        ))?;
         let scenario = layout::parse_scenario(&ssrc)
             .map_err(|e| StartError::Invalid(e.render(&scenario_path.display().to_string(), &ssrc)))?;
         let tables = synthesis::synthesize(&scenario, &synthesis::Options::default())
@@ -193,28 +216,52 @@ impl Server {
             std::io::Write::write_all(&mut enc, tables_json.as_bytes()).expect("writing to memory");
             axum::body::Bytes::from(enc.finish().expect("writing to memory"))
         };
+        let tables_br = {
+            let mut out = Vec::new();
+            let params = brotli::enc::BrotliEncoderParams { quality: 11, lgwin: 22, ..Default::default() };
+            brotli::BrotliCompress(&mut tables_json.as_bytes(), &mut out, &params).expect("writing to memory");
+            axum::body::Bytes::from(out)
+        };
         let kitchen =
             Kitchen::new(tables).map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
-        std::fs::create_dir_all(&config.data).map_err(io(&config.data))?;
+        let data_warning =
+            private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
         let db = config.data.join("study.sqlite");
         let store = store::Store::open(&db, config.sync)?;
         let token_file = config.data.join("researcher-token");
         let (token_sha256, token) = setup_token(&store, &token_file, config.new_token).await?;
-        let listener = tokio::net::TcpListener::bind(config.bind)
-            .await
-            .map_err(|source| StartError::Io { path: PathBuf::from(config.bind.to_string()), source })?;
-        let addr = listener.local_addr().map_err(|source| StartError::Io { path: PathBuf::from("socket"), source })?;
+        let pilot_file = config.data.join("pilot-secret");
+        let pilot = setup_pilot_secret(&pilot_file, config.new_token).map_err(io(
+            "cannot read or write the pilot secret",
+            &pilot_file,
+            "--data",
+        ))?;
+        let listener = tokio::net::TcpListener::bind(config.bind).await.map_err(|cause| StartError::Io {
+            what: "cannot listen on",
+            path: PathBuf::from(config.bind.to_string()),
+            set_by: "--bind",
+            cause,
+        })?;
+        let addr = listener.local_addr().map_err(|cause| StartError::Io {
+            what: "cannot read the address of",
+            path: PathBuf::from(config.bind.to_string()),
+            set_by: "--bind",
+            cause,
+        })?;
         let state = Arc::new(AppState {
             study,
             kitchen: Arc::new(kitchen),
             tables_json,
             tables_gz,
+            tables_br,
             store,
             token_sha256,
             web: config.web.clone(),
             live: Default::default(),
+            pilot,
+            session_limit: ratelimit::Limiter::new(study_limit),
         });
-        Ok(Server { addr, state, token, token_file, listener })
+        Ok(Server { addr, state, token, token_file, listener, warnings: data_warning.into_iter().collect() })
     }
 
     /// The lines a researcher needs: one participant URL per condition, the
@@ -228,9 +275,14 @@ impl Server {
             self.state.study.title,
             self.state.store.path().display()
         ));
+        for w in &self.warnings {
+            out.push_str(&format!("warning: {w}\n"));
+        }
         out.push_str(&format!("participants (condition assigned by the server): {base}/?PROLIFIC_PID=<id>\n"));
-        for c in &self.state.study.conditions {
-            out.push_str(&format!("{base}/?condition={c}\n"));
+        out.push_str("pilot links (marked pilot, kept out of balance and counts; a new secret with --new-token):\n");
+        for &c in &self.state.study.conditions {
+            let token = self.state.pilot.token(&self.state.study.id, c);
+            out.push_str(&format!("{base}/?pilot={token}&condition={c}\n"));
         }
         out.push_str(&format!("researcher page: {base}/researcher\n"));
         match &self.token {
@@ -249,7 +301,8 @@ impl Server {
 
     /// Serve until the process ends.
     pub async fn serve(self) -> std::io::Result<()> {
-        axum::serve(self.listener, routes::router(self.state)).await
+        let app = routes::router(self.state).into_make_service_with_connect_info::<SocketAddr>();
+        axum::serve(self.listener, app).await
     }
 }
 
@@ -262,10 +315,50 @@ async fn setup_token(store: &store::Store, file: &Path, renew: bool) -> Result<(
         return Ok((h.clone(), if matches { TokenStatus::Existing } else { TokenStatus::Unknown }));
     }
     let token = random_hex(32);
-    write_private(file, &format!("{token}\n")).map_err(io(file))?;
+    write_private(file, &format!("{token}\n")).map_err(io("cannot write the researcher token", file, "--data"))?;
     let h = token_hash(&token);
     store.set_meta("researcher_token_sha256", &h).await?;
     Ok((h, TokenStatus::Created(token)))
+}
+
+/// Creates the data folder owner-only (0700); an existing folder is left as
+/// it is, with a warning when others can read it.
+fn private_folder(dir: &Path) -> std::io::Result<Option<String>> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
+        if !dir.exists() {
+            std::fs::DirBuilder::new().recursive(true).mode(0o700).create(dir)?;
+            return Ok(None);
+        }
+        let mode = std::fs::metadata(dir)?.permissions().mode() & 0o777;
+        Ok((mode & 0o077 != 0).then(|| {
+            format!(
+                "the data folder {} has mode {mode:04o}: others may read participant data (chmod 700 {})",
+                dir.display(),
+                dir.display()
+            )
+        }))
+    }
+    #[cfg(not(unix))]
+    {
+        std::fs::create_dir_all(dir)?;
+        Ok(None)
+    }
+}
+
+/// The pilot secret: read from `file`, or made (256 random bits, owner-only)
+/// when it is missing, unreadable as a secret, or `renew` is set.
+fn setup_pilot_secret(file: &Path, renew: bool) -> std::io::Result<pilot::PilotKey> {
+    if !renew
+        && let Ok(text) = std::fs::read_to_string(file)
+        && let Some(key) = pilot::PilotKey::from_hex(&text)
+    {
+        return Ok(key);
+    }
+    let secret = random_hex(32);
+    write_private(file, &format!("{secret}\n"))?;
+    Ok(pilot::PilotKey::from_hex(&secret).expect("64 hex digits"))
 }
 
 fn write_private(path: &Path, text: &str) -> std::io::Result<()> {

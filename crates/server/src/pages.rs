@@ -117,15 +117,17 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
         escape(&state.kitchen.tables().content_hash)
     );
     out.push_str(
-        "<table id=\"counts\"><thead><tr><th>condition</th><th>started</th><th>finished</th><th>abandoned</th></tr></thead><tbody>\n",
+        "<table id=\"counts\"><thead><tr><th>condition</th><th>started</th><th>finished</th><th>abandoned</th>\
+         <th>pilot</th></tr></thead><tbody>\n",
     );
     for c in &st.conditions {
         let k = counts.iter().find(|e| e.0 == *c).map(|e| e.1.clone()).unwrap_or_default();
         out.push_str(&format!(
-            "<tr data-condition=\"{c}\"><td>{c}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
-            k.started, k.finished, k.abandoned
+            "<tr data-condition=\"{c}\"><td>{c}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            k.started, k.finished, k.abandoned, k.pilot
         ));
     }
+    let pilots: u32 = counts.iter().map(|e| e.1.pilot).sum();
     out.push_str("</tbody></table>\n<h3>Exports</h3>\n<p class=\"exports\">");
     for (file, label) in [
         ("sessions.csv", "sessions.csv (one row per participant)"),
@@ -135,17 +137,24 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
     ] {
         out.push_str(&format!("<button type=\"button\" data-export=\"{file}\">{label}</button> "));
     }
-    out.push_str("</p>\n<h3>Latest sessions</h3>\n");
+    out.push_str("</p>\n");
+    out.push_str(&format!(
+        "<p>Pilot sessions (from the pilot links; not counted, marked in every export): <span id=\"pilot-count\">{pilots}</span> \
+         <button type=\"button\" data-remove-pilot{}>Remove pilot sessions</button></p>\n",
+        if pilots == 0 { " disabled" } else { "" }
+    ));
+    out.push_str("<h3>Latest sessions</h3>\n");
     out.push_str(
         "<table id=\"sessions\"><thead><tr><th>started</th><th>participant</th><th>condition</th><th>state</th>\
          <th>steps</th><th>violations</th><th>lines</th><th></th></tr></thead><tbody>\n",
     );
     for r in &recent {
         out.push_str(&format!(
-            "<tr data-session=\"{s}\"><td>{}</td><td class=\"pid\">{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+            "<tr data-session=\"{s}\"><td>{}</td><td class=\"pid\">{}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
              <td><button type=\"button\" data-withdraw=\"{s}\" data-pid=\"{pid}\">Withdraw</button></td></tr>\n",
             r.created_iso8601(),
             escape(&r.participant_id),
+            if r.pilot { " <span class=\"badge\">pilot</span>" } else { "" },
             r.condition,
             r.status(cutoff),
             r.progress.steps,
@@ -159,36 +168,9 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
     Ok(Html(out))
 }
 
-/// The researcher page: asks for the token once (kept for the tab's
-/// session), then loads the overview and offers exports and withdrawal.
-pub const RESEARCHER_PAGE: &str = r#"<!doctype html>
-<!-- adviser: the researcher page. Data comes from /api/researcher/overview with the token. -->
-<html lang="en">
-<head>
-<meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<title>adviser: researcher</title>
-<link rel="icon" href="data:,">
-<style>
-body { font: 16px/1.45 system-ui, sans-serif; margin: 2rem auto; max-width: 70rem; padding: 0 1rem; color: #222; }
-table { border-collapse: collapse; margin: 0.5rem 0 1.5rem; }
-th, td { border: 1px solid #bbb; padding: 0.25rem 0.6rem; text-align: left; }
-th { background: #eee; }
-button { font: inherit; margin: 0.15rem; }
-#error { color: #a00; }
-.pid { font-family: monospace; }
-</style>
-</head>
-<body>
-<h1>Researcher page</h1>
-<form id="token-form" hidden>
-  <p><label for="token">Researcher token (from <code>DATA/researcher-token</code>)</label><br>
-  <input id="token" name="token" type="password" size="70" autocomplete="off" required></p>
-  <p><button type="submit">Open</button></p>
-</form>
-<p id="error" role="alert"></p>
-<div id="overview"></div>
-<script>
+/// The researcher page's script (served as `/researcher.js`: the page's
+/// Content-Security-Policy allows no inline script).
+pub const RESEARCHER_JS: &str = r#"// adviser: the researcher page's script.
 "use strict";
 const key = "adviser-researcher-token";
 const form = document.getElementById("token-form");
@@ -226,6 +208,13 @@ overview.addEventListener("click", async (e) => {
       const a = document.createElement("a");
       a.href = url; a.download = b.dataset.export; document.body.appendChild(a); a.click(); a.remove();
       setTimeout(() => URL.revokeObjectURL(url), 10000);
+    } else if (b.dataset.removePilot !== undefined) {
+      if (!confirm("Remove every pilot session? Their stored lines and answers are deleted.")) return;
+      const r = await call("/api/pilot-sessions", { method: "DELETE" });
+      const d = await r.json();
+      error.textContent = "";
+      load();
+      overview.dataset.removed = String(d.deleted);
     } else if (b.dataset.withdraw) {
       if (!confirm("Withdraw participant " + b.dataset.pid + "? Every stored line and answer of this session is deleted.")) return;
       await call("/api/sessions/" + b.dataset.withdraw, { method: "DELETE" });
@@ -234,7 +223,39 @@ overview.addEventListener("click", async (e) => {
   } catch (err) { error.textContent = err.message; }
 });
 load();
-</script>
+"#;
+
+/// The researcher page: asks for the token once (kept for the tab's
+/// session), then loads the overview and offers exports and withdrawal.
+pub const RESEARCHER_PAGE: &str = r#"<!doctype html>
+<!-- adviser: the researcher page. Data comes from /api/researcher/overview with the token. -->
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>adviser: researcher</title>
+<link rel="icon" href="data:,">
+<style>
+body { font: 16px/1.45 system-ui, sans-serif; margin: 2rem auto; max-width: 70rem; padding: 0 1rem; color: #222; }
+table { border-collapse: collapse; margin: 0.5rem 0 1.5rem; }
+th, td { border: 1px solid #bbb; padding: 0.25rem 0.6rem; text-align: left; }
+th { background: #eee; }
+button { font: inherit; margin: 0.15rem; }
+#error { color: #a00; }
+.pid { font-family: monospace; }
+.badge { background: #fde68a; border: 1px solid #b45309; border-radius: 0.3rem; font-size: 0.8em; padding: 0 0.3rem; margin-left: 0.3rem; }
+</style>
+</head>
+<body>
+<h1>Researcher page</h1>
+<form id="token-form" hidden>
+  <p><label for="token">Researcher token (from <code>DATA/researcher-token</code>)</label><br>
+  <input id="token" name="token" type="password" size="70" autocomplete="off" required></p>
+  <p><button type="submit">Open</button></p>
+</form>
+<p id="error" role="alert"></p>
+<div id="overview"></div>
+<script src="/researcher.js" defer></script>
 </body>
 </html>
 "#;

@@ -4,14 +4,15 @@
 use std::sync::Arc;
 
 use axum::Router;
-use axum::http::{HeaderValue, header};
+use axum::http::{HeaderName, HeaderValue, header};
 use axum::response::Html;
-use axum::routing::{get, post};
+use axum::routing::{delete, get, post};
+use tower_http::set_header::SetResponseHeaderLayer;
 
 use crate::AppState;
 use crate::api::{
-    create_session, delete_session, get_log, get_session, healthz, post_finish, post_log, post_questionnaire,
-    study_info,
+    create_session, delete_pilot_sessions, delete_session, get_log, get_session, healthz, post_finish, post_log,
+    post_questionnaire, study_info,
 };
 use crate::error::{AppError, ErrorCode};
 use crate::{export, files, pages};
@@ -24,36 +25,82 @@ async fn method_not_allowed() -> AppError {
     AppError::new(ErrorCode::MethodNotAllowed, "this route does not take that method")
 }
 
+/// The page's Content-Security-Policy: scripts from this server only (and
+/// compiling its wasm), no inline script, no plugins; framing is left to
+/// the study platform (some show the study in a frame).
+pub const PAGE_CSP: &str = "default-src 'self'; script-src 'self' 'wasm-unsafe-eval'; \
+     style-src 'self' 'unsafe-inline'; img-src 'self' data: blob:; connect-src 'self'; object-src 'none'; \
+     base-uri 'none'; form-action 'self'";
+
+/// The researcher page's policy: the same, never in a frame.
+pub const RESEARCHER_CSP: &str = "default-src 'self'; script-src 'self'; style-src 'self' 'unsafe-inline'; \
+     img-src 'self' data: blob:; connect-src 'self'; object-src 'none'; base-uri 'none'; form-action 'self'; \
+     frame-ancestors 'none'";
+
+fn header_layer(name: HeaderName, value: &'static str) -> SetResponseHeaderLayer<HeaderValue> {
+    SetResponseHeaderLayer::if_not_present(name, HeaderValue::from_static(value))
+}
+
 /// The router: API, researcher page, tables, then the static game.
+///
+/// Caching: the page, the researcher page and every API answer are
+/// `no-store`; the game's static files are `no-cache` with their
+/// `Last-Modified` (a reload revalidates and gets 304), the tables
+/// `no-cache` with their hash as `ETag`.
 pub fn router(state: Arc<AppState>) -> Router {
-    // `cargo xtask web` writes a `.gz` beside each file; browsers that take gzip get it.
-    let serve_dir =
-        tower_http::services::ServeDir::new(&state.web).append_index_html_on_directories(true).precompressed_gzip();
-    let no_store = tower_http::set_header::SetResponseHeaderLayer::if_not_present(
+    // `cargo xtask web` writes a `.br` and a `.gz` beside each file; browsers get the best they take.
+    let serve_dir = tower_http::services::ServeDir::new(&state.web)
+        .append_index_html_on_directories(true)
+        .precompressed_br()
+        .precompressed_gzip();
+    let static_files = tower_http::set_header::SetResponseHeader::overriding(
+        serve_dir,
         header::CACHE_CONTROL,
-        HeaderValue::from_static("no-store"),
+        HeaderValue::from_static("no-cache"),
     );
+    let researcher = || async {
+        (
+            [(header::CONTENT_SECURITY_POLICY, RESEARCHER_CSP), (header::CACHE_CONTROL, "no-store")],
+            Html(pages::RESEARCHER_PAGE),
+        )
+    };
+    let researcher_js = || async {
+        (
+            [
+                (header::CONTENT_TYPE, "text/javascript; charset=utf-8"),
+                (header::CONTENT_SECURITY_POLICY, RESEARCHER_CSP),
+                (header::CACHE_CONTROL, "no-store"),
+            ],
+            pages::RESEARCHER_JS,
+        )
+    };
     let api = Router::new()
         .route("/sessions", post(create_session).fallback(method_not_allowed))
         .route("/sessions/{session}", get(get_session).delete(delete_session).fallback(method_not_allowed))
         .route("/sessions/{session}/log", get(get_log).post(post_log).fallback(method_not_allowed))
         .route("/sessions/{session}/questionnaire", post(post_questionnaire).fallback(method_not_allowed))
         .route("/sessions/{session}/finish", post(post_finish).fallback(method_not_allowed))
+        .route("/pilot-sessions", delete(delete_pilot_sessions).fallback(method_not_allowed))
         .route("/study", get(study_info))
         .route("/export/sessions.csv", get(export::sessions_csv))
         .route("/export/steps.csv", get(export::steps_csv))
         .route("/export/sessions.json", get(export::sessions_json))
         .route("/export/study.sqlite", get(export::sqlite))
         .route("/researcher/overview", get(pages::overview))
-        .fallback(api_not_found);
+        .fallback(api_not_found)
+        .layer(header_layer(header::CACHE_CONTROL, "no-store"));
     Router::new()
         .nest("/api", api)
         .route("/healthz", get(healthz))
         .route("/", get(files::index))
         .route("/index.html", get(files::index))
-        .route("/researcher", get(|| async { Html(pages::RESEARCHER_PAGE) }))
+        .route("/researcher", get(researcher))
+        .route("/researcher.js", get(researcher_js))
         .route("/tables/{file}", get(files::tables))
-        .fallback_service(serve_dir)
-        .layer(no_store)
+        .fallback_service(static_files)
+        .layer(header_layer(header::CACHE_CONTROL, "no-store"))
+        .layer(header_layer(header::CONTENT_SECURITY_POLICY, PAGE_CSP))
+        .layer(header_layer(header::X_CONTENT_TYPE_OPTIONS, "nosniff"))
+        .layer(header_layer(header::REFERRER_POLICY, "no-referrer"))
         .with_state(state)
 }

@@ -57,6 +57,8 @@ pub struct SessionRow {
     pub finished_ms: Option<i64>,
     /// The completion code given out.
     pub completion_code: Option<String>,
+    /// Started from a pilot link: kept out of balance, counts and the cap.
+    pub pilot: bool,
 }
 
 /// What replaying the stored log gives (the per-participant result).
@@ -137,6 +139,11 @@ pub struct NewSession {
     pub abandoned_before_ms: i64,
     /// The study's cap.
     pub max_participants: Option<u32>,
+    /// Sessions created before this that posted no step do not count.
+    pub unstarted_before_ms: i64,
+    /// A pilot session (from a signed pilot link): it does not count, and
+    /// the cap does not apply to it.
+    pub pilot: bool,
 }
 
 /// The outcome of a session request.
@@ -178,6 +185,8 @@ pub struct ConditionCounts {
     pub finished: u32,
     /// Unfinished and idle past the study's limit.
     pub abandoned: u32,
+    /// Pilot sessions (not in the counts above).
+    pub pilot: u32,
 }
 
 /// One stored log line with its session's identity.
@@ -193,6 +202,8 @@ pub struct LineRef<'a> {
     pub n: u32,
     /// The line.
     pub text: &'a str,
+    /// The session is a pilot session.
+    pub pilot: bool,
 }
 
 impl SessionRow {

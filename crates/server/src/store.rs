@@ -18,8 +18,11 @@ pub use crate::rows::{Append, ConditionCounts, Created, Durability, LineRef, New
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 2] =
-    [include_str!("../migrations/0001_init.sql"), include_str!("../migrations/0002_pauses.sql")];
+const MIGRATIONS: [&str; 3] = [
+    include_str!("../migrations/0001_init.sql"),
+    include_str!("../migrations/0002_pauses.sql"),
+    include_str!("../migrations/0003_pilot.sql"),
+];
 
 /// The most jobs one transaction takes.
 const MAX_GROUP: usize = 1024;
@@ -47,6 +50,7 @@ enum Job {
     Answers(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
     Finish(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
     Delete(String, oneshot::Sender<Result<u32, StoreError>>),
+    DeletePilot(String, oneshot::Sender<Result<Vec<String>, StoreError>>),
     SetMeta(String, String, oneshot::Sender<Result<bool, StoreError>>),
 }
 
@@ -71,14 +75,14 @@ impl Snapshot<'_> {
     /// Call `each` for every line of a study's logs, sessions in creation order, lines in order.
     pub fn for_each_line(&self, study: &str, mut each: impl FnMut(LineRef<'_>) -> bool) -> Result<(), StoreError> {
         let mut stmt = self.0.prepare(
-            "SELECT s.session, s.participant_id, s.condition, l.n, l.text FROM sessions s \
+            "SELECT s.session, s.participant_id, s.condition, l.n, l.text, s.pilot FROM sessions s \
              JOIN lines l ON l.sid = s.id WHERE s.study = ?1 ORDER BY s.created_ms, s.session, l.n",
         )?;
         let mut rows = stmt.query([study])?;
         while let Some(r) = rows.next()? {
-            let (session, pid, cond, n, text): (String, String, String, u32, String) =
-                (r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?);
-            let line = LineRef { session: &session, participant_id: &pid, condition: &cond, n, text: &text };
+            let (session, pid, cond, n, text, pilot): (String, String, String, u32, String, bool) =
+                (r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?, r.get(4)?, r.get(5)?);
+            let line = LineRef { session: &session, participant_id: &pid, condition: &cond, n, text: &text, pilot };
             if !each(line) {
                 break;
             }
@@ -139,7 +143,7 @@ fn condition(s: String) -> rusqlite::Result<Condition> {
 const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
      scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
      collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
-     finished_ms, completion_code, pauses, paused_ms";
+     finished_ms, completion_code, pauses, paused_ms, pilot";
 
 fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
     Ok(SessionRow {
@@ -175,6 +179,7 @@ fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
         answers_ms: r.get(25)?,
         finished_ms: r.get(26)?,
         completion_code: r.get(27)?,
+        pilot: r.get(30)?,
     })
 }
 
@@ -197,13 +202,14 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
             .execute(params![row.session, n.now_ms])?;
         return Ok(Created::Resumed(SessionRow { last_seen_ms: n.now_ms, ..row }));
     }
-    // Started and not abandoned, per condition.
+    // Started and not abandoned, per condition: pilot sessions never count,
+    // nor do sessions that posted no step since long.
     let mut counts: Vec<(Condition, u32)> = n.conditions.iter().map(|&c| (c, 0)).collect();
     let mut stmt = conn.prepare_cached(
-        "SELECT condition, COUNT(*) FROM sessions WHERE study = ?1 AND (finished_ms IS NOT NULL OR last_seen_ms >= ?2) \
-         GROUP BY condition",
+        "SELECT condition, COUNT(*) FROM sessions WHERE study = ?1 AND pilot = 0 AND (finished_ms IS NOT NULL \
+         OR (last_seen_ms >= ?2 AND (stored > 1 OR created_ms >= ?3))) GROUP BY condition",
     )?;
-    let mut rows = stmt.query(params![n.study, n.abandoned_before_ms])?;
+    let mut rows = stmt.query(params![n.study, n.abandoned_before_ms, n.unstarted_before_ms])?;
     let mut active = 0u32;
     while let Some(r) = rows.next()? {
         let (c, k): (String, u32) = (r.get(0)?, r.get(1)?);
@@ -212,7 +218,7 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
             e.1 = k;
         }
     }
-    if n.max_participants.is_some_and(|m| active >= m) {
+    if !n.pilot && n.max_participants.is_some_and(|m| active >= m) {
         return Ok(Created::Full);
     }
     let cond = match n.forced {
@@ -225,8 +231,8 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
     };
     conn.prepare_cached(
         "INSERT INTO sessions (session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
-         scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?12)",
+         scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, pilot) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?12, ?13)",
     )?
     .execute(params![
         n.session,
@@ -240,7 +246,8 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
         n.tables_hash,
         n.duration_s,
         n.user_agent,
-        n.now_ms
+        n.now_ms,
+        n.pilot
     ])?;
     Ok(Created::New(get_session(conn, &n.session)?.expect("just inserted")))
 }
@@ -285,6 +292,7 @@ enum Done {
     Created(Box<Created>),
     Flag(bool),
     Count(u32),
+    Keys(Vec<String>),
 }
 
 fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
@@ -316,6 +324,14 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
             let n = conn.execute("DELETE FROM sessions WHERE session = ?1", [s])?;
             Done::Count(if n == 0 { u32::MAX } else { lines })
         }
+        Job::DeletePilot(study, _) => {
+            let keys = conn
+                .prepare_cached("SELECT session FROM sessions WHERE study = ?1 AND pilot = 1 ORDER BY session")?
+                .query_map([study], |r| r.get(0))?
+                .collect::<Result<Vec<String>, _>>()?;
+            conn.execute("DELETE FROM sessions WHERE study = ?1 AND pilot = 1", [study])?;
+            Done::Keys(keys)
+        }
         Job::SetMeta(k, v, _) => {
             conn.execute(
                 "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO UPDATE SET value = ?2",
@@ -332,6 +348,8 @@ fn reply(job: Job, r: Result<Done, StoreError>) {
         (Job::Create(_, tx), Err(e)) => drop(tx.send(Err(e))),
         (Job::Delete(_, tx), Ok(Done::Count(n))) => drop(tx.send(Ok(n))),
         (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),
+        (Job::DeletePilot(_, tx), Ok(Done::Keys(k))) => drop(tx.send(Ok(k))),
+        (Job::DeletePilot(_, tx), Err(e)) => drop(tx.send(Err(e))),
         (Job::Append(_, tx) | Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, tx), r) => {
             drop(tx.send(r.map(|d| matches!(d, Done::Flag(true)))))
         }
@@ -362,7 +380,7 @@ fn writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
                 Err(_) => break,
             }
         }
-        let deletes = jobs.iter().any(|j| matches!(j, Job::Delete(..)));
+        let deletes = jobs.iter().any(|j| matches!(j, Job::Delete(..) | Job::DeletePilot(..)));
         match group(&mut conn, &jobs) {
             Ok(Some(done)) => {
                 for (j, d) in jobs.into_iter().zip(done) {
@@ -394,12 +412,43 @@ fn writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
     }
 }
 
+/// The database and its `-wal` and `-shm` files hold participant data: the
+/// database is created owner-only (SQLite gives its companions the same
+/// mode) and an existing one is narrowed to it.
+fn private_files(path: &Path) -> Result<(), StoreError> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+        if !path.exists() {
+            match std::fs::OpenOptions::new().write(true).create_new(true).mode(0o600).open(path) {
+                Ok(_) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        for suffix in ["", "-wal", "-shm"] {
+            let mut name = path.as_os_str().to_owned();
+            name.push(suffix);
+            let file = PathBuf::from(name);
+            if let Ok(meta) = std::fs::metadata(&file)
+                && meta.permissions().mode() & 0o077 != 0
+            {
+                std::fs::set_permissions(&file, std::fs::Permissions::from_mode(0o600))?;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = path;
+    Ok(())
+}
+
 impl Store {
     /// Open (creating and migrating) the database at `path` and start its writer.
     pub fn open(path: &Path, sync: Durability) -> Result<Store, StoreError> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
+        private_files(path)?;
         let mut conn = open(path, sync)?;
         migrate(&mut conn)?;
         let (tx, rx) = mpsc::unbounded_channel();
@@ -474,6 +523,11 @@ impl Store {
         self.send(|r| Job::Delete(session.to_string(), r)).await.map(|n| (n != u32::MAX).then_some(n))
     }
 
+    /// Delete every pilot session of `study` with its lines; returns their keys.
+    pub async fn delete_pilot(&self, study: &str) -> Result<Vec<String>, StoreError> {
+        self.send(|r| Job::DeletePilot(study.to_string(), r)).await
+    }
+
     /// Set a metadata value.
     pub async fn set_meta(&self, key: &str, value: &str) -> Result<(), StoreError> {
         self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), r)).await.map(|_| ())
@@ -515,14 +569,14 @@ impl Store {
         let study = study.to_string();
         self.read(move |c| {
             let mut stmt = c.prepare_cached(
-                "SELECT condition, COUNT(*), COUNT(finished_ms), \
-                 SUM(finished_ms IS NULL AND last_seen_ms < ?2) FROM sessions WHERE study = ?1 \
-                 GROUP BY condition ORDER BY condition",
+                "SELECT condition, SUM(pilot = 0), SUM(pilot = 0 AND finished_ms IS NOT NULL), \
+                 SUM(pilot = 0 AND finished_ms IS NULL AND last_seen_ms < ?2), SUM(pilot) FROM sessions \
+                 WHERE study = ?1 GROUP BY condition ORDER BY condition",
             )?;
             let rows = stmt.query_map(params![study, abandoned_before_ms], |r| {
                 Ok((
                     condition(r.get(0)?)?,
-                    ConditionCounts { started: r.get(1)?, finished: r.get(2)?, abandoned: r.get(3)? },
+                    ConditionCounts { started: r.get(1)?, finished: r.get(2)?, abandoned: r.get(3)?, pilot: r.get(4)? },
                 ))
             })?;
             Ok(rows.collect::<Result<Vec<_>, _>>()?)

@@ -30,8 +30,16 @@ pub struct Study {
     pub max_participants: Option<u32>,
     /// A session with no activity for this long that has not finished is abandoned.
     pub abandon_after_s: u32,
-    /// Whether a condition given by the client (URL) is honoured (piloting).
+    /// Whether an unsigned condition given by the client (`?condition=`) is
+    /// honoured (off unless the study file turns it on; piloting goes
+    /// through pilot links instead).
     pub allow_condition_override: bool,
+    /// Sessions one client address may create per minute (0: no limit);
+    /// loopback addresses are never limited.
+    pub sessions_per_minute: u32,
+    /// A session that has posted no step for this long after it was created
+    /// stops counting toward balance and `max_participants`.
+    pub unstarted_expire_s: u32,
 }
 
 /// How a participant finishes.
@@ -67,15 +75,33 @@ impl Study {
         }
     }
 
-    /// The consent text as HTML; raw HTML in the Markdown is shown as text, never interpreted.
+    /// The consent text as HTML; raw HTML in the Markdown is shown as text,
+    /// never interpreted. A heading that opens the text and repeats the
+    /// study's title is left out (the page shows the title already).
     pub fn consent_html(&self) -> String {
-        use pulldown_cmark::{Event, Parser, html};
-        let events = Parser::new(&self.consent_markdown).map(|e| match e {
-            Event::Html(t) | Event::InlineHtml(t) => Event::Text(t),
-            e => e,
-        });
+        use pulldown_cmark::{Event, Parser, Tag, TagEnd, html};
+        let mut events: Vec<Event<'_>> = Parser::new(&self.consent_markdown)
+            .map(|e| match e {
+                Event::Html(t) | Event::InlineHtml(t) => Event::Text(t),
+                e => e,
+            })
+            .collect();
+        if let Some(Event::Start(Tag::Heading { .. })) = events.first()
+            && let Some(end) = events.iter().position(|e| matches!(e, Event::End(TagEnd::Heading(_))))
+        {
+            let text: String = events[1..end]
+                .iter()
+                .filter_map(|e| match e {
+                    Event::Text(t) | Event::Code(t) => Some(t.as_ref()),
+                    _ => None,
+                })
+                .collect();
+            if text.trim().eq_ignore_ascii_case(self.title.trim()) {
+                events.drain(..=end);
+            }
+        }
         let mut out = String::new();
-        html::push_html(&mut out, events);
+        html::push_html(&mut out, events.into_iter());
         out
     }
 
@@ -111,7 +137,17 @@ struct Raw {
     max_participants: Option<Spanned<i64>>,
     abandon_after_s: Option<Spanned<i64>>,
     allow_condition_override: Option<bool>,
+    sessions_per_minute: Option<Spanned<i64>>,
+    unstarted_expire_s: Option<Spanned<i64>>,
 }
+
+/// The default of `sessions_per_minute`: a participant reloading the page
+/// or retrying never comes near it; a script filling the study does.
+pub const DEFAULT_SESSIONS_PER_MINUTE: u32 = 20;
+
+/// The default of `unstarted_expire_s`: time to read the consent text and
+/// the game's instructions before the first move.
+pub const DEFAULT_UNSTARTED_EXPIRE_S: u32 = 600;
 
 fn ident_ok(s: &str) -> bool {
     !s.is_empty() && s.len() <= 64 && s.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
@@ -202,6 +238,20 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         Some(a) => *a.get_ref() as u32,
         None => 1800u32.max(duration_s as u32 * 2),
     };
+    let sessions_per_minute = match &raw.sessions_per_minute {
+        Some(m) if !(0..=100_000).contains(m.get_ref()) => {
+            return Err(at(&m.span(), "`sessions_per_minute` must be from 0 (no limit) to 100000".into()));
+        }
+        Some(m) => *m.get_ref() as u32,
+        None => DEFAULT_SESSIONS_PER_MINUTE,
+    };
+    let unstarted_expire_s = match &raw.unstarted_expire_s {
+        Some(u) if !(1..=86_400).contains(u.get_ref()) => {
+            return Err(at(&u.span(), "`unstarted_expire_s` must be from 1 to 86400 seconds".into()));
+        }
+        Some(u) => *u.get_ref() as u32,
+        None => DEFAULT_UNSTARTED_EXPIRE_S,
+    };
     Ok(Study {
         id: raw.id.into_inner(),
         title: raw.title.into_inner(),
@@ -212,7 +262,9 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         consent_markdown,
         max_participants,
         abandon_after_s,
-        allow_condition_override: raw.allow_condition_override.unwrap_or(true),
+        allow_condition_override: raw.allow_condition_override.unwrap_or(false),
+        sessions_per_minute,
+        unstarted_expire_s,
     })
 }
 
@@ -238,9 +290,27 @@ consent = "I agree to **take part**. <script>x</script>"
         assert_eq!(s.completion_code("fresh"), "C0DE");
         assert_eq!(s.redirect("C0DE").as_deref(), Some("https://app.example/complete?cc=C0DE"));
         assert_eq!(s.attention_minutes(), 2);
+        assert!(!s.allow_condition_override, "the override is opt-in");
+        assert_eq!(s.sessions_per_minute, DEFAULT_SESSIONS_PER_MINUTE);
+        assert_eq!(s.unstarted_expire_s, DEFAULT_UNSTARTED_EXPIRE_S);
         let html = s.consent_html();
         assert!(html.contains("<strong>take part</strong>"), "{html}");
         assert!(html.contains("&lt;script&gt;") && !html.contains("<script>"), "{html}");
+    }
+
+    /// Regression: the consent page showed the study's title twice.
+    #[test]
+    fn a_consent_heading_that_repeats_the_title_is_left_out() {
+        let with_title = OK.replace("I agree to", "# Cooking with a Robot\n\nI agree to");
+        let with_title =
+            with_title.replace("consent = \"", "consent = \"\"\"").replace("</script>\"", "</script>\"\"\"");
+        let s = parse_study(&with_title, Path::new(".")).unwrap();
+        let html = s.consent_html();
+        assert!(!html.contains("<h1>"), "{html}");
+        assert!(html.contains("<strong>take part</strong>"), "{html}");
+        // Another heading stays.
+        let s = Study { consent_markdown: "# Consent\n\nYes.".into(), ..s };
+        assert!(s.consent_html().contains("<h1>Consent</h1>"));
     }
 
     #[test]
@@ -252,6 +322,8 @@ consent = "I agree to **take part**. <script>x</script>"
             (OK.replace("id = \"s1\"", "id = \"s 1\""), 2, "id"),
             (OK.replace("title", "titel"), 3, "titel"),
             (OK.replace("\"least-limiting\", ", "\"next-move\", "), 5, "twice"),
+            (format!("{OK}sessions_per_minute = -1\n"), 10, "sessions_per_minute"),
+            (format!("{OK}unstarted_expire_s = 0\n"), 10, "unstarted_expire_s"),
         ];
         for (src, line, want) in cases {
             let e = parse_study(&src, Path::new(".")).unwrap_err();

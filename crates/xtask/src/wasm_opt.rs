@@ -135,7 +135,11 @@ mod tests {
     fn table_exports_are_read() {
         let (types, exports) = wasm_tables(&module(1)).unwrap();
         assert_eq!(types, [RefType::FUNCREF, RefType::EXTERNREF]);
-        assert_eq!(exports, [("ext".to_string(), 1, 16)]);
+        // 8 header bytes, 9 of the table section, then the export section's
+        // id, size, count, the name (length and 3 bytes) and the kind: the
+        // index is byte 25.
+        assert_eq!(exports, [("ext".to_string(), 1, 25)]);
+        assert_eq!(module(1)[25], 1);
     }
 
     #[test]

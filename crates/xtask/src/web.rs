@@ -144,10 +144,10 @@ pub fn web() -> Result<PathBuf> {
             .tables;
         std::fs::write(out.join("tables").join(format!("{}.json", scenario.id)), tables.to_json())?;
     }
-    // Precompressed copies, which the study server sends to browsers that take gzip.
+    // Precompressed copies, which the study server sends to browsers that take Brotli or gzip.
     let files = walk(&out)?;
     let total: u64 = files.iter().map(|p| std::fs::metadata(p).map(|m| m.len()).unwrap_or(0)).sum();
-    let mut gz_total = 0;
+    let (mut gz_total, mut br_total) = (0, 0);
     for p in
         files.iter().filter(|p| p.extension().is_some_and(|x| x == "wasm" || x == "js" || x == "html" || x == "json"))
     {
@@ -156,12 +156,18 @@ pub fn web() -> Result<PathBuf> {
         std::io::Write::write_all(&mut enc, &body)?;
         let gz = enc.finish()?;
         gz_total += gz.len() as u64;
-        let mut name = p.as_os_str().to_owned();
-        name.push(".gz");
-        std::fs::write(PathBuf::from(name), gz)?;
+        let mut br = Vec::new();
+        let params = brotli::enc::BrotliEncoderParams { quality: 11, lgwin: 22, ..Default::default() };
+        brotli::BrotliCompress(&mut body.as_slice(), &mut br, &params)?;
+        br_total += br.len() as u64;
+        for (suffix, data) in [(".gz", gz), (".br", br)] {
+            let mut name = p.as_os_str().to_owned();
+            name.push(suffix);
+            std::fs::write(PathBuf::from(name), data)?;
+        }
     }
     std::fs::write(out.join(".stamp"), stamp(&root, &wasm)?)?;
-    println!("built {} ({} bytes, {} gzipped)", out.display(), total, gz_total);
+    println!("built {} ({total} bytes, {gz_total} gzipped, {br_total} with Brotli)", out.display());
     Ok(out)
 }
 

@@ -43,3 +43,26 @@ fn none_is_a_condition_and_missing_game_data_is_excluded() {
     assert_eq!(a.n_per_condition.keys().collect::<Vec<_>>(), ["NextMove", "None"]);
     assert!(a.anova.is_empty(), "no questionnaire columns");
 }
+
+#[test]
+fn pilot_rows_are_skipped_unless_asked_for() {
+    let head = "participant_id,adviser_mode,steps_taken,safety_violated,human_burgers,robot_burgers,pilot";
+    let body = "1,None,10,0,1,1,False\n2,NextMove,10,0,1,1,False\n3,NextMove,12,1,0,2,True\n4,None,9,0,0,1,\n";
+    let src = format!("{head}\n{body}");
+    let d = read_csv(src.as_bytes(), &Options::default()).unwrap();
+    assert_eq!((d.rows.len(), d.pilot_skipped), (3, 1));
+    assert!(d.rows.iter().all(|r| r.participant_id != "3"));
+    let a = analyze(&d).unwrap();
+    assert_eq!(a.pilot_skipped, 1);
+    assert!(analysis::markdown(&a).contains("Pilot sessions skipped: 1"));
+    let kept = read_csv(src.as_bytes(), &Options { include_pilot: true, ..Options::default() }).unwrap();
+    assert_eq!((kept.rows.len(), kept.pilot_skipped), (4, 0));
+    // No pilot column (the original study's data): nothing is skipped, and the JSON has no pilot field.
+    let plain = read_csv(format!("{HEAD}\n1,None,10,0,1,1\n2,NextMove,10,0,1,1\n").as_bytes(), &Options::default());
+    let plain = plain.unwrap();
+    assert_eq!(plain.pilot_skipped, 0);
+    assert!(!serde_json::to_string(&analyze(&plain).unwrap()).unwrap().contains("pilot"));
+    // A value that is neither is an error with its line.
+    let e = read_csv(format!("{head}\n1,None,10,0,1,1,maybe\n").as_bytes(), &Options::default()).unwrap_err();
+    assert!(e.to_string().contains("pilot"), "{e}");
+}

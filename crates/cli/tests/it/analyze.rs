@@ -55,14 +55,15 @@ fn simulated_study_goes_through_the_analysis() {
     let o = adviser(&["analyze", all.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
-    for c in ["least-limiting", "next-move", "no-advice", "text"] {
+    // The original study's labels, as in the server's export.
+    for c in ["LeastLimiting", "NextMove", "None", "Text"] {
         assert_eq!(v["n_per_condition"][c], 12);
         assert!(v["burgers_total"][c].as_u64().unwrap() > 0);
     }
     let p = &v["poisson"];
-    assert_eq!(p["reference"], "least-limiting");
+    assert_eq!(p["reference"], "LeastLimiting");
     assert_eq!(p["coefficients"].as_object().unwrap().len(), 3);
-    for c in ["next-move", "no-advice", "text"] {
+    for c in ["NextMove", "None", "Text"] {
         let k = &p["coefficients"][c];
         for key in ["b", "se", "z", "p"] {
             assert!(k[key].is_number(), "{c} {key}");
@@ -77,7 +78,7 @@ fn simulated_study_goes_through_the_analysis() {
     let o = adviser(&["analyze", all.to_str().unwrap(), "--out", md.to_str().unwrap()]);
     assert!(o.status.success());
     let report = std::fs::read_to_string(&md).unwrap();
-    assert!(report.contains("Poisson regression (reference least-limiting)"), "{report}");
+    assert!(report.contains("Poisson regression (reference LeastLimiting)"), "{report}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

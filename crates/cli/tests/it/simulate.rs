@@ -130,7 +130,7 @@ fn text_condition_simulates_and_replays_with_sentences_in_the_log() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
     for r in v["participants"].as_array().unwrap() {
-        assert_eq!(r["adviser_mode"], "text");
+        assert_eq!(r["adviser_mode"], "Text");
         assert_eq!(r["safety_violated"], 0);
     }
     for e in std::fs::read_dir(&logs).unwrap() {

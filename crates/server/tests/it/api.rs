@@ -46,7 +46,8 @@ async fn assignment_is_balanced_and_a_reload_resumes_the_same_session() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn forced_conditions_caps_and_redirects() {
     let srv = TestServer::start(&study_toml(
-        "max_participants = 2\ncompletion_url = \"https://example.invalid/done?cc={code}\"\ncompletion_code = \"AB&C1\"",
+        "max_participants = 2\ncompletion_url = \"https://example.invalid/done?cc={code}\"\ncompletion_code = \"AB&C1\"\n\
+         allow_condition_override = true",
     ))
     .await;
     let mut c = srv.client();
@@ -65,11 +66,94 @@ async fn forced_conditions_caps_and_redirects() {
     let v = r.json();
     assert_eq!(v["completion_code"], "AB&C1");
     assert_eq!(v["redirect"], "https://example.invalid/done?cc=AB%26C1");
+}
 
-    let srv2 = TestServer::start(&study_toml("allow_condition_override = false")).await;
-    let r =
-        srv2.client().post("/api/sessions", &json!({ "participant_id": "a", "condition": "next-move" })).await.unwrap();
-    assert_eq!((r.status, r.json()["code"].as_str()), (422, Some("condition_not_allowed")));
+/// Regression: `allow_condition_override` defaulted to on, so any
+/// participant could pick their condition by editing the URL.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_unsigned_condition_is_ignored_unless_the_study_allows_it() {
+    let srv = TestServer::start(&study_toml("")).await;
+    let mut c = srv.client();
+    // With balance over three conditions, 30 participants asking for next-move
+    // get ten of each: the request decides nothing.
+    let mut got = std::collections::BTreeMap::new();
+    for i in 0..30 {
+        let r = c.post("/api/sessions", &json!({ "participant_id": format!("p{i}"), "condition": "next-move" })).await;
+        let v = r.unwrap().json();
+        assert_eq!(v["pilot"], false);
+        *got.entry(v["condition"].as_str().unwrap().to_string()).or_insert(0) += 1;
+    }
+    assert_eq!(got.values().copied().collect::<Vec<u32>>(), [10, 10, 10], "{got:?}");
+    // Even a condition that is no condition is ignored, not an error.
+    let r = c.post("/api/sessions", &json!({ "participant_id": "q", "condition": "sideways" })).await.unwrap();
+    assert_eq!(r.status, 201);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn pilot_sessions_are_signed_marked_and_kept_out_of_balance_and_the_cap() {
+    let srv = TestServer::start(&study_toml("max_participants = 1")).await;
+    let key = std::fs::read_to_string(srv.dir.path().join("data/pilot-secret")).unwrap();
+    let key = server::pilot::PilotKey::from_hex(&key).unwrap();
+    let mut c = srv.client();
+    let token = key.token("test-study", Condition::NextMove);
+    // Three pilot sessions of next-move: none counts, so balance and the cap are untouched.
+    for i in 0..3 {
+        let body = json!({ "participant_id": format!("pilot{i}"), "condition": "next-move", "pilot": token });
+        let r = c.post("/api/sessions", &body).await.unwrap();
+        assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+        assert_eq!((r.json()["condition"].as_str(), r.json()["pilot"].as_bool()), (Some("next-move"), Some(true)));
+    }
+    let (r, a) = create(&mut c, "real").await;
+    assert_eq!(r.status, 201, "the cap of 1 counts no pilot session");
+    assert_eq!(r.json()["pilot"], false);
+    let (r, _) = create(&mut c, "real2").await;
+    assert_eq!(r.json()["code"], "study_full");
+    // A token opens only its own condition; a changed one nothing.
+    for (cond, tok) in [("least-limiting", token.clone()), ("next-move", token.replace('a', "b").replace('1', "2"))] {
+        let body = json!({ "participant_id": "x", "condition": cond, "pilot": tok });
+        let r = c.post("/api/sessions", &body).await.unwrap();
+        assert_eq!((r.status, r.json()["code"].as_str()), (403, Some("pilot_link_invalid")));
+    }
+    let r = c.post("/api/sessions", &json!({ "participant_id": "x", "pilot": token })).await.unwrap();
+    assert_eq!(r.status, 422);
+    // Marked in the exports and the overview; removed in one action.
+    let mut res = srv.researcher();
+    let csv = res.get("/api/export/sessions.csv").await.unwrap();
+    let (cols, rows) = csv_rows(&csv.body);
+    let pilot = cols.iter().position(|c| c == "pilot").unwrap();
+    let marks: Vec<&str> = rows.iter().map(|r| r[pilot].as_str()).collect();
+    assert_eq!(marks.iter().filter(|m| **m == "True").count(), 3);
+    assert_eq!(marks.iter().filter(|m| **m == "False").count(), 1);
+    let html = String::from_utf8_lossy(&res.get("/api/researcher/overview").await.unwrap().body).to_string();
+    assert_eq!(html.matches("class=\"badge\">pilot<").count(), 3, "{html}");
+    assert_eq!(c.request("DELETE", "/api/pilot-sessions", None).await.unwrap().status, 401);
+    let r = res.request("DELETE", "/api/pilot-sessions", None).await.unwrap();
+    assert_eq!((r.status, r.json()["deleted"].as_u64()), (200, Some(3)));
+    let (_, rows) = csv_rows(&res.get("/api/export/sessions.csv").await.unwrap().body);
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0][0], "real");
+    let a = a.unwrap();
+    assert_eq!(stored(&mut c, &a.session).await, 0, "the real session is untouched");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_session_that_never_steps_stops_counting_after_a_while() {
+    let srv = TestServer::start(&study_toml("max_participants = 1\nunstarted_expire_s = 1")).await;
+    let mut c = srv.client();
+    let (r, _) = create(&mut c, "idle").await;
+    assert_eq!(r.status, 201);
+    let (r, _) = create(&mut c, "second").await;
+    assert_eq!(r.json()["code"], "study_full", "a fresh session counts");
+    tokio::time::sleep(std::time::Duration::from_millis(1100)).await;
+    let (r, b) = create(&mut c, "second").await;
+    assert_eq!(r.status, 201, "an idle session that never stepped no longer counts");
+    // One that plays counts however long ago it started.
+    let b = b.unwrap();
+    let all = lines(&play(&srv.kitchen, &b, BotKind::Compliant, 3));
+    assert_eq!(post_lines(&mut c, &b.session, 0, &all[..3]).await.status, 200);
+    tokio::time::sleep(std::time::Duration::from_millis(1100)).await;
+    let (r, _) = create(&mut c, "third").await;
+    assert_eq!(r.json()["code"], "study_full");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -4,5 +4,6 @@
 mod api;
 mod bad_input;
 mod exports;
+mod hardening;
 mod retries;
 mod support;

@@ -1,0 +1,146 @@
+//! What keeps a study's data whole and private: canonical stored lines,
+//! owner-only files, security and caching headers, clear start errors.
+
+use kitchen::BotKind;
+
+use crate::support::*;
+
+/// Regression: a step line sent pretty-printed (the same record, only
+/// whitespace differs) passed the field check and was stored verbatim, line
+/// breaks included, so the exported log no longer replayed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_pretty_printed_line_is_refused_and_the_stored_log_stays_json_lines() {
+    let srv = TestServer::start(&study_toml("")).await;
+    let mut c = srv.client();
+    let (_, a) = create(&mut c, "pretty").await;
+    let a = a.unwrap();
+    let all = lines(&play(&srv.kitchen, &a, BotKind::Compliant, 12));
+    assert_eq!(post_lines(&mut c, &a.session, 0, &all[..4]).await.status, 200);
+    let v: serde_json::Value = serde_json::from_str(&all[4]).unwrap();
+    let pretty = serde_json::to_string_pretty(&v).unwrap();
+    let r = post_lines(&mut c, &a.session, 4, &[pretty]).await;
+    assert_eq!(
+        (r.status, r.json()["code"].as_str(), r.json()["line"].as_u64()),
+        (422, Some("malformed_line"), Some(4))
+    );
+    assert_eq!(stored(&mut c, &a.session).await, 4, "nothing of the refused batch is stored");
+    // The rest as written; every stored line is one line, and the export replays.
+    assert_eq!(post_lines(&mut c, &a.session, 4, &all[4..]).await.status, 200);
+    let mut res = srv.researcher();
+    let sessions = res.get("/api/export/sessions.json?log=true").await.unwrap().json();
+    let log: Vec<String> =
+        sessions[0]["log"].as_array().unwrap().iter().map(|l| l.as_str().unwrap().to_string()).collect();
+    assert_eq!(log, all);
+    assert!(log.iter().all(|l| !l.contains('\n') && !l.contains('\r')));
+    let parsed = kitchen::Log::from_jsonl(&(log.join("\n") + "\n")).unwrap();
+    assert!(kitchen::replay(&srv.kitchen, &parsed).is_ok());
+}
+
+#[cfg(unix)]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_data_folder_and_every_database_file_are_owner_only() {
+    use std::os::unix::fs::PermissionsExt;
+    let srv = TestServer::start(&study_toml("")).await;
+    let mut c = srv.client();
+    let (_, a) = create(&mut c, "m").await;
+    let a = a.unwrap();
+    let all = lines(&play(&srv.kitchen, &a, BotKind::Compliant, 3));
+    assert_eq!(post_lines(&mut c, &a.session, 0, &all).await.status, 200);
+    let data = srv.dir.path().join("data");
+    let mode = |p: &std::path::Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode(&data), 0o700);
+    for f in ["study.sqlite", "study.sqlite-wal", "study.sqlite-shm", "researcher-token", "pilot-secret"] {
+        let p = data.join(f);
+        assert!(p.exists(), "{f}");
+        assert_eq!(mode(&p), 0o600, "{f}");
+    }
+}
+
+#[cfg(unix)]
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_wider_data_folder_is_reported_and_its_database_narrowed() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    std::fs::create_dir(&data).unwrap();
+    std::fs::set_permissions(&data, std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::write(data.join("study.sqlite"), b"").unwrap();
+    std::fs::set_permissions(data.join("study.sqlite"), std::fs::Permissions::from_mode(0o644)).unwrap();
+    let path = dir.path().join("study.toml");
+    std::fs::write(&path, study_toml("")).unwrap();
+    let mut config = server::Config::new(&path, &data);
+    config.bind = "127.0.0.1:0".parse().unwrap();
+    config.scenarios = repo().join("assets/scenarios");
+    let s = server::Server::start(config).await.unwrap();
+    let banner = s.banner();
+    assert!(banner.contains("warning: the data folder") && banner.contains("0755"), "{banner}");
+    assert_eq!(std::fs::metadata(data.join("study.sqlite")).unwrap().permissions().mode() & 0o777, 0o600);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn responses_carry_security_and_caching_headers() {
+    let dir = tempfile::tempdir().unwrap();
+    let web = dir.path().join("web");
+    std::fs::create_dir_all(&web).unwrap();
+    std::fs::write(web.join("index.html"), "<!doctype html><html><head></head><body></body></html>").unwrap();
+    std::fs::write(web.join("game.js"), "export {};").unwrap();
+    std::fs::write(web.join("game.js.br"), b"brotli bytes").unwrap();
+    let srv = TestServer::start_in(dir, &study_toml("")).await;
+    let mut c = srv.client();
+    let page = c.get("/").await.unwrap();
+    assert_eq!(page.status, 200);
+    let csp = page.header("content-security-policy").to_string();
+    assert!(csp.contains("script-src 'self' 'wasm-unsafe-eval';"), "{csp}");
+    assert!(!csp.split(';').any(|d| d.contains("script-src") && d.contains("unsafe-inline")), "{csp}");
+    assert_eq!(page.header("x-content-type-options"), "nosniff");
+    assert_eq!(page.header("referrer-policy"), "no-referrer");
+    assert_eq!(page.header("cache-control"), "no-store");
+    let rp = c.get("/researcher").await.unwrap();
+    assert!(rp.header("content-security-policy").contains("frame-ancestors 'none'"));
+    assert!(!String::from_utf8_lossy(&rp.body).contains("<script>"), "no inline script on the researcher page");
+    let js = c.get("/researcher.js").await.unwrap();
+    assert_eq!((js.status, js.header("content-type")), (200, "text/javascript; charset=utf-8"));
+    let api = c.get("/api/study").await.unwrap();
+    assert_eq!((api.header("cache-control"), api.header("x-content-type-options")), ("no-store", "nosniff"));
+    // Static files revalidate; a reload gets 304.
+    let f = c.get("/game.js").await.unwrap();
+    assert_eq!(f.header("cache-control"), "no-cache");
+    let modified = f.header("last-modified").to_string();
+    assert!(!modified.is_empty());
+    let again = c.request_with("GET", "/game.js", None, &[("if-modified-since", &modified)]).await.unwrap();
+    assert_eq!(again.status, 304);
+    // Brotli to browsers that take it.
+    let br = c.request_with("GET", "/game.js", None, &[("accept-encoding", "gzip, br")]).await.unwrap();
+    assert_eq!((br.header("content-encoding"), br.body.as_ref()), ("br", b"brotli bytes".as_ref()));
+    // The tables: validated by their hash, Brotli that decodes to the JSON.
+    let t = c.request_with("GET", "/tables/burger-study.json", None, &[("accept-encoding", "br")]).await.unwrap();
+    assert_eq!((t.status, t.header("content-encoding"), t.header("cache-control")), (200, "br", "no-cache"));
+    let mut json = Vec::new();
+    brotli::BrotliDecompress(&mut t.body.as_ref(), &mut json).unwrap();
+    assert_eq!(String::from_utf8(json).unwrap(), srv.kitchen.tables().to_json());
+    let etag = t.header("etag").to_string();
+    assert_eq!(etag, format!("\"{}\"", srv.kitchen.tables().content_hash));
+    let t2 = c.request_with("GET", "/tables/burger-study.json", None, &[("if-none-match", &etag)]).await.unwrap();
+    assert_eq!(t2.status, 304);
+}
+
+/// Regression: a missing scenario printed the OS error twice and did not say
+/// which option sets the path.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_missing_file_names_its_path_once_and_the_option_that_sets_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("study.toml");
+    std::fs::write(&path, study_toml("")).unwrap();
+    let mut config = server::Config::new(&path, dir.path().join("data"));
+    config.scenarios = dir.path().join("nowhere");
+    let Err(e) = server::Server::start(config).await else { panic!("started without its scenario") };
+    // The message with its whole source chain, as `anyhow` prints it.
+    let mut chain = e.to_string();
+    let mut source = std::error::Error::source(&e);
+    while let Some(s) = source {
+        chain.push_str(&format!(": {s}"));
+        source = s.source();
+    }
+    assert_eq!(chain.matches("os error 2").count(), 1, "{chain}");
+    assert!(chain.contains("nowhere/burger-study.toml") && chain.contains("--scenarios"), "{chain}");
+}
