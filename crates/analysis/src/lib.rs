@@ -15,7 +15,6 @@
 //! assert_eq!(out.violations_total["NextMove"], 10);
 //! ```
 
-mod font;
 pub mod plot;
 pub mod ptukey;
 pub mod stats;

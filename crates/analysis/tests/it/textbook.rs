@@ -117,12 +117,27 @@ fn plots_are_written_as_svg_and_png() {
     let data = analysis::read_csv(csv.as_bytes(), &analysis::Options::default()).unwrap();
     let dir = std::env::temp_dir().join(format!("adviser-plots-{}", std::process::id()));
     let files = analysis::plot::write_plots(&data, &dir).unwrap();
-    assert_eq!(files.len(), 6);
+    assert_eq!(files.len(), 8);
     let svg = std::fs::read_to_string(dir.join("violations.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.contains("NextMove"), "labels are text in the SVG");
-    let png = std::fs::read(dir.join("likert.png")).unwrap();
-    assert_eq!(&png[1..4], b"PNG");
-    assert!(png.len() > 5_000, "a drawn PNG, {} bytes", png.len());
+    // Items by their poles, in mixed case, as text; the legend names every answer.
+    let likert = std::fs::read_to_string(dir.join("likert.svg")).unwrap();
+    for label in ["Anxious \u{2013} Relaxed", "Agitated \u{2013} Calm", "Quiescent \u{2013} Surprised", "3 (neutral)"] {
+        assert!(likert.contains(label), "{label} in likert.svg");
+    }
+    assert!(!likert.contains("ANXIOUS"), "no upper-case pixel font");
+    let burgers = std::fs::read_to_string(dir.join("burgers.svg")).unwrap();
+    assert!(burgers.contains("Human") && burgers.contains("Robot"), "the legend");
+    for name in ["likert", "likert-boxplots", "violations", "burgers"] {
+        let png = std::fs::read(dir.join(format!("{name}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        assert!(png.len() > 5_000, "a drawn PNG, {} bytes", png.len());
+    }
+    // The same plots as SVG text, for the researcher page.
+    let svgs = analysis::plot::svg_plots(&data).unwrap();
+    let names: Vec<&str> = svgs.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["likert", "likert-boxplots", "violations", "burgers"]);
+    assert_eq!(svgs[0].1, likert, "the same SVG as the file");
     std::fs::remove_dir_all(&dir).ok();
     // Exact Poisson interval: 0 events in 10 units -> [0, 0.3689]; 20 in 10 -> [1.2217, 3.0888].
     let (lo, hi) = analysis::plot::poisson_interval(0.0, 10);
