@@ -519,6 +519,7 @@ function parseCsv(text) {
     await page.fill("#token", token);
     await page.click("#token-form button[type=submit]");
     await page.waitForSelector("#counts", { timeout: 10000 });
+    await page.waitForSelector("#sessions tbody tr", { timeout: 10000 });
     const counts = await page.$$eval("#counts tbody tr", (trs) => trs.map((tr) => [...tr.children].map((td) => td.textContent)));
     check(counts.length === 3 && counts.every((c) => c[1] === "0" && c[4] === "1"),
       `the researcher page counts the pilot sessions apart, one per condition ${JSON.stringify(counts)}`);
@@ -544,6 +545,39 @@ function parseCsv(text) {
     check((await page.textContent("#flow-error-text")).includes("already taken part"), "a finished participant is told so");
     await page.close();
   }
+  // Real participants (the load generator's), then the live view: the funnel and the paper's analysis with its plots.
+  {
+    const out = execFileSync(adviserBin, ["loadtest", "--url", studyBase, "--participants", "6", "--concurrency", "3", "--json"], { encoding: "utf8" });
+    const lt = JSON.parse(out);
+    check(lt.errors === 0 && lt.lines_lost === 0, `6 participants play through the server (${lt.errors} errors, ${lt.lines_lost} lines lost)`);
+    const page = await browser.newPage();
+    const errors = [];
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(`${studyBase}/researcher`);
+    await page.fill("#token", token);
+    await page.click("#token-form button[type=submit]");
+    await page.waitForSelector('#funnel tr[data-condition="all"]', { timeout: 10000 });
+    const all = await page.$eval('#funnel tr[data-condition="all"] td[data-stage="consented"]', (td) => td.textContent);
+    const done = await page.$eval('#funnel tr[data-condition="all"] td[data-stage="completed"]', (td) => td.textContent);
+    check(all.startsWith("6 ") && done.startsWith("6 "), `the funnel counts the 6 participants, pilots apart (${all}; ${done})`);
+    await page.selectOption("#filter-pilot", "true");
+    await page.waitForFunction(() => document.getElementById("page-info").textContent.endsWith("of 3"), null, { timeout: 10000 });
+    check(true, "the sessions filter shows the 3 pilot sessions");
+    await page.click("#run-analysis");
+    await page.waitForSelector("#analysis figure.plot svg", { timeout: 30000 });
+    const figs = await page.$$eval("#analysis figure.plot", (fs) => fs.map((f) => {
+      const r = f.querySelector("svg").getBoundingClientRect();
+      return [f.dataset.plot, Math.round(r.width), Math.round(r.height)];
+    }));
+    check(figs.length === 4 && figs.every(([, w, h]) => w > 300 && h > 200), `the analysis view draws its plots ${JSON.stringify(figs)}`);
+    const report = await page.textContent("#analysis .report");
+    check(report.includes("Table I") && report.includes("Poisson"), "the analysis view shows the paper's statistics");
+    await page.$eval('#analysis figure[data-plot="likert"]', (f) => f.scrollIntoView());
+    await shot(page, "researcher-analysis");
+    check(errors.length === 0, `the researcher's live view: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
+    await page.close();
+  }
   // Pilot sessions go in one action.
   {
     const page = await browser.newPage();
@@ -558,7 +592,7 @@ function parseCsv(text) {
     await page.waitForFunction(() => document.getElementById("overview").dataset.removed !== undefined, null, { timeout: 10000 });
     await page.waitForFunction(() => document.getElementById("pilot-count") && document.getElementById("pilot-count").textContent === "0", null, { timeout: 10000 });
     const left = parseCsv(await (await researcher("/api/export/sessions.csv")).text()).length - 1;
-    check(left === 0, `after "Remove pilot sessions" no session is left (${left})`);
+    check(left === 6, `after "Remove pilot sessions" the 6 real sessions are left (${left})`);
     check(errors.length === 0, `the researcher page: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
     await page.close();
   }

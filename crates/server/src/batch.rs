@@ -261,6 +261,8 @@ mod tests {
             finished_ms: None,
             completion_code: None,
             pilot: false,
+            started_ms: None,
+            ended_ms: None,
         };
         let lines = log.to_jsonl().lines().map(str::to_string).collect();
         (row, lines, options)

@@ -22,6 +22,7 @@ pub mod auth;
 pub mod batch;
 pub mod body;
 pub mod client;
+pub mod dashboard;
 pub mod error;
 pub mod export;
 pub mod files;

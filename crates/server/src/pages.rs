@@ -107,7 +107,6 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
     let st = &state.study;
     let cutoff = crate::now_ms() - st.abandon_after_s as i64 * 1000;
     let counts = state.store.counts(&st.id, cutoff).await?;
-    let recent = state.store.recent(&st.id, 50).await?;
     let mut out = format!(
         "<h2>{} <small>({})</small></h2>\n<p>Scenario <code>{}</code>, {} s per session, tables <code>{}</code>.</p>\n",
         escape(&st.title),
@@ -143,62 +142,180 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
          <button type=\"button\" data-remove-pilot{}>Remove pilot sessions</button></p>\n",
         if pilots == 0 { " disabled" } else { "" }
     ));
-    out.push_str("<h3>Latest sessions</h3>\n");
-    out.push_str(
-        "<table id=\"sessions\"><thead><tr><th>started</th><th>participant</th><th>condition</th><th>state</th>\
-         <th>steps</th><th>violations</th><th>lines</th><th></th></tr></thead><tbody>\n",
-    );
-    for r in &recent {
-        out.push_str(&format!(
-            "<tr data-session=\"{s}\"><td>{}</td><td class=\"pid\">{}{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
-             <td><button type=\"button\" data-withdraw=\"{s}\" data-pid=\"{pid}\">Withdraw</button></td></tr>\n",
-            r.created_iso8601(),
-            escape(&r.participant_id),
-            if r.pilot { " <span class=\"badge\">pilot</span>" } else { "" },
-            r.condition,
-            r.status(cutoff),
-            r.progress.steps,
-            r.progress.violations,
-            r.stored,
-            s = escape(&r.session),
-            pid = escape(&r.participant_id),
-        ));
-    }
-    out.push_str("</tbody></table>\n");
     Ok(Html(out))
 }
 
 /// The researcher page's script (served as `/researcher.js`: the page's
 /// Content-Security-Policy allows no inline script).
-pub const RESEARCHER_JS: &str = r#"// adviser: the researcher page's script.
+pub const RESEARCHER_JS: &str = r#"// adviser: the researcher page's script. Everything the server sends is
+// put into the page as text (textContent), except the overview fragment and
+// the analysis report, which the server escapes, and the plots, which it draws.
 "use strict";
 const key = "adviser-researcher-token";
-const form = document.getElementById("token-form");
-const error = document.getElementById("error");
-const overview = document.getElementById("overview");
+const $ = (id) => document.getElementById(id);
+const form = $("token-form");
+const error = $("error");
+const overview = $("overview");
+const views = ["funnel-view", "sessions-view", "analysis-view"];
+const REFRESH_MS = 5000;
+const page = { offset: 0, limit: 50, total: 0 };
+let refresher = null;
 function token() { return sessionStorage.getItem(key); }
 async function call(path, init = {}) {
   init.headers = Object.assign({ Authorization: "Bearer " + token() }, init.headers || {});
   const r = await fetch(path, init);
-  if (r.status === 401) { sessionStorage.removeItem(key); form.hidden = false; overview.textContent = ""; throw new Error("The token is not right."); }
+  if (r.status === 401) {
+    sessionStorage.removeItem(key);
+    form.hidden = false;
+    overview.textContent = "";
+    for (const v of views) $(v).hidden = true;
+    throw new Error("The token is not right.");
+  }
   if (!r.ok) { let m = r.statusText; try { m = (await r.json()).message; } catch (e) {} throw new Error(m); }
   return r;
+}
+function cell(tr, text, cls) {
+  const td = document.createElement("td");
+  td.textContent = text;
+  if (cls) td.className = cls;
+  tr.appendChild(td);
+  return td;
+}
+function seconds(s) {
+  if (s === null || s === undefined) return "";
+  return s < 90 ? `${s.toFixed(0)} s` : `${(s / 60).toFixed(1)} min`;
+}
+async function loadOverview() {
+  const r = await call("/api/researcher/overview");
+  overview.innerHTML = await r.text();
+}
+async function loadFunnel() {
+  const f = await (await call("/api/researcher/funnel")).json();
+  const body = $("funnel").querySelector("tbody");
+  body.textContent = "";
+  const rows = Object.entries(f.conditions).concat([["all", f.all]]);
+  for (const [name, c] of rows) {
+    const tr = document.createElement("tr");
+    tr.dataset.condition = name;
+    cell(tr, name, name === "all" ? "total" : "");
+    for (const s of c.stages) {
+      const share = c.sessions ? ` (${Math.round((100 * s.count) / c.sessions)}%)` : "";
+      const td = cell(tr, `${s.count}${share}`);
+      td.dataset.stage = s.stage;
+      if (s.left_here) td.title = `${s.left_here} left at this stage`;
+      if (s.median_s_to_next !== null) {
+        const m = document.createElement("small");
+        m.textContent = ` \u2192 ${seconds(s.median_s_to_next)}`;
+        td.appendChild(m);
+      }
+    }
+    body.appendChild(tr);
+  }
+  $("funnel-updated").textContent = new Date(f.now_ms).toLocaleTimeString();
+}
+async function loadSessions() {
+  const q = new URLSearchParams({ offset: page.offset, limit: page.limit });
+  for (const name of ["condition", "status", "pilot"]) {
+    const v = $("filter-" + name).value;
+    if (v) q.set(name, v);
+  }
+  const d = await (await call("/api/researcher/sessions?" + q)).json();
+  page.total = d.total;
+  const body = $("sessions").querySelector("tbody");
+  body.textContent = "";
+  for (const s of d.sessions) {
+    const tr = document.createElement("tr");
+    tr.dataset.session = s.session;
+    cell(tr, s.started);
+    const pid = cell(tr, s.participant_id, "pid");
+    if (s.pilot) {
+      const b = document.createElement("span");
+      b.className = "badge";
+      b.textContent = "pilot";
+      pid.append(" ", b);
+    }
+    cell(tr, s.condition);
+    cell(tr, s.status);
+    cell(tr, String(s.steps));
+    cell(tr, String(s.violations));
+    cell(tr, String(s.lines));
+    const td = cell(tr, "");
+    const w = document.createElement("button");
+    w.type = "button";
+    w.textContent = "Withdraw";
+    w.dataset.withdraw = s.session;
+    w.dataset.pid = s.participant_id;
+    td.appendChild(w);
+    body.appendChild(tr);
+  }
+  const last = Math.min(page.offset + d.sessions.length, d.total);
+  $("page-info").textContent = d.total ? `${page.offset + 1}\u2013${last} of ${d.total}` : "no sessions";
+  $("prev").disabled = page.offset === 0;
+  $("next").disabled = last >= d.total;
+}
+async function runAnalysis() {
+  const out = $("analysis");
+  out.textContent = "Computing\u2026";
+  const a = await (await call("/api/researcher/analysis")).json();
+  out.textContent = "";
+  const note = document.createElement("p");
+  note.className = "note";
+  note.textContent = `${a.finished} finished session(s), pilot sessions not included.`;
+  out.appendChild(note);
+  if (!a.ready) {
+    const p = document.createElement("p");
+    p.textContent = `Not yet: ${a.message}`;
+    out.appendChild(p);
+    return;
+  }
+  const report = document.createElement("div");
+  report.className = "report";
+  report.innerHTML = a.report_html;
+  out.appendChild(report);
+  for (const p of a.plots) {
+    const fig = document.createElement("figure");
+    fig.className = "plot";
+    fig.dataset.plot = p.name;
+    fig.innerHTML = p.svg || "";
+    out.appendChild(fig);
+  }
 }
 async function load() {
   if (!token()) { form.hidden = false; return; }
   try {
-    const r = await call("/api/researcher/overview");
-    overview.innerHTML = await r.text();
+    await loadOverview();
     form.hidden = true;
+    for (const v of views) $(v).hidden = false;
+    await Promise.all([loadFunnel(), loadSessions()]);
     error.textContent = "";
+    if (!refresher) {
+      refresher = setInterval(() => {
+        Promise.all([loadOverview(), loadFunnel()]).catch((e) => { error.textContent = e.message; });
+      }, REFRESH_MS);
+    }
   } catch (e) { error.textContent = e.message; }
+}
+async function fillConditions() {
+  try {
+    const s = await (await fetch("/api/study")).json();
+    for (const c of s.conditions) {
+      const o = document.createElement("option");
+      o.value = c;
+      o.textContent = c;
+      $("filter-condition").appendChild(o);
+    }
+  } catch (e) { /* the filter offers "all" only */ }
 }
 form.addEventListener("submit", (e) => {
   e.preventDefault();
-  sessionStorage.setItem(key, document.getElementById("token").value.trim());
+  sessionStorage.setItem(key, $("token").value.trim());
   load();
 });
-overview.addEventListener("click", async (e) => {
+$("filter").addEventListener("change", () => { page.offset = 0; loadSessions().catch((e) => { error.textContent = e.message; }); });
+$("prev").addEventListener("click", () => { page.offset = Math.max(0, page.offset - page.limit); loadSessions().catch((e) => { error.textContent = e.message; }); });
+$("next").addEventListener("click", () => { page.offset += page.limit; loadSessions().catch((e) => { error.textContent = e.message; }); });
+$("run-analysis").addEventListener("click", () => { runAnalysis().catch((e) => { error.textContent = e.message; }); });
+document.addEventListener("click", async (e) => {
   const b = e.target.closest("button");
   if (!b) return;
   try {
@@ -210,18 +327,18 @@ overview.addEventListener("click", async (e) => {
       setTimeout(() => URL.revokeObjectURL(url), 10000);
     } else if (b.dataset.removePilot !== undefined) {
       if (!confirm("Remove every pilot session? Their stored lines and answers are deleted.")) return;
-      const r = await call("/api/pilot-sessions", { method: "DELETE" });
-      const d = await r.json();
+      const d = await (await call("/api/pilot-sessions", { method: "DELETE" })).json();
       error.textContent = "";
-      load();
+      await load();
       overview.dataset.removed = String(d.deleted);
     } else if (b.dataset.withdraw) {
       if (!confirm("Withdraw participant " + b.dataset.pid + "? Every stored line and answer of this session is deleted.")) return;
       await call("/api/sessions/" + b.dataset.withdraw, { method: "DELETE" });
-      load();
+      await load();
     }
   } catch (err) { error.textContent = err.message; }
 });
+fillConditions();
 load();
 "#;
 
@@ -243,6 +360,12 @@ th { background: #eee; }
 button { font: inherit; margin: 0.15rem; }
 #error { color: #a00; }
 .pid { font-family: monospace; }
+.note { color: #555; font-size: 0.9em; }
+#funnel td small { color: #555; }
+#funnel .total { font-weight: 600; }
+#filter label { margin-right: 1rem; }
+.plot svg { max-width: 100%; height: auto; border: 1px solid #ddd; margin: 0.5rem 0; }
+.report table { font-size: 0.9em; }
 .badge { background: #fde68a; border: 1px solid #b45309; border-radius: 0.3rem; font-size: 0.8em; padding: 0 0.3rem; margin-left: 0.3rem; }
 </style>
 </head>
@@ -255,6 +378,33 @@ button { font: inherit; margin: 0.15rem; }
 </form>
 <p id="error" role="alert"></p>
 <div id="overview"></div>
+<section id="funnel-view" hidden>
+<h3>Funnel</h3>
+<p class="note">How many reached each stage (share of those who consented); the arrow is the median time to the next
+stage; hover a count for how many left there. Pilot sessions are not included. Updated <span id="funnel-updated"></span>.</p>
+<table id="funnel"><thead><tr><th>condition</th><th>consented</th><th>started the game</th><th>finished the game</th>
+<th>answered</th><th>got the code</th></tr></thead><tbody></tbody></table>
+</section>
+<section id="sessions-view" hidden>
+<h3>Sessions</h3>
+<form id="filter">
+  <label>Condition <select id="filter-condition"><option value="">all</option></select></label>
+  <label>State <select id="filter-status"><option value="">all</option><option>consented</option><option>playing</option>
+    <option>questionnaire</option><option>finished</option><option>abandoned</option></select></label>
+  <label>Pilot <select id="filter-pilot"><option value="">all</option><option value="false">not pilot</option>
+    <option value="true">pilot only</option></select></label>
+</form>
+<table id="sessions"><thead><tr><th>started</th><th>participant</th><th>condition</th><th>state</th><th>steps</th>
+<th>violations</th><th>lines</th><th></th></tr></thead><tbody></tbody></table>
+<p><button type="button" id="prev">Previous</button> <span id="page-info"></span> <button type="button" id="next">Next</button></p>
+</section>
+<section id="analysis-view" hidden>
+<h3>Analysis</h3>
+<p class="note">The paper's statistics (Table I, the ANOVAs with Tukey's comparisons, the Poisson regression) on the
+finished sessions so far, as <code>adviser analyze</code> computes them from <code>sessions.csv</code>.</p>
+<p><button type="button" id="run-analysis">Run the analysis</button></p>
+<div id="analysis"></div>
+</section>
 <script src="/researcher.js" defer></script>
 </body>
 </html>

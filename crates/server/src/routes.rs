@@ -15,7 +15,7 @@ use crate::api::{
     post_questionnaire, study_info,
 };
 use crate::error::{AppError, ErrorCode};
-use crate::{export, files, pages};
+use crate::{dashboard, export, files, pages};
 
 async fn api_not_found() -> AppError {
     AppError::new(ErrorCode::NotFound, "no such API route")
@@ -87,6 +87,9 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/export/sessions.json", get(export::sessions_json))
         .route("/export/study.sqlite", get(export::sqlite))
         .route("/researcher/overview", get(pages::overview))
+        .route("/researcher/funnel", get(dashboard::get_funnel))
+        .route("/researcher/sessions", get(dashboard::get_sessions))
+        .route("/researcher/analysis", get(dashboard::get_analysis))
         .fallback(api_not_found)
         .layer(header_layer(header::CACHE_CONTROL, "no-store"));
     Router::new()

@@ -59,6 +59,10 @@ pub struct SessionRow {
     pub completion_code: Option<String>,
     /// Started from a pilot link: kept out of balance, counts and the cap.
     pub pilot: bool,
+    /// When the log header was stored (the game started).
+    pub started_ms: Option<i64>,
+    /// When the end line was stored (the game finished).
+    pub ended_ms: Option<i64>,
 }
 
 /// What replaying the stored log gives (the per-participant result).
@@ -204,6 +208,46 @@ pub struct LineRef<'a> {
     pub text: &'a str,
     /// The session is a pilot session.
     pub pilot: bool,
+}
+
+/// When a session reached each stage of the flow, for the funnel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StageTimes {
+    /// Its condition.
+    pub condition: Condition,
+    /// Consented (the session was created).
+    pub created_ms: i64,
+    /// The game started (its header stored), when recorded.
+    pub started_ms: Option<i64>,
+    /// The game finished (its end line stored), when recorded.
+    pub ended_ms: Option<i64>,
+    /// The questionnaire was answered.
+    pub answers_ms: Option<i64>,
+    /// The completion code was given.
+    pub finished_ms: Option<i64>,
+    /// Any log line is stored (also for sessions from before times were recorded).
+    pub started: bool,
+    /// The end line is stored.
+    pub ended: bool,
+    /// Answers are stored.
+    pub answered: bool,
+}
+
+/// Which sessions a page of the researcher's list shows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SessionFilter {
+    /// Only this condition.
+    pub condition: Option<Condition>,
+    /// Only this status (`finished`, `abandoned`, `questionnaire`, `playing`, `consented`).
+    pub status: Option<String>,
+    /// Only pilot sessions (`true`) or only others (`false`).
+    pub pilot: Option<bool>,
+    /// Unfinished sessions idle since before this are abandoned.
+    pub abandoned_before_ms: i64,
+    /// Rows to skip.
+    pub offset: u32,
+    /// Rows to show.
+    pub limit: u32,
 }
 
 impl SessionRow {

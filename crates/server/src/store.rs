@@ -14,14 +14,17 @@ use kitchen::Condition;
 use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::{mpsc, oneshot};
 
-pub use crate::rows::{Append, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionRow};
+pub use crate::rows::{
+    Append, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow, StageTimes,
+};
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 3] = [
+const MIGRATIONS: [&str; 4] = [
     include_str!("../migrations/0001_init.sql"),
     include_str!("../migrations/0002_pauses.sql"),
     include_str!("../migrations/0003_pilot.sql"),
+    include_str!("../migrations/0004_stage_times.sql"),
 ];
 
 /// The most jobs one transaction takes.
@@ -143,7 +146,7 @@ fn condition(s: String) -> rusqlite::Result<Condition> {
 const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
      scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
      collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
-     finished_ms, completion_code, pauses, paused_ms, pilot";
+     finished_ms, completion_code, pauses, paused_ms, pilot, started_ms, ended_ms";
 
 fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
     Ok(SessionRow {
@@ -180,6 +183,8 @@ fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
         finished_ms: r.get(26)?,
         completion_code: r.get(27)?,
         pilot: r.get(30)?,
+        started_ms: r.get(31)?,
+        ended_ms: r.get(32)?,
     })
 }
 
@@ -258,7 +263,10 @@ fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
         .prepare_cached(
             "UPDATE sessions SET stored = ?2, ended = ?3, steps = ?4, violations = ?5, collisions = ?6, \
              human_burgers = ?7, robot_burgers = ?8, advice_shown = ?9, advice_followed = ?10, duration_ms = ?11, \
-             last_seen_ms = ?12, pauses = ?14, paused_ms = ?15 WHERE id = ?1 AND stored = ?13",
+             last_seen_ms = ?12, pauses = ?14, paused_ms = ?15, \
+             started_ms = COALESCE(started_ms, CASE WHEN ?13 = 0 THEN ?12 END), \
+             ended_ms = CASE WHEN ?3 THEN COALESCE(ended_ms, ?12) ELSE ended_ms END \
+             WHERE id = ?1 AND stored = ?13",
         )?
         .execute(params![
             a.sid,
@@ -584,15 +592,78 @@ impl Store {
         .await
     }
 
-    /// The latest `n` sessions of a study, newest first.
-    pub async fn recent(&self, study: &str, n: u32) -> Result<Vec<SessionRow>, StoreError> {
+    /// Every non-pilot session's stage times, for the funnel.
+    pub async fn stage_times(&self, study: &str) -> Result<Vec<StageTimes>, StoreError> {
         let study = study.to_string();
         self.read(move |c| {
-            let mut stmt = c.prepare_cached(&format!(
-                "SELECT {SESSION_COLUMNS} FROM sessions WHERE study = ?1 ORDER BY created_ms DESC, session LIMIT ?2"
-            ))?;
-            let rows = stmt.query_map(params![study, n], session_row)?;
+            let mut stmt = c.prepare_cached(
+                "SELECT condition, created_ms, started_ms, ended_ms, answers_ms, finished_ms, stored, ended, \
+                 answers IS NOT NULL FROM sessions WHERE study = ?1 AND pilot = 0 ORDER BY created_ms, session",
+            )?;
+            let rows = stmt.query_map([study], |r| {
+                Ok(StageTimes {
+                    condition: condition(r.get(0)?)?,
+                    created_ms: r.get(1)?,
+                    started_ms: r.get(2)?,
+                    ended_ms: r.get(3)?,
+                    answers_ms: r.get(4)?,
+                    finished_ms: r.get(5)?,
+                    started: r.get::<_, u32>(6)? > 0,
+                    ended: r.get(7)?,
+                    answered: r.get(8)?,
+                })
+            })?;
             Ok(rows.collect::<Result<Vec<_>, _>>()?)
+        })
+        .await
+    }
+
+    /// One page of a study's sessions, newest first, with the number that
+    /// match `filter` in all.
+    pub async fn sessions_page(
+        &self,
+        study: &str,
+        filter: SessionFilter,
+    ) -> Result<(u32, Vec<SessionRow>), StoreError> {
+        let study = study.to_string();
+        self.read(move |c| {
+            let mut clauses = vec!["study = ?1".to_string()];
+            if filter.condition.is_some() {
+                clauses.push("condition = ?2".into());
+            }
+            match filter.pilot {
+                Some(true) => clauses.push("pilot = 1".into()),
+                Some(false) => clauses.push("pilot = 0".into()),
+                None => {}
+            }
+            // The same rule as `SessionRow::status`, in SQL.
+            let status = match filter.status.as_deref() {
+                None => None,
+                Some("finished") => Some("finished_ms IS NOT NULL"),
+                Some("abandoned") => Some("finished_ms IS NULL AND last_seen_ms < ?3"),
+                Some("questionnaire") => Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND ended = 1"),
+                Some("playing") => Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND ended = 0 AND stored > 0"),
+                Some("consented") => Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND stored = 0"),
+                Some(_) => Some("0"),
+            };
+            if let Some(s) = status {
+                clauses.push(s.into());
+            }
+            let wh = clauses.join(" AND ");
+            let cond = filter.condition.map(|c| c.name().to_string()).unwrap_or_default();
+            let args = params![study, cond, filter.abandoned_before_ms, filter.limit, filter.offset];
+            // Unused parameters are bound all the same (numbered), so one list serves every filter.
+            let total: u32 = c.query_row(
+                &format!("SELECT COUNT(*) FROM sessions WHERE {wh} AND ?2 = ?2 AND ?3 = ?3 AND ?4 = ?4 AND ?5 = ?5"),
+                args,
+                |r| r.get(0),
+            )?;
+            let mut stmt = c.prepare(&format!(
+                "SELECT {SESSION_COLUMNS} FROM sessions WHERE {wh} AND ?2 = ?2 AND ?3 = ?3 \
+                 ORDER BY created_ms DESC, session LIMIT ?4 OFFSET ?5"
+            ))?;
+            let rows = stmt.query_map(args, session_row)?.collect::<Result<Vec<_>, _>>()?;
+            Ok((total, rows))
         })
         .await
     }

@@ -124,8 +124,11 @@ async fn pilot_sessions_are_signed_marked_and_kept_out_of_balance_and_the_cap() 
     let marks: Vec<&str> = rows.iter().map(|r| r[pilot].as_str()).collect();
     assert_eq!(marks.iter().filter(|m| **m == "True").count(), 3);
     assert_eq!(marks.iter().filter(|m| **m == "False").count(), 1);
+    let page = res.get("/api/researcher/sessions?pilot=true").await.unwrap().json();
+    assert_eq!(page["total"], 3);
+    assert!(page["sessions"].as_array().unwrap().iter().all(|s| s["pilot"] == true));
     let html = String::from_utf8_lossy(&res.get("/api/researcher/overview").await.unwrap().body).to_string();
-    assert_eq!(html.matches("class=\"badge\">pilot<").count(), 3, "{html}");
+    assert!(html.contains("<span id=\"pilot-count\">3</span>"), "{html}");
     assert_eq!(c.request("DELETE", "/api/pilot-sessions", None).await.unwrap().status, 401);
     let r = res.request("DELETE", "/api/pilot-sessions", None).await.unwrap();
     assert_eq!((r.status, r.json()["deleted"].as_u64()), (200, Some(3)));

@@ -178,12 +178,28 @@ async fn sql_and_html_looking_text_is_stored_verbatim_and_shown_escaped() {
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0][col(&h, "participant_id")], nasty_pid);
     assert_eq!(rows[0][col(&h, "comments")], comment);
+    // The overview (HTML) names no participant; the sessions page gives the id
+    // verbatim as JSON, which the researcher page puts in as text.
     let html = String::from_utf8(res.get("/api/researcher/overview").await.unwrap().body.to_vec()).unwrap();
-    assert!(!html.contains("<script>alert"), "{html}");
-    assert!(html.contains("&lt;script&gt;alert(1)&lt;/script&gt;&#39;; DROP TABLE sessions; --"), "{html}");
+    assert!(!html.contains("<script>alert") && !html.contains("DROP TABLE"), "{html}");
+    let page = res.get("/api/researcher/sessions").await.unwrap().json();
+    assert_eq!(page["sessions"][0]["participant_id"], nasty_pid);
+    assert!(pages_script_inserts_text_only(server::pages::RESEARCHER_JS));
     let json = res.get("/api/export/sessions.json").await.unwrap().json();
     assert_eq!(json[0]["answers"]["comments"], comment);
     assert_eq!(json[0]["participant_id"], nasty_pid);
+}
+
+/// The researcher page's script puts server text into the page with
+/// `textContent` only; `innerHTML` is kept for the fragments the server
+/// renders escaped (the overview, the report) and the plots it draws.
+fn pages_script_inserts_text_only(js: &str) -> bool {
+    let uses: Vec<&str> = js.lines().filter(|l| l.contains("innerHTML")).map(str::trim).collect();
+    uses == [
+        "overview.innerHTML = await r.text();",
+        "report.innerHTML = a.report_html;",
+        "fig.innerHTML = p.svg || \"\";",
+    ]
 }
 
 struct RawRequest {

@@ -3,6 +3,7 @@
 
 mod api;
 mod bad_input;
+mod dashboard;
 mod exports;
 mod hardening;
 mod retries;
