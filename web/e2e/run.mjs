@@ -145,6 +145,7 @@ async function startGame(page) {
 }
 
 const perf = {};
+const studyPerf = {};
 for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
   const { page, errors, firstFrameMs, wallMs, readyMs } = await open(`?condition=${condition}&seed=3&pid=e2e${condition.length}`);
   perf[condition] = { first_frame_ms: Math.round(firstFrameMs), tables_ready_ms: Math.round(readyMs), driver_wall_ms: wallMs };
@@ -316,6 +317,7 @@ function parseCsv(text) {
   const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
     "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
   const pilotLinks = {};
+  let wasmEncoding = null;
   const studyBase = await new Promise((resolve, reject) => {
     let buf = "";
     srv.stdout.on("data", (d) => {
@@ -369,6 +371,7 @@ function parseCsv(text) {
   for (const condition of ["least-limiting", "next-move", "no-advice"]) {
     const pid = `e2e-${condition}`;
     const page = await browser.newPage();
+    page.on("response", (r) => { if (r.url().endsWith("/game_bg.wasm") && !wasmEncoding) wasmEncoding = r.headers()["content-encoding"] || "identity"; });
     let errors = [];
     let offline = 0;
     page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
@@ -383,8 +386,18 @@ function parseCsv(text) {
     await page.click("#consent-form button[type=submit]");
     check((await page.textContent("#consent-error")).includes("tick the box"), `${condition}: consent is required`);
     await page.check("#consent");
+    // The participant reads for a moment, while the page fetches and compiles the game.
+    await page.waitForTimeout(1500);
+    await page.evaluate(() => { window.continueAt = performance.now(); });
     await page.keyboard.press("Enter"); // the form is keyboard-usable
     await page.waitForFunction(() => window.adviser && window.adviser.screen() === "start", null, { timeout: 20000, polling: 20 });
+    if (condition === "least-limiting") {
+      studyPerf.consent_to_first_frame_ms = Math.round(await page.evaluate(() => window.adviser.firstFrame() - window.continueAt));
+      // What one participant's page load transferred (bodies as sent, headers included).
+      studyPerf.transfer_bytes = await page.evaluate(() => performance.getEntriesByType("navigation").concat(performance.getEntriesByType("resource"))
+        .reduce((n, e) => n + (e.transferSize || 0), 0));
+      studyPerf.wasm_encoding = wasmEncoding;
+    }
     const session = await page.evaluate(() => window.adviserFlow.session);
     check(/^[0-9a-f]{32}$/.test(session), `${condition}: the server assigned session ${session}`);
     const assigned = await page.evaluate(() => window.adviserStudy.condition);
@@ -424,6 +437,11 @@ function parseCsv(text) {
     const mid = await view(page);
     await page.reload();
     await page.waitForFunction(() => window.adviser && window.adviser.screen() === "start", null, { timeout: 20000, polling: 20 });
+    if (condition === "least-limiting") {
+      studyPerf.reload_first_frame_ms = Math.round(await page.evaluate(() => window.adviser.firstFrame()));
+      studyPerf.reload_transfer_bytes = await page.evaluate(() => performance.getEntriesByType("navigation").concat(performance.getEntriesByType("resource"))
+        .reduce((n, e) => n + (e.transferSize || 0), 0));
+    }
     check((await page.evaluate(() => window.adviserFlow.session)) === session, `${condition}: the reload resumes session ${session}`);
     await startGame(page);
     const resumed = await view(page);
@@ -613,10 +631,14 @@ for (const [name, body] of served) {
 }
 const frameMs = perf.frame_ms;
 delete perf.frame_ms;
-const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, pages: perf, frame_ms: frameMs };
+const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, pages: perf, frame_ms: frameMs, study: studyPerf };
 fs.writeFileSync(path.join(shots, "perf.json"), JSON.stringify(report, null, 2));
 console.log(JSON.stringify(report));
 check(gz < 400 * 1024, `the page transfers ${gz} bytes gzipped (goal: under 400 KB)`);
+// Goals, reported (never asserted: timings depend on the machine).
+console.log(`study page: ${studyPerf.transfer_bytes} bytes transferred (wasm ${studyPerf.wasm_encoding}; goal 220 KB with Brotli), ` +
+  `consent -> first frame ${studyPerf.consent_to_first_frame_ms} ms (goal 150), reload -> first frame ${studyPerf.reload_first_frame_ms} ms ` +
+  `with ${studyPerf.reload_transfer_bytes} bytes (goal 400), cold first page ${perf["least-limiting"].first_frame_ms} ms (goal 700)`);
 if (failures > 0) {
   console.log(`${failures} browser check(s) failed`);
   process.exit(1);
