@@ -11,15 +11,16 @@ use axum::extract::{ConnectInfo, FromRequestParts};
 use axum::http::request::Parts;
 
 /// The client's address, when the server was started with connection info
-/// (`Server::serve` is); `None` otherwise (a router driven in a test).
+/// (`Server::serve` is) or a test layered `MockConnectInfo`; `None` otherwise.
 #[derive(Clone, Copy, Debug)]
 pub struct ClientAddr(pub Option<IpAddr>);
 
 impl<S: Send + Sync> FromRequestParts<S> for ClientAddr {
     type Rejection = std::convert::Infallible;
 
-    async fn from_request_parts(parts: &mut Parts, _state: &S) -> Result<ClientAddr, Self::Rejection> {
-        Ok(ClientAddr(parts.extensions.get::<ConnectInfo<SocketAddr>>().map(|c| c.0.ip())))
+    async fn from_request_parts(parts: &mut Parts, state: &S) -> Result<ClientAddr, Self::Rejection> {
+        let addr = ConnectInfo::<SocketAddr>::from_request_parts(parts, state).await.ok();
+        Ok(ClientAddr(addr.map(|c| c.0.ip())))
     }
 }
 

@@ -144,3 +144,42 @@ async fn a_missing_file_names_its_path_once_and_the_option_that_sets_it() {
     assert_eq!(chain.matches("os error 2").count(), 1, "{chain}");
     assert!(chain.contains("nowhere/burger-study.toml") && chain.contains("--scenarios"), "{chain}");
 }
+
+/// Session creation is limited per client address (seen here through a
+/// mocked remote address: the test server itself is on loopback, which is
+/// never limited).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn too_many_sessions_from_one_address_get_429_with_retry_after() {
+    use axum::extract::connect_info::MockConnectInfo;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("study.toml");
+    std::fs::write(&path, study_toml("sessions_per_minute = 3")).unwrap();
+    let mut config = server::Config::new(&path, dir.path().join("data"));
+    config.bind = "127.0.0.1:0".parse().unwrap();
+    config.scenarios = repo().join("assets/scenarios");
+    let s = server::Server::start(config).await.unwrap();
+    let remote: std::net::SocketAddr = "203.0.113.9:40000".parse().unwrap();
+    let app = server::routes::router(std::sync::Arc::clone(&s.state)).layer(MockConnectInfo(remote));
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let task = tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
+    let mut c = server::client::Client::new(addr);
+    for i in 0..3 {
+        let (r, _) = create(&mut c, &format!("p{i}")).await;
+        assert_eq!(r.status, 201);
+    }
+    let (r, _) = create(&mut c, "p3").await;
+    assert_eq!((r.status, r.json()["code"].as_str()), (429, Some("too_many_sessions")));
+    let wait: u64 = r.header("retry-after").parse().unwrap();
+    assert!((1..=20).contains(&wait), "{wait}");
+    assert_eq!(r.json()["retry_after_s"], wait);
+    // The same server on its real (loopback) socket is not limited.
+    let local = s.addr;
+    tokio::spawn(async move { s.serve().await.unwrap() });
+    let mut l = server::client::Client::new(local);
+    for i in 0..5 {
+        let (r, _) = create(&mut l, &format!("local{i}")).await;
+        assert_eq!(r.status, 201);
+    }
+    task.abort();
+}
