@@ -239,6 +239,42 @@ impl Dfa {
         }
     }
 
+    /// The paths of `s`'s transition diagram under a partial valuation:
+    /// where `fixed` gives a proposition a value only that branch is
+    /// followed; each path is its target and the cube of the other
+    /// propositions it tests. The cubes are pairwise disjoint and cover
+    /// every valuation of the unfixed propositions, in the diagram's order
+    /// (`false` branch first). Nothing is enumerated beyond the paths.
+    pub fn paths_under(&self, s: StateId, fixed: impl Fn(PropId) -> Option<bool>) -> Vec<(StateId, Cube)> {
+        let mut out = Vec::new();
+        let mut path: Vec<(PropId, bool)> = Vec::new();
+        // (node, path length before it, the literal that led to it).
+        type Frame = (Ref, usize, Option<(PropId, bool)>);
+        let mut stack: Vec<Frame> = vec![(self.roots[s.0 as usize], 0, None)];
+        while let Some((r, depth, lit)) = stack.pop() {
+            path.truncate(depth);
+            if let Some(l) = lit {
+                path.push(l);
+            }
+            if r.is_leaf() {
+                out.push((StateId(r.payload()), Cube { literals: path.clone() }));
+                continue;
+            }
+            let nd = self.nodes[r.index()];
+            let var = PropId(nd.var);
+            let d = path.len();
+            match fixed(var) {
+                Some(false) => stack.push((nd.lo, d, None)),
+                Some(true) => stack.push((nd.hi, d, None)),
+                None => {
+                    stack.push((nd.hi, d, Some((var, true))));
+                    stack.push((nd.lo, d, Some((var, false))));
+                }
+            }
+        }
+        out
+    }
+
     /// The distinct successors of `s`, in increasing order.
     pub fn successors(&self, s: StateId) -> Vec<StateId> {
         self.successor_witnesses(s).into_iter().map(|(t, _)| t).collect()
@@ -319,5 +355,33 @@ impl Dfa {
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::parse;
+
+    /// Oracle: stepping letter by letter.
+    #[test]
+    fn paths_under_a_partial_valuation_partition_the_free_letters_by_target() {
+        let f = parse("F (a && X b) && G !(c && d) && (a U (b || e))").unwrap();
+        let dfa = super::Dfa::from_formula(&f).unwrap();
+        let n = dfa.propositions().len() as u32;
+        for s in dfa.states() {
+            // Fix every subset of the propositions to every value.
+            for fixed_mask in 0u64..1 << n {
+                for fixed_val in (0u64..1 << n).filter(|v| v & !fixed_mask == 0) {
+                    let paths =
+                        dfa.paths_under(s, |p| (fixed_mask >> p.0 & 1 == 1).then_some(fixed_val >> p.0 & 1 == 1));
+                    for letter in (0u64..1 << n).filter(|l| l & fixed_mask == fixed_val) {
+                        let hits: Vec<_> = paths.iter().filter(|(_, c)| c.contains(letter)).collect();
+                        assert_eq!(hits.len(), 1, "state {s:?}, letter {letter:b}: exactly one path");
+                        assert_eq!(hits[0].0, dfa.step(s, letter));
+                        assert!(hits[0].1.literals.iter().all(|(p, _)| fixed_mask >> p.0 & 1 == 0));
+                    }
+                }
+            }
+        }
     }
 }

@@ -86,7 +86,125 @@ pub struct Game {
     human_letter: Vec<u64>,
     /// `p1_index[robot * nq + q]`, or `u32::MAX`.
     p1_index: Vec<u32>,
+    /// Per DFA proposition, the human proposition it is (its valuation bit).
+    human_of_prop: Vec<Option<u32>>,
     nq: usize,
+}
+
+/// How the game is built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Route {
+    /// Valuation classes from the DFA's diagram paths.
+    Symbolic,
+    /// Every valuation stepped (the oracle).
+    Explicit,
+}
+
+/// One path of a DFA state's diagram under a robot label: its target and
+/// the cube of human valuations (`val` on the bits of `care`).
+#[derive(Clone, Copy, Debug)]
+struct Class {
+    target: u32,
+    care: u32,
+    val: u32,
+}
+
+/// Per (DFA state, robot label), the diagram's paths as human cubes.
+struct ClassCache {
+    rows: Vec<Option<Box<[Class]>>>,
+    nh: u32,
+}
+
+impl ClassCache {
+    fn row(
+        &mut self,
+        dfa: &Dfa,
+        q: StateId,
+        s: RobotStateId,
+        steps: &StepCache,
+        robot_letter: &[u64],
+        human_of_prop: &[Option<u32>],
+    ) {
+        let li = steps.label_of[s.0 as usize] as usize;
+        let idx = q.0 as usize * steps.labels.len() + li;
+        if self.rows[idx].is_some() {
+            return;
+        }
+        let rl = robot_letter[s.0 as usize];
+        // Robot (and any other) propositions are fixed by the label; human ones stay free.
+        let paths = dfa.paths_under(q, |p| match human_of_prop.get(p.0 as usize) {
+            Some(Some(_)) => None,
+            _ => Some(p.0 < 64 && rl >> p.0 & 1 == 1),
+        });
+        let row: Vec<Class> = paths
+            .into_iter()
+            .map(|(t, cube)| {
+                let (mut care, mut val) = (0u32, 0u32);
+                for (p, b) in cube.literals {
+                    let h = human_of_prop[p.0 as usize].expect("only human propositions are free");
+                    care |= 1 << h;
+                    val |= u32::from(b) << h;
+                }
+                Class { target: t.0, care, val }
+            })
+            .collect();
+        self.rows[idx] = Some(row.into_boxed_slice());
+    }
+
+    fn get<'a>(&'a self, q: StateId, s: RobotStateId, steps: &StepCache) -> &'a [Class] {
+        let li = steps.label_of[s.0 as usize] as usize;
+        self.rows[q.0 as usize * steps.labels.len() + li].as_deref().expect("filled by row()")
+    }
+
+    /// The classes of valuations by their tuple of targets over the
+    /// outcomes (`per`, one row each): intersected cubes grouped by tuple,
+    /// each group's smallest valuation and size, ordered by the smallest
+    /// valuation (the explicit route's order of first appearance).
+    fn partition(
+        &self,
+        per: &[&[Class]],
+        multi: &mut std::collections::HashMap<Vec<u32>, u32>,
+        reps: &mut Vec<u32>,
+        sizes: &mut Vec<u32>,
+        tuples: &mut Vec<Vec<u32>>,
+    ) {
+        let mut parts: Vec<(Vec<u32>, u32, u32)> = vec![(Vec::new(), 0, 0)];
+        for row in per {
+            let mut next = Vec::with_capacity(parts.len() * row.len());
+            for (t, care, val) in &parts {
+                for c in row.iter() {
+                    if (val ^ c.val) & care & c.care == 0 {
+                        let mut tt = t.clone();
+                        tt.push(c.target);
+                        next.push((tt, care | c.care, val | c.val));
+                    }
+                }
+            }
+            parts = next;
+        }
+        multi.clear();
+        let mut found: Vec<(u32, u32, Vec<u32>)> = Vec::new(); // (smallest valuation, size, tuple)
+        for (t, care, val) in parts {
+            let size = 1u32 << (self.nh - care.count_ones());
+            match multi.get(&t) {
+                Some(&k) => {
+                    let f = &mut found[k as usize];
+                    f.0 = f.0.min(val);
+                    f.1 += size;
+                }
+                None => {
+                    multi.insert(t.clone(), found.len() as u32);
+                    found.push((val, size, t));
+                }
+            }
+        }
+        found.sort_unstable_by_key(|f| f.0);
+        for (rep, size, t) in found {
+            reps.push(rep);
+            sizes.push(size);
+            tuples.push(t);
+        }
+    }
 }
 
 /// Cache of DFA successors per (DFA state, robot label) for all valuations.
@@ -99,8 +217,25 @@ struct StepCache {
 impl Game {
     /// Build the reachable synthesis game from `(mdp.initial, dfa.initial)` and
     /// the extra `restarts` (robot states from which the task restarts at the
-    /// DFA's initial state).
+    /// DFA's initial state). At each player-2 node the human valuations are
+    /// partitioned by the tuple of DFA successors over the action's outcomes
+    /// by walking the DFA's transition diagram with the robot's propositions
+    /// fixed: the classes come as disjoint cubes, never as a list of the
+    /// `2^|human|` valuations. Every human proposition must be one of the
+    /// DFA's. The result equals [`Game::build_explicit`]'s.
     pub fn build(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId]) -> Game {
+        Game::construct(mdp, dfa, human, restarts, Route::Symbolic)
+    }
+
+    /// [`Game::build`] by enumerating every human valuation at every
+    /// (DFA state, robot label): the reference route, kept as the oracle of
+    /// the symbolic one.
+    #[doc(hidden)]
+    pub fn build_explicit(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId]) -> Game {
+        Game::construct(mdp, dfa, human, restarts, Route::Explicit)
+    }
+
+    fn construct(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId], route: Route) -> Game {
         assert!(human.len() <= MAX_HUMAN_PROPOSITIONS, "checked by the caller");
         let nq = dfa.num_states();
         let bit_of = |name: &str| dfa.prop_id(name).map_or(0, |p| 1u64 << p.0);
@@ -117,11 +252,17 @@ impl Game {
         let nv = 1usize << human.len();
         let human_letter: Vec<u64> =
             (0..nv).map(|v| (0..human.len()).filter(|&i| v >> i & 1 == 1).fold(0, |acc, i| acc | hbits[i])).collect();
+        // Per DFA proposition, the human proposition it is (bit in a valuation).
+        let human_of_prop: Vec<Option<u32>> = (0..dfa.propositions().len())
+            .map(|p| human.iter().position(|h| dfa.prop_id(h).is_some_and(|q| q.0 as usize == p)).map(|i| i as u32))
+            .collect();
+        let mut classes = ClassCache { rows: vec![None; 0], nh: human.len() as u32 };
         let mut labels: Vec<u64> = robot_letter.clone();
         labels.sort_unstable();
         labels.dedup();
         let label_of = robot_letter.iter().map(|l| labels.binary_search(l).expect("present") as u32).collect();
         let mut cache = StepCache { rows: vec![None; labels.len() * nq], labels, label_of };
+        classes.rows = vec![None; cache.labels.len() * nq];
         let mut g = Game {
             human: human.to_vec(),
             p1: Vec::new(),
@@ -134,6 +275,7 @@ impl Game {
             human_letter,
             p1_index: vec![u32::MAX; mdp.num_states() * nq],
             nq,
+            human_of_prop: human_of_prop.clone(),
         };
         let q0 = dfa.initial();
         let mut roots = vec![mdp.initial];
@@ -158,13 +300,40 @@ impl Game {
             for (ai, action) in state.actions.iter().enumerate() {
                 let p2 = P2Id(g.p2.len() as u32);
                 let first_group = g.groups.len() as u32;
+                // Partition valuations by the tuple of DFA successors:
+                // `reps` (smallest valuation), `sizes` and the tuples, in
+                // increasing order of their smallest valuation.
+                let mut reps: Vec<u32> = Vec::new();
+                let mut sizes: Vec<u32> = Vec::new();
+                let mut tuples: Vec<Vec<u32>> = Vec::new();
+                if route == Route::Symbolic {
+                    for &(s, _) in &action.outcomes {
+                        classes.row(dfa, node.q, s, &cache, &g.robot_letter, &human_of_prop);
+                    }
+                    let per: Vec<&[Class]> =
+                        action.outcomes.iter().map(|&(s, _)| classes.get(node.q, s, &cache)).collect();
+                    classes.partition(&per, &mut multi, &mut reps, &mut sizes, &mut tuples);
+                    for (gi, targets) in tuples.iter().enumerate() {
+                        let first_succ = g.succ.len() as u32;
+                        for (oi, &(s, p)) in action.outcomes.iter().enumerate() {
+                            let t = g.intern(s, StateId(targets[oi]), dfa);
+                            g.succ.push((t, p));
+                        }
+                        g.groups.push(Group {
+                            p2,
+                            size: sizes[gi],
+                            witness: reps[gi],
+                            first_succ,
+                            succs: action.outcomes.len() as u32,
+                        });
+                    }
+                    g.p2.push(P2Node { p1: v, action: ai as u32, first_group, groups: reps.len() as u32 });
+                    continue;
+                }
                 for &(s, _) in &action.outcomes {
                     cache.row(dfa, node.q, s, &g.robot_letter, &g.human_letter);
                 }
                 let rows: Vec<&[u32]> = action.outcomes.iter().map(|&(s, _)| cache.get(node.q, s)).collect();
-                // Partition valuations by the tuple of DFA successors.
-                let mut reps: Vec<u32> = Vec::new();
-                let mut sizes: Vec<u32> = Vec::new();
                 if rows.len() == 1 {
                     let row = rows[0];
                     let tag = p2.0;
@@ -258,8 +427,32 @@ impl Game {
         1 << self.human.len()
     }
 
-    /// The valuations in a group, in increasing order (recomputed from the DFA).
+    /// The valuations in a group, in increasing order: the members of the
+    /// group's cubes ([`Game::cubes_of`]), so the cost grows with the
+    /// group's size, not with `2^|human|`.
     pub fn valuations_of(&self, e: GroupId, mdp: &Mdp, dfa: &Dfa) -> Vec<u32> {
+        let nh = self.human.len() as u32;
+        let mut out: Vec<u32> = Vec::with_capacity(self.groups[e.0 as usize].size as usize);
+        for (care, val) in self.cubes_of(e, mdp, dfa) {
+            let free = !care & ((1u64 << nh) - 1) as u32;
+            // Every subset of the free bits (Gosper-free: count down the submasks).
+            let mut sub = free;
+            loop {
+                out.push(val | sub);
+                if sub == 0 {
+                    break;
+                }
+                sub = (sub - 1) & free;
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    /// The valuations in a group by stepping every valuation through the
+    /// DFA (the oracle of [`Game::valuations_of`]).
+    #[doc(hidden)]
+    pub fn valuations_of_explicit(&self, e: GroupId, mdp: &Mdp, dfa: &Dfa) -> Vec<u32> {
         let g = self.groups[e.0 as usize];
         let p2 = self.p2[g.p2.0 as usize];
         let p1 = self.p1[p2.p1.0 as usize];
@@ -270,6 +463,42 @@ impl Game {
                 action.outcomes.iter().zip(&target).all(|(&(s, _), &t)| dfa.step(p1.q, self.letter(v, s)) == t)
             })
             .collect()
+    }
+
+    /// A group's valuations as disjoint cubes `(care, value)` over the human
+    /// bits: the DFA's diagram paths to the group's targets, one per robot
+    /// outcome, intersected.
+    pub fn cubes_of(&self, e: GroupId, mdp: &Mdp, dfa: &Dfa) -> Vec<(u32, u32)> {
+        let g = self.groups[e.0 as usize];
+        let p2 = self.p2[g.p2.0 as usize];
+        let p1 = self.p1[p2.p1.0 as usize];
+        let action = &mdp.states[p1.robot.0 as usize].actions[p2.action as usize];
+        let human_of_prop = &self.human_of_prop;
+        let mut parts: Vec<(u32, u32)> = vec![(0, 0)];
+        for (&(s, _), &(t, _)) in action.outcomes.iter().zip(self.successors(e)) {
+            let want = self.p1[t.0 as usize].q;
+            let rl = self.robot_letter[s.0 as usize];
+            let paths = dfa.paths_under(p1.q, |p| match human_of_prop.get(p.0 as usize) {
+                Some(Some(_)) => None,
+                _ => Some(p.0 < 64 && rl >> p.0 & 1 == 1),
+            });
+            let mut next = Vec::new();
+            for (_, cube) in paths.into_iter().filter(|(q, _)| *q == want) {
+                let (mut c2, mut v2) = (0u32, 0u32);
+                for (p, b) in cube.literals {
+                    let h = human_of_prop[p.0 as usize].expect("only human propositions are free");
+                    c2 |= 1 << h;
+                    v2 |= u32::from(b) << h;
+                }
+                for &(c, v) in &parts {
+                    if (v ^ v2) & c & c2 == 0 {
+                        next.push((c | c2, v | v2));
+                    }
+                }
+            }
+            parts = next;
+        }
+        parts
     }
 
     /// Node numbering of [`Game::graph`]: player-1 nodes, then player-2, then groups.

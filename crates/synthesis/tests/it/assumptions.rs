@@ -21,7 +21,7 @@ const PIECES: [&str; 9] = [
     "G (x_h -> !a_r)",
 ];
 
-fn random_scenario(rng: &mut Rng) -> String {
+pub fn random_scenario(rng: &mut Rng) -> String {
     let n = 2 + rng.below(3);
     let mut pieces = Vec::new();
     for _ in 0..2 + rng.below(3) {

@@ -2,6 +2,7 @@
 //! guarantees by simulation, NextMove replay, scenario errors, tables.
 
 mod assumptions;
+mod game_routes;
 mod next_move;
 mod scenarios;
 mod simulation;
