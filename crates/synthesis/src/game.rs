@@ -91,6 +91,27 @@ pub struct Game {
     nq: usize,
 }
 
+/// The paths of DFA state `q`'s diagram under robot label `rl` (robot
+/// propositions fixed, human ones free), each as its target and a cube
+/// `(care, value)` over the human valuation bits.
+fn human_paths(dfa: &Dfa, q: StateId, rl: u64, human_of_prop: &[Option<u32>]) -> Vec<(StateId, (u32, u32))> {
+    dfa.paths_under(q, |p| match human_of_prop.get(p.0 as usize) {
+        Some(Some(_)) => None,
+        _ => Some(p.0 < 64 && rl >> p.0 & 1 == 1),
+    })
+    .into_iter()
+    .map(|(t, cube)| {
+        let (mut care, mut val) = (0u32, 0u32);
+        for (p, b) in cube.literals {
+            let h = human_of_prop[p.0 as usize].expect("only human propositions are free");
+            care |= 1 << h;
+            val |= u32::from(b) << h;
+        }
+        (t, (care, val))
+    })
+    .collect()
+}
+
 /// How the game is built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Route {
@@ -130,23 +151,9 @@ impl ClassCache {
         if self.rows[idx].is_some() {
             return;
         }
-        let rl = robot_letter[s.0 as usize];
-        // Robot (and any other) propositions are fixed by the label; human ones stay free.
-        let paths = dfa.paths_under(q, |p| match human_of_prop.get(p.0 as usize) {
-            Some(Some(_)) => None,
-            _ => Some(p.0 < 64 && rl >> p.0 & 1 == 1),
-        });
-        let row: Vec<Class> = paths
+        let row: Vec<Class> = human_paths(dfa, q, robot_letter[s.0 as usize], human_of_prop)
             .into_iter()
-            .map(|(t, cube)| {
-                let (mut care, mut val) = (0u32, 0u32);
-                for (p, b) in cube.literals {
-                    let h = human_of_prop[p.0 as usize].expect("only human propositions are free");
-                    care |= 1 << h;
-                    val |= u32::from(b) << h;
-                }
-                Class { target: t.0, care, val }
-            })
+            .map(|(t, (care, val))| Class { target: t.0, care, val })
             .collect();
         self.rows[idx] = Some(row.into_boxed_slice());
     }
@@ -313,55 +320,39 @@ impl Game {
                     let per: Vec<&[Class]> =
                         action.outcomes.iter().map(|&(s, _)| classes.get(node.q, s, &cache)).collect();
                     classes.partition(&per, &mut multi, &mut reps, &mut sizes, &mut tuples);
-                    for (gi, targets) in tuples.iter().enumerate() {
-                        let first_succ = g.succ.len() as u32;
-                        for (oi, &(s, p)) in action.outcomes.iter().enumerate() {
-                            let t = g.intern(s, StateId(targets[oi]), dfa);
-                            g.succ.push((t, p));
-                        }
-                        g.groups.push(Group {
-                            p2,
-                            size: sizes[gi],
-                            witness: reps[gi],
-                            first_succ,
-                            succs: action.outcomes.len() as u32,
-                        });
-                    }
-                    g.p2.push(P2Node { p1: v, action: ai as u32, first_group, groups: reps.len() as u32 });
-                    continue;
-                }
-                for &(s, _) in &action.outcomes {
-                    cache.row(dfa, node.q, s, &g.robot_letter, &g.human_letter);
-                }
-                let rows: Vec<&[u32]> = action.outcomes.iter().map(|&(s, _)| cache.get(node.q, s)).collect();
-                if rows.len() == 1 {
-                    let row = rows[0];
-                    let tag = p2.0;
-                    for (vv, &q) in row.iter().enumerate() {
-                        let q = q as usize;
-                        if stamp[q] != tag {
-                            stamp[q] = tag;
-                            slot[q] = reps.len() as u32;
-                            reps.push(vv as u32);
-                            sizes.push(0);
-                        }
-                        sizes[slot[q] as usize] += 1;
-                    }
                 } else {
-                    multi.clear();
-                    for vv in 0..nv {
-                        let key: Vec<u32> = rows.iter().map(|r| r[vv]).collect();
-                        let k = *multi.entry(key).or_insert_with(|| {
-                            reps.push(vv as u32);
-                            sizes.push(0);
-                            (reps.len() - 1) as u32
-                        });
-                        sizes[k as usize] += 1;
+                    for &(s, _) in &action.outcomes {
+                        cache.row(dfa, node.q, s, &g.robot_letter, &g.human_letter);
                     }
+                    let rows: Vec<&[u32]> = action.outcomes.iter().map(|&(s, _)| cache.get(node.q, s)).collect();
+                    if rows.len() == 1 {
+                        let row = rows[0];
+                        let tag = p2.0;
+                        for (vv, &q) in row.iter().enumerate() {
+                            let q = q as usize;
+                            if stamp[q] != tag {
+                                stamp[q] = tag;
+                                slot[q] = reps.len() as u32;
+                                reps.push(vv as u32);
+                                sizes.push(0);
+                            }
+                            sizes[slot[q] as usize] += 1;
+                        }
+                    } else {
+                        multi.clear();
+                        for vv in 0..nv {
+                            let key: Vec<u32> = rows.iter().map(|r| r[vv]).collect();
+                            let k = *multi.entry(key).or_insert_with(|| {
+                                reps.push(vv as u32);
+                                sizes.push(0);
+                                (reps.len() - 1) as u32
+                            });
+                            sizes[k as usize] += 1;
+                        }
+                    }
+                    tuples = reps.iter().map(|&rep| rows.iter().map(|r| r[rep as usize]).collect()).collect();
                 }
-                let rows: Vec<Vec<u32>> =
-                    reps.iter().map(|&rep| rows.iter().map(|r| r[rep as usize]).collect()).collect();
-                for (gi, targets) in rows.iter().enumerate() {
+                for (gi, targets) in tuples.iter().enumerate() {
                     let first_succ = g.succ.len() as u32;
                     for (oi, &(s, p)) in action.outcomes.iter().enumerate() {
                         let t = g.intern(s, StateId(targets[oi]), dfa);
@@ -477,19 +468,9 @@ impl Game {
         let mut parts: Vec<(u32, u32)> = vec![(0, 0)];
         for (&(s, _), &(t, _)) in action.outcomes.iter().zip(self.successors(e)) {
             let want = self.p1[t.0 as usize].q;
-            let rl = self.robot_letter[s.0 as usize];
-            let paths = dfa.paths_under(p1.q, |p| match human_of_prop.get(p.0 as usize) {
-                Some(Some(_)) => None,
-                _ => Some(p.0 < 64 && rl >> p.0 & 1 == 1),
-            });
             let mut next = Vec::new();
-            for (_, cube) in paths.into_iter().filter(|(q, _)| *q == want) {
-                let (mut c2, mut v2) = (0u32, 0u32);
-                for (p, b) in cube.literals {
-                    let h = human_of_prop[p.0 as usize].expect("only human propositions are free");
-                    c2 |= 1 << h;
-                    v2 |= u32::from(b) << h;
-                }
+            let paths = human_paths(dfa, p1.q, self.robot_letter[s.0 as usize], human_of_prop);
+            for (_, (c2, v2)) in paths.into_iter().filter(|(q, _)| *q == want) {
                 for &(c, v) in &parts {
                     if (v ^ v2) & c & c2 == 0 {
                         next.push((c | c2, v | v2));
