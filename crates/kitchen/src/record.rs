@@ -92,6 +92,31 @@ pub struct StepRecord {
     pub state_hash: String,
 }
 
+/// The fields of [`StepRecord`] in declaration order: the key order of
+/// every stored step line (pinned by a test against the serialization).
+pub(crate) const STEP_FIELDS: [&str; 20] = [
+    "index",
+    "time_ms",
+    "input",
+    "human_move",
+    "robot_move",
+    "human",
+    "robot",
+    "robot_pose",
+    "valuation",
+    "dfa",
+    "advice",
+    "followed",
+    "collision",
+    "violation",
+    "reset",
+    "human_inventory",
+    "robot_inventory",
+    "human_burgers",
+    "robot_burgers",
+    "state_hash",
+];
+
 /// The result of a step.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepOutcome {
@@ -157,30 +182,6 @@ mod tests {
         };
         let line = serde_json::to_string(&r).unwrap();
         let Keys(keys) = serde_json::from_str(&line).unwrap();
-        assert_eq!(
-            keys,
-            [
-                "index",
-                "time_ms",
-                "input",
-                "human_move",
-                "robot_move",
-                "human",
-                "robot",
-                "robot_pose",
-                "valuation",
-                "dfa",
-                "advice",
-                "followed",
-                "collision",
-                "violation",
-                "reset",
-                "human_inventory",
-                "robot_inventory",
-                "human_burgers",
-                "robot_burgers",
-                "state_hash",
-            ]
-        );
+        assert_eq!(keys, STEP_FIELDS);
     }
 }

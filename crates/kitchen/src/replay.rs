@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::events::EventCheck;
 use crate::kitchen::Kitchen;
 use crate::log::{Log, LogError, SessionResult};
-use crate::record::{StepOutcome, StepRecord};
+use crate::record::{STEP_FIELDS, StepOutcome, StepRecord};
 use crate::session::Session;
 
 /// What a successful replay checked.
@@ -138,29 +138,7 @@ fn compare(logged: &StepRecord, replayed: &StepRecord) -> Result<(), LogError> {
         unreachable!("records are objects")
     };
     // Field order of the record type (serde_json's map is sorted; use the struct's order).
-    const FIELDS: [&str; 20] = [
-        "index",
-        "time_ms",
-        "input",
-        "human_move",
-        "robot_move",
-        "human",
-        "robot",
-        "robot_pose",
-        "valuation",
-        "dfa",
-        "advice",
-        "followed",
-        "collision",
-        "violation",
-        "reset",
-        "human_inventory",
-        "robot_inventory",
-        "human_burgers",
-        "robot_burgers",
-        "state_hash",
-    ];
-    for f in FIELDS {
+    for f in STEP_FIELDS {
         let (x, y) = (a.get(f), b.get(f));
         if x != y {
             let show = |v: Option<&serde_json::Value>| v.map_or("nothing".to_string(), |v| v.to_string());
