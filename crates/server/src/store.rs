@@ -686,6 +686,8 @@ impl Store {
     /// A consistent copy of the whole database at `dest`, by SQLite's online backup.
     pub async fn backup(&self, dest: PathBuf) -> Result<(), StoreError> {
         self.read(move |c| {
+            // A copy of participant data: owner-only, like the database.
+            private_files(&dest)?;
             let mut out = Connection::open(&dest)?;
             {
                 let b = rusqlite::backup::Backup::new(c, &mut out)?;
