@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use layout::{HumanMove, Inventories, Inventory, Layout, Pose, Target};
-use ltlf::Dfa;
+use ltlf::{Dfa, StateId};
 
 use crate::assume::{Strategy, expected_steps};
 use crate::game::Game;
@@ -160,7 +160,16 @@ struct Planner<'a> {
     poses: Vec<Pose>,
     /// Per pose: (next pose index, move, human valuation bits).
     moves: Vec<Vec<(u32, HumanMove, u32)>>,
+    /// DFA successors by (DFA state, robot state, the move's valuation),
+    /// filled as they are needed (`u32::MAX`: not yet); a human move sets
+    /// at most one proposition, so the valuation is 0 or one bit.
+    steps: std::cell::RefCell<Vec<u32>>,
+    /// Valuations a move can set: 0 and one per human proposition.
+    sigmas: u32,
 }
+
+/// The most entries of the DFA-step table the planner keeps (64 MiB).
+const MAX_STEP_TABLE: usize = 16 << 20;
 
 impl<'a> Planner<'a> {
     fn new(inp: &'a PlanInput<'a>) -> Planner<'a> {
@@ -177,7 +186,11 @@ impl<'a> Planner<'a> {
             .iter()
             .map(|&p| layout.human_moves(p).into_iter().map(|(q, m)| (index(q), m, hv(q.reach))).collect())
             .collect();
-        Planner { inp, poses, moves }
+        let sigmas = inp.game.human.len() as u32 + 1;
+        let entries = inp.dfa.num_states() * inp.mdp.num_states() * sigmas as usize;
+        let steps =
+            std::cell::RefCell::new(if entries <= MAX_STEP_TABLE { vec![u32::MAX; entries] } else { Vec::new() });
+        Planner { inp, poses, moves, steps, sigmas }
     }
 
     /// The robot's state and action in a joint state (as the kitchen plays it).
@@ -189,6 +202,22 @@ impl<'a> Planner<'a> {
             self.inp.strategy.action[j.p1 as usize]
         };
         (v.robot, action)
+    }
+
+    /// The DFA state after `q` on the human valuation `sigma` (0 or one bit)
+    /// with the robot in `s2`, from the table where it fits.
+    fn dfa_step(&self, q: StateId, s2: RobotStateId, sigma: u32) -> StateId {
+        let mut steps = self.steps.borrow_mut();
+        if steps.is_empty() {
+            return self.inp.dfa.step(q, self.inp.game.letter(sigma, s2));
+        }
+        let si = if sigma == 0 { 0 } else { sigma.trailing_zeros() + 1 };
+        debug_assert!(sigma.count_ones() <= 1 && si < self.sigmas);
+        let k = (q.0 as usize * self.inp.mdp.num_states() + s2.0 as usize) * self.sigmas as usize + si as usize;
+        if steps[k] == u32::MAX {
+            steps[k] = self.inp.dfa.step(q, self.inp.game.letter(sigma, s2)).0;
+        }
+        StateId(steps[k])
     }
 
     /// The joint state after human move `mi` and robot outcome `s2`, or
@@ -204,7 +233,7 @@ impl<'a> Planner<'a> {
         }
         let inv2 = inp.layout.apply(&ex, inv).human;
         let v = inp.game.p1[j.p1 as usize];
-        let q2 = inp.dfa.step(v.q, inp.game.letter(sigma, s2));
+        let q2 = self.dfa_step(v.q, s2, sigma);
         let (w, delivering, delivered) = if j.delivering && inp.delivery.delivery_states.contains(&s2) {
             (inp.game.p1_of(s2, inp.dfa.initial())?, false, true)
         } else {
