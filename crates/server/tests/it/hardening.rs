@@ -66,12 +66,7 @@ async fn a_wider_data_folder_is_reported_and_its_database_narrowed() {
     std::fs::set_permissions(&data, std::fs::Permissions::from_mode(0o755)).unwrap();
     std::fs::write(data.join("study.sqlite"), b"").unwrap();
     std::fs::set_permissions(data.join("study.sqlite"), std::fs::Permissions::from_mode(0o644)).unwrap();
-    let path = dir.path().join("study.toml");
-    std::fs::write(&path, study_toml("")).unwrap();
-    let mut config = server::Config::new(&path, &data);
-    config.bind = "127.0.0.1:0".parse().unwrap();
-    config.scenarios = repo().join("assets/scenarios");
-    let s = server::Server::start(config).await.unwrap();
+    let s = server::Server::start(test_config(dir.path(), &study_toml(""))).await.unwrap();
     let banner = s.banner();
     assert!(banner.contains("warning: the data folder") && banner.contains("0755"), "{banner}");
     assert_eq!(std::fs::metadata(data.join("study.sqlite")).unwrap().permissions().mode() & 0o777, 0o600);
@@ -129,9 +124,7 @@ async fn responses_carry_security_and_caching_headers() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_missing_file_names_its_path_once_and_the_option_that_sets_it() {
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("study.toml");
-    std::fs::write(&path, study_toml("")).unwrap();
-    let mut config = server::Config::new(&path, dir.path().join("data"));
+    let mut config = test_config(dir.path(), &study_toml(""));
     config.scenarios = dir.path().join("nowhere");
     let Err(e) = server::Server::start(config).await else { panic!("started without its scenario") };
     // The message with its whole source chain, as `anyhow` prints it.
@@ -152,12 +145,7 @@ async fn a_missing_file_names_its_path_once_and_the_option_that_sets_it() {
 async fn too_many_sessions_from_one_address_get_429_with_retry_after() {
     use axum::extract::connect_info::MockConnectInfo;
     let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("study.toml");
-    std::fs::write(&path, study_toml("sessions_per_minute = 3")).unwrap();
-    let mut config = server::Config::new(&path, dir.path().join("data"));
-    config.bind = "127.0.0.1:0".parse().unwrap();
-    config.scenarios = repo().join("assets/scenarios");
-    let s = server::Server::start(config).await.unwrap();
+    let s = server::Server::start(test_config(dir.path(), &study_toml("sessions_per_minute = 3"))).await.unwrap();
     let remote: std::net::SocketAddr = "203.0.113.9:40000".parse().unwrap();
     let app = server::routes::router(std::sync::Arc::clone(&s.state)).layer(MockConnectInfo(remote));
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();

@@ -21,6 +21,17 @@ pub fn study_toml(extra: &str) -> String {
     )
 }
 
+/// Write `study` as `DIR/study.toml` and configure a server for it: data in
+/// `DIR/data`, a free loopback port, the shipped scenarios.
+pub fn test_config(dir: &Path, study: &str) -> server::Config {
+    let path = dir.join("study.toml");
+    std::fs::write(&path, study).unwrap();
+    let mut config = server::Config::new(&path, dir.join("data"));
+    config.bind = "127.0.0.1:0".parse().unwrap();
+    config.scenarios = repo().join("assets/scenarios");
+    config
+}
+
 pub struct TestServer {
     pub addr: SocketAddr,
     pub token: String,
@@ -36,11 +47,7 @@ impl TestServer {
     }
 
     pub async fn start_in(dir: tempfile::TempDir, study: &str) -> TestServer {
-        let path = dir.path().join("study.toml");
-        std::fs::write(&path, study).unwrap();
-        let mut config = server::Config::new(&path, dir.path().join("data"));
-        config.bind = "127.0.0.1:0".parse().unwrap();
-        config.scenarios = repo().join("assets/scenarios");
+        let mut config = test_config(dir.path(), study);
         config.web = dir.path().join("web");
         let s = server::Server::start(config).await.unwrap();
         let token = std::fs::read_to_string(dir.path().join("data/researcher-token")).unwrap().trim().to_string();
