@@ -50,8 +50,8 @@ pub struct P2Node {
 pub struct Group {
     /// The player-2 node it leaves.
     pub p2: P2Id,
-    /// Number of human valuations in the group.
-    pub size: u32,
+    /// Number of human valuations in the group (up to `2^32`).
+    pub size: u64,
     /// The smallest valuation in the group.
     pub witness: u32,
     /// First successor in [`Game::succ`].
@@ -60,8 +60,14 @@ pub struct Group {
     pub succs: u32,
 }
 
-/// Limit on the number of human propositions (2^16 valuations per step).
-pub const MAX_HUMAN_PROPOSITIONS: usize = 16;
+/// Limit on the number of human propositions: valuations are 32-bit words
+/// (two humans in a 16-ingredient kitchen). Nothing enumerates them on the
+/// symbolic route; the explicit oracle takes at most
+/// [`MAX_EXPLICIT_HUMAN_PROPOSITIONS`].
+pub const MAX_HUMAN_PROPOSITIONS: usize = 32;
+
+/// Limit of [`Game::build_explicit`], which steps every valuation.
+pub const MAX_EXPLICIT_HUMAN_PROPOSITIONS: usize = 20;
 
 /// The synthesis game.
 #[derive(Clone, Debug)]
@@ -82,8 +88,8 @@ pub struct Game {
     pub roots: Vec<P1Id>,
     /// Per robot state, the DFA letter bits of its label.
     robot_letter: Vec<u64>,
-    /// Per human valuation, its DFA letter bits.
-    human_letter: Vec<u64>,
+    /// Per human proposition, its DFA letter bit.
+    human_bit: Vec<u64>,
     /// `p1_index[robot * nq + q]`, or `u32::MAX`.
     p1_index: Vec<u32>,
     /// Per DFA proposition, the human proposition it is (its valuation bit).
@@ -172,7 +178,7 @@ impl ClassCache {
         per: &[&[Class]],
         multi: &mut std::collections::HashMap<Vec<u32>, u32>,
         reps: &mut Vec<u32>,
-        sizes: &mut Vec<u32>,
+        sizes: &mut Vec<u64>,
         tuples: &mut Vec<Vec<u32>>,
     ) {
         let mut parts: Vec<(Vec<u32>, u32, u32)> = vec![(Vec::new(), 0, 0)];
@@ -190,9 +196,9 @@ impl ClassCache {
             parts = next;
         }
         multi.clear();
-        let mut found: Vec<(u32, u32, Vec<u32>)> = Vec::new(); // (smallest valuation, size, tuple)
+        let mut found: Vec<(u32, u64, Vec<u32>)> = Vec::new(); // (smallest valuation, size, tuple)
         for (t, care, val) in parts {
-            let size = 1u32 << (self.nh - care.count_ones());
+            let size = 1u64 << (self.nh - care.count_ones());
             match multi.get(&t) {
                 Some(&k) => {
                     let f = &mut found[k as usize];
@@ -244,6 +250,10 @@ impl Game {
 
     fn construct(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId], route: Route) -> Game {
         assert!(human.len() <= MAX_HUMAN_PROPOSITIONS, "checked by the caller");
+        assert!(
+            route == Route::Symbolic || human.len() <= MAX_EXPLICIT_HUMAN_PROPOSITIONS,
+            "the explicit route steps every valuation"
+        );
         let nq = dfa.num_states();
         let bit_of = |name: &str| dfa.prop_id(name).map_or(0, |p| 1u64 << p.0);
         let robot_letter: Vec<u64> = mdp
@@ -256,7 +266,8 @@ impl Game {
             })
             .collect();
         let hbits: Vec<u64> = human.iter().map(|h| bit_of(h)).collect();
-        let nv = 1usize << human.len();
+        // Only the explicit oracle lists the valuations.
+        let nv = if route == Route::Explicit { 1usize << human.len() } else { 0 };
         let human_letter: Vec<u64> =
             (0..nv).map(|v| (0..human.len()).filter(|&i| v >> i & 1 == 1).fold(0, |acc, i| acc | hbits[i])).collect();
         // Per DFA proposition, the human proposition it is (bit in a valuation).
@@ -279,7 +290,7 @@ impl Game {
             accepting: Vec::new(),
             roots: Vec::new(),
             robot_letter,
-            human_letter,
+            human_bit: hbits,
             p1_index: vec![u32::MAX; mdp.num_states() * nq],
             nq,
             human_of_prop: human_of_prop.clone(),
@@ -311,7 +322,7 @@ impl Game {
                 // `reps` (smallest valuation), `sizes` and the tuples, in
                 // increasing order of their smallest valuation.
                 let mut reps: Vec<u32> = Vec::new();
-                let mut sizes: Vec<u32> = Vec::new();
+                let mut sizes: Vec<u64> = Vec::new();
                 let mut tuples: Vec<Vec<u32>> = Vec::new();
                 if route == Route::Symbolic {
                     for &(s, _) in &action.outcomes {
@@ -322,7 +333,7 @@ impl Game {
                     classes.partition(&per, &mut multi, &mut reps, &mut sizes, &mut tuples);
                 } else {
                     for &(s, _) in &action.outcomes {
-                        cache.row(dfa, node.q, s, &g.robot_letter, &g.human_letter);
+                        cache.row(dfa, node.q, s, &g.robot_letter, &human_letter);
                     }
                     let rows: Vec<&[u32]> = action.outcomes.iter().map(|&(s, _)| cache.get(node.q, s)).collect();
                     if rows.len() == 1 {
@@ -410,11 +421,17 @@ impl Game {
 
     /// The DFA letter for human valuation `v` and robot state `s`.
     pub fn letter(&self, v: u32, s: RobotStateId) -> u64 {
-        self.human_letter[v as usize] | self.robot_letter[s.0 as usize]
+        let mut l = self.robot_letter[s.0 as usize];
+        let mut bits = v;
+        while bits != 0 {
+            l |= self.human_bit[bits.trailing_zeros() as usize];
+            bits &= bits - 1;
+        }
+        l
     }
 
     /// Number of human valuations per step, `2^|human|`.
-    pub fn valuations(&self) -> u32 {
+    pub fn valuations(&self) -> u64 {
         1 << self.human.len()
     }
 
@@ -449,7 +466,7 @@ impl Game {
         let p1 = self.p1[p2.p1.0 as usize];
         let action = &mdp.states[p1.robot.0 as usize].actions[p2.action as usize];
         let target: Vec<StateId> = self.successors(e).iter().map(|&(t, _)| self.p1[t.0 as usize].q).collect();
-        (0..self.valuations())
+        (0..self.valuations() as u32)
             .filter(|&v| {
                 action.outcomes.iter().zip(&target).all(|(&(s, _), &t)| dfa.step(p1.q, self.letter(v, s)) == t)
             })

@@ -51,7 +51,7 @@ pub use plan::{Delivery, NextMovePlan, PlanStep};
 pub use solve::{Graph, Kind, Mode, Solution};
 pub use tables::{NamedCube, Summary, Tables};
 
-use crate::cover::minimal_cover;
+use crate::cover::{BitCube, minimal_cover_of_cubes};
 use crate::tables::{
     AdviceEntry, DfaEdge, DfaTable, FORMAT, Propositions, ScenarioInfo, StateCounts, StrategyEntry, VERSION,
 };
@@ -331,15 +331,20 @@ fn make_tables(
     }
     let mut advice: BTreeMap<(u32, u32, u32), AdviceEntry> = BTreeMap::new();
     let mut safety_states = 0;
-    // Many player-2 nodes share the same valuation sets: cover each set once.
-    let mut covers: std::collections::HashMap<Vec<u32>, Vec<NamedCube>> = std::collections::HashMap::new();
-    let mut cover = |vals: Vec<u32>| -> Vec<NamedCube> {
+    // Many player-2 nodes share the same valuation sets (as the same
+    // cubes): cover each set once, from its cubes.
+    let mut covers: std::collections::HashMap<Vec<BitCube>, Vec<NamedCube>> = std::collections::HashMap::new();
+    let mut cover = |mut cubes: Vec<BitCube>| -> Vec<NamedCube> {
+        cubes.sort_unstable();
         covers
-            .entry(vals)
-            .or_insert_with_key(|v| {
-                minimal_cover(v, h).into_iter().map(|c| NamedCube::from_bits(c, &game.human)).collect()
+            .entry(cubes)
+            .or_insert_with_key(|c| {
+                minimal_cover_of_cubes(c, h).into_iter().map(|c| NamedCube::from_bits(c, &game.human)).collect()
             })
             .clone()
+    };
+    let cubes_of = |e: u32| {
+        game.cubes_of(GroupId(e), mdp, dfa).into_iter().map(|(care, value)| BitCube { care, value })
     };
     for (ui, u) in game.p2.iter().enumerate() {
         let groups = game.groups_of(P2Id(ui as u32));
@@ -351,13 +356,10 @@ fn make_tables(
         if !forb.is_empty() {
             safety_states += 1;
         }
-        let mut bad: Vec<u32> = forb.iter().flat_map(|&e| game.valuations_of(GroupId(e), mdp, dfa)).collect();
-        bad.sort_unstable();
-        let forbidden = cover(bad);
+        let forbidden = cover(forb.iter().flat_map(|&e| cubes_of(e)).collect());
         let mut encouraged: Vec<NamedCube> = Vec::new();
         for &e in &enc {
-            let vals = game.valuations_of(GroupId(e), mdp, dfa);
-            for nc in cover(vals) {
+            for nc in cover(cubes_of(e).collect()) {
                 if !encouraged.contains(&nc) {
                     encouraged.push(nc);
                 }
@@ -378,7 +380,7 @@ fn make_tables(
         states: StateCounts { player1: c1, player2: c2, random: cv },
         states_after_safety: StateCounts { player1: s1, player2: s2, random: sv },
         player2_edges: game.groups.len(),
-        player2_valuation_edges: game.p2.len() as u64 * game.valuations() as u64,
+        player2_valuation_edges: game.p2.len() as u64 * game.valuations(),
         safety_edges: safety.removed.iter().filter(|&&r| r).count(),
         safety_states,
         fairness_edges: fairness.edges.len(),

@@ -26,7 +26,7 @@ fn same_game(out: &Synthesis, what: &str) {
         let e = synthesis::GroupId(i as u32);
         let vals = g.valuations_of(e, &out.mdp, &out.dfa);
         assert_eq!(vals, g.valuations_of_explicit(e, &out.mdp, &out.dfa), "{what}: group {i}");
-        assert_eq!((vals.len() as u32, vals[0]), (grp.size, grp.witness), "{what}: group {i}");
+        assert_eq!((vals.len() as u64, vals[0]), (grp.size, grp.witness), "{what}: group {i}");
     }
 }
 
