@@ -59,7 +59,8 @@ impl Kitchen {
         let layout = &kitchen.layout;
         let delivery = tables.delivery.as_ref().ok_or(KitchenError::NoDelivery)?;
         let nr = tables.robot.states.len();
-        let nq = tables.dfa.states.len();
+        tables.dfa.check().map_err(KitchenError::Inconsistent)?;
+        let nq = tables.dfa.num_states();
         if delivery.action.len() != nr {
             return Err(KitchenError::Inconsistent("delivery plan size".into()));
         }

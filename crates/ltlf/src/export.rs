@@ -1,12 +1,60 @@
-//! The automaton in Graphviz DOT and as a JSON document.
+//! The automaton in Graphviz DOT, as a JSON document, and as its bare
+//! shared decision diagram ([`Diagram`], for runtime tables).
 
 use std::fmt::Write as _;
 
 use serde::Serialize;
 
+use crate::dd::Ref;
 use crate::dfa::Dfa;
 
+/// The shared transition diagram of a [`Dfa`] in a canonical, compact form:
+/// the nodes reachable from the states' roots, children before parents,
+/// numbered in the order a depth-first walk from the roots (state order,
+/// `false` branch first) finishes them. A reference is a node index, or
+/// [`Diagram::LEAF`] `| state` for a terminal. Its size grows with the
+/// diagram, not with the number of paths (the cubes of [`Dfa::edges`]).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Diagram {
+    /// Per node, `[proposition, reference if false, reference if true]`.
+    pub nodes: Vec<[u32; 3]>,
+    /// Per state, the reference of its transition function.
+    pub roots: Vec<u32>,
+}
+
+impl Diagram {
+    /// The tag of a terminal reference (the low bits are the state).
+    pub const LEAF: u32 = 1 << 31;
+}
+
 impl Dfa {
+    /// The transition diagram in canonical form (see [`Diagram`]).
+    pub fn diagram(&self) -> Diagram {
+        let mut index = vec![u32::MAX; self.nodes.len()];
+        let mut nodes: Vec<[u32; 3]> = Vec::new();
+        let mut roots = Vec::with_capacity(self.roots.len());
+        let enc = |r: Ref, index: &[u32]| if r.is_leaf() { Diagram::LEAF | r.payload() } else { index[r.index()] };
+        for &root in &self.roots {
+            // Iterative post-order walk: (node, children done).
+            let mut stack: Vec<(Ref, bool)> = vec![(root, false)];
+            while let Some((r, done)) = stack.pop() {
+                if r.is_leaf() || index[r.index()] != u32::MAX {
+                    continue;
+                }
+                let nd = self.nodes[r.index()];
+                if done {
+                    index[r.index()] = nodes.len() as u32;
+                    nodes.push([nd.var, enc(nd.lo, &index), enc(nd.hi, &index)]);
+                } else {
+                    stack.push((r, true));
+                    stack.push((nd.hi, false));
+                    stack.push((nd.lo, false));
+                }
+            }
+            roots.push(enc(root, &index));
+        }
+        Diagram { nodes, roots }
+    }
     /// The automaton in Graphviz DOT, one edge per target with its guard.
     pub fn to_dot(&self) -> String {
         let mut out = String::from("digraph dfa {\n  rankdir=LR;\n  node [shape=circle];\n  init [shape=point];\n");

@@ -75,7 +75,7 @@ mod union_find;
 pub use builder::{DfaBuilder, MAX_FORMULA_DEPTH};
 pub use dfa::{Cube, Dfa, Edge, PropId, StateId};
 pub use error::DfaError;
-pub use export::{DfaJson, EdgeJson, StateJson};
+pub use export::{DfaJson, Diagram, EdgeJson, StateJson};
 pub use order::default_order;
 pub use parse::{MAX_DEPTH, ParseError, ParseErrorKind, parse};
 pub use product::BoolOp;

@@ -52,9 +52,7 @@ pub use solve::{Graph, Kind, Mode, Solution};
 pub use tables::{NamedCube, Summary, Tables};
 
 use crate::cover::{BitCube, minimal_cover_of_cubes};
-use crate::tables::{
-    AdviceEntry, DfaEdge, DfaTable, FORMAT, Propositions, ScenarioInfo, StateCounts, StrategyEntry, VERSION,
-};
+use crate::tables::{AdviceEntry, DfaTable, FORMAT, Propositions, ScenarioInfo, StateCounts, StrategyEntry, VERSION};
 
 /// Why synthesis failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -286,31 +284,7 @@ fn make_tables(
     robot_wins_alone: bool,
 ) -> Tables {
     let dprops = dfa.propositions().to_vec();
-    let dfa_table = DfaTable {
-        propositions: dprops.clone(),
-        initial: dfa.initial().0,
-        accepting: dfa.accepting_states().iter().map(|s| s.0).collect(),
-        states: dfa
-            .states()
-            .map(|s| {
-                dfa.edges(s)
-                    .into_iter()
-                    .map(|e| DfaEdge {
-                        target: e.target.0,
-                        cubes: e
-                            .guard
-                            .iter()
-                            .map(|c| {
-                                c.literals.iter().fold([0u64, 0u64], |[care, value], &(p, v)| {
-                                    [care | 1 << p.0, value | u64::from(v) << p.0]
-                                })
-                            })
-                            .collect(),
-                    })
-                    .collect()
-            })
-            .collect(),
-    };
+    let dfa_table = DfaTable::of(dfa);
     let mut strat: Vec<StrategyEntry> = game
         .p1
         .iter()
@@ -343,9 +317,8 @@ fn make_tables(
             })
             .clone()
     };
-    let cubes_of = |e: u32| {
-        game.cubes_of(GroupId(e), mdp, dfa).into_iter().map(|(care, value)| BitCube { care, value })
-    };
+    let cubes_of =
+        |e: u32| game.cubes_of(GroupId(e), mdp, dfa).into_iter().map(|(care, value)| BitCube { care, value });
     for (ui, u) in game.p2.iter().enumerate() {
         let groups = game.groups_of(P2Id(ui as u32));
         let forb: Vec<u32> = groups.clone().filter(|&e| safety.removed[e as usize]).collect();

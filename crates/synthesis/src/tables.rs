@@ -14,8 +14,14 @@ use crate::mdp::{Mdp, RobotStateId};
 /// Format name in [`Tables::format`].
 pub const FORMAT: &str = "adviser-tables";
 /// Current format version (2: the NextMove advice is a policy, and advice
-/// covers accepting DFA states).
-pub const VERSION: u32 = 2;
+/// covers accepting DFA states; 3: the DFA's transitions are its shared
+/// decision diagram, not the cubes of its paths, which grow exponentially
+/// with the task's `G` conjuncts).
+pub const VERSION: u32 = 3;
+
+/// The versions this build reads: version 2 tables (recorded sessions'
+/// tables) still load, replay and play.
+pub const READABLE_VERSIONS: [u32; 2] = [2, 3];
 
 /// A cube with its literals by proposition name.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -77,7 +83,9 @@ pub struct DfaEdge {
     pub cubes: Vec<[u64; 2]>,
 }
 
-/// The task DFA, for stepping at runtime.
+/// The task DFA, for stepping at runtime: in version 3 its shared decision
+/// diagram (`nodes`, `roots`, as [`ltlf::Diagram`]), in version 2 its edges
+/// as cubes (`states`). Exactly one of the two is present.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DfaTable {
     /// Propositions in bit order.
@@ -86,8 +94,16 @@ pub struct DfaTable {
     pub initial: u32,
     /// Accepting states.
     pub accepting: Vec<u32>,
-    /// Per state, its edges.
+    /// Version 2: per state, its edges.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub states: Vec<Vec<DfaEdge>>,
+    /// Version 3: the diagram's nodes, `[proposition, if false, if true]`,
+    /// children before parents; a reference with bit 31 set is a state.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub nodes: Vec<[u32; 3]>,
+    /// Version 3: per state, the reference of its transition function.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub roots: Vec<u32>,
 }
 
 /// The robot's choice at a player-1 node.
@@ -220,7 +236,7 @@ pub enum TablesError {
     #[error("not adviser tables: {0}")]
     Json(#[from] serde_json::Error),
     /// Another format or version.
-    #[error("unsupported tables format `{0}` version {1} (expected `{FORMAT}` version {VERSION})")]
+    #[error("unsupported tables format `{0}` version {1} (this build reads `{FORMAT}` versions 2 and 3)")]
     Version(String, u32),
     /// The content hash does not match.
     #[error("tables content hash mismatch: file says {stored}, content is {computed}")]
@@ -233,13 +249,71 @@ pub enum TablesError {
 }
 
 impl DfaTable {
+    /// From an automaton, in the current version's form.
+    pub fn of(dfa: &ltlf::Dfa) -> DfaTable {
+        let d = dfa.diagram();
+        DfaTable {
+            propositions: dfa.propositions().to_vec(),
+            initial: dfa.initial().0,
+            accepting: dfa.accepting_states().iter().map(|s| s.0).collect(),
+            states: Vec::new(),
+            nodes: d.nodes,
+            roots: d.roots,
+        }
+    }
+
+    /// Number of states.
+    pub fn num_states(&self) -> usize {
+        if self.roots.is_empty() { self.states.len() } else { self.roots.len() }
+    }
+
     /// The successor of `q` on `letter`, or `None` if no edge matches (malformed tables).
     pub fn step(&self, q: u32, letter: u64) -> Option<u32> {
-        self.states
-            .get(q as usize)?
-            .iter()
-            .find(|e| e.cubes.iter().any(|&[care, value]| letter & care == value))
-            .map(|e| e.target)
+        if self.roots.is_empty() {
+            return self
+                .states
+                .get(q as usize)?
+                .iter()
+                .find(|e| e.cubes.iter().any(|&[care, value]| letter & care == value))
+                .map(|e| e.target);
+        }
+        let mut r = *self.roots.get(q as usize)?;
+        // Children come before parents ([`DfaTable::check`]), so this ends.
+        while r & ltlf::Diagram::LEAF == 0 {
+            let [var, lo, hi] = *self.nodes.get(r as usize)?;
+            r = if var < 64 && letter >> var & 1 == 1 { hi } else { lo };
+        }
+        Some(r & !ltlf::Diagram::LEAF)
+    }
+
+    /// Why the automaton is malformed, if it is: a state, initial or
+    /// accepting, out of range; a diagram reference to a later node (which
+    /// could loop) or to no state; both or neither representation.
+    pub fn check(&self) -> Result<(), String> {
+        let n = self.num_states() as u32;
+        if n == 0 {
+            return Err("the DFA has no states".into());
+        }
+        if !self.states.is_empty() && !(self.nodes.is_empty() && self.roots.is_empty()) {
+            return Err("the DFA has both edges and a diagram".into());
+        }
+        if self.initial >= n || self.accepting.iter().any(|&a| a >= n) {
+            return Err("a DFA state out of range".into());
+        }
+        let ok =
+            |r: u32, below: u32| if r & ltlf::Diagram::LEAF != 0 { r & !ltlf::Diagram::LEAF < n } else { r < below };
+        for (i, &[var, lo, hi]) in self.nodes.iter().enumerate() {
+            if var as usize >= self.propositions.len() || !ok(lo, i as u32) || !ok(hi, i as u32) {
+                return Err(format!("DFA diagram node {i} is malformed"));
+            }
+        }
+        if self.roots.iter().any(|&r| !ok(r, self.nodes.len() as u32)) {
+            return Err("a DFA diagram root is malformed".into());
+        }
+        if self.states.iter().flatten().any(|e| e.target >= n) {
+            return Err("a DFA edge target out of range".into());
+        }
+        Ok(())
     }
 
     /// The letter in which exactly the propositions for which `truth` holds are true.
@@ -276,7 +350,7 @@ impl Tables {
     /// reformatting included, is a hash mismatch.
     pub fn from_json_as_written(src: &str) -> Result<Tables, TablesError> {
         let head: Head = serde_json::from_str(src)?;
-        if head.format != FORMAT || head.version != VERSION {
+        if head.format != FORMAT || !READABLE_VERSIONS.contains(&head.version) {
             return Err(TablesError::Version(head.format, head.version));
         }
         let body = src.strip_suffix('\n').unwrap_or(src);
@@ -303,7 +377,7 @@ impl Tables {
     /// Read tables and check format, version and content hash.
     pub fn from_json(src: &str) -> Result<Tables, TablesError> {
         let head: Head = serde_json::from_str(src)?;
-        if head.format != FORMAT || head.version != VERSION {
+        if head.format != FORMAT || !READABLE_VERSIONS.contains(&head.version) {
             return Err(TablesError::Version(head.format, head.version));
         }
         let t: Tables = serde_json::from_str(src)?;

@@ -160,3 +160,32 @@ fn pauses_round_trip_and_are_checked_by_replay() {
     l2.pauses[1].time_ms = 1.0;
     assert!(matches!(replay(&kitchen, &l2), Err(LogError::Malformed { .. })));
 }
+
+/// Guards stored studies: a log recorded with version 2 tables (the DFA as
+/// cubes), given those tables, still replays with this build, and the old
+/// tables step, advise and plan like the current ones of the same kitchen.
+#[test]
+fn a_log_recorded_with_version_2_tables_still_replays() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
+    let src = std::fs::read_to_string(format!("{dir}/burger-study.tables-v2.json")).unwrap();
+    let old = synthesis::Tables::from_json_as_written(&src).expect("version 2 tables load");
+    assert_eq!(old.version, 2);
+    assert_eq!(synthesis::Tables::from_json(&src).unwrap(), old, "and re-serialise to the same bytes");
+    let now = study();
+    let new = now.tables();
+    assert_eq!(new.version, synthesis::tables::VERSION);
+    assert_eq!((&old.advice, &old.strategy, &old.next_move), (&new.advice, &new.strategy, &new.next_move));
+    assert_eq!(old.dfa.num_states(), new.dfa.num_states());
+    for q in 0..new.dfa.num_states() as u32 {
+        for letter in 0..1u64 << 12 {
+            let l = letter.wrapping_mul(0x9e37_79b9) & ((1 << new.dfa.propositions.len()) - 1);
+            assert_eq!(old.dfa.step(q, l), new.dfa.step(q, l), "state {q}, letter {l:#x}");
+        }
+    }
+    let kitchen = std::sync::Arc::new(kitchen::Kitchen::new(old).expect("a kitchen from version 2 tables"));
+    let text = std::fs::read_to_string(format!("{dir}/least-limiting-compliant.tables-v2.jsonl")).unwrap();
+    let log = Log::from_jsonl(&text).unwrap();
+    replay(&kitchen, &log).expect("the old log replays with its tables");
+    // And not with today's tables: the hash pins the tables a log was played with.
+    assert!(matches!(replay(&now, &log), Err(LogError::TablesMismatch { .. })));
+}

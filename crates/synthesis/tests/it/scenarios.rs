@@ -1,10 +1,11 @@
 //! Scenario-level errors (formula, ownership, unrealizable), and the tables:
-//! deterministic bytes, round trip with hash check, tamper detection.
+//! deterministic bytes, round trip with hash check, tamper detection, and
+//! the tables' DFA diagram against the automaton.
 
 use layout::{line_column, parse_scenario};
 use synthesis::{Options, SynthError, Tables, synthesize};
 
-use crate::{scenario_path, shipped};
+use crate::{Rng, scenario_path, shipped};
 
 const KITCHEN: &str = r##"[kitchen]
 map = ["hH#", "...", "#S#", "...", "rR#"]
@@ -64,7 +65,7 @@ fn tables_are_byte_identical_and_round_trip_with_their_hash() {
         assert!(matches!(Tables::from_json_as_written(&tampered), Err(synthesis::tables::TablesError::Hash { .. })));
         let pretty = serde_json::to_string_pretty(&t).unwrap();
         assert!(Tables::from_json(&pretty).is_ok() && Tables::from_json_as_written(&pretty).is_err(), "{name}");
-        let old = a.replacen("\"version\":2", "\"version\":1", 1);
+        let old = a.replacen("\"version\":3", "\"version\":1", 1);
         assert!(matches!(Tables::from_json_as_written(&old), Err(synthesis::tables::TablesError::Version(..))));
     }
 }
@@ -81,4 +82,49 @@ fn study_tables_golden_summary() {
     let golden = std::fs::read_to_string(path).unwrap();
     assert_eq!(now.trim(), golden.trim(), "summary changed; if intended, update tests/data/burger-study.summary.json");
     assert!(t.to_json().len() < 100_000, "tables should stay small");
+}
+
+/// Random letters over `n` propositions, the all-false and all-true ones first.
+fn letters(rng: &mut Rng, n: usize, k: usize) -> Vec<u64> {
+    let full = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
+    [0, full].into_iter().chain((0..k).map(|_| rng.bits() & full)).collect()
+}
+
+#[test]
+fn the_tables_dfa_diagram_steps_like_the_dfa() {
+    let mut rng = Rng(0xd1a9);
+    let mut cases: Vec<(String, String)> = shipped();
+    for n in [3, 6, 9] {
+        cases.push((format!("generated {n}"), layout::generated_kitchen(n)));
+    }
+    let no_plan = Options { skip_next_move: true, ..Options::default() };
+    for (name, src) in cases {
+        let out = synthesize(&parse_scenario(&src).unwrap(), &no_plan).unwrap();
+        let t = &out.tables.dfa;
+        t.check().unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(t.num_states(), out.dfa.num_states(), "{name}");
+        assert!(t.states.is_empty() && t.roots.len() == out.dfa.num_states(), "{name}: version 3 writes the diagram");
+        assert!(t.nodes.len() <= out.dfa.num_diagram_nodes(), "{name}: only reachable nodes");
+        for q in out.dfa.states() {
+            for l in letters(&mut rng, t.propositions.len(), 200) {
+                assert_eq!(t.step(q.0, l), Some(out.dfa.step(q, l).0), "{name}: state {}, letter {l:#x}", q.0);
+            }
+        }
+    }
+}
+
+#[test]
+fn malformed_dfa_diagrams_are_refused_not_looped_on() {
+    let src = std::fs::read_to_string(scenario_path("burger-study.toml")).unwrap();
+    let t = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap().tables.dfa;
+    let mut cyclic = t.clone();
+    let last = cyclic.nodes.len() as u32 - 1;
+    cyclic.nodes[0][1] = last; // a node pointing forward could loop
+    assert!(cyclic.check().unwrap_err().contains("node 0"));
+    let mut stray = t.clone();
+    stray.roots[0] = ltlf::Diagram::LEAF | 999;
+    assert!(stray.check().is_err());
+    let mut both = t.clone();
+    both.states = vec![Vec::new(); both.roots.len()];
+    assert!(both.check().unwrap_err().contains("both"));
 }
