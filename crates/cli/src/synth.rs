@@ -15,11 +15,19 @@ use crate::Outcome;
 #[derive(Args)]
 pub struct SynthArgs {
     /// The scenario file (TOML), e.g. assets/scenarios/burger-study.toml.
-    #[arg(required_unless_present = "generated", conflicts_with = "generated")]
+    #[arg(required_unless_present_any = ["generated", "family"], conflicts_with_all = ["generated", "family"])]
     scenario: Option<PathBuf>,
-    /// Instead of a file, a generated study-like kitchen with N ingredients (3..=20).
+    /// Instead of a file, a member of the kitchen family: kitchen:N (N = 3..=24
+    /// ingredients in a row, the help tray in the middle) or kitchen:N:K (K humans; 1 for now).
+    #[arg(long, value_name = "NAME", conflicts_with = "generated")]
+    family: Option<String>,
+    /// Instead of a file, the earlier generated kitchen with N ingredients (3..=20), help at tray 4.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u8).range(3..=20))]
     generated: Option<u8>,
+    /// Stop with an error once the synthesis game has more than N nodes
+    /// (player-1, player-2, valuation classes) [default: sized for this machine's available memory].
+    #[arg(long, value_name = "N")]
+    max_states: Option<usize>,
     /// Write the tables (one JSON document) to FILE.
     #[arg(short, long, value_name = "FILE")]
     output: Option<PathBuf>,
@@ -43,19 +51,52 @@ struct Report<'a> {
     #[serde(flatten)]
     summary: &'a synthesis::Summary,
     content_hash: &'a str,
+    /// Grouped player-2 edges: the classes of human valuations by the successors they cause.
+    valuation_classes: usize,
+    /// Cubes the symbolic construction intersected into those classes.
+    valuation_cubes: u64,
+    /// The limit the game was built under.
+    max_states: usize,
+    /// Game solves the fairness search spent.
+    fairness_checks: u64,
     timings_ms: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Bytes of memory per game node over all phases, measured on the kitchen
+/// family (`kitchen:10` to `kitchen:14`, peak resident memory over nodes).
+const BYTES_PER_NODE: u64 = 250;
+
+/// The default game limit: half the available memory at [`BYTES_PER_NODE`]
+/// (Linux `MemAvailable`; elsewhere, the library's default).
+fn default_max_states() -> usize {
+    let avail_kb = std::fs::read_to_string("/proc/meminfo").ok().and_then(|m| {
+        m.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+    });
+    match avail_kb {
+        Some(kb) => (kb * 1024 / 2 / BYTES_PER_NODE) as usize,
+        None => synthesis::DEFAULT_MAX_STATES,
+    }
 }
 
 /// Runs `adviser synth`.
 pub fn run(args: &SynthArgs) -> Result<Outcome> {
-    let (file, src) = match (&args.scenario, args.generated) {
-        (Some(path), _) => {
+    let (file, src) = match (&args.scenario, args.generated, &args.family) {
+        (Some(path), _, _) => {
             let file = path.display().to_string();
             let src = std::fs::read_to_string(path).with_context(|| format!("cannot read scenario {file}"))?;
             (file, src)
         }
-        (None, Some(n)) => (format!("<generated-{n}>"), layout::generated_kitchen(n as usize)),
-        (None, None) => unreachable!("clap requires a scenario or --generated"),
+        (None, Some(n), _) => (format!("<generated-{n}>"), layout::generated_kitchen(n as usize)),
+        (None, None, Some(name)) => match layout::KitchenFamily::parse(name) {
+            Ok(f) => (format!("<{f}>"), f.scenario()),
+            Err(e) => {
+                eprintln!("adviser synth: --family {name}: {e}");
+                return Ok(Outcome::BadInput);
+            }
+        },
+        (None, None, None) => unreachable!("clap requires a scenario, --generated or --family"),
     };
     let started = Instant::now();
     let scenario = match parse_scenario(&src) {
@@ -68,6 +109,7 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
     let opts = Options {
         fairness: synthesis::FairnessOptions { exact: args.exact_fairness, exact_budget: args.fairness_budget },
         skip_next_move: args.no_next_move,
+        max_states: args.max_states.unwrap_or_else(default_max_states),
         ..Options::default()
     };
     let mut marks: Vec<(&'static str, f64)> = Vec::new();
@@ -79,6 +121,9 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
     });
     let out = match result {
         Ok(out) => out,
+        Err(SynthError::TooLarge(e)) => {
+            return Err(anyhow::anyhow!("{file}: {e}"));
+        }
         Err(e) => {
             let err = match &e {
                 SynthError::Formula { error, offset } => ScenarioError::at(
@@ -107,8 +152,16 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
             timings.insert(phase.to_string(), serde_json::json!(ms));
         }
         timings.insert("total".to_string(), serde_json::json!(total));
-        let report =
-            Report { scenario: &scenario.id, summary: s, content_hash: &tables.content_hash, timings_ms: timings };
+        let report = Report {
+            scenario: &scenario.id,
+            summary: s,
+            content_hash: &tables.content_hash,
+            valuation_classes: out.game.groups.len(),
+            valuation_cubes: out.game.class_cubes,
+            max_states: opts.max_states,
+            fairness_checks: out.fairness.checks,
+            timings_ms: timings,
+        };
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         println!("scenario {} ({})", scenario.id, scenario.title);

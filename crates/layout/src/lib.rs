@@ -33,14 +33,15 @@
 //! assert_eq!(kitchen.propositions(Actor::Robot), ["salt_r", "delivery_r"]);
 //! ```
 
+pub mod family;
 mod grid;
 mod scenario;
 
+pub use family::{KitchenFamily, generated_kitchen};
 pub use grid::{
     Actor, Cell, Dir, Exchange, HumanInput, HumanMove, Inventories, Inventory, Layout, Pos, Pose, RobotAction, Side,
     Target, Tray, TrayId,
 };
 pub use scenario::{
-    ExplicitMdp, ExplicitState, GridModel, RobotModel, Scenario, ScenarioError, generated_kitchen, line_column,
-    parse_scenario,
+    ExplicitMdp, ExplicitState, GridModel, RobotModel, Scenario, ScenarioError, line_column, parse_scenario,
 };

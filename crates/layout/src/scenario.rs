@@ -703,39 +703,3 @@ impl Scenario {
         }
     }
 }
-
-/// A generated study-like kitchen with `n >= 3` ingredient trays in one row
-/// (tray 3, or the last when `n == 3`, needs the human's help, like the
-/// study's ketchup), and the matching task formula: take every ingredient,
-/// the help tray only together with the human, and never reach into a tray
-/// the human reaches into. `generated_kitchen(5)` has the study's shape.
-pub fn generated_kitchen(n: usize) -> String {
-    assert!((3..=20).contains(&n), "3 to 20 ingredients");
-    let symbols: Vec<char> = ('A'..='Z').filter(|c| !"RH".contains(*c)).take(n).collect();
-    let help = if n > 3 { 3 } else { n - 1 };
-    let name = |i: usize| format!("ing{i}");
-    let mut goals = Vec::new();
-    let mut safety = Vec::new();
-    for i in 0..n {
-        if i == help {
-            goals.push(format!("F ({0}_r && {0}_h)", name(i)));
-        } else {
-            goals.push(format!("F {}_r", name(i)));
-            safety.push(format!("G !({0}_r && {0}_h)", name(i)));
-        }
-    }
-    let formula = goals.into_iter().chain(safety).collect::<Vec<_>>().join(" && ");
-    let pad = "#".repeat(n - 3);
-    let floor = ".".repeat(n);
-    let trays: Vec<String> = (0..n)
-        .map(|i| {
-            let help = if i == help { ", needs_help = true" } else { "" };
-            format!("  {{ symbol = \"{}\", ingredient = \"{}\"{help} }},", symbols[i], name(i))
-        })
-        .collect();
-    format!(
-        "id = \"generated-{n}\"\ntitle = \"Generated kitchen with {n} ingredients\"\nformula = \"{formula}\"\n\n[kitchen]\nmap = [\n  \"#hH{pad}\",\n  \"{floor}\",\n  \"{}\",\n  \"{floor}\",\n  \"#rR{pad}\",\n]\ntrays = [\n{}\n]\nrobot_plate_from = [[2, 0]]\nhuman_plate_from = [[2, 4]]\n",
-        symbols.iter().collect::<String>(),
-        trays.join("\n")
-    )
-}

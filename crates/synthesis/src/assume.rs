@@ -160,18 +160,7 @@ pub fn fairness(
     if narrowed.len() < set.len() && check(&narrowed) {
         set = narrowed;
     }
-    // Greedy deletion: sufficiency is monotone in the live set, so the result
-    // is locally minimal.
-    let mut i = 0;
-    while i < set.len() {
-        let mut trial = set.clone();
-        trial.remove(i);
-        if check(&trial) {
-            set = trial;
-        } else {
-            i += 1;
-        }
-    }
+    let mut set = greedy_delete(set, &mut check);
     let mut proven = None;
     if opts.exact {
         let budget = opts.exact_budget;
@@ -209,6 +198,62 @@ pub fn fairness(
         checks,
         proven_minimum: proven,
     })
+}
+
+/// Greedy deletion in order: drop each element whose removal keeps `ok`
+/// (monotone: supersets of an accepted set are accepted; `ok(set)` holds).
+/// The result is locally minimal. From position `i`, one-by-one greedy drops
+/// exactly the longest run `set[i..i + k]` whose removal at once is
+/// accepted, then keeps the next element; a galloping search for `k` finds
+/// the same set with a logarithmic number of checks per kept element
+/// ([`greedy_delete_one_by_one`] is its oracle).
+pub fn greedy_delete(mut set: Vec<u32>, ok: &mut dyn FnMut(&[u32]) -> bool) -> Vec<u32> {
+    let mut i = 0;
+    while i < set.len() {
+        let without = |k: usize| -> Vec<u32> { set[..i].iter().chain(&set[i + k..]).copied().collect() };
+        let rest = set.len() - i;
+        // ok(without(lo)) holds and ok(without(hi)) does not.
+        let (mut lo, mut hi) = (0usize, None::<usize>);
+        let mut step = 1usize;
+        while hi.is_none() && lo < rest {
+            let k = (lo + step).min(rest);
+            if ok(&without(k)) {
+                lo = k;
+            } else {
+                hi = Some(k);
+            }
+            step *= 2;
+        }
+        if let Some(mut h) = hi {
+            while h - lo > 1 {
+                let mid = lo + (h - lo) / 2;
+                if ok(&without(mid)) {
+                    lo = mid;
+                } else {
+                    h = mid;
+                }
+            }
+        }
+        set = without(lo);
+        i += 1; // `set[i]`, if any, is the element greedy keeps.
+    }
+    set
+}
+
+/// The plain greedy deletion, one check per element: the oracle of [`greedy_delete`].
+#[doc(hidden)]
+pub fn greedy_delete_one_by_one(mut set: Vec<u32>, ok: &mut dyn FnMut(&[u32]) -> bool) -> Vec<u32> {
+    let mut i = 0;
+    while i < set.len() {
+        let mut trial = set.clone();
+        trial.remove(i);
+        if ok(&trial) {
+            set = trial;
+        } else {
+            i += 1;
+        }
+    }
+    set
 }
 
 fn next_combination(idx: &mut [usize], n: usize) -> bool {
@@ -377,4 +422,44 @@ pub fn strategy(game: &Game, coop: &Solution, removed: &[bool], live: &[GroupId]
         }
     }
     (Strategy { action, guarantee, expected_steps: steps }, sol)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn galloping_greedy_deletion_keeps_what_one_by_one_greedy_keeps() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let (mut fast_checks, mut slow_checks) = (0, 0);
+        for _ in 0..2000 {
+            let n = (next() % 40) as u32;
+            let set: Vec<u32> = (0..n).collect();
+            // A monotone predicate: every required group has a member in the set.
+            let groups: Vec<Vec<u32>> = (0..1 + next() % 4)
+                .map(|_| (0..n).filter(|_| next() % 3 == 0).collect::<Vec<u32>>())
+                .filter(|g: &Vec<u32>| !g.is_empty())
+                .collect();
+            let ok = |s: &[u32]| groups.iter().all(|g| g.iter().any(|e| s.contains(e)));
+            if !ok(&set) {
+                continue;
+            }
+            let fast = greedy_delete(set.clone(), &mut |s| {
+                fast_checks += 1;
+                ok(s)
+            });
+            let slow = greedy_delete_one_by_one(set, &mut |s| {
+                slow_checks += 1;
+                ok(s)
+            });
+            assert_eq!(fast, slow, "groups {groups:?}");
+        }
+        assert!(fast_checks < slow_checks, "{fast_checks} checks against {slow_checks}");
+    }
 }

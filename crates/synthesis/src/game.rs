@@ -95,6 +95,25 @@ pub struct Game {
     /// Per DFA proposition, the human proposition it is (its valuation bit).
     human_of_prop: Vec<Option<u32>>,
     nq: usize,
+    /// Cubes the symbolic route intersected into valuation classes (its
+    /// work, where the explicit route steps `2^|human|` valuations per
+    /// player-2 node); 0 on the explicit route.
+    pub class_cubes: u64,
+}
+
+/// The game grew past its limit of nodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "the game reached {reached} nodes ({player1} player-1 nodes so far), over the limit of {limit}; \
+     raise it with --max-states if the machine has the memory"
+)]
+pub struct TooLarge {
+    /// Nodes when it stopped.
+    pub reached: usize,
+    /// The limit.
+    pub limit: usize,
+    /// Player-1 nodes when it stopped.
+    pub player1: usize,
 }
 
 /// The paths of DFA state `q`'s diagram under robot label `rl` (robot
@@ -180,7 +199,7 @@ impl ClassCache {
         reps: &mut Vec<u32>,
         sizes: &mut Vec<u64>,
         tuples: &mut Vec<Vec<u32>>,
-    ) {
+    ) -> u64 {
         let mut parts: Vec<(Vec<u32>, u32, u32)> = vec![(Vec::new(), 0, 0)];
         for row in per {
             let mut next = Vec::with_capacity(parts.len() * row.len());
@@ -195,6 +214,7 @@ impl ClassCache {
             }
             parts = next;
         }
+        let cubes = parts.len() as u64;
         multi.clear();
         let mut found: Vec<(u32, u64, Vec<u32>)> = Vec::new(); // (smallest valuation, size, tuple)
         for (t, care, val) in parts {
@@ -217,6 +237,7 @@ impl ClassCache {
             sizes.push(size);
             tuples.push(t);
         }
+        cubes
     }
 }
 
@@ -237,7 +258,20 @@ impl Game {
     /// `2^|human|` valuations. Every human proposition must be one of the
     /// DFA's. The result equals [`Game::build_explicit`]'s.
     pub fn build(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId]) -> Game {
-        Game::construct(mdp, dfa, human, restarts, Route::Symbolic)
+        Game::construct(mdp, dfa, human, restarts, Route::Symbolic, usize::MAX).expect("no limit")
+    }
+
+    /// [`Game::build`], stopping with [`TooLarge`] as soon as the game has
+    /// more than `max_states` nodes (player-1, player-2 and valuation
+    /// classes), before it can exhaust memory.
+    pub fn build_bounded(
+        mdp: &Mdp,
+        dfa: &Dfa,
+        human: &[String],
+        restarts: &[RobotStateId],
+        max_states: usize,
+    ) -> Result<Game, TooLarge> {
+        Game::construct(mdp, dfa, human, restarts, Route::Symbolic, max_states)
     }
 
     /// [`Game::build`] by enumerating every human valuation at every
@@ -245,10 +279,22 @@ impl Game {
     /// the symbolic one.
     #[doc(hidden)]
     pub fn build_explicit(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId]) -> Game {
-        Game::construct(mdp, dfa, human, restarts, Route::Explicit)
+        Game::construct(mdp, dfa, human, restarts, Route::Explicit, usize::MAX).expect("no limit")
     }
 
-    fn construct(mdp: &Mdp, dfa: &Dfa, human: &[String], restarts: &[RobotStateId], route: Route) -> Game {
+    /// Nodes of the game: player-1, player-2 and valuation classes.
+    pub fn num_nodes(&self) -> usize {
+        self.p1.len() + self.p2.len() + self.groups.len()
+    }
+
+    fn construct(
+        mdp: &Mdp,
+        dfa: &Dfa,
+        human: &[String],
+        restarts: &[RobotStateId],
+        route: Route,
+        max_states: usize,
+    ) -> Result<Game, TooLarge> {
         assert!(human.len() <= MAX_HUMAN_PROPOSITIONS, "checked by the caller");
         assert!(
             route == Route::Symbolic || human.len() <= MAX_EXPLICIT_HUMAN_PROPOSITIONS,
@@ -294,6 +340,7 @@ impl Game {
             p1_index: vec![u32::MAX; mdp.num_states() * nq],
             nq,
             human_of_prop: human_of_prop.clone(),
+            class_cubes: 0,
         };
         let q0 = dfa.initial();
         let mut roots = vec![mdp.initial];
@@ -310,6 +357,9 @@ impl Game {
         let mut multi: std::collections::HashMap<Vec<u32>, u32> = std::collections::HashMap::new();
         let mut next = 0usize;
         while next < g.p1.len() {
+            if g.num_nodes() > max_states {
+                return Err(TooLarge { reached: g.num_nodes(), limit: max_states, player1: g.p1.len() });
+            }
             let v = P1Id(next as u32);
             next += 1;
             let node = g.p1[v.0 as usize];
@@ -330,7 +380,7 @@ impl Game {
                     }
                     let per: Vec<&[Class]> =
                         action.outcomes.iter().map(|&(s, _)| classes.get(node.q, s, &cache)).collect();
-                    classes.partition(&per, &mut multi, &mut reps, &mut sizes, &mut tuples);
+                    g.class_cubes += classes.partition(&per, &mut multi, &mut reps, &mut sizes, &mut tuples);
                 } else {
                     for &(s, _) in &action.outcomes {
                         cache.row(dfa, node.q, s, &g.robot_letter, &human_letter);
@@ -380,7 +430,7 @@ impl Game {
                 g.p2.push(P2Node { p1: v, action: ai as u32, first_group, groups: reps.len() as u32 });
             }
         }
-        g
+        Ok(g)
     }
 
     fn intern(&mut self, robot: RobotStateId, q: StateId, dfa: &Dfa) -> P1Id {
@@ -566,7 +616,7 @@ impl Game {
                     if removed.is_some_and(|r| r[e as usize]) {
                         continue;
                     }
-                    nv += self.groups[e as usize].size as u64;
+                    nv += self.groups[e as usize].size;
                     for &(t, _) in self.successors(GroupId(e)) {
                         if !seen[t.0 as usize] {
                             seen[t.0 as usize] = true;

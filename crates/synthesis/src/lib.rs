@@ -45,7 +45,7 @@ use layout::{RobotModel, Scenario};
 use ltlf::{Dfa, DfaBuilder, DfaError, Formula, ParseError};
 
 pub use assume::{Fairness, FairnessOptions, Guarantee, Safety, Strategy};
-pub use game::{Game, GroupId, MAX_HUMAN_PROPOSITIONS, P1Id, P2Id};
+pub use game::{Game, GroupId, MAX_HUMAN_PROPOSITIONS, P1Id, P2Id, TooLarge};
 pub use mdp::{Mdp, RobotStateId};
 pub use plan::{Delivery, NextMovePlan, PlanStep};
 pub use solve::{Graph, Kind, Mode, Solution};
@@ -88,6 +88,9 @@ pub enum SynthError {
     /// The DFA could not be built.
     #[error("{0}")]
     Dfa(#[from] DfaError),
+    /// The game outgrew [`Options::max_states`].
+    #[error("{0}")]
+    TooLarge(#[from] TooLarge),
     /// Not even cooperative play wins from the initial state.
     #[error(
         "the task cannot be achieved almost surely even if the human fully cooperates: no assumption on the human suffices"
@@ -115,13 +118,26 @@ pub struct Options {
     pub plan_max_states: usize,
     /// Skip the NextMove planner.
     pub skip_next_move: bool,
+    /// Most nodes of the synthesis game (player-1, player-2 and valuation
+    /// classes); past it synthesis stops with [`SynthError::TooLarge`].
+    pub max_states: usize,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { fairness: FairnessOptions::default(), plan_max_states: 2_000_000, skip_next_move: false }
+        Options {
+            fairness: FairnessOptions::default(),
+            plan_max_states: 2_000_000,
+            skip_next_move: false,
+            max_states: DEFAULT_MAX_STATES,
+        }
     }
 }
+
+/// The default of [`Options::max_states`]: about 4 GiB of synthesis at the
+/// measured 250 bytes per game node over all phases (the command line sizes
+/// it for the machine instead).
+pub const DEFAULT_MAX_STATES: usize = 16_000_000;
 
 /// Everything a synthesis run computed.
 #[derive(Clone, Debug)]
@@ -209,7 +225,7 @@ pub fn synthesize_timed(
     let mdp = Mdp::from_scenario(scenario);
     let delivery = plan::delivery(&mdp);
     let restarts: Vec<RobotStateId> = delivery.as_ref().map_or(Vec::new(), |d| d.delivery_states.clone());
-    let game = Game::build(&mdp, &dfa, &human, &restarts);
+    let game = Game::build_bounded(&mdp, &dfa, &human, &restarts, opts.max_states)?;
     phase_done("product");
     let safety0 = assume::safety(&game);
     let root = game.roots[0].0 as usize;

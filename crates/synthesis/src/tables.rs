@@ -294,7 +294,8 @@ impl DfaTable {
         if n == 0 {
             return Err("the DFA has no states".into());
         }
-        if !self.states.is_empty() && !(self.nodes.is_empty() && self.roots.is_empty()) {
+        let has_diagram = !self.nodes.is_empty() || !self.roots.is_empty();
+        if !self.states.is_empty() && has_diagram {
             return Err("the DFA has both edges and a diagram".into());
         }
         if self.initial >= n || self.accepting.iter().any(|&a| a >= n) {

@@ -100,3 +100,35 @@ fn generated_kitchens_and_explicit_mdps() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(text(&o.stdout).contains("NextMove plan         none"), "{}", text(&o.stdout));
 }
+
+#[test]
+fn the_kitchen_family_and_its_bad_names() {
+    let o = adviser(&["synth", "--family", "kitchen:6", "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(v["scenario"], "kitchen-6");
+    assert_eq!(v["dfa_states"], 65);
+    assert_eq!(v["valuation_classes"], v["player2_edges"]);
+    assert!(v["valuation_cubes"].as_u64().unwrap() >= v["valuation_classes"].as_u64().unwrap());
+    assert_eq!(v["fairness_edges"], 1, "help with the middle tray");
+    for (name, says) in [
+        ("kitchen:30", "3 to 24 ingredients"),
+        ("kitchen:8:2", "exactly one human"),
+        ("kitchens:8", "expected kitchen:N"),
+    ] {
+        let o = adviser(&["synth", "--family", name]);
+        assert_eq!(o.status.code(), Some(2), "{name}");
+        assert!(text(&o.stderr).contains(says), "{name}: {}", text(&o.stderr));
+    }
+}
+
+/// Guards the memory limit: a game past `--max-states` stops with the size
+/// it reached and exit 1, not with an abort by the allocator.
+#[test]
+fn a_game_past_max_states_is_a_clear_error() {
+    let o = adviser(&["synth", "--family", "kitchen:8", "--max-states", "5000"]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = text(&o.stderr);
+    assert!(err.contains("the game reached 5") && err.contains("over the limit of 5000"), "{err}");
+    assert!(err.contains("--max-states"), "{err}");
+}
