@@ -137,10 +137,10 @@ pub fn fairness(
             !removed[e as usize] && coop.win[u] && !alone.win[u]
         })
         .collect();
-    let mut checks = 0u64;
+    let mut checks = 1u64; // the all-live solve below
     let needs = game.roots.iter().any(|r| coop.win[r.0 as usize] && !alone.win[r.0 as usize]);
     if !needs {
-        return Ok(Fairness { edges: Vec::new(), candidates: cand.len(), checks, proven_minimum: Some(true) });
+        return Ok(Fairness { edges: Vec::new(), candidates: cand.len(), checks: 0, proven_minimum: Some(true) });
     }
     let mut check = |live: &[u32]| {
         checks += 1;
@@ -150,13 +150,14 @@ pub fn fairness(
         }
         sufficient(game, coop, removed, &mask)
     };
-    // All candidates live is sufficient whenever the root is cooperatively winning.
+    // All candidates live is sufficient whenever the root is cooperatively
+    // winning; the one solve of that game also gives the progress edges its
+    // rank strategy visits, to narrow to.
     let mut set = cand.clone();
-    if !check(&set) {
+    let (narrowed, all_sufficient) = progress_edges(game, coop, removed, &set);
+    if !all_sufficient {
         return Err(FairnessError::Unrealizable);
     }
-    // Narrow to the progress edges that the rank strategy of the all-live game visits.
-    let narrowed = progress_edges(game, removed, &set);
     if narrowed.len() < set.len() && check(&narrowed) {
         set = narrowed;
     }
@@ -273,14 +274,16 @@ fn next_combination(idx: &mut [usize], n: usize) -> bool {
 }
 
 /// For each fair node that the rank strategy of the game with `live` visits
-/// from the roots, its lowest-ranked live edge.
-fn progress_edges(game: &Game, removed: &[bool], live: &[u32]) -> Vec<u32> {
+/// from the roots, its lowest-ranked live edge; and whether `live` is
+/// [`sufficient`] (from the same solve).
+fn progress_edges(game: &Game, coop: &Solution, removed: &[bool], live: &[u32]) -> (Vec<u32>, bool) {
     let mut mask = vec![false; game.groups.len()];
     for &e in live {
         mask[e as usize] = true;
     }
     let (g, target) = game.graph(Some(removed), Some(&mask));
     let sol = almost_sure(&g, &target, Mode::Adversarial);
+    let sufficient = game.roots.iter().all(|r| !coop.win[r.0 as usize] || sol.win[r.0 as usize]);
     let n1 = game.p1.len() as u32;
     let n2 = game.p2.len() as u32;
     let mut seen = vec![false; g.len()];
@@ -314,7 +317,7 @@ fn progress_edges(game: &Game, removed: &[bool], live: &[u32]) -> Vec<u32> {
     }
     out.sort_unstable();
     out.dedup();
-    out
+    (out, sufficient)
 }
 
 /// Expected number of robot steps to the target, per node, for the strategy
