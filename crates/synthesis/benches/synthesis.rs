@@ -1,7 +1,11 @@
 //! Criterion benchmarks: the study scenario end to end (scenario parse,
 //! formula, DFA, product, safety, fairness, strategy, NextMove, tables JSON),
-//! the same without the NextMove planner as a same-run baseline, and a
-//! scaling series of generated kitchens (`ADVISER_BENCH_MAX_N`, default 8).
+//! the same without the NextMove planner as a same-run baseline, a scaling
+//! series of generated kitchens (`ADVISER_BENCH_MAX_N`, default 8), and the
+//! kitchen family (`kitchen:N`, N = 4, 6, ..., `ADVISER_BENCH_FAMILY_MAX_N`,
+//! default 16): the game's construction by the symbolic route against the
+//! explicit one (its oracle, the same-run baseline, while 2^N valuations per
+//! player-2 node stay affordable: N <= 10), and synthesis without NextMove.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -39,11 +43,36 @@ fn scaling(c: &mut Criterion) {
     g.finish();
 }
 
+fn family(c: &mut Criterion) {
+    let max_n: usize = std::env::var("ADVISER_BENCH_FAMILY_MAX_N").ok().and_then(|v| v.parse().ok()).unwrap_or(16);
+    let no_plan = Options { skip_next_move: true, ..Options::default() };
+    let mut g = c.benchmark_group("kitchen_family");
+    g.sample_size(10);
+    for n in (4..=max_n.min(layout::family::MAX_INGREDIENTS)).step_by(2) {
+        let src = layout::KitchenFamily::new(n, 1).expect("a family member").scenario();
+        let out = synthesize(&layout::parse_scenario(&src).expect("valid"), &no_plan).expect("synthesis");
+        let restarts: Vec<_> = out.game.roots[1..].iter().map(|r| out.game.p1[r.0 as usize].robot).collect();
+        let (mdp, dfa, human) = (&out.mdp, &out.dfa, &out.game.human);
+        g.bench_function(BenchmarkId::new("game_symbolic", n), |b| {
+            b.iter(|| synthesis::Game::build(mdp, dfa, human, &restarts).groups.len())
+        });
+        if n <= 10 {
+            g.bench_function(BenchmarkId::new("game_explicit", n), |b| {
+                b.iter(|| synthesis::Game::build_explicit(mdp, dfa, human, &restarts).groups.len())
+            });
+        }
+        g.bench_with_input(BenchmarkId::new("synthesis_without_next_move", n), &src, |b, src| {
+            b.iter(|| end_to_end(black_box(src), &no_plan))
+        });
+    }
+    g.finish();
+}
+
 mod group {
     //! The benchmark group (a module so that the generated function may go undocumented).
     #![allow(missing_docs)]
     use criterion::criterion_group;
-    criterion_group!(benches, super::study, super::scaling);
+    criterion_group!(benches, super::study, super::scaling, super::family);
 }
 
 criterion_main!(group::benches);
