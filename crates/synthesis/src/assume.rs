@@ -3,8 +3,8 @@
 //! fairness assumption, and progress strategies that prefer fewer expected
 //! steps.
 
-use crate::game::{Game, GroupId, P2Id};
-use crate::solve::{Graph, Kind, Mode, Solution, almost_sure, almost_sure_with};
+use crate::game::{BaseGraph, Game, GroupId, P2Id};
+use crate::solve::{Graph, Kind, Mode, Solution, almost_sure, almost_sure_below, almost_sure_with};
 
 /// The weakest safety assumption and the regions it is computed from.
 #[derive(Clone, Debug)]
@@ -68,9 +68,31 @@ pub fn after_acceptance(game: &Game, safety: &Safety) -> Vec<bool> {
 /// Whether player 1 wins almost surely from every cooperatively winnable root
 /// when the groups in `removed` are never taken and those in `live` are taken fairly.
 pub fn sufficient(game: &Game, coop: &Solution, removed: &[bool], live: &[bool]) -> bool {
-    let (g, target) = game.graph(Some(removed), Some(live));
-    let sol = almost_sure(&g, &target, Mode::Adversarial);
-    game.roots.iter().all(|r| !coop.win[r.0 as usize] || sol.win[r.0 as usize])
+    sufficient_below(game, &game.base_graph(Some(removed)), coop, live, None).0
+}
+
+/// [`sufficient`], with the solve started below `above`: the winning flags
+/// of the game's own nodes (player-1, player-2, groups) under a live set
+/// that contains `live` (winning is monotone in the live set, so they
+/// contain this game's region). Also returns this game's flags of those nodes.
+fn sufficient_below(
+    game: &Game,
+    base: &BaseGraph,
+    coop: &Solution,
+    live: &[bool],
+    above: Option<&[bool]>,
+) -> (bool, Vec<bool>) {
+    let (g, target) = base.fair(Some(live)).unwrap_or_else(|| (base.graph.clone(), base.target.clone()));
+    let base = game.num_nodes();
+    let mut start = vec![true; g.len()];
+    if let Some(a) = above {
+        start[..base].copy_from_slice(a);
+    }
+    let (ps, pr) = g.predecessors();
+    let mut sol = almost_sure_below(&g, &ps, &pr, &target, Mode::Adversarial, start);
+    let ok = game.roots.iter().all(|r| !coop.win[r.0 as usize] || sol.win[r.0 as usize]);
+    sol.win.truncate(base);
+    (ok, sol.win)
 }
 
 /// Options for the fairness computation.
@@ -142,26 +164,37 @@ pub fn fairness(
     if !needs {
         return Ok(Fairness { edges: Vec::new(), candidates: cand.len(), checks: 0, proven_minimum: Some(true) });
     }
-    let mut check = |live: &[u32]| {
+    // All candidates live is sufficient whenever the root is cooperatively
+    // winning; the one solve of that game also gives the progress edges its
+    // rank strategy visits, to narrow to.
+    let mut set = cand.clone();
+    let (narrowed, all_sufficient, all_win) = progress_edges(game, coop, removed, &set);
+    if !all_sufficient {
+        return Err(FairnessError::Unrealizable);
+    }
+    // Each check starts its solve below the region of a live set that
+    // contains the one checked: the last accepted set while deleting (every
+    // later trial is a subset of it), the all-live set in the exact search.
+    let base = game.base_graph(Some(removed));
+    let mut above: Vec<bool> = all_win.clone();
+    let all_live: Vec<bool> = all_win;
+    let mut check = |live: &[u32], from_all: bool| {
         checks += 1;
         let mut mask = vec![false; ng];
         for &e in live {
             mask[e as usize] = true;
         }
-        sufficient(game, coop, removed, &mask)
+        let start = if from_all { &all_live } else { &above };
+        let (ok, win) = sufficient_below(game, &base, coop, &mask, Some(start));
+        if ok && !from_all {
+            above = win;
+        }
+        ok
     };
-    // All candidates live is sufficient whenever the root is cooperatively
-    // winning; the one solve of that game also gives the progress edges its
-    // rank strategy visits, to narrow to.
-    let mut set = cand.clone();
-    let (narrowed, all_sufficient) = progress_edges(game, coop, removed, &set);
-    if !all_sufficient {
-        return Err(FairnessError::Unrealizable);
-    }
-    if narrowed.len() < set.len() && check(&narrowed) {
+    if narrowed.len() < set.len() && check(&narrowed, false) {
         set = narrowed;
     }
-    let mut set = greedy_delete(set, &mut check);
+    let mut set = greedy_delete(set, &mut |t| check(t, false));
     let mut proven = None;
     if opts.exact {
         let budget = opts.exact_budget;
@@ -175,7 +208,7 @@ pub fn fairness(
                 }
                 spent += 1;
                 let trial: Vec<u32> = idx.iter().map(|&i| cand[i]).collect();
-                if check(&trial) {
+                if check(&trial, true) {
                     found = Some(trial);
                     break 'sizes;
                 }
@@ -276,7 +309,7 @@ fn next_combination(idx: &mut [usize], n: usize) -> bool {
 /// For each fair node that the rank strategy of the game with `live` visits
 /// from the roots, its lowest-ranked live edge; and whether `live` is
 /// [`sufficient`] (from the same solve).
-fn progress_edges(game: &Game, coop: &Solution, removed: &[bool], live: &[u32]) -> (Vec<u32>, bool) {
+fn progress_edges(game: &Game, coop: &Solution, removed: &[bool], live: &[u32]) -> (Vec<u32>, bool, Vec<bool>) {
     let mut mask = vec![false; game.groups.len()];
     for &e in live {
         mask[e as usize] = true;
@@ -317,7 +350,9 @@ fn progress_edges(game: &Game, coop: &Solution, removed: &[bool], live: &[u32]) 
     }
     out.sort_unstable();
     out.dedup();
-    (out, sufficient)
+    let mut win = sol.win;
+    win.truncate(game.num_nodes());
+    (out, sufficient, win)
 }
 
 /// Expected number of robot steps to the target, per node, for the strategy

@@ -101,6 +101,49 @@ pub struct Game {
     pub class_cubes: u64,
 }
 
+/// A game's solver graph without removed edges and without fair nodes
+/// ([`Game::base_graph`]).
+#[derive(Clone, Debug)]
+pub struct BaseGraph {
+    /// The graph: player-1 nodes, player-2 nodes, groups.
+    pub graph: Graph,
+    /// Accepting flags per node.
+    pub target: Vec<bool>,
+    /// Per group, the index of its edge in `graph.succ` (`u32::MAX` if removed).
+    slot: Vec<u32>,
+}
+
+impl BaseGraph {
+    /// The fair game of the groups in `live` (see [`Game::graph`]); the
+    /// base graph itself when none is live.
+    pub fn with_live(self, live: Option<&[bool]>) -> (Graph, Vec<bool>) {
+        match self.fair(live) {
+            Some(x) => x,
+            None => (self.graph, self.target),
+        }
+    }
+
+    /// The fair game of the groups in `live`, or `None` when none is live.
+    pub fn fair(&self, live: Option<&[bool]>) -> Option<(Graph, Vec<bool>)> {
+        let live = live?;
+        let mut live_edge = vec![false; self.graph.succ.len()];
+        let mut any = false;
+        for (e, &l) in live.iter().enumerate() {
+            if l && self.slot[e] != u32::MAX {
+                live_edge[self.slot[e] as usize] = true;
+                any = true;
+            }
+        }
+        if !any && !live.iter().any(|&l| l) {
+            return None;
+        }
+        let (fg, copies) = crate::solve::fair_graph(&self.graph, &live_edge);
+        let mut target = self.target.clone();
+        target.extend(copies.iter().map(|&v| self.target[v as usize]));
+        Some((fg, target))
+    }
+}
+
 /// The game grew past its limit of nodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
 #[error(
@@ -566,39 +609,43 @@ impl Game {
     /// Copies are appended after the groups; returns the graph and the
     /// target flags.
     pub fn graph(&self, removed: Option<&[bool]>, live: Option<&[bool]>) -> (Graph, Vec<bool>) {
+        self.base_graph(removed).with_live(live)
+    }
+
+    /// The solver graph without the groups in `removed` and without fair
+    /// nodes, kept to make fair games from ([`BaseGraph::with_live`]) when
+    /// many live sets are tried against the same removed set.
+    pub fn base_graph(&self, removed: Option<&[bool]>) -> BaseGraph {
         let n1 = self.p1.len() as u32;
         let n2 = self.p2.len() as u32;
         let ng = self.groups.len() as u32;
         let is_removed = |e: u32| removed.is_some_and(|r| r[e as usize]);
         let mut g = Graph::with_capacity((n1 + n2 + ng) as usize, self.succ.len() + 2 * self.groups.len());
         let mut target = Vec::with_capacity((n1 + n2 + ng) as usize);
-        let mut live_edge: Vec<bool> = Vec::new();
+        let mut slot = vec![u32::MAX; self.groups.len()];
         for (i, _) in self.p1.iter().enumerate() {
-            let k = g.push(Kind::P1, self.actions(P1Id(i as u32)).map(|u| n1 + u));
-            live_edge.resize(g.succ.len(), false);
+            g.push(Kind::P1, self.actions(P1Id(i as u32)).map(|u| n1 + u));
             target.push(self.accepting[i]);
-            let _ = k;
         }
         for (ui, u) in self.p2.iter().enumerate() {
-            let edges: Vec<u32> = self.groups_of(P2Id(ui as u32)).filter(|&e| !is_removed(e)).collect();
-            g.push(Kind::P2, edges.iter().map(|&e| n1 + n2 + e));
-            live_edge.extend(edges.iter().map(|&e| live.is_some_and(|l| l[e as usize])));
+            let at = g.succ.len() as u32;
+            let mut k = 0;
+            g.push(
+                Kind::P2,
+                self.groups_of(P2Id(ui as u32)).filter(|&e| !is_removed(e)).map(|e| {
+                    slot[e as usize] = at + k;
+                    k += 1;
+                    n1 + n2 + e
+                }),
+            );
             target.push(self.accepting[u.p1.0 as usize]);
         }
         for e in &self.groups {
             let succ = &self.succ[e.first_succ as usize..(e.first_succ + e.succs) as usize];
             g.push_random(succ.iter().map(|&(t, p)| (t.0, p)));
-            live_edge.resize(g.succ.len(), false);
             target.push(self.accepting[self.p2[e.p2.0 as usize].p1.0 as usize]);
         }
-        if live.is_none_or(|l| !l.iter().any(|&x| x)) {
-            return (g, target);
-        }
-        let (fg, copies) = crate::solve::fair_graph(&g, &live_edge);
-        for &v in &copies {
-            target.push(target[v as usize]);
-        }
-        (fg, target)
+        BaseGraph { graph: g, target, slot }
     }
 
     /// Player-1 nodes reachable from the initial node only (for counting as in Def. 9),

@@ -120,6 +120,47 @@ impl Graph {
 /// Returns the new graph and, per appended copy, the node it copies.
 pub fn fair_graph(g: &Graph, live: &[bool]) -> (Graph, Vec<u32>) {
     let n = g.len() as u32;
+    // The few player-2 nodes with a live edge; everything between two of
+    // them is copied in bulk (successor offsets shifted).
+    let fair: Vec<u32> = (0..n)
+        .filter(|&v| {
+            g.kind[v as usize] == Kind::P2
+                && live[g.start[v as usize] as usize..g.start[v as usize + 1] as usize].iter().any(|&l| l)
+        })
+        .collect();
+    let extra: usize = fair.iter().map(|&v| g.successors(v).len() + 1).sum();
+    let mut out = Graph::with_capacity(g.len() + fair.len(), g.succ.len() + extra);
+    let copy_range = |out: &mut Graph, from: u32, to: u32| {
+        if from >= to {
+            return;
+        }
+        let (a, b) = (g.start[from as usize] as usize, g.start[to as usize] as usize);
+        out.kind.extend_from_slice(&g.kind[from as usize..to as usize]);
+        let shift = out.succ.len() as i64 - a as i64;
+        out.succ.extend_from_slice(&g.succ[a..b]);
+        out.prob.extend_from_slice(&g.prob[a..b]);
+        out.start.extend(g.start[from as usize + 1..=to as usize].iter().map(|&s| (s as i64 + shift) as u32));
+    };
+    let mut next = 0u32;
+    for (i, &v) in fair.iter().enumerate() {
+        copy_range(&mut out, next, v);
+        let copy = n + i as u32;
+        let range = g.start[v as usize] as usize..g.start[v as usize + 1] as usize;
+        let targets = range.filter(|&k| live[k]).map(|k| g.succ[k]);
+        out.push(Kind::Random, std::iter::once(copy).chain(targets));
+        next = v + 1;
+    }
+    copy_range(&mut out, next, n);
+    for &v in &fair {
+        out.push(Kind::P2, g.successors(v).iter().copied());
+    }
+    (out, fair)
+}
+
+/// [`fair_graph`] node by node: its oracle.
+#[cfg(test)]
+fn fair_graph_node_by_node(g: &Graph, live: &[bool]) -> (Graph, Vec<u32>) {
+    let n = g.len() as u32;
     let mut out = Graph::with_capacity(g.len(), g.succ.len() * 2);
     let mut copies = Vec::new();
     for v in 0..n {
@@ -131,12 +172,10 @@ pub fn fair_graph(g: &Graph, live: &[bool]) -> (Graph, Vec<u32>) {
             let targets = range.filter(|&i| live[i]).map(|i| g.succ[i]);
             out.push(Kind::Random, std::iter::once(copy).chain(targets));
         } else {
-            let id = out.kind.len() as u32;
             out.kind.push(g.kind[v as usize]);
             out.succ.extend_from_slice(g.successors(v));
             out.prob.extend_from_slice(g.probabilities(v));
             out.start.push(out.succ.len() as u32);
-            debug_assert_eq!(id, v);
         }
     }
     for &v in &copies {
@@ -184,8 +223,26 @@ pub fn almost_sure(g: &Graph, target: &[bool], mode: Mode) -> Solution {
 
 /// [`almost_sure`] with precomputed predecessors (for repeated solving).
 pub fn almost_sure_with(g: &Graph, pstart: &[u32], pred: &[u32], target: &[bool], mode: Mode) -> Solution {
+    almost_sure_below(g, pstart, pred, target, mode, vec![true; g.len()])
+}
+
+/// [`almost_sure_with`], with the greatest fixpoint's iteration started from
+/// `start` instead of from every node: `start` must contain the winning
+/// region (for example the region of a game in which player 1 is at least
+/// as strong). From any such start the decreasing iteration ends at the
+/// same region with the same ranks (the largest post-fixpoint inside
+/// `start` is the greatest fixpoint), in fewer rounds over fewer nodes.
+pub fn almost_sure_below(
+    g: &Graph,
+    pstart: &[u32],
+    pred: &[u32],
+    target: &[bool],
+    mode: Mode,
+    start: Vec<bool>,
+) -> Solution {
     let n = g.len();
-    let mut in_y = vec![true; n];
+    assert_eq!(start.len(), n, "a start flag per node");
+    let mut in_y = start;
     let mut rank = vec![LOSING; n];
     let mut need = vec![0u32; n];
     let mut queue: Vec<u32> = Vec::with_capacity(n);
@@ -273,6 +330,31 @@ pub fn can_reach(g: &Graph, target: &[bool]) -> Vec<bool> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn bulk_fair_graph_equals_the_node_by_node_one() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = move |m: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % m
+        };
+        for _ in 0..300 {
+            let n = 1 + next(40) as u32;
+            let mut g = Graph::with_capacity(n as usize, 0);
+            for _ in 0..n {
+                let kind = [Kind::P1, Kind::P2, Kind::Random][next(3) as usize];
+                let k = next(4);
+                let succ: Vec<u32> = (0..k).map(|_| next(n as u64) as u32).collect();
+                g.push(kind, succ);
+            }
+            let live: Vec<bool> = (0..g.succ.len()).map(|_| next(5) == 0).collect();
+            let (a, ca) = fair_graph(&g, &live);
+            let (b, cb) = fair_graph_node_by_node(&g, &live);
+            assert_eq!((a.kind, a.start, a.succ, a.prob, ca), (b.kind, b.start, b.succ, b.prob, cb));
+        }
+    }
 
     #[test]
     fn chance_loop_is_almost_sure_but_adversary_loop_is_not() {
