@@ -363,10 +363,21 @@ pub fn expected_steps(g: &Graph, target: &[bool], sol: &Solution) -> Vec<f64> {
     let mut order: Vec<u32> = (0..n as u32).filter(|&v| sol.win[v as usize] && !target[v as usize]).collect();
     order.sort_by_key(|&v| (sol.rank[v as usize], v));
     let mut val: Vec<f64> = (0..n).map(|v| if sol.win[v] { 0.0 } else { f64::INFINITY }).collect();
+    // Gauss-Seidel sweeps in rank order. A node none of whose successors
+    // changed since its last update would compute the same bits again, so
+    // it is skipped: only nodes marked `dirty` (a successor changed) are
+    // evaluated, and the values, the deltas and the number of sweeps are
+    // exactly those of evaluating every node in every sweep.
+    let (pstart, pred) = g.predecessors();
+    let mut dirty = vec![true; n];
     for _sweep in 0..10_000 {
         let mut delta: f64 = 0.0;
         for &v in &order {
             let vi = v as usize;
+            if !dirty[vi] {
+                continue;
+            }
+            dirty[vi] = false;
             let succ = g.successors(v);
             let r = sol.rank[vi];
             let new = match g.kind[vi] {
@@ -381,7 +392,12 @@ pub fn expected_steps(g: &Graph, target: &[bool], sol: &Solution) -> Vec<f64> {
                 Kind::Random => succ.iter().zip(g.probabilities(v)).map(|(&w, &p)| p * val[w as usize]).sum(),
             };
             delta = delta.max((new - val[vi]).abs() / (1.0 + new.abs()));
-            val[vi] = new;
+            if new.to_bits() != val[vi].to_bits() {
+                val[vi] = new;
+                for &u in &pred[pstart[vi] as usize..pstart[vi + 1] as usize] {
+                    dirty[u as usize] = true;
+                }
+            }
         }
         if delta < 1e-12 {
             break;
