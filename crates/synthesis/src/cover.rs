@@ -301,6 +301,14 @@ pub fn minimal_cover_of_cubes(cubes: &[BitCube], n: u32) -> Vec<BitCube> {
 }
 
 fn exact_cubes(cand: &[BitCube], rest: &CubeSet) -> Vec<BitCube> {
+    exact_by(cand, |mask| {
+        (0..cand.len()).filter(|&i| mask >> i & 1 == 1).fold(rest.clone(), |acc, i| acc.minus(cand[i])).is_empty()
+    })
+}
+
+/// The smallest set of candidates (then fewest literals, then smallest
+/// mask) that `covers` the rest, by trying every subset.
+fn exact_by(cand: &[BitCube], covers: impl Fn(u32) -> bool) -> Vec<BitCube> {
     let k = cand.len();
     let mut best: Option<(u32, u32, u32)> = None; // (size, literals, mask)
     for mask in 1u32..(1u32 << k) {
@@ -308,8 +316,7 @@ fn exact_cubes(cand: &[BitCube], rest: &CubeSet) -> Vec<BitCube> {
         if best.is_some_and(|(s, _, _)| size > s) {
             continue;
         }
-        let left = (0..k).filter(|&i| mask >> i & 1 == 1).fold(rest.clone(), |acc, i| acc.minus(cand[i]));
-        if left.is_empty() {
+        if covers(mask) {
             let lits: u32 = (0..k).filter(|&i| mask >> i & 1 == 1).map(|i| cand[i].literals()).sum();
             if best.is_none_or(|(s, l, bm)| (size, lits, mask) < (s, l, bm)) {
                 best = Some((size, lits, mask));
@@ -336,22 +343,7 @@ fn greedy_cubes(cand: &[BitCube], rest: &CubeSet, n: u32) -> Vec<BitCube> {
 }
 
 fn exact(cand: &[BitCube], rest: &[u32]) -> Vec<BitCube> {
-    let k = cand.len();
-    let mut best: Option<(u32, u32, u32)> = None; // (size, literals, mask)
-    for mask in 1u32..(1u32 << k) {
-        let size = mask.count_ones();
-        if best.is_some_and(|(s, _, _)| size > s) {
-            continue;
-        }
-        if rest.iter().all(|&m| (0..k).any(|i| mask >> i & 1 == 1 && cand[i].contains(m))) {
-            let lits: u32 = (0..k).filter(|&i| mask >> i & 1 == 1).map(|i| cand[i].literals()).sum();
-            if best.is_none_or(|(s, l, bm)| (size, lits, mask) < (s, l, bm)) {
-                best = Some((size, lits, mask));
-            }
-        }
-    }
-    let mask = best.map_or(0, |b| b.2);
-    (0..k).filter(|&i| mask >> i & 1 == 1).map(|i| cand[i]).collect()
+    exact_by(cand, |mask| rest.iter().all(|&m| (0..cand.len()).any(|i| mask >> i & 1 == 1 && cand[i].contains(m))))
 }
 
 fn greedy(cand: &[BitCube], rest: &[u32]) -> Vec<BitCube> {
