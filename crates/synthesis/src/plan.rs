@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
-use layout::{HumanMove, Inventories, Inventory, Layout, Pose, Target};
+use layout::{Exchange, HumanMove, Inventories, Inventory, Layout, Pose, Target};
 use ltlf::{Dfa, StateId};
 
 use crate::assume::{Strategy, expected_steps};
@@ -166,6 +166,16 @@ struct Planner<'a> {
     steps: std::cell::RefCell<Vec<u32>>,
     /// Valuations a move can set: 0 and one per human proposition.
     sigmas: u32,
+    /// Base states (see [`Base`]) as met, with their index.
+    bases: Vec<Base>,
+    base_index: HashMap<u64, u32, BuildHasherDefault<Fx>>,
+    /// Per base state, its moves in `base_move_list` (`u32::MAX`: not yet expanded).
+    base_moves: Vec<u32>,
+    base_moves_end: Vec<u32>,
+    /// Per move of a base state, its outcomes in `base_outs`.
+    base_move_list: Vec<(u32, u32)>,
+    /// Outcomes with their probabilities.
+    base_outs: Vec<(Option<BaseOut>, f64)>,
 }
 
 /// The most entries of the DFA-step table the planner keeps (64 MiB).
@@ -190,7 +200,19 @@ impl<'a> Planner<'a> {
         let entries = inp.dfa.num_states() * inp.mdp.num_states() * sigmas as usize;
         let steps =
             std::cell::RefCell::new(if entries <= MAX_STEP_TABLE { vec![u32::MAX; entries] } else { Vec::new() });
-        Planner { inp, poses, moves, steps, sigmas }
+        Planner {
+            inp,
+            poses,
+            moves,
+            steps,
+            sigmas,
+            bases: Vec::new(),
+            base_index: HashMap::default(),
+            base_moves: Vec::new(),
+            base_moves_end: Vec::new(),
+            base_move_list: Vec::new(),
+            base_outs: Vec::new(),
+        }
     }
 
     /// The robot's state and action in a joint state (as the kitchen plays it).
@@ -220,33 +242,135 @@ impl<'a> Planner<'a> {
         StateId(steps[k])
     }
 
-    /// The joint state after human move `mi` and robot outcome `s2`, or
-    /// `None` if that step collides or leaves the cooperative region.
-    fn next(&self, j: Joint, mi: usize, s2: RobotStateId) -> Option<(Joint, Out)> {
+    /// The base state after human move `mi` and robot outcome `s2` from
+    /// base state `b` (player-1 node, delivering, pose), or `None` if that
+    /// step collides or leaves the cooperative region: everything of a step
+    /// that does not depend on the human's inventory or the round's progress.
+    fn base_step(&mut self, b: Base, mi: usize, s2: RobotStateId) -> Option<BaseOut> {
         let inp = self.inp;
-        let (np, _, sigma) = self.moves[j.pose as usize][mi];
+        let (np, _, sigma) = self.moves[b.pose as usize][mi];
         let robot_reach = inp.mdp.states[s2.0 as usize].pose.and_then(|p| p.reach);
-        let inv = Inventories { human: j.inv, robot: Inventory::default() };
-        let ex = inp.layout.exchange(self.poses[np as usize].reach, robot_reach, inv);
+        let reach = self.poses[np as usize].reach;
+        // The exchange depends on the inventory only through the burger
+        // (the human reaches the plate holding every ingredient): ask the
+        // rules with an empty and with a full inventory.
+        let none = Inventories { human: Inventory::default(), robot: Inventory::default() };
+        let ex = inp.layout.exchange(reach, robot_reach, none);
         if ex.collision.is_some() {
             return None;
         }
-        let inv2 = inp.layout.apply(&ex, inv).human;
-        let v = inp.game.p1[j.p1 as usize];
+        let full = Inventories { human: inp.layout.full_inventory(), robot: Inventory::default() };
+        let burger_if_full = inp.layout.exchange(reach, robot_reach, full).human_burger;
+        let v = inp.game.p1[b.p1 as usize];
         let q2 = self.dfa_step(v.q, s2, sigma);
-        let (w, delivering, delivered) = if j.delivering && inp.delivery.delivery_states.contains(&s2) {
+        let (w, delivering, delivered) = if b.delivering && inp.delivery.delivery_states.contains(&s2) {
             (inp.game.p1_of(s2, inp.dfa.initial())?, false, true)
         } else {
             let w = inp.game.p1_of(s2, q2)?;
             if !inp.coop.win[w.0 as usize] {
                 return None;
             }
-            (w, j.delivering || inp.game.accepting[w.0 as usize], false)
+            (w, b.delivering || inp.game.accepting[w.0 as usize], false)
         };
-        let progress = j.progress | u8::from(delivered) | u8::from(ex.human_burger) << 1;
-        let completes = progress == 3;
-        let next = Joint { p1: w.0, delivering, pose: np, inv: inv2, progress: if completes { 0 } else { progress } };
-        Some((next, Out { to: 0, p: 0.0, completes, human_burger: ex.human_burger, robot_delivers: delivered }))
+        let to = self.intern_base(Base { p1: w.0, delivering, pose: np });
+        Some(BaseOut { to, takes: ex.human_takes, burger_if_full, delivered })
+    }
+
+    /// The number of a base state, a fresh one when it is new.
+    fn intern_base(&mut self, b: Base) -> u32 {
+        let key = (b.p1 as u64) << 33 | u64::from(b.delivering) << 32 | b.pose as u64;
+        let fresh = self.bases.len() as u32;
+        let id = *self.base_index.entry(key).or_insert(fresh);
+        if id == fresh {
+            self.bases.push(b);
+            self.base_moves.push(u32::MAX);
+            self.base_moves_end.push(u32::MAX);
+        }
+        id
+    }
+
+    /// The moves of base state `b`, computed once: per move, its outcomes
+    /// (`None`: collides or leaves the cooperative region), in `self.outs`.
+    fn expand_base(&mut self, b: u32) -> std::ops::Range<usize> {
+        if self.base_moves[b as usize] == u32::MAX {
+            let base = self.bases[b as usize];
+            let first = self.base_move_list.len() as u32;
+            let j = Joint { p1: base.p1, delivering: base.delivering, pose: base.pose, inv: Inventory(0), progress: 0 };
+            let (robot, action) = self.robot(j);
+            let outcomes = &self.inp.mdp.states[robot.0 as usize].actions[action as usize].outcomes;
+            for mi in 0..self.moves[base.pose as usize].len() {
+                let from = self.base_outs.len() as u32;
+                for &(s2, p) in outcomes {
+                    let o = self.base_step(base, mi, s2);
+                    self.base_outs.push((o, p));
+                }
+                self.base_move_list.push((from, self.base_outs.len() as u32));
+            }
+            self.base_moves[b as usize] = first;
+            self.base_moves_end[b as usize] = self.base_move_list.len() as u32;
+        }
+        self.base_moves[b as usize] as usize..self.base_moves_end[b as usize] as usize
+    }
+}
+
+/// A joint state without the human's inventory and the round's progress:
+/// what decides which steps are safe and where they lead.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Base {
+    p1: u32,
+    delivering: bool,
+    pose: u32,
+}
+
+/// One robot outcome of a human move from a base state.
+#[derive(Clone, Copy, Debug)]
+struct BaseOut {
+    /// The next base state.
+    to: u32,
+    /// The ingredient the human takes.
+    takes: Option<layout::TrayId>,
+    /// The human makes a burger if holding every ingredient.
+    burger_if_full: bool,
+    /// The robot delivers.
+    delivered: bool,
+}
+
+/// Joint state numbers: per (base state, progress) a dense row over the
+/// human's inventories while they are few (up to 2^12), a hash map beyond.
+enum JointIndex {
+    Dense { rows: Vec<u32>, ids: Vec<u32>, width: usize },
+    Sparse(HashMap<u64, u32, BuildHasherDefault<Fx>>),
+}
+
+impl JointIndex {
+    fn new(trays: usize) -> JointIndex {
+        if trays <= 12 {
+            JointIndex::Dense { rows: Vec::new(), ids: Vec::new(), width: 1 << trays }
+        } else {
+            JointIndex::Sparse(HashMap::default())
+        }
+    }
+
+    /// The number of `(base, inv, progress)`, or `fresh` (then recorded).
+    fn get_or_insert(&mut self, base: u32, j: &Joint, fresh: u32) -> u32 {
+        match self {
+            JointIndex::Dense { rows, ids, width } => {
+                let r = base as usize * 3 + j.progress as usize;
+                if r >= rows.len() {
+                    rows.resize(r + 1, u32::MAX);
+                }
+                if rows[r] == u32::MAX {
+                    rows[r] = (ids.len() / *width) as u32;
+                    ids.resize(ids.len() + *width, u32::MAX);
+                }
+                let slot = &mut ids[rows[r] as usize * *width + j.inv.0 as usize];
+                if *slot == u32::MAX {
+                    *slot = fresh;
+                }
+                *slot
+            }
+            JointIndex::Sparse(m) => *m.entry(j.key()).or_insert(fresh),
+        }
     }
 }
 
@@ -268,43 +392,60 @@ impl<'a> Planner<'a> {
 /// robot action resolved to its most likely outcome, until a joint state
 /// repeats.
 pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
-    let pl = Planner::new(inp);
+    let mut pl = Planner::new(inp);
     let start_pose = pl.poses.iter().position(|&p| p == Pose::at(inp.layout.human.start)).expect("start pose") as u32;
     let root =
         Joint { p1: inp.game.roots[0].0, delivering: false, pose: start_pose, inv: Inventory::default(), progress: 0 };
-    let mut id_of: HashMap<u64, u32, BuildHasherDefault<Fx>> = HashMap::default();
+    let root_base = pl.intern_base(Base { p1: root.p1, delivering: false, pose: start_pose });
+    let mut index = JointIndex::new(inp.layout.trays.len());
     let mut joints = vec![root];
-    id_of.insert(root.key(), 0);
+    let mut joint_base: Vec<u32> = vec![root_base];
+    index.get_or_insert(root_base, &root, 0);
     // Per joint state, its safe moves (consecutive in `edges`), each with its outcomes in `outs`.
     let mut first_edge: Vec<u32> = Vec::new();
     let mut edges: Vec<Edge> = Vec::new();
     let mut outs: Vec<Out> = Vec::new();
     let mut stochastic = false;
     let mut head = 0;
-    let mut scratch: Vec<Option<(Joint, Out)>> = Vec::new();
+    let full = inp.layout.full_inventory();
     while head < joints.len() {
         let j = joints[head];
+        let b = joint_base[head];
         head += 1;
         first_edge.push(edges.len() as u32);
-        let (robot, action) = pl.robot(j);
-        let outcomes = &inp.mdp.states[robot.0 as usize].actions[action as usize].outcomes;
-        stochastic |= outcomes.len() > 1;
-        for mi in 0..pl.moves[j.pose as usize].len() {
-            scratch.clear();
-            scratch.extend(outcomes.iter().map(|&(s2, p)| pl.next(j, mi, s2).map(|(n, o)| (n, Out { p, ..o }))));
-            let safe = scratch.iter().all(Option::is_some);
+        let moves = pl.expand_base(b);
+        for (mi, m) in moves.enumerate() {
+            let (from, to) = pl.base_move_list[m];
+            let bouts = &pl.base_outs[from as usize..to as usize];
+            stochastic |= bouts.len() > 1;
+            let safe = bouts.iter().all(|o| o.0.is_some());
             let first = outs.len() as u32;
-            for (n, o) in scratch.iter().flatten() {
+            for &(o, p) in bouts {
+                let Some(o) = o else { continue };
+                let burger = o.burger_if_full && j.inv == full;
+                let ex = Exchange { human_takes: o.takes, human_burger: burger, ..Exchange::default() };
+                let inv2 = inp.layout.apply(&ex, Inventories { human: j.inv, robot: Inventory::default() }).human;
+                let progress = j.progress | u8::from(o.delivered) | u8::from(burger) << 1;
+                let completes = progress == 3;
+                let nb = pl.bases[o.to as usize];
+                let n = Joint {
+                    p1: nb.p1,
+                    delivering: nb.delivering,
+                    pose: nb.pose,
+                    inv: inv2,
+                    progress: if completes { 0 } else { progress },
+                };
                 let fresh = joints.len() as u32;
-                let id = *id_of.entry(n.key()).or_insert(fresh);
+                let id = index.get_or_insert(o.to, &n, fresh);
                 if id == fresh {
-                    joints.push(*n);
+                    joints.push(n);
+                    joint_base.push(o.to);
                     if joints.len() > inp.max_states {
                         return Err(PlanError::TooLarge(inp.max_states));
                     }
                 }
                 if safe {
-                    outs.push(Out { to: id, ..*o });
+                    outs.push(Out { to: id, p, completes, human_burger: burger, robot_delivers: o.delivered });
                 }
             }
             if safe {
@@ -317,12 +458,24 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     let edges_of = |x: usize| &edges[first_edge[x] as usize..first_edge[x + 1] as usize];
     let outs_of = |e: &Edge| &outs[e.first as usize..(e.first + e.len) as usize];
     // The safe core: joint states from which safe moves can go on forever.
-    let mut core = vec![true; n];
+    // Which moves are safe and where they lead does not depend on the
+    // inventory or the progress, so the joint graph is a copy of the base
+    // graph's unfolding and the core is the base graph's core, lifted.
+    let nb = pl.bases.len();
+    let mut base_core = vec![true; nb];
     loop {
         let mut changed = false;
-        for x in (0..n).rev() {
-            if core[x] && !edges_of(x).iter().any(|e| outs_of(e).iter().all(|o| core[o.to as usize])) {
-                core[x] = false;
+        for bi in (0..nb).rev() {
+            if !base_core[bi] {
+                continue;
+            }
+            let r = pl.base_moves[bi] as usize..pl.base_moves_end[bi] as usize;
+            let alive = pl.base_move_list[r].iter().any(|&(from, to)| {
+                let bouts = &pl.base_outs[from as usize..to as usize];
+                bouts.iter().all(|o| o.0.is_some_and(|o| base_core[o.to as usize]))
+            });
+            if !alive {
+                base_core[bi] = false;
                 changed = true;
             }
         }
@@ -330,16 +483,26 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
             break;
         }
     }
+    let core: Vec<bool> = joint_base.iter().map(|&b| base_core[b as usize]).collect();
+    debug_assert!(
+        (0..n).all(|x| core[x] == edges_of(x).iter().any(|e| outs_of(e).iter().all(|o| core[o.to as usize])))
+    );
     // Almost-sure completion of a round inside the core: joint states are
     // the human's (player-1) nodes, each core move a random node, and one
     // target node stands for "the round is complete".
-    let core_edges: Vec<Vec<u32>> = (0..n)
-        .map(|x| {
-            (first_edge[x]..first_edge[x + 1])
-                .filter(|&e| core[x] && outs_of(&edges[e as usize]).iter().all(|o| o.completes || core[o.to as usize]))
-                .collect()
+    let in_core: Vec<bool> = (0..n)
+        .flat_map(|x| {
+            let (edges, outs, core) = (&edges, &outs, &core);
+            (first_edge[x]..first_edge[x + 1]).map(move |e| {
+                let e = &edges[e as usize];
+                core[x]
+                    && outs[e.first as usize..(e.first + e.len) as usize]
+                        .iter()
+                        .all(|o| o.completes || core[o.to as usize])
+            })
         })
         .collect();
+    let core_edges = CoreEdges { first_edge: &first_edge, in_core };
     let (win, val) = if stochastic {
         round_values_stochastic(n, &edges, &outs, &core_edges)
     } else {
@@ -355,12 +518,9 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
         .map(|x| {
             if win[x] {
                 let best = val[x];
-                core_edges[x]
-                    .iter()
-                    .copied()
-                    .find(|&e| win[n + e as usize] && value(&val, e) <= best + 1e-9 * (1.0 + best))
+                core_edges.of(x).find(|&e| win[n + e as usize] && value(&val, e) <= best + 1e-9 * (1.0 + best))
             } else if core[x] {
-                core_edges[x].first().copied()
+                core_edges.of(x).next()
             } else {
                 edges_of(x).first().map(|_| first_edge[x])
             }
@@ -423,18 +583,33 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     Ok(NextMovePlan { prefix, cycle, nominal: stochastic, policy })
 }
 
+/// The core moves of each joint state: safe moves from a core state all of
+/// whose outcomes stay in the core or end the round, in move order.
+struct CoreEdges<'a> {
+    first_edge: &'a [u32],
+    /// Per edge, whether it is a core move.
+    in_core: Vec<bool>,
+}
+
+impl CoreEdges<'_> {
+    /// The core moves of joint state `x`, as edge numbers.
+    fn of(&self, x: usize) -> impl Iterator<Item = u32> + '_ {
+        (self.first_edge[x]..self.first_edge[x + 1]).filter(|&e| self.in_core[e as usize])
+    }
+}
+
 /// Which joint states (then which moves: indices `n + e`) complete a round
 /// almost surely, and the fewest expected steps to the end of the round, for
 /// a robot with random outcomes: almost-sure reachability (the human as
 /// player 1, outcomes as chance), then value iteration from the rank
 /// strategy's values (an upper bound of a proper policy, so every iterate
 /// stays proper).
-fn round_values_stochastic(n: usize, edges: &[Edge], outs: &[Out], core_edges: &[Vec<u32>]) -> (Vec<bool>, Vec<f64>) {
+fn round_values_stochastic(n: usize, edges: &[Edge], outs: &[Out], core_edges: &CoreEdges) -> (Vec<bool>, Vec<f64>) {
     let outs_of = |e: &Edge| &outs[e.first as usize..(e.first + e.len) as usize];
     let t = (n + edges.len()) as u32;
     let mut g = Graph::with_capacity(n + edges.len() + 1, outs.len() + edges.len() + 1);
-    for ce in core_edges {
-        g.push(Kind::P1, ce.iter().map(|&e| n as u32 + e));
+    for x in 0..n {
+        g.push(Kind::P1, core_edges.of(x).map(|e| n as u32 + e));
     }
     for e in edges {
         g.push_random(outs_of(e).iter().map(|o| (if o.completes { t } else { o.to }, o.p)));
@@ -455,10 +630,10 @@ fn round_values_stochastic(n: usize, edges: &[Edge], outs: &[Out], core_edges: &
     for _sweep in 0..10_000 {
         let mut delta: f64 = 0.0;
         for &x in &order {
-            let best = core_edges[x as usize]
-                .iter()
-                .filter(|&&e| sol.win[n + e as usize])
-                .map(|&e| value(&val, e))
+            let best = core_edges
+                .of(x as usize)
+                .filter(|&e| sol.win[n + e as usize])
+                .map(|e| value(&val, e))
                 .fold(f64::INFINITY, f64::min);
             delta = delta.max((val[x as usize] - best).abs() / (1.0 + best));
             val[x as usize] = best;
@@ -476,17 +651,12 @@ fn round_values_stochastic(n: usize, edges: &[Edge], outs: &[Out], core_edges: &
 /// [`round_values_stochastic`] for a robot whose actions have one outcome:
 /// a breadth-first search back from the moves that end a round gives the
 /// same regions and the exact step counts.
-fn round_values_deterministic(
-    n: usize,
-    edges: &[Edge],
-    outs: &[Out],
-    core_edges: &[Vec<u32>],
-) -> (Vec<bool>, Vec<f64>) {
+fn round_values_deterministic(n: usize, edges: &[Edge], outs: &[Out], core_edges: &CoreEdges) -> (Vec<bool>, Vec<f64>) {
     let mut dist = vec![u32::MAX; n];
     let mut rev_start = vec![0u32; n + 1];
     let mut queue: Vec<u32> = Vec::new();
-    for (x, ce) in core_edges.iter().enumerate() {
-        for &e in ce {
+    for x in 0..n {
+        for e in core_edges.of(x) {
             let o = outs[edges[e as usize].first as usize];
             if o.completes {
                 if dist[x] == u32::MAX {
@@ -503,8 +673,8 @@ fn round_values_deterministic(
     }
     let mut fill = rev_start.clone();
     let mut rev = vec![0u32; rev_start[n] as usize];
-    for (x, ce) in core_edges.iter().enumerate() {
-        for &e in ce {
+    for x in 0..n {
+        for e in core_edges.of(x) {
             let o = outs[edges[e as usize].first as usize];
             if !o.completes {
                 rev[fill[o.to as usize] as usize] = x as u32;
