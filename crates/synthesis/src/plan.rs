@@ -655,12 +655,12 @@ fn round_values_deterministic(n: usize, edges: &[Edge], outs: &[Out], core_edges
     let mut dist = vec![u32::MAX; n];
     let mut rev_start = vec![0u32; n + 1];
     let mut queue: Vec<u32> = Vec::new();
-    for x in 0..n {
+    for (x, d) in dist.iter_mut().enumerate() {
         for e in core_edges.of(x) {
             let o = outs[edges[e as usize].first as usize];
             if o.completes {
-                if dist[x] == u32::MAX {
-                    dist[x] = 1;
+                if *d == u32::MAX {
+                    *d = 1;
                     queue.push(x as u32);
                 }
             } else {
