@@ -43,6 +43,11 @@ pub struct SynthArgs {
     /// Do not compute the NextMove plan.
     #[arg(long)]
     no_next_move: bool,
+    /// Budget of joint states (robot, automaton, human pose and inventory,
+    /// round progress) for the NextMove policy; past it the tables carry no
+    /// NextMove plan and say why.
+    #[arg(long, value_name = "N", default_value_t = synthesis::Options::default().plan_max_states)]
+    plan_max_states: usize,
 }
 
 #[derive(Serialize)]
@@ -109,6 +114,7 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
     let opts = Options {
         fairness: synthesis::FairnessOptions { exact: args.exact_fairness, exact_budget: args.fairness_budget },
         skip_next_move: args.no_next_move,
+        plan_max_states: args.plan_max_states,
         max_states: args.max_states.unwrap_or_else(default_max_states),
         ..Options::default()
     };
