@@ -128,3 +128,41 @@ fn malformed_dfa_diagrams_are_refused_not_looped_on() {
     both.states = vec![Vec::new(); both.roots.len()];
     assert!(both.check().unwrap_err().contains("both"));
 }
+
+/// An explicit courier with `k` human propositions: the robot needs `h1`
+/// at the door and must not meet any other `h` there.
+fn many_humans(k: usize) -> String {
+    let hs: Vec<String> = (1..=k).map(|i| format!("h{i}")).collect();
+    let safety: Vec<String> = hs[1..].iter().map(|h| format!("G !(door_r && {h})")).collect();
+    let list = hs.iter().map(|h| format!("\"{h}\"")).collect::<Vec<_>>().join(", ");
+    format!(
+        "id = \"many\"\nformula = \"F (door_r && h1) && {}\"\n[mdp]\ninitial = \"hall\"\nrobot_propositions = [\"door_r\"]\nhuman_propositions = [{list}]\n\
+         [[mdp.states]]\nname = \"hall\"\nactions = [{{ name = \"go\", outcomes = {{ door = 1 }} }}]\n\
+         [[mdp.states]]\nname = \"door\"\nlabels = [\"door_r\"]\nactions = [{{ name = \"wait\", outcomes = {{ door = 1 }} }}, {{ name = \"back\", outcomes = {{ hall = 1 }} }}]\n",
+        safety.join(" && ")
+    )
+}
+
+/// Guards the 32-proposition limit: two humans in a 16-ingredient kitchen
+/// have 32 propositions, and nothing may list their 2^32 valuations.
+#[test]
+fn thirty_two_human_propositions_work_without_listing_valuations() {
+    let out = synthesize(&parse_scenario(&many_humans(32)).unwrap(), &Options::default()).unwrap();
+    assert_eq!(out.game.human.len(), 32);
+    assert_eq!(out.game.valuations(), 1 << 32);
+    // Every class size is counted exactly, up to 2^32.
+    for u in 0..out.game.p2.len() {
+        let total: u64 = out.game.groups_of(synthesis::P2Id(u as u32)).map(|e| out.game.groups[e as usize].size).sum();
+        assert_eq!(total, 1 << 32, "player-2 node {u}");
+    }
+    let t = &out.tables;
+    assert!(!t.summary.robot_wins_alone);
+    // At the door: never any of h2..h32 (one literal each), and h1 encouraged.
+    let at_door = t.advice.iter().find(|a| !a.forbidden.is_empty()).expect("safety advice");
+    assert_eq!(at_door.forbidden.len(), 31, "{:?}", at_door.forbidden);
+    assert!(at_door.forbidden.iter().all(|c| c.pos.len() == 1 && c.neg.is_empty()));
+    let enc: Vec<&synthesis::NamedCube> = t.advice.iter().flat_map(|a| &a.encouraged).collect();
+    assert!(enc.iter().any(|c| c.pos == ["h1"]), "{enc:?}");
+    let too_many = synthesize(&parse_scenario(&many_humans(33)).unwrap(), &Options::default()).unwrap_err();
+    assert_eq!(too_many, SynthError::TooManyHumanPropositions(33));
+}
