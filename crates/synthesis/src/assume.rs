@@ -27,8 +27,16 @@ pub struct Safety {
 /// after a collision) are forbidden too, as long as some edge of the node
 /// avoids them: an assumption the human cannot meet would be no assumption.
 pub fn safety(game: &Game) -> Safety {
+    safety_and_plain(game).0
+}
+
+/// [`safety`], and [`robot_alone`] without any assumption (what decides
+/// whether the robot needs the human at all), from one graph.
+pub fn safety_and_plain(game: &Game) -> (Safety, Solution) {
     let (g, target) = game.graph(None, None);
-    let coop = almost_sure(&g, &target, Mode::Cooperative);
+    let (ps, pr) = g.predecessors();
+    let coop = almost_sure_with(&g, &ps, &pr, &target, Mode::Cooperative);
+    let plain = almost_sure_with(&g, &ps, &pr, &target, Mode::Adversarial);
     let mut removed = vec![false; game.groups.len()];
     let stays = |e: u32| game.successors(GroupId(e)).iter().all(|&(t, _)| coop.win[t.0 as usize]);
     for (ui, u) in game.p2.iter().enumerate() {
@@ -49,7 +57,7 @@ pub fn safety(game: &Game) -> Safety {
             }
         }
     }
-    Safety { coop, removed }
+    (Safety { coop, removed }, plain)
 }
 
 /// The part of `safety` at player-2 nodes with an accepting DFA state: what

@@ -243,6 +243,28 @@ impl ClassCache {
         sizes: &mut Vec<u64>,
         tuples: &mut Vec<Vec<u32>>,
     ) -> u64 {
+        if let [row] = per {
+            // One outcome (a sure robot move): the classes are the row's
+            // targets, grouped without building tuples to hash.
+            let mut found: Vec<(u32, u64, u32)> = Vec::new(); // (smallest valuation, size, target)
+            for c in row.iter() {
+                let size = 1u64 << (self.nh - c.care.count_ones());
+                match found.iter_mut().find(|f| f.2 == c.target) {
+                    Some(f) => {
+                        f.0 = f.0.min(c.val);
+                        f.1 += size;
+                    }
+                    None => found.push((c.val, size, c.target)),
+                }
+            }
+            found.sort_unstable_by_key(|f| f.0);
+            for (rep, size, t) in found {
+                reps.push(rep);
+                sizes.push(size);
+                tuples.push(vec![t]);
+            }
+            return row.len() as u64;
+        }
         let mut parts: Vec<(Vec<u32>, u32, u32)> = vec![(Vec::new(), 0, 0)];
         for row in per {
             let mut next = Vec::with_capacity(parts.len() * row.len());

@@ -227,12 +227,11 @@ pub fn synthesize_timed(
     let restarts: Vec<RobotStateId> = delivery.as_ref().map_or(Vec::new(), |d| d.delivery_states.clone());
     let game = Game::build_bounded(&mdp, &dfa, &human, &restarts, opts.max_states)?;
     phase_done("product");
-    let safety0 = assume::safety(&game);
+    let (safety0, plain) = assume::safety_and_plain(&game);
     let root = game.roots[0].0 as usize;
     if !safety0.coop.win[root] {
         return Err(SynthError::Unrealizable);
     }
-    let plain = assume::robot_alone(&game, &vec![false; game.groups.len()]);
     let robot_wins_alone = game.roots.iter().all(|r| plain.win[r.0 as usize]);
     let safety = if robot_wins_alone {
         let removed = assume::after_acceptance(&game, &safety0);

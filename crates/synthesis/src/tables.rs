@@ -224,9 +224,24 @@ struct Head {
     version: u32,
 }
 
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
 /// 64-bit FNV-1a.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+    bytes.iter().fold(FNV_OFFSET, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// A writer that folds what it is given into a running FNV-1a hash.
+struct Fnv1a64(u64);
+
+impl std::io::Write for Fnv1a64 {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0 = buf.iter().fold(self.0, |h, &b| (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3));
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Why tables could not be read.
@@ -334,8 +349,10 @@ impl Tables {
     /// Set `content_hash` from the content.
     pub fn seal(&mut self) {
         self.content_hash = String::new();
-        let json = serde_json::to_string(&self).expect("tables serialise");
-        self.content_hash = format!("fnv1a64:{:016x}", fnv1a64(json.as_bytes()));
+        // Hash the serialisation as it is written, without holding it.
+        let mut h = Fnv1a64(FNV_OFFSET);
+        serde_json::to_writer(&mut h, &self).expect("tables serialise");
+        self.content_hash = format!("fnv1a64:{:016x}", h.0);
     }
 
     /// The compact JSON document (with a trailing newline).
