@@ -130,6 +130,10 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
         Err(SynthError::TooLarge(e)) => {
             return Err(anyhow::anyhow!("{file}: {e}"));
         }
+        Err(SynthError::Dfa(e @ ltlf::DfaError::TooLarge { .. })) => {
+            // A size limit, not a mistake in the file: exit 1 like the game's.
+            return Err(anyhow::anyhow!("{file}: the task's {e}"));
+        }
         Err(e) => {
             let err = match &e {
                 SynthError::Formula { error, offset } => ScenarioError::at(
