@@ -60,8 +60,6 @@ struct Report<'a> {
     valuation_classes: usize,
     /// Cubes the symbolic construction intersected into those classes.
     valuation_cubes: u64,
-    /// The limit the game was built under.
-    max_states: usize,
     /// Game solves the fairness search spent.
     fairness_checks: u64,
     timings_ms: serde_json::Map<String, serde_json::Value>,
@@ -168,7 +166,6 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
             content_hash: &tables.content_hash,
             valuation_classes: out.game.groups.len(),
             valuation_cubes: out.game.class_cubes,
-            max_states: opts.max_states,
             fairness_checks: out.fairness.checks,
             timings_ms: timings,
         };

@@ -21,6 +21,7 @@ pub(crate) struct PyTables {
 
 pub(crate) fn tables_of(
     tables: synthesis::Tables,
+    run: Option<serde_json::Map<String, serde_json::Value>>,
     timings: Option<serde_json::Map<String, serde_json::Value>>,
 ) -> PyResult<PyTables> {
     let mut summary = serde_json::Map::new();
@@ -31,6 +32,7 @@ pub(crate) fn tables_of(
         summary.extend(m);
     }
     summary.insert("content_hash".into(), serde_json::Value::String(tables.content_hash.clone()));
+    summary.extend(run.unwrap_or_default());
     if let Some(t) = timings {
         summary.insert("timings_ms".into(), serde_json::Value::Object(t));
     }
@@ -56,7 +58,7 @@ impl PyTables {
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<PyTables> {
         let t = synthesis::Tables::from_json(text).map_err(|e| TablesError::new_err(e.to_string()))?;
-        tables_of(t, None)
+        tables_of(t, None, None)
     }
 
     /// The dict `adviser synth --json` prints (with `timings_ms` when synthesized here).
@@ -198,5 +200,10 @@ pub(crate) fn synthesize(py: Python<'_>, scenario: &Bound<'_, PyAny>) -> PyResul
         timings.insert(phase.to_string(), serde_json::json!(ms));
     }
     timings.insert("total".to_string(), serde_json::json!(total));
-    tables_of(out.tables, Some(timings))
+    // What the run did, as `adviser synth --json` reports it.
+    let mut run = serde_json::Map::new();
+    run.insert("valuation_classes".into(), serde_json::json!(out.game.groups.len()));
+    run.insert("valuation_cubes".into(), serde_json::json!(out.game.class_cubes));
+    run.insert("fairness_checks".into(), serde_json::json!(out.fairness.checks));
+    tables_of(out.tables, Some(run), Some(timings))
 }
