@@ -99,6 +99,12 @@ pub struct Game {
     /// work, where the explicit route steps `2^|human|` valuations per
     /// player-2 node); 0 on the explicit route.
     pub class_cubes: u64,
+    /// The symbolic route's diagram paths per (DFA state, robot label),
+    /// kept for [`Game::cubes_of`] (empty on the explicit route).
+    class_rows: Vec<Option<Box<[Class]>>>,
+    /// Per robot state, its label's number in `class_rows`.
+    label_of: Vec<u32>,
+    nlabels: usize,
 }
 
 /// A game's solver graph without removed edges and without fair nodes
@@ -406,6 +412,9 @@ impl Game {
             nq,
             human_of_prop: human_of_prop.clone(),
             class_cubes: 0,
+            class_rows: Vec::new(),
+            label_of: Vec::new(),
+            nlabels: 0,
         };
         let q0 = dfa.initial();
         let mut roots = vec![mdp.initial];
@@ -495,6 +504,9 @@ impl Game {
                 g.p2.push(P2Node { p1: v, action: ai as u32, first_group, groups: reps.len() as u32 });
             }
         }
+        g.class_rows = std::mem::take(&mut classes.rows);
+        g.label_of = cache.label_of;
+        g.nlabels = cache.labels.len();
         Ok(g)
     }
 
@@ -601,7 +613,14 @@ impl Game {
         for (&(s, _), &(t, _)) in action.outcomes.iter().zip(self.successors(e)) {
             let want = self.p1[t.0 as usize].q;
             let mut next = Vec::new();
-            let paths = human_paths(dfa, p1.q, self.robot_letter[s.0 as usize], human_of_prop);
+            let cached = self
+                .class_rows
+                .get(p1.q.0 as usize * self.nlabels + *self.label_of.get(s.0 as usize).unwrap_or(&0) as usize)
+                .and_then(|r| r.as_deref());
+            let paths: Vec<(StateId, (u32, u32))> = match cached {
+                Some(row) => row.iter().map(|c| (StateId(c.target), (c.care, c.val))).collect(),
+                None => human_paths(dfa, p1.q, self.robot_letter[s.0 as usize], human_of_prop),
+            };
             for (_, (c2, v2)) in paths.into_iter().filter(|(q, _)| *q == want) {
                 for &(c, v) in &parts {
                     if (v ^ v2) & c & c2 == 0 {
