@@ -114,7 +114,6 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
         skip_next_move: args.no_next_move,
         plan_max_states: args.plan_max_states,
         max_states: args.max_states.unwrap_or_else(default_max_states),
-        ..Options::default()
     };
     let mut marks: Vec<(&'static str, f64)> = Vec::new();
     let mut last = started;
