@@ -126,16 +126,6 @@ pub(crate) struct Joint {
     pub progress: u8,
 }
 
-impl Joint {
-    fn key(self) -> u64 {
-        (self.p1 as u64) << 40
-            | u64::from(self.delivering) << 39
-            | (self.pose as u64) << 26
-            | (self.progress as u64) << 24
-            | self.inv.0 as u64
-    }
-}
-
 /// One robot outcome of a human move.
 #[derive(Clone, Copy, Debug)]
 struct Out {
@@ -336,10 +326,21 @@ struct BaseOut {
 }
 
 /// Joint state numbers: per (base state, progress) a dense row over the
-/// human's inventories while they are few (up to 2^12), a hash map beyond.
+/// human's inventories while rows are small (up to 2^12 inventories) and
+/// their total stays under [`DENSE_MAX`] entries, a hash map otherwise
+/// (the rows move into it when they would outgrow that).
 enum JointIndex {
     Dense { rows: Vec<u32>, ids: Vec<u32>, width: usize },
     Sparse(HashMap<u64, u32, BuildHasherDefault<Fx>>),
+}
+
+/// Most entries of the dense joint index (256 MiB).
+const DENSE_MAX: usize = 64 << 20;
+
+/// The hash-map key of `(base, progress, inventory)` (inventories have at
+/// most 24 bits: [`layout::family::MAX_INGREDIENTS`] trays).
+fn joint_key(base: u32, progress: u8, inv: u32) -> u64 {
+    (base as u64) << 32 | (progress as u64) << 30 | inv as u64
 }
 
 impl JointIndex {
@@ -353,23 +354,42 @@ impl JointIndex {
 
     /// The number of `(base, inv, progress)`, or `fresh` (then recorded).
     fn get_or_insert(&mut self, base: u32, j: &Joint, fresh: u32) -> u32 {
-        match self {
-            JointIndex::Dense { rows, ids, width } => {
-                let r = base as usize * 3 + j.progress as usize;
-                if r >= rows.len() {
-                    rows.resize(r + 1, u32::MAX);
+        if let JointIndex::Dense { rows, ids, width } = self {
+            let r = base as usize * 3 + j.progress as usize;
+            let allocated = rows.get(r).is_some_and(|&x| x != u32::MAX);
+            if !allocated && ids.len() + *width > DENSE_MAX {
+                // Too many sparse rows: move every number into a hash map.
+                let mut m: HashMap<u64, u32, BuildHasherDefault<Fx>> = HashMap::default();
+                for (r, &row) in rows.iter().enumerate() {
+                    if row == u32::MAX {
+                        continue;
+                    }
+                    let at = row as usize * *width;
+                    for (inv, &id) in ids[at..at + *width].iter().enumerate() {
+                        if id != u32::MAX {
+                            m.insert(joint_key((r / 3) as u32, (r % 3) as u8, inv as u32), id);
+                        }
+                    }
                 }
-                if rows[r] == u32::MAX {
-                    rows[r] = (ids.len() / *width) as u32;
-                    ids.resize(ids.len() + *width, u32::MAX);
-                }
-                let slot = &mut ids[rows[r] as usize * *width + j.inv.0 as usize];
-                if *slot == u32::MAX {
-                    *slot = fresh;
-                }
-                *slot
+                *self = JointIndex::Sparse(m);
+                return self.get_or_insert(base, j, fresh);
             }
-            JointIndex::Sparse(m) => *m.entry(j.key()).or_insert(fresh),
+            if r >= rows.len() {
+                rows.resize(r + 1, u32::MAX);
+            }
+            if rows[r] == u32::MAX {
+                rows[r] = (ids.len() / *width) as u32;
+                ids.resize(ids.len() + *width, u32::MAX);
+            }
+            let slot = &mut ids[rows[r] as usize * *width + j.inv.0 as usize];
+            if *slot == u32::MAX {
+                *slot = fresh;
+            }
+            return *slot;
+        }
+        match self {
+            JointIndex::Sparse(m) => *m.entry(joint_key(base, j.progress, j.inv.0)).or_insert(fresh),
+            JointIndex::Dense { .. } => unreachable!("handled above"),
         }
     }
 }
@@ -700,4 +720,32 @@ fn round_values_deterministic(n: usize, edges: &[Edge], outs: &[Out], core_edges
     }));
     let val = dist.iter().map(|&d| if d == u32::MAX { f64::INFINITY } else { d as f64 }).collect();
     (win, val)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Guards memory: a dense index that would outgrow its cap moves its
+    /// numbers into the hash map and keeps answering the same.
+    #[test]
+    fn the_dense_joint_index_moves_into_a_map_past_its_cap() {
+        let mut idx = JointIndex::new(12);
+        let width = 1usize << 12;
+        let rows_to_cap = DENSE_MAX / width;
+        let mut seen = Vec::new();
+        // One inventory per row, so rows fill the cap and then some.
+        for (fresh, base) in (0..(rows_to_cap + 10) as u32).enumerate() {
+            let fresh = fresh as u32;
+            let j =
+                Joint { p1: 0, delivering: false, pose: 0, inv: Inventory(base % 4096), progress: (base % 3) as u8 };
+            let id = idx.get_or_insert(base, &j, fresh);
+            assert_eq!(id, fresh);
+            seen.push((base, j));
+        }
+        assert!(matches!(idx, JointIndex::Sparse(_)), "past the cap");
+        for (k, (base, j)) in seen.iter().enumerate() {
+            assert_eq!(idx.get_or_insert(*base, j, u32::MAX), k as u32, "number {k} kept");
+        }
+    }
 }
