@@ -131,17 +131,12 @@ impl BaseGraph {
 
     /// The fair game of the groups in `live`, or `None` when none is live.
     pub fn fair(&self, live: Option<&[bool]>) -> Option<(Graph, Vec<bool>)> {
-        let live = live?;
+        let live = live.filter(|l| l.iter().any(|&x| x))?;
         let mut live_edge = vec![false; self.graph.succ.len()];
-        let mut any = false;
         for (e, &l) in live.iter().enumerate() {
             if l && self.slot[e] != u32::MAX {
                 live_edge[self.slot[e] as usize] = true;
-                any = true;
             }
-        }
-        if !any && !live.iter().any(|&l| l) {
-            return None;
         }
         let (fg, copies) = crate::solve::fair_graph(&self.graph, &live_edge);
         let mut target = self.target.clone();

@@ -206,12 +206,12 @@ impl<'a> Planner<'a> {
     }
 
     /// The robot's state and action in a joint state (as the kitchen plays it).
-    fn robot(&self, j: Joint) -> (RobotStateId, u32) {
-        let v = self.inp.game.p1[j.p1 as usize];
-        let action = if j.delivering {
+    fn robot(&self, p1: u32, delivering: bool) -> (RobotStateId, u32) {
+        let v = self.inp.game.p1[p1 as usize];
+        let action = if delivering {
             self.inp.delivery.action[v.robot.0 as usize].unwrap_or(0)
         } else {
-            self.inp.strategy.action[j.p1 as usize]
+            self.inp.strategy.action[p1 as usize]
         };
         (v.robot, action)
     }
@@ -285,8 +285,7 @@ impl<'a> Planner<'a> {
         if self.base_moves[b as usize] == u32::MAX {
             let base = self.bases[b as usize];
             let first = self.base_move_list.len() as u32;
-            let j = Joint { p1: base.p1, delivering: base.delivering, pose: base.pose, inv: Inventory(0), progress: 0 };
-            let (robot, action) = self.robot(j);
+            let (robot, action) = self.robot(base.p1, base.delivering);
             let outcomes = &self.inp.mdp.states[robot.0 as usize].actions[action as usize].outcomes;
             for mi in 0..self.moves[base.pose as usize].len() {
                 let from = self.base_outs.len() as u32;
@@ -567,7 +566,7 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
         let edge = edges[e as usize];
         let o = outs_of(&edge)[oi];
         let next = joints[o.to as usize];
-        let (robot, action) = pl.robot(j);
+        let (robot, action) = pl.robot(j.p1, j.delivering);
         let v2 = inp.game.p1[next.p1 as usize];
         PlanStep {
             human_move: pl.moves[j.pose as usize][edge.mv as usize].1,
