@@ -180,11 +180,11 @@ pub fn minimal_cover(on: &[u32], n: u32) -> Vec<BitCube> {
 
 /// A set of valuations as disjoint cubes.
 #[derive(Clone, Debug, Default)]
-struct CubeSet(Vec<BitCube>);
+pub(crate) struct CubeSet(pub(crate) Vec<BitCube>);
 
 impl CubeSet {
     /// The union of `cubes`, made disjoint.
-    fn of(cubes: &[BitCube]) -> CubeSet {
+    pub(crate) fn of(cubes: &[BitCube]) -> CubeSet {
         let mut out = CubeSet::default();
         for &c in cubes {
             let mut pieces = vec![c.normalized()];
@@ -199,7 +199,7 @@ impl CubeSet {
         out
     }
 
-    fn minus(&self, c: BitCube) -> CubeSet {
+    pub(crate) fn minus(&self, c: BitCube) -> CubeSet {
         let mut out = Vec::with_capacity(self.0.len());
         for &d in &self.0 {
             d.minus_into(c, &mut out);
@@ -207,11 +207,16 @@ impl CubeSet {
         CubeSet(out)
     }
 
-    fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.0.is_empty()
     }
 
-    fn meets(&self, c: BitCube) -> bool {
+    /// Number of valuations over `n` variables.
+    pub(crate) fn size(&self, n: u32) -> u64 {
+        self.0.iter().map(|c| c.size(n)).sum()
+    }
+
+    pub(crate) fn meets(&self, c: BitCube) -> bool {
         self.0.iter().any(|d| d.intersect(c).is_some())
     }
 

@@ -19,9 +19,14 @@ pub const FORMAT: &str = "adviser-tables";
 /// with the task's `G` conjuncts).
 pub const VERSION: u32 = 3;
 
+/// The version of tables with several humans (they add [`Tables::humans`]);
+/// one-human tables are still written as [`VERSION`], byte for byte as
+/// before, so every earlier reader still reads them.
+pub const VERSION_HUMANS: u32 = 4;
+
 /// The versions this build reads: version 2 tables (recorded sessions'
 /// tables) still load, replay and play.
-pub const READABLE_VERSIONS: [u32; 2] = [2, 3];
+pub const READABLE_VERSIONS: [u32; 3] = [2, 3, 4];
 
 /// A cube with its literals by proposition name.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -215,6 +220,115 @@ pub struct Tables {
     pub next_move_error: Option<String>,
     /// Counts.
     pub summary: Summary,
+    /// With several humans: the advice split per human (version 4 only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub humans: Option<HumansTable>,
+}
+
+/// Several humans: who controls which propositions, the advice split per
+/// human in each sound order, and what the split costs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HumansTable {
+    /// Per human (`h1`, `h2`, ...), its propositions of `propositions.human`.
+    pub propositions: Vec<Vec<String>>,
+    /// The sound orders (humans by index from 0, first the one that gets the
+    /// most), the fixed priority `h1, h2, ..` first when it is sound.
+    pub orders: Vec<Vec<u32>>,
+    /// Whether any of `orders` may be chosen at any step (a rotating or
+    /// nearest-first priority).
+    pub mixed_sound: bool,
+    /// Rotations refused because their split breaks the robot's guarantee.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub refused: Vec<RefusedOrder>,
+    /// Per advised player-2 node, sorted by (robot, action, dfa) like `advice`.
+    pub advice: Vec<SplitEntry>,
+    /// Per human, what it is advised (in the first order).
+    pub report: Vec<HumanReport>,
+    /// Per order of `orders`, what the split costs.
+    pub costs: Vec<OrderCost>,
+}
+
+/// A rotation whose split was refused, and why.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RefusedOrder {
+    /// The order (humans by index from 0).
+    pub order: Vec<u32>,
+    /// The explanation.
+    pub reason: String,
+}
+
+/// The split advice at one player-2 node.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SplitEntry {
+    /// Robot state.
+    pub robot: u32,
+    /// Robot action.
+    pub action: u32,
+    /// DFA state.
+    pub dfa: u32,
+    /// Per order of [`HumansTable::orders`] (a single entry when the joint
+    /// set is a product, the split then being exact in every order), per
+    /// human: the cover of what that human must not do.
+    pub forbidden: Vec<Vec<Vec<NamedCube>>>,
+    /// Per entry of `forbidden`: joint valuations the joint assumption
+    /// allowed and the split forbids (all zero when exact).
+    pub lost: Vec<u64>,
+    /// Per fairness edge at the node, the ways of meeting it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub duties: Vec<Vec<DutyEntry>>,
+}
+
+impl SplitEntry {
+    /// Whether the joint set is itself a product.
+    pub fn exact(&self) -> bool {
+        self.lost.iter().all(|&l| l == 0)
+    }
+
+    /// The per-human covers in order `o` (an index into `orders`).
+    pub fn forbidden_in(&self, o: usize) -> &[Vec<NamedCube>] {
+        &self.forbidden[o.min(self.forbidden.len() - 1)]
+    }
+}
+
+/// One way of meeting a fairness duty: the humans (by index from 0) whose
+/// propositions the cube mentions; several meet it together.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DutyEntry {
+    /// The humans.
+    pub humans: Vec<u32>,
+    /// The cube.
+    pub cube: NamedCube,
+}
+
+/// Per human: what it is advised, in the first order.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct HumanReport {
+    /// `h1`, `h2`, ...
+    pub human: String,
+    /// Its propositions.
+    pub propositions: Vec<String>,
+    /// Player-2 states where it is told something (a prohibition or a duty).
+    pub advised_states: usize,
+    /// Of those, where the joint set is a product.
+    pub exact_states: usize,
+    /// Of those, where the split forbids more than the joint assumption.
+    pub restricted_states: usize,
+    /// Player-2 states where it can meet a fairness duty.
+    pub duty_states: usize,
+}
+
+/// What one order's split costs.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct OrderCost {
+    /// The order (humans by index from 0).
+    pub order: Vec<u32>,
+    /// Player-2 states where the split forbids more than the joint assumption.
+    pub restricted_states: usize,
+    /// Joint valuations over all those states that the joint assumption
+    /// allowed and the split forbids.
+    pub lost_valuations: u64,
+    /// Player-2 edges the split removes beyond the joint assumption.
+    pub removed_edges: usize,
 }
 
 /// The format and version, read before the rest.

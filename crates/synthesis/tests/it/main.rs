@@ -3,6 +3,7 @@
 
 mod assumptions;
 mod game_routes;
+mod humans;
 mod next_move;
 mod scenarios;
 mod simulation;
