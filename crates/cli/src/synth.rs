@@ -48,6 +48,20 @@ pub struct SynthArgs {
     /// NextMove plan and say why.
     #[arg(long, value_name = "N", default_value_t = synthesis::Options::default().plan_max_states)]
     plan_max_states: usize,
+    /// With several humans: where each state's per-human split starts: at a
+    /// fairness duty (so the human asked to help may), or always at the
+    /// smallest allowed valuation ("everyone waits" when allowed).
+    #[arg(long, value_name = "RULE", value_enum, default_value_t = SplitSeed::Duty)]
+    split_seed: SplitSeed,
+}
+
+/// `--split-seed` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum SplitSeed {
+    /// At the first fairness duty with an allowed valuation.
+    Duty,
+    /// At the smallest allowed valuation.
+    Smallest,
 }
 
 #[derive(Serialize)]
@@ -62,7 +76,39 @@ struct Report<'a> {
     valuation_cubes: u64,
     /// Game solves the fairness search spent.
     fairness_checks: u64,
+    /// With several humans: per human, and per order of the split.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    humans: Option<HumansReport<'a>>,
     timings_ms: serde_json::Map<String, serde_json::Value>,
+}
+
+#[derive(Serialize)]
+struct HumansReport<'a> {
+    per_human: &'a [synthesis::tables::HumanReport],
+    orders: Vec<OrderReport<'a>>,
+    refused: &'a [synthesis::tables::RefusedOrder],
+    mixed_sound: bool,
+}
+
+#[derive(Serialize)]
+struct OrderReport<'a> {
+    /// The humans, first the one that gets the most.
+    order: Vec<String>,
+    #[serde(flatten)]
+    cost: &'a synthesis::tables::OrderCost,
+}
+
+fn humans_report(t: &synthesis::tables::HumansTable) -> HumansReport<'_> {
+    HumansReport {
+        per_human: &t.report,
+        orders: t
+            .costs
+            .iter()
+            .map(|c| OrderReport { order: c.order.iter().map(|&h| synthesis::HumanId(h).to_string()).collect(), cost: c })
+            .collect(),
+        refused: &t.refused,
+        mixed_sound: t.mixed_sound,
+    }
 }
 
 /// Bytes of memory per game node over all phases, measured on the kitchen
@@ -114,6 +160,10 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
         skip_next_move: args.no_next_move,
         plan_max_states: args.plan_max_states,
         max_states: args.max_states.unwrap_or_else(default_max_states),
+        split_seed: match args.split_seed {
+            SplitSeed::Duty => synthesis::split::Seed::Duty,
+            SplitSeed::Smallest => synthesis::split::Seed::Smallest,
+        },
     };
     let mut marks: Vec<(&'static str, f64)> = Vec::new();
     let mut last = started;
@@ -166,6 +216,7 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
             valuation_classes: out.game.groups.len(),
             valuation_cubes: out.game.class_cubes,
             fairness_checks: out.fairness.checks,
+            humans: tables.humans.as_ref().map(humans_report),
             timings_ms: timings,
         };
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -198,6 +249,36 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
             }
             (None, Some(e)) => println!("  NextMove plan         none: {e}"),
             (None, None) => {}
+        }
+        if let Some(h) = &tables.humans {
+            for r in &h.report {
+                println!(
+                    "  {:<21} {} propositions; advised at {} states ({} exact, {} restricted), duties at {}",
+                    format!("human {}", r.human),
+                    r.propositions.len(),
+                    r.advised_states,
+                    r.exact_states,
+                    r.restricted_states,
+                    r.duty_states
+                );
+            }
+            for c in &h.costs {
+                let order: Vec<String> = c.order.iter().map(|&i| synthesis::HumanId(i).to_string()).collect();
+                println!(
+                    "  split {:<15} {} restricted states, {} joint valuations lost, {} edges removed",
+                    format!("{} first", order[0]),
+                    c.restricted_states,
+                    c.lost_valuations,
+                    c.removed_edges
+                );
+            }
+            for r in &h.refused {
+                println!("  split refused         {}", r.reason);
+            }
+            println!(
+                "  mixed priorities      {}",
+                if h.mixed_sound { "sound (any order may be chosen at any step)" } else { "not sound" }
+            );
         }
         println!("  tables                {} ({} bytes)", tables.content_hash, tables.to_json().len());
         println!("  time                  {total:.2} ms");

@@ -102,8 +102,13 @@ pub enum SynthError {
     #[error("{0}")]
     Humans(#[from] HumansError),
     /// With several humans, no order's per-human split keeps the robot's guarantee.
-    #[error("the assumption cannot be split among the humans without breaking the robot's guarantee: {0}")]
-    SplitUnsound(String),
+    #[error("the assumption cannot be split among the humans without breaking the robot's guarantee: {reason}")]
+    SplitUnsound {
+        /// Why each order failed (the first order's reason).
+        reason: String,
+        /// Byte offset of the formula in the scenario source.
+        offset: usize,
+    },
     /// Not even cooperative play wins from the initial state.
     #[error(
         "the task cannot be achieved almost surely even if the human fully cooperates: no assumption on the human suffices"
@@ -117,6 +122,7 @@ impl SynthError {
         match self {
             SynthError::Formula { error, offset } => Some(offset + error.span.start),
             SynthError::UnknownProposition { offset, .. } => Some(*offset),
+            SynthError::SplitUnsound { offset, .. } => Some(*offset),
             _ => None,
         }
     }
@@ -280,7 +286,8 @@ pub fn synthesize_timed(
     if let Some(sp) = &split
         && sp.checks.iter().all(|c| !c.sound)
     {
-        return Err(SynthError::SplitUnsound(refusal(sp, &game, &mdp, &dfa, 0)));
+        let reason = refusal(sp, &game, &mdp, &dfa, 0);
+        return Err(SynthError::SplitUnsound { reason, offset: scenario.formula_offset });
     }
     phase_done("strategy");
     let (next_move, next_move_error) = match (&scenario.robot, &delivery) {
@@ -339,10 +346,11 @@ fn refusal(sp: &Split, game: &Game, mdp: &Mdp, dfa: &Dfa, o: usize) -> String {
         .iter()
         .take(3)
         .map(|&(e, robot, action, q)| {
-            let cubes: Vec<String> = game
-                .cubes_of(e, mdp, dfa)
+            let cubes: Vec<cover::BitCube> =
+                game.cubes_of(e, mdp, dfa).into_iter().map(|(care, value)| cover::BitCube { care, value }).collect();
+            let cubes: Vec<String> = minimal_cover_of_cubes(&cubes, game.human.len() as u32)
                 .into_iter()
-                .map(|(care, value)| cover::BitCube { care, value }.display(&game.human))
+                .map(|c| c.display(&game.human))
                 .collect();
             let state = &mdp.states[robot as usize];
             format!(

@@ -229,7 +229,7 @@ fn re_solve_and_play(seed: &str, opts: &Options) {
         let out = match synthesize(&scenario, opts) {
             Ok(out) => out,
             Err(SynthError::Unrealizable) => continue,
-            Err(SynthError::SplitUnsound(why)) => {
+            Err(SynthError::SplitUnsound { reason: why, .. }) => {
                 assert!(why.contains("fairness edge"), "case {case}: {why}");
                 refused_orders += k;
                 continue;
@@ -331,7 +331,7 @@ fn a_split_no_order_can_make_sound_is_an_error_that_says_why() {
     // the pepper duty.
     let s = duty_scenario("F (s_r && s_h2) && F (p_r && p_h1) && G !(s_h1 && s_h2) && G !(p_h1 && p_h2)");
     match synthesize(&s, &smallest_seed()) {
-        Err(e @ SynthError::SplitUnsound(_)) => {
+        Err(e @ SynthError::SplitUnsound { .. }) => {
             let why = e.to_string();
             assert!(why.contains("cannot be split") && why.contains("fairness edge"), "{why}");
         }
