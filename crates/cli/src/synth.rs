@@ -104,7 +104,10 @@ fn humans_report(t: &synthesis::tables::HumansTable) -> HumansReport<'_> {
         orders: t
             .costs
             .iter()
-            .map(|c| OrderReport { order: c.order.iter().map(|&h| synthesis::HumanId(h).to_string()).collect(), cost: c })
+            .map(|c| OrderReport {
+                order: c.order.iter().map(|&h| synthesis::HumanId(h).to_string()).collect(),
+                cost: c,
+            })
             .collect(),
         refused: &t.refused,
         mixed_sound: t.mixed_sound,

@@ -14,6 +14,11 @@ pub enum KitchenError {
     /// The robot has no delivery plan.
     #[error("the tables have no delivery plan")]
     NoDelivery,
+    /// The tables are for several humans; sessions run one human so far.
+    #[error(
+        "the tables of scenario `{0}` are for {1} humans; kitchen sessions run one human so far (synthesis, the per-human advice and `adviser synth` support several)"
+    )]
+    SeveralHumans(String, usize),
     /// The tables do not fit together.
     #[error("inconsistent tables: {0}")]
     Inconsistent(String),
@@ -57,6 +62,9 @@ impl Kitchen {
     pub fn new(tables: Tables) -> Result<Kitchen, KitchenError> {
         let Some(kitchen) = &tables.kitchen else { return Err(KitchenError::NoKitchen(tables.scenario.id.clone())) };
         let layout = &kitchen.layout;
+        if layout.num_humans() > 1 || tables.humans.is_some() {
+            return Err(KitchenError::SeveralHumans(tables.scenario.id.clone(), layout.num_humans()));
+        }
         let delivery = tables.delivery.as_ref().ok_or(KitchenError::NoDelivery)?;
         let nr = tables.robot.states.len();
         tables.dfa.check().map_err(KitchenError::Inconsistent)?;

@@ -15,9 +15,9 @@ pub enum FamilyError {
     /// Too few or too many ingredients.
     #[error("a kitchen family has {MIN_INGREDIENTS} to {MAX_INGREDIENTS} ingredients, not {0}")]
     Ingredients(usize),
-    /// Not one human.
-    #[error("this build's kitchens have exactly one human, not {0}")]
-    Humans(usize),
+    /// Too few or too many humans for the ingredients.
+    #[error("a kitchen family with {0} ingredients has 1 to {1} humans (two top-row cells each), not {2}")]
+    Humans(usize, usize, usize),
 }
 
 /// Fewest ingredients of a generated kitchen.
@@ -30,7 +30,7 @@ pub const MAX_INGREDIENTS: usize = 24;
 pub struct KitchenFamily {
     /// Ingredient trays.
     pub ingredients: usize,
-    /// Humans (one; several humans are future work).
+    /// Humans: 1 to 8, at most half the ingredients.
     pub humans: usize,
     /// The tray that needs help (0-based, left to right).
     pub help: usize,
@@ -42,8 +42,9 @@ impl KitchenFamily {
         if !(MIN_INGREDIENTS..=MAX_INGREDIENTS).contains(&n) {
             return Err(FamilyError::Ingredients(n));
         }
-        if k != 1 {
-            return Err(FamilyError::Humans(k));
+        let most = (n / 2).min(crate::MAX_KITCHEN_HUMANS);
+        if k == 0 || k > most.max(1) {
+            return Err(FamilyError::Humans(n, most.max(1), k));
         }
         Ok(KitchenFamily { ingredients: n, humans: k, help: n / 2 })
     }
@@ -72,7 +73,12 @@ impl KitchenFamily {
             format!("kitchen-{}-{}", self.ingredients, self.humans)
         };
         let title = format!("Generated kitchen with {} ingredients, help at tray {}", self.ingredients, self.help + 1);
-        row_kitchen(&id, &title, self.ingredients, self.help)
+        if self.humans == 1 {
+            row_kitchen(&id, &title, self.ingredients, self.help)
+        } else {
+            let title = format!("{title}, {} humans", self.humans);
+            crowd_kitchen(&id, &title, self.ingredients, self.help, self.humans)
+        }
     }
 }
 
@@ -128,6 +134,57 @@ fn row_kitchen(id: &str, title: &str, n: usize, help: usize) -> String {
     )
 }
 
+/// [`row_kitchen`] with `k` humans side by side above the trays (human `j`'s
+/// plate `a`, `b`, ... and start `1`, `2`, ... at `x = 2j, 2j + 1`), every
+/// reach into a tray the robot reaches into forbidden for each human, help
+/// from any human, and the last tray for one human at a time.
+fn crowd_kitchen(id: &str, title: &str, n: usize, help: usize, k: usize) -> String {
+    let symbols: Vec<char> = ('A'..='Z').filter(|c| !"RH".contains(*c)).take(n).collect();
+    let name = |i: usize| format!("ing{i}");
+    let any = |i: usize| (1..=k).map(|j| format!("{}_h{j}", name(i))).collect::<Vec<_>>().join(" || ");
+    let mut goals = Vec::new();
+    let mut safety = Vec::new();
+    for i in 0..n {
+        if i == help {
+            goals.push(format!("F ({}_r && ({}))", name(i), any(i)));
+        } else {
+            goals.push(format!("F {}_r", name(i)));
+            safety.push(format!("G !({}_r && ({}))", name(i), any(i)));
+        }
+    }
+    let shared = n - 1;
+    for a in 1..=k {
+        for b in a + 1..=k {
+            safety.push(format!("G !({0}_h{a} && {0}_h{b})", name(shared)));
+        }
+    }
+    let formula = goals.into_iter().chain(safety).collect::<Vec<_>>().join(" && ");
+    let plate = |j: usize| (b'a' + j as u8) as char;
+    let mut top: Vec<char> = vec!['#'; n];
+    for j in 0..k {
+        top[2 * j] = plate(j);
+        top[2 * j + 1] = char::from_digit(j as u32 + 1, 10).expect("at most 8 humans");
+    }
+    let floor = ".".repeat(n);
+    let pad = "#".repeat(n - 3);
+    let trays: Vec<String> = (0..n)
+        .map(|i| {
+            let help = if i == help { ", needs_help = true" } else { "" };
+            format!("  {{ symbol = \"{}\", ingredient = \"{}\"{help} }},", symbols[i], name(i))
+        })
+        .collect();
+    let humans: Vec<String> = (0..k)
+        .map(|j| format!("  {{ start = \"{}\", plate = \"{}\", plate_from = [[{}, 4]] }},", j + 1, plate(j), 2 * j + 1))
+        .collect();
+    format!(
+        "id = \"{id}\"\ntitle = \"{title}\"\nformula = \"{formula}\"\n\n[kitchen]\nmap = [\n  \"{}\",\n  \"{floor}\",\n  \"{}\",\n  \"{floor}\",\n  \"#rR{pad}\",\n]\ntrays = [\n{}\n]\nrobot_plate_from = [[2, 0]]\nhumans = [\n{}\n]\n",
+        top.iter().collect::<String>(),
+        symbols.iter().collect::<String>(),
+        trays.join("\n"),
+        humans.join("\n")
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,6 +200,19 @@ mod tests {
             assert_eq!(trays.iter().position(|t| t.needs_help), Some(n / 2));
             assert_eq!(s.human_propositions().len(), n + 1, "a tray each and the plate");
             assert_eq!(KitchenFamily::parse(&f.to_string()), Ok(f));
+        }
+    }
+
+    #[test]
+    fn members_with_several_humans_parse_with_numbered_propositions() {
+        for (n, k) in [(4, 2), (8, 2), (12, 2), (16, 2), (6, 3), (10, 3), (16, 8)] {
+            let f = KitchenFamily::parse(&format!("kitchen:{n}:{k}")).unwrap();
+            let s = parse_scenario(&f.scenario()).unwrap_or_else(|e| panic!("{n} {k}: {e}\n{}", f.scenario()));
+            let l = s.layout().unwrap();
+            assert_eq!(l.num_humans(), k);
+            assert_eq!(s.human_propositions().len(), k * (n + 1));
+            assert!(s.formula.contains(&format!("ing{}_h1 && ing{}_h2", n - 1, n - 1)));
+            assert_eq!(f.to_string(), format!("kitchen:{n}:{k}"));
         }
     }
 
@@ -163,7 +233,9 @@ mod tests {
         assert!(matches!(KitchenFamily::parse("kitchen:x"), Err(FamilyError::Name(_))));
         assert_eq!(KitchenFamily::parse("kitchen:2"), Err(FamilyError::Ingredients(2)));
         assert_eq!(KitchenFamily::parse("kitchen:25"), Err(FamilyError::Ingredients(25)));
-        assert_eq!(KitchenFamily::parse("kitchen:8:2"), Err(FamilyError::Humans(2)));
+        assert_eq!(KitchenFamily::parse("kitchen:8:5"), Err(FamilyError::Humans(8, 4, 5)));
+        assert_eq!(KitchenFamily::parse("kitchen:8:0"), Err(FamilyError::Humans(8, 4, 0)));
+        assert!(KitchenFamily::parse("kitchen:3:2").unwrap_err().to_string().contains("1 to 1 humans"));
         assert!(KitchenFamily::parse("kitchen:8:1:3").is_err());
     }
 }

@@ -145,8 +145,11 @@ pub struct Layout {
     pub trays: Vec<Tray>,
     /// The robot's side.
     pub robot: Side,
-    /// The human's side.
+    /// The human's side (human 1's, with several humans).
     pub human: Side,
+    /// The sides of humans 2, 3, ... (empty with one human).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub others: Vec<Side>,
 }
 
 /// Where an actor is and what it reaches into during the current step.
@@ -328,7 +331,11 @@ impl Layout {
         let p = from.step(d)?;
         match self.cell(p)? {
             Cell::Tray(t) => Some(Target::Tray(t)),
-            Cell::Plate(owner) if owner == actor && self.side(actor).plate_from.contains(&from) => Some(Target::Plate),
+            Cell::Plate(owner)
+                if owner == actor && p == self.side(actor).plate && self.side(actor).plate_from.contains(&from) =>
+            {
+                Some(Target::Plate)
+            }
             _ => None,
         }
     }
@@ -359,32 +366,13 @@ impl Layout {
     /// A reach lasts one step: from a reaching pose every input, including no
     /// key, withdraws.
     pub fn human_step(&self, pose: Pose, input: HumanInput) -> Option<(Pose, HumanMove)> {
-        if pose.reach.is_some() {
-            return Some((Pose::at(pose.pos), HumanMove::Withdraw));
-        }
-        match input {
-            HumanInput::None => None,
-            HumanInput::Wait => Some((pose, HumanMove::Wait)),
-            HumanInput::Key(d) => {
-                if let Some(p) = self.move_dest(Actor::Human, pose.pos, d) {
-                    Some((Pose::at(p), HumanMove::Move(d)))
-                } else {
-                    let t = self.target_in_dir(Actor::Human, pose.pos, d)?;
-                    Some((Pose { pos: pose.pos, reach: Some(t) }, HumanMove::Reach(d)))
-                }
-            }
-        }
+        self.human_step_of(crate::HumanId(0), pose, input)
     }
 
     /// Every step the human can take from `pose`, in a fixed order
     /// (up, down, left, right, wait; or just the withdrawal).
     pub fn human_moves(&self, pose: Pose) -> Vec<(Pose, HumanMove)> {
-        if pose.reach.is_some() {
-            return vec![(Pose::at(pose.pos), HumanMove::Withdraw)];
-        }
-        let mut out: Vec<_> = Dir::ALL.iter().filter_map(|&d| self.human_step(pose, HumanInput::Key(d))).collect();
-        out.push((pose, HumanMove::Wait));
-        out
+        self.human_moves_of(crate::HumanId(0), pose)
     }
 
     /// The robot's interaction target at `pos` (its unique reachable target).
@@ -488,16 +476,18 @@ impl Layout {
         }
     }
 
-    /// Name of the human proposition for a reach: `<ingredient>_h` or `delivery_h`.
+    /// Name of the (first) human's proposition for a reach: `<ingredient>_h`
+    /// or `delivery_h` (`_h1` with several humans).
     pub fn human_proposition(&self, t: Target) -> String {
-        match t {
-            Target::Tray(id) => format!("{}_h", self.trays[id.0 as usize].ingredient),
-            Target::Plate => "delivery_h".to_string(),
-        }
+        self.human_proposition_of(crate::HumanId(0), t)
     }
 
-    /// Every proposition an actor owns, in tray order then the plate.
+    /// Every proposition an actor owns, in tray order then the plate (with
+    /// several humans: human 1's, then human 2's, ...).
     pub fn propositions(&self, actor: Actor) -> Vec<String> {
+        if actor == Actor::Human {
+            return self.humans().flat_map(|i| self.human_propositions_of(i)).collect();
+        }
         let mut out: Vec<String> = (0..self.trays.len())
             .map(|i| {
                 let t = Target::Tray(TrayId(i as u8));

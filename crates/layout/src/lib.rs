@@ -35,6 +35,7 @@
 
 pub mod family;
 mod grid;
+mod humans;
 mod scenario;
 
 pub use family::{KitchenFamily, generated_kitchen};
@@ -42,6 +43,8 @@ pub use grid::{
     Actor, Cell, Dir, Exchange, HumanInput, HumanMove, Inventories, Inventory, Layout, Pos, Pose, RobotAction, Side,
     Target, Tray, TrayId,
 };
+pub use humans::{HumanId, HumansExchange, Stepped};
 pub use scenario::{
-    ExplicitMdp, ExplicitState, GridModel, RobotModel, Scenario, ScenarioError, line_column, parse_scenario,
+    ExplicitMdp, ExplicitState, GridModel, MAX_KITCHEN_HUMANS, RobotModel, Scenario, ScenarioError, line_column,
+    parse_scenario,
 };

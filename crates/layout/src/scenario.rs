@@ -162,6 +162,104 @@ struct RawKitchen {
     robot_plate_from: Option<Spanned<Vec<(u8, u8)>>>,
     #[serde(default)]
     human_plate_from: Option<Spanned<Vec<(u8, u8)>>>,
+    #[serde(default)]
+    humans: Option<Spanned<Vec<Spanned<RawHuman>>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawHuman {
+    start: Spanned<String>,
+    plate: Spanned<String>,
+    #[serde(default)]
+    plate_from: Option<Spanned<Vec<(u8, u8)>>>,
+}
+
+/// Most humans in a kitchen.
+pub const MAX_KITCHEN_HUMANS: usize = 8;
+
+/// One actor's map symbols: slot 0 is the robot, slots 1.. the humans.
+struct Slot<'a> {
+    start: char,
+    plate: char,
+    plate_from: Option<&'a Spanned<Vec<(u8, u8)>>>,
+    name: String,
+    /// Where a missing start or plate is reported (the map, or the human's entry).
+    start_span: Option<Range<usize>>,
+    plate_span: Option<Range<usize>>,
+}
+
+fn one_char(s: &Spanned<String>, what: &str) -> Result<char, ScenarioError> {
+    let mut cs = s.get_ref().chars();
+    match (cs.next(), cs.next()) {
+        (Some(c), None) if !c.is_whitespace() && !".#Rr".contains(c) => Ok(c),
+        (Some(c), None) if !c.is_whitespace() => {
+            Err(ScenarioError::at(s.span(), format!("`{c}` is reserved in maps; pick another {what} symbol")))
+        }
+        _ => Err(ScenarioError::at(s.span(), format!("a {what} symbol is one character"))),
+    }
+}
+
+/// The actors' symbols: the robot's `R`/`r`, then `H`/`h` for one human, or
+/// each entry of `humans`.
+fn slots(kitchen: &RawKitchen) -> Result<Vec<Slot<'_>>, ScenarioError> {
+    let robot = Slot {
+        start: 'R',
+        plate: 'r',
+        plate_from: kitchen.robot_plate_from.as_ref(),
+        name: "robot".into(),
+        start_span: None,
+        plate_span: None,
+    };
+    let Some(list) = &kitchen.humans else {
+        let human = Slot {
+            start: 'H',
+            plate: 'h',
+            plate_from: kitchen.human_plate_from.as_ref(),
+            name: "human".into(),
+            start_span: None,
+            plate_span: None,
+        };
+        return Ok(vec![robot, human]);
+    };
+    if let Some(given) = &kitchen.human_plate_from {
+        return Err(ScenarioError::at(
+            given.span(),
+            "with `humans`, give each human's plate cells as its own `plate_from`",
+        ));
+    }
+    let humans = list.get_ref();
+    if humans.is_empty() {
+        return Err(ScenarioError::at(list.span(), "`humans` lists no human"));
+    }
+    if humans.len() > MAX_KITCHEN_HUMANS {
+        return Err(ScenarioError::at(list.span(), format!("at most {MAX_KITCHEN_HUMANS} humans")));
+    }
+    let mut out = vec![robot];
+    let mut seen: BTreeMap<char, String> = BTreeMap::new();
+    for (i, h) in humans.iter().enumerate() {
+        let h = h.get_ref();
+        let name = if humans.len() == 1 { "human".to_string() } else { format!("human {}", i + 1) };
+        let start = one_char(&h.start, "start")?;
+        let plate = one_char(&h.plate, "plate")?;
+        for (c, what, sp) in [(start, "start", &h.start), (plate, "plate", &h.plate)] {
+            if let Some(other) = seen.insert(c, format!("{name}'s {what}")) {
+                return Err(ScenarioError::at(
+                    sp.span(),
+                    format!("symbol `{c}` is {other} already: every human has its own start cell and plate"),
+                ));
+            }
+        }
+        out.push(Slot {
+            start,
+            plate,
+            plate_from: h.plate_from.as_ref(),
+            name,
+            start_span: Some(h.start.span()),
+            plate_span: Some(h.plate.span()),
+        });
+    }
+    Ok(out)
 }
 
 #[derive(Deserialize)]
@@ -307,6 +405,8 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
     if width == 0 || width > 64 || height > 64 {
         return Err(ScenarioError::at(kitchen.map.span(), "the map must be 1 to 64 cells wide and high"));
     }
+    let slots = slots(kitchen)?;
+    let actor_symbol = |c: char| slots.iter().any(|s| s.start == c || s.plate == c);
     // Trays by symbol.
     let mut tray_by_symbol: BTreeMap<char, usize> = BTreeMap::new();
     let mut ingredients = BTreeSet::new();
@@ -316,7 +416,7 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
         let (Some(c), None) = (cs.next(), cs.next()) else {
             return Err(ScenarioError::at(t.symbol.span(), "a tray symbol is one character"));
         };
-        if ".#RHrh".contains(c) || c.is_whitespace() {
+        if ".#".contains(c) || actor_symbol(c) || c.is_whitespace() {
             return Err(ScenarioError::at(
                 t.symbol.span(),
                 format!("`{c}` is reserved in maps; pick another tray symbol"),
@@ -342,8 +442,9 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
     // Read the map, top row first.
     let mut cells = vec![Cell::Wall; width * height];
     let mut trays: Vec<Option<Tray>> = vec![None; kitchen.trays.len()];
-    let mut starts: [Option<(Pos, Range<usize>)>; 2] = [None, None];
-    let mut plates: [Option<Pos>; 2] = [None, None];
+    let mut starts: Vec<Option<(Pos, Range<usize>)>> = vec![None; slots.len()];
+    let mut plates: Vec<Option<Pos>> = vec![None; slots.len()];
+    let symbols: String = slots.iter().flat_map(|s| [s.start, s.plate]).collect();
     let mut floor = Vec::new();
     for (r, row) in rows.iter().enumerate() {
         let text = row.get_ref();
@@ -365,8 +466,8 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
                     floor.push(pos);
                     Cell::Wall // side assigned below
                 }
-                'R' | 'H' => {
-                    let a = if c == 'R' { 0 } else { 1 };
+                c if slots.iter().any(|s| s.start == c) => {
+                    let a = slots.iter().position(|s| s.start == c).expect("found");
                     if starts[a].is_some() {
                         return Err(ScenarioError::at(here, format!("a second start cell `{c}`")));
                     }
@@ -374,8 +475,8 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
                     floor.push(pos);
                     Cell::Wall
                 }
-                'r' | 'h' => {
-                    let a = if c == 'r' { 0 } else { 1 };
+                c if slots.iter().any(|s| s.plate == c) => {
+                    let a = slots.iter().position(|s| s.plate == c).expect("found");
                     if plates[a].is_some() {
                         return Err(ScenarioError::at(here, format!("a second plate `{c}`")));
                     }
@@ -395,7 +496,7 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
                     None => {
                         return Err(ScenarioError::at(
                             here,
-                            format!("unknown map symbol `{c}`: not a tray symbol, and not one of `.#RHrh`"),
+                            format!("unknown map symbol `{c}`: not a tray symbol, and not one of `.#{symbols}`"),
                         ));
                     }
                 },
@@ -412,27 +513,27 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
         }
     }
     let trays: Vec<Tray> = trays.into_iter().flatten().collect();
-    let names = ["robot", "human"];
-    let mut start_pos = [Pos::new(0, 0); 2];
-    for a in 0..2 {
+    let mut start_pos = vec![Pos::new(0, 0); slots.len()];
+    for (a, slot) in slots.iter().enumerate() {
         let Some((p, _)) = &starts[a] else {
             return Err(ScenarioError::at(
-                kitchen.map.span(),
-                format!("the map has no {} start cell `{}`", names[a], ["R", "H"][a]),
+                slot.start_span.clone().unwrap_or_else(|| kitchen.map.span()),
+                format!("the map has no {} start cell `{}`", slot.name, slot.start),
             ));
         };
         start_pos[a] = *p;
         if plates[a].is_none() {
             return Err(ScenarioError::at(
-                kitchen.map.span(),
-                format!("the map has no {} plate `{}`", names[a], ["r", "h"][a]),
+                slot.plate_span.clone().unwrap_or_else(|| kitchen.map.span()),
+                format!("the map has no {} plate `{}`", slot.name, slot.plate),
             ));
         }
     }
-    // Flood the floor from each start.
+    // Flood the floor from each start: the robot's side (0), the humans' (1).
     let is_floor = |p: Pos| floor.contains(&p);
     let mut side_of: BTreeMap<Pos, usize> = BTreeMap::new();
-    for (a, &start) in start_pos.iter().enumerate() {
+    for (slot, &start) in start_pos.iter().enumerate() {
+        let a = slot.min(1);
         let mut queue = VecDeque::from([start]);
         while let Some(p) = queue.pop_front() {
             if let Some(&other) = side_of.get(&p) {
@@ -472,7 +573,25 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
             }
         }
     }
-    let plate_from = |a: usize, given: &Option<Spanned<Vec<(u8, u8)>>>| -> Result<Vec<Pos>, ScenarioError> {
+    // Each human's own floor: what it can walk to from its start.
+    let region = |start: Pos| -> BTreeSet<Pos> {
+        let mut seen = BTreeSet::from([start]);
+        let mut queue = VecDeque::from([start]);
+        while let Some(p) = queue.pop_front() {
+            for d in Dir::ALL {
+                if let Some(q) = p.step(d).filter(|&q| is_floor(q) && side_of.get(&q) == side_of.get(&start))
+                    && seen.insert(q)
+                {
+                    queue.push_back(q);
+                }
+            }
+        }
+        seen
+    };
+    let regions: Vec<BTreeSet<Pos>> = start_pos.iter().map(|&p| region(p)).collect();
+    let plate_from = |a: usize| -> Result<Vec<Pos>, ScenarioError> {
+        let given = slots[a].plate_from;
+        let name = &slots[a].name;
         let actor = if a == 0 { Actor::Robot } else { Actor::Human };
         let plate = plates[a].expect("checked above");
         let adjacent: Vec<Pos> = Dir::ALL
@@ -482,6 +601,7 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
                 q.x < width as u8
                     && q.y < height as u8
                     && cells[q.y as usize * width + q.x as usize] == Cell::Floor(actor)
+                    && regions[a].contains(&q)
             })
             .collect();
         let mut out = match given {
@@ -493,7 +613,7 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
                     if !adjacent.contains(&p) {
                         return Err(ScenarioError::at(
                             list.span(),
-                            format!("{p} is not {}'s floor next to the {} plate at {plate}", names[a], names[a]),
+                            format!("{p} is not the {name}'s floor next to the {name}'s plate at {plate}"),
                         ));
                     }
                     out.push(p);
@@ -506,23 +626,27 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
         if out.is_empty() {
             return Err(ScenarioError::at(
                 kitchen.map.span(),
-                format!("the {} plate at {plate} cannot be reached", names[a]),
+                format!("the {name}'s plate at {plate} cannot be reached"),
             ));
         }
         Ok(out)
     };
-    let robot_side = Side {
-        start: start_pos[0],
-        plate: plates[0].expect("checked"),
-        plate_from: plate_from(0, &kitchen.robot_plate_from)?,
+    let mut sides = Vec::with_capacity(slots.len());
+    for a in 0..slots.len() {
+        sides.push(Side { start: start_pos[a], plate: plates[a].expect("checked"), plate_from: plate_from(a)? });
+    }
+    let mut sides = sides.into_iter();
+    let robot_side = sides.next().expect("the robot");
+    let human_side = sides.next().expect("a human");
+    let layout = Layout {
+        width: width as u8,
+        height: height as u8,
+        cells,
+        trays,
+        robot: robot_side,
+        human: human_side,
+        others: sides.collect(),
     };
-    let human_side = Side {
-        start: start_pos[1],
-        plate: plates[1].expect("checked"),
-        plate_from: plate_from(1, &kitchen.human_plate_from)?,
-    };
-    let layout =
-        Layout { width: width as u8, height: height as u8, cells, trays, robot: robot_side, human: human_side };
     // Every robot cell has at most one target; every tray reachable by both.
     for p in layout.floor(Actor::Robot) {
         let ts = layout.targets_from(Actor::Robot, p);
@@ -538,20 +662,15 @@ fn parse_kitchen(src: &str, k: &Spanned<RawKitchen>, robot: Option<&RawRobot>) -
         }
     }
     for (i, t) in layout.trays.iter().enumerate() {
-        for actor in [Actor::Robot, Actor::Human] {
-            let reachable = layout
-                .floor(actor)
+        for (a, slot) in slots.iter().enumerate() {
+            let actor = if a == 0 { Actor::Robot } else { Actor::Human };
+            let reachable = regions[a]
                 .iter()
                 .any(|&p| layout.targets_from(actor, p).iter().any(|&(_, x)| x == Target::Tray(TrayId(i as u8))));
             if !reachable {
                 return Err(ScenarioError::at(
                     kitchen.trays[i].span(),
-                    format!(
-                        "tray `{}` at {} cannot be reached by the {}",
-                        t.ingredient,
-                        t.pos,
-                        if actor == Actor::Robot { "robot" } else { "human" }
-                    ),
+                    format!("tray `{}` at {} cannot be reached by the {}", t.ingredient, t.pos, slot.name),
                 ));
             }
         }

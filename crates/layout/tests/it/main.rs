@@ -2,4 +2,5 @@
 //! scenario errors with their positions.
 
 mod bad_input;
+mod humans;
 mod rules;

@@ -80,8 +80,9 @@ fn next_move_plans_replay_without_violation_and_complete_both_burgers() {
     let mut planned = 0;
     for (name, src) in shipped() {
         let out = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap();
-        if out.tables.kitchen.is_none() {
-            assert!(out.tables.next_move.is_none(), "{name}");
+        if out.tables.kitchen.is_none() || out.humans.len() > 1 {
+            // NextMove plans are for one human in a kitchen.
+            assert!(out.tables.next_move.is_none() && out.tables.next_move_error.is_some(), "{name}");
             continue;
         }
         let plan = out.tables.next_move.as_ref().unwrap_or_else(|| panic!("{name}: {:?}", out.tables.next_move_error));

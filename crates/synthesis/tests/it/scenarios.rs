@@ -65,7 +65,7 @@ fn tables_are_byte_identical_and_round_trip_with_their_hash() {
         assert!(matches!(Tables::from_json_as_written(&tampered), Err(synthesis::tables::TablesError::Hash { .. })));
         let pretty = serde_json::to_string_pretty(&t).unwrap();
         assert!(Tables::from_json(&pretty).is_ok() && Tables::from_json_as_written(&pretty).is_err(), "{name}");
-        let old = a.replacen("\"version\":3", "\"version\":1", 1);
+        let old = a.replacen(&format!("\"version\":{}", t.version), "\"version\":1", 1);
         assert!(matches!(Tables::from_json_as_written(&old), Err(synthesis::tables::TablesError::Version(..))));
     }
 }
