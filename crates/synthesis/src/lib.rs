@@ -39,6 +39,7 @@ pub mod mdp;
 pub mod plan;
 pub mod solve;
 pub mod split;
+mod split_tables;
 pub mod tables;
 
 use std::collections::BTreeMap;
@@ -56,10 +57,7 @@ pub use tables::{NamedCube, Summary, Tables};
 
 use crate::cover::{BitCube, minimal_cover_of_cubes};
 use crate::split::Split;
-use crate::tables::{
-    AdviceEntry, DfaTable, DutyEntry, FORMAT, HumanReport, HumansTable, OrderCost, Propositions, RefusedOrder,
-    ScenarioInfo, SplitEntry, StateCounts, StrategyEntry, VERSION, VERSION_HUMANS,
-};
+use crate::tables::{AdviceEntry, DfaTable, FORMAT, Propositions, ScenarioInfo, StateCounts, StrategyEntry, VERSION};
 
 /// Why synthesis failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -286,7 +284,7 @@ pub fn synthesize_timed(
     if let Some(sp) = &split
         && sp.checks.iter().all(|c| !c.sound)
     {
-        let reason = refusal(sp, &game, &mdp, &dfa, 0);
+        let reason = split_tables::refusal(sp, &game, &mdp, &dfa, 0);
         return Err(SynthError::SplitUnsound { reason, offset: scenario.formula_offset });
     }
     phase_done("strategy");
@@ -327,150 +325,11 @@ pub fn synthesize_timed(
         robot_wins_alone,
     );
     let tables = match &split {
-        Some(sp) => with_humans(tables, &game, &mdp, &dfa, &humans, sp),
+        Some(sp) => split_tables::with_humans(tables, &game, &mdp, &dfa, &humans, sp),
         None => tables,
     };
     phase_done("tables");
     Ok(Synthesis { formula, dfa, mdp, game, safety, alone, fairness, strategy, assumed, humans, split, tables })
-}
-
-/// Why order `o` of a split was refused, in words.
-fn refusal(sp: &Split, game: &Game, mdp: &Mdp, dfa: &Dfa, o: usize) -> String {
-    let order: Vec<String> = sp.orders[o].iter().map(|h| h.to_string()).collect();
-    let check = &sp.checks[o];
-    if check.blocked.is_empty() {
-        return format!("with {} choosing first the robot no longer wins almost surely", order.join(", "));
-    }
-    let edges: Vec<String> = check
-        .blocked
-        .iter()
-        .take(3)
-        .map(|&(e, robot, action, q)| {
-            let cubes: Vec<cover::BitCube> =
-                game.cubes_of(e, mdp, dfa).into_iter().map(|(care, value)| cover::BitCube { care, value }).collect();
-            let cubes: Vec<String> = minimal_cover_of_cubes(&cubes, game.human.len() as u32)
-                .into_iter()
-                .map(|c| c.display(&game.human))
-                .collect();
-            let state = &mdp.states[robot as usize];
-            format!(
-                "at robot state `{}`, action `{}`, DFA state {q} the split forbids every valuation of the fairness edge `{}`",
-                state.name,
-                state.actions[action as usize].name,
-                cubes.join(" || ")
-            )
-        })
-        .collect();
-    let more = check.blocked.len().saturating_sub(3);
-    format!(
-        "with {} choosing first, {}{}",
-        order.join(", "),
-        edges.join("; "),
-        if more > 0 { format!(" (and {more} more)") } else { String::new() }
-    )
-}
-
-/// `tables` with the per-human split (version 4).
-fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, humans: &Humans, sp: &Split) -> Tables {
-    let n = game.human.len() as u32;
-    let names = &game.human;
-    let sound: Vec<usize> = (0..sp.orders.len()).filter(|&o| sp.checks[o].sound).collect();
-    let mut covers: std::collections::HashMap<Vec<cover::BitCube>, Vec<NamedCube>> = Default::default();
-    let mut cover_of = |mut cubes: Vec<cover::BitCube>| -> Vec<NamedCube> {
-        cubes.sort_unstable();
-        covers
-            .entry(cubes)
-            .or_insert_with_key(|c| {
-                minimal_cover_of_cubes(c, n).into_iter().map(|c| NamedCube::from_bits(c, names)).collect()
-            })
-            .clone()
-    };
-    let mut report: Vec<HumanReport> = humans
-        .ids()
-        .map(|i| HumanReport {
-            human: i.to_string(),
-            propositions: names
-                .iter()
-                .enumerate()
-                .filter(|(b, _)| humans.mask(i) >> b & 1 == 1)
-                .map(|(_, p)| p.clone())
-                .collect(),
-            advised_states: 0,
-            exact_states: 0,
-            restricted_states: 0,
-            duty_states: 0,
-        })
-        .collect();
-    let mut costs: Vec<OrderCost> = sound
-        .iter()
-        .map(|&o| OrderCost {
-            order: sp.orders[o].iter().map(|h| h.0).collect(),
-            restricted_states: 0,
-            lost_valuations: 0,
-            removed_edges: sp.checks[o].removed_edges,
-        })
-        .collect();
-    let mut advice = Vec::with_capacity(sp.nodes.len());
-    for node in &sp.nodes {
-        let exact = node.exact();
-        let used: Vec<usize> = if exact { vec![sound[0]] } else { sound.clone() };
-        let forbidden: Vec<Vec<Vec<NamedCube>>> = used
-            .iter()
-            .map(|&o| humans.ids().map(|i| cover_of(node.products[o].avoid[i.0 as usize].clone())).collect())
-            .collect();
-        let lost: Vec<u64> = used.iter().map(|&o| node.products[o].lost).collect();
-        for (c, &o) in costs.iter_mut().zip(&sound) {
-            let l = node.products[o].lost;
-            if l > 0 {
-                c.restricted_states += 1;
-                c.lost_valuations += l;
-            }
-        }
-        let duties: Vec<Vec<DutyEntry>> = node
-            .duties
-            .iter()
-            .map(|opts| {
-                opts.iter()
-                    .map(|d| DutyEntry {
-                        humans: d.humans.iter().map(|h| h.0).collect(),
-                        cube: NamedCube::from_bits(d.cube, names),
-                    })
-                    .collect()
-            })
-            .collect();
-        for (i, r) in humans.ids().zip(report.iter_mut()) {
-            let told = !forbidden[0][i.0 as usize].is_empty();
-            let duty = node.duties.iter().flatten().any(|d| d.humans.contains(&i));
-            if told || duty {
-                r.advised_states += 1;
-                if exact { r.exact_states += 1 } else { r.restricted_states += 1 }
-            }
-            r.duty_states += usize::from(duty);
-        }
-        let p2 = game.p2[node.p2.0 as usize];
-        let p1 = game.p1[p2.p1.0 as usize];
-        advice.push(SplitEntry { robot: p1.robot.0, action: p2.action, dfa: p1.q.0, forbidden, lost, duties });
-    }
-    advice.sort_by_key(|e| (e.robot, e.action, e.dfa));
-    let refused = (0..sp.orders.len())
-        .filter(|&o| !sp.checks[o].sound)
-        .map(|o| RefusedOrder {
-            order: sp.orders[o].iter().map(|h| h.0).collect(),
-            reason: refusal(sp, game, mdp, dfa, o),
-        })
-        .collect();
-    t.humans = Some(HumansTable {
-        propositions: report.iter().map(|r| r.propositions.clone()).collect(),
-        orders: sound.iter().map(|&o| sp.orders[o].iter().map(|h| h.0).collect()).collect(),
-        mixed_sound: sp.mixed.sound,
-        refused,
-        advice,
-        report,
-        costs,
-    });
-    t.version = VERSION_HUMANS;
-    t.seal();
-    t
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -240,6 +240,9 @@ pub struct HumansTable {
     /// Rotations refused because their split breaks the robot's guarantee.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub refused: Vec<RefusedOrder>,
+    /// Every distinct per-human cover of what a human must not do (cover 0
+    /// is empty: nothing forbidden), in order of first use by `advice`.
+    pub covers: Vec<Vec<NamedCube>>,
     /// Per advised player-2 node, sorted by (robot, action, dfa) like `advice`.
     pub advice: Vec<SplitEntry>,
     /// Per human, what it is advised (in the first order).
@@ -268,8 +271,8 @@ pub struct SplitEntry {
     pub dfa: u32,
     /// Per order of [`HumansTable::orders`] (a single entry when the joint
     /// set is a product, the split then being exact in every order), per
-    /// human: the cover of what that human must not do.
-    pub forbidden: Vec<Vec<Vec<NamedCube>>>,
+    /// human: the index in [`HumansTable::covers`] of what it must not do.
+    pub forbidden: Vec<Vec<u32>>,
     /// Per entry of `forbidden`: joint valuations the joint assumption
     /// allowed and the split forbids (all zero when exact).
     pub lost: Vec<u64>,
@@ -284,9 +287,48 @@ impl SplitEntry {
         self.lost.iter().all(|&l| l == 0)
     }
 
-    /// The per-human covers in order `o` (an index into `orders`).
-    pub fn forbidden_in(&self, o: usize) -> &[Vec<NamedCube>] {
+    /// The per-human cover indices in order `o` (an index into `orders`).
+    pub fn forbidden_in(&self, o: usize) -> &[u32] {
         &self.forbidden[o.min(self.forbidden.len() - 1)]
+    }
+}
+
+impl HumansTable {
+    /// What human `h` must not do at `entry` in order `o`.
+    pub fn forbidden(&self, entry: &SplitEntry, o: usize, h: usize) -> &[NamedCube] {
+        &self.covers[entry.forbidden_in(o)[h] as usize]
+    }
+
+    /// Why the section is malformed, if it is: a cover index out of range,
+    /// an entry without one cover per human, an order that is not a
+    /// permutation of the humans.
+    pub fn check(&self) -> Result<(), String> {
+        let k = self.propositions.len();
+        for o in &self.orders {
+            let mut seen = o.clone();
+            seen.sort_unstable();
+            if seen != (0..k as u32).collect::<Vec<_>>() {
+                return Err(format!("order {o:?} is not a permutation of {k} humans"));
+            }
+        }
+        if self.orders.is_empty() {
+            return Err("no sound order".into());
+        }
+        for e in &self.advice {
+            let per_order = e.forbidden.len() == 1 || e.forbidden.len() == self.orders.len();
+            if !per_order || e.lost.len() != e.forbidden.len() {
+                return Err(format!("split entry {},{},{} has {} orders", e.robot, e.action, e.dfa, e.forbidden.len()));
+            }
+            for f in &e.forbidden {
+                if f.len() != k || f.iter().any(|&c| c as usize >= self.covers.len()) {
+                    return Err(format!("split entry {},{},{} is malformed", e.robot, e.action, e.dfa));
+                }
+            }
+            if e.duties.iter().flatten().any(|d| d.humans.iter().any(|&h| h as usize >= k)) {
+                return Err(format!("a duty at {},{},{} names no human", e.robot, e.action, e.dfa));
+            }
+        }
+        Ok(())
     }
 }
 

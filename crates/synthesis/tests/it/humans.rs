@@ -320,8 +320,11 @@ fn a_split_that_blocks_a_duty_is_refused_and_the_other_order_kept() {
     let entry = t.advice.iter().find(|a| !a.duties.is_empty()).unwrap();
     assert_eq!(entry.duties[0][0].humans, vec![1]);
     // Human 1 is the one kept out of the salt while human 2 helps.
-    assert_eq!(entry.forbidden_in(0)[0].len(), 1);
-    assert_eq!(entry.forbidden_in(0)[0][0].pos, vec!["s_h1".to_string()]);
+    let h1 = t.forbidden(entry, 0, 0);
+    assert_eq!(h1.len(), 1);
+    assert_eq!(h1[0].pos, vec!["s_h1".to_string()]);
+    assert!(t.forbidden(entry, 0, 1).is_empty());
+    t.check().unwrap();
 }
 
 #[test]
