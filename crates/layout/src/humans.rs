@@ -201,15 +201,13 @@ impl Layout {
             }
         }
         match robot {
-            Some(Target::Tray(t)) if self.trays[t.0 as usize].needs_help => {
-                if ex.helped.iter().any(|&h| h) {
-                    ex.robot_takes = Some(t);
-                }
-            }
             Some(Target::Tray(t)) => {
-                if !ex.any_collision() {
-                    ex.robot_takes = Some(t);
-                }
+                let takes = if self.trays[t.0 as usize].needs_help {
+                    ex.helped.iter().any(|&h| h)
+                } else {
+                    !ex.any_collision()
+                };
+                ex.robot_takes = takes.then_some(t);
             }
             Some(Target::Plate) => ex.robot_burger = robot_inv == full,
             None => {}
