@@ -87,7 +87,8 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
         .collect();
     // Entries with their covers as bits, sorted; the pool is numbered in that order.
     type Bits = Vec<Vec<Vec<BitCube>>>;
-    let mut entries: Vec<((u32, u32, u32), Bits, Vec<u64>, Vec<Vec<DutyEntry>>)> = Vec::with_capacity(sp.nodes.len());
+    type Entry = ((u32, u32, u32), Bits, Vec<u64>, Vec<Vec<DutyEntry>>);
+    let mut entries: Vec<Entry> = Vec::with_capacity(sp.nodes.len());
     for node in &sp.nodes {
         let exact = node.exact();
         let used: Vec<usize> = if exact { vec![sound[0]] } else { sound.clone() };
