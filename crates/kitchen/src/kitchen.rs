@@ -58,12 +58,33 @@ pub struct Kitchen {
 }
 
 impl Kitchen {
-    /// Index the tables for fast stepping.
+    /// Index the tables of a one-human kitchen for fast stepping
+    /// ([`crate::Session`]); tables for several humans are refused (they
+    /// run in a [`crate::CrowdSession`], see [`Kitchen::with_humans`]).
     pub fn new(tables: Tables) -> Result<Kitchen, KitchenError> {
+        if let Some(k) = &tables.kitchen
+            && (k.layout.num_humans() > 1 || tables.humans.is_some())
+        {
+            return Err(KitchenError::SeveralHumans(tables.scenario.id.clone(), k.layout.num_humans()));
+        }
+        Kitchen::with_humans(tables)
+    }
+
+    /// Index the tables of a kitchen with any number of humans (the
+    /// robot's strategy, the joint advice and the DFA; the per-human parts
+    /// are indexed by [`crate::Crowd::new`]).
+    pub fn with_humans(tables: Tables) -> Result<Kitchen, KitchenError> {
         let Some(kitchen) = &tables.kitchen else { return Err(KitchenError::NoKitchen(tables.scenario.id.clone())) };
         let layout = &kitchen.layout;
-        if layout.num_humans() > 1 || tables.humans.is_some() {
-            return Err(KitchenError::SeveralHumans(tables.scenario.id.clone(), layout.num_humans()));
+        let humans_in_tables = tables.humans.as_ref().map_or(1, |h| h.propositions.len());
+        if humans_in_tables != layout.num_humans() {
+            return Err(KitchenError::Inconsistent(format!(
+                "{} humans in the kitchen, {humans_in_tables} in the advice",
+                layout.num_humans()
+            )));
+        }
+        if let Some(h) = &tables.humans {
+            h.check().map_err(KitchenError::Inconsistent)?;
         }
         let delivery = tables.delivery.as_ref().ok_or(KitchenError::NoDelivery)?;
         let nr = tables.robot.states.len();
@@ -242,6 +263,30 @@ impl Kitchen {
     /// The pose of robot state `s`.
     pub fn robot_pose(&self, s: RobotStateId) -> Pose {
         self.tables.robot.states[s.0 as usize].pose.expect("checked in new")
+    }
+
+    /// The robot's action index in `phase` at robot state `robot`: the
+    /// strategy's while working, the delivery plan's while delivering.
+    pub(crate) fn robot_action(&self, robot: RobotStateId, phase: crate::state::Phase) -> u32 {
+        match phase {
+            crate::state::Phase::Task(q) => {
+                let a = self.strategy[robot.0 as usize * self.nq + q as usize];
+                if a == NONE { 0 } else { a }
+            }
+            crate::state::Phase::Delivering(_) => {
+                self.tables.delivery.as_ref().expect("checked").action[robot.0 as usize].unwrap_or(0)
+            }
+        }
+    }
+
+    /// The dense slot of player-2 node (robot, action, DFA state `q`).
+    pub(crate) fn slot(&self, robot: RobotStateId, action: u32, q: u32) -> usize {
+        (self.action_base[robot.0 as usize] + action) as usize * self.nq + q as usize
+    }
+
+    /// Number of humans in the kitchen.
+    pub fn num_humans(&self) -> usize {
+        self.layout().num_humans()
     }
 
     pub(crate) fn initial_robot(&self) -> RobotStateId {

@@ -36,6 +36,7 @@
 mod advice;
 mod bots;
 mod condition;
+pub mod crowd;
 mod events;
 mod kitchen;
 mod log;
@@ -49,6 +50,7 @@ pub mod words;
 pub use advice::{Advice, AdviceMasks, Arrow};
 pub use bots::{Bot, BotKind, UnknownBot};
 pub use condition::{Condition, Options, UnknownCondition, ViolationRule};
+pub use crowd::{Crowd, CrowdLog, CrowdOptions, CrowdSession};
 pub use events::{EventCheck, EventLine, LogEnd, Pause, PauseReason};
 pub use kitchen::{Kitchen, KitchenError};
 pub use log::{LOG_FORMAT, LOG_VERSION, Log, LogError, LogHeader, SessionResult, build_version};

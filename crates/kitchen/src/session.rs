@@ -102,23 +102,13 @@ impl Session {
 
     /// The robot's action index for the coming step.
     fn robot_action(&self) -> u32 {
-        let k = &self.kitchen;
-        let s = &self.state;
-        match s.phase {
-            Phase::Task(q) => {
-                let a = k.strategy[s.robot.0 as usize * k.nq + q as usize];
-                if a == NONE { 0 } else { a }
-            }
-            Phase::Delivering(_) => {
-                k.tables.delivery.as_ref().expect("checked").action[s.robot.0 as usize].unwrap_or(0)
-            }
-        }
+        self.kitchen.robot_action(self.state.robot, self.state.phase)
     }
 
     fn advice_index(&self, action: u32) -> Option<usize> {
         let k = &self.kitchen;
         let (Phase::Task(q) | Phase::Delivering(q)) = self.state.phase;
-        let i = k.advice[(k.action_base[self.state.robot.0 as usize] + action) as usize * k.nq + q as usize];
+        let i = k.advice[k.slot(self.state.robot, action, q)];
         (i != NONE).then_some(i as usize)
     }
 

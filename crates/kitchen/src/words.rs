@@ -49,6 +49,19 @@ impl Names {
         Names { things }
     }
 
+    /// The names of human `i`'s propositions (its trays, "your plate").
+    pub fn of_human(layout: &layout::Layout, i: layout::HumanId) -> Names {
+        let tray = |t: usize| layout::Target::Tray(layout::TrayId(t as u8));
+        let mut things: Vec<(String, Option<String>)> = layout
+            .trays
+            .iter()
+            .enumerate()
+            .map(|(t, tr)| (layout.human_proposition_of(i, tray(t)), Some(tr.ingredient.clone())))
+            .collect();
+        things.push((layout.human_proposition_of(i, layout::Target::Plate), None));
+        Names { things }
+    }
+
     fn thing(&self, prop: &str) -> Option<&Option<String>> {
         self.things.iter().find(|(p, _)| p == prop).map(|(_, t)| t)
     }

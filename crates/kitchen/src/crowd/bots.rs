@@ -1,0 +1,229 @@
+//! Simulated participants for sessions with several humans: one bot per
+//! human, each seeing only its own advice. They play like the one-human
+//! bots (with one human, the same inputs from the same seed), walk around
+//! the other humans, and step aside now and then when blocked, so that two
+//! humans meeting in a corridor do not wait for each other forever.
+
+use layout::{HumanId, HumanInput, HumanMove, Inventory, Pose, Target, TrayId};
+
+use super::index::{Crowd, CrowdOptions};
+use super::log::CrowdLog;
+use super::session::{CrowdError, CrowdOutcome, CrowdSession};
+use crate::advice::Advice;
+use crate::bots::{Bot, BotKind};
+use crate::condition::Condition;
+use crate::events::LogEnd;
+use crate::rng::splitmix64;
+
+/// A simulated participant for one human of a session with several.
+#[derive(Clone, Debug)]
+pub struct CrowdBot {
+    kind: BotKind,
+    rng: u64,
+    human: usize,
+    blocked_seen: u32,
+}
+
+impl CrowdBot {
+    /// A bot of `kind` playing human `human` with its own seed.
+    pub fn new(kind: BotKind, human: usize, seed: u64) -> CrowdBot {
+        // The one-human bot's seeding, so one human plays as it would.
+        CrowdBot { kind, rng: seed ^ 0x6a09_e667_f3bc_c908, human, blocked_seen: 0 }
+    }
+
+    fn unit(&mut self) -> f64 {
+        (splitmix64(&mut self.rng) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn pick<T: Copy>(&mut self, xs: &[T]) -> Option<T> {
+        if xs.is_empty() { None } else { Some(xs[(splitmix64(&mut self.rng) % xs.len() as u64) as usize]) }
+    }
+
+    /// The own steps from `from` (next pose, move) that walk onto no cell another human stands on.
+    fn free_moves(&self, session: &CrowdSession, from: Pose) -> Vec<(Pose, HumanMove)> {
+        let c = session.crowd();
+        let idx = &c.humans[self.human];
+        let others: Vec<Pose> =
+            session.state().humans.iter().enumerate().filter(|&(j, _)| j != self.human).map(|(_, &p)| p).collect();
+        let Some(i) = idx.pose_index(from) else { return Vec::new() };
+        idx.moves[i]
+            .iter()
+            .map(|&(w, m)| (idx.poses[w as usize], m))
+            .filter(|(p, m)| !matches!(m, HumanMove::Move(_)) || !others.iter().any(|o| o.pos == p.pos))
+            .collect()
+    }
+
+    fn towards(&mut self, session: &CrowdSession, from: Pose, goal: Target) -> Option<HumanInput> {
+        let idx = &session.crowd().humans[self.human];
+        let best = idx.distance(from, goal)?;
+        if best == 0 {
+            return None;
+        }
+        let all: Vec<HumanInput> = self
+            .free_moves(session, from)
+            .into_iter()
+            .filter(|&(q, _)| idx.distance(q, goal) == Some(best - 1))
+            .map(|(_, m)| m.input())
+            .collect();
+        self.pick(&all)
+    }
+
+    /// The input for the coming step.
+    pub fn choose(&mut self, session: &CrowdSession) -> HumanInput {
+        let c = session.crowd();
+        let layout = c.kitchen().layout();
+        let state = session.state();
+        let h = self.human;
+        let pose = state.humans[h];
+        if pose.reach.is_some() {
+            return HumanInput::None; // the automatic withdrawal
+        }
+        // Blocked last step: step aside (or wait) half of the time.
+        let blocked = state.counters[h].blocked;
+        if blocked != self.blocked_seen {
+            self.blocked_seen = blocked;
+            if self.unit() < 0.5 {
+                // Only walking: a reach could be one the advice forbids.
+                let aside: Vec<HumanInput> = self
+                    .free_moves(session, pose)
+                    .into_iter()
+                    .filter(|(_, m)| matches!(m, HumanMove::Move(_) | HumanMove::Wait))
+                    .map(|(_, m)| m.input())
+                    .collect();
+                if let Some(i) = self.pick(&aside) {
+                    return i;
+                }
+            }
+        }
+        let advice = session.advice().swap_remove(h);
+        let obey = match self.kind {
+            BotKind::Compliant | BotKind::NextmoveFollower => true,
+            BotKind::Ignorer => false,
+            BotKind::Random => {
+                let idx = &c.humans[h];
+                let moves: Vec<HumanMove> =
+                    idx.pose_index(pose).map(|i| idx.moves[i].iter().map(|m| m.1).collect()).unwrap_or_default();
+                if moves.is_empty() {
+                    return HumanInput::Wait;
+                }
+                let i = (splitmix64(&mut self.rng) % moves.len() as u64) as usize;
+                return moves[i].input();
+            }
+            BotKind::Compliance(p) => advice.is_shown() && self.unit() < p,
+        };
+        let tray_of = |name: &str| -> Option<Target> {
+            layout.trays.iter().position(|t| t.ingredient == name).map(|i| Target::Tray(TrayId(i as u8)))
+        };
+        if obey
+            && let Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } =
+                &advice
+        {
+            let wanted = encouraged.first().and_then(|e| tray_of(e));
+            // With other humans around, a forbidden tray is no goal for now
+            // (waiting at it could block a partner for good).
+            let avoid: Vec<TrayId> = if c.num_humans() > 1 {
+                forbidden
+                    .iter()
+                    .filter_map(|f| tray_of(f))
+                    .filter_map(|t| match t {
+                        Target::Tray(id) => Some(id),
+                        Target::Plate => None,
+                    })
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let plan = match wanted {
+                Some(t) => self.towards(session, pose, t),
+                None => self.play(session, pose, state.inventories[h], &avoid),
+            };
+            let input = plan.unwrap_or(HumanInput::Wait);
+            // Never make a forbidden reach: wait instead.
+            if let Some((next, _)) = layout.human_step_of(HumanId(h as u32), pose, input)
+                && let Some(Target::Tray(t)) = next.reach
+                && forbidden.contains(&layout.trays[t.0 as usize].ingredient)
+            {
+                return HumanInput::Wait;
+            }
+            return input;
+        }
+        self.play(session, pose, state.inventories[h], &[]).unwrap_or(HumanInput::Wait)
+    }
+
+    /// With several humans: a random step onto free floor half of the time
+    /// (a detour around a partner, or out of its way), else `None`.
+    fn wander(&mut self, session: &CrowdSession, from: Pose) -> Option<HumanInput> {
+        if session.crowd().num_humans() == 1 || self.unit() >= 0.5 {
+            return None;
+        }
+        let free: Vec<HumanInput> = self
+            .free_moves(session, from)
+            .into_iter()
+            .filter(|(_, m)| matches!(m, HumanMove::Move(_)))
+            .map(|(_, m)| m.input())
+            .collect();
+        self.pick(&free)
+    }
+
+    fn play(&mut self, session: &CrowdSession, from: Pose, inv: Inventory, avoid: &[TrayId]) -> Option<HumanInput> {
+        if self.unit() < Bot::HESITATION {
+            return Some(HumanInput::Wait);
+        }
+        let layout = session.crowd().kitchen().layout();
+        let idx = &session.crowd().humans[self.human];
+        if inv == layout.full_inventory() {
+            return self.towards(session, from, Target::Plate).or_else(|| self.wander(session, from));
+        }
+        let missing: Vec<(u32, Target)> = (0..layout.trays.len())
+            .filter(|&i| !inv.has(TrayId(i as u8)) && !avoid.contains(&TrayId(i as u8)))
+            .filter_map(|i| {
+                let goal = Target::Tray(TrayId(i as u8));
+                idx.distance(from, goal).map(|d| (d, goal))
+            })
+            .collect();
+        let Some(best) = missing.iter().map(|m| m.0).min() else { return self.wander(session, from) };
+        let nearest: Vec<Target> = missing.iter().filter(|m| m.0 == best).map(|m| m.1).collect();
+        let goal = self.pick(&nearest)?;
+        self.towards(session, from, goal).or_else(|| self.wander(session, from))
+    }
+}
+
+/// Run one simulated session with one bot per human (`bots[i]` plays human
+/// `i`; one kind plays them all) for up to `steps` steps; its log, with an end line.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_crowd(
+    crowd: &std::sync::Arc<Crowd>,
+    condition: Condition,
+    bots: &[BotKind],
+    seed: u64,
+    session_id: &str,
+    participant_ids: &[String],
+    steps: u32,
+    options: CrowdOptions,
+) -> Result<CrowdLog, CrowdError> {
+    let k = crowd.num_humans();
+    let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), condition, seed, options)?;
+    let mut log = CrowdLog::new(&session, seed, session_id, participant_ids);
+    let mut players: Vec<CrowdBot> = (0..k)
+        .map(|h| {
+            let kind = bots.get(h).or(bots.last()).copied().unwrap_or(BotKind::Compliant);
+            // Human 1 plays with the session's seed, like a one-human bot.
+            let s = if h == 0 { seed } else { crate::participant_seed(seed, h as u64) };
+            CrowdBot::new(kind, h, s)
+        })
+        .collect();
+    let mut idle = 0;
+    while log.steps.len() < steps as usize && idle < 16 {
+        let inputs: Vec<HumanInput> = players.iter_mut().map(|b| b.choose(&session)).collect();
+        match session.step(&inputs) {
+            CrowdOutcome::Stepped(r) => {
+                log.steps.push(*r);
+                idle = 0;
+            }
+            CrowdOutcome::Ignored => idle += 1,
+        }
+    }
+    let n = log.steps.len() as u32;
+    log.end = Some(LogEnd::new(n as f64 * options.base.step_ms as f64, n));
+    Ok(log)
+}

@@ -1,0 +1,17 @@
+//! Several humans and one robot: the per-human index of the tables
+//! ([`Crowd`]), sessions in lockstep ([`CrowdSession`]), their JSON-lines
+//! log with replay ([`CrowdLog`], [`replay_crowd`]) and simulated
+//! participants, one bot per human ([`simulate_crowd`]).
+//!
+//! One-human sessions stay [`crate::Session`], whose logs are unchanged;
+//! a [`Crowd`] of one human steps exactly like it (a test compares them).
+
+mod bots;
+mod index;
+mod log;
+mod session;
+
+pub use bots::{CrowdBot, simulate_crowd};
+pub use index::{Crowd, CrowdOptions, Duty, Priority};
+pub use log::{CROWD_LOG_FORMAT, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
+pub use session::{CrowdError, CrowdOutcome, CrowdRecord, CrowdSession, CrowdState, HumanCounters};

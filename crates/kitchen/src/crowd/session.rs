@@ -1,0 +1,515 @@
+//! A session with several humans and one robot: every human and the robot
+//! step in lockstep (a step happens when every human has an input), each
+//! human is shown its own part of the split advice, and collisions,
+//! violations, burgers and advice followed are counted per human; a
+//! violation resets everyone, as in the study.
+
+use std::sync::Arc;
+
+use layout::{Dir, HumanId, HumanInput, HumanMove, Inventory, Layout, Pose, Target, TrayId};
+use serde::{Deserialize, Serialize};
+use synthesis::RobotStateId;
+use synthesis::tables::fnv1a64;
+
+use super::index::{CoverBits, Crowd, CrowdOptions, Duty, Priority};
+use crate::advice::Advice;
+use crate::condition::{Condition, ViolationRule};
+use crate::kitchen::NONE;
+use crate::rng::splitmix64;
+use crate::state::Phase;
+
+/// One human's running totals.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct HumanCounters {
+    /// Violations (per the condition's rule).
+    pub violations: u32,
+    /// Collisions with the robot.
+    pub collisions: u32,
+    /// Burgers delivered.
+    pub burgers: u32,
+    /// Steps in which advice was shown to this human.
+    pub advice_shown: u32,
+    /// Steps in which that advice was followed.
+    pub advice_followed: u32,
+    /// Moves another human blocked.
+    pub blocked: u32,
+}
+
+/// Everything the next step of a session with several humans depends on.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct CrowdState {
+    /// Robot decision state.
+    pub robot: RobotStateId,
+    /// Task or delivery.
+    pub phase: Phase,
+    /// Where each human is.
+    pub humans: Vec<Pose>,
+    /// Each human's ingredients.
+    pub inventories: Vec<Inventory>,
+    /// The robot's ingredients.
+    pub robot_inventory: Inventory,
+    /// The random generator's state (robot action outcomes).
+    pub rng: u64,
+    /// A reset happened in the last step.
+    pub fading: bool,
+    /// Steps taken.
+    pub steps: u32,
+    /// Robot burgers delivered.
+    pub robot_burgers: u32,
+    /// Per human totals.
+    pub counters: Vec<HumanCounters>,
+}
+
+impl CrowdState {
+    /// A 64-bit FNV-1a hash over a fixed little-endian encoding of every field.
+    pub fn hash(&self) -> String {
+        let (phase, q) = match self.phase {
+            Phase::Task(q) => (0u64, q),
+            Phase::Delivering(q) => (1, q),
+        };
+        let mut words: Vec<u64> = vec![self.robot.0 as u64, phase, q as u64, self.humans.len() as u64];
+        for (i, p) in self.humans.iter().enumerate() {
+            let reach = match p.reach {
+                None => 0u64,
+                Some(Target::Plate) => 1,
+                Some(Target::Tray(t)) => 2 + t.0 as u64,
+            };
+            let c = &self.counters[i];
+            words.extend([
+                p.pos.x as u64 | (p.pos.y as u64) << 8 | reach << 16,
+                self.inventories[i].0 as u64,
+                c.violations as u64,
+                c.collisions as u64,
+                c.burgers as u64,
+                c.advice_shown as u64,
+                c.advice_followed as u64,
+                c.blocked as u64,
+            ]);
+        }
+        words.extend([
+            self.robot_inventory.0 as u64,
+            self.rng,
+            self.fading as u64,
+            self.steps as u64,
+            self.robot_burgers as u64,
+        ]);
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        format!("{:016x}", fnv1a64(&bytes))
+    }
+}
+
+/// One step of a log with several humans.
+///
+/// **Invariant:** the field order is the key order of every stored line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdRecord {
+    /// Step index, from 0.
+    pub index: u32,
+    /// Milliseconds since the session started, if the front-end recorded it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_ms: Option<f64>,
+    /// Each human's input.
+    pub inputs: Vec<HumanInput>,
+    /// Each human's move.
+    pub human_moves: Vec<HumanMove>,
+    /// Each human's move another human blocked, if any.
+    pub blocked: Vec<Option<Dir>>,
+    /// The robot's action (name).
+    pub robot_move: String,
+    /// Each human's pose after the step (before any reset).
+    pub humans: Vec<Pose>,
+    /// The robot's state after the step.
+    pub robot: RobotStateId,
+    /// The robot's pose after the step.
+    pub robot_pose: Pose,
+    /// Human propositions true in this step, every human's.
+    pub valuation: Vec<String>,
+    /// DFA state after the step.
+    pub dfa: Option<u32>,
+    /// The split order the advice came from, where the orders differ.
+    pub order: Option<u32>,
+    /// The advice each human was shown for this step.
+    pub advice: Vec<Advice>,
+    /// Per human: whether its advice was followed (`None` without advice).
+    pub followed: Vec<Option<bool>>,
+    /// Per human: it collided with the robot.
+    pub collisions: Vec<bool>,
+    /// Per human: a violation per the condition's rule.
+    pub violations: Vec<bool>,
+    /// Positions, inventories and the task were reset.
+    pub reset: bool,
+    /// Each human's inventory after the step.
+    pub human_inventories: Vec<Vec<String>>,
+    /// The robot's inventory after the step.
+    pub robot_inventory: Vec<String>,
+    /// Each human's burgers so far.
+    pub human_burgers: Vec<u32>,
+    /// Robot burgers so far.
+    pub robot_burgers: u32,
+    /// Hash of the full session state after the step.
+    pub state_hash: String,
+}
+
+/// The result of a step with several humans.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CrowdOutcome {
+    /// The step happened.
+    Stepped(Box<CrowdRecord>),
+    /// Some human's input does nothing now: no step (nothing changed).
+    Ignored,
+}
+
+/// Why a session with several humans cannot start.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum CrowdError {
+    /// The condition needs a NextMove plan, which is for one human.
+    #[error("the next-move condition needs a NextMove plan, which is computed for one human only")]
+    NextMove,
+    /// The options do not fit the tables.
+    #[error("{0}")]
+    Options(String),
+}
+
+/// The advice of the coming step, per human.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Plan {
+    /// The split entry, if any.
+    pub(crate) entry: Option<usize>,
+    /// The order used where the orders differ.
+    pub(crate) order: Option<u32>,
+    /// Per human: its forbidden cover (index into `covers`).
+    pub(crate) forbidden: Vec<u32>,
+    /// Per human: the duty parts asked of it.
+    pub(crate) asked: Vec<Vec<CoverBits>>,
+}
+
+/// A session with several humans in progress.
+#[derive(Clone, Debug)]
+pub struct CrowdSession {
+    crowd: Arc<Crowd>,
+    condition: Condition,
+    options: CrowdOptions,
+    state: CrowdState,
+}
+
+impl CrowdSession {
+    /// A new session at the start cells.
+    pub fn new(
+        crowd: Arc<Crowd>,
+        condition: Condition,
+        seed: u64,
+        options: CrowdOptions,
+    ) -> Result<CrowdSession, CrowdError> {
+        if condition == Condition::NextMove {
+            return Err(CrowdError::NextMove);
+        }
+        crowd.check_options(&options).map_err(CrowdError::Options)?;
+        let k = crowd.kitchen();
+        let layout = k.layout();
+        let state = CrowdState {
+            robot: k.initial_robot(),
+            phase: Phase::Task(k.tables().dfa.initial),
+            humans: layout.humans().map(|i| Pose::at(layout.human_side(i).start)).collect(),
+            inventories: vec![Inventory::default(); layout.num_humans()],
+            robot_inventory: Inventory::default(),
+            rng: seed,
+            fading: false,
+            steps: 0,
+            robot_burgers: 0,
+            counters: vec![HumanCounters::default(); layout.num_humans()],
+        };
+        Ok(CrowdSession { crowd, condition, options, state })
+    }
+
+    /// The index.
+    pub fn crowd(&self) -> &Arc<Crowd> {
+        &self.crowd
+    }
+
+    /// The condition.
+    pub fn condition(&self) -> Condition {
+        self.condition
+    }
+
+    /// The options.
+    pub fn options(&self) -> &CrowdOptions {
+        &self.options
+    }
+
+    /// The full state.
+    pub fn state(&self) -> &CrowdState {
+        &self.state
+    }
+
+    fn robot_action(&self) -> u32 {
+        self.crowd.kitchen.robot_action(self.state.robot, self.state.phase)
+    }
+
+    /// Human `h`'s walking distance to the nearest of `trays` (0 without trays).
+    fn nearest(&self, h: usize, trays: &[TrayId]) -> u32 {
+        if trays.is_empty() {
+            return 0;
+        }
+        let idx = &self.crowd.humans[h];
+        trays.iter().filter_map(|&t| idx.distance(self.state.humans[h], Target::Tray(t))).min().unwrap_or(u32::MAX)
+    }
+
+    /// The advice of the coming step.
+    pub(crate) fn plan(&self) -> Plan {
+        let c = &*self.crowd;
+        let k = c.humans.len();
+        let (Phase::Task(q) | Phase::Delivering(q)) = self.state.phase;
+        let slot = c.kitchen.slot(self.state.robot, self.robot_action(), q);
+        let e = c.split[slot];
+        if e == NONE {
+            return Plan { entry: None, order: None, forbidden: vec![0; k], asked: vec![Vec::new(); k] };
+        }
+        let at = &c.splits[e as usize];
+        let order = if at.forbidden.len() == 1 {
+            None
+        } else {
+            Some(match self.options.priority {
+                Priority::Fixed { order } => order,
+                Priority::Alternate => self.state.robot_burgers % at.forbidden.len() as u32,
+                Priority::Nearest => self.nearest_order(at),
+            })
+        };
+        let forbidden = at.forbidden[order.unwrap_or(0) as usize].clone();
+        let mut asked: Vec<Vec<CoverBits>> = vec![Vec::new(); k];
+        for opts in &at.duties {
+            let chosen: Vec<usize> = match self.options.duty {
+                Duty::Every => (0..opts.len()).collect(),
+                Duty::Nearest => {
+                    let cost = |o: usize| {
+                        let d = &opts[o];
+                        d.humans.iter().zip(&d.parts).map(|(&h, p)| self.nearest(h, &p.trays)).max().unwrap_or(0)
+                    };
+                    (0..opts.len()).min_by_key(|&o| (cost(o), o)).into_iter().collect()
+                }
+            };
+            for o in chosen {
+                for (&h, part) in opts[o].humans.iter().zip(&opts[o].parts) {
+                    asked[h].push(part.clone());
+                }
+            }
+        }
+        Plan { entry: Some(e as usize), order, forbidden, asked }
+    }
+
+    /// The order whose first human is nearest to a tray the orders disagree on.
+    fn nearest_order(&self, at: &super::index::SplitAt) -> u32 {
+        let c = &*self.crowd;
+        let k = c.humans.len();
+        let mut contested: Vec<TrayId> = Vec::new();
+        for h in 0..k {
+            let sets: Vec<&Vec<TrayId>> = at.forbidden.iter().map(|per| &c.covers[per[h] as usize].trays).collect();
+            for s in &sets {
+                for &t in s.iter() {
+                    if !sets.iter().all(|o| o.contains(&t)) && !contested.contains(&t) {
+                        contested.push(t);
+                    }
+                }
+            }
+        }
+        let first = (0..k).min_by_key(|&h| (self.nearest(h, &contested), h)).unwrap_or(0);
+        (0..at.forbidden.len()).find(|&o| c.first_of_order(o) == first).unwrap_or(0) as u32
+    }
+
+    fn advice_for(&self, plan: &Plan, h: usize) -> Advice {
+        let c = &*self.crowd;
+        let Some(_) = plan.entry else { return Advice::None };
+        let layout = c.kitchen.layout();
+        let names = |trays: &mut dyn Iterator<Item = TrayId>| -> Vec<String> {
+            let mut ts: Vec<TrayId> = trays.collect();
+            ts.sort();
+            ts.dedup();
+            ts.into_iter().map(|t| layout.trays[t.0 as usize].ingredient.clone()).collect()
+        };
+        let forbidden = names(&mut c.covers[plan.forbidden[h] as usize].trays.iter().copied());
+        let encouraged = names(&mut plan.asked[h].iter().flat_map(|p| p.trays.iter().copied()));
+        match self.condition {
+            Condition::NoAdvice | Condition::NextMove => Advice::None,
+            Condition::LeastLimiting => Advice::LeastLimiting { forbidden, encouraged },
+            Condition::Text => {
+                let asked: Vec<&CoverBits> = plan.asked[h].iter().collect();
+                Advice::Text { forbidden, encouraged, sentence: c.sentence(h, plan.forbidden[h], &asked) }
+            }
+        }
+    }
+
+    /// The advice each human sees for the coming step.
+    pub fn advice(&self) -> Vec<Advice> {
+        let plan = self.plan();
+        (0..self.crowd.humans.len()).map(|h| self.advice_for(&plan, h)).collect()
+    }
+
+    fn names(&self, inv: Inventory) -> Vec<String> {
+        let layout = self.crowd.kitchen.layout();
+        (0..layout.trays.len())
+            .filter(|&i| inv.has(TrayId(i as u8)))
+            .map(|i| layout.trays[i].ingredient.clone())
+            .collect()
+    }
+
+    /// One lockstep step: the robot's decided move and every human's input.
+    pub fn step(&mut self, inputs: &[HumanInput]) -> CrowdOutcome {
+        self.step_at(inputs, None)
+    }
+
+    /// [`CrowdSession::step`] with a timestamp (milliseconds since the start) for the log.
+    pub fn step_at(&mut self, inputs: &[HumanInput], time_ms: Option<f64>) -> CrowdOutcome {
+        let crowd = Arc::clone(&self.crowd);
+        let c = &*crowd;
+        let kitchen = &*c.kitchen;
+        let layout = kitchen.layout();
+        let k = c.humans.len();
+        if inputs.len() != k {
+            return CrowdOutcome::Ignored;
+        }
+        let stepped = layout.humans_step(&self.state.humans, inputs);
+        if stepped.iter().any(Option::is_none) {
+            return CrowdOutcome::Ignored;
+        }
+        let stepped: Vec<layout::Stepped> = stepped.into_iter().flatten().collect();
+        let plan = self.plan();
+        let advice: Vec<Advice> = (0..k).map(|h| self.advice_for(&plan, h)).collect();
+        let action = self.robot_action();
+        let (Phase::Task(q0) | Phase::Delivering(q0)) = self.state.phase;
+        let joint = kitchen.advice[kitchen.slot(self.state.robot, action, q0)];
+        let s = &mut self.state;
+        s.fading = false;
+        let from = s.robot;
+        let outcomes = &kitchen.tables().robot.states[s.robot.0 as usize].actions[action as usize].outcomes;
+        let next = if outcomes.len() == 1 {
+            outcomes[0].0
+        } else {
+            let x = (splitmix64(&mut s.rng) >> 11) as f64 / (1u64 << 53) as f64;
+            let mut acc = 0.0;
+            let mut pick = outcomes[outcomes.len() - 1].0;
+            for &(t, p) in outcomes {
+                acc += p;
+                if x < acc {
+                    pick = t;
+                    break;
+                }
+            }
+            pick
+        };
+        let robot_pose = kitchen.robot_pose(next);
+        let poses: Vec<Pose> = stepped.iter().map(|x| x.pose).collect();
+        let reaches: Vec<Option<Target>> = poses.iter().map(|p| p.reach).collect();
+        let ex = layout.humans_exchange(&reaches, robot_pose.reach, &s.inventories, s.robot_inventory);
+        let (invs, robot_inv) = layout.humans_apply(&ex, &s.inventories, s.robot_inventory);
+        // Each human's propositions and letter bits.
+        let trays: Vec<Option<TrayId>> = reaches.iter().map(|&r| Layout::reach_tray(r)).collect();
+        let sigma: Vec<u32> =
+            trays.iter().enumerate().map(|(h, t)| t.map_or(0, |t| c.humans[h].prop[t.0 as usize])).collect();
+        let joint_sigma = sigma.iter().fold(0, |a, b| a | b);
+        let mut letter = kitchen.robot_letter[next.0 as usize];
+        for (h, t) in trays.iter().enumerate() {
+            letter |= t.map_or(0, |t| c.humans[h].letter[t.0 as usize]);
+        }
+        // The joint assumption broken, and by whom.
+        let joint_broken: Vec<(u32, u32)> = if joint == NONE {
+            Vec::new()
+        } else {
+            kitchen.advice_bits[joint as usize]
+                .forbidden
+                .iter()
+                .copied()
+                .filter(|&(care, value)| joint_sigma & care == value)
+                .collect()
+        };
+        let mut followed = vec![None; k];
+        let mut shown = vec![false; k];
+        let mut violations = vec![false; k];
+        let collisions: Vec<bool> = ex.collision.iter().map(Option::is_some).collect();
+        for h in 0..k {
+            let own_mask: u32 = c.humans[h].prop.iter().fold(0, |a, b| a | b);
+            let forbidden_taken = c.covers[plan.forbidden[h] as usize].matches(sigma[h]);
+            let involved = joint_broken.iter().any(|&(care, _)| care & own_mask != 0);
+            if plan.entry.is_some() && matches!(self.condition, Condition::LeastLimiting | Condition::Text) {
+                let listed = plan.asked[h].iter().any(|p| !p.trays.is_empty());
+                let taken = plan.asked[h].iter().any(|p| p.matches(sigma[h]));
+                followed[h] = Some(!forbidden_taken && (!listed || taken));
+                shown[h] = advice[h].is_shown();
+            }
+            violations[h] = match (self.options.base.violation, self.condition) {
+                (ViolationRule::CollisionOnly, _) => collisions[h],
+                (ViolationRule::Study, Condition::LeastLimiting | Condition::Text) => collisions[h] || forbidden_taken,
+                (ViolationRule::Study, _) => collisions[h] || involved,
+            };
+        }
+        // The task automaton.
+        let delivered = matches!(s.phase, Phase::Delivering(_)) && kitchen.delivering[next.0 as usize];
+        let dfa = &kitchen.tables().dfa;
+        let mut phase = match s.phase {
+            Phase::Task(q) => {
+                let q2 = dfa.step(q, letter).unwrap_or(q);
+                if dfa.accepting.contains(&q2) { Phase::Delivering(q2) } else { Phase::Task(q2) }
+            }
+            Phase::Delivering(_) if delivered => Phase::Task(dfa.initial),
+            Phase::Delivering(q) => Phase::Delivering(dfa.step(q, letter).unwrap_or(q)),
+        };
+        let (Phase::Task(q2) | Phase::Delivering(q2)) = phase;
+        if let Phase::Task(q) = phase
+            && kitchen.strategy[next.0 as usize * kitchen.nq + q as usize] == NONE
+        {
+            phase = Phase::Task(dfa.initial);
+        }
+        s.robot = next;
+        s.humans = poses.clone();
+        s.inventories = invs.clone();
+        s.robot_inventory = robot_inv;
+        s.phase = phase;
+        s.steps += 1;
+        s.robot_burgers += u32::from(ex.robot_burger);
+        for h in 0..k {
+            let cn = &mut s.counters[h];
+            cn.violations += u32::from(violations[h]);
+            cn.collisions += u32::from(collisions[h]);
+            cn.burgers += u32::from(ex.burger[h]);
+            cn.advice_shown += u32::from(shown[h]);
+            cn.advice_followed += u32::from(followed[h] == Some(true));
+            cn.blocked += u32::from(stepped[h].blocked.is_some());
+        }
+        let reset = violations.iter().any(|&v| v) && self.options.base.reset_on_violation;
+        if reset {
+            s.robot = kitchen.initial_robot();
+            s.humans = layout.humans().map(|i: HumanId| Pose::at(layout.human_side(i).start)).collect();
+            s.inventories = vec![Inventory::default(); k];
+            s.robot_inventory = Inventory::default();
+            s.phase = Phase::Task(dfa.initial);
+            s.fading = true;
+        }
+        let props = &kitchen.tables().propositions.human;
+        let valuation: Vec<String> =
+            props.iter().enumerate().filter(|(b, _)| joint_sigma >> b & 1 == 1).map(|(_, p)| p.clone()).collect();
+        let s = &self.state;
+        let record = CrowdRecord {
+            index: s.steps - 1,
+            time_ms,
+            inputs: inputs.to_vec(),
+            human_moves: stepped.iter().map(|x| x.human_move).collect(),
+            blocked: stepped.iter().map(|x| x.blocked).collect(),
+            robot_move: kitchen.tables().robot.states[from.0 as usize].actions[action as usize].name.clone(),
+            humans: poses,
+            robot: next,
+            robot_pose,
+            valuation,
+            dfa: Some(q2),
+            order: plan.order,
+            advice,
+            followed,
+            collisions,
+            violations,
+            reset,
+            human_inventories: invs.iter().map(|&i| self.names(i)).collect(),
+            robot_inventory: self.names(robot_inv),
+            human_burgers: s.counters.iter().map(|c| c.burgers).collect(),
+            robot_burgers: s.robot_burgers,
+            state_hash: s.hash(),
+        };
+        CrowdOutcome::Stepped(Box::new(record))
+    }
+}
