@@ -5,6 +5,7 @@
 //! formula, or bad arguments), 1 any other failure.
 
 mod analyze;
+mod crowd;
 mod dfa;
 mod serve;
 mod sim;

@@ -17,56 +17,67 @@ use crate::Outcome;
 pub struct SimulateArgs {
     /// The scenario file (TOML).
     #[arg(long, value_name = "FILE")]
-    scenario: PathBuf,
+    pub(crate) scenario: PathBuf,
     /// Tables from `adviser synth` (default: synthesize from the scenario).
     #[arg(long, value_name = "FILE")]
-    tables: Option<PathBuf>,
+    pub(crate) tables: Option<PathBuf>,
     /// least-limiting, next-move, no-advice or text.
     #[arg(long)]
-    condition: Condition,
-    /// compliant, nextmove-follower, ignorer, random, or compliance=P.
-    #[arg(long)]
-    bot: BotKind,
+    pub(crate) condition: Condition,
+    /// compliant, nextmove-follower, ignorer, random, or compliance=P; with
+    /// several humans one per human, comma-separated (one name plays them all).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub(crate) bot: Vec<BotKind>,
+    /// With several humans: the split order per step: fixed (human 1
+    /// first), fixed:N (the tables' N-th sound order), alternate (rotating
+    /// with the task rounds), nearest (whoever is nearest to a contested
+    /// tray), or central (the unsplit joint assumption and one controller
+    /// of all humans: the baseline of the split).
+    #[arg(long, value_name = "RULE")]
+    pub(crate) priority: Option<String>,
+    /// With several humans: who is asked to help: every capable human, or the nearest.
+    #[arg(long, value_name = "RULE")]
+    pub(crate) duty: Option<String>,
     /// Number of simulated participants.
     #[arg(long, default_value_t = 1)]
-    participants: u32,
+    pub(crate) participants: u32,
     /// Seed of the whole run (each participant's seed is derived from it).
     #[arg(long, default_value_t = 0)]
-    seed: u64,
+    pub(crate) seed: u64,
     /// The one participant's session seed, exactly (as a study server
     /// assigned it; needs --participants 1). Default: derived from --seed.
     #[arg(long, value_name = "S")]
-    session_seed: Option<u64>,
+    pub(crate) session_seed: Option<u64>,
     /// The one participant's id (needs --participants 1). Default: a random 6-digit id.
     #[arg(long, value_name = "P")]
-    participant_id: Option<String>,
+    pub(crate) participant_id: Option<String>,
     /// The crowdsourcing study id (`STUDY_ID`) to record in the log header.
     #[arg(long, value_name = "ID")]
-    study_id: Option<String>,
+    pub(crate) study_id: Option<String>,
     /// The crowdsourcing session id (`SESSION_ID`) to record in the log header.
     #[arg(long, value_name = "ID")]
-    session_id: Option<String>,
+    pub(crate) session_id: Option<String>,
     /// Session length in seconds (default: the study's 120).
     #[arg(long, value_name = "S")]
-    duration_s: Option<u32>,
+    pub(crate) duration_s: Option<u32>,
     /// Steps per session (default: the session length at 400 ms per step, 300 for 120 s).
     #[arg(long, value_name = "M")]
-    duration_steps: Option<u32>,
+    pub(crate) duration_steps: Option<u32>,
     /// Count only collisions as violations (default: the study's rule).
     #[arg(long)]
-    collision_only: bool,
+    pub(crate) collision_only: bool,
     /// Do not reset after a violation.
     #[arg(long)]
-    no_reset: bool,
+    pub(crate) no_reset: bool,
     /// Print `{"participants": [rows]}` on stdout.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
     /// Write one log per participant (`<participant_id>.jsonl`) into DIR.
     #[arg(long, value_name = "DIR")]
-    logs: Option<PathBuf>,
+    pub(crate) logs: Option<PathBuf>,
     /// Write the rows as CSV (the original study's column names, then ours).
     #[arg(long, value_name = "FILE")]
-    csv: Option<PathBuf>,
+    pub(crate) csv: Option<PathBuf>,
 }
 
 /// A results row with the original study's column names first.
@@ -89,7 +100,7 @@ struct Row {
 }
 
 /// Read tables, or synthesize them from a scenario; checks that they belong together.
-fn load_kitchen(scenario: &Path, tables: Option<&Path>) -> Result<Result<Arc<Kitchen>, String>> {
+pub(crate) fn load_tables(scenario: &Path, tables: Option<&Path>) -> Result<Result<Tables, String>> {
     let file = scenario.display().to_string();
     let src = std::fs::read_to_string(scenario).with_context(|| format!("cannot read scenario {file}"))?;
     let sc = match layout::parse_scenario(&src) {
@@ -113,16 +124,37 @@ fn load_kitchen(scenario: &Path, tables: Option<&Path>) -> Result<Result<Arc<Kit
             Err(e) => return Ok(Err(format!("{file}: {e}"))),
         },
     };
-    Ok(Kitchen::new(t).map(Arc::new).map_err(|e| e.to_string()))
+    Ok(Ok(t))
+}
+
+/// [`load_tables`] for a one-human kitchen.
+fn load_kitchen(scenario: &Path, tables: Option<&Path>) -> Result<Result<Arc<Kitchen>, String>> {
+    Ok(load_tables(scenario, tables)?.and_then(|t| Kitchen::new(t).map(Arc::new).map_err(|e| e.to_string())))
 }
 
 /// Runs `adviser simulate`.
 pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
-    let kitchen = match load_kitchen(&args.scenario, args.tables.as_deref())? {
-        Ok(k) => k,
+    let tables = match load_tables(&args.scenario, args.tables.as_deref())? {
+        Ok(t) => t,
         Err(msg) => {
             eprintln!("{msg}");
             return Ok(Outcome::BadInput);
+        }
+    };
+    let several = tables.humans.is_some();
+    let kitchen = if several {
+        None
+    } else {
+        if args.bot.len() > 1 || args.priority.is_some() || args.duty.is_some() {
+            eprintln!("--bot with several names, --priority and --duty are for kitchens with several humans");
+            return Ok(Outcome::BadInput);
+        }
+        match Kitchen::new(tables.clone()) {
+            Ok(k) => Some(Arc::new(k)),
+            Err(e) => {
+                eprintln!("{e}");
+                return Ok(Outcome::BadInput);
+            }
         }
     };
     let mut opts = Options::default();
@@ -151,6 +183,10 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
     if let Some(dir) = &args.logs {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
+    let Some(kitchen) = kitchen else {
+        return crate::crowd::run_simulate(args, tables, opts, steps);
+    };
+    let bot = args.bot[0];
     let mut rows = Vec::new();
     let seeds: Vec<u64> = (0..args.participants)
         .map(|i| args.session_seed.unwrap_or_else(|| kitchen::participant_seed(args.seed, i as u64)))
@@ -158,7 +194,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
     let ids = kitchen::participant_ids(&seeds);
     for (seed, id) in seeds.into_iter().zip(ids) {
         let pid = args.participant_id.clone().unwrap_or(id);
-        let mut log = simulate(&kitchen, args.condition, args.bot, seed, &pid, steps, opts);
+        let mut log = simulate(&kitchen, args.condition, bot, seed, &pid, steps, opts);
         log.header.study_id = args.study_id.clone();
         log.header.session_id = args.session_id.clone();
         if let Some(dir) = &args.logs {
@@ -181,7 +217,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
             duration_ms: r.duration_ms,
             pauses: r.pauses,
             paused_ms: r.paused_ms,
-            bot: args.bot.to_string(),
+            bot: bot.to_string(),
             seed,
         });
     }
@@ -232,18 +268,18 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
 /// Arguments of `adviser replay`.
 #[derive(Args)]
 pub struct ReplayArgs {
-    /// A session log (JSON lines).
-    log: PathBuf,
+    /// A session log (JSON lines; one human's or several humans').
+    pub(crate) log: PathBuf,
     /// The tables it was recorded with (default: synthesize
     /// `assets/scenarios/<scenario>.toml` of the log's header).
     #[arg(long, value_name = "FILE")]
-    tables: Option<PathBuf>,
+    pub(crate) tables: Option<PathBuf>,
     /// Scenario to synthesize the tables from, instead of the default path.
     #[arg(long, value_name = "FILE")]
-    scenario: Option<PathBuf>,
+    pub(crate) scenario: Option<PathBuf>,
     /// Print the report as one JSON object.
     #[arg(long)]
-    json: bool,
+    pub(crate) json: bool,
 }
 
 /// Runs `adviser replay`.
@@ -257,6 +293,9 @@ pub fn run_replay(args: &ReplayArgs) -> Result<Outcome> {
         eprintln!("{file}: {msg}");
         Ok(Outcome::BadInput)
     };
+    if kitchen::CrowdLog::is_crowd_log(&text) {
+        return crate::crowd::run_replay(args, &file, &text);
+    }
     let log = match Log::from_jsonl(&text) {
         Ok(l) => l,
         Err(e) => return fail(args.json, e.to_string()),

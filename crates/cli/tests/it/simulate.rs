@@ -147,3 +147,72 @@ fn text_condition_simulates_and_replays_with_sentences_in_the_log() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn two_humans_simulate_with_a_bot_each_and_their_logs_replay() {
+    let dir = tmp("duo");
+    let logs = dir.join("logs");
+    let csv = dir.join("rows.csv");
+    let duo = scenario("burger-duo.toml");
+    let base = ["simulate", "--scenario", &duo, "--condition", "least-limiting", "--participants", "3", "--seed", "4"];
+    let mut args = base.to_vec();
+    args.extend(["--bot", "compliant,random", "--priority", "nearest", "--duty", "nearest", "--json", "--csv"]);
+    args.extend([csv.to_str().unwrap(), "--logs", logs.to_str().unwrap()]);
+    let o = adviser(&args);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    let rows = v["participants"].as_array().unwrap();
+    assert_eq!(rows.len(), 6, "a row per human and session");
+    for pair in rows.chunks(2) {
+        assert_eq!(pair[0]["session_id"], pair[1]["session_id"]);
+        assert_eq!((pair[0]["human"].as_u64(), pair[1]["human"].as_u64()), (Some(1), Some(2)));
+        assert_eq!((pair[0]["bot"].as_str(), pair[1]["bot"].as_str()), (Some("compliant"), Some("random")));
+        assert_eq!(pair[0]["safety_violated"], 0, "the compliant human never violates");
+    }
+    let header = std::fs::read_to_string(&csv).unwrap();
+    assert!(header.starts_with("session_id,human,participant_id,adviser_mode,"), "{header}");
+    // Without logs the rows are the same (the run keeps no step records).
+    let mut quiet = base.to_vec();
+    quiet.extend(["--bot", "compliant,random", "--priority", "nearest", "--duty", "nearest", "--json"]);
+    let q = adviser(&quiet);
+    assert_eq!(text(&q.stdout), text(&o.stdout));
+    // Every log replays; a changed one is refused with exit 2.
+    let mut n = 0;
+    for e in std::fs::read_dir(&logs).unwrap() {
+        let p = e.unwrap().path();
+        let r = adviser(&["replay", p.to_str().unwrap(), "--json"]);
+        assert!(r.status.success(), "{}", text(&r.stderr));
+        let v: serde_json::Value = serde_json::from_str(&text(&r.stdout)).unwrap();
+        assert_eq!(v["report"]["humans"].as_array().unwrap().len(), 2);
+        n += 1;
+        let log = std::fs::read_to_string(&p).unwrap();
+        let bad = dir.join("bad.jsonl");
+        std::fs::write(&bad, log.replacen("\"reset\":false", "\"reset\":true", 1)).unwrap();
+        let r = adviser(&["replay", bad.to_str().unwrap()]);
+        assert_eq!(r.status.code(), Some(2), "{}", text(&r.stderr));
+        assert!(text(&r.stderr).contains("`reset` differs"), "{}", text(&r.stderr));
+    }
+    assert_eq!(n, 3);
+}
+
+#[test]
+fn two_human_options_are_checked() {
+    let duo = scenario("burger-duo.toml");
+    let study = scenario("burger-study.toml");
+    for (sc, extra, says) in [
+        (&duo, vec!["--bot", "compliant,random,ignorer"], "3 bots for 2 humans"),
+        (&duo, vec!["--bot", "compliant", "--priority", "loudest"], "unknown --priority"),
+        (&duo, vec!["--bot", "compliant", "--duty", "all"], "unknown --duty"),
+        (&duo, vec!["--bot", "compliant", "--priority", "fixed:5"], "split order 5"),
+        (&study, vec!["--bot", "compliant,random"], "several humans"),
+    ] {
+        let mut args = vec!["simulate", "--scenario", sc, "--condition", "least-limiting"];
+        args.extend(extra);
+        let o = adviser(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(text(&o.stderr).contains(says), "{args:?}: {}", text(&o.stderr));
+    }
+    let o = adviser(&["simulate", "--scenario", &duo, "--condition", "next-move", "--bot", "compliant"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("one human"), "{}", text(&o.stderr));
+}

@@ -68,8 +68,14 @@ impl CrowdBot {
         self.pick(&all)
     }
 
-    /// The input for the coming step.
+    /// The input for the coming step, seeing the advice the session shows.
     pub fn choose(&mut self, session: &CrowdSession) -> HumanInput {
+        let advice = session.advice().swap_remove(self.human);
+        self.choose_with(session, advice)
+    }
+
+    /// The input for the coming step, seeing `advice`.
+    pub fn choose_with(&mut self, session: &CrowdSession, advice: Advice) -> HumanInput {
         let c = session.crowd();
         let layout = c.kitchen().layout();
         let state = session.state();
@@ -95,7 +101,6 @@ impl CrowdBot {
                 }
             }
         }
-        let advice = session.advice().swap_remove(h);
         let obey = match self.kind {
             BotKind::Compliant | BotKind::NextmoveFollower => true,
             BotKind::Ignorer => false,
@@ -188,6 +193,153 @@ impl CrowdBot {
     }
 }
 
+/// The joint advice's prohibitions that concern human `h` alone (cubes of
+/// one positive literal of its own), as the advice a central controller
+/// passes on to it.
+fn own_part_of_joint(session: &CrowdSession, h: usize) -> Advice {
+    let c = session.crowd();
+    let k = c.kitchen();
+    let state = session.state();
+    let action = k.robot_action(state.robot, state.phase);
+    let (crate::state::Phase::Task(q) | crate::state::Phase::Delivering(q)) = state.phase;
+    let joint = k.advice[k.slot(state.robot, action, q)];
+    if joint == crate::kitchen::NONE {
+        return Advice::LeastLimiting { forbidden: Vec::new(), encouraged: Vec::new() };
+    }
+    let layout = k.layout();
+    let own = &c.humans[h];
+    let mut forbidden: Vec<TrayId> = Vec::new();
+    for &(care, value) in &k.advice_bits[joint as usize].forbidden {
+        for (t, &bit) in own.prop.iter().enumerate() {
+            if bit != 0 && care == bit && value == bit && !forbidden.contains(&TrayId(t as u8)) {
+                forbidden.push(TrayId(t as u8));
+            }
+        }
+    }
+    let mut encouraged: Vec<TrayId> = Vec::new();
+    for &(care, value) in &k.advice_bits[joint as usize].encouraged {
+        for (t, &bit) in own.prop.iter().enumerate() {
+            if bit != 0 && value == bit && care & bit != 0 && !encouraged.contains(&TrayId(t as u8)) {
+                encouraged.push(TrayId(t as u8));
+            }
+        }
+    }
+    forbidden.sort();
+    encouraged.sort();
+    let name = |t: &TrayId| layout.trays[t.0 as usize].ingredient.clone();
+    Advice::LeastLimiting {
+        forbidden: forbidden.iter().map(name).collect(),
+        encouraged: encouraged.iter().map(name).collect(),
+    }
+}
+
+/// The baseline of the split: the joint (unsplit) assumption followed by a
+/// single controller of all humans. Each human's bot is told the joint
+/// advice's prohibitions that concern it alone; what involves several
+/// humans at once (both in the lettuce) the controller resolves by making
+/// one of them wait (in turn, by step). Runs under `no-advice`, whose
+/// violation rule is the joint assumption's.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_central(
+    crowd: &std::sync::Arc<Crowd>,
+    bots: &[BotKind],
+    seed: u64,
+    session_id: &str,
+    participant_ids: &[String],
+    steps: u32,
+    options: CrowdOptions,
+) -> Result<CrowdLog, CrowdError> {
+    let k = crowd.num_humans();
+    let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), Condition::NoAdvice, seed, options)?;
+    let mut log = CrowdLog::new(&session, seed, session_id, participant_ids);
+    let mut players = players(bots, k, seed);
+    let mut idle = 0;
+    while log.steps.len() < steps as usize && idle < 16 {
+        let mut inputs: Vec<HumanInput> = players
+            .iter_mut()
+            .enumerate()
+            .map(|(h, b)| b.choose_with(&session, own_part_of_joint(&session, h)))
+            .collect();
+        // The controller: while the joint valuation breaks the joint
+        // assumption, the last involved human in this step's turn order waits.
+        for _ in 0..k {
+            let Some(h) = session.joint_conflict(&inputs, session.state().steps as usize % k) else { break };
+            inputs[h] = HumanInput::Wait;
+        }
+        match session.step(&inputs) {
+            CrowdOutcome::Stepped(r) => {
+                log.steps.push(*r);
+                idle = 0;
+            }
+            CrowdOutcome::Ignored => idle += 1,
+        }
+    }
+    let n = log.steps.len() as u32;
+    log.end = Some(LogEnd::new(n as f64 * options.base.step_ms as f64, n));
+    Ok(log)
+}
+
+fn players(bots: &[BotKind], k: usize, seed: u64) -> Vec<CrowdBot> {
+    (0..k)
+        .map(|h| {
+            let kind = bots.get(h).or(bots.last()).copied().unwrap_or(BotKind::Compliant);
+            // Human 1 plays with the session's seed, like a one-human bot.
+            let s = if h == 0 { seed } else { crate::participant_seed(seed, h as u64) };
+            CrowdBot::new(kind, h, s)
+        })
+        .collect()
+}
+
+/// [`simulate_crowd`] without a log: the same session (the same inputs,
+/// the same state after every step), its per-human results from the
+/// session's counters. What `adviser simulate` runs when no logs are kept.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_crowd_results(
+    crowd: &std::sync::Arc<Crowd>,
+    condition: Condition,
+    bots: &[BotKind],
+    seed: u64,
+    session_id: &str,
+    participant_ids: &[String],
+    steps: u32,
+    options: CrowdOptions,
+) -> Result<Vec<super::log::CrowdResult>, CrowdError> {
+    let k = crowd.num_humans();
+    let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), condition, seed, options)?;
+    let mut players = players(bots, k, seed);
+    let mut idle = 0;
+    while session.state().steps < steps && idle < 16 {
+        let advice = session.advice();
+        let inputs: Vec<HumanInput> = players.iter_mut().zip(advice).map(|(b, a)| b.choose_with(&session, a)).collect();
+        if session.step_quiet(&inputs) {
+            idle = 0;
+        } else {
+            idle += 1;
+        }
+    }
+    let s = session.state();
+    Ok((0..k)
+        .map(|h| {
+            let c = &s.counters[h];
+            super::log::CrowdResult {
+                session_id: session_id.to_string(),
+                human: h as u32 + 1,
+                participant_id: participant_ids.get(h).cloned().unwrap_or_default(),
+                condition,
+                steps: s.steps,
+                violations: c.violations,
+                collisions: c.collisions,
+                burgers: c.burgers,
+                robot_burgers: s.robot_burgers,
+                advice_shown: c.advice_shown,
+                advice_followed: c.advice_followed,
+                blocked: c.blocked,
+                resets: s.resets,
+            }
+        })
+        .collect())
+}
+
 /// Run one simulated session with one bot per human (`bots[i]` plays human
 /// `i`; one kind plays them all) for up to `steps` steps; its log, with an end line.
 #[allow(clippy::too_many_arguments)]
@@ -204,17 +356,12 @@ pub fn simulate_crowd(
     let k = crowd.num_humans();
     let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), condition, seed, options)?;
     let mut log = CrowdLog::new(&session, seed, session_id, participant_ids);
-    let mut players: Vec<CrowdBot> = (0..k)
-        .map(|h| {
-            let kind = bots.get(h).or(bots.last()).copied().unwrap_or(BotKind::Compliant);
-            // Human 1 plays with the session's seed, like a one-human bot.
-            let s = if h == 0 { seed } else { crate::participant_seed(seed, h as u64) };
-            CrowdBot::new(kind, h, s)
-        })
-        .collect();
+    let mut players = players(bots, k, seed);
     let mut idle = 0;
     while log.steps.len() < steps as usize && idle < 16 {
-        let inputs: Vec<HumanInput> = players.iter_mut().map(|b| b.choose(&session)).collect();
+        // One advice computation for all bots (each reads its own).
+        let advice = session.advice();
+        let inputs: Vec<HumanInput> = players.iter_mut().zip(advice).map(|(b, a)| b.choose_with(&session, a)).collect();
         match session.step(&inputs) {
             CrowdOutcome::Stepped(r) => {
                 log.steps.push(*r);

@@ -101,11 +101,29 @@ pub(crate) struct HumanIndex {
     pub(crate) letter: Vec<u64>,
     /// The names of its propositions, for sentences.
     pub(crate) names: Names,
+    /// Pose index by [`pose_slot`] (`u32::MAX`: no such pose).
+    slots: Vec<u32>,
+    width: usize,
+    targets: usize,
+}
+
+/// The slot of a pose in [`HumanIndex::slots`].
+fn pose_slot(p: Pose, width: usize, targets: usize) -> usize {
+    let reach = match p.reach {
+        None => 0,
+        Some(Target::Plate) => 1,
+        Some(Target::Tray(t)) => 2 + t.0 as usize,
+    };
+    (p.pos.y as usize * width + p.pos.x as usize) * (targets + 2) + reach
 }
 
 impl HumanIndex {
     pub(crate) fn pose_index(&self, p: Pose) -> Option<usize> {
-        self.poses.iter().position(|&q| q == p)
+        if p.pos.x as usize >= self.width {
+            return None;
+        }
+        let i = *self.slots.get(pose_slot(p, self.width, self.targets))?;
+        (i != u32::MAX).then_some(i as usize)
     }
 
     /// Steps until reaching into `t` from `p`.
@@ -188,7 +206,12 @@ fn human_index(layout: &Layout, i: HumanId, props: &[String], dprops: &[String])
         (0..layout.trays.len()).map(|t| props.iter().position(|p| *p == tray(t)).map_or(0, |b| 1u32 << b)).collect();
     let letter =
         (0..layout.trays.len()).map(|t| dprops.iter().position(|p| *p == tray(t)).map_or(0, |b| 1u64 << b)).collect();
-    HumanIndex { poses, moves, dist, prop, letter, names: Names::of_human(layout, i) }
+    let (width, targets) = (layout.width as usize, layout.trays.len());
+    let mut slots = vec![u32::MAX; width * layout.height as usize * (targets + 2)];
+    for (x, &p) in poses.iter().enumerate() {
+        slots[pose_slot(p, width, targets)] = x as u32;
+    }
+    HumanIndex { poses, moves, dist, prop, letter, names: Names::of_human(layout, i), slots, width, targets }
 }
 
 impl Crowd {

@@ -197,9 +197,7 @@ impl CrowdLog {
                 r.violations += u32::from(s.violations.get(i).copied().unwrap_or(false));
                 r.collisions += u32::from(s.collisions.get(i).copied().unwrap_or(false));
                 r.advice_shown += u32::from(s.advice.get(i).is_some_and(|a| a.is_shown()));
-                r.advice_followed += u32::from(
-                    s.advice.get(i).is_some_and(|a| a.is_shown()) && s.followed.get(i).copied().flatten() == Some(true),
-                );
+                r.advice_followed += u32::from(s.followed.get(i).copied().flatten() == Some(true));
                 r.blocked += u32::from(s.blocked.get(i).is_some_and(Option::is_some));
             }
         }

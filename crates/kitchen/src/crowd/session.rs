@@ -58,6 +58,8 @@ pub struct CrowdState {
     pub robot_burgers: u32,
     /// Per human totals.
     pub counters: Vec<HumanCounters>,
+    /// Resets (any human's violation).
+    pub resets: u32,
 }
 
 impl CrowdState {
@@ -92,6 +94,7 @@ impl CrowdState {
             self.fading as u64,
             self.steps as u64,
             self.robot_burgers as u64,
+            self.resets as u64,
         ]);
         let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
         format!("{:016x}", fnv1a64(&bytes))
@@ -172,7 +175,7 @@ pub enum CrowdError {
 
 /// The advice of the coming step, per human.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct Plan {
+pub(crate) struct Plan<'c> {
     /// The split entry, if any.
     pub(crate) entry: Option<usize>,
     /// The order used where the orders differ.
@@ -180,7 +183,7 @@ pub(crate) struct Plan {
     /// Per human: its forbidden cover (index into `covers`).
     pub(crate) forbidden: Vec<u32>,
     /// Per human: the duty parts asked of it.
-    pub(crate) asked: Vec<Vec<CoverBits>>,
+    pub(crate) asked: Vec<Vec<&'c CoverBits>>,
 }
 
 /// A session with several humans in progress.
@@ -217,6 +220,7 @@ impl CrowdSession {
             steps: 0,
             robot_burgers: 0,
             counters: vec![HumanCounters::default(); layout.num_humans()],
+            resets: 0,
         };
         Ok(CrowdSession { crowd, condition, options, state })
     }
@@ -245,77 +249,12 @@ impl CrowdSession {
         self.crowd.kitchen.robot_action(self.state.robot, self.state.phase)
     }
 
-    /// Human `h`'s walking distance to the nearest of `trays` (0 without trays).
-    fn nearest(&self, h: usize, trays: &[TrayId]) -> u32 {
-        if trays.is_empty() {
-            return 0;
-        }
-        let idx = &self.crowd.humans[h];
-        trays.iter().filter_map(|&t| idx.distance(self.state.humans[h], Target::Tray(t))).min().unwrap_or(u32::MAX)
-    }
-
     /// The advice of the coming step.
-    pub(crate) fn plan(&self) -> Plan {
-        let c = &*self.crowd;
-        let k = c.humans.len();
-        let (Phase::Task(q) | Phase::Delivering(q)) = self.state.phase;
-        let slot = c.kitchen.slot(self.state.robot, self.robot_action(), q);
-        let e = c.split[slot];
-        if e == NONE {
-            return Plan { entry: None, order: None, forbidden: vec![0; k], asked: vec![Vec::new(); k] };
-        }
-        let at = &c.splits[e as usize];
-        let order = if at.forbidden.len() == 1 {
-            None
-        } else {
-            Some(match self.options.priority {
-                Priority::Fixed { order } => order,
-                Priority::Alternate => self.state.robot_burgers % at.forbidden.len() as u32,
-                Priority::Nearest => self.nearest_order(at),
-            })
-        };
-        let forbidden = at.forbidden[order.unwrap_or(0) as usize].clone();
-        let mut asked: Vec<Vec<CoverBits>> = vec![Vec::new(); k];
-        for opts in &at.duties {
-            let chosen: Vec<usize> = match self.options.duty {
-                Duty::Every => (0..opts.len()).collect(),
-                Duty::Nearest => {
-                    let cost = |o: usize| {
-                        let d = &opts[o];
-                        d.humans.iter().zip(&d.parts).map(|(&h, p)| self.nearest(h, &p.trays)).max().unwrap_or(0)
-                    };
-                    (0..opts.len()).min_by_key(|&o| (cost(o), o)).into_iter().collect()
-                }
-            };
-            for o in chosen {
-                for (&h, part) in opts[o].humans.iter().zip(&opts[o].parts) {
-                    asked[h].push(part.clone());
-                }
-            }
-        }
-        Plan { entry: Some(e as usize), order, forbidden, asked }
+    pub(crate) fn plan(&self) -> Plan<'_> {
+        plan_of(&self.crowd, &self.state, &self.options)
     }
 
-    /// The order whose first human is nearest to a tray the orders disagree on.
-    fn nearest_order(&self, at: &super::index::SplitAt) -> u32 {
-        let c = &*self.crowd;
-        let k = c.humans.len();
-        let mut contested: Vec<TrayId> = Vec::new();
-        for h in 0..k {
-            let sets: Vec<&Vec<TrayId>> = at.forbidden.iter().map(|per| &c.covers[per[h] as usize].trays).collect();
-            for s in &sets {
-                for &t in s.iter() {
-                    if !sets.iter().all(|o| o.contains(&t)) && !contested.contains(&t) {
-                        contested.push(t);
-                    }
-                }
-            }
-        }
-        let first = (0..k).min_by_key(|&h| (self.nearest(h, &contested), h)).unwrap_or(0);
-        (0..at.forbidden.len()).find(|&o| c.first_of_order(o) == first).unwrap_or(0) as u32
-    }
-
-    fn advice_for(&self, plan: &Plan, h: usize) -> Advice {
+    fn advice_for(&self, plan: &Plan<'_>, h: usize) -> Advice {
         let c = &*self.crowd;
         let Some(_) = plan.entry else { return Advice::None };
         let layout = c.kitchen.layout();
@@ -331,8 +270,7 @@ impl CrowdSession {
             Condition::NoAdvice | Condition::NextMove => Advice::None,
             Condition::LeastLimiting => Advice::LeastLimiting { forbidden, encouraged },
             Condition::Text => {
-                let asked: Vec<&CoverBits> = plan.asked[h].iter().collect();
-                Advice::Text { forbidden, encouraged, sentence: c.sentence(h, plan.forbidden[h], &asked) }
+                Advice::Text { forbidden, encouraged, sentence: c.sentence(h, plan.forbidden[h], &plan.asked[h]) }
             }
         }
     }
@@ -351,6 +289,34 @@ impl CrowdSession {
             .collect()
     }
 
+    /// Whether `inputs` would make a joint valuation the joint assumption
+    /// forbids (whatever the robot's outcome, which the assumption does not
+    /// depend on); if so, the human to hold back: of those whose reach the
+    /// broken cube mentions, the last one in the turn order starting at `first`.
+    pub fn joint_conflict(&self, inputs: &[HumanInput], first: usize) -> Option<usize> {
+        let c = &*self.crowd;
+        let kitchen = &*c.kitchen;
+        let k = c.humans.len();
+        let action = self.robot_action();
+        let (Phase::Task(q) | Phase::Delivering(q)) = self.state.phase;
+        let joint = kitchen.advice[kitchen.slot(self.state.robot, action, q)];
+        if joint == NONE || inputs.len() != k {
+            return None;
+        }
+        let stepped = kitchen.layout().humans_step(&self.state.humans, inputs);
+        let sigma: Vec<u32> = stepped
+            .iter()
+            .enumerate()
+            .map(|(h, s)| {
+                s.and_then(|s| Layout::reach_tray(s.pose.reach)).map_or(0, |t| c.humans[h].prop[t.0 as usize])
+            })
+            .collect();
+        let all = sigma.iter().fold(0, |a, b| a | b);
+        let broken =
+            kitchen.advice_bits[joint as usize].forbidden.iter().find(|&&(care, value)| all & care == value)?;
+        (0..k).map(|j| (first + k - 1 - j) % k).find(|&h| sigma[h] & broken.0 != 0)
+    }
+
     /// One lockstep step: the robot's decided move and every human's input.
     pub fn step(&mut self, inputs: &[HumanInput]) -> CrowdOutcome {
         self.step_at(inputs, None)
@@ -358,21 +324,56 @@ impl CrowdSession {
 
     /// [`CrowdSession::step`] with a timestamp (milliseconds since the start) for the log.
     pub fn step_at(&mut self, inputs: &[HumanInput], time_ms: Option<f64>) -> CrowdOutcome {
+        match self.transition(inputs, time_ms, true) {
+            Some(Some(r)) => CrowdOutcome::Stepped(r),
+            _ => CrowdOutcome::Ignored,
+        }
+    }
+
+    /// [`CrowdSession::step`] without the step record: the same state
+    /// change and counters, no string built (simulation at speed). Whether
+    /// the step happened.
+    pub fn step_quiet(&mut self, inputs: &[HumanInput]) -> bool {
+        self.transition(inputs, None, false).is_some()
+    }
+
+    /// The state change of one step, and its record if `record`.
+    fn transition(
+        &mut self,
+        inputs: &[HumanInput],
+        time_ms: Option<f64>,
+        record: bool,
+    ) -> Option<Option<Box<CrowdRecord>>> {
         let crowd = Arc::clone(&self.crowd);
         let c = &*crowd;
         let kitchen = &*c.kitchen;
         let layout = kitchen.layout();
         let k = c.humans.len();
         if inputs.len() != k {
-            return CrowdOutcome::Ignored;
+            return None;
         }
         let stepped = layout.humans_step(&self.state.humans, inputs);
         if stepped.iter().any(Option::is_none) {
-            return CrowdOutcome::Ignored;
+            return None;
         }
         let stepped: Vec<layout::Stepped> = stepped.into_iter().flatten().collect();
-        let plan = self.plan();
-        let advice: Vec<Advice> = (0..k).map(|h| self.advice_for(&plan, h)).collect();
+        let plan = plan_of(c, &self.state, &self.options);
+        let advice: Vec<Advice> = if record { (0..k).map(|h| self.advice_for(&plan, h)).collect() } else { Vec::new() };
+        // Whether each human saw advice (as `Advice::is_shown`, without building it).
+        let seen: Vec<bool> = (0..k)
+            .map(|h| match (record, self.condition) {
+                (true, _) => advice[h].is_shown(),
+                (false, Condition::LeastLimiting) => {
+                    plan.entry.is_some()
+                        && (!c.covers[plan.forbidden[h] as usize].trays.is_empty()
+                            || plan.asked[h].iter().any(|p| !p.trays.is_empty()))
+                }
+                (false, Condition::Text) => {
+                    plan.entry.is_some() && !c.sentence(h, plan.forbidden[h], &plan.asked[h]).is_empty()
+                }
+                (false, _) => false,
+            })
+            .collect();
         let action = self.robot_action();
         let (Phase::Task(q0) | Phase::Delivering(q0)) = self.state.phase;
         let joint = kitchen.advice[kitchen.slot(self.state.robot, action, q0)];
@@ -432,7 +433,7 @@ impl CrowdSession {
                 let listed = plan.asked[h].iter().any(|p| !p.trays.is_empty());
                 let taken = plan.asked[h].iter().any(|p| p.matches(sigma[h]));
                 followed[h] = Some(!forbidden_taken && (!listed || taken));
-                shown[h] = advice[h].is_shown();
+                shown[h] = seen[h];
             }
             violations[h] = match (self.options.base.violation, self.condition) {
                 (ViolationRule::CollisionOnly, _) => collisions[h],
@@ -474,6 +475,7 @@ impl CrowdSession {
             cn.blocked += u32::from(stepped[h].blocked.is_some());
         }
         let reset = violations.iter().any(|&v| v) && self.options.base.reset_on_violation;
+        s.resets += u32::from(reset);
         if reset {
             s.robot = kitchen.initial_robot();
             s.humans = layout.humans().map(|i: HumanId| Pose::at(layout.human_side(i).start)).collect();
@@ -482,11 +484,14 @@ impl CrowdSession {
             s.phase = Phase::Task(dfa.initial);
             s.fading = true;
         }
+        if !record {
+            return Some(None);
+        }
         let props = &kitchen.tables().propositions.human;
         let valuation: Vec<String> =
             props.iter().enumerate().filter(|(b, _)| joint_sigma >> b & 1 == 1).map(|(_, p)| p.clone()).collect();
         let s = &self.state;
-        let record = CrowdRecord {
+        let rec = CrowdRecord {
             index: s.steps - 1,
             time_ms,
             inputs: inputs.to_vec(),
@@ -510,6 +515,74 @@ impl CrowdSession {
             robot_burgers: s.robot_burgers,
             state_hash: s.hash(),
         };
-        CrowdOutcome::Stepped(Box::new(record))
+        Some(Some(Box::new(rec)))
     }
+}
+
+/// Human `h`'s walking distance to the nearest of `trays` (0 without trays).
+fn nearest(c: &Crowd, state: &CrowdState, h: usize, trays: &[TrayId]) -> u32 {
+    if trays.is_empty() {
+        return 0;
+    }
+    let idx = &c.humans[h];
+    trays.iter().filter_map(|&t| idx.distance(state.humans[h], Target::Tray(t))).min().unwrap_or(u32::MAX)
+}
+
+/// The order whose first human is nearest to a tray the orders disagree on.
+fn nearest_order(c: &Crowd, state: &CrowdState, at: &super::index::SplitAt) -> u32 {
+    let k = c.humans.len();
+    let mut contested: Vec<TrayId> = Vec::new();
+    for h in 0..k {
+        for per in &at.forbidden {
+            for &t in &c.covers[per[h] as usize].trays {
+                let everywhere = at.forbidden.iter().all(|o| c.covers[o[h] as usize].trays.contains(&t));
+                if !everywhere && !contested.contains(&t) {
+                    contested.push(t);
+                }
+            }
+        }
+    }
+    let first = (0..k).min_by_key(|&h| (nearest(c, state, h, &contested), h)).unwrap_or(0);
+    (0..at.forbidden.len()).find(|&o| c.first_of_order(o) == first).unwrap_or(0) as u32
+}
+
+/// The advice of the coming step in `state`.
+pub(crate) fn plan_of<'c>(c: &'c Crowd, state: &CrowdState, options: &CrowdOptions) -> Plan<'c> {
+    let k = c.humans.len();
+    let (Phase::Task(q) | Phase::Delivering(q)) = state.phase;
+    let slot = c.kitchen.slot(state.robot, c.kitchen.robot_action(state.robot, state.phase), q);
+    let e = c.split[slot];
+    if e == NONE {
+        return Plan { entry: None, order: None, forbidden: vec![0; k], asked: vec![Vec::new(); k] };
+    }
+    let at = &c.splits[e as usize];
+    let order = if at.forbidden.len() == 1 {
+        None
+    } else {
+        Some(match options.priority {
+            Priority::Fixed { order } => order,
+            Priority::Alternate => state.robot_burgers % at.forbidden.len() as u32,
+            Priority::Nearest => nearest_order(c, state, at),
+        })
+    };
+    let forbidden = at.forbidden[order.unwrap_or(0) as usize].clone();
+    let mut asked: Vec<Vec<&CoverBits>> = vec![Vec::new(); k];
+    for opts in &at.duties {
+        let chosen: Vec<usize> = match options.duty {
+            Duty::Every => (0..opts.len()).collect(),
+            Duty::Nearest => {
+                let cost = |o: usize| {
+                    let d = &opts[o];
+                    d.humans.iter().zip(&d.parts).map(|(&h, p)| nearest(c, state, h, &p.trays)).max().unwrap_or(0)
+                };
+                (0..opts.len()).min_by_key(|&o| (cost(o), o)).into_iter().collect()
+            }
+        };
+        for o in chosen {
+            for (&h, part) in opts[o].humans.iter().zip(&opts[o].parts) {
+                asked[h].push(part);
+            }
+        }
+    }
+    Plan { entry: Some(e as usize), order, forbidden, asked }
 }

@@ -6,7 +6,8 @@
 use std::sync::{Arc, OnceLock};
 
 use kitchen::crowd::{
-    Crowd, CrowdBot, CrowdOptions, CrowdOutcome, CrowdSession, Duty, Priority, replay_crowd, simulate_crowd,
+    Crowd, CrowdBot, CrowdOptions, CrowdOutcome, CrowdSession, Duty, Priority, replay_crowd, simulate_central,
+    simulate_crowd, simulate_crowd_results,
 };
 use kitchen::{Advice, Bot, BotKind, Condition, CrowdLog, Kitchen, Session, StepOutcome};
 
@@ -182,4 +183,36 @@ fn sessions_refuse_what_they_cannot_run() {
     let mut s = CrowdSession::new(crowd, Condition::LeastLimiting, 1, CrowdOptions::default()).unwrap();
     assert_eq!(s.step(&[layout::HumanInput::Wait]), CrowdOutcome::Ignored);
     assert_eq!(s.state().steps, 0);
+}
+
+#[test]
+fn results_without_a_log_equal_the_results_of_the_log() {
+    let crowd = duo();
+    let ids = vec!["100001".to_string(), "100002".to_string()];
+    for condition in [Condition::NoAdvice, Condition::LeastLimiting, Condition::Text] {
+        for bots in
+            [vec![BotKind::Compliant], vec![BotKind::Compliant, BotKind::Random], vec![BotKind::Compliance(0.7)]]
+        {
+            for priority in [Priority::Fixed { order: 0 }, Priority::Nearest] {
+                let opts = CrowdOptions { priority, ..CrowdOptions::default() };
+                for seed in 0..3 {
+                    let log = simulate_crowd(&crowd, condition, &bots, seed, "s", &ids, 300, opts).unwrap();
+                    let quiet = simulate_crowd_results(&crowd, condition, &bots, seed, "s", &ids, 300, opts).unwrap();
+                    assert_eq!(log.results(), quiet, "{condition:?} {bots:?} {priority:?} {seed}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_central_baseline_never_breaks_the_joint_assumption() {
+    let crowd = duo();
+    let ids = vec!["100001".to_string(), "100002".to_string()];
+    for seed in 0..8 {
+        let log =
+            simulate_central(&crowd, &[BotKind::Compliant], seed, "c", &ids, 300, CrowdOptions::default()).unwrap();
+        let results = replay_crowd(&crowd, &log).unwrap();
+        assert!(results.iter().all(|r| r.violations == 0 && r.collisions == 0 && r.burgers > 0), "{results:?}");
+    }
 }
