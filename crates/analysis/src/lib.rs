@@ -84,6 +84,11 @@ pub struct Row {
     pub robot_burgers: Option<f64>,
     /// Likert answers by item (missing items absent).
     pub items: BTreeMap<String, f64>,
+    /// With several humans per session: the session (rows of one session
+    /// share the robot, whose burgers count once per session).
+    pub session_id: Option<String>,
+    /// With several humans per session: the human's number in it (from 1).
+    pub human: Option<u32>,
 }
 
 /// Data ready for analysis.
@@ -130,7 +135,7 @@ pub enum DataError {
     },
     /// An unknown or empty condition.
     #[error(
-        "line {line}: condition `{value}` is not one of LeastLimiting, NextMove, None, Text (or least-limiting, next-move, no-advice, text)"
+        "line {line}: condition `{value}` is not one of LeastLimiting, NextMove, None, Text (or least-limiting, next-move, no-advice, text), or Central (simulated several humans)"
     )]
     BadCondition {
         /// 1-based line.
@@ -144,7 +149,10 @@ pub enum DataError {
 }
 
 fn condition_ok(c: &str) -> bool {
-    ["LeastLimiting", "NextMove", "None", "Text", "least-limiting", "next-move", "no-advice", "text"].contains(&c)
+    // `Central`: the simulated baseline of several humans (the unsplit joint
+    // assumption followed by one controller of all humans).
+    ["LeastLimiting", "NextMove", "None", "Text", "Central", "least-limiting", "next-move", "no-advice", "text"]
+        .contains(&c)
 }
 
 /// Read a per-participant CSV (ours or the original study's layout) and apply the exclusion rule.
@@ -158,6 +166,8 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
     }
     let items: Vec<String> = ITEMS.iter().filter(|i| col(i).is_some()).map(|s| s.to_string()).collect();
     let pilot_col = col("pilot");
+    let session_col = col("session_id");
+    let human_col = col("human");
     let mut pilot_skipped = 0;
     let mut rows = Vec::new();
     let mut excluded = Vec::new();
@@ -222,6 +232,15 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
             human_burgers: count("human_burgers")?,
             robot_burgers: count("robot_burgers")?,
             items: BTreeMap::new(),
+            session_id: session_col.map(|c| cell(c).to_string()).filter(|v| !v.is_empty()),
+            human: match human_col.map(|c| cell(c)).filter(|v| !v.is_empty()) {
+                None => None,
+                Some(v) => Some(v.parse::<u32>().ok().filter(|&h| h >= 1).ok_or_else(|| DataError::NotNumber {
+                    line,
+                    column: "human".into(),
+                    value: format!("{v} (not a human's number from 1)"),
+                })?),
+            },
         };
         for item in &items {
             if let Some(v) = num(item, col(item).expect("present"))? {
@@ -335,6 +354,26 @@ pub struct Analysis {
     pub burgers_total: BTreeMap<String, u64>,
     /// Violations per condition.
     pub violations_total: BTreeMap<String, u64>,
+    /// With several humans per session: per condition, the sessions' summary.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub sessions: BTreeMap<String, SessionsSummary>,
+}
+
+/// Sessions of several humans in one condition.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SessionsSummary {
+    /// Sessions.
+    pub sessions: usize,
+    /// Humans over all sessions.
+    pub humans: usize,
+    /// Mean burgers per human.
+    pub human_burgers_per_human: f64,
+    /// Mean robot burgers per session.
+    pub robot_burgers_per_session: f64,
+    /// Mean violations per session (all its humans).
+    pub violations_per_session: f64,
+    /// Sessions in which some human made no burger.
+    pub sessions_with_a_human_without_burgers: usize,
 }
 
 fn reference_of(levels: &[String]) -> String {
@@ -458,6 +497,53 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
     let total = |f: fn(&Row) -> f64| -> BTreeMap<String, u64> {
         levels.iter().map(|l| (l.clone(), by(l).into_iter().map(f).sum::<f64>().round() as u64)).collect()
     };
+    // Rows of one session share the robot: its burgers count once, from the
+    // session's first human.
+    let first_of_session = |r: &Row| r.session_id.is_none() || r.human.is_none_or(|h| h == 1);
+    let burgers_total: BTreeMap<String, u64> = levels
+        .iter()
+        .map(|l| {
+            let sum: f64 = by(l)
+                .into_iter()
+                .map(|r| {
+                    r.human_burgers.unwrap_or(0.0)
+                        + if first_of_session(r) { r.robot_burgers.unwrap_or(0.0) } else { 0.0 }
+                })
+                .sum();
+            (l.clone(), sum.round() as u64)
+        })
+        .collect();
+    let mut sessions = BTreeMap::new();
+    for l in &levels {
+        let rows: Vec<&Row> = by(l).into_iter().filter(|r| r.session_id.is_some()).collect();
+        if rows.is_empty() {
+            continue;
+        }
+        let mut per: BTreeMap<&str, Vec<&Row>> = BTreeMap::new();
+        for r in &rows {
+            per.entry(r.session_id.as_deref().expect("filtered")).or_default().push(r);
+        }
+        let n = per.len() as f64;
+        sessions.insert(
+            l.clone(),
+            SessionsSummary {
+                sessions: per.len(),
+                humans: rows.len(),
+                human_burgers_per_human: rows.iter().map(|r| r.human_burgers.unwrap_or(0.0)).sum::<f64>()
+                    / rows.len() as f64,
+                robot_burgers_per_session: per
+                    .values()
+                    .map(|rs| rs.iter().map(|r| r.robot_burgers.unwrap_or(0.0)).fold(0.0, f64::max))
+                    .sum::<f64>()
+                    / n,
+                violations_per_session: rows.iter().map(|r| r.violations.unwrap_or(0.0)).sum::<f64>() / n,
+                sessions_with_a_human_without_burgers: per
+                    .values()
+                    .filter(|rs| rs.iter().any(|r| r.human_burgers.unwrap_or(0.0) == 0.0))
+                    .count(),
+            },
+        );
+    }
     Ok(Analysis {
         n_per_condition,
         pilot_skipped: data.pilot_skipped,
@@ -470,8 +556,9 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
         anova: anovas,
         notes,
         poisson: poisson_report,
-        burgers_total: total(|r| r.human_burgers.unwrap_or(0.0) + r.robot_burgers.unwrap_or(0.0)),
+        burgers_total,
         violations_total: total(|r| r.violations.unwrap_or(0.0)),
+        sessions,
     })
 }
 
@@ -563,6 +650,20 @@ pub fn markdown(a: &Analysis) -> String {
     s.push_str("## Totals\n\n| Condition | burgers (human + robot) | violations |\n|---|---|---|\n");
     for l in &levels {
         s.push_str(&format!("| {l} | {} | {} |\n", a.burgers_total[*l], a.violations_total[*l]));
+    }
+    if !a.sessions.is_empty() {
+        s.push_str("\n## Sessions of several humans\n\n| Condition | sessions | humans | burgers per human | robot burgers per session | violations per session | sessions with a human without burgers |\n|---|---|---|---|---|---|---|\n");
+        for (l, x) in &a.sessions {
+            s.push_str(&format!(
+                "| {l} | {} | {} | {} | {} | {} | {} |\n",
+                x.sessions,
+                x.humans,
+                fmt(x.human_burgers_per_human, 2),
+                fmt(x.robot_burgers_per_session, 2),
+                fmt(x.violations_per_session, 2),
+                x.sessions_with_a_human_without_burgers
+            ));
+        }
     }
     if !a.excluded.is_empty() {
         s.push_str("\n## Excluded\n\n");

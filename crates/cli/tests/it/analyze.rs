@@ -93,3 +93,77 @@ fn bad_csv_exits_2_with_a_clear_message() {
     assert!(text(&o.stderr).contains("missing column `safety_violated`"), "{}", text(&o.stderr));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn two_human_rows_are_analysed_with_the_robot_counted_once_per_session() {
+    let dir = std::env::temp_dir().join(format!("adviser-analyze-duo-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let duo = format!("{}/../../assets/scenarios/burger-duo.toml", env!("CARGO_MANIFEST_DIR"));
+    let mut rows = String::new();
+    let mut robot = std::collections::BTreeMap::new();
+    for (i, (condition, priority)) in
+        [("least-limiting", "nearest"), ("no-advice", "fixed"), ("least-limiting", "central")].iter().enumerate()
+    {
+        let csv = dir.join(format!("{i}.csv"));
+        let o = adviser(&[
+            "simulate",
+            "--scenario",
+            &duo,
+            "--condition",
+            condition,
+            "--bot",
+            "compliance=0.9",
+            "--priority",
+            priority,
+            "--participants",
+            "10",
+            "--seed",
+            &i.to_string(),
+            "--csv",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o.stderr));
+        let body = std::fs::read_to_string(&csv).unwrap();
+        let mut lines = body.lines();
+        let header = lines.next().unwrap();
+        if rows.is_empty() {
+            rows.push_str(header);
+            rows.push('\n');
+        }
+        let cols: Vec<&str> = header.split(',').collect();
+        let at = |name: &str| cols.iter().position(|c| *c == name).unwrap();
+        for l in lines {
+            let f: Vec<&str> = l.split(',').collect();
+            if f[at("human")] == "1" {
+                *robot.entry(f[at("adviser_mode")].to_string()).or_insert(0u64) +=
+                    f[at("robot_burgers")].parse::<u64>().unwrap();
+            }
+            rows.push_str(l);
+            rows.push('\n');
+        }
+    }
+    let all = dir.join("all.csv");
+    std::fs::write(&all, &rows).unwrap();
+    let o = adviser(&["analyze", all.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    for c in ["LeastLimiting", "None", "Central"] {
+        assert_eq!(v["n_per_condition"][c], 20, "{c}: a row per human");
+        assert_eq!(v["sessions"][c]["sessions"], 10, "{c}");
+        assert_eq!(v["sessions"][c]["humans"], 20, "{c}");
+        // Human burgers of every row plus the robot's once per session.
+        let humans: u64 = rows
+            .lines()
+            .skip(1)
+            .filter(|l| l.contains(&format!(",{c},")))
+            .map(|l| {
+                let cols: Vec<&str> = rows.lines().next().unwrap().split(',').collect();
+                let f: Vec<&str> = l.split(',').collect();
+                f[cols.iter().position(|x| *x == "human_burgers").unwrap()].parse::<u64>().unwrap()
+            })
+            .sum();
+        assert_eq!(v["burgers_total"][c], humans + robot[c], "{c}");
+    }
+    let md = adviser(&["analyze", all.to_str().unwrap()]);
+    assert!(text(&md.stdout).contains("## Sessions of several humans"), "{}", text(&md.stdout));
+}
