@@ -233,7 +233,7 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
             robot_burgers: count("robot_burgers")?,
             items: BTreeMap::new(),
             session_id: session_col.map(|c| cell(c).to_string()).filter(|v| !v.is_empty()),
-            human: match human_col.map(|c| cell(c)).filter(|v| !v.is_empty()) {
+            human: match human_col.map(cell).filter(|v| !v.is_empty()) {
                 None => None,
                 Some(v) => Some(v.parse::<u32>().ok().filter(|&h| h >= 1).ok_or_else(|| DataError::NotNumber {
                     line,
