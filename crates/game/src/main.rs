@@ -2,8 +2,10 @@
 //! `kitchen::Session::step` and draws `Session::view` with macroquad; all
 //! rules live in the kitchen crate.
 
+mod duo;
 mod params;
 mod render;
+mod render_duo;
 mod web;
 
 use std::sync::Arc;
@@ -98,6 +100,41 @@ pub struct App {
     pub paused: Option<(f64, kitchen::PauseReason)>,
     /// When the page loaded (ms).
     page_loaded: f64,
+    /// Several players on one screen (pilot mode).
+    pub duo: Option<duo::Duo>,
+}
+
+/// What the tables loaded into: one human's kitchen, or several humans'.
+#[derive(Clone)]
+enum Loaded {
+    One(Arc<Kitchen>),
+    Many(Arc<kitchen::Crowd>),
+}
+
+impl Loaded {
+    fn kitchen(&self) -> &Arc<Kitchen> {
+        match self {
+            Loaded::One(k) => k,
+            Loaded::Many(c) => c.kitchen(),
+        }
+    }
+}
+
+/// The tables as the page asked for them: `humans` must be their kitchen's.
+fn load(tables: synthesis::Tables, humans: u32) -> Result<Loaded, String> {
+    let k = tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans()) as u32;
+    if k != humans {
+        return Err(format!(
+            "scenario `{}` is a kitchen for {k} human{}, but the link asks for humans={humans}",
+            tables.scenario.id,
+            if k == 1 { "" } else { "s" }
+        ));
+    }
+    if humans == 1 {
+        return Kitchen::new(tables).map(|k| Loaded::One(Arc::new(k))).map_err(|e| e.to_string());
+    }
+    let k = Kitchen::with_humans(tables).map_err(|e| e.to_string())?;
+    kitchen::Crowd::new(Arc::new(k)).map(|c| Loaded::Many(Arc::new(c))).map_err(|e| e.to_string())
 }
 
 /// One splitmix64 output for `x` (a seed derived from another).
@@ -177,6 +214,64 @@ impl App {
         if let Some(p) = self.log.as_ref().and_then(|l| l.pauses.last()).filter(|p| p.paused_ms.is_none()) {
             self.paused = Some((self.page_loaded, p.reason));
             self.resume_clock();
+        }
+    }
+
+    /// Start several players' session.
+    fn start_duo(&mut self, crowd: Arc<kitchen::Crowd>) {
+        let Some(p) = self.params.clone() else { return };
+        let seed = p.seed.unwrap_or_else(|| {
+            let n: u64 = web::storage_get("adviser-sessions").and_then(|s| s.parse().ok()).unwrap_or(0);
+            web::storage_set("adviser-sessions", &(n + 1).to_string());
+            mix(self.now.to_bits() ^ mix(n))
+        });
+        let k = crowd.num_humans();
+        let base = p.participant_id.clone().unwrap_or_else(|| format!("{:06}", 100_000 + mix(seed) % 900_000));
+        let ids: Vec<String> = (1..=k).map(|h| format!("{base}-{h}")).collect();
+        self.participant_id = base.clone();
+        let opts = kitchen::CrowdOptions { base: self.options(), priority: p.priority, duty: p.duty };
+        match duo::Duo::new(crowd, p.condition, seed, opts, &base, &ids) {
+            Ok(d) => {
+                self.log_text = String::new();
+                self.lines = 0;
+                let header = d.log.to_jsonl();
+                self.emit(header.trim_end());
+                self.duo = Some(d);
+                self.started = self.now;
+                self.screen = Screen::Playing;
+            }
+            Err(e) => self.screen = Screen::Error(e),
+        }
+    }
+
+    /// One frame of the players' game: time, then at most one step.
+    fn update_duo(&mut self, keys: [Option<HumanInput>; 2]) {
+        if self.screen != Screen::Playing {
+            return;
+        }
+        if self.remaining_s() <= 0.0 {
+            let Some(d) = &mut self.duo else { return };
+            let n = d.log.steps.len() as u32;
+            let end = LogEnd::new(((self.now - self.started) * 1000.0).round() / 1000.0, n);
+            d.log.end = Some(end.clone());
+            self.emit(&end.to_line());
+            self.screen = Screen::End;
+            return;
+        }
+        if self.now < self.anim_end || self.now < self.fade_end {
+            return; // keys during the animation or the fade are ignored
+        }
+        let t = ((self.now - self.started) * 1000.0).round() / 1000.0;
+        let Some(d) = &mut self.duo else { return };
+        if let Some(r) = d.update(keys, t) {
+            let line = serde_json::to_string(&r).expect("record serialises");
+            self.emit(&line);
+            if r.reset {
+                self.fade_end = self.now + self.options().fade_ms as f64;
+                self.anim_end = self.now;
+            } else {
+                self.anim_end = self.now + self.options().step_ms as f64;
+            }
         }
     }
 
@@ -352,8 +447,9 @@ async fn main() {
         lines: 0,
         paused: None,
         page_loaded: web::now_ms(),
+        duo: None,
     };
-    let mut kitchen: Option<Arc<Kitchen>> = None;
+    let mut loaded: Option<Loaded> = None;
     // A study page hands over the server's session; otherwise the URL decides (pilot mode).
     let parsed = match web::study_config() {
         Some(json) => match serde_json::from_str::<StudyConfig>(&json) {
@@ -368,6 +464,9 @@ async fn main() {
                     seed: Some(c.seed),
                     duration_s: c.duration_s,
                     scenario: c.scenario,
+                    humans: 1,
+                    priority: kitchen::crowd::Priority::Nearest,
+                    duty: kitchen::crowd::Duty::Every,
                 })
             }
             Err(e) => Err(format!("The study page passed a configuration the game cannot read: {e}")),
@@ -379,12 +478,13 @@ async fn main() {
     match parsed {
         Ok(p) => {
             let path = format!("tables/{}.json", p.scenario);
+            let humans = p.humans;
             app.params = Some(p);
             loading = Some(macroquad::experimental::coroutines::start_coroutine(async move {
                 match macroquad::file::load_string(&path).await {
                     Ok(text) => synthesis::Tables::from_json_as_written(&text)
                         .map_err(|e| e.to_string())
-                        .and_then(|t| Kitchen::new(t).map_err(|e| e.to_string()))
+                        .and_then(|t| load(t, humans))
                         .map_err(|e| format!("The advice tables {path} cannot be used: {e}")),
                     Err(e) => Err(format!("The advice tables {path} could not be loaded: {e}")),
                 }
@@ -399,10 +499,11 @@ async fn main() {
         if let Some(done) = loading.as_ref().and_then(|c| c.retrieve()) {
             loading = None;
             match done {
-                Ok(k) => kitchen = Some(Arc::new(k)),
+                Ok(k) => loaded = Some(k),
                 Err(e) => app.screen = Screen::Error(e),
             }
         }
+        let kitchen: Option<Arc<Kitchen>> = loaded.as_ref().map(|l| l.kitchen().clone());
         if kitchen.is_none() {
             ready_frame = frames + 1;
         }
@@ -416,19 +517,28 @@ async fn main() {
         app.now = web::now_ms();
         let key = key_input();
         if app.screen == Screen::Start
-            && let Some(k) = &kitchen
+            && let Some(l) = &loaded
             && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
         {
-            app.start(k.clone());
+            match l {
+                Loaded::One(k) => app.start(k.clone()),
+                Loaded::Many(c) => app.start_duo(c.clone()),
+            }
+        } else if app.duo.is_some() {
+            app.update_duo(duo::keys());
         } else {
             let any = key.is_some() || get_last_key_pressed().is_some() || is_mouse_button_pressed(MouseButton::Left);
             app.update(key, any);
         }
         if app.screen == Screen::End && !app.study && render::download_clicked() {
-            web::download(&format!("adviser-{}.jsonl", app.participant_id), app.log_text());
+            let name = if app.duo.is_some() { "adviser-duo" } else { "adviser" };
+            web::download(&format!("{name}-{}.jsonl", app.participant_id), app.log_text());
         }
         render::draw(&app, kitchen.as_deref());
-        let view = app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default();
+        let view = match &app.duo {
+            Some(d) => d.published(),
+            None => app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default(),
+        };
         let screen = match (&app.screen, &kitchen) {
             _ if app.paused.is_some() => "paused",
             (Screen::Start, None) => "loading", // the start screen, its tables on the way

@@ -18,8 +18,17 @@ pub struct Params {
     pub seed: Option<u64>,
     /// Session length in seconds (`duration=`, 10..=3600; default 120).
     pub duration_s: u32,
-    /// Scenario id (`scenario=`; default `burger-study`), used to find `tables/<id>.json`.
+    /// Scenario id (`scenario=`; default `burger-study`, or `burger-duo`
+    /// with `humans=2`), used to find `tables/<id>.json`.
     pub scenario: String,
+    /// Players on one screen (`humans=`, 1 to 8; default 1). Must match the
+    /// scenario's humans (checked once its tables are loaded).
+    pub humans: u32,
+    /// With several players: the split order per step (`priority=fixed`,
+    /// `fixed:N`, `alternate` or `nearest`; default `nearest`).
+    pub priority: kitchen::crowd::Priority,
+    /// With several players: who is asked to help (`duty=every` or `nearest`; default `every`).
+    pub duty: kitchen::crowd::Duty,
 }
 
 /// A parameter with a bad or missing value.
@@ -121,7 +130,30 @@ pub fn parse(query: &str, default_condition: Option<Condition>) -> Result<Params
             _ => return Err(err("duration", Some(v), "whole seconds from 10 to 3600")),
         },
     };
-    let scenario = ident("scenario")?.unwrap_or_else(|| "burger-study".to_string());
+    let humans = match get("humans") {
+        None => 1,
+        Some(v) => match v.parse::<u32>() {
+            Ok(k) if (1..=8).contains(&k) => k,
+            _ => return Err(err("humans", Some(v), "a whole number from 1 to 8")),
+        },
+    };
+    let default_scenario = if humans == 2 { "burger-duo" } else { "burger-study" };
+    let scenario = ident("scenario")?.unwrap_or_else(|| default_scenario.to_string());
+    use kitchen::crowd::{Duty, Priority};
+    let priority = match get("priority").as_deref() {
+        None | Some("nearest") => Priority::Nearest,
+        Some("fixed") => Priority::Fixed { order: 0 },
+        Some("alternate") => Priority::Alternate,
+        Some(v) => match v.strip_prefix("fixed:").and_then(|n| n.parse::<u32>().ok()) {
+            Some(order) => Priority::Fixed { order },
+            None => return Err(err("priority", Some(v.to_string()), "fixed, fixed:N, alternate or nearest")),
+        },
+    };
+    let duty = match get("duty").as_deref() {
+        None | Some("every") => Duty::Every,
+        Some("nearest") => Duty::Nearest,
+        Some(v) => return Err(err("duty", Some(v.to_string()), "every or nearest")),
+    };
     Ok(Params {
         condition,
         participant_id,
@@ -130,6 +162,9 @@ pub fn parse(query: &str, default_condition: Option<Condition>) -> Result<Params
         seed,
         duration_s,
         scenario,
+        humans,
+        priority,
+        duty,
     })
 }
 
@@ -160,6 +195,20 @@ mod tests {
         assert_eq!(parse("condition=no-advice&duration=5", None).unwrap_err().param, "duration");
         assert_eq!(parse("condition=no-advice&pid=a%20b", None).unwrap_err().param, "pid");
         assert_eq!(parse("condition=no-advice&scenario=../x", None).unwrap_err().param, "scenario");
+    }
+
+    #[test]
+    fn several_players_choose_their_kitchen_and_rules() {
+        let p = parse("?condition=least-limiting&humans=2", None).unwrap();
+        assert_eq!((p.humans, p.scenario.as_str()), (2, "burger-duo"));
+        assert_eq!(p.priority, kitchen::crowd::Priority::Nearest);
+        let p = parse("?condition=text&humans=2&priority=fixed:1&duty=nearest", None).unwrap();
+        assert_eq!(p.priority, kitchen::crowd::Priority::Fixed { order: 1 });
+        assert_eq!(p.duty, kitchen::crowd::Duty::Nearest);
+        for bad in ["humans=0", "humans=9", "humans=two", "humans=2&priority=first", "humans=2&duty=all"] {
+            let e = parse(&format!("condition=text&{bad}"), None).unwrap_err();
+            assert!(bad.starts_with(&e.param) || bad.contains(&format!("&{}=", e.param)), "{bad}: {e}");
+        }
     }
 
     #[test]

@@ -7,12 +7,12 @@ use macroquad::prelude::*;
 
 use crate::{App, Screen};
 
-const INK: Color = Color::new(0.12, 0.12, 0.14, 1.0);
-const PAPER: Color = Color::new(0.97, 0.96, 0.93, 1.0);
-const RED: Color = Color::new(0.85, 0.1, 0.1, 1.0);
-const GREEN: Color = Color::new(0.1, 0.62, 0.2, 1.0);
+pub(crate) const INK: Color = Color::new(0.12, 0.12, 0.14, 1.0);
+pub(crate) const PAPER: Color = Color::new(0.97, 0.96, 0.93, 1.0);
+pub(crate) const RED: Color = Color::new(0.85, 0.1, 0.1, 1.0);
+pub(crate) const GREEN: Color = Color::new(0.1, 0.62, 0.2, 1.0);
 
-fn ingredient_color(name: &str) -> Color {
+pub(crate) fn ingredient_color(name: &str) -> Color {
     match name {
         "patty" => Color::new(0.45, 0.25, 0.12, 1.0),
         "buns" => Color::new(0.93, 0.72, 0.38, 1.0),
@@ -27,15 +27,15 @@ fn ingredient_color(name: &str) -> Color {
 }
 
 /// Where the board goes: top-left corner and cell size.
-struct Board {
-    x: f32,
-    y: f32,
-    cell: f32,
+pub(crate) struct Board {
+    pub(crate) x: f32,
+    pub(crate) y: f32,
+    pub(crate) cell: f32,
     h: u8,
 }
 
 impl Board {
-    fn new(layout: &Layout) -> Board {
+    pub(crate) fn new(layout: &Layout) -> Board {
         let (w, h) = (screen_width(), screen_height());
         let cell = (w * 0.56 / layout.width as f32).min(h * 0.86 / layout.height as f32);
         let bw = cell * layout.width as f32;
@@ -43,7 +43,7 @@ impl Board {
     }
 
     /// Centre of a cell on screen.
-    fn centre(&self, p: Pos) -> Vec2 {
+    pub(crate) fn centre(&self, p: Pos) -> Vec2 {
         vec2(self.x + (p.x as f32 + 0.5) * self.cell, self.y + ((self.h - 1 - p.y) as f32 + 0.5) * self.cell)
     }
 }
@@ -66,23 +66,23 @@ pub fn warm_font_cache() {
     }
 }
 
-fn txt(text: &str, x: f32, y: f32, size: f32, color: Color) {
+pub(crate) fn txt(text: &str, x: f32, y: f32, size: f32, color: Color) {
     let (font_size, font_scale) = base(size);
     draw_text_ex(text, x, y, TextParams { font_size, font_scale, color, ..Default::default() });
 }
 
-fn measure(text: &str, size: f32) -> TextDimensions {
+pub(crate) fn measure(text: &str, size: f32) -> TextDimensions {
     let (b, scale) = base(size);
     measure_text(text, None, b, scale)
 }
 
-fn text_centered(text: &str, x: f32, y: f32, size: f32, color: Color) {
+pub(crate) fn text_centered(text: &str, x: f32, y: f32, size: f32, color: Color) {
     let d = measure(text, size);
     txt(text, x - d.width / 2.0, y, size, color);
 }
 
 /// `text` broken into lines no wider than `width` at `size`.
-fn wrap_lines(text: &str, width: f32, size: f32) -> Vec<String> {
+pub(crate) fn wrap_lines(text: &str, width: f32, size: f32) -> Vec<String> {
     let mut lines = Vec::new();
     let mut line = String::new();
     for word in text.split_whitespace() {
@@ -99,7 +99,7 @@ fn wrap_lines(text: &str, width: f32, size: f32) -> Vec<String> {
     lines
 }
 
-fn wrap(text: &str, x: f32, mut y: f32, width: f32, size: f32, color: Color) -> f32 {
+pub(crate) fn wrap(text: &str, x: f32, mut y: f32, width: f32, size: f32, color: Color) -> f32 {
     for line in wrap_lines(text, width, size) {
         txt(&line, x, y, size, color);
         y += size * 1.25;
@@ -108,7 +108,7 @@ fn wrap(text: &str, x: f32, mut y: f32, width: f32, size: f32, color: Color) -> 
 }
 
 /// An ingredient icon of size `s` centred at `c`.
-fn ingredient(name: &str, c: Vec2, s: f32) {
+pub(crate) fn ingredient(name: &str, c: Vec2, s: f32) {
     let col = ingredient_color(name);
     match name {
         "buns" => {
@@ -135,7 +135,7 @@ fn ingredient(name: &str, c: Vec2, s: f32) {
     }
 }
 
-fn person(c: Vec2, s: f32, col: Color) {
+pub(crate) fn person(c: Vec2, s: f32, col: Color) {
     draw_circle(c.x, c.y - s * 0.22, s * 0.18, col);
     draw_triangle(
         vec2(c.x - s * 0.28, c.y + s * 0.4),
@@ -145,7 +145,7 @@ fn person(c: Vec2, s: f32, col: Color) {
     );
 }
 
-fn robot(c: Vec2, s: f32) {
+pub(crate) fn robot(c: Vec2, s: f32) {
     let body = Color::new(0.35, 0.45, 0.6, 1.0);
     draw_rectangle(c.x - s * 0.32, c.y - s * 0.3, s * 0.64, s * 0.6, body);
     draw_line(c.x, c.y - s * 0.3, c.x, c.y - s * 0.45, 3.0, body);
@@ -155,14 +155,14 @@ fn robot(c: Vec2, s: f32) {
     draw_rectangle(c.x - s * 0.15, c.y + s * 0.1, s * 0.3, s * 0.06, WHITE);
 }
 
-fn cross(c: Vec2, s: f32) {
+pub(crate) fn cross(c: Vec2, s: f32) {
     let t = s * 0.14;
     draw_line(c.x - s * 0.4, c.y - s * 0.4, c.x + s * 0.4, c.y + s * 0.4, t, RED);
     draw_line(c.x - s * 0.4, c.y + s * 0.4, c.x + s * 0.4, c.y - s * 0.4, t, RED);
 }
 
 /// An arrow pointing along `dir` (unit vector, screen coordinates).
-fn arrow(c: Vec2, s: f32, dir: Vec2, col: Color) {
+pub(crate) fn arrow(c: Vec2, s: f32, dir: Vec2, col: Color) {
     let tip = c + dir * s * 0.45;
     let tail = c - dir * s * 0.45;
     let side = vec2(-dir.y, dir.x);
@@ -170,13 +170,13 @@ fn arrow(c: Vec2, s: f32, dir: Vec2, col: Color) {
     draw_triangle(tip, tip - dir * s * 0.35 + side * s * 0.25, tip - dir * s * 0.35 - side * s * 0.25, col);
 }
 
-fn idle_symbol(c: Vec2, s: f32) {
+pub(crate) fn idle_symbol(c: Vec2, s: f32) {
     draw_circle_lines(c.x, c.y, s * 0.38, s * 0.1, INK);
     draw_rectangle(c.x - s * 0.14, c.y - s * 0.18, s * 0.09, s * 0.36, INK);
     draw_rectangle(c.x + s * 0.05, c.y - s * 0.18, s * 0.09, s * 0.36, INK);
 }
 
-fn arrow_dir(a: Arrow) -> Option<Vec2> {
+pub(crate) fn arrow_dir(a: Arrow) -> Option<Vec2> {
     match a {
         Arrow::Up => Some(vec2(0.0, -1.0)),
         Arrow::Down => Some(vec2(0.0, 1.0)),
@@ -186,13 +186,13 @@ fn arrow_dir(a: Arrow) -> Option<Vec2> {
     }
 }
 
-fn button_rect(y_frac: f32) -> Rect {
+pub(crate) fn button_rect(y_frac: f32) -> Rect {
     let (w, h) = (screen_width(), screen_height());
     let bw = (w * 0.22).max(220.0);
     Rect::new((w - bw) / 2.0, h * y_frac, bw, (h * 0.08).max(48.0))
 }
 
-fn button(r: Rect, label: &str) {
+pub(crate) fn button(r: Rect, label: &str) {
     let hover = r.contains(mouse_position().into());
     draw_rectangle(r.x, r.y, r.w, r.h, if hover { Color::new(0.2, 0.5, 0.25, 1.0) } else { GREEN });
     text_centered(label, r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
@@ -202,8 +202,8 @@ fn clicked(r: Rect) -> bool {
     is_mouse_button_pressed(MouseButton::Left) && r.contains(mouse_position().into())
 }
 
-const START_BUTTON: f32 = 0.88;
-const DOWNLOAD_BUTTON: f32 = 0.62;
+pub(crate) const START_BUTTON: f32 = 0.88;
+pub(crate) const DOWNLOAD_BUTTON: f32 = 0.62;
 
 /// The Start button was clicked this frame.
 pub fn start_clicked() -> bool {
@@ -222,7 +222,10 @@ pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
         (Screen::Error(msg), _) => draw_error(msg),
         (Screen::Start, k) => draw_start(app, k),
         (Screen::Playing, Some(k)) => {
-            draw_game(app, k);
+            match &app.duo {
+                Some(d) => crate::render_duo::draw_game(app, d, k),
+                None => draw_game(app, k),
+            }
             if app.paused.is_some() {
                 let (w, h) = (screen_width(), screen_height());
                 draw_rectangle(0.0, 0.0, w, h, Color::new(0.0, 0.0, 0.0, 0.55));
@@ -266,6 +269,9 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
         [one] => format!(" The robot needs your help with the {one}: reach in while it does."),
         many => format!(" The robot needs your help with the {}: reach in while it does.", many.join(" and the ")),
     };
+    if app.params.as_ref().is_some_and(|p| p.humans > 1) {
+        return crate::render_duo::draw_start(app, k, size);
+    }
     let lines = [
         format!(
             "You and the robot share a kitchen. Collect one of each ingredient{listed} from the trays and deliver your burger to your plate. Make as many burgers as you can together."
@@ -327,6 +333,9 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
 
 fn draw_end(app: &App) {
     let (w, h) = (screen_width(), screen_height());
+    if let Some(d) = &app.duo {
+        return crate::render_duo::draw_end(app, d);
+    }
     if app.study {
         // The study page takes over (saving, then the questionnaire).
         text_centered("Thank you! The game is over.", w / 2.0, h * 0.3, h / 14.0, INK);
@@ -349,11 +358,11 @@ fn draw_end(app: &App) {
     text_centered("Please enter this id in the questionnaire to continue.", w / 2.0, h * 0.88, h / 26.0, INK);
 }
 
-fn lerp_pose(board: &Board, a: Pose, b: Pose, t: f32) -> Vec2 {
+pub(crate) fn lerp_pose(board: &Board, a: Pose, b: Pose, t: f32) -> Vec2 {
     board.centre(a.pos).lerp(board.centre(b.pos), t)
 }
 
-fn reach_line(board: &Board, layout: &Layout, who: layout::Actor, from: Vec2, pose: Pose, col: Color) {
+pub(crate) fn reach_line(board: &Board, layout: &Layout, who: layout::Actor, from: Vec2, pose: Pose, col: Color) {
     if let Some(t) = pose.reach {
         let to = board.centre(layout.target_pos(who, t));
         let p = from.lerp(to, 0.6);
@@ -367,34 +376,8 @@ fn draw_game(app: &App, k: &Kitchen) {
     let layout = k.layout();
     let board = Board::new(layout);
     let c = board.cell;
-    // Cells.
-    for y in 0..layout.height {
-        for x in 0..layout.width {
-            let p = Pos::new(x, y);
-            let ctr = board.centre(p);
-            let (x0, y0) = (ctr.x - c / 2.0, ctr.y - c / 2.0);
-            match layout.cell(p).unwrap_or(Cell::Wall) {
-                Cell::Wall => draw_rectangle(x0, y0, c, c, Color::new(0.3, 0.3, 0.32, 1.0)),
-                Cell::Floor(layout::Actor::Robot) => draw_rectangle(x0, y0, c, c, Color::new(0.82, 0.84, 0.88, 1.0)),
-                Cell::Floor(layout::Actor::Human) => draw_rectangle(x0, y0, c, c, Color::new(0.93, 0.88, 0.78, 1.0)),
-                Cell::Tray(t) => {
-                    draw_rectangle(x0, y0, c, c, Color::new(0.6, 0.45, 0.3, 1.0));
-                    draw_rectangle(x0 + c * 0.08, y0 + c * 0.08, c * 0.84, c * 0.84, Color::new(0.95, 0.95, 0.95, 1.0));
-                    ingredient(&layout.trays[t.0 as usize].ingredient, ctr, c * 0.6);
-                }
-                Cell::Plate(owner) => {
-                    draw_rectangle(x0, y0, c, c, Color::new(0.6, 0.45, 0.3, 1.0));
-                    draw_circle(ctr.x, ctr.y, c * 0.36, WHITE);
-                    draw_circle_lines(ctr.x, ctr.y, c * 0.36, 3.0, Color::new(0.7, 0.7, 0.7, 1.0));
-                    if owner == layout::Actor::Human && view.delivery_marker {
-                        draw_circle_lines(ctr.x, ctr.y, c * 0.46, c * 0.07, Color::new(1.0, 0.8, 0.0, 1.0));
-                        text_centered("deliver!", ctr.x, y0 + c * 0.16, c * 0.2, INK);
-                    }
-                }
-            }
-            draw_rectangle_lines(x0, y0, c, c, 1.0, Color::new(0.0, 0.0, 0.0, 0.15));
-        }
-    }
+    let marked: Vec<Pos> = if view.delivery_marker { vec![layout.human.plate] } else { Vec::new() };
+    draw_cells(&board, layout, &marked);
     // Actors, animated over the step.
     let t = app.anim_t();
     let prev = app.prev.as_ref().unwrap_or(view);
@@ -435,7 +418,40 @@ fn draw_game(app: &App, k: &Kitchen) {
     }
 }
 
-fn inventory_panel(title: &str, items: &[String], layout: &Layout, x: f32, y: f32, width: f32, size: f32) {
+/// The grid: walls, both floors, trays with their ingredient, plates (a
+/// ring and "deliver!" over the plates in `marked`).
+pub(crate) fn draw_cells(board: &Board, layout: &Layout, marked: &[Pos]) {
+    let c = board.cell;
+    for y in 0..layout.height {
+        for x in 0..layout.width {
+            let p = Pos::new(x, y);
+            let ctr = board.centre(p);
+            let (x0, y0) = (ctr.x - c / 2.0, ctr.y - c / 2.0);
+            match layout.cell(p).unwrap_or(Cell::Wall) {
+                Cell::Wall => draw_rectangle(x0, y0, c, c, Color::new(0.3, 0.3, 0.32, 1.0)),
+                Cell::Floor(layout::Actor::Robot) => draw_rectangle(x0, y0, c, c, Color::new(0.82, 0.84, 0.88, 1.0)),
+                Cell::Floor(layout::Actor::Human) => draw_rectangle(x0, y0, c, c, Color::new(0.93, 0.88, 0.78, 1.0)),
+                Cell::Tray(t) => {
+                    draw_rectangle(x0, y0, c, c, Color::new(0.6, 0.45, 0.3, 1.0));
+                    draw_rectangle(x0 + c * 0.08, y0 + c * 0.08, c * 0.84, c * 0.84, Color::new(0.95, 0.95, 0.95, 1.0));
+                    ingredient(&layout.trays[t.0 as usize].ingredient, ctr, c * 0.6);
+                }
+                Cell::Plate(_) => {
+                    draw_rectangle(x0, y0, c, c, Color::new(0.6, 0.45, 0.3, 1.0));
+                    draw_circle(ctr.x, ctr.y, c * 0.36, WHITE);
+                    draw_circle_lines(ctr.x, ctr.y, c * 0.36, 3.0, Color::new(0.7, 0.7, 0.7, 1.0));
+                    if marked.contains(&p) {
+                        draw_circle_lines(ctr.x, ctr.y, c * 0.46, c * 0.07, Color::new(1.0, 0.8, 0.0, 1.0));
+                        text_centered("deliver!", ctr.x, y0 + c * 0.16, c * 0.2, INK);
+                    }
+                }
+            }
+            draw_rectangle_lines(x0, y0, c, c, 1.0, Color::new(0.0, 0.0, 0.0, 0.15));
+        }
+    }
+}
+
+pub(crate) fn inventory_panel(title: &str, items: &[String], layout: &Layout, x: f32, y: f32, width: f32, size: f32) {
     txt(title, x, y, size, INK);
     let s = (width / 3.2).min(size * 2.6);
     for (i, t) in layout.trays.iter().enumerate() {
@@ -449,7 +465,7 @@ fn inventory_panel(title: &str, items: &[String], layout: &Layout, x: f32, y: f3
 }
 
 /// Rectangles as `[x, y, w, h]` in CSS pixels (macroquad's logical pixels).
-fn rect(x: f32, y: f32, w: f32, h: f32) -> [f32; 4] {
+pub(crate) fn rect(x: f32, y: f32, w: f32, h: f32) -> [f32; 4] {
     [x, y, w, h]
 }
 

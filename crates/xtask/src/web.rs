@@ -136,9 +136,9 @@ pub fn web() -> Result<PathBuf> {
         let src = std::fs::read_to_string(path)?;
         let scenario =
             layout::parse_scenario(&src).map_err(|e| anyhow::anyhow!(e.render(&path.display().to_string(), &src)))?;
-        // Explicit MDPs have no kitchen to play; kitchens for several humans
-        // are not playable in the browser yet (the kitchen runs one human).
-        if scenario.layout().is_none_or(|l| l.num_humans() > 1) {
+        // Explicit MDPs have no kitchen to play (kitchens for two humans
+        // play with `?humans=2`).
+        if scenario.layout().is_none() {
             continue;
         }
         let tables = synthesis::synthesize(&scenario, &synthesis::Options::default())

@@ -14,4 +14,4 @@ mod session;
 pub use bots::{CrowdBot, simulate_central, simulate_crowd, simulate_crowd_results};
 pub use index::{Crowd, CrowdOptions, Duty, Priority};
 pub use log::{CROWD_LOG_FORMAT, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
-pub use session::{CrowdError, CrowdOutcome, CrowdRecord, CrowdSession, CrowdState, HumanCounters};
+pub use session::{CrowdError, CrowdOutcome, CrowdRecord, CrowdSession, CrowdState, CrowdView, HumanCounters};

@@ -153,6 +153,39 @@ pub struct CrowdRecord {
     pub state_hash: String,
 }
 
+/// What the players must see before the coming step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CrowdView {
+    /// Steps taken so far.
+    pub step: u32,
+    /// The robot's pose.
+    pub robot: Pose,
+    /// The robot's move for the coming step.
+    pub robot_next: String,
+    /// Each human's pose.
+    pub humans: Vec<Pose>,
+    /// Each human's ingredients, in tray order.
+    pub human_inventories: Vec<Vec<String>>,
+    /// The robot's ingredients, in tray order.
+    pub robot_inventory: Vec<String>,
+    /// Each human's burgers.
+    pub human_burgers: Vec<u32>,
+    /// Robot burgers.
+    pub robot_burgers: u32,
+    /// Each human's violations.
+    pub violations: Vec<u32>,
+    /// The advice each human sees for the coming step.
+    pub advice: Vec<Advice>,
+    /// Per human: its inventory is complete (the marker over its plate).
+    pub delivery_markers: Vec<bool>,
+    /// A reset just happened: fade to black.
+    pub fading: bool,
+    /// The robot is delivering.
+    pub delivering: bool,
+    /// Per human: it is reaching in; its next step is the automatic withdrawal.
+    pub withdrawing: Vec<bool>,
+}
+
 /// The result of a step with several humans.
 #[derive(Clone, Debug, PartialEq)]
 pub enum CrowdOutcome {
@@ -272,6 +305,30 @@ impl CrowdSession {
             Condition::Text => {
                 Advice::Text { forbidden, encouraged, sentence: c.sentence(h, plan.forbidden[h], &plan.asked[h]) }
             }
+        }
+    }
+
+    /// What the players must see now.
+    pub fn view(&self) -> CrowdView {
+        let s = &self.state;
+        let k = &*self.crowd.kitchen;
+        let full = k.layout().full_inventory();
+        let action = self.robot_action();
+        CrowdView {
+            step: s.steps,
+            robot: k.robot_pose(s.robot),
+            robot_next: k.tables().robot.states[s.robot.0 as usize].actions[action as usize].name.clone(),
+            humans: s.humans.clone(),
+            human_inventories: s.inventories.iter().map(|&i| self.names(i)).collect(),
+            robot_inventory: self.names(s.robot_inventory),
+            human_burgers: s.counters.iter().map(|c| c.burgers).collect(),
+            robot_burgers: s.robot_burgers,
+            violations: s.counters.iter().map(|c| c.violations).collect(),
+            advice: self.advice(),
+            delivery_markers: s.inventories.iter().map(|&i| i == full).collect(),
+            fading: s.fading,
+            delivering: matches!(s.phase, Phase::Delivering(_)),
+            withdrawing: s.humans.iter().map(|p| p.reach.is_some()).collect(),
         }
     }
 
