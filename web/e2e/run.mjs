@@ -285,6 +285,74 @@ for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
   await page.close();
 }
 
+// Two players on one screen (?humans=2): lockstep, a marker while one waits,
+// each player's own bubble covering no tray, plate or actor, the log replays.
+{
+  const overlap = (a, b) => a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3];
+  for (const condition of ["least-limiting", "text"]) {
+    const { page, errors } = await open(`?humans=2&condition=${condition}&seed=7&pid=duo${condition.length}&duration=12`);
+    check((await screen(page)) === "start", `two players ${condition}: the start screen comes up`);
+    await startGame(page);
+    const v0 = await view(page);
+    check(v0 && v0.humans.length === 2 && v0.advice.length === 2, `two players ${condition}: two humans, advice for each`);
+    // Only player 1 chooses: no step, a pending marker.
+    await press(page, "ArrowDown");
+    const v1 = await view(page);
+    check(v1.step === 0 && v1.pending[0] === true && v1.pending[1] === false, `two players ${condition}: a step waits for the partner (${JSON.stringify(v1.pending)})`);
+    await press(page, "s");
+    const v2 = await view(page);
+    check(v2.step === 1 && !v2.pending[0] && !v2.pending[1], `two players ${condition}: both chose, one step (step ${v2.step})`);
+    if (condition === "least-limiting") await shot(page, "two-players");
+    let seen = 0, differ = 0, bad = [];
+    const p1 = ["ArrowLeft", "ArrowDown", "ArrowRight", "ArrowDown", "Space", "ArrowRight", "ArrowDown"];
+    const p2 = ["d", "s", "a", "s", "e", "a", "s"];
+    for (let i = 0; (await screen(page)) === "playing" && i < 40; i++) {
+      const g = JSON.parse(await page.evaluate(() => window.adviser.geometry()) || "null");
+      if (g && g.bubbles) {
+        for (const b of g.bubbles.filter(Boolean)) {
+          seen += 1;
+          const inside = b[0] >= 0 && b[1] >= 0 && b[0] + b[2] <= g.screen[0] + 0.5 && b[1] + b[3] <= g.screen[1] + 0.5;
+          const hits = [...g.trays.map((r) => ["tray", r]), ...g.plates.map((r) => ["plate", r]), ["robot", g.robot], ...g.humans.map((r) => ["human", r])]
+            .filter(([, r]) => overlap(b, r)).map(([n]) => n);
+          if (!inside || hits.length) bad.push({ step: i, bubble: b, hits, inside });
+        }
+        const bs = g.bubbles.filter(Boolean);
+        for (let a = 0; a < bs.length; a++) for (let c = a + 1; c < bs.length; c++) if (overlap(bs[a], bs[c])) bad.push({ step: i, bubbles: bs });
+      }
+      const v = await view(page);
+      if (JSON.stringify(v.advice[0]) !== JSON.stringify(v.advice[1])) differ += 1;
+      await page.keyboard.press(p1[i % p1.length]);
+      await press(page, p2[i % p2.length]);
+    }
+    check(seen > 0 && bad.length === 0, `two players ${condition}: the bubbles (${seen} shown) cover no tray, plate, actor or each other ${bad.length ? JSON.stringify(bad[0]) : ""}`);
+    check(differ > 0, `two players ${condition}: the players were told different things (${differ} steps)`);
+    for (let i = 0; (await screen(page)) === "playing" && i < 40; i++) await page.waitForTimeout(250);
+    check((await screen(page)) === "end", `two players ${condition}: the session ends after its duration`);
+    const [download] = await Promise.all([
+      page.waitForEvent("download", { timeout: 5000 }),
+      page.mouse.click(683, 768 * 0.62 + 30),
+    ]);
+    const file = path.join(shots, `duo-${condition}.jsonl`);
+    await download.saveAs(file);
+    const text = fs.readFileSync(file, "utf8");
+    check(text === (await logText(page)) && text.startsWith('{"format":"adviser-crowd-log"'), `two players ${condition}: the download is the crowd log`);
+    try {
+      const out = execFileSync(path.join(root, "target/release/adviser"), ["replay", file, "--tables", path.join(site, "tables/burger-duo.json"),
+        "--scenario", path.join(root, "assets/scenarios/burger-duo.toml")], { encoding: "utf8" });
+      check(out.includes("replay identically"), `two players ${condition}: adviser replay: ${out.trim()}`);
+    } catch (e) {
+      check(false, `two players ${condition}: adviser replay failed: ${e.stderr || e}`);
+    }
+    check(errors.length === 0, `two players ${condition}: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
+    await page.close();
+  }
+  // A one-human kitchen asked for two players is explained, not played.
+  const { page, errors } = await open("?humans=2&condition=least-limiting&scenario=burger-study");
+  check((await screen(page)) === "error", "humans=2 with a one-human kitchen shows the error screen");
+  check(errors.length === 0, "no console errors on that error screen");
+  await page.close();
+}
+
 // RFC 4180 CSV (quoted fields with commas, quotes and newlines).
 function parseCsv(text) {
   const rows = [];

@@ -133,8 +133,9 @@ pub(crate) fn draw_game(app: &App, d: &Duo, k: &Kitchen) {
     let width = board.x * 0.86;
     for (i, inv) in view.human_inventories.iter().enumerate() {
         let y = h * (0.06 + 0.3 * i as f32);
-        inventory_panel(&format!("Player {} ({})", i + 1, KEYS[i % 2]), inv, layout, left, y, width, size);
-        draw_rectangle(left, y + size * 0.25, size * 0.5, size * 0.5, colour(i));
+        // The panel with its title in the player's colour.
+        inventory_panel("", inv, layout, left, y, width, size);
+        txt(&format!("Player {} ({})", i + 1, KEYS[i % 2]), left, y, size, colour(i));
     }
     inventory_panel("Robot's ingredients", &view.robot_inventory, layout, left, h * 0.66, width, size);
     let right = board.x + c * layout.width as f32 + board.x * 0.1;
