@@ -15,7 +15,7 @@ use serde::Serialize;
 use synthesis::Tables;
 
 use crate::Outcome;
-use crate::sim::{ReplayArgs, SimulateArgs, load_tables};
+use crate::sim_args::{ReplayArgs, SimulateArgs, load_tables};
 
 /// A row per human and session.
 #[derive(Serialize)]

@@ -9,6 +9,7 @@ mod crowd;
 mod dfa;
 mod serve;
 mod sim;
+mod sim_args;
 mod synth;
 
 use std::process::ExitCode;
@@ -32,9 +33,9 @@ enum Command {
     /// delivery and NextMove plans.
     Synth(synth::SynthArgs),
     /// Simulate participants playing a kitchen session; print their results.
-    Simulate(sim::SimulateArgs),
+    Simulate(sim_args::SimulateArgs),
     /// Re-simulate a session log and check every step.
-    Replay(sim::ReplayArgs),
+    Replay(sim_args::ReplayArgs),
     /// The paper's statistics (Table I, ANOVAs, Tukey HSD, Poisson regression) from a per-participant CSV.
     Analyze(analyze::AnalyzeArgs),
     /// Run the study server: consent, instructions, the game, the

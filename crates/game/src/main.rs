@@ -534,7 +534,11 @@ async fn main() {
             let name = if app.duo.is_some() { "adviser-duo" } else { "adviser" };
             web::download(&format!("{name}-{}.jsonl", app.participant_id), app.log_text());
         }
-        render::draw(&app, kitchen.as_deref());
+        if app.params.as_ref().is_some_and(|p| p.humans > 1) {
+            render_duo::draw(&app, kitchen.as_deref());
+        } else {
+            render::draw(&app, kitchen.as_deref());
+        }
         let view = match &app.duo {
             Some(d) => d.published(),
             None => app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default(),

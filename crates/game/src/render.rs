@@ -222,10 +222,7 @@ pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
         (Screen::Error(msg), _) => draw_error(msg),
         (Screen::Start, k) => draw_start(app, k),
         (Screen::Playing, Some(k)) => {
-            match &app.duo {
-                Some(d) => crate::render_duo::draw_game(app, d, k),
-                None => draw_game(app, k),
-            }
+            draw_game(app, k);
             if app.paused.is_some() {
                 let (w, h) = (screen_width(), screen_height());
                 draw_rectangle(0.0, 0.0, w, h, Color::new(0.0, 0.0, 0.0, 0.55));
@@ -243,7 +240,7 @@ pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
     }
 }
 
-fn draw_error(msg: &str) {
+pub(crate) fn draw_error(msg: &str) {
     let (w, h) = (screen_width(), screen_height());
     text_centered("This study link is not valid", w / 2.0, h * 0.3, 48.0, RED);
     wrap(msg, w * 0.2, h * 0.42, w * 0.6, 30.0, INK);
@@ -269,9 +266,6 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
         [one] => format!(" The robot needs your help with the {one}: reach in while it does."),
         many => format!(" The robot needs your help with the {}: reach in while it does.", many.join(" and the ")),
     };
-    if app.params.as_ref().is_some_and(|p| p.humans > 1) {
-        return crate::render_duo::draw_start(app, k, size);
-    }
     let lines = [
         format!(
             "You and the robot share a kitchen. Collect one of each ingredient{listed} from the trays and deliver your burger to your plate. Make as many burgers as you can together."
@@ -333,9 +327,6 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
 
 fn draw_end(app: &App) {
     let (w, h) = (screen_width(), screen_height());
-    if let Some(d) = &app.duo {
-        return crate::render_duo::draw_end(app, d);
-    }
     if app.study {
         // The study page takes over (saving, then the questionnaire).
         text_centered("Thank you! The game is over.", w / 2.0, h * 0.3, h / 14.0, INK);

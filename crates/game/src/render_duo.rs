@@ -8,12 +8,12 @@ use kitchen::{Advice, Condition, Kitchen};
 use layout::{HumanId, Layout, Pos, Pose};
 use macroquad::prelude::*;
 
-use crate::App;
 use crate::duo::Duo;
 use crate::render::{
-    Board, GREEN, INK, START_BUTTON, arrow, button, button_rect, cross, draw_cells, ingredient, inventory_panel,
-    lerp_pose, person, reach_line, rect, robot, text_centered, txt, wrap, wrap_lines,
+    Board, GREEN, INK, PAPER, START_BUTTON, arrow, button, button_rect, cross, draw_cells, draw_error, ingredient,
+    inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered, txt, wrap, wrap_lines,
 };
+use crate::{App, Screen};
 
 /// The players' colours.
 pub(crate) const COLOURS: [Color; 2] = [Color::new(0.15, 0.3, 0.75, 1.0), Color::new(0.8, 0.38, 0.05, 1.0)];
@@ -23,9 +23,24 @@ fn colour(h: usize) -> Color {
     COLOURS[h % COLOURS.len()]
 }
 
+/// Draw the current screen of a game of several players (what
+/// `render::draw` is for one).
+pub(crate) fn draw(app: &App, kitchen: Option<&Kitchen>) {
+    clear_background(PAPER);
+    match (&app.screen, kitchen, &app.duo) {
+        (Screen::Error(msg), _, _) => draw_error(msg),
+        (Screen::Start, k, _) => draw_start(app, k),
+        (Screen::Playing, Some(k), Some(d)) => draw_game(app, d, k),
+        (Screen::End, _, Some(d)) => draw_end(app, d),
+        _ => {}
+    }
+}
+
 /// The start screen for several players.
-pub(crate) fn draw_start(app: &App, k: Option<&Kitchen>, size: f32) {
+fn draw_start(app: &App, k: Option<&Kitchen>) {
     let (w, h) = (screen_width(), screen_height());
+    let size = (h / 28.0).max(18.0);
+    text_centered("Make burgers with the robot", w / 2.0, h * 0.1, size * 1.8, INK);
     let x = w * 0.18;
     let mut y = h * 0.18;
     let trays: Vec<&str> = k.map_or(Vec::new(), |k| k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect());
@@ -62,7 +77,7 @@ pub(crate) fn draw_start(app: &App, k: Option<&Kitchen>, size: f32) {
 }
 
 /// The end screen: the session id, each player's burgers, the log download.
-pub(crate) fn draw_end(app: &App, d: &Duo) {
+fn draw_end(app: &App, d: &Duo) {
     let (w, h) = (screen_width(), screen_height());
     text_centered("Thank you! The game is over.", w / 2.0, h * 0.18, h / 14.0, INK);
     text_centered("Your session id:", w / 2.0, h * 0.32, h / 22.0, INK);
@@ -84,7 +99,7 @@ fn target_pos(layout: &Layout, h: usize, pose: Pose) -> Option<Pos> {
 }
 
 /// The game screen.
-pub(crate) fn draw_game(app: &App, d: &Duo, k: &Kitchen) {
+fn draw_game(app: &App, d: &Duo, k: &Kitchen) {
     let view = &d.view;
     let prev = &d.prev;
     let layout = k.layout();
