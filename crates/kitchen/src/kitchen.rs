@@ -14,9 +14,9 @@ pub enum KitchenError {
     /// The robot has no delivery plan.
     #[error("the tables have no delivery plan")]
     NoDelivery,
-    /// The tables are for several humans; sessions run one human so far.
+    /// The tables are for several humans: they run in a `CrowdSession`.
     #[error(
-        "the tables of scenario `{0}` are for {1} humans; kitchen sessions run one human so far (synthesis, the per-human advice and `adviser synth` support several)"
+        "the tables of scenario `{0}` are for {1} humans, and a one-human session cannot run them (several humans play in a crowd session: `adviser simulate`, `adviser replay` and the game's `?humans=2`; the study server does not run them yet)"
     )]
     SeveralHumans(String, usize),
     /// The tables do not fit together.
