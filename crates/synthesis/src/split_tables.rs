@@ -73,6 +73,7 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
             advised_states: 0,
             exact_states: 0,
             restricted_states: 0,
+            lost_valuations: 0,
             duty_states: 0,
         })
         .collect();
@@ -121,7 +122,12 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
             let duty = node.duties.iter().flatten().any(|d| d.humans.contains(&i));
             if told || duty {
                 r.advised_states += 1;
-                if exact { r.exact_states += 1 } else { r.restricted_states += 1 }
+                if exact {
+                    r.exact_states += 1
+                } else {
+                    r.restricted_states += 1;
+                    r.lost_valuations += lost[0];
+                }
             }
             r.duty_states += usize::from(duty);
         }

@@ -355,6 +355,9 @@ pub struct HumanReport {
     pub exact_states: usize,
     /// Of those, where the split forbids more than the joint assumption.
     pub restricted_states: usize,
+    /// Joint valuations over its restricted states that the joint
+    /// assumption allowed and the split forbids.
+    pub lost_valuations: u64,
     /// Player-2 states where it can meet a fairness duty.
     pub duty_states: usize,
 }

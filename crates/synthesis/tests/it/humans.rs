@@ -363,3 +363,47 @@ fn one_human_tables_have_no_humans_section_and_keep_version_3() {
     assert!(out.tables.humans.is_none() && out.split.is_none());
     assert!(!out.tables.to_json().contains("\"humans\""));
 }
+
+#[test]
+fn burger_duo_splits_exactly_where_the_robot_is_concerned_and_reports_per_human() {
+    let src = std::fs::read_to_string(crate::scenario_path("burger-duo.toml")).unwrap();
+    let out = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap();
+    let t = out.tables.humans.as_ref().unwrap();
+    assert_eq!(t.propositions.len(), 2);
+    assert!(
+        t.propositions[0].iter().all(|p| p.ends_with("_h1")) && t.propositions[1].iter().all(|p| p.ends_with("_h2"))
+    );
+    assert_eq!(t.orders, vec![vec![0, 1], vec![1, 0]]);
+    assert!(t.refused.is_empty() && t.mixed_sound);
+    // Both kinds of split occur: exact (only the robot's tray is forbidden,
+    // a product) and restricted (the lettuce for one human at a time).
+    let exact = t.advice.iter().filter(|a| a.exact()).count();
+    let restricted = t.advice.len() - exact;
+    assert!(exact > 0 && restricted > 0, "{exact} {restricted}");
+    // The order's cost adds up its restricted entries.
+    let total: u64 = t.advice.iter().filter(|a| !a.exact()).map(|a| a.lost[0]).sum();
+    assert_eq!(t.costs[0].lost_valuations, total);
+    assert!(t.report[1].lost_valuations > 0);
+    // Every exact entry forbids each human exactly its part of the joint cover.
+    for a in t.advice.iter().filter(|a| a.exact()) {
+        let joint =
+            out.tables.advice.iter().find(|j| (j.robot, j.action, j.dfa) == (a.robot, a.action, a.dfa)).unwrap();
+        let mut parts: Vec<String> =
+            (0..2).flat_map(|h| t.forbidden(a, 0, h).iter().flat_map(|c| c.pos.clone())).collect();
+        let mut whole: Vec<String> = joint.forbidden.iter().flat_map(|c| c.pos.clone()).collect();
+        parts.sort();
+        whole.sort();
+        assert_eq!(parts, whole, "{},{},{}", a.robot, a.action, a.dfa);
+    }
+}
+
+#[test]
+fn a_proposition_of_a_human_that_does_not_exist_is_named_with_its_position() {
+    let src = std::fs::read_to_string(crate::scenario_path("burger-duo.toml")).unwrap();
+    let bad = src.replacen("G !(lettuce_h1 && lettuce_h2)", "G !(lettuce_h1 && lettuce_h3)", 1);
+    let scenario = parse_scenario(&bad).unwrap();
+    let e = synthesize(&scenario, &Options::default()).err().expect("refused");
+    assert!(matches!(&e, SynthError::UnknownProposition { name, .. } if name == "lettuce_h3"), "{e}");
+    let at = e.offset().unwrap();
+    assert_eq!(&bad[at..at + 10], "lettuce_h3");
+}
