@@ -402,7 +402,7 @@ fn a_proposition_of_a_human_that_does_not_exist_is_named_with_its_position() {
     let src = std::fs::read_to_string(crate::scenario_path("burger-duo.toml")).unwrap();
     let bad = src.replacen("G !(lettuce_h1 && lettuce_h2)", "G !(lettuce_h1 && lettuce_h3)", 1);
     let scenario = parse_scenario(&bad).unwrap();
-    let e = synthesize(&scenario, &Options::default()).err().expect("refused");
+    let e = synthesize(&scenario, &Options::default()).expect_err("refused");
     assert!(matches!(&e, SynthError::UnknownProposition { name, .. } if name == "lettuce_h3"), "{e}");
     let at = e.offset().unwrap();
     assert_eq!(&bad[at..at + 10], "lettuce_h3");
