@@ -15,7 +15,7 @@ use serde::Serialize;
 use synthesis::Tables;
 
 use crate::Outcome;
-use crate::sim_args::{ReplayArgs, SimulateArgs, load_tables};
+use crate::sim_args::{ReplayArgs, SimulateArgs, load_tables, write_rows};
 
 /// A row per human and session.
 #[derive(Serialize)]
@@ -173,16 +173,7 @@ pub fn run_simulate(args: &SimulateArgs, tables: Tables, base: Options, steps: u
             });
         }
     }
-    if let Some(path) = &args.csv {
-        let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
-        for r in &rows {
-            w.serialize(r)?;
-        }
-        w.flush()?;
-    }
-    if args.json {
-        println!("{}", serde_json::to_string(&serde_json::json!({ "participants": rows }))?);
-    } else {
+    if !write_rows(args.csv.as_deref(), args.json, &rows)? {
         println!(
             "{:>10} {:>5} {:>14} {:>15} {:>15} {:>13} {:>13} {:>10}",
             "session_id",

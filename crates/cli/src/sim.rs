@@ -9,7 +9,7 @@ use kitchen::{Kitchen, Log, Options, SessionResult, ViolationRule, replay, simul
 use serde::Serialize;
 
 use crate::Outcome;
-use crate::sim_args::{ReplayArgs, SimulateArgs, load_tables};
+use crate::sim_args::{ReplayArgs, SimulateArgs, load_tables, write_rows};
 
 /// A results row with the original study's column names first.
 #[derive(Serialize)]
@@ -124,16 +124,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
             seed,
         });
     }
-    if let Some(path) = &args.csv {
-        let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
-        for r in &rows {
-            w.serialize(r)?;
-        }
-        w.flush()?;
-    }
-    if args.json {
-        println!("{}", serde_json::to_string(&serde_json::json!({ "participants": rows }))?);
-    } else {
+    if !write_rows(args.csv.as_deref(), args.json, &rows)? {
         println!(
             "{:>14} {:>15} {:>11} {:>15} {:>13} {:>13} {:>10}",
             "participant_id",

@@ -121,3 +121,19 @@ pub(crate) fn load_tables(scenario: &Path, tables: Option<&Path>) -> Result<Resu
     };
     Ok(Ok(t))
 }
+
+/// Write `rows` as CSV to `csv` if asked, and print them as
+/// `{"participants": [rows]}` if `json`; whether they were printed.
+pub(crate) fn write_rows<T: serde::Serialize>(csv: Option<&Path>, json: bool, rows: &[T]) -> Result<bool> {
+    if let Some(path) = csv {
+        let mut w = csv::Writer::from_path(path).with_context(|| format!("cannot write {}", path.display()))?;
+        for r in rows {
+            w.serialize(r)?;
+        }
+        w.flush()?;
+    }
+    if json {
+        println!("{}", serde_json::to_string(&serde_json::json!({ "participants": rows }))?);
+    }
+    Ok(json)
+}

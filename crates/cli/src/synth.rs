@@ -85,17 +85,18 @@ struct Report<'a> {
 #[derive(Serialize)]
 struct HumansReport<'a> {
     per_human: &'a [synthesis::tables::HumanReport],
-    orders: Vec<OrderReport<'a>>,
+    orders: Vec<OrderReport>,
     refused: &'a [synthesis::tables::RefusedOrder],
     mixed_sound: bool,
 }
 
 #[derive(Serialize)]
-struct OrderReport<'a> {
+struct OrderReport {
     /// The humans, first the one that gets the most.
     order: Vec<String>,
-    #[serde(flatten)]
-    cost: &'a synthesis::tables::OrderCost,
+    restricted_states: usize,
+    lost_valuations: u64,
+    removed_edges: usize,
 }
 
 fn humans_report(t: &synthesis::tables::HumansTable) -> HumansReport<'_> {
@@ -106,7 +107,9 @@ fn humans_report(t: &synthesis::tables::HumansTable) -> HumansReport<'_> {
             .iter()
             .map(|c| OrderReport {
                 order: c.order.iter().map(|&h| synthesis::HumanId(h).to_string()).collect(),
-                cost: c,
+                restricted_states: c.restricted_states,
+                lost_valuations: c.lost_valuations,
+                removed_edges: c.removed_edges,
             })
             .collect(),
         refused: &t.refused,

@@ -460,8 +460,8 @@ pub(crate) fn rect(x: f32, y: f32, w: f32, h: f32) -> [f32; 4] {
     [x, y, w, h]
 }
 
-/// Where the trays, plates, actors and the bubble are, for the browser test.
-fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Vec2, bubble: Option<[f32; 4]>) {
+/// The on-screen rectangles of the trays and of the plates.
+pub(crate) fn tray_and_plate_rects(board: &Board, layout: &Layout) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
     let c = board.cell;
     let mut trays = Vec::new();
     let mut plates = Vec::new();
@@ -477,6 +477,13 @@ fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Ve
             }
         }
     }
+    (trays, plates)
+}
+
+/// Where the trays, plates, actors and the bubble are, for the browser test.
+fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Vec2, bubble: Option<[f32; 4]>) {
+    let c = board.cell;
+    let (trays, plates) = tray_and_plate_rects(board, layout);
     let actor = |v: Vec2| rect(v.x - c * 0.4, v.y - c * 0.4, c * 0.8, c * 0.8);
     let g = serde_json::json!({
         "screen": [screen_width(), screen_height()],

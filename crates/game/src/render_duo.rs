@@ -11,7 +11,8 @@ use macroquad::prelude::*;
 use crate::duo::Duo;
 use crate::render::{
     Board, GREEN, INK, PAPER, START_BUTTON, arrow, button, button_rect, cross, draw_cells, draw_error, ingredient,
-    inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered, txt, wrap, wrap_lines,
+    inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered, tray_and_plate_rects, txt, wrap,
+    wrap_lines,
 };
 use crate::{App, Screen};
 
@@ -266,20 +267,7 @@ fn frame(x: f32, y: f32, bw: f32, bh: f32, right: f32, robot_at: Vec2) -> (f32, 
 /// Where the trays, plates, actors and bubbles are, for the browser test.
 fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, humans: &[Vec2], bubbles: &[Option<[f32; 4]>]) {
     let c = board.cell;
-    let mut trays = Vec::new();
-    let mut plates = Vec::new();
-    for y in 0..layout.height {
-        for x in 0..layout.width {
-            let p = Pos::new(x, y);
-            let ctr = board.centre(p);
-            let r = rect(ctr.x - c / 2.0, ctr.y - c / 2.0, c, c);
-            match layout.cell(p) {
-                Some(layout::Cell::Tray(_)) => trays.push(r),
-                Some(layout::Cell::Plate(_)) => plates.push(r),
-                _ => {}
-            }
-        }
-    }
+    let (trays, plates) = tray_and_plate_rects(board, layout);
     let actor = |v: Vec2| rect(v.x - c * 0.4, v.y - c * 0.4, c * 0.8, c * 0.8);
     let g = serde_json::json!({
         "screen": [screen_width(), screen_height()],

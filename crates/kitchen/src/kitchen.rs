@@ -158,35 +158,7 @@ impl Kitchen {
             .iter()
             .map(|&p| layout.human_moves(p).into_iter().filter_map(|(q, m)| index(q).map(|i| (i, m))).collect())
             .collect();
-        // Backward breadth-first search from the poses that reach each target.
-        let targets: Vec<Target> =
-            (0..layout.trays.len()).map(|i| Target::Tray(TrayId(i as u8))).chain([Target::Plate]).collect();
-        let n = human_poses.len();
-        let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
-        for (v, ms) in human_moves.iter().enumerate() {
-            for &(w, _) in ms {
-                preds[w as usize].push(v as u32);
-            }
-        }
-        let human_dist = targets
-            .iter()
-            .map(|&t| {
-                let mut d = vec![u32::MAX; n];
-                let mut queue: std::collections::VecDeque<u32> = (0..n as u32)
-                    .filter(|&i| human_poses[i as usize].reach == Some(t))
-                    .inspect(|&i| d[i as usize] = 0)
-                    .collect();
-                while let Some(w) = queue.pop_front() {
-                    for &v in &preds[w as usize] {
-                        if d[v as usize] == u32::MAX {
-                            d[v as usize] = d[w as usize] + 1;
-                            queue.push_back(v);
-                        }
-                    }
-                }
-                d
-            })
-            .collect();
+        let human_dist = walking_distances(&human_poses, &human_moves, layout.trays.len());
         let tray_props: Vec<String> =
             (0..layout.trays.len()).map(|i| layout.human_proposition(Target::Tray(TrayId(i as u8)))).collect();
         let names_a_tray = |c: &NamedCube| matches!(c.pos.as_slice(), [p] if tray_props.contains(p));
@@ -279,6 +251,25 @@ impl Kitchen {
         }
     }
 
+    /// The robot's next state after `action` at `robot`: chance resolved
+    /// with the session's generator `rng`, drawn only when the action has
+    /// several outcomes.
+    pub(crate) fn robot_outcome(&self, robot: RobotStateId, action: u32, rng: &mut u64) -> RobotStateId {
+        let outcomes = &self.tables.robot.states[robot.0 as usize].actions[action as usize].outcomes;
+        if outcomes.len() == 1 {
+            return outcomes[0].0;
+        }
+        let x = (crate::rng::splitmix64(rng) >> 11) as f64 / (1u64 << 53) as f64;
+        let mut acc = 0.0;
+        for &(t, p) in outcomes {
+            acc += p;
+            if x < acc {
+                return t;
+            }
+        }
+        outcomes[outcomes.len() - 1].0
+    }
+
     /// The dense slot of player-2 node (robot, action, DFA state `q`).
     pub(crate) fn slot(&self, robot: RobotStateId, action: u32, q: u32) -> usize {
         (self.action_base[robot.0 as usize] + action) as usize * self.nq + q as usize
@@ -292,6 +283,37 @@ impl Kitchen {
     pub(crate) fn initial_robot(&self) -> RobotStateId {
         self.tables.robot.initial
     }
+}
+
+/// Per target (the trays, then the plate), per pose: the steps from the pose
+/// until reaching into the target (`u32::MAX`: never), by a backward
+/// breadth-first search from the poses that reach it.
+pub(crate) fn walking_distances(poses: &[Pose], moves: &[Vec<(u32, HumanMove)>], trays: usize) -> Vec<Vec<u32>> {
+    let n = poses.len();
+    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (v, ms) in moves.iter().enumerate() {
+        for &(w, _) in ms {
+            preds[w as usize].push(v as u32);
+        }
+    }
+    (0..trays)
+        .map(|t| Target::Tray(TrayId(t as u8)))
+        .chain([Target::Plate])
+        .map(|t| {
+            let mut d = vec![u32::MAX; n];
+            let mut queue: std::collections::VecDeque<u32> =
+                (0..n as u32).filter(|&i| poses[i as usize].reach == Some(t)).inspect(|&i| d[i as usize] = 0).collect();
+            while let Some(w) = queue.pop_front() {
+                for &v in &preds[w as usize] {
+                    if d[v as usize] == u32::MAX {
+                        d[v as usize] = d[w as usize] + 1;
+                        queue.push_back(v);
+                    }
+                }
+            }
+            d
+        })
+        .collect()
 }
 
 /// An advice entry as bit cubes over the human propositions (bit `i`:

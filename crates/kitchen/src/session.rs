@@ -10,7 +10,6 @@ use crate::advice::{Advice, AdviceMasks, Arrow};
 use crate::condition::{Condition, Options, ViolationRule};
 use crate::kitchen::{Kitchen, NONE};
 use crate::record::{StepOutcome, StepRecord, View};
-use crate::rng::splitmix64;
 use crate::state::{Counters, Phase, State};
 
 /// What one step did ([`Session::step_fast`]): the parts of its record that
@@ -299,23 +298,7 @@ impl Session {
         s.fading = false;
         let from = s.robot;
         // Chance resolves the robot's action.
-        let robot_state = &k.tables.robot.states[s.robot.0 as usize];
-        let outcomes = &robot_state.actions[action as usize].outcomes;
-        let next = if outcomes.len() == 1 {
-            outcomes[0].0
-        } else {
-            let x = (splitmix64(&mut s.rng) >> 11) as f64 / (1u64 << 53) as f64;
-            let mut acc = 0.0;
-            let mut pick = outcomes[outcomes.len() - 1].0;
-            for &(t, p) in outcomes {
-                acc += p;
-                if x < acc {
-                    pick = t;
-                    break;
-                }
-            }
-            pick
-        };
+        let next = k.robot_outcome(s.robot, action, &mut s.rng);
         let robot_pose = k.robot_pose(next);
         // Trays and plates.
         let inv = Inventories { human: s.human_inventory, robot: s.robot_inventory };

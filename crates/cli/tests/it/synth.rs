@@ -111,11 +111,22 @@ fn the_kitchen_family_and_its_bad_names() {
     assert_eq!(v["valuation_classes"], v["player2_edges"]);
     assert!(v["valuation_cubes"].as_u64().unwrap() >= v["valuation_classes"].as_u64().unwrap());
     assert_eq!(v["fairness_edges"], 1, "help with the middle tray");
-    for (name, says) in [
-        ("kitchen:30", "3 to 24 ingredients"),
-        ("kitchen:8:2", "exactly one human"),
-        ("kitchens:8", "expected kitchen:N"),
-    ] {
+    // With two humans: the split per human and per order.
+    let o = adviser(&["synth", "--family", "kitchen:6:2", "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(v["scenario"], "kitchen-6-2");
+    let h = &v["humans"];
+    assert_eq!(h["per_human"].as_array().unwrap().len(), 2);
+    assert_eq!(h["per_human"][1]["human"], "h2");
+    assert!(h["per_human"][0]["restricted_states"].as_u64().unwrap() > 0);
+    assert_eq!(h["orders"].as_array().unwrap().len(), 2);
+    assert_eq!(h["orders"][0]["order"], serde_json::json!(["h1", "h2"]));
+    assert!(h["orders"][0]["lost_valuations"].as_u64().unwrap() > 0);
+    assert_eq!(h["mixed_sound"], true);
+    for (name, says) in
+        [("kitchen:30", "3 to 24 ingredients"), ("kitchen:8:5", "1 to 4 humans"), ("kitchens:8", "expected kitchen:N")]
+    {
         let o = adviser(&["synth", "--family", name]);
         assert_eq!(o.status.code(), Some(2), "{name}");
         assert!(text(&o.stderr).contains(says), "{name}: {}", text(&o.stderr));

@@ -7,8 +7,8 @@
 use layout::{HumanId, HumanInput, HumanMove, Inventory, Pose, Target, TrayId};
 
 use super::index::{Crowd, CrowdOptions};
-use super::log::CrowdLog;
-use super::session::{CrowdError, CrowdOutcome, CrowdSession};
+use super::log::{CrowdLog, CrowdResult};
+use super::session::{CrowdError, CrowdOutcome, CrowdRecord, CrowdSession};
 use crate::advice::Advice;
 use crate::bots::{Bot, BotKind};
 use crate::condition::Condition;
@@ -233,50 +233,57 @@ fn own_part_of_joint(session: &CrowdSession, h: usize) -> Advice {
     }
 }
 
-/// The baseline of the split: the joint (unsplit) assumption followed by a
-/// single controller of all humans. Each human's bot is told the joint
-/// advice's prohibitions that concern it alone; what involves several
-/// humans at once (both in the lettuce) the controller resolves by making
-/// one of them wait (in turn, by step). Runs under `no-advice`, whose
-/// violation rule is the joint assumption's.
-#[allow(clippy::too_many_arguments)]
-pub fn simulate_central(
-    crowd: &std::sync::Arc<Crowd>,
-    bots: &[BotKind],
-    seed: u64,
-    session_id: &str,
-    participant_ids: &[String],
+/// Who decides the inputs of a simulated session.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// Each bot, from its own part of the split.
+    Split,
+    /// Each bot from the joint advice's part that concerns it alone, and a
+    /// controller that holds one back where their moves together break the
+    /// joint assumption.
+    Central,
+}
+
+/// Step `session` with its bots until `steps` steps (or 16 inputs in a row
+/// that do nothing); every record into `keep`, or quietly without one.
+fn drive(
+    session: &mut CrowdSession,
+    players: &mut [CrowdBot],
     steps: u32,
-    options: CrowdOptions,
-) -> Result<CrowdLog, CrowdError> {
-    let k = crowd.num_humans();
-    let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), Condition::NoAdvice, seed, options)?;
-    let mut log = CrowdLog::new(&session, seed, session_id, participant_ids);
-    let mut players = players(bots, k, seed);
+    mode: Mode,
+    mut keep: Option<&mut Vec<CrowdRecord>>,
+) {
+    let k = players.len();
     let mut idle = 0;
-    while log.steps.len() < steps as usize && idle < 16 {
-        let mut inputs: Vec<HumanInput> = players
-            .iter_mut()
-            .enumerate()
-            .map(|(h, b)| b.choose_with(&session, own_part_of_joint(&session, h)))
-            .collect();
-        // The controller: while the joint valuation breaks the joint
-        // assumption, the last involved human in this step's turn order waits.
-        for _ in 0..k {
-            let Some(h) = session.joint_conflict(&inputs, session.state().steps as usize % k) else { break };
-            inputs[h] = HumanInput::Wait;
-        }
-        match session.step(&inputs) {
-            CrowdOutcome::Stepped(r) => {
-                log.steps.push(*r);
-                idle = 0;
+    while session.state().steps < steps && idle < 16 {
+        let now: &CrowdSession = session;
+        let mut inputs: Vec<HumanInput> = match mode {
+            // One advice computation for all bots (each reads its own).
+            Mode::Split => players.iter_mut().zip(now.advice()).map(|(b, a)| b.choose_with(now, a)).collect(),
+            Mode::Central => {
+                players.iter_mut().enumerate().map(|(h, b)| b.choose_with(now, own_part_of_joint(now, h))).collect()
             }
-            CrowdOutcome::Ignored => idle += 1,
+        };
+        if mode == Mode::Central {
+            // While the joint valuation breaks the joint assumption, the last
+            // involved human in this step's turn order waits.
+            for _ in 0..k {
+                let Some(h) = now.joint_conflict(&inputs, now.state().steps as usize % k) else { break };
+                inputs[h] = HumanInput::Wait;
+            }
         }
+        let stepped = match keep.as_deref_mut() {
+            Some(out) => match session.step(&inputs) {
+                CrowdOutcome::Stepped(r) => {
+                    out.push(*r);
+                    true
+                }
+                CrowdOutcome::Ignored => false,
+            },
+            None => session.step_quiet(&inputs),
+        };
+        idle = if stepped { 0 } else { idle + 1 };
     }
-    let n = log.steps.len() as u32;
-    log.end = Some(LogEnd::new(n as f64 * options.base.step_ms as f64, n));
-    Ok(log)
 }
 
 fn players(bots: &[BotKind], k: usize, seed: u64) -> Vec<CrowdBot> {
@@ -288,6 +295,62 @@ fn players(bots: &[BotKind], k: usize, seed: u64) -> Vec<CrowdBot> {
             CrowdBot::new(kind, h, s)
         })
         .collect()
+}
+
+/// A simulated session with a log, from its start to its end line.
+#[allow(clippy::too_many_arguments)]
+fn logged(
+    crowd: &std::sync::Arc<Crowd>,
+    condition: Condition,
+    bots: &[BotKind],
+    seed: u64,
+    session_id: &str,
+    participant_ids: &[String],
+    steps: u32,
+    options: CrowdOptions,
+    mode: Mode,
+) -> Result<CrowdLog, CrowdError> {
+    let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), condition, seed, options)?;
+    let mut log = CrowdLog::new(&session, seed, session_id, participant_ids);
+    let mut players = players(bots, crowd.num_humans(), seed);
+    drive(&mut session, &mut players, steps, mode, Some(&mut log.steps));
+    let n = log.steps.len() as u32;
+    log.end = Some(LogEnd::new(n as f64 * options.base.step_ms as f64, n));
+    Ok(log)
+}
+
+/// The baseline of the split: the joint (unsplit) assumption followed by a
+/// single controller of all humans. Each human's bot is told the joint
+/// advice's prohibitions that concern it alone; what involves several
+/// humans at once (both in the lettuce) the controller resolves by making
+/// one of them wait (in turn, by step). Runs under `no-advice`, whose
+/// violation rule is the joint assumption's.
+pub fn simulate_central(
+    crowd: &std::sync::Arc<Crowd>,
+    bots: &[BotKind],
+    seed: u64,
+    session_id: &str,
+    participant_ids: &[String],
+    steps: u32,
+    options: CrowdOptions,
+) -> Result<CrowdLog, CrowdError> {
+    logged(crowd, Condition::NoAdvice, bots, seed, session_id, participant_ids, steps, options, Mode::Central)
+}
+
+/// Run one simulated session with one bot per human (`bots[i]` plays human
+/// `i`; one kind plays them all) for up to `steps` steps; its log, with an end line.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_crowd(
+    crowd: &std::sync::Arc<Crowd>,
+    condition: Condition,
+    bots: &[BotKind],
+    seed: u64,
+    session_id: &str,
+    participant_ids: &[String],
+    steps: u32,
+    options: CrowdOptions,
+) -> Result<CrowdLog, CrowdError> {
+    logged(crowd, condition, bots, seed, session_id, participant_ids, steps, options, Mode::Split)
 }
 
 /// [`simulate_crowd`] without a log: the same session (the same inputs,
@@ -303,25 +366,16 @@ pub fn simulate_crowd_results(
     participant_ids: &[String],
     steps: u32,
     options: CrowdOptions,
-) -> Result<Vec<super::log::CrowdResult>, CrowdError> {
+) -> Result<Vec<CrowdResult>, CrowdError> {
     let k = crowd.num_humans();
     let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), condition, seed, options)?;
     let mut players = players(bots, k, seed);
-    let mut idle = 0;
-    while session.state().steps < steps && idle < 16 {
-        let advice = session.advice();
-        let inputs: Vec<HumanInput> = players.iter_mut().zip(advice).map(|(b, a)| b.choose_with(&session, a)).collect();
-        if session.step_quiet(&inputs) {
-            idle = 0;
-        } else {
-            idle += 1;
-        }
-    }
+    drive(&mut session, &mut players, steps, Mode::Split, None);
     let s = session.state();
     Ok((0..k)
         .map(|h| {
             let c = &s.counters[h];
-            super::log::CrowdResult {
+            CrowdResult {
                 session_id: session_id.to_string(),
                 human: h as u32 + 1,
                 participant_id: participant_ids.get(h).cloned().unwrap_or_default(),
@@ -338,39 +392,4 @@ pub fn simulate_crowd_results(
             }
         })
         .collect())
-}
-
-/// Run one simulated session with one bot per human (`bots[i]` plays human
-/// `i`; one kind plays them all) for up to `steps` steps; its log, with an end line.
-#[allow(clippy::too_many_arguments)]
-pub fn simulate_crowd(
-    crowd: &std::sync::Arc<Crowd>,
-    condition: Condition,
-    bots: &[BotKind],
-    seed: u64,
-    session_id: &str,
-    participant_ids: &[String],
-    steps: u32,
-    options: CrowdOptions,
-) -> Result<CrowdLog, CrowdError> {
-    let k = crowd.num_humans();
-    let mut session = CrowdSession::new(std::sync::Arc::clone(crowd), condition, seed, options)?;
-    let mut log = CrowdLog::new(&session, seed, session_id, participant_ids);
-    let mut players = players(bots, k, seed);
-    let mut idle = 0;
-    while log.steps.len() < steps as usize && idle < 16 {
-        // One advice computation for all bots (each reads its own).
-        let advice = session.advice();
-        let inputs: Vec<HumanInput> = players.iter_mut().zip(advice).map(|(b, a)| b.choose_with(&session, a)).collect();
-        match session.step(&inputs) {
-            CrowdOutcome::Stepped(r) => {
-                log.steps.push(*r);
-                idle = 0;
-            }
-            CrowdOutcome::Ignored => idle += 1,
-        }
-    }
-    let n = log.steps.len() as u32;
-    log.end = Some(LogEnd::new(n as f64 * options.base.step_ms as f64, n));
-    Ok(log)
 }

@@ -175,32 +175,7 @@ fn human_index(layout: &Layout, i: HumanId, props: &[String], dprops: &[String])
         .iter()
         .map(|&p| layout.human_moves_of(i, p).into_iter().filter_map(|(q, m)| index(q).map(|x| (x, m))).collect())
         .collect();
-    let n = poses.len();
-    let mut preds: Vec<Vec<u32>> = vec![Vec::new(); n];
-    for (v, ms) in moves.iter().enumerate() {
-        for &(w, _) in ms {
-            preds[w as usize].push(v as u32);
-        }
-    }
-    let targets: Vec<Target> =
-        (0..layout.trays.len()).map(|t| Target::Tray(TrayId(t as u8))).chain([Target::Plate]).collect();
-    let dist = targets
-        .iter()
-        .map(|&t| {
-            let mut d = vec![u32::MAX; n];
-            let mut queue: std::collections::VecDeque<u32> =
-                (0..n as u32).filter(|&x| poses[x as usize].reach == Some(t)).inspect(|&x| d[x as usize] = 0).collect();
-            while let Some(w) = queue.pop_front() {
-                for &v in &preds[w as usize] {
-                    if d[v as usize] == u32::MAX {
-                        d[v as usize] = d[w as usize] + 1;
-                        queue.push_back(v);
-                    }
-                }
-            }
-            d
-        })
-        .collect();
+    let dist = crate::kitchen::walking_distances(&poses, &moves, layout.trays.len());
     let tray = |t: usize| layout.human_proposition_of(i, Target::Tray(TrayId(t as u8)));
     let prop =
         (0..layout.trays.len()).map(|t| props.iter().position(|p| *p == tray(t)).map_or(0, |b| 1u32 << b)).collect();

@@ -15,7 +15,6 @@ use super::index::{CoverBits, Crowd, CrowdOptions, Duty, Priority};
 use crate::advice::Advice;
 use crate::condition::{Condition, ViolationRule};
 use crate::kitchen::NONE;
-use crate::rng::splitmix64;
 use crate::state::Phase;
 
 /// One human's running totals.
@@ -437,22 +436,7 @@ impl CrowdSession {
         let s = &mut self.state;
         s.fading = false;
         let from = s.robot;
-        let outcomes = &kitchen.tables().robot.states[s.robot.0 as usize].actions[action as usize].outcomes;
-        let next = if outcomes.len() == 1 {
-            outcomes[0].0
-        } else {
-            let x = (splitmix64(&mut s.rng) >> 11) as f64 / (1u64 << 53) as f64;
-            let mut acc = 0.0;
-            let mut pick = outcomes[outcomes.len() - 1].0;
-            for &(t, p) in outcomes {
-                acc += p;
-                if x < acc {
-                    pick = t;
-                    break;
-                }
-            }
-            pick
-        };
+        let next = kitchen.robot_outcome(s.robot, action, &mut s.rng);
         let robot_pose = kitchen.robot_pose(next);
         let poses: Vec<Pose> = stepped.iter().map(|x| x.pose).collect();
         let reaches: Vec<Option<Target>> = poses.iter().map(|p| p.reach).collect();

@@ -27,9 +27,17 @@ pub fn random_scenario(rng: &mut Rng) -> String {
     for _ in 0..2 + rng.below(3) {
         pieces.push(PIECES[rng.below(PIECES.len() as u64) as usize]);
     }
+    random_mdp(rng, n, &pieces, &["x_h", "y_h"])
+}
+
+/// A scenario with `formula_pieces` as its task, robot propositions `a_r`,
+/// `b_r`, the human propositions `human`, and a random explicit MDP of `n` states.
+pub fn random_mdp(rng: &mut Rng, n: u64, formula_pieces: &[&str], human: &[&str]) -> String {
+    let human: Vec<String> = human.iter().map(|h| format!("\"{h}\"")).collect();
     let mut src = format!(
-        "id = \"random\"\nformula = \"{}\"\n[mdp]\ninitial = \"s0\"\nrobot_propositions = [\"a_r\", \"b_r\"]\nhuman_propositions = [\"x_h\", \"y_h\"]\n",
-        pieces.join(" && ")
+        "id = \"random\"\nformula = \"{}\"\n[mdp]\ninitial = \"s0\"\nrobot_propositions = [\"a_r\", \"b_r\"]\nhuman_propositions = [{}]\n",
+        formula_pieces.join(" && "),
+        human.join(", ")
     );
     for s in 0..n {
         let labels: Vec<&str> = ["a_r", "b_r"].into_iter().filter(|_| rng.below(3) == 0).collect();

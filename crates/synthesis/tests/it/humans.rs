@@ -126,45 +126,9 @@ fn random_scenario(rng: &mut Rng, k: usize) -> String {
     if pieces.is_empty() {
         pieces.push("F a_r");
     }
-    let human = if k == 2 {
-        "\"x_h1\", \"y_h1\", \"x_h2\", \"y_h2\""
-    } else {
-        "\"x_h1\", \"y_h1\", \"x_h2\", \"y_h2\", \"z_h3\""
-    };
-    let mut src = format!(
-        "id = \"random\"\nformula = \"{}\"\n[mdp]\ninitial = \"s0\"\nrobot_propositions = [\"a_r\", \"b_r\"]\nhuman_propositions = [{human}]\n",
-        pieces.join(" && ")
-    );
-    for s in 0..n {
-        let labels: Vec<&str> = ["a_r", "b_r"].into_iter().filter(|_| rng.below(3) == 0).collect();
-        src.push_str(&format!(
-            "[[mdp.states]]\nname = \"s{s}\"\nlabels = [{}]\nactions = [\n",
-            labels.iter().map(|l| format!("\"{l}\"")).collect::<Vec<_>>().join(", ")
-        ));
-        for a in 0..1 + rng.below(3) {
-            let t1 = rng.below(n);
-            let t2 = rng.below(n);
-            let outcomes = if t1 == t2 || rng.below(2) == 0 {
-                format!("s{t1} = 1.0")
-            } else {
-                format!("s{t1} = 0.5, s{t2} = 0.5")
-            };
-            src.push_str(&format!("  {{ name = \"a{a}\", outcomes = {{ {outcomes} }} }},\n"));
-        }
-        src.push_str("]\n");
-    }
-    src
-}
-
-fn sample(rng: &mut Rng, succ: &[(P1Id, f64)]) -> P1Id {
-    let mut x = rng.unit();
-    for &(t, p) in succ {
-        if x < p {
-            return t;
-        }
-        x -= p;
-    }
-    succ.last().unwrap().0
+    let human: &[&str] =
+        if k == 2 { &["x_h1", "y_h1", "x_h2", "y_h2"] } else { &["x_h1", "y_h1", "x_h2", "y_h2", "z_h3"] };
+    crate::assumptions::random_mdp(rng, n, &pieces, human)
 }
 
 /// Play with humans who each pick, independently, a valuation of their own
@@ -207,7 +171,7 @@ fn play(out: &Synthesis, o: usize, rng: &mut Rng, start: P1Id, bound: usize) -> 
             .find(|&e| g.valuations_of(GroupId(e), &out.mdp, &out.dfa).contains(&val))
             .expect("every valuation is in a group");
         assert!(!out.safety.removed[e as usize], "valuation {val:#b} of {n} bits leaves the joint assumption");
-        v = sample(rng, g.successors(GroupId(e)));
+        v = crate::sample(rng, g.successors(GroupId(e)));
     }
     None
 }

@@ -33,6 +33,18 @@ impl Rng {
     }
 }
 
+/// A successor drawn by its probability.
+pub fn sample(rng: &mut Rng, succ: &[(synthesis::P1Id, f64)]) -> synthesis::P1Id {
+    let mut x = rng.unit();
+    for &(t, p) in succ {
+        if x < p {
+            return t;
+        }
+        x -= p;
+    }
+    succ.last().unwrap().0
+}
+
 /// Path of a shipped scenario.
 pub fn scenario_path(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../assets/scenarios").join(name)

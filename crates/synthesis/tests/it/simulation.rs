@@ -7,17 +7,6 @@ use synthesis::{GroupId, Options, P1Id, P2Id, Synthesis, synthesize};
 
 use crate::{Rng, shipped};
 
-fn sample(rng: &mut Rng, succ: &[(P1Id, f64)]) -> P1Id {
-    let mut x = rng.unit();
-    for &(t, p) in succ {
-        if x < p {
-            return t;
-        }
-        x -= p;
-    }
-    succ.last().unwrap().0
-}
-
 /// Play from `start` with a random assumption-respecting human; the number of
 /// robot steps to acceptance, or `None` beyond `bound`.
 fn play(out: &Synthesis, rng: &mut Rng, start: P1Id, bound: usize) -> Option<usize> {
@@ -39,7 +28,7 @@ fn play(out: &Synthesis, rng: &mut Rng, start: P1Id, bound: usize) -> Option<usi
         } else {
             allowed[rng.below(allowed.len() as u64) as usize]
         };
-        v = sample(rng, g.successors(GroupId(e)));
+        v = crate::sample(rng, g.successors(GroupId(e)));
     }
     None
 }
@@ -88,7 +77,7 @@ fn breaking_safety_advice_can_violate_the_formula() {
                 let u = P2Id(g.actions(v).start + out.strategy.action[v.0 as usize]);
                 let bad: Vec<u32> = g.groups_of(u).filter(|&e| out.safety.removed[e as usize]).collect();
                 if let Some(&e) = bad.first() {
-                    let t = sample(&mut rng, g.successors(GroupId(e)));
+                    let t = crate::sample(&mut rng, g.successors(GroupId(e)));
                     assert!(!out.safety.coop.win[t.0 as usize], "{name}");
                     if out.tables.kitchen.is_some() {
                         // In the kitchens a forbidden reach is a collision: the formula is violated for good.
@@ -99,7 +88,7 @@ fn breaking_safety_advice_can_violate_the_formula() {
                 }
                 let ok: Vec<u32> = g.groups_of(u).collect();
                 let pick = ok[rng.below(ok.len() as u64) as usize];
-                v = sample(&mut rng, g.successors(GroupId(pick)));
+                v = crate::sample(&mut rng, g.successors(GroupId(pick)));
             }
         }
         assert!(broke > 0, "{name}: safety advice never came up");
