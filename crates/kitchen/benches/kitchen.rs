@@ -1,6 +1,10 @@
 //! Criterion benchmarks: one simulated 120-second study session (300 steps)
 //! per condition, and as a same-run baseline the bare step function driven
-//! by a fixed input script (no bot, no log keeping).
+//! by a fixed input script (no bot, no log keeping); and two humans in
+//! `burger-duo`: a 300-step session with its log, without it (what
+//! `adviser simulate` runs without `--logs`), and the one-human study
+//! session run as a crowd of one (the same steps as `Session`, a same-run
+//! baseline of the crowd's overhead).
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -51,11 +55,78 @@ fn sessions(c: &mut Criterion) {
     g.finish();
 }
 
+fn crowd_of(name: &str, one: bool) -> Arc<kitchen::Crowd> {
+    let path = format!("{}/../../assets/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let scenario = layout::parse_scenario(&std::fs::read_to_string(path).expect("scenario")).expect("valid");
+    let tables = synthesis::synthesize(&scenario, &synthesis::Options::default()).expect("synth").tables;
+    assert_eq!(tables.humans.is_none(), one);
+    Arc::new(kitchen::Crowd::new(Arc::new(Kitchen::with_humans(tables).expect("kitchen"))).expect("crowd"))
+}
+
+fn crowds(c: &mut Criterion) {
+    use kitchen::crowd::{CrowdOptions, Priority, simulate_crowd, simulate_crowd_results};
+    let duo = crowd_of("burger-duo", false);
+    let study = crowd_of("burger-study", true);
+    let ids = vec!["1".to_string(), "2".to_string()];
+    let opts = CrowdOptions { priority: Priority::Nearest, ..CrowdOptions::default() };
+    let mut g = c.benchmark_group("crowd_300_steps");
+    let mut seed = 0u64;
+    g.bench_function("duo/compliant/log", |b| {
+        b.iter(|| {
+            seed += 1;
+            let log = simulate_crowd(
+                &duo,
+                Condition::LeastLimiting,
+                &[BotKind::Compliant],
+                black_box(seed),
+                "s",
+                &ids,
+                300,
+                opts,
+            );
+            log.expect("session").steps.len()
+        })
+    });
+    g.bench_function("duo/compliant/results", |b| {
+        b.iter(|| {
+            seed += 1;
+            let r = simulate_crowd_results(
+                &duo,
+                Condition::LeastLimiting,
+                &[BotKind::Compliant],
+                black_box(seed),
+                "s",
+                &ids,
+                300,
+                opts,
+            );
+            r.expect("session").len()
+        })
+    });
+    g.bench_function("study_as_a_crowd_of_one/compliant/log", |b| {
+        b.iter(|| {
+            seed += 1;
+            let log = simulate_crowd(
+                &study,
+                Condition::LeastLimiting,
+                &[BotKind::Compliant],
+                black_box(seed),
+                "s",
+                &ids[..1],
+                300,
+                CrowdOptions::default(),
+            );
+            log.expect("session").steps.len()
+        })
+    });
+    g.finish();
+}
+
 mod group {
     //! The benchmark group (a module so that the generated function may go undocumented).
     #![allow(missing_docs)]
     use criterion::criterion_group;
-    criterion_group!(benches, super::sessions);
+    criterion_group!(benches, super::sessions, super::crowds);
 }
 
 criterion_main!(group::benches);

@@ -1,6 +1,7 @@
 //! Criterion benchmarks: the study scenario end to end (scenario parse,
 //! formula, DFA, product, safety, fairness, strategy, NextMove, tables JSON),
-//! the same without the NextMove planner as a same-run baseline, a scaling
+//! the same without the NextMove planner as a same-run baseline, the
+//! two-human `burger-duo` (with its per-human split), a scaling
 //! series of generated kitchens (`ADVISER_BENCH_MAX_N`, default 8), and the
 //! kitchen family (`kitchen:N`, N = 4, 6, ..., `ADVISER_BENCH_FAMILY_MAX_N`,
 //! default 16): the game's construction by the symbolic route against the
@@ -27,6 +28,11 @@ fn study(c: &mut Criterion) {
     g.bench_function("end_to_end", |b| b.iter(|| end_to_end(black_box(&src), &Options::default())));
     let no_plan = Options { skip_next_move: true, ..Options::default() };
     g.bench_function("without_next_move", |b| b.iter(|| end_to_end(black_box(&src), &no_plan)));
+    // Two humans in the study's kitchen: the same game size, plus the split
+    // per human (against `without_next_move`, which a two-human kitchen skips too).
+    let duo = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenarios/burger-duo.toml"))
+        .expect("duo scenario");
+    g.bench_function("burger_duo", |b| b.iter(|| end_to_end(black_box(&duo), &Options::default())));
     g.finish();
 }
 
