@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
 use kitchen::crowd::{
-    Crowd, CrowdLog, CrowdOptions, CrowdResult, Duty, Priority, replay_crowd, simulate_central, simulate_crowd,
-    simulate_crowd_results,
+    Crowd, CrowdLog, CrowdOptions, CrowdResult, Duty, Priority, replay_crowd, sessions_of, simulate_central,
+    simulate_crowd, simulate_crowd_results,
 };
 use kitchen::{Kitchen, Options};
 use serde::Serialize;
@@ -107,18 +107,14 @@ pub fn run_simulate(args: &SimulateArgs, tables: Tables, base: Options, steps: u
     let seeds: Vec<u64> = (0..args.participants)
         .map(|i| args.session_seed.unwrap_or_else(|| kitchen::participant_seed(args.seed, i as u64)))
         .collect();
-    let session_ids = kitchen::participant_ids(&seeds);
-    let human_seeds: Vec<u64> =
-        seeds.iter().flat_map(|&s| (1..=k as u64).map(move |h| kitchen::participant_seed(s, 1000 + h))).collect();
-    let human_ids = kitchen::participant_ids(&human_seeds);
+    let sessions = sessions_of(&seeds, k);
     let bot_names: Vec<String> = (0..k).map(|h| args.bot.get(h).unwrap_or(&args.bot[0]).to_string()).collect();
     let prio_name = args.priority.clone().unwrap_or_else(|| "fixed".into());
     let duty_name = args.duty.clone().unwrap_or_else(|| "every".into());
     let mut rows = Vec::new();
     let mut logs: Vec<(String, Option<CrowdLog>)> = Vec::new();
-    for (i, (&seed, sid)) in seeds.iter().zip(&session_ids).enumerate() {
-        let ids = &human_ids[i * k..(i + 1) * k];
-        let sid = format!("s{sid}");
+    for one in &sessions {
+        let (seed, sid, ids) = (one.seed, one.session_id.clone(), &one.participant_ids[..]);
         // Without logs to write, the session runs without step records.
         let results = match (prio, &args.logs) {
             (Some(_), None) => simulate_crowd_results(&crowd, args.condition, &args.bot, seed, &sid, ids, steps, opts),

@@ -18,7 +18,7 @@ pub struct SynthArgs {
     #[arg(required_unless_present_any = ["generated", "family"], conflicts_with_all = ["generated", "family"])]
     scenario: Option<PathBuf>,
     /// Instead of a file, a member of the kitchen family: kitchen:N (N = 3..=24
-    /// ingredients in a row, the help tray in the middle) or kitchen:N:K (K humans; 1 for now).
+    /// ingredients in a row, the help tray in the middle) or kitchen:N:K (and K humans side by side).
     #[arg(long, value_name = "NAME", conflicts_with = "generated")]
     family: Option<String>,
     /// Instead of a file, the earlier generated kitchen with N ingredients (3..=20), help at tray 4.
@@ -78,43 +78,8 @@ struct Report<'a> {
     fairness_checks: u64,
     /// With several humans: per human, and per order of the split.
     #[serde(skip_serializing_if = "Option::is_none")]
-    humans: Option<HumansReport<'a>>,
+    humans: Option<serde_json::Value>,
     timings_ms: serde_json::Map<String, serde_json::Value>,
-}
-
-#[derive(Serialize)]
-struct HumansReport<'a> {
-    per_human: &'a [synthesis::tables::HumanReport],
-    orders: Vec<OrderReport>,
-    refused: &'a [synthesis::tables::RefusedOrder],
-    mixed_sound: bool,
-}
-
-#[derive(Serialize)]
-struct OrderReport {
-    /// The humans, first the one that gets the most.
-    order: Vec<String>,
-    restricted_states: usize,
-    lost_valuations: u64,
-    removed_edges: usize,
-}
-
-fn humans_report(t: &synthesis::tables::HumansTable) -> HumansReport<'_> {
-    HumansReport {
-        per_human: &t.report,
-        orders: t
-            .costs
-            .iter()
-            .map(|c| OrderReport {
-                order: c.order.iter().map(|&h| synthesis::HumanId(h).to_string()).collect(),
-                restricted_states: c.restricted_states,
-                lost_valuations: c.lost_valuations,
-                removed_edges: c.removed_edges,
-            })
-            .collect(),
-        refused: &t.refused,
-        mixed_sound: t.mixed_sound,
-    }
 }
 
 /// Bytes of memory per game node over all phases, measured on the kitchen
@@ -222,7 +187,7 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
             valuation_classes: out.game.groups.len(),
             valuation_cubes: out.game.class_cubes,
             fairness_checks: out.fairness.checks,
-            humans: tables.humans.as_ref().map(humans_report),
+            humans: tables.humans.as_ref().map(|h| h.report_json()),
             timings_ms: timings,
         };
         println!("{}", serde_json::to_string_pretty(&report)?);

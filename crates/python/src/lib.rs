@@ -4,6 +4,7 @@
 //! here: every function converts arguments, calls a crate, converts back.
 
 mod convert;
+mod crowd;
 mod dfa;
 mod env;
 mod errors;
@@ -12,6 +13,7 @@ mod tables;
 
 use pyo3::prelude::*;
 
+use crate::crowd::{PyCrowdSession, replay_crowd, simulate_crowd};
 use crate::dfa::PyDfa;
 use crate::env::KitchenCore;
 use crate::errors::{FormulaError, LogError, ReplayMismatch, ScenarioError, TablesError};
@@ -30,10 +32,13 @@ fn _adviser(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDfa>()?;
     m.add_class::<PyTables>()?;
     m.add_class::<PySession>()?;
+    m.add_class::<PyCrowdSession>()?;
     m.add_class::<KitchenCore>()?;
     m.add_function(wrap_pyfunction!(synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_crowd, m)?)?;
+    m.add_function(wrap_pyfunction!(replay_crowd, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_text, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -16,6 +16,8 @@ use crate::errors::{TablesError, scenario_error};
 pub(crate) struct PyTables {
     tables: Arc<synthesis::Tables>,
     kitchen: Option<Arc<Kitchen>>,
+    /// With several humans (then `kitchen` is `None`).
+    crowd: Option<Arc<kitchen::Crowd>>,
     summary: serde_json::Value,
 }
 
@@ -36,18 +38,43 @@ pub(crate) fn tables_of(
     if let Some(t) = timings {
         summary.insert("timings_ms".into(), serde_json::Value::Object(t));
     }
-    let kitchen = match tables.kitchen {
-        Some(_) => Some(Arc::new(Kitchen::new(tables.clone()).map_err(|e| TablesError::new_err(e.to_string()))?)),
-        None => None,
+    if let Some(h) = &tables.humans {
+        summary.insert("humans".into(), h.report_json());
+    }
+    let err = |e: kitchen::KitchenError| TablesError::new_err(e.to_string());
+    let (kitchen, crowd) = match (&tables.kitchen, &tables.humans) {
+        (Some(_), None) => (Some(Arc::new(Kitchen::new(tables.clone()).map_err(err)?)), None),
+        (Some(_), Some(_)) => {
+            let k = Arc::new(Kitchen::with_humans(tables.clone()).map_err(err)?);
+            (None, Some(Arc::new(kitchen::Crowd::new(k).map_err(err)?)))
+        }
+        (None, _) => (None, None),
     };
-    Ok(PyTables { tables: Arc::new(tables), kitchen, summary: serde_json::Value::Object(summary) })
+    Ok(PyTables { tables: Arc::new(tables), kitchen, crowd, summary: serde_json::Value::Object(summary) })
 }
 
 impl PyTables {
     pub(crate) fn kitchen(&self) -> PyResult<Arc<Kitchen>> {
-        self.kitchen.clone().ok_or_else(|| {
-            PyValueError::new_err(format!("scenario `{}` has no kitchen layout: no sessions", self.tables.scenario.id))
+        self.kitchen.clone().ok_or_else(|| match &self.crowd {
+            Some(c) => PyValueError::new_err(format!(
+                "scenario `{}` is a kitchen for {} humans: use CrowdSession or simulate_crowd",
+                self.tables.scenario.id,
+                c.num_humans()
+            )),
+            None => PyValueError::new_err(format!(
+                "scenario `{}` has no kitchen layout: no sessions",
+                self.tables.scenario.id
+            )),
         })
+    }
+
+    /// The index for sessions of several humans (one human's kitchen: indexed now).
+    pub(crate) fn crowd(&self) -> PyResult<Arc<kitchen::Crowd>> {
+        if let Some(c) = &self.crowd {
+            return Ok(c.clone());
+        }
+        let k = Kitchen::with_humans((*self.tables).clone()).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        kitchen::Crowd::new(Arc::new(k)).map(Arc::new).map_err(|e| PyValueError::new_err(e.to_string()))
     }
 }
 
@@ -77,6 +104,12 @@ impl PyTables {
     #[getter]
     fn scenario(&self) -> String {
         self.tables.scenario.id.clone()
+    }
+
+    /// Number of humans in the kitchen (1 without one).
+    #[getter]
+    fn humans(&self) -> usize {
+        self.tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans())
     }
 
     /// The human's propositions (bit `i` of advice masks is `human_propositions[i]`).
@@ -127,8 +160,9 @@ impl PyTables {
 }
 
 /// The shipped scenarios, by id, as TOML text.
-const SHIPPED: [(&str, &str); 4] = [
+const SHIPPED: [(&str, &str); 5] = [
     ("burger-study", include_str!("../../../assets/scenarios/burger-study.toml")),
+    ("burger-duo", include_str!("../../../assets/scenarios/burger-duo.toml")),
     ("burger-slippery", include_str!("../../../assets/scenarios/burger-slippery.toml")),
     ("sandwich-3", include_str!("../../../assets/scenarios/sandwich-3.toml")),
     ("door-mdp", include_str!("../../../assets/scenarios/door-mdp.toml")),

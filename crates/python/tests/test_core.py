@@ -183,3 +183,39 @@ def test_simulate_rows_equal_adviser_simulate_json(study, adviser_bin):
         assert rows == json.loads(out.stdout)["participants"]
     with pytest.raises(ValueError):
         adviser.simulate(study, "least-limiting", "sleepy", 1, 0)
+
+
+def test_two_humans_step_replay_and_simulate_like_the_command_line(adviser_bin):
+    duo = adviser.synthesize("burger-duo")
+    assert duo.humans == 2
+    assert [h["human"] for h in duo.summary["humans"]["per_human"]] == ["h1", "h2"]
+    with pytest.raises(ValueError, match="CrowdSession"):
+        adviser.Session(duo, "least-limiting", 1)
+    s = adviser.CrowdSession(duo, "least-limiting", 5, priority="nearest")
+    assert s.humans == 2
+    v = s.view()
+    assert len(v["humans"]) == 2 and len(v["advice"]) == 2
+    for step in range(60):
+        moves = [["down", "wait", "left", "right"][step % 4], ["down", "right", "wait", "left"][step % 3]]
+        s.step(moves)
+    assert s.steps > 0
+    with pytest.raises(ValueError, match="2 humans"):
+        s.step(["down"])
+    results = adviser.replay_crowd(s.log(), duo)
+    assert results == s.results() and len(results) == 2
+    with pytest.raises(adviser.LogError, match="differs"):
+        adviser.replay_crowd(s.log().replace('"reset":false', '"reset":true', 1), duo)
+    # The same rows as `adviser simulate`.
+    path = ROOT / "assets" / "scenarios" / "burger-duo.toml"
+    for bots, priority in [(["compliant"], "nearest"), (["compliant", "random"], "alternate"), (["compliant"], "central")]:
+        rows = adviser.simulate_crowd(duo, "least-limiting", bots, 3, 4, priority=priority)
+        out = subprocess.run(
+            [adviser_bin, "simulate", "--scenario", str(path), "--condition", "least-limiting", "--bot", ",".join(bots),
+             "--participants", "3", "--seed", "4", "--priority", priority, "--json"],
+            capture_output=True, text=True, check=True,
+        )
+        assert rows == json.loads(out.stdout)["participants"], priority
+    with pytest.raises(ValueError, match="priority"):
+        adviser.simulate_crowd(duo, "least-limiting", ["compliant"], 1, 0, priority="loudest")
+    with pytest.raises(ValueError, match="3 bots for 2 humans"):
+        adviser.simulate_crowd(duo, "least-limiting", ["compliant", "random", "ignorer"], 1, 0)

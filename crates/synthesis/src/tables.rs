@@ -294,6 +294,23 @@ impl SplitEntry {
 }
 
 impl HumansTable {
+    /// The report `adviser synth --json` (and the Python summary) gives as
+    /// `humans`: per human, per order (humans by name), refusals, mixing.
+    pub fn report_json(&self) -> serde_json::Value {
+        let name = |h: u32| format!("h{}", h + 1);
+        serde_json::json!({
+            "per_human": self.report,
+            "orders": self.costs.iter().map(|c| serde_json::json!({
+                "order": c.order.iter().map(|&h| name(h)).collect::<Vec<_>>(),
+                "restricted_states": c.restricted_states,
+                "lost_valuations": c.lost_valuations,
+                "removed_edges": c.removed_edges,
+            })).collect::<Vec<_>>(),
+            "refused": self.refused,
+            "mixed_sound": self.mixed_sound,
+        })
+    }
+
     /// What human `h` must not do at `entry` in order `o`.
     pub fn forbidden(&self, entry: &SplitEntry, o: usize, h: usize) -> &[NamedCube] {
         &self.covers[entry.forbidden_in(o)[h] as usize]

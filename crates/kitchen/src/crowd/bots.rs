@@ -393,3 +393,40 @@ pub fn simulate_crowd_results(
         })
         .collect())
 }
+
+/// One simulated session's identity: its generator seed, its id and its
+/// humans' participant ids.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SimulatedSession {
+    /// The session's seed.
+    pub seed: u64,
+    /// `s` and a 6-digit number.
+    pub session_id: String,
+    /// Per human, a 6-digit participant id (unique over the whole run).
+    pub participant_ids: Vec<String>,
+}
+
+/// The `n` sessions of `k` humans of a simulated run seeded `seed`, as
+/// `adviser simulate` and the Python package number them.
+pub fn simulated_sessions(seed: u64, n: u32, k: usize) -> Vec<SimulatedSession> {
+    let seeds: Vec<u64> = (0..n).map(|i| crate::participant_seed(seed, i as u64)).collect();
+    sessions_of(&seeds, k)
+}
+
+/// [`simulated_sessions`] for given session seeds.
+pub fn sessions_of(seeds: &[u64], k: usize) -> Vec<SimulatedSession> {
+    let session_ids = crate::participant_ids(seeds);
+    let human_seeds: Vec<u64> =
+        seeds.iter().flat_map(|&s| (1..=k as u64).map(move |h| crate::participant_seed(s, 1000 + h))).collect();
+    let human_ids = crate::participant_ids(&human_seeds);
+    seeds
+        .iter()
+        .zip(session_ids)
+        .enumerate()
+        .map(|(i, (&seed, sid))| SimulatedSession {
+            seed,
+            session_id: format!("s{sid}"),
+            participant_ids: human_ids[i * k..(i + 1) * k].to_vec(),
+        })
+        .collect()
+}

@@ -11,7 +11,10 @@ mod index;
 mod log;
 mod session;
 
-pub use bots::{CrowdBot, simulate_central, simulate_crowd, simulate_crowd_results};
+pub use bots::{
+    CrowdBot, SimulatedSession, sessions_of, simulate_central, simulate_crowd, simulate_crowd_results,
+    simulated_sessions,
+};
 pub use index::{Crowd, CrowdOptions, Duty, Priority};
 pub use log::{CROWD_LOG_FORMAT, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
 pub use session::{CrowdError, CrowdOutcome, CrowdRecord, CrowdSession, CrowdState, CrowdView, HumanCounters};

@@ -17,6 +17,7 @@ the ``gym`` extra).
 """
 
 from ._adviser import (
+    CrowdSession,
     Dfa,
     FormulaError,
     KitchenCore,
@@ -28,9 +29,11 @@ from ._adviser import (
     TablesError,
     __version__,
     replay,
+    replay_crowd,
     scenario_text,
     scenarios,
     simulate,
+    simulate_crowd,
     synthesize,
 )
 
@@ -39,6 +42,7 @@ CONDITIONS = ("least-limiting", "next-move", "no-advice", "text")
 
 __all__ = [
     "CONDITIONS",
+    "CrowdSession",
     "Dfa",
     "FormulaError",
     "KitchenCore",
@@ -50,8 +54,10 @@ __all__ = [
     "TablesError",
     "__version__",
     "replay",
+    "replay_crowd",
     "scenario_text",
     "scenarios",
     "simulate",
+    "simulate_crowd",
     "synthesize",
 ]
