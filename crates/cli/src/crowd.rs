@@ -41,28 +41,17 @@ struct Row {
 
 /// `--priority` as the session rule, or `None` for the central baseline.
 fn priority(s: Option<&str>) -> Result<Option<Priority>, String> {
-    Ok(Some(match s.unwrap_or("fixed") {
-        "fixed" => Priority::Fixed { order: 0 },
-        "alternate" => Priority::Alternate,
-        "nearest" => Priority::Nearest,
-        "central" => return Ok(None),
-        other => match other.strip_prefix("fixed:").and_then(|n| n.parse::<u32>().ok()) {
-            Some(order) => Priority::Fixed { order },
-            None => {
-                return Err(format!(
-                    "unknown --priority `{other}`; expected fixed, fixed:N, alternate, nearest or central"
-                ));
-            }
-        },
-    }))
+    match s.unwrap_or("fixed") {
+        "central" => Ok(None),
+        other => other.parse().map(Some).map_err(|()| {
+            format!("unknown --priority `{other}`; expected fixed, fixed:N, alternate, nearest or central")
+        }),
+    }
 }
 
 fn duty(s: Option<&str>) -> Result<Duty, String> {
-    match s.unwrap_or("every") {
-        "every" => Ok(Duty::Every),
-        "nearest" => Ok(Duty::Nearest),
-        other => Err(format!("unknown --duty `{other}`; expected every or nearest")),
-    }
+    let name = s.unwrap_or("every");
+    name.parse().map_err(|()| format!("unknown --duty `{name}`; expected every or nearest"))
 }
 
 fn crowd_of(tables: Tables) -> Result<Arc<Crowd>, String> {

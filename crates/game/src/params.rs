@@ -139,20 +139,13 @@ pub fn parse(query: &str, default_condition: Option<Condition>) -> Result<Params
     };
     let default_scenario = if humans == 2 { "burger-duo" } else { "burger-study" };
     let scenario = ident("scenario")?.unwrap_or_else(|| default_scenario.to_string());
-    use kitchen::crowd::{Duty, Priority};
-    let priority = match get("priority").as_deref() {
-        None | Some("nearest") => Priority::Nearest,
-        Some("fixed") => Priority::Fixed { order: 0 },
-        Some("alternate") => Priority::Alternate,
-        Some(v) => match v.strip_prefix("fixed:").and_then(|n| n.parse::<u32>().ok()) {
-            Some(order) => Priority::Fixed { order },
-            None => return Err(err("priority", Some(v.to_string()), "fixed, fixed:N, alternate or nearest")),
-        },
+    let priority = match get("priority") {
+        None => kitchen::crowd::Priority::Nearest,
+        Some(v) => v.parse().map_err(|()| err("priority", Some(v), "fixed, fixed:N, alternate or nearest"))?,
     };
-    let duty = match get("duty").as_deref() {
-        None | Some("every") => Duty::Every,
-        Some("nearest") => Duty::Nearest,
-        Some(v) => return Err(err("duty", Some(v.to_string()), "every or nearest")),
+    let duty = match get("duty") {
+        None => kitchen::crowd::Duty::Every,
+        Some(v) => v.parse().map_err(|()| err("duty", Some(v), "every or nearest"))?,
     };
     Ok(Params {
         condition,

@@ -16,28 +16,16 @@ use crate::tables::PyTables;
 
 /// `priority` as the session rule (`None`: the central baseline).
 fn priority_of(name: &str) -> PyResult<Option<Priority>> {
-    Ok(Some(match name {
-        "fixed" => Priority::Fixed { order: 0 },
-        "alternate" => Priority::Alternate,
-        "nearest" => Priority::Nearest,
-        "central" => return Ok(None),
-        other => match other.strip_prefix("fixed:").and_then(|n| n.parse::<u32>().ok()) {
-            Some(order) => Priority::Fixed { order },
-            None => {
-                return Err(PyValueError::new_err(format!(
-                    "priority `{other}`: expected fixed, fixed:N, alternate, nearest or central"
-                )));
-            }
-        },
-    }))
+    match name {
+        "central" => Ok(None),
+        other => other.parse().map(Some).map_err(|()| {
+            PyValueError::new_err(format!("priority `{other}`: expected fixed, fixed:N, alternate, nearest or central"))
+        }),
+    }
 }
 
 fn duty_of(name: &str) -> PyResult<Duty> {
-    match name {
-        "every" => Ok(Duty::Every),
-        "nearest" => Ok(Duty::Nearest),
-        other => Err(PyValueError::new_err(format!("duty `{other}`: expected every or nearest"))),
-    }
+    name.parse().map_err(|()| PyValueError::new_err(format!("duty `{name}`: expected every or nearest")))
 }
 
 /// A session of several humans in a kitchen, stepped from Python.

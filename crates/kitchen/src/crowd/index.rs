@@ -26,6 +26,23 @@ pub enum Priority {
     Nearest,
 }
 
+impl std::str::FromStr for Priority {
+    type Err = ();
+    /// `fixed` (order 0), `fixed:N`, `alternate` or `nearest`.
+    fn from_str(s: &str) -> Result<Priority, ()> {
+        match s {
+            "fixed" => Ok(Priority::Fixed { order: 0 }),
+            "alternate" => Ok(Priority::Alternate),
+            "nearest" => Ok(Priority::Nearest),
+            other => other
+                .strip_prefix("fixed:")
+                .and_then(|n| n.parse().ok())
+                .map(|order| Priority::Fixed { order })
+                .ok_or(()),
+        }
+    }
+}
+
 /// Who is asked to meet a fairness duty that several humans can meet.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -34,6 +51,18 @@ pub enum Duty {
     Every,
     /// The capable human nearest to the duty's tray (ties: the first).
     Nearest,
+}
+
+impl std::str::FromStr for Duty {
+    type Err = ();
+    /// `every` or `nearest`.
+    fn from_str(s: &str) -> Result<Duty, ()> {
+        match s {
+            "every" => Ok(Duty::Every),
+            "nearest" => Ok(Duty::Nearest),
+            _ => Err(()),
+        }
+    }
 }
 
 /// Options of a session with several humans.
