@@ -43,6 +43,8 @@ enum Command {
     Serve(serve::ServeArgs),
     /// Simulated participants posting their sessions to a study server on this machine.
     Loadtest(serve::LoadtestArgs),
+    /// Copy a study database to another (SQLite to PostgreSQL), checked by counts and hashes of every log.
+    Migrate(serve::MigrateArgs),
 }
 
 /// How a subcommand ended, when it did not fail outright.
@@ -83,6 +85,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(&args),
         Command::Serve(args) => serve::run_serve(&args),
         Command::Loadtest(args) => serve::run_loadtest(&args),
+        Command::Migrate(args) => serve::run_migrate(&args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

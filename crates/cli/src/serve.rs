@@ -37,7 +37,12 @@ pub struct ServeArgs {
     /// Where the scenario files are (default: `scenarios/` beside the study file's folder).
     #[arg(long, value_name = "DIR")]
     scenarios: Option<PathBuf>,
-    /// SQLite's `synchronous` setting.
+    /// Store the study in PostgreSQL (`postgres://USER@HOST:PORT/DATABASE`)
+    /// instead of `study.sqlite` in the data folder; several instances may
+    /// share one database.
+    #[arg(long, env = "DATABASE_URL", value_name = "URL")]
+    database: Option<String>,
+    /// Commit durability: SQLite's `synchronous`, PostgreSQL's `synchronous_commit` (normal: off).
     #[arg(long, value_enum, default_value = "full")]
     synchronous: Synchronous,
     /// Make a new researcher token (the old one stops working).
@@ -58,12 +63,25 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
         Synchronous::Normal => server::store::Durability::Normal,
     };
     config.new_token = args.new_token;
+    if let Some(url) = &args.database {
+        match server::store::Database::parse(url) {
+            Ok(db) => config.database = Some(db),
+            Err(e) => {
+                eprintln!("--database: {e}");
+                return Ok(Outcome::BadInput);
+            }
+        }
+    }
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("tokio runtime")?;
     rt.block_on(async move {
         let server = match server::Server::start(config).await {
             Ok(s) => s,
             Err(server::StartError::Invalid(msg)) => {
                 eprintln!("{msg}");
+                return Ok(Outcome::BadInput);
+            }
+            Err(server::StartError::Store(server::store::StoreError::Address(msg))) => {
+                eprintln!("--database: {msg}");
                 return Ok(Outcome::BadInput);
             }
             Err(e) => return Err(anyhow::Error::new(e).context("cannot start the study server")),
@@ -85,9 +103,12 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
 /// Arguments of `adviser loadtest`.
 #[derive(Args)]
 pub struct LoadtestArgs {
-    /// The server (loopback only), e.g. http://127.0.0.1:8080.
-    #[arg(long)]
-    url: String,
+    /// The server (loopback only), e.g. http://127.0.0.1:8080. Given more
+    /// than once (or comma-separated): instances on one database; the
+    /// participants are spread over them, and one that stops answering is
+    /// left for the next.
+    #[arg(long, required = true, value_delimiter = ',')]
+    url: Vec<String>,
     /// Participants in all.
     #[arg(long, default_value_t = 500)]
     participants: u32,
@@ -116,16 +137,18 @@ pub struct LoadtestArgs {
 
 /// Runs `adviser loadtest`.
 pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
-    if let Err(e) = server::client::loopback_addr(&args.url) {
-        eprintln!("{e}");
-        return Ok(Outcome::BadInput);
+    for url in &args.url {
+        if let Err(e) = server::client::loopback_addr(url) {
+            eprintln!("{e}");
+            return Ok(Outcome::BadInput);
+        }
     }
     if args.participants == 0 || args.concurrency == 0 || args.batch == 0 || args.participants > 1_000_000 {
         eprintln!("--participants (1 to 1000000), --concurrency and --batch must be positive");
         return Ok(Outcome::BadInput);
     }
     let opts = server::loadtest::LoadOptions {
-        url: args.url.clone(),
+        urls: args.url.clone(),
         participants: args.participants,
         concurrency: args.concurrency,
         batch: args.batch,
@@ -159,4 +182,86 @@ pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
         );
     }
     Ok(if report.lines_lost == 0 && !report.timed_out { Outcome::Ok } else { Outcome::BadInput })
+}
+
+/// Arguments of `adviser migrate`.
+#[derive(Args)]
+pub struct MigrateArgs {
+    /// The database to copy from: an SQLite file (`study-data/study.sqlite`) or postgres://...
+    #[arg(long, value_name = "DATABASE")]
+    from: String,
+    /// The database to copy into (created and migrated if new).
+    #[arg(long, value_name = "DATABASE")]
+    to: String,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `adviser migrate`: every study, session, log line and metadata value
+/// of `--from` into `--to`, then both read back and compared by counts and a
+/// hash of every session's row and log. The pilot secret in the SQLite data
+/// folder (`pilot-secret` beside the file) goes along, so pilot links stay valid.
+pub fn run_migrate(args: &MigrateArgs) -> Result<Outcome> {
+    use server::store::{Database, Durability, Store};
+    let (from, to) = match (Database::parse(&args.from), Database::parse(&args.to)) {
+        (Ok(f), Ok(t)) => (f, t),
+        (Err(e), _) => {
+            eprintln!("--from: {e}");
+            return Ok(Outcome::BadInput);
+        }
+        (_, Err(e)) => {
+            eprintln!("--to: {e}");
+            return Ok(Outcome::BadInput);
+        }
+    };
+    if from == to {
+        eprintln!("--from and --to are the same database");
+        return Ok(Outcome::BadInput);
+    }
+    if let Database::Sqlite(p) = &from
+        && !p.exists()
+    {
+        eprintln!("--from: {} does not exist", p.display());
+        return Ok(Outcome::BadInput);
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("tokio runtime")?;
+    rt.block_on(async move {
+        let src =
+            Store::open(&from, Durability::Full).await.with_context(|| format!("cannot open {}", from.describe()))?;
+        let dst = Store::open(&to, Durability::Full).await.with_context(|| format!("cannot open {}", to.describe()))?;
+        if let (Database::Sqlite(p), true) = (&from, dst.shared())
+            && let Some(dir) = p.parent()
+            && let Ok(secret) = std::fs::read_to_string(dir.join("pilot-secret"))
+        {
+            dst.set_meta("secret.pilot", secret.trim(), false).await.context("copying the pilot secret")?;
+        }
+        let report = match server::store::copy_store(&src, &dst).await {
+            Ok(r) => r,
+            Err(server::store::StoreError::Corrupt(msg)) => {
+                eprintln!("the copy does not match its source: {msg}");
+                return Ok(Outcome::BadInput);
+            }
+            Err(e) => return Err(anyhow::Error::new(e).context("copying")),
+        };
+        if args.json {
+            println!("{}", serde_json::to_string(&report)?);
+        } else {
+            println!("{} -> {}", from.describe(), to.describe());
+            for (study, s) in &report.studies {
+                println!(
+                    "study `{study}`: {} sessions, {} log lines; {} copied, {} there already; checked: sha256 {}",
+                    s.sessions, s.lines, s.copied, s.present, s.hash
+                );
+            }
+            if report.studies.is_empty() {
+                println!("no sessions to copy");
+            }
+            println!("metadata copied: {}", report.meta_copied.join(", "));
+            if !report.meta_kept.is_empty() {
+                println!("metadata the destination had with other values (kept): {}", report.meta_kept.join(", "));
+            }
+        }
+        Ok(Outcome::Ok)
+    })
 }

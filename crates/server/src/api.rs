@@ -18,9 +18,9 @@ use crate::body::{JsonBody, too_large};
 pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::error::{AppError, ErrorCode};
 pub use crate::live::Live;
-use crate::live::{check_key, expected_options, with_live};
+use crate::live::{check_key, expected_options, reload, with_live};
 use crate::ratelimit::ClientAddr;
-use crate::store::{Append, Created, NewSession, Progress};
+use crate::store::{Append, Appended, Created, NewSession, Progress};
 use crate::{AppState, now_ms, random_hex, random_u64};
 
 type Shared = Arc<AppState>;
@@ -219,43 +219,55 @@ pub(crate) async fn post_log(
     }
     let s = Arc::clone(&state);
     with_live(&state, &key, async move |live: &mut Live| {
-        let stored = live.row.stored;
-        batch::check_start(body.from, stored)?;
-        // Lines the server holds already must be identical.
-        let overlap = ((stored - body.from) as usize).min(body.lines.len());
-        if overlap > 0 {
-            let held = s.store.lines(&live.row.session, body.from, body.from + overlap as u32).await?;
-            batch::check_overlap(body.from, stored, &held, &body.lines)?;
+        // A batch is checked against the held state and appended only where
+        // the database still holds that many lines. When another request
+        // (here or on another instance) appended first, the state is rebuilt
+        // from the database and the batch checked again: its lines are then
+        // held already (identical: stored once) or differ (409).
+        for _ in 0..4 {
+            let stored = live.row.stored;
+            batch::check_start(body.from, stored)?;
+            // Lines the server holds already must be identical.
+            let overlap = ((stored - body.from) as usize).min(body.lines.len());
+            if overlap > 0 {
+                let held = s.store.lines(&live.row.session, body.from, body.from + overlap as u32).await?;
+                batch::check_overlap(body.from, stored, &held, &body.lines)?;
+            }
+            let new = &body.lines[overlap..];
+            if new.is_empty() {
+                return Ok(Json(json!({ "stored": stored })));
+            }
+            batch::check_open(&live.row, &s.kitchen.tables().content_hash)?;
+            // Check every new line by replay, on a copy of the live state.
+            let rules = Rules { kitchen: &s.kitchen, options: expected_options(&s), duration_s: s.study.duration_s };
+            let start = Replayed { session: live.session.clone(), events: live.events.clone(), end_ms: None };
+            let checked = batch::check_new_lines(&rules, &live.row, start, stored, new)?;
+            let added = new.len() as u32;
+            let progress = match &checked.session {
+                Some(sess) => Progress::of(&sess.state().counters, checked.end_ms, &checked.events),
+                None => live.progress(None),
+            };
+            let ended = checked.events.ended;
+            let now = now_ms();
+            let append = Append { sid: live.row.id, from: stored, lines: new.to_vec(), progress, ended, now_ms: now };
+            match s.store.append(append).await? {
+                Appended::Stored => {}
+                Appended::Gone => return Err(AppError::unknown_session()),
+                Appended::Moved { .. } => {
+                    reload(&s, live).await?;
+                    continue;
+                }
+            }
+            live.session = checked.session;
+            live.row.stored = stored + added;
+            live.row.ended = ended;
+            live.events = checked.events;
+            live.row.progress = progress;
+            live.row.last_seen_ms = now;
+            return Ok(Json(json!({ "stored": live.row.stored })));
         }
-        let mut lines = body.lines;
-        let new = lines.split_off(overlap);
-        if new.is_empty() {
-            return Ok(Json(json!({ "stored": stored })));
-        }
-        batch::check_open(&live.row, &s.kitchen.tables().content_hash)?;
-        // Check every new line by replay, on a copy of the live state.
-        let rules = Rules { kitchen: &s.kitchen, options: expected_options(&s), duration_s: s.study.duration_s };
-        let start = Replayed { session: live.session.clone(), events: live.events.clone(), end_ms: None };
-        let checked = batch::check_new_lines(&rules, &live.row, start, stored, &new)?;
-        let added = new.len() as u32;
-        let progress = match &checked.session {
-            Some(sess) => Progress::of(&sess.state().counters, checked.end_ms, &checked.events),
-            None => live.progress(None),
-        };
-        let ended = checked.events.ended;
-        let now = now_ms();
-        let ok =
-            s.store.append(Append { sid: live.row.id, from: stored, lines: new, progress, ended, now_ms: now }).await?;
-        if !ok {
-            return Err(AppError::unknown_session());
-        }
-        live.session = checked.session;
-        live.row.stored = stored + added;
-        live.row.ended = ended;
-        live.events = checked.events;
-        live.row.progress = progress;
-        live.row.last_seen_ms = now;
-        Ok(Json(json!({ "stored": live.row.stored })))
+        Err(AppError::new(ErrorCode::Conflict, "other requests keep appending to this session; send the batch again")
+            .with(json!({ "stored": live.row.stored })))
     })
     .await
 }

@@ -72,9 +72,10 @@ pub fn loopback_addr(url: &str) -> Result<SocketAddr, ClientError> {
     Ok(addr)
 }
 
-/// One connection.
+/// One connection (to one of several instances of a server).
 pub struct Client {
-    addr: SocketAddr,
+    addrs: Vec<SocketAddr>,
+    current: usize,
     sender: Option<SendRequest<Full<Bytes>>>,
     /// Extra header sent with every request (e.g. the researcher token).
     pub authorization: Option<String>,
@@ -83,12 +84,37 @@ pub struct Client {
 impl Client {
     /// A client for `addr` (connects on first use).
     pub fn new(addr: SocketAddr) -> Client {
-        Client { addr, sender: None, authorization: None }
+        Client { addrs: vec![addr], current: 0, sender: None, authorization: None }
+    }
+
+    /// A client for instances of one server on one database: it talks to
+    /// `addrs[first % len]` and, when a connection or request fails, moves
+    /// on to the next (the failed request is the caller's to send again).
+    pub fn failover(addrs: Vec<SocketAddr>, first: usize) -> Client {
+        assert!(!addrs.is_empty(), "at least one address");
+        let current = first % addrs.len();
+        Client { addrs, current, sender: None, authorization: None }
+    }
+
+    /// The address requests go to now.
+    pub fn addr(&self) -> SocketAddr {
+        self.addrs[self.current]
+    }
+
+    fn next(&mut self) {
+        self.sender = None;
+        self.current = (self.current + 1) % self.addrs.len();
     }
 
     async fn connect(&mut self) -> Result<&mut SendRequest<Full<Bytes>>, ClientError> {
         if self.sender.as_ref().is_none_or(|s| s.is_closed()) {
-            let stream = tokio::net::TcpStream::connect(self.addr).await?;
+            let stream = match tokio::net::TcpStream::connect(self.addr()).await {
+                Ok(s) => s,
+                Err(e) => {
+                    self.next();
+                    return Err(e.into());
+                }
+            };
             stream.set_nodelay(true)?;
             let (sender, conn) = hyper::client::conn::http1::handshake(hyper_util::rt::TokioIo::new(stream)).await?;
             tokio::spawn(async move {
@@ -112,7 +138,7 @@ impl Client {
         body: Option<Vec<u8>>,
         headers: &[(&str, &str)],
     ) -> Result<Reply, ClientError> {
-        let host = self.addr.to_string();
+        let host = self.addr().to_string();
         let mut b = hyper::Request::builder().method(method).uri(path).header("host", host);
         for (k, v) in headers {
             b = b.header(*k, *v);
@@ -125,17 +151,26 @@ impl Client {
         }
         let req = b.body(Full::new(Bytes::from(body.unwrap_or_default())))?;
         let sender = self.connect().await?;
-        sender.ready().await?;
+        if let Err(e) = sender.ready().await {
+            self.next();
+            return Err(e.into());
+        }
         let resp = match sender.send_request(req).await {
             Ok(r) => r,
             Err(e) => {
-                self.sender = None;
+                self.next();
                 return Err(e.into());
             }
         };
         let status = resp.status().as_u16();
         let headers = resp.headers().clone();
-        let body = resp.into_body().collect().await?.to_bytes();
+        let body = match resp.into_body().collect().await {
+            Ok(b) => b.to_bytes(),
+            Err(e) => {
+                self.next();
+                return Err(e.into());
+            }
+        };
         Ok(Reply { status, headers, body })
     }
 

@@ -370,11 +370,16 @@ pub async fn sessions_json(
     }))
 }
 
-/// `GET /api/export/study.sqlite`: SQLite's online backup, taken while the study runs.
+/// `GET /api/export/study.sqlite`: a portable SQLite copy of the study's
+/// database, taken while the study runs (SQLite's online backup, or every
+/// row of PostgreSQL copied into a new SQLite file).
 pub async fn sqlite(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
-    let dir = state.store.path().parent().map(|p| p.to_path_buf()).unwrap_or_default();
+    let dir = state.store.path().and_then(|p| p.parent()).map_or_else(|| state.data.clone(), |p| p.to_path_buf());
     let dest = dir.join(format!(".backup-{}.sqlite", crate::random_hex(8)));
-    state.store.backup(dest.clone()).await?;
+    if let Err(e) = state.store.sqlite_copy(dest.clone()).await {
+        let _ = std::fs::remove_file(&dest);
+        return Err(e.into());
+    }
     let (tx, rx) = mpsc::channel::<Result<Bytes, std::io::Error>>(4);
     tokio::task::spawn_blocking(move || {
         use std::io::Read;

@@ -60,6 +60,8 @@ pub struct Config {
     pub web: PathBuf,
     /// Where scenario files are (`<id>.toml`).
     pub scenarios: PathBuf,
+    /// Where the data is stored: `None` is `study.sqlite` in the data folder.
+    pub database: Option<store::Database>,
     /// Commit durability.
     pub sync: store::Durability,
     /// Replace the researcher token with a new one.
@@ -79,6 +81,7 @@ impl Config {
             bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
             web: PathBuf::from("target/web"),
             scenarios,
+            database: None,
             sync: store::Durability::Full,
             new_token: false,
         }
@@ -154,6 +157,8 @@ pub struct AppState {
     pub token_sha256: String,
     /// The built game.
     pub web: PathBuf,
+    /// The data folder (researcher token, temporary export copies).
+    pub data: PathBuf,
     /// Sessions being played, checked against their replayed state.
     pub live: std::sync::Mutex<HashMap<String, Arc<tokio::sync::Mutex<Option<live::Live>>>>>,
     /// Signs and checks pilot links.
@@ -227,16 +232,21 @@ impl Server {
             Kitchen::new(tables).map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
         let data_warning =
             private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
-        let db = config.data.join("study.sqlite");
-        let store = store::Store::open(&db, config.sync)?;
+        let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));
+        let store = store::Store::open(&db, config.sync).await?;
         let token_file = config.data.join("researcher-token");
         let (token_sha256, token) = setup_token(&store, &token_file, config.new_token).await?;
         let pilot_file = config.data.join("pilot-secret");
-        let pilot = setup_pilot_secret(&pilot_file, config.new_token).map_err(io(
-            "cannot read or write the pilot secret",
-            &pilot_file,
-            "--data",
-        ))?;
+        let pilot = if store.shared() {
+            // Every instance on the database signs and checks with one secret.
+            setup_shared_pilot_secret(&store, config.new_token).await?
+        } else {
+            setup_pilot_secret(&pilot_file, config.new_token).map_err(io(
+                "cannot read or write the pilot secret",
+                &pilot_file,
+                "--data",
+            ))?
+        };
         let listener = tokio::net::TcpListener::bind(config.bind).await.map_err(|cause| StartError::Io {
             what: "cannot listen on",
             path: PathBuf::from(config.bind.to_string()),
@@ -258,6 +268,7 @@ impl Server {
             store,
             token_sha256,
             web: config.web.clone(),
+            data: config.data.clone(),
             live: Default::default(),
             pilot,
             session_limit: ratelimit::Limiter::new(study_limit),
@@ -271,10 +282,11 @@ impl Server {
         let mut out = String::new();
         let base = format!("http://{}", self.addr);
         out.push_str(&format!(
-            "study `{}` ({}), database {}\n",
+            "study `{}` ({}), database {} ({})\n",
             self.state.study.id,
             self.state.study.title,
-            self.state.store.path().display()
+            self.state.store.describe(),
+            self.state.store.backend()
         ));
         for w in &self.warnings {
             out.push_str(&format!("warning: {w}\n"));
@@ -292,6 +304,11 @@ impl Server {
                 self.token_file.display()
             )),
             TokenStatus::Existing => out.push_str(&format!("researcher token: in {}\n", self.token_file.display())),
+            TokenStatus::Unknown if self.state.store.shared() => out.push_str(&format!(
+                "researcher token: {} is missing or not the database's token; it is the token of the instance that \
+                 made it (copy its researcher-token here), or start one instance with --new-token\n",
+                self.token_file.display()
+            )),
             TokenStatus::Unknown => out.push_str(&format!(
                 "researcher token: {} is missing or not the database's token; start with --new-token to make a new one\n",
                 self.token_file.display()
@@ -316,10 +333,26 @@ async fn setup_token(store: &store::Store, file: &Path, renew: bool) -> Result<(
         return Ok((h.clone(), if matches { TokenStatus::Existing } else { TokenStatus::Unknown }));
     }
     let token = random_hex(32);
-    write_private(file, &format!("{token}\n")).map_err(io("cannot write the researcher token", file, "--data"))?;
     let h = token_hash(&token);
-    store.set_meta("researcher_token_sha256", &h).await?;
+    // Without `--new-token`, only if no other instance on a shared database
+    // made one meanwhile: then that one holds.
+    if !store.set_meta("researcher_token_sha256", &h, renew).await? {
+        let theirs = store.meta("researcher_token_sha256").await?.unwrap_or_default();
+        let matches = std::fs::read_to_string(file).is_ok_and(|t| token_hash(&t) == theirs);
+        return Ok((theirs, if matches { TokenStatus::Existing } else { TokenStatus::Unknown }));
+    }
+    write_private(file, &format!("{token}\n")).map_err(io("cannot write the researcher token", file, "--data"))?;
     Ok((h, TokenStatus::Created(token)))
+}
+
+/// The pilot secret of a shared database: in its metadata (`secret.pilot`,
+/// left out of exports), made by the first instance, read by the others.
+async fn setup_shared_pilot_secret(store: &store::Store, renew: bool) -> Result<pilot::PilotKey, StartError> {
+    let fresh = random_hex(32);
+    store.set_meta("secret.pilot", &fresh, renew).await?;
+    let secret = store.meta("secret.pilot").await?.unwrap_or(fresh);
+    pilot::PilotKey::from_hex(&secret)
+        .ok_or_else(|| StartError::Invalid("the database's pilot secret is not 64 hex digits".into()))
 }
 
 /// Creates the data folder owner-only (0700); an existing folder is left as

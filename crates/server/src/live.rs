@@ -1,7 +1,10 @@
 //! Sessions being played: the stored row and the kitchen state after its
 //! stored lines, held in memory under a per-session lock and rebuilt by
 //! replaying the stored log when absent. The memory is a cache: what is
-//! stored is the truth.
+//! stored is the truth. On a database that other instances write to, the
+//! row is read again for every request and the state rebuilt when the
+//! database holds more than the cache (a participant whose requests reach
+//! several instances).
 
 use std::sync::Arc;
 
@@ -61,16 +64,32 @@ pub async fn with_live<T>(
         Arc::clone(map.entry(key.to_string()).or_default())
     };
     let mut guard = entry.lock().await;
-    if guard.is_none() {
+    if guard.is_none() || state.store.shared() {
         let Some(row) = state.store.session(key).await? else {
+            *guard = None;
             drop(guard);
             state.live.lock().expect("live map").remove(key);
             return Err(AppError::unknown_session());
         };
-        *guard = Some(rebuild(state, row).await?);
+        match guard.as_mut() {
+            // The cache is current: only the row's other columns may have
+            // moved on (answers, finishing), so it is replaced.
+            Some(live) if live.row.id == row.id && live.row.stored == row.stored => live.row = row,
+            _ => *guard = Some(rebuild(state, row).await?),
+        }
     }
     let live = guard.as_mut().expect("loaded");
     f(live).await
+}
+
+/// Read `live`'s row again and rebuild its state from the stored log (after
+/// another request appended first).
+pub async fn reload(state: &Shared, live: &mut Live) -> Result<(), AppError> {
+    let Some(row) = state.store.session(&live.row.session).await? else {
+        return Err(AppError::unknown_session());
+    };
+    *live = rebuild(state, row).await?;
+    Ok(())
 }
 
 async fn rebuild(state: &Shared, row: SessionRow) -> Result<Live, AppError> {

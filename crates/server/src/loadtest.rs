@@ -2,7 +2,9 @@
 //! each create a session, play it with a bot through `kitchen`, post the log
 //! in K-line batches, answer the questionnaire and finish; then every
 //! session is checked for lost lines. Loopback only, bounded in count and
-//! time, and it stops by itself.
+//! time, and it stops by itself. Given several instances of one server (on
+//! one database), participants are spread over them and a request that
+//! fails is sent again to the next.
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -17,8 +19,8 @@ use crate::client::{Client, ClientError, loopback_addr};
 /// What to run.
 #[derive(Clone, Debug)]
 pub struct LoadOptions {
-    /// Server URL (`http://127.0.0.1:PORT`).
-    pub url: String,
+    /// Server URLs (`http://127.0.0.1:PORT`): instances on one database.
+    pub urls: Vec<String>,
     /// Participants in all.
     pub participants: u32,
     /// Participants playing at once.
@@ -82,6 +84,8 @@ pub struct LoadReport {
     pub lines_lost: u64,
     /// Requests that were refused or failed (retried where possible).
     pub errors: u64,
+    /// Requests sent again after a failed connection or a 5xx answer.
+    pub retries: u64,
     /// Log-batch requests.
     pub log_requests: u64,
     /// Wall time of the playing phase, seconds.
@@ -116,6 +120,7 @@ struct Tally {
     sent: u64,
     acked: u64,
     errors: u64,
+    retries: u64,
     completed: u32,
     sessions: Vec<(String, u32)>,
 }
@@ -124,6 +129,13 @@ fn answers() -> serde_json::Value {
     json!({ "answers": crate::questionnaire::example_answers(3, 2) })
 }
 
+/// Attempts of one request before the participant gives up.
+const ATTEMPTS: u64 = 60;
+
+/// Send a request, timed, again (to the next instance, after a pause) while
+/// the connection fails or the server answers 5xx: every request of the
+/// flow may be repeated (a session is resumed, a batch's stored lines are
+/// acknowledged again, answers and finishing are idempotent).
 async fn timed(
     c: &mut Client,
     t: &mut Tally,
@@ -132,17 +144,32 @@ async fn timed(
     body: Vec<u8>,
     log: bool,
 ) -> Result<crate::client::Reply, ClientError> {
-    let start = Instant::now();
-    let r = c.request(method, path, Some(body)).await;
-    let us = start.elapsed().as_micros().min(u32::MAX as u128) as u32;
-    t.all_us.push(us);
-    if log {
-        t.log_us.push(us);
+    let mut attempt = 0;
+    loop {
+        let start = Instant::now();
+        let r = c.request(method, path, (method != "GET").then(|| body.clone())).await;
+        let us = start.elapsed().as_micros().min(u32::MAX as u128) as u32;
+        if r.as_ref().map_or(true, |r| r.status >= 400) {
+            t.errors += 1;
+        }
+        match r {
+            Ok(reply) if reply.status < 500 => {
+                t.all_us.push(us);
+                if log {
+                    t.log_us.push(us);
+                }
+                return Ok(reply);
+            }
+            other => {
+                attempt += 1;
+                t.retries += 1;
+                if attempt >= ATTEMPTS {
+                    return other;
+                }
+                tokio::time::sleep(Duration::from_millis((20 * attempt).min(500))).await;
+            }
+        }
     }
-    if r.as_ref().map_or(true, |r| r.status >= 400) {
-        t.errors += 1;
-    }
-    r
 }
 
 async fn participant(
@@ -179,7 +206,6 @@ async fn participant(
     let (max_steps, mut steps, mut idle, mut done) = (options.max_steps(), 0u32, 0, false);
     let path = format!("/api/sessions/{key}/log");
     let mut from = 0usize;
-    let mut retries = 0;
     let mut jitter = seed ^ 0x5eed;
     while !(done && from >= lines.len()) && Instant::now() < deadline {
         while !done && lines.len() < from + opts.batch as usize {
@@ -213,7 +239,6 @@ async fn participant(
                 let stored = r.json()["stored"].as_u64().unwrap_or(0) as usize;
                 t.acked += stored.saturating_sub(from) as u64;
                 from = stored.max(from);
-                retries = 0;
                 if opts.interval_ms > 0 {
                     // Uniform in [0.5, 1.5] x the interval: people do not post in lockstep
                     // (a fixed pause would make every group commit's clients arrive together again).
@@ -225,14 +250,8 @@ async fn participant(
             Ok(r) if r.status == 409 && r.json()["stored"].is_u64() => {
                 from = r.json()["stored"].as_u64().unwrap_or(0) as usize; // resume where the server is
             }
-            Ok(_) => return Ok(()), // refused: counted as an error, not retried
-            Err(_) => {
-                retries += 1;
-                if retries > 50 {
-                    return Ok(());
-                }
-                tokio::time::sleep(Duration::from_millis(20 * retries)).await;
-            }
+            Ok(_) => return Ok(()),  // refused: counted as an error, not retried
+            Err(_) => return Ok(()), // no instance answered (timed retried)
         }
     }
     t.sessions.push((key.clone(), from as u32));
@@ -260,8 +279,11 @@ async fn participant(
 
 /// Run the load. Participant ids are `load-RUN-N` with a random run id.
 pub async fn run(opts: LoadOptions) -> Result<LoadReport, LoadError> {
-    let addr = loopback_addr(&opts.url)?;
-    let mut c = Client::new(addr);
+    let addrs = opts.urls.iter().map(|u| loopback_addr(u)).collect::<Result<Vec<_>, _>>()?;
+    if addrs.is_empty() {
+        return Err(LoadError::Server("no server URL".into()));
+    }
+    let mut c = Client::failover(addrs.clone(), 0);
     let study = c.get("/api/study").await?;
     if study.status != 200 {
         return Err(LoadError::Server(format!("GET /api/study answered {}", study.status)));
@@ -281,14 +303,15 @@ pub async fn run(opts: LoadOptions) -> Result<LoadReport, LoadError> {
     let mut tasks = Vec::new();
     let workers = opts.concurrency.min(opts.participants).max(1);
     for w in 0..workers {
-        let (next, kitchen, opts, run_id) = (Arc::clone(&next), Arc::clone(&kitchen), opts.clone(), run_id.clone());
+        let (next, kitchen, opts, run_id, addrs) =
+            (Arc::clone(&next), Arc::clone(&kitchen), opts.clone(), run_id.clone(), addrs.clone());
         tasks.push(tokio::spawn(async move {
             // Paced participants start spread over one interval, as people arrive.
             if opts.interval_ms > 0 {
                 tokio::time::sleep(Duration::from_micros(opts.interval_ms * 1000 * w as u64 / workers as u64)).await;
             }
             let mut t = Tally::default();
-            let mut c = Client::new(addr);
+            let mut c = Client::failover(addrs, w as usize);
             loop {
                 let i = next.fetch_add(1, Ordering::Relaxed);
                 if i >= opts.participants || Instant::now() >= deadline {
@@ -310,14 +333,16 @@ pub async fn run(opts: LoadOptions) -> Result<LoadReport, LoadError> {
         all.sent += t.sent;
         all.acked += t.acked;
         all.errors += t.errors;
+        all.retries += t.retries;
         all.completed += t.completed;
         all.sessions.extend(t.sessions);
     }
     let seconds = start.elapsed().as_secs_f64();
     // Every acknowledged line must be held.
     let mut lost = 0u64;
+    let mut check = Tally::default();
     for (key, acked) in &all.sessions {
-        let r = c.get(&format!("/api/sessions/{key}")).await?;
+        let r = timed(&mut c, &mut check, "GET", &format!("/api/sessions/{key}"), Vec::new(), false).await?;
         let stored = r.json()["stored"].as_u64().unwrap_or(0) as u32;
         lost += acked.saturating_sub(stored) as u64;
     }
@@ -329,6 +354,7 @@ pub async fn run(opts: LoadOptions) -> Result<LoadReport, LoadError> {
         lines_acknowledged: all.acked,
         lines_lost: lost,
         errors: all.errors,
+        retries: all.retries,
         log_requests: all.log_us.len() as u64,
         seconds,
         lines_per_second: all.acked as f64 / seconds,

@@ -163,6 +163,51 @@ pub enum Created {
     Full,
 }
 
+impl NewSession {
+    /// The condition a new session gets from the active sessions per
+    /// condition (`counts`: condition name, sessions), or `None` when the
+    /// study is full. Both backends call this inside the transaction that
+    /// inserts the session, so the counts are the database's, not one
+    /// instance's.
+    pub fn assign(&self, counts: &[(String, u32)]) -> Option<Condition> {
+        let mut per: Vec<(Condition, u32)> = self.conditions.iter().map(|&c| (c, 0)).collect();
+        let mut active = 0u32;
+        for (c, k) in counts {
+            active += k;
+            if let Some(e) = per.iter_mut().find(|e| e.0.name() == c) {
+                e.1 = *k;
+            }
+        }
+        if !self.pilot && self.max_participants.is_some_and(|m| active >= m) {
+            return None;
+        }
+        Some(match self.forced {
+            Some(c) => c,
+            None => {
+                let least = per.iter().map(|e| e.1).min().unwrap_or(0);
+                let tied: Vec<Condition> = per.iter().filter(|e| e.1 == least).map(|e| e.0).collect();
+                tied[(self.tie_break % tied.len() as u64) as usize]
+            }
+        })
+    }
+}
+
+/// What an append did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Appended {
+    /// The lines are committed.
+    Stored,
+    /// The session is gone (withdrawn meanwhile).
+    Gone,
+    /// The session holds `stored` lines, not the batch's `from`: another
+    /// request (on this or another instance) appended first. Nothing was
+    /// written; the caller reloads and checks again.
+    Moved {
+        /// Lines the database holds.
+        stored: u32,
+    },
+}
+
 /// Log lines to append after the server has checked them.
 #[derive(Clone, Debug)]
 pub struct Append {

@@ -1,11 +1,8 @@
-//! Durable storage, behind one narrow interface (`Store`): embedded SQLite in
-//! WAL mode with `synchronous=FULL`, numbered migrations, one writer thread
-//! that commits many requests' records in one transaction (group commit),
-//! and a pool of read connections. A request is acknowledged only after the
-//! transaction holding its records has committed.
-//!
-//! Another backend (PostgreSQL) would implement the same methods; nothing
-//! outside this module sees SQL.
+//! The SQLite backend: embedded SQLite in WAL mode with `synchronous=FULL`,
+//! numbered migrations, one writer thread that commits many requests'
+//! records in one transaction (group commit), and a pool of read
+//! connections. A request is acknowledged only after the transaction holding
+//! its records has committed.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -14,53 +11,40 @@ use kitchen::Condition;
 use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::{mpsc, oneshot};
 
-pub use crate::rows::{
-    Append, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow, StageTimes,
+use super::StoreError;
+use crate::rows::{
+    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow,
+    StageTimes,
 };
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
 const MIGRATIONS: [&str; 4] = [
-    include_str!("../migrations/0001_init.sql"),
-    include_str!("../migrations/0002_pauses.sql"),
-    include_str!("../migrations/0003_pilot.sql"),
-    include_str!("../migrations/0004_stage_times.sql"),
+    include_str!("../../migrations/sqlite/0001_init.sql"),
+    include_str!("../../migrations/sqlite/0002_pauses.sql"),
+    include_str!("../../migrations/sqlite/0003_pilot.sql"),
+    include_str!("../../migrations/sqlite/0004_stage_times.sql"),
 ];
 
 /// The most jobs one transaction takes.
 const MAX_GROUP: usize = 1024;
 
-/// A storage failure (logged by the server and answered 500).
-#[derive(Debug, thiserror::Error)]
-pub enum StoreError {
-    /// SQLite said no.
-    #[error("sqlite: {0}")]
-    Sqlite(#[from] rusqlite::Error),
-    /// The writer thread is gone.
-    #[error("the storage writer has stopped")]
-    WriterGone,
-    /// A file operation failed.
-    #[error("{0}")]
-    Io(#[from] std::io::Error),
-    /// The database is from a newer version of adviser.
-    #[error("the database has schema version {0}; this build knows up to {1}")]
-    TooNew(i64, usize),
-}
-
 enum Job {
     Create(Box<NewSession>, oneshot::Sender<Result<Created, StoreError>>),
-    Append(Append, oneshot::Sender<Result<bool, StoreError>>),
+    Append(Append, oneshot::Sender<Result<Appended, StoreError>>),
     Answers(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
     Finish(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
     Delete(String, oneshot::Sender<Result<u32, StoreError>>),
     DeletePilot(String, oneshot::Sender<Result<Vec<String>, StoreError>>),
-    SetMeta(String, String, oneshot::Sender<Result<bool, StoreError>>),
+    SetMeta(String, String, bool, oneshot::Sender<Result<bool, StoreError>>),
+    Import(Box<(SessionRow, Vec<String>)>, oneshot::Sender<Result<bool, StoreError>>),
 }
 
 /// A consistent read-only view of the database, for streaming exports.
-pub struct Snapshot<'a>(&'a Connection);
+#[derive(Clone, Copy)]
+pub struct SqliteSnap<'a>(&'a Connection);
 
-impl Snapshot<'_> {
+impl SqliteSnap<'_> {
     /// Call `each` for every session of a study in creation order (streaming; no list in memory).
     pub fn for_each_session(&self, study: &str, mut each: impl FnMut(SessionRow) -> bool) -> Result<(), StoreError> {
         let mut stmt = self.0.prepare(&format!(
@@ -99,11 +83,47 @@ impl Snapshot<'_> {
         let rows = stmt.query_map([id], |r| r.get(0))?;
         Ok(rows.collect::<Result<Vec<String>, _>>()?)
     }
+
+    /// The ids of every study with sessions, in order.
+    pub fn studies(&self) -> Result<Vec<String>, StoreError> {
+        let mut stmt = self.0.prepare("SELECT DISTINCT study FROM sessions ORDER BY study")?;
+        let rows = stmt.query_map([], |r| r.get(0))?;
+        Ok(rows.collect::<Result<Vec<String>, _>>()?)
+    }
+
+    /// Every metadata key and value, in key order.
+    pub fn meta(&self) -> Result<Vec<(String, String)>, StoreError> {
+        let mut stmt = self.0.prepare("SELECT key, value FROM meta ORDER BY key")?;
+        let rows = stmt.query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?;
+        Ok(rows.collect::<Result<Vec<_>, _>>()?)
+    }
 }
 
-/// The storage handle (cheap to clone).
+/// A new SQLite file at `dest` (owner-only, at this build's schema version,
+/// without a write-ahead log) to copy another store into; `dest` must not
+/// exist.
+pub(super) fn new_copy(dest: &Path) -> Result<Connection, StoreError> {
+    if dest.exists() {
+        return Err(StoreError::Io(std::io::Error::new(
+            std::io::ErrorKind::AlreadyExists,
+            format!("{} exists already", dest.display()),
+        )));
+    }
+    private_files(dest)?;
+    let mut conn = Connection::open(dest)?;
+    conn.pragma_update(None, "foreign_keys", "ON")?;
+    migrate(&mut conn)?;
+    Ok(conn)
+}
+
+/// Insert a copied session with its lines into `conn` (see [`import`]).
+pub(super) fn import_into(conn: &Connection, row: &SessionRow, lines: &[String]) -> Result<bool, StoreError> {
+    import(conn, row, lines)
+}
+
+/// The SQLite store's handle (cheap to clone).
 #[derive(Clone)]
-pub struct Store {
+pub struct SqliteStore {
     jobs: mpsc::UnboundedSender<Job>,
     readers: Arc<Mutex<Vec<Connection>>>,
     path: PathBuf,
@@ -209,30 +229,15 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
     }
     // Started and not abandoned, per condition: pilot sessions never count,
     // nor do sessions that posted no step since long.
-    let mut counts: Vec<(Condition, u32)> = n.conditions.iter().map(|&c| (c, 0)).collect();
     let mut stmt = conn.prepare_cached(
         "SELECT condition, COUNT(*) FROM sessions WHERE study = ?1 AND pilot = 0 AND (finished_ms IS NOT NULL \
          OR (last_seen_ms >= ?2 AND (stored > 1 OR created_ms >= ?3))) GROUP BY condition",
     )?;
-    let mut rows = stmt.query(params![n.study, n.abandoned_before_ms, n.unstarted_before_ms])?;
-    let mut active = 0u32;
-    while let Some(r) = rows.next()? {
-        let (c, k): (String, u32) = (r.get(0)?, r.get(1)?);
-        active += k;
-        if let Some(e) = counts.iter_mut().find(|e| e.0.name() == c) {
-            e.1 = k;
-        }
-    }
-    if !n.pilot && n.max_participants.is_some_and(|m| active >= m) {
+    let counts = stmt
+        .query_map(params![n.study, n.abandoned_before_ms, n.unstarted_before_ms], |r| Ok((r.get(0)?, r.get(1)?)))?
+        .collect::<Result<Vec<(String, u32)>, _>>()?;
+    let Some(cond) = n.assign(&counts) else {
         return Ok(Created::Full);
-    }
-    let cond = match n.forced {
-        Some(c) => c,
-        None => {
-            let least = counts.iter().map(|e| e.1).min().unwrap_or(0);
-            let tied: Vec<Condition> = counts.iter().filter(|e| e.1 == least).map(|e| e.0).collect();
-            tied[(n.tie_break % tied.len() as u64) as usize]
-        }
     };
     conn.prepare_cached(
         "INSERT INTO sessions (session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
@@ -257,7 +262,7 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
     Ok(Created::New(get_session(conn, &n.session)?.expect("just inserted")))
 }
 
-fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
+fn append(conn: &Connection, a: &Append) -> Result<Appended, StoreError> {
     let p = &a.progress;
     let changed = conn
         .prepare_cached(
@@ -286,11 +291,76 @@ fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
             p.paused_ms
         ])?;
     if changed == 0 {
-        return Ok(false); // withdrawn meanwhile, or not where the caller thought
+        // Withdrawn meanwhile, or not where the caller thought.
+        let stored: Option<u32> = conn
+            .prepare_cached("SELECT stored FROM sessions WHERE id = ?1")?
+            .query_row([a.sid], |r| r.get(0))
+            .optional()?;
+        return Ok(stored.map_or(Appended::Gone, |stored| Appended::Moved { stored }));
     }
     let mut ins = conn.prepare_cached("INSERT INTO lines (sid, n, text) VALUES (?1, ?2, ?3)")?;
     for (i, l) in a.lines.iter().enumerate() {
         ins.execute(params![a.sid, a.from + i as u32, l])?;
+    }
+    Ok(Appended::Stored)
+}
+
+/// Insert a stored session as it is (a copy from another store): every
+/// column but the row id, and its lines. `false` if the session key or the
+/// participant is there already.
+fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> Result<bool, StoreError> {
+    let clash: bool = conn
+        .prepare_cached(
+            "SELECT EXISTS (SELECT 1 FROM sessions WHERE session = ?1 OR (study = ?2 AND participant_id = ?3))",
+        )?
+        .query_row(params![row.session, row.study, row.participant_id], |r| r.get(0))?;
+    if clash {
+        return Ok(false);
+    }
+    let p = &row.progress;
+    conn.prepare_cached(&format!(
+        "INSERT INTO sessions ({}) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, \
+         ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32)",
+        &SESSION_COLUMNS["id, ".len()..]
+    ))?
+    .execute(params![
+        row.session,
+        row.study,
+        row.participant_id,
+        row.platform_study_id,
+        row.platform_session_id,
+        row.condition.name(),
+        row.seed as i64,
+        row.scenario,
+        row.tables_hash,
+        row.duration_s,
+        row.user_agent,
+        row.created_ms,
+        row.last_seen_ms,
+        row.stored,
+        row.ended,
+        p.steps,
+        p.violations,
+        p.collisions,
+        p.human_burgers,
+        p.robot_burgers,
+        p.advice_shown,
+        p.advice_followed,
+        p.duration_ms,
+        row.answers,
+        row.answers_ms,
+        row.finished_ms,
+        row.completion_code,
+        p.pauses,
+        p.paused_ms,
+        row.pilot,
+        row.started_ms,
+        row.ended_ms
+    ])?;
+    let sid = conn.last_insert_rowid();
+    let mut ins = conn.prepare_cached("INSERT INTO lines (sid, n, text) VALUES (?1, ?2, ?3)")?;
+    for (i, l) in lines.iter().enumerate() {
+        ins.execute(params![sid, i as u32, l])?;
     }
     Ok(true)
 }
@@ -298,6 +368,7 @@ fn append(conn: &Connection, a: &Append) -> Result<bool, StoreError> {
 /// What a job gave, before its reply is sent.
 enum Done {
     Created(Box<Created>),
+    Appended(Appended),
     Flag(bool),
     Count(u32),
     Keys(Vec<String>),
@@ -306,7 +377,7 @@ enum Done {
 fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
     Ok(match job {
         Job::Create(n, _) => Done::Created(Box::new(create(conn, n)?)),
-        Job::Append(a, _) => Done::Flag(append(conn, a)?),
+        Job::Append(a, _) => Done::Appended(append(conn, a)?),
         Job::Answers(s, json, now, _) => Done::Flag(
             conn.prepare_cached(
                 "UPDATE sessions SET answers = ?2, answers_ms = ?3, last_seen_ms = ?3 \
@@ -340,13 +411,15 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
             conn.execute("DELETE FROM sessions WHERE study = ?1 AND pilot = 1", [study])?;
             Done::Keys(keys)
         }
-        Job::SetMeta(k, v, _) => {
-            conn.execute(
-                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO UPDATE SET value = ?2",
-                [k, v],
-            )?;
-            Done::Flag(true)
+        Job::SetMeta(k, v, replace, _) => {
+            let sql = if *replace {
+                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO UPDATE SET value = ?2"
+            } else {
+                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO NOTHING"
+            };
+            Done::Flag(conn.execute(sql, [k, v])? == 1)
         }
+        Job::Import(b, _) => Done::Flag(import(conn, &b.0, &b.1)?),
     })
 }
 
@@ -358,7 +431,9 @@ fn reply(job: Job, r: Result<Done, StoreError>) {
         (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),
         (Job::DeletePilot(_, tx), Ok(Done::Keys(k))) => drop(tx.send(Ok(k))),
         (Job::DeletePilot(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Append(_, tx) | Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, tx), r) => {
+        (Job::Append(_, tx), Ok(Done::Appended(a))) => drop(tx.send(Ok(a))),
+        (Job::Append(_, tx), Err(e)) => drop(tx.send(Err(e))),
+        (Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, _, tx) | Job::Import(_, tx), r) => {
             drop(tx.send(r.map(|d| matches!(d, Done::Flag(true)))))
         }
         (_, Ok(_)) => unreachable!("each job kind gives its own result"),
@@ -423,7 +498,7 @@ fn writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
 /// The database and its `-wal` and `-shm` files hold participant data: the
 /// database is created owner-only (SQLite gives its companions the same
 /// mode) and an existing one is narrowed to it.
-fn private_files(path: &Path) -> Result<(), StoreError> {
+pub(super) fn private_files(path: &Path) -> Result<(), StoreError> {
     #[cfg(unix)]
     {
         use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
@@ -450,9 +525,9 @@ fn private_files(path: &Path) -> Result<(), StoreError> {
     Ok(())
 }
 
-impl Store {
+impl SqliteStore {
     /// Open (creating and migrating) the database at `path` and start its writer.
-    pub fn open(path: &Path, sync: Durability) -> Result<Store, StoreError> {
+    pub fn open(path: &Path, sync: Durability) -> Result<SqliteStore, StoreError> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
@@ -461,7 +536,7 @@ impl Store {
         migrate(&mut conn)?;
         let (tx, rx) = mpsc::unbounded_channel();
         std::thread::Builder::new().name("sqlite-writer".into()).spawn(move || writer(conn, rx))?;
-        Ok(Store { jobs: tx, readers: Arc::new(Mutex::new(Vec::new())), path: path.to_path_buf() })
+        Ok(SqliteStore { jobs: tx, readers: Arc::new(Mutex::new(Vec::new())), path: path.to_path_buf() })
     }
 
     /// The database file.
@@ -511,8 +586,8 @@ impl Store {
         self.send(|r| Job::Create(Box::new(n), r)).await
     }
 
-    /// Append checked lines; `false` if the session is gone or not at `from`.
-    pub async fn append(&self, a: Append) -> Result<bool, StoreError> {
+    /// Append checked lines (only if the session is at `a.from`).
+    pub async fn append(&self, a: Append) -> Result<Appended, StoreError> {
         self.send(|r| Job::Append(a, r)).await
     }
 
@@ -536,9 +611,16 @@ impl Store {
         self.send(|r| Job::DeletePilot(study.to_string(), r)).await
     }
 
-    /// Set a metadata value.
-    pub async fn set_meta(&self, key: &str, value: &str) -> Result<(), StoreError> {
-        self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), r)).await.map(|_| ())
+    /// Set a metadata value; with `replace` false only if the key is absent
+    /// (`true`: it was written).
+    pub async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
+        self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), replace, r)).await
+    }
+
+    /// Insert a session copied from another store, with its lines (`false`:
+    /// its key or participant is there already).
+    pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
+        self.send(|r| Job::Import(Box::new((row, lines)), r)).await
     }
 
     /// A metadata value.
@@ -672,11 +754,11 @@ impl Store {
     /// transaction), on a blocking thread: exports stream from it.
     pub async fn snapshot<T: Send + 'static>(
         &self,
-        f: impl FnOnce(&Snapshot<'_>) -> Result<T, StoreError> + Send + 'static,
+        f: impl FnOnce(SqliteSnap<'_>) -> Result<T, StoreError> + Send + 'static,
     ) -> Result<T, StoreError> {
         self.read(move |c| {
             let tx = c.unchecked_transaction()?;
-            let out = f(&Snapshot(&tx));
+            let out = f(SqliteSnap(&tx));
             drop(tx); // read only: nothing to commit
             out
         })
@@ -693,6 +775,7 @@ impl Store {
                 let b = rusqlite::backup::Backup::new(c, &mut out)?;
                 b.run_to_completion(256, std::time::Duration::from_millis(0), None)?;
             }
+            out.execute("DELETE FROM meta WHERE key LIKE 'secret.%'", [])?;
             out.pragma_update(None, "journal_mode", "DELETE")?;
             Ok(())
         })

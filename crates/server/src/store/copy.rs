@@ -1,0 +1,197 @@
+//! Copying a study store to another (`adviser migrate`) and to a portable
+//! SQLite file (the `study.sqlite` export of a PostgreSQL store), checked by
+//! counts and a hash of every log on both sides.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Serialize;
+use sha2::{Digest, Sha256};
+
+use super::{Snapshot, Store, StoreError, sqlite};
+use crate::rows::SessionRow;
+
+/// What a copy did, per study.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct CopyReport {
+    /// Per study id: sessions and lines in the source, sessions copied,
+    /// sessions the destination held already (identical, or the copy fails).
+    pub studies: BTreeMap<String, StudyCopy>,
+    /// Metadata keys copied (`secret.` keys included: they are the server's own).
+    pub meta_copied: Vec<String>,
+    /// Metadata keys the destination held already with another value (kept).
+    pub meta_kept: Vec<String>,
+}
+
+/// One study's copy.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct StudyCopy {
+    /// Sessions in the source.
+    pub sessions: u64,
+    /// Log lines in the source.
+    pub lines: u64,
+    /// Sessions copied.
+    pub copied: u64,
+    /// Sessions the destination had already.
+    pub present: u64,
+    /// SHA-256 over every session's key, row and log, in key order (equal on both sides).
+    pub hash: String,
+}
+
+/// What one side holds of a study: per session key, its row's content and
+/// its log, hashed.
+#[derive(Default)]
+struct Digests {
+    sessions: BTreeMap<String, [u8; 32]>,
+    lines: u64,
+}
+
+/// A session's digest: every stored column but the row id, then each line.
+fn digest(row: &SessionRow, lines: &[String]) -> [u8; 32] {
+    let mut h = Sha256::new();
+    let r = SessionRow { id: 0, ..row.clone() };
+    h.update(format!("{r:?}").as_bytes());
+    for l in lines {
+        h.update((l.len() as u64).to_le_bytes());
+        h.update(l.as_bytes());
+    }
+    h.finalize().into()
+}
+
+fn study_digests(snap: &Snapshot<'_>) -> Result<BTreeMap<String, Digests>, StoreError> {
+    let mut out = BTreeMap::new();
+    for study in snap.studies()? {
+        let mut d = Digests::default();
+        let mut err = None;
+        snap.for_each_session(&study, |row| match snap.log_lines(row.id) {
+            Ok(lines) => {
+                d.lines += lines.len() as u64;
+                d.sessions.insert(row.session.clone(), digest(&row, &lines));
+                true
+            }
+            Err(e) => {
+                err = Some(e);
+                false
+            }
+        })?;
+        if let Some(e) = err {
+            return Err(e);
+        }
+        out.insert(study, d);
+    }
+    Ok(out)
+}
+
+fn combined(d: &Digests) -> String {
+    let mut h = Sha256::new();
+    for (k, v) in &d.sessions {
+        h.update(k.as_bytes());
+        h.update(v);
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Copy every study, session, log line and metadata value of `from` into
+/// `to`, then read both back and compare counts and per-session hashes. A
+/// session already in `to` is not copied again (so a copy that stopped can
+/// be run again), but must be identical. Any difference is an error naming
+/// the session.
+pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreError> {
+    let mut report = CopyReport::default();
+    // The source is read in one snapshot on a blocking thread; sessions
+    // cross to the async side through a small channel.
+    let (tx, mut rx) = tokio::sync::mpsc::channel::<(SessionRow, Vec<String>)>(64);
+    let reader = from.snapshot(move |snap| {
+        let meta = snap.meta()?;
+        for study in snap.studies()? {
+            let mut err = None;
+            snap.for_each_session(&study, |row| match snap.log_lines(row.id) {
+                Ok(lines) => tx.blocking_send((row, lines)).is_ok(),
+                Err(e) => {
+                    err = Some(e);
+                    false
+                }
+            })?;
+            if let Some(e) = err {
+                return Err(e);
+            }
+        }
+        Ok(meta)
+    });
+    let writer = async {
+        let mut copied: BTreeMap<String, (u64, u64)> = BTreeMap::new();
+        while let Some((row, lines)) = rx.recv().await {
+            let study = row.study.clone();
+            let ok = to.import(row, lines).await?;
+            let e = copied.entry(study).or_default();
+            if ok { e.0 += 1 } else { e.1 += 1 }
+        }
+        Ok::<_, StoreError>(copied)
+    };
+    let (meta, copied) = tokio::join!(reader, writer);
+    let (meta, copied) = (meta?, copied?);
+    for (k, v) in meta {
+        if to.set_meta(&k, &v, false).await? {
+            report.meta_copied.push(k);
+        } else if to.meta(&k).await?.as_deref() != Some(v.as_str()) {
+            report.meta_kept.push(k);
+        }
+    }
+    // Read both sides back and compare.
+    let src = from.snapshot(|s| study_digests(s)).await?;
+    let dst = to.snapshot(|s| study_digests(s)).await?;
+    for (study, d) in &src {
+        let Some(o) = dst.get(study) else {
+            return Err(StoreError::Corrupt(format!("study `{study}` is missing from the copy")));
+        };
+        for (key, h) in &d.sessions {
+            match o.sessions.get(key) {
+                None => {
+                    return Err(StoreError::Corrupt(format!("session {key} of `{study}` is missing from the copy")));
+                }
+                Some(g) if g != h => {
+                    return Err(StoreError::Corrupt(format!(
+                        "session {key} of `{study}` differs between the source and the copy (row or log)"
+                    )));
+                }
+                Some(_) => {}
+            }
+        }
+        let (c, p) = copied.get(study).copied().unwrap_or_default();
+        report.studies.insert(
+            study.clone(),
+            StudyCopy { sessions: d.sessions.len() as u64, lines: d.lines, copied: c, present: p, hash: combined(d) },
+        );
+    }
+    Ok(report)
+}
+
+/// Write everything `snap` holds into a new SQLite file at `dest` (one
+/// transaction), leaving out `secret.` metadata.
+pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(), StoreError> {
+    let mut conn = sqlite::new_copy(dest)?;
+    let tx = conn.transaction()?;
+    for (k, v) in snap.meta()? {
+        if !k.starts_with("secret.") {
+            tx.execute("INSERT INTO meta (key, value) VALUES (?1, ?2)", [&k, &v])?;
+        }
+    }
+    for study in snap.studies()? {
+        let mut err = None;
+        snap.for_each_session(&study, |row| {
+            let r = snap.log_lines(row.id).and_then(|lines| sqlite::import_into(&tx, &row, &lines));
+            match r {
+                Ok(_) => true,
+                Err(e) => {
+                    err = Some(e);
+                    false
+                }
+            }
+        })?;
+        if let Some(e) = err {
+            return Err(e);
+        }
+    }
+    tx.commit()?;
+    Ok(())
+}

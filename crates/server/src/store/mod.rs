@@ -1,0 +1,366 @@
+//! Durable storage, behind one narrow interface (`Store`) with two backends:
+//! embedded SQLite (the default: one file in the data folder) and
+//! PostgreSQL (`--database postgres://...`, for several server instances on
+//! one database). Both apply numbered migrations (version N is the same
+//! schema on both), commit many requests' records in one transaction
+//! (group commit) and acknowledge a request only after that transaction
+//! has committed with full durability.
+//!
+//! Nothing outside this module sees SQL; the rules of what may be stored
+//! (assignment, where an append may start) are the same functions for both
+//! backends (`rows`).
+
+mod copy;
+mod postgres;
+mod sqlite;
+
+use std::path::{Path, PathBuf};
+
+use kitchen::Condition;
+
+pub use self::copy::{CopyReport, copy_store};
+pub use self::postgres::PgStore;
+pub use self::sqlite::SqliteStore;
+pub use crate::rows::{
+    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow,
+    StageTimes,
+};
+
+/// A storage failure (logged by the server and answered 500).
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// SQLite said no.
+    #[error("sqlite: {0}")]
+    Sqlite(#[from] rusqlite::Error),
+    /// PostgreSQL said no, or the connection failed.
+    #[error("postgres: {0}")]
+    Postgres(#[from] tokio_postgres::Error),
+    /// No connection from the pool.
+    #[error("postgres: {0}")]
+    Pool(String),
+    /// A database address that cannot be used.
+    #[error("{0}")]
+    Address(String),
+    /// The writer is gone.
+    #[error("the storage writer has stopped")]
+    WriterGone,
+    /// A file operation failed.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    /// The database is from a newer version of adviser.
+    #[error("the database has schema version {0}; this build knows up to {1}")]
+    TooNew(i64, usize),
+    /// A stored value this build cannot read.
+    #[error("a stored value cannot be read: {0}")]
+    Corrupt(String),
+}
+
+impl From<deadpool_postgres::PoolError> for StoreError {
+    fn from(e: deadpool_postgres::PoolError) -> StoreError {
+        match e {
+            deadpool_postgres::PoolError::Backend(e) => StoreError::Postgres(e),
+            other => StoreError::Pool(other.to_string()),
+        }
+    }
+}
+
+/// Where the study's data is stored.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Database {
+    /// An SQLite file.
+    Sqlite(PathBuf),
+    /// A PostgreSQL database (`postgres://USER@HOST:PORT/DB`, or the
+    /// key-value form `host=... dbname=...`).
+    Postgres(String),
+}
+
+impl Database {
+    /// `postgres://...` or `postgresql://...` is PostgreSQL; `sqlite:PATH` or
+    /// a path ending in `.sqlite` is an SQLite file. Anything else is an
+    /// error naming both forms.
+    pub fn parse(s: &str) -> Result<Database, StoreError> {
+        let s = s.trim();
+        if s.starts_with("postgres://") || s.starts_with("postgresql://") {
+            s.parse::<tokio_postgres::Config>()
+                .map_err(|e| StoreError::Address(format!("`{}`: not a PostgreSQL address: {e}", redact(s))))?;
+            return Ok(Database::Postgres(s.to_string()));
+        }
+        if let Some(path) = s.strip_prefix("sqlite:") {
+            return Ok(Database::Sqlite(PathBuf::from(path)));
+        }
+        if s.ends_with(".sqlite") || s.ends_with(".db") {
+            return Ok(Database::Sqlite(PathBuf::from(s)));
+        }
+        Err(StoreError::Address(format!(
+            "`{}`: expected postgres://USER@HOST:PORT/DATABASE, or an SQLite file (sqlite:PATH or a path ending in .sqlite)",
+            redact(s)
+        )))
+    }
+
+    /// For messages: the address without its password.
+    pub fn describe(&self) -> String {
+        match self {
+            Database::Sqlite(p) => p.display().to_string(),
+            Database::Postgres(url) => redact(url),
+        }
+    }
+}
+
+/// A PostgreSQL URL with its password (if any) replaced by `***`.
+pub fn redact(url: &str) -> String {
+    let Some((scheme, rest)) = url.split_once("://") else {
+        return url.to_string();
+    };
+    let (auth, host) = match rest.rsplit_once('@') {
+        Some((a, h)) => (a, h),
+        None => return url.to_string(),
+    };
+    match auth.split_once(':') {
+        Some((user, _)) => format!("{scheme}://{user}:***@{host}"),
+        None => url.to_string(),
+    }
+}
+
+/// The storage handle (cheap to clone).
+#[derive(Clone)]
+pub enum Store {
+    /// Embedded SQLite.
+    Sqlite(SqliteStore),
+    /// PostgreSQL.
+    Postgres(PgStore),
+}
+
+/// A consistent read-only view of the database, for streaming exports.
+pub enum Snapshot<'a> {
+    /// A read transaction on an SQLite connection.
+    Sqlite(sqlite::SqliteSnap<'a>),
+    /// A read-only repeatable-read transaction on PostgreSQL.
+    Postgres(postgres::PgSnap<'a>),
+}
+
+macro_rules! both {
+    ($self:expr, $s:ident => $e:expr) => {
+        match $self {
+            Store::Sqlite($s) => $e,
+            Store::Postgres($s) => $e,
+        }
+    };
+}
+
+impl Snapshot<'_> {
+    /// Call `each` for every session of a study in creation order (streaming; no list in memory).
+    pub fn for_each_session(&self, study: &str, each: impl FnMut(SessionRow) -> bool) -> Result<(), StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.for_each_session(study, each),
+            Snapshot::Postgres(s) => s.for_each_session(study, each),
+        }
+    }
+
+    /// Call `each` for every line of a study's logs, sessions in creation order, lines in order.
+    pub fn for_each_line(&self, study: &str, each: impl FnMut(LineRef<'_>) -> bool) -> Result<(), StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.for_each_line(study, each),
+            Snapshot::Postgres(s) => s.for_each_line(study, each),
+        }
+    }
+
+    /// Every line of one session's log (by row id), in order.
+    pub fn log_lines(&self, id: i64) -> Result<Vec<String>, StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.log_lines(id),
+            Snapshot::Postgres(s) => s.log_lines(id),
+        }
+    }
+
+    /// The ids of every study with sessions, in order.
+    pub fn studies(&self) -> Result<Vec<String>, StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.studies(),
+            Snapshot::Postgres(s) => s.studies(),
+        }
+    }
+
+    /// Every metadata key and value, in key order.
+    pub fn meta(&self) -> Result<Vec<(String, String)>, StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.meta(),
+            Snapshot::Postgres(s) => s.meta(),
+        }
+    }
+}
+
+impl Store {
+    /// Open (creating and migrating) the database and start its writer.
+    pub async fn open(db: &Database, sync: Durability) -> Result<Store, StoreError> {
+        Ok(match db {
+            Database::Sqlite(path) => Store::Sqlite(SqliteStore::open(path, sync)?),
+            Database::Postgres(url) => Store::Postgres(PgStore::open(url, sync).await?),
+        })
+    }
+
+    /// Where the data is, for messages (no password).
+    pub fn describe(&self) -> String {
+        match self {
+            Store::Sqlite(s) => s.path().display().to_string(),
+            Store::Postgres(p) => p.describe().to_string(),
+        }
+    }
+
+    /// The SQLite file, if this is the SQLite backend.
+    pub fn path(&self) -> Option<&Path> {
+        match self {
+            Store::Sqlite(s) => Some(s.path()),
+            Store::Postgres(_) => None,
+        }
+    }
+
+    /// Other server instances may write to this database: what an instance
+    /// holds in memory is only a cache, checked against the stored row.
+    pub fn shared(&self) -> bool {
+        matches!(self, Store::Postgres(_))
+    }
+
+    /// The backend's name (`sqlite`, `postgres`).
+    pub fn backend(&self) -> &'static str {
+        match self {
+            Store::Sqlite(_) => "sqlite",
+            Store::Postgres(_) => "postgres",
+        }
+    }
+
+    /// Create a session for a participant, or find theirs. Balanced
+    /// assignment is decided in the transaction that inserts it.
+    pub async fn create_session(&self, n: NewSession) -> Result<Created, StoreError> {
+        both!(self, s => s.create_session(n).await)
+    }
+
+    /// Append checked lines, only if the session holds exactly `a.from`
+    /// lines when the transaction runs.
+    pub async fn append(&self, a: Append) -> Result<Appended, StoreError> {
+        both!(self, s => s.append(a).await)
+    }
+
+    /// Save answers (JSON); `false` if the session is gone or finished.
+    pub async fn save_answers(&self, session: &str, json: String, now_ms: i64) -> Result<bool, StoreError> {
+        both!(self, s => s.save_answers(session, json, now_ms).await)
+    }
+
+    /// Mark finished with `code`; `false` unless it was ended, answered and unfinished.
+    pub async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
+        both!(self, s => s.finish(session, code, now_ms).await)
+    }
+
+    /// Delete a session and everything of it; the number of lines removed, `None` if unknown.
+    pub async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {
+        both!(self, s => s.delete(session).await)
+    }
+
+    /// Delete every pilot session of `study` with its lines; returns their keys.
+    pub async fn delete_pilot(&self, study: &str) -> Result<Vec<String>, StoreError> {
+        both!(self, s => s.delete_pilot(study).await)
+    }
+
+    /// Set a metadata value; with `replace` false only if the key is
+    /// absent. `true`: it was written.
+    pub async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
+        both!(self, s => s.set_meta(key, value, replace).await)
+    }
+
+    /// A metadata value.
+    pub async fn meta(&self, key: &str) -> Result<Option<String>, StoreError> {
+        both!(self, s => s.meta(key).await)
+    }
+
+    /// Insert a session copied from another store with its lines (`false`:
+    /// its key or participant is there already).
+    pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
+        both!(self, s => s.import(row, lines).await)
+    }
+
+    /// One session.
+    pub async fn session(&self, session: &str) -> Result<Option<SessionRow>, StoreError> {
+        both!(self, s => s.session(session).await)
+    }
+
+    /// Lines `from..to` of a session's log.
+    pub async fn lines(&self, session: &str, from: u32, to: u32) -> Result<Vec<String>, StoreError> {
+        both!(self, s => s.lines(session, from, to).await)
+    }
+
+    /// Counts per condition of a study (`abandoned_before_ms`: idle limit).
+    pub async fn counts(
+        &self,
+        study: &str,
+        abandoned_before_ms: i64,
+    ) -> Result<Vec<(Condition, ConditionCounts)>, StoreError> {
+        both!(self, s => s.counts(study, abandoned_before_ms).await)
+    }
+
+    /// Every non-pilot session's stage times, for the funnel.
+    pub async fn stage_times(&self, study: &str) -> Result<Vec<StageTimes>, StoreError> {
+        both!(self, s => s.stage_times(study).await)
+    }
+
+    /// One page of a study's sessions, newest first, with the number that
+    /// match `filter` in all.
+    pub async fn sessions_page(
+        &self,
+        study: &str,
+        filter: SessionFilter,
+    ) -> Result<(u32, Vec<SessionRow>), StoreError> {
+        both!(self, s => s.sessions_page(study, filter).await)
+    }
+
+    /// Run `f` over one consistent snapshot of the database, on a blocking
+    /// thread: exports stream from it.
+    pub async fn snapshot<T: Send + 'static>(
+        &self,
+        f: impl FnOnce(&Snapshot<'_>) -> Result<T, StoreError> + Send + 'static,
+    ) -> Result<T, StoreError> {
+        match self {
+            Store::Sqlite(s) => s.snapshot(move |snap| f(&Snapshot::Sqlite(snap))).await,
+            Store::Postgres(p) => p.snapshot(move |snap| f(&Snapshot::Postgres(snap))).await,
+        }
+    }
+
+    /// A consistent, portable SQLite copy of the whole database at `dest`
+    /// (owner-only): SQLite's online backup, or for PostgreSQL every row
+    /// copied into a new SQLite file of the same schema version. Secrets
+    /// (`meta` keys starting with `secret.`) are left out.
+    pub async fn sqlite_copy(&self, dest: PathBuf) -> Result<(), StoreError> {
+        match self {
+            Store::Sqlite(s) => s.backup(dest).await,
+            Store::Postgres(_) => {
+                let dest2 = dest.clone();
+                self.snapshot(move |snap| copy::snapshot_to_sqlite(snap, &dest2)).await
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn database_addresses_parse_or_say_what_is_expected() {
+        assert_eq!(
+            Database::parse("postgres://adviser@127.0.0.1:5432/study").unwrap(),
+            Database::Postgres("postgres://adviser@127.0.0.1:5432/study".into())
+        );
+        assert_eq!(Database::parse("sqlite:x/y.db").unwrap(), Database::Sqlite("x/y.db".into()));
+        assert_eq!(Database::parse("data/study.sqlite").unwrap(), Database::Sqlite("data/study.sqlite".into()));
+        let e = Database::parse("mysql://root:hunter2@h/db").unwrap_err().to_string();
+        assert!(e.contains("expected postgres://"), "{e}");
+        assert!(!e.contains("hunter2"), "the password is not repeated: {e}");
+        let e = Database::parse("postgres://a:pw@h:notaport/db").unwrap_err().to_string();
+        assert!(e.contains("not a PostgreSQL address") && !e.contains("pw@"), "{e}");
+    }
+
+    #[test]
+    fn passwords_are_redacted() {
+        assert_eq!(redact("postgres://u:secret@h:5432/d"), "postgres://u:***@h:5432/d");
+        assert_eq!(redact("postgres://u@h/d"), "postgres://u@h/d");
+        assert_eq!(redact("postgres://h/d"), "postgres://h/d");
+    }
+}
