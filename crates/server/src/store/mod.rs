@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use kitchen::Condition;
 
 pub use self::copy::{CopyReport, copy_store};
-pub use self::postgres::PgStore;
+pub use self::postgres::{PgStore, scratch_database};
 pub use self::sqlite::SqliteStore;
 pub use crate::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow,
@@ -328,6 +328,12 @@ impl Store {
     /// copied into a new SQLite file of the same schema version. Secrets
     /// (`meta` keys starting with `secret.`) are left out.
     pub async fn sqlite_copy(&self, dest: PathBuf) -> Result<(), StoreError> {
+        if dest.exists() {
+            return Err(StoreError::Io(std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                format!("{} exists already", dest.display()),
+            )));
+        }
         match self {
             Store::Sqlite(s) => s.backup(dest).await,
             Store::Postgres(_) => {

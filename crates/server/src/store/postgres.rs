@@ -906,3 +906,28 @@ impl PgStore {
         .map_err(|e| StoreError::Io(std::io::Error::other(e.to_string())))?
     }
 }
+
+/// A new, empty database named `<prefix>_<random>` on the server that
+/// `base` (a `postgres://` URL) points to; its URL. For tests and load
+/// measurements, which each want a study database of their own.
+pub async fn scratch_database(base: &str, prefix: &str) -> Result<String, StoreError> {
+    let config: tokio_postgres::Config =
+        base.parse().map_err(|e| StoreError::Address(format!("`{}`: {e}", super::redact(base))))?;
+    let client = connect(&config).await?;
+    let name = format!("{prefix}_{}", crate::random_hex(6));
+    if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_') {
+        return Err(StoreError::Address(format!("`{prefix}`: a database name prefix is letters, digits and _")));
+    }
+    client.batch_execute(&format!("CREATE DATABASE {name}")).await?;
+    let (scheme, rest) = base
+        .split_once("://")
+        .ok_or_else(|| StoreError::Address(format!("`{}`: not a postgres:// URL", super::redact(base))))?;
+    let (authority, query) = match rest.split_once('/') {
+        Some((a, path)) => (a, path.split_once('?').map(|(_, q)| q)),
+        None => (rest.split_once('?').map_or(rest, |(a, _)| a), rest.split_once('?').map(|(_, q)| q)),
+    };
+    Ok(match query {
+        Some(q) => format!("{scheme}://{authority}/{name}?{q}"),
+        None => format!("{scheme}://{authority}/{name}"),
+    })
+}

@@ -1,5 +1,7 @@
 //! Integration tests of the study server: a real server on 127.0.0.1:0 with a
-//! real SQLite file in a temporary folder, driven over HTTP.
+//! real SQLite file in a temporary folder, driven over HTTP; the store's own
+//! suite against SQLite and PostgreSQL; several instances on one PostgreSQL
+//! database.
 
 mod api;
 mod bad_input;
@@ -7,4 +9,5 @@ mod dashboard;
 mod exports;
 mod hardening;
 mod retries;
+mod store;
 mod support;

@@ -1,0 +1,457 @@
+//! One test suite for the store, run against both backends: every case is
+//! an `async fn` of a fresh store, and `both!` makes a `sqlite` and a
+//! `postgres` test of it. The PostgreSQL tests need a server: they are
+//! ignored (shown as such by `cargo test`) unless run with `--ignored` and
+//! `ADVISER_TEST_POSTGRES=postgres://USER@HOST:PORT/DB`; each gets a
+//! database of its own on that server. `.ci/run` starts a throwaway cluster
+//! and runs them.
+
+use kitchen::Condition;
+use server::store::{
+    Append, Appended, Created, Database, Durability, NewSession, Progress, SessionFilter, Store, copy_store,
+};
+
+/// A fresh store of one backend (and what keeps it alive).
+pub struct Fresh {
+    pub db: Database,
+    pub store: Store,
+    _dir: Option<tempfile::TempDir>,
+}
+
+/// The PostgreSQL server the tests use; a clear failure when it is not set
+/// (these tests only run with `--ignored`).
+pub fn postgres_base() -> String {
+    std::env::var("ADVISER_TEST_POSTGRES").unwrap_or_else(|_| {
+        panic!(
+            "this test needs PostgreSQL: set ADVISER_TEST_POSTGRES=postgres://USER@HOST:PORT/DB \
+             (.ci/pg-cluster start DIR prints one)"
+        )
+    })
+}
+
+/// A database of its own on the test PostgreSQL server.
+pub async fn postgres_database() -> Database {
+    Database::Postgres(server::store::scratch_database(&postgres_base(), "adviser_test").await.unwrap())
+}
+
+pub async fn fresh(backend: &str) -> Fresh {
+    match backend {
+        "sqlite" => {
+            let dir = tempfile::tempdir().unwrap();
+            let db = Database::Sqlite(dir.path().join("study.sqlite"));
+            let store = Store::open(&db, Durability::Full).await.unwrap();
+            Fresh { db, store, _dir: Some(dir) }
+        }
+        _ => {
+            let db = postgres_database().await;
+            let store = Store::open(&db, Durability::Full).await.unwrap();
+            Fresh { db, store, _dir: None }
+        }
+    }
+}
+
+macro_rules! both {
+    ($($name:ident),* $(,)?) => {$(
+        mod $name {
+            #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+            async fn sqlite() {
+                super::$name(super::fresh("sqlite").await).await
+            }
+            #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+            #[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+            async fn postgres() {
+                super::$name(super::fresh("postgres").await).await
+            }
+        }
+    )*};
+}
+
+both!(
+    migrations_are_applied_once_and_meta_keeps_or_replaces,
+    assignment_is_balanced_resumes_and_respects_the_cap,
+    an_append_starts_only_where_the_session_is,
+    concurrent_appends_at_one_line_store_exactly_one_batch,
+    answers_finishing_and_withdrawal,
+    counts_stage_times_and_pages_agree,
+    snapshots_stream_pages_and_nest,
+    a_copy_is_checked_session_by_session,
+    a_copy_to_portable_sqlite_keeps_everything_but_secrets,
+);
+
+fn new_session(pid: &str, tie: u64) -> NewSession {
+    NewSession {
+        session: server::random_hex(16),
+        study: "s".into(),
+        participant_id: pid.into(),
+        platform_study_id: Some("plat".into()),
+        platform_session_id: None,
+        conditions: vec![Condition::LeastLimiting, Condition::NextMove, Condition::NoAdvice],
+        forced: None,
+        seed: (1u64 << 52) + tie,
+        tie_break: tie,
+        scenario: "burger-study".into(),
+        tables_hash: "h".into(),
+        duration_s: 120,
+        user_agent: "test \u{e9}".into(),
+        now_ms: 1_000,
+        abandoned_before_ms: 0,
+        max_participants: None,
+        unstarted_before_ms: 0,
+        pilot: false,
+    }
+}
+
+async fn created(store: &Store, n: NewSession) -> server::store::SessionRow {
+    match store.create_session(n).await.unwrap() {
+        Created::New(r) => r,
+        other => panic!("expected a new session, got {other:?}"),
+    }
+}
+
+fn lines(from: u32, k: u32, tag: &str) -> Vec<String> {
+    (from..from + k).map(|i| format!("{{\"line\":{i},\"tag\":\"{tag}\"}}")).collect()
+}
+
+fn append(sid: i64, from: u32, lines: Vec<String>, ended: bool) -> Append {
+    let progress =
+        Progress { steps: from + lines.len() as u32, duration_ms: ended.then_some(1234.5), ..Progress::default() };
+    Append { sid, from, lines, progress, ended, now_ms: 2_000 + from as i64 }
+}
+
+async fn migrations_are_applied_once_and_meta_keeps_or_replaces(f: Fresh) {
+    assert!(f.store.set_meta("k", "one", false).await.unwrap());
+    assert!(!f.store.set_meta("k", "two", false).await.unwrap(), "kept: the key is there");
+    assert_eq!(f.store.meta("k").await.unwrap().as_deref(), Some("one"));
+    assert!(f.store.set_meta("k", "three", true).await.unwrap());
+    assert_eq!(f.store.meta("k").await.unwrap().as_deref(), Some("three"));
+    assert_eq!(f.store.meta("absent").await.unwrap(), None);
+    let row = created(&f.store, new_session("p", 0)).await;
+    // Opening again (another instance, or a restart) migrates nothing and sees everything.
+    let again = Store::open(&f.db, Durability::Full).await.unwrap();
+    assert_eq!(again.meta("k").await.unwrap().as_deref(), Some("three"));
+    assert_eq!(again.session(&row.session).await.unwrap().unwrap(), row);
+    assert_eq!(again.shared(), matches!(f.db, Database::Postgres(_)));
+}
+
+async fn assignment_is_balanced_resumes_and_respects_the_cap(f: Fresh) {
+    // 30 sessions over 3 conditions, created concurrently: 10 each.
+    let mut tasks = Vec::new();
+    for i in 0..30u64 {
+        let store = f.store.clone();
+        tasks.push(tokio::spawn(async move { created(&store, new_session(&format!("p{i}"), i * 7919)).await }));
+    }
+    let mut per = std::collections::BTreeMap::new();
+    for t in tasks {
+        *per.entry(t.await.unwrap().condition.name()).or_insert(0) += 1;
+    }
+    assert_eq!(per.values().copied().collect::<Vec<_>>(), vec![10, 10, 10], "{per:?}");
+    // The same participant again: resumed, with the activity time moved on.
+    let mut again = new_session("p3", 1);
+    again.now_ms = 5_000;
+    let Created::Resumed(r) = f.store.create_session(again).await.unwrap() else { panic!("resumed") };
+    assert_eq!((r.participant_id.as_str(), r.last_seen_ms), ("p3", 5_000));
+    // A cap of 30 active sessions: full, except for a pilot.
+    let mut capped = new_session("late", 0);
+    capped.max_participants = Some(30);
+    assert_eq!(f.store.create_session(capped.clone()).await.unwrap(), Created::Full);
+    let pilot = NewSession { pilot: true, forced: Some(Condition::NoAdvice), ..capped };
+    let row = created(&f.store, pilot).await;
+    assert!(row.pilot);
+    assert_eq!(row.condition, Condition::NoAdvice);
+    // Pilot sessions do not count towards the balance.
+    let counts = f.store.counts("s", 0).await.unwrap();
+    let started: Vec<u32> = counts.iter().map(|c| c.1.started).collect();
+    assert_eq!(started, vec![10, 10, 10]);
+    assert_eq!(counts.iter().map(|c| c.1.pilot).sum::<u32>(), 1);
+}
+
+async fn an_append_starts_only_where_the_session_is(f: Fresh) {
+    let row = created(&f.store, new_session("p", 0)).await;
+    assert_eq!(f.store.append(append(row.id, 0, lines(0, 3, "a"), false)).await.unwrap(), Appended::Stored);
+    let at = f.store.session(&row.session).await.unwrap().unwrap();
+    assert_eq!((at.stored, at.started_ms, at.ended_ms, at.progress.steps), (3, Some(2_000), None, 3));
+    // Not where the session is: nothing written, and told where it is.
+    assert_eq!(
+        f.store.append(append(row.id, 1, lines(1, 3, "b"), false)).await.unwrap(),
+        Appended::Moved { stored: 3 }
+    );
+    assert_eq!(
+        f.store.append(append(row.id, 5, lines(5, 1, "b"), false)).await.unwrap(),
+        Appended::Moved { stored: 3 }
+    );
+    assert_eq!(f.store.append(append(row.id, 3, lines(3, 2, "a"), true)).await.unwrap(), Appended::Stored);
+    let at = f.store.session(&row.session).await.unwrap().unwrap();
+    assert_eq!((at.stored, at.ended, at.ended_ms, at.progress.duration_ms), (5, true, Some(2_003), Some(1234.5)));
+    assert_eq!(f.store.lines(&row.session, 0, 99).await.unwrap(), lines(0, 5, "a"));
+    assert_eq!(f.store.lines(&row.session, 2, 4).await.unwrap(), lines(2, 2, "a"));
+    // Text is kept byte for byte (quotes, backslashes, non-ASCII).
+    let odd = created(&f.store, new_session("odd", 1)).await;
+    let text = vec!["{\"s\":\"\\\"x\\\\ \u{1F354} caf\u{e9}\"}".to_string(), "'; DROP TABLE lines; --".into()];
+    assert_eq!(f.store.append(append(odd.id, 0, text.clone(), false)).await.unwrap(), Appended::Stored);
+    assert_eq!(f.store.lines(&odd.session, 0, 2).await.unwrap(), text);
+    // A withdrawn session takes nothing.
+    assert_eq!(f.store.delete(&row.session).await.unwrap(), Some(5));
+    assert_eq!(f.store.append(append(row.id, 5, lines(5, 1, "a"), false)).await.unwrap(), Appended::Gone);
+}
+
+async fn concurrent_appends_at_one_line_store_exactly_one_batch(f: Fresh) {
+    // Two handles on one database (two instances, on PostgreSQL).
+    let other = Store::open(&f.db, Durability::Full).await.unwrap();
+    let row = created(&f.store, new_session("p", 0)).await;
+    for round in 0..5u32 {
+        let from = round * 4;
+        let mut tasks = Vec::new();
+        for w in 0..8 {
+            let store = if w % 2 == 0 { f.store.clone() } else { other.clone() };
+            let batch = lines(from, 4, &format!("w{w}"));
+            tasks.push(tokio::spawn(
+                async move { (w, store.append(append(row.id, from, batch, false)).await.unwrap()) },
+            ));
+        }
+        let mut winners = Vec::new();
+        for t in tasks {
+            let (w, r) = t.await.unwrap();
+            match r {
+                Appended::Stored => winners.push(w),
+                Appended::Moved { .. } => {}
+                Appended::Gone => panic!("the session is there"),
+            }
+        }
+        assert_eq!(winners.len(), 1, "round {round}: exactly one batch is stored, got {winners:?}");
+        let held = f.store.lines(&row.session, from, from + 4).await.unwrap();
+        assert_eq!(held, lines(from, 4, &format!("w{}", winners[0])), "round {round}: the winner's lines, no mix");
+    }
+    let at = other.session(&row.session).await.unwrap().unwrap();
+    assert_eq!(at.stored, 20);
+    assert_eq!(f.store.lines(&row.session, 0, 100).await.unwrap().len(), 20, "no duplicate, no gap");
+}
+
+async fn answers_finishing_and_withdrawal(f: Fresh) {
+    let row = created(&f.store, new_session("p", 0)).await;
+    assert!(!f.store.finish(&row.session, "C", 10).await.unwrap(), "not ended, not answered");
+    f.store.append(append(row.id, 0, lines(0, 2, "a"), true)).await.unwrap();
+    assert!(!f.store.finish(&row.session, "C", 10).await.unwrap(), "not answered");
+    assert!(f.store.save_answers(&row.session, "{\"q\":1}".into(), 20).await.unwrap());
+    assert!(f.store.finish(&row.session, "CODE-1", 30).await.unwrap());
+    assert!(!f.store.finish(&row.session, "CODE-2", 40).await.unwrap(), "finished once");
+    assert!(!f.store.save_answers(&row.session, "{}".into(), 50).await.unwrap(), "answers are final");
+    let at = f.store.session(&row.session).await.unwrap().unwrap();
+    assert_eq!(
+        (at.answers.as_deref(), at.answers_ms, at.finished_ms, at.completion_code.as_deref()),
+        (Some("{\"q\":1}"), Some(20), Some(30), Some("CODE-1"))
+    );
+    assert_eq!(f.store.create_session(new_session("p", 0)).await.unwrap(), Created::AlreadyParticipated);
+    // Pilot sessions go together, with their lines; the others stay.
+    let mut keys = Vec::new();
+    for i in 0..3 {
+        let n = NewSession { pilot: true, forced: Some(Condition::NextMove), ..new_session(&format!("pilot{i}"), i) };
+        let r = created(&f.store, n).await;
+        f.store.append(append(r.id, 0, lines(0, 1, "p"), false)).await.unwrap();
+        keys.push(r.session);
+    }
+    keys.sort();
+    assert_eq!(f.store.delete_pilot("s").await.unwrap(), keys);
+    assert!(f.store.session(&keys[0]).await.unwrap().is_none());
+    assert!(f.store.session(&row.session).await.unwrap().is_some());
+    assert_eq!(f.store.delete("0".repeat(32).as_str()).await.unwrap(), None);
+    assert_eq!(f.store.delete(&row.session).await.unwrap(), Some(2));
+    assert!(f.store.session(&row.session).await.unwrap().is_none());
+}
+
+async fn counts_stage_times_and_pages_agree(f: Fresh) {
+    for i in 0..12u64 {
+        let mut n = new_session(&format!("p{i:02}"), i);
+        n.now_ms = 1_000 + i as i64;
+        n.forced = Some([Condition::LeastLimiting, Condition::NoAdvice][i as usize % 2]);
+        let r = created(&f.store, n).await;
+        if i % 3 != 0 {
+            f.store.append(append(r.id, 0, lines(0, 2, "a"), i % 3 == 2)).await.unwrap();
+        }
+        if i % 3 == 2 && i < 8 {
+            f.store.save_answers(&r.session, "{}".into(), 3_000).await.unwrap();
+            f.store.finish(&r.session, "C", 3_001).await.unwrap();
+        }
+    }
+    let counts = f.store.counts("s", 2_001).await.unwrap();
+    let got: Vec<(Condition, u32, u32)> = counts.iter().map(|(c, k)| (*c, k.started, k.finished)).collect();
+    assert_eq!(got, vec![(Condition::LeastLimiting, 6, 1), (Condition::NoAdvice, 6, 1)]);
+    let times = f.store.stage_times("s").await.unwrap();
+    assert_eq!(times.len(), 12);
+    assert!(times.windows(2).all(|w| w[0].created_ms <= w[1].created_ms));
+    assert_eq!(times.iter().filter(|t| t.started).count(), 8);
+    assert_eq!(times.iter().filter(|t| t.ended).count(), 4);
+    let page = |status: Option<&str>, condition: Option<Condition>, limit, offset| SessionFilter {
+        condition,
+        status: status.map(str::to_string),
+        pilot: None,
+        abandoned_before_ms: 0,
+        limit,
+        offset,
+    };
+    let (total, rows) = f.store.sessions_page("s", page(None, None, 5, 0)).await.unwrap();
+    assert_eq!((total, rows.len()), (12, 5));
+    assert_eq!(rows[0].participant_id, "p11", "newest first");
+    let (_, rest) = f.store.sessions_page("s", page(None, None, 100, 10)).await.unwrap();
+    assert_eq!(rest.iter().map(|r| r.participant_id.as_str()).collect::<Vec<_>>(), vec!["p01", "p00"]);
+    let (finished, _) = f.store.sessions_page("s", page(Some("finished"), None, 100, 0)).await.unwrap();
+    assert_eq!(finished, 2);
+    let (na, _) = f.store.sessions_page("s", page(Some("finished"), Some(Condition::NoAdvice), 100, 0)).await.unwrap();
+    assert_eq!(na, 1);
+    let (consented, _) = f.store.sessions_page("s", page(Some("consented"), None, 100, 0)).await.unwrap();
+    assert_eq!(consented, 4);
+    let (none, _) = f.store.sessions_page("s", page(Some("no-such-status"), None, 100, 0)).await.unwrap();
+    assert_eq!(none, 0);
+}
+
+async fn snapshots_stream_pages_and_nest(f: Fresh) {
+    // More rows than one page of a PostgreSQL portal (512), in sessions and in one log.
+    let long = created(&f.store, new_session("long", 0)).await;
+    let many = lines(0, 1300, "l");
+    for (i, chunk) in many.chunks(100).enumerate() {
+        f.store.append(append(long.id, i as u32 * 100, chunk.to_vec(), false)).await.unwrap();
+    }
+    for i in 0..600u64 {
+        let mut n = new_session(&format!("q{i:03}"), i);
+        n.now_ms = 2_000 + i as i64;
+        let r = created(&f.store, n).await;
+        if i % 100 == 0 {
+            f.store.append(append(r.id, 0, lines(0, 2, "q"), false)).await.unwrap();
+        }
+    }
+    let many2 = many.clone();
+    let (sessions, lines_of_long, line_count, order_ok) = f
+        .store
+        .snapshot(move |snap| {
+            let mut sessions = 0;
+            let mut long_lines = Vec::new();
+            let mut err = None;
+            // Reading a log inside the session stream (as sessions.json does).
+            snap.for_each_session("s", |row| {
+                sessions += 1;
+                if row.participant_id == "long" {
+                    match snap.log_lines(row.id) {
+                        Ok(l) => long_lines = l,
+                        Err(e) => err = Some(e),
+                    }
+                }
+                true
+            })?;
+            assert!(err.is_none(), "{err:?}");
+            let mut n = 0;
+            let mut last: Option<(String, u32)> = None;
+            let mut order_ok = true;
+            snap.for_each_line("s", |l| {
+                n += 1;
+                if let Some((s, k)) = &last
+                    && s == l.session
+                {
+                    order_ok &= l.n == k + 1;
+                }
+                last = Some((l.session.to_string(), l.n));
+                true
+            })?;
+            Ok((sessions, long_lines, n, order_ok))
+        })
+        .await
+        .unwrap();
+    assert_eq!(sessions, 601);
+    assert_eq!(lines_of_long, many2);
+    assert_eq!(line_count, 1300 + 6 * 2);
+    assert!(order_ok);
+    // Stopping early stops.
+    let seen = f
+        .store
+        .snapshot(|snap| {
+            let mut k = 0;
+            snap.for_each_session("s", |_| {
+                k += 1;
+                k < 3
+            })?;
+            Ok(k)
+        })
+        .await
+        .unwrap();
+    assert_eq!(seen, 3);
+}
+
+/// A few sessions with logs, answers and a pilot, in `store`.
+async fn some_study(store: &Store) {
+    for i in 0..7u64 {
+        let mut n = new_session(&format!("c{i}"), i);
+        n.pilot = i == 6;
+        n.forced = n.pilot.then_some(Condition::NoAdvice);
+        let r = created(store, n).await;
+        store.append(append(r.id, 0, lines(0, 3 + i as u32, "c"), i % 2 == 0)).await.unwrap();
+        if i % 2 == 0 {
+            store.save_answers(&r.session, format!("{{\"i\":{i}}}"), 9).await.unwrap();
+        }
+        if i == 0 {
+            store.finish(&r.session, "CODE", 10).await.unwrap();
+        }
+    }
+    let other = NewSession { study: "other".into(), ..new_session("x", 0) };
+    created(store, other).await;
+    store.set_meta("researcher_token_sha256", "abc", true).await.unwrap();
+    store.set_meta("secret.pilot", "not for exports", true).await.unwrap();
+}
+
+async fn a_copy_is_checked_session_by_session(f: Fresh) {
+    // From SQLite (what `adviser migrate` starts from) into this backend.
+    let dir = tempfile::tempdir().unwrap();
+    let src = Store::open(&Database::Sqlite(dir.path().join("src.sqlite")), Durability::Full).await.unwrap();
+    some_study(&src).await;
+    let r = copy_store(&src, &f.store).await.unwrap();
+    assert_eq!(r.studies.len(), 2);
+    let s = &r.studies["s"];
+    assert_eq!((s.sessions, s.lines, s.copied, s.present), (7, 3 + 4 + 5 + 6 + 7 + 8 + 9, 7, 0));
+    assert_eq!(r.meta_copied, vec!["researcher_token_sha256".to_string(), "secret.pilot".into()]);
+    // Every row and log is there as it was.
+    let a = src.sessions_page("s", SessionFilter { limit: 100, ..SessionFilter::default() }).await.unwrap().1;
+    for row in &a {
+        let b = f.store.session(&row.session).await.unwrap().unwrap();
+        assert_eq!(server::store::SessionRow { id: 0, ..b }, server::store::SessionRow { id: 0, ..row.clone() });
+        assert_eq!(f.store.lines(&row.session, 0, 100).await.unwrap(), src.lines(&row.session, 0, 100).await.unwrap());
+    }
+    // Again: nothing copied twice, the check still holds, the hash is the same.
+    let again = copy_store(&src, &f.store).await.unwrap();
+    assert_eq!((again.studies["s"].copied, again.studies["s"].present), (0, 7));
+    assert_eq!(again.studies["s"].hash, s.hash);
+    // A destination whose session differs fails the check, naming it.
+    let other = tempfile::tempdir().unwrap();
+    let dst = Store::open(&Database::Sqlite(other.path().join("d.sqlite")), Durability::Full).await.unwrap();
+    let first = &a[a.len() - 1];
+    let n = NewSession { session: first.session.clone(), ..new_session(&first.participant_id, 0) };
+    created(&dst, n).await;
+    let e = copy_store(&src, &dst).await.unwrap_err().to_string();
+    assert!(e.contains(&first.session) && e.contains("differs"), "{e}");
+}
+
+async fn a_copy_to_portable_sqlite_keeps_everything_but_secrets(f: Fresh) {
+    some_study(&f.store).await;
+    let dir = tempfile::tempdir().unwrap();
+    let dest = dir.path().join("copy.sqlite");
+    f.store.sqlite_copy(dest.clone()).await.unwrap();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        assert_eq!(std::fs::metadata(&dest).unwrap().permissions().mode() & 0o777, 0o600);
+    }
+    let copy = Store::open(&Database::Sqlite(dest.clone()), Durability::Full).await.unwrap();
+    assert_eq!(copy.meta("researcher_token_sha256").await.unwrap().as_deref(), Some("abc"));
+    assert_eq!(copy.meta("secret.pilot").await.unwrap(), None, "secrets stay in the server");
+    // Equal to the original, session by session (the copy check, run backwards).
+    let back = copy_store(&copy, &f.store).await.unwrap();
+    assert_eq!((back.studies["s"].sessions, back.studies["s"].present, back.studies["s"].copied), (7, 7, 0));
+    let c = rusqlite_count(&dest);
+    assert_eq!(c, (8, 3 + 4 + 5 + 6 + 7 + 8 + 9));
+    // An existing file is not overwritten.
+    let e = f.store.sqlite_copy(dest).await.unwrap_err().to_string();
+    assert!(e.contains("exists already"), "{e}");
+}
+
+fn rusqlite_count(path: &std::path::Path) -> (i64, i64) {
+    let c = rusqlite::Connection::open(path).unwrap();
+    let s = c.query_row("SELECT COUNT(*) FROM sessions", [], |r| r.get(0)).unwrap();
+    let l = c.query_row("SELECT COUNT(*) FROM lines", [], |r| r.get(0)).unwrap();
+    (s, l)
+}
