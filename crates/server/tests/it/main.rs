@@ -8,6 +8,7 @@ mod bad_input;
 mod dashboard;
 mod exports;
 mod hardening;
+mod instances;
 mod retries;
 mod store;
 mod support;

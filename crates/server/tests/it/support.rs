@@ -37,6 +37,8 @@ pub struct TestServer {
     pub token: String,
     pub dir: tempfile::TempDir,
     pub kitchen: Arc<Kitchen>,
+    /// The pilot link token for the study's first condition.
+    pub pilot_token: String,
     task: tokio::task::JoinHandle<()>,
 }
 
@@ -47,16 +49,30 @@ impl TestServer {
     }
 
     pub async fn start_in(dir: tempfile::TempDir, study: &str) -> TestServer {
+        TestServer::start_with(dir, study, None).await
+    }
+
+    /// A server on `database` (another instance's, say), data in a folder of its own.
+    pub async fn start_on(study: &str, database: server::store::Database) -> TestServer {
+        TestServer::start_with(tempfile::tempdir().unwrap(), study, Some(database)).await
+    }
+
+    async fn start_with(dir: tempfile::TempDir, study: &str, database: Option<server::store::Database>) -> TestServer {
         let mut config = test_config(dir.path(), study);
         config.web = dir.path().join("web");
+        config.database = database;
         let s = server::Server::start(config).await.unwrap();
-        let token = std::fs::read_to_string(dir.path().join("data/researcher-token")).unwrap().trim().to_string();
+        // A second instance on a shared database has no token file of its own (the first made the token).
+        let token = std::fs::read_to_string(dir.path().join("data/researcher-token"))
+            .map(|t| t.trim().to_string())
+            .unwrap_or_default();
         let addr = s.addr;
         let kitchen = Arc::clone(&s.state.kitchen);
+        let pilot_token = s.state.pilot.token(&s.state.study.id, s.state.study.conditions[0]);
         let task = tokio::spawn(async move {
             s.serve().await.unwrap();
         });
-        TestServer { addr, token, dir, kitchen, task }
+        TestServer { addr, token, dir, kitchen, pilot_token, task }
     }
 
     /// Stop serving and hand back the data folder.
