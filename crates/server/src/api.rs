@@ -18,7 +18,7 @@ use crate::body::{JsonBody, too_large};
 pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::error::{AppError, ErrorCode};
 pub use crate::live::Live;
-use crate::live::{check_key, expected_options, reload, with_live};
+use crate::live::{check_key, expected_options, reload, with_live, with_live_optimistic};
 use crate::ratelimit::ClientAddr;
 use crate::store::{Append, Appended, Created, NewSession, Progress};
 use crate::{AppState, now_ms, random_hex, random_u64};
@@ -218,14 +218,21 @@ pub(crate) async fn post_log(
         return Err(too_large(MAX_LOG_BODY).with(json!({ "max_lines": MAX_BATCH_LINES })));
     }
     let s = Arc::clone(&state);
-    with_live(&state, &key, async move |live: &mut Live| {
+    with_live_optimistic(&state, &key, async move |live: &mut Live| {
         // A batch is checked against the held state and appended only where
         // the database still holds that many lines. When another request
         // (here or on another instance) appended first, the state is rebuilt
         // from the database and the batch checked again: its lines are then
         // held already (identical: stored once) or differ (409).
+        let mut reloaded = false;
         for _ in 0..4 {
             let stored = live.row.stored;
+            if body.from > stored && s.store.shared() && !reloaded {
+                // Another instance may hold more than this one's cache.
+                reload(&s, live).await?;
+                reloaded = true;
+                continue;
+            }
             batch::check_start(body.from, stored)?;
             // Lines the server holds already must be identical.
             let overlap = ((stored - body.from) as usize).min(body.lines.len());
@@ -255,6 +262,7 @@ pub(crate) async fn post_log(
                 Appended::Gone => return Err(AppError::unknown_session()),
                 Appended::Moved { .. } => {
                     reload(&s, live).await?;
+                    reloaded = true;
                     continue;
                 }
             }

@@ -50,9 +50,30 @@ pub fn check_key(key: &str) -> Result<(), AppError> {
 }
 
 /// Load a live session (replaying its stored log) or find it in memory; runs `f` under its lock.
+/// On a shared database the row is read again first.
 pub async fn with_live<T>(
     state: &Shared,
     key: &str,
+    f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
+) -> Result<T, AppError> {
+    live_entry(state, key, state.store.shared(), f).await
+}
+
+/// [`with_live`] that trusts a cached entry without reading the row: for
+/// log batches, whose append checks the stored count itself (a stale cache
+/// shows as `Appended::Moved` or a gap, and the caller reloads).
+pub async fn with_live_optimistic<T>(
+    state: &Shared,
+    key: &str,
+    f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
+) -> Result<T, AppError> {
+    live_entry(state, key, false, f).await
+}
+
+async fn live_entry<T>(
+    state: &Shared,
+    key: &str,
+    reread: bool,
     f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
 ) -> Result<T, AppError> {
     check_key(key)?;
@@ -64,7 +85,7 @@ pub async fn with_live<T>(
         Arc::clone(map.entry(key.to_string()).or_default())
     };
     let mut guard = entry.lock().await;
-    if guard.is_none() || state.store.shared() {
+    if guard.is_none() || reread {
         let Some(row) = state.store.session(key).await? else {
             *guard = None;
             drop(guard);

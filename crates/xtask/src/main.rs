@@ -2,7 +2,8 @@
 //! `cargo xtask serve` builds it (when missing or stale) and runs the study
 //! server (`adviser serve`) on 127.0.0.1;
 //! `cargo xtask loadtest` measures the server with `synchronous=FULL` and the
-//! `NORMAL` baseline in one run;
+//! `NORMAL` baseline in one run (with `--postgres URL`: SQLite against
+//! PostgreSQL with one and with two instances);
 //! `cargo xtask study-data` regenerates the example analysis in `study-data/example/`.
 
 mod loadtest;
@@ -39,7 +40,8 @@ enum Task {
         #[arg(trailing_var_arg = true, allow_hyphen_values = true, value_name = "ARGS")]
         rest: Vec<String>,
     },
-    /// Measure the study server with synchronous=full and =normal.
+    /// Measure the study server with synchronous=full and =normal, or (`--postgres URL` first)
+    /// SQLite against PostgreSQL with one and two instances.
     Loadtest {
         /// Options passed on to `adviser loadtest` (the goal's shape without any).
         #[arg(trailing_var_arg = true, allow_hyphen_values = true)]

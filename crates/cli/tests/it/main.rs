@@ -2,6 +2,7 @@
 
 mod analyze;
 mod dfa;
+mod postgres;
 mod serve;
 mod simulate;
 mod synth;

@@ -14,14 +14,20 @@ use server::client::Client;
 
 use crate::adviser;
 
-fn repo() -> PathBuf {
+pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// Start `adviser serve` on a free port with `data`; returns the process and its address.
 fn spawn(data: &Path) -> (Child, SocketAddr) {
+    spawn_with(data, &[])
+}
+
+/// [`spawn`] with more arguments (`--database URL`).
+pub fn spawn_with(data: &Path, extra: &[&str]) -> (Child, SocketAddr) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_adviser"))
         .arg("serve")
+        .args(extra)
         .arg("--study")
         .arg(repo().join("assets/studies/burger-study.toml"))
         .arg("--data")
@@ -45,7 +51,7 @@ fn spawn(data: &Path) -> (Child, SocketAddr) {
     (child, addr)
 }
 
-fn token(data: &Path) -> String {
+pub fn token(data: &Path) -> String {
     format!("Bearer {}", std::fs::read_to_string(data.join("researcher-token")).unwrap().trim())
 }
 
@@ -61,7 +67,7 @@ async fn answer_and_finish(c: &mut Client, session: &str) {
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
 }
 
-fn rt() -> tokio::runtime::Runtime {
+pub fn rt() -> tokio::runtime::Runtime {
     tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build().unwrap()
 }
 
@@ -160,9 +166,22 @@ fn simulated_sessions_round_trip_through_the_server_into_analyze() {
 
 #[test]
 fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
+    kill_9_case(&[]);
+}
+
+#[test]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+fn kill_9_on_postgres_while_fifty_participants_post_loses_no_acknowledged_line() {
+    let url = crate::postgres::scratch();
+    kill_9_case(&["--database", &url]);
+}
+
+/// 50 participants post; the server is killed with SIGKILL once a third of
+/// the lines are acknowledged and started again (on the same database).
+fn kill_9_case(db: &[&str]) {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
-    let (mut child, addr) = spawn(&data);
+    let (mut child, addr) = spawn_with(&data, db);
     let rt = rt();
     // The tables, as the game gets them.
     let kitchen = rt.block_on(async {
@@ -241,7 +260,7 @@ fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
     let got: usize = acked.iter().sum();
     assert!(got > 0 && got < total, "the kill should land mid-way ({got} of {total} lines acknowledged)");
     // Restart on the same data: every acknowledged line is there; everyone resumes from `stored` and finishes.
-    let (mut child, addr) = spawn(&data);
+    let (mut child, addr) = spawn_with(&data, db);
     rt.block_on(async {
         let mut c = Client::new(addr);
         for ((session, lines), acked) in people.iter().zip(&acked) {

@@ -138,8 +138,8 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
         }
     }
     // Read both sides back and compare.
-    let src = from.snapshot(|s| study_digests(s)).await?;
-    let dst = to.snapshot(|s| study_digests(s)).await?;
+    let src = from.snapshot(study_digests).await?;
+    let dst = to.snapshot(study_digests).await?;
     for (study, d) in &src {
         let Some(o) = dst.get(study) else {
             return Err(StoreError::Corrupt(format!("study `{study}` is missing from the copy")));

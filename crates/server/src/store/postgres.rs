@@ -447,25 +447,131 @@ fn order(jobs: &[Job]) -> Vec<usize> {
     idx
 }
 
-/// Run `jobs` in one transaction: creates one after another under their
-/// studies' locks, everything else pipelined. `None` if any of them failed
-/// (the transaction is rolled back).
+/// The creates of a group, decided together: each study's lock is taken,
+/// every participant looked up and each study's counts read (pipelined),
+/// then the new sessions are assigned one after another as if created one
+/// by one (each counts for the next), and inserted (pipelined).
+async fn creates(
+    tx: &tokio_postgres::Transaction<'_>,
+    st: &Stmts,
+    jobs: &[Job],
+    idx: &[usize],
+    out: &mut [Option<Done>],
+) -> Result<(), StoreError> {
+    let news: Vec<(usize, &NewSession)> = idx
+        .iter()
+        .map(|&i| match &jobs[i] {
+            Job::Create(n, _) => (i, &**n),
+            _ => unreachable!("creates only"),
+        })
+        .collect();
+    let mut studies: Vec<&str> = news.iter().map(|(_, n)| n.study.as_str()).collect();
+    studies.sort_unstable();
+    studies.dedup();
+    for study in &studies {
+        tx.execute("SELECT pg_advisory_xact_lock($1)", &[&study_lock(study)]).await?;
+    }
+    let found = join_all(
+        news.iter().map(|(_, n)| async move { tx.query_opt(&st.existing, &[&n.study, &n.participant_id]).await }),
+    )
+    .await;
+    // Counts per study, read once, with the parameters of the study's first create (the same request time).
+    let firsts: Vec<&NewSession> =
+        studies.iter().map(|s| news.iter().find(|(_, n)| n.study == *s).expect("a create of the study").1).collect();
+    let counted = join_all(firsts.iter().map(|n| async move {
+        tx.query(&st.counts, &[&n.study, &n.abandoned_before_ms, &n.unstarted_before_ms]).await
+    }))
+    .await;
+    let mut counts: Vec<Vec<(String, u32)>> = Vec::with_capacity(studies.len());
+    for rows in counted {
+        counts.push(
+            rows?
+                .iter()
+                .map(|r| Ok((r.try_get::<_, String>(0)?, u32_of(r.try_get(1)?))))
+                .collect::<Result<_, StoreError>>()?,
+        );
+    }
+    enum Step<'a> {
+        Touch(i64, i64),
+        Insert(&'a NewSession, Condition),
+    }
+    let mut steps: Vec<(usize, Step<'_>)> = Vec::new();
+    let mut seen: Vec<(&str, &str)> = Vec::new();
+    for ((i, n), f) in news.iter().zip(found) {
+        if let Some(r) = f? {
+            let row = session_row(&r)?;
+            if row.finished_ms.is_some() {
+                out[*i] = Some(Done::Created(Box::new(Created::AlreadyParticipated)));
+            } else {
+                steps.push((*i, Step::Touch(row.id, n.now_ms)));
+                out[*i] = Some(Done::Created(Box::new(Created::Resumed(SessionRow { last_seen_ms: n.now_ms, ..row }))));
+            }
+            continue;
+        }
+        if seen.contains(&(n.study.as_str(), n.participant_id.as_str())) {
+            // One participant twice in a group: decided one by one instead.
+            return Err(StoreError::Corrupt("a participant twice in one group".into()));
+        }
+        seen.push((&n.study, &n.participant_id));
+        let c = &mut counts[studies.iter().position(|s| *s == n.study).expect("locked")];
+        match n.assign(c) {
+            None => out[*i] = Some(Done::Created(Box::new(Created::Full))),
+            Some(cond) => {
+                if !n.pilot {
+                    match c.iter_mut().find(|e| e.0 == cond.name()) {
+                        Some(e) => e.1 += 1,
+                        None => c.push((cond.name().to_string(), 1)),
+                    }
+                }
+                steps.push((*i, Step::Insert(n, cond)));
+            }
+        }
+    }
+    let done = join_all(steps.iter().map(|(_, step)| async move {
+        match step {
+            Step::Touch(id, now) => tx.execute(&st.touch, &[id, now]).await.map(|_| None),
+            Step::Insert(n, cond) => tx
+                .query_one(
+                    &st.insert,
+                    &[
+                        &n.session,
+                        &n.study,
+                        &n.participant_id,
+                        &n.platform_study_id,
+                        &n.platform_session_id,
+                        &cond.name(),
+                        &(n.seed as i64),
+                        &n.scenario,
+                        &n.tables_hash,
+                        &(n.duration_s as i32),
+                        &n.user_agent,
+                        &n.now_ms,
+                        &n.pilot,
+                    ],
+                )
+                .await
+                .map(Some),
+        }
+    }))
+    .await;
+    for ((i, _), d) in steps.iter().zip(done) {
+        if let Some(r) = d? {
+            out[*i] = Some(Done::Created(Box::new(Created::New(session_row(&r)?))));
+        }
+    }
+    Ok(())
+}
+
+/// Run `jobs` in one transaction: the creates together under their
+/// studies' locks, then everything else pipelined. `None` if any of them
+/// failed (the transaction is rolled back).
 async fn group(client: &mut Client, st: &Stmts, jobs: &[Job]) -> Result<Option<Vec<Done>>, StoreError> {
     let tx = client.transaction().await?;
     let idx = order(jobs);
     let mut out: Vec<Option<Done>> = (0..jobs.len()).map(|_| None).collect();
-    let mut locked: Vec<&str> = Vec::new();
     let split = idx.iter().take_while(|&&i| matches!(jobs[i], Job::Create(..))).count();
-    for &i in &idx[..split] {
-        let Job::Create(n, _) = &jobs[i] else { unreachable!("creates come first") };
-        if !locked.contains(&n.study.as_str()) {
-            tx.execute("SELECT pg_advisory_xact_lock($1)", &[&study_lock(&n.study)]).await?;
-            locked.push(&n.study);
-        }
-        match exec(&tx, st, &jobs[i]).await {
-            Ok(d) => out[i] = Some(d),
-            Err(_) => return Ok(None),
-        }
+    if split > 0 && creates(&tx, st, jobs, &idx[..split], &mut out).await.is_err() {
+        return Ok(None);
     }
     let rest = join_all(idx[split..].iter().map(|&i| exec(&tx, st, &jobs[i]))).await;
     for (&i, r) in idx[split..].iter().zip(rest) {

@@ -149,7 +149,7 @@ fn migrate(conn: &mut Connection) -> Result<(), StoreError> {
         return Err(StoreError::TooNew(version, MIGRATIONS.len()));
     }
     for (i, sql) in MIGRATIONS.iter().enumerate().skip(version as usize) {
-        let tx = conn.transaction()?;
+        let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
         tx.execute_batch(sql)?;
         tx.pragma_update(None, "user_version", (i + 1) as i64)?;
         tx.commit()?;
@@ -442,7 +442,10 @@ fn reply(job: Job, r: Result<Done, StoreError>) {
 
 /// Run `jobs` in one transaction; `None` if any of them failed (the transaction is rolled back).
 fn group(conn: &mut Connection, jobs: &[Job]) -> Result<Option<Vec<Done>>, StoreError> {
-    let tx = conn.transaction()?;
+    // Immediate: the write lock is taken first, so another process's
+    // writer on the same file makes this one wait (busy_timeout), not fail
+    // when a read would have to become a write.
+    let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
     let mut out = Vec::with_capacity(jobs.len());
     for j in jobs {
         match exec(&tx, j) {
@@ -473,11 +476,14 @@ fn writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
             Ok(None) => {
                 // Some job failed: run each on its own, so the others still commit.
                 for j in jobs {
-                    let r = conn.transaction().map_err(StoreError::from).and_then(|tx| {
-                        let d = exec(&tx, &j)?;
-                        tx.commit()?;
-                        Ok(d)
-                    });
+                    let r = conn
+                        .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
+                        .map_err(StoreError::from)
+                        .and_then(|tx| {
+                            let d = exec(&tx, &j)?;
+                            tx.commit()?;
+                            Ok(d)
+                        });
                     reply(j, r);
                 }
             }

@@ -69,6 +69,7 @@ macro_rules! both {
 both!(
     migrations_are_applied_once_and_meta_keeps_or_replaces,
     assignment_is_balanced_resumes_and_respects_the_cap,
+    one_participant_created_many_times_at_once_has_one_session,
     an_append_starts_only_where_the_session_is,
     concurrent_appends_at_one_line_store_exactly_one_batch,
     answers_finishing_and_withdrawal,
@@ -163,6 +164,37 @@ async fn assignment_is_balanced_resumes_and_respects_the_cap(f: Fresh) {
     let started: Vec<u32> = counts.iter().map(|c| c.1.started).collect();
     assert_eq!(started, vec![10, 10, 10]);
     assert_eq!(counts.iter().map(|c| c.1.pilot).sum::<u32>(), 1);
+}
+
+async fn one_participant_created_many_times_at_once_has_one_session(f: Fresh) {
+    let other = Store::open(&f.db, Durability::Full).await.unwrap();
+    let mut tasks = Vec::new();
+    for i in 0..12u64 {
+        let store = if i % 2 == 0 { f.store.clone() } else { other.clone() };
+        // Others arrive in the same groups, and one participant finishes meanwhile.
+        tasks.push(tokio::spawn(async move {
+            let _ = store.create_session(new_session(&format!("bystander{i}"), i)).await.unwrap();
+            store.create_session(new_session("same", i)).await.unwrap()
+        }));
+    }
+    let (mut new, mut resumed, mut keys) = (0, 0, Vec::new());
+    for t in tasks {
+        match t.await.unwrap() {
+            Created::New(r) => {
+                new += 1;
+                keys.push(r.session);
+            }
+            Created::Resumed(r) => {
+                resumed += 1;
+                keys.push(r.session);
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    keys.dedup();
+    assert_eq!((new, resumed, keys.len()), (1, 11, 1), "one session for one participant");
+    let counts = f.store.counts("s", 0).await.unwrap();
+    assert_eq!(counts.iter().map(|c| c.1.started).sum::<u32>(), 13);
 }
 
 async fn an_append_starts_only_where_the_session_is(f: Fresh) {
