@@ -234,6 +234,21 @@ impl Server {
             private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
         let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));
         let store = store::Store::open(&db, config.sync).await?;
+        let mut warnings: Vec<String> = data_warning.into_iter().collect();
+        if store.shared() {
+            // Every instance on one database must serve the same study: the
+            // first to start records its files' hash, the others compare.
+            let ours = token_hash(&format!("{src}\n{}", kitchen.tables().content_hash));
+            let key = format!("study.{}.sha256", study.id);
+            if !store.set_meta(&key, &ours, false).await? && store.meta(&key).await?.as_deref() != Some(ours.as_str()) {
+                warnings.push(format!(
+                    "the database's study `{}` was last started from another study file or scenario: every \
+                     instance on one database must run the same files (this one's are recorded now)",
+                    study.id
+                ));
+                store.set_meta(&key, &ours, true).await?;
+            }
+        }
         let token_file = config.data.join("researcher-token");
         let (token_sha256, token) = setup_token(&store, &token_file, config.new_token).await?;
         let pilot_file = config.data.join("pilot-secret");
@@ -273,7 +288,7 @@ impl Server {
             pilot,
             session_limit: ratelimit::Limiter::new(study_limit),
         });
-        Ok(Server { addr, state, token, token_file, listener, warnings: data_warning.into_iter().collect() })
+        Ok(Server { addr, state, token, token_file, listener, warnings })
     }
 
     /// The lines a researcher needs: one participant URL per condition, the

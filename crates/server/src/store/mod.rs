@@ -35,8 +35,8 @@ pub enum StoreError {
     /// PostgreSQL said no, or the connection failed.
     #[error("postgres: {0}")]
     Postgres(#[from] tokio_postgres::Error),
-    /// No connection from the pool.
-    #[error("postgres: {0}")]
+    /// No connection to PostgreSQL (the message says why).
+    #[error("{0}")]
     Pool(String),
     /// A database address that cannot be used.
     #[error("{0}")]
@@ -59,7 +59,7 @@ impl From<deadpool_postgres::PoolError> for StoreError {
     fn from(e: deadpool_postgres::PoolError) -> StoreError {
         match e {
             deadpool_postgres::PoolError::Backend(e) => StoreError::Postgres(e),
-            other => StoreError::Pool(other.to_string()),
+            other => StoreError::Pool(format!("postgres pool: {other}")),
         }
     }
 }

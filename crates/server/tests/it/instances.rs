@@ -69,6 +69,15 @@ async fn a_participant_moves_between_instances_mid_session() {
         assert_eq!((x.status, y.status), (200, 200), "{path}");
         assert_eq!(x.body, y.body, "{path} differs between the instances");
     }
+    // The researcher page's data, from either instance.
+    for path in ["overview", "funnel", "sessions?limit=10", "analysis"] {
+        let x = ra.get(&format!("/api/researcher/{path}")).await.unwrap();
+        let y = rb.get(&format!("/api/researcher/{path}")).await.unwrap();
+        assert_eq!((x.status, y.status), (200, 200), "{path}: {}", String::from_utf8_lossy(&y.body));
+        if path.starts_with("sessions") {
+            assert_eq!(x.json(), y.json(), "{path}");
+        }
+    }
     let (h, rows) = csv_rows(&ra.get("/api/export/sessions.csv").await.unwrap().body);
     assert_eq!(rows.len(), 1);
     assert_eq!(rows[0][crate::support::col(&h, "status")], "finished");
@@ -149,4 +158,19 @@ async fn assignment_is_balanced_over_both_instances_and_withdrawal_reaches_both(
     assert_eq!(r.unwrap().status, 200);
     let r = post_lines(&mut b.client(), &s.session, 5, &log[5..10]).await;
     assert_eq!((r.status, r.json()["code"].as_str()), (404, Some("unknown_session")));
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn an_instance_with_another_study_file_is_warned_about() {
+    let db = postgres_database().await;
+    let a = TestServer::start_on(&study_toml(""), db.clone()).await;
+    let same = TestServer::start_on(&study_toml(""), db.clone()).await;
+    assert!(a.warnings.is_empty() && same.warnings.is_empty(), "{:?} {:?}", a.warnings, same.warnings);
+    let other = TestServer::start_on(&study_toml("max_participants = 5"), db).await;
+    assert!(
+        other.warnings.iter().any(|w| w.contains("every instance on one database must run the same files")),
+        "{:?}",
+        other.warnings
+    );
 }

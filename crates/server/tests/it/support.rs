@@ -39,6 +39,8 @@ pub struct TestServer {
     pub kitchen: Arc<Kitchen>,
     /// The pilot link token for the study's first condition.
     pub pilot_token: String,
+    /// What the server warned about at start.
+    pub warnings: Vec<String>,
     task: tokio::task::JoinHandle<()>,
 }
 
@@ -69,10 +71,11 @@ impl TestServer {
         let addr = s.addr;
         let kitchen = Arc::clone(&s.state.kitchen);
         let pilot_token = s.state.pilot.token(&s.state.study.id, s.state.study.conditions[0]);
+        let warnings = s.warnings.clone();
         let task = tokio::spawn(async move {
             s.serve().await.unwrap();
         });
-        TestServer { addr, token, dir, kitchen, pilot_token, task }
+        TestServer { addr, token, dir, kitchen, pilot_token, warnings, task }
     }
 
     /// Stop serving and hand back the data folder.
