@@ -256,7 +256,15 @@ pub(crate) async fn post_log(
             };
             let ended = checked.events.ended;
             let now = now_ms();
-            let append = Append { sid: live.row.id, from: stored, lines: new.to_vec(), progress, ended, now_ms: now };
+            let append = Append {
+                sid: live.row.id,
+                session: live.row.session.clone(),
+                from: stored,
+                lines: new.to_vec(),
+                progress,
+                ended,
+                now_ms: now,
+            };
             match s.store.append(append).await? {
                 Appended::Stored => {}
                 Appended::Gone => return Err(AppError::unknown_session()),

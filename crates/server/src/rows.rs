@@ -213,6 +213,9 @@ pub enum Appended {
 pub struct Append {
     /// Session row id.
     pub sid: i64,
+    /// Its key: the row must still be this session's (SQLite reuses the
+    /// row id of a deleted last row).
+    pub session: String,
     /// Line number of `lines[0]`.
     pub from: u32,
     /// The lines, verbatim.

@@ -210,11 +210,11 @@ impl Stmts {
                      paused_ms = $15::DOUBLE PRECISION, \
                      started_ms = COALESCE(started_ms, CASE WHEN $13::INTEGER = 0 THEN $12::BIGINT END), \
                      ended_ms = CASE WHEN $3::BOOLEAN THEN COALESCE(ended_ms, $12::BIGINT) ELSE ended_ms END \
-                     WHERE id = $1::BIGINT AND stored = $13::INTEGER RETURNING id), \
+                     WHERE id = $1::BIGINT AND stored = $13::INTEGER AND session = $17::TEXT RETURNING id), \
                      ins AS (INSERT INTO lines (sid, n, text) SELECT u.id, $13::INTEGER + t.ord::INTEGER - 1, t.text \
                      FROM u, unnest($16::TEXT[]) WITH ORDINALITY AS t(text, ord) RETURNING 1) \
                      SELECT (SELECT COUNT(*) FROM u)::INTEGER, (SELECT COUNT(*) FROM ins)::INTEGER, \
-                     (SELECT stored FROM sessions WHERE id = $1::BIGINT)",
+                     (SELECT stored FROM sessions WHERE id = $1::BIGINT AND session = $17::TEXT)",
                 )
                 .await?,
             answers: c
@@ -277,7 +277,7 @@ async fn create(c: &impl tokio_postgres::GenericClient, st: &Stmts, n: &NewSessi
 async fn append(c: &impl tokio_postgres::GenericClient, st: &Stmts, a: &Append) -> Result<Appended, StoreError> {
     let p = &a.progress;
     let to = (a.from as usize + a.lines.len()) as i32;
-    let params: [Param<'_>; 16] = [
+    let params: [Param<'_>; 17] = [
         &a.sid,
         &to,
         &a.ended,
@@ -294,6 +294,7 @@ async fn append(c: &impl tokio_postgres::GenericClient, st: &Stmts, a: &Append) 
         &(p.pauses as i32),
         &p.paused_ms,
         &a.lines,
+        &a.session,
     ];
     let r = c.query_one(&st.append, &params).await?;
     let (updated, inserted, stored): (i32, i32, Option<i32>) = (r.try_get(0)?, r.try_get(1)?, r.try_get(2)?);

@@ -271,7 +271,7 @@ fn append(conn: &Connection, a: &Append) -> Result<Appended, StoreError> {
              last_seen_ms = ?12, pauses = ?14, paused_ms = ?15, \
              started_ms = COALESCE(started_ms, CASE WHEN ?13 = 0 THEN ?12 END), \
              ended_ms = CASE WHEN ?3 THEN COALESCE(ended_ms, ?12) ELSE ended_ms END \
-             WHERE id = ?1 AND stored = ?13",
+             WHERE id = ?1 AND stored = ?13 AND session = ?16",
         )?
         .execute(params![
             a.sid,
@@ -288,13 +288,14 @@ fn append(conn: &Connection, a: &Append) -> Result<Appended, StoreError> {
             a.now_ms,
             a.from,
             p.pauses,
-            p.paused_ms
+            p.paused_ms,
+            a.session
         ])?;
     if changed == 0 {
         // Withdrawn meanwhile, or not where the caller thought.
         let stored: Option<u32> = conn
-            .prepare_cached("SELECT stored FROM sessions WHERE id = ?1")?
-            .query_row([a.sid], |r| r.get(0))
+            .prepare_cached("SELECT stored FROM sessions WHERE id = ?1 AND session = ?2")?
+            .query_row(params![a.sid, a.session], |r| r.get(0))
             .optional()?;
         return Ok(stored.map_or(Appended::Gone, |stored| Appended::Moved { stored }));
     }

@@ -71,6 +71,7 @@ both!(
     assignment_is_balanced_resumes_and_respects_the_cap,
     one_participant_created_many_times_at_once_has_one_session,
     an_append_starts_only_where_the_session_is,
+    an_append_for_a_withdrawn_session_never_lands_in_the_one_that_took_its_row_id,
     concurrent_appends_at_one_line_store_exactly_one_batch,
     answers_finishing_and_withdrawal,
     counts_stage_times_and_pages_agree,
@@ -113,10 +114,10 @@ fn lines(from: u32, k: u32, tag: &str) -> Vec<String> {
     (from..from + k).map(|i| format!("{{\"line\":{i},\"tag\":\"{tag}\"}}")).collect()
 }
 
-fn append(sid: i64, from: u32, lines: Vec<String>, ended: bool) -> Append {
+fn append(row: &server::store::SessionRow, from: u32, lines: Vec<String>, ended: bool) -> Append {
     let progress =
         Progress { steps: from + lines.len() as u32, duration_ms: ended.then_some(1234.5), ..Progress::default() };
-    Append { sid, from, lines, progress, ended, now_ms: 2_000 + from as i64 }
+    Append { sid: row.id, session: row.session.clone(), from, lines, progress, ended, now_ms: 2_000 + from as i64 }
 }
 
 async fn migrations_are_applied_once_and_meta_keeps_or_replaces(f: Fresh) {
@@ -199,19 +200,13 @@ async fn one_participant_created_many_times_at_once_has_one_session(f: Fresh) {
 
 async fn an_append_starts_only_where_the_session_is(f: Fresh) {
     let row = created(&f.store, new_session("p", 0)).await;
-    assert_eq!(f.store.append(append(row.id, 0, lines(0, 3, "a"), false)).await.unwrap(), Appended::Stored);
+    assert_eq!(f.store.append(append(&row, 0, lines(0, 3, "a"), false)).await.unwrap(), Appended::Stored);
     let at = f.store.session(&row.session).await.unwrap().unwrap();
     assert_eq!((at.stored, at.started_ms, at.ended_ms, at.progress.steps), (3, Some(2_000), None, 3));
     // Not where the session is: nothing written, and told where it is.
-    assert_eq!(
-        f.store.append(append(row.id, 1, lines(1, 3, "b"), false)).await.unwrap(),
-        Appended::Moved { stored: 3 }
-    );
-    assert_eq!(
-        f.store.append(append(row.id, 5, lines(5, 1, "b"), false)).await.unwrap(),
-        Appended::Moved { stored: 3 }
-    );
-    assert_eq!(f.store.append(append(row.id, 3, lines(3, 2, "a"), true)).await.unwrap(), Appended::Stored);
+    assert_eq!(f.store.append(append(&row, 1, lines(1, 3, "b"), false)).await.unwrap(), Appended::Moved { stored: 3 });
+    assert_eq!(f.store.append(append(&row, 5, lines(5, 1, "b"), false)).await.unwrap(), Appended::Moved { stored: 3 });
+    assert_eq!(f.store.append(append(&row, 3, lines(3, 2, "a"), true)).await.unwrap(), Appended::Stored);
     let at = f.store.session(&row.session).await.unwrap().unwrap();
     assert_eq!((at.stored, at.ended, at.ended_ms, at.progress.duration_ms), (5, true, Some(2_003), Some(1234.5)));
     assert_eq!(f.store.lines(&row.session, 0, 99).await.unwrap(), lines(0, 5, "a"));
@@ -219,11 +214,24 @@ async fn an_append_starts_only_where_the_session_is(f: Fresh) {
     // Text is kept byte for byte (quotes, backslashes, non-ASCII).
     let odd = created(&f.store, new_session("odd", 1)).await;
     let text = vec!["{\"s\":\"\\\"x\\\\ \u{1F354} caf\u{e9}\"}".to_string(), "'; DROP TABLE lines; --".into()];
-    assert_eq!(f.store.append(append(odd.id, 0, text.clone(), false)).await.unwrap(), Appended::Stored);
+    assert_eq!(f.store.append(append(&odd, 0, text.clone(), false)).await.unwrap(), Appended::Stored);
     assert_eq!(f.store.lines(&odd.session, 0, 2).await.unwrap(), text);
     // A withdrawn session takes nothing.
     assert_eq!(f.store.delete(&row.session).await.unwrap(), Some(5));
-    assert_eq!(f.store.append(append(row.id, 5, lines(5, 1, "a"), false)).await.unwrap(), Appended::Gone);
+    assert_eq!(f.store.append(append(&row, 5, lines(5, 1, "a"), false)).await.unwrap(), Appended::Gone);
+}
+
+/// Regression: SQLite gives a new row the id of a deleted last row, and an
+/// append matched on the id alone, so a late batch for a withdrawn session
+/// could land in the next participant's.
+async fn an_append_for_a_withdrawn_session_never_lands_in_the_one_that_took_its_row_id(f: Fresh) {
+    let gone = created(&f.store, new_session("gone", 0)).await;
+    assert_eq!(f.store.delete(&gone.session).await.unwrap(), Some(0));
+    let next = created(&f.store, new_session("next", 1)).await;
+    let late = append(&gone, 0, lines(0, 2, "late"), false);
+    assert_eq!(f.store.append(late).await.unwrap(), Appended::Gone);
+    let at = f.store.session(&next.session).await.unwrap().unwrap();
+    assert_eq!((at.stored, f.store.lines(&next.session, 0, 9).await.unwrap().len()), (0, 0));
 }
 
 async fn concurrent_appends_at_one_line_store_exactly_one_batch(f: Fresh) {
@@ -235,10 +243,8 @@ async fn concurrent_appends_at_one_line_store_exactly_one_batch(f: Fresh) {
         let mut tasks = Vec::new();
         for w in 0..8 {
             let store = if w % 2 == 0 { f.store.clone() } else { other.clone() };
-            let batch = lines(from, 4, &format!("w{w}"));
-            tasks.push(tokio::spawn(
-                async move { (w, store.append(append(row.id, from, batch, false)).await.unwrap()) },
-            ));
+            let ap = append(&row, from, lines(from, 4, &format!("w{w}")), false);
+            tasks.push(tokio::spawn(async move { (w, store.append(ap).await.unwrap()) }));
         }
         let mut winners = Vec::new();
         for t in tasks {
@@ -261,7 +267,7 @@ async fn concurrent_appends_at_one_line_store_exactly_one_batch(f: Fresh) {
 async fn answers_finishing_and_withdrawal(f: Fresh) {
     let row = created(&f.store, new_session("p", 0)).await;
     assert!(!f.store.finish(&row.session, "C", 10).await.unwrap(), "not ended, not answered");
-    f.store.append(append(row.id, 0, lines(0, 2, "a"), true)).await.unwrap();
+    f.store.append(append(&row, 0, lines(0, 2, "a"), true)).await.unwrap();
     assert!(!f.store.finish(&row.session, "C", 10).await.unwrap(), "not answered");
     assert!(f.store.save_answers(&row.session, "{\"q\":1}".into(), 20).await.unwrap());
     assert!(f.store.finish(&row.session, "CODE-1", 30).await.unwrap());
@@ -278,7 +284,7 @@ async fn answers_finishing_and_withdrawal(f: Fresh) {
     for i in 0..3 {
         let n = NewSession { pilot: true, forced: Some(Condition::NextMove), ..new_session(&format!("pilot{i}"), i) };
         let r = created(&f.store, n).await;
-        f.store.append(append(r.id, 0, lines(0, 1, "p"), false)).await.unwrap();
+        f.store.append(append(&r, 0, lines(0, 1, "p"), false)).await.unwrap();
         keys.push(r.session);
     }
     keys.sort();
@@ -297,7 +303,7 @@ async fn counts_stage_times_and_pages_agree(f: Fresh) {
         n.forced = Some([Condition::LeastLimiting, Condition::NoAdvice][i as usize % 2]);
         let r = created(&f.store, n).await;
         if i % 3 != 0 {
-            f.store.append(append(r.id, 0, lines(0, 2, "a"), i % 3 == 2)).await.unwrap();
+            f.store.append(append(&r, 0, lines(0, 2, "a"), i % 3 == 2)).await.unwrap();
         }
         if i % 3 == 2 && i < 8 {
             f.store.save_answers(&r.session, "{}".into(), 3_000).await.unwrap();
@@ -340,14 +346,14 @@ async fn snapshots_stream_pages_and_nest(f: Fresh) {
     let long = created(&f.store, new_session("long", 0)).await;
     let many = lines(0, 1300, "l");
     for (i, chunk) in many.chunks(100).enumerate() {
-        f.store.append(append(long.id, i as u32 * 100, chunk.to_vec(), false)).await.unwrap();
+        f.store.append(append(&long, i as u32 * 100, chunk.to_vec(), false)).await.unwrap();
     }
     for i in 0..600u64 {
         let mut n = new_session(&format!("q{i:03}"), i);
         n.now_ms = 2_000 + i as i64;
         let r = created(&f.store, n).await;
         if i % 100 == 0 {
-            f.store.append(append(r.id, 0, lines(0, 2, "q"), false)).await.unwrap();
+            f.store.append(append(&r, 0, lines(0, 2, "q"), false)).await.unwrap();
         }
     }
     let many2 = many.clone();
@@ -413,7 +419,7 @@ async fn some_study(store: &Store) {
         n.pilot = i == 6;
         n.forced = n.pilot.then_some(Condition::NoAdvice);
         let r = created(store, n).await;
-        store.append(append(r.id, 0, lines(0, 3 + i as u32, "c"), i % 2 == 0)).await.unwrap();
+        store.append(append(&r, 0, lines(0, 3 + i as u32, "c"), i % 2 == 0)).await.unwrap();
         if i % 2 == 0 {
             store.save_answers(&r.session, format!("{{\"i\":{i}}}"), 9).await.unwrap();
         }
@@ -486,4 +492,139 @@ fn rusqlite_count(path: &std::path::Path) -> (i64, i64) {
     let s = c.query_row("SELECT COUNT(*) FROM sessions", [], |r| r.get(0)).unwrap();
     let l = c.query_row("SELECT COUNT(*) FROM lines", [], |r| r.get(0)).unwrap();
     (s, l)
+}
+
+/// The SQLite backend as the PostgreSQL backend's oracle: random sequences
+/// of operations (fixed seeds), applied to both, give the same answers
+/// (row ids aside) and leave the same data.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn the_backends_agree_on_random_operation_sequences() {
+    use server::store::SessionRow;
+    fn norm(r: SessionRow) -> SessionRow {
+        SessionRow { id: 0, ..r }
+    }
+    fn norm_created(c: Created) -> Created {
+        match c {
+            Created::New(r) => Created::New(norm(r)),
+            Created::Resumed(r) => Created::Resumed(norm(r)),
+            other => other,
+        }
+    }
+    for seed in 1..=8u64 {
+        let (a, b) = (fresh("sqlite").await, fresh("postgres").await);
+        let mut rng = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        let mut next = |n: u64| kitchen::splitmix64(&mut rng) % n;
+        // Per created session: its key and row ids on both sides.
+        let mut keys: Vec<(String, i64, i64)> = Vec::new();
+        for op in 0..120u64 {
+            let now = 10_000 + op as i64 * 100;
+            let what = next(100);
+            let ctx = format!("seed {seed}, op {op} ({what})");
+            if what < 25 || keys.is_empty() {
+                let pid = format!("p{}", next(12));
+                let mut n = new_session(&pid, next(1000));
+                n.session = format!("{:016x}{:016x}", seed, op);
+                n.now_ms = now;
+                n.abandoned_before_ms = now - 3_000;
+                n.unstarted_before_ms = now - 1_500;
+                n.pilot = next(6) == 0;
+                if n.pilot || next(5) == 0 {
+                    n.forced =
+                        Some([Condition::LeastLimiting, Condition::NextMove, Condition::NoAdvice][next(3) as usize]);
+                }
+                if next(4) == 0 {
+                    n.max_participants = Some(next(8) as u32);
+                }
+                let (x, y) =
+                    (a.store.create_session(n.clone()).await.unwrap(), b.store.create_session(n).await.unwrap());
+                if let (Created::New(rx), Created::New(ry)) = (&x, &y) {
+                    keys.push((rx.session.clone(), rx.id, ry.id));
+                }
+                assert_eq!(norm_created(x), norm_created(y), "{ctx}");
+                continue;
+            }
+            let (key, ia, ib) = keys[next(keys.len() as u64) as usize].clone();
+            match what {
+                25..=59 => {
+                    let stored = a.store.session(&key).await.unwrap().map_or(0, |r| r.stored);
+                    let from = match next(6) {
+                        0 => stored.saturating_sub(1),
+                        1 => stored + 1,
+                        _ => stored,
+                    };
+                    let k = 1 + next(5) as u32;
+                    let progress = Progress { steps: from + k, duration_ms: None, ..Progress::default() };
+                    let mut ap = Append {
+                        sid: ia,
+                        session: key.clone(),
+                        from,
+                        lines: lines(from, k, &format!("s{seed}")),
+                        progress,
+                        ended: next(8) == 0,
+                        now_ms: 0,
+                    };
+                    ap.now_ms = now;
+                    ap.progress.violations = next(3) as u32;
+                    ap.progress.pauses = next(2) as u32;
+                    ap.progress.paused_ms = next(500) as f64 / 8.0;
+                    let x = a.store.append(ap.clone()).await.unwrap();
+                    let y = b.store.append(Append { sid: ib, ..ap }).await.unwrap();
+                    assert_eq!(x, y, "{ctx}: append at {from} of {stored}");
+                }
+                60..=69 => {
+                    let json = format!("{{\"a\":{}}}", next(7));
+                    let x = a.store.save_answers(&key, json.clone(), now).await.unwrap();
+                    assert_eq!(x, b.store.save_answers(&key, json, now).await.unwrap(), "{ctx}");
+                }
+                70..=79 => {
+                    let x = a.store.finish(&key, "CODE", now).await.unwrap();
+                    assert_eq!(x, b.store.finish(&key, "CODE", now).await.unwrap(), "{ctx}");
+                }
+                80..=83 => {
+                    let x = a.store.delete(&key).await.unwrap();
+                    assert_eq!(x, b.store.delete(&key).await.unwrap(), "{ctx}");
+                }
+                84 => {
+                    let x = a.store.delete_pilot("s").await.unwrap();
+                    assert_eq!(x, b.store.delete_pilot("s").await.unwrap(), "{ctx}");
+                }
+                85..=89 => {
+                    let (k, v, replace) = (format!("k{}", next(3)), format!("v{}", next(3)), next(2) == 0);
+                    let x = a.store.set_meta(&k, &v, replace).await.unwrap();
+                    assert_eq!(x, b.store.set_meta(&k, &v, replace).await.unwrap(), "{ctx}");
+                    assert_eq!(a.store.meta(&k).await.unwrap(), b.store.meta(&k).await.unwrap(), "{ctx}");
+                }
+                _ => {
+                    let (from, to) = (next(6) as u32, next(12) as u32);
+                    let x = a.store.lines(&key, from, to).await.unwrap();
+                    assert_eq!(x, b.store.lines(&key, from, to).await.unwrap(), "{ctx}");
+                    let cutoff = now - next(4000) as i64;
+                    assert_eq!(a.store.counts("s", cutoff).await.unwrap(), b.store.counts("s", cutoff).await.unwrap());
+                    let status = ["finished", "abandoned", "questionnaire", "playing", "consented"][next(5) as usize];
+                    let filter = SessionFilter {
+                        condition: (next(2) == 0).then_some(Condition::NextMove),
+                        status: (next(3) > 0).then(|| status.to_string()),
+                        pilot: [None, Some(true), Some(false)][next(3) as usize],
+                        abandoned_before_ms: cutoff,
+                        offset: next(3) as u32,
+                        limit: 1 + next(6) as u32,
+                    };
+                    let (tx, rx) = a.store.sessions_page("s", filter.clone()).await.unwrap();
+                    let (ty, ry) = b.store.sessions_page("s", filter.clone()).await.unwrap();
+                    assert_eq!(tx, ty, "{ctx}: {filter:?}");
+                    let rx: Vec<_> = rx.into_iter().map(norm).collect();
+                    let ry: Vec<_> = ry.into_iter().map(norm).collect();
+                    assert_eq!(rx, ry, "{ctx}: {filter:?}");
+                }
+            }
+        }
+        // The same data in the end: each side's copy check against the other.
+        let r = copy_store(&a.store, &b.store).await.unwrap();
+        assert_eq!(r.studies.values().map(|s| s.copied).sum::<u64>(), 0, "seed {seed}: nothing missing on PostgreSQL");
+        assert!(r.studies.values().map(|s| s.lines).sum::<u64>() > 20, "seed {seed}: the sequence stored lines");
+        let r = copy_store(&b.store, &a.store).await.unwrap();
+        assert_eq!(r.studies.values().map(|s| s.copied).sum::<u64>(), 0, "seed {seed}: nothing missing on SQLite");
+        assert_eq!(a.store.stage_times("s").await.unwrap(), b.store.stage_times("s").await.unwrap(), "seed {seed}");
+    }
 }
