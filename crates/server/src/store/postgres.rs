@@ -171,6 +171,7 @@ struct Stmts {
     counts: Statement,
     insert: Statement,
     append: Statement,
+    appends: Statement,
     answers: Statement,
     finish: Statement,
 }
@@ -215,6 +216,35 @@ impl Stmts {
                      FROM u, unnest($16::TEXT[]) WITH ORDINALITY AS t(text, ord) RETURNING 1) \
                      SELECT (SELECT COUNT(*) FROM u)::INTEGER, (SELECT COUNT(*) FROM ins)::INTEGER, \
                      (SELECT stored FROM sessions WHERE id = $1::BIGINT AND session = $17::TEXT)",
+                )
+                .await?,
+            // Many sessions' appends as one statement (a group's): the same
+            // rule per session, and each line goes in only with its own
+            // batch's row update (matched on session and first line).
+            appends: c
+                .prepare(
+                    "WITH i AS (SELECT * FROM unnest($1::BIGINT[], $2::TEXT[], $3::INTEGER[], $4::INTEGER[], \
+                     $5::BOOLEAN[], $6::INTEGER[], $7::INTEGER[], $8::INTEGER[], $9::INTEGER[], $10::INTEGER[], \
+                     $11::INTEGER[], $12::INTEGER[], $13::DOUBLE PRECISION[], $14::BIGINT[], $15::INTEGER[], \
+                     $16::DOUBLE PRECISION[]) AS t(sid, session, from_n, to_n, ended, steps, violations, collisions, \
+                     human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, now_ms, pauses, \
+                     paused_ms)), \
+                     u AS (UPDATE sessions s SET stored = i.to_n, ended = i.ended, steps = i.steps, \
+                     violations = i.violations, collisions = i.collisions, human_burgers = i.human_burgers, \
+                     robot_burgers = i.robot_burgers, advice_shown = i.advice_shown, \
+                     advice_followed = i.advice_followed, duration_ms = i.duration_ms, last_seen_ms = i.now_ms, \
+                     pauses = i.pauses, paused_ms = i.paused_ms, \
+                     started_ms = COALESCE(s.started_ms, CASE WHEN i.from_n = 0 THEN i.now_ms END), \
+                     ended_ms = CASE WHEN i.ended THEN COALESCE(s.ended_ms, i.now_ms) ELSE s.ended_ms END \
+                     FROM i WHERE s.id = i.sid AND s.session = i.session AND s.stored = i.from_n \
+                     RETURNING s.id, i.from_n), \
+                     ins AS (INSERT INTO lines (sid, n, text) SELECT l.sid, l.n, l.text \
+                     FROM unnest($17::BIGINT[], $18::INTEGER[], $19::INTEGER[], $20::TEXT[]) AS l(sid, from_n, n, text) \
+                     WHERE (l.sid, l.from_n) IN (SELECT id, from_n FROM u) RETURNING sid), \
+                     c AS (SELECT sid, COUNT(*) AS k FROM ins GROUP BY sid) \
+                     SELECT i.sid, u.id IS NOT NULL, COALESCE(c.k, 0)::INTEGER, s.stored FROM i \
+                     LEFT JOIN u ON u.id = i.sid LEFT JOIN c ON c.sid = i.sid \
+                     LEFT JOIN sessions s ON s.id = i.sid AND s.session = i.session",
                 )
                 .await?,
             answers: c
@@ -563,8 +593,94 @@ async fn creates(
     Ok(())
 }
 
+/// A group's appends as one statement (`Stmts::appends`); each result in
+/// `out`. Only for appends to distinct sessions.
+async fn appends(
+    tx: &tokio_postgres::Transaction<'_>,
+    st: &Stmts,
+    jobs: &[Job],
+    idx: &[usize],
+    out: &mut [Option<Done>],
+) -> Result<(), StoreError> {
+    let aps: Vec<&Append> = idx
+        .iter()
+        .map(|&i| match &jobs[i] {
+            Job::Append(a, _) => a,
+            _ => unreachable!("appends only"),
+        })
+        .collect();
+    let col = |f: fn(&Append) -> i32| aps.iter().map(|a| f(a)).collect::<Vec<i32>>();
+    let sid: Vec<i64> = aps.iter().map(|a| a.sid).collect();
+    let session: Vec<&str> = aps.iter().map(|a| a.session.as_str()).collect();
+    let from = col(|a| a.from as i32);
+    let to = col(|a| (a.from as usize + a.lines.len()) as i32);
+    let ended: Vec<bool> = aps.iter().map(|a| a.ended).collect();
+    let steps = col(|a| a.progress.steps as i32);
+    let violations = col(|a| a.progress.violations as i32);
+    let collisions = col(|a| a.progress.collisions as i32);
+    let human = col(|a| a.progress.human_burgers as i32);
+    let robot = col(|a| a.progress.robot_burgers as i32);
+    let shown = col(|a| a.progress.advice_shown as i32);
+    let followed = col(|a| a.progress.advice_followed as i32);
+    let duration: Vec<Option<f64>> = aps.iter().map(|a| a.progress.duration_ms).collect();
+    let now: Vec<i64> = aps.iter().map(|a| a.now_ms).collect();
+    let pauses = col(|a| a.progress.pauses as i32);
+    let paused: Vec<f64> = aps.iter().map(|a| a.progress.paused_ms).collect();
+    let total: usize = aps.iter().map(|a| a.lines.len()).sum();
+    let (mut l_sid, mut l_from, mut l_n, mut l_text) =
+        (Vec::with_capacity(total), Vec::with_capacity(total), Vec::with_capacity(total), Vec::with_capacity(total));
+    for a in &aps {
+        for (k, text) in a.lines.iter().enumerate() {
+            l_sid.push(a.sid);
+            l_from.push(a.from as i32);
+            l_n.push((a.from as usize + k) as i32);
+            l_text.push(text.as_str());
+        }
+    }
+    let params: [Param<'_>; 20] = [
+        &sid,
+        &session,
+        &from,
+        &to,
+        &ended,
+        &steps,
+        &violations,
+        &collisions,
+        &human,
+        &robot,
+        &shown,
+        &followed,
+        &duration,
+        &now,
+        &pauses,
+        &paused,
+        &l_sid,
+        &l_from,
+        &l_n,
+        &l_text,
+    ];
+    let rows = tx.query(&st.appends, &params).await?;
+    let mut by_sid: std::collections::HashMap<i64, (bool, i32, Option<i32>)> = std::collections::HashMap::new();
+    for r in &rows {
+        by_sid.insert(r.try_get(0)?, (r.try_get(1)?, r.try_get(2)?, r.try_get(3)?));
+    }
+    for (&i, a) in idx.iter().zip(&aps) {
+        let (updated, inserted, stored) =
+            *by_sid.get(&a.sid).ok_or_else(|| StoreError::Corrupt("an append without a result".into()))?;
+        out[i] = Some(Done::Appended(match (updated, stored) {
+            (true, _) if inserted as usize == a.lines.len() => Appended::Stored,
+            (true, _) => {
+                return Err(StoreError::Corrupt(format!("an append wrote {inserted} of {} lines", a.lines.len())));
+            }
+            (false, None) => Appended::Gone,
+            (false, Some(s)) => Appended::Moved { stored: u32_of(s) },
+        }));
+    }
+    Ok(())
+}
+
 /// Run `jobs` in one transaction: the creates together under their
-/// studies' locks, then everything else pipelined. `None` if any of them
+/// studies' locks, the appends as one statement, everything else pipelined. `None` if any of them
 /// failed (the transaction is rolled back).
 async fn group(client: &mut Client, st: &Stmts, jobs: &[Job]) -> Result<Option<Vec<Done>>, StoreError> {
     let tx = client.transaction().await?;
@@ -574,8 +690,20 @@ async fn group(client: &mut Client, st: &Stmts, jobs: &[Job]) -> Result<Option<V
     if split > 0 && creates(&tx, st, jobs, &idx[..split], &mut out).await.is_err() {
         return Ok(None);
     }
-    let rest = join_all(idx[split..].iter().map(|&i| exec(&tx, st, &jobs[i]))).await;
-    for (&i, r) in idx[split..].iter().zip(rest) {
+    let mut rest = &idx[split..];
+    let n_appends = rest.iter().take_while(|&&i| matches!(jobs[i], Job::Append(..))).count();
+    let distinct = rest[..n_appends].windows(2).all(|w| match (&jobs[w[0]], &jobs[w[1]]) {
+        (Job::Append(a, _), Job::Append(b, _)) => a.sid != b.sid, // sorted by sid: neighbours suffice
+        _ => true,
+    });
+    if n_appends > 1 && distinct {
+        if appends(&tx, st, jobs, &rest[..n_appends], &mut out).await.is_err() {
+            return Ok(None);
+        }
+        rest = &rest[n_appends..];
+    }
+    let rest_done = join_all(rest.iter().map(|&i| exec(&tx, st, &jobs[i]))).await;
+    for (&i, r) in rest.iter().zip(rest_done) {
         match r {
             Ok(d) => out[i] = Some(d),
             Err(_) => return Ok(None),

@@ -73,6 +73,7 @@ both!(
     an_append_starts_only_where_the_session_is,
     an_append_for_a_withdrawn_session_never_lands_in_the_one_that_took_its_row_id,
     concurrent_appends_at_one_line_store_exactly_one_batch,
+    many_sessions_appended_at_once_each_get_their_own_answer,
     answers_finishing_and_withdrawal,
     counts_stage_times_and_pages_agree,
     snapshots_stream_pages_and_nest,
@@ -262,6 +263,50 @@ async fn concurrent_appends_at_one_line_store_exactly_one_batch(f: Fresh) {
     let at = other.session(&row.session).await.unwrap().unwrap();
     assert_eq!(at.stored, 20);
     assert_eq!(f.store.lines(&row.session, 0, 100).await.unwrap().len(), 20, "no duplicate, no gap");
+}
+
+async fn many_sessions_appended_at_once_each_get_their_own_answer(f: Fresh) {
+    // 60 sessions; every round all of them post at once (one group, on
+    // PostgreSQL one statement), a third of them from the wrong line, and
+    // one was withdrawn.
+    let mut rows = Vec::new();
+    for i in 0..60u64 {
+        rows.push(created(&f.store, new_session(&format!("m{i}"), i)).await);
+    }
+    let withdrawn = rows[7].clone();
+    f.store.delete(&withdrawn.session).await.unwrap();
+    let mut stored = vec![0u32; rows.len()];
+    for round in 0..4u32 {
+        let mut tasks = Vec::new();
+        for (i, row) in rows.iter().enumerate() {
+            let wrong = (i as u32 + round).is_multiple_of(3);
+            let from = if wrong { stored[i] + 1 } else { stored[i] };
+            let k = 1 + (i as u32 % 4);
+            let ap = append(row, from, lines(from, k, &format!("m{i}")), false);
+            let store = f.store.clone();
+            tasks.push(tokio::spawn(async move { (i, from, k, store.append(ap).await.unwrap()) }));
+        }
+        for t in tasks {
+            let (i, from, k, r) = t.await.unwrap();
+            let want = if i == 7 {
+                Appended::Gone
+            } else if from == stored[i] {
+                Appended::Stored
+            } else {
+                Appended::Moved { stored: stored[i] }
+            };
+            assert_eq!(r, want, "round {round}, session {i}");
+            if r == Appended::Stored {
+                stored[i] += k;
+            }
+        }
+    }
+    for (i, row) in rows.iter().enumerate().filter(|(i, _)| *i != 7) {
+        let at = f.store.session(&row.session).await.unwrap().unwrap();
+        assert_eq!(at.stored, stored[i], "session {i}");
+        let held = f.store.lines(&row.session, 0, 100).await.unwrap();
+        assert_eq!(held, lines(0, stored[i], &format!("m{i}")), "session {i}: its own lines, dense");
+    }
 }
 
 async fn answers_finishing_and_withdrawal(f: Fresh) {
