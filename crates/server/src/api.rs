@@ -422,6 +422,17 @@ pub(crate) async fn study_info(State(state): State<Shared>) -> Json<Value> {
     }))
 }
 
-pub(crate) async fn healthz(State(state): State<Shared>) -> Json<Value> {
-    Json(json!({ "ok": true, "study": state.study.id }))
+/// `GET /healthz`: for a load balancer: 200 when this instance can read
+/// its database (within 2 s), 503 `store_unavailable` otherwise.
+pub(crate) async fn healthz(State(state): State<Shared>) -> Response {
+    let probe = tokio::time::timeout(std::time::Duration::from_secs(2), state.store.meta("researcher_token_sha256"));
+    match probe.await {
+        Ok(Ok(_)) => {
+            Json(json!({ "ok": true, "study": state.study.id, "database": state.store.backend() })).into_response()
+        }
+        Ok(Err(e)) => AppError::from(e).into_response(),
+        Err(_) => AppError::new(ErrorCode::StoreUnavailable, "the database did not answer within 2 s")
+            .retry_after(1)
+            .into_response(),
+    }
 }

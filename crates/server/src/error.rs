@@ -62,11 +62,15 @@ pub enum ErrorCode {
     TooManySessions,
     /// 500: an internal error (logged).
     Internal,
+    /// 503: the database cannot be reached just now (PostgreSQL restarting,
+    /// a network failure); nothing was stored, `Retry-After` says when to
+    /// send again.
+    StoreUnavailable,
 }
 
 impl ErrorCode {
     /// Every code, in declaration order.
-    pub const ALL: [ErrorCode; 25] = [
+    pub const ALL: [ErrorCode; 26] = [
         ErrorCode::MalformedJson,
         ErrorCode::InvalidBody,
         ErrorCode::UnsupportedMediaType,
@@ -92,6 +96,7 @@ impl ErrorCode {
         ErrorCode::PilotLinkInvalid,
         ErrorCode::TooManySessions,
         ErrorCode::Internal,
+        ErrorCode::StoreUnavailable,
     ];
 
     /// The stable name sent as `code`.
@@ -122,6 +127,7 @@ impl ErrorCode {
             ErrorCode::PilotLinkInvalid => "pilot_link_invalid",
             ErrorCode::TooManySessions => "too_many_sessions",
             ErrorCode::Internal => "internal",
+            ErrorCode::StoreUnavailable => "store_unavailable",
         }
     }
 
@@ -151,6 +157,7 @@ impl ErrorCode {
             | ErrorCode::TablesChanged
             | ErrorCode::Incomplete => StatusCode::CONFLICT,
             ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
+            ErrorCode::StoreUnavailable => StatusCode::SERVICE_UNAVAILABLE,
         }
     }
 }
@@ -223,6 +230,11 @@ impl AppError {
 
 impl From<crate::store::StoreError> for AppError {
     fn from(e: crate::store::StoreError) -> AppError {
+        if e.unavailable() {
+            eprintln!("database unavailable: {e}");
+            return AppError::new(ErrorCode::StoreUnavailable, "the database cannot be reached just now; send again")
+                .retry_after(1);
+        }
         AppError::internal(e)
     }
 }
@@ -282,6 +294,7 @@ mod tests {
                 "pilot_link_invalid",
                 "too_many_sessions",
                 "internal",
+                "store_unavailable",
             ]
         );
         let mut sorted = names.clone();
@@ -291,9 +304,11 @@ mod tests {
     }
 
     #[test]
-    fn every_code_but_internal_is_a_client_error() {
+    fn every_code_but_internal_and_store_unavailable_is_a_client_error() {
         for c in ErrorCode::ALL {
-            assert_eq!(c.status().is_client_error(), c != ErrorCode::Internal, "{c}");
+            let server_side = matches!(c, ErrorCode::Internal | ErrorCode::StoreUnavailable);
+            assert_eq!(c.status().is_client_error(), !server_side, "{c}");
+            assert_eq!(c.status().is_server_error(), server_side, "{c}");
         }
     }
 }

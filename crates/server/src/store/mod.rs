@@ -55,6 +55,25 @@ pub enum StoreError {
     Corrupt(String),
 }
 
+impl StoreError {
+    /// The database could not be reached (a connection failed or is
+    /// closed), as opposed to a statement the database refused: the request
+    /// may be sent again.
+    pub fn unavailable(&self) -> bool {
+        match self {
+            StoreError::Pool(_) | StoreError::WriterGone => true,
+            StoreError::Postgres(e) => {
+                e.is_closed()
+                    || e.as_db_error().is_none_or(|d| {
+                        // admin_shutdown, crash_shutdown, cannot_connect_now
+                        matches!(d.code().code(), "57P01" | "57P02" | "57P03")
+                    })
+            }
+            _ => false,
+        }
+    }
+}
+
 impl From<deadpool_postgres::PoolError> for StoreError {
     fn from(e: deadpool_postgres::PoolError) -> StoreError {
         match e {

@@ -109,7 +109,10 @@ async fn pilot_sessions_are_signed_marked_and_kept_out_of_balance_and_the_cap() 
     let (r, _) = create(&mut c, "real2").await;
     assert_eq!(r.json()["code"], "study_full");
     // A token opens only its own condition; a changed one nothing.
-    for (cond, tok) in [("least-limiting", token.clone()), ("next-move", token.replace('a', "b").replace('1', "2"))] {
+    // (The changed token differs in its first digit: replacing chosen
+    // digits left a token without them unchanged, about one run in 70.)
+    let changed = format!("{}{}", if token.starts_with('0') { '1' } else { '0' }, &token[1..]);
+    for (cond, tok) in [("least-limiting", token.clone()), ("next-move", changed)] {
         let body = json!({ "participant_id": "x", "condition": cond, "pilot": tok });
         let r = c.post("/api/sessions", &body).await.unwrap();
         assert_eq!((r.status, r.json()["code"].as_str()), (403, Some("pilot_link_invalid")));

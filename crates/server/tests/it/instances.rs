@@ -174,3 +174,89 @@ async fn an_instance_with_another_study_file_is_warned_about() {
         other.warnings
     );
 }
+
+/// A TCP proxy between a server and PostgreSQL that can cut every
+/// connection (and refuse new ones) and bring the database back.
+struct Proxy {
+    port: u16,
+    up: Arc<std::sync::atomic::AtomicBool>,
+    conns: Arc<std::sync::Mutex<Vec<tokio::task::JoinHandle<()>>>>,
+}
+
+impl Proxy {
+    async fn to(target: std::net::SocketAddr) -> Proxy {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let up = Arc::new(std::sync::atomic::AtomicBool::new(true));
+        let conns = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let (up2, conns2) = (Arc::clone(&up), Arc::clone(&conns));
+        tokio::spawn(async move {
+            loop {
+                let Ok((mut inbound, _)) = listener.accept().await else { return };
+                if !up2.load(std::sync::atomic::Ordering::SeqCst) {
+                    continue; // dropped: the database is away
+                }
+                let Ok(mut outbound) = tokio::net::TcpStream::connect(target).await else { continue };
+                let h = tokio::spawn(async move {
+                    let _ = tokio::io::copy_bidirectional(&mut inbound, &mut outbound).await;
+                });
+                conns2.lock().unwrap().push(h);
+            }
+        });
+        Proxy { port, up, conns }
+    }
+
+    fn cut(&self) {
+        self.up.store(false, std::sync::atomic::Ordering::SeqCst);
+        for h in self.conns.lock().unwrap().drain(..) {
+            h.abort();
+        }
+    }
+
+    fn restore(&self) {
+        self.up.store(true, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn a_database_outage_is_answered_503_and_nothing_is_lost() {
+    let server::store::Database::Postgres(url) = postgres_database().await else { unreachable!() };
+    // postgres://USER@HOST:PORT/DB, through the proxy.
+    let (head, db) = url.rsplit_once('/').unwrap();
+    let (auth, hostport) = head.rsplit_once('@').unwrap();
+    let target: std::net::SocketAddr = hostport.parse().unwrap();
+    let proxy = Proxy::to(target).await;
+    let via = format!("{auth}@127.0.0.1:{}/{db}", proxy.port);
+    let a = TestServer::start_on(&study_toml(""), server::store::Database::Postgres(via)).await;
+    let mut c = a.client();
+    let (_, s) = create(&mut c, "outage").await;
+    let s = s.unwrap();
+    let log = lines(&play(&a.kitchen, &s, BotKind::Compliant, 40));
+    assert_eq!(post_lines(&mut c, &s.session, 0, &log[..10]).await.status, 200);
+    proxy.cut();
+    let r = post_lines(&mut c, &s.session, 10, &log[10..20]).await;
+    assert_eq!((r.status, r.json()["code"].as_str()), (503, Some("store_unavailable")), "{}", r.json());
+    assert_eq!(r.header("retry-after"), "1");
+    assert_eq!(c.get("/healthz").await.unwrap().status, 503);
+    proxy.restore();
+    // The client sends again, as the page's outbox does, until it is stored.
+    let mut tries = 0;
+    loop {
+        let r = post_lines(&mut c, &s.session, 10, &log[10..20]).await;
+        if r.status == 200 {
+            assert_eq!(r.json()["stored"], 20);
+            break;
+        }
+        assert_eq!(r.status, 503, "{}", r.json());
+        tries += 1;
+        assert!(tries < 50, "the server did not reconnect");
+        tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    }
+    assert_eq!(c.get("/healthz").await.unwrap().status, 200);
+    assert_eq!(post_lines(&mut c, &s.session, 20, &log[20..]).await.status, 200);
+    assert_eq!(stored(&mut c, &s.session).await as usize, log.len());
+    let all = with_token(a.client(), &a.token).get("/api/export/sessions.json?log=true").await.unwrap().json();
+    let held: Vec<String> = serde_json::from_value(all[0]["log"].clone()).unwrap();
+    assert_eq!(held, log, "every line once, in order");
+}
