@@ -372,8 +372,10 @@ function parseCsv(text) {
   return rows;
 }
 
-// --- the whole study flow against `adviser serve` ---------------------------------
-{
+// --- the whole study flow against `adviser serve` (SQLite; and PostgreSQL, when
+// ADVISER_TEST_POSTGRES names a server: a fresh database of its own) -----------
+async function studyFlow(database) {
+  console.log(`--- the study flow, database ${database.length ? "PostgreSQL" : "SQLite"}`);
   const dataDir = fs.mkdtempSync(path.join(root, "target/e2e/study-"));
   const studyFile = path.join(dataDir, "study.toml");
   fs.writeFileSync(studyFile, [
@@ -383,7 +385,7 @@ function parseCsv(text) {
   ].join("\n") + "\n");
   const adviserBin = path.join(root, "target/release/adviser");
   const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
-    "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
+    "--web", site, "--scenarios", path.join(root, "assets/scenarios"), ...database], { stdio: ["ignore", "pipe", "inherit"] });
   const pilotLinks = {};
   let wasmEncoding = null;
   const studyBase = await new Promise((resolve, reject) => {
@@ -684,6 +686,16 @@ function parseCsv(text) {
   }
   srv.kill("SIGTERM");
   fs.rmSync(dataDir, { recursive: true, force: true });
+}
+
+await studyFlow([]);
+if (process.env.ADVISER_TEST_POSTGRES) {
+  const base = process.env.ADVISER_TEST_POSTGRES;
+  const name = `adviser_e2e_${process.pid}`;
+  execFileSync("psql", [base, "-q", "-c", `DROP DATABASE IF EXISTS ${name}`, "-c", `CREATE DATABASE ${name}`]);
+  await studyFlow(["--database", `${base.slice(0, base.lastIndexOf("/"))}/${name}`]);
+} else {
+  console.log("--- the study flow on PostgreSQL: skipped (set ADVISER_TEST_POSTGRES=postgres://... to run it)");
 }
 
 await browser.close();
