@@ -58,25 +58,33 @@ fn digest(row: &SessionRow, lines: &[String]) -> [u8; 32] {
     h.finalize().into()
 }
 
+/// Call `each` with every session of `study` and its log, in creation
+/// order, until it answers `false`; the first error ends it.
+fn each_log(
+    snap: &Snapshot<'_>,
+    study: &str,
+    mut each: impl FnMut(SessionRow, Vec<String>) -> Result<bool, StoreError>,
+) -> Result<(), StoreError> {
+    let mut err = None;
+    snap.for_each_session(study, |row| match snap.log_lines(row.id).and_then(|lines| each(row, lines)) {
+        Ok(go_on) => go_on,
+        Err(e) => {
+            err = Some(e);
+            false
+        }
+    })?;
+    err.map_or(Ok(()), Err)
+}
+
 fn study_digests(snap: &Snapshot<'_>) -> Result<BTreeMap<String, Digests>, StoreError> {
     let mut out = BTreeMap::new();
     for study in snap.studies()? {
         let mut d = Digests::default();
-        let mut err = None;
-        snap.for_each_session(&study, |row| match snap.log_lines(row.id) {
-            Ok(lines) => {
-                d.lines += lines.len() as u64;
-                d.sessions.insert(row.session.clone(), digest(&row, &lines));
-                true
-            }
-            Err(e) => {
-                err = Some(e);
-                false
-            }
+        each_log(snap, &study, |row, lines| {
+            d.lines += lines.len() as u64;
+            d.sessions.insert(row.session.clone(), digest(&row, &lines));
+            Ok(true)
         })?;
-        if let Some(e) = err {
-            return Err(e);
-        }
         out.insert(study, d);
     }
     Ok(out)
@@ -104,17 +112,7 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
     let reader = from.snapshot(move |snap| {
         let meta = snap.meta()?;
         for study in snap.studies()? {
-            let mut err = None;
-            snap.for_each_session(&study, |row| match snap.log_lines(row.id) {
-                Ok(lines) => tx.blocking_send((row, lines)).is_ok(),
-                Err(e) => {
-                    err = Some(e);
-                    false
-                }
-            })?;
-            if let Some(e) = err {
-                return Err(e);
-            }
+            each_log(snap, &study, |row, lines| Ok(tx.blocking_send((row, lines)).is_ok()))?;
         }
         Ok(meta)
     });
@@ -177,20 +175,7 @@ pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(),
         }
     }
     for study in snap.studies()? {
-        let mut err = None;
-        snap.for_each_session(&study, |row| {
-            let r = snap.log_lines(row.id).and_then(|lines| sqlite::import_into(&tx, &row, &lines));
-            match r {
-                Ok(_) => true,
-                Err(e) => {
-                    err = Some(e);
-                    false
-                }
-            }
-        })?;
-        if let Some(e) = err {
-            return Err(e);
-        }
+        each_log(snap, &study, |row, lines| sqlite::import_into(&tx, &row, &lines).map(|_| true))?;
     }
     tx.commit()?;
     Ok(())

@@ -11,6 +11,7 @@
 //! backends (`rows`).
 
 mod copy;
+mod jobs;
 mod postgres;
 mod sqlite;
 
@@ -166,6 +167,15 @@ macro_rules! both {
     };
 }
 
+macro_rules! write {
+    ($self:expr, $m:ident($($a:expr),*)) => {
+        match $self {
+            Store::Sqlite(s) => s.writer.$m($($a),*).await,
+            Store::Postgres(p) => p.writer.$m($($a),*).await,
+        }
+    };
+}
+
 impl Snapshot<'_> {
     /// Call `each` for every session of a study in creation order (streaming; no list in memory).
     pub fn for_each_session(&self, study: &str, each: impl FnMut(SessionRow) -> bool) -> Result<(), StoreError> {
@@ -250,39 +260,39 @@ impl Store {
     /// Create a session for a participant, or find theirs. Balanced
     /// assignment is decided in the transaction that inserts it.
     pub async fn create_session(&self, n: NewSession) -> Result<Created, StoreError> {
-        both!(self, s => s.create_session(n).await)
+        write!(self, create_session(n))
     }
 
     /// Append checked lines, only if the session holds exactly `a.from`
     /// lines when the transaction runs.
     pub async fn append(&self, a: Append) -> Result<Appended, StoreError> {
-        both!(self, s => s.append(a).await)
+        write!(self, append(a))
     }
 
     /// Save answers (JSON); `false` if the session is gone or finished.
     pub async fn save_answers(&self, session: &str, json: String, now_ms: i64) -> Result<bool, StoreError> {
-        both!(self, s => s.save_answers(session, json, now_ms).await)
+        write!(self, save_answers(session, json, now_ms))
     }
 
     /// Mark finished with `code`; `false` unless it was ended, answered and unfinished.
     pub async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
-        both!(self, s => s.finish(session, code, now_ms).await)
+        write!(self, finish(session, code, now_ms))
     }
 
     /// Delete a session and everything of it; the number of lines removed, `None` if unknown.
     pub async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {
-        both!(self, s => s.delete(session).await)
+        write!(self, delete(session))
     }
 
     /// Delete every pilot session of `study` with its lines; returns their keys.
     pub async fn delete_pilot(&self, study: &str) -> Result<Vec<String>, StoreError> {
-        both!(self, s => s.delete_pilot(study).await)
+        write!(self, delete_pilot(study))
     }
 
     /// Set a metadata value; with `replace` false only if the key is
     /// absent. `true`: it was written.
     pub async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
-        both!(self, s => s.set_meta(key, value, replace).await)
+        write!(self, set_meta(key, value, replace))
     }
 
     /// A metadata value.
@@ -293,7 +303,7 @@ impl Store {
     /// Insert a session copied from another store with its lines (`false`:
     /// its key or participant is there already).
     pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
-        both!(self, s => s.import(row, lines).await)
+        write!(self, import(row, lines))
     }
 
     /// One session.

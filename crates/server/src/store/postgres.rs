@@ -18,11 +18,12 @@ use std::time::Duration;
 use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod};
 use futures_util::future::join_all;
 use kitchen::Condition;
-use tokio::sync::{mpsc, oneshot};
+use tokio::sync::mpsc;
 use tokio_postgres::types::ToSql;
 use tokio_postgres::{Client, NoTls, Row, Statement};
 
 use super::StoreError;
+use super::jobs::{Done, Job, Writer, reply};
 use crate::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow,
     StageTimes,
@@ -145,32 +146,12 @@ async fn migrate(client: &mut Client) -> Result<(), StoreError> {
     r
 }
 
-enum Job {
-    Create(Box<NewSession>, oneshot::Sender<Result<Created, StoreError>>),
-    Append(Append, oneshot::Sender<Result<Appended, StoreError>>),
-    Answers(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
-    Finish(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
-    Delete(String, oneshot::Sender<Result<Option<u32>, StoreError>>),
-    DeletePilot(String, oneshot::Sender<Result<Vec<String>, StoreError>>),
-    SetMeta(String, String, bool, oneshot::Sender<Result<bool, StoreError>>),
-    Import(Box<(SessionRow, Vec<String>)>, oneshot::Sender<Result<bool, StoreError>>),
-}
-
-enum Done {
-    Created(Box<Created>),
-    Appended(Appended),
-    Flag(bool),
-    Count(Option<u32>),
-    Keys(Vec<String>),
-}
-
 /// The writer's prepared statements (prepared once per connection).
 struct Stmts {
     existing: Statement,
     touch: Statement,
     counts: Statement,
     insert: Statement,
-    append: Statement,
     appends: Statement,
     answers: Statement,
     finish: Statement,
@@ -198,25 +179,6 @@ impl Stmts {
                      condition, seed, scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, pilot) \
                      VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $12, $13) RETURNING {SESSION_COLUMNS}"
                 ))
-                .await?,
-            // One statement: the row moves on only from where the batch
-            // starts, and the lines go in only with it. The outer SELECT
-            // sees the statement's snapshot (the row before the update).
-            append: c
-                .prepare(
-                    "WITH u AS (UPDATE sessions SET stored = $2::INTEGER, ended = $3::BOOLEAN, steps = $4::INTEGER, \
-                     violations = $5::INTEGER, collisions = $6::INTEGER, human_burgers = $7::INTEGER, \
-                     robot_burgers = $8::INTEGER, advice_shown = $9::INTEGER, advice_followed = $10::INTEGER, \
-                     duration_ms = $11::DOUBLE PRECISION, last_seen_ms = $12::BIGINT, pauses = $14::INTEGER, \
-                     paused_ms = $15::DOUBLE PRECISION, \
-                     started_ms = COALESCE(started_ms, CASE WHEN $13::INTEGER = 0 THEN $12::BIGINT END), \
-                     ended_ms = CASE WHEN $3::BOOLEAN THEN COALESCE(ended_ms, $12::BIGINT) ELSE ended_ms END \
-                     WHERE id = $1::BIGINT AND stored = $13::INTEGER AND session = $17::TEXT RETURNING id), \
-                     ins AS (INSERT INTO lines (sid, n, text) SELECT u.id, $13::INTEGER + t.ord::INTEGER - 1, t.text \
-                     FROM u, unnest($16::TEXT[]) WITH ORDINALITY AS t(text, ord) RETURNING 1) \
-                     SELECT (SELECT COUNT(*) FROM u)::INTEGER, (SELECT COUNT(*) FROM ins)::INTEGER, \
-                     (SELECT stored FROM sessions WHERE id = $1::BIGINT AND session = $17::TEXT)",
-                )
                 .await?,
             // Many sessions' appends as one statement (a group's): the same
             // rule per session, and each line goes in only with its own
@@ -261,79 +223,6 @@ impl Stmts {
                 .await?,
         })
     }
-}
-
-async fn create(c: &impl tokio_postgres::GenericClient, st: &Stmts, n: &NewSession) -> Result<Created, StoreError> {
-    if let Some(r) = c.query_opt(&st.existing, &[&n.study, &n.participant_id]).await? {
-        let row = session_row(&r)?;
-        if row.finished_ms.is_some() {
-            return Ok(Created::AlreadyParticipated);
-        }
-        c.execute(&st.touch, &[&row.id, &n.now_ms]).await?;
-        return Ok(Created::Resumed(SessionRow { last_seen_ms: n.now_ms, ..row }));
-    }
-    let counts = c
-        .query(&st.counts, &[&n.study, &n.abandoned_before_ms, &n.unstarted_before_ms])
-        .await?
-        .iter()
-        .map(|r| Ok((r.try_get::<_, String>(0)?, u32_of(r.try_get(1)?))))
-        .collect::<Result<Vec<_>, StoreError>>()?;
-    let Some(cond) = n.assign(&counts) else {
-        return Ok(Created::Full);
-    };
-    let r = c
-        .query_one(
-            &st.insert,
-            &[
-                &n.session,
-                &n.study,
-                &n.participant_id,
-                &n.platform_study_id,
-                &n.platform_session_id,
-                &cond.name(),
-                &(n.seed as i64),
-                &n.scenario,
-                &n.tables_hash,
-                &(n.duration_s as i32),
-                &n.user_agent,
-                &n.now_ms,
-                &n.pilot,
-            ],
-        )
-        .await?;
-    Ok(Created::New(session_row(&r)?))
-}
-
-async fn append(c: &impl tokio_postgres::GenericClient, st: &Stmts, a: &Append) -> Result<Appended, StoreError> {
-    let p = &a.progress;
-    let to = (a.from as usize + a.lines.len()) as i32;
-    let params: [Param<'_>; 17] = [
-        &a.sid,
-        &to,
-        &a.ended,
-        &(p.steps as i32),
-        &(p.violations as i32),
-        &(p.collisions as i32),
-        &(p.human_burgers as i32),
-        &(p.robot_burgers as i32),
-        &(p.advice_shown as i32),
-        &(p.advice_followed as i32),
-        &p.duration_ms,
-        &a.now_ms,
-        &(a.from as i32),
-        &(p.pauses as i32),
-        &p.paused_ms,
-        &a.lines,
-        &a.session,
-    ];
-    let r = c.query_one(&st.append, &params).await?;
-    let (updated, inserted, stored): (i32, i32, Option<i32>) = (r.try_get(0)?, r.try_get(1)?, r.try_get(2)?);
-    Ok(match (updated, stored) {
-        (1, _) if inserted as usize == a.lines.len() => Appended::Stored,
-        (1, _) => return Err(StoreError::Corrupt(format!("an append wrote {inserted} of {} lines", a.lines.len()))),
-        (_, None) => Appended::Gone,
-        (_, Some(s)) => Appended::Moved { stored: u32_of(s) },
-    })
 }
 
 async fn import(
@@ -409,8 +298,13 @@ async fn import(
 
 async fn exec(c: &impl tokio_postgres::GenericClient, st: &Stmts, job: &Job) -> Result<Done, StoreError> {
     Ok(match job {
-        Job::Create(n, _) => Done::Created(Box::new(create(c, st, n).await?)),
-        Job::Append(a, _) => Done::Appended(append(c, st, a).await?),
+        // Creates are decided together, under their study's lock (`creates`).
+        Job::Create(..) => return Err(StoreError::Corrupt("a create outside `creates`".into())),
+        Job::Append(..) => {
+            let mut out = [None];
+            appends(c, st, std::slice::from_ref(job), &[0], &mut out).await?;
+            out[0].take().ok_or_else(|| StoreError::Corrupt("an append without a result".into()))?
+        }
         Job::Answers(s, json, now, _) => Done::Flag(c.execute(&st.answers, &[s, json, now]).await? == 1),
         Job::Finish(s, code, now, _) => Done::Flag(c.execute(&st.finish, &[s, code, now]).await? == 1),
         Job::Delete(s, _) => {
@@ -446,23 +340,6 @@ async fn exec(c: &impl tokio_postgres::GenericClient, st: &Stmts, job: &Job) -> 
         }
         Job::Import(b, _) => Done::Flag(import(c, &b.0, &b.1).await?),
     })
-}
-
-fn reply(job: Job, r: Result<Done, StoreError>) {
-    match (job, r) {
-        (Job::Create(_, tx), Ok(Done::Created(c))) => drop(tx.send(Ok(*c))),
-        (Job::Create(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Append(_, tx), Ok(Done::Appended(a))) => drop(tx.send(Ok(a))),
-        (Job::Append(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Delete(_, tx), Ok(Done::Count(n))) => drop(tx.send(Ok(n))),
-        (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::DeletePilot(_, tx), Ok(Done::Keys(k))) => drop(tx.send(Ok(k))),
-        (Job::DeletePilot(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, _, tx) | Job::Import(_, tx), r) => {
-            drop(tx.send(r.map(|d| matches!(d, Done::Flag(true)))))
-        }
-        (_, Ok(_)) => unreachable!("each job kind gives its own result"),
-    }
 }
 
 /// The order a group's jobs run in: creates first (they take the study's
@@ -593,10 +470,10 @@ async fn creates(
     Ok(())
 }
 
-/// A group's appends as one statement (`Stmts::appends`); each result in
-/// `out`. Only for appends to distinct sessions.
+/// Appends as one statement (`Stmts::appends`); each result in `out`.
+/// Only for appends to distinct sessions.
 async fn appends(
-    tx: &tokio_postgres::Transaction<'_>,
+    tx: &impl tokio_postgres::GenericClient,
     st: &Stmts,
     jobs: &[Job],
     idx: &[usize],
@@ -696,7 +573,7 @@ async fn group(client: &mut Client, st: &Stmts, jobs: &[Job]) -> Result<Option<V
         (Job::Append(a, _), Job::Append(b, _)) => a.sid != b.sid, // sorted by sid: neighbours suffice
         _ => true,
     });
-    if n_appends > 1 && distinct {
+    if n_appends > 0 && distinct {
         if appends(&tx, st, jobs, &rest[..n_appends], &mut out).await.is_err() {
             return Ok(None);
         }
@@ -715,10 +592,13 @@ async fn group(client: &mut Client, st: &Stmts, jobs: &[Job]) -> Result<Option<V
 
 async fn one(client: &mut Client, st: &Stmts, job: &Job) -> Result<Done, StoreError> {
     let tx = client.transaction().await?;
-    if let Job::Create(n, _) = job {
-        tx.execute("SELECT pg_advisory_xact_lock($1)", &[&study_lock(&n.study)]).await?;
-    }
-    let d = exec(&tx, st, job).await?;
+    let d = if matches!(job, Job::Create(..)) {
+        let mut out = [None];
+        creates(&tx, st, std::slice::from_ref(job), &[0], &mut out).await?;
+        out[0].take().ok_or_else(|| StoreError::Corrupt("a create without a result".into()))?
+    } else {
+        exec(&tx, st, job).await?
+    };
     tx.commit().await?;
     Ok(d)
 }
@@ -733,7 +613,7 @@ async fn writer_connection(config: &tokio_postgres::Config, sync: Durability) ->
     Ok((client, st))
 }
 
-async fn writer(config: tokio_postgres::Config, sync: Durability, mut rx: mpsc::UnboundedReceiver<Job>) {
+async fn run_writer(config: tokio_postgres::Config, sync: Durability, mut rx: mpsc::UnboundedReceiver<Job>) {
     let mut conn: Option<(Client, Stmts)> = None;
     let mut backoff = Duration::from_millis(50);
     while let Some(first) = rx.recv().await {
@@ -792,7 +672,7 @@ async fn writer(config: tokio_postgres::Config, sync: Durability, mut rx: mpsc::
 /// The PostgreSQL store's handle (cheap to clone).
 #[derive(Clone)]
 pub struct PgStore {
-    jobs: mpsc::UnboundedSender<Job>,
+    pub(super) writer: Writer,
     pool: Pool,
     describe: Arc<str>,
 }
@@ -913,60 +793,14 @@ impl PgStore {
         let mgr =
             Manager::from_config(config.clone(), NoTls, ManagerConfig { recycling_method: RecyclingMethod::Fast });
         let pool = Pool::builder(mgr).max_size(POOL_SIZE).build().map_err(|e| StoreError::Pool(e.to_string()))?;
-        let (tx, rx) = mpsc::unbounded_channel();
-        tokio::spawn(writer(config, sync, rx));
-        Ok(PgStore { jobs: tx, pool, describe })
+        let (writer, rx) = Writer::new();
+        tokio::spawn(run_writer(config, sync, rx));
+        Ok(PgStore { writer, pool, describe })
     }
 
     /// The address, without its password.
     pub fn describe(&self) -> &str {
         &self.describe
-    }
-
-    async fn send<T>(&self, make: impl FnOnce(oneshot::Sender<Result<T, StoreError>>) -> Job) -> Result<T, StoreError> {
-        let (tx, rx) = oneshot::channel();
-        self.jobs.send(make(tx)).map_err(|_| StoreError::WriterGone)?;
-        rx.await.map_err(|_| StoreError::WriterGone)?
-    }
-
-    /// Create a session for a participant, or find theirs.
-    pub async fn create_session(&self, n: NewSession) -> Result<Created, StoreError> {
-        self.send(|r| Job::Create(Box::new(n), r)).await
-    }
-
-    /// Append checked lines (only if the session is at `a.from`).
-    pub async fn append(&self, a: Append) -> Result<Appended, StoreError> {
-        self.send(|r| Job::Append(a, r)).await
-    }
-
-    /// Save answers (JSON); `false` if the session is gone or finished.
-    pub async fn save_answers(&self, session: &str, json: String, now_ms: i64) -> Result<bool, StoreError> {
-        self.send(|r| Job::Answers(session.to_string(), json, now_ms, r)).await
-    }
-
-    /// Mark finished with `code`; `false` unless it was ended, answered and unfinished.
-    pub async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
-        self.send(|r| Job::Finish(session.to_string(), code.to_string(), now_ms, r)).await
-    }
-
-    /// Delete a session and everything of it; the number of lines removed, `None` if unknown.
-    pub async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {
-        self.send(|r| Job::Delete(session.to_string(), r)).await
-    }
-
-    /// Delete every pilot session of `study` with its lines; returns their keys.
-    pub async fn delete_pilot(&self, study: &str) -> Result<Vec<String>, StoreError> {
-        self.send(|r| Job::DeletePilot(study.to_string(), r)).await
-    }
-
-    /// Set a metadata value; with `replace` false only if the key is absent.
-    pub async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
-        self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), replace, r)).await
-    }
-
-    /// Insert a session copied from another store, with its lines.
-    pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
-        self.send(|r| Job::Import(Box::new((row, lines)), r)).await
     }
 
     /// A metadata value.

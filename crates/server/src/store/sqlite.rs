@@ -9,9 +9,10 @@ use std::sync::{Arc, Mutex};
 
 use kitchen::Condition;
 use rusqlite::{Connection, OptionalExtension, params};
-use tokio::sync::{mpsc, oneshot};
+use tokio::sync::mpsc;
 
 use super::StoreError;
+use super::jobs::{Done, Job, Writer, reply};
 use crate::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow,
     StageTimes,
@@ -28,17 +29,6 @@ const MIGRATIONS: [&str; 4] = [
 
 /// The most jobs one transaction takes.
 const MAX_GROUP: usize = 1024;
-
-enum Job {
-    Create(Box<NewSession>, oneshot::Sender<Result<Created, StoreError>>),
-    Append(Append, oneshot::Sender<Result<Appended, StoreError>>),
-    Answers(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
-    Finish(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
-    Delete(String, oneshot::Sender<Result<u32, StoreError>>),
-    DeletePilot(String, oneshot::Sender<Result<Vec<String>, StoreError>>),
-    SetMeta(String, String, bool, oneshot::Sender<Result<bool, StoreError>>),
-    Import(Box<(SessionRow, Vec<String>)>, oneshot::Sender<Result<bool, StoreError>>),
-}
 
 /// A consistent read-only view of the database, for streaming exports.
 #[derive(Clone, Copy)]
@@ -124,7 +114,7 @@ pub(super) fn import_into(conn: &Connection, row: &SessionRow, lines: &[String])
 /// The SQLite store's handle (cheap to clone).
 #[derive(Clone)]
 pub struct SqliteStore {
-    jobs: mpsc::UnboundedSender<Job>,
+    pub(super) writer: Writer,
     readers: Arc<Mutex<Vec<Connection>>>,
     path: PathBuf,
 }
@@ -366,15 +356,6 @@ fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> Result<bool,
     Ok(true)
 }
 
-/// What a job gave, before its reply is sent.
-enum Done {
-    Created(Box<Created>),
-    Appended(Appended),
-    Flag(bool),
-    Count(u32),
-    Keys(Vec<String>),
-}
-
 fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
     Ok(match job {
         Job::Create(n, _) => Done::Created(Box::new(create(conn, n)?)),
@@ -402,7 +383,7 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
                 |r| r.get(0),
             )?;
             let n = conn.execute("DELETE FROM sessions WHERE session = ?1", [s])?;
-            Done::Count(if n == 0 { u32::MAX } else { lines })
+            Done::Count((n > 0).then_some(lines))
         }
         Job::DeletePilot(study, _) => {
             let keys = conn
@@ -424,23 +405,6 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
     })
 }
 
-fn reply(job: Job, r: Result<Done, StoreError>) {
-    match (job, r) {
-        (Job::Create(_, tx), Ok(Done::Created(c))) => drop(tx.send(Ok(*c))),
-        (Job::Create(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Delete(_, tx), Ok(Done::Count(n))) => drop(tx.send(Ok(n))),
-        (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::DeletePilot(_, tx), Ok(Done::Keys(k))) => drop(tx.send(Ok(k))),
-        (Job::DeletePilot(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Append(_, tx), Ok(Done::Appended(a))) => drop(tx.send(Ok(a))),
-        (Job::Append(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, _, tx) | Job::Import(_, tx), r) => {
-            drop(tx.send(r.map(|d| matches!(d, Done::Flag(true)))))
-        }
-        (_, Ok(_)) => unreachable!("each job kind gives its own result"),
-    }
-}
-
 /// Run `jobs` in one transaction; `None` if any of them failed (the transaction is rolled back).
 fn group(conn: &mut Connection, jobs: &[Job]) -> Result<Option<Vec<Done>>, StoreError> {
     // Immediate: the write lock is taken first, so another process's
@@ -458,7 +422,7 @@ fn group(conn: &mut Connection, jobs: &[Job]) -> Result<Option<Vec<Done>>, Store
     Ok(Some(out))
 }
 
-fn writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
+fn run_writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
     while let Some(first) = rx.blocking_recv() {
         let mut jobs = vec![first];
         while jobs.len() < MAX_GROUP {
@@ -541,20 +505,14 @@ impl SqliteStore {
         private_files(path)?;
         let mut conn = open(path, sync)?;
         migrate(&mut conn)?;
-        let (tx, rx) = mpsc::unbounded_channel();
-        std::thread::Builder::new().name("sqlite-writer".into()).spawn(move || writer(conn, rx))?;
-        Ok(SqliteStore { jobs: tx, readers: Arc::new(Mutex::new(Vec::new())), path: path.to_path_buf() })
+        let (writer, rx) = Writer::new();
+        std::thread::Builder::new().name("sqlite-writer".into()).spawn(move || run_writer(conn, rx))?;
+        Ok(SqliteStore { writer, readers: Arc::new(Mutex::new(Vec::new())), path: path.to_path_buf() })
     }
 
     /// The database file.
     pub fn path(&self) -> &Path {
         &self.path
-    }
-
-    async fn send<T>(&self, make: impl FnOnce(oneshot::Sender<Result<T, StoreError>>) -> Job) -> Result<T, StoreError> {
-        let (tx, rx) = oneshot::channel();
-        self.jobs.send(make(tx)).map_err(|_| StoreError::WriterGone)?;
-        rx.await.map_err(|_| StoreError::WriterGone)?
     }
 
     /// Run `f` with a read connection on a blocking thread.
@@ -586,48 +544,6 @@ impl SqliteStore {
         })
         .await
         .map_err(|e| StoreError::Io(std::io::Error::other(e.to_string())))?
-    }
-
-    /// Create a session for a participant, or find theirs.
-    pub async fn create_session(&self, n: NewSession) -> Result<Created, StoreError> {
-        self.send(|r| Job::Create(Box::new(n), r)).await
-    }
-
-    /// Append checked lines (only if the session is at `a.from`).
-    pub async fn append(&self, a: Append) -> Result<Appended, StoreError> {
-        self.send(|r| Job::Append(a, r)).await
-    }
-
-    /// Save answers (JSON); `false` if the session is gone or finished.
-    pub async fn save_answers(&self, session: &str, json: String, now_ms: i64) -> Result<bool, StoreError> {
-        self.send(|r| Job::Answers(session.to_string(), json, now_ms, r)).await
-    }
-
-    /// Mark finished with `code`; `false` unless it was ended, answered and unfinished.
-    pub async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
-        self.send(|r| Job::Finish(session.to_string(), code.to_string(), now_ms, r)).await
-    }
-
-    /// Delete a session and everything of it; the number of lines removed, `None` if unknown.
-    pub async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {
-        self.send(|r| Job::Delete(session.to_string(), r)).await.map(|n| (n != u32::MAX).then_some(n))
-    }
-
-    /// Delete every pilot session of `study` with its lines; returns their keys.
-    pub async fn delete_pilot(&self, study: &str) -> Result<Vec<String>, StoreError> {
-        self.send(|r| Job::DeletePilot(study.to_string(), r)).await
-    }
-
-    /// Set a metadata value; with `replace` false only if the key is absent
-    /// (`true`: it was written).
-    pub async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
-        self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), replace, r)).await
-    }
-
-    /// Insert a session copied from another store, with its lines (`false`:
-    /// its key or participant is there already).
-    pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
-        self.send(|r| Job::Import(Box::new((row, lines)), r)).await
     }
 
     /// A metadata value.
