@@ -175,7 +175,7 @@ pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(),
         }
     }
     for study in snap.studies()? {
-        each_log(snap, &study, |row, lines| sqlite::import_into(&tx, &row, &lines).map(|_| true))?;
+        each_log(snap, &study, |row, lines| sqlite::import(&tx, &row, &lines).map(|_| true))?;
     }
     tx.commit()?;
     Ok(())

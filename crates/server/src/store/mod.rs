@@ -167,7 +167,7 @@ macro_rules! both {
     };
 }
 
-macro_rules! write {
+macro_rules! via_writer {
     ($self:expr, $m:ident($($a:expr),*)) => {
         match $self {
             Store::Sqlite(s) => s.writer.$m($($a),*).await,
@@ -260,39 +260,39 @@ impl Store {
     /// Create a session for a participant, or find theirs. Balanced
     /// assignment is decided in the transaction that inserts it.
     pub async fn create_session(&self, n: NewSession) -> Result<Created, StoreError> {
-        write!(self, create_session(n))
+        via_writer!(self, create_session(n))
     }
 
     /// Append checked lines, only if the session holds exactly `a.from`
     /// lines when the transaction runs.
     pub async fn append(&self, a: Append) -> Result<Appended, StoreError> {
-        write!(self, append(a))
+        via_writer!(self, append(a))
     }
 
     /// Save answers (JSON); `false` if the session is gone or finished.
     pub async fn save_answers(&self, session: &str, json: String, now_ms: i64) -> Result<bool, StoreError> {
-        write!(self, save_answers(session, json, now_ms))
+        via_writer!(self, save_answers(session, json, now_ms))
     }
 
     /// Mark finished with `code`; `false` unless it was ended, answered and unfinished.
     pub async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
-        write!(self, finish(session, code, now_ms))
+        via_writer!(self, finish(session, code, now_ms))
     }
 
     /// Delete a session and everything of it; the number of lines removed, `None` if unknown.
     pub async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {
-        write!(self, delete(session))
+        via_writer!(self, delete(session))
     }
 
     /// Delete every pilot session of `study` with its lines; returns their keys.
     pub async fn delete_pilot(&self, study: &str) -> Result<Vec<String>, StoreError> {
-        write!(self, delete_pilot(study))
+        via_writer!(self, delete_pilot(study))
     }
 
     /// Set a metadata value; with `replace` false only if the key is
     /// absent. `true`: it was written.
     pub async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
-        write!(self, set_meta(key, value, replace))
+        via_writer!(self, set_meta(key, value, replace))
     }
 
     /// A metadata value.
@@ -303,7 +303,7 @@ impl Store {
     /// Insert a session copied from another store with its lines (`false`:
     /// its key or participant is there already).
     pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
-        write!(self, import(row, lines))
+        via_writer!(self, import(row, lines))
     }
 
     /// One session.

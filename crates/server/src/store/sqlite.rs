@@ -90,25 +90,14 @@ impl SqliteSnap<'_> {
 }
 
 /// A new SQLite file at `dest` (owner-only, at this build's schema version,
-/// without a write-ahead log) to copy another store into; `dest` must not
-/// exist.
+/// without a write-ahead log) to copy another store into (the caller,
+/// `Store::sqlite_copy`, has checked that `dest` does not exist).
 pub(super) fn new_copy(dest: &Path) -> Result<Connection, StoreError> {
-    if dest.exists() {
-        return Err(StoreError::Io(std::io::Error::new(
-            std::io::ErrorKind::AlreadyExists,
-            format!("{} exists already", dest.display()),
-        )));
-    }
     private_files(dest)?;
     let mut conn = Connection::open(dest)?;
     conn.pragma_update(None, "foreign_keys", "ON")?;
     migrate(&mut conn)?;
     Ok(conn)
-}
-
-/// Insert a copied session with its lines into `conn` (see [`import`]).
-pub(super) fn import_into(conn: &Connection, row: &SessionRow, lines: &[String]) -> Result<bool, StoreError> {
-    import(conn, row, lines)
 }
 
 /// The SQLite store's handle (cheap to clone).
@@ -299,7 +288,7 @@ fn append(conn: &Connection, a: &Append) -> Result<Appended, StoreError> {
 /// Insert a stored session as it is (a copy from another store): every
 /// column but the row id, and its lines. `false` if the session key or the
 /// participant is there already.
-fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> Result<bool, StoreError> {
+pub(super) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> Result<bool, StoreError> {
     let clash: bool = conn
         .prepare_cached(
             "SELECT EXISTS (SELECT 1 FROM sessions WHERE session = ?1 OR (study = ?2 AND participant_id = ?3))",
