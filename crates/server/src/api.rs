@@ -217,6 +217,12 @@ pub(crate) async fn post_log(
     if body.lines.len() > MAX_BATCH_LINES {
         return Err(too_large(MAX_LOG_BODY).with(json!({ "max_lines": MAX_BATCH_LINES })));
     }
+    if state.rooms.is_some() {
+        return Err(AppError::new(
+            ErrorCode::Conflict,
+            "this study plays in rooms: moves go over the room socket (/api/room/socket), the server keeps the log",
+        ));
+    }
     let s = Arc::clone(&state);
     with_live_optimistic(&state, &key, async move |live: &mut Live| {
         // A batch is checked against the held state and appended only where
@@ -419,6 +425,13 @@ pub(crate) async fn study_info(State(state): State<Shared>) -> Json<Value> {
         "allow_condition_override": st.allow_condition_override,
         "consent_html": st.consent_html(),
         "questionnaire_html": crate::pages::questionnaire_form(),
+        "humans": st.rooms.as_ref().map_or(1, |r| r.humans),
+        "rooms": st.rooms.as_ref().map(|r| json!({
+            "lobby_timeout_s": r.lobby_timeout_s,
+            "round_deadline_ms": r.round_deadline_ms,
+            "reconnect_grace_s": r.reconnect_grace_s,
+            "start_timeout_s": r.start_timeout_s,
+        })),
     }))
 }
 

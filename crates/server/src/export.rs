@@ -91,7 +91,8 @@ pub const STEP_COLUMNS: [&str; 31] = [
 /// One `sessions.csv` row.
 pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i64) -> Vec<String> {
     let p = &row.progress;
-    let game = row.stored > 1;
+    // A step is stored; or, for a room's participant (no lines of its own), the room's clock started.
+    let game = row.stored > 1 || (row.stored == 0 && row.started_ms.is_some());
     let num = |v: u32| if game { v.to_string() } else { String::new() };
     let answers: serde_json::Map<String, Value> =
         row.answers.as_deref().and_then(|a| serde_json::from_str(a).ok()).unwrap_or_default();
@@ -139,7 +140,7 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
     out
 }
 
-fn stream(
+pub(crate) fn stream(
     store: Store,
     content_type: &'static str,
     filename: &str,
@@ -189,7 +190,7 @@ fn body_of(rx: mpsc::Receiver<Result<Bytes, std::io::Error>>) -> Body {
     Body::from_stream(futures_util::stream::unfold(rx, |mut rx| async move { rx.recv().await.map(|item| (item, rx)) }))
 }
 
-fn csv_line(cells: &[String]) -> Vec<u8> {
+pub(crate) fn csv_line(cells: &[String]) -> Vec<u8> {
     let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
     w.write_record(cells).expect("in-memory CSV");
     w.into_inner().expect("in-memory CSV")
@@ -200,6 +201,9 @@ pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> 
     let st = Arc::clone(&state);
     let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
+        if st.rooms.is_some() {
+            return crate::export_rooms::sessions_csv_rows(&st, db, cutoff, sink);
+        }
         let cols: Vec<String> = session_columns().iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
             return Ok(());
@@ -208,7 +212,7 @@ pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> 
     }))
 }
 
-fn pose_cells(state: &AppState, pose: &layout::Pose) -> [String; 3] {
+pub(crate) fn pose_cells(state: &AppState, pose: &layout::Pose) -> [String; 3] {
     let reach = match pose.reach {
         None => String::new(),
         Some(layout::Target::Plate) => "plate".into(),
@@ -222,7 +226,7 @@ fn pose_cells(state: &AppState, pose: &layout::Pose) -> [String; 3] {
     [pose.pos.x.to_string(), pose.pos.y.to_string(), reach]
 }
 
-fn name_of<T: serde::Serialize>(v: &T) -> String {
+pub(crate) fn name_of<T: serde::Serialize>(v: &T) -> String {
     match serde_json::to_value(v) {
         Ok(Value::String(s)) => s,
         Ok(Value::Object(m)) => m.iter().map(|(k, v)| format!("{k}-{}", v.as_str().unwrap_or(""))).collect(),
@@ -294,6 +298,9 @@ pub fn step_record(
 pub async fn steps_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let st = Arc::clone(&state);
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |db, sink| {
+        if st.rooms.is_some() {
+            return crate::export_rooms::steps_csv_rows(&st, db, sink);
+        }
         let cols: Vec<String> = STEP_COLUMNS.iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
             return Ok(());
@@ -415,3 +422,5 @@ pub async fn sqlite(_: Researcher, State(state): State<Arc<AppState>>) -> Result
     )
         .into_response())
 }
+
+pub use crate::export_rooms::{room_log, rooms_csv};

@@ -25,6 +25,7 @@ pub mod client;
 pub mod dashboard;
 pub mod error;
 pub mod export;
+pub mod export_rooms;
 pub mod files;
 pub mod live;
 pub mod loadtest;
@@ -32,6 +33,7 @@ pub mod pages;
 pub mod pilot;
 pub mod questionnaire;
 pub mod ratelimit;
+pub mod rooms;
 pub mod routes;
 pub mod rows;
 pub mod store;
@@ -165,6 +167,18 @@ pub struct AppState {
     pub pilot: pilot::PilotKey,
     /// Session creations per client address.
     pub session_limit: ratelimit::Limiter,
+    /// The rooms and lobby of a study with several humans per game.
+    pub rooms: Option<rooms::Rooms>,
+    /// Set when the server stops: room tasks and the lobby end (stored rounds stay as they are).
+    pub stopping: tokio::sync::watch::Sender<bool>,
+}
+
+impl AppState {
+    /// Stop the rooms and the lobby of this instance (what a restart does to
+    /// them: they go on from their stored logs in the next process).
+    pub fn shutdown(&self) {
+        self.stopping.send_replace(true);
+    }
 }
 
 /// What the token set-up did (for the start message).
@@ -228,8 +242,28 @@ impl Server {
             brotli::BrotliCompress(&mut tables_json.as_bytes(), &mut out, &params).expect("writing to memory");
             axum::body::Bytes::from(out)
         };
-        let kitchen =
-            Kitchen::new(tables).map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
+        let scenario_humans = tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans() as u32);
+        let study_humans = study.rooms.as_ref().map_or(1, |r| r.humans);
+        if scenario_humans != study_humans {
+            return Err(StartError::Invalid(format!(
+                "{}: the study has `humans = {study_humans}` but its scenario `{}` has {scenario_humans} human{}; \
+                 set `humans = {scenario_humans}` in the study file, or pick a scenario for {study_humans}",
+                config.study.display(),
+                study.scenario,
+                if scenario_humans == 1 { "" } else { "s" },
+            )));
+        }
+        let kitchen = if study.rooms.is_some() { Kitchen::with_humans(tables) } else { Kitchen::new(tables) }
+            .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
+        let kitchen = Arc::new(kitchen);
+        let rooms = match &study.rooms {
+            Some(rules) => {
+                let crowd = kitchen::Crowd::new(Arc::clone(&kitchen))
+                    .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
+                Some(rooms::Rooms::new(rules.clone(), Arc::new(crowd), study.duration_s))
+            }
+            None => None,
+        };
         let data_warning =
             private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
         let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));
@@ -276,7 +310,9 @@ impl Server {
         })?;
         let state = Arc::new(AppState {
             study,
-            kitchen: Arc::new(kitchen),
+            kitchen,
+            rooms,
+            stopping: tokio::sync::watch::Sender::new(false),
             tables_json,
             tables_gz,
             tables_br,
@@ -334,6 +370,25 @@ impl Server {
 
     /// Serve until the process ends.
     pub async fn serve(self) -> std::io::Result<()> {
+        if self.state.rooms.is_some() {
+            // Rooms that were playing when the last process stopped go on
+            // from their stored logs; the lobby matches from now on.
+            let st = Arc::clone(&self.state);
+            tokio::spawn(async move {
+                if let Some(r) = st.rooms.as_ref() {
+                    match r.resume_all(&st).await {
+                        Ok(0) => {}
+                        Ok(n) => eprintln!("resumed {n} room(s) from their stored logs"),
+                        Err(e) => eprintln!("cannot resume the stored rooms: {e}"),
+                    }
+                }
+                let mut stop = st.stopping.subscribe();
+                tokio::select! {
+                    _ = rooms::run_lobby(Arc::clone(&st)) => {}
+                    _ = async { stop.wait_for(|s| *s).await.is_ok() } => {}
+                }
+            });
+        }
         let app = routes::router(self.state).into_make_service_with_connect_info::<SocketAddr>();
         axum::serve(self.listener, app).await
     }

@@ -181,15 +181,139 @@ impl NewSession {
         if !self.pilot && self.max_participants.is_some_and(|m| active >= m) {
             return None;
         }
-        Some(match self.forced {
-            Some(c) => c,
-            None => {
-                let least = per.iter().map(|e| e.1).min().unwrap_or(0);
-                let tied: Vec<Condition> = per.iter().filter(|e| e.1 == least).map(|e| e.0).collect();
-                tied[(self.tie_break % tied.len() as u64) as usize]
-            }
-        })
+        Some(balanced(&per, self.forced, self.tie_break))
     }
+}
+
+/// The forced condition, else one of the least filled (`per`: condition,
+/// count, in the study's order), the tie broken by `tie_break`.
+fn balanced(per: &[(Condition, u32)], forced: Option<Condition>, tie_break: u64) -> Condition {
+    match forced {
+        Some(c) => c,
+        None => {
+            let least = per.iter().map(|e| e.1).min().unwrap_or(0);
+            let tied: Vec<Condition> = per.iter().filter(|e| e.1 == least).map(|e| e.0).collect();
+            tied[(tie_break % tied.len() as u64) as usize]
+        }
+    }
+}
+
+/// One room of a study with several humans, as stored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoomRow {
+    /// Row id (internal).
+    pub id: i64,
+    /// Room key (hex), also the log's session id.
+    pub room: String,
+    /// Study id.
+    pub study: String,
+    /// The room's condition (every seat's).
+    pub condition: Condition,
+    /// Seed of the room's session.
+    pub seed: u64,
+    /// Seats.
+    pub humans: u32,
+    /// A pilot room (every participant came from a pilot link).
+    pub pilot: bool,
+    /// Matched (Unix ms).
+    pub created_ms: i64,
+    /// The log header stored: the room's clock runs.
+    pub started_ms: Option<i64>,
+    /// The end line stored.
+    pub ended_ms: Option<i64>,
+    /// Log lines held.
+    pub stored: u32,
+    /// Its seats, in order.
+    pub seats: Vec<SeatRow>,
+}
+
+impl RoomRow {
+    /// Seats simulated from the start (no participant came in time).
+    pub fn simulated(&self) -> u32 {
+        self.seats.iter().filter(|s| s.session.is_none()).count() as u32
+    }
+
+    /// `waiting` (matched, clock not started), `playing` or `finished`.
+    pub fn status(&self) -> &'static str {
+        match (self.started_ms, self.ended_ms) {
+            (_, Some(_)) => "finished",
+            (Some(_), None) => "playing",
+            (None, None) => "waiting",
+        }
+    }
+}
+
+/// One seat of a room.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SeatRow {
+    /// 0-based (human `seat + 1` of the log).
+    pub seat: u32,
+    /// The participant's session key; `None`: simulated from the start.
+    pub session: Option<String>,
+    /// The participant id (a simulated seat's is made up, `sim-...`).
+    pub participant_id: String,
+}
+
+/// A room to create: its condition is decided in the writer, balanced over
+/// the study's rooms.
+#[derive(Clone, Debug)]
+pub struct NewRoom {
+    /// Fresh key.
+    pub room: String,
+    /// Study id.
+    pub study: String,
+    /// The conditions to balance over.
+    pub conditions: Vec<Condition>,
+    /// A forced condition (pilot links).
+    pub forced: Option<Condition>,
+    /// Random bits to break ties.
+    pub tie_break: u64,
+    /// Fresh seed.
+    pub seed: u64,
+    /// The seats, in order.
+    pub seats: Vec<SeatRow>,
+    /// A pilot room: not counted for balance.
+    pub pilot: bool,
+    /// Now (Unix ms).
+    pub now_ms: i64,
+}
+
+impl NewRoom {
+    /// The room's condition from the non-pilot rooms per condition.
+    pub fn assign(&self, counts: &[(String, u32)]) -> Condition {
+        let per: Vec<(Condition, u32)> = self
+            .conditions
+            .iter()
+            .map(|&c| (c, counts.iter().find(|(n, _)| n == c.name()).map_or(0, |e| e.1)))
+            .collect();
+        balanced(&per, self.forced, self.tie_break)
+    }
+}
+
+/// What creating a room did.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RoomCreated {
+    /// The room, with its condition.
+    New(RoomRow),
+    /// This session has a seat already (in another room), or is gone: nothing was written.
+    Refused(String),
+}
+
+/// Rounds to append to a room's log, after the room has run them.
+#[derive(Clone, Debug)]
+pub struct RoomAppend {
+    /// Room row id.
+    pub rid: i64,
+    /// Line number of `lines[0]`.
+    pub from: u32,
+    /// The lines, verbatim.
+    pub lines: Vec<String>,
+    /// The last line is the end line.
+    pub ended: bool,
+    /// Each participant seat's session key and results after these lines.
+    pub seats: Vec<(String, Progress)>,
+    /// Now (Unix ms).
+    pub now_ms: i64,
 }
 
 /// What an append did.
@@ -310,7 +434,8 @@ impl SessionRow {
             "abandoned"
         } else if self.ended {
             "questionnaire"
-        } else if self.stored > 0 {
+        } else if self.stored > 0 || self.started_ms.is_some() {
+            // A room's participant holds no lines of its own: its room's clock started.
             "playing"
         } else {
             "consented"

@@ -40,7 +40,36 @@ pub struct Study {
     /// A session that has posted no step for this long after it was created
     /// stops counting toward balance and `max_participants`.
     pub unstarted_expire_s: u32,
+    /// Several humans per game (`humans` of 2 or more): how rooms form and
+    /// run. `None`: one participant per game, today's flow.
+    pub rooms: Option<RoomRules>,
 }
+
+/// How the rooms of a study with several humans form and run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RoomRules {
+    /// Humans per room (the scenario's humans).
+    pub humans: u32,
+    /// A participant unmatched this long plays with simulated partners.
+    pub lobby_timeout_s: u32,
+    /// A round resolves this long after its first move, without the missing seats' moves.
+    pub round_deadline_ms: u32,
+    /// A seat whose participant has left waits this long before the bot takes it.
+    pub reconnect_grace_s: u32,
+    /// A matched room's clock starts when every seat is ready, or this long after matching.
+    pub start_timeout_s: u32,
+    /// Who plays a simulated partner, and an empty seat past its grace.
+    pub partner: kitchen::BotKind,
+}
+
+/// The defaults of a study's room rules.
+pub const DEFAULT_LOBBY_TIMEOUT_S: u32 = 180;
+/// See [`RoomRules::round_deadline_ms`].
+pub const DEFAULT_ROUND_DEADLINE_MS: u32 = 1000;
+/// See [`RoomRules::reconnect_grace_s`].
+pub const DEFAULT_RECONNECT_GRACE_S: u32 = 15;
+/// See [`RoomRules::start_timeout_s`].
+pub const DEFAULT_START_TIMEOUT_S: u32 = 30;
 
 /// How a participant finishes.
 #[derive(Clone, Debug, PartialEq)]
@@ -139,6 +168,12 @@ struct Raw {
     allow_condition_override: Option<bool>,
     sessions_per_minute: Option<Spanned<i64>>,
     unstarted_expire_s: Option<Spanned<i64>>,
+    humans: Option<Spanned<i64>>,
+    lobby_timeout_s: Option<Spanned<i64>>,
+    round_deadline_ms: Option<Spanned<i64>>,
+    reconnect_grace_s: Option<Spanned<i64>>,
+    start_timeout_s: Option<Spanned<i64>>,
+    simulated_partner: Option<Spanned<String>>,
 }
 
 /// The default of `sessions_per_minute`: a participant reloading the page
@@ -252,6 +287,56 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         Some(u) => *u.get_ref() as u32,
         None => DEFAULT_UNSTARTED_EXPIRE_S,
     };
+    let bounded = |v: &Option<Spanned<i64>>, name: &str, lo: i64, hi: i64, default: u32| match v {
+        Some(x) if !(lo..=hi).contains(x.get_ref()) => {
+            Err(ScenarioError::at(x.span(), format!("`{name}` must be from {lo} to {hi}")))
+        }
+        Some(x) => Ok(*x.get_ref() as u32),
+        None => Ok(default),
+    };
+    let humans = bounded(&raw.humans, "humans", 1, 4, 1)?;
+    let room_keys = [
+        ("lobby_timeout_s", &raw.lobby_timeout_s),
+        ("round_deadline_ms", &raw.round_deadline_ms),
+        ("reconnect_grace_s", &raw.reconnect_grace_s),
+        ("start_timeout_s", &raw.start_timeout_s),
+    ];
+    let rooms = if humans == 1 {
+        if let Some((name, Some(v))) = room_keys.iter().find(|(_, v)| v.is_some()) {
+            return Err(at(&v.span(), format!("`{name}` is for studies with `humans` of 2 or more")));
+        }
+        if let Some(p) = &raw.simulated_partner {
+            return Err(at(&p.span(), "`simulated_partner` is for studies with `humans` of 2 or more".into()));
+        }
+        None
+    } else {
+        if let Some(c) = raw.conditions.get_ref().iter().find(|c| c.get_ref() == "next-move") {
+            return Err(at(
+                &c.span(),
+                "the next-move condition needs a NextMove plan, which is computed for one human only; \
+                 a study with several humans can run least-limiting and no-advice"
+                    .into(),
+            ));
+        }
+        let partner = match &raw.simulated_partner {
+            Some(p) => p.get_ref().parse::<kitchen::BotKind>().map_err(|e| at(&p.span(), e.to_string()))?,
+            None => kitchen::BotKind::Compliant,
+        };
+        Some(RoomRules {
+            humans,
+            lobby_timeout_s: bounded(&raw.lobby_timeout_s, "lobby_timeout_s", 1, 3600, DEFAULT_LOBBY_TIMEOUT_S)?,
+            round_deadline_ms: bounded(
+                &raw.round_deadline_ms,
+                "round_deadline_ms",
+                20,
+                60_000,
+                DEFAULT_ROUND_DEADLINE_MS,
+            )?,
+            reconnect_grace_s: bounded(&raw.reconnect_grace_s, "reconnect_grace_s", 1, 600, DEFAULT_RECONNECT_GRACE_S)?,
+            start_timeout_s: bounded(&raw.start_timeout_s, "start_timeout_s", 1, 600, DEFAULT_START_TIMEOUT_S)?,
+            partner,
+        })
+    };
     Ok(Study {
         id: raw.id.into_inner(),
         title: raw.title.into_inner(),
@@ -265,6 +350,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         allow_condition_override: raw.allow_condition_override.unwrap_or(false),
         sessions_per_minute,
         unstarted_expire_s,
+        rooms,
     })
 }
 
@@ -298,6 +384,18 @@ consent = "I agree to **take part**. <script>x</script>"
         assert!(html.contains("&lt;script&gt;") && !html.contains("<script>"), "{html}");
     }
 
+    #[test]
+    fn a_study_with_two_humans_gets_room_rules_with_defaults() {
+        let src = format!("{}humans = 2\nlobby_timeout_s = 5\n", OK.replace(", \"next-move\"", ""));
+        let s = parse_study(&src, Path::new(".")).unwrap();
+        let r = s.rooms.expect("room rules");
+        assert_eq!((r.humans, r.lobby_timeout_s), (2, 5));
+        assert_eq!(r.round_deadline_ms, DEFAULT_ROUND_DEADLINE_MS);
+        assert_eq!(r.reconnect_grace_s, DEFAULT_RECONNECT_GRACE_S);
+        assert_eq!(r.partner, kitchen::BotKind::Compliant);
+        assert!(parse_study(OK, Path::new(".")).unwrap().rooms.is_none(), "one human: today's flow");
+    }
+
     /// Regression: the consent page showed the study's title twice.
     #[test]
     fn a_consent_heading_that_repeats_the_title_is_left_out() {
@@ -324,6 +422,15 @@ consent = "I agree to **take part**. <script>x</script>"
             (OK.replace("\"least-limiting\", ", "\"next-move\", "), 5, "twice"),
             (format!("{OK}sessions_per_minute = -1\n"), 10, "sessions_per_minute"),
             (format!("{OK}unstarted_expire_s = 0\n"), 10, "unstarted_expire_s"),
+            (format!("{OK}humans = 9\n"), 10, "humans"),
+            (format!("{OK}lobby_timeout_s = 30\n"), 10, "humans` of 2 or more"),
+            (format!("{OK}humans = 2\n"), 5, "next-move"),
+            (
+                format!("{}humans = 2\nround_deadline_ms = 5\n", OK.replace(", \"next-move\"", "")),
+                11,
+                "round_deadline_ms",
+            ),
+            (format!("{}humans = 2\nsimulated_partner = \"robot\"\n", OK.replace(", \"next-move\"", "")), 11, "robot"),
         ];
         for (src, line, want) in cases {
             let e = parse_study(&src, Path::new(".")).unwrap_err();

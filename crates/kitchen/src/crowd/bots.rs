@@ -389,6 +389,9 @@ pub fn simulate_crowd_results(
                 advice_followed: c.advice_followed,
                 blocked: c.blocked,
                 resets: s.resets,
+                bot_rounds: 0,
+                defaulted_rounds: 0,
+                disconnects: 0,
             }
         })
         .collect())

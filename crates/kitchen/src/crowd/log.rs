@@ -7,7 +7,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::index::{Crowd, CrowdOptions};
-use super::session::{CrowdOutcome, CrowdRecord, CrowdSession};
+use super::session::{Controller, CrowdOutcome, CrowdRecord, CrowdSession, SeatRound};
 use crate::condition::Condition;
 use crate::events::LogEnd;
 use crate::log::{LogError, build_version};
@@ -84,6 +84,19 @@ pub struct CrowdResult {
     pub blocked: u32,
     /// Resets of the session (any human's violation).
     pub resets: u32,
+    /// In a room: steps in which the robot's model played this seat.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub bot_rounds: u32,
+    /// In a room: steps in which this seat sent no move by the deadline.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub defaulted_rounds: u32,
+    /// In a room: this seat's connection drops (as of its last step).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub disconnects: u32,
+}
+
+fn is_zero(n: &u32) -> bool {
+    *n == 0
 }
 
 impl CrowdLog {
@@ -190,6 +203,9 @@ impl CrowdLog {
                 advice_followed: 0,
                 blocked: 0,
                 resets: self.steps.iter().filter(|s| s.reset).count() as u32,
+                bot_rounds: 0,
+                defaulted_rounds: 0,
+                disconnects: 0,
             })
             .collect();
         for s in &self.steps {
@@ -199,6 +215,11 @@ impl CrowdLog {
                 r.advice_shown += u32::from(s.advice.get(i).is_some_and(|a| a.is_shown()));
                 r.advice_followed += u32::from(s.followed.get(i).copied().flatten() == Some(true));
                 r.blocked += u32::from(s.blocked.get(i).is_some_and(Option::is_some));
+                if let Some(seat) = s.seats.get(i) {
+                    r.bot_rounds += u32::from(seat.controller == Controller::Bot);
+                    r.defaulted_rounds += u32::from(seat.defaulted);
+                    r.disconnects = seat.disconnects;
+                }
             }
         }
         if let Some(last) = self.steps.last() {
@@ -220,8 +241,31 @@ pub fn replay_crowd(crowd: &Arc<Crowd>, log: &CrowdLog) -> Result<Vec<CrowdResul
     }
     let mut session = CrowdSession::new(Arc::clone(crowd), h.condition, h.seed, h.options)
         .map_err(|e| LogError::Malformed { line: 1, message: e.to_string() })?;
+    let k = crowd.num_humans();
     for logged in &log.steps {
-        let CrowdOutcome::Stepped(rec) = session.step_at(&logged.inputs, logged.time_ms) else {
+        if !logged.seats.is_empty() {
+            if logged.seats.len() != k {
+                return Err(LogError::Divergence {
+                    step: logged.index,
+                    field: "seats".into(),
+                    expected: format!("{k} seats"),
+                    found: format!("{} seats", logged.seats.len()),
+                });
+            }
+            let view = session.view();
+            for (h, seat) in logged.seats.iter().enumerate() {
+                let wait = SeatRound::default_input(view.withdrawing[h]);
+                if seat.defaulted && logged.inputs.get(h) != Some(&wait) {
+                    return Err(LogError::Divergence {
+                        step: logged.index,
+                        field: "inputs".into(),
+                        expected: format!("seat {} defaulted, so {wait:?}", h + 1),
+                        found: format!("{:?}", logged.inputs.get(h)),
+                    });
+                }
+            }
+        }
+        let CrowdOutcome::Stepped(mut rec) = session.step_at(&logged.inputs, logged.time_ms) else {
             return Err(LogError::Divergence {
                 step: logged.index,
                 field: "inputs".into(),
@@ -229,6 +273,8 @@ pub fn replay_crowd(crowd: &Arc<Crowd>, log: &CrowdLog) -> Result<Vec<CrowdResul
                 found: "the inputs are ignored".into(),
             });
         };
+        // Who controlled a seat is the room's record, not the kitchen's.
+        rec.seats = logged.seats.clone();
         let a = serde_json::to_value(logged).expect("record serialises");
         let b = serde_json::to_value(&*rec).expect("record serialises");
         if a != b {

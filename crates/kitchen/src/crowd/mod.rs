@@ -17,4 +17,6 @@ pub use bots::{
 };
 pub use index::{Crowd, CrowdOptions, Duty, Priority};
 pub use log::{CROWD_LOG_FORMAT, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
-pub use session::{CrowdError, CrowdOutcome, CrowdRecord, CrowdSession, CrowdState, CrowdView, HumanCounters};
+pub use session::{
+    Controller, CrowdError, CrowdOutcome, CrowdRecord, CrowdSession, CrowdState, CrowdView, HumanCounters, SeatRound,
+};

@@ -150,6 +150,40 @@ pub struct CrowdRecord {
     pub robot_burgers: u32,
     /// Hash of the full session state after the step.
     pub state_hash: String,
+    /// Who played each seat in this step, when a room of the study server
+    /// ran it (empty elsewhere, and left out of the line). Not simulated:
+    /// replay checks its shape and that a defaulted seat waited.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub seats: Vec<SeatRound>,
+}
+
+/// Who chose a seat's input in one step of a room.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Controller {
+    /// The participant.
+    Human,
+    /// The robot's model of a compliant human (the seat was empty past its grace, or simulated).
+    Bot,
+}
+
+/// One seat in one step of a room.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct SeatRound {
+    /// Who chose the input.
+    pub controller: Controller,
+    /// No move came by the round's deadline: the seat waited.
+    pub defaulted: bool,
+    /// The seat's connection drops so far (cumulative).
+    pub disconnects: u32,
+}
+
+impl SeatRound {
+    /// The input a seat that sent nothing takes: the automatic withdrawal
+    /// while reaching in, else a wait.
+    pub fn default_input(withdrawing: bool) -> HumanInput {
+        if withdrawing { HumanInput::None } else { HumanInput::Wait }
+    }
 }
 
 /// What the players must see before the coming step.
@@ -555,6 +589,7 @@ impl CrowdSession {
             human_burgers: s.counters.iter().map(|c| c.burgers).collect(),
             robot_burgers: s.robot_burgers,
             state_hash: s.hash(),
+            seats: Vec::new(),
         };
         Some(Some(Box::new(rec)))
     }

@@ -110,6 +110,7 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
     // cross to the async side through a small channel.
     let (tx, mut rx) = tokio::sync::mpsc::channel::<(SessionRow, Vec<String>)>(64);
     let reader = from.snapshot(move |snap| {
+        no_rooms(snap)?;
         let meta = snap.meta()?;
         for study in snap.studies()? {
             each_log(snap, &study, |row, lines| Ok(tx.blocking_send((row, lines)).is_ok()))?;
@@ -164,9 +165,24 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
     Ok(report)
 }
 
+/// Rooms (studies with several humans) are not copied yet: a copy without
+/// them would lose rounds, so it is refused.
+fn no_rooms(snap: &Snapshot<'_>) -> Result<(), StoreError> {
+    for study in snap.studies()? {
+        if !snap.rooms(&study)?.is_empty() {
+            return Err(StoreError::Corrupt(format!(
+                "study `{study}` has rooms (several humans per game), which this build cannot copy yet; \
+                 export them instead (rooms.csv, room logs)"
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Write everything `snap` holds into a new SQLite file at `dest` (one
 /// transaction), leaving out `secret.` metadata.
 pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(), StoreError> {
+    no_rooms(snap)?;
     let mut conn = sqlite::new_copy(dest)?;
     let tx = conn.transaction()?;
     for (k, v) in snap.meta()? {

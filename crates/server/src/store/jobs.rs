@@ -5,7 +5,7 @@
 use tokio::sync::{mpsc, oneshot};
 
 use super::StoreError;
-use crate::rows::{Append, Appended, Created, NewSession, SessionRow};
+use crate::rows::{Append, Appended, Created, NewRoom, NewSession, RoomAppend, RoomCreated, SessionRow};
 
 /// One write request and where its answer goes.
 pub(super) enum Job {
@@ -17,6 +17,8 @@ pub(super) enum Job {
     DeletePilot(String, oneshot::Sender<Result<Vec<String>, StoreError>>),
     SetMeta(String, String, bool, oneshot::Sender<Result<bool, StoreError>>),
     Import(Box<(SessionRow, Vec<String>)>, oneshot::Sender<Result<bool, StoreError>>),
+    CreateRoom(Box<NewRoom>, oneshot::Sender<Result<RoomCreated, StoreError>>),
+    AppendRoom(RoomAppend, oneshot::Sender<Result<Appended, StoreError>>),
 }
 
 /// What a job gave, before its answer is sent (after the commit).
@@ -26,6 +28,7 @@ pub(super) enum Done {
     Flag(bool),
     Count(Option<u32>),
     Keys(Vec<String>),
+    Room(Box<RoomCreated>),
 }
 
 /// Send `job` its answer.
@@ -39,6 +42,10 @@ pub(super) fn reply(job: Job, r: Result<Done, StoreError>) {
         (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),
         (Job::DeletePilot(_, tx), Ok(Done::Keys(k))) => drop(tx.send(Ok(k))),
         (Job::DeletePilot(_, tx), Err(e)) => drop(tx.send(Err(e))),
+        (Job::CreateRoom(_, tx), Ok(Done::Room(r))) => drop(tx.send(Ok(*r))),
+        (Job::CreateRoom(_, tx), Err(e)) => drop(tx.send(Err(e))),
+        (Job::AppendRoom(_, tx), Ok(Done::Appended(a))) => drop(tx.send(Ok(a))),
+        (Job::AppendRoom(_, tx), Err(e)) => drop(tx.send(Err(e))),
         (Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, _, tx) | Job::Import(_, tx), r) => {
             drop(tx.send(r.map(|d| matches!(d, Done::Flag(true)))))
         }
@@ -89,6 +96,14 @@ impl Writer {
 
     pub(super) async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
         self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), replace, r)).await
+    }
+
+    pub(super) async fn create_room(&self, n: NewRoom) -> Result<RoomCreated, StoreError> {
+        self.send(|r| Job::CreateRoom(Box::new(n), r)).await
+    }
+
+    pub(super) async fn append_room(&self, a: RoomAppend) -> Result<Appended, StoreError> {
+        self.send(|r| Job::AppendRoom(a, r)).await
     }
 
     pub(super) async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {

@@ -14,6 +14,7 @@ mod copy;
 mod jobs;
 mod postgres;
 mod sqlite;
+mod sqlite_rooms;
 
 use std::path::{Path, PathBuf};
 
@@ -23,8 +24,8 @@ pub use self::copy::{CopyReport, copy_store};
 pub use self::postgres::{PgStore, scratch_database};
 pub use self::sqlite::SqliteStore;
 pub use crate::rows::{
-    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow,
-    StageTimes,
+    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewRoom, NewSession, Progress, RoomAppend,
+    RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, StageTimes,
 };
 
 /// A storage failure (logged by the server and answered 500).
@@ -209,6 +210,22 @@ impl Snapshot<'_> {
         }
     }
 
+    /// Every room of a study in creation order, with its seats.
+    pub fn rooms(&self, study: &str) -> Result<Vec<RoomRow>, StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.rooms(study),
+            Snapshot::Postgres(s) => s.rooms(study),
+        }
+    }
+
+    /// Every line of one room's log (by row id), in order.
+    pub fn room_lines(&self, rid: i64) -> Result<Vec<String>, StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.room_lines(rid),
+            Snapshot::Postgres(s) => s.room_lines(rid),
+        }
+    }
+
     /// Every metadata key and value, in key order.
     pub fn meta(&self) -> Result<Vec<(String, String)>, StoreError> {
         match self {
@@ -304,6 +321,39 @@ impl Store {
     /// its key or participant is there already).
     pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
         via_writer!(self, import(row, lines))
+    }
+
+    /// Create a room of matched participants (`None` seats: simulated);
+    /// its condition is balanced over the study's rooms in the transaction
+    /// that inserts it.
+    pub async fn create_room(&self, n: NewRoom) -> Result<RoomCreated, StoreError> {
+        via_writer!(self, create_room(n))
+    }
+
+    /// Append rounds to a room's log, only if it holds exactly `a.from`
+    /// lines when the transaction runs, with each seat's results.
+    pub async fn append_room(&self, a: RoomAppend) -> Result<Appended, StoreError> {
+        via_writer!(self, append_room(a))
+    }
+
+    /// One room by key.
+    pub async fn room(&self, key: &str) -> Result<Option<RoomRow>, StoreError> {
+        both!(self, s => s.room(key).await)
+    }
+
+    /// The room a session has a seat in.
+    pub async fn room_of(&self, session: &str) -> Result<Option<RoomRow>, StoreError> {
+        both!(self, s => s.room_of(session).await)
+    }
+
+    /// A study's rooms in creation order (only the unfinished with `open`).
+    pub async fn rooms(&self, study: &str, open: bool) -> Result<Vec<RoomRow>, StoreError> {
+        both!(self, s => s.rooms(study, open).await)
+    }
+
+    /// Every line of a room's log (by row id).
+    pub async fn room_lines(&self, rid: i64) -> Result<Vec<String>, StoreError> {
+        both!(self, s => s.room_lines(rid).await)
     }
 
     /// One session.

@@ -13,18 +13,20 @@ use tokio::sync::mpsc;
 
 use super::StoreError;
 use super::jobs::{Done, Job, Writer, reply};
+use super::sqlite_rooms as rooms;
 use crate::rows::{
-    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, SessionFilter, SessionRow,
-    StageTimes,
+    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, RoomRow, SessionFilter,
+    SessionRow, StageTimes,
 };
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 4] = [
+const MIGRATIONS: [&str; 5] = [
     include_str!("../../migrations/sqlite/0001_init.sql"),
     include_str!("../../migrations/sqlite/0002_pauses.sql"),
     include_str!("../../migrations/sqlite/0003_pilot.sql"),
     include_str!("../../migrations/sqlite/0004_stage_times.sql"),
+    include_str!("../../migrations/sqlite/0005_rooms.sql"),
 ];
 
 /// The most jobs one transaction takes.
@@ -79,6 +81,16 @@ impl SqliteSnap<'_> {
         let mut stmt = self.0.prepare("SELECT DISTINCT study FROM sessions ORDER BY study")?;
         let rows = stmt.query_map([], |r| r.get(0))?;
         Ok(rows.collect::<Result<Vec<String>, _>>()?)
+    }
+
+    /// Every room of a study in creation order, with its seats.
+    pub fn rooms(&self, study: &str) -> Result<Vec<RoomRow>, StoreError> {
+        Ok(rooms::rooms(self.0, study, false)?)
+    }
+
+    /// Every line of one room's log (by row id), in order.
+    pub fn room_lines(&self, rid: i64) -> Result<Vec<String>, StoreError> {
+        Ok(rooms::room_lines(self.0, rid)?)
     }
 
     /// Every metadata key and value, in key order.
@@ -136,7 +148,7 @@ fn migrate(conn: &mut Connection) -> Result<(), StoreError> {
     Ok(())
 }
 
-fn condition(s: String) -> rusqlite::Result<Condition> {
+pub(super) fn condition(s: String) -> rusqlite::Result<Condition> {
     s.parse().map_err(|e: kitchen::UnknownCondition| {
         rusqlite::Error::FromSqlConversionFailure(0, rusqlite::types::Type::Text, Box::new(e))
     })
@@ -391,6 +403,8 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
             Done::Flag(conn.execute(sql, [k, v])? == 1)
         }
         Job::Import(b, _) => Done::Flag(import(conn, &b.0, &b.1)?),
+        Job::CreateRoom(n, _) => Done::Room(Box::new(rooms::create_room(conn, n)?)),
+        Job::AppendRoom(a, _) => Done::Appended(rooms::append_room(conn, a)?),
     })
 }
 
@@ -548,6 +562,29 @@ impl SqliteStore {
         self.read(move |c| Ok(get_session(c, &s)?)).await
     }
 
+    /// One room by key.
+    pub async fn room(&self, key: &str) -> Result<Option<RoomRow>, StoreError> {
+        let k = key.to_string();
+        self.read(move |c| Ok(rooms::room(c, &k)?)).await
+    }
+
+    /// The room a session has a seat in.
+    pub async fn room_of(&self, session: &str) -> Result<Option<RoomRow>, StoreError> {
+        let s = session.to_string();
+        self.read(move |c| Ok(rooms::room_of(c, &s)?)).await
+    }
+
+    /// A study's rooms in creation order (only the unfinished with `open`).
+    pub async fn rooms(&self, study: &str, open: bool) -> Result<Vec<RoomRow>, StoreError> {
+        let s = study.to_string();
+        self.read(move |c| Ok(rooms::rooms(c, &s, open)?)).await
+    }
+
+    /// Every line of a room's log.
+    pub async fn room_lines(&self, rid: i64) -> Result<Vec<String>, StoreError> {
+        self.read(move |c| Ok(rooms::room_lines(c, rid)?)).await
+    }
+
     /// Lines `from..to` of a session's log.
     pub async fn lines(&self, session: &str, from: u32, to: u32) -> Result<Vec<String>, StoreError> {
         let s = session.to_string();
@@ -636,8 +673,12 @@ impl SqliteStore {
                 Some("finished") => Some("finished_ms IS NOT NULL"),
                 Some("abandoned") => Some("finished_ms IS NULL AND last_seen_ms < ?3"),
                 Some("questionnaire") => Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND ended = 1"),
-                Some("playing") => Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND ended = 0 AND stored > 0"),
-                Some("consented") => Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND stored = 0"),
+                Some("playing") => {
+                    Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND ended = 0 AND (stored > 0 OR started_ms IS NOT NULL)")
+                }
+                Some("consented") => {
+                    Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND stored = 0 AND started_ms IS NULL")
+                }
                 Some(_) => Some("0"),
             };
             if let Some(s) = status {

@@ -10,5 +10,6 @@ mod exports;
 mod hardening;
 mod instances;
 mod retries;
+mod rooms;
 mod store;
 mod support;

@@ -41,6 +41,7 @@ pub struct TestServer {
     pub pilot_token: String,
     /// What the server warned about at start.
     pub warnings: Vec<String>,
+    pub state: Arc<server::AppState>,
     task: tokio::task::JoinHandle<()>,
 }
 
@@ -72,14 +73,16 @@ impl TestServer {
         let kitchen = Arc::clone(&s.state.kitchen);
         let pilot_token = s.state.pilot.token(&s.state.study.id, s.state.study.conditions[0]);
         let warnings = s.warnings.clone();
+        let state = Arc::clone(&s.state);
         let task = tokio::spawn(async move {
             s.serve().await.unwrap();
         });
-        TestServer { addr, token, dir, kitchen, pilot_token, warnings, task }
+        TestServer { addr, token, dir, kitchen, pilot_token, warnings, state, task }
     }
 
     /// Stop serving and hand back the data folder.
     pub async fn stop(self) -> tempfile::TempDir {
+        self.state.shutdown();
         self.task.abort();
         let _ = self.task.await;
         // Let the writer finish what it has (it stops when the state is dropped).

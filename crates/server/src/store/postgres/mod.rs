@@ -13,6 +13,7 @@
 //! transaction (so the counts it is balanced on are every instance's).
 
 mod decode;
+mod rooms;
 mod schema;
 mod writer;
 
@@ -28,7 +29,7 @@ pub use self::schema::scratch_database;
 use self::schema::{connect, migrate};
 use super::StoreError;
 use super::jobs::Writer;
-use crate::rows::{ConditionCounts, Durability, LineRef, SessionFilter, SessionRow, StageTimes};
+use crate::rows::{ConditionCounts, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
 
 /// Read connections per instance.
 const POOL_SIZE: usize = 8;
@@ -128,6 +129,16 @@ impl PgSnap<'_> {
         Ok(out)
     }
 
+    /// Every room of a study in creation order, with its seats.
+    pub fn rooms(&self, study: &str) -> Result<Vec<RoomRow>, StoreError> {
+        self.rt.block_on(rooms::rooms(&**self.tx, study, false))
+    }
+
+    /// Every line of one room's log, in order.
+    pub fn room_lines(&self, rid: i64) -> Result<Vec<String>, StoreError> {
+        self.rt.block_on(rooms::room_lines(&**self.tx, rid))
+    }
+
     /// Every metadata key and value, in key order.
     pub fn meta(&self) -> Result<Vec<(String, String)>, StoreError> {
         let mut out = Vec::new();
@@ -179,6 +190,26 @@ impl PgStore {
         let c = self.pool.get().await?;
         let stmt = c.prepare_cached(&format!("SELECT {SESSION_COLUMNS} FROM sessions WHERE session = $1")).await?;
         c.query_opt(&stmt, &[&session]).await?.map(|r| session_row(&r)).transpose()
+    }
+
+    /// One room by key.
+    pub async fn room(&self, key: &str) -> Result<Option<RoomRow>, StoreError> {
+        rooms::room(&**self.pool.get().await?, key).await
+    }
+
+    /// The room a session has a seat in.
+    pub async fn room_of(&self, session: &str) -> Result<Option<RoomRow>, StoreError> {
+        rooms::room_of(&**self.pool.get().await?, session).await
+    }
+
+    /// A study's rooms in creation order (only the unfinished with `open`).
+    pub async fn rooms(&self, study: &str, open: bool) -> Result<Vec<RoomRow>, StoreError> {
+        rooms::rooms(&**self.pool.get().await?, study, open).await
+    }
+
+    /// Every line of a room's log.
+    pub async fn room_lines(&self, rid: i64) -> Result<Vec<String>, StoreError> {
+        rooms::room_lines(&**self.pool.get().await?, rid).await
     }
 
     /// Lines `from..to` of a session's log.
@@ -279,8 +310,12 @@ impl PgStore {
             Some("finished") => Some("finished_ms IS NOT NULL"),
             Some("abandoned") => Some("finished_ms IS NULL AND last_seen_ms < $C"),
             Some("questionnaire") => Some("finished_ms IS NULL AND last_seen_ms >= $C AND ended"),
-            Some("playing") => Some("finished_ms IS NULL AND last_seen_ms >= $C AND NOT ended AND stored > 0"),
-            Some("consented") => Some("finished_ms IS NULL AND last_seen_ms >= $C AND stored = 0"),
+            Some("playing") => Some(
+                "finished_ms IS NULL AND last_seen_ms >= $C AND NOT ended AND (stored > 0 OR started_ms IS NOT NULL)",
+            ),
+            Some("consented") => {
+                Some("finished_ms IS NULL AND last_seen_ms >= $C AND stored = 0 AND started_ms IS NULL")
+            }
             Some(_) => Some("FALSE"),
         };
         if let Some(s) = status {

@@ -8,11 +8,12 @@ use crate::store::StoreError;
 
 /// The numbered migrations, applied in order; `adviser_schema.version` is
 /// the number applied. Version N is the same schema as SQLite's version N.
-const MIGRATIONS: [&str; 4] = [
+const MIGRATIONS: [&str; 5] = [
     include_str!("../../../migrations/postgres/0001_init.sql"),
     include_str!("../../../migrations/postgres/0002_pauses.sql"),
     include_str!("../../../migrations/postgres/0003_pilot.sql"),
     include_str!("../../../migrations/postgres/0004_stage_times.sql"),
+    include_str!("../../../migrations/postgres/0005_rooms.sql"),
 ];
 
 /// The advisory lock key that serialises migrations (any constant; "adviser" in ASCII).

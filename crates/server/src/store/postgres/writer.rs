@@ -220,6 +220,10 @@ async fn exec(c: &impl tokio_postgres::GenericClient, st: &Stmts, job: &Job) -> 
             Done::Flag(c.execute(sql, &[k, v]).await? == 1)
         }
         Job::Import(b, _) => Done::Flag(import(c, &b.0, &b.1).await?),
+        Job::CreateRoom(n, _) => {
+            Done::Room(Box::new(super::rooms::create_room(c, n, study_lock(&format!("rooms:{}", n.study))).await?))
+        }
+        Job::AppendRoom(a, _) => Done::Appended(super::rooms::append_room(c, a).await?),
     })
 }
 
@@ -231,6 +235,9 @@ fn order(jobs: &[Job]) -> Vec<usize> {
     idx.sort_by_key(|&i| match &jobs[i] {
         Job::Create(..) => (0, 0),
         Job::Append(a, _) => (1, a.sid),
+        // Rooms one after another, after the rest: a create reads the counts it inserts into.
+        Job::CreateRoom(..) => (3, 0),
+        Job::AppendRoom(a, _) => (3, a.rid),
         _ => (2, 0),
     });
     idx
@@ -460,9 +467,16 @@ async fn group(client: &mut Client, st: &Stmts, jobs: &[Job]) -> Result<Option<V
         }
         rest = &rest[n_appends..];
     }
-    let rest_done = join_all(rest.iter().map(|&i| exec(&tx, st, &jobs[i]))).await;
+    let n_rest = rest.iter().take_while(|&&i| !matches!(jobs[i], Job::CreateRoom(..) | Job::AppendRoom(..))).count();
+    let rest_done = join_all(rest[..n_rest].iter().map(|&i| exec(&tx, st, &jobs[i]))).await;
     for (&i, r) in rest.iter().zip(rest_done) {
         match r {
+            Ok(d) => out[i] = Some(d),
+            Err(_) => return Ok(None),
+        }
+    }
+    for &i in &rest[n_rest..] {
+        match exec(&tx, st, &jobs[i]).await {
             Ok(d) => out[i] = Some(d),
             Err(_) => return Ok(None),
         }

@@ -1,0 +1,291 @@
+//! Rooms: studies with several humans per game (`humans = 2` in the study
+//! file). Participants who have read the instructions wait in the lobby and
+//! are matched by arrival; a participant unmatched after `lobby_timeout_s`
+//! plays with simulated partners. Each room is one task ([`room::Room`])
+//! that runs the kitchen's rounds, server-authoritative, and commits each
+//! round before it is broadcast. Clients talk to it over one WebSocket
+//! (`GET /api/room/socket?session=KEY`, [`socket`]).
+//!
+//! **Invariant:** a room's stored log is a crowd log that `adviser replay`
+//! replays; every round a client was shown is in it.
+
+pub mod client;
+pub mod room;
+pub mod socket;
+pub mod wire;
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use kitchen::crowd::{Crowd, CrowdOptions, Duty, Priority};
+use tokio::sync::{mpsc, oneshot};
+use tokio::time::Instant;
+
+use self::room::{Room, RoomMsg};
+use crate::rows::{NewRoom, RoomCreated, SeatRow, SessionRow};
+use crate::study::RoomRules;
+use crate::{AppState, now_ms, random_hex, random_u64};
+
+/// Where a waiting participant is sent once matched: the room key and seat.
+type Matched = oneshot::Sender<(String, u32)>;
+
+struct Waiting {
+    session: String,
+    participant_id: String,
+    pilot: bool,
+    forced: Option<kitchen::Condition>,
+    since: Instant,
+    conn: u64,
+    tx: Option<Matched>,
+    status: room::Outbox,
+}
+
+/// The rooms of a study and its lobby.
+pub struct Rooms {
+    /// The study's room rules.
+    pub rules: RoomRules,
+    /// The per-human index of the tables.
+    pub crowd: Arc<Crowd>,
+    /// The options every room runs with.
+    pub options: CrowdOptions,
+    lobby: Mutex<Vec<Waiting>>,
+    live: Mutex<HashMap<String, mpsc::UnboundedSender<RoomMsg>>>,
+    /// Serialises matching (one room created at a time per instance).
+    matching: tokio::sync::Mutex<()>,
+}
+
+/// The options rooms run with: the study's session options, the nearest
+/// human first where the split orders differ (it costs nothing against the
+/// central controller, measured in `adviser simulate`), every capable
+/// human asked to meet a duty.
+pub fn room_options(duration_s: u32) -> CrowdOptions {
+    CrowdOptions {
+        base: kitchen::Options { duration_s, ..kitchen::Options::default() },
+        priority: Priority::Nearest,
+        duty: Duty::Every,
+    }
+}
+
+impl Rooms {
+    /// The rooms of a study with room rules, over `crowd`.
+    pub fn new(rules: RoomRules, crowd: Arc<Crowd>, duration_s: u32) -> Rooms {
+        Rooms {
+            rules,
+            crowd,
+            options: room_options(duration_s),
+            lobby: Mutex::new(Vec::new()),
+            live: Mutex::new(HashMap::new()),
+            matching: tokio::sync::Mutex::new(()),
+        }
+    }
+
+    /// Participants waiting in this instance's lobby.
+    pub fn waiting(&self) -> u32 {
+        self.lobby.lock().expect("lobby").len() as u32
+    }
+
+    /// Rooms this instance runs now.
+    pub fn running(&self) -> u32 {
+        self.live.lock().expect("rooms").len() as u32
+    }
+
+    pub(crate) fn closed(&self, room: &str) {
+        self.live.lock().expect("rooms").remove(room);
+    }
+
+    /// The task of a stored room, started from its log if this instance does not run it.
+    pub(crate) async fn task(
+        &self,
+        state: &Arc<AppState>,
+        room_key: &str,
+    ) -> Result<Option<mpsc::UnboundedSender<RoomMsg>>, crate::store::StoreError> {
+        if let Some(tx) = self.live.lock().expect("rooms").get(room_key) {
+            return Ok(Some(tx.clone()));
+        }
+        let _one = self.matching.lock().await;
+        if let Some(tx) = self.live.lock().expect("rooms").get(room_key) {
+            return Ok(Some(tx.clone()));
+        }
+        let Some(row) = state.store.room(room_key).await? else { return Ok(None) };
+        if row.ended_ms.is_some() {
+            return Ok(None);
+        }
+        let lines = state.store.room_lines(row.id).await?;
+        match Room::resume(Arc::clone(state), row, &lines) {
+            Ok(room) => Ok(Some(self.spawn(room_key, room))),
+            Err(e) => {
+                eprintln!("{e}");
+                Ok(None)
+            }
+        }
+    }
+
+    fn spawn(&self, key: &str, room: Room) -> mpsc::UnboundedSender<RoomMsg> {
+        let (tx, rx) = mpsc::unbounded_channel();
+        self.live.lock().expect("rooms").insert(key.to_string(), tx.clone());
+        tokio::spawn(room.run(rx));
+        tx
+    }
+
+    /// Every unfinished room of the study, started again from its stored log (after a restart).
+    pub async fn resume_all(&self, state: &Arc<AppState>) -> Result<u32, crate::store::StoreError> {
+        let mut n = 0;
+        for row in state.store.rooms(&state.study.id, true).await? {
+            if self.task(state, &row.room).await?.is_some() {
+                n += 1;
+            }
+        }
+        Ok(n)
+    }
+
+    /// Put a participant in the lobby (again, keeping the time it arrived
+    /// when it reconnects); `rx` says where it was seated.
+    pub(crate) fn wait(&self, row: &SessionRow, conn: u64, status: room::Outbox) -> oneshot::Receiver<(String, u32)> {
+        let (tx, rx) = oneshot::channel();
+        let mut lobby = self.lobby.lock().expect("lobby");
+        let since = match lobby.iter().position(|w| w.session == row.session) {
+            Some(i) => lobby.remove(i).since,
+            None => Instant::now(),
+        };
+        lobby.push(Waiting {
+            session: row.session.clone(),
+            participant_id: row.participant_id.clone(),
+            pilot: row.pilot,
+            forced: row.pilot.then_some(row.condition),
+            since,
+            conn,
+            tx: Some(tx),
+            status,
+        });
+        lobby.sort_by_key(|w| w.since);
+        rx
+    }
+
+    /// A lobby connection closed: the participant leaves the lobby (unless a newer connection took its place).
+    pub(crate) fn left(&self, session: &str, conn: u64) {
+        self.lobby.lock().expect("lobby").retain(|w| !(w.session == session && w.conn == conn));
+    }
+
+    /// Match waiting participants into rooms: the first `humans` by
+    /// arrival (pilots only with pilots of the same condition), and anyone
+    /// past the lobby timeout with simulated partners. Tells everyone still
+    /// waiting how many wait and for how long.
+    pub async fn match_waiting(&self, state: &Arc<AppState>) {
+        let _one = self.matching.lock().await;
+        let k = self.rules.humans as usize;
+        let timeout = Duration::from_secs(self.rules.lobby_timeout_s as u64);
+        loop {
+            let group: Vec<Waiting> = {
+                let mut lobby = self.lobby.lock().expect("lobby");
+                lobby.retain(|w| !w.status.is_closed());
+                let now = Instant::now();
+                let mut pick = None;
+                for (i, w) in lobby.iter().enumerate() {
+                    let same: Vec<usize> = (i..lobby.len())
+                        .filter(|&j| lobby[j].pilot == w.pilot && lobby[j].forced == w.forced)
+                        .take(k)
+                        .collect();
+                    if same.len() == k || now.duration_since(w.since) >= timeout {
+                        pick = Some(same);
+                        break;
+                    }
+                }
+                let Some(idx) = pick else { break };
+                let mut out = Vec::new();
+                for &j in idx.iter().rev() {
+                    out.push(lobby.remove(j));
+                }
+                out.reverse();
+                out
+            };
+            if let Err(e) = self.form(state, group).await {
+                eprintln!("cannot form a room: {e}");
+                break;
+            }
+        }
+        let lobby = self.lobby.lock().expect("lobby");
+        let now = Instant::now();
+        for w in lobby.iter() {
+            let waiting = lobby.iter().filter(|o| o.pilot == w.pilot && o.forced == w.forced).count() as u32;
+            let msg = wire::ServerMsg::Lobby {
+                waiting,
+                waited_ms: now.duration_since(w.since).as_millis() as u64,
+                timeout_ms: timeout.as_millis() as u64,
+            };
+            let _ = w.status.send(msg.text().into());
+        }
+    }
+
+    /// Create a room for `group` (simulated seats for the missing), start its task, tell each where it sits.
+    async fn form(&self, state: &Arc<AppState>, mut group: Vec<Waiting>) -> Result<(), crate::store::StoreError> {
+        let k = self.rules.humans as usize;
+        let room_key = random_hex(16);
+        let mut seats: Vec<SeatRow> = group
+            .iter()
+            .enumerate()
+            .map(|(i, w)| SeatRow {
+                seat: i as u32,
+                session: Some(w.session.clone()),
+                participant_id: w.participant_id.clone(),
+            })
+            .collect();
+        for i in seats.len()..k {
+            seats.push(SeatRow {
+                seat: i as u32,
+                session: None,
+                participant_id: format!("sim-{}-{}", &room_key[..8], i + 1),
+            });
+        }
+        let new = NewRoom {
+            room: room_key.clone(),
+            study: state.study.id.clone(),
+            conditions: state.study.conditions.clone(),
+            forced: group[0].forced,
+            tie_break: random_u64(),
+            seed: random_u64(),
+            seats,
+            pilot: group[0].pilot,
+            now_ms: now_ms(),
+        };
+        match state.store.create_room(new).await {
+            Ok(RoomCreated::New(row)) => {
+                let room = Room::resume(Arc::clone(state), row.clone(), &[])
+                    .map_err(|e| crate::store::StoreError::Corrupt(e.to_string()))?;
+                self.spawn(&room_key, room);
+                for (i, w) in group.iter_mut().enumerate() {
+                    if let Some(tx) = w.tx.take() {
+                        let _ = tx.send((room_key.clone(), i as u32));
+                    }
+                }
+                Ok(())
+            }
+            Ok(RoomCreated::Refused(session)) => {
+                // That one is seated or gone; the others wait on (first in line again).
+                let mut lobby = self.lobby.lock().expect("lobby");
+                for w in group.into_iter().filter(|w| w.session != session) {
+                    lobby.push(w);
+                }
+                lobby.sort_by_key(|w| w.since);
+                Ok(())
+            }
+            Err(e) => {
+                let mut lobby = self.lobby.lock().expect("lobby");
+                lobby.extend(group);
+                lobby.sort_by_key(|w| w.since);
+                Err(e)
+            }
+        }
+    }
+}
+
+/// Match the lobby four times a second (and tell the waiting how long they have waited).
+pub async fn run_lobby(state: Arc<AppState>) {
+    let Some(rooms) = state.rooms.as_ref() else { return };
+    let mut every = tokio::time::interval(Duration::from_millis(250));
+    every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    loop {
+        every.tick().await;
+        rooms.match_waiting(&state).await;
+    }
+}

@@ -1,0 +1,175 @@
+//! The room's WebSocket (`GET /api/room/socket?session=KEY`): the session
+//! key is the participant's credential. A participant without a seat waits
+//! in the lobby; one with a seat joins its room (the same seat after a
+//! reload or a dropped connection, with the full state). Every refused
+//! message is answered with a stable code; nothing a client sends can stop
+//! a room.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
+use axum::extract::{Query, State};
+use axum::response::Response;
+use futures_util::{SinkExt, StreamExt};
+use serde::Deserialize;
+use tokio::sync::mpsc;
+
+use super::room::RoomMsg;
+use super::wire::{ClientMsg, Refusal, ServerMsg};
+use crate::AppState;
+use crate::error::{AppError, ErrorCode};
+use crate::live::check_key;
+use crate::rows::SessionRow;
+
+/// The socket's query.
+#[derive(Deserialize)]
+pub struct SocketQuery {
+    /// The session key.
+    pub session: String,
+}
+
+/// The largest frame a client may send (a move is under 100 bytes).
+const MAX_FRAME: usize = 4096;
+
+static CONNECTIONS: AtomicU64 = AtomicU64::new(1);
+
+/// Upgrade to the room socket after checking the session.
+pub async fn room_socket(
+    State(state): State<Arc<AppState>>,
+    Query(q): Query<SocketQuery>,
+    ws: WebSocketUpgrade,
+) -> Result<Response, AppError> {
+    if state.rooms.is_none() {
+        return Err(AppError::new(ErrorCode::NotFound, "this study has one participant per game: no rooms"));
+    }
+    check_key(&q.session)?;
+    let row = state
+        .store
+        .session(&q.session)
+        .await?
+        .filter(|r| r.study == state.study.id)
+        .ok_or_else(AppError::unknown_session)?;
+    if row.finished_ms.is_some() {
+        return Err(AppError::new(ErrorCode::Finished, "this session has finished"));
+    }
+    Ok(ws.max_message_size(MAX_FRAME).max_frame_size(MAX_FRAME).on_upgrade(move |s| run(state, row, s)))
+}
+
+async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
+    let rooms = state.rooms.as_ref().expect("checked before the upgrade");
+    let conn = CONNECTIONS.fetch_add(1, Ordering::Relaxed);
+    let (mut sink, mut stream) = socket.split();
+    let (tx, mut rx) = mpsc::unbounded_channel::<Arc<str>>();
+    let writer = tokio::spawn(async move {
+        while let Some(t) = rx.recv().await {
+            if sink.send(Message::Text(t.as_ref().into())).await.is_err() {
+                break;
+            }
+        }
+        let _ = sink.close().await;
+    });
+    let say = |t: String| {
+        let _ = tx.send(t.into());
+    };
+    // Where does this participant sit?
+    let seated = match state.store.room_of(&row.session).await {
+        Ok(r) => r,
+        Err(_) => {
+            say(ServerMsg::refusal(Refusal::StoreUnavailable));
+            drop(tx);
+            let _ = writer.await;
+            return;
+        }
+    };
+    let (room_key, seat) = match seated {
+        Some(room) => {
+            let seat = room.seats.iter().find(|s| s.session.as_deref() == Some(&row.session)).map_or(0, |s| s.seat);
+            (room.room, seat)
+        }
+        None => {
+            let mut matched = rooms.wait(&row, conn, tx.clone());
+            let st = Arc::clone(&state);
+            tokio::spawn(async move {
+                if let Some(r) = st.rooms.as_ref() {
+                    r.match_waiting(&st).await;
+                }
+            });
+            loop {
+                tokio::select! {
+                    m = &mut matched => match m {
+                        Ok(at) => break at,
+                        Err(_) => { drop(tx); let _ = writer.await; return; }
+                    },
+                    msg = stream.next() => match msg {
+                        Some(Ok(Message::Text(t))) => match serde_json::from_str::<ClientMsg>(&t) {
+                            Ok(ClientMsg::Ping { t }) => say(ServerMsg::Pong { t }.text()),
+                            Ok(_) => say(ServerMsg::refusal(Refusal::NotInRoom)),
+                            Err(_) => say(ServerMsg::refusal(Refusal::Malformed)),
+                        },
+                        Some(Ok(Message::Binary(_))) => say(ServerMsg::refusal(Refusal::Malformed)),
+                        Some(Ok(_)) => {}
+                        Some(Err(_)) | None => {
+                            rooms.left(&row.session, conn);
+                            drop(tx);
+                            writer.abort();
+                            return;
+                        }
+                    }
+                }
+            }
+        }
+    };
+    let task = match rooms.task(&state, &room_key).await {
+        Ok(Some(t)) => t,
+        Ok(None) => {
+            say(ServerMsg::End { room: &room_key, rounds: 0 }.text());
+            drop(tx);
+            let _ = writer.await;
+            return;
+        }
+        Err(_) => {
+            say(ServerMsg::refusal(Refusal::StoreUnavailable));
+            drop(tx);
+            let _ = writer.await;
+            return;
+        }
+    };
+    if task.send(RoomMsg::Join { seat, conn, tx: tx.clone() }).is_err() {
+        say(ServerMsg::End { room: &room_key, rounds: 0 }.text());
+    }
+    while let Some(msg) = stream.next().await {
+        let text = match msg {
+            Ok(Message::Text(t)) => t,
+            Ok(Message::Binary(_)) => {
+                say(ServerMsg::refusal(Refusal::Malformed));
+                continue;
+            }
+            Ok(Message::Close(_)) | Err(_) => break,
+            Ok(_) => continue,
+        };
+        let m = match serde_json::from_str::<ClientMsg>(&text) {
+            Ok(m) => m,
+            Err(_) => {
+                say(ServerMsg::refusal(Refusal::Malformed));
+                continue;
+            }
+        };
+        let sent = match m {
+            ClientMsg::Ping { t } => {
+                say(ServerMsg::Pong { t }.text());
+                Ok(())
+            }
+            ClientMsg::Ready => task.send(RoomMsg::Ready { seat }).map_err(drop),
+            ClientMsg::Move { round, input, seat: claimed } => {
+                task.send(RoomMsg::Move { seat, conn, round, input, claimed }).map_err(drop)
+            }
+        };
+        if sent.is_err() {
+            say(ServerMsg::refusal(Refusal::RoomEnded));
+        }
+    }
+    let _ = task.send(RoomMsg::Leave { seat, conn });
+    drop(tx);
+    writer.abort();
+}
