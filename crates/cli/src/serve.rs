@@ -133,10 +133,61 @@ pub struct LoadtestArgs {
     /// Print the report as one JSON object.
     #[arg(long)]
     json: bool,
+    /// Humans per game: 2 or more runs rooms over WebSockets against a
+    /// study with `humans` of that many (one instance; `--url` once).
+    #[arg(long, default_value_t = 1)]
+    humans: u32,
+    /// With `--humans 2`: rooms at once.
+    #[arg(long, default_value_t = 250)]
+    rooms: u32,
+    /// With `--humans 2`: each simulated participant's think time before a move, in milliseconds.
+    #[arg(long, default_value_t = 150)]
+    think_ms: u64,
+}
+
+/// `adviser loadtest --humans K`: rooms.
+fn run_room_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
+    if args.url.len() != 1 || !(2..=4).contains(&args.humans) || !(1..=5000).contains(&args.rooms) {
+        eprintln!("--humans 2 to 4 takes one --url and --rooms from 1 to 5000");
+        return Ok(Outcome::BadInput);
+    }
+    let opts = server::rooms::load::RoomLoadOptions {
+        url: args.url[0].clone(),
+        rooms: args.rooms,
+        humans: args.humans,
+        think_ms: args.think_ms,
+        max_seconds: args.max_seconds.clamp(1, 3600),
+    };
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().context("tokio runtime")?;
+    let report = rt.block_on(server::rooms::load::run(opts)).context("load test")?;
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        let l = &report.round_latency_ms;
+        println!(
+            "{} rooms ({} participants, {} finished) in {:.2} s: {} rounds ({:.0} rounds/s), {} lost, {} errors",
+            report.rooms,
+            report.participants,
+            report.rooms_finished,
+            report.seconds,
+            report.rounds,
+            report.rounds_per_second,
+            report.rounds_lost,
+            report.errors
+        );
+        println!(
+            "round latency (last move sent -> round shown): p50 {:.2} ms, p90 {:.2} ms, p99 {:.2} ms, max {:.2} ms ({} rounds)",
+            l.p50, l.p90, l.p99, l.max, l.count
+        );
+    }
+    Ok(if report.rounds_lost == 0 && !report.timed_out { Outcome::Ok } else { Outcome::BadInput })
 }
 
 /// Runs `adviser loadtest`.
 pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
+    if args.humans != 1 {
+        return run_room_loadtest(args);
+    }
     for url in &args.url {
         if let Err(e) = server::client::loopback_addr(url) {
             eprintln!("{e}");

@@ -177,7 +177,22 @@ pub(crate) async fn create_session(
 
 pub(crate) async fn get_session(State(state): State<Shared>, Path(key): Path<String>) -> Result<Json<Value>, AppError> {
     let s = Arc::clone(&state);
-    with_live(&state, &key, async move |live: &mut Live| Ok(Json(session_json(&s, &live.row)))).await
+    let Json(mut v) =
+        with_live(&state, &key, async move |live: &mut Live| Ok(Json(session_json(&s, &live.row)))).await?;
+    if state.rooms.is_some() {
+        // A room's participant: where it sits and how far its room is (the rounds it has stored).
+        let room = state.store.room_of(&key).await?;
+        v["room"] = room.as_ref().map_or(Value::Null, |r| {
+            let seat = r.seats.iter().find(|s| s.session.as_deref() == Some(key.as_str())).map_or(0, |s| s.seat);
+            json!({
+                "room": r.room,
+                "seat": seat,
+                "status": r.status(),
+                "rounds": r.stored.saturating_sub(1 + u32::from(r.ended_ms.is_some())),
+            })
+        });
+    }
+    Ok(Json(v))
 }
 
 #[derive(Deserialize)]

@@ -53,7 +53,7 @@ pub struct Latency {
 }
 
 impl Latency {
-    fn of(mut us: Vec<u32>) -> Latency {
+    pub(crate) fn of(mut us: Vec<u32>) -> Latency {
         if us.is_empty() {
             return Latency::default();
         }

@@ -95,6 +95,28 @@ impl RoomClient {
         }
     }
 
+    /// The sending half and a task that forwards every text frame (as
+    /// JSON, with its arrival time) to `tx` tagged with `tag`.
+    pub fn split(
+        self,
+        tag: usize,
+        tx: tokio::sync::mpsc::UnboundedSender<(usize, Value, std::time::Instant)>,
+    ) -> RoomSender {
+        let (sink, mut stream) = self.ws.split();
+        tokio::spawn(async move {
+            while let Some(Ok(m)) = stream.next().await {
+                if let Message::Text(t) = m {
+                    let v = serde_json::from_str(&t).unwrap_or(Value::Null);
+                    if tx.send((tag, v, std::time::Instant::now())).is_err() {
+                        break;
+                    }
+                }
+            }
+            let _ = tx.send((tag, json!({ "type": "closed" }), std::time::Instant::now()));
+        });
+        RoomSender { sink }
+    }
+
     /// Close the socket.
     pub async fn close(mut self) {
         let _ = self.ws.close(None).await;
@@ -106,4 +128,27 @@ impl RoomClient {
 pub fn cycle_move(round: u32, seat: u32) -> &'static str {
     const MOVES: [&str; 6] = ["up", "left", "down", "right", "up", "wait"];
     MOVES[((round as usize * 7) + seat as usize * 3) % MOVES.len()]
+}
+
+/// The sending half of a split [`RoomClient`].
+pub struct RoomSender {
+    sink: futures_util::stream::SplitSink<Socket, Message>,
+}
+
+impl RoomSender {
+    /// Send a message.
+    pub async fn send(&mut self, v: &Value) -> Result<(), RoomClientError> {
+        self.sink.send(Message::text(v.to_string())).await?;
+        Ok(())
+    }
+
+    /// Send a move for `round`.
+    pub async fn send_move(&mut self, round: u32, input: &str) -> Result<(), RoomClientError> {
+        self.send(&json!({ "type": "move", "round": round, "input": input })).await
+    }
+
+    /// Close the socket.
+    pub async fn close(mut self) {
+        let _ = self.sink.close().await;
+    }
 }

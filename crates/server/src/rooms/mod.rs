@@ -10,6 +10,7 @@
 //! replays; every round a client was shown is in it.
 
 pub mod client;
+pub mod load;
 pub mod room;
 pub mod socket;
 pub mod wire;
