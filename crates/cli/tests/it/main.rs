@@ -3,6 +3,7 @@
 mod analyze;
 mod dfa;
 mod postgres;
+mod rooms;
 mod serve;
 mod simulate;
 mod synth;
