@@ -170,7 +170,17 @@ async fn finish(s: &TestServer, a: &Assigned) {
 
 #[tokio::test]
 async fn two_participants_are_matched_play_to_the_end_and_their_room_log_replays() {
-    let s = TestServer::start(&duo_study("")).await;
+    two_participants_case(TestServer::start(&duo_study("")).await).await;
+}
+
+#[tokio::test]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn two_participants_play_a_room_on_postgres() {
+    let db = crate::store::postgres_database().await;
+    two_participants_case(TestServer::start_on(&duo_study(""), db).await).await;
+}
+
+async fn two_participants_case(s: TestServer) {
     let crowd = crowd_of(&s);
     let (a, b) = two(&s, "p-one", "p-two").await;
     let (mut x, mut y) = tokio::join!(Seat::join(&s, &a), Seat::join(&s, &b));

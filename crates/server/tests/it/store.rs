@@ -8,7 +8,8 @@
 
 use kitchen::Condition;
 use server::store::{
-    Append, Appended, Created, Database, Durability, NewSession, Progress, SessionFilter, Store, copy_store,
+    Append, Appended, Created, Database, Durability, NewRoom, NewSession, Progress, RoomAppend, RoomCreated, SeatRow,
+    SessionFilter, Store, copy_store,
 };
 
 /// A fresh store of one backend (and what keeps it alive).
@@ -79,6 +80,8 @@ both!(
     snapshots_stream_pages_and_nest,
     a_copy_is_checked_session_by_session,
     a_copy_to_portable_sqlite_keeps_everything_but_secrets,
+    rooms_are_balanced_over_rooms_and_a_seat_is_taken_once,
+    room_rounds_append_only_where_the_room_is_and_update_each_seat,
 );
 
 fn new_session(pid: &str, tie: u64) -> NewSession {
@@ -672,4 +675,124 @@ async fn the_backends_agree_on_random_operation_sequences() {
         assert_eq!(r.studies.values().map(|s| s.copied).sum::<u64>(), 0, "seed {seed}: nothing missing on SQLite");
         assert_eq!(a.store.stage_times("s").await.unwrap(), b.store.stage_times("s").await.unwrap(), "seed {seed}");
     }
+}
+
+fn new_room(seats: &[Option<&str>], tie: u64) -> NewRoom {
+    let key = server::random_hex(16);
+    NewRoom {
+        room: key.clone(),
+        study: "s".into(),
+        conditions: vec![Condition::LeastLimiting, Condition::NoAdvice],
+        forced: None,
+        tie_break: tie,
+        seed: (1u64 << 60) + tie,
+        seats: seats
+            .iter()
+            .enumerate()
+            .map(|(i, s)| SeatRow {
+                seat: i as u32,
+                session: s.map(str::to_string),
+                participant_id: s.map_or_else(|| format!("sim-{i}"), |k| format!("pid-{k}")),
+            })
+            .collect(),
+        pilot: false,
+        now_ms: 3_000,
+    }
+}
+
+async fn rooms_are_balanced_over_rooms_and_a_seat_is_taken_once(f: Fresh) {
+    // 20 participants, 10 rooms created at once: 5 per condition.
+    let mut keys = Vec::new();
+    for i in 0..20u64 {
+        keys.push(created(&f.store, new_session(&format!("q{i}"), i)).await.session);
+    }
+    let mut tasks = Vec::new();
+    for (i, pair) in keys.chunks(2).enumerate() {
+        let (store, a, b) = (f.store.clone(), pair[0].clone(), pair[1].clone());
+        tasks.push(tokio::spawn(async move {
+            store.create_room(new_room(&[Some(&a), Some(&b)], i as u64 * 7919)).await.unwrap()
+        }));
+    }
+    let mut per = std::collections::BTreeMap::new();
+    for t in tasks {
+        let RoomCreated::New(r) = t.await.unwrap() else { panic!("a new room") };
+        *per.entry(r.condition.name()).or_insert(0) += 1;
+        // Each seat's session now has the room's condition.
+        for s in &r.seats {
+            let row = f.store.session(s.session.as_deref().unwrap()).await.unwrap().unwrap();
+            assert_eq!(row.condition, r.condition);
+        }
+        assert_eq!(r.status(), "waiting");
+    }
+    assert_eq!(per.values().copied().collect::<Vec<_>>(), vec![5, 5], "{per:?}");
+    // A seated participant cannot be seated again, nor an unknown session; nothing is written then.
+    let again = f.store.create_room(new_room(&[Some(&keys[0]), None], 1)).await.unwrap();
+    assert_eq!(again, RoomCreated::Refused(keys[0].clone()));
+    let unknown = "0".repeat(32);
+    assert_eq!(f.store.create_room(new_room(&[Some(&unknown), None], 1)).await.unwrap(), RoomCreated::Refused(unknown));
+    assert_eq!(f.store.rooms("s", false).await.unwrap().len(), 10);
+    // A simulated seat has no session.
+    let lone = created(&f.store, new_session("lone", 99)).await.session;
+    let RoomCreated::New(r) = f.store.create_room(new_room(&[Some(&lone), None], 3)).await.unwrap() else { panic!() };
+    assert_eq!(r.simulated(), 1);
+    assert_eq!(f.store.room_of(&lone).await.unwrap().unwrap(), r);
+    assert_eq!(f.store.room(&r.room).await.unwrap().unwrap(), r);
+}
+
+async fn room_rounds_append_only_where_the_room_is_and_update_each_seat(f: Fresh) {
+    let a = created(&f.store, new_session("ra", 1)).await.session;
+    let b = created(&f.store, new_session("rb", 2)).await.session;
+    let RoomCreated::New(r) = f.store.create_room(new_room(&[Some(&a), Some(&b)], 0)).await.unwrap() else { panic!() };
+    let seats = |steps: u32, ended: bool| {
+        vec![
+            (
+                a.clone(),
+                Progress { steps, human_burgers: 1, duration_ms: ended.then_some(10.0), ..Progress::default() },
+            ),
+            (
+                b.clone(),
+                Progress { steps, human_burgers: 2, duration_ms: ended.then_some(10.0), ..Progress::default() },
+            ),
+        ]
+    };
+    let app = |from: u32, lines: Vec<String>, ended: bool| RoomAppend {
+        rid: r.id,
+        from,
+        seats: seats(from + lines.len() as u32 - 1, ended),
+        lines,
+        ended,
+        now_ms: 5_000 + from as i64,
+    };
+    assert_eq!(f.store.append_room(app(0, lines(0, 1, "h"), false)).await.unwrap(), Appended::Stored);
+    assert_eq!(f.store.room(&r.room).await.unwrap().unwrap().status(), "playing");
+    // Two writers at one line: exactly one is stored.
+    let (x, y) = tokio::join!(
+        f.store.append_room(app(1, lines(1, 1, "x"), false)),
+        f.store.append_room(app(1, lines(1, 1, "y"), false))
+    );
+    let mut got = [x.unwrap(), y.unwrap()];
+    got.sort_by_key(|g| matches!(g, Appended::Stored));
+    assert_eq!(got, [Appended::Moved { stored: 2 }, Appended::Stored]);
+    assert_eq!(f.store.append_room(app(5, lines(5, 1, "gap"), false)).await.unwrap(), Appended::Moved { stored: 2 });
+    assert_eq!(f.store.append_room(app(2, lines(2, 3, "r"), true)).await.unwrap(), Appended::Stored);
+    let row = f.store.room(&r.room).await.unwrap().unwrap();
+    assert_eq!((row.stored, row.status()), (5, "finished"));
+    let held = f.store.room_lines(r.id).await.unwrap();
+    assert_eq!(held.len(), 5);
+    assert_eq!(held[2..], lines(2, 3, "r")[..]);
+    // Each seat's session holds its results, ended (so it may answer and finish).
+    for (key, burgers) in [(&a, 1), (&b, 2)] {
+        let s = f.store.session(key).await.unwrap().unwrap();
+        assert!(s.ended);
+        assert_eq!((s.progress.steps, s.progress.human_burgers), (4, burgers));
+        assert_eq!(s.status(0), "questionnaire");
+    }
+    let snap = f.store.snapshot(move |db| Ok((db.rooms("s")?, db.room_lines(r.id)?))).await.unwrap();
+    assert_eq!(snap.0, vec![row]);
+    assert_eq!(snap.1, held);
+    // A copy refuses rooms (it cannot copy them yet) rather than lose them.
+    let dir = tempfile::tempdir().unwrap();
+    let to = Store::open(&Database::Sqlite(dir.path().join("copy.sqlite")), Durability::Full).await.unwrap();
+    let e = copy_store(&f.store, &to).await.unwrap_err().to_string();
+    assert!(e.contains("rooms"), "{e}");
 }
