@@ -127,7 +127,14 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
         ));
     }
     let pilots: u32 = counts.iter().map(|e| e.1.pilot).sum();
-    out.push_str("</tbody></table>\n<h3>Exports</h3>\n<p class=\"exports\">");
+    out.push_str("</tbody></table>\n");
+    if let Some(rooms) = &state.rooms {
+        out.push_str(&rooms_overview(&state, rooms).await?);
+    }
+    out.push_str("<h3>Exports</h3>\n<p class=\"exports\">");
+    if state.rooms.is_some() {
+        out.push_str("<button type=\"button\" data-export=\"rooms.csv\">rooms.csv (one row per room)</button> ");
+    }
     for (file, label) in [
         ("sessions.csv", "sessions.csv (one row per participant)"),
         ("steps.csv", "steps.csv (one row per step)"),
@@ -143,6 +150,54 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
         if pilots == 0 { " disabled" } else { "" }
     ));
     Ok(Html(out))
+}
+
+/// The rooms of a study with several humans: how many wait, play and have
+/// finished per condition, the lobby and rooms of this instance, and the
+/// latest rooms with their logs.
+async fn rooms_overview(state: &AppState, rooms: &crate::rooms::Rooms) -> Result<String, AppError> {
+    let all = state.store.rooms(&state.study.id, false).await?;
+    let mut out = format!(
+        "<h3>Rooms</h3>\n<p>{} humans per room; <span id=\"lobby-waiting\">{}</span> waiting in this instance's \
+         lobby, <span id=\"rooms-running\">{}</span> rooms running here.</p>\n\
+         <table id=\"rooms\"><thead><tr><th>condition</th><th>waiting</th><th>playing</th><th>finished</th>\
+         <th>with a simulated partner</th><th>pilot</th></tr></thead><tbody>\n",
+        rooms.rules.humans,
+        rooms.waiting(),
+        rooms.running()
+    );
+    for c in &state.study.conditions {
+        let of: Vec<_> = all.iter().filter(|r| r.condition == *c).collect();
+        let n = |st: &str| of.iter().filter(|r| !r.pilot && r.status() == st).count();
+        out.push_str(&format!(
+            "<tr data-condition=\"{c}\"><td>{c}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+            n("waiting"),
+            n("playing"),
+            n("finished"),
+            of.iter().filter(|r| !r.pilot && r.simulated() > 0).count(),
+            of.iter().filter(|r| r.pilot).count(),
+        ));
+    }
+    out.push_str(
+        "</tbody></table>\n<table id=\"room-list\"><thead><tr><th>room</th><th>condition</th><th>status</th>\
+         <th>participants</th><th>rounds</th><th>log</th></tr></thead><tbody>\n",
+    );
+    for r in all.iter().rev().take(20) {
+        let ids: Vec<String> = r.seats.iter().map(|s| escape(&s.participant_id)).collect();
+        out.push_str(&format!(
+            "<tr><td><code>{}</code></td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>\
+             <td><button type=\"button\" data-export=\"rooms/{}/log\" data-name=\"room-{}.jsonl\">log</button></td></tr>\n",
+            &r.room[..8],
+            r.condition,
+            r.status(),
+            ids.join(", "),
+            r.stored.saturating_sub(1 + u32::from(r.ended_ms.is_some())),
+            r.room,
+            r.room
+        ));
+    }
+    out.push_str("</tbody></table>\n");
+    Ok(out)
 }
 
 /// The researcher page's script (served as `/researcher.js`: the page's
@@ -323,7 +378,7 @@ document.addEventListener("click", async (e) => {
       const r = await call("/api/export/" + b.dataset.export);
       const url = URL.createObjectURL(await r.blob());
       const a = document.createElement("a");
-      a.href = url; a.download = b.dataset.export; document.body.appendChild(a); a.click(); a.remove();
+      a.href = url; a.download = b.dataset.name || b.dataset.export; document.body.appendChild(a); a.click(); a.remove();
       setTimeout(() => URL.revokeObjectURL(url), 10000);
     } else if (b.dataset.removePilot !== undefined) {
       if (!confirm("Remove every pilot session? Their stored lines and answers are deleted.")) return;

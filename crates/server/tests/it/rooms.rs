@@ -273,6 +273,17 @@ async fn a_lone_participant_plays_with_a_simulated_partner_after_the_lobby_timeo
     let r = s.researcher().get("/api/export/rooms.csv").await.unwrap();
     let (h, rows) = csv_rows(&r.body);
     assert_eq!(rows[0][col(&h, "simulated_seats")], "1");
+    // The researcher page counts it: finished, with a simulated partner.
+    let page = s.researcher().get("/api/researcher/overview").await.unwrap();
+    let html = String::from_utf8_lossy(&page.body);
+    let cond = &x.condition;
+    assert!(
+        html.contains(&format!(
+            "<tr data-condition=\"{cond}\"><td>{cond}</td><td>0</td><td>0</td><td>1</td><td>1</td><td>0</td></tr>"
+        )),
+        "{html}"
+    );
+    assert!(html.contains(&format!("data-export=\"rooms/{}/log\"", x.room)), "{html}");
 }
 
 #[tokio::test]
