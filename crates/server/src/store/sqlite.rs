@@ -383,6 +383,8 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
                 [s],
                 |r| r.get(0),
             )?;
+            // A room's seat keeps its place in the room (its partner's game is the same log) but no longer names the participant.
+            conn.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = ?1", [s])?;
             let n = conn.execute("DELETE FROM sessions WHERE session = ?1", [s])?;
             Done::Count((n > 0).then_some(lines))
         }
@@ -392,6 +394,8 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
                 .query_map([study], |r| r.get(0))?
                 .collect::<Result<Vec<String>, _>>()?;
             conn.execute("DELETE FROM sessions WHERE study = ?1 AND pilot = 1", [study])?;
+            // Pilot rooms (only pilots play in them) go with their logs.
+            conn.execute("DELETE FROM rooms WHERE study = ?1 AND pilot = 1", [study])?;
             Done::Keys(keys)
         }
         Job::SetMeta(k, v, replace, _) => {

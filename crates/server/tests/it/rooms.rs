@@ -234,6 +234,11 @@ async fn two_participants_case(s: TestServer) {
         assert_eq!(row[col(&h, "partner_id")], partner);
         assert_eq!(row[col(&h, "steps_taken")], log.steps.len().to_string());
     }
+    // `adviser analyze` reads its columns (one room is one condition, too few to compare: said as such).
+    match analysis::read_csv(&r.body[..], &analysis::Options::default()) {
+        Err(analysis::DataError::TooFewConditions(1)) => {}
+        other => panic!("{other:?}"),
+    }
     let r = s.researcher().get("/api/export/steps.csv").await.unwrap();
     let (_, rows) = csv_rows(&r.body);
     assert_eq!(rows.len(), 2 * log.steps.len(), "one row per round and seat");

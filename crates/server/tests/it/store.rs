@@ -82,6 +82,7 @@ both!(
     a_copy_to_portable_sqlite_keeps_everything_but_secrets,
     rooms_are_balanced_over_rooms_and_a_seat_is_taken_once,
     room_rounds_append_only_where_the_room_is_and_update_each_seat,
+    a_withdrawn_room_participant_leaves_a_nameless_seat_and_pilot_rooms_go,
 );
 
 fn new_session(pid: &str, tie: u64) -> NewSession {
@@ -795,4 +796,29 @@ async fn room_rounds_append_only_where_the_room_is_and_update_each_seat(f: Fresh
     let to = Store::open(&Database::Sqlite(dir.path().join("copy.sqlite")), Durability::Full).await.unwrap();
     let e = copy_store(&f.store, &to).await.unwrap_err().to_string();
     assert!(e.contains("rooms"), "{e}");
+}
+
+async fn a_withdrawn_room_participant_leaves_a_nameless_seat_and_pilot_rooms_go(f: Fresh) {
+    let a = created(&f.store, new_session("wa", 1)).await.session;
+    let b = created(&f.store, new_session("wb", 2)).await.session;
+    let RoomCreated::New(r) = f.store.create_room(new_room(&[Some(&a), Some(&b)], 0)).await.unwrap() else { panic!() };
+    assert!(f.store.delete(&a).await.unwrap().is_some());
+    let after = f.store.room(&r.room).await.unwrap().unwrap();
+    assert_eq!(after.seats[0].session, None);
+    assert_eq!(after.seats[0].participant_id, "withdrawn");
+    assert_eq!(after.seats[1], r.seats[1], "the partner keeps its seat");
+    assert_eq!(f.store.room_of(&a).await.unwrap(), None);
+    // Pilot rooms are removed with the pilot sessions, their logs with them.
+    let mut p = new_session("pilot-1", 3);
+    p.pilot = true;
+    let p = created(&f.store, p).await.session;
+    let mut room = new_room(&[Some(&p), None], 1);
+    room.pilot = true;
+    let RoomCreated::New(pr) = f.store.create_room(room).await.unwrap() else { panic!() };
+    let app = RoomAppend { rid: pr.id, from: 0, lines: lines(0, 2, "p"), ended: false, seats: vec![], now_ms: 9 };
+    assert_eq!(f.store.append_room(app).await.unwrap(), Appended::Stored);
+    assert_eq!(f.store.delete_pilot("s").await.unwrap(), vec![p]);
+    assert_eq!(f.store.room(&pr.room).await.unwrap(), None);
+    assert!(f.store.room_lines(pr.id).await.unwrap().is_empty());
+    assert_eq!(f.store.rooms("s", false).await.unwrap().len(), 1);
 }

@@ -189,6 +189,9 @@ async fn exec(c: &impl tokio_postgres::GenericClient, st: &Stmts, job: &Job) -> 
         Job::Answers(s, json, now, _) => Done::Flag(c.execute(&st.answers, &[s, json, now]).await? == 1),
         Job::Finish(s, code, now, _) => Done::Flag(c.execute(&st.finish, &[s, code, now]).await? == 1),
         Job::Delete(s, _) => {
+            // A room's seat keeps its place but no longer names the participant.
+            c.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = $1", &[s])
+                .await?;
             // The line count is read from the statement's snapshot, before the cascade.
             let r = c
                 .query_one(
@@ -202,6 +205,8 @@ async fn exec(c: &impl tokio_postgres::GenericClient, st: &Stmts, job: &Job) -> 
             Done::Count((n > 0).then_some(u32_of(lines)))
         }
         Job::DeletePilot(study, _) => {
+            // Pilot rooms (only pilots play in them) go with their logs.
+            c.execute("DELETE FROM rooms WHERE study = $1 AND pilot", &[study]).await?;
             let mut keys = c
                 .query("DELETE FROM sessions WHERE study = $1 AND pilot RETURNING session", &[study])
                 .await?
