@@ -201,9 +201,6 @@ pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> 
     let st = Arc::clone(&state);
     let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
-        if st.rooms.is_some() {
-            return crate::export_rooms::sessions_csv_rows(&st, db, cutoff, sink);
-        }
         let cols: Vec<String> = session_columns().iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
             return Ok(());
@@ -298,9 +295,6 @@ pub fn step_record(
 pub async fn steps_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let st = Arc::clone(&state);
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |db, sink| {
-        if st.rooms.is_some() {
-            return crate::export_rooms::steps_csv_rows(&st, db, sink);
-        }
         let cols: Vec<String> = STEP_COLUMNS.iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
             return Ok(());
@@ -422,5 +416,3 @@ pub async fn sqlite(_: Researcher, State(state): State<Arc<AppState>>) -> Result
     )
         .into_response())
 }
-
-pub use crate::export_rooms::{room_log, rooms_csv};

@@ -140,6 +140,29 @@ fn room_cells(row: &RoomRow, log: Option<&CrowdLog>) -> Vec<String> {
     ]
 }
 
+/// `GET /api/export/sessions.csv`: today's export, or with a room study the seats' columns too.
+pub async fn sessions_csv(r: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
+    if state.rooms.is_none() {
+        return crate::export::sessions_csv(r, State(state)).await;
+    }
+    let st = Arc::clone(&state);
+    let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
+        sessions_csv_rows(&st, db, cutoff, sink)
+    }))
+}
+
+/// `GET /api/export/steps.csv`: one row per step, or with a room study per round and seat.
+pub async fn steps_csv(r: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
+    if state.rooms.is_none() {
+        return crate::export::steps_csv(r, State(state)).await;
+    }
+    let st = Arc::clone(&state);
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |db, sink| {
+        steps_csv_rows(&st, db, sink)
+    }))
+}
+
 /// `GET /api/export/rooms.csv`.
 pub async fn rooms_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let st = Arc::clone(&state);

@@ -15,7 +15,7 @@ use crate::api::{
     post_questionnaire, study_info,
 };
 use crate::error::{AppError, ErrorCode};
-use crate::{dashboard, export, files, pages};
+use crate::{dashboard, export, export_rooms, files, pages};
 
 async fn api_not_found() -> AppError {
     AppError::new(ErrorCode::NotFound, "no such API route")
@@ -83,10 +83,10 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/pilot-sessions", delete(delete_pilot_sessions).fallback(method_not_allowed))
         .route("/study", get(study_info))
         .route("/room/socket", get(crate::rooms::socket::room_socket))
-        .route("/export/rooms.csv", get(export::rooms_csv))
-        .route("/export/rooms/{room}/log", get(export::room_log))
-        .route("/export/sessions.csv", get(export::sessions_csv))
-        .route("/export/steps.csv", get(export::steps_csv))
+        .route("/export/rooms.csv", get(export_rooms::rooms_csv))
+        .route("/export/rooms/{room}/log", get(export_rooms::room_log))
+        .route("/export/sessions.csv", get(export_rooms::sessions_csv))
+        .route("/export/steps.csv", get(export_rooms::steps_csv))
         .route("/export/sessions.json", get(export::sessions_json))
         .route("/export/study.sqlite", get(export::sqlite))
         .route("/researcher/overview", get(pages::overview))
