@@ -107,9 +107,14 @@ async function pilot() {
 
 // --- study mode ------------------------------------------------------------------
 async function studyFlow(study) {
-  prepareGame();
   document.title = study.title;
   $("study-title").textContent = study.title;
+  if ((study.humans || 1) > 1) {
+    // Rooms (several participants per game) run on the server, but this page
+    // cannot play them yet: say so before anyone consents or a session is made.
+    return fail("This study is played by several participants together, which this version of the study page cannot show yet. Please contact the researchers.");
+  }
+  prepareGame();
   const stateKey = `adviser-flow:${study.id}`;
   const urlPid = params.get("PROLIFIC_PID") || params.get("pid");
   const remembered = JSON.parse(localStorage.getItem(stateKey) || "null");

@@ -123,6 +123,8 @@ impl Seat {
                     if code == "move_does_nothing" && self.mirror.is_none() {
                         // A key into a wall: a person presses another.
                         self.ws.send_move(self.rounds, "wait").await.unwrap();
+                    } else if code == "room_ended" {
+                        // A move sent as the clock ran out: the end message follows.
                     } else {
                         self.refusals.push(code);
                     }
@@ -247,6 +249,7 @@ async fn two_participants_case(s: TestServer) {
 #[tokio::test]
 async fn a_lone_participant_plays_with_a_simulated_partner_after_the_lobby_timeout() {
     let s = TestServer::start(&duo_study("")).await;
+    assert!(s.warnings.iter().any(|w| w.contains("browser page for rooms is not built")), "{:?}", s.warnings);
     let (_, a) = create(&mut s.client(), "alone").await;
     let a = a.unwrap();
     let t = std::time::Instant::now();
