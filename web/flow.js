@@ -20,11 +20,17 @@ const TIMING = Object.freeze({
   RETRY_MAX_MS: 15000,
   /** Retries of the study's description at start double up to this. */
   STUDY_RETRY_MAX_MS: 10000,
+  /** A room's socket reconnects after this, doubling up to the next. */
+  ROOM_RETRY_MAX_MS: 4000,
+  /** A room's socket pings this often (the server drops one silent for 10 s). */
+  ROOM_PING_MS: 3000,
+  /** The game's end screen stays this long before the questionnaire. */
+  END_MS: 1500,
 });
 
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
-const pages = ["page-consent", "page-saving", "page-questionnaire", "page-done", "page-error"];
+const pages = ["page-consent", "page-lobby", "page-saving", "page-questionnaire", "page-done", "page-error"];
 
 function show(page) {
   document.body.className = page === "game" ? "game" : "flow";
@@ -109,11 +115,6 @@ async function pilot() {
 async function studyFlow(study) {
   document.title = study.title;
   $("study-title").textContent = study.title;
-  if ((study.humans || 1) > 1) {
-    // Rooms (several participants per game) run on the server, but this page
-    // cannot play them yet: say so before anyone consents or a session is made.
-    return fail("This study is played by several participants together, which this version of the study page cannot show yet. Please contact the researchers.");
-  }
   prepareGame();
   const stateKey = `adviser-flow:${study.id}`;
   const urlPid = params.get("PROLIFIC_PID") || params.get("pid");
@@ -123,6 +124,7 @@ async function studyFlow(study) {
   async function enter(info) {
     localStorage.setItem(stateKey, JSON.stringify({ pid: info.participant_id, session: info.session }));
     if (info.finished) return finish(info);
+    if ((study.humans || 1) > 1) return info.ended ? questionnaire(info) : room(info);
     const outbox = new Outbox(info.session, { post: (path, body) => api("POST", path, body) });
     outbox.listeners.push(banner);
     setInterval(() => { banner(outbox); outbox.flush(); }, TIMING.BANNER_MS);
@@ -161,6 +163,99 @@ async function studyFlow(study) {
     window.adviserFlow = { session: info.session, outbox };
     show("game");
     await loadGame();
+  }
+
+  // A room (several participants per game): the lobby, then the game of
+  // this participant's seat. The server runs the room; this page carries its
+  // messages between the socket and the game (window.adviserRoom) and
+  // reconnects the socket with backoff; the server gives a reconnected seat
+  // its whole state back.
+  function room(info) {
+    show("page-lobby");
+    const inbox = [];
+    let ws = null;
+    let delay = TIMING.RETRY_FIRST_MS;
+    let opened = false;
+    let failures = 0;
+    let playing = false;
+    let ended = false;
+    // `sent` and `seen` keep the times (ms since the epoch) of the last
+    // moves sent and of partners' moves received, for the browser test.
+    const times = { sent: [], seen: [] };
+    const keep = (list, item) => { list.push(item); if (list.length > 200) list.shift(); };
+    window.adviserRoom = {
+      take() { return inbox.splice(0); },
+      // A move while the socket is down is dropped: the seat waits, as the server says.
+      send(text) {
+        if (!ws || ws.readyState !== WebSocket.OPEN) return;
+        ws.send(text);
+        if (text.includes('"move"')) keep(times.sent, Date.now());
+      },
+      times,
+    };
+    const base = location.pathname.replace(/[^/]*$/, "");
+    const url = `${location.protocol === "https:" ? "wss:" : "ws:"}//${location.host}${base}api/room/socket?session=${info.session}`;
+    const netBanner = (down) => {
+      const b = $("net-banner");
+      b.hidden = !down;
+      if (down) b.textContent = "The connection to the study server is lost; reconnecting. Your seat is kept for you.";
+    };
+    function play(m) {
+      playing = true;
+      window.adviserStudy = {
+        condition: m.condition,
+        seed: 0,
+        participant_id: info.participant_id,
+        study_id: info.study_id || undefined,
+        session_id: info.session_id || undefined,
+        duration_s: info.duration_s,
+        scenario: info.scenario,
+        resume: [],
+        room: { seat: m.seat, humans: m.humans },
+      };
+      show("game");
+      loadGame();
+    }
+    function connect() {
+      ws = new WebSocket(url);
+      ws.onopen = () => { opened = true; failures = 0; delay = TIMING.RETRY_FIRST_MS; netBanner(false); };
+      // A ping now and then: the server takes a silent socket for a dropped one.
+      const beat = setInterval(() => { if (ws.readyState === WebSocket.OPEN) ws.send('{"type":"ping"}'); }, TIMING.ROOM_PING_MS);
+      ws.addEventListener("close", () => clearInterval(beat));
+      ws.onmessage = (e) => {
+        let m;
+        try { m = JSON.parse(e.data); } catch (err) { return; }
+        if (m.type === "lobby") {
+          const s = Math.floor(m.waited_ms / 1000);
+          $("lobby-status").textContent = `Waiting for your partner: ${m.waiting} waiting now, you have waited ${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}.`;
+          return;
+        }
+        if (m.type === "matched" && !playing) play(m);
+        if (m.type === "pending") keep(times.seen, { seat: m.seat, round: m.round, at: Date.now() });
+        inbox.push(e.data);
+        if (m.type === "end") {
+          ended = true;
+          ws.close();
+          setTimeout(() => questionnaire(info), TIMING.END_MS);
+        }
+      };
+      ws.onclose = async () => {
+        if (ended) return;
+        netBanner(opened);
+        failures += 1;
+        if (failures >= 4 && failures % 4 === 0) {
+          // Refused again and again: is the session still there?
+          try {
+            const r = await api("GET", `api/sessions/${info.session}`);
+            if (r.status === 404) return fail("This session is not known to the study server any more.");
+            if (r.ok && r.data.ended) { ended = true; return questionnaire(info); }
+          } catch (err) { /* the server is away: keep trying */ }
+        }
+        setTimeout(connect, delay);
+        delay = Math.min(delay * 2, TIMING.ROOM_RETRY_MAX_MS);
+      };
+    }
+    connect();
   }
 
   function saving(info, outbox) {

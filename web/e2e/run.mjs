@@ -11,6 +11,7 @@ import path from "node:path";
 import zlib from "node:zlib";
 import { execFileSync, spawn } from "node:child_process";
 import { fileURLToPath } from "node:url";
+import { roomsFlow } from "./rooms.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -689,6 +690,7 @@ async function studyFlow(database) {
 }
 
 await studyFlow([]);
+const roomsPerf = await roomsFlow({ browser, root, site, check, shot });
 if (process.env.ADVISER_TEST_POSTGRES) {
   const base = process.env.ADVISER_TEST_POSTGRES;
   const name = `adviser_e2e_${process.pid}`;
@@ -711,7 +713,7 @@ for (const [name, body] of served) {
 }
 const frameMs = perf.frame_ms;
 delete perf.frame_ms;
-const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, pages: perf, frame_ms: frameMs, study: studyPerf };
+const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, pages: perf, frame_ms: frameMs, study: studyPerf, rooms: roomsPerf };
 fs.writeFileSync(path.join(shots, "perf.json"), JSON.stringify(report, null, 2));
 console.log(JSON.stringify(report));
 check(gz < 400 * 1024, `the page transfers ${gz} bytes gzipped (goal: under 400 KB)`);
@@ -719,6 +721,10 @@ check(gz < 400 * 1024, `the page transfers ${gz} bytes gzipped (goal: under 400 
 console.log(`study page: ${studyPerf.transfer_bytes} bytes transferred (wasm ${studyPerf.wasm_encoding}; goal 220 KB with Brotli), ` +
   `consent -> first frame ${studyPerf.consent_to_first_frame_ms} ms (goal 150), reload -> first frame ${studyPerf.reload_first_frame_ms} ms ` +
   `with ${studyPerf.reload_transfer_bytes} bytes (goal 400), cold first page ${perf["least-limiting"].first_frame_ms} ms (goal 700)`);
+console.log(`rooms: a move shows on the partner's screen in ${roomsPerf.partner_sees_move_p95_ms} ms at p95 ` +
+  `(median ${roomsPerf.partner_sees_move_median_ms} ms; goal: p95 under 100 ms); the partner's page has it after ` +
+  `${roomsPerf.partner_page_has_move_p95_ms} ms at p95 (median ${roomsPerf.partner_page_has_move_median_ms} ms); ` +
+  `the bot took a closed seat after ${roomsPerf.bot_takes_seat_ms} ms`);
 if (failures > 0) {
   console.log(`${failures} browser check(s) failed`);
   process.exit(1);

@@ -4,6 +4,7 @@
 
 mod duo;
 mod params;
+mod remote;
 mod render;
 mod render_duo;
 mod web;
@@ -52,6 +53,10 @@ pub struct StudyConfig {
     /// The log so far (header first), to continue after a reload.
     #[serde(default)]
     pub resume: Vec<String>,
+    /// A seat in a room of the study server (several humans): the server
+    /// runs the kitchen, the page carries its messages.
+    #[serde(default)]
+    pub room: Option<remote::RoomSeat>,
 }
 
 impl Screen {
@@ -102,6 +107,8 @@ pub struct App {
     page_loaded: f64,
     /// Several players on one screen (pilot mode).
     pub duo: Option<duo::Duo>,
+    /// This participant's seat in a room of the study server.
+    pub remote: Option<remote::Remote>,
 }
 
 /// What the tables loaded into: one human's kitchen, or several humans'.
@@ -272,6 +279,47 @@ impl App {
             } else {
                 self.anim_end = self.now + self.options().step_ms as f64;
             }
+        }
+    }
+
+    /// One frame of a seat in a room: the server's messages, then this participant's key.
+    fn update_remote(&mut self, key: Option<HumanInput>) {
+        let duration_ms = self.options().duration_s as f64 * 1000.0;
+        let step_ms = self.options().step_ms as f64;
+        let fade_ms = self.options().fade_ms as f64;
+        for text in web::room_take() {
+            let Some(r) = &mut self.remote else { return };
+            match r.take(&text) {
+                remote::Event::None => {}
+                remote::Event::Clock(left) => {
+                    // The server's clock: started so long ago that `left` remains.
+                    self.started = self.now - (duration_ms - left);
+                    if self.screen == Screen::Start {
+                        self.screen = Screen::Playing;
+                    }
+                }
+                remote::Event::Round { reset, remaining_ms } => {
+                    self.started = self.now - (duration_ms - remaining_ms);
+                    if self.screen == Screen::Start {
+                        self.screen = Screen::Playing;
+                    }
+                    if reset {
+                        self.fade_end = self.now + fade_ms;
+                        self.anim_end = self.now;
+                    } else {
+                        self.anim_end = self.now + step_ms;
+                    }
+                }
+                remote::Event::Ended => self.screen = Screen::End,
+            }
+        }
+        if self.screen != Screen::Playing || self.now < self.anim_end || self.now < self.fade_end {
+            return; // keys during the animation or the fade are ignored
+        }
+        if let (Some(k), Some(r)) = (key, &mut self.remote)
+            && let Some(msg) = r.move_for(k)
+        {
+            web::room_send(&msg);
         }
     }
 
@@ -448,6 +496,7 @@ async fn main() {
         paused: None,
         page_loaded: web::now_ms(),
         duo: None,
+        remote: None,
     };
     let mut loaded: Option<Loaded> = None;
     // A study page hands over the server's session; otherwise the URL decides (pilot mode).
@@ -456,6 +505,8 @@ async fn main() {
             Ok(c) => {
                 app.study = true;
                 app.resume = c.resume;
+                let humans = c.room.as_ref().map_or(1, |r| r.humans);
+                app.remote = c.room.as_ref().map(remote::Remote::new);
                 Ok(params::Params {
                     condition: c.condition,
                     participant_id: Some(c.participant_id),
@@ -464,7 +515,7 @@ async fn main() {
                     seed: Some(c.seed),
                     duration_s: c.duration_s,
                     scenario: c.scenario,
-                    humans: 1,
+                    humans,
                     priority: kitchen::crowd::Priority::Nearest,
                     duty: kitchen::crowd::Duty::Every,
                 })
@@ -516,7 +567,19 @@ async fn main() {
         frames += 1;
         app.now = web::now_ms();
         let key = key_input();
-        if app.screen == Screen::Start
+        if app.remote.is_some() {
+            // A seat in a room: Start says ready; the server starts the clock.
+            if app.screen == Screen::Start
+                && loaded.is_some()
+                && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
+                && let Some(r) = &mut app.remote
+                && !r.ready
+            {
+                r.ready = true;
+                web::room_send(r#"{"type":"ready"}"#);
+            }
+            app.update_remote(key);
+        } else if app.screen == Screen::Start
             && let Some(l) = &loaded
             && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
         {
@@ -539,9 +602,12 @@ async fn main() {
         } else {
             render::draw(&app, kitchen.as_deref());
         }
-        let view = match &app.duo {
-            Some(d) => d.published(),
-            None => app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default(),
+        let view = match (&app.duo, &app.remote) {
+            (Some(d), _) => d.published(),
+            (None, Some(r)) => r.published(),
+            (None, None) => {
+                app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default()
+            }
         };
         let screen = match (&app.screen, &kitchen) {
             _ if app.paused.is_some() => "paused",

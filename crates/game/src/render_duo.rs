@@ -9,6 +9,7 @@ use layout::{HumanId, Layout, Pos, Pose};
 use macroquad::prelude::*;
 
 use crate::duo::Duo;
+use crate::remote::Remote;
 use crate::render::{
     Board, GREEN, INK, PAPER, START_BUTTON, arrow, button, button_rect, cross, draw_cells, draw_error, ingredient,
     inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered, tray_and_plate_rects, txt, wrap,
@@ -24,16 +25,96 @@ fn colour(h: usize) -> Color {
     COLOURS[h % COLOURS.len()]
 }
 
+/// What the game screen of several players shows: the views before and
+/// after the last step, who has chosen, and (in a room) whose seat this is.
+pub(crate) struct Frame<'a> {
+    view: &'a CrowdView,
+    prev: &'a CrowdView,
+    pending: Vec<bool>,
+    own: Option<usize>,
+}
+
+impl Duo {
+    fn frame(&self) -> Frame<'_> {
+        Frame {
+            view: &self.view,
+            prev: &self.prev,
+            pending: self.pending.iter().map(Option::is_some).collect(),
+            own: None,
+        }
+    }
+}
+
+impl Remote {
+    fn frame(&self) -> Option<Frame<'_>> {
+        let view = self.view.as_ref()?;
+        Some(Frame {
+            view,
+            prev: self.prev.as_ref().unwrap_or(view),
+            pending: self.pending.clone(),
+            own: Some(self.seat),
+        })
+    }
+}
+
 /// Draw the current screen of a game of several players (what
 /// `render::draw` is for one).
 pub(crate) fn draw(app: &App, kitchen: Option<&Kitchen>) {
     clear_background(PAPER);
-    match (&app.screen, kitchen, &app.duo) {
+    let frame = app.duo.as_ref().map(Duo::frame).or_else(|| app.remote.as_ref().and_then(Remote::frame));
+    match (&app.screen, kitchen, frame) {
         (Screen::Error(msg), _, _) => draw_error(msg),
+        (Screen::Start, k, _) if app.remote.is_some() => draw_room_start(app, k),
         (Screen::Start, k, _) => draw_start(app, k),
-        (Screen::Playing, Some(k), Some(d)) => draw_game(app, d, k),
-        (Screen::End, _, Some(d)) => draw_end(app, d),
+        (Screen::Playing, Some(k), Some(f)) => draw_game(app, &f, k),
+        (Screen::End, _, Some(f)) => draw_end(app, &f),
         _ => {}
+    }
+}
+
+/// The start screen of a seat in a room: which cook is this participant's,
+/// the keys, the legend, and Ready (then: waiting for the partner).
+fn draw_room_start(app: &App, k: Option<&Kitchen>) {
+    let Some(r) = &app.remote else { return };
+    let (w, h) = (screen_width(), screen_height());
+    let size = (h / 28.0).max(18.0);
+    text_centered("Make burgers with the robot and your partner", w / 2.0, h * 0.1, size * 1.6, INK);
+    let x = w * 0.18;
+    let mut y = h * 0.18;
+    let trays: Vec<&str> = k.map_or(Vec::new(), |k| k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect());
+    let listed = if trays.is_empty() { String::new() } else { format!(" ({})", trays.join(", ")) };
+    let colour_name = ["blue", "orange"][r.seat % 2];
+    let lines = [
+        format!(
+            "You are cook {} ({colour_name}). Your partner, in another browser, is the other cook; the robot shares the kitchen with you both. Collect one of each ingredient{listed} and deliver the burger to your own plate.",
+            r.seat + 1
+        ),
+        "Move with the arrow keys; Space waits. A step happens when you and your partner have both chosen (or shortly after the first of you has); the robot moves with you.".to_string(),
+        "The speech bubble headed by your figure is your advice: follow it. Reaching into the robot's tray, or against your advice, resets everything.".to_string(),
+        format!("The game lasts {} seconds.", app.params.as_ref().map_or(120, |p| p.duration_s)),
+    ];
+    for l in &lines {
+        y = wrap(l, x, y, w * 0.64, size, INK) + size * 0.4;
+    }
+    let s = (h * 0.065).max(48.0);
+    if app.params.as_ref().is_some_and(|p| p.condition == Condition::LeastLimiting) {
+        let cy = y + s * 0.6;
+        person(vec2(x + s * 0.5, cy), s, colour(r.seat));
+        cross(vec2(x + s * 1.5, cy), s);
+        ingredient("lettuce", vec2(x + s * 2.5, cy), s);
+        txt("in your bubble: do not reach into this tray now", x + s * 3.2, cy + s * 0.1, size, INK);
+    }
+    let b = button_rect(START_BUTTON);
+    match (k, r.ready) {
+        (Some(_), false) => button(b, "Ready"),
+        (Some(_), true) => {
+            draw_rectangle(b.x, b.y, b.w, b.h, Color::new(0.6, 0.6, 0.6, 1.0));
+            text_centered("Waiting for your partner...", b.x + b.w / 2.0, b.y + b.h * 0.66, b.h * 0.32, WHITE);
+        }
+        (None, _) => {
+            draw_rectangle(b.x, b.y, b.w, b.h, Color::new(0.6, 0.6, 0.6, 1.0));
+            text_centered("Loading...", b.x + b.w / 2.0, b.y + b.h * 0.66, b.h * 0.5, WHITE);
+        }
     }
 }
 
@@ -77,13 +158,16 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
     }
 }
 
-/// The end screen: the session id, each player's burgers, the log download.
-fn draw_end(app: &App, d: &Duo) {
+/// The end screen: the session id, each player's burgers, the log download
+/// (a room's log is the server's: no download).
+fn draw_end(app: &App, d: &Frame<'_>) {
     let (w, h) = (screen_width(), screen_height());
     text_centered("Thank you! The game is over.", w / 2.0, h * 0.18, h / 14.0, INK);
-    text_centered("Your session id:", w / 2.0, h * 0.32, h / 22.0, INK);
-    text_centered(&app.participant_id, w / 2.0, h * 0.47, h / 7.0, GREEN);
-    button(button_rect(crate::render::DOWNLOAD_BUTTON), "Download log");
+    if d.own.is_none() {
+        text_centered("Your session id:", w / 2.0, h * 0.32, h / 22.0, INK);
+        text_centered(&app.participant_id, w / 2.0, h * 0.47, h / 7.0, GREEN);
+        button(button_rect(crate::render::DOWNLOAD_BUTTON), "Download log");
+    }
     let per: Vec<String> =
         d.view.human_burgers.iter().enumerate().map(|(i, b)| format!("player {} {b}", i + 1)).collect();
     text_centered(
@@ -100,9 +184,9 @@ fn target_pos(layout: &Layout, h: usize, pose: Pose) -> Option<Pos> {
 }
 
 /// The game screen.
-fn draw_game(app: &App, d: &Duo, k: &Kitchen) {
-    let view = &d.view;
-    let prev = &d.prev;
+fn draw_game(app: &App, d: &Frame<'_>, k: &Kitchen) {
+    let view = d.view;
+    let prev = d.prev;
     let layout = k.layout();
     let board = Board::new(layout);
     let c = board.cell;
@@ -134,7 +218,7 @@ fn draw_game(app: &App, d: &Duo, k: &Kitchen) {
         person(p, c * 0.8, colour(h));
         text_centered(&format!("{}", h + 1), p.x, p.y + c * 0.42, c * 0.22, colour(h));
         // Chosen, waiting for the partner.
-        if d.pending.get(h).copied().flatten().is_some() && !view.withdrawing[h] {
+        if d.pending.get(h).copied().unwrap_or(false) && !view.withdrawing[h] {
             draw_circle(p.x + c * 0.33, p.y - c * 0.33, c * 0.1, colour(h));
             draw_circle_lines(p.x + c * 0.33, p.y - c * 0.33, c * 0.1, 2.0, WHITE);
         }
@@ -151,7 +235,12 @@ fn draw_game(app: &App, d: &Duo, k: &Kitchen) {
         let y = h * (0.06 + 0.3 * i as f32);
         // The panel with its title in the player's colour.
         inventory_panel("", inv, layout, left, y, width, size);
-        txt(&format!("Player {} ({})", i + 1, KEYS[i % 2]), left, y, size, colour(i));
+        let who = match d.own {
+            None => format!("Player {} ({})", i + 1, KEYS[i % 2]),
+            Some(o) if o == i => format!("You, cook {} (arrow keys)", i + 1),
+            Some(_) => format!("Your partner, cook {}", i + 1),
+        };
+        txt(&who, left, y, size, colour(i));
     }
     inventory_panel("Robot's ingredients", &view.robot_inventory, layout, left, h * 0.66, width, size);
     let right = board.x + c * layout.width as f32 + board.x * 0.1;

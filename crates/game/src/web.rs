@@ -123,6 +123,32 @@ mod imp {
         });
     }
 
+    /// The room messages the page has received since the last call
+    /// (`window.adviserRoom.take()`, an array of JSON texts).
+    pub fn room_take() -> Vec<String> {
+        let run = || -> Option<Vec<String>> {
+            let window = web_sys::window()?;
+            let room = js_sys::Reflect::get(&window, &"adviserRoom".into()).ok()?;
+            let take = js_sys::Reflect::get(&room, &"take".into()).ok()?;
+            let f = take.dyn_ref::<js_sys::Function>()?;
+            let arr: js_sys::Array = f.call0(&room).ok()?.dyn_into().ok()?;
+            Some(arr.iter().filter_map(|v| v.as_string()).collect())
+        };
+        run().unwrap_or_default()
+    }
+
+    /// Send a message to the room (`window.adviserRoom.send(text)`).
+    pub fn room_send(text: &str) {
+        let run = || -> Option<()> {
+            let window = web_sys::window()?;
+            let room = js_sys::Reflect::get(&window, &"adviserRoom".into()).ok()?;
+            let send = js_sys::Reflect::get(&room, &"send".into()).ok()?;
+            send.dyn_ref::<js_sys::Function>()?.call1(&room, &JsValue::from_str(text)).ok()?;
+            Some(())
+        };
+        let _ = run();
+    }
+
     /// Offer `text` as a file download.
     pub fn download(name: &str, text: &str) {
         let run = || -> Option<()> {
@@ -190,6 +216,14 @@ mod imp {
 
     /// No hook natively.
     pub fn publish_geometry(_json: &str) {}
+
+    /// No room natively.
+    pub fn room_take() -> Vec<String> {
+        Vec::new()
+    }
+
+    /// No room natively.
+    pub fn room_send(_text: &str) {}
 
     /// Natively the log is written to the current directory.
     pub fn download(name: &str, text: &str) {

@@ -269,13 +269,6 @@ impl Server {
         let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));
         let store = store::Store::open(&db, config.sync).await?;
         let mut warnings: Vec<String> = data_warning.into_iter().collect();
-        if let Some(r) = &study.rooms {
-            warnings.push(format!(
-                "the study has `humans = {}`: its rooms run over /api/room/socket (and `adviser loadtest --humans {}`), \
-                 but the browser page for rooms is not built yet, so participants cannot play it in a browser",
-                r.humans, r.humans
-            ));
-        }
         if store.shared() {
             // Every instance on one database must serve the same study: the
             // first to start records its files' hash, the others compare.

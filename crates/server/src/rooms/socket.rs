@@ -34,6 +34,9 @@ const MAX_FRAME: usize = 4096;
 
 static CONNECTIONS: AtomicU64 = AtomicU64::new(1);
 
+/// A connection that sends nothing for this long is taken for dropped.
+const IDLE: std::time::Duration = std::time::Duration::from_secs(10);
+
 /// Upgrade to the room socket after checking the session.
 pub async fn room_socket(
     State(state): State<Arc<AppState>>,
@@ -101,6 +104,13 @@ async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
                         Ok(at) => break at,
                         Err(_) => { drop(tx); let _ = writer.await; return; }
                     },
+                    _ = tokio::time::sleep(IDLE) => {
+                        // Silent in the lobby: gone (it waits anew when it reconnects).
+                        rooms.left(&row.session, conn);
+                        drop(tx);
+                        writer.abort();
+                        return;
+                    }
                     msg = stream.next() => match msg {
                         Some(Ok(Message::Text(t))) => match serde_json::from_str::<ClientMsg>(&t) {
                             Ok(ClientMsg::Ping { t }) => say(ServerMsg::Pong { t }.text()),
@@ -138,7 +148,8 @@ async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
     if task.send(RoomMsg::Join { seat, conn, tx: tx.clone() }).is_err() {
         say(ServerMsg::End { room: &room_key, rounds: 0 }.text());
     }
-    while let Some(msg) = stream.next().await {
+    // A socket silent this long is taken for dropped (the page pings every few seconds).
+    while let Ok(Some(msg)) = tokio::time::timeout(IDLE, stream.next()).await {
         let text = match msg {
             Ok(Message::Text(t)) => t,
             Ok(Message::Binary(_)) => {

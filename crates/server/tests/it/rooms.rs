@@ -249,7 +249,6 @@ async fn two_participants_case(s: TestServer) {
 #[tokio::test]
 async fn a_lone_participant_plays_with_a_simulated_partner_after_the_lobby_timeout() {
     let s = TestServer::start(&duo_study("")).await;
-    assert!(s.warnings.iter().any(|w| w.contains("browser page for rooms is not built")), "{:?}", s.warnings);
     let (_, a) = create(&mut s.client(), "alone").await;
     let a = a.unwrap();
     let t = std::time::Instant::now();
