@@ -34,7 +34,10 @@ fn median(xs: &mut [f64]) -> Option<f64> {
 /// median seconds from each stage to the next (over sessions that reached
 /// both with their times recorded).
 pub fn funnel(sessions: &[&StageTimes]) -> Value {
-    let reached = |s: &StageTimes| -> [bool; 5] { [true, s.started, s.ended, s.answered, s.finished_ms.is_some()] };
+    // A room's participant holds no lines of its own: its room's start time marks the game's start.
+    let reached = |s: &StageTimes| -> [bool; 5] {
+        [true, s.started || s.started_ms.is_some(), s.ended, s.answered, s.finished_ms.is_some()]
+    };
     let times = |s: &StageTimes| -> [Option<i64>; 5] {
         [Some(s.created_ms), s.started_ms, s.ended_ms, s.answers_ms, s.finished_ms]
     };
