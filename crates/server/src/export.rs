@@ -232,6 +232,22 @@ pub(crate) fn name_of<T: serde::Serialize>(v: &T) -> String {
     }
 }
 
+/// The `advice`, `advice_forbidden`, `advice_encouraged` and `advice_text` cells of one advice.
+pub(crate) fn advice_cells(a: &kitchen::Advice) -> [String; 4] {
+    match a {
+        kitchen::Advice::None => ["none".to_string(), String::new(), String::new(), String::new()],
+        kitchen::Advice::LeastLimiting { forbidden, encouraged } => {
+            ["least-limiting".to_string(), forbidden.join(";"), encouraged.join(";"), String::new()]
+        }
+        kitchen::Advice::NextMove { human_move } => {
+            [format!("next-move:{}", name_of(human_move)), String::new(), String::new(), String::new()]
+        }
+        kitchen::Advice::Text { forbidden, encouraged, sentence } => {
+            ["text".to_string(), forbidden.join(";"), encouraged.join(";"), sentence.clone()]
+        }
+    }
+}
+
 /// One `steps.csv` row of a step record.
 pub fn step_record(
     state: &AppState,
@@ -244,18 +260,7 @@ pub fn step_record(
     let b = |v: bool| if v { "True" } else { "False" }.to_string();
     let [hx, hy, hr] = pose_cells(state, &r.human);
     let [rx, ry, rr] = pose_cells(state, &r.robot_pose);
-    let (advice, forbidden, encouraged, text) = match &r.advice {
-        kitchen::Advice::None => ("none".to_string(), String::new(), String::new(), String::new()),
-        kitchen::Advice::LeastLimiting { forbidden, encouraged } => {
-            ("least-limiting".to_string(), forbidden.join(";"), encouraged.join(";"), String::new())
-        }
-        kitchen::Advice::NextMove { human_move } => {
-            (format!("next-move:{}", name_of(human_move)), String::new(), String::new(), String::new())
-        }
-        kitchen::Advice::Text { forbidden, encouraged, sentence } => {
-            ("text".to_string(), forbidden.join(";"), encouraged.join(";"), sentence.clone())
-        }
-    };
+    let [advice, forbidden, encouraged, text] = advice_cells(&r.advice);
     vec![
         pid.to_string(),
         session.to_string(),

@@ -15,7 +15,9 @@ use kitchen::crowd::{Controller, CrowdLog, CrowdRecord};
 use crate::AppState;
 use crate::auth::Researcher;
 use crate::error::{AppError, ErrorCode};
-use crate::export::{STEP_COLUMNS, csv_line, name_of, pose_cells, session_columns, session_record, stream};
+use crate::export::{
+    STEP_COLUMNS, advice_cells, csv_line, name_of, pose_cells, session_columns, session_record, stream,
+};
 use crate::rows::{RoomRow, iso8601};
 use crate::store::{Snapshot, StoreError};
 
@@ -211,18 +213,8 @@ fn seat_step_cells(state: &AppState, row: &RoomRow, h: usize, r: &CrowdRecord) -
     let seat = &row.seats[h];
     let [hx, hy, hr] = r.humans.get(h).map_or_else(Default::default, |p| pose_cells(state, p));
     let [rx, ry, rr] = pose_cells(state, &r.robot_pose);
-    let (advice, forbidden, encouraged, text) = match r.advice.get(h) {
-        None | Some(kitchen::Advice::None) => ("none".to_string(), String::new(), String::new(), String::new()),
-        Some(kitchen::Advice::LeastLimiting { forbidden, encouraged }) => {
-            ("least-limiting".to_string(), forbidden.join(";"), encouraged.join(";"), String::new())
-        }
-        Some(kitchen::Advice::NextMove { human_move }) => {
-            (format!("next-move:{}", name_of(human_move)), String::new(), String::new(), String::new())
-        }
-        Some(kitchen::Advice::Text { forbidden, encouraged, sentence }) => {
-            ("text".to_string(), forbidden.join(";"), encouraged.join(";"), sentence.clone())
-        }
-    };
+    let [advice, forbidden, encouraged, text] =
+        r.advice.get(h).map_or_else(|| advice_cells(&kitchen::Advice::None), advice_cells);
     let info = r.seats.get(h);
     let mut cells = vec![
         seat.participant_id.clone(),

@@ -2,10 +2,9 @@
 //! restart, every acknowledged round still there, every room finishing; the
 //! room logs replay with `adviser replay`.
 
-use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Child;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
@@ -14,7 +13,7 @@ use serde_json::json;
 use server::client::Client;
 use server::rooms::client::{RoomClient, cycle_move};
 
-use crate::serve::{repo, rt, token};
+use crate::serve::{repo, rt, spawn_study, token};
 
 const STUDY: &str = "id = \"duo-kill\"\ntitle = \"Two cooks\"\nscenario = \"burger-duo\"\n\
     conditions = [\"least-limiting\", \"no-advice\"]\nduration_s = 24\nhumans = 2\nlobby_timeout_s = 60\n\
@@ -23,29 +22,8 @@ const STUDY: &str = "id = \"duo-kill\"\ntitle = \"Two cooks\"\nscenario = \"burg
 fn spawn_rooms(dir: &Path) -> (Child, SocketAddr) {
     let study = dir.join("duo.toml");
     std::fs::write(&study, STUDY).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_adviser"))
-        .arg("serve")
-        .arg("--study")
-        .arg(&study)
-        .arg("--scenarios")
-        .arg(repo().join("assets/scenarios"))
-        .arg("--data")
-        .arg(dir.join("data"))
-        .args(["--bind", "127.0.0.1:0", "--web"])
-        .arg(dir.join("no-web"))
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let addr = loop {
-        let l = lines.next().expect("adviser serve printed its banner").unwrap();
-        if let Some(rest) = l.strip_prefix("researcher page: http://") {
-            break rest.trim_end_matches("/researcher").parse().unwrap();
-        }
-    };
-    std::thread::spawn(move || for _ in lines {});
-    (child, addr)
+    let scenarios = repo().join("assets/scenarios");
+    spawn_study(&study, &dir.join("data"), &["--scenarios", scenarios.to_str().unwrap()])
 }
 
 /// Play one seat until the room ends (`true`) or the connection fails

@@ -25,11 +25,16 @@ fn spawn(data: &Path) -> (Child, SocketAddr) {
 
 /// [`spawn`] with more arguments (`--database URL`).
 pub fn spawn_with(data: &Path, extra: &[&str]) -> (Child, SocketAddr) {
+    spawn_study(&repo().join("assets/studies/burger-study.toml"), data, extra)
+}
+
+/// [`spawn_with`] for another study file.
+pub fn spawn_study(study: &Path, data: &Path, extra: &[&str]) -> (Child, SocketAddr) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_adviser"))
         .arg("serve")
         .args(extra)
         .arg("--study")
-        .arg(repo().join("assets/studies/burger-study.toml"))
+        .arg(study)
         .arg("--data")
         .arg(data)
         .args(["--bind", "127.0.0.1:0", "--web"])
