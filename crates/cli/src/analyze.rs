@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result};
 use clap::Args;
 
-use crate::Outcome;
+use crate::outcome::Outcome;
 
 /// Arguments of `adviser analyze`.
 #[derive(Args)]

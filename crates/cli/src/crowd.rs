@@ -14,7 +14,7 @@ use kitchen::{Kitchen, Options};
 use serde::Serialize;
 use synthesis::Tables;
 
-use crate::Outcome;
+use crate::outcome::Outcome;
 use crate::sim_args::{ReplayArgs, SimulateArgs, load_tables, write_rows};
 
 /// A row per human and session.

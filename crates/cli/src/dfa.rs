@@ -9,7 +9,7 @@ use clap::Args;
 use ltlf::{Dfa, DfaBuilder};
 use serde::Serialize;
 
-use crate::Outcome;
+use crate::outcome::Outcome;
 
 /// Arguments of `adviser dfa`.
 #[derive(Args)]

@@ -7,6 +7,7 @@
 mod analyze;
 mod crowd;
 mod dfa;
+mod outcome;
 mod serve;
 mod sim;
 mod sim_args;
@@ -15,6 +16,8 @@ mod synth;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+use crate::outcome::Outcome;
 
 /// Assume-guarantee task planning with a human in the loop.
 #[derive(Parser)]
@@ -45,14 +48,6 @@ enum Command {
     Loadtest(serve::LoadtestArgs),
     /// Copy a study database to another (SQLite to PostgreSQL), checked by counts and hashes of every log.
     Migrate(serve::MigrateArgs),
-}
-
-/// How a subcommand ended, when it did not fail outright.
-pub enum Outcome {
-    /// Success.
-    Ok,
-    /// The input was rejected; the message was already printed.
-    BadInput,
 }
 
 // `adviser dfa` alone. It runs once per formula, often on many formulas in

@@ -8,7 +8,7 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use kitchen::BotKind;
 
-use crate::Outcome;
+use crate::outcome::Outcome;
 
 /// Durability of commits.
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -151,7 +151,7 @@ fn run_room_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
         eprintln!("--humans 2 to 4 takes one --url and --rooms from 1 to 5000");
         return Ok(Outcome::BadInput);
     }
-    let opts = server::rooms::load::RoomLoadOptions {
+    let opts = loadgen::rooms::Options {
         url: args.url[0].clone(),
         rooms: args.rooms,
         humans: args.humans,
@@ -159,7 +159,7 @@ fn run_room_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
         max_seconds: args.max_seconds.clamp(1, 3600),
     };
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().context("tokio runtime")?;
-    let report = rt.block_on(server::rooms::load::run(opts)).context("load test")?;
+    let report = rt.block_on(loadgen::rooms::run(opts)).context("load test")?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -189,7 +189,7 @@ pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
         return run_room_loadtest(args);
     }
     for url in &args.url {
-        if let Err(e) = server::client::loopback_addr(url) {
+        if let Err(e) = loadgen::http::loopback_addr(url) {
             eprintln!("{e}");
             return Ok(Outcome::BadInput);
         }
@@ -198,7 +198,7 @@ pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
         eprintln!("--participants (1 to 1000000), --concurrency and --batch must be positive");
         return Ok(Outcome::BadInput);
     }
-    let opts = server::loadtest::LoadOptions {
+    let opts = loadgen::participants::Options {
         urls: args.url.clone(),
         participants: args.participants,
         concurrency: args.concurrency,
@@ -211,7 +211,7 @@ pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
     // One thread: the server gets the other core, and the generator's tasks
     // never contend with each other for a lock or a cache line.
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().context("tokio runtime")?;
-    let report = rt.block_on(server::loadtest::run(opts)).context("load test")?;
+    let report = rt.block_on(loadgen::participants::run(opts)).context("load test")?;
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 use kitchen::{Kitchen, Log, Options, SessionResult, ViolationRule, replay, simulate};
 use serde::Serialize;
 
-use crate::Outcome;
+use crate::outcome::Outcome;
 use crate::sim_args::{ReplayArgs, SimulateArgs, load_tables, write_rows};
 
 /// A results row with the original study's column names first.

@@ -9,7 +9,7 @@ use layout::{ScenarioError, parse_scenario};
 use serde::Serialize;
 use synthesis::{Options, PHASES, SynthError, synthesize_timed};
 
-use crate::Outcome;
+use crate::outcome::Outcome;
 
 /// Arguments of `adviser synth`.
 #[derive(Args)]

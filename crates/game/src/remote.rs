@@ -5,8 +5,9 @@
 //! The page owns the WebSocket (and reconnects it); messages arrive
 //! through `window.adviserRoom` and moves leave through it.
 
-use kitchen::crowd::{CrowdRecord, CrowdView};
-use layout::{Dir, HumanInput};
+use kitchen::crowd::{Controller, CrowdView};
+use layout::HumanInput;
+use room_wire::{ClientMsg, Refusal, SeatState, ServerMsg};
 use serde::Deserialize;
 
 /// Which seat the page's participant has (from `window.adviserStudy.room`).
@@ -16,44 +17,6 @@ pub struct RoomSeat {
     pub seat: u32,
     /// Seats in the room.
     pub humans: u32,
-}
-
-#[derive(Clone, Debug, Deserialize)]
-struct SeatMsg {
-    controller: String,
-    connected: bool,
-    pending: bool,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(tag = "type", rename_all = "lowercase")]
-enum Msg {
-    State {
-        round: u32,
-        started: bool,
-        remaining_ms: f64,
-        view: CrowdView,
-        seats: Vec<SeatMsg>,
-    },
-    Round {
-        record: Box<CrowdRecord>,
-        view: CrowdView,
-        remaining_ms: f64,
-        seats: Vec<SeatMsg>,
-    },
-    Pending {
-        seat: u32,
-        round: u32,
-    },
-    Seats {
-        seats: Vec<SeatMsg>,
-    },
-    End,
-    Error {
-        code: String,
-    },
-    #[serde(other)]
-    Other,
 }
 
 /// What a message means for the app.
@@ -101,18 +64,6 @@ pub struct Remote {
     pub refused: Option<String>,
 }
 
-/// A key's name on the socket.
-fn input_name(i: HumanInput) -> Option<&'static str> {
-    Some(match i {
-        HumanInput::Key(Dir::Up) => "up",
-        HumanInput::Key(Dir::Down) => "down",
-        HumanInput::Key(Dir::Left) => "left",
-        HumanInput::Key(Dir::Right) => "right",
-        HumanInput::Wait => "wait",
-        HumanInput::None => return None,
-    })
-}
-
 impl Remote {
     /// A seat before the server has said anything.
     pub fn new(s: &RoomSeat) -> Remote {
@@ -132,11 +83,11 @@ impl Remote {
         }
     }
 
-    fn seats(&mut self, seats: &[SeatMsg]) {
+    fn seats(&mut self, seats: &[SeatState]) {
         for (h, s) in seats.iter().enumerate() {
             if h < self.pending.len() {
                 self.pending[h] = s.pending;
-                self.bot[h] = s.controller == "bot";
+                self.bot[h] = s.controller == Controller::Bot;
                 self.connected[h] = s.connected;
             }
         }
@@ -144,26 +95,26 @@ impl Remote {
 
     /// Take one message from the server.
     pub fn take(&mut self, text: &str) -> Event {
-        let Ok(m) = serde_json::from_str::<Msg>(text) else { return Event::None };
+        let Ok(m) = ServerMsg::parse(text) else { return Event::None };
         match m {
-            Msg::State { round, started, remaining_ms, view, seats } => {
+            ServerMsg::State { round, started, remaining_ms, view, seats, .. } => {
                 self.round = round;
                 self.seats(&seats);
                 self.prev = Some(view.clone());
                 self.view = Some(view);
                 self.started = started;
-                if started { Event::Clock(remaining_ms) } else { Event::None }
+                if started { Event::Clock(remaining_ms as f64) } else { Event::None }
             }
-            Msg::Round { record, view, remaining_ms, seats } => {
+            ServerMsg::Round { record, view, remaining_ms, seats } => {
                 self.round = record.index + 1;
                 self.prev =
                     if record.reset { Some(view.clone()) } else { self.view.take().or_else(|| Some(view.clone())) };
                 self.view = Some(view);
                 self.seats(&seats);
                 self.refused = None;
-                Event::Round { reset: record.reset, remaining_ms }
+                Event::Round { reset: record.reset, remaining_ms: remaining_ms as f64 }
             }
-            Msg::Pending { seat, round } => {
+            ServerMsg::Pending { seat, round, .. } => {
                 if round == self.round
                     && let Some(p) = self.pending.get_mut(seat as usize)
                 {
@@ -171,23 +122,24 @@ impl Remote {
                 }
                 Event::None
             }
-            Msg::Seats { seats } => {
+            ServerMsg::Seats { seats } => {
                 self.seats(&seats);
                 Event::None
             }
-            Msg::End => {
+            ServerMsg::End { .. } => {
                 self.ended = true;
                 Event::Ended
             }
-            Msg::Error { code } => {
+            ServerMsg::Error { code, .. } => {
                 // A refused move: this seat may choose again.
-                if code != "already_moved" {
+                if code != Refusal::AlreadyMoved {
                     self.pending[self.seat] = false;
                 }
-                self.refused = Some(code);
+                self.refused = Some(code.code().to_string());
                 Event::None
             }
-            Msg::Other => Event::None,
+            // The page handles the lobby, the match and the pongs.
+            ServerMsg::Lobby { .. } | ServerMsg::Matched { .. } | ServerMsg::Pong { .. } => Event::None,
         }
     }
 
@@ -198,9 +150,9 @@ impl Remote {
         if !self.started || self.ended || self.pending[self.seat] || view.withdrawing[self.seat] {
             return None;
         }
-        let name = input_name(key)?;
+        let msg = ClientMsg::moving(self.round, key)?;
         self.pending[self.seat] = true;
-        Some(serde_json::json!({ "type": "move", "round": self.round, "input": name }).to_string())
+        Some(msg.text())
     }
 
     /// The view and seat state for the page hook (`window.adviser.view()`).
@@ -221,6 +173,7 @@ impl Remote {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use layout::Dir;
 
     #[test]
     fn a_seat_moves_once_per_round_and_again_after_a_refusal() {
@@ -243,7 +196,7 @@ mod tests {
             {"controller": "human", "connected": true, "simulated": false, "pending": false}
         ]);
         let state = serde_json::json!({"type": "state", "room": "r", "seat": 1, "condition": "no-advice", "round": 3,
-            "started": true, "remaining_ms": 5000.0, "view": view, "seats": seats, "last": null});
+            "started": true, "remaining_ms": 5000, "view": view, "seats": seats, "last": null});
         assert_eq!(r.take(&state.to_string()), Event::Clock(5000.0));
         assert!(r.view.is_some());
         let m = r.move_for(HumanInput::Key(Dir::Left)).unwrap();

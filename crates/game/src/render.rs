@@ -5,7 +5,7 @@ use kitchen::{Advice, Arrow, Condition, Kitchen, View};
 use layout::{Cell, HumanMove, Layout, Pos, Pose};
 use macroquad::prelude::*;
 
-use crate::{App, Screen};
+use crate::app::{App, Screen};
 
 pub(crate) const INK: Color = Color::new(0.12, 0.12, 0.14, 1.0);
 pub(crate) const PAPER: Color = Color::new(0.97, 0.96, 0.93, 1.0);
@@ -503,7 +503,7 @@ fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Ve
 fn text_examples(k: &Kitchen) -> Vec<String> {
     let layout = k.layout();
     let names = kitchen::words::Names::of_layout(layout);
-    let cube = |i: usize| synthesis::NamedCube {
+    let cube = |i: usize| tables::NamedCube {
         pos: vec![layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8)))],
         neg: Vec::new(),
     };

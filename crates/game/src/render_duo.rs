@@ -8,6 +8,7 @@ use kitchen::{Advice, Condition, Kitchen};
 use layout::{HumanId, Layout, Pos, Pose};
 use macroquad::prelude::*;
 
+use crate::app::{App, Screen};
 use crate::duo::Duo;
 use crate::remote::Remote;
 use crate::render::{
@@ -15,7 +16,6 @@ use crate::render::{
     inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered, tray_and_plate_rects, txt, wrap,
     wrap_lines,
 };
-use crate::{App, Screen};
 
 /// The players' colours.
 pub(crate) const COLOURS: [Color; 2] = [Color::new(0.15, 0.3, 0.75, 1.0), Color::new(0.8, 0.38, 0.05, 1.0)];

@@ -3,7 +3,7 @@
 //! policy, advice cubes as bits and as sentences).
 
 use layout::{HumanMove, Layout, Pose, Target, TrayId};
-use synthesis::{NamedCube, RobotStateId, Tables};
+use tables::{NamedCube, RobotStateId, Tables};
 
 /// Why a kitchen cannot be made from tables.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -178,7 +178,7 @@ impl Kitchen {
             .advice
             .iter()
             .zip(&advice_text)
-            .map(|(a, text): (&synthesis::tables::AdviceEntry, &String)| AdviceBits {
+            .map(|(a, text): (&tables::AdviceEntry, &String)| AdviceBits {
                 forbidden: bits(&a.forbidden),
                 encouraged: bits(&a.encouraged),
                 pictograms_shown: a.forbidden.iter().chain(&a.encouraged).any(names_a_tray),

@@ -56,7 +56,7 @@ pub use kitchen::{Kitchen, KitchenError};
 pub use log::{LOG_FORMAT, LOG_VERSION, Log, LogError, LogHeader, SessionResult, build_version};
 pub use record::{StepOutcome, StepRecord, View};
 pub use replay::{ReplayReport, check_canonical_step_line, check_step, check_step_line, replay, replay_session};
-pub use rng::splitmix64;
+pub use rng::{participant_ids, participant_seed, splitmix64};
 pub use session::{Session, StepSummary};
 pub use state::{Counters, Phase, State};
 
@@ -86,31 +86,4 @@ pub fn simulate(
     let n = log.steps.len() as u32;
     log.end = Some(LogEnd::new(n as f64 * options.step_ms as f64, n));
     log
-}
-
-fn mix(x: u64) -> u64 {
-    let mut state = x;
-    splitmix64(&mut state)
-}
-
-/// The session seed of participant `i` in a simulated run seeded `seed`
-/// (`adviser simulate --seed`, and the Python package's `simulate`).
-pub fn participant_seed(seed: u64, i: u64) -> u64 {
-    mix(seed ^ mix(i))
-}
-
-/// A 6-digit participant id per session seed, unique within the list (as
-/// `adviser simulate` makes them).
-pub fn participant_ids(seeds: &[u64]) -> Vec<String> {
-    let mut used = std::collections::BTreeSet::new();
-    seeds
-        .iter()
-        .map(|&seed| {
-            let mut id = 100_000 + mix(seed) % 900_000;
-            while !used.insert(id) {
-                id = 100_000 + (id - 100_000 + 1) % 900_000;
-            }
-            id.to_string()
-        })
-        .collect()
 }

@@ -6,7 +6,7 @@
 
 use layout::{HumanInput, HumanMove, Pose};
 use serde::{Deserialize, Serialize};
-use synthesis::RobotStateId;
+use tables::RobotStateId;
 
 use crate::advice::{Advice, Arrow};
 

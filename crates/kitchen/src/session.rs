@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use layout::{HumanInput, HumanMove, Inventories, Inventory, Layout, Pose, Target, TrayId};
-use synthesis::{NamedCube, RobotStateId};
+use tables::{NamedCube, RobotStateId};
 
 use crate::advice::{Advice, AdviceMasks, Arrow};
 use crate::condition::{Condition, Options, ViolationRule};
@@ -111,7 +111,7 @@ impl Session {
         (i != NONE).then_some(i as usize)
     }
 
-    fn advice_entry(&self, action: u32) -> Option<&synthesis::tables::AdviceEntry> {
+    fn advice_entry(&self, action: u32) -> Option<&tables::AdviceEntry> {
         self.advice_index(action).map(|i| &self.kitchen.tables.advice[i])
     }
 

@@ -4,8 +4,8 @@
 
 use layout::{Inventory, Pose, Target};
 use serde::{Deserialize, Serialize};
-use synthesis::RobotStateId;
-use synthesis::tables::fnv1a64;
+use tables::RobotStateId;
+use tables::fnv1a64;
 
 /// What the robot is doing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]

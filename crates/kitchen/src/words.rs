@@ -9,7 +9,7 @@
 //!
 //! ```
 //! use kitchen::words::{Names, sentence};
-//! use synthesis::NamedCube;
+//! use tables::NamedCube;
 //!
 //! let names = Names::new([("patty_h", Some("patty")), ("ketchup_h", Some("ketchup"))]);
 //! let cube = |p: &[&str], n: &[&str]| NamedCube {
@@ -20,7 +20,7 @@
 //! assert_eq!(sentence(&[], &[cube(&["ketchup_h"], &[])], &names), "Please come and help me with the ketchup.");
 //! ```
 
-use synthesis::NamedCube;
+use tables::NamedCube;
 
 /// What each human proposition is about: a tray's ingredient, or the
 /// human's plate (`None`).

@@ -8,6 +8,17 @@
 
 use serde::{Deserialize, Serialize};
 
+/// A human of the kitchen, numbered from 0 (shown as 1, 2, ...; the
+/// propositions of `HumanId(0)` end in `_h1` when there are several).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub struct HumanId(pub u32);
+
+impl std::fmt::Display for HumanId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "h{}", self.0 + 1)
+    }
+}
+
 /// A grid cell, `(x, y)`, with `y = 0` the bottom row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct Pos {
@@ -366,13 +377,13 @@ impl Layout {
     /// A reach lasts one step: from a reaching pose every input, including no
     /// key, withdraws.
     pub fn human_step(&self, pose: Pose, input: HumanInput) -> Option<(Pose, HumanMove)> {
-        self.human_step_of(crate::HumanId(0), pose, input)
+        self.human_step_of(HumanId(0), pose, input)
     }
 
     /// Every step the human can take from `pose`, in a fixed order
     /// (up, down, left, right, wait; or just the withdrawal).
     pub fn human_moves(&self, pose: Pose) -> Vec<(Pose, HumanMove)> {
-        self.human_moves_of(crate::HumanId(0), pose)
+        self.human_moves_of(HumanId(0), pose)
     }
 
     /// The robot's interaction target at `pos` (its unique reachable target).
@@ -479,7 +490,7 @@ impl Layout {
     /// Name of the (first) human's proposition for a reach: `<ingredient>_h`
     /// or `delivery_h` (`_h1` with several humans).
     pub fn human_proposition(&self, t: Target) -> String {
-        self.human_proposition_of(crate::HumanId(0), t)
+        self.human_proposition_of(HumanId(0), t)
     }
 
     /// Every proposition an actor owns, in tray order then the plate (with

@@ -15,20 +15,7 @@
 //! - two humans reaching into one tray both take from it (the task may
 //!   forbid that, as `burger-duo` does for its lettuce).
 
-use serde::{Deserialize, Serialize};
-
-use crate::grid::{Actor, Cell, Dir, HumanInput, HumanMove, Inventory, Layout, Pose, Side, Target, TrayId};
-
-/// A human of the kitchen, numbered from 0 (shown as 1, 2, ...; the
-/// propositions of `HumanId(0)` end in `_h1` when there are several).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub struct HumanId(pub u32);
-
-impl std::fmt::Display for HumanId {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "h{}", self.0 + 1)
-    }
-}
+use crate::grid::{Actor, Cell, Dir, HumanId, HumanInput, HumanMove, Inventory, Layout, Pose, Side, Target, TrayId};
 
 /// One human's part of a lockstep step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -82,7 +69,7 @@ impl Layout {
     }
 
     /// What human `i` at `from` reaches by pressing towards `d`: any tray, or its own plate.
-    pub fn human_target_in_dir(&self, i: HumanId, from: crate::Pos, d: Dir) -> Option<Target> {
+    pub fn human_target_in_dir(&self, i: HumanId, from: crate::grid::Pos, d: Dir) -> Option<Target> {
         let p = from.step(d)?;
         let side = self.human_side(i);
         match self.cell(p)? {
@@ -93,7 +80,7 @@ impl Layout {
     }
 
     /// The position of target `t` for human `i`.
-    pub fn human_target_pos(&self, i: HumanId, t: Target) -> crate::Pos {
+    pub fn human_target_pos(&self, i: HumanId, t: Target) -> crate::grid::Pos {
         match t {
             Target::Tray(id) => self.trays[id.0 as usize].pos,
             Target::Plate => self.human_side(i).plate,

@@ -40,10 +40,10 @@ mod scenario;
 
 pub use family::{KitchenFamily, generated_kitchen};
 pub use grid::{
-    Actor, Cell, Dir, Exchange, HumanInput, HumanMove, Inventories, Inventory, Layout, Pos, Pose, RobotAction, Side,
-    Target, Tray, TrayId,
+    Actor, Cell, Dir, Exchange, HumanId, HumanInput, HumanMove, Inventories, Inventory, Layout, Pos, Pose, RobotAction,
+    Side, Target, Tray, TrayId,
 };
-pub use humans::{HumanId, HumansExchange, Stepped};
+pub use humans::{HumansExchange, Stepped};
 pub use scenario::{
     ExplicitMdp, ExplicitState, GridModel, MAX_KITCHEN_HUMANS, RobotModel, Scenario, ScenarioError, line_column,
     parse_scenario,

@@ -21,7 +21,9 @@ pub use crate::live::Live;
 use crate::live::{check_key, expected_options, reload, with_live, with_live_optimistic};
 use crate::ratelimit::ClientAddr;
 use crate::store::{Append, Appended, Created, NewSession, Progress};
-use crate::{AppState, now_ms, random_hex, random_u64};
+use study::ids::{now_ms, random_hex, random_u64};
+
+use crate::AppState;
 
 type Shared = Arc<AppState>;
 
@@ -69,7 +71,7 @@ pub(crate) struct CreateBody {
 /// condition (403 otherwise); an unsigned condition is honoured only where
 /// the study allows it, and otherwise ignored.
 fn assignment(
-    study: &crate::Study,
+    study: &study::Study,
     key: &crate::pilot::PilotKey,
     body: &CreateBody,
 ) -> Result<(Option<Condition>, bool), AppError> {
@@ -151,7 +153,7 @@ pub(crate) async fn create_session(
             duration_s: study.duration_s,
             user_agent: ua.chars().take(512).collect(),
             now_ms: now,
-            abandoned_before_ms: now - study.abandon_after_s as i64 * 1000,
+            abandoned_before_ms: study.abandoned_before(now),
             max_participants: study.max_participants,
             unstarted_before_ms: now - study.unstarted_expire_s as i64 * 1000,
             pilot,
@@ -320,7 +322,7 @@ pub(crate) async fn post_questionnaire(
     Path(key): Path<String>,
     JsonBody(body): JsonBody<AnswersBody, MAX_BODY>,
 ) -> Result<Json<Value>, AppError> {
-    let answers = crate::questionnaire::validate(&body.answers)
+    let answers = study::questionnaire::validate(&body.answers)
         .map_err(|e| AppError::new(ErrorCode::InvalidAnswer, e.to_string()).with(json!({ "field": e.field })))?;
     let obj: serde_json::Map<String, Value> = answers.iter().map(|(k, v)| (k.clone(), v.json())).collect();
     let text = serde_json::to_string(&obj).expect("answers serialise");

@@ -23,7 +23,7 @@ impl Researcher {
             .and_then(|v| v.to_str().ok())
             .and_then(|v| v.strip_prefix("Bearer "))
             .ok_or_else(AppError::unauthorized)?;
-        let h = crate::token_hash(token);
+        let h = study::ids::token_hash(token);
         // Compare without an early exit.
         let same = h.len() == state.token_sha256.len()
             && h.bytes().zip(state.token_sha256.bytes()).fold(0u8, |acc, (a, b)| acc | (a ^ b)) == 0;

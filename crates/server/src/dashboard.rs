@@ -80,7 +80,7 @@ pub async fn get_funnel(_: Researcher, State(state): State<Arc<AppState>>) -> Re
         by.insert(c.name().to_string(), funnel(&mine));
     }
     let everyone: Vec<&StageTimes> = all.iter().collect();
-    Ok(Json(json!({ "conditions": by, "all": funnel(&everyone), "now_ms": crate::now_ms() })))
+    Ok(Json(json!({ "conditions": by, "all": funnel(&everyone), "now_ms": study::ids::now_ms() })))
 }
 
 /// Query of the sessions page.
@@ -118,7 +118,7 @@ pub async fn get_sessions(
     {
         return Err(AppError::invalid(format!("unknown status `{s}`")).with(json!({ "field": "status" })));
     }
-    let cutoff = crate::now_ms() - st.abandon_after_s as i64 * 1000;
+    let cutoff = st.abandoned_before(study::ids::now_ms());
     let limit = q.limit.unwrap_or(50).clamp(1, 500);
     let offset = q.offset.unwrap_or(0);
     let filter = SessionFilter { condition, status, pilot: q.pilot, abandoned_before_ms: cutoff, offset, limit };
@@ -147,7 +147,7 @@ pub async fn get_sessions(
 /// `adviser analyze`), every number (`analysis`) and the plots as SVG.
 pub async fn get_analysis(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Json<Value>, AppError> {
     let st = Arc::clone(&state);
-    let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
+    let cutoff = state.study.abandoned_before(study::ids::now_ms());
     let csv = state
         .store
         .snapshot(move |db| {

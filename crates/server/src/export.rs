@@ -19,8 +19,8 @@ use tokio::sync::mpsc;
 use crate::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
-use crate::questionnaire::COLUMNS as ANSWER_COLUMNS;
 use crate::store::{SessionRow, Snapshot, Store};
+use study::questionnaire::COLUMNS as ANSWER_COLUMNS;
 
 const CHUNK: usize = 64 << 10;
 
@@ -199,7 +199,7 @@ pub(crate) fn csv_line(cells: &[String]) -> Vec<u8> {
 /// `GET /api/export/sessions.csv`.
 pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let st = Arc::clone(&state);
-    let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
+    let cutoff = state.study.abandoned_before(study::ids::now_ms());
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
         let cols: Vec<String> = session_columns().iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
@@ -331,7 +331,7 @@ pub async fn sessions_json(
 ) -> Result<Response, AppError> {
     let st = Arc::clone(&state);
     let with_log = q.log.unwrap_or(false);
-    let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
+    let cutoff = state.study.abandoned_before(study::ids::now_ms());
     Ok(stream(state.store.clone(), "application/json", "sessions.json", move |db, sink| {
         let cols = session_columns();
         let mut first = true;
@@ -381,7 +381,7 @@ pub async fn sessions_json(
 /// row of PostgreSQL copied into a new SQLite file).
 pub async fn sqlite(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let dir = state.store.path().and_then(|p| p.parent()).map_or_else(|| state.data.clone(), |p| p.to_path_buf());
-    let dest = dir.join(format!(".backup-{}.sqlite", crate::random_hex(8)));
+    let dest = dir.join(format!(".backup-{}.sqlite", study::ids::random_hex(8)));
     if let Err(e) = state.store.sqlite_copy(dest.clone()).await {
         let _ = std::fs::remove_file(&dest);
         return Err(e.into());

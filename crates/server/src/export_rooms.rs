@@ -18,8 +18,8 @@ use crate::error::{AppError, ErrorCode};
 use crate::export::{
     STEP_COLUMNS, advice_cells, csv_line, name_of, pose_cells, session_columns, session_record, stream,
 };
-use crate::rows::{RoomRow, iso8601};
 use crate::store::{Snapshot, StoreError};
+use study::rows::{RoomRow, iso8601};
 
 /// The columns `sessions.csv` has after today's in a study with rooms.
 pub const ROOM_SESSION_COLUMNS: [&str; 7] =
@@ -148,7 +148,7 @@ pub async fn sessions_csv(r: Researcher, State(state): State<Arc<AppState>>) -> 
         return crate::export::sessions_csv(r, State(state)).await;
     }
     let st = Arc::clone(&state);
-    let cutoff = crate::now_ms() - state.study.abandon_after_s as i64 * 1000;
+    let cutoff = state.study.abandoned_before(study::ids::now_ms());
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
         sessions_csv_rows(&st, db, cutoff, sink)
     }))

@@ -21,23 +21,18 @@ pub mod api;
 pub mod auth;
 pub mod batch;
 pub mod body;
-pub mod client;
 pub mod dashboard;
 pub mod error;
 pub mod export;
 pub mod export_rooms;
 pub mod files;
 pub mod live;
-pub mod loadtest;
 pub mod pages;
 pub mod pilot;
-pub mod questionnaire;
 pub mod ratelimit;
 pub mod rooms;
 pub mod routes;
-pub mod rows;
 pub mod store;
-pub mod study;
 
 use std::collections::HashMap;
 use std::net::SocketAddr;
@@ -45,9 +40,9 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use kitchen::Kitchen;
-use sha2::{Digest, Sha256};
+use study::ids::{random_hex, token_hash};
 
-pub use crate::study::{Completion, Study, parse_study};
+pub use study::{Completion, Study, parse_study};
 
 /// How to run the server.
 #[derive(Clone, Debug)]
@@ -115,30 +110,6 @@ pub enum StartError {
 
 fn io<'a>(what: &'static str, path: &'a Path, set_by: &'static str) -> impl FnOnce(std::io::Error) -> StartError + 'a {
     move |cause| StartError::Io { what, path: path.to_path_buf(), set_by, cause }
-}
-
-/// 128 random bits as 32 hex digits.
-pub fn random_hex(bytes: usize) -> String {
-    let mut buf = vec![0u8; bytes];
-    getrandom::fill(&mut buf).expect("the operating system's random source");
-    buf.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// 64 random bits.
-pub fn random_u64() -> u64 {
-    let mut buf = [0u8; 8];
-    getrandom::fill(&mut buf).expect("the operating system's random source");
-    u64::from_le_bytes(buf)
-}
-
-/// SHA-256 of a token, hex.
-pub fn token_hash(token: &str) -> String {
-    Sha256::digest(token.trim().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
-}
-
-/// Milliseconds since the Unix epoch.
-pub fn now_ms() -> i64 {
-    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as i64)
 }
 
 /// Everything the handlers share.
@@ -390,7 +361,16 @@ impl Server {
             });
         }
         let app = routes::router(self.state).into_make_service_with_connect_info::<SocketAddr>();
-        axum::serve(self.listener, app).await
+        // Without TCP_NODELAY a room round's several small WebSocket writes
+        // (and an HTTP response written in parts) wait for the client's
+        // delayed ACK, about 40 ms each: Nagle's algorithm, not the database,
+        // was the rounds' latency floor.
+        let listener = axum::serve::ListenerExt::tap_io(self.listener, |tcp| {
+            if let Err(e) = tcp.set_nodelay(true) {
+                eprintln!("cannot set TCP_NODELAY on a connection: {e}");
+            }
+        });
+        axum::serve(listener, app).await
     }
 }
 

@@ -11,7 +11,7 @@ use axum::response::Html;
 use crate::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
-use crate::questionnaire::{FLUENCY, GENDERS, ITEMS, VIDEO_GAME_HABIT};
+use study::questionnaire::{FLUENCY, GENDERS, ITEMS, VIDEO_GAME_HABIT};
 
 /// Escape text for HTML element content and attribute values.
 pub fn escape(s: &str) -> String {
@@ -105,7 +105,7 @@ pub fn questionnaire_form() -> String {
 /// `GET /api/researcher/overview`: the researcher page's content (HTML fragment).
 pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Html<String>, AppError> {
     let st = &state.study;
-    let cutoff = crate::now_ms() - st.abandon_after_s as i64 * 1000;
+    let cutoff = st.abandoned_before(study::ids::now_ms());
     let counts = state.store.counts(&st.id, cutoff).await?;
     let mut out = format!(
         "<h2>{} <small>({})</small></h2>\n<p>Scenario <code>{}</code>, {} s per session, tables <code>{}</code>.</p>\n",

@@ -414,19 +414,8 @@ pub fn expected_steps(g: &Graph, target: &[bool], sol: &Solution) -> Vec<f64> {
     val
 }
 
-/// How a player-1 node's action was chosen.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Guarantee {
-    /// Almost-sure winning under the assumptions.
-    Winning,
-    /// Outside the assumption-winning region, but cooperation can still win: a cooperative progress move.
-    Cooperative,
-    /// The task can no longer be achieved.
-    Lost,
-    /// The DFA already accepts (the delivery plan takes over).
-    Accepted,
-}
+/// How a player-1 node's action was chosen (the tables crate's type).
+pub use tables::Guarantee;
 
 /// The robot's strategy: per player-1 node, the index of the chosen action.
 #[derive(Clone, Debug, PartialEq)]

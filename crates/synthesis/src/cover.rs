@@ -89,6 +89,12 @@ impl BitCube {
         (pos, neg)
     }
 
+    /// The cube with its literals by name, as the tables write it.
+    pub fn named(self, names: &[String]) -> tables::NamedCube {
+        let (pos, neg) = self.split_names(names);
+        tables::NamedCube { pos, neg }
+    }
+
     /// The cube as a formula (`a && !b`, or `true`).
     pub fn display(self, names: &[String]) -> String {
         let mut lits = Vec::new();

@@ -33,6 +33,7 @@
 
 pub mod assume;
 pub mod cover;
+mod dfa_table;
 pub mod game;
 pub mod humans;
 pub mod mdp;
@@ -40,7 +41,9 @@ pub mod plan;
 pub mod solve;
 pub mod split;
 mod split_tables;
-pub mod tables;
+
+/// The tables' wire schema (the `tables` crate, re-exported under its old path).
+pub use ::tables;
 
 use std::collections::BTreeMap;
 
@@ -57,7 +60,7 @@ pub use tables::{NamedCube, Summary, Tables};
 
 use crate::cover::{BitCube, minimal_cover_of_cubes};
 use crate::split::Split;
-use crate::tables::{AdviceEntry, DfaTable, FORMAT, Propositions, ScenarioInfo, StateCounts, StrategyEntry, VERSION};
+use crate::tables::{AdviceEntry, FORMAT, Propositions, ScenarioInfo, StateCounts, StrategyEntry, VERSION};
 
 /// Why synthesis failed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -247,7 +250,7 @@ pub fn synthesize_timed(
     phase_done("parse");
     let dfa = DfaBuilder::new().build(&formula)?;
     phase_done("dfa");
-    let mdp = Mdp::from_scenario(scenario);
+    let mdp = mdp::from_scenario(scenario);
     let delivery = plan::delivery(&mdp);
     let restarts: Vec<RobotStateId> = delivery.as_ref().map_or(Vec::new(), |d| d.delivery_states.clone());
     let game = Game::build_bounded(&mdp, &dfa, &human, &restarts, opts.max_states)?;
@@ -347,7 +350,7 @@ fn make_tables(
     robot_wins_alone: bool,
 ) -> Tables {
     let dprops = dfa.propositions().to_vec();
-    let dfa_table = DfaTable::of(dfa);
+    let dfa_table = dfa_table::of(dfa);
     let mut strat: Vec<StrategyEntry> = game
         .p1
         .iter()
@@ -375,9 +378,7 @@ fn make_tables(
         cubes.sort_unstable();
         covers
             .entry(cubes)
-            .or_insert_with_key(|c| {
-                minimal_cover_of_cubes(c, h).into_iter().map(|c| NamedCube::from_bits(c, &game.human)).collect()
-            })
+            .or_insert_with_key(|c| minimal_cover_of_cubes(c, h).into_iter().map(|c| c.named(&game.human)).collect())
             .clone()
     };
     let cubes_of =

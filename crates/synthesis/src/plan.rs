@@ -14,8 +14,8 @@ use crate::assume::{Strategy, expected_steps};
 use crate::game::Game;
 use crate::mdp::{Mdp, RobotStateId};
 use crate::solve::{Graph, Kind, Mode, Solution, almost_sure};
-use crate::tables::MovePolicy;
-pub use crate::tables::{Delivery, NextMovePlan, PlanStep};
+use tables::MovePolicy;
+pub use tables::{Delivery, NextMovePlan, PlanStep};
 
 /// The delivery plan: almost-sure reachability of a `delivery_r` state in the
 /// robot MDP, fewest expected steps first. `None` if the robot owns no `delivery_r`.

@@ -49,9 +49,10 @@ use ltlf::Dfa;
 
 use crate::assume::sufficient;
 use crate::cover::{BitCube, CubeSet, minimal_cover_of_cubes};
+use crate::game::{Game, GroupId, P2Id};
 use crate::humans::{HumanId, Humans};
+use crate::mdp::Mdp;
 use crate::solve::Solution;
-use crate::{Game, GroupId, Mdp, P2Id};
 
 /// Whether every valuation of `c` lies in the union of `by`.
 pub fn covered(c: BitCube, by: &[BitCube]) -> bool {

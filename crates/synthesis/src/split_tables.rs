@@ -7,11 +7,13 @@ use std::collections::HashMap;
 use ltlf::Dfa;
 
 use crate::cover::{BitCube, minimal_cover_of_cubes};
+use crate::game::Game;
+use crate::humans::Humans;
+use crate::mdp::Mdp;
 use crate::split::Split;
-use crate::tables::{
+use tables::{
     DutyEntry, HumanReport, HumansTable, NamedCube, OrderCost, RefusedOrder, SplitEntry, Tables, VERSION_HUMANS,
 };
-use crate::{Game, Humans, Mdp};
 
 /// Why order `o` of a split was refused, in words.
 pub(crate) fn refusal(sp: &Split, game: &Game, mdp: &Mdp, dfa: &Dfa, o: usize) -> String {
@@ -110,10 +112,7 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
             .iter()
             .map(|opts| {
                 opts.iter()
-                    .map(|d| DutyEntry {
-                        humans: d.humans.iter().map(|h| h.0).collect(),
-                        cube: NamedCube::from_bits(d.cube, names),
-                    })
+                    .map(|d| DutyEntry { humans: d.humans.iter().map(|h| h.0).collect(), cube: d.cube.named(names) })
                     .collect()
             })
             .collect();
@@ -142,7 +141,7 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
     let mut intern = |c: Vec<BitCube>| -> u32 {
         let next = pool.len() as u32;
         *pool.entry(c).or_insert_with_key(|c| {
-            pool_covers.push(c.iter().map(|&b| NamedCube::from_bits(b, names)).collect());
+            pool_covers.push(c.iter().map(|&b| b.named(names)).collect());
             next
         })
     };

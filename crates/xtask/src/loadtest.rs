@@ -7,7 +7,7 @@ use std::process::{Child, Command};
 
 use anyhow::{Context, Result, bail};
 
-use crate::{adviser, root};
+use crate::cmd::{adviser, root};
 
 /// One set-up: a name, and per instance the extra `adviser serve` arguments.
 struct Setup {

@@ -6,16 +6,14 @@
 //! PostgreSQL with one and with two instances);
 //! `cargo xtask study-data` regenerates the example analysis in `study-data/example/`.
 
+mod cmd;
 mod loadtest;
 mod serve;
 mod study_data;
 mod wasm_opt;
 mod web;
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-use anyhow::{Context, Result, bail};
+use anyhow::Result;
 use clap::{Parser, Subcommand};
 
 /// The project's build tasks.
@@ -49,33 +47,6 @@ enum Task {
     },
     /// Regenerate the example analysis in study-data/example/.
     StudyData,
-}
-
-pub(crate) fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().expect("workspace root")
-}
-
-pub(crate) fn run(cmd: &mut Command) -> Result<()> {
-    let status = cmd.status().with_context(|| format!("cannot run {cmd:?}"))?;
-    if !status.success() {
-        bail!("{cmd:?} failed with {status}");
-    }
-    Ok(())
-}
-
-pub(crate) fn adviser(root: &Path) -> Result<PathBuf> {
-    run(Command::new(env!("CARGO")).args(["build", "--release", "-p", "adviser-cli", "--locked"]).current_dir(root))?;
-    Ok(root.join("target/release/adviser"))
-}
-
-pub(crate) fn walk(dir: &Path) -> Result<Vec<PathBuf>> {
-    let mut out = Vec::new();
-    for e in std::fs::read_dir(dir)? {
-        let p = e?.path();
-        if p.is_dir() { out.extend(walk(&p)?) } else { out.push(p) }
-    }
-    out.sort();
-    Ok(out)
 }
 
 fn main() -> Result<()> {

@@ -4,7 +4,8 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
-use crate::{adviser, root, web::web};
+use crate::cmd::{adviser, root};
+use crate::web::web;
 
 /// `cargo xtask serve [PORT] [ADVISER SERVE OPTIONS]`: the game, then the study server.
 pub fn serve(args: &[String]) -> Result<()> {

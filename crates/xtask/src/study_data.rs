@@ -4,7 +4,7 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
-use crate::{adviser, root, run};
+use crate::cmd::{adviser, root, run};
 
 /// `cargo xtask study-data`: the example analysis of a simulated study in
 /// `study-data/example/` (36 simulated participants per condition, all four).

@@ -7,8 +7,8 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
+use crate::cmd::{root, run, walk};
 use crate::wasm_opt::optimise_wasm;
-use crate::{root, run, walk};
 
 /// Where miniquad's `gl.js` is (it ships inside the crate source).
 fn gl_js(root: &Path) -> Result<PathBuf> {

@@ -5,8 +5,8 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::{DrawResult, FAMILY, PALETTE, legend, levels, poisson_interval};
-use crate::Data;
+use super::style::{DrawResult, FAMILY, PALETTE, legend, levels, poisson_interval};
+use crate::data::Data;
 
 /// The frame of a bar chart with one segment per condition.
 type Bars<'a, DB> = ChartContext<

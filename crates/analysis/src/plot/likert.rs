@@ -7,8 +7,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters_backend::text_anchor::{HPos, Pos, VPos};
 
-use super::{DrawResult, FAMILY, PALETTE, item_label, legend, levels, quantile};
-use crate::{Data, ITEMS};
+use super::style::{DrawResult, FAMILY, PALETTE, item_label, legend, levels, quantile};
+use crate::data::{Data, ITEMS};
 
 const TOP: i32 = 64;
 const LEFT: i32 = 170;

@@ -9,8 +9,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Command, Stdio};
 
+use loadgen::http::Client;
 use serde_json::Value;
-use server::client::Client;
 
 use crate::adviser;
 use crate::serve::{rt, spawn_with, token};

@@ -9,9 +9,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
 
+use loadgen::http::Client;
+use loadgen::socket::{RoomClient, cycle_move};
 use serde_json::json;
-use server::client::Client;
-use server::rooms::client::{RoomClient, cycle_move};
 
 use crate::serve::{repo, rt, spawn_study, token};
 

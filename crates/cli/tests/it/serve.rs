@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::Arc;
 
+use loadgen::http::Client;
 use serde_json::{Value, json};
-use server::client::Client;
 
 use crate::adviser;
 
@@ -61,7 +61,7 @@ pub fn token(data: &Path) -> String {
 }
 
 fn answers() -> Value {
-    json!({ "answers": server::questionnaire::example_answers(2, 3) })
+    json!({ "answers": study::questionnaire::example_answers(2, 3) })
 }
 
 /// Post the questionnaire and finish; both must succeed.

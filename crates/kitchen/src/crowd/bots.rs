@@ -291,7 +291,7 @@ fn players(bots: &[BotKind], k: usize, seed: u64) -> Vec<CrowdBot> {
         .map(|h| {
             let kind = bots.get(h).or(bots.last()).copied().unwrap_or(BotKind::Compliant);
             // Human 1 plays with the session's seed, like a one-human bot.
-            let s = if h == 0 { seed } else { crate::participant_seed(seed, h as u64) };
+            let s = if h == 0 { seed } else { crate::rng::participant_seed(seed, h as u64) };
             CrowdBot::new(kind, h, s)
         })
         .collect()
@@ -412,16 +412,16 @@ pub struct SimulatedSession {
 /// The `n` sessions of `k` humans of a simulated run seeded `seed`, as
 /// `adviser simulate` and the Python package number them.
 pub fn simulated_sessions(seed: u64, n: u32, k: usize) -> Vec<SimulatedSession> {
-    let seeds: Vec<u64> = (0..n).map(|i| crate::participant_seed(seed, i as u64)).collect();
+    let seeds: Vec<u64> = (0..n).map(|i| crate::rng::participant_seed(seed, i as u64)).collect();
     sessions_of(&seeds, k)
 }
 
 /// [`simulated_sessions`] for given session seeds.
 pub fn sessions_of(seeds: &[u64], k: usize) -> Vec<SimulatedSession> {
-    let session_ids = crate::participant_ids(seeds);
+    let session_ids = crate::rng::participant_ids(seeds);
     let human_seeds: Vec<u64> =
-        seeds.iter().flat_map(|&s| (1..=k as u64).map(move |h| crate::participant_seed(s, 1000 + h))).collect();
-    let human_ids = crate::participant_ids(&human_seeds);
+        seeds.iter().flat_map(|&s| (1..=k as u64).map(move |h| crate::rng::participant_seed(s, 1000 + h))).collect();
+    let human_ids = crate::rng::participant_ids(&human_seeds);
     seeds
         .iter()
         .zip(session_ids)

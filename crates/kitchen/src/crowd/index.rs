@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use layout::{HumanId, HumanMove, Layout, Pose, Target, TrayId};
 use serde::{Deserialize, Serialize};
-use synthesis::NamedCube;
+use tables::NamedCube;
 
 use crate::kitchen::{Kitchen, KitchenError, NONE};
 use crate::words::{Names, sentence};
@@ -70,7 +70,7 @@ impl std::str::FromStr for Duty {
 pub struct CrowdOptions {
     /// The one-human options (violation rule, resets).
     #[serde(flatten)]
-    pub base: crate::Options,
+    pub base: crate::condition::Options,
     /// The split order per step.
     pub priority: Priority,
     /// The duty rule.
@@ -79,7 +79,11 @@ pub struct CrowdOptions {
 
 impl Default for CrowdOptions {
     fn default() -> CrowdOptions {
-        CrowdOptions { base: crate::Options::default(), priority: Priority::Fixed { order: 0 }, duty: Duty::Every }
+        CrowdOptions {
+            base: crate::condition::Options::default(),
+            priority: Priority::Fixed { order: 0 },
+            duty: Duty::Every,
+        }
     }
 }
 
@@ -263,7 +267,7 @@ impl Crowd {
                 };
                 let covers: Vec<CoverBits> = h.covers.iter().map(|c| bits_of(c, human_of(c))).collect();
                 for e in &h.advice {
-                    let r = synthesis::RobotStateId(e.robot);
+                    let r = tables::RobotStateId(e.robot);
                     if e.robot as usize >= t.robot.states.len()
                         || e.action as usize >= t.robot.states[e.robot as usize].actions.len()
                         || e.dfa as usize >= kitchen.nq

@@ -8,8 +8,8 @@ use std::sync::Arc;
 
 use layout::{Dir, HumanId, HumanInput, HumanMove, Inventory, Layout, Pose, Target, TrayId};
 use serde::{Deserialize, Serialize};
-use synthesis::RobotStateId;
-use synthesis::tables::fnv1a64;
+use tables::RobotStateId;
+use tables::fnv1a64;
 
 use super::index::{CoverBits, Crowd, CrowdOptions, Duty, Priority};
 use crate::advice::Advice;

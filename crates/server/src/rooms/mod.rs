@@ -9,11 +9,8 @@
 //! **Invariant:** a room's stored log is a crowd log that `adviser replay`
 //! replays; every round a client was shown is in it.
 
-pub mod client;
-pub mod load;
 pub mod room;
 pub mod socket;
-pub mod wire;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -24,9 +21,11 @@ use tokio::sync::{mpsc, oneshot};
 use tokio::time::Instant;
 
 use self::room::{Room, RoomMsg};
-use crate::rows::{NewRoom, RoomCreated, SeatRow, SessionRow};
-use crate::study::RoomRules;
-use crate::{AppState, now_ms, random_hex, random_u64};
+use study::RoomRules;
+use study::ids::{now_ms, random_hex, random_u64};
+use study::rows::{NewRoom, RoomCreated, SeatRow, SessionRow};
+
+use crate::AppState;
 
 /// Where a waiting participant is sent once matched: the room key and seat.
 type Matched = oneshot::Sender<(String, u32)>;
@@ -209,7 +208,7 @@ impl Rooms {
         let now = Instant::now();
         for w in lobby.iter() {
             let waiting = lobby.iter().filter(|o| o.pilot == w.pilot && o.forced == w.forced).count() as u32;
-            let msg = wire::ServerMsg::Lobby {
+            let msg = room_wire::ServerMsg::Lobby {
                 waiting,
                 waited_ms: now.duration_since(w.since).as_millis() as u64,
                 timeout_ms: timeout.as_millis() as u64,

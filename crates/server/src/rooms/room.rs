@@ -16,10 +16,12 @@ use layout::{HumanId, HumanInput};
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
-use super::wire::{Refusal, SeatState, ServerMsg, input_name, parse_input};
-use crate::rows::{Appended, Progress, RoomAppend, RoomRow};
-use crate::study::RoomRules;
-use crate::{AppState, now_ms};
+use room_wire::{Refusal, SeatState, ServerMsg, input_name, parse_input};
+use study::RoomRules;
+use study::ids::now_ms;
+use study::rows::{Appended, Progress, RoomAppend, RoomRow};
+
+use crate::AppState;
 
 /// Where a connection's frames go.
 pub type Outbox = mpsc::UnboundedSender<Arc<str>>;
@@ -248,15 +250,15 @@ impl Room {
 
     fn state_for(&self, seat: u32) -> String {
         ServerMsg::State {
-            room: &self.row.room,
+            room: self.row.room.clone(),
             seat,
-            condition: self.row.condition.name(),
+            condition: self.row.condition.name().to_string(),
             round: self.rounds(),
             started: self.started_ms.is_some(),
             remaining_ms: self.remaining_ms(),
-            view: &self.view,
+            view: self.view.clone(),
             seats: self.seat_states(),
-            last: self.last.as_ref(),
+            last: self.last.clone().map(Box::new),
         }
         .text()
     }
@@ -341,9 +343,9 @@ impl Room {
                     s.controller = Controller::Human;
                 }
                 let matched = ServerMsg::Matched {
-                    room: &self.row.room,
+                    room: self.row.room.clone(),
                     seat,
-                    condition: self.row.condition.name(),
+                    condition: self.row.condition.name().to_string(),
                     humans: self.row.humans,
                     simulated: self.seats.iter().map(|s| s.simulated).collect(),
                 }
@@ -373,7 +375,7 @@ impl Room {
                 match code {
                     Err(code) => self.refuse(seat, conn, code),
                     Ok(input) => {
-                        self.broadcast(ServerMsg::Pending { seat, round, input: input_name(input) }.text());
+                        self.broadcast(ServerMsg::Pending { seat, round, input: input_name(input).to_string() }.text());
                         if self.complete() {
                             self.resolve().await;
                         }
@@ -588,8 +590,8 @@ impl Room {
         self.last = Some(rec);
         self.open_round();
         let text = ServerMsg::Round {
-            record: self.last.as_ref().expect("just set"),
-            view: &self.view,
+            record: Box::new(self.last.clone().expect("just set")),
+            view: self.view.clone(),
             remaining_ms: self.remaining_ms(),
             seats: self.seat_states(),
         }
@@ -600,7 +602,9 @@ impl Room {
     async fn finish(&mut self) {
         let end = LogEnd::new(self.duration_ms() as f64, self.session.state().steps).to_line();
         if self.commit(vec![end], true).await {
-            self.broadcast(ServerMsg::End { room: &self.row.room, rounds: self.rounds().saturating_sub(1) }.text());
+            self.broadcast(
+                ServerMsg::End { room: self.row.room.clone(), rounds: self.rounds().saturating_sub(1) }.text(),
+            );
         }
         self.done = true;
     }

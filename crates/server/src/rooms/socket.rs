@@ -16,11 +16,11 @@ use serde::Deserialize;
 use tokio::sync::mpsc;
 
 use super::room::RoomMsg;
-use super::wire::{ClientMsg, Refusal, ServerMsg};
 use crate::AppState;
 use crate::error::{AppError, ErrorCode};
 use crate::live::check_key;
-use crate::rows::SessionRow;
+use room_wire::{ClientMsg, Refusal, ServerMsg};
+use study::rows::SessionRow;
 
 /// The socket's query.
 #[derive(Deserialize)]
@@ -133,7 +133,7 @@ async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
     let task = match rooms.task(&state, &room_key).await {
         Ok(Some(t)) => t,
         Ok(None) => {
-            say(ServerMsg::End { room: &room_key, rounds: 0 }.text());
+            say(ServerMsg::End { room: room_key.clone(), rounds: 0 }.text());
             drop(tx);
             let _ = writer.await;
             return;
@@ -146,7 +146,7 @@ async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
         }
     };
     if task.send(RoomMsg::Join { seat, conn, tx: tx.clone() }).is_err() {
-        say(ServerMsg::End { room: &room_key, rounds: 0 }.text());
+        say(ServerMsg::End { room: room_key.clone(), rounds: 0 }.text());
     }
     // A socket silent this long is taken for dropped (the page pings every few seconds).
     while let Ok(Some(msg)) = tokio::time::timeout(IDLE, stream.next()).await {

@@ -9,7 +9,7 @@ use serde::Serialize;
 use sha2::{Digest, Sha256};
 
 use super::{Snapshot, Store, StoreError, sqlite};
-use crate::rows::SessionRow;
+use study::rows::SessionRow;
 
 /// What a copy did, per study.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]

@@ -5,7 +5,7 @@
 use tokio::sync::{mpsc, oneshot};
 
 use super::StoreError;
-use crate::rows::{Append, Appended, Created, NewRoom, NewSession, RoomAppend, RoomCreated, SessionRow};
+use study::rows::{Append, Appended, Created, NewRoom, NewSession, RoomAppend, RoomCreated, SessionRow};
 
 /// One write request and where its answer goes.
 pub(super) enum Job {

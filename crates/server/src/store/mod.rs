@@ -23,7 +23,7 @@ use kitchen::Condition;
 pub use self::copy::{CopyReport, copy_store};
 pub use self::postgres::{PgStore, scratch_database};
 pub use self::sqlite::SqliteStore;
-pub use crate::rows::{
+pub use study::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewRoom, NewSession, Progress, RoomAppend,
     RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, StageTimes,
 };

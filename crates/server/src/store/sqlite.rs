@@ -14,7 +14,7 @@ use tokio::sync::mpsc;
 use super::StoreError;
 use super::jobs::{Done, Job, Writer, reply};
 use super::sqlite_rooms as rooms;
-use crate::rows::{
+use study::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, Progress, RoomRow, SessionFilter,
     SessionRow, StageTimes,
 };

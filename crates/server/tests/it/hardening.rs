@@ -151,7 +151,7 @@ async fn too_many_sessions_from_one_address_get_429_with_retry_after() {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let task = tokio::spawn(async move { axum::serve(listener, app).await.unwrap() });
-    let mut c = server::client::Client::new(addr);
+    let mut c = loadgen::http::Client::new(addr);
     for i in 0..3 {
         let (r, _) = create(&mut c, &format!("p{i}")).await;
         assert_eq!(r.status, 201);
@@ -164,7 +164,7 @@ async fn too_many_sessions_from_one_address_get_429_with_retry_after() {
     // The same server on its real (loopback) socket is not limited.
     let local = s.addr;
     tokio::spawn(async move { s.serve().await.unwrap() });
-    let mut l = server::client::Client::new(local);
+    let mut l = loadgen::http::Client::new(local);
     for i in 0..5 {
         let (r, _) = create(&mut l, &format!("local{i}")).await;
         assert_eq!(r.status, 201);

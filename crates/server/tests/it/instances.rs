@@ -7,8 +7,8 @@
 use std::sync::Arc;
 
 use kitchen::BotKind;
+use loadgen::http::Client;
 use serde_json::json;
-use server::client::Client;
 
 use crate::store::postgres_database;
 use crate::support::{TestServer, answers, create, csv_rows, lines, play, post_lines, stored, study_toml};

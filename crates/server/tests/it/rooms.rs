@@ -7,8 +7,8 @@ use std::time::Duration;
 
 use kitchen::BotKind;
 use kitchen::crowd::{Crowd, CrowdBot, CrowdLog, CrowdOutcome, CrowdRecord, CrowdSession};
+use loadgen::socket::RoomClient;
 use serde_json::{Value, json};
-use server::rooms::client::RoomClient;
 use server::rooms::room_options;
 
 use crate::support::{Assigned, TestServer, answers, col, create, csv_rows, test_config};
@@ -438,7 +438,7 @@ async fn rooms_resume_from_their_stored_logs_after_a_restart() {
         }
     };
     assert_eq!(end["type"], "end");
-    let mut c = server::client::Client::new(addr);
+    let mut c = loadgen::http::Client::new(addr);
     c.authorization = Some(format!("Bearer {token}"));
     let r = c.get(&format!("/api/export/rooms/{room}/log")).await.unwrap();
     let after = CrowdLog::from_jsonl(std::str::from_utf8(&r.body).unwrap()).unwrap();
@@ -452,4 +452,28 @@ async fn a_study_with_two_humans_refuses_a_one_human_scenario_clearly() {
     let study = duo_study("").replace("burger-duo", "burger-study");
     let e = server::Server::start(test_config(dir.path(), &study)).await.err().expect("refused").to_string();
     assert!(e.contains("humans = 2") && e.contains("1 human"), "{e}");
+}
+
+/// Guards `Server::serve`'s TCP_NODELAY: without it a round's several small
+/// WebSocket writes each wait for the client's delayed ACK (40 ms on Linux),
+/// and that floor was most of a room's latency. One room on loopback with it
+/// set answers in a few milliseconds; the bound is a tenth of a second's
+/// worth of slack above that, and still well below the floor it guards.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn room_rounds_do_not_wait_for_delayed_acks() {
+    let s = TestServer::start(&duo_study("")).await;
+    let report = loadgen::rooms::run(loadgen::rooms::Options {
+        url: format!("http://{}", s.addr),
+        rooms: 1,
+        humans: 2,
+        think_ms: 20,
+        max_seconds: 30,
+    })
+    .await
+    .unwrap();
+    assert_eq!(report.rounds_lost, 0, "{report:?}");
+    let lat = &report.round_latency_ms;
+    assert!(lat.count >= 20, "too few rounds measured: {report:?}");
+    // The floor shows as a median at or above 40 ms.
+    assert!(lat.p50 < 25.0, "a round's median latency is {} ms: the delayed-ACK floor is back ({report:?})", lat.p50);
 }

@@ -87,7 +87,7 @@ both!(
 
 fn new_session(pid: &str, tie: u64) -> NewSession {
     NewSession {
-        session: server::random_hex(16),
+        session: study::ids::random_hex(16),
         study: "s".into(),
         participant_id: pid.into(),
         platform_study_id: Some("plat".into()),
@@ -679,7 +679,7 @@ async fn the_backends_agree_on_random_operation_sequences() {
 }
 
 fn new_room(seats: &[Option<&str>], tie: u64) -> NewRoom {
-    let key = server::random_hex(16);
+    let key = study::ids::random_hex(16);
     NewRoom {
         room: key.clone(),
         study: "s".into(),

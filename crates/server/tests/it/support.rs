@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use kitchen::{BotKind, Condition, Kitchen, Log};
+use loadgen::http::{Client, Reply};
 use serde_json::{Value, json};
-use server::client::{Client, Reply};
 
 pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -136,7 +136,7 @@ pub async fn post_lines(c: &mut Client, session: &str, from: usize, lines: &[Str
 }
 
 pub fn answers() -> Value {
-    let mut a = server::questionnaire::example_answers(4, 2);
+    let mut a = study::questionnaire::example_answers(4, 2);
     a.insert("Age".into(), 33.into());
     a.insert("Gender".into(), "Female".into());
     Value::Object(a)

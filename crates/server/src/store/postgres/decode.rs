@@ -5,8 +5,8 @@ use kitchen::Condition;
 use tokio_postgres::Row;
 use tokio_postgres::types::ToSql;
 
-use crate::rows::{Progress, SessionRow};
 use crate::store::StoreError;
+use study::rows::{Progress, SessionRow};
 
 pub(super) const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
      scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \

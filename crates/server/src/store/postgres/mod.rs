@@ -29,7 +29,7 @@ pub use self::schema::scratch_database;
 use self::schema::{connect, migrate};
 use super::StoreError;
 use super::jobs::Writer;
-use crate::rows::{ConditionCounts, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
+use study::rows::{ConditionCounts, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
 
 /// Read connections per instance.
 const POOL_SIZE: usize = 8;

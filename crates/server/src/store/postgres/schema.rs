@@ -63,7 +63,7 @@ pub async fn scratch_database(base: &str, prefix: &str) -> Result<String, StoreE
     let config: tokio_postgres::Config =
         base.parse().map_err(|e| StoreError::Address(format!("`{}`: {e}", crate::store::redact(base))))?;
     let client = connect(&config).await?;
-    let name = format!("{prefix}_{}", crate::random_hex(6));
+    let name = format!("{prefix}_{}", study::ids::random_hex(6));
     if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_') {
         return Err(StoreError::Address(format!("`{prefix}`: a database name prefix is letters, digits and _")));
     }

@@ -13,9 +13,9 @@ use tokio_postgres::{Client, Statement};
 
 use super::decode::{Param, SESSION_COLUMNS, session_row, u32_of};
 use super::schema::connect;
-use crate::rows::{Append, Appended, Created, Durability, NewSession, SessionRow};
 use crate::store::StoreError;
 use crate::store::jobs::{Done, Job, reply};
+use study::rows::{Append, Appended, Created, Durability, NewSession, SessionRow};
 
 /// The most jobs one transaction takes.
 const MAX_GROUP: usize = 1024;

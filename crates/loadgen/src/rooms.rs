@@ -12,13 +12,13 @@ use std::time::{Duration, Instant};
 use serde::Serialize;
 use serde_json::json;
 
-use super::client::{RoomClient, RoomSender, cycle_move};
-use crate::client::{Client, loopback_addr};
-use crate::loadtest::{Latency, LoadError};
+use crate::http::{Client, loopback_addr};
+use crate::report::{Latency, LoadError};
+use crate::socket::{RoomClient, RoomSender, cycle_move};
 
 /// What to run.
 #[derive(Clone, Debug)]
-pub struct RoomLoadOptions {
+pub struct Options {
     /// The server URL.
     pub url: String,
     /// Rooms at once.
@@ -33,7 +33,7 @@ pub struct RoomLoadOptions {
 
 /// What a run measured.
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
-pub struct RoomLoadReport {
+pub struct Report {
     /// Rooms started.
     pub rooms: u32,
     /// Participants.
@@ -80,7 +80,7 @@ struct Tally {
     codes: std::collections::BTreeMap<String, u64>,
 }
 
-async fn room(addr: std::net::SocketAddr, opts: &RoomLoadOptions, run: &str, r: u32, deadline: Instant) -> Tally {
+async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, deadline: Instant) -> Tally {
     let mut t = Tally::default();
     let mut c = Client::new(addr);
     let (in_tx, mut inbox) = tokio::sync::mpsc::unbounded_channel();
@@ -147,7 +147,7 @@ async fn room(addr: std::net::SocketAddr, opts: &RoomLoadOptions, run: &str, r: 
         match v["type"].as_str().unwrap_or("") {
             "matched" => {
                 s.seat = v["seat"].as_u64().unwrap_or(0) as u32;
-                if s.tx.send(&json!({ "type": "ready" })).await.is_err() {
+                if s.tx.send(&room_wire::ClientMsg::Ready).await.is_err() {
                     t.errors += 1;
                 }
             }
@@ -214,7 +214,7 @@ async fn room(addr: std::net::SocketAddr, opts: &RoomLoadOptions, run: &str, r: 
 }
 
 /// Run rooms against a server whose study has several humans per room.
-pub async fn run(opts: RoomLoadOptions) -> Result<RoomLoadReport, LoadError> {
+pub async fn run(opts: Options) -> Result<Report, LoadError> {
     let addr = loopback_addr(&opts.url)?;
     let mut c = Client::new(addr);
     let study = c.get("/api/study").await?;
@@ -228,7 +228,7 @@ pub async fn run(opts: RoomLoadOptions) -> Result<RoomLoadReport, LoadError> {
             opts.humans
         )));
     }
-    let run = crate::random_hex(4);
+    let run = study::ids::random_hex(4);
     let start = Instant::now();
     let deadline = start + Duration::from_secs(opts.max_seconds);
     let tasks: Vec<_> = (0..opts.rooms)
@@ -259,7 +259,7 @@ pub async fn run(opts: RoomLoadOptions) -> Result<RoomLoadReport, LoadError> {
         };
         lost += u64::from(seen.saturating_sub(stored));
     }
-    Ok(RoomLoadReport {
+    Ok(Report {
         rooms: opts.rooms,
         participants: opts.rooms * opts.humans,
         rooms_finished: all.finished,

@@ -1,4 +1,4 @@
-//! The load generator behind `adviser loadtest`: simulated participants that
+//! `adviser loadtest`: simulated participants that
 //! each create a session, play it with a bot through `kitchen`, post the log
 //! in K-line batches, answer the questionnaire and finish; then every
 //! session is checked for lost lines. Loopback only, bounded in count and
@@ -10,15 +10,16 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
-use kitchen::{BotKind, Condition, Kitchen, Options};
+use kitchen::{BotKind, Condition, Kitchen};
 use serde::Serialize;
 use serde_json::json;
 
-use crate::client::{Client, ClientError, loopback_addr};
+use crate::http::{Client, ClientError, Reply, loopback_addr};
+use crate::report::{Latency, LoadError};
 
 /// What to run.
 #[derive(Clone, Debug)]
-pub struct LoadOptions {
+pub struct Options {
     /// Server URLs (`http://127.0.0.1:PORT`): instances on one database.
     pub urls: Vec<String>,
     /// Participants in all.
@@ -37,41 +38,9 @@ pub struct LoadOptions {
     pub finish: bool,
 }
 
-/// Latency percentiles in milliseconds.
-#[derive(Clone, Debug, Default, Serialize, PartialEq)]
-pub struct Latency {
-    /// Median.
-    pub p50: f64,
-    /// 90th percentile.
-    pub p90: f64,
-    /// 99th percentile.
-    pub p99: f64,
-    /// Maximum.
-    pub max: f64,
-    /// Requests measured.
-    pub count: usize,
-}
-
-impl Latency {
-    pub(crate) fn of(mut us: Vec<u32>) -> Latency {
-        if us.is_empty() {
-            return Latency::default();
-        }
-        us.sort_unstable();
-        let q = |p: f64| us[((us.len() as f64 * p).ceil() as usize).clamp(1, us.len()) - 1] as f64 / 1000.0;
-        Latency {
-            p50: q(0.5),
-            p90: q(0.9),
-            p99: q(0.99),
-            max: *us.last().expect("non-empty") as f64 / 1000.0,
-            count: us.len(),
-        }
-    }
-}
-
 /// What a run measured.
 #[derive(Clone, Debug, Default, Serialize, PartialEq)]
-pub struct LoadReport {
+pub struct Report {
     /// Participants started.
     pub participants: u32,
     /// Participants whose whole log was acknowledged (and who finished, with `finish`).
@@ -102,17 +71,6 @@ pub struct LoadReport {
     pub timed_out: bool,
 }
 
-/// Why a run could not start.
-#[derive(Debug, thiserror::Error)]
-pub enum LoadError {
-    /// Talking to the server.
-    #[error("{0}")]
-    Client(#[from] ClientError),
-    /// The server answered something unusable.
-    #[error("{0}")]
-    Server(String),
-}
-
 #[derive(Default)]
 struct Tally {
     log_us: Vec<u32>,
@@ -126,7 +84,7 @@ struct Tally {
 }
 
 fn answers() -> serde_json::Value {
-    json!({ "answers": crate::questionnaire::example_answers(3, 2) })
+    json!({ "answers": study::questionnaire::example_answers(3, 2) })
 }
 
 /// Attempts of one request before the participant gives up.
@@ -143,7 +101,7 @@ async fn timed(
     path: &str,
     body: Vec<u8>,
     log: bool,
-) -> Result<crate::client::Reply, ClientError> {
+) -> Result<Reply, ClientError> {
     let mut attempt = 0;
     loop {
         let start = Instant::now();
@@ -175,7 +133,7 @@ async fn timed(
 async fn participant(
     c: &mut Client,
     kitchen: &Arc<Kitchen>,
-    opts: &LoadOptions,
+    opts: &Options,
     duration_s: u32,
     pid: String,
     deadline: Instant,
@@ -196,7 +154,7 @@ async fn participant(
         return Ok(());
     };
     // The bot plays as the server's participant would: a batch's steps, then the batch.
-    let options = Options { duration_s, ..Options::default() };
+    let options = kitchen::Options { duration_s, ..kitchen::Options::default() };
     let mut session = kitchen::Session::new(Arc::clone(kitchen), cond, seed, options);
     let mut bot = kitchen::Bot::new(opts.bot, seed);
     let header = kitchen::Log::new(&session, seed, &pid).header;
@@ -278,7 +236,7 @@ async fn participant(
 }
 
 /// Run the load. Participant ids are `load-RUN-N` with a random run id.
-pub async fn run(opts: LoadOptions) -> Result<LoadReport, LoadError> {
+pub async fn run(opts: Options) -> Result<Report, LoadError> {
     let addrs = opts.urls.iter().map(|u| loopback_addr(u)).collect::<Result<Vec<_>, _>>()?;
     if addrs.is_empty() {
         return Err(LoadError::Server("no server URL".into()));
@@ -294,9 +252,9 @@ pub async fn run(opts: LoadOptions) -> Result<LoadReport, LoadError> {
     let tables = c.get(&format!("/tables/{scenario}.json")).await?;
     let text = String::from_utf8_lossy(&tables.body);
     let tables =
-        synthesis::Tables::from_json(&text).map_err(|e| LoadError::Server(format!("the server's tables: {e}")))?;
+        tables::Tables::from_json(&text).map_err(|e| LoadError::Server(format!("the server's tables: {e}")))?;
     let kitchen = Arc::new(Kitchen::new(tables).map_err(|e| LoadError::Server(e.to_string()))?);
-    let run_id = crate::random_hex(4);
+    let run_id = study::ids::random_hex(4);
     let next = Arc::new(AtomicU32::new(0));
     let start = Instant::now();
     let deadline = start + Duration::from_secs(opts.max_seconds);
@@ -347,7 +305,7 @@ pub async fn run(opts: LoadOptions) -> Result<LoadReport, LoadError> {
         lost += acked.saturating_sub(stored) as u64;
     }
     let started = next.load(Ordering::Relaxed).min(opts.participants);
-    Ok(LoadReport {
+    Ok(Report {
         participants: started,
         completed: all.completed,
         lines_sent: all.sent,

@@ -3,13 +3,34 @@
 //! status, the match, the full state (on every join), each committed round,
 //! partners' pending moves, seat changes, the end, and refusals with a
 //! stable `code`.
+//!
+//! Every message is an owned type that serialises and deserialises, so the
+//! study server, the browser game (this crate builds for wasm32) and the
+//! load generator speak through one definition.
+//!
+//! ```
+//! use layout::{Dir, HumanInput};
+//! use room_wire::{ClientMsg, Refusal, ServerMsg};
+//!
+//! // The game's move, as the server reads it.
+//! let text = ClientMsg::moving(3, HumanInput::Key(Dir::Up)).unwrap().text();
+//! assert_eq!(text, r#"{"type":"move","round":3,"input":"up"}"#);
+//! assert_eq!(ClientMsg::parse(&text), Ok(ClientMsg::Move { round: 3, input: "up".into(), seat: None }));
+//!
+//! // A refusal, as a client reads it.
+//! let refusal = ServerMsg::refusal(Refusal::StaleRound);
+//! match ServerMsg::parse(&refusal).unwrap() {
+//!     ServerMsg::Error { code, .. } => assert_eq!(code, Refusal::StaleRound),
+//!     other => panic!("{other:?}"),
+//! }
+//! ```
 
 use kitchen::crowd::{Controller, CrowdRecord, CrowdView};
 use layout::{Dir, HumanInput};
 use serde::{Deserialize, Serialize};
 
 /// A message from the client.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase", deny_unknown_fields)]
 pub enum ClientMsg {
     /// The participant has read the legend and is ready to play.
@@ -21,7 +42,7 @@ pub enum ClientMsg {
         /// `up`, `down`, `left`, `right` or `wait`.
         input: String,
         /// The seat it is for (optional; checked when given).
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         seat: Option<u32>,
     },
     /// Keep-alive; answered with `pong` carrying `t` back.
@@ -32,8 +53,26 @@ pub enum ClientMsg {
     },
 }
 
+impl ClientMsg {
+    /// A move for `round`, or `None` for the automatic withdrawal (never sent).
+    pub fn moving(round: u32, input: HumanInput) -> Option<ClientMsg> {
+        let name = input_name(input);
+        (input != HumanInput::None).then(|| ClientMsg::Move { round, input: name.to_string(), seat: None })
+    }
+
+    /// As a text frame.
+    pub fn text(&self) -> String {
+        serde_json::to_string(self).expect("messages serialise")
+    }
+
+    /// A text frame as a message (an unknown type or field is an error).
+    pub fn parse(text: &str) -> Result<ClientMsg, String> {
+        serde_json::from_str(text).map_err(|e| e.to_string())
+    }
+}
+
 /// Why a message was refused (`code` on the socket; stable).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Refusal {
     /// Not JSON, or not a message this server knows.
@@ -61,6 +100,38 @@ pub enum Refusal {
 }
 
 impl Refusal {
+    /// Every refusal, in the order of their codes' documentation.
+    pub const ALL: [Refusal; 11] = [
+        Refusal::Malformed,
+        Refusal::StaleRound,
+        Refusal::WrongSeat,
+        Refusal::RoomEnded,
+        Refusal::NotStarted,
+        Refusal::NotInRoom,
+        Refusal::AlreadyMoved,
+        Refusal::MoveDoesNothing,
+        Refusal::Withdrawing,
+        Refusal::UnknownSession,
+        Refusal::StoreUnavailable,
+    ];
+
+    /// The stable code (`stale_round`, ...).
+    pub fn code(self) -> &'static str {
+        match self {
+            Refusal::Malformed => "malformed",
+            Refusal::StaleRound => "stale_round",
+            Refusal::WrongSeat => "wrong_seat",
+            Refusal::RoomEnded => "room_ended",
+            Refusal::NotStarted => "not_started",
+            Refusal::NotInRoom => "not_in_room",
+            Refusal::AlreadyMoved => "already_moved",
+            Refusal::MoveDoesNothing => "move_does_nothing",
+            Refusal::Withdrawing => "withdrawing",
+            Refusal::UnknownSession => "unknown_session",
+            Refusal::StoreUnavailable => "store_unavailable",
+        }
+    }
+
     /// The human-readable reason.
     pub fn message(self) -> &'static str {
         match self {
@@ -80,7 +151,7 @@ impl Refusal {
 }
 
 /// One seat as the clients see it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SeatState {
     /// Who plays it now.
     pub controller: Controller,
@@ -93,9 +164,9 @@ pub struct SeatState {
 }
 
 /// A message from the server.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "lowercase")]
-pub enum ServerMsg<'a> {
+pub enum ServerMsg {
     /// Waiting for partners.
     Lobby {
         /// Participants waiting (this one included).
@@ -108,11 +179,11 @@ pub enum ServerMsg<'a> {
     /// A room was formed.
     Matched {
         /// Room key.
-        room: &'a str,
+        room: String,
         /// This participant's seat (0-based).
         seat: u32,
         /// The room's condition.
-        condition: &'a str,
+        condition: String,
         /// Seats.
         humans: u32,
         /// Per seat: simulated from the start.
@@ -121,11 +192,11 @@ pub enum ServerMsg<'a> {
     /// The whole state (on every join, and when the clock starts).
     State {
         /// Room key.
-        room: &'a str,
+        room: String,
         /// This participant's seat.
         seat: u32,
         /// The room's condition.
-        condition: &'a str,
+        condition: String,
         /// Rounds resolved so far (the next move is for this round).
         round: u32,
         /// The clock runs.
@@ -133,18 +204,18 @@ pub enum ServerMsg<'a> {
         /// Time left (ms); the full duration before the start.
         remaining_ms: u64,
         /// What every seat sees before the coming round.
-        view: &'a CrowdView,
+        view: CrowdView,
         /// Per seat.
         seats: Vec<SeatState>,
         /// The last resolved round, if any (for the animation).
-        last: Option<&'a CrowdRecord>,
+        last: Option<Box<CrowdRecord>>,
     },
     /// A resolved, committed round.
     Round {
         /// The round's record (every seat's move, advice per human, state hash).
-        record: &'a CrowdRecord,
+        record: Box<CrowdRecord>,
         /// The view before the next round.
-        view: &'a CrowdView,
+        view: CrowdView,
         /// Time left (ms).
         remaining_ms: u64,
         /// Per seat.
@@ -157,7 +228,7 @@ pub enum ServerMsg<'a> {
         /// The round.
         round: u32,
         /// The move (`up`, ..., `wait`), for the partner's marker.
-        input: &'a str,
+        input: String,
     },
     /// A seat's controller or connection changed.
     Seats {
@@ -167,7 +238,7 @@ pub enum ServerMsg<'a> {
     /// The room has ended: on to the questionnaire.
     End {
         /// Room key.
-        room: &'a str,
+        room: String,
         /// Rounds played.
         rounds: u32,
     },
@@ -176,7 +247,7 @@ pub enum ServerMsg<'a> {
         /// Stable code.
         code: Refusal,
         /// Why.
-        message: &'a str,
+        message: String,
     },
     /// The answer to a ping.
     Pong {
@@ -185,7 +256,7 @@ pub enum ServerMsg<'a> {
     },
 }
 
-impl ServerMsg<'_> {
+impl ServerMsg {
     /// As a text frame.
     pub fn text(&self) -> String {
         serde_json::to_string(self).expect("messages serialise")
@@ -193,7 +264,12 @@ impl ServerMsg<'_> {
 
     /// A refusal as a text frame.
     pub fn refusal(code: Refusal) -> String {
-        ServerMsg::Error { code, message: code.message() }.text()
+        ServerMsg::Error { code, message: code.message().to_string() }.text()
+    }
+
+    /// A text frame as a message.
+    pub fn parse(text: &str) -> Result<ServerMsg, String> {
+        serde_json::from_str(text).map_err(|e| e.to_string())
     }
 }
 
@@ -249,5 +325,43 @@ mod tests {
     fn refusals_carry_stable_codes() {
         let t = ServerMsg::refusal(Refusal::StaleRound);
         assert!(t.contains(r#""type":"error""#) && t.contains(r#""code":"stale_round""#), "{t}");
+        for r in Refusal::ALL {
+            assert_eq!(serde_json::to_value(r).unwrap(), serde_json::Value::from(r.code()), "{r:?}");
+            assert_eq!(serde_json::from_value::<Refusal>(r.code().into()).unwrap(), r);
+        }
+    }
+
+    #[test]
+    fn client_messages_round_trip_as_the_server_reads_them() {
+        for m in [
+            ClientMsg::Ready,
+            ClientMsg::Ping { t: 12.5 },
+            ClientMsg::Move { round: 9, input: "wait".into(), seat: Some(1) },
+            ClientMsg::moving(0, HumanInput::Key(Dir::Left)).unwrap(),
+        ] {
+            assert_eq!(ClientMsg::parse(&m.text()), Ok(m.clone()), "{}", m.text());
+        }
+        assert_eq!(ClientMsg::moving(4, HumanInput::None), None);
+    }
+
+    #[test]
+    fn server_messages_without_a_view_round_trip() {
+        let seats = vec![SeatState { controller: Controller::Bot, connected: false, simulated: true, pending: false }];
+        for m in [
+            ServerMsg::Lobby { waiting: 2, waited_ms: 1500, timeout_ms: 180_000 },
+            ServerMsg::Matched {
+                room: "r1".into(),
+                seat: 1,
+                condition: "no-advice".into(),
+                humans: 2,
+                simulated: vec![false, true],
+            },
+            ServerMsg::Pending { seat: 0, round: 3, input: "up".into() },
+            ServerMsg::Seats { seats },
+            ServerMsg::End { room: "r1".into(), rounds: 40 },
+            ServerMsg::Pong { t: 3.0 },
+        ] {
+            assert_eq!(ServerMsg::parse(&m.text()), Ok(m.clone()), "{}", m.text());
+        }
     }
 }

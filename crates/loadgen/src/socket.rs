@@ -1,10 +1,12 @@
 //! A room client over WebSocket (tokio-tungstenite): what the load
-//! generator and the tests use to play a seat as a browser would.
+//! generator and the tests use to play a seat as a browser would. It sends
+//! the protocol's own messages ([`room_wire::ClientMsg`]).
 
 use std::net::SocketAddr;
 use std::time::Duration;
 
 use futures_util::{SinkExt, StreamExt};
+use room_wire::ClientMsg;
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
@@ -43,8 +45,8 @@ impl RoomClient {
     }
 
     /// Send a message.
-    pub async fn send(&mut self, v: &Value) -> Result<(), RoomClientError> {
-        self.ws.send(Message::text(v.to_string())).await?;
+    pub async fn send(&mut self, m: &ClientMsg) -> Result<(), RoomClientError> {
+        self.ws.send(Message::text(m.text())).await?;
         Ok(())
     }
 
@@ -56,12 +58,12 @@ impl RoomClient {
 
     /// Send a move for `round`.
     pub async fn send_move(&mut self, round: u32, input: &str) -> Result<(), RoomClientError> {
-        self.send(&json!({ "type": "move", "round": round, "input": input })).await
+        self.send(&ClientMsg::Move { round, input: input.to_string(), seat: None }).await
     }
 
     /// Say the participant is ready.
     pub async fn ready(&mut self) -> Result<(), RoomClientError> {
-        self.send(&json!({ "type": "ready" })).await
+        self.send(&ClientMsg::Ready).await
     }
 
     /// The next message, within `wait`.
@@ -137,14 +139,14 @@ pub struct RoomSender {
 
 impl RoomSender {
     /// Send a message.
-    pub async fn send(&mut self, v: &Value) -> Result<(), RoomClientError> {
-        self.sink.send(Message::text(v.to_string())).await?;
+    pub async fn send(&mut self, m: &ClientMsg) -> Result<(), RoomClientError> {
+        self.sink.send(Message::text(m.text())).await?;
         Ok(())
     }
 
     /// Send a move for `round`.
     pub async fn send_move(&mut self, round: u32, input: &str) -> Result<(), RoomClientError> {
-        self.send(&json!({ "type": "move", "round": round, "input": input })).await
+        self.send(&ClientMsg::Move { round, input: input.to_string(), seat: None }).await
     }
 
     /// Close the socket.

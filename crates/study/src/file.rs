@@ -88,6 +88,13 @@ pub enum Completion {
 }
 
 impl Study {
+    /// The cut-off for abandoned sessions at `now_ms`: an unfinished session
+    /// whose last line is older than this counts as abandoned (the one rule
+    /// the funnel, the exports and the researcher page share).
+    pub fn abandoned_before(&self, now_ms: i64) -> i64 {
+        now_ms - self.abandon_after_s as i64 * 1000
+    }
+
     /// The completion code for a new session (`fresh` is a random code).
     pub fn completion_code(&self, fresh: &str) -> String {
         match &self.completion {
