@@ -251,6 +251,9 @@ if layer:
             n, deps = dependencies(manifest)
             names[crate] = (n, deps)
     workspace = {n for n, _ in names.values()}
+    for crate, (n, _) in names.items():
+        if n not in layer and crate in layer:
+            layer[n] = layer[crate]  # listed by its folder's name
     for crate, (n, deps) in sorted(names.items()):
         if n not in layer:
             problems.append(f"{crate}: crate `{n}` is in no layer of ARCHITECTURE.md's `## Layers`")

@@ -18,12 +18,11 @@ use crate::body::{JsonBody, too_large};
 pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::error::{AppError, ErrorCode};
 pub use crate::live::Live;
-use crate::live::{check_key, expected_options, reload, with_live, with_live_optimistic};
 use crate::ratelimit::ClientAddr;
 use crate::store::{Append, Appended, Created, NewSession, Progress};
 use study::ids::{now_ms, random_hex, random_u64};
 
-use crate::AppState;
+use crate::app::AppState;
 
 type Shared = Arc<AppState>;
 
@@ -179,8 +178,7 @@ pub(crate) async fn create_session(
 
 pub(crate) async fn get_session(State(state): State<Shared>, Path(key): Path<String>) -> Result<Json<Value>, AppError> {
     let s = Arc::clone(&state);
-    let Json(mut v) =
-        with_live(&state, &key, async move |live: &mut Live| Ok(Json(session_json(&s, &live.row)))).await?;
+    let Json(mut v) = state.live.with(&key, async move |live: &mut Live| Ok(Json(session_json(&s, &live.row)))).await?;
     if state.rooms.is_some() {
         // A room's participant: where it sits and how far its room is (the rounds it has stored).
         let room = state.store.room_of(&key).await?;
@@ -208,12 +206,14 @@ pub(crate) async fn get_log(
     Query(q): Query<LinesQuery>,
 ) -> Result<Json<Value>, AppError> {
     let s = Arc::clone(&state);
-    with_live(&state, &key, async move |live: &mut Live| {
-        let from = q.from.unwrap_or(0).min(live.row.stored);
-        let lines = s.store.lines(&live.row.session, from, live.row.stored).await?;
-        Ok(Json(json!({ "from": from, "stored": live.row.stored, "lines": lines })))
-    })
-    .await
+    state
+        .live
+        .with(&key, async move |live: &mut Live| {
+            let from = q.from.unwrap_or(0).min(live.row.stored);
+            let lines = s.store.lines(&live.row.session, from, live.row.stored).await?;
+            Ok(Json(json!({ "from": from, "stored": live.row.stored, "lines": lines })))
+        })
+        .await
 }
 
 #[derive(Deserialize)]
@@ -241,74 +241,80 @@ pub(crate) async fn post_log(
         ));
     }
     let s = Arc::clone(&state);
-    with_live_optimistic(&state, &key, async move |live: &mut Live| {
-        // A batch is checked against the held state and appended only where
-        // the database still holds that many lines. When another request
-        // (here or on another instance) appended first, the state is rebuilt
-        // from the database and the batch checked again: its lines are then
-        // held already (identical: stored once) or differ (409).
-        let mut reloaded = false;
-        for _ in 0..4 {
-            let stored = live.row.stored;
-            if body.from > stored && s.store.shared() && !reloaded {
-                // Another instance may hold more than this one's cache.
-                reload(&s, live).await?;
-                reloaded = true;
-                continue;
-            }
-            batch::check_start(body.from, stored)?;
-            // Lines the server holds already must be identical.
-            let overlap = ((stored - body.from) as usize).min(body.lines.len());
-            if overlap > 0 {
-                let held = s.store.lines(&live.row.session, body.from, body.from + overlap as u32).await?;
-                batch::check_overlap(body.from, stored, &held, &body.lines)?;
-            }
-            let new = &body.lines[overlap..];
-            if new.is_empty() {
-                return Ok(Json(json!({ "stored": stored })));
-            }
-            batch::check_open(&live.row, &s.kitchen.tables().content_hash)?;
-            // Check every new line by replay, on a copy of the live state.
-            let rules = Rules { kitchen: &s.kitchen, options: expected_options(&s), duration_s: s.study.duration_s };
-            let start = Replayed { session: live.session.clone(), events: live.events.clone(), end_ms: None };
-            let checked = batch::check_new_lines(&rules, &live.row, start, stored, new)?;
-            let added = new.len() as u32;
-            let progress = match &checked.session {
-                Some(sess) => Progress::of(&sess.state().counters, checked.end_ms, &checked.events),
-                None => live.progress(None),
-            };
-            let ended = checked.events.ended;
-            let now = now_ms();
-            let append = Append {
-                sid: live.row.id,
-                session: live.row.session.clone(),
-                from: stored,
-                lines: new.to_vec(),
-                progress,
-                ended,
-                now_ms: now,
-            };
-            match s.store.append(append).await? {
-                Appended::Stored => {}
-                Appended::Gone => return Err(AppError::unknown_session()),
-                Appended::Moved { .. } => {
-                    reload(&s, live).await?;
+    state
+        .live
+        .with_optimistic(&key, async move |live: &mut Live| {
+            // A batch is checked against the held state and appended only where
+            // the database still holds that many lines. When another request
+            // (here or on another instance) appended first, the state is rebuilt
+            // from the database and the batch checked again: its lines are then
+            // held already (identical: stored once) or differ (409).
+            let mut reloaded = false;
+            for _ in 0..4 {
+                let stored = live.row.stored;
+                if body.from > stored && s.store.shared() && !reloaded {
+                    // Another instance may hold more than this one's cache.
+                    s.live.reload(live).await?;
                     reloaded = true;
                     continue;
                 }
+                batch::check_start(body.from, stored)?;
+                // Lines the server holds already must be identical.
+                let overlap = ((stored - body.from) as usize).min(body.lines.len());
+                if overlap > 0 {
+                    let held = s.store.lines(&live.row.session, body.from, body.from + overlap as u32).await?;
+                    batch::check_overlap(body.from, stored, &held, &body.lines)?;
+                }
+                let new = &body.lines[overlap..];
+                if new.is_empty() {
+                    return Ok(Json(json!({ "stored": stored })));
+                }
+                batch::check_open(&live.row, &s.kitchen.tables().content_hash)?;
+                // Check every new line by replay, on a copy of the live state.
+                let rules =
+                    Rules { kitchen: &s.kitchen, options: s.study.session_options(), duration_s: s.study.duration_s };
+                let start = Replayed { session: live.session.clone(), events: live.events.clone(), end_ms: None };
+                let checked = batch::check_new_lines(&rules, &live.row, start, stored, new)?;
+                let added = new.len() as u32;
+                let progress = match &checked.session {
+                    Some(sess) => Progress::of(&sess.state().counters, checked.end_ms, &checked.events),
+                    None => live.progress(None),
+                };
+                let ended = checked.events.ended;
+                let now = now_ms();
+                let append = Append {
+                    sid: live.row.id,
+                    session: live.row.session.clone(),
+                    from: stored,
+                    lines: new.to_vec(),
+                    progress,
+                    ended,
+                    now_ms: now,
+                };
+                match s.store.append(append).await? {
+                    Appended::Stored => {}
+                    Appended::Gone => return Err(AppError::unknown_session()),
+                    Appended::Moved { .. } => {
+                        s.live.reload(live).await?;
+                        reloaded = true;
+                        continue;
+                    }
+                }
+                live.session = checked.session;
+                live.row.stored = stored + added;
+                live.row.ended = ended;
+                live.events = checked.events;
+                live.row.progress = progress;
+                live.row.last_seen_ms = now;
+                return Ok(Json(json!({ "stored": live.row.stored })));
             }
-            live.session = checked.session;
-            live.row.stored = stored + added;
-            live.row.ended = ended;
-            live.events = checked.events;
-            live.row.progress = progress;
-            live.row.last_seen_ms = now;
-            return Ok(Json(json!({ "stored": live.row.stored })));
-        }
-        Err(AppError::new(ErrorCode::Conflict, "other requests keep appending to this session; send the batch again")
+            Err(AppError::new(
+                ErrorCode::Conflict,
+                "other requests keep appending to this session; send the batch again",
+            )
             .with(json!({ "stored": live.row.stored })))
-    })
-    .await
+        })
+        .await
 }
 
 #[derive(Deserialize)]
@@ -327,22 +333,24 @@ pub(crate) async fn post_questionnaire(
     let obj: serde_json::Map<String, Value> = answers.iter().map(|(k, v)| (k.clone(), v.json())).collect();
     let text = serde_json::to_string(&obj).expect("answers serialise");
     let s = Arc::clone(&state);
-    with_live(&state, &key, async move |live: &mut Live| {
-        if live.row.finished_ms.is_some() {
-            if live.row.answers.as_deref() == Some(text.as_str()) {
-                return Ok(Json(json!({ "saved": true })));
+    state
+        .live
+        .with(&key, async move |live: &mut Live| {
+            if live.row.finished_ms.is_some() {
+                if live.row.answers.as_deref() == Some(text.as_str()) {
+                    return Ok(Json(json!({ "saved": true })));
+                }
+                return Err(AppError::new(ErrorCode::Finished, "the session is finished; its answers are final"));
             }
-            return Err(AppError::new(ErrorCode::Finished, "the session is finished; its answers are final"));
-        }
-        let now = now_ms();
-        if !s.store.save_answers(&live.row.session, text.clone(), now).await? {
-            return Err(AppError::unknown_session());
-        }
-        live.row.answers = Some(text);
-        live.row.answers_ms = Some(now);
-        Ok(Json(json!({ "saved": true })))
-    })
-    .await
+            let now = now_ms();
+            if !s.store.save_answers(&live.row.session, text.clone(), now).await? {
+                return Err(AppError::unknown_session());
+            }
+            live.row.answers = Some(text);
+            live.row.answers_ms = Some(now);
+            Ok(Json(json!({ "saved": true })))
+        })
+        .await
 }
 
 fn finish_json(state: &AppState, code: &str) -> Value {
@@ -355,45 +363,47 @@ fn finish_json(state: &AppState, code: &str) -> Value {
 
 pub(crate) async fn post_finish(State(state): State<Shared>, Path(key): Path<String>) -> Result<Json<Value>, AppError> {
     let s = Arc::clone(&state);
-    let r = with_live(&state, &key, async move |live: &mut Live| {
-        if let Some(code) = &live.row.completion_code {
-            return Ok(Json(finish_json(&s, code)));
-        }
-        let mut missing = Vec::new();
-        if !live.row.ended {
-            missing.push("log");
-        }
-        if live.row.answers.is_none() {
-            missing.push("questionnaire");
-        }
-        if !missing.is_empty() {
-            return Err(AppError::new(
-                ErrorCode::Incomplete,
-                format!(
-                    "not finished yet: missing {}",
-                    missing
-                        .iter()
-                        .map(|m| if *m == "log" { "the whole log (its end line)" } else { "the questionnaire" })
-                        .collect::<Vec<_>>()
-                        .join(" and ")
-                ),
-            )
-            .with(json!({ "missing": missing, "stored": live.row.stored })));
-        }
-        let fresh: String = random_hex(5).to_uppercase();
-        let code = s.study.completion_code(&fresh);
-        let now = now_ms();
-        if !s.store.finish(&live.row.session, &code, now).await? {
-            return Err(AppError::unknown_session());
-        }
-        live.row.finished_ms = Some(now);
-        live.row.completion_code = Some(code.clone());
-        Ok(Json(finish_json(&s, &code)))
-    })
-    .await;
+    let r = state
+        .live
+        .with(&key, async move |live: &mut Live| {
+            if let Some(code) = &live.row.completion_code {
+                return Ok(Json(finish_json(&s, code)));
+            }
+            let mut missing = Vec::new();
+            if !live.row.ended {
+                missing.push("log");
+            }
+            if live.row.answers.is_none() {
+                missing.push("questionnaire");
+            }
+            if !missing.is_empty() {
+                return Err(AppError::new(
+                    ErrorCode::Incomplete,
+                    format!(
+                        "not finished yet: missing {}",
+                        missing
+                            .iter()
+                            .map(|m| if *m == "log" { "the whole log (its end line)" } else { "the questionnaire" })
+                            .collect::<Vec<_>>()
+                            .join(" and ")
+                    ),
+                )
+                .with(json!({ "missing": missing, "stored": live.row.stored })));
+            }
+            let fresh: String = random_hex(5).to_uppercase();
+            let code = s.study.completion_code(&fresh);
+            let now = now_ms();
+            if !s.store.finish(&live.row.session, &code, now).await? {
+                return Err(AppError::unknown_session());
+            }
+            live.row.finished_ms = Some(now);
+            live.row.completion_code = Some(code.clone());
+            Ok(Json(finish_json(&s, &code)))
+        })
+        .await;
     if r.is_ok() {
         // A finished session takes no more lines: it need not stay in memory.
-        state.live.lock().expect("live map").remove(&key);
+        state.live.forget(&key);
     }
     r
 }
@@ -403,13 +413,13 @@ pub(crate) async fn delete_session(
     State(state): State<Shared>,
     Path(key): Path<String>,
 ) -> Result<Json<Value>, AppError> {
-    check_key(&key)?;
-    let entry = Arc::clone(state.live.lock().expect("live map").entry(key.clone()).or_default());
+    AppError::check_key(&key)?;
+    let entry = state.live.slot(&key);
     let mut guard = entry.lock().await;
     let deleted = state.store.delete(&key).await?;
     *guard = None;
     drop(guard);
-    state.live.lock().expect("live map").remove(&key);
+    state.live.forget(&key);
     match deleted {
         Some(lines) => Ok(Json(json!({ "deleted": true, "lines": lines }))),
         None => Err(AppError::unknown_session()),
@@ -421,11 +431,7 @@ pub(crate) async fn delete_session(
 pub(crate) async fn delete_pilot_sessions(_: Researcher, State(state): State<Shared>) -> Result<Json<Value>, AppError> {
     let keys = state.store.delete_pilot(&state.study.id).await?;
     for key in &keys {
-        let entry = state.live.lock().expect("live map").get(key).cloned();
-        if let Some(entry) = entry {
-            *entry.lock().await = None;
-        }
-        state.live.lock().expect("live map").remove(key);
+        state.live.clear(key).await;
     }
     Ok(Json(json!({ "deleted": keys.len() })))
 }

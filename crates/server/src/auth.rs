@@ -7,7 +7,7 @@ use axum::extract::FromRequestParts;
 use axum::http::header;
 use axum::http::request::Parts;
 
-use crate::AppState;
+use crate::app::AppState;
 use crate::error::AppError;
 
 /// Proof that the request carries the researcher token. A handler that

@@ -11,7 +11,7 @@ use kitchen::Condition;
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use crate::AppState;
+use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
 use crate::export::{session_columns, session_record};

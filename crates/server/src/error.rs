@@ -216,6 +216,11 @@ impl AppError {
         AppError::new(ErrorCode::UnknownSession, "no such session")
     }
 
+    /// A session key as the server makes them, or 404 `unknown_session`.
+    pub fn check_key(key: &str) -> Result<(), AppError> {
+        if study::ids::is_session_key(key) { Ok(()) } else { Err(AppError::unknown_session()) }
+    }
+
     /// 401 `unauthorized`.
     pub fn unauthorized() -> AppError {
         AppError::new(ErrorCode::Unauthorized, "this needs the researcher token: Authorization: Bearer TOKEN")

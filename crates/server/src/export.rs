@@ -16,7 +16,7 @@ use serde::Deserialize;
 use serde_json::Value;
 use tokio::sync::mpsc;
 
-use crate::AppState;
+use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
 use crate::store::{SessionRow, Snapshot, Store};

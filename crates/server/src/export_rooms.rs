@@ -12,7 +12,7 @@ use axum::http::header;
 use axum::response::{IntoResponse, Response};
 use kitchen::crowd::{Controller, CrowdLog, CrowdRecord};
 
-use crate::AppState;
+use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::{AppError, ErrorCode};
 use crate::export::{

@@ -9,7 +9,7 @@ use axum::extract::{Path, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
-use crate::AppState;
+use crate::app::AppState;
 use crate::error::{AppError, ErrorCode};
 
 /// A compressed body a client can take.

@@ -18,6 +18,7 @@
 //! ```
 
 pub mod api;
+pub mod app;
 pub mod auth;
 pub mod batch;
 pub mod body;
@@ -34,7 +35,6 @@ pub mod rooms;
 pub mod routes;
 pub mod store;
 
-use std::collections::HashMap;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -42,6 +42,7 @@ use std::sync::Arc;
 use kitchen::Kitchen;
 use study::ids::{random_hex, token_hash};
 
+pub use crate::app::AppState;
 pub use study::{Completion, Study, parse_study};
 
 /// How to run the server.
@@ -110,46 +111,6 @@ pub enum StartError {
 
 fn io<'a>(what: &'static str, path: &'a Path, set_by: &'static str) -> impl FnOnce(std::io::Error) -> StartError + 'a {
     move |cause| StartError::Io { what, path: path.to_path_buf(), set_by, cause }
-}
-
-/// Everything the handlers share.
-pub struct AppState {
-    /// The study.
-    pub study: Study,
-    /// The study's kitchen (tables indexed for stepping).
-    pub kitchen: Arc<Kitchen>,
-    /// The tables as served to the game (`/tables/<scenario>.json`).
-    pub tables_json: String,
-    /// The same, gzipped (sent to clients that accept gzip).
-    pub tables_gz: axum::body::Bytes,
-    /// The same, Brotli (sent to clients that accept it).
-    pub tables_br: axum::body::Bytes,
-    /// Storage.
-    pub store: store::Store,
-    /// SHA-256 of the researcher token.
-    pub token_sha256: String,
-    /// The built game.
-    pub web: PathBuf,
-    /// The data folder (researcher token, temporary export copies).
-    pub data: PathBuf,
-    /// Sessions being played, checked against their replayed state.
-    pub live: std::sync::Mutex<HashMap<String, Arc<tokio::sync::Mutex<Option<live::Live>>>>>,
-    /// Signs and checks pilot links.
-    pub pilot: pilot::PilotKey,
-    /// Session creations per client address.
-    pub session_limit: ratelimit::Limiter,
-    /// The rooms and lobby of a study with several humans per game.
-    pub rooms: Option<rooms::Rooms>,
-    /// Set when the server stops: room tasks and the lobby end (stored rounds stay as they are).
-    pub stopping: tokio::sync::watch::Sender<bool>,
-}
-
-impl AppState {
-    /// Stop the rooms and the lobby of this instance (what a restart does to
-    /// them: they go on from their stored logs in the next process).
-    pub fn shutdown(&self) {
-        self.stopping.send_replace(true);
-    }
 }
 
 /// What the token set-up did (for the start message).
@@ -227,12 +188,11 @@ impl Server {
         let kitchen = if study.rooms.is_some() { Kitchen::with_humans(tables) } else { Kitchen::new(tables) }
             .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
         let kitchen = Arc::new(kitchen);
-        let rooms = match &study.rooms {
-            Some(rules) => {
-                let crowd = kitchen::Crowd::new(Arc::clone(&kitchen))
-                    .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
-                Some(rooms::Rooms::new(rules.clone(), Arc::new(crowd), study.duration_s))
-            }
+        let crowd = match &study.rooms {
+            Some(_) => Some(Arc::new(
+                kitchen::Crowd::new(Arc::clone(&kitchen))
+                    .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?,
+            )),
             None => None,
         };
         let data_warning =
@@ -279,11 +239,26 @@ impl Server {
             set_by: "--bind",
             cause,
         })?;
+        let stopping = tokio::sync::watch::Sender::new(false);
+        let rooms = match (&study.rooms, crowd) {
+            (Some(rules), Some(crowd)) => Some(Arc::new(rooms::Rooms::new(rooms::RoomCtx {
+                store: store.clone(),
+                study: study.id.clone(),
+                conditions: study.conditions.clone(),
+                rules: rules.clone(),
+                crowd,
+                options: rooms::room_options(study.duration_s),
+                duration_s: study.duration_s,
+                stopping: stopping.subscribe(),
+            }))),
+            _ => None,
+        };
+        let live = live::LiveSessions::new(store.clone(), Arc::clone(&kitchen));
         let state = Arc::new(AppState {
             study,
             kitchen,
             rooms,
-            stopping: tokio::sync::watch::Sender::new(false),
+            stopping,
             tables_json,
             tables_gz,
             tables_br,
@@ -291,7 +266,7 @@ impl Server {
             token_sha256,
             web: config.web.clone(),
             data: config.data.clone(),
-            live: Default::default(),
+            live,
             pilot,
             session_limit: ratelimit::Limiter::new(study_limit),
         });
@@ -346,16 +321,15 @@ impl Server {
             // from their stored logs; the lobby matches from now on.
             let st = Arc::clone(&self.state);
             tokio::spawn(async move {
-                if let Some(r) = st.rooms.as_ref() {
-                    match r.resume_all(&st).await {
-                        Ok(0) => {}
-                        Ok(n) => eprintln!("resumed {n} room(s) from their stored logs"),
-                        Err(e) => eprintln!("cannot resume the stored rooms: {e}"),
-                    }
+                let Some(r) = st.rooms.clone() else { return };
+                match r.resume_all().await {
+                    Ok(0) => {}
+                    Ok(n) => eprintln!("resumed {n} room(s) from their stored logs"),
+                    Err(e) => eprintln!("cannot resume the stored rooms: {e}"),
                 }
                 let mut stop = st.stopping.subscribe();
                 tokio::select! {
-                    _ = rooms::run_lobby(Arc::clone(&st)) => {}
+                    _ = rooms::run_lobby(r) => {}
                     _ = async { stop.wait_for(|s| *s).await.is_ok() } => {}
                 }
             });

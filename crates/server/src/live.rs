@@ -6,15 +6,16 @@
 //! database holds more than the cache (a participant whose requests reach
 //! several instances).
 
-use std::sync::Arc;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 
-use kitchen::{EventCheck, Options, Session};
+use kitchen::{EventCheck, Kitchen, Session};
 
-use crate::AppState;
 use crate::error::AppError;
-use crate::store::{Progress, SessionRow};
+use crate::store::{Progress, SessionRow, Store};
 
-type Shared = Arc<AppState>;
+/// One session's slot: empty until loaded, or after it was cleared.
+pub type Slot = Arc<tokio::sync::Mutex<Option<Live>>>;
 
 /// A session being played: what is stored, and the kitchen state after it.
 pub struct Live {
@@ -35,93 +36,116 @@ impl Live {
     }
 }
 
-/// The session options the study requires of every log.
-pub fn expected_options(state: &AppState) -> Options {
-    Options { duration_s: state.study.duration_s, ..Options::default() }
+/// The sessions being played on this instance, over the store and the
+/// kitchen they are replayed with.
+pub struct LiveSessions {
+    map: Mutex<HashMap<String, Slot>>,
+    store: Store,
+    kitchen: Arc<Kitchen>,
 }
 
-/// A session key is 32 lower-case hex digits; anything else is unknown.
-pub fn check_key(key: &str) -> Result<(), AppError> {
-    if key.len() == 32 && key.bytes().all(|b| b.is_ascii_hexdigit() && !b.is_ascii_uppercase()) {
-        Ok(())
-    } else {
-        Err(AppError::unknown_session())
+impl LiveSessions {
+    /// None held yet.
+    pub fn new(store: Store, kitchen: Arc<Kitchen>) -> LiveSessions {
+        LiveSessions { map: Mutex::new(HashMap::new()), store, kitchen }
     }
-}
 
-/// Load a live session (replaying its stored log) or find it in memory; runs `f` under its lock.
-/// On a shared database the row is read again first.
-pub async fn with_live<T>(
-    state: &Shared,
-    key: &str,
-    f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
-) -> Result<T, AppError> {
-    live_entry(state, key, state.store.shared(), f).await
-}
+    /// Load a live session (replaying its stored log) or find it in
+    /// memory; runs `f` under its lock. On a shared database the row is
+    /// read again first.
+    pub async fn with<T>(
+        &self,
+        key: &str,
+        f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
+    ) -> Result<T, AppError> {
+        self.entry(key, self.store.shared(), f).await
+    }
 
-/// [`with_live`] that trusts a cached entry without reading the row: for
-/// log batches, whose append checks the stored count itself (a stale cache
-/// shows as `Appended::Moved` or a gap, and the caller reloads).
-pub async fn with_live_optimistic<T>(
-    state: &Shared,
-    key: &str,
-    f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
-) -> Result<T, AppError> {
-    live_entry(state, key, false, f).await
-}
+    /// [`LiveSessions::with`] that trusts a cached entry without reading the
+    /// row: for log batches, whose append checks the stored count itself (a
+    /// stale cache shows as `Appended::Moved` or a gap, and the caller
+    /// reloads).
+    pub async fn with_optimistic<T>(
+        &self,
+        key: &str,
+        f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
+    ) -> Result<T, AppError> {
+        self.entry(key, false, f).await
+    }
 
-async fn live_entry<T>(
-    state: &Shared,
-    key: &str,
-    reread: bool,
-    f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
-) -> Result<T, AppError> {
-    check_key(key)?;
-    let entry = {
-        let mut map = state.live.lock().expect("live map");
-        if map.len() > 50_000 {
-            map.retain(|_, v| Arc::strong_count(v) > 1);
+    /// The slot of `key`, made empty if there is none (to hold its lock
+    /// while the session is deleted).
+    pub fn slot(&self, key: &str) -> Slot {
+        Arc::clone(self.map.lock().expect("live map").entry(key.to_string()).or_default())
+    }
+
+    /// Drop `key` from memory (a finished or deleted session takes no more lines).
+    pub fn forget(&self, key: &str) {
+        self.map.lock().expect("live map").remove(key);
+    }
+
+    /// Empty `key`'s slot under its lock, then drop it.
+    pub async fn clear(&self, key: &str) {
+        let entry = self.map.lock().expect("live map").get(key).cloned();
+        if let Some(entry) = entry {
+            *entry.lock().await = None;
         }
-        Arc::clone(map.entry(key.to_string()).or_default())
-    };
-    let mut guard = entry.lock().await;
-    if guard.is_none() || reread {
-        let Some(row) = state.store.session(key).await? else {
-            *guard = None;
-            drop(guard);
-            state.live.lock().expect("live map").remove(key);
+        self.forget(key);
+    }
+
+    async fn entry<T>(
+        &self,
+        key: &str,
+        reread: bool,
+        f: impl AsyncFnOnce(&mut Live) -> Result<T, AppError>,
+    ) -> Result<T, AppError> {
+        AppError::check_key(key)?;
+        let entry = {
+            let mut map = self.map.lock().expect("live map");
+            if map.len() > 50_000 {
+                map.retain(|_, v| Arc::strong_count(v) > 1);
+            }
+            Arc::clone(map.entry(key.to_string()).or_default())
+        };
+        let mut guard = entry.lock().await;
+        if guard.is_none() || reread {
+            let Some(row) = self.store.session(key).await? else {
+                *guard = None;
+                drop(guard);
+                self.forget(key);
+                return Err(AppError::unknown_session());
+            };
+            match guard.as_mut() {
+                // The cache is current: only the row's other columns may have
+                // moved on (answers, finishing), so it is replaced.
+                Some(live) if live.row.id == row.id && live.row.stored == row.stored => live.row = row,
+                _ => *guard = Some(self.rebuild(row).await?),
+            }
+        }
+        let live = guard.as_mut().expect("loaded");
+        f(live).await
+    }
+
+    /// Read `live`'s row again and rebuild its state from the stored log
+    /// (after another request appended first).
+    pub async fn reload(&self, live: &mut Live) -> Result<(), AppError> {
+        let Some(row) = self.store.session(&live.row.session).await? else {
             return Err(AppError::unknown_session());
         };
-        match guard.as_mut() {
-            // The cache is current: only the row's other columns may have
-            // moved on (answers, finishing), so it is replaced.
-            Some(live) if live.row.id == row.id && live.row.stored == row.stored => live.row = row,
-            _ => *guard = Some(rebuild(state, row).await?),
+        *live = self.rebuild(row).await?;
+        Ok(())
+    }
+
+    async fn rebuild(&self, row: SessionRow) -> Result<Live, AppError> {
+        let mut live = Live { session: None, events: EventCheck::default(), row };
+        if live.row.stored == 0 || live.row.tables_hash != self.kitchen.tables().content_hash {
+            return Ok(live);
         }
+        let lines = self.store.lines(&live.row.session, 0, live.row.stored).await?;
+        let log = kitchen::Log::from_jsonl(&lines.join("\n")).map_err(AppError::internal)?;
+        let (session, events) = kitchen::replay_session(&self.kitchen, &log).map_err(AppError::internal)?;
+        live.events = events;
+        live.session = Some(session);
+        Ok(live)
     }
-    let live = guard.as_mut().expect("loaded");
-    f(live).await
-}
-
-/// Read `live`'s row again and rebuild its state from the stored log (after
-/// another request appended first).
-pub async fn reload(state: &Shared, live: &mut Live) -> Result<(), AppError> {
-    let Some(row) = state.store.session(&live.row.session).await? else {
-        return Err(AppError::unknown_session());
-    };
-    *live = rebuild(state, row).await?;
-    Ok(())
-}
-
-async fn rebuild(state: &Shared, row: SessionRow) -> Result<Live, AppError> {
-    let mut live = Live { session: None, events: EventCheck::default(), row };
-    if live.row.stored == 0 || live.row.tables_hash != state.kitchen.tables().content_hash {
-        return Ok(live);
-    }
-    let lines = state.store.lines(&live.row.session, 0, live.row.stored).await?;
-    let log = kitchen::Log::from_jsonl(&lines.join("\n")).map_err(AppError::internal)?;
-    let (session, events) = kitchen::replay_session(&state.kitchen, &log).map_err(AppError::internal)?;
-    live.events = events;
-    live.session = Some(session);
-    Ok(live)
 }

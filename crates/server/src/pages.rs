@@ -8,7 +8,7 @@ use std::sync::Arc;
 use axum::extract::State;
 use axum::response::Html;
 
-use crate::AppState;
+use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
 use study::questionnaire::{FLUENCY, GENDERS, ITEMS, VIDEO_GAME_HABIT};

@@ -9,11 +9,11 @@ use axum::response::Html;
 use axum::routing::{delete, get, post};
 use tower_http::set_header::SetResponseHeaderLayer;
 
-use crate::AppState;
 use crate::api::{
     create_session, delete_pilot_sessions, delete_session, get_log, get_session, healthz, post_finish, post_log,
     post_questionnaire, study_info,
 };
+use crate::app::AppState;
 use crate::error::{AppError, ErrorCode};
 use crate::{dashboard, export, export_rooms, files, pages};
 

@@ -88,6 +88,11 @@ pub enum Completion {
 }
 
 impl Study {
+    /// The session options the study requires of every log.
+    pub fn session_options(&self) -> kitchen::Options {
+        kitchen::Options { duration_s: self.duration_s, ..kitchen::Options::default() }
+    }
+
     /// The cut-off for abandoned sessions at `now_ms`: an unfinished session
     /// whose last line is older than this counts as abandoned (the one rule
     /// the funnel, the exports and the researcher page share).

@@ -21,6 +21,13 @@ pub fn token_hash(token: &str) -> String {
     Sha256::digest(token.trim().as_bytes()).iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// Whether `key` has the form of a session key the server makes
+/// ([`random_hex`] of 16 bytes: 32 lower-case hex digits); anything else is
+/// no session.
+pub fn is_session_key(key: &str) -> bool {
+    key.len() == 32 && key.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+}
+
 /// Milliseconds since the Unix epoch.
 pub fn now_ms() -> i64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_millis() as i64)
@@ -36,6 +43,10 @@ mod tests {
         assert_eq!(a.len(), 32);
         assert!(a.bytes().all(|c| c.is_ascii_hexdigit()));
         assert_ne!(a, b);
+        assert!(is_session_key(&a));
+        for bad in ["", "ABCDEF0123456789abcdef0123456789", "0123456789abcdef0123456789abcdeg", &a[..31]] {
+            assert!(!is_session_key(bad), "{bad}");
+        }
     }
 
     #[test]

@@ -9,6 +9,7 @@
 //! **Invariant:** a room's stored log is a crowd log that `adviser replay`
 //! replays; every round a client was shown is in it.
 
+mod ctx;
 pub mod room;
 pub mod socket;
 
@@ -16,16 +17,14 @@ use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use kitchen::crowd::{Crowd, CrowdOptions, Duty, Priority};
 use tokio::sync::{mpsc, oneshot};
 use tokio::time::Instant;
 
+pub use self::ctx::{RoomCtx, room_options};
 use self::room::{Room, RoomMsg};
 use study::RoomRules;
 use study::ids::{now_ms, random_hex, random_u64};
 use study::rows::{NewRoom, RoomCreated, SeatRow, SessionRow};
-
-use crate::AppState;
 
 /// Where a waiting participant is sent once matched: the room key and seat.
 type Matched = oneshot::Sender<(String, u32)>;
@@ -41,41 +40,29 @@ struct Waiting {
     status: room::Outbox,
 }
 
+/// The room tasks this instance runs, by room key.
+type Running = Arc<Mutex<HashMap<String, mpsc::UnboundedSender<RoomMsg>>>>;
+
 /// The rooms of a study and its lobby.
 pub struct Rooms {
+    /// What the rooms need of the server.
+    pub ctx: Arc<RoomCtx>,
     /// The study's room rules.
     pub rules: RoomRules,
-    /// The per-human index of the tables.
-    pub crowd: Arc<Crowd>,
-    /// The options every room runs with.
-    pub options: CrowdOptions,
     lobby: Mutex<Vec<Waiting>>,
-    live: Mutex<HashMap<String, mpsc::UnboundedSender<RoomMsg>>>,
+    live: Running,
     /// Serialises matching (one room created at a time per instance).
     matching: tokio::sync::Mutex<()>,
 }
 
-/// The options rooms run with: the study's session options, the nearest
-/// human first where the split orders differ (it costs nothing against the
-/// central controller, measured in `adviser simulate`), every capable
-/// human asked to meet a duty.
-pub fn room_options(duration_s: u32) -> CrowdOptions {
-    CrowdOptions {
-        base: kitchen::Options { duration_s, ..kitchen::Options::default() },
-        priority: Priority::Nearest,
-        duty: Duty::Every,
-    }
-}
-
 impl Rooms {
-    /// The rooms of a study with room rules, over `crowd`.
-    pub fn new(rules: RoomRules, crowd: Arc<Crowd>, duration_s: u32) -> Rooms {
+    /// The rooms of a study with room rules.
+    pub fn new(ctx: RoomCtx) -> Rooms {
         Rooms {
-            rules,
-            crowd,
-            options: room_options(duration_s),
+            rules: ctx.rules.clone(),
+            ctx: Arc::new(ctx),
             lobby: Mutex::new(Vec::new()),
-            live: Mutex::new(HashMap::new()),
+            live: Arc::new(Mutex::new(HashMap::new())),
             matching: tokio::sync::Mutex::new(()),
         }
     }
@@ -90,14 +77,9 @@ impl Rooms {
         self.live.lock().expect("rooms").len() as u32
     }
 
-    pub(crate) fn closed(&self, room: &str) {
-        self.live.lock().expect("rooms").remove(room);
-    }
-
     /// The task of a stored room, started from its log if this instance does not run it.
     pub(crate) async fn task(
         &self,
-        state: &Arc<AppState>,
         room_key: &str,
     ) -> Result<Option<mpsc::UnboundedSender<RoomMsg>>, crate::store::StoreError> {
         if let Some(tx) = self.live.lock().expect("rooms").get(room_key) {
@@ -107,12 +89,12 @@ impl Rooms {
         if let Some(tx) = self.live.lock().expect("rooms").get(room_key) {
             return Ok(Some(tx.clone()));
         }
-        let Some(row) = state.store.room(room_key).await? else { return Ok(None) };
+        let Some(row) = self.ctx.store.room(room_key).await? else { return Ok(None) };
         if row.ended_ms.is_some() {
             return Ok(None);
         }
-        let lines = state.store.room_lines(row.id).await?;
-        match Room::resume(Arc::clone(state), row, &lines) {
+        let lines = self.ctx.store.room_lines(row.id).await?;
+        match Room::resume(Arc::clone(&self.ctx), row, &lines) {
             Ok(room) => Ok(Some(self.spawn(room_key, room))),
             Err(e) => {
                 eprintln!("{e}");
@@ -124,15 +106,19 @@ impl Rooms {
     fn spawn(&self, key: &str, room: Room) -> mpsc::UnboundedSender<RoomMsg> {
         let (tx, rx) = mpsc::unbounded_channel();
         self.live.lock().expect("rooms").insert(key.to_string(), tx.clone());
-        tokio::spawn(room.run(rx));
+        let (running, key) = (Arc::clone(&self.live), key.to_string());
+        tokio::spawn(async move {
+            room.run(rx).await;
+            running.lock().expect("rooms").remove(&key);
+        });
         tx
     }
 
     /// Every unfinished room of the study, started again from its stored log (after a restart).
-    pub async fn resume_all(&self, state: &Arc<AppState>) -> Result<u32, crate::store::StoreError> {
+    pub async fn resume_all(&self) -> Result<u32, crate::store::StoreError> {
         let mut n = 0;
-        for row in state.store.rooms(&state.study.id, true).await? {
-            if self.task(state, &row.room).await?.is_some() {
+        for row in self.ctx.store.rooms(&self.ctx.study, true).await? {
+            if self.task(&row.room).await?.is_some() {
                 n += 1;
             }
         }
@@ -171,7 +157,7 @@ impl Rooms {
     /// arrival (pilots only with pilots of the same condition), and anyone
     /// past the lobby timeout with simulated partners. Tells everyone still
     /// waiting how many wait and for how long.
-    pub async fn match_waiting(&self, state: &Arc<AppState>) {
+    pub async fn match_waiting(&self) {
         let _one = self.matching.lock().await;
         let k = self.rules.humans as usize;
         let timeout = Duration::from_secs(self.rules.lobby_timeout_s as u64);
@@ -199,7 +185,7 @@ impl Rooms {
                 out.reverse();
                 out
             };
-            if let Err(e) = self.form(state, group).await {
+            if let Err(e) = self.form(group).await {
                 eprintln!("cannot form a room: {e}");
                 break;
             }
@@ -218,7 +204,7 @@ impl Rooms {
     }
 
     /// Create a room for `group` (simulated seats for the missing), start its task, tell each where it sits.
-    async fn form(&self, state: &Arc<AppState>, mut group: Vec<Waiting>) -> Result<(), crate::store::StoreError> {
+    async fn form(&self, mut group: Vec<Waiting>) -> Result<(), crate::store::StoreError> {
         let k = self.rules.humans as usize;
         let room_key = random_hex(16);
         let mut seats: Vec<SeatRow> = group
@@ -239,8 +225,8 @@ impl Rooms {
         }
         let new = NewRoom {
             room: room_key.clone(),
-            study: state.study.id.clone(),
-            conditions: state.study.conditions.clone(),
+            study: self.ctx.study.clone(),
+            conditions: self.ctx.conditions.clone(),
             forced: group[0].forced,
             tie_break: random_u64(),
             seed: random_u64(),
@@ -248,9 +234,9 @@ impl Rooms {
             pilot: group[0].pilot,
             now_ms: now_ms(),
         };
-        match state.store.create_room(new).await {
+        match self.ctx.store.create_room(new).await {
             Ok(RoomCreated::New(row)) => {
-                let room = Room::resume(Arc::clone(state), row.clone(), &[])
+                let room = Room::resume(Arc::clone(&self.ctx), row.clone(), &[])
                     .map_err(|e| crate::store::StoreError::Corrupt(e.to_string()))?;
                 self.spawn(&room_key, room);
                 for (i, w) in group.iter_mut().enumerate() {
@@ -280,12 +266,11 @@ impl Rooms {
 }
 
 /// Match the lobby four times a second (and tell the waiting how long they have waited).
-pub async fn run_lobby(state: Arc<AppState>) {
-    let Some(rooms) = state.rooms.as_ref() else { return };
+pub async fn run_lobby(rooms: Arc<Rooms>) {
     let mut every = tokio::time::interval(Duration::from_millis(250));
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     loop {
         every.tick().await;
-        rooms.match_waiting(&state).await;
+        rooms.match_waiting().await;
     }
 }

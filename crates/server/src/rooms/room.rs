@@ -21,7 +21,7 @@ use study::RoomRules;
 use study::ids::now_ms;
 use study::rows::{Appended, Progress, RoomAppend, RoomRow};
 
-use crate::AppState;
+use super::ctx::RoomCtx;
 
 /// Where a connection's frames go.
 pub type Outbox = mpsc::UnboundedSender<Arc<str>>;
@@ -82,7 +82,7 @@ struct Seat {
 
 /// A room in progress.
 pub struct Room {
-    state: Arc<AppState>,
+    ctx: Arc<RoomCtx>,
     rules: RoomRules,
     row: RoomRow,
     session: CrowdSession,
@@ -123,11 +123,10 @@ impl Room {
     /// A room from its stored row and log (a new room holds no lines):
     /// every stored round is stepped again and must give the stored record,
     /// and the bots' choices are made again where they played.
-    pub fn resume(state: Arc<AppState>, row: RoomRow, lines: &[String]) -> Result<Room, ResumeError> {
-        let rooms = state.rooms.as_ref().expect("a room needs room rules");
-        let rules = rooms.rules.clone();
+    pub fn resume(ctx: Arc<RoomCtx>, row: RoomRow, lines: &[String]) -> Result<Room, ResumeError> {
+        let rules = ctx.rules.clone();
         let err = |why: String| ResumeError::Log { room: row.room.clone(), why };
-        let mut session = CrowdSession::new(Arc::clone(&rooms.crowd), row.condition, row.seed, rooms.options)
+        let mut session = CrowdSession::new(Arc::clone(&ctx.crowd), row.condition, row.seed, ctx.options)
             .map_err(|e| err(e.to_string()))?;
         let now = Instant::now();
         let mut seats: Vec<Seat> = row
@@ -192,7 +191,7 @@ impl Room {
         }
         let view = session.view();
         Ok(Room {
-            state,
+            ctx,
             rules,
             stored: lines.len() as u32,
             started_ms: row.started_ms.filter(|_| !lines.is_empty()),
@@ -213,7 +212,7 @@ impl Room {
     }
 
     fn duration_ms(&self) -> i64 {
-        self.state.study.duration_s as i64 * 1000
+        self.ctx.duration_s as i64 * 1000
     }
 
     fn remaining_ms(&self) -> u64 {
@@ -316,7 +315,7 @@ impl Room {
         if self.started_ms.is_some() {
             self.open_round();
         }
-        let mut stop = self.state.stopping.subscribe();
+        let mut stop = self.ctx.stopping.clone();
         while !self.done {
             let wake = self.next_wake();
             tokio::select! {
@@ -327,9 +326,6 @@ impl Room {
                 _ = tokio::time::sleep_until(wake) => self.tick().await,
                 _ = async { stop.wait_for(|s| *s).await.is_ok() } => break,
             }
-        }
-        if let Some(rooms) = &self.state.rooms {
-            rooms.closed(&self.row.room);
         }
     }
 
@@ -527,7 +523,7 @@ impl Room {
                 seats: seats.clone(),
                 now_ms: now_ms(),
             };
-            match self.state.store.append_room(a).await {
+            match self.ctx.store.append_room(a).await {
                 Ok(Appended::Stored) => {
                     self.stored += n;
                     return true;

@@ -15,10 +15,10 @@ use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use tokio::sync::mpsc;
 
+use super::Rooms;
 use super::room::RoomMsg;
-use crate::AppState;
+use crate::app::AppState;
 use crate::error::{AppError, ErrorCode};
-use crate::live::check_key;
 use room_wire::{ClientMsg, Refusal, ServerMsg};
 use study::rows::SessionRow;
 
@@ -43,10 +43,10 @@ pub async fn room_socket(
     Query(q): Query<SocketQuery>,
     ws: WebSocketUpgrade,
 ) -> Result<Response, AppError> {
-    if state.rooms.is_none() {
+    let Some(rooms) = state.rooms.clone() else {
         return Err(AppError::new(ErrorCode::NotFound, "this study has one participant per game: no rooms"));
-    }
-    check_key(&q.session)?;
+    };
+    AppError::check_key(&q.session)?;
     let row = state
         .store
         .session(&q.session)
@@ -56,11 +56,10 @@ pub async fn room_socket(
     if row.finished_ms.is_some() {
         return Err(AppError::new(ErrorCode::Finished, "this session has finished"));
     }
-    Ok(ws.max_message_size(MAX_FRAME).max_frame_size(MAX_FRAME).on_upgrade(move |s| run(state, row, s)))
+    Ok(ws.max_message_size(MAX_FRAME).max_frame_size(MAX_FRAME).on_upgrade(move |s| run(rooms, row, s)))
 }
 
-async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
-    let rooms = state.rooms.as_ref().expect("checked before the upgrade");
+async fn run(rooms: Arc<Rooms>, row: SessionRow, socket: WebSocket) {
     let conn = CONNECTIONS.fetch_add(1, Ordering::Relaxed);
     let (mut sink, mut stream) = socket.split();
     let (tx, mut rx) = mpsc::unbounded_channel::<Arc<str>>();
@@ -76,7 +75,7 @@ async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
         let _ = tx.send(t.into());
     };
     // Where does this participant sit?
-    let seated = match state.store.room_of(&row.session).await {
+    let seated = match rooms.ctx.store.room_of(&row.session).await {
         Ok(r) => r,
         Err(_) => {
             say(ServerMsg::refusal(Refusal::StoreUnavailable));
@@ -92,12 +91,8 @@ async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
         }
         None => {
             let mut matched = rooms.wait(&row, conn, tx.clone());
-            let st = Arc::clone(&state);
-            tokio::spawn(async move {
-                if let Some(r) = st.rooms.as_ref() {
-                    r.match_waiting(&st).await;
-                }
-            });
+            let r = Arc::clone(&rooms);
+            tokio::spawn(async move { r.match_waiting().await });
             loop {
                 tokio::select! {
                     m = &mut matched => match m {
@@ -130,7 +125,7 @@ async fn run(state: Arc<AppState>, row: SessionRow, socket: WebSocket) {
             }
         }
     };
-    let task = match rooms.task(&state, &room_key).await {
+    let task = match rooms.task(&room_key).await {
         Ok(Some(t)) => t,
         Ok(None) => {
             say(ServerMsg::End { room: room_key.clone(), rounds: 0 }.text());

@@ -3,12 +3,14 @@
 //! counts and a hash of every log on both sides.
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use sha2::{Digest, Sha256};
 
-use super::{Snapshot, Store, StoreError, sqlite};
+use super::error::StoreError;
+use super::handle::{Snapshot, Store};
+use super::sqlite;
 use study::rows::SessionRow;
 
 /// What a copy did, per study.
@@ -195,4 +197,26 @@ pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(),
     }
     tx.commit()?;
     Ok(())
+}
+
+impl Store {
+    /// A consistent, portable SQLite copy of the whole database at `dest`
+    /// (owner-only): SQLite's online backup, or for PostgreSQL every row
+    /// copied into a new SQLite file of the same schema version. Secrets
+    /// (`meta` keys starting with `secret.`) are left out.
+    pub async fn sqlite_copy(&self, dest: PathBuf) -> Result<(), StoreError> {
+        if dest.exists() {
+            return Err(StoreError::Io(std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                format!("{} exists already", dest.display()),
+            )));
+        }
+        match self {
+            Store::Sqlite(s) => s.backup(dest).await,
+            Store::Postgres(_) => {
+                let dest2 = dest.clone();
+                self.snapshot(move |snap| snapshot_to_sqlite(snap, &dest2)).await
+            }
+        }
+    }
 }

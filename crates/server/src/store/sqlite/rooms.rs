@@ -4,7 +4,8 @@
 
 use rusqlite::{Connection, OptionalExtension, params};
 
-use super::StoreError;
+use super::decode::condition;
+use crate::store::error::StoreError;
 use study::rows::{Appended, NewRoom, RoomAppend, RoomCreated, RoomRow, SeatRow};
 
 const ROOM_COLUMNS: &str = "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored";
@@ -14,7 +15,7 @@ fn room_head(r: &rusqlite::Row<'_>) -> rusqlite::Result<RoomRow> {
         id: r.get(0)?,
         room: r.get(1)?,
         study: r.get(2)?,
-        condition: super::sqlite::condition(r.get(3)?)?,
+        condition: condition(r.get(3)?)?,
         seed: r.get::<_, i64>(4)? as u64,
         humans: r.get(5)?,
         pilot: r.get(6)?,

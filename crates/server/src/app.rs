@@ -1,0 +1,56 @@
+//! The server's shared state: what every handler may read, built once at
+//! start. Handlers take it as `State<Arc<AppState>>`; the parts that live
+//! below the handlers (live sessions, rooms, storage) are built from their
+//! own pieces and never see this struct.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use kitchen::Kitchen;
+use study::Study;
+
+use crate::live::LiveSessions;
+use crate::pilot::PilotKey;
+use crate::ratelimit::Limiter;
+use crate::rooms::Rooms;
+use crate::store::Store;
+
+/// Everything the handlers share.
+pub struct AppState {
+    /// The study.
+    pub study: Study,
+    /// The study's kitchen (tables indexed for stepping).
+    pub kitchen: Arc<Kitchen>,
+    /// The tables as served to the game (`/tables/<scenario>.json`).
+    pub tables_json: String,
+    /// The same, gzipped (sent to clients that accept gzip).
+    pub tables_gz: axum::body::Bytes,
+    /// The same, Brotli (sent to clients that accept it).
+    pub tables_br: axum::body::Bytes,
+    /// Storage.
+    pub store: Store,
+    /// SHA-256 of the researcher token.
+    pub token_sha256: String,
+    /// The built game.
+    pub web: PathBuf,
+    /// The data folder (researcher token, temporary export copies).
+    pub data: PathBuf,
+    /// Sessions being played, checked against their replayed state.
+    pub live: LiveSessions,
+    /// Signs and checks pilot links.
+    pub pilot: PilotKey,
+    /// Session creations per client address.
+    pub session_limit: Limiter,
+    /// The rooms and lobby of a study with several humans per game.
+    pub rooms: Option<Arc<Rooms>>,
+    /// Set when the server stops: room tasks and the lobby end (stored rounds stay as they are).
+    pub stopping: tokio::sync::watch::Sender<bool>,
+}
+
+impl AppState {
+    /// Stop the rooms and the lobby of this instance (what a restart does to
+    /// them: they go on from their stored logs in the next process).
+    pub fn shutdown(&self) {
+        self.stopping.send_replace(true);
+    }
+}

@@ -1,0 +1,46 @@
+//! What the rooms of an instance need of the study server, and nothing
+//! more: storage, the study's id, conditions and room rules, the per-human
+//! index of the tables, the options every room runs with, and the signal
+//! that the server stops. The lobby and each room's task hold this, never
+//! the server's whole state.
+
+use std::sync::Arc;
+
+use kitchen::Condition;
+use kitchen::crowd::{Crowd, CrowdOptions, Duty, Priority};
+use study::RoomRules;
+use tokio::sync::watch;
+
+use crate::store::Store;
+
+/// The rooms' share of the server.
+pub struct RoomCtx {
+    /// Storage.
+    pub store: Store,
+    /// The study's id.
+    pub study: String,
+    /// The study's conditions (a room's is balanced over them).
+    pub conditions: Vec<Condition>,
+    /// The study's room rules.
+    pub rules: RoomRules,
+    /// The per-human index of the tables.
+    pub crowd: Arc<Crowd>,
+    /// The options every room runs with.
+    pub options: CrowdOptions,
+    /// The session's length (s).
+    pub duration_s: u32,
+    /// Turns true when the server stops: room tasks and the lobby end (stored rounds stay as they are).
+    pub stopping: watch::Receiver<bool>,
+}
+
+/// The options rooms run with: the study's session options, the nearest
+/// human first where the split orders differ (it costs nothing against the
+/// central controller, measured in `adviser simulate`), every capable
+/// human asked to meet a duty.
+pub fn room_options(duration_s: u32) -> CrowdOptions {
+    CrowdOptions {
+        base: kitchen::Options { duration_s, ..kitchen::Options::default() },
+        priority: Priority::Nearest,
+        duty: Duty::Every,
+    }
+}
