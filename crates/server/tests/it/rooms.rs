@@ -454,11 +454,14 @@ async fn a_study_with_two_humans_refuses_a_one_human_scenario_clearly() {
     assert!(e.contains("humans = 2") && e.contains("1 human"), "{e}");
 }
 
-/// Guards `Server::serve`'s TCP_NODELAY: without it a round's several small
-/// WebSocket writes each wait for the client's delayed ACK (40 ms on Linux),
-/// and that floor was most of a room's latency. One room on loopback with it
-/// set answers in a few milliseconds; the bound is a tenth of a second's
-/// worth of slack above that, and still well below the floor it guards.
+/// Guards `Server::serve`'s TCP_NODELAY. Without it a round's small
+/// WebSocket writes wait for the client's delayed ACK (40 ms on Linux)
+/// whenever the previous write is unacknowledged: one room whose seats move
+/// 20 ms after each round then takes about 64 ms a round instead of about
+/// 23 ms (157 rounds in its 10 s instead of 440, measured here with the
+/// option off and on). The bound sits between the two, twice the cadence
+/// with the option set, so a busy machine does not trip it and the floor's
+/// return does.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn room_rounds_do_not_wait_for_delayed_acks() {
     let s = TestServer::start(&duo_study("")).await;
@@ -472,8 +475,10 @@ async fn room_rounds_do_not_wait_for_delayed_acks() {
     .await
     .unwrap();
     assert_eq!(report.rounds_lost, 0, "{report:?}");
-    let lat = &report.round_latency_ms;
-    assert!(lat.count >= 20, "too few rounds measured: {report:?}");
-    // The floor shows as a median at or above 40 ms.
-    assert!(lat.p50 < 25.0, "a round's median latency is {} ms: the delayed-ACK floor is back ({report:?})", lat.p50);
+    assert_eq!(report.rooms_finished, 1, "{report:?}");
+    let per_round_ms = report.seconds * 1000.0 / report.rounds.max(1) as f64;
+    assert!(
+        per_round_ms < 45.0,
+        "a round takes {per_round_ms:.1} ms with 20 ms of thinking: the delayed-ACK floor is back ({report:?})"
+    );
 }
