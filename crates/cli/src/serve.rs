@@ -59,12 +59,12 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
         config.scenarios = s.clone();
     }
     config.sync = match args.synchronous {
-        Synchronous::Full => server::store::Durability::Full,
-        Synchronous::Normal => server::store::Durability::Normal,
+        Synchronous::Full => store::Durability::Full,
+        Synchronous::Normal => store::Durability::Normal,
     };
     config.new_token = args.new_token;
     if let Some(url) = &args.database {
-        match server::store::Database::parse(url) {
+        match store::Database::parse(url) {
             Ok(db) => config.database = Some(db),
             Err(e) => {
                 eprintln!("--database: {e}");
@@ -80,7 +80,7 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
                 eprintln!("{msg}");
                 return Ok(Outcome::BadInput);
             }
-            Err(server::StartError::Store(server::store::StoreError::Address(msg))) => {
+            Err(server::StartError::Store(store::StoreError::Address(msg))) => {
                 eprintln!("--database: {msg}");
                 return Ok(Outcome::BadInput);
             }
@@ -254,7 +254,7 @@ pub struct MigrateArgs {
 /// hash of every session's row and log. The pilot secret in the SQLite data
 /// folder (`pilot-secret` beside the file) goes along, so pilot links stay valid.
 pub fn run_migrate(args: &MigrateArgs) -> Result<Outcome> {
-    use server::store::{Database, Durability, Store};
+    use store::{Database, Durability, Store};
     let (from, to) = match (Database::parse(&args.from), Database::parse(&args.to)) {
         (Ok(f), Ok(t)) => (f, t),
         (Err(e), _) => {
@@ -287,9 +287,9 @@ pub fn run_migrate(args: &MigrateArgs) -> Result<Outcome> {
         {
             dst.set_meta("secret.pilot", secret.trim(), false).await.context("copying the pilot secret")?;
         }
-        let report = match server::store::copy_store(&src, &dst).await {
+        let report = match store::copy_store(&src, &dst).await {
             Ok(r) => r,
-            Err(server::store::StoreError::Corrupt(msg)) => {
+            Err(store::StoreError::Corrupt(msg)) => {
                 eprintln!("the copy does not match its source: {msg}");
                 return Ok(Outcome::BadInput);
             }

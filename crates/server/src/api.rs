@@ -19,14 +19,14 @@ pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BO
 use crate::error::{AppError, ErrorCode};
 pub use crate::live::Live;
 use crate::ratelimit::ClientAddr;
-use crate::store::{Append, Appended, Created, NewSession, Progress};
+use store::{Append, Appended, Created, NewSession, Progress};
 use study::ids::{now_ms, random_hex, random_u64};
 
 use crate::app::AppState;
 
 type Shared = Arc<AppState>;
 
-fn session_json(state: &AppState, row: &crate::store::SessionRow) -> Value {
+fn session_json(state: &AppState, row: &store::SessionRow) -> Value {
     json!({
         "session": row.session,
         "participant_id": row.participant_id,

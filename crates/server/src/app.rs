@@ -13,7 +13,7 @@ use crate::live::LiveSessions;
 use crate::pilot::PilotKey;
 use crate::ratelimit::Limiter;
 use crate::rooms::Rooms;
-use crate::store::Store;
+use store::Store;
 
 /// Everything the handlers share.
 pub struct AppState {

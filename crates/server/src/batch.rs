@@ -10,7 +10,7 @@ use serde_json::json;
 
 use crate::body::MAX_LINE;
 use crate::error::{AppError, ErrorCode};
-use crate::store::SessionRow;
+use store::SessionRow;
 
 /// What the checks need of the study.
 #[derive(Clone, Debug)]
@@ -224,7 +224,7 @@ mod tests {
     use super::*;
     use kitchen::{BotKind, Condition};
 
-    use crate::store::Progress;
+    use store::Progress;
 
     fn kitchen() -> Arc<Kitchen> {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenarios/burger-study.toml");

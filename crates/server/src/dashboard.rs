@@ -15,7 +15,7 @@ use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
 use crate::export::{session_columns, session_record};
-use crate::store::{SessionFilter, StageTimes};
+use store::{SessionFilter, StageTimes};
 
 /// The stages of the flow, in order.
 pub const STAGES: [&str; 5] = ["consented", "started", "played", "answered", "completed"];

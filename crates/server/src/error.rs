@@ -233,8 +233,8 @@ impl AppError {
     }
 }
 
-impl From<crate::store::StoreError> for AppError {
-    fn from(e: crate::store::StoreError) -> AppError {
+impl From<store::StoreError> for AppError {
+    fn from(e: store::StoreError) -> AppError {
         if e.unavailable() {
             eprintln!("database unavailable: {e}");
             return AppError::new(ErrorCode::StoreUnavailable, "the database cannot be reached just now; send again")

@@ -19,7 +19,7 @@ use tokio::sync::mpsc;
 use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
-use crate::store::{SessionRow, Snapshot, Store};
+use store::{SessionRow, Snapshot, Store};
 use study::questionnaire::COLUMNS as ANSWER_COLUMNS;
 
 const CHUNK: usize = 64 << 10;
@@ -144,9 +144,7 @@ pub(crate) fn stream(
     store: Store,
     content_type: &'static str,
     filename: &str,
-    produce: impl FnOnce(&Snapshot<'_>, &mut dyn FnMut(&[u8]) -> bool) -> Result<(), crate::store::StoreError>
-    + Send
-    + 'static,
+    produce: impl FnOnce(&Snapshot<'_>, &mut dyn FnMut(&[u8]) -> bool) -> Result<(), store::StoreError> + Send + 'static,
 ) -> Response {
     let (tx, rx) = mpsc::channel::<Result<Bytes, std::io::Error>>(4);
     tokio::spawn(async move {

@@ -18,7 +18,7 @@ use crate::error::{AppError, ErrorCode};
 use crate::export::{
     STEP_COLUMNS, advice_cells, csv_line, name_of, pose_cells, session_columns, session_record, stream,
 };
-use crate::store::{Snapshot, StoreError};
+use store::{Snapshot, StoreError};
 use study::rows::{RoomRow, iso8601};
 
 /// The columns `sessions.csv` has after today's in a study with rooms.

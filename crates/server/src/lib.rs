@@ -33,7 +33,6 @@ pub mod pilot;
 pub mod ratelimit;
 pub mod rooms;
 pub mod routes;
-pub mod store;
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};

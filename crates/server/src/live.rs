@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex};
 use kitchen::{EventCheck, Kitchen, Session};
 
 use crate::error::AppError;
-use crate::store::{Progress, SessionRow, Store};
+use store::{Progress, SessionRow, Store};
 
 /// One session's slot: empty until loaded, or after it was cleared.
 pub type Slot = Arc<tokio::sync::Mutex<Option<Live>>>;

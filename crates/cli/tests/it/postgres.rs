@@ -20,7 +20,7 @@ pub fn scratch() -> String {
     let base = std::env::var("ADVISER_TEST_POSTGRES").unwrap_or_else(|_| {
         panic!("this test needs PostgreSQL: set ADVISER_TEST_POSTGRES=postgres://USER@HOST:PORT/DB (.ci/pg-cluster)")
     });
-    rt().block_on(server::store::scratch_database(&base, "adviser_cli")).unwrap()
+    rt().block_on(store::scratch_database(&base, "adviser_cli")).unwrap()
 }
 
 fn export(addr: std::net::SocketAddr, data: &Path, path: &str) -> Vec<u8> {

@@ -11,7 +11,7 @@ use kitchen::crowd::{Crowd, CrowdOptions, Duty, Priority};
 use study::RoomRules;
 use tokio::sync::watch;
 
-use crate::store::Store;
+use store::Store;
 
 /// The rooms' share of the server.
 pub struct RoomCtx {

@@ -81,7 +81,7 @@ impl Rooms {
     pub(crate) async fn task(
         &self,
         room_key: &str,
-    ) -> Result<Option<mpsc::UnboundedSender<RoomMsg>>, crate::store::StoreError> {
+    ) -> Result<Option<mpsc::UnboundedSender<RoomMsg>>, store::StoreError> {
         if let Some(tx) = self.live.lock().expect("rooms").get(room_key) {
             return Ok(Some(tx.clone()));
         }
@@ -115,7 +115,7 @@ impl Rooms {
     }
 
     /// Every unfinished room of the study, started again from its stored log (after a restart).
-    pub async fn resume_all(&self) -> Result<u32, crate::store::StoreError> {
+    pub async fn resume_all(&self) -> Result<u32, store::StoreError> {
         let mut n = 0;
         for row in self.ctx.store.rooms(&self.ctx.study, true).await? {
             if self.task(&row.room).await?.is_some() {
@@ -204,7 +204,7 @@ impl Rooms {
     }
 
     /// Create a room for `group` (simulated seats for the missing), start its task, tell each where it sits.
-    async fn form(&self, mut group: Vec<Waiting>) -> Result<(), crate::store::StoreError> {
+    async fn form(&self, mut group: Vec<Waiting>) -> Result<(), store::StoreError> {
         let k = self.rules.humans as usize;
         let room_key = random_hex(16);
         let mut seats: Vec<SeatRow> = group
@@ -237,7 +237,7 @@ impl Rooms {
         match self.ctx.store.create_room(new).await {
             Ok(RoomCreated::New(row)) => {
                 let room = Room::resume(Arc::clone(&self.ctx), row.clone(), &[])
-                    .map_err(|e| crate::store::StoreError::Corrupt(e.to_string()))?;
+                    .map_err(|e| store::StoreError::Corrupt(e.to_string()))?;
                 self.spawn(&room_key, room);
                 for (i, w) in group.iter_mut().enumerate() {
                     if let Some(tx) = w.tx.take() {

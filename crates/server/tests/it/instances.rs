@@ -221,14 +221,14 @@ impl Proxy {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
 async fn a_database_outage_is_answered_503_and_nothing_is_lost() {
-    let server::store::Database::Postgres(url) = postgres_database().await else { unreachable!() };
+    let store::Database::Postgres(url) = postgres_database().await else { unreachable!() };
     // postgres://USER@HOST:PORT/DB, through the proxy.
     let (head, db) = url.rsplit_once('/').unwrap();
     let (auth, hostport) = head.rsplit_once('@').unwrap();
     let target: std::net::SocketAddr = hostport.parse().unwrap();
     let proxy = Proxy::to(target).await;
     let via = format!("{auth}@127.0.0.1:{}/{db}", proxy.port);
-    let a = TestServer::start_on(&study_toml(""), server::store::Database::Postgres(via)).await;
+    let a = TestServer::start_on(&study_toml(""), store::Database::Postgres(via)).await;
     let mut c = a.client();
     let (_, s) = create(&mut c, "outage").await;
     let s = s.unwrap();

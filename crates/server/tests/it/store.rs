@@ -7,7 +7,7 @@
 //! and runs them.
 
 use kitchen::Condition;
-use server::store::{
+use store::{
     Append, Appended, Created, Database, Durability, NewRoom, NewSession, Progress, RoomAppend, RoomCreated, SeatRow,
     SessionFilter, Store, copy_store,
 };
@@ -32,7 +32,7 @@ pub fn postgres_base() -> String {
 
 /// A database of its own on the test PostgreSQL server.
 pub async fn postgres_database() -> Database {
-    Database::Postgres(server::store::scratch_database(&postgres_base(), "adviser_test").await.unwrap())
+    Database::Postgres(store::scratch_database(&postgres_base(), "adviser_test").await.unwrap())
 }
 
 pub async fn fresh(backend: &str) -> Fresh {
@@ -108,7 +108,7 @@ fn new_session(pid: &str, tie: u64) -> NewSession {
     }
 }
 
-async fn created(store: &Store, n: NewSession) -> server::store::SessionRow {
+async fn created(store: &Store, n: NewSession) -> store::SessionRow {
     match store.create_session(n).await.unwrap() {
         Created::New(r) => r,
         other => panic!("expected a new session, got {other:?}"),
@@ -119,7 +119,7 @@ fn lines(from: u32, k: u32, tag: &str) -> Vec<String> {
     (from..from + k).map(|i| format!("{{\"line\":{i},\"tag\":\"{tag}\"}}")).collect()
 }
 
-fn append(row: &server::store::SessionRow, from: u32, lines: Vec<String>, ended: bool) -> Append {
+fn append(row: &store::SessionRow, from: u32, lines: Vec<String>, ended: bool) -> Append {
     let progress =
         Progress { steps: from + lines.len() as u32, duration_ms: ended.then_some(1234.5), ..Progress::default() };
     Append { sid: row.id, session: row.session.clone(), from, lines, progress, ended, now_ms: 2_000 + from as i64 }
@@ -496,7 +496,7 @@ async fn a_copy_is_checked_session_by_session(f: Fresh) {
     let a = src.sessions_page("s", SessionFilter { limit: 100, ..SessionFilter::default() }).await.unwrap().1;
     for row in &a {
         let b = f.store.session(&row.session).await.unwrap().unwrap();
-        assert_eq!(server::store::SessionRow { id: 0, ..b }, server::store::SessionRow { id: 0, ..row.clone() });
+        assert_eq!(store::SessionRow { id: 0, ..b }, store::SessionRow { id: 0, ..row.clone() });
         assert_eq!(f.store.lines(&row.session, 0, 100).await.unwrap(), src.lines(&row.session, 0, 100).await.unwrap());
     }
     // Again: nothing copied twice, the check still holds, the hash is the same.
@@ -549,7 +549,7 @@ fn rusqlite_count(path: &std::path::Path) -> (i64, i64) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
 async fn the_backends_agree_on_random_operation_sequences() {
-    use server::store::SessionRow;
+    use store::SessionRow;
     fn norm(r: SessionRow) -> SessionRow {
         SessionRow { id: 0, ..r }
     }

@@ -56,11 +56,11 @@ impl TestServer {
     }
 
     /// A server on `database` (another instance's, say), data in a folder of its own.
-    pub async fn start_on(study: &str, database: server::store::Database) -> TestServer {
+    pub async fn start_on(study: &str, database: store::Database) -> TestServer {
         TestServer::start_with(tempfile::tempdir().unwrap(), study, Some(database)).await
     }
 
-    async fn start_with(dir: tempfile::TempDir, study: &str, database: Option<server::store::Database>) -> TestServer {
+    async fn start_with(dir: tempfile::TempDir, study: &str, database: Option<store::Database>) -> TestServer {
         let mut config = test_config(dir.path(), study);
         config.web = dir.path().join("web");
         config.database = database;

@@ -6,9 +6,18 @@
 //! (group commit) and acknowledge a request only after that transaction
 //! has committed with full durability.
 //!
-//! Nothing outside this module sees SQL; the rules of what may be stored
+//! Nothing outside this crate sees SQL; the rules of what may be stored
 //! (assignment, where an append may start) are the same functions for both
-//! backends (`rows`).
+//! backends (`study::rows`). It knows nothing of HTTP: the study server
+//! (`server`) and `adviser migrate` use it through [`Store`].
+//!
+//! ```no_run
+//! # async fn run() -> Result<(), store::StoreError> {
+//! let db = store::Database::parse("study-data/live/study.sqlite")?;
+//! let store = store::Store::open(&db, store::Durability::Full).await?;
+//! println!("{} sessions of study `burger` per condition: {:?}", store.backend(), store.counts("burger", 0).await?);
+//! # Ok(()) }
+//! ```
 
 mod copy;
 mod database;
@@ -22,7 +31,9 @@ pub use self::copy::{CopyReport, copy_store};
 pub use self::database::{Database, redact};
 pub use self::error::StoreError;
 pub use self::handle::{Snapshot, Store};
-pub use self::postgres::{PgStore, scratch_database};
+pub use self::postgres::PgStore;
+#[cfg(feature = "testing")]
+pub use self::postgres::scratch_database;
 pub use self::sqlite::SqliteStore;
 pub use study::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewRoom, NewSession, Progress, RoomAppend,

@@ -4,16 +4,16 @@
 
 use tokio_postgres::{Client, NoTls};
 
-use crate::store::error::StoreError;
+use crate::error::StoreError;
 
 /// The numbered migrations, applied in order; `adviser_schema.version` is
 /// the number applied. Version N is the same schema as SQLite's version N.
 const MIGRATIONS: [&str; 5] = [
-    include_str!("../../../migrations/postgres/0001_init.sql"),
-    include_str!("../../../migrations/postgres/0002_pauses.sql"),
-    include_str!("../../../migrations/postgres/0003_pilot.sql"),
-    include_str!("../../../migrations/postgres/0004_stage_times.sql"),
-    include_str!("../../../migrations/postgres/0005_rooms.sql"),
+    include_str!("../../migrations/postgres/0001_init.sql"),
+    include_str!("../../migrations/postgres/0002_pauses.sql"),
+    include_str!("../../migrations/postgres/0003_pilot.sql"),
+    include_str!("../../migrations/postgres/0004_stage_times.sql"),
+    include_str!("../../migrations/postgres/0005_rooms.sql"),
 ];
 
 /// The advisory lock key that serialises migrations (any constant; "adviser" in ASCII).
@@ -58,19 +58,21 @@ pub(super) async fn migrate(client: &mut Client) -> Result<(), StoreError> {
 
 /// A new, empty database named `<prefix>_<random>` on the server that
 /// `base` (a `postgres://` URL) points to; its URL. For tests and load
-/// measurements, which each want a study database of their own.
+/// measurements, which each want a study database of their own (the
+/// `testing` feature).
+#[cfg(feature = "testing")]
 pub async fn scratch_database(base: &str, prefix: &str) -> Result<String, StoreError> {
     let config: tokio_postgres::Config =
-        base.parse().map_err(|e| StoreError::Address(format!("`{}`: {e}", crate::store::database::redact(base))))?;
+        base.parse().map_err(|e| StoreError::Address(format!("`{}`: {e}", crate::database::redact(base))))?;
     let client = connect(&config).await?;
     let name = format!("{prefix}_{}", study::ids::random_hex(6));
     if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_') {
         return Err(StoreError::Address(format!("`{prefix}`: a database name prefix is letters, digits and _")));
     }
     client.batch_execute(&format!("CREATE DATABASE {name}")).await?;
-    let (scheme, rest) = base.split_once("://").ok_or_else(|| {
-        StoreError::Address(format!("`{}`: not a postgres:// URL", crate::store::database::redact(base)))
-    })?;
+    let (scheme, rest) = base
+        .split_once("://")
+        .ok_or_else(|| StoreError::Address(format!("`{}`: not a postgres:// URL", crate::database::redact(base))))?;
     let (authority, query) = match rest.split_once('/') {
         Some((a, path)) => (a, path.split_once('?').map(|(_, q)| q)),
         None => (rest.split_once('?').map_or(rest, |(a, _)| a), rest.split_once('?').map(|(_, q)| q)),

@@ -13,8 +13,8 @@ use tokio_postgres::{Client, Statement};
 
 use super::decode::{Param, SESSION_COLUMNS, session_row, u32_of};
 use super::schema::connect;
-use crate::store::error::StoreError;
-use crate::store::jobs::{Done, Job, reply};
+use crate::error::StoreError;
+use crate::jobs::{Done, Job, reply};
 use study::rows::{Append, Appended, Created, Durability, NewSession, SessionRow};
 
 /// The most jobs one transaction takes.

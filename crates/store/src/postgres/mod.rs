@@ -25,10 +25,11 @@ use kitchen::Condition;
 use tokio_postgres::{NoTls, Row};
 
 use self::decode::{Param, SESSION_COLUMNS, condition, session_row, u32_of};
+#[cfg(feature = "testing")]
 pub use self::schema::scratch_database;
 use self::schema::{connect, migrate};
 use super::jobs::Writer;
-use crate::store::error::StoreError;
+use crate::error::StoreError;
 use study::rows::{ConditionCounts, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
 
 /// Read connections per instance.
@@ -154,7 +155,7 @@ impl PgStore {
     /// Connect, migrate (once, however many instances start together), and
     /// start the writer.
     pub async fn open(url: &str, sync: Durability) -> Result<PgStore, StoreError> {
-        let describe: Arc<str> = crate::store::database::redact(url).into();
+        let describe: Arc<str> = crate::database::redact(url).into();
         let mut config: tokio_postgres::Config =
             url.parse().map_err(|e| StoreError::Address(format!("`{describe}`: {e}")))?;
         config.application_name("adviser");

@@ -25,11 +25,11 @@ use study::rows::{
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
 const MIGRATIONS: [&str; 5] = [
-    include_str!("../../../migrations/sqlite/0001_init.sql"),
-    include_str!("../../../migrations/sqlite/0002_pauses.sql"),
-    include_str!("../../../migrations/sqlite/0003_pilot.sql"),
-    include_str!("../../../migrations/sqlite/0004_stage_times.sql"),
-    include_str!("../../../migrations/sqlite/0005_rooms.sql"),
+    include_str!("../../migrations/sqlite/0001_init.sql"),
+    include_str!("../../migrations/sqlite/0002_pauses.sql"),
+    include_str!("../../migrations/sqlite/0003_pilot.sql"),
+    include_str!("../../migrations/sqlite/0004_stage_times.sql"),
+    include_str!("../../migrations/sqlite/0005_rooms.sql"),
 ];
 
 /// The most jobs one transaction takes.

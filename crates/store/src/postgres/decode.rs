@@ -5,7 +5,7 @@ use kitchen::Condition;
 use tokio_postgres::Row;
 use tokio_postgres::types::ToSql;
 
-use crate::store::error::StoreError;
+use crate::error::StoreError;
 use study::rows::{Progress, SessionRow};
 
 pub(super) const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \

@@ -7,7 +7,7 @@
 use tokio_postgres::{GenericClient, Row};
 
 use super::decode::{condition, u32_of};
-use crate::store::error::StoreError;
+use crate::error::StoreError;
 use study::rows::{Appended, NewRoom, RoomAppend, RoomCreated, RoomRow, SeatRow};
 
 const ROOM_COLUMNS: &str = "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored";

@@ -5,7 +5,7 @@
 use rusqlite::{Connection, OptionalExtension, params};
 
 use super::decode::condition;
-use crate::store::error::StoreError;
+use crate::error::StoreError;
 use study::rows::{Appended, NewRoom, RoomAppend, RoomCreated, RoomRow, SeatRow};
 
 const ROOM_COLUMNS: &str = "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored";
