@@ -48,10 +48,33 @@ pub struct ServeArgs {
     /// Make a new researcher token (the old one stops working).
     #[arg(long)]
     new_token: bool,
+    /// Write the server's log (stderr) as JSON lines, one event a line,
+    /// instead of readable lines. Levels come from RUST_LOG (`info` by
+    /// default; `server=debug` adds a line per request).
+    #[arg(long)]
+    log_json: bool,
+}
+
+/// The server's log on stderr, filtered by RUST_LOG (`target=level`
+/// directives and a default level, as `info,server=debug`).
+fn install_log(json: bool) -> Result<()> {
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    let spec = std::env::var("RUST_LOG").unwrap_or_default();
+    let filter: tracing_subscriber::filter::Targets = if spec.trim().is_empty() {
+        tracing_subscriber::filter::Targets::new().with_default(tracing_subscriber::filter::LevelFilter::INFO)
+    } else {
+        spec.parse().with_context(|| format!("RUST_LOG `{spec}` is not a list of `target=level` directives"))?
+    };
+    let registry = tracing_subscriber::registry().with(filter);
+    let fmt = tracing_subscriber::fmt::layer().with_writer(std::io::stderr).with_ansi(false);
+    let installed = if json { registry.with(fmt.json()).try_init() } else { registry.with(fmt).try_init() };
+    installed.context("cannot install the log")
 }
 
 /// Runs `adviser serve`.
 pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
+    install_log(args.log_json)?;
     let mut config = server::Config::new(&args.study, &args.data);
     config.bind = args.bind;
     config.web = args.web.clone();

@@ -228,7 +228,7 @@ impl AppError {
 
     /// 500, logged with its cause.
     pub fn internal(cause: impl std::fmt::Display) -> AppError {
-        eprintln!("internal error: {cause}");
+        tracing::error!("internal error: {cause}");
         AppError::new(ErrorCode::Internal, "internal error")
     }
 }
@@ -236,7 +236,7 @@ impl AppError {
 impl From<store::StoreError> for AppError {
     fn from(e: store::StoreError) -> AppError {
         if e.unavailable() {
-            eprintln!("database unavailable: {e}");
+            tracing::warn!("database unavailable: {e}");
             return AppError::new(ErrorCode::StoreUnavailable, "the database cannot be reached just now; send again")
                 .retry_after(1);
         }

@@ -168,7 +168,7 @@ pub(crate) fn stream(
             })
             .await;
         if let Err(e) = r {
-            eprintln!("export failed: {e}");
+            tracing::error!("export failed: {e}");
             let _ = tx.send(Err(std::io::Error::other("export failed"))).await;
         }
     });
@@ -404,7 +404,7 @@ pub async fn sqlite(_: Researcher, State(state): State<Arc<AppState>>) -> Result
             }
         };
         if let Err(e) = run() {
-            eprintln!("database copy failed: {e}");
+            tracing::error!("database copy failed: {e}");
             let _ = tx.blocking_send(Err(e));
         }
         let _ = std::fs::remove_file(&dest);

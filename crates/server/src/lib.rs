@@ -33,15 +33,15 @@ pub mod pilot;
 pub mod ratelimit;
 pub mod rooms;
 pub mod routes;
+mod start;
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use kitchen::Kitchen;
-use study::ids::{random_hex, token_hash};
-
 pub use crate::app::AppState;
+use crate::start::io;
+pub use crate::start::{StartError, TokenStatus};
 pub use study::{Completion, Study, parse_study};
 
 /// How to run the server.
@@ -85,44 +85,6 @@ impl Config {
     }
 }
 
-/// Why the server cannot start.
-#[derive(Debug, thiserror::Error)]
-pub enum StartError {
-    /// A file, folder or address that cannot be used.
-    #[error("{what} {path} ({set_by}): {cause}")]
-    Io {
-        /// What it is for (`cannot read the study file`, ...).
-        what: &'static str,
-        /// The path or address.
-        path: PathBuf,
-        /// The option or setting that names it.
-        set_by: &'static str,
-        /// The operating system's error (part of the message, not a separate source).
-        cause: std::io::Error,
-    },
-    /// A study or scenario file with an error (already rendered with position and caret).
-    #[error("{0}")]
-    Invalid(String),
-    /// Storage.
-    #[error("{0}")]
-    Store(#[from] store::StoreError),
-}
-
-fn io<'a>(what: &'static str, path: &'a Path, set_by: &'static str) -> impl FnOnce(std::io::Error) -> StartError + 'a {
-    move |cause| StartError::Io { what, path: path.to_path_buf(), set_by, cause }
-}
-
-/// What the token set-up did (for the start message).
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum TokenStatus {
-    /// A new token; shown once.
-    Created(String),
-    /// The token in the file is the one the database knows.
-    Existing,
-    /// The database knows a token but the file is gone or differs.
-    Unknown,
-}
-
 /// A bound server, not yet serving.
 pub struct Server {
     /// The address it listens on.
@@ -141,105 +103,20 @@ pub struct Server {
 impl Server {
     /// Read the study, synthesize its tables, open the database, set up the token, bind.
     pub async fn start(config: Config) -> Result<Server, StartError> {
-        let src = std::fs::read_to_string(&config.study).map_err(io(
-            "cannot read the study file",
-            &config.study,
-            "--study",
-        ))?;
-        let base = config.study.parent().unwrap_or(Path::new("."));
-        let study = parse_study(&src, base)
-            .map_err(|e| StartError::Invalid(e.render(&config.study.display().to_string(), &src)))?;
-        let study_limit = study.sessions_per_minute;
-        let scenario_path = config.scenarios.join(format!("{}.toml", study.scenario));
-        let ssrc = std::fs::read_to_string(&scenario_path).map_err(io(
-            "cannot read the scenario file",
-            &scenario_path,
-            "the study's `scenario` in the folder --scenarios",
-        ))?;
-        let scenario = layout::parse_scenario(&ssrc)
-            .map_err(|e| StartError::Invalid(e.render(&scenario_path.display().to_string(), &ssrc)))?;
-        let tables = synthesis::synthesize(&scenario, &synthesis::Options::default())
-            .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?
-            .tables;
-        let tables_json = tables.to_json();
-        let tables_gz = {
-            let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
-            std::io::Write::write_all(&mut enc, tables_json.as_bytes()).expect("writing to memory");
-            axum::body::Bytes::from(enc.finish().expect("writing to memory"))
-        };
-        let tables_br = {
-            let mut out = Vec::new();
-            let params = brotli::enc::BrotliEncoderParams { quality: 11, lgwin: 22, ..Default::default() };
-            brotli::BrotliCompress(&mut tables_json.as_bytes(), &mut out, &params).expect("writing to memory");
-            axum::body::Bytes::from(out)
-        };
-        let scenario_humans = tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans() as u32);
-        let study_humans = study.rooms.as_ref().map_or(1, |r| r.humans);
-        if scenario_humans != study_humans {
-            return Err(StartError::Invalid(format!(
-                "{}: the study has `humans = {study_humans}` but its scenario `{}` has {scenario_humans} human{}; \
-                 set `humans = {scenario_humans}` in the study file, or pick a scenario for {study_humans}",
-                config.study.display(),
-                study.scenario,
-                if scenario_humans == 1 { "" } else { "s" },
-            )));
-        }
-        let kitchen = if study.rooms.is_some() { Kitchen::with_humans(tables) } else { Kitchen::new(tables) }
-            .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?;
-        let kitchen = Arc::new(kitchen);
-        let crowd = match &study.rooms {
-            Some(_) => Some(Arc::new(
-                kitchen::Crowd::new(Arc::clone(&kitchen))
-                    .map_err(|e| StartError::Invalid(format!("{}: {e}", scenario_path.display())))?,
-            )),
-            None => None,
-        };
+        let (src, study) = start::read_study(&config.study)?;
+        let served = start::load_tables(&config.scenarios, &config.study, &study)?;
         let data_warning =
-            private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
+            start::private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
         let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));
         let store = store::Store::open(&db, config.sync).await?;
         let mut warnings: Vec<String> = data_warning.into_iter().collect();
-        if store.shared() {
-            // Every instance on one database must serve the same study: the
-            // first to start records its files' hash, the others compare.
-            let ours = token_hash(&format!("{src}\n{}", kitchen.tables().content_hash));
-            let key = format!("study.{}.sha256", study.id);
-            if !store.set_meta(&key, &ours, false).await? && store.meta(&key).await?.as_deref() != Some(ours.as_str()) {
-                warnings.push(format!(
-                    "the database's study `{}` was last started from another study file or scenario: every \
-                     instance on one database must run the same files (this one's are recorded now)",
-                    study.id
-                ));
-                store.set_meta(&key, &ours, true).await?;
-            }
-        }
+        warnings.extend(start::record_files(&store, &study, &src, &served.kitchen).await?);
         let token_file = config.data.join("researcher-token");
-        let (token_sha256, token) = setup_token(&store, &token_file, config.new_token).await?;
-        let pilot_file = config.data.join("pilot-secret");
-        let pilot = if store.shared() {
-            // Every instance on the database signs and checks with one secret.
-            setup_shared_pilot_secret(&store, config.new_token).await?
-        } else {
-            setup_pilot_secret(&pilot_file, config.new_token).map_err(io(
-                "cannot read or write the pilot secret",
-                &pilot_file,
-                "--data",
-            ))?
-        };
-        let listener = tokio::net::TcpListener::bind(config.bind).await.map_err(|cause| StartError::Io {
-            what: "cannot listen on",
-            path: PathBuf::from(config.bind.to_string()),
-            set_by: "--bind",
-            cause,
-        })?;
-        let addr = listener.local_addr().map_err(|cause| StartError::Io {
-            what: "cannot read the address of",
-            path: PathBuf::from(config.bind.to_string()),
-            set_by: "--bind",
-            cause,
-        })?;
+        let (token_sha256, token) = start::setup_token(&store, &token_file, config.new_token).await?;
+        let pilot = start::setup_pilot(&store, &config.data.join("pilot-secret"), config.new_token).await?;
+        let (listener, addr) = start::bind(config.bind).await?;
         let stopping = tokio::sync::watch::Sender::new(false);
-        let rooms = match (&study.rooms, crowd) {
+        let rooms = match (&study.rooms, served.crowd) {
             (Some(rules), Some(crowd)) => Some(Arc::new(rooms::Rooms::new(rooms::RoomCtx {
                 store: store.clone(),
                 study: study.id.clone(),
@@ -252,22 +129,21 @@ impl Server {
             }))),
             _ => None,
         };
-        let live = live::LiveSessions::new(store.clone(), Arc::clone(&kitchen));
         let state = Arc::new(AppState {
+            live: live::LiveSessions::new(store.clone(), Arc::clone(&served.kitchen)),
+            session_limit: ratelimit::Limiter::new(study.sessions_per_minute),
             study,
-            kitchen,
+            kitchen: served.kitchen,
             rooms,
             stopping,
-            tables_json,
-            tables_gz,
-            tables_br,
+            tables_json: served.json,
+            tables_gz: served.gz,
+            tables_br: served.br,
             store,
             token_sha256,
             web: config.web.clone(),
             data: config.data.clone(),
-            live,
             pilot,
-            session_limit: ratelimit::Limiter::new(study_limit),
         });
         Ok(Server { addr, state, token, token_file, listener, warnings })
     }
@@ -323,8 +199,8 @@ impl Server {
                 let Some(r) = st.rooms.clone() else { return };
                 match r.resume_all().await {
                     Ok(0) => {}
-                    Ok(n) => eprintln!("resumed {n} room(s) from their stored logs"),
-                    Err(e) => eprintln!("cannot resume the stored rooms: {e}"),
+                    Ok(n) => tracing::info!("resumed {n} room(s) from their stored logs"),
+                    Err(e) => tracing::error!("cannot resume the stored rooms: {e}"),
                 }
                 let mut stop = st.stopping.subscribe();
                 tokio::select! {
@@ -340,97 +216,9 @@ impl Server {
         // was the rounds' latency floor.
         let listener = axum::serve::ListenerExt::tap_io(self.listener, |tcp| {
             if let Err(e) = tcp.set_nodelay(true) {
-                eprintln!("cannot set TCP_NODELAY on a connection: {e}");
+                tracing::warn!("cannot set TCP_NODELAY on a connection: {e}");
             }
         });
         axum::serve(listener, app).await
     }
-}
-
-async fn setup_token(store: &store::Store, file: &Path, renew: bool) -> Result<(String, TokenStatus), StartError> {
-    let known = store.meta("researcher_token_sha256").await?;
-    if let Some(h) = &known
-        && !renew
-    {
-        let matches = std::fs::read_to_string(file).is_ok_and(|t| token_hash(&t) == *h);
-        return Ok((h.clone(), if matches { TokenStatus::Existing } else { TokenStatus::Unknown }));
-    }
-    let token = random_hex(32);
-    let h = token_hash(&token);
-    // Without `--new-token`, only if no other instance on a shared database
-    // made one meanwhile: then that one holds.
-    if !store.set_meta("researcher_token_sha256", &h, renew).await? {
-        let theirs = store.meta("researcher_token_sha256").await?.unwrap_or_default();
-        let matches = std::fs::read_to_string(file).is_ok_and(|t| token_hash(&t) == theirs);
-        return Ok((theirs, if matches { TokenStatus::Existing } else { TokenStatus::Unknown }));
-    }
-    write_private(file, &format!("{token}\n")).map_err(io("cannot write the researcher token", file, "--data"))?;
-    Ok((h, TokenStatus::Created(token)))
-}
-
-/// The pilot secret of a shared database: in its metadata (`secret.pilot`,
-/// left out of exports), made by the first instance, read by the others.
-async fn setup_shared_pilot_secret(store: &store::Store, renew: bool) -> Result<pilot::PilotKey, StartError> {
-    let fresh = random_hex(32);
-    store.set_meta("secret.pilot", &fresh, renew).await?;
-    let secret = store.meta("secret.pilot").await?.unwrap_or(fresh);
-    pilot::PilotKey::from_hex(&secret)
-        .ok_or_else(|| StartError::Invalid("the database's pilot secret is not 64 hex digits".into()))
-}
-
-/// Creates the data folder owner-only (0700); an existing folder is left as
-/// it is, with a warning when others can read it.
-fn private_folder(dir: &Path) -> std::io::Result<Option<String>> {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
-        if !dir.exists() {
-            std::fs::DirBuilder::new().recursive(true).mode(0o700).create(dir)?;
-            return Ok(None);
-        }
-        let mode = std::fs::metadata(dir)?.permissions().mode() & 0o777;
-        Ok((mode & 0o077 != 0).then(|| {
-            format!(
-                "the data folder {} has mode {mode:04o}: others may read participant data (chmod 700 {})",
-                dir.display(),
-                dir.display()
-            )
-        }))
-    }
-    #[cfg(not(unix))]
-    {
-        std::fs::create_dir_all(dir)?;
-        Ok(None)
-    }
-}
-
-/// The pilot secret: read from `file`, or made (256 random bits, owner-only)
-/// when it is missing, unreadable as a secret, or `renew` is set.
-fn setup_pilot_secret(file: &Path, renew: bool) -> std::io::Result<pilot::PilotKey> {
-    if !renew
-        && let Ok(text) = std::fs::read_to_string(file)
-        && let Some(key) = pilot::PilotKey::from_hex(&text)
-    {
-        return Ok(key);
-    }
-    let secret = random_hex(32);
-    write_private(file, &format!("{secret}\n"))?;
-    Ok(pilot::PilotKey::from_hex(&secret).expect("64 hex digits"))
-}
-
-fn write_private(path: &Path, text: &str) -> std::io::Result<()> {
-    use std::io::Write;
-    let tmp = path.with_extension("tmp");
-    let _ = std::fs::remove_file(&tmp);
-    let mut opts = std::fs::OpenOptions::new();
-    opts.write(true).create_new(true);
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::OpenOptionsExt;
-        opts.mode(0o600);
-    }
-    let mut f = opts.open(&tmp)?;
-    f.write_all(text.as_bytes())?;
-    f.sync_all()?;
-    std::fs::rename(&tmp, path)
 }

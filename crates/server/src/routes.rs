@@ -108,5 +108,8 @@ pub fn router(state: Arc<AppState>) -> Router {
         .layer(header_layer(header::CONTENT_SECURITY_POLICY, PAGE_CSP))
         .layer(header_layer(header::X_CONTENT_TYPE_OPTIONS, "nosniff"))
         .layer(header_layer(header::REFERRER_POLICY, "no-referrer"))
+        // One span per request (method, path), responses and failures as
+        // debug and error events: `RUST_LOG=server=debug` shows them.
+        .layer(tower_http::trace::TraceLayer::new_for_http())
         .with_state(state)
 }

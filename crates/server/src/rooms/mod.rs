@@ -97,7 +97,7 @@ impl Rooms {
         match Room::resume(Arc::clone(&self.ctx), row, &lines) {
             Ok(room) => Ok(Some(self.spawn(room_key, room))),
             Err(e) => {
-                eprintln!("{e}");
+                tracing::error!("{e}");
                 Ok(None)
             }
         }
@@ -186,7 +186,7 @@ impl Rooms {
                 out
             };
             if let Err(e) = self.form(group).await {
-                eprintln!("cannot form a room: {e}");
+                tracing::error!("cannot form a room: {e}");
                 break;
             }
         }

@@ -529,11 +529,11 @@ impl Room {
                     return true;
                 }
                 Ok(other) => {
-                    eprintln!("room {}: the stored log moved ({other:?}); the room stops here", self.row.room);
+                    tracing::error!(room = %self.row.room, "the stored log moved ({other:?}); the room stops here");
                     return false;
                 }
                 Err(e) => {
-                    eprintln!("room {}: cannot store a round ({e}); trying again", self.row.room);
+                    tracing::warn!(room = %self.row.room, "cannot store a round ({e}); trying again");
                     tokio::time::sleep(backoff).await;
                     backoff = (backoff * 2).min(Duration::from_secs(2));
                 }
@@ -571,7 +571,7 @@ impl Room {
             CrowdOutcome::Stepped(r) => *r,
             CrowdOutcome::Ignored => {
                 // Every move was checked when it came, so this is a bug; the round waits.
-                eprintln!("room {}: round {} was ignored by the kitchen", self.row.room, self.rounds());
+                tracing::error!(room = %self.row.room, "round {} was ignored by the kitchen", self.rounds());
                 self.open_round();
                 return;
             }

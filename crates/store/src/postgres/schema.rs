@@ -23,7 +23,7 @@ pub(super) async fn connect(config: &tokio_postgres::Config) -> Result<Client, S
     let (client, conn) = config.connect(NoTls).await?;
     tokio::spawn(async move {
         if let Err(e) = conn.await {
-            eprintln!("postgres connection: {e}");
+            tracing::warn!("postgres connection: {e}");
         }
     });
     Ok(client)
