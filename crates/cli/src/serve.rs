@@ -50,7 +50,7 @@ pub struct ServeArgs {
     new_token: bool,
     /// Write the server's log (stderr) as JSON lines, one event a line,
     /// instead of readable lines. Levels come from RUST_LOG (`info` by
-    /// default; `server=debug` adds a line per request).
+    /// default; `tower_http=debug` adds a line per request).
     #[arg(long)]
     log_json: bool,
 }

@@ -109,7 +109,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .layer(header_layer(header::X_CONTENT_TYPE_OPTIONS, "nosniff"))
         .layer(header_layer(header::REFERRER_POLICY, "no-referrer"))
         // One span per request (method, path), responses and failures as
-        // debug and error events: `RUST_LOG=server=debug` shows them.
+        // debug and error events: `RUST_LOG=tower_http=debug` shows them.
         .layer(tower_http::trace::TraceLayer::new_for_http())
         .with_state(state)
 }
