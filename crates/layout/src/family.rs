@@ -42,7 +42,7 @@ impl KitchenFamily {
         if !(MIN_INGREDIENTS..=MAX_INGREDIENTS).contains(&n) {
             return Err(FamilyError::Ingredients(n));
         }
-        let most = (n / 2).min(crate::scenario::MAX_KITCHEN_HUMANS);
+        let most = (n / 2).min(crate::kitchen_map::MAX_KITCHEN_HUMANS);
         if k == 0 || k > most.max(1) {
             return Err(FamilyError::Humans(n, most.max(1), k));
         }

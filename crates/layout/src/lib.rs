@@ -36,7 +36,9 @@
 pub mod family;
 mod grid;
 mod humans;
+mod kitchen_map;
 mod scenario;
+mod source;
 
 pub use family::{KitchenFamily, generated_kitchen};
 pub use grid::{
@@ -44,7 +46,6 @@ pub use grid::{
     Side, Target, Tray, TrayId,
 };
 pub use humans::{HumansExchange, Stepped};
-pub use scenario::{
-    ExplicitMdp, ExplicitState, GridModel, MAX_KITCHEN_HUMANS, RobotModel, Scenario, ScenarioError, line_column,
-    parse_scenario,
-};
+pub use kitchen_map::{GridModel, MAX_KITCHEN_HUMANS};
+pub use scenario::{ExplicitMdp, ExplicitState, RobotModel, Scenario, parse_scenario};
+pub use source::{ScenarioError, line_column};
