@@ -112,12 +112,12 @@ pub async fn get_sessions(
                 .map_err(|e| AppError::invalid(e.to_string()).with(json!({ "field": "condition" })))?,
         ),
     };
-    let status = q.status.filter(|s| !s.is_empty());
-    if let Some(s) = &status
-        && !["finished", "abandoned", "questionnaire", "playing", "consented"].contains(&s.as_str())
-    {
-        return Err(AppError::invalid(format!("unknown status `{s}`")).with(json!({ "field": "status" })));
-    }
+    let status = match q.status.as_deref().filter(|s| !s.is_empty()) {
+        None => None,
+        Some(s) => Some(
+            s.parse::<store::SessionStatus>().map_err(|e| AppError::invalid(e).with(json!({ "field": "status" })))?,
+        ),
+    };
     let cutoff = st.abandoned_before(study::ids::now_ms());
     let limit = q.limit.unwrap_or(50).clamp(1, 500);
     let offset = q.offset.unwrap_or(0);

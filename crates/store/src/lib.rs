@@ -26,6 +26,7 @@ mod handle;
 mod jobs;
 mod postgres;
 mod sqlite;
+mod status;
 
 pub use self::copy::{CopyReport, copy_store};
 pub use self::database::{Database, redact};
@@ -37,7 +38,7 @@ pub use self::postgres::scratch_database;
 pub use self::sqlite::SqliteStore;
 pub use study::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewRoom, NewSession, Progress, RoomAppend,
-    RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, StageTimes,
+    RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, SessionStatus, StageTimes,
 };
 
 #[cfg(test)]

@@ -405,13 +405,59 @@ pub struct StageTimes {
     pub answered: bool,
 }
 
+/// Where a session stands, for people (the researcher's list and the
+/// exports' `status` column).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SessionStatus {
+    /// Finished with a completion code.
+    Finished,
+    /// Unfinished and idle past the study's limit.
+    Abandoned,
+    /// The log is complete: the questionnaire is next.
+    Questionnaire,
+    /// Lines stored (or its room's clock started), the log not complete.
+    Playing,
+    /// Consented, no log yet.
+    Consented,
+}
+
+impl SessionStatus {
+    /// Every status, in the order the researcher's page lists them.
+    pub const ALL: [SessionStatus; 5] = [
+        SessionStatus::Consented,
+        SessionStatus::Playing,
+        SessionStatus::Questionnaire,
+        SessionStatus::Finished,
+        SessionStatus::Abandoned,
+    ];
+
+    /// Its name (`finished`, ...), as exported.
+    pub fn name(self) -> &'static str {
+        match self {
+            SessionStatus::Finished => "finished",
+            SessionStatus::Abandoned => "abandoned",
+            SessionStatus::Questionnaire => "questionnaire",
+            SessionStatus::Playing => "playing",
+            SessionStatus::Consented => "consented",
+        }
+    }
+}
+
+impl std::str::FromStr for SessionStatus {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<SessionStatus, String> {
+        SessionStatus::ALL.into_iter().find(|st| st.name() == s).ok_or_else(|| format!("unknown status `{s}`"))
+    }
+}
+
 /// Which sessions a page of the researcher's list shows.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SessionFilter {
     /// Only this condition.
     pub condition: Option<Condition>,
-    /// Only this status (`finished`, `abandoned`, `questionnaire`, `playing`, `consented`).
-    pub status: Option<String>,
+    /// Only sessions of this status.
+    pub status: Option<SessionStatus>,
     /// Only pilot sessions (`true`) or only others (`false`).
     pub pilot: Option<bool>,
     /// Unfinished sessions idle since before this are abandoned.
@@ -428,17 +474,23 @@ impl SessionRow {
     /// unfinished sessions idle since before `abandoned_before_ms` are
     /// abandoned.
     pub fn status(&self, abandoned_before_ms: i64) -> &'static str {
+        self.session_status(abandoned_before_ms).name()
+    }
+
+    /// [`SessionRow::status`] as the type (the store's SQL filters by the
+    /// same rule: `store`'s `status_clause`).
+    pub fn session_status(&self, abandoned_before_ms: i64) -> SessionStatus {
         if self.finished_ms.is_some() {
-            "finished"
+            SessionStatus::Finished
         } else if self.last_seen_ms < abandoned_before_ms {
-            "abandoned"
+            SessionStatus::Abandoned
         } else if self.ended {
-            "questionnaire"
+            SessionStatus::Questionnaire
         } else if self.stored > 0 || self.started_ms.is_some() {
             // A room's participant holds no lines of its own: its room's clock started.
-            "playing"
+            SessionStatus::Playing
         } else {
-            "consented"
+            SessionStatus::Consented
         }
     }
 

@@ -50,7 +50,7 @@ pub struct Rooms {
     /// The study's room rules.
     pub rules: RoomRules,
     lobby: Mutex<Vec<Waiting>>,
-    live: Running,
+    running: Running,
     /// Serialises matching (one room created at a time per instance).
     matching: tokio::sync::Mutex<()>,
 }
@@ -62,7 +62,7 @@ impl Rooms {
             rules: ctx.rules.clone(),
             ctx: Arc::new(ctx),
             lobby: Mutex::new(Vec::new()),
-            live: Arc::new(Mutex::new(HashMap::new())),
+            running: Arc::new(Mutex::new(HashMap::new())),
             matching: tokio::sync::Mutex::new(()),
         }
     }
@@ -74,7 +74,7 @@ impl Rooms {
 
     /// Rooms this instance runs now.
     pub fn running(&self) -> u32 {
-        self.live.lock().expect("rooms").len() as u32
+        self.running.lock().expect("rooms").len() as u32
     }
 
     /// The task of a stored room, started from its log if this instance does not run it.
@@ -82,11 +82,11 @@ impl Rooms {
         &self,
         room_key: &str,
     ) -> Result<Option<mpsc::UnboundedSender<RoomMsg>>, store::StoreError> {
-        if let Some(tx) = self.live.lock().expect("rooms").get(room_key) {
+        if let Some(tx) = self.running.lock().expect("rooms").get(room_key) {
             return Ok(Some(tx.clone()));
         }
         let _one = self.matching.lock().await;
-        if let Some(tx) = self.live.lock().expect("rooms").get(room_key) {
+        if let Some(tx) = self.running.lock().expect("rooms").get(room_key) {
             return Ok(Some(tx.clone()));
         }
         let Some(row) = self.ctx.store.room(room_key).await? else { return Ok(None) };
@@ -105,8 +105,8 @@ impl Rooms {
 
     fn spawn(&self, key: &str, room: Room) -> mpsc::UnboundedSender<RoomMsg> {
         let (tx, rx) = mpsc::unbounded_channel();
-        self.live.lock().expect("rooms").insert(key.to_string(), tx.clone());
-        let (running, key) = (Arc::clone(&self.live), key.to_string());
+        self.running.lock().expect("rooms").insert(key.to_string(), tx.clone());
+        let (running, key) = (Arc::clone(&self.running), key.to_string());
         tokio::spawn(async move {
             room.run(rx).await;
             running.lock().expect("rooms").remove(&key);

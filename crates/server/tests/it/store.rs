@@ -369,7 +369,7 @@ async fn counts_stage_times_and_pages_agree(f: Fresh) {
     assert_eq!(times.iter().filter(|t| t.ended).count(), 4);
     let page = |status: Option<&str>, condition: Option<Condition>, limit, offset| SessionFilter {
         condition,
-        status: status.map(str::to_string),
+        status: status.map(|s| s.parse().unwrap()),
         pilot: None,
         abandoned_before_ms: 0,
         limit,
@@ -653,7 +653,7 @@ async fn the_backends_agree_on_random_operation_sequences() {
                     let status = ["finished", "abandoned", "questionnaire", "playing", "consented"][next(5) as usize];
                     let filter = SessionFilter {
                         condition: (next(2) == 0).then_some(Condition::NextMove),
-                        status: (next(3) > 0).then(|| status.to_string()),
+                        status: (next(3) > 0).then(|| status.parse().unwrap()),
                         pilot: [None, Some(true), Some(false)][next(3) as usize],
                         abandoned_before_ms: cutoff,
                         offset: next(3) as u32,

@@ -306,19 +306,7 @@ impl PgStore {
             None => {}
         }
         // The same rule as `SessionRow::status`, in SQL.
-        let status = match filter.status.as_deref() {
-            None => None,
-            Some("finished") => Some("finished_ms IS NOT NULL"),
-            Some("abandoned") => Some("finished_ms IS NULL AND last_seen_ms < $C"),
-            Some("questionnaire") => Some("finished_ms IS NULL AND last_seen_ms >= $C AND ended"),
-            Some("playing") => Some(
-                "finished_ms IS NULL AND last_seen_ms >= $C AND NOT ended AND (stored > 0 OR started_ms IS NOT NULL)",
-            ),
-            Some("consented") => {
-                Some("finished_ms IS NULL AND last_seen_ms >= $C AND stored = 0 AND started_ms IS NULL")
-            }
-            Some(_) => Some("FALSE"),
-        };
+        let status = filter.status.map(|st| crate::status::status_clause(st, "$C"));
         if let Some(s) = status {
             if s.contains("$C") {
                 params.push(&filter.abandoned_before_ms);

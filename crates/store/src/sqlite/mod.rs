@@ -624,21 +624,9 @@ impl SqliteStore {
                 None => {}
             }
             // The same rule as `SessionRow::status`, in SQL.
-            let status = match filter.status.as_deref() {
-                None => None,
-                Some("finished") => Some("finished_ms IS NOT NULL"),
-                Some("abandoned") => Some("finished_ms IS NULL AND last_seen_ms < ?3"),
-                Some("questionnaire") => Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND ended = 1"),
-                Some("playing") => {
-                    Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND ended = 0 AND (stored > 0 OR started_ms IS NOT NULL)")
-                }
-                Some("consented") => {
-                    Some("finished_ms IS NULL AND last_seen_ms >= ?3 AND stored = 0 AND started_ms IS NULL")
-                }
-                Some(_) => Some("0"),
-            };
+            let status = filter.status.map(|st| crate::status::status_clause(st, "?3"));
             if let Some(s) = status {
-                clauses.push(s.into());
+                clauses.push(s);
             }
             let wh = clauses.join(" AND ");
             let cond = filter.condition.map(|c| c.name().to_string()).unwrap_or_default();
