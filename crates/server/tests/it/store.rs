@@ -386,8 +386,8 @@ async fn counts_stage_times_and_pages_agree(f: Fresh) {
     assert_eq!(na, 1);
     let (consented, _) = f.store.sessions_page("s", page(Some("consented"), None, 100, 0)).await.unwrap();
     assert_eq!(consented, 4);
-    let (none, _) = f.store.sessions_page("s", page(Some("no-such-status"), None, 100, 0)).await.unwrap();
-    assert_eq!(none, 0);
+    // An unknown status cannot reach the store: it is not a `SessionStatus`.
+    assert!("no-such-status".parse::<store::SessionStatus>().is_err());
 }
 
 async fn snapshots_stream_pages_and_nest(f: Fresh) {
