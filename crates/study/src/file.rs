@@ -206,7 +206,6 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         Some(span) => ScenarioError::at(span, e.message().to_string()),
         None => ScenarioError::whole(e.message().to_string()),
     })?;
-    let at = |s: &std::ops::Range<usize>, m: String| ScenarioError::at(s.clone(), m);
     for (name, v) in [("id", &raw.id), ("scenario", &raw.scenario)] {
         if !ident_ok(v.get_ref()) {
             return Err(at(&v.span(), format!("`{name}` must be 1 to 64 letters, digits, '-' or '_'")));
@@ -215,62 +214,13 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
     if raw.title.get_ref().trim().is_empty() {
         return Err(at(&raw.title.span(), "`title` is empty".into()));
     }
-    let mut conditions = Vec::new();
-    for c in raw.conditions.get_ref() {
-        let cond: Condition =
-            c.get_ref().parse().map_err(|e: kitchen::UnknownCondition| at(&c.span(), e.to_string()))?;
-        if conditions.contains(&cond) {
-            return Err(at(&c.span(), format!("condition `{cond}` is listed twice")));
-        }
-        conditions.push(cond);
-    }
-    if conditions.is_empty() {
-        return Err(at(&raw.conditions.span(), "`conditions` needs at least one condition".into()));
-    }
+    let conditions = conditions_of(&raw)?;
     let duration_s = *raw.duration_s.get_ref();
     if !(10..=3600).contains(&duration_s) {
         return Err(at(&raw.duration_s.span(), "`duration_s` must be from 10 to 3600 seconds".into()));
     }
-    let code = match &raw.completion_code {
-        Some(c) => {
-            let t = c.get_ref();
-            if t.is_empty() || t.len() > 64 || !t.chars().all(|c| c.is_ascii_graphic()) {
-                return Err(at(&c.span(), "`completion_code` must be 1 to 64 printable ASCII characters".into()));
-            }
-            Some(t.clone())
-        }
-        None => None,
-    };
-    let completion = match &raw.completion_url {
-        Some(u) => {
-            let t = u.get_ref();
-            if !(t.starts_with("https://") || t.starts_with("http://")) {
-                return Err(at(&u.span(), "`completion_url` must start with https:// or http://".into()));
-            }
-            if !t.contains("{code}") {
-                return Err(at(
-                    &u.span(),
-                    "`completion_url` must contain `{code}` where the completion code goes".into(),
-                ));
-            }
-            if t.chars().any(|c| c.is_whitespace() || c == '"' || c == '<' || c == '>') {
-                return Err(at(&u.span(), "`completion_url` contains a space, quote or angle bracket".into()));
-            }
-            Completion::Url { template: t.clone(), code }
-        }
-        None => code.map_or(Completion::PerSession, Completion::Code),
-    };
-    let consent = raw.consent.get_ref();
-    let consent_markdown = if !consent.contains('\n') && consent.trim_end().ends_with(".md") {
-        let path = base.join(consent.trim());
-        std::fs::read_to_string(&path)
-            .map_err(|e| at(&raw.consent.span(), format!("cannot read the consent file {}: {e}", path.display())))?
-    } else {
-        consent.clone()
-    };
-    if consent_markdown.trim().is_empty() {
-        return Err(at(&raw.consent.span(), "`consent` is empty".into()));
-    }
+    let completion = completion_of(&raw)?;
+    let consent_markdown = consent_of(&raw, base)?;
     let max_participants = match &raw.max_participants {
         Some(m) if !(1..=10_000_000).contains(m.get_ref()) => {
             return Err(at(&m.span(), "`max_participants` must be from 1 to 10000000".into()));
@@ -299,21 +249,117 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         Some(u) => *u.get_ref() as u32,
         None => DEFAULT_UNSTARTED_EXPIRE_S,
     };
-    let bounded = |v: &Option<Spanned<i64>>, name: &str, lo: i64, hi: i64, default: u32| match v {
+    let humans = bounded(&raw.humans, "humans", 1, 4, 1)?;
+    let rooms = room_rules_of(&raw, humans)?;
+    Ok(Study {
+        id: raw.id.into_inner(),
+        title: raw.title.into_inner(),
+        scenario: raw.scenario.into_inner(),
+        conditions,
+        duration_s: duration_s as u32,
+        completion,
+        consent_markdown,
+        max_participants,
+        abandon_after_s,
+        allow_condition_override: raw.allow_condition_override.unwrap_or(false),
+        sessions_per_minute,
+        unstarted_expire_s,
+        rooms,
+    })
+}
+
+fn at(s: &std::ops::Range<usize>, m: String) -> ScenarioError {
+    ScenarioError::at(s.clone(), m)
+}
+
+/// An optional whole number from `lo` to `hi`, or `default`.
+fn bounded(v: &Option<Spanned<i64>>, name: &str, lo: i64, hi: i64, default: u32) -> Result<u32, ScenarioError> {
+    match v {
         Some(x) if !(lo..=hi).contains(x.get_ref()) => {
             Err(ScenarioError::at(x.span(), format!("`{name}` must be from {lo} to {hi}")))
         }
         Some(x) => Ok(*x.get_ref() as u32),
         None => Ok(default),
+    }
+}
+
+/// The conditions: each known, none twice, at least one.
+fn conditions_of(raw: &Raw) -> Result<Vec<Condition>, ScenarioError> {
+    let mut conditions = Vec::new();
+    for c in raw.conditions.get_ref() {
+        let cond: Condition =
+            c.get_ref().parse().map_err(|e: kitchen::UnknownCondition| at(&c.span(), e.to_string()))?;
+        if conditions.contains(&cond) {
+            return Err(at(&c.span(), format!("condition `{cond}` is listed twice")));
+        }
+        conditions.push(cond);
+    }
+    if conditions.is_empty() {
+        return Err(at(&raw.conditions.span(), "`conditions` needs at least one condition".into()));
+    }
+    Ok(conditions)
+}
+
+/// Where a participant goes at the end: a redirect with the code, one code
+/// for everyone, or a code per session.
+fn completion_of(raw: &Raw) -> Result<Completion, ScenarioError> {
+    let code = match &raw.completion_code {
+        Some(c) => {
+            let t = c.get_ref();
+            if t.is_empty() || t.len() > 64 || !t.chars().all(|c| c.is_ascii_graphic()) {
+                return Err(at(&c.span(), "`completion_code` must be 1 to 64 printable ASCII characters".into()));
+            }
+            Some(t.clone())
+        }
+        None => None,
     };
-    let humans = bounded(&raw.humans, "humans", 1, 4, 1)?;
+    Ok(match &raw.completion_url {
+        Some(u) => {
+            let t = u.get_ref();
+            if !(t.starts_with("https://") || t.starts_with("http://")) {
+                return Err(at(&u.span(), "`completion_url` must start with https:// or http://".into()));
+            }
+            if !t.contains("{code}") {
+                return Err(at(
+                    &u.span(),
+                    "`completion_url` must contain `{code}` where the completion code goes".into(),
+                ));
+            }
+            if t.chars().any(|c| c.is_whitespace() || c == '"' || c == '<' || c == '>') {
+                return Err(at(&u.span(), "`completion_url` contains a space, quote or angle bracket".into()));
+            }
+            Completion::Url { template: t.clone(), code }
+        }
+        None => code.map_or(Completion::PerSession, Completion::Code),
+    })
+}
+
+/// The consent text: inline Markdown, or a `.md` file beside the study file; not empty.
+fn consent_of(raw: &Raw, base: &Path) -> Result<String, ScenarioError> {
+    let consent = raw.consent.get_ref();
+    let consent_markdown = if !consent.contains('\n') && consent.trim_end().ends_with(".md") {
+        let path = base.join(consent.trim());
+        std::fs::read_to_string(&path)
+            .map_err(|e| at(&raw.consent.span(), format!("cannot read the consent file {}: {e}", path.display())))?
+    } else {
+        consent.clone()
+    };
+    if consent_markdown.trim().is_empty() {
+        return Err(at(&raw.consent.span(), "`consent` is empty".into()));
+    }
+    Ok(consent_markdown)
+}
+
+/// The room rules of a study with several humans (none of their keys with
+/// one human, and no next-move condition with several).
+fn room_rules_of(raw: &Raw, humans: u32) -> Result<Option<RoomRules>, ScenarioError> {
     let room_keys = [
         ("lobby_timeout_s", &raw.lobby_timeout_s),
         ("round_deadline_ms", &raw.round_deadline_ms),
         ("reconnect_grace_s", &raw.reconnect_grace_s),
         ("start_timeout_s", &raw.start_timeout_s),
     ];
-    let rooms = if humans == 1 {
+    Ok(if humans == 1 {
         if let Some((name, Some(v))) = room_keys.iter().find(|(_, v)| v.is_some()) {
             return Err(at(&v.span(), format!("`{name}` is for studies with `humans` of 2 or more")));
         }
@@ -348,21 +394,6 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
             start_timeout_s: bounded(&raw.start_timeout_s, "start_timeout_s", 1, 600, DEFAULT_START_TIMEOUT_S)?,
             partner,
         })
-    };
-    Ok(Study {
-        id: raw.id.into_inner(),
-        title: raw.title.into_inner(),
-        scenario: raw.scenario.into_inner(),
-        conditions,
-        duration_s: duration_s as u32,
-        completion,
-        consent_markdown,
-        max_participants,
-        abandon_after_s,
-        allow_condition_override: raw.allow_condition_override.unwrap_or(false),
-        sessions_per_minute,
-        unstarted_expire_s,
-        rooms,
     })
 }
 
