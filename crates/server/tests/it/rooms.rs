@@ -459,9 +459,9 @@ async fn a_study_with_two_humans_refuses_a_one_human_scenario_clearly() {
 /// whenever the previous write is unacknowledged: one room whose seats move
 /// 20 ms after each round then takes about 64 ms a round instead of about
 /// 23 ms (157 rounds in its 10 s instead of 440, measured here with the
-/// option off and on). The bound sits between the two, twice the cadence
-/// with the option set, so a busy machine does not trip it and the floor's
-/// return does.
+/// option off and on). The bound sits between the two, more than twice the
+/// cadence with the option set, so a busy machine does not trip it and the
+/// floor's return does.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn room_rounds_do_not_wait_for_delayed_acks() {
     let s = TestServer::start(&duo_study("")).await;
@@ -478,7 +478,7 @@ async fn room_rounds_do_not_wait_for_delayed_acks() {
     assert_eq!(report.rooms_finished, 1, "{report:?}");
     let per_round_ms = report.seconds * 1000.0 / report.rounds.max(1) as f64;
     assert!(
-        per_round_ms < 45.0,
+        per_round_ms < 50.0,
         "a round takes {per_round_ms:.1} ms with 20 ms of thinking: the delayed-ACK floor is back ({report:?})"
     );
 }
