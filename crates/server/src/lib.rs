@@ -124,7 +124,6 @@ impl Server {
                 rules: rules.clone(),
                 crowd,
                 options: rooms::room_options(study.duration_s),
-                duration_s: study.duration_s,
                 stopping: stopping.subscribe(),
             }))),
             _ => None,

@@ -162,7 +162,7 @@ async fn rooms_overview(state: &AppState, rooms: &crate::rooms::Rooms) -> Result
          lobby, <span id=\"rooms-running\">{}</span> rooms running here.</p>\n\
          <table id=\"rooms\"><thead><tr><th>condition</th><th>waiting</th><th>playing</th><th>finished</th>\
          <th>with a simulated partner</th><th>pilot</th></tr></thead><tbody>\n",
-        rooms.rules.humans,
+        rooms.ctx.rules.humans,
         rooms.waiting(),
         rooms.running()
     );

@@ -25,10 +25,8 @@ pub struct RoomCtx {
     pub rules: RoomRules,
     /// The per-human index of the tables.
     pub crowd: Arc<Crowd>,
-    /// The options every room runs with.
+    /// The options every room runs with (the session's length among them).
     pub options: CrowdOptions,
-    /// The session's length (s).
-    pub duration_s: u32,
     /// Turns true when the server stops: room tasks and the lobby end (stored rounds stay as they are).
     pub stopping: watch::Receiver<bool>,
 }

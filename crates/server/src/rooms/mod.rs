@@ -22,7 +22,6 @@ use tokio::time::Instant;
 
 pub use self::ctx::{RoomCtx, room_options};
 use self::room::{Room, RoomMsg};
-use study::RoomRules;
 use study::ids::{now_ms, random_hex, random_u64};
 use study::rows::{NewRoom, RoomCreated, SeatRow, SessionRow};
 
@@ -47,8 +46,6 @@ type Running = Arc<Mutex<HashMap<String, mpsc::UnboundedSender<RoomMsg>>>>;
 pub struct Rooms {
     /// What the rooms need of the server.
     pub ctx: Arc<RoomCtx>,
-    /// The study's room rules.
-    pub rules: RoomRules,
     lobby: Mutex<Vec<Waiting>>,
     running: Running,
     /// Serialises matching (one room created at a time per instance).
@@ -59,7 +56,6 @@ impl Rooms {
     /// The rooms of a study with room rules.
     pub fn new(ctx: RoomCtx) -> Rooms {
         Rooms {
-            rules: ctx.rules.clone(),
             ctx: Arc::new(ctx),
             lobby: Mutex::new(Vec::new()),
             running: Arc::new(Mutex::new(HashMap::new())),
@@ -159,8 +155,8 @@ impl Rooms {
     /// waiting how many wait and for how long.
     pub async fn match_waiting(&self) {
         let _one = self.matching.lock().await;
-        let k = self.rules.humans as usize;
-        let timeout = Duration::from_secs(self.rules.lobby_timeout_s as u64);
+        let k = self.ctx.rules.humans as usize;
+        let timeout = Duration::from_secs(self.ctx.rules.lobby_timeout_s as u64);
         loop {
             let group: Vec<Waiting> = {
                 let mut lobby = self.lobby.lock().expect("lobby");
@@ -205,7 +201,7 @@ impl Rooms {
 
     /// Create a room for `group` (simulated seats for the missing), start its task, tell each where it sits.
     async fn form(&self, mut group: Vec<Waiting>) -> Result<(), store::StoreError> {
-        let k = self.rules.humans as usize;
+        let k = self.ctx.rules.humans as usize;
         let room_key = random_hex(16);
         let mut seats: Vec<SeatRow> = group
             .iter()

@@ -17,7 +17,6 @@ use tokio::sync::mpsc;
 use tokio::time::Instant;
 
 use room_wire::{Refusal, SeatState, ServerMsg, input_name, parse_input};
-use study::RoomRules;
 use study::ids::now_ms;
 use study::rows::{Appended, Progress, RoomAppend, RoomRow};
 
@@ -83,7 +82,6 @@ struct Seat {
 /// A room in progress.
 pub struct Room {
     ctx: Arc<RoomCtx>,
-    rules: RoomRules,
     row: RoomRow,
     session: CrowdSession,
     seats: Vec<Seat>,
@@ -124,7 +122,6 @@ impl Room {
     /// every stored round is stepped again and must give the stored record,
     /// and the bots' choices are made again where they played.
     pub fn resume(ctx: Arc<RoomCtx>, row: RoomRow, lines: &[String]) -> Result<Room, ResumeError> {
-        let rules = ctx.rules.clone();
         let err = |why: String| ResumeError::Log { room: row.room.clone(), why };
         let mut session = CrowdSession::new(Arc::clone(&ctx.crowd), row.condition, row.seed, ctx.options)
             .map_err(|e| err(e.to_string()))?;
@@ -141,7 +138,7 @@ impl Room {
                 simulated: s.session.is_none(),
                 ready: s.session.is_none(),
                 disconnects: 0,
-                bot: CrowdBot::new(rules.partner, h, bot_seed(row.seed, h)),
+                bot: CrowdBot::new(ctx.rules.partner, h, bot_seed(row.seed, h)),
                 pending: None,
                 moved: false,
             })
@@ -192,7 +189,6 @@ impl Room {
         let view = session.view();
         Ok(Room {
             ctx,
-            rules,
             stored: lines.len() as u32,
             started_ms: row.started_ms.filter(|_| !lines.is_empty()),
             row,
@@ -212,7 +208,7 @@ impl Room {
     }
 
     fn duration_ms(&self) -> i64 {
-        self.ctx.duration_s as i64 * 1000
+        self.ctx.options.base.duration_s as i64 * 1000
     }
 
     fn remaining_ms(&self) -> u64 {
@@ -276,17 +272,17 @@ impl Room {
             return Instant::now();
         }
         let mut t = Instant::now() + Duration::from_secs(3600);
-        let grace = Duration::from_secs(self.rules.reconnect_grace_s as u64);
+        let grace = Duration::from_secs(self.ctx.rules.reconnect_grace_s as u64);
         for s in &self.seats {
             if let (Some(g), Controller::Human) = (s.gone_since, s.controller) {
                 t = t.min(g + grace);
             }
         }
         match self.started_ms {
-            None => t = t.min(self.opened + Duration::from_secs(self.rules.start_timeout_s as u64)),
+            None => t = t.min(self.opened + Duration::from_secs(self.ctx.rules.start_timeout_s as u64)),
             Some(_) => {
                 t = t.min(Instant::now() + Duration::from_millis(self.remaining_ms()));
-                let deadline = Duration::from_millis(self.rules.round_deadline_ms as u64);
+                let deadline = Duration::from_millis(self.ctx.rules.round_deadline_ms as u64);
                 if let Some(f) = self.first_move {
                     t = t.min(f + deadline);
                 } else if !self.any_human_controlled() {
@@ -415,7 +411,7 @@ impl Room {
 
     async fn tick(&mut self) {
         let now = Instant::now();
-        let grace = Duration::from_secs(self.rules.reconnect_grace_s as u64);
+        let grace = Duration::from_secs(self.ctx.rules.reconnect_grace_s as u64);
         let mut changed = false;
         for h in 0..self.seats.len() {
             let s = &mut self.seats[h];
@@ -436,13 +432,13 @@ impl Room {
         match self.started_ms {
             None => {
                 let all_ready = self.seats.iter().all(|s| s.ready);
-                if all_ready || now >= self.opened + Duration::from_secs(self.rules.start_timeout_s as u64) {
+                if all_ready || now >= self.opened + Duration::from_secs(self.ctx.rules.start_timeout_s as u64) {
                     self.start().await;
                 }
             }
             Some(_) if self.remaining_ms() == 0 => self.finish().await,
             Some(_) => {
-                let deadline = Duration::from_millis(self.rules.round_deadline_ms as u64);
+                let deadline = Duration::from_millis(self.ctx.rules.round_deadline_ms as u64);
                 let due = match self.first_move {
                     Some(f) => f + deadline <= now,
                     None => !self.any_human_controlled() && self.round_opened + deadline <= now,
