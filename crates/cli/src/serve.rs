@@ -74,7 +74,11 @@ fn install_log(json: bool) -> Result<()> {
 
 /// Runs `adviser serve`.
 pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
-    install_log(args.log_json)?;
+    if let Err(e) = install_log(args.log_json) {
+        // A RUST_LOG that does not parse is bad input, like a bad argument.
+        eprintln!("{e:#}");
+        return Ok(Outcome::BadInput);
+    }
     let mut config = server::Config::new(&args.study, &args.data);
     config.bind = args.bind;
     config.web = args.web.clone();

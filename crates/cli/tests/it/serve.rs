@@ -296,3 +296,21 @@ fn kill_9_case(db: &[&str]) {
     child.kill().unwrap();
     let _ = child.wait();
 }
+
+/// A `RUST_LOG` that does not parse stops `adviser serve` before anything
+/// starts: exit 2 and a message naming the variable, no data folder made.
+#[test]
+fn a_rust_log_that_does_not_parse_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let out = Command::new(env!("CARGO_BIN_EXE_adviser"))
+        .args(["serve", "--bind", "127.0.0.1:0", "--data", data.to_str().unwrap()])
+        .env("RUST_LOG", "=bogus")
+        .current_dir(repo())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("RUST_LOG `=bogus`"), "{err}");
+    assert!(!data.exists(), "nothing is made before the log is set up");
+}
