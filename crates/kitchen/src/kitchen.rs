@@ -5,6 +5,8 @@
 use layout::{HumanMove, Layout, Pose, Target, TrayId};
 use tables::{NamedCube, RobotStateId, Tables};
 
+use crate::state::Phase;
+
 /// Why a kitchen cannot be made from tables.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum KitchenError {
@@ -93,28 +95,7 @@ impl Kitchen {
         if delivery.action.len() != nr {
             return Err(KitchenError::Inconsistent("delivery plan size".into()));
         }
-        let mut strategy = vec![NONE; nr * nq];
-        for e in &tables.strategy {
-            let (r, q) = (e.robot as usize, e.dfa as usize);
-            if r >= nr || q >= nq || e.action as usize >= tables.robot.states[r].actions.len() {
-                return Err(KitchenError::Inconsistent(format!("strategy entry {r},{q}")));
-            }
-            strategy[r * nq + q] = e.action;
-        }
-        let mut action_base = Vec::with_capacity(nr);
-        let mut total = 0u32;
-        for s in &tables.robot.states {
-            action_base.push(total);
-            total += s.actions.len() as u32;
-        }
-        let mut advice = vec![NONE; total as usize * nq];
-        for (i, a) in tables.advice.iter().enumerate() {
-            let (r, q) = (a.robot as usize, a.dfa as usize);
-            if r >= nr || q >= nq || a.action as usize >= tables.robot.states[r].actions.len() {
-                return Err(KitchenError::Inconsistent(format!("advice entry {r},{q}")));
-            }
-            advice[(action_base[r] + a.action) as usize * nq + q] = i as u32;
-        }
+        let (strategy, action_base, advice) = dense_lookups(&tables, nq)?;
         let dprop = |name: &str| tables.dfa.propositions.iter().position(|p| p == name);
         let human_bit = (0..layout.trays.len())
             .map(|i| dprop(&layout.human_proposition(Target::Tray(TrayId(i as u8)))).map_or(0, |b| 1u64 << b))
@@ -150,7 +131,7 @@ impl Kitchen {
             None => None,
         };
         let names = crate::words::Names::of_layout(layout);
-        let advice_text =
+        let advice_text: Vec<String> =
             tables.advice.iter().map(|a| crate::words::sentence(&a.forbidden, &a.encouraged, &names)).collect();
         let human_poses = layout.human_poses();
         let index = |p: Pose| human_poses.iter().position(|&q| q == p).map(|i| i as u32);
@@ -159,33 +140,7 @@ impl Kitchen {
             .map(|&p| layout.human_moves(p).into_iter().filter_map(|(q, m)| index(q).map(|i| (i, m))).collect())
             .collect();
         let human_dist = walking_distances(&human_poses, &human_moves, layout.trays.len());
-        let tray_props: Vec<String> =
-            (0..layout.trays.len()).map(|i| layout.human_proposition(Target::Tray(TrayId(i as u8)))).collect();
-        let names_a_tray = |c: &NamedCube| matches!(c.pos.as_slice(), [p] if tray_props.contains(p));
-        let bit = |name: &String| tables.propositions.human.iter().position(|h| h == name).map(|i| 1u32 << i);
-        let bits = |cubes: &[NamedCube]| -> Vec<(u32, u32)> {
-            cubes
-                .iter()
-                .filter_map(|c| {
-                    // An unknown positive literal never holds; an unknown negative one always does.
-                    let pos = c.pos.iter().map(bit).collect::<Option<Vec<u32>>>()?.into_iter().fold(0, |a, b| a | b);
-                    let neg = c.neg.iter().filter_map(bit).fold(0, |a, b| a | b);
-                    Some((pos | neg, pos))
-                })
-                .collect()
-        };
-        let advice_bits = tables
-            .advice
-            .iter()
-            .zip(&advice_text)
-            .map(|(a, text): (&tables::AdviceEntry, &String)| AdviceBits {
-                forbidden: bits(&a.forbidden),
-                encouraged: bits(&a.encouraged),
-                pictograms_shown: a.forbidden.iter().chain(&a.encouraged).any(names_a_tray),
-                encouraged_listed: a.encouraged.iter().any(names_a_tray),
-                text_shown: !text.is_empty(),
-            })
-            .collect();
+        let advice_bits = advice_bits(&tables, layout, &advice_text);
         Ok(Kitchen {
             tables,
             nq,
@@ -239,13 +194,13 @@ impl Kitchen {
 
     /// The robot's action index in `phase` at robot state `robot`: the
     /// strategy's while working, the delivery plan's while delivering.
-    pub(crate) fn robot_action(&self, robot: RobotStateId, phase: crate::state::Phase) -> u32 {
+    pub(crate) fn robot_action(&self, robot: RobotStateId, phase: Phase) -> u32 {
         match phase {
-            crate::state::Phase::Task(q) => {
+            Phase::Task(q) => {
                 let a = self.strategy[robot.0 as usize * self.nq + q as usize];
                 if a == NONE { 0 } else { a }
             }
-            crate::state::Phase::Delivering(_) => {
+            Phase::Delivering(_) => {
                 self.tables.delivery.as_ref().expect("checked").action[robot.0 as usize].unwrap_or(0)
             }
         }
@@ -283,6 +238,68 @@ impl Kitchen {
     pub(crate) fn initial_robot(&self) -> RobotStateId {
         self.tables.robot.initial
     }
+}
+
+/// The dense strategy (`[robot * nq + q]`), the first action slot of each
+/// robot state, and the dense advice (`[(action_base[robot] + action) * nq + q]`),
+/// every entry checked against the robot and the DFA.
+fn dense_lookups(tables: &Tables, nq: usize) -> Result<(Vec<u32>, Vec<u32>, Vec<u32>), KitchenError> {
+    let nr = tables.robot.states.len();
+    let mut strategy = vec![NONE; nr * nq];
+    for e in &tables.strategy {
+        let (r, q) = (e.robot as usize, e.dfa as usize);
+        if r >= nr || q >= nq || e.action as usize >= tables.robot.states[r].actions.len() {
+            return Err(KitchenError::Inconsistent(format!("strategy entry {r},{q}")));
+        }
+        strategy[r * nq + q] = e.action;
+    }
+    let mut action_base = Vec::with_capacity(nr);
+    let mut total = 0u32;
+    for s in &tables.robot.states {
+        action_base.push(total);
+        total += s.actions.len() as u32;
+    }
+    let mut advice = vec![NONE; total as usize * nq];
+    for (i, a) in tables.advice.iter().enumerate() {
+        let (r, q) = (a.robot as usize, a.dfa as usize);
+        if r >= nr || q >= nq || a.action as usize >= tables.robot.states[r].actions.len() {
+            return Err(KitchenError::Inconsistent(format!("advice entry {r},{q}")));
+        }
+        advice[(action_base[r] + a.action) as usize * nq + q] = i as u32;
+    }
+    Ok((strategy, action_base, advice))
+}
+
+/// Every advice entry as bit cubes over the human propositions, and what
+/// its pictograms (`layout`'s trays) and its sentence (`advice_text`) show.
+fn advice_bits(tables: &Tables, layout: &Layout, advice_text: &[String]) -> Vec<AdviceBits> {
+    let tray_props: Vec<String> =
+        (0..layout.trays.len()).map(|i| layout.human_proposition(Target::Tray(TrayId(i as u8)))).collect();
+    let names_a_tray = |c: &NamedCube| matches!(c.pos.as_slice(), [p] if tray_props.contains(p));
+    let bit = |name: &String| tables.propositions.human.iter().position(|h| h == name).map(|i| 1u32 << i);
+    let bits = |cubes: &[NamedCube]| -> Vec<(u32, u32)> {
+        cubes
+            .iter()
+            .filter_map(|c| {
+                // An unknown positive literal never holds; an unknown negative one always does.
+                let pos = c.pos.iter().map(bit).collect::<Option<Vec<u32>>>()?.into_iter().fold(0, |a, b| a | b);
+                let neg = c.neg.iter().filter_map(bit).fold(0, |a, b| a | b);
+                Some((pos | neg, pos))
+            })
+            .collect()
+    };
+    tables
+        .advice
+        .iter()
+        .zip(advice_text)
+        .map(|(a, text)| AdviceBits {
+            forbidden: bits(&a.forbidden),
+            encouraged: bits(&a.encouraged),
+            pictograms_shown: a.forbidden.iter().chain(&a.encouraged).any(names_a_tray),
+            encouraged_listed: a.encouraged.iter().any(names_a_tray),
+            text_shown: !text.is_empty(),
+        })
+        .collect()
 }
 
 /// Per target (the trays, then the plate), per pose: the steps from the pose

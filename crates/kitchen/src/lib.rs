@@ -45,6 +45,7 @@ mod replay;
 mod rng;
 mod session;
 mod state;
+mod step;
 pub mod words;
 
 pub use advice::{Advice, AdviceMasks, Arrow};

@@ -4,13 +4,14 @@
 use std::sync::Arc;
 
 use layout::{HumanInput, HumanMove, Inventories, Inventory, Layout, Pose, Target, TrayId};
-use tables::{NamedCube, RobotStateId};
+use tables::NamedCube;
 
 use crate::advice::{Advice, AdviceMasks, Arrow};
 use crate::condition::{Condition, Options, ViolationRule};
 use crate::kitchen::{Kitchen, NONE};
 use crate::record::{StepOutcome, StepRecord, View};
 use crate::state::{Counters, Phase, State};
+use crate::step::RobotStep;
 
 /// What one step did ([`Session::step_fast`]): the parts of its record that
 /// need no strings.
@@ -37,9 +38,7 @@ pub struct StepSummary {
 /// One step's state change, with what the record needs.
 struct Transition {
     step: StepSummary,
-    from: RobotStateId,
-    action: u32,
-    robot: RobotStateId,
+    robot: RobotStep,
     /// The human's pose after the step (before a reset).
     human: Pose,
     dfa: u32,
@@ -61,7 +60,7 @@ impl Session {
     pub fn new(kitchen: Arc<Kitchen>, condition: Condition, seed: u64, options: Options) -> Session {
         let state = State {
             robot: kitchen.initial_robot(),
-            phase: Phase::Task(kitchen.tables.dfa.initial),
+            phase: kitchen.start_phase(),
             human: Pose::at(kitchen.layout().human.start),
             human_inventory: Inventory::default(),
             robot_inventory: Inventory::default(),
@@ -197,14 +196,6 @@ impl Session {
         }
     }
 
-    fn names(&self, inv: Inventory) -> Vec<String> {
-        let layout = self.kitchen.layout();
-        (0..layout.trays.len())
-            .filter(|&i| inv.has(TrayId(i as u8)))
-            .map(|i| layout.trays[i].ingredient.clone())
-            .collect()
-    }
-
     /// What the participant must see now.
     pub fn view(&self) -> View {
         let s = &self.state;
@@ -218,10 +209,10 @@ impl Session {
         View {
             step: s.counters.steps,
             robot: k.robot_pose(s.robot),
-            robot_next: k.tables.robot.states[s.robot.0 as usize].actions[action as usize].name.clone(),
+            robot_next: k.action_name(s.robot, action),
             human: s.human,
-            human_inventory: self.names(s.human_inventory),
-            robot_inventory: self.names(s.robot_inventory),
+            human_inventory: self.kitchen.names(s.human_inventory),
+            robot_inventory: self.kitchen.names(s.robot_inventory),
             human_burgers: s.counters.human_burgers,
             robot_burgers: s.counters.robot_burgers,
             violations: s.counters.violations,
@@ -249,16 +240,15 @@ impl Session {
             .and_then(|tr| k.human_prop[tr.0 as usize].map(|i| k.tables.propositions.human[i].clone()))
             .into_iter()
             .collect();
-        let robot_move = k.tables.robot.states[t.from.0 as usize].actions[t.action as usize].name.clone();
         let record = StepRecord {
             index: s.counters.steps - 1,
             time_ms,
             input,
             human_move: t.step.human_move,
-            robot_move,
+            robot_move: k.action_name(t.robot.from, t.robot.action),
             human: t.human,
-            robot: t.robot,
-            robot_pose: k.robot_pose(t.robot),
+            robot: t.robot.next,
+            robot_pose: t.robot.pose,
             valuation,
             dfa: Some(t.dfa),
             advice,
@@ -266,8 +256,8 @@ impl Session {
             collision: t.step.collision,
             violation: t.step.violation,
             reset: t.step.reset,
-            human_inventory: self.names(t.inventories.human),
-            robot_inventory: self.names(t.inventories.robot),
+            human_inventory: self.kitchen.names(t.inventories.human),
+            robot_inventory: self.kitchen.names(t.inventories.robot),
             human_burgers: s.counters.human_burgers,
             robot_burgers: s.counters.robot_burgers,
             state_hash: s.hash(),
@@ -296,13 +286,11 @@ impl Session {
         let plan_move = if self.condition == Condition::NextMove { self.policy_move() } else { None };
         let s = &mut self.state;
         s.fading = false;
-        let from = s.robot;
         // Chance resolves the robot's action.
-        let next = k.robot_outcome(s.robot, action, &mut s.rng);
-        let robot_pose = k.robot_pose(next);
+        let robot = k.robot_step(s.robot, s.phase, &mut s.rng);
         // Trays and plates.
         let inv = Inventories { human: s.human_inventory, robot: s.robot_inventory };
-        let ex = layout.exchange(pose.reach, robot_pose.reach, inv);
+        let ex = layout.exchange(pose.reach, robot.pose.reach, inv);
         let inv = layout.apply(&ex, inv);
         let human_tray = Layout::reach_tray(pose.reach);
         let sigma = human_tray.and_then(|t| k.human_prop[t.0 as usize]).map_or(0u32, |i| 1 << i);
@@ -325,28 +313,12 @@ impl Session {
             (ViolationRule::Study, _) => forbidden_taken || collision,
         };
         // The task automaton.
-        let letter = human_letter | k.robot_letter[next.0 as usize];
-        let delivered = matches!(s.phase, Phase::Delivering(_)) && k.delivering[next.0 as usize];
-        let mut phase = match s.phase {
-            Phase::Task(q) => {
-                let q2 = k.tables.dfa.step(q, letter).unwrap_or(q);
-                if k.tables.dfa.accepting.contains(&q2) { Phase::Delivering(q2) } else { Phase::Task(q2) }
-            }
-            Phase::Delivering(_) if k.delivering[next.0 as usize] => Phase::Task(k.tables.dfa.initial),
-            Phase::Delivering(q) => Phase::Delivering(k.tables.dfa.step(q, letter).unwrap_or(q)),
-        };
-        let (Phase::Task(q2) | Phase::Delivering(q2)) = phase;
-        // A task that can no longer be won restarts (only without resets).
-        if let Phase::Task(q) = phase
-            && k.strategy[next.0 as usize * k.nq + q as usize] == NONE
-        {
-            phase = Phase::Task(k.tables.dfa.initial);
-        }
-        s.robot = next;
+        let advance = k.advance(s.phase, robot.next, human_letter | k.robot_letter[robot.next.0 as usize]);
+        s.robot = robot.next;
         s.human = pose;
         s.human_inventory = inv.human;
         s.robot_inventory = inv.robot;
-        s.phase = phase;
+        s.phase = advance.phase;
         s.counters.steps += 1;
         s.counters.collisions += u32::from(collision);
         s.counters.violations += u32::from(violation);
@@ -355,7 +327,7 @@ impl Session {
         s.counters.advice_shown += u32::from(shown);
         s.counters.advice_followed += u32::from(followed == Some(true));
         // The NextMove round: a robot delivery and a human burger.
-        s.progress |= u8::from(delivered) | u8::from(ex.human_burger) << 1;
+        s.progress |= u8::from(advance.delivered) | u8::from(ex.human_burger) << 1;
         if s.progress == 3 {
             s.progress = 0;
         }
@@ -365,7 +337,7 @@ impl Session {
             s.human = Pose::at(layout.human.start);
             s.human_inventory = Inventory::default();
             s.robot_inventory = Inventory::default();
-            s.phase = Phase::Task(k.tables.dfa.initial);
+            s.phase = k.start_phase();
             s.progress = 0;
             s.fading = true;
         }
@@ -379,6 +351,6 @@ impl Session {
             followed,
             shown,
         };
-        Some(Transition { step, from, action, robot: next, human: pose, dfa: q2, inventories: inv })
+        Some(Transition { step, robot, human: pose, dfa: advance.dfa, inventories: inv })
     }
 }

@@ -16,6 +16,7 @@ use crate::advice::Advice;
 use crate::condition::{Condition, ViolationRule};
 use crate::kitchen::NONE;
 use crate::state::Phase;
+use crate::step::RobotStep;
 
 /// One human's running totals.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -277,7 +278,7 @@ impl CrowdSession {
         let layout = k.layout();
         let state = CrowdState {
             robot: k.initial_robot(),
-            phase: Phase::Task(k.tables().dfa.initial),
+            phase: k.start_phase(),
             humans: layout.humans().map(|i| Pose::at(layout.human_side(i).start)).collect(),
             inventories: vec![Inventory::default(); layout.num_humans()],
             robot_inventory: Inventory::default(),
@@ -350,10 +351,10 @@ impl CrowdSession {
         CrowdView {
             step: s.steps,
             robot: k.robot_pose(s.robot),
-            robot_next: k.tables().robot.states[s.robot.0 as usize].actions[action as usize].name.clone(),
+            robot_next: k.action_name(s.robot, action),
             humans: s.humans.clone(),
-            human_inventories: s.inventories.iter().map(|&i| self.names(i)).collect(),
-            robot_inventory: self.names(s.robot_inventory),
+            human_inventories: s.inventories.iter().map(|&i| k.names(i)).collect(),
+            robot_inventory: k.names(s.robot_inventory),
             human_burgers: s.counters.iter().map(|c| c.burgers).collect(),
             robot_burgers: s.robot_burgers,
             violations: s.counters.iter().map(|c| c.violations).collect(),
@@ -369,14 +370,6 @@ impl CrowdSession {
     pub fn advice(&self) -> Vec<Advice> {
         let plan = self.plan();
         (0..self.crowd.humans.len()).map(|h| self.advice_for(&plan, h)).collect()
-    }
-
-    fn names(&self, inv: Inventory) -> Vec<String> {
-        let layout = self.crowd.kitchen.layout();
-        (0..layout.trays.len())
-            .filter(|&i| inv.has(TrayId(i as u8)))
-            .map(|i| layout.trays[i].ingredient.clone())
-            .collect()
     }
 
     /// Whether `inputs` would make a joint valuation the joint assumption
@@ -414,9 +407,9 @@ impl CrowdSession {
 
     /// [`CrowdSession::step`] with a timestamp (milliseconds since the start) for the log.
     pub fn step_at(&mut self, inputs: &[HumanInput], time_ms: Option<f64>) -> CrowdOutcome {
-        match self.transition(inputs, time_ms, true) {
-            Some(Some(r)) => CrowdOutcome::Stepped(r),
-            _ => CrowdOutcome::Ignored,
+        match self.transition(inputs, true) {
+            Some(t) => CrowdOutcome::Stepped(Box::new(self.record(inputs, t, time_ms))),
+            None => CrowdOutcome::Ignored,
         }
     }
 
@@ -424,82 +417,37 @@ impl CrowdSession {
     /// change and counters, no string built (simulation at speed). Whether
     /// the step happened.
     pub fn step_quiet(&mut self, inputs: &[HumanInput]) -> bool {
-        self.transition(inputs, None, false).is_some()
+        self.transition(inputs, false).is_some()
     }
 
-    /// The state change of one step, and its record if `record`.
-    fn transition(
-        &mut self,
-        inputs: &[HumanInput],
-        time_ms: Option<f64>,
-        record: bool,
-    ) -> Option<Option<Box<CrowdRecord>>> {
-        let crowd = Arc::clone(&self.crowd);
-        let c = &*crowd;
-        let kitchen = &*c.kitchen;
-        let layout = kitchen.layout();
-        let k = c.humans.len();
-        if inputs.len() != k {
-            return None;
-        }
-        let stepped = layout.humans_step(&self.state.humans, inputs);
-        if stepped.iter().any(Option::is_none) {
-            return None;
-        }
-        let stepped: Vec<layout::Stepped> = stepped.into_iter().flatten().collect();
-        let plan = plan_of(c, &self.state, &self.options);
-        let advice: Vec<Advice> = if record { (0..k).map(|h| self.advice_for(&plan, h)).collect() } else { Vec::new() };
-        // Whether each human saw advice (as `Advice::is_shown`, without building it).
-        let seen: Vec<bool> = (0..k)
-            .map(|h| match (record, self.condition) {
-                (true, _) => advice[h].is_shown(),
-                (false, Condition::LeastLimiting) => {
+    /// Whether each human sees advice in `plan` (as [`Advice::is_shown`]
+    /// of `advice`, which is built only when a record is).
+    fn seen(&self, plan: &Plan<'_>, advice: &[Advice]) -> Vec<bool> {
+        let c = &*self.crowd;
+        (0..c.humans.len())
+            .map(|h| match (advice.get(h), self.condition) {
+                (Some(a), _) => a.is_shown(),
+                (None, Condition::LeastLimiting) => {
                     plan.entry.is_some()
                         && (!c.covers[plan.forbidden[h] as usize].trays.is_empty()
                             || plan.asked[h].iter().any(|p| !p.trays.is_empty()))
                 }
-                (false, Condition::Text) => {
+                (None, Condition::Text) => {
                     plan.entry.is_some() && !c.sentence(h, plan.forbidden[h], &plan.asked[h]).is_empty()
                 }
-                (false, _) => false,
+                (None, _) => false,
             })
-            .collect();
-        let action = self.robot_action();
-        let (Phase::Task(q0) | Phase::Delivering(q0)) = self.state.phase;
-        let joint = kitchen.advice[kitchen.slot(self.state.robot, action, q0)];
-        let s = &mut self.state;
-        s.fading = false;
-        let from = s.robot;
-        let next = kitchen.robot_outcome(s.robot, action, &mut s.rng);
-        let robot_pose = kitchen.robot_pose(next);
-        let poses: Vec<Pose> = stepped.iter().map(|x| x.pose).collect();
-        let reaches: Vec<Option<Target>> = poses.iter().map(|p| p.reach).collect();
-        let ex = layout.humans_exchange(&reaches, robot_pose.reach, &s.inventories, s.robot_inventory);
-        let (invs, robot_inv) = layout.humans_apply(&ex, &s.inventories, s.robot_inventory);
-        // Each human's propositions and letter bits.
-        let trays: Vec<Option<TrayId>> = reaches.iter().map(|&r| Layout::reach_tray(r)).collect();
-        let sigma: Vec<u32> =
-            trays.iter().enumerate().map(|(h, t)| t.map_or(0, |t| c.humans[h].prop[t.0 as usize])).collect();
-        let joint_sigma = sigma.iter().fold(0, |a, b| a | b);
-        let mut letter = kitchen.robot_letter[next.0 as usize];
-        for (h, t) in trays.iter().enumerate() {
-            letter |= t.map_or(0, |t| c.humans[h].letter[t.0 as usize]);
-        }
-        // The joint assumption broken, and by whom.
-        let joint_broken: Vec<(u32, u32)> = if joint == NONE {
-            Vec::new()
-        } else {
-            kitchen.advice_bits[joint as usize]
-                .forbidden
-                .iter()
-                .copied()
-                .filter(|&(care, value)| joint_sigma & care == value)
-                .collect()
-        };
+            .collect()
+    }
+
+    /// Per human, whether it followed its advice, collided and violated
+    /// the condition's rule, given what each reached into (`sigma`, its own
+    /// propositions' bits) and the joint assumption's cubes it broke.
+    fn judge(&self, plan: &Plan<'_>, sigma: &[u32], joint_broken: &[(u32, u32)], collisions: Vec<bool>) -> Judged {
+        let c = &*self.crowd;
+        let k = c.humans.len();
         let mut followed = vec![None; k];
-        let mut shown = vec![false; k];
         let mut violations = vec![false; k];
-        let collisions: Vec<bool> = ex.collision.iter().map(Option::is_some).collect();
         for h in 0..k {
             let own_mask: u32 = c.humans[h].prop.iter().fold(0, |a, b| a | b);
             let forbidden_taken = c.covers[plan.forbidden[h] as usize].matches(sigma[h]);
@@ -508,7 +456,6 @@ impl CrowdSession {
                 let listed = plan.asked[h].iter().any(|p| !p.trays.is_empty());
                 let taken = plan.asked[h].iter().any(|p| p.matches(sigma[h]));
                 followed[h] = Some(!forbidden_taken && (!listed || taken));
-                shown[h] = seen[h];
             }
             violations[h] = match (self.options.base.violation, self.condition) {
                 (ViolationRule::CollisionOnly, _) => collisions[h],
@@ -516,83 +463,141 @@ impl CrowdSession {
                 (ViolationRule::Study, _) => collisions[h] || involved,
             };
         }
-        // The task automaton.
-        let delivered = matches!(s.phase, Phase::Delivering(_)) && kitchen.delivering[next.0 as usize];
-        let dfa = &kitchen.tables().dfa;
-        let mut phase = match s.phase {
-            Phase::Task(q) => {
-                let q2 = dfa.step(q, letter).unwrap_or(q);
-                if dfa.accepting.contains(&q2) { Phase::Delivering(q2) } else { Phase::Task(q2) }
-            }
-            Phase::Delivering(_) if delivered => Phase::Task(dfa.initial),
-            Phase::Delivering(q) => Phase::Delivering(dfa.step(q, letter).unwrap_or(q)),
-        };
-        let (Phase::Task(q2) | Phase::Delivering(q2)) = phase;
-        if let Phase::Task(q) = phase
-            && kitchen.strategy[next.0 as usize * kitchen.nq + q as usize] == NONE
-        {
-            phase = Phase::Task(dfa.initial);
+        Judged { followed, collisions, violations }
+    }
+
+    /// The state change of one step, with the advice of the step built if
+    /// `record` (for [`CrowdSession::record`]). `None` if some input is not
+    /// possible now (nothing changes).
+    fn transition(&mut self, inputs: &[HumanInput], record: bool) -> Option<CrowdTransition> {
+        let crowd = Arc::clone(&self.crowd);
+        let c = &*crowd;
+        let kitchen = &*c.kitchen;
+        let layout = kitchen.layout();
+        let k = c.humans.len();
+        if inputs.len() != k {
+            return None;
         }
-        s.robot = next;
-        s.humans = poses.clone();
-        s.inventories = invs.clone();
+        let stepped: Vec<layout::Stepped> =
+            layout.humans_step(&self.state.humans, inputs).into_iter().collect::<Option<_>>()?;
+        let plan = plan_of(c, &self.state, &self.options);
+        let advice: Vec<Advice> = if record { (0..k).map(|h| self.advice_for(&plan, h)).collect() } else { Vec::new() };
+        let seen = self.seen(&plan, &advice);
+        let (Phase::Task(q0) | Phase::Delivering(q0)) = self.state.phase;
+        let joint = kitchen.advice[kitchen.slot(self.state.robot, self.robot_action(), q0)];
+        let s = &mut self.state;
+        s.fading = false;
+        let robot = kitchen.robot_step(s.robot, s.phase, &mut s.rng);
+        let poses: Vec<Pose> = stepped.iter().map(|x| x.pose).collect();
+        let reaches: Vec<Option<Target>> = poses.iter().map(|p| p.reach).collect();
+        let ex = layout.humans_exchange(&reaches, robot.pose.reach, &s.inventories, s.robot_inventory);
+        let (invs, robot_inv) = layout.humans_apply(&ex, &s.inventories, s.robot_inventory);
+        // Each human's propositions and letter bits.
+        let trays: Vec<Option<TrayId>> = reaches.iter().map(|&r| Layout::reach_tray(r)).collect();
+        let sigma: Vec<u32> =
+            trays.iter().enumerate().map(|(h, t)| t.map_or(0, |t| c.humans[h].prop[t.0 as usize])).collect();
+        let joint_sigma = sigma.iter().fold(0, |a, b| a | b);
+        let mut letter = kitchen.robot_letter[robot.next.0 as usize];
+        for (h, t) in trays.iter().enumerate() {
+            letter |= t.map_or(0, |t| c.humans[h].letter[t.0 as usize]);
+        }
+        // The joint assumption broken, and by whom.
+        let joint_broken: Vec<(u32, u32)> = if joint == NONE {
+            Vec::new()
+        } else {
+            let cubes = &kitchen.advice_bits[joint as usize].forbidden;
+            cubes.iter().copied().filter(|&(care, value)| joint_sigma & care == value).collect()
+        };
+        let judged = self.judge(&plan, &sigma, &joint_broken, ex.collision.iter().map(Option::is_some).collect());
+        let advance = kitchen.advance(self.state.phase, robot.next, letter);
+        let s = &mut self.state;
+        s.robot = robot.next;
+        s.humans.clone_from(&poses);
+        s.inventories.clone_from(&invs);
         s.robot_inventory = robot_inv;
-        s.phase = phase;
+        s.phase = advance.phase;
         s.steps += 1;
         s.robot_burgers += u32::from(ex.robot_burger);
         for h in 0..k {
             let cn = &mut s.counters[h];
-            cn.violations += u32::from(violations[h]);
-            cn.collisions += u32::from(collisions[h]);
+            cn.violations += u32::from(judged.violations[h]);
+            cn.collisions += u32::from(judged.collisions[h]);
             cn.burgers += u32::from(ex.burger[h]);
-            cn.advice_shown += u32::from(shown[h]);
-            cn.advice_followed += u32::from(followed[h] == Some(true));
+            cn.advice_shown += u32::from(seen[h] && judged.followed[h].is_some());
+            cn.advice_followed += u32::from(judged.followed[h] == Some(true));
             cn.blocked += u32::from(stepped[h].blocked.is_some());
         }
-        let reset = violations.iter().any(|&v| v) && self.options.base.reset_on_violation;
+        let reset = judged.violations.iter().any(|&v| v) && self.options.base.reset_on_violation;
         s.resets += u32::from(reset);
         if reset {
             s.robot = kitchen.initial_robot();
             s.humans = layout.humans().map(|i: HumanId| Pose::at(layout.human_side(i).start)).collect();
             s.inventories = vec![Inventory::default(); k];
             s.robot_inventory = Inventory::default();
-            s.phase = Phase::Task(dfa.initial);
+            s.phase = kitchen.start_phase();
             s.fading = true;
         }
-        if !record {
-            return Some(None);
-        }
+        let order = plan.order;
+        Some(CrowdTransition { robot, stepped, order, advice, judged, joint_sigma, invs, robot_inv, dfa: advance.dfa, reset })
+    }
+
+    /// The record of step `t`, taken with `inputs` (the state is the one after it).
+    fn record(&self, inputs: &[HumanInput], t: CrowdTransition, time_ms: Option<f64>) -> CrowdRecord {
+        let kitchen = &*self.crowd.kitchen;
         let props = &kitchen.tables().propositions.human;
         let valuation: Vec<String> =
-            props.iter().enumerate().filter(|(b, _)| joint_sigma >> b & 1 == 1).map(|(_, p)| p.clone()).collect();
+            props.iter().enumerate().filter(|(b, _)| t.joint_sigma >> b & 1 == 1).map(|(_, p)| p.clone()).collect();
         let s = &self.state;
-        let rec = CrowdRecord {
+        CrowdRecord {
             index: s.steps - 1,
             time_ms,
             inputs: inputs.to_vec(),
-            human_moves: stepped.iter().map(|x| x.human_move).collect(),
-            blocked: stepped.iter().map(|x| x.blocked).collect(),
-            robot_move: kitchen.tables().robot.states[from.0 as usize].actions[action as usize].name.clone(),
-            humans: poses,
-            robot: next,
-            robot_pose,
+            human_moves: t.stepped.iter().map(|x| x.human_move).collect(),
+            blocked: t.stepped.iter().map(|x| x.blocked).collect(),
+            robot_move: kitchen.action_name(t.robot.from, t.robot.action),
+            humans: t.stepped.iter().map(|x| x.pose).collect(),
+            robot: t.robot.next,
+            robot_pose: t.robot.pose,
             valuation,
-            dfa: Some(q2),
-            order: plan.order,
-            advice,
-            followed,
-            collisions,
-            violations,
-            reset,
-            human_inventories: invs.iter().map(|&i| self.names(i)).collect(),
-            robot_inventory: self.names(robot_inv),
+            dfa: Some(t.dfa),
+            order: t.order,
+            advice: t.advice,
+            followed: t.judged.followed,
+            collisions: t.judged.collisions,
+            violations: t.judged.violations,
+            reset: t.reset,
+            human_inventories: t.invs.iter().map(|&i| kitchen.names(i)).collect(),
+            robot_inventory: kitchen.names(t.robot_inv),
             human_burgers: s.counters.iter().map(|c| c.burgers).collect(),
             robot_burgers: s.robot_burgers,
             state_hash: s.hash(),
             seats: Vec::new(),
-        };
-        Some(Some(Box::new(rec)))
+        }
     }
+}
+
+/// Per human: what one step's judgement found.
+struct Judged {
+    followed: Vec<Option<bool>>,
+    collisions: Vec<bool>,
+    violations: Vec<bool>,
+}
+
+/// One step's state change, with what its record needs.
+struct CrowdTransition {
+    robot: RobotStep,
+    stepped: Vec<layout::Stepped>,
+    order: Option<u32>,
+    /// The advice shown for the step (empty when no record is made).
+    advice: Vec<Advice>,
+    judged: Judged,
+    /// Every human's propositions of the step, as bits.
+    joint_sigma: u32,
+    /// The inventories after the step (before a reset).
+    invs: Vec<Inventory>,
+    robot_inv: Inventory,
+    dfa: u32,
+    reset: bool,
 }
 
 /// Human `h`'s walking distance to the nearest of `trays` (0 without trays).
