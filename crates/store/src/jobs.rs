@@ -1,55 +1,114 @@
-//! The write requests both backends' writers take: one `Job` per request,
+//! The write requests both backends' writers take: one [`Job`] per request,
 //! sent over a channel to the backend's single writer (which groups them
-//! into transactions), and answered through its oneshot once committed.
+//! into transactions, [`crate::driver`]), and answered through its oneshot
+//! once committed. Each job kind carries its own answer type: a backend
+//! fills the answer of the job it ran ([`Ask::set`]), and the answer cannot
+//! be of another kind.
 
 use tokio::sync::{mpsc, oneshot};
 
 use super::error::StoreError;
 use study::rows::{Append, Appended, Created, NewRoom, NewSession, RoomAppend, RoomCreated, SessionRow};
 
+/// A request of type `R` and its answer of type `A`: filled by the backend
+/// that ran it, sent once the transaction holding it committed.
+pub(super) struct Ask<R, A> {
+    /// What is asked.
+    pub(super) req: R,
+    answer: Option<A>,
+    tx: oneshot::Sender<Result<A, StoreError>>,
+}
+
+impl<R, A> Ask<R, A> {
+    /// Keep `answer` until the transaction commits (a later run of the same
+    /// job, after a rolled-back group, replaces it).
+    pub(super) fn set(&mut self, answer: A) {
+        self.answer = Some(answer);
+    }
+
+    /// Send the answer: `committed` is how the job's transaction ended.
+    fn send(self, committed: Result<(), StoreError>) {
+        let r = committed.and_then(|()| {
+            self.answer.ok_or_else(|| StoreError::Corrupt("a write committed without its answer".into()))
+        });
+        // The asker may have gone (a dropped request): nothing to tell.
+        let _ = self.tx.send(r);
+    }
+}
+
+/// A questionnaire's answers for a session that has not finished.
+pub(super) struct SaveAnswers {
+    pub(super) session: String,
+    pub(super) json: String,
+    pub(super) now_ms: i64,
+}
+
+/// The end of a session that has ended and answered, with its code.
+pub(super) struct Finish {
+    pub(super) session: String,
+    pub(super) code: String,
+    pub(super) now_ms: i64,
+}
+
+/// A participant's withdrawal: the session and its log go.
+pub(super) struct Delete {
+    pub(super) session: String,
+}
+
+/// Every pilot session and pilot room of a study go.
+pub(super) struct DeletePilot {
+    pub(super) study: String,
+}
+
+/// A metadata value, replacing an existing one or not.
+pub(super) struct SetMeta {
+    pub(super) key: String,
+    pub(super) value: String,
+    pub(super) replace: bool,
+}
+
+/// A whole session copied from another store (`adviser migrate`).
+pub(super) struct Import {
+    pub(super) row: SessionRow,
+    pub(super) lines: Vec<String>,
+}
+
 /// One write request and where its answer goes.
 pub(super) enum Job {
-    Create(Box<NewSession>, oneshot::Sender<Result<Created, StoreError>>),
-    Append(Append, oneshot::Sender<Result<Appended, StoreError>>),
-    Answers(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
-    Finish(String, String, i64, oneshot::Sender<Result<bool, StoreError>>),
-    Delete(String, oneshot::Sender<Result<Option<u32>, StoreError>>),
-    DeletePilot(String, oneshot::Sender<Result<Vec<String>, StoreError>>),
-    SetMeta(String, String, bool, oneshot::Sender<Result<bool, StoreError>>),
-    Import(Box<(SessionRow, Vec<String>)>, oneshot::Sender<Result<bool, StoreError>>),
-    CreateRoom(Box<NewRoom>, oneshot::Sender<Result<RoomCreated, StoreError>>),
-    AppendRoom(RoomAppend, oneshot::Sender<Result<Appended, StoreError>>),
+    Create(Box<Ask<NewSession, Created>>),
+    Append(Ask<Append, Appended>),
+    Answers(Ask<SaveAnswers, bool>),
+    Finish(Ask<Finish, bool>),
+    /// The log lines deleted, if the session was there.
+    Delete(Ask<Delete, Option<u32>>),
+    /// The deleted sessions' keys, sorted.
+    DeletePilot(Ask<DeletePilot, Vec<String>>),
+    SetMeta(Ask<SetMeta, bool>),
+    Import(Box<Ask<Import, bool>>),
+    CreateRoom(Box<Ask<NewRoom, RoomCreated>>),
+    AppendRoom(Ask<RoomAppend, Appended>),
 }
 
-/// What a job gave, before its answer is sent (after the commit).
-pub(super) enum Done {
-    Created(Box<Created>),
-    Appended(Appended),
-    Flag(bool),
-    Count(Option<u32>),
-    Keys(Vec<String>),
-    Room(Box<RoomCreated>),
-}
-
-/// Send `job` its answer.
-pub(super) fn reply(job: Job, r: Result<Done, StoreError>) {
-    match (job, r) {
-        (Job::Create(_, tx), Ok(Done::Created(c))) => drop(tx.send(Ok(*c))),
-        (Job::Create(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Append(_, tx), Ok(Done::Appended(a))) => drop(tx.send(Ok(a))),
-        (Job::Append(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Delete(_, tx), Ok(Done::Count(n))) => drop(tx.send(Ok(n))),
-        (Job::Delete(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::DeletePilot(_, tx), Ok(Done::Keys(k))) => drop(tx.send(Ok(k))),
-        (Job::DeletePilot(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::CreateRoom(_, tx), Ok(Done::Room(r))) => drop(tx.send(Ok(*r))),
-        (Job::CreateRoom(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::AppendRoom(_, tx), Ok(Done::Appended(a))) => drop(tx.send(Ok(a))),
-        (Job::AppendRoom(_, tx), Err(e)) => drop(tx.send(Err(e))),
-        (Job::Answers(_, _, _, tx) | Job::Finish(_, _, _, tx) | Job::SetMeta(_, _, _, tx) | Job::Import(_, tx), r) => {
-            drop(tx.send(r.map(|d| matches!(d, Done::Flag(true)))))
+impl Job {
+    /// Send the job its answer, or the failure of its transaction.
+    pub(super) fn answer(self, committed: Result<(), StoreError>) {
+        match self {
+            Job::Create(a) => (*a).send(committed),
+            Job::Append(a) => a.send(committed),
+            Job::Answers(a) => a.send(committed),
+            Job::Finish(a) => a.send(committed),
+            Job::Delete(a) => a.send(committed),
+            Job::DeletePilot(a) => a.send(committed),
+            Job::SetMeta(a) => a.send(committed),
+            Job::Import(a) => (*a).send(committed),
+            Job::CreateRoom(a) => (*a).send(committed),
+            Job::AppendRoom(a) => a.send(committed),
         }
-        (_, Ok(_)) => unreachable!("each job kind gives its own result"),
+    }
+
+    /// The job deletes participant data.
+    pub(super) fn deletes(&self) -> bool {
+        matches!(self, Job::Delete(_) | Job::DeletePilot(_))
     }
 }
 
@@ -64,49 +123,49 @@ impl Writer {
         (Writer(tx), rx)
     }
 
-    async fn send<T>(&self, make: impl FnOnce(oneshot::Sender<Result<T, StoreError>>) -> Job) -> Result<T, StoreError> {
+    async fn send<R, A>(&self, req: R, kind: fn(Ask<R, A>) -> Job) -> Result<A, StoreError> {
         let (tx, rx) = oneshot::channel();
-        self.0.send(make(tx)).map_err(|_| StoreError::WriterGone)?;
+        self.0.send(kind(Ask { req, answer: None, tx })).map_err(|_| StoreError::WriterGone)?;
         rx.await.map_err(|_| StoreError::WriterGone)?
     }
 
     pub(super) async fn create_session(&self, n: NewSession) -> Result<Created, StoreError> {
-        self.send(|r| Job::Create(Box::new(n), r)).await
+        self.send(n, |a| Job::Create(Box::new(a))).await
     }
 
     pub(super) async fn append(&self, a: Append) -> Result<Appended, StoreError> {
-        self.send(|r| Job::Append(a, r)).await
+        self.send(a, Job::Append).await
     }
 
     pub(super) async fn save_answers(&self, session: &str, json: String, now_ms: i64) -> Result<bool, StoreError> {
-        self.send(|r| Job::Answers(session.to_string(), json, now_ms, r)).await
+        self.send(SaveAnswers { session: session.to_string(), json, now_ms }, Job::Answers).await
     }
 
     pub(super) async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
-        self.send(|r| Job::Finish(session.to_string(), code.to_string(), now_ms, r)).await
+        self.send(Finish { session: session.to_string(), code: code.to_string(), now_ms }, Job::Finish).await
     }
 
     pub(super) async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {
-        self.send(|r| Job::Delete(session.to_string(), r)).await
+        self.send(Delete { session: session.to_string() }, Job::Delete).await
     }
 
     pub(super) async fn delete_pilot(&self, study: &str) -> Result<Vec<String>, StoreError> {
-        self.send(|r| Job::DeletePilot(study.to_string(), r)).await
+        self.send(DeletePilot { study: study.to_string() }, Job::DeletePilot).await
     }
 
     pub(super) async fn set_meta(&self, key: &str, value: &str, replace: bool) -> Result<bool, StoreError> {
-        self.send(|r| Job::SetMeta(key.to_string(), value.to_string(), replace, r)).await
+        self.send(SetMeta { key: key.to_string(), value: value.to_string(), replace }, Job::SetMeta).await
     }
 
     pub(super) async fn create_room(&self, n: NewRoom) -> Result<RoomCreated, StoreError> {
-        self.send(|r| Job::CreateRoom(Box::new(n), r)).await
+        self.send(n, |a| Job::CreateRoom(Box::new(a))).await
     }
 
     pub(super) async fn append_room(&self, a: RoomAppend) -> Result<Appended, StoreError> {
-        self.send(|r| Job::AppendRoom(a, r)).await
+        self.send(a, Job::AppendRoom).await
     }
 
     pub(super) async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
-        self.send(|r| Job::Import(Box::new((row, lines)), r)).await
+        self.send(Import { row, lines }, |a| Job::Import(Box::new(a))).await
     }
 }

@@ -19,8 +19,10 @@
 //! # Ok(()) }
 //! ```
 
+mod columns;
 mod copy;
 mod database;
+mod driver;
 mod error;
 mod handle;
 mod jobs;

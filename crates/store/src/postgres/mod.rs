@@ -24,7 +24,8 @@ use deadpool_postgres::{Manager, ManagerConfig, Pool, RecyclingMethod};
 use kitchen::Condition;
 use tokio_postgres::{NoTls, Row};
 
-use self::decode::{Param, SESSION_COLUMNS, condition, session_row, u32_of};
+use self::decode::{Param, condition, session_row, u32_of};
+use crate::columns::SESSION_COLUMNS;
 #[cfg(feature = "testing")]
 pub use self::schema::scratch_database;
 use self::schema::{connect, migrate};

@@ -4,30 +4,12 @@
 //! instances create at once are balanced on every instance's rooms; an
 //! append moves the room row on only where it holds the batch's first line.
 
-use tokio_postgres::{GenericClient, Row};
+use tokio_postgres::GenericClient;
 
-use super::decode::{condition, u32_of};
+use super::decode::{room_head, u32_of};
+use crate::columns::ROOM_COLUMNS;
 use crate::error::StoreError;
 use study::rows::{Appended, NewRoom, RoomAppend, RoomCreated, RoomRow, SeatRow};
-
-const ROOM_COLUMNS: &str = "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored";
-
-fn room_head(r: &Row) -> Result<RoomRow, StoreError> {
-    Ok(RoomRow {
-        id: r.try_get(0)?,
-        room: r.try_get(1)?,
-        study: r.try_get(2)?,
-        condition: condition(r.try_get(3)?)?,
-        seed: r.try_get::<_, i64>(4)? as u64,
-        humans: u32_of(r.try_get(5)?),
-        pilot: r.try_get(6)?,
-        created_ms: r.try_get(7)?,
-        started_ms: r.try_get(8)?,
-        ended_ms: r.try_get(9)?,
-        stored: u32_of(r.try_get(10)?),
-        seats: Vec::new(),
-    })
-}
 
 async fn with_seats(c: &impl GenericClient, mut room: RoomRow) -> Result<RoomRow, StoreError> {
     room.seats = c

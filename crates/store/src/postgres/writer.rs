@@ -9,16 +9,15 @@ use std::time::Duration;
 use futures_util::future::join_all;
 use kitchen::Condition;
 use tokio::sync::mpsc;
-use tokio_postgres::{Client, Statement};
+use tokio_postgres::{Client, Statement, Transaction};
 
-use super::decode::{Param, SESSION_COLUMNS, session_row, u32_of};
+use super::decode::{Param, session_row, u32_of};
+use crate::columns::SESSION_COLUMNS;
 use super::schema::connect;
 use crate::error::StoreError;
-use crate::jobs::{Done, Job, reply};
+use crate::driver::{GroupWriter, Grouped, drive};
+use crate::jobs::{Ask, Job};
 use study::rows::{Append, Appended, Created, Durability, NewSession, SessionRow};
-
-/// The most jobs one transaction takes.
-const MAX_GROUP: usize = 1024;
 
 /// A per-study advisory lock key: the first 8 bytes of the study id's SHA-256.
 fn study_lock(study: &str) -> i64 {
@@ -177,23 +176,28 @@ async fn import(
     Ok(true)
 }
 
-async fn exec(c: &impl tokio_postgres::GenericClient, st: &Stmts, job: &Job) -> Result<Done, StoreError> {
-    Ok(match job {
-        // Creates are decided together, under their study's lock (`creates`).
-        Job::Create(..) => return Err(StoreError::Corrupt("a create outside `creates`".into())),
-        Job::Append(..) => {
-            let mut out = [None];
-            appends(c, st, std::slice::from_ref(job), &[0], &mut out).await?;
-            out[0].take().ok_or_else(|| StoreError::Corrupt("an append without a result".into()))?
+/// Run `job` in the transaction `tx`, setting its answer.
+async fn exec(tx: &Transaction<'_>, st: &Stmts, job: &mut Job) -> Result<(), StoreError> {
+    match job {
+        Job::Create(a) => creates(tx, st, &mut [a]).await?,
+        Job::Append(a) => appends(tx, st, &mut [a]).await?,
+        Job::Answers(a) => {
+            let r = &a.req;
+            let n = tx.execute(&st.answers, &[&r.session, &r.json, &r.now_ms]).await?;
+            a.set(n == 1);
         }
-        Job::Answers(s, json, now, _) => Done::Flag(c.execute(&st.answers, &[s, json, now]).await? == 1),
-        Job::Finish(s, code, now, _) => Done::Flag(c.execute(&st.finish, &[s, code, now]).await? == 1),
-        Job::Delete(s, _) => {
+        Job::Finish(a) => {
+            let r = &a.req;
+            let n = tx.execute(&st.finish, &[&r.session, &r.code, &r.now_ms]).await?;
+            a.set(n == 1);
+        }
+        Job::Delete(a) => {
+            let s = &a.req.session;
             // A room's seat keeps its place but no longer names the participant.
-            c.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = $1", &[s])
+            tx.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = $1", &[s])
                 .await?;
             // The line count is read from the statement's snapshot, before the cascade.
-            let r = c
+            let r = tx
                 .query_one(
                     "WITH d AS (DELETE FROM sessions WHERE session = $1 RETURNING id) \
                      SELECT (SELECT COUNT(*) FROM d)::INTEGER, \
@@ -202,70 +206,90 @@ async fn exec(c: &impl tokio_postgres::GenericClient, st: &Stmts, job: &Job) -> 
                 )
                 .await?;
             let (n, lines): (i32, i32) = (r.try_get(0)?, r.try_get(1)?);
-            Done::Count((n > 0).then_some(u32_of(lines)))
+            a.set((n > 0).then_some(u32_of(lines)));
         }
-        Job::DeletePilot(study, _) => {
+        Job::DeletePilot(a) => {
+            let study = &a.req.study;
             // Pilot rooms (only pilots play in them) go with their logs.
-            c.execute("DELETE FROM rooms WHERE study = $1 AND pilot", &[study]).await?;
-            let mut keys = c
+            tx.execute("DELETE FROM rooms WHERE study = $1 AND pilot", &[study]).await?;
+            let mut keys = tx
                 .query("DELETE FROM sessions WHERE study = $1 AND pilot RETURNING session", &[study])
                 .await?
                 .iter()
                 .map(|r| r.try_get(0))
                 .collect::<Result<Vec<String>, _>>()?;
             keys.sort();
-            Done::Keys(keys)
+            a.set(keys);
         }
-        Job::SetMeta(k, v, replace, _) => {
-            let sql = if *replace {
+        Job::SetMeta(a) => {
+            let r = &a.req;
+            let sql = if r.replace {
                 "INSERT INTO meta (key, value) VALUES ($1, $2) ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value"
             } else {
                 "INSERT INTO meta (key, value) VALUES ($1, $2) ON CONFLICT (key) DO NOTHING"
             };
-            Done::Flag(c.execute(sql, &[k, v]).await? == 1)
+            let n = tx.execute(sql, &[&r.key, &r.value]).await?;
+            a.set(n == 1);
         }
-        Job::Import(b, _) => Done::Flag(import(c, &b.0, &b.1).await?),
-        Job::CreateRoom(n, _) => {
-            Done::Room(Box::new(super::rooms::create_room(c, n, study_lock(&format!("rooms:{}", n.study))).await?))
+        Job::Import(a) => {
+            let done = import(tx, &a.req.row, &a.req.lines).await?;
+            a.set(done);
         }
-        Job::AppendRoom(a, _) => Done::Appended(super::rooms::append_room(c, a).await?),
-    })
+        Job::CreateRoom(a) => {
+            let lock = study_lock(&format!("rooms:{}", a.req.study));
+            let room = super::rooms::create_room(tx, &a.req, lock).await?;
+            a.set(room);
+        }
+        Job::AppendRoom(a) => {
+            let done = super::rooms::append_room(tx, &a.req).await?;
+            a.set(done);
+        }
+    }
+    Ok(())
 }
 
-/// The order a group's jobs run in: creates first (they take the study's
-/// advisory lock), then the rest by session row, so that two instances'
-/// transactions lock rows in one order.
-fn order(jobs: &[Job]) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..jobs.len()).collect();
-    idx.sort_by_key(|&i| match &jobs[i] {
-        Job::Create(..) => (0, 0),
-        Job::Append(a, _) => (1, a.sid),
-        // Rooms one after another, after the rest: a create reads the counts it inserts into.
-        Job::CreateRoom(..) => (3, 0),
-        Job::AppendRoom(a, _) => (3, a.rid),
-        _ => (2, 0),
-    });
-    idx
+/// A group's jobs by kind, each part in the order it runs in: creates
+/// first (they take the study's advisory lock), then the appends and the
+/// rest by session row, so that two instances' transactions lock rows in
+/// one order, then the rooms one after another (a create reads the counts
+/// it inserts into).
+struct Parts<'j> {
+    creates: Vec<&'j mut CreateAsk>,
+    appends: Vec<&'j mut AppendAsk>,
+    rest: Vec<&'j mut Job>,
+    rooms: Vec<&'j mut Job>,
+}
+
+type CreateAsk = Ask<NewSession, Created>;
+type AppendAsk = Ask<Append, Appended>;
+
+impl<'j> Parts<'j> {
+    fn of(jobs: &'j mut [Job]) -> Parts<'j> {
+        let mut p = Parts { creates: Vec::new(), appends: Vec::new(), rest: Vec::new(), rooms: Vec::new() };
+        for j in jobs {
+            match j {
+                Job::Create(a) => p.creates.push(a),
+                Job::Append(a) => p.appends.push(a),
+                Job::CreateRoom(_) | Job::AppendRoom(_) => p.rooms.push(j),
+                _ => p.rest.push(j),
+            }
+        }
+        p.appends.sort_by_key(|a| a.req.sid);
+        p.rooms.sort_by_key(|j| match j {
+            Job::AppendRoom(a) => a.req.rid,
+            _ => 0,
+        });
+        p
+    }
 }
 
 /// The creates of a group, decided together: each study's lock is taken,
 /// every participant looked up and each study's counts read (pipelined),
 /// then the new sessions are assigned one after another as if created one
 /// by one (each counts for the next), and inserted (pipelined).
-async fn creates(
-    tx: &tokio_postgres::Transaction<'_>,
-    st: &Stmts,
-    jobs: &[Job],
-    idx: &[usize],
-    out: &mut [Option<Done>],
-) -> Result<(), StoreError> {
-    let news: Vec<(usize, &NewSession)> = idx
-        .iter()
-        .map(|&i| match &jobs[i] {
-            Job::Create(n, _) => (i, &**n),
-            _ => unreachable!("creates only"),
-        })
-        .collect();
+async fn creates(tx: &Transaction<'_>, st: &Stmts, asks: &mut [&mut CreateAsk]) -> Result<(), StoreError> {
+    let mut out: Vec<Option<Created>> = (0..asks.len()).map(|_| None).collect();
+    let news: Vec<(usize, &NewSession)> = asks.iter().enumerate().map(|(i, a)| (i, &a.req)).collect();
     let mut studies: Vec<&str> = news.iter().map(|(_, n)| n.study.as_str()).collect();
     studies.sort_unstable();
     studies.dedup();
@@ -302,10 +326,10 @@ async fn creates(
         if let Some(r) = f? {
             let row = session_row(&r)?;
             if row.finished_ms.is_some() {
-                out[*i] = Some(Done::Created(Box::new(Created::AlreadyParticipated)));
+                out[*i] = Some(Created::AlreadyParticipated);
             } else {
                 steps.push((*i, Step::Touch(row.id, n.now_ms)));
-                out[*i] = Some(Done::Created(Box::new(Created::Resumed(SessionRow { last_seen_ms: n.now_ms, ..row }))));
+                out[*i] = Some(Created::Resumed(SessionRow { last_seen_ms: n.now_ms, ..row }));
             }
             continue;
         }
@@ -316,7 +340,7 @@ async fn creates(
         seen.push((&n.study, &n.participant_id));
         let c = &mut counts[studies.iter().position(|s| *s == n.study).expect("locked")];
         match n.assign(c) {
-            None => out[*i] = Some(Done::Created(Box::new(Created::Full))),
+            None => out[*i] = Some(Created::Full),
             Some(cond) => {
                 if !n.pilot {
                     match c.iter_mut().find(|e| e.0 == cond.name()) {
@@ -357,28 +381,19 @@ async fn creates(
     .await;
     for ((i, _), d) in steps.iter().zip(done) {
         if let Some(r) = d? {
-            out[*i] = Some(Done::Created(Box::new(Created::New(session_row(&r)?))));
+            out[*i] = Some(Created::New(session_row(&r)?));
         }
+    }
+    for (a, created) in asks.iter_mut().zip(out) {
+        a.set(created.ok_or_else(|| StoreError::Corrupt("a create without a result".into()))?);
     }
     Ok(())
 }
 
-/// Appends as one statement (`Stmts::appends`); each result in `out`.
-/// Only for appends to distinct sessions.
-async fn appends(
-    tx: &impl tokio_postgres::GenericClient,
-    st: &Stmts,
-    jobs: &[Job],
-    idx: &[usize],
-    out: &mut [Option<Done>],
-) -> Result<(), StoreError> {
-    let aps: Vec<&Append> = idx
-        .iter()
-        .map(|&i| match &jobs[i] {
-            Job::Append(a, _) => a,
-            _ => unreachable!("appends only"),
-        })
-        .collect();
+/// Appends as one statement (`Stmts::appends`), each answer set. Only
+/// for appends to distinct sessions.
+async fn appends(tx: &Transaction<'_>, st: &Stmts, asks: &mut [&mut AppendAsk]) -> Result<(), StoreError> {
+    let aps: Vec<&Append> = asks.iter().map(|a| &a.req).collect();
     let col = |f: fn(&Append) -> i32| aps.iter().map(|a| f(a)).collect::<Vec<i32>>();
     let sid: Vec<i64> = aps.iter().map(|a| a.sid).collect();
     let session: Vec<&str> = aps.iter().map(|a| a.session.as_str()).collect();
@@ -434,73 +449,49 @@ async fn appends(
     for r in &rows {
         by_sid.insert(r.try_get(0)?, (r.try_get(1)?, r.try_get(2)?, r.try_get(3)?));
     }
-    for (&i, a) in idx.iter().zip(&aps) {
+    let mut out = Vec::with_capacity(aps.len());
+    for a in &aps {
         let (updated, inserted, stored) =
             *by_sid.get(&a.sid).ok_or_else(|| StoreError::Corrupt("an append without a result".into()))?;
-        out[i] = Some(Done::Appended(match (updated, stored) {
+        out.push(match (updated, stored) {
             (true, _) if inserted as usize == a.lines.len() => Appended::Stored,
             (true, _) => {
                 return Err(StoreError::Corrupt(format!("an append wrote {inserted} of {} lines", a.lines.len())));
             }
             (false, None) => Appended::Gone,
             (false, Some(s)) => Appended::Moved { stored: u32_of(s) },
-        }));
+        });
+    }
+    for (a, done) in asks.iter_mut().zip(out) {
+        a.set(done);
     }
     Ok(())
 }
 
-/// Run `jobs` in one transaction: the creates together under their
-/// studies' locks, the appends as one statement, everything else pipelined. `None` if any of them
-/// failed (the transaction is rolled back).
-async fn group(client: &mut Client, st: &Stmts, jobs: &[Job]) -> Result<Option<Vec<Done>>, StoreError> {
-    let tx = client.transaction().await?;
-    let idx = order(jobs);
-    let mut out: Vec<Option<Done>> = (0..jobs.len()).map(|_| None).collect();
-    let split = idx.iter().take_while(|&&i| matches!(jobs[i], Job::Create(..))).count();
-    if split > 0 && creates(&tx, st, jobs, &idx[..split], &mut out).await.is_err() {
-        return Ok(None);
+/// Run the parts of a group in `tx`: the creates together under their
+/// studies' locks, the appends as one statement (when they are to distinct
+/// sessions), everything else pipelined, the rooms one by one.
+async fn run_parts(tx: &Transaction<'_>, st: &Stmts, p: Parts<'_>) -> Result<(), StoreError> {
+    let Parts { mut creates, mut appends, rest, rooms } = p;
+    if !creates.is_empty() {
+        self::creates(tx, st, &mut creates).await?;
     }
-    let mut rest = &idx[split..];
-    let n_appends = rest.iter().take_while(|&&i| matches!(jobs[i], Job::Append(..))).count();
-    let distinct = rest[..n_appends].windows(2).all(|w| match (&jobs[w[0]], &jobs[w[1]]) {
-        (Job::Append(a, _), Job::Append(b, _)) => a.sid != b.sid, // sorted by sid: neighbours suffice
-        _ => true,
-    });
-    if n_appends > 0 && distinct {
-        if appends(&tx, st, jobs, &rest[..n_appends], &mut out).await.is_err() {
-            return Ok(None);
-        }
-        rest = &rest[n_appends..];
-    }
-    let n_rest = rest.iter().take_while(|&&i| !matches!(jobs[i], Job::CreateRoom(..) | Job::AppendRoom(..))).count();
-    let rest_done = join_all(rest[..n_rest].iter().map(|&i| exec(&tx, st, &jobs[i]))).await;
-    for (&i, r) in rest.iter().zip(rest_done) {
-        match r {
-            Ok(d) => out[i] = Some(d),
-            Err(_) => return Ok(None),
-        }
-    }
-    for &i in &rest[n_rest..] {
-        match exec(&tx, st, &jobs[i]).await {
-            Ok(d) => out[i] = Some(d),
-            Err(_) => return Ok(None),
-        }
-    }
-    tx.commit().await?;
-    Ok(Some(out.into_iter().map(|d| d.expect("every job ran")).collect()))
-}
-
-async fn one(client: &mut Client, st: &Stmts, job: &Job) -> Result<Done, StoreError> {
-    let tx = client.transaction().await?;
-    let d = if matches!(job, Job::Create(..)) {
-        let mut out = [None];
-        creates(&tx, st, std::slice::from_ref(job), &[0], &mut out).await?;
-        out[0].take().ok_or_else(|| StoreError::Corrupt("a create without a result".into()))?
+    // Sorted by session row: neighbours suffice.
+    let distinct = appends.windows(2).all(|w| w[0].req.sid != w[1].req.sid);
+    if distinct && !appends.is_empty() {
+        self::appends(tx, st, &mut appends).await?;
     } else {
-        exec(&tx, st, job).await?
-    };
-    tx.commit().await?;
-    Ok(d)
+        for a in appends {
+            self::appends(tx, st, &mut [a]).await?;
+        }
+    }
+    for r in join_all(rest.into_iter().map(|j| exec(tx, st, j))).await {
+        r?;
+    }
+    for j in rooms {
+        exec(tx, st, j).await?;
+    }
+    Ok(())
 }
 
 async fn writer_connection(config: &tokio_postgres::Config, sync: Durability) -> Result<(Client, Stmts), StoreError> {
@@ -513,58 +504,52 @@ async fn writer_connection(config: &tokio_postgres::Config, sync: Durability) ->
     Ok((client, st))
 }
 
-pub(super) async fn run_writer(config: tokio_postgres::Config, sync: Durability, mut rx: mpsc::UnboundedReceiver<Job>) {
-    let mut conn: Option<(Client, Stmts)> = None;
-    let mut backoff = Duration::from_millis(50);
-    while let Some(first) = rx.recv().await {
-        let mut jobs = vec![first];
-        while jobs.len() < MAX_GROUP {
-            match rx.try_recv() {
-                Ok(j) => jobs.push(j),
-                Err(_) => break,
-            }
+/// The PostgreSQL writer: a connection of its own, made again when it is lost.
+struct PgWriter {
+    config: tokio_postgres::Config,
+    sync: Durability,
+    conn: Option<(Client, Stmts)>,
+    backoff: Duration,
+}
+
+impl GroupWriter for PgWriter {
+    async fn ready(&mut self) -> Result<(), StoreError> {
+        if self.conn.as_ref().is_none_or(|(c, _)| c.is_closed()) {
+            self.conn = Some(writer_connection(&self.config, self.sync).await?);
+            self.backoff = Duration::from_millis(50);
         }
-        if conn.as_ref().is_none_or(|(c, _)| c.is_closed()) {
-            match writer_connection(&config, sync).await {
-                Ok(c) => {
-                    conn = Some(c);
-                    backoff = Duration::from_millis(50);
-                }
-                Err(e) => {
-                    // Nothing was written: every request is answered with the
-                    // failure (the client retries), and the next group tries again.
-                    let msg = e.to_string();
-                    for j in jobs {
-                        reply(j, Err(StoreError::Pool(msg.clone())));
-                    }
-                    tokio::time::sleep(backoff).await;
-                    backoff = (backoff * 2).min(Duration::from_secs(2));
-                    continue;
-                }
-            }
-        }
-        let (client, st) = conn.as_mut().expect("connected");
-        match group(client, st, &jobs).await {
-            Ok(Some(done)) => {
-                for (j, d) in jobs.into_iter().zip(done) {
-                    reply(j, Ok(d));
-                }
-            }
-            Ok(None) => {
-                // Some job failed: run each on its own, so the others still commit.
-                for j in jobs {
-                    let r = one(client, st, &j).await;
-                    reply(j, r);
-                }
-            }
-            Err(e) => {
-                // The commit itself failed (or the connection): nothing of
-                // the group is acknowledged.
-                let msg = e.to_string();
-                for j in jobs {
-                    reply(j, Err(StoreError::Pool(msg.clone())));
-                }
-            }
-        }
+        Ok(())
     }
+
+    async fn back_off(&mut self) {
+        tokio::time::sleep(self.backoff).await;
+        self.backoff = (self.backoff * 2).min(Duration::from_secs(2));
+    }
+
+    async fn group(&mut self, jobs: &mut [Job]) -> Result<Grouped, StoreError> {
+        let (client, st) = self.conn.as_mut().ok_or(StoreError::WriterGone)?;
+        let tx = client.transaction().await?;
+        if run_parts(&tx, st, Parts::of(jobs)).await.is_err() {
+            return Ok(Grouped::RolledBack); // dropping `tx` rolls back
+        }
+        tx.commit().await?;
+        Ok(Grouped::Committed)
+    }
+
+    async fn one(&mut self, job: &mut Job) -> Result<(), StoreError> {
+        let (client, st) = self.conn.as_mut().ok_or(StoreError::WriterGone)?;
+        let tx = client.transaction().await?;
+        exec(&tx, st, job).await?;
+        Ok(tx.commit().await?)
+    }
+
+    fn failed(&self, e: &StoreError) -> StoreError {
+        StoreError::Pool(e.to_string())
+    }
+}
+
+/// The writer task of a store on `config`.
+pub(super) async fn run_writer(config: tokio_postgres::Config, sync: Durability, rx: mpsc::UnboundedReceiver<Job>) {
+    let writer = PgWriter { config, sync, conn: None, backoff: Duration::from_millis(50) };
+    drive(writer, rx).await;
 }

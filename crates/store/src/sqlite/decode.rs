@@ -1,8 +1,11 @@
-//! Reading SQLite rows back into the study's records (the column list and
-//! its decoding in one place).
+//! Reading SQLite rows back into the study's records: [`Cells`] for
+//! SQLite's rows (the columns and their decoding are `crate::columns`).
 
 use kitchen::Condition;
-use study::rows::{Progress, SessionRow};
+use rusqlite::Row;
+use study::rows::{RoomRow, SessionRow};
+
+use crate::columns::{self, Cells};
 
 /// A stored condition's name as a condition.
 pub(super) fn condition(s: String) -> rusqlite::Result<Condition> {
@@ -11,49 +14,43 @@ pub(super) fn condition(s: String) -> rusqlite::Result<Condition> {
     })
 }
 
-/// The columns of a session row, in [`session_row`]'s order.
-pub(super) const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
-     scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
-     collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
-     finished_ms, completion_code, pauses, paused_ms, pilot, started_ms, ended_ms";
+impl Cells for Row<'_> {
+    type Error = rusqlite::Error;
+    fn int(&self, i: usize) -> rusqlite::Result<i64> {
+        self.get(i)
+    }
+    fn opt_int(&self, i: usize) -> rusqlite::Result<Option<i64>> {
+        self.get(i)
+    }
+    fn count(&self, i: usize) -> rusqlite::Result<u32> {
+        self.get(i)
+    }
+    fn float(&self, i: usize) -> rusqlite::Result<f64> {
+        self.get(i)
+    }
+    fn opt_float(&self, i: usize) -> rusqlite::Result<Option<f64>> {
+        self.get(i)
+    }
+    fn flag(&self, i: usize) -> rusqlite::Result<bool> {
+        self.get(i)
+    }
+    fn text(&self, i: usize) -> rusqlite::Result<String> {
+        self.get(i)
+    }
+    fn opt_text(&self, i: usize) -> rusqlite::Result<Option<String>> {
+        self.get(i)
+    }
+    fn condition(&self, i: usize) -> rusqlite::Result<Condition> {
+        condition(self.get(i)?)
+    }
+}
 
-/// A session row from its columns.
-pub(super) fn session_row(r: &rusqlite::Row<'_>) -> rusqlite::Result<SessionRow> {
-    Ok(SessionRow {
-        id: r.get(0)?,
-        session: r.get(1)?,
-        study: r.get(2)?,
-        participant_id: r.get(3)?,
-        platform_study_id: r.get(4)?,
-        platform_session_id: r.get(5)?,
-        condition: condition(r.get(6)?)?,
-        seed: r.get::<_, i64>(7)? as u64,
-        scenario: r.get(8)?,
-        tables_hash: r.get(9)?,
-        duration_s: r.get(10)?,
-        user_agent: r.get(11)?,
-        created_ms: r.get(12)?,
-        last_seen_ms: r.get(13)?,
-        stored: r.get(14)?,
-        ended: r.get(15)?,
-        progress: Progress {
-            steps: r.get(16)?,
-            violations: r.get(17)?,
-            collisions: r.get(18)?,
-            human_burgers: r.get(19)?,
-            robot_burgers: r.get(20)?,
-            advice_shown: r.get(21)?,
-            advice_followed: r.get(22)?,
-            duration_ms: r.get(23)?,
-            pauses: r.get(28)?,
-            paused_ms: r.get(29)?,
-        },
-        answers: r.get(24)?,
-        answers_ms: r.get(25)?,
-        finished_ms: r.get(26)?,
-        completion_code: r.get(27)?,
-        pilot: r.get(30)?,
-        started_ms: r.get(31)?,
-        ended_ms: r.get(32)?,
-    })
+/// A session row from the columns of `SESSION_COLUMNS` (for `query_map`).
+pub(super) fn session_row(r: &Row<'_>) -> rusqlite::Result<SessionRow> {
+    columns::session_row(r)
+}
+
+/// A room row without its seats from the columns of `ROOM_COLUMNS` (for `query_map`).
+pub(super) fn room_head(r: &Row<'_>) -> rusqlite::Result<RoomRow> {
+    columns::room_head(r)
 }

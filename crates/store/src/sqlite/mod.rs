@@ -14,9 +14,11 @@ use kitchen::Condition;
 use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::mpsc;
 
-use self::decode::{SESSION_COLUMNS, condition, session_row};
+use self::decode::{condition, session_row};
+use crate::columns::SESSION_COLUMNS;
 use super::error::StoreError;
-use super::jobs::{Done, Job, Writer, reply};
+use super::driver::{GroupWriter, Grouped, drive};
+use super::jobs::{Job, Writer};
 use study::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, RoomRow, SessionFilter, SessionRow,
     StageTimes,
@@ -31,9 +33,6 @@ const MIGRATIONS: [&str; 5] = [
     include_str!("../../migrations/sqlite/0004_stage_times.sql"),
     include_str!("../../migrations/sqlite/0005_rooms.sql"),
 ];
-
-/// The most jobs one transaction takes.
-const MAX_GROUP: usize = 1024;
 
 /// A consistent read-only view of the database, for streaming exports.
 #[derive(Clone, Copy)]
@@ -309,27 +308,33 @@ pub(super) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
     Ok(true)
 }
 
-fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
-    Ok(match job {
-        Job::Create(n, _) => Done::Created(Box::new(create(conn, n)?)),
-        Job::Append(a, _) => Done::Appended(append(conn, a)?),
-        Job::Answers(s, json, now, _) => Done::Flag(
-            conn.prepare_cached(
-                "UPDATE sessions SET answers = ?2, answers_ms = ?3, last_seen_ms = ?3 \
-                 WHERE session = ?1 AND finished_ms IS NULL",
-            )?
-            .execute(params![s, json, now])?
-                == 1,
-        ),
-        Job::Finish(s, code, now, _) => Done::Flag(
-            conn.prepare_cached(
-                "UPDATE sessions SET finished_ms = ?3, completion_code = ?2, last_seen_ms = ?3 \
-                 WHERE session = ?1 AND finished_ms IS NULL AND ended = 1 AND answers IS NOT NULL",
-            )?
-            .execute(params![s, code, now])?
-                == 1,
-        ),
-        Job::Delete(s, _) => {
+/// Run `job` in `conn`'s open transaction, setting its answer.
+fn exec(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
+    match job {
+        Job::Create(a) => a.set(create(conn, &a.req)?),
+        Job::Append(a) => a.set(append(conn, &a.req)?),
+        Job::Answers(a) => {
+            let r = &a.req;
+            let n = conn
+                .prepare_cached(
+                    "UPDATE sessions SET answers = ?2, answers_ms = ?3, last_seen_ms = ?3 \
+                     WHERE session = ?1 AND finished_ms IS NULL",
+                )?
+                .execute(params![r.session, r.json, r.now_ms])?;
+            a.set(n == 1);
+        }
+        Job::Finish(a) => {
+            let r = &a.req;
+            let n = conn
+                .prepare_cached(
+                    "UPDATE sessions SET finished_ms = ?3, completion_code = ?2, last_seen_ms = ?3 \
+                     WHERE session = ?1 AND finished_ms IS NULL AND ended = 1 AND answers IS NOT NULL",
+                )?
+                .execute(params![r.session, r.code, r.now_ms])?;
+            a.set(n == 1);
+        }
+        Job::Delete(a) => {
+            let s = &a.req.session;
             let lines: u32 = conn.query_row(
                 "SELECT COUNT(*) FROM lines WHERE sid = (SELECT id FROM sessions WHERE session = ?1)",
                 [s],
@@ -338,9 +343,10 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
             // A room's seat keeps its place in the room (its partner's game is the same log) but no longer names the participant.
             conn.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = ?1", [s])?;
             let n = conn.execute("DELETE FROM sessions WHERE session = ?1", [s])?;
-            Done::Count((n > 0).then_some(lines))
+            a.set((n > 0).then_some(lines));
         }
-        Job::DeletePilot(study, _) => {
+        Job::DeletePilot(a) => {
+            let study = &a.req.study;
             let keys = conn
                 .prepare_cached("SELECT session FROM sessions WHERE study = ?1 AND pilot = 1 ORDER BY session")?
                 .query_map([study], |r| r.get(0))?
@@ -348,80 +354,72 @@ fn exec(conn: &Connection, job: &Job) -> Result<Done, StoreError> {
             conn.execute("DELETE FROM sessions WHERE study = ?1 AND pilot = 1", [study])?;
             // Pilot rooms (only pilots play in them) go with their logs.
             conn.execute("DELETE FROM rooms WHERE study = ?1 AND pilot = 1", [study])?;
-            Done::Keys(keys)
+            a.set(keys);
         }
-        Job::SetMeta(k, v, replace, _) => {
-            let sql = if *replace {
+        Job::SetMeta(a) => {
+            let r = &a.req;
+            let sql = if r.replace {
                 "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO UPDATE SET value = ?2"
             } else {
                 "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO NOTHING"
             };
-            Done::Flag(conn.execute(sql, [k, v])? == 1)
+            let n = conn.execute(sql, [&r.key, &r.value])?;
+            a.set(n == 1);
         }
-        Job::Import(b, _) => Done::Flag(import(conn, &b.0, &b.1)?),
-        Job::CreateRoom(n, _) => Done::Room(Box::new(rooms::create_room(conn, n)?)),
-        Job::AppendRoom(a, _) => Done::Appended(rooms::append_room(conn, a)?),
-    })
-}
-
-/// Run `jobs` in one transaction; `None` if any of them failed (the transaction is rolled back).
-fn group(conn: &mut Connection, jobs: &[Job]) -> Result<Option<Vec<Done>>, StoreError> {
-    // Immediate: the write lock is taken first, so another process's
-    // writer on the same file makes this one wait (busy_timeout), not fail
-    // when a read would have to become a write.
-    let tx = conn.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?;
-    let mut out = Vec::with_capacity(jobs.len());
-    for j in jobs {
-        match exec(&tx, j) {
-            Ok(d) => out.push(d),
-            Err(_) => return Ok(None), // dropping `tx` rolls back
-        }
+        Job::Import(a) => a.set(import(conn, &a.req.row, &a.req.lines)?),
+        Job::CreateRoom(a) => a.set(rooms::create_room(conn, &a.req)?),
+        Job::AppendRoom(a) => a.set(rooms::append_room(conn, &a.req)?),
     }
-    tx.commit()?;
-    Ok(Some(out))
+    Ok(())
 }
 
-fn run_writer(mut conn: Connection, mut rx: mpsc::UnboundedReceiver<Job>) {
-    while let Some(first) = rx.blocking_recv() {
-        let mut jobs = vec![first];
-        while jobs.len() < MAX_GROUP {
-            match rx.try_recv() {
-                Ok(j) => jobs.push(j),
-                Err(_) => break,
+/// The SQLite writer: its own connection, on its own thread.
+struct SqliteWriter(Connection);
+
+impl SqliteWriter {
+    /// A transaction that takes the write lock first, so that another
+    /// process's writer on the same file makes this one wait (busy_timeout),
+    /// not fail when a read would have to become a write.
+    fn transaction(&mut self) -> Result<rusqlite::Transaction<'_>, StoreError> {
+        Ok(self.0.transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)?)
+    }
+}
+
+impl GroupWriter for SqliteWriter {
+    async fn group(&mut self, jobs: &mut [Job]) -> Result<Grouped, StoreError> {
+        let tx = self.transaction()?;
+        for j in jobs {
+            if exec(&tx, j).is_err() {
+                return Ok(Grouped::RolledBack); // dropping `tx` rolls back
             }
         }
-        let deletes = jobs.iter().any(|j| matches!(j, Job::Delete(..) | Job::DeletePilot(..)));
-        match group(&mut conn, &jobs) {
-            Ok(Some(done)) => {
-                for (j, d) in jobs.into_iter().zip(done) {
-                    reply(j, Ok(d));
-                }
-            }
-            Ok(None) => {
-                // Some job failed: run each on its own, so the others still commit.
-                for j in jobs {
-                    let r = conn
-                        .transaction_with_behavior(rusqlite::TransactionBehavior::Immediate)
-                        .map_err(StoreError::from)
-                        .and_then(|tx| {
-                            let d = exec(&tx, &j)?;
-                            tx.commit()?;
-                            Ok(d)
-                        });
-                    reply(j, r);
-                }
-            }
-            Err(e) => {
-                let msg = e.to_string();
-                for j in jobs {
-                    reply(j, Err(StoreError::Io(std::io::Error::other(msg.clone()))));
-                }
-            }
-        }
-        if deletes {
-            // Withdrawn data also leaves the write-ahead log.
-            let _ = conn.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()));
-        }
+        tx.commit()?;
+        Ok(Grouped::Committed)
+    }
+
+    async fn one(&mut self, job: &mut Job) -> Result<(), StoreError> {
+        let tx = self.transaction()?;
+        exec(&tx, job)?;
+        Ok(tx.commit()?)
+    }
+
+    fn failed(&self, e: &StoreError) -> StoreError {
+        StoreError::Io(std::io::Error::other(e.to_string()))
+    }
+
+    async fn after_deletes(&mut self) {
+        // Withdrawn data also leaves the write-ahead log.
+        let _ = self.0.query_row("PRAGMA wal_checkpoint(TRUNCATE)", [], |_| Ok(()));
+    }
+}
+
+/// The writer thread: the driver on a runtime of its own (every statement
+/// blocks, and nothing else runs there).
+fn run_writer(conn: Connection, rx: mpsc::UnboundedReceiver<Job>) {
+    match tokio::runtime::Builder::new_current_thread().build() {
+        Ok(rt) => rt.block_on(drive(SqliteWriter(conn), rx)),
+        // Every request is answered `WriterGone` when `rx` drops.
+        Err(e) => tracing::error!("the SQLite writer cannot start: {e}"),
     }
 }
 

@@ -4,28 +4,10 @@
 
 use rusqlite::{Connection, OptionalExtension, params};
 
-use super::decode::condition;
+use super::decode::room_head;
+use crate::columns::ROOM_COLUMNS;
 use crate::error::StoreError;
 use study::rows::{Appended, NewRoom, RoomAppend, RoomCreated, RoomRow, SeatRow};
-
-const ROOM_COLUMNS: &str = "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored";
-
-fn room_head(r: &rusqlite::Row<'_>) -> rusqlite::Result<RoomRow> {
-    Ok(RoomRow {
-        id: r.get(0)?,
-        room: r.get(1)?,
-        study: r.get(2)?,
-        condition: condition(r.get(3)?)?,
-        seed: r.get::<_, i64>(4)? as u64,
-        humans: r.get(5)?,
-        pilot: r.get(6)?,
-        created_ms: r.get(7)?,
-        started_ms: r.get(8)?,
-        ended_ms: r.get(9)?,
-        stored: r.get(10)?,
-        seats: Vec::new(),
-    })
-}
 
 fn with_seats(c: &Connection, mut room: RoomRow) -> rusqlite::Result<RoomRow> {
     room.seats = c
