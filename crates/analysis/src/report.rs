@@ -152,6 +152,57 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
             .collect();
         table1.insert(item.clone(), per);
     }
+    let mut notes = BTreeMap::new();
+    let anovas = anovas(data, &levels, &mut notes);
+    let poisson_report = poisson_report(data, &levels, &mut notes);
+    let total = |f: fn(&Row) -> f64| -> BTreeMap<String, u64> {
+        levels.iter().map(|l| (l.clone(), by(l).into_iter().map(f).sum::<f64>().round() as u64)).collect()
+    };
+    // Rows of one session share the robot: its burgers count once, from the
+    // session's first human.
+    let first_of_session = |r: &Row| r.session_id.is_none() || r.human.is_none_or(|h| h == 1);
+    let burgers_total: BTreeMap<String, u64> = levels
+        .iter()
+        .map(|l| {
+            let sum: f64 = by(l)
+                .into_iter()
+                .map(|r| {
+                    r.human_burgers.unwrap_or(0.0)
+                        + if first_of_session(r) { r.robot_burgers.unwrap_or(0.0) } else { 0.0 }
+                })
+                .sum();
+            (l.clone(), sum.round() as u64)
+        })
+        .collect();
+    let sessions = sessions(data, &levels);
+    Ok(Analysis {
+        n_per_condition,
+        pilot_skipped: data.pilot_skipped,
+        excluded: data
+            .excluded
+            .iter()
+            .map(|(p, r)| Excluded { participant_id: p.clone(), reason: r.clone() })
+            .collect(),
+        table1,
+        anova: anovas,
+        notes,
+        poisson: poisson_report,
+        burgers_total,
+        violations_total: total(|r| r.violations.unwrap_or(0.0)),
+        sessions,
+    })
+}
+
+/// The rows of condition `level`.
+fn rows_of<'d>(data: &'d Data, level: &str) -> Vec<&'d Row> {
+    data.rows.iter().filter(|r| r.condition == level).collect()
+}
+
+/// The paper's ANOVAs (perceived safety and intelligence as composites,
+/// compliance as an item) over the conditions `levels`; what cannot be
+/// computed goes to `notes`.
+fn anovas(data: &Data, levels: &[String], notes: &mut BTreeMap<String, String>) -> BTreeMap<String, AnovaReport> {
+    let by = |l: &String| rows_of(data, l);
     // Composites: rows with a missing item are left out of that composite only.
     let composite = |r: &Row, parts: &[(&str, bool)]| -> Option<f64> {
         let mut s = 0.0;
@@ -164,7 +215,6 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
     let safety_parts = [("AnxiousRelaxed", false), ("AgitatedCalm", false), ("QuiescentSurprised", true)];
     let intel_parts: Vec<(&str, bool)> = INTELLIGENCE.iter().map(|&i| (i, false)).collect();
     let mut anovas = BTreeMap::new();
-    let mut notes = BTreeMap::new();
     type Measure<'a> = Box<dyn Fn(&Row) -> Option<f64> + 'a>;
     let measures: [(&str, Measure); 3] = [
         ("perceived_safety", Box::new(|r: &Row| composite(r, &safety_parts))),
@@ -203,8 +253,14 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
             }
         }
     }
+    anovas
+}
+
+/// The Poisson regression of violations on condition, treatment coding
+/// against the reference level; a fit that fails goes to `notes`.
+fn poisson_report(data: &Data, levels: &[String], notes: &mut BTreeMap<String, String>) -> Option<PoissonReport> {
     // Poisson regression, treatment coding against the reference.
-    let reference = reference_of(&levels);
+    let reference = reference_of(levels);
     let others: Vec<&String> = levels.iter().filter(|l| **l != reference).collect();
     let rows: Vec<&Row> = data.rows.iter().filter(|r| r.violations.is_some()).collect();
     let x: Vec<Vec<f64>> = rows
@@ -212,7 +268,7 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
         .map(|r| std::iter::once(1.0).chain(others.iter().map(|o| f64::from(r.condition == **o))).collect())
         .collect();
     let y: Vec<f64> = rows.iter().map(|r| r.violations.expect("filtered")).collect();
-    let poisson_report = match poisson(&x, &y) {
+    match poisson(&x, &y) {
         Ok(fit) => {
             let coef = |j: usize| {
                 let (b, se) = (fit.beta[j], fit.se[j]);
@@ -238,29 +294,14 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
             notes.insert("poisson".to_string(), e.to_string());
             None
         }
-    };
-    let total = |f: fn(&Row) -> f64| -> BTreeMap<String, u64> {
-        levels.iter().map(|l| (l.clone(), by(l).into_iter().map(f).sum::<f64>().round() as u64)).collect()
-    };
-    // Rows of one session share the robot: its burgers count once, from the
-    // session's first human.
-    let first_of_session = |r: &Row| r.session_id.is_none() || r.human.is_none_or(|h| h == 1);
-    let burgers_total: BTreeMap<String, u64> = levels
-        .iter()
-        .map(|l| {
-            let sum: f64 = by(l)
-                .into_iter()
-                .map(|r| {
-                    r.human_burgers.unwrap_or(0.0)
-                        + if first_of_session(r) { r.robot_burgers.unwrap_or(0.0) } else { 0.0 }
-                })
-                .sum();
-            (l.clone(), sum.round() as u64)
-        })
-        .collect();
+    }
+}
+
+/// Per condition, the sessions of several humans (rows that name a session).
+fn sessions(data: &Data, levels: &[String]) -> BTreeMap<String, SessionsSummary> {
     let mut sessions = BTreeMap::new();
-    for l in &levels {
-        let rows: Vec<&Row> = by(l).into_iter().filter(|r| r.session_id.is_some()).collect();
+    for l in levels {
+        let rows: Vec<&Row> = rows_of(data, l).into_iter().filter(|r| r.session_id.is_some()).collect();
         if rows.is_empty() {
             continue;
         }
@@ -289,22 +330,7 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
             },
         );
     }
-    Ok(Analysis {
-        n_per_condition,
-        pilot_skipped: data.pilot_skipped,
-        excluded: data
-            .excluded
-            .iter()
-            .map(|(p, r)| Excluded { participant_id: p.clone(), reason: r.clone() })
-            .collect(),
-        table1,
-        anova: anovas,
-        notes,
-        poisson: poisson_report,
-        burgers_total,
-        violations_total: total(|r| r.violations.unwrap_or(0.0)),
-        sessions,
-    })
+    sessions
 }
 
 fn is_zero(n: &usize) -> bool {

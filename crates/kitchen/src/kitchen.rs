@@ -240,10 +240,13 @@ impl Kitchen {
     }
 }
 
+/// The strategy, the first action slot per robot state, and the advice, dense.
+type DenseLookups = (Vec<u32>, Vec<u32>, Vec<u32>);
+
 /// The dense strategy (`[robot * nq + q]`), the first action slot of each
 /// robot state, and the dense advice (`[(action_base[robot] + action) * nq + q]`),
 /// every entry checked against the robot and the DFA.
-fn dense_lookups(tables: &Tables, nq: usize) -> Result<(Vec<u32>, Vec<u32>, Vec<u32>), KitchenError> {
+fn dense_lookups(tables: &Tables, nq: usize) -> Result<DenseLookups, KitchenError> {
     let nr = tables.robot.states.len();
     let mut strategy = vec![NONE; nr * nq];
     for e in &tables.strategy {

@@ -2,6 +2,8 @@
 //! built from the initial state (and restart states), with player-2
 //! valuations grouped by the successor distribution they cause.
 
+use std::collections::HashMap;
+
 use ltlf::{Dfa, StateId};
 use serde::Serialize;
 
@@ -307,6 +309,51 @@ impl ClassCache {
     }
 }
 
+/// The explicit route's scratch: per DFA state, the tag of the last node
+/// that used it and its class there; classes by DFA-state tuple.
+struct Scratch {
+    stamp: Vec<u32>,
+    slot: Vec<u32>,
+    multi: HashMap<Vec<u32>, u32>,
+}
+
+/// The explicit route: partition all `nv` valuations by their tuple of DFA
+/// successors (`rows`, one per robot outcome), filling `reps` (each class's
+/// smallest valuation) and `sizes` in increasing order of that valuation.
+/// `tag` is the player-2 node's id (it marks `scratch.stamp`).
+fn partition_explicit(
+    rows: &[&[u32]],
+    nv: usize,
+    tag: u32,
+    scratch: &mut Scratch,
+    reps: &mut Vec<u32>,
+    sizes: &mut Vec<u64>,
+) {
+    if let [row] = rows {
+        for (vv, &q) in row.iter().enumerate() {
+            let q = q as usize;
+            if scratch.stamp[q] != tag {
+                scratch.stamp[q] = tag;
+                scratch.slot[q] = reps.len() as u32;
+                reps.push(vv as u32);
+                sizes.push(0);
+            }
+            sizes[scratch.slot[q] as usize] += 1;
+        }
+        return;
+    }
+    scratch.multi.clear();
+    for vv in 0..nv {
+        let key: Vec<u32> = rows.iter().map(|r| r[vv]).collect();
+        let k = *scratch.multi.entry(key).or_insert_with(|| {
+            reps.push(vv as u32);
+            sizes.push(0);
+            (reps.len() - 1) as u32
+        });
+        sizes[k as usize] += 1;
+    }
+}
+
 /// Cache of DFA successors per (DFA state, robot label) for all valuations.
 struct StepCache {
     labels: Vec<u64>,
@@ -420,10 +467,7 @@ impl Game {
                 g.roots.push(id);
             }
         }
-        // Group scratch: per DFA-state tuple, the group index.
-        let mut stamp = vec![u32::MAX; nq];
-        let mut slot = vec![0u32; nq];
-        let mut multi: std::collections::HashMap<Vec<u32>, u32> = std::collections::HashMap::new();
+        let mut scratch = Scratch { stamp: vec![u32::MAX; nq], slot: vec![0u32; nq], multi: HashMap::new() };
         let mut next = 0usize;
         while next < g.p1.len() {
             if g.num_nodes() > max_states {
@@ -449,52 +493,17 @@ impl Game {
                     }
                     let per: Vec<&[Class]> =
                         action.outcomes.iter().map(|&(s, _)| classes.get(node.q, s, &cache)).collect();
-                    g.class_cubes += classes.partition(&per, &mut multi, &mut reps, &mut sizes, &mut tuples);
+                    g.class_cubes += classes.partition(&per, &mut scratch.multi, &mut reps, &mut sizes, &mut tuples);
                 } else {
                     for &(s, _) in &action.outcomes {
                         cache.row(dfa, node.q, s, &g.robot_letter, &human_letter);
                     }
                     let rows: Vec<&[u32]> = action.outcomes.iter().map(|&(s, _)| cache.get(node.q, s)).collect();
-                    if rows.len() == 1 {
-                        let row = rows[0];
-                        let tag = p2.0;
-                        for (vv, &q) in row.iter().enumerate() {
-                            let q = q as usize;
-                            if stamp[q] != tag {
-                                stamp[q] = tag;
-                                slot[q] = reps.len() as u32;
-                                reps.push(vv as u32);
-                                sizes.push(0);
-                            }
-                            sizes[slot[q] as usize] += 1;
-                        }
-                    } else {
-                        multi.clear();
-                        for vv in 0..nv {
-                            let key: Vec<u32> = rows.iter().map(|r| r[vv]).collect();
-                            let k = *multi.entry(key).or_insert_with(|| {
-                                reps.push(vv as u32);
-                                sizes.push(0);
-                                (reps.len() - 1) as u32
-                            });
-                            sizes[k as usize] += 1;
-                        }
-                    }
+                    partition_explicit(&rows, nv, p2.0, &mut scratch, &mut reps, &mut sizes);
                     tuples = reps.iter().map(|&rep| rows.iter().map(|r| r[rep as usize]).collect()).collect();
                 }
                 for (gi, targets) in tuples.iter().enumerate() {
-                    let first_succ = g.succ.len() as u32;
-                    for (oi, &(s, p)) in action.outcomes.iter().enumerate() {
-                        let t = g.intern(s, StateId(targets[oi]), dfa);
-                        g.succ.push((t, p));
-                    }
-                    g.groups.push(Group {
-                        p2,
-                        size: sizes[gi],
-                        witness: reps[gi],
-                        first_succ,
-                        succs: action.outcomes.len() as u32,
-                    });
+                    g.add_group(p2, sizes[gi], reps[gi], &action.outcomes, targets, dfa);
                 }
                 g.p2.push(P2Node { p1: v, action: ai as u32, first_group, groups: reps.len() as u32 });
             }
@@ -503,6 +512,26 @@ impl Game {
         g.label_of = cache.label_of;
         g.nlabels = cache.labels.len();
         Ok(g)
+    }
+
+    /// A valuation class of player-2 node `p2`: `size` valuations, the
+    /// smallest `witness`, leading with each of `outcomes` to the DFA state
+    /// of `targets` (one per outcome).
+    fn add_group(
+        &mut self,
+        p2: P2Id,
+        size: u64,
+        witness: u32,
+        outcomes: &[(RobotStateId, f64)],
+        targets: &[u32],
+        dfa: &Dfa,
+    ) {
+        let first_succ = self.succ.len() as u32;
+        for (oi, &(s, p)) in outcomes.iter().enumerate() {
+            let t = self.intern(s, StateId(targets[oi]), dfa);
+            self.succ.push((t, p));
+        }
+        self.groups.push(Group { p2, size, witness, first_succ, succs: outcomes.len() as u32 });
     }
 
     fn intern(&mut self, robot: RobotStateId, q: StateId, dfa: &Dfa) -> P1Id {

@@ -363,7 +363,68 @@ fn make_tables(
         })
         .collect();
     strat.sort_by_key(|e| (e.robot, e.dfa));
-    // Advice per player-2 node.
+    let (advice, safety_states) = advice_entries(game, mdp, dfa, safety, fairness);
+    let (c1, c2, cv) = game.reachable_counts(None);
+    let (s1, s2, sv) = game.reachable_counts(Some(&safety.removed));
+    let summary = Summary {
+        dfa_states: dfa.num_states(),
+        robot_states: mdp.num_states(),
+        robot_actions: mdp.num_actions(),
+        states: StateCounts { player1: c1, player2: c2, random: cv },
+        states_after_safety: StateCounts { player1: s1, player2: s2, random: sv },
+        player2_edges: game.groups.len(),
+        player2_valuation_edges: game.p2.len() as u64 * game.valuations(),
+        safety_edges: safety.removed.iter().filter(|&&r| r).count(),
+        safety_states,
+        fairness_edges: fairness.edges.len(),
+        fairness_candidates: fairness.candidates,
+        fairness_proven_minimum: fairness.proven_minimum,
+        robot_wins_alone,
+        next_move_cycle_steps: next_move.as_ref().map(|p| p.cycle.len()),
+        next_move_prefix_steps: next_move.as_ref().map(|p| p.prefix.len()),
+        expected_steps: Some(strategy.expected_steps[game.roots[0].0 as usize])
+            .filter(|v| v.is_finite())
+            .map(|v| (v * 1e6).round() / 1e6),
+    };
+    let kitchen = match &scenario.robot {
+        RobotModel::Grid(g) => Some(g.clone()),
+        RobotModel::Explicit(_) => None,
+    };
+    let mut t = Tables {
+        format: FORMAT.to_string(),
+        version: VERSION,
+        content_hash: String::new(),
+        scenario: ScenarioInfo {
+            id: scenario.id.clone(),
+            title: scenario.title.clone(),
+            formula: scenario.formula.trim().to_string(),
+        },
+        propositions: Propositions { dfa: dprops, robot: mdp.propositions.clone(), human: game.human.clone() },
+        kitchen,
+        robot: mdp.clone(),
+        dfa: dfa_table,
+        strategy: strat,
+        advice,
+        delivery,
+        next_move,
+        next_move_error,
+        summary,
+        humans: None,
+    };
+    t.seal();
+    t
+}
+
+/// The advice of every player-2 node that has any, in (robot, action, DFA
+/// state) order: the minimal cover of what the safety assumption forbids
+/// there and of each fair valuation class; and how many nodes forbid something.
+fn advice_entries(
+    game: &Game,
+    mdp: &Mdp,
+    dfa: &Dfa,
+    safety: &Safety,
+    fairness: &Fairness,
+) -> (Vec<AdviceEntry>, usize) {
     let h = game.human.len() as u32;
     let mut fair = vec![false; game.groups.len()];
     for e in &fairness.edges {
@@ -408,53 +469,5 @@ fn make_tables(
             AdviceEntry { robot: p1.robot.0, action: u.action, dfa: p1.q.0, forbidden, encouraged },
         );
     }
-    let (c1, c2, cv) = game.reachable_counts(None);
-    let (s1, s2, sv) = game.reachable_counts(Some(&safety.removed));
-    let summary = Summary {
-        dfa_states: dfa.num_states(),
-        robot_states: mdp.num_states(),
-        robot_actions: mdp.num_actions(),
-        states: StateCounts { player1: c1, player2: c2, random: cv },
-        states_after_safety: StateCounts { player1: s1, player2: s2, random: sv },
-        player2_edges: game.groups.len(),
-        player2_valuation_edges: game.p2.len() as u64 * game.valuations(),
-        safety_edges: safety.removed.iter().filter(|&&r| r).count(),
-        safety_states,
-        fairness_edges: fairness.edges.len(),
-        fairness_candidates: fairness.candidates,
-        fairness_proven_minimum: fairness.proven_minimum,
-        robot_wins_alone,
-        next_move_cycle_steps: next_move.as_ref().map(|p| p.cycle.len()),
-        next_move_prefix_steps: next_move.as_ref().map(|p| p.prefix.len()),
-        expected_steps: Some(strategy.expected_steps[game.roots[0].0 as usize])
-            .filter(|v| v.is_finite())
-            .map(|v| (v * 1e6).round() / 1e6),
-    };
-    let kitchen = match &scenario.robot {
-        RobotModel::Grid(g) => Some(g.clone()),
-        RobotModel::Explicit(_) => None,
-    };
-    let mut t = Tables {
-        format: FORMAT.to_string(),
-        version: VERSION,
-        content_hash: String::new(),
-        scenario: ScenarioInfo {
-            id: scenario.id.clone(),
-            title: scenario.title.clone(),
-            formula: scenario.formula.trim().to_string(),
-        },
-        propositions: Propositions { dfa: dprops, robot: mdp.propositions.clone(), human: game.human.clone() },
-        kitchen,
-        robot: mdp.clone(),
-        dfa: dfa_table,
-        strategy: strat,
-        advice: advice.into_values().collect(),
-        delivery,
-        next_move,
-        next_move_error,
-        summary,
-        humans: None,
-    };
-    t.seal();
-    t
+    (advice.into_values().collect(), safety_states)
 }

@@ -412,33 +412,114 @@ impl JointIndex {
 /// repeats.
 pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     let mut pl = Planner::new(inp);
+    let g = explore(&mut pl, inp)?;
+    let n = g.joints.len();
+    // The safe core: joint states from which safe moves can go on forever.
+    // Which moves are safe and where they lead does not depend on the
+    // inventory or the progress, so the joint graph is a copy of the base
+    // graph's unfolding and the core is the base graph's core, lifted.
+    let base_core = base_core(&pl);
+    let core: Vec<bool> = g.joint_base.iter().map(|&b| base_core[b as usize]).collect();
+    debug_assert!(
+        (0..n).all(|x| core[x] == g.edges_of(x).iter().any(|e| g.outs_of(e).iter().all(|o| core[o.to as usize])))
+    );
+    // Almost-sure completion of a round inside the core: joint states are
+    // the human's (player-1) nodes, each core move a random node, and one
+    // target node stands for "the round is complete".
+    let in_core: Vec<bool> = (0..n)
+        .flat_map(|x| {
+            let (g, core) = (&g, &core);
+            g.edges_of(x).iter().map(move |e| core[x] && g.outs_of(e).iter().all(|o| o.completes || core[o.to as usize]))
+        })
+        .collect();
+    let core_edges = CoreEdges { first_edge: &g.first_edge, in_core };
+    let (win, val) = if g.stochastic {
+        round_values_stochastic(n, &g.edges, &g.outs, &core_edges)
+    } else {
+        round_values_deterministic(n, &g.edges, &g.outs, &core_edges)
+    };
+    let value = |e: u32| -> f64 {
+        1.0 + g
+            .outs_of(&g.edges[e as usize])
+            .iter()
+            .map(|o| if o.completes { 0.0 } else { o.p * val[o.to as usize] })
+            .sum::<f64>()
+    };
+    let choice: Vec<Option<u32>> = (0..n)
+        .map(|x| {
+            if win[x] {
+                let best = val[x];
+                core_edges.of(x).find(|&e| win[n + e as usize] && value(e) <= best + 1e-9 * (1.0 + best))
+            } else if core[x] {
+                core_edges.of(x).next()
+            } else {
+                g.edges_of(x).first().map(|_| g.first_edge[x])
+            }
+        })
+        .collect();
+    if !win[0] {
+        return Err(PlanError::NoCycle);
+    }
+    let (prefix, cycle) = nominal_run(&pl, inp, &g, &choice)?;
+    let policy = encode_policy(&pl, inp, &g, &choice);
+    Ok(NextMovePlan { prefix, cycle, nominal: g.stochastic, policy })
+}
+
+/// The joint states reachable from the start, and their safe moves.
+struct JointGraph {
+    joints: Vec<Joint>,
+    /// Per joint state, its base state.
+    joint_base: Vec<u32>,
+    /// Per joint state, its first safe move in `edges` (and one past the last).
+    first_edge: Vec<u32>,
+    edges: Vec<Edge>,
+    /// Each edge's outcomes, consecutive.
+    outs: Vec<Out>,
+    /// Some robot action has several outcomes.
+    stochastic: bool,
+}
+
+impl JointGraph {
+    fn edges_of(&self, x: usize) -> &[Edge] {
+        &self.edges[self.first_edge[x] as usize..self.first_edge[x + 1] as usize]
+    }
+
+    fn outs_of(&self, e: &Edge) -> &[Out] {
+        &self.outs[e.first as usize..(e.first + e.len) as usize]
+    }
+}
+
+/// Every joint state reachable from the start by any move, breadth first
+/// (the start is state 0), with its safe moves; too many states is an error.
+fn explore(pl: &mut Planner<'_>, inp: &PlanInput<'_>) -> Result<JointGraph, PlanError> {
     let start_pose = pl.poses.iter().position(|&p| p == Pose::at(inp.layout.human.start)).expect("start pose") as u32;
     let root =
         Joint { p1: inp.game.roots[0].0, delivering: false, pose: start_pose, inv: Inventory::default(), progress: 0 };
     let root_base = pl.intern_base(Base { p1: root.p1, delivering: false, pose: start_pose });
     let mut index = JointIndex::new(inp.layout.trays.len());
-    let mut joints = vec![root];
-    let mut joint_base: Vec<u32> = vec![root_base];
     index.get_or_insert(root_base, &root, 0);
-    // Per joint state, its safe moves (consecutive in `edges`), each with its outcomes in `outs`.
-    let mut first_edge: Vec<u32> = Vec::new();
-    let mut edges: Vec<Edge> = Vec::new();
-    let mut outs: Vec<Out> = Vec::new();
-    let mut stochastic = false;
+    let mut g = JointGraph {
+        joints: vec![root],
+        joint_base: vec![root_base],
+        first_edge: Vec::new(),
+        edges: Vec::new(),
+        outs: Vec::new(),
+        stochastic: false,
+    };
     let mut head = 0;
     let full = inp.layout.full_inventory();
-    while head < joints.len() {
-        let j = joints[head];
-        let b = joint_base[head];
+    while head < g.joints.len() {
+        let j = g.joints[head];
+        let b = g.joint_base[head];
         head += 1;
-        first_edge.push(edges.len() as u32);
+        g.first_edge.push(g.edges.len() as u32);
         let moves = pl.expand_base(b);
         for (mi, m) in moves.enumerate() {
             let (from, to) = pl.base_move_list[m];
             let bouts = &pl.base_outs[from as usize..to as usize];
-            stochastic |= bouts.len() > 1;
+            g.stochastic |= bouts.len() > 1;
             let safe = bouts.iter().all(|o| o.0.is_some());
-            let first = outs.len() as u32;
+            let first = g.outs.len() as u32;
             for &(o, p) in bouts {
                 let Some(o) = o else { continue };
                 let burger = o.burger_if_full && j.inv == full;
@@ -454,32 +535,32 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
                     inv: inv2,
                     progress: if completes { 0 } else { progress },
                 };
-                let fresh = joints.len() as u32;
+                let fresh = g.joints.len() as u32;
                 let id = index.get_or_insert(o.to, &n, fresh);
                 if id == fresh {
-                    joints.push(n);
-                    joint_base.push(o.to);
-                    if joints.len() > inp.max_states {
+                    g.joints.push(n);
+                    g.joint_base.push(o.to);
+                    if g.joints.len() > inp.max_states {
                         return Err(PlanError::TooLarge(inp.max_states));
                     }
                 }
                 if safe {
-                    outs.push(Out { to: id, p, completes, human_burger: burger, robot_delivers: o.delivered });
+                    g.outs.push(Out { to: id, p, completes, human_burger: burger, robot_delivers: o.delivered });
                 }
             }
             if safe {
-                edges.push(Edge { mv: mi as u8, first, len: outs.len() as u32 - first });
+                g.edges.push(Edge { mv: mi as u8, first, len: g.outs.len() as u32 - first });
             }
         }
     }
-    let n = joints.len();
-    first_edge.push(edges.len() as u32);
-    let edges_of = |x: usize| &edges[first_edge[x] as usize..first_edge[x + 1] as usize];
-    let outs_of = |e: &Edge| &outs[e.first as usize..(e.first + e.len) as usize];
-    // The safe core: joint states from which safe moves can go on forever.
-    // Which moves are safe and where they lead does not depend on the
-    // inventory or the progress, so the joint graph is a copy of the base
-    // graph's unfolding and the core is the base graph's core, lifted.
+    g.first_edge.push(g.edges.len() as u32);
+    Ok(g)
+}
+
+/// Per base state: whether safe moves can go on forever from it (the
+/// greatest fixed point: a state stays while one of its moves is safe and
+/// keeps every outcome in the set).
+fn base_core(pl: &Planner<'_>) -> Vec<bool> {
     let nb = pl.bases.len();
     let mut base_core = vec![true; nb];
     loop {
@@ -499,73 +580,37 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
             }
         }
         if !changed {
-            break;
+            return base_core;
         }
     }
-    let core: Vec<bool> = joint_base.iter().map(|&b| base_core[b as usize]).collect();
-    debug_assert!(
-        (0..n).all(|x| core[x] == edges_of(x).iter().any(|e| outs_of(e).iter().all(|o| core[o.to as usize])))
-    );
-    // Almost-sure completion of a round inside the core: joint states are
-    // the human's (player-1) nodes, each core move a random node, and one
-    // target node stands for "the round is complete".
-    let in_core: Vec<bool> = (0..n)
-        .flat_map(|x| {
-            let (edges, outs, core) = (&edges, &outs, &core);
-            (first_edge[x]..first_edge[x + 1]).map(move |e| {
-                let e = &edges[e as usize];
-                core[x]
-                    && outs[e.first as usize..(e.first + e.len) as usize]
-                        .iter()
-                        .all(|o| o.completes || core[o.to as usize])
-            })
-        })
-        .collect();
-    let core_edges = CoreEdges { first_edge: &first_edge, in_core };
-    let (win, val) = if stochastic {
-        round_values_stochastic(n, &edges, &outs, &core_edges)
-    } else {
-        round_values_deterministic(n, &edges, &outs, &core_edges)
-    };
-    let value = |val: &[f64], e: u32| -> f64 {
-        1.0 + outs_of(&edges[e as usize])
-            .iter()
-            .map(|o| if o.completes { 0.0 } else { o.p * val[o.to as usize] })
-            .sum::<f64>()
-    };
-    let choice: Vec<Option<u32>> = (0..n)
-        .map(|x| {
-            if win[x] {
-                let best = val[x];
-                core_edges.of(x).find(|&e| win[n + e as usize] && value(&val, e) <= best + 1e-9 * (1.0 + best))
-            } else if core[x] {
-                core_edges.of(x).next()
-            } else {
-                edges_of(x).first().map(|_| first_edge[x])
-            }
-        })
-        .collect();
-    if !win[0] {
-        return Err(PlanError::NoCycle);
-    }
-    // The nominal run.
-    let mut seen = vec![u32::MAX; n];
+}
+
+/// The nominal run: the policy `choice` followed from the start with each
+/// robot action resolved to its most likely outcome, until a joint state
+/// repeats; its prefix and its cycle.
+fn nominal_run(
+    pl: &Planner<'_>,
+    inp: &PlanInput<'_>,
+    g: &JointGraph,
+    choice: &[Option<u32>],
+) -> Result<(Vec<PlanStep>, Vec<PlanStep>), PlanError> {
+    let mut seen = vec![u32::MAX; g.joints.len()];
     let mut run: Vec<(u32, u32, usize)> = Vec::new(); // (joint, edge, outcome)
     let mut x = 0u32;
     while seen[x as usize] == u32::MAX {
         seen[x as usize] = run.len() as u32;
         let Some(e) = choice[x as usize] else { return Err(PlanError::NoCycle) };
-        let os = outs_of(&edges[e as usize]);
+        let os = g.outs_of(&g.edges[e as usize]);
         let oi = (0..os.len()).reduce(|a, b| if os[b].p > os[a].p { b } else { a }).expect("an outcome");
         run.push((x, e, oi));
         x = os[oi].to;
     }
     let entry = seen[x as usize] as usize;
     let record = |&(x, e, oi): &(u32, u32, usize)| -> PlanStep {
-        let j = joints[x as usize];
-        let edge = edges[e as usize];
-        let o = outs_of(&edge)[oi];
-        let next = joints[o.to as usize];
+        let j = g.joints[x as usize];
+        let edge = g.edges[e as usize];
+        let o = g.outs_of(&edge)[oi];
+        let next = g.joints[o.to as usize];
         let (robot, action) = pl.robot(j.p1, j.delivering);
         let v2 = inp.game.p1[next.p1 as usize];
         PlanStep {
@@ -578,28 +623,25 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
             robot_delivers: o.robot_delivers,
         }
     };
-    let prefix: Vec<PlanStep> = run[..entry].iter().map(record).collect();
-    let cycle: Vec<PlanStep> = run[entry..].iter().map(record).collect();
-    let mut policy = MovePolicy {
-        dfa_states: inp.dfa.num_states() as u32,
-        trays: inp.layout.trays.len() as u32,
-        poses: pl.poses.clone(),
-        keys: String::new(),
-        moves: String::new(),
-    };
-    let mut entries: Vec<(u64, HumanMove)> = (0..n)
+    Ok((run[..entry].iter().map(record).collect(), run[entry..].iter().map(record).collect()))
+}
+
+/// The policy `choice` as the tables' sorted key-move lists.
+fn encode_policy(pl: &Planner<'_>, inp: &PlanInput<'_>, g: &JointGraph, choice: &[Option<u32>]) -> MovePolicy {
+    let dfa_states = inp.dfa.num_states() as u32;
+    let trays = inp.layout.trays.len() as u32;
+    let keys = MovePolicy { dfa_states, trays, poses: pl.poses.clone(), keys: String::new(), moves: String::new() };
+    let mut entries: Vec<(u64, HumanMove)> = (0..g.joints.len())
         .filter_map(|x| {
-            let j = joints[x];
+            let j = g.joints[x];
             let e = choice[x]?;
             let v = inp.game.p1[j.p1 as usize];
-            let k = policy.key(v.robot.0, v.q.0, j.delivering, j.pose, j.inv.0, j.progress);
-            Some((k, pl.moves[j.pose as usize][edges[e as usize].mv as usize].1))
+            let k = keys.key(v.robot.0, v.q.0, j.delivering, j.pose, j.inv.0, j.progress);
+            Some((k, pl.moves[j.pose as usize][g.edges[e as usize].mv as usize].1))
         })
         .collect();
     entries.sort_unstable_by_key(|e| e.0);
-    let (dfa_states, trays) = (policy.dfa_states, policy.trays);
-    policy = MovePolicy::encode(dfa_states, trays, std::mem::take(&mut policy.poses), &entries);
-    Ok(NextMovePlan { prefix, cycle, nominal: stochastic, policy })
+    MovePolicy::encode(dfa_states, trays, keys.poses, &entries)
 }
 
 /// The core moves of each joint state: safe moves from a core state all of

@@ -62,23 +62,7 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
         cubes.sort_unstable();
         covers.entry(cubes).or_insert_with_key(|c| minimal_cover_of_cubes(c, n)).clone()
     };
-    let mut report: Vec<HumanReport> = humans
-        .ids()
-        .map(|i| HumanReport {
-            human: i.to_string(),
-            propositions: names
-                .iter()
-                .enumerate()
-                .filter(|(b, _)| humans.mask(i) >> b & 1 == 1)
-                .map(|(_, p)| p.clone())
-                .collect(),
-            advised_states: 0,
-            exact_states: 0,
-            restricted_states: 0,
-            lost_valuations: 0,
-            duty_states: 0,
-        })
-        .collect();
+    let mut report = empty_report(humans, names);
     let mut costs: Vec<OrderCost> = sound
         .iter()
         .map(|&o| OrderCost {
@@ -89,8 +73,6 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
         })
         .collect();
     // Entries with their covers as bits, sorted; the pool is numbered in that order.
-    type Bits = Vec<Vec<Vec<BitCube>>>;
-    type Entry = ((u32, u32, u32), Bits, Vec<u64>, Vec<Vec<DutyEntry>>);
     let mut entries: Vec<Entry> = Vec::with_capacity(sp.nodes.len());
     for node in &sp.nodes {
         let exact = node.exact();
@@ -135,27 +117,7 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
         entries.push(((p1.robot.0, p2.action, p1.q.0), forbidden, lost, duties));
     }
     entries.sort_by_key(|e| e.0);
-    let mut pool: HashMap<Vec<BitCube>, u32> = HashMap::new();
-    let mut pool_covers: Vec<Vec<NamedCube>> = vec![Vec::new()];
-    pool.insert(Vec::new(), 0);
-    let mut intern = |c: Vec<BitCube>| -> u32 {
-        let next = pool.len() as u32;
-        *pool.entry(c).or_insert_with_key(|c| {
-            pool_covers.push(c.iter().map(|&b| b.named(names)).collect());
-            next
-        })
-    };
-    let advice: Vec<SplitEntry> = entries
-        .into_iter()
-        .map(|((robot, action, dfa), forbidden, lost, duties)| SplitEntry {
-            robot,
-            action,
-            dfa,
-            forbidden: forbidden.into_iter().map(|per| per.into_iter().map(&mut intern).collect()).collect(),
-            lost,
-            duties,
-        })
-        .collect();
+    let (advice, pool_covers) = pooled(entries, names);
     let refused = (0..sp.orders.len())
         .filter(|&o| !sp.checks[o].sound)
         .map(|o| RefusedOrder {
@@ -176,4 +138,58 @@ pub(crate) fn with_humans(mut t: Tables, game: &Game, mdp: &Mdp, dfa: &Dfa, huma
     t.version = VERSION_HUMANS;
     t.seal();
     t
+}
+
+/// Per order, per human: a cover as bit cubes.
+type Bits = Vec<Vec<Vec<BitCube>>>;
+/// A split entry before its covers are pooled: (robot, action, DFA state),
+/// the covers, the valuations lost per order, the duties.
+type Entry = ((u32, u32, u32), Bits, Vec<u64>, Vec<Vec<DutyEntry>>);
+
+/// Each human's report, its propositions named and nothing counted yet.
+fn empty_report(humans: &Humans, names: &[String]) -> Vec<HumanReport> {
+    humans
+        .ids()
+        .map(|i| HumanReport {
+            human: i.to_string(),
+            propositions: names
+                .iter()
+                .enumerate()
+                .filter(|(b, _)| humans.mask(i) >> b & 1 == 1)
+                .map(|(_, p)| p.clone())
+                .collect(),
+            advised_states: 0,
+            exact_states: 0,
+            restricted_states: 0,
+            lost_valuations: 0,
+            duty_states: 0,
+        })
+        .collect()
+}
+
+/// The sorted `entries` with each cover replaced by its number in a pool of
+/// distinct covers (0 the empty one), numbered in first-use order; and the pool.
+fn pooled(entries: Vec<Entry>, names: &[String]) -> (Vec<SplitEntry>, Vec<Vec<NamedCube>>) {
+    let mut pool: HashMap<Vec<BitCube>, u32> = HashMap::new();
+    let mut pool_covers: Vec<Vec<NamedCube>> = vec![Vec::new()];
+    pool.insert(Vec::new(), 0);
+    let mut intern = |c: Vec<BitCube>| -> u32 {
+        let next = pool.len() as u32;
+        *pool.entry(c).or_insert_with_key(|c| {
+            pool_covers.push(c.iter().map(|&b| b.named(names)).collect());
+            next
+        })
+    };
+    let advice = entries
+        .into_iter()
+        .map(|((robot, action, dfa), forbidden, lost, duties)| SplitEntry {
+            robot,
+            action,
+            dfa,
+            forbidden: forbidden.into_iter().map(|per| per.into_iter().map(&mut intern).collect()).collect(),
+            lost,
+            duties,
+        })
+        .collect();
+    (advice, pool_covers)
 }
