@@ -61,38 +61,14 @@ fn crowd_of(tables: Tables) -> Result<Arc<Crowd>, String> {
 
 /// `adviser simulate` with several humans.
 pub fn run_simulate(args: &SimulateArgs, tables: Tables, base: Options, steps: u32) -> Result<Outcome> {
-    let (prio, duty) = match (priority(args.priority.as_deref()), duty(args.duty.as_deref())) {
-        (Ok(p), Ok(d)) => (p, d),
-        (Err(e), _) | (_, Err(e)) => {
-            eprintln!("{e}");
-            return Ok(Outcome::BadInput);
-        }
-    };
-    if args.session_seed.is_some() && args.participants != 1 {
-        eprintln!("--session-seed describes one session: use it with --participants 1");
-        return Ok(Outcome::BadInput);
-    }
-    if args.participant_id.is_some() {
-        eprintln!("--participant-id names one participant; sessions with several humans get one id per human");
-        return Ok(Outcome::BadInput);
-    }
-    let crowd = match crowd_of(tables) {
-        Ok(c) => c,
+    let (crowd, opts, prio) = match setup(args, tables, base) {
+        Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");
             return Ok(Outcome::BadInput);
         }
     };
     let k = crowd.num_humans();
-    if args.bot.len() != 1 && args.bot.len() != k {
-        eprintln!("--bot names {} bots for {k} humans: give one per human, or one for all", args.bot.len());
-        return Ok(Outcome::BadInput);
-    }
-    let opts = CrowdOptions { base, priority: prio.unwrap_or(Priority::Fixed { order: 0 }), duty };
-    if let Err(e) = crowd.check_options(&opts) {
-        eprintln!("{e}");
-        return Ok(Outcome::BadInput);
-    }
     let seeds: Vec<u64> = (0..args.participants)
         .map(|i| args.session_seed.unwrap_or_else(|| kitchen::participant_seed(args.seed, i as u64)))
         .collect();
@@ -159,40 +135,70 @@ pub fn run_simulate(args: &SimulateArgs, tables: Tables, base: Options, steps: u
         }
     }
     if !write_rows(args.csv.as_deref(), args.json, &rows)? {
-        println!(
-            "{:>10} {:>5} {:>14} {:>15} {:>15} {:>13} {:>13} {:>10}",
-            "session_id",
-            "human",
-            "participant_id",
-            "adviser_mode",
-            "safety_violated",
-            "human_burgers",
-            "robot_burgers",
-            "collisions"
-        );
-        for r in &rows {
-            println!(
-                "{:>10} {:>5} {:>14} {:>15} {:>15} {:>13} {:>13} {:>10}",
-                r.session_id,
-                r.human,
-                r.participant_id,
-                r.adviser_mode,
-                r.safety_violated,
-                r.human_burgers,
-                r.robot_burgers,
-                r.collisions
-            );
-        }
-        let sessions = args.participants as usize;
-        let sum = |f: fn(&Row) -> u32| rows.iter().map(f).sum::<u32>();
-        let robot: u32 = rows.iter().filter(|r| r.human == 1).map(|r| r.robot_burgers).sum();
-        println!(
-            "{sessions} sessions of {k} humans: {} violations, {} human and {robot} robot burgers",
-            sum(|r| r.safety_violated),
-            sum(|r| r.human_burgers),
-        );
+        print_rows(&rows, args.participants as usize, k);
     }
     Ok(Outcome::Ok)
+}
+
+/// The crowd, its options and the priority rule (`None`: the central
+/// baseline) of `adviser simulate` with several humans, or why the
+/// arguments do not fit the tables.
+fn setup(
+    args: &SimulateArgs,
+    tables: Tables,
+    base: Options,
+) -> Result<(Arc<Crowd>, CrowdOptions, Option<Priority>), String> {
+    let prio = priority(args.priority.as_deref())?;
+    let duty = duty(args.duty.as_deref())?;
+    if args.session_seed.is_some() && args.participants != 1 {
+        return Err("--session-seed describes one session: use it with --participants 1".into());
+    }
+    if args.participant_id.is_some() {
+        return Err("--participant-id names one participant; sessions with several humans get one id per human".into());
+    }
+    let crowd = crowd_of(tables)?;
+    let k = crowd.num_humans();
+    if args.bot.len() != 1 && args.bot.len() != k {
+        return Err(format!("--bot names {} bots for {k} humans: give one per human, or one for all", args.bot.len()));
+    }
+    let opts = CrowdOptions { base, priority: prio.unwrap_or(Priority::Fixed { order: 0 }), duty };
+    crowd.check_options(&opts)?;
+    Ok((crowd, opts, prio))
+}
+
+/// The simulated rows as a table on stdout, and their totals over `sessions` sessions of `k` humans.
+fn print_rows(rows: &[Row], sessions: usize, k: usize) {
+    println!(
+        "{:>10} {:>5} {:>14} {:>15} {:>15} {:>13} {:>13} {:>10}",
+        "session_id",
+        "human",
+        "participant_id",
+        "adviser_mode",
+        "safety_violated",
+        "human_burgers",
+        "robot_burgers",
+        "collisions"
+    );
+    for r in rows {
+        println!(
+            "{:>10} {:>5} {:>14} {:>15} {:>15} {:>13} {:>13} {:>10}",
+            r.session_id,
+            r.human,
+            r.participant_id,
+            r.adviser_mode,
+            r.safety_violated,
+            r.human_burgers,
+            r.robot_burgers,
+            r.collisions
+        );
+    }
+    let sum = |f: fn(&Row) -> u32| rows.iter().map(f).sum::<u32>();
+    let robot: u32 = rows.iter().filter(|r| r.human == 1).map(|r| r.robot_burgers).sum();
+    println!(
+        "{sessions} sessions of {k} humans: {} violations, {} human and {robot} robot burgers",
+        sum(|r| r.safety_violated),
+        sum(|r| r.human_burgers),
+    );
 }
 
 /// `adviser replay` of a log with several humans.

@@ -60,28 +60,13 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
             }
         }
     };
-    let mut opts = Options::default();
-    if args.collision_only {
-        opts.violation = ViolationRule::CollisionOnly;
-    }
-    opts.reset_on_violation = !args.no_reset;
-    if let Some(d) = args.duration_s {
-        if !(1..=86_400).contains(&d) {
-            eprintln!("--duration-s must be from 1 to 86400 seconds");
+    let opts = match session_options(args) {
+        Ok(o) => o,
+        Err(e) => {
+            eprintln!("{e}");
             return Ok(Outcome::BadInput);
         }
-        opts.duration_s = d;
-    }
-    if args.participants != 1 && (args.session_seed.is_some() || args.participant_id.is_some()) {
-        eprintln!("--session-seed and --participant-id describe one participant: use them with --participants 1");
-        return Ok(Outcome::BadInput);
-    }
-    if let Some(p) = &args.participant_id
-        && (p.is_empty() || p.len() > 128 || p.chars().any(char::is_control))
-    {
-        eprintln!("--participant-id must be 1 to 128 characters without control characters");
-        return Ok(Outcome::BadInput);
-    }
+    };
     let steps = args.duration_steps.unwrap_or_else(|| opts.max_steps());
     if let Some(dir) = &args.logs {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
@@ -125,38 +110,69 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
         });
     }
     if !write_rows(args.csv.as_deref(), args.json, &rows)? {
-        println!(
-            "{:>14} {:>15} {:>11} {:>15} {:>13} {:>13} {:>10}",
-            "participant_id",
-            "adviser_mode",
-            "steps_taken",
-            "safety_violated",
-            "human_burgers",
-            "robot_burgers",
-            "collisions"
-        );
-        for r in &rows {
-            println!(
-                "{:>14} {:>15} {:>11} {:>15} {:>13} {:>13} {:>10}",
-                r.participant_id,
-                r.adviser_mode,
-                r.steps_taken,
-                r.safety_violated,
-                r.human_burgers,
-                r.robot_burgers,
-                r.collisions
-            );
-        }
-        let sum = |f: fn(&Row) -> u32| rows.iter().map(f).sum::<u32>();
-        println!(
-            "{} participants: {} violations, {} human and {} robot burgers",
-            rows.len(),
-            sum(|r| r.safety_violated),
-            sum(|r| r.human_burgers),
-            sum(|r| r.robot_burgers)
-        );
+        print_rows(&rows);
     }
     Ok(Outcome::Ok)
+}
+
+/// The session options of `adviser simulate`, or why the arguments are not possible.
+fn session_options(args: &SimulateArgs) -> Result<Options, String> {
+    let mut opts = Options::default();
+    if args.collision_only {
+        opts.violation = ViolationRule::CollisionOnly;
+    }
+    opts.reset_on_violation = !args.no_reset;
+    if let Some(d) = args.duration_s {
+        if !(1..=86_400).contains(&d) {
+            return Err("--duration-s must be from 1 to 86400 seconds".into());
+        }
+        opts.duration_s = d;
+    }
+    if args.participants != 1 && (args.session_seed.is_some() || args.participant_id.is_some()) {
+        return Err(
+            "--session-seed and --participant-id describe one participant: use them with --participants 1".into()
+        );
+    }
+    if let Some(p) = &args.participant_id
+        && (p.is_empty() || p.len() > 128 || p.chars().any(char::is_control))
+    {
+        return Err("--participant-id must be 1 to 128 characters without control characters".into());
+    }
+    Ok(opts)
+}
+
+/// The simulated rows as a table on stdout, and their totals.
+fn print_rows(rows: &[Row]) {
+    println!(
+        "{:>14} {:>15} {:>11} {:>15} {:>13} {:>13} {:>10}",
+        "participant_id",
+        "adviser_mode",
+        "steps_taken",
+        "safety_violated",
+        "human_burgers",
+        "robot_burgers",
+        "collisions"
+    );
+    for r in rows {
+        println!(
+            "{:>14} {:>15} {:>11} {:>15} {:>13} {:>13} {:>10}",
+            r.participant_id,
+            r.adviser_mode,
+            r.steps_taken,
+            r.safety_violated,
+            r.human_burgers,
+            r.robot_burgers,
+            r.collisions
+        );
+    }
+    let sum = |f: fn(&Row) -> u32| rows.iter().map(f).sum::<u32>();
+    println!(
+        "{} participants: {} violations, {} human and {} robot burgers",
+        rows.len(),
+        sum(|r| r.safety_violated),
+        sum(|r| r.human_burgers),
+        sum(|r| r.robot_burgers)
+    );
 }
 
 /// Runs `adviser replay`.

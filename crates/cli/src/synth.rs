@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use layout::{ScenarioError, parse_scenario};
+use layout::{Scenario, ScenarioError, parse_scenario};
 use serde::Serialize;
-use synthesis::{Options, PHASES, SynthError, synthesize_timed};
+use synthesis::{Options, PHASES, SynthError, Synthesis, synthesize_timed};
 
 use crate::outcome::Outcome;
 
@@ -102,22 +102,7 @@ fn default_max_states() -> usize {
 
 /// Runs `adviser synth`.
 pub fn run(args: &SynthArgs) -> Result<Outcome> {
-    let (file, src) = match (&args.scenario, args.generated, &args.family) {
-        (Some(path), _, _) => {
-            let file = path.display().to_string();
-            let src = std::fs::read_to_string(path).with_context(|| format!("cannot read scenario {file}"))?;
-            (file, src)
-        }
-        (None, Some(n), _) => (format!("<generated-{n}>"), layout::generated_kitchen(n as usize)),
-        (None, None, Some(name)) => match layout::KitchenFamily::parse(name) {
-            Ok(f) => (format!("<{f}>"), f.scenario()),
-            Err(e) => {
-                eprintln!("adviser synth: --family {name}: {e}");
-                return Ok(Outcome::BadInput);
-            }
-        },
-        (None, None, None) => unreachable!("clap requires a scenario, --generated or --family"),
-    };
+    let Some((file, src)) = source(args)? else { return Ok(Outcome::BadInput) };
     let started = Instant::now();
     let scenario = match parse_scenario(&src) {
         Ok(s) => s,
@@ -145,114 +130,152 @@ pub fn run(args: &SynthArgs) -> Result<Outcome> {
     });
     let out = match result {
         Ok(out) => out,
-        Err(SynthError::TooLarge(e)) => {
-            return Err(anyhow::anyhow!("{file}: {e}"));
-        }
-        Err(SynthError::Dfa(e @ ltlf::DfaError::TooLarge { .. })) => {
-            // A size limit, not a mistake in the file: exit 1 like the game's.
-            return Err(anyhow::anyhow!("{file}: the task's {e}"));
-        }
-        Err(e) => {
-            let err = match &e {
-                SynthError::Formula { error, offset } => ScenarioError::at(
-                    offset + error.span.start..offset + error.span.end.max(error.span.start + 1),
-                    format!("in the formula: {}", error.kind),
-                ),
-                other => match other.offset() {
-                    Some(at) => ScenarioError::at(at..at + 1, other.to_string()),
-                    None => ScenarioError::whole(other.to_string()),
-                },
-            };
-            eprintln!("{}", err.render(&file, &src));
-            return Ok(Outcome::BadInput);
-        }
+        Err(e) => return failed(e, &file, &src),
     };
     let total = started.elapsed().as_secs_f64() * 1e3;
     let tables = &out.tables;
     if let Some(path) = &args.output {
         std::fs::write(path, tables.to_json()).with_context(|| format!("cannot write tables to {}", path.display()))?;
     }
-    let s = &tables.summary;
     if args.json {
-        let mut timings = serde_json::Map::new();
-        for phase in PHASES {
-            let ms: f64 = marks.iter().filter(|m| m.0 == phase).map(|m| m.1).sum();
-            timings.insert(phase.to_string(), serde_json::json!(ms));
-        }
-        timings.insert("total".to_string(), serde_json::json!(total));
-        let report = Report {
-            scenario: &scenario.id,
-            summary: s,
-            content_hash: &tables.content_hash,
-            valuation_classes: out.game.groups.len(),
-            valuation_cubes: out.game.class_cubes,
-            fairness_checks: out.fairness.checks,
-            humans: tables.humans.as_ref().map(|h| h.report_json()),
-            timings_ms: timings,
-        };
-        println!("{}", serde_json::to_string_pretty(&report)?);
+        print_json(&scenario, &out, &marks, total)?;
     } else {
-        println!("scenario {} ({})", scenario.id, scenario.title);
-        println!("  DFA states            {}", s.dfa_states);
-        println!("  robot                 {} states, {} actions", s.robot_states, s.robot_actions);
-        println!(
-            "  game (Def. 9)         {} player-1, {} player-2, {} random states",
-            s.states.player1, s.states.player2, s.states.random
-        );
-        println!(
-            "  after safety          {} player-1, {} player-2, {} random states",
-            s.states_after_safety.player1, s.states_after_safety.player2, s.states_after_safety.random
-        );
-        if s.robot_wins_alone {
-            println!("  the robot wins alone: no assumption on the human is needed");
-        } else {
-            println!("  safety assumption     {} edges at {} player-2 states", s.safety_edges, s.safety_states);
-            let proven = match s.fairness_proven_minimum {
-                Some(true) => " (proven minimum)",
-                Some(false) => " (minimum not proven within the budget)",
-                None => " (locally minimal)",
-            };
-            println!("  fairness assumption   {} edges{proven}", s.fairness_edges);
-        }
-        match (s.next_move_cycle_steps, &tables.next_move_error) {
-            (Some(c), _) => {
-                println!("  NextMove plan         {c}-step cycle after {} steps", s.next_move_prefix_steps.unwrap_or(0))
-            }
-            (None, Some(e)) => println!("  NextMove plan         none: {e}"),
-            (None, None) => {}
-        }
-        if let Some(h) = &tables.humans {
-            for r in &h.report {
-                println!(
-                    "  {:<21} {} propositions; advised at {} states ({} exact, {} restricted), duties at {}",
-                    format!("human {}", r.human),
-                    r.propositions.len(),
-                    r.advised_states,
-                    r.exact_states,
-                    r.restricted_states,
-                    r.duty_states
-                );
-            }
-            for c in &h.costs {
-                let order: Vec<String> = c.order.iter().map(|&i| synthesis::HumanId(i).to_string()).collect();
-                println!(
-                    "  split {:<15} {} restricted states, {} joint valuations lost, {} edges removed",
-                    format!("{} first", order[0]),
-                    c.restricted_states,
-                    c.lost_valuations,
-                    c.removed_edges
-                );
-            }
-            for r in &h.refused {
-                println!("  split refused         {}", r.reason);
-            }
-            println!(
-                "  mixed priorities      {}",
-                if h.mixed_sound { "sound (any order may be chosen at any step)" } else { "not sound" }
-            );
-        }
-        println!("  tables                {} ({} bytes)", tables.content_hash, tables.to_json().len());
-        println!("  time                  {total:.2} ms");
+        print_text(&scenario, &out, total);
     }
     Ok(Outcome::Ok)
+}
+
+/// The scenario's file name (for messages) and text, from the file, a
+/// generated kitchen or a family; `None` after saying why it cannot be had.
+fn source(args: &SynthArgs) -> Result<Option<(String, String)>> {
+    Ok(Some(match (&args.scenario, args.generated, &args.family) {
+        (Some(path), _, _) => {
+            let file = path.display().to_string();
+            let src = std::fs::read_to_string(path).with_context(|| format!("cannot read scenario {file}"))?;
+            (file, src)
+        }
+        (None, Some(n), _) => (format!("<generated-{n}>"), layout::generated_kitchen(n as usize)),
+        (None, None, Some(name)) => match layout::KitchenFamily::parse(name) {
+            Ok(f) => (format!("<{f}>"), f.scenario()),
+            Err(e) => {
+                eprintln!("adviser synth: --family {name}: {e}");
+                return Ok(None);
+            }
+        },
+        (None, None, None) => unreachable!("clap requires a scenario, --generated or --family"),
+    }))
+}
+
+/// What a synthesis that failed with `e` on `file` (text `src`) ends with:
+/// a size limit is an error (exit 1), a mistake in the file bad input with
+/// its place.
+fn failed(e: SynthError, file: &str, src: &str) -> Result<Outcome> {
+    let err = match e {
+        SynthError::TooLarge(e) => return Err(anyhow::anyhow!("{file}: {e}")),
+        // A size limit, not a mistake in the file: exit 1 like the game's.
+        SynthError::Dfa(e @ ltlf::DfaError::TooLarge { .. }) => {
+            return Err(anyhow::anyhow!("{file}: the task's {e}"));
+        }
+        SynthError::Formula { error, offset } => ScenarioError::at(
+            offset + error.span.start..offset + error.span.end.max(error.span.start + 1),
+            format!("in the formula: {}", error.kind),
+        ),
+        other => match other.offset() {
+            Some(at) => ScenarioError::at(at..at + 1, other.to_string()),
+            None => ScenarioError::whole(other.to_string()),
+        },
+    };
+    eprintln!("{}", err.render(file, src));
+    Ok(Outcome::BadInput)
+}
+
+/// The report as JSON on stdout (`--json`), with each phase's time.
+fn print_json(scenario: &Scenario, out: &Synthesis, marks: &[(&'static str, f64)], total: f64) -> Result<()> {
+    let tables = &out.tables;
+    let s = &tables.summary;
+    let mut timings = serde_json::Map::new();
+    for phase in PHASES {
+        let ms: f64 = marks.iter().filter(|m| m.0 == phase).map(|m| m.1).sum();
+        timings.insert(phase.to_string(), serde_json::json!(ms));
+    }
+    timings.insert("total".to_string(), serde_json::json!(total));
+    let report = Report {
+        scenario: &scenario.id,
+        summary: s,
+        content_hash: &tables.content_hash,
+        valuation_classes: out.game.groups.len(),
+        valuation_cubes: out.game.class_cubes,
+        fairness_checks: out.fairness.checks,
+        humans: tables.humans.as_ref().map(|h| h.report_json()),
+        timings_ms: timings,
+    };
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    Ok(())
+}
+
+/// The report as text on stdout.
+fn print_text(scenario: &Scenario, out: &Synthesis, total: f64) {
+    let tables = &out.tables;
+    let s = &tables.summary;
+    println!("scenario {} ({})", scenario.id, scenario.title);
+    println!("  DFA states            {}", s.dfa_states);
+    println!("  robot                 {} states, {} actions", s.robot_states, s.robot_actions);
+    println!(
+        "  game (Def. 9)         {} player-1, {} player-2, {} random states",
+        s.states.player1, s.states.player2, s.states.random
+    );
+    println!(
+        "  after safety          {} player-1, {} player-2, {} random states",
+        s.states_after_safety.player1, s.states_after_safety.player2, s.states_after_safety.random
+    );
+    if s.robot_wins_alone {
+        println!("  the robot wins alone: no assumption on the human is needed");
+    } else {
+        println!("  safety assumption     {} edges at {} player-2 states", s.safety_edges, s.safety_states);
+        let proven = match s.fairness_proven_minimum {
+            Some(true) => " (proven minimum)",
+            Some(false) => " (minimum not proven within the budget)",
+            None => " (locally minimal)",
+        };
+        println!("  fairness assumption   {} edges{proven}", s.fairness_edges);
+    }
+    match (s.next_move_cycle_steps, &tables.next_move_error) {
+        (Some(c), _) => {
+            println!("  NextMove plan         {c}-step cycle after {} steps", s.next_move_prefix_steps.unwrap_or(0))
+        }
+        (None, Some(e)) => println!("  NextMove plan         none: {e}"),
+        (None, None) => {}
+    }
+    if let Some(h) = &tables.humans {
+        for r in &h.report {
+            println!(
+                "  {:<21} {} propositions; advised at {} states ({} exact, {} restricted), duties at {}",
+                format!("human {}", r.human),
+                r.propositions.len(),
+                r.advised_states,
+                r.exact_states,
+                r.restricted_states,
+                r.duty_states
+            );
+        }
+        for c in &h.costs {
+            let order: Vec<String> = c.order.iter().map(|&i| synthesis::HumanId(i).to_string()).collect();
+            println!(
+                "  split {:<15} {} restricted states, {} joint valuations lost, {} edges removed",
+                format!("{} first", order[0]),
+                c.restricted_states,
+                c.lost_valuations,
+                c.removed_edges
+            );
+        }
+        for r in &h.refused {
+            println!("  split refused         {}", r.reason);
+        }
+        println!(
+            "  mixed priorities      {}",
+            if h.mixed_sound { "sound (any order may be chosen at any step)" } else { "not sound" }
+        );
+    }
+    println!("  tables                {} ({} bytes)", tables.content_hash, tables.to_json().len());
+    println!("  time                  {total:.2} ms");
 }

@@ -46,31 +46,7 @@ async fn main() {
     web::install_hook();
     let mut app = App::new(web::now_ms());
     let mut loaded: Option<Loaded> = None;
-    // A study page hands over the server's session; otherwise the URL decides (pilot mode).
-    let parsed = match web::study_config() {
-        Some(json) => match serde_json::from_str::<StudyConfig>(&json) {
-            Ok(c) => {
-                app.study = true;
-                app.resume = c.resume;
-                let humans = c.room.as_ref().map_or(1, |r| r.humans);
-                app.remote = c.room.as_ref().map(remote::Remote::new);
-                Ok(params::Params {
-                    condition: c.condition,
-                    participant_id: Some(c.participant_id),
-                    study_id: c.study_id,
-                    session_id: c.session_id,
-                    seed: Some(c.seed),
-                    duration_s: c.duration_s,
-                    scenario: c.scenario,
-                    humans,
-                    priority: kitchen::crowd::Priority::Nearest,
-                    duty: kitchen::crowd::Duty::Every,
-                })
-            }
-            Err(e) => Err(format!("The study page passed a configuration the game cannot read: {e}")),
-        },
-        None => params::parse(&web::query(), None).map_err(|e| e.to_string()),
-    };
+    let parsed = params_of(&mut app);
     // The tables load while the start screen is up (its Start button waits for them).
     let mut loading = None;
     match parsed {
@@ -113,33 +89,7 @@ async fn main() {
         }
         frames += 1;
         app.now = web::now_ms();
-        let key = key_input();
-        if app.remote.is_some() {
-            // A seat in a room: Start says ready; the server starts the clock.
-            if app.screen == Screen::Start
-                && loaded.is_some()
-                && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
-                && let Some(r) = &mut app.remote
-                && !r.ready
-            {
-                r.ready = true;
-                web::room_send(&room_wire::ClientMsg::Ready.text());
-            }
-            app.update_remote(key);
-        } else if app.screen == Screen::Start
-            && let Some(l) = &loaded
-            && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
-        {
-            match l {
-                Loaded::One(k) => app.start(k.clone()),
-                Loaded::Many(c) => app.start_duo(c.clone()),
-            }
-        } else if app.duo.is_some() {
-            app.update_duo(duo::keys());
-        } else {
-            let any = key.is_some() || get_last_key_pressed().is_some() || is_mouse_button_pressed(MouseButton::Left);
-            app.update(key, any);
-        }
+        step(&mut app, loaded.as_ref(), key_input());
         if app.screen == Screen::End && !app.study && render::download_clicked() {
             let name = if app.duo.is_some() { "adviser-duo" } else { "adviser" };
             web::download(&format!("{name}-{}.jsonl", app.participant_id), app.log_text());
@@ -149,19 +99,86 @@ async fn main() {
         } else {
             render::draw(&app, kitchen.as_deref());
         }
-        let view = match (&app.duo, &app.remote) {
-            (Some(d), _) => d.published(),
-            (None, Some(r)) => r.published(),
-            (None, None) => {
-                app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default()
-            }
-        };
-        let screen = match (&app.screen, &kitchen) {
-            _ if app.paused.is_some() => "paused",
-            (Screen::Start, None) => "loading", // the start screen, its tables on the way
-            (s, _) => s.name(),
-        };
-        web::publish(&view, app.log_text(), screen);
+        publish(&app, kitchen.is_some());
         next_frame().await;
     }
+}
+
+/// The session's parameters: from the study page's configuration (a
+/// participant of a study, maybe in a room), else from the URL (pilot mode).
+fn params_of(app: &mut App) -> Result<params::Params, String> {
+    // A study page hands over the server's session; otherwise the URL decides (pilot mode).
+    // A study page hands over the server's session; otherwise the URL decides (pilot mode).
+    match web::study_config() {
+        Some(json) => match serde_json::from_str::<StudyConfig>(&json) {
+            Ok(c) => {
+                app.study = true;
+                app.resume = c.resume;
+                let humans = c.room.as_ref().map_or(1, |r| r.humans);
+                app.remote = c.room.as_ref().map(remote::Remote::new);
+                Ok(params::Params {
+                    condition: c.condition,
+                    participant_id: Some(c.participant_id),
+                    study_id: c.study_id,
+                    session_id: c.session_id,
+                    seed: Some(c.seed),
+                    duration_s: c.duration_s,
+                    scenario: c.scenario,
+                    humans,
+                    priority: kitchen::crowd::Priority::Nearest,
+                    duty: kitchen::crowd::Duty::Every,
+                })
+            }
+            Err(e) => Err(format!("The study page passed a configuration the game cannot read: {e}")),
+        },
+        None => params::parse(&web::query(), None).map_err(|e| e.to_string()),
+    }
+}
+
+/// One frame's input: Start, a room seat's move, or a key for the session.
+fn step(app: &mut App, loaded: Option<&Loaded>, key: Option<HumanInput>) {
+    if app.remote.is_some() {
+        // A seat in a room: Start says ready; the server starts the clock.
+        if app.screen == Screen::Start
+            && loaded.is_some()
+            && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
+            && let Some(r) = &mut app.remote
+            && !r.ready
+        {
+            r.ready = true;
+            web::room_send(&room_wire::ClientMsg::Ready.text());
+        }
+        app.update_remote(key);
+    } else if app.screen == Screen::Start
+        && let Some(l) = &loaded
+        && (render::start_clicked() || is_key_pressed(KeyCode::Enter))
+    {
+        match l {
+            Loaded::One(k) => app.start(k.clone()),
+            Loaded::Many(c) => app.start_duo(c.clone()),
+        }
+    } else if app.duo.is_some() {
+        app.update_duo(duo::keys());
+    } else {
+        let any = key.is_some() || get_last_key_pressed().is_some() || is_mouse_button_pressed(MouseButton::Left);
+        app.update(key, any);
+    }
+}
+
+/// What the page's tests and the study page read: the view, the log and
+/// the screen's name (`loaded`: the tables are in).
+fn publish(app: &App, loaded: bool) {
+    let view = match (&app.duo, &app.remote) {
+        (Some(d), _) => d.published(),
+        (None, Some(r)) => r.published(),
+        (None, None) => {
+            app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default()
+        }
+    };
+    let screen = match (&app.screen, loaded) {
+        _ if app.paused.is_some() => "paused",
+        (Screen::Start, false) => "loading", // the start screen, its tables on the way
+        (s, _) => s.name(),
+    };
+    web::publish(&view, app.log_text(), screen);
 }

@@ -82,8 +82,58 @@ struct Tally {
 
 async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, deadline: Instant) -> Tally {
     let mut t = Tally::default();
-    let mut c = Client::new(addr);
     let (in_tx, mut inbox) = tokio::sync::mpsc::unbounded_channel();
+    let Some(mut seats) = join(addr, opts, run, r, &in_tx, &mut t).await else { return t };
+    drop(in_tx);
+    let mut rounds = Rounds {
+        sent: HashMap::new(),
+        measured: std::collections::HashSet::new(),
+        k: seats.len(),
+        think: Duration::from_millis(opts.think_ms),
+    };
+    while !seats.iter().all(|s| s.ended) && Instant::now() < deadline {
+        let now = Instant::now();
+        for (i, s) in seats.iter_mut().enumerate() {
+            if s.due.is_some_and(|d| now >= d) {
+                s.due = None;
+                if !s.withdrawing && !s.pending && !s.ended {
+                    if s.tx.send_move(s.round, cycle_move(s.round, s.seat)).await.is_err() {
+                        t.errors += 1;
+                    }
+                    s.pending = true;
+                    rounds.sent.entry(s.round).or_insert_with(|| vec![None; rounds.k])[i] = Some(Instant::now());
+                }
+            }
+        }
+        let wake = seats.iter().filter_map(|s| s.due).min().unwrap_or(deadline).min(deadline);
+        let (i, v, arrived) = tokio::select! {
+            m = inbox.recv() => match m { Some(m) => m, None => break },
+            _ = tokio::time::sleep_until(wake.into()) => continue,
+        };
+        rounds.on_message(&mut seats[i], i, &v, arrived, &mut t).await;
+    }
+    if seats.iter().all(|s| s.ended) {
+        t.finished += 1;
+    }
+    t.rounds = seats.iter().map(|s| s.seen as u64).max().unwrap_or(0);
+    for s in seats {
+        t.sessions.push((s.session.clone(), s.seen));
+        s.tx.close().await;
+    }
+    t
+}
+
+/// Open a session and a socket for each seat of room `r`, their messages
+/// to `in_tx`; `None` (the error counted in `t`) if one cannot be had.
+async fn join(
+    addr: std::net::SocketAddr,
+    opts: &Options,
+    run: &str,
+    r: u32,
+    in_tx: &Inbox,
+    t: &mut Tally,
+) -> Option<Vec<Seat>> {
+    let mut c = Client::new(addr);
     let mut seats = Vec::new();
     for h in 0..opts.humans {
         let pid = format!("rooms-{run}-{r}-{h}");
@@ -95,7 +145,7 @@ async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, dea
                     other.map(|x| (x.status, String::from_utf8_lossy(&x.body).to_string()))
                 );
                 t.errors += 1;
-                return t;
+                return None;
             }
         };
         let session = reply.json()["session"].as_str().unwrap_or_default().to_string();
@@ -114,36 +164,29 @@ async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, dea
             Err(e) => {
                 eprintln!("room {r}: cannot connect: {e}");
                 t.errors += 1;
-                return t;
+                return None;
             }
         }
     }
-    drop(in_tx);
-    let think = Duration::from_millis(opts.think_ms);
-    // Per round: when each seat's move went out.
-    let mut sent: HashMap<u32, Vec<Option<Instant>>> = HashMap::new();
-    let mut measured = std::collections::HashSet::new();
-    let k = seats.len();
-    while !seats.iter().all(|s| s.ended) && Instant::now() < deadline {
-        let now = Instant::now();
-        for (i, s) in seats.iter_mut().enumerate() {
-            if s.due.is_some_and(|d| now >= d) {
-                s.due = None;
-                if !s.withdrawing && !s.pending && !s.ended {
-                    if s.tx.send_move(s.round, cycle_move(s.round, s.seat)).await.is_err() {
-                        t.errors += 1;
-                    }
-                    s.pending = true;
-                    sent.entry(s.round).or_insert_with(|| vec![None; k])[i] = Some(Instant::now());
-                }
-            }
-        }
-        let wake = seats.iter().filter_map(|s| s.due).min().unwrap_or(deadline).min(deadline);
-        let (i, v, arrived) = tokio::select! {
-            m = inbox.recv() => match m { Some(m) => m, None => break },
-            _ = tokio::time::sleep_until(wake.into()) => continue,
-        };
-        let s = &mut seats[i];
+    Some(seats)
+}
+
+/// Where every seat's socket messages arrive: (seat, message, when).
+type Inbox = tokio::sync::mpsc::UnboundedSender<(usize, serde_json::Value, Instant)>;
+
+/// A room's rounds while it runs: when each seat's move for a round went
+/// out, and which rounds were measured.
+struct Rounds {
+    sent: HashMap<u32, Vec<Option<Instant>>>,
+    measured: std::collections::HashSet<u32>,
+    /// Seats.
+    k: usize,
+    think: Duration,
+}
+
+impl Rounds {
+    /// Seat `i` (`s`) got message `v` at `arrived`.
+    async fn on_message(&mut self, s: &mut Seat, i: usize, v: &serde_json::Value, arrived: Instant, t: &mut Tally) {
         match v["type"].as_str().unwrap_or("") {
             "matched" => {
                 s.seat = v["seat"].as_u64().unwrap_or(0) as u32;
@@ -156,7 +199,7 @@ async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, dea
                 s.withdrawing = v["view"]["withdrawing"][s.seat as usize] == true;
                 s.pending = v["seats"][s.seat as usize]["pending"] == true;
                 if v["started"] == true {
-                    s.due = Some(arrived + think);
+                    s.due = Some(arrived + self.think);
                 }
             }
             "round" => {
@@ -165,10 +208,10 @@ async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, dea
                 s.seen = s.round;
                 s.withdrawing = v["view"]["withdrawing"][s.seat as usize] == true;
                 s.pending = v["seats"][s.seat as usize]["pending"] == true;
-                s.due = Some(arrived + think);
+                s.due = Some(arrived + self.think);
                 // The first seat to see a round measures it, from the last move sent for it.
-                let first = measured.insert(index);
-                if let Some(times) = sent.remove(&index).filter(|_| first) {
+                let first = self.measured.insert(index);
+                if let Some(times) = self.sent.remove(&index).filter(|_| first) {
                     let defaulted =
                         v["record"]["seats"].as_array().is_some_and(|a| a.iter().any(|x| x["defaulted"] == true));
                     // Seats withdrawing by themselves send nothing; the last move sent completed the round.
@@ -184,7 +227,7 @@ async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, dea
                     if s.tx.send_move(s.round, "wait").await.is_err() {
                         t.errors += 1;
                     }
-                    sent.entry(s.round).or_insert_with(|| vec![None; k])[i] = Some(Instant::now());
+                    self.sent.entry(s.round).or_insert_with(|| vec![None; self.k])[i] = Some(Instant::now());
                 }
                 Some("withdrawing") | Some("already_moved") | Some("room_ended") => {}
                 other => {
@@ -202,15 +245,6 @@ async fn room(addr: std::net::SocketAddr, opts: &Options, run: &str, r: u32, dea
             _ => {}
         }
     }
-    if seats.iter().all(|s| s.ended) {
-        t.finished += 1;
-    }
-    t.rounds = seats.iter().map(|s| s.seen as u64).max().unwrap_or(0);
-    for s in seats {
-        t.sessions.push((s.session.clone(), s.seen));
-        s.tx.close().await;
-    }
-    t
 }
 
 /// Run rooms against a server whose study has several humans per room.

@@ -429,7 +429,9 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     let in_core: Vec<bool> = (0..n)
         .flat_map(|x| {
             let (g, core) = (&g, &core);
-            g.edges_of(x).iter().map(move |e| core[x] && g.outs_of(e).iter().all(|o| o.completes || core[o.to as usize]))
+            g.edges_of(x)
+                .iter()
+                .map(move |e| core[x] && g.outs_of(e).iter().all(|o| o.completes || core[o.to as usize]))
         })
         .collect();
     let core_edges = CoreEdges { first_edge: &g.first_edge, in_core };

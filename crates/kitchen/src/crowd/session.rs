@@ -538,7 +538,18 @@ impl CrowdSession {
             s.fading = true;
         }
         let order = plan.order;
-        Some(CrowdTransition { robot, stepped, order, advice, judged, joint_sigma, invs, robot_inv, dfa: advance.dfa, reset })
+        Some(CrowdTransition {
+            robot,
+            stepped,
+            order,
+            advice,
+            judged,
+            joint_sigma,
+            invs,
+            robot_inv,
+            dfa: advance.dfa,
+            reset,
+        })
     }
 
     /// The record of step `t`, taken with `inputs` (the state is the one after it).

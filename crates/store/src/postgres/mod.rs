@@ -25,11 +25,11 @@ use kitchen::Condition;
 use tokio_postgres::{NoTls, Row};
 
 use self::decode::{Param, condition, session_row, u32_of};
-use crate::columns::SESSION_COLUMNS;
 #[cfg(feature = "testing")]
 pub use self::schema::scratch_database;
 use self::schema::{connect, migrate};
 use super::jobs::Writer;
+use crate::columns::SESSION_COLUMNS;
 use crate::error::StoreError;
 use study::rows::{ConditionCounts, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
 

@@ -12,10 +12,10 @@ use tokio::sync::mpsc;
 use tokio_postgres::{Client, Statement, Transaction};
 
 use super::decode::{Param, session_row, u32_of};
-use crate::columns::SESSION_COLUMNS;
 use super::schema::connect;
-use crate::error::StoreError;
+use crate::columns::SESSION_COLUMNS;
 use crate::driver::{GroupWriter, Grouped, drive};
+use crate::error::StoreError;
 use crate::jobs::{Ask, Job};
 use study::rows::{Append, Appended, Created, Durability, NewSession, SessionRow};
 

@@ -15,10 +15,10 @@ use rusqlite::{Connection, OptionalExtension, params};
 use tokio::sync::mpsc;
 
 use self::decode::{condition, session_row};
-use crate::columns::SESSION_COLUMNS;
-use super::error::StoreError;
 use super::driver::{GroupWriter, Grouped, drive};
+use super::error::StoreError;
 use super::jobs::{Job, Writer};
+use crate::columns::SESSION_COLUMNS;
 use study::rows::{
     Append, Appended, ConditionCounts, Created, Durability, LineRef, NewSession, RoomRow, SessionFilter, SessionRow,
     StageTimes,
