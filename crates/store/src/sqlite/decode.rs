@@ -2,10 +2,10 @@
 //! SQLite's rows (the columns and their decoding are `crate::columns`).
 
 use kitchen::Condition;
-use rusqlite::Row;
+use rusqlite::{Connection, OptionalExtension, Row};
 use study::rows::{RoomRow, SessionRow};
 
-use crate::columns::{self, Cells};
+use crate::columns::{self, Cells, SESSION_COLUMNS};
 
 /// A stored condition's name as a condition.
 pub(super) fn condition(s: String) -> rusqlite::Result<Condition> {
@@ -53,4 +53,11 @@ pub(super) fn session_row(r: &Row<'_>) -> rusqlite::Result<SessionRow> {
 /// A room row without its seats from the columns of `ROOM_COLUMNS` (for `query_map`).
 pub(super) fn room_head(r: &Row<'_>) -> rusqlite::Result<RoomRow> {
     columns::room_head(r)
+}
+
+/// The session of key `session`, if stored.
+pub(super) fn get_session(conn: &Connection, session: &str) -> rusqlite::Result<Option<SessionRow>> {
+    conn.prepare_cached(&format!("SELECT {SESSION_COLUMNS} FROM sessions WHERE session = ?1"))?
+        .query_row([session], session_row)
+        .optional()
 }
