@@ -8,7 +8,8 @@ use layout::{HumanId, HumanInput, HumanMove, Inventory, Pose, Target, TrayId};
 
 use super::index::{Crowd, CrowdOptions};
 use super::log::{CrowdLog, CrowdResult};
-use super::session::{CrowdError, CrowdOutcome, CrowdRecord, CrowdSession};
+use super::record::CrowdRecord;
+use super::session::{CrowdError, CrowdOutcome, CrowdSession};
 use crate::advice::Advice;
 use crate::bots::{Bot, BotKind};
 use crate::condition::Condition;

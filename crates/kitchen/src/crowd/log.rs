@@ -7,7 +7,8 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::index::{Crowd, CrowdOptions};
-use super::session::{Controller, CrowdOutcome, CrowdRecord, CrowdSession, SeatRound};
+use super::record::{Controller, CrowdRecord, SeatRound};
+use super::session::{CrowdOutcome, CrowdSession};
 use crate::condition::Condition;
 use crate::events::LogEnd;
 use crate::log::{LogError, build_version};

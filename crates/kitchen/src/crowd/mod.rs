@@ -9,6 +9,8 @@
 mod bots;
 mod index;
 mod log;
+mod plan;
+mod record;
 mod session;
 
 pub use bots::{
@@ -17,6 +19,5 @@ pub use bots::{
 };
 pub use index::{Crowd, CrowdOptions, Duty, Priority};
 pub use log::{CROWD_LOG_FORMAT, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
-pub use session::{
-    Controller, CrowdError, CrowdOutcome, CrowdRecord, CrowdSession, CrowdState, CrowdView, HumanCounters, SeatRound,
-};
+pub use record::{Controller, CrowdRecord, CrowdState, CrowdView, HumanCounters, SeatRound};
+pub use session::{CrowdError, CrowdOutcome, CrowdSession};
