@@ -13,13 +13,13 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use crate::auth::Researcher;
-use crate::batch::{self, Replayed, Rules};
 use crate::body::{JsonBody, too_large};
 pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::error::{AppError, ErrorCode};
 pub use crate::live::Live;
 use crate::ratelimit::ClientAddr;
 use store::{Append, Appended, Created, NewSession, Progress};
+use study::batch::{self, Replayed, Rules};
 use study::ids::{now_ms, random_hex, random_u64};
 
 use crate::app::AppState;

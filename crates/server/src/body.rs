@@ -13,7 +13,7 @@ pub const MAX_BODY: usize = 64 << 10;
 /// Most lines in one batch.
 pub const MAX_BATCH_LINES: usize = 2000;
 /// Longest log line (bytes).
-pub const MAX_LINE: usize = 64 << 10;
+pub use study::batch::MAX_LINE;
 /// A body over its cap is still read (and dropped) up to this size, so the
 /// client gets its 413; beyond it the connection is closed.
 pub const MAX_DRAIN: usize = 16 << 20;

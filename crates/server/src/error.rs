@@ -9,163 +9,11 @@ use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use serde_json::{Value, json};
 
-/// The stable, machine-readable code of a refusal.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum ErrorCode {
-    /// 400: the body is not JSON.
-    MalformedJson,
-    /// 422: the JSON has wrong types, missing or unknown fields, or bad values.
-    InvalidBody,
-    /// 415: the body is not declared as JSON.
-    UnsupportedMediaType,
-    /// 413: the body is over its cap.
-    BodyTooLarge,
-    /// 404: no such session.
-    UnknownSession,
-    /// 401: the route needs the researcher token.
-    Unauthorized,
-    /// 422: the requested condition cannot be chosen.
-    ConditionNotAllowed,
-    /// 409: this participant finished the study already.
-    AlreadyParticipated,
-    /// 409: the study has all its participants.
-    StudyFull,
-    /// 409: a batch starts past the stored lines.
-    Gap,
-    /// 409: a batch's line differs from the stored one.
-    Conflict,
-    /// 409: the session is finished.
-    Finished,
-    /// 409: the log's end line is stored already.
-    LogComplete,
-    /// 409: the server's tables changed since the session started.
-    TablesChanged,
-    /// 422: a log line is not a log line.
-    MalformedLine,
-    /// 422: the log header does not match the session.
-    HeaderMismatch,
-    /// 422: a step differs from its replay.
-    ReplayMismatch,
-    /// 422: a questionnaire answer is invalid.
-    InvalidAnswer,
-    /// 409: the session cannot finish yet.
-    Incomplete,
-    /// 404: no such route or file.
-    NotFound,
-    /// 404: the game is not built.
-    NotBuilt,
-    /// 405: the route does not take this method.
-    MethodNotAllowed,
-    /// 403: a pilot link whose token does not sign its condition.
-    PilotLinkInvalid,
-    /// 429: too many sessions from one address; `Retry-After` says when to try again.
-    TooManySessions,
-    /// 500: an internal error (logged).
-    Internal,
-    /// 503: the database cannot be reached just now (PostgreSQL restarting,
-    /// a network failure); nothing was stored, `Retry-After` says when to
-    /// send again.
-    StoreUnavailable,
-}
+pub use study::codes::ErrorCode;
 
-impl ErrorCode {
-    /// Every code, in declaration order.
-    pub const ALL: [ErrorCode; 26] = [
-        ErrorCode::MalformedJson,
-        ErrorCode::InvalidBody,
-        ErrorCode::UnsupportedMediaType,
-        ErrorCode::BodyTooLarge,
-        ErrorCode::UnknownSession,
-        ErrorCode::Unauthorized,
-        ErrorCode::ConditionNotAllowed,
-        ErrorCode::AlreadyParticipated,
-        ErrorCode::StudyFull,
-        ErrorCode::Gap,
-        ErrorCode::Conflict,
-        ErrorCode::Finished,
-        ErrorCode::LogComplete,
-        ErrorCode::TablesChanged,
-        ErrorCode::MalformedLine,
-        ErrorCode::HeaderMismatch,
-        ErrorCode::ReplayMismatch,
-        ErrorCode::InvalidAnswer,
-        ErrorCode::Incomplete,
-        ErrorCode::NotFound,
-        ErrorCode::NotBuilt,
-        ErrorCode::MethodNotAllowed,
-        ErrorCode::PilotLinkInvalid,
-        ErrorCode::TooManySessions,
-        ErrorCode::Internal,
-        ErrorCode::StoreUnavailable,
-    ];
-
-    /// The stable name sent as `code`.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            ErrorCode::MalformedJson => "malformed_json",
-            ErrorCode::InvalidBody => "invalid_body",
-            ErrorCode::UnsupportedMediaType => "unsupported_media_type",
-            ErrorCode::BodyTooLarge => "body_too_large",
-            ErrorCode::UnknownSession => "unknown_session",
-            ErrorCode::Unauthorized => "unauthorized",
-            ErrorCode::ConditionNotAllowed => "condition_not_allowed",
-            ErrorCode::AlreadyParticipated => "already_participated",
-            ErrorCode::StudyFull => "study_full",
-            ErrorCode::Gap => "gap",
-            ErrorCode::Conflict => "conflict",
-            ErrorCode::Finished => "finished",
-            ErrorCode::LogComplete => "log_complete",
-            ErrorCode::TablesChanged => "tables_changed",
-            ErrorCode::MalformedLine => "malformed_line",
-            ErrorCode::HeaderMismatch => "header_mismatch",
-            ErrorCode::ReplayMismatch => "replay_mismatch",
-            ErrorCode::InvalidAnswer => "invalid_answer",
-            ErrorCode::Incomplete => "incomplete",
-            ErrorCode::NotFound => "not_found",
-            ErrorCode::NotBuilt => "not_built",
-            ErrorCode::MethodNotAllowed => "method_not_allowed",
-            ErrorCode::PilotLinkInvalid => "pilot_link_invalid",
-            ErrorCode::TooManySessions => "too_many_sessions",
-            ErrorCode::Internal => "internal",
-            ErrorCode::StoreUnavailable => "store_unavailable",
-        }
-    }
-
-    /// The HTTP status the code is answered with.
-    pub fn status(self) -> StatusCode {
-        match self {
-            ErrorCode::MalformedJson => StatusCode::BAD_REQUEST,
-            ErrorCode::Unauthorized => StatusCode::UNAUTHORIZED,
-            ErrorCode::UnknownSession | ErrorCode::NotFound | ErrorCode::NotBuilt => StatusCode::NOT_FOUND,
-            ErrorCode::MethodNotAllowed => StatusCode::METHOD_NOT_ALLOWED,
-            ErrorCode::PilotLinkInvalid => StatusCode::FORBIDDEN,
-            ErrorCode::TooManySessions => StatusCode::TOO_MANY_REQUESTS,
-            ErrorCode::BodyTooLarge => StatusCode::PAYLOAD_TOO_LARGE,
-            ErrorCode::UnsupportedMediaType => StatusCode::UNSUPPORTED_MEDIA_TYPE,
-            ErrorCode::InvalidBody
-            | ErrorCode::ConditionNotAllowed
-            | ErrorCode::MalformedLine
-            | ErrorCode::HeaderMismatch
-            | ErrorCode::ReplayMismatch
-            | ErrorCode::InvalidAnswer => StatusCode::UNPROCESSABLE_ENTITY,
-            ErrorCode::AlreadyParticipated
-            | ErrorCode::StudyFull
-            | ErrorCode::Gap
-            | ErrorCode::Conflict
-            | ErrorCode::Finished
-            | ErrorCode::LogComplete
-            | ErrorCode::TablesChanged
-            | ErrorCode::Incomplete => StatusCode::CONFLICT,
-            ErrorCode::Internal => StatusCode::INTERNAL_SERVER_ERROR,
-            ErrorCode::StoreUnavailable => StatusCode::SERVICE_UNAVAILABLE,
-        }
-    }
-}
-
-impl std::fmt::Display for ErrorCode {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.as_str())
-    }
+/// The HTTP status `code` is answered with.
+fn status_of(code: ErrorCode) -> StatusCode {
+    StatusCode::from_u16(code.http_status()).unwrap_or(StatusCode::INTERNAL_SERVER_ERROR)
 }
 
 /// A refusal (4xx) or an internal error (500).
@@ -186,7 +34,7 @@ pub struct AppError {
 impl AppError {
     /// A refusal with the code's status.
     pub fn new(code: ErrorCode, message: impl Into<String>) -> AppError {
-        AppError { status: code.status(), code, message: message.into(), details: Value::Null, retry_after_s: None }
+        AppError { status: status_of(code), code, message: message.into(), details: Value::Null, retry_after_s: None }
     }
 
     /// With extra body fields.
@@ -230,6 +78,12 @@ impl AppError {
     pub fn internal(cause: impl std::fmt::Display) -> AppError {
         tracing::error!("internal error: {cause}");
         AppError::new(ErrorCode::Internal, "internal error")
+    }
+}
+
+impl From<study::batch::Refusal> for AppError {
+    fn from(r: study::batch::Refusal) -> AppError {
+        AppError::new(r.code, r.message).with(r.details)
     }
 }
 
@@ -312,8 +166,8 @@ mod tests {
     fn every_code_but_internal_and_store_unavailable_is_a_client_error() {
         for c in ErrorCode::ALL {
             let server_side = matches!(c, ErrorCode::Internal | ErrorCode::StoreUnavailable);
-            assert_eq!(c.status().is_client_error(), !server_side, "{c}");
-            assert_eq!(c.status().is_server_error(), server_side, "{c}");
+            assert_eq!(status_of(c).is_client_error(), !server_side, "{c}");
+            assert_eq!(status_of(c).is_server_error(), server_side, "{c}");
         }
     }
 }

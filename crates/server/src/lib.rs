@@ -20,7 +20,6 @@
 pub mod api;
 pub mod app;
 pub mod auth;
-pub mod batch;
 pub mod body;
 pub mod dashboard;
 pub mod error;

@@ -17,6 +17,8 @@
 //! assert!(study::questionnaire::validate(&answers).is_ok());
 //! ```
 
+pub mod batch;
+pub mod codes;
 pub mod file;
 pub mod ids;
 pub mod questionnaire;

@@ -8,9 +8,45 @@ use std::sync::Arc;
 use kitchen::{EventCheck, EventLine, Kitchen, LogHeader, Options, Session};
 use serde_json::json;
 
-use crate::body::MAX_LINE;
-use crate::error::{AppError, ErrorCode};
-use store::SessionRow;
+use crate::codes::ErrorCode;
+use crate::rows::SessionRow;
+
+/// The most bytes one log line may have.
+pub const MAX_LINE: usize = 64 << 10;
+
+/// Why a batch is refused: a stable code (with its HTTP status), a message
+/// for people and the fields the answer's body carries (`line`, `stored`,
+/// `field`, ...).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refusal {
+    /// The stable code.
+    pub code: ErrorCode,
+    /// For people.
+    pub message: String,
+    /// Extra body fields (`null` if none).
+    pub details: serde_json::Value,
+}
+
+impl Refusal {
+    /// A refusal without details.
+    pub fn new(code: ErrorCode, message: impl Into<String>) -> Refusal {
+        Refusal { code, message: message.into(), details: serde_json::Value::Null }
+    }
+
+    /// With extra body fields.
+    pub fn with(mut self, details: serde_json::Value) -> Refusal {
+        self.details = details;
+        self
+    }
+}
+
+impl std::fmt::Display for Refusal {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.code, self.message)
+    }
+}
+
+impl std::error::Error for Refusal {}
 
 /// What the checks need of the study.
 #[derive(Clone, Debug)]
@@ -36,9 +72,9 @@ pub struct Replayed {
 
 /// A batch may start at a stored line or right after the last one: 409 `gap`
 /// otherwise.
-pub fn check_start(from: u32, stored: u32) -> Result<(), AppError> {
+pub fn check_start(from: u32, stored: u32) -> Result<(), Refusal> {
     if from > stored {
-        return Err(AppError::new(
+        return Err(Refusal::new(
             ErrorCode::Gap,
             format!("the batch starts at line {from} but the server holds {stored} lines"),
         )
@@ -49,11 +85,11 @@ pub fn check_start(from: u32, stored: u32) -> Result<(), AppError> {
 
 /// The sent lines that overlap the stored ones (`held`, from line `from` on)
 /// must be identical: 409 `conflict` at the first that differs.
-pub fn check_overlap(from: u32, stored: u32, held: &[String], sent: &[String]) -> Result<(), AppError> {
+pub fn check_overlap(from: u32, stored: u32, held: &[String], sent: &[String]) -> Result<(), Refusal> {
     for (i, (a, b)) in held.iter().zip(sent).enumerate() {
         if a != b {
             let n = from + i as u32;
-            return Err(AppError::new(ErrorCode::Conflict, format!("line {n} differs from the line the server holds"))
+            return Err(Refusal::new(ErrorCode::Conflict, format!("line {n} differs from the line the server holds"))
                 .with(json!({ "line": n, "stored": stored })));
         }
     }
@@ -62,18 +98,18 @@ pub fn check_overlap(from: u32, stored: u32, held: &[String], sent: &[String]) -
 
 /// New lines go only to an open log: 409 `finished`, `log_complete` or
 /// `tables_changed` (the server's tables hash is `tables_hash`).
-pub fn check_open(row: &SessionRow, tables_hash: &str) -> Result<(), AppError> {
+pub fn check_open(row: &SessionRow, tables_hash: &str) -> Result<(), Refusal> {
     let stored = row.stored;
     if row.finished_ms.is_some() {
-        return Err(AppError::new(ErrorCode::Finished, "the session is finished; its log is closed")
+        return Err(Refusal::new(ErrorCode::Finished, "the session is finished; its log is closed")
             .with(json!({ "stored": stored })));
     }
     if row.ended {
-        return Err(AppError::new(ErrorCode::LogComplete, "the log's end line is stored already")
+        return Err(Refusal::new(ErrorCode::LogComplete, "the log's end line is stored already")
             .with(json!({ "stored": stored })));
     }
     if row.tables_hash != tables_hash {
-        return Err(AppError::new(
+        return Err(Refusal::new(
             ErrorCode::TablesChanged,
             "the server's tables changed since this session started; it cannot go on",
         ));
@@ -83,21 +119,21 @@ pub fn check_open(row: &SessionRow, tables_hash: &str) -> Result<(), AppError> {
 
 /// 422 `malformed_line`: the record is right but not written as its
 /// canonical line (the store keeps exactly one JSON line per record).
-fn not_canonical(line: u32, what: &str) -> AppError {
-    AppError::new(
+fn not_canonical(line: u32, what: &str) -> Refusal {
+    Refusal::new(
         ErrorCode::MalformedLine,
         format!("line {line}: {what} is not in its canonical form (one line, as the kitchen serializes it)"),
     )
     .with(json!({ "line": line, "canonical": false }))
 }
 
-fn mismatch(line: u32, field: &str, message: String) -> AppError {
-    AppError::new(ErrorCode::ReplayMismatch, format!("line {line}: {message}"))
+fn mismatch(line: u32, field: &str, message: String) -> Refusal {
+    Refusal::new(ErrorCode::ReplayMismatch, format!("line {line}: {message}"))
         .with(json!({ "line": line, "field": field }))
 }
 
-fn header_mismatch(field: &str, logged: impl std::fmt::Display, want: impl std::fmt::Display) -> AppError {
-    AppError::new(
+fn header_mismatch(field: &str, logged: impl std::fmt::Display, want: impl std::fmt::Display) -> Refusal {
+    Refusal::new(
         ErrorCode::HeaderMismatch,
         format!("line 0: the header's `{field}` is {logged}, the session's is {want}"),
     )
@@ -106,9 +142,9 @@ fn header_mismatch(field: &str, logged: impl std::fmt::Display, want: impl std::
 
 /// Line 0 must be a log header that matches the session's row and the
 /// study's options.
-pub fn check_header(rules: &Rules<'_>, row: &SessionRow, text: &str) -> Result<LogHeader, AppError> {
+pub fn check_header(rules: &Rules<'_>, row: &SessionRow, text: &str) -> Result<LogHeader, Refusal> {
     let h: LogHeader = serde_json::from_str(text).map_err(|e| {
-        AppError::new(ErrorCode::MalformedLine, format!("line 0: not a log header: {e}")).with(json!({ "line": 0 }))
+        Refusal::new(ErrorCode::MalformedLine, format!("line 0: not a log header: {e}")).with(json!({ "line": 0 }))
     })?;
     let show = |o: &Option<String>| o.as_deref().map_or_else(|| "absent".to_string(), |s| format!("\"{s}\""));
     if h.format != kitchen::LOG_FORMAT || h.version != kitchen::LOG_VERSION {
@@ -157,12 +193,12 @@ pub fn check_new_lines(
     mut state: Replayed,
     stored: u32,
     new: &[String],
-) -> Result<Replayed, AppError> {
+) -> Result<Replayed, Refusal> {
     let max_steps = rules.options.max_steps();
     for (i, text) in new.iter().enumerate() {
         let n = stored + i as u32;
         if text.len() > MAX_LINE {
-            return Err(AppError::new(ErrorCode::MalformedLine, format!("line {n} is over {MAX_LINE} bytes"))
+            return Err(Refusal::new(ErrorCode::MalformedLine, format!("line {n} is over {MAX_LINE} bytes"))
                 .with(json!({ "line": n })));
         }
         if n == 0 {
@@ -204,13 +240,13 @@ pub fn check_new_lines(
             ));
         }
         let t = kitchen::check_canonical_step_line(sess, steps, text).map_err(|e| match e {
-            kitchen::LogError::Divergence { field, expected, found, .. } => AppError::new(
+            kitchen::LogError::Divergence { field, expected, found, .. } => Refusal::new(
                 ErrorCode::ReplayMismatch,
                 format!("line {n}: `{field}` differs: the log says {expected}, the replay gives {found}"),
             )
             .with(json!({ "line": n, "field": field, "logged": expected, "replayed": found })),
             kitchen::LogError::Malformed { message, .. } => {
-                AppError::new(ErrorCode::MalformedLine, format!("line {n}: {message}")).with(json!({ "line": n }))
+                Refusal::new(ErrorCode::MalformedLine, format!("line {n}: {message}")).with(json!({ "line": n }))
             }
             other => mismatch(n, "record", other.to_string()),
         })?;
@@ -224,7 +260,7 @@ mod tests {
     use super::*;
     use kitchen::{BotKind, Condition};
 
-    use store::Progress;
+    use crate::rows::Progress;
 
     fn kitchen() -> Arc<Kitchen> {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenarios/burger-study.toml");
@@ -268,7 +304,7 @@ mod tests {
         (row, lines, options)
     }
 
-    fn code(r: Result<Replayed, AppError>) -> &'static str {
+    fn code(r: Result<Replayed, Refusal>) -> &'static str {
         r.err().map_or("ok", |e| e.code.as_str())
     }
 
