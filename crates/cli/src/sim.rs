@@ -52,7 +52,7 @@ pub fn run_simulate(args: &SimulateArgs) -> Result<Outcome> {
             eprintln!("--bot with several names, --priority and --duty are for kitchens with several humans");
             return Ok(Outcome::BadInput);
         }
-        match Kitchen::new(tables.clone()) {
+        match Kitchen::new(tables.clone()).and_then(|k| k.supports(args.condition).map(|()| k)) {
             Ok(k) => Some(Arc::new(k)),
             Err(e) => {
                 eprintln!("{e}");

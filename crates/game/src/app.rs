@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use kitchen::{Kitchen, Log, LogEnd, Options, Session, StepOutcome, StepRecord, View};
+use kitchen::{Condition, Kitchen, Log, LogEnd, Options, Session, StepOutcome, StepRecord, View};
 use layout::HumanInput;
 
 use crate::params::Params;
@@ -122,7 +122,7 @@ impl Loaded {
 }
 
 /// The tables as the page asked for them: `humans` must be their kitchen's.
-pub fn load(tables: tables::Tables, humans: u32) -> Result<Loaded, String> {
+pub fn load(tables: tables::Tables, humans: u32, condition: Condition) -> Result<Loaded, String> {
     let k = tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans()) as u32;
     if k != humans {
         return Err(format!(
@@ -132,7 +132,9 @@ pub fn load(tables: tables::Tables, humans: u32) -> Result<Loaded, String> {
         ));
     }
     if humans == 1 {
-        return Kitchen::new(tables).map(|k| Loaded::One(Arc::new(k))).map_err(|e| e.to_string());
+        let k = Kitchen::new(tables).map_err(|e| e.to_string())?;
+        k.supports(condition).map_err(|e| e.to_string())?;
+        return Ok(Loaded::One(Arc::new(k)));
     }
     let k = Kitchen::with_humans(tables).map_err(|e| e.to_string())?;
     kitchen::Crowd::new(Arc::new(k)).map(|c| Loaded::Many(Arc::new(c))).map_err(|e| e.to_string())

@@ -52,13 +52,13 @@ async fn main() {
     match parsed {
         Ok(p) => {
             let path = format!("tables/{}.json", p.scenario);
-            let humans = p.humans;
+            let (humans, condition) = (p.humans, p.condition);
             app.params = Some(p);
             loading = Some(macroquad::experimental::coroutines::start_coroutine(async move {
                 match macroquad::file::load_string(&path).await {
                     Ok(text) => tables::Tables::from_json_as_written(&text)
                         .map_err(|e| e.to_string())
-                        .and_then(|t| load(t, humans))
+                        .and_then(|t| load(t, humans, condition))
                         .map_err(|e| format!("The advice tables {path} cannot be used: {e}")),
                     Err(e) => Err(format!("The advice tables {path} could not be loaded: {e}")),
                 }

@@ -24,6 +24,19 @@ pub enum KitchenError {
     /// The tables do not fit together.
     #[error("inconsistent tables: {0}")]
     Inconsistent(String),
+    /// The condition shows advice the tables do not hold: `next-move`
+    /// without a NextMove plan would show nothing at all.
+    #[error(
+        "the tables of scenario `{scenario}` hold no NextMove plan ({reason}), so the `{condition}` condition would show no advice; give the planner a larger budget (`adviser synth --plan-max-states`), pick a smaller kitchen, or leave `{condition}` out"
+    )]
+    NoAdvice {
+        /// The scenario.
+        scenario: String,
+        /// The condition that needs the advice.
+        condition: crate::Condition,
+        /// Why the tables have no plan (the synthesis's words).
+        reason: String,
+    },
 }
 
 /// "No entry" in the dense lookups.
@@ -158,6 +171,20 @@ impl Kitchen {
             advice_bits,
             advice_text,
         })
+    }
+
+    /// Whether the tables hold the advice `condition` shows: every
+    /// condition but `next-move` needs only the assumptions (always there);
+    /// `next-move` needs a NextMove plan.
+    pub fn supports(&self, condition: crate::Condition) -> Result<(), KitchenError> {
+        if condition != crate::Condition::NextMove || self.policy.is_some() {
+            return Ok(());
+        }
+        let reason = match &self.tables.next_move_error {
+            Some(e) => e.clone(),
+            None => "the tables were made without one".to_string(),
+        };
+        Err(KitchenError::NoAdvice { scenario: self.tables.scenario.id.clone(), condition, reason })
     }
 
     /// The human's possible steps from `pose`: (next pose, move), in the layout's order.

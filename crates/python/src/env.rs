@@ -123,8 +123,8 @@ impl KitchenCore {
         if num_envs == 0 || max_steps == 0 {
             return Err(PyValueError::new_err("num_envs and max_steps must be positive"));
         }
-        let kitchen = tables.kitchen()?;
         let condition = condition_of(condition)?;
+        let kitchen = tables.kitchen_for(condition)?;
         let options = Options { reset_on_violation, ..Options::default() };
         let envs = (0..num_envs).map(|i| Session::new(Arc::clone(&kitchen), condition, i as u64, options)).collect();
         Ok(KitchenCore {

@@ -52,7 +52,8 @@ impl PySession {
         if o.step_ms == 0 {
             return Err(PyValueError::new_err("step_ms must be positive"));
         }
-        let session = Session::new(tables.kitchen()?, condition_of(condition)?, seed, o);
+        let condition = condition_of(condition)?;
+        let session = Session::new(tables.kitchen_for(condition)?, condition, seed, o);
         let log = Log::new(&session, seed, participant_id.unwrap_or("python"));
         Ok(PySession { session, log })
     }
@@ -139,8 +140,8 @@ pub(crate) fn simulate(
     seed: u64,
     steps: Option<u32>,
 ) -> PyResult<PyObject> {
-    let k = tables.kitchen()?;
     let condition = condition_of(condition)?;
+    let k = tables.kitchen_for(condition)?;
     let bot: BotKind = bot.parse().map_err(|e: kitchen::UnknownBot| PyValueError::new_err(e.to_string()))?;
     let opts = Options::default();
     let steps = steps.unwrap_or_else(|| opts.max_steps());

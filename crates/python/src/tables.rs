@@ -68,6 +68,14 @@ impl PyTables {
         })
     }
 
+    /// [`PyTables::kitchen`] for sessions under `condition`, refused when the
+    /// tables do not hold its advice (next-move without a NextMove plan).
+    pub(crate) fn kitchen_for(&self, condition: kitchen::Condition) -> PyResult<Arc<Kitchen>> {
+        let k = self.kitchen()?;
+        k.supports(condition).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(k)
+    }
+
     /// The index for sessions of several humans (one human's kitchen: indexed now).
     pub(crate) fn crowd(&self) -> PyResult<Arc<kitchen::Crowd>> {
         if let Some(c) = &self.crowd {

@@ -219,3 +219,20 @@ def test_two_humans_step_replay_and_simulate_like_the_command_line(adviser_bin):
         adviser.simulate_crowd(duo, "least-limiting", ["compliant"], 1, 0, priority="loudest")
     with pytest.raises(ValueError, match="3 bots for 2 humans"):
         adviser.simulate_crowd(duo, "least-limiting", ["compliant", "random", "ignorer"], 1, 0)
+
+
+def test_next_move_without_a_plan_is_refused_not_run_without_advice(adviser_bin, tmp_path):
+    # Regression: tables without a NextMove plan gave next-move sessions that showed no advice.
+    out = tmp_path / "no-plan.json"
+    path = ROOT / "assets" / "scenarios" / "burger-study.toml"
+    subprocess.run([adviser_bin, "synth", str(path), "--no-next-move", "-o", str(out)], check=True, capture_output=True)
+    t = adviser.Tables.from_json(out.read_text())
+    for make in (
+        lambda: adviser.Session(t, "next-move", 1),
+        lambda: adviser.simulate(t, "next-move", "compliant", 2, 0),
+        lambda: adviser.KitchenCore(t, "next-move", 1, 10, 1.0),
+    ):
+        with pytest.raises(ValueError, match="NextMove plan"):
+            make()
+    # The other conditions need no plan.
+    adviser.Session(t, "least-limiting", 1)

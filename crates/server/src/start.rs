@@ -104,6 +104,10 @@ pub(crate) fn load_tables(scenarios: &Path, study_file: &Path, study: &Study) ->
     }
     let kitchen = if study.rooms.is_some() { Kitchen::with_humans(tables) } else { Kitchen::new(tables) }
         .map_err(|e| invalid(&e))?;
+    // A condition whose advice the tables do not hold would run without any.
+    for &c in &study.conditions {
+        kitchen.supports(c).map_err(|e| StartError::Invalid(format!("{}: {e}", study_file.display())))?;
+    }
     let kitchen = Arc::new(kitchen);
     let crowd = match &study.rooms {
         Some(_) => Some(Arc::new(kitchen::Crowd::new(Arc::clone(&kitchen)).map_err(|e| invalid(&e))?)),

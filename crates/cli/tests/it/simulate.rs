@@ -216,3 +216,35 @@ fn two_human_options_are_checked() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("one human"), "{}", text(&o.stderr));
 }
+
+/// Guards the next-move condition against tables without a NextMove plan:
+/// `adviser simulate` ran such sessions with no advice at all.
+#[test]
+fn next_move_on_tables_without_a_plan_is_bad_input() {
+    let dir = tmp("no-plan");
+    let tables = dir.join("no-plan.json");
+    let study = scenario("burger-study.toml");
+    let o = adviser(&["synth", &study, "--no-next-move", "-o", tables.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let run = |condition: &str| {
+        adviser(&[
+            "simulate",
+            "--scenario",
+            &study,
+            "--tables",
+            tables.to_str().unwrap(),
+            "--condition",
+            condition,
+            "--bot",
+            "compliant",
+            "--duration-steps",
+            "20",
+        ])
+    };
+    let o = run("next-move");
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(err.contains("NextMove plan") && err.contains("next-move") && err.contains("burger-study"), "{err}");
+    assert!(run("least-limiting").status.success(), "least-limiting needs no plan");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -232,3 +232,29 @@ impl RawRequest {
         (status, serde_json::from_slice(&body).unwrap_or(serde_json::Value::Null))
     }
 }
+
+/// Guards the next-move condition against tables without a NextMove plan:
+/// a kitchen past the planner's budget used to start, print a next-move
+/// pilot link and assign participants to a condition that showed nothing.
+#[tokio::test]
+async fn a_next_move_study_whose_tables_have_no_plan_does_not_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenarios = dir.path().join("scenarios");
+    std::fs::create_dir_all(&scenarios).unwrap();
+    // Twelve ingredients: past the default NextMove budget.
+    std::fs::write(scenarios.join("big.toml"), layout::generated_kitchen(12)).unwrap();
+    let study = "id = \"big\"\ntitle = \"Big\"\nscenario = \"big\"\nconditions = [\"least-limiting\", \"next-move\"]\n\
+                 duration_s = 120\nconsent = \"I agree.\"\n";
+    let mut config = test_config(dir.path(), study);
+    config.scenarios = scenarios.clone();
+    let e = match server::Server::start(config).await {
+        Ok(_) => panic!("a next-move study without a plan started"),
+        Err(e) => e,
+    };
+    assert!(matches!(e, server::StartError::Invalid(_)), "bad input (exit 2), not {e:?}");
+    let msg = e.to_string();
+    assert!(msg.contains("study.toml"), "names the study file: {msg}");
+    assert!(msg.contains("NextMove plan") && msg.contains("next-move"), "names the plan and the condition: {msg}");
+    assert!(msg.contains("exceeded") && msg.contains("joint states"), "gives the planner's reason: {msg}");
+    // Without the condition the same tables are served (`adviser simulate`'s test runs one).
+}
