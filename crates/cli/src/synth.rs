@@ -44,8 +44,8 @@ pub struct SynthArgs {
     #[arg(long)]
     no_next_move: bool,
     /// Budget of joint states (robot, automaton, human pose and inventory,
-    /// round progress) for the NextMove policy; past it the tables carry no
-    /// NextMove plan and say why.
+    /// round progress) for the exact NextMove policy; past it the tables
+    /// carry the bounded planner's plan instead (0: the bounded planner only).
     #[arg(long, value_name = "N", default_value_t = synthesis::Options::default().plan_max_states)]
     plan_max_states: usize,
     /// With several humans: where each state's per-human split starts: at a
@@ -239,10 +239,18 @@ fn print_text(scenario: &Scenario, out: &Synthesis, total: f64) {
         };
         println!("  fairness assumption   {} edges{proven}", s.fairness_edges);
     }
-    match (s.next_move_cycle_steps, &tables.next_move_error) {
-        (Some(c), _) => {
-            println!("  NextMove plan         {c}-step cycle after {} steps", s.next_move_prefix_steps.unwrap_or(0))
-        }
+    match (&tables.next_move, &tables.next_move_error) {
+        (Some(plan), _) => match &plan.bounded {
+            Some(b) => println!(
+                "  NextMove plan         bounded ({}), decided as the session steps; exact: {}",
+                b.rule, b.exact_error
+            ),
+            None => println!(
+                "  NextMove plan         exact: {}-step cycle after {} steps",
+                plan.cycle.len(),
+                plan.prefix.len()
+            ),
+        },
         (None, Some(e)) => println!("  NextMove plan         none: {e}"),
         (None, None) => {}
     }

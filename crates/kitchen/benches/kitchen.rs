@@ -4,7 +4,8 @@
 //! `burger-duo`: a 300-step session with its log, without it (what
 //! `adviser simulate` runs without `--logs`), and the one-human study
 //! session run as a crowd of one (the same steps as `Session`, a same-run
-//! baseline of the crowd's overhead).
+//! baseline of the crowd's overhead); and NextMove sessions on the exact
+//! and the bounded planner's tables, kitchen:4 to kitchen:12.
 
 use std::hint::black_box;
 use std::sync::Arc;
@@ -122,11 +123,47 @@ fn crowds(c: &mut Criterion) {
     g.finish();
 }
 
+/// NextMove followers' 300-step sessions on the exact policy's tables and
+/// on the bounded planner's (which decides each move as the session steps),
+/// over generated kitchens of 4 to 10 ingredients, and 12 (bounded only:
+/// past the exact budget).
+fn planners(c: &mut Criterion) {
+    let mut g = c.benchmark_group("next_move_planner_300_steps");
+    for n in [4, 6, 8, 10, 12] {
+        let scenario = layout::parse_scenario(&layout::generated_kitchen(n)).expect("valid");
+        for (name, budget) in [("exact", synthesis::Options::default().plan_max_states), ("bounded", 0)] {
+            let opts = synthesis::Options { plan_max_states: budget, ..synthesis::Options::default() };
+            let tables = synthesis::synthesize(&scenario, &opts).expect("synth").tables;
+            if tables.next_move.as_ref().map(|p| p.planner()) != Some(name) {
+                continue; // kitchen:12 has no exact plan within the budget
+            }
+            let k = Arc::new(Kitchen::new(tables).expect("kitchen"));
+            let mut seed = 0u64;
+            g.bench_function(format!("{name}/kitchen:{n}"), |b| {
+                b.iter(|| {
+                    seed += 1;
+                    let log = simulate(
+                        &k,
+                        Condition::NextMove,
+                        BotKind::NextmoveFollower,
+                        seed,
+                        "1",
+                        300,
+                        Options::default(),
+                    );
+                    log.steps.len()
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
 mod group {
     //! The benchmark group (a module so that the generated function may go undocumented).
     #![allow(missing_docs)]
     use criterion::criterion_group;
-    criterion_group!(benches, super::sessions, super::crowds);
+    criterion_group!(benches, super::sessions, super::crowds, super::planners);
 }
 
 criterion_main!(group::benches);

@@ -33,7 +33,7 @@ pub enum KitchenError {
         /// The scenario.
         scenario: String,
         /// The condition that needs the advice.
-        condition: crate::Condition,
+        condition: crate::condition::Condition,
         /// Why the tables have no plan (the synthesis's words).
         reason: String,
     },
@@ -70,6 +70,8 @@ pub struct Kitchen {
     pub(crate) advice_text: Vec<String>,
     /// Per advice entry, its cubes as bits.
     pub(crate) advice_bits: Vec<AdviceBits>,
+    /// The bounded NextMove planner, when the tables' plan is its.
+    pub(crate) bounded: Option<crate::bounded::Bounded>,
 }
 
 impl Kitchen {
@@ -130,9 +132,8 @@ impl Kitchen {
             *delivering.get_mut(s.0 as usize).ok_or_else(|| KitchenError::Inconsistent("delivery state".into()))? =
                 true;
         }
-        let policy = match &tables.next_move {
-            Some(plan) => {
-                let p = &plan.policy;
+        let policy = match tables.next_move.as_ref().and_then(|plan| plan.policy.as_ref()) {
+            Some(p) => {
                 if p.dfa_states as usize != nq
                     || p.trays as usize != layout.trays.len()
                     || p.poses != layout.human_poses()
@@ -154,7 +155,7 @@ impl Kitchen {
             .collect();
         let human_dist = walking_distances(&human_poses, &human_moves, layout.trays.len());
         let advice_bits = advice_bits(&tables, layout, &advice_text);
-        Ok(Kitchen {
+        let mut k = Kitchen {
             tables,
             nq,
             strategy,
@@ -170,14 +171,19 @@ impl Kitchen {
             policy,
             advice_bits,
             advice_text,
-        })
+            bounded: None,
+        };
+        if k.policy.is_none() && k.tables.next_move.as_ref().is_some_and(|p| p.bounded.is_some()) {
+            k.bounded = Some(crate::bounded::Bounded::new(&k.human_poses, &k.human_dist));
+        }
+        Ok(k)
     }
 
     /// Whether the tables hold the advice `condition` shows: every
     /// condition but `next-move` needs only the assumptions (always there);
     /// `next-move` needs a NextMove plan.
-    pub fn supports(&self, condition: crate::Condition) -> Result<(), KitchenError> {
-        if condition != crate::Condition::NextMove || self.policy.is_some() {
+    pub fn supports(&self, condition: crate::condition::Condition) -> Result<(), KitchenError> {
+        if condition != crate::condition::Condition::NextMove || self.policy.is_some() || self.bounded.is_some() {
             return Ok(());
         }
         let reason = match &self.tables.next_move_error {

@@ -35,6 +35,7 @@
 
 mod advice;
 mod bots;
+mod bounded;
 mod condition;
 pub mod crowd;
 mod events;

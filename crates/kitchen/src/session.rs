@@ -7,6 +7,7 @@ use layout::{HumanInput, HumanMove, Inventories, Inventory, Layout, Pose, Target
 use tables::NamedCube;
 
 use crate::advice::{Advice, AdviceMasks, Arrow};
+use crate::bounded::{self, Bounded};
 use crate::condition::{Condition, Options, ViolationRule};
 use crate::kitchen::{Kitchen, NONE};
 use crate::record::{StepOutcome, StepRecord, View};
@@ -33,6 +34,9 @@ pub struct StepSummary {
     pub followed: Option<bool>,
     /// Advice was on screen for this step.
     pub shown: bool,
+    /// The task could no longer be won and started again (only without
+    /// resets: a step the safety advice allows never leads there).
+    pub restarted: bool,
 }
 
 /// One step's state change, with what the record needs.
@@ -117,16 +121,36 @@ impl Session {
     /// The NextMove policy's move in the current joint state.
     fn policy_move(&self) -> Option<HumanMove> {
         let k = &self.kitchen;
+        if let Some(b) = &k.bounded {
+            return self.bounded_move(b);
+        }
         let (keys, moves) = k.policy.as_ref()?;
-        let plan = k.tables.next_move.as_ref()?;
+        let plan = k.tables.next_move.as_ref()?.policy.as_ref()?;
         let s = &self.state;
         let (q, delivering) = match s.phase {
             Phase::Task(q) => (q, false),
             Phase::Delivering(q) => (q, true),
         };
         let pose = k.human_poses.iter().position(|&p| p == s.human)? as u32;
-        let key = plan.policy.key(s.robot.0, q, delivering, pose, s.human_inventory.0, s.progress);
+        let key = plan.key(s.robot.0, q, delivering, pose, s.human_inventory.0, s.progress);
         keys.binary_search(&key).ok().map(|i| moves[i])
+    }
+
+    /// The bounded planner's move in the current state, from the advice of
+    /// the coming step.
+    fn bounded_move(&self, b: &Bounded) -> Option<HumanMove> {
+        let k = &self.kitchen;
+        let pose = k.human_poses.iter().position(|&p| p == self.state.human)?;
+        let bits = self.advice_index(self.robot_action()).map(|i| &k.advice_bits[i]);
+        b.advise(&bounded::Step {
+            moves: &k.human_moves[pose],
+            poses: &k.human_poses,
+            dist: &k.human_dist,
+            tray_prop: &k.human_prop,
+            forbidden: bits.map_or(&[][..], |b| &b.forbidden),
+            encouraged: bits.map_or(&[][..], |b| &b.encouraged),
+            inventory: self.state.human_inventory,
+        })
     }
 
     fn ingredients(&self, cubes: &[NamedCube]) -> Vec<String> {
@@ -350,6 +374,7 @@ impl Session {
             robot_burger: ex.robot_burger,
             followed,
             shown,
+            restarted: advance.restarted,
         };
         Some(Transition { step, robot, human: pose, dfa: advance.dfa, inventories: inv })
     }

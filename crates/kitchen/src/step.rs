@@ -34,6 +34,8 @@ pub(crate) struct Advance {
     pub(crate) dfa: u32,
     /// The robot delivered its burger in this step.
     pub(crate) delivered: bool,
+    /// The task could no longer be won and started again.
+    pub(crate) restarted: bool,
 }
 
 impl Kitchen {
@@ -66,12 +68,12 @@ impl Kitchen {
             Phase::Delivering(q) => Phase::Delivering(dfa.step(q, letter).unwrap_or(q)),
         };
         let (Phase::Task(q2) | Phase::Delivering(q2)) = phase;
-        if let Phase::Task(q) = phase
-            && self.strategy[next.0 as usize * self.nq + q as usize] == NONE
-        {
+        let restarted =
+            matches!(phase, Phase::Task(q) if self.strategy[next.0 as usize * self.nq + q as usize] == NONE);
+        if restarted {
             phase = self.start_phase();
         }
-        Advance { phase, dfa: q2, delivered }
+        Advance { phase, dfa: q2, delivered, restarted }
     }
 
     /// The name of `action` at robot state `robot` (a record's `robot_move`).

@@ -134,7 +134,8 @@ impl SynthError {
 pub struct Options {
     /// Fairness search options.
     pub fairness: FairnessOptions,
-    /// Budget of joint states for the NextMove planner.
+    /// Budget of joint states for the exact NextMove planner; past it (or
+    /// at 0) the bounded planner makes the plan.
     pub plan_max_states: usize,
     /// Skip the NextMove planner.
     pub skip_next_move: bool,
@@ -291,28 +292,8 @@ pub fn synthesize_timed(
         return Err(SynthError::SplitUnsound { reason, offset: scenario.formula_offset });
     }
     phase_done("strategy");
-    let (next_move, next_move_error) = match (&scenario.robot, &delivery) {
-        _ if humans.len() > 1 => (None, Some(format!("NextMove plans are for one human, not {}", humans.len()))),
-        (RobotModel::Grid(g), Some(d)) if !opts.skip_next_move => {
-            let inp = plan::PlanInput {
-                layout: &g.layout,
-                mdp: &mdp,
-                dfa: &dfa,
-                game: &game,
-                coop: &safety.coop,
-                strategy: &strategy,
-                delivery: d,
-                max_states: opts.plan_max_states,
-            };
-            match plan::next_move(&inp) {
-                Ok(p) => (Some(p), None),
-                Err(e) => (None, Some(e.to_string())),
-            }
-        }
-        (RobotModel::Grid(_), Some(_)) => (None, Some("skipped".to_string())),
-        (RobotModel::Grid(_), None) => (None, Some("the robot has no delivery plate".to_string())),
-        (RobotModel::Explicit(_), _) => (None, Some("NextMove plans need a kitchen layout".to_string())),
-    };
+    let (next_move, next_move_error) =
+        next_move_plan(scenario, humans.len(), delivery.as_ref(), &mdp, &dfa, &game, &safety, &strategy, opts);
     phase_done("next_move");
     let tables = make_tables(
         scenario,
@@ -333,6 +314,51 @@ pub fn synthesize_timed(
     };
     phase_done("tables");
     Ok(Synthesis { formula, dfa, mdp, game, safety, alone, fairness, strategy, assumed, humans, split, tables })
+}
+
+/// The NextMove plan of a one-human kitchen: the exact policy where it fits
+/// `opts.plan_max_states`, the bounded planner's past it (or at 0); else
+/// why there is none.
+#[allow(clippy::too_many_arguments)]
+fn next_move_plan(
+    scenario: &Scenario,
+    humans: usize,
+    delivery: Option<&Delivery>,
+    mdp: &Mdp,
+    dfa: &Dfa,
+    game: &Game,
+    safety: &Safety,
+    strategy: &Strategy,
+    opts: &Options,
+) -> (Option<NextMovePlan>, Option<String>) {
+    match (&scenario.robot, delivery) {
+        _ if humans > 1 => (None, Some(format!("NextMove plans are for one human, not {humans}"))),
+        (RobotModel::Grid(g), Some(d)) if !opts.skip_next_move => {
+            let inp = plan::PlanInput {
+                layout: &g.layout,
+                mdp,
+                dfa,
+                game,
+                coop: &safety.coop,
+                strategy,
+                delivery: d,
+                max_states: opts.plan_max_states,
+            };
+            let exact = if opts.plan_max_states == 0 { Err(None) } else { plan::next_move(&inp).map_err(Some) };
+            match exact {
+                Ok(p) => (Some(p), None),
+                // Past the exact budget (or without one), the bounded planner.
+                Err(e @ (None | Some(plan::PlanError::TooLarge(_)))) => {
+                    let why = e.map_or_else(|| "not tried (a budget of 0 states)".to_string(), |e| e.to_string());
+                    (Some(plan::bounded(&inp, why)), None)
+                }
+                Err(Some(e)) => (None, Some(e.to_string())),
+            }
+        }
+        (RobotModel::Grid(_), Some(_)) => (None, Some("skipped".to_string())),
+        (RobotModel::Grid(_), None) => (None, Some("the robot has no delivery plate".to_string())),
+        (RobotModel::Explicit(_), _) => (None, Some("NextMove plans need a kitchen layout".to_string())),
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -380,8 +406,9 @@ fn make_tables(
         fairness_candidates: fairness.candidates,
         fairness_proven_minimum: fairness.proven_minimum,
         robot_wins_alone,
-        next_move_cycle_steps: next_move.as_ref().map(|p| p.cycle.len()),
-        next_move_prefix_steps: next_move.as_ref().map(|p| p.prefix.len()),
+        next_move_cycle_steps: next_move.as_ref().filter(|p| p.bounded.is_none()).map(|p| p.cycle.len()),
+        next_move_prefix_steps: next_move.as_ref().filter(|p| p.bounded.is_none()).map(|p| p.prefix.len()),
+        next_move_planner: next_move.as_ref().filter(|p| p.bounded.is_some()).map(|p| p.planner().to_string()),
         expected_steps: Some(strategy.expected_steps[game.roots[0].0 as usize])
             .filter(|v| v.is_finite())
             .map(|v| (v * 1e6).round() / 1e6),

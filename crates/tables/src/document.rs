@@ -126,6 +126,10 @@ pub struct Summary {
     pub next_move_cycle_steps: Option<usize>,
     /// Steps of the NextMove prefix before the cycle.
     pub next_move_prefix_steps: Option<usize>,
+    /// `bounded` when the NextMove plan is the bounded planner's (absent:
+    /// the exact planner's, or no plan).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub next_move_planner: Option<String>,
     /// Worst-case expected robot steps from the initial state to acceptance under the assumptions.
     pub expected_steps: Option<f64>,
 }

@@ -183,6 +183,40 @@ pub struct NextMovePlan {
     /// its most likely outcome (the policy covers every outcome).
     pub nominal: bool,
     /// The advised move in every joint state the game can reach without a
-    /// violation.
-    pub policy: MovePolicy,
+    /// violation (the exact planner's; absent from a bounded plan, whose
+    /// moves the kitchen computes as it steps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub policy: Option<MovePolicy>,
+    /// How a bounded plan was made; absent: the exact planner made the policy.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bounded: Option<BoundedPlanner>,
 }
+
+impl NextMovePlan {
+    /// Which planner made the plan: `exact` or `bounded`.
+    pub fn planner(&self) -> &'static str {
+        if self.bounded.is_some() { "bounded" } else { "exact" }
+    }
+}
+
+/// The bounded NextMove planner's record in the tables: it keeps no
+/// policy table (its joint states are what outgrows the exact one); the
+/// kitchen decides each advised move as it steps, from the tables' safety
+/// advice, fairness advice and the human's walking distances (see the
+/// kitchen crate's `bounded` module).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct BoundedPlanner {
+    /// The rule, by name: [`BOUNDED_RULE`].
+    pub rule: String,
+    /// The exact planner's state budget when it was tried (0: not tried).
+    pub exact_budget: usize,
+    /// Why the exact planner gave no policy.
+    pub exact_error: String,
+}
+
+/// The bounded planner's rule (its version): among the moves the safety
+/// advice allows, the one that shortens most the walk still ahead (to the
+/// tray the robot asks help at; else through the missing ingredients to the
+/// plate, ordered by nearest neighbour improved by 2-opt), ties to the
+/// first in move order.
+pub const BOUNDED_RULE: &str = "safe-step-on-2opt-tour/1";

@@ -1,6 +1,7 @@
 //! Integration tests of the kitchen crate: the guarantee with simulated
 //! participants, replay and golden logs, and the study's rules.
 
+mod bounded;
 mod crowd;
 mod guarantee;
 mod replay;

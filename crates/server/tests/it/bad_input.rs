@@ -233,28 +233,30 @@ impl RawRequest {
     }
 }
 
-/// Guards the next-move condition against tables without a NextMove plan:
-/// a kitchen past the planner's budget used to start, print a next-move
-/// pilot link and assign participants to a condition that showed nothing.
+/// Guards the next-move condition past the exact planner's budget: a
+/// twelve-ingredient kitchen used to start with tables that held no plan,
+/// print a next-move pilot link and assign participants to a condition that
+/// showed nothing. Now its tables carry the bounded planner's plan, and a
+/// next-move session there is advised at every step.
 #[tokio::test]
-async fn a_next_move_study_whose_tables_have_no_plan_does_not_start() {
+async fn a_next_move_study_past_the_exact_budget_runs_the_bounded_planner() {
     let dir = tempfile::tempdir().unwrap();
     let scenarios = dir.path().join("scenarios");
     std::fs::create_dir_all(&scenarios).unwrap();
-    // Twelve ingredients: past the default NextMove budget.
     std::fs::write(scenarios.join("big.toml"), layout::generated_kitchen(12)).unwrap();
-    let study = "id = \"big\"\ntitle = \"Big\"\nscenario = \"big\"\nconditions = [\"least-limiting\", \"next-move\"]\n\
+    let study = "id = \"big\"\ntitle = \"Big\"\nscenario = \"big\"\nconditions = [\"next-move\"]\n\
                  duration_s = 120\nconsent = \"I agree.\"\n";
     let mut config = test_config(dir.path(), study);
-    config.scenarios = scenarios.clone();
-    let e = match server::Server::start(config).await {
-        Ok(_) => panic!("a next-move study without a plan started"),
-        Err(e) => e,
-    };
-    assert!(matches!(e, server::StartError::Invalid(_)), "bad input (exit 2), not {e:?}");
-    let msg = e.to_string();
-    assert!(msg.contains("study.toml"), "names the study file: {msg}");
-    assert!(msg.contains("NextMove plan") && msg.contains("next-move"), "names the plan and the condition: {msg}");
-    assert!(msg.contains("exceeded") && msg.contains("joint states"), "gives the planner's reason: {msg}");
-    // Without the condition the same tables are served (`adviser simulate`'s test runs one).
+    config.scenarios = scenarios;
+    let server = server::Server::start(config).await.expect("a next-move study on a bounded plan starts");
+    let k = server.state.kitchen.clone();
+    assert_eq!(k.tables().next_move.as_ref().map(|p| p.planner()), Some("bounded"));
+    k.supports(kitchen::Condition::NextMove).unwrap();
+    let mut s = kitchen::Session::new(k, kitchen::Condition::NextMove, 5, kitchen::Options::default());
+    let mut bot = kitchen::Bot::new(kitchen::BotKind::NextmoveFollower, 5);
+    for _ in 0..100 {
+        assert!(matches!(s.advice(), kitchen::Advice::NextMove { .. }), "advice at every step");
+        s.step(bot.choose(&s));
+    }
+    assert_eq!(s.state().counters.violations, 0);
 }

@@ -145,7 +145,26 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
     }
     let (prefix, cycle) = nominal_run(&pl, inp, &g, &choice)?;
     let policy = encode_policy(&pl, inp, &g, &choice);
-    Ok(NextMovePlan { prefix, cycle, nominal: g.stochastic, policy })
+    Ok(NextMovePlan { prefix, cycle, nominal: g.stochastic, policy: Some(policy), bounded: None })
+}
+
+/// The bounded NextMove plan, for kitchens past the exact planner's budget
+/// (`exact_error` says why the exact one gave no policy): no table (the
+/// kitchen decides each move as it steps, by the rule [`tables::BOUNDED_RULE`])
+/// and no nominal run.
+pub fn bounded(inp: &PlanInput<'_>, exact_error: String) -> NextMovePlan {
+    let stochastic = inp.mdp.states.iter().any(|s| s.actions.iter().any(|a| a.outcomes.len() > 1));
+    NextMovePlan {
+        prefix: Vec::new(),
+        cycle: Vec::new(),
+        nominal: stochastic,
+        policy: None,
+        bounded: Some(tables::BoundedPlanner {
+            rule: tables::BOUNDED_RULE.to_string(),
+            exact_budget: inp.max_states,
+            exact_error,
+        }),
+    }
 }
 
 /// Every joint state reachable from the start by any move, breadth first

@@ -21,13 +21,14 @@ fn replay(t: &Tables, cycles: usize) {
     let mut inv = Inventories { human: Inventory::default(), robot: Inventory::default() };
     let steps = plan.prefix.iter().chain(plan.cycle.iter().cycle().take(plan.cycle.len() * cycles));
     let (mut human_burgers, mut robot_deliveries) = (0, 0);
-    let (keys, moves) = plan.policy.decode().expect("the policy decodes");
+    let (keys, moves) = plan.policy.as_ref().expect("an exact policy").decode().expect("the policy decodes");
     let poses = kitchen.human_poses();
     let mut progress = 0u8;
     for (i, step) in steps.enumerate() {
         // The run is the policy's.
         let pose_index = poses.iter().position(|&p| p == human).unwrap() as u32;
-        let key = plan.policy.key(robot, q, delivering, pose_index, inv.human.0, progress);
+        let key =
+            plan.policy.as_ref().expect("an exact policy").key(robot, q, delivering, pose_index, inv.human.0, progress);
         let advised = keys.binary_search(&key).map(|k| moves[k]);
         assert_eq!(advised, Ok(step.human_move), "step {i}: the run follows the policy");
         let action =

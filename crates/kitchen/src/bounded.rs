@@ -1,0 +1,148 @@
+//! The bounded NextMove planner: the advised move decided as the session
+//! steps, for kitchens whose exact policy is too large to tabulate (its
+//! joint states grow with every subset of the trays). The rule
+//! ([`tables::BOUNDED_RULE`]): among the human's moves that the safety
+//! advice of the coming step allows (so the robot keeps its almost-sure
+//! win: NextMove only ever strengthens the least-limiting advice), the one
+//! after which the walk still ahead is shortest, ties to the first move in
+//! the layout's order. The walk ahead is to the tray the robot asks help at
+//! (the fairness advice of the step), else through the missing ingredients
+//! to the plate, ordered by nearest neighbour and improved by 2-opt over the
+//! exact walking distances of the grid. Deterministic: integers only, fixed
+//! orders.
+
+use layout::{HumanMove, Inventory, Pose, Target, TrayId};
+
+/// What the rule needs beyond the kitchen's index: the walking distance
+/// between targets.
+#[derive(Clone, Debug)]
+pub(crate) struct Bounded {
+    /// `between[a][b]`: the fewest steps from reaching into target `a` to
+    /// reaching into target `b` (targets: the trays, then the plate;
+    /// `u32::MAX`: never).
+    between: Vec<Vec<u32>>,
+}
+
+/// A distance that cannot be walked.
+const FAR: u64 = u32::MAX as u64;
+
+impl Bounded {
+    /// The distances between targets, from the human's poses and the
+    /// walking distances from each (`dist[target][pose]`).
+    pub(crate) fn new(poses: &[Pose], dist: &[Vec<u32>]) -> Bounded {
+        let targets = dist.len();
+        let between = (0..targets)
+            .map(|a| {
+                let from: Vec<usize> = poses
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, p)| p.reach == Some(target(a, targets)))
+                    .map(|(i, _)| i)
+                    .collect();
+                (0..targets).map(|b| from.iter().map(|&i| dist[b][i]).min().unwrap_or(u32::MAX)).collect()
+            })
+            .collect();
+        Bounded { between }
+    }
+
+    /// The advised move of a step (`None` when the safety advice allows
+    /// no move).
+    pub(crate) fn advise(&self, step: &Step<'_>) -> Option<HumanMove> {
+        let trays = step.dist.len() - 1;
+        let help = helped_trays(step.tray_prop, step.encouraged);
+        let missing: Vec<usize> =
+            (0..trays).filter(|&t| !step.inventory.has(TrayId(t as u8)) && !help.contains(&t)).collect();
+        let mut best: Option<(u64, HumanMove)> = None;
+        for &(w, m) in step.moves {
+            let next = step.poses[w as usize];
+            let sigma = layout::Layout::reach_tray(next.reach)
+                .and_then(|t| step.tray_prop[t.0 as usize])
+                .map_or(0u32, |i| 1 << i);
+            if step.forbidden.iter().any(|&(care, value)| sigma & care == value) {
+                continue;
+            }
+            let dist = |t: usize| step.dist[t][w as usize] as u64;
+            let cost = if !help.is_empty() {
+                help.iter().map(|&t| dist(t)).min().unwrap_or(FAR)
+            } else {
+                self.tour(dist, &missing, trays)
+            };
+            if best.is_none_or(|(c, _)| cost < c) {
+                best = Some((cost, m));
+            }
+        }
+        best.map(|(_, m)| m)
+    }
+
+    /// The length of a walk from the candidate pose (`first`: its distance
+    /// to each target) through every tray of `missing` and then to the plate
+    /// (target `plate`): the order by nearest neighbour, then 2-opt.
+    fn tour(&self, first: impl Fn(usize) -> u64, missing: &[usize], plate: usize) -> u64 {
+        let d = |a: usize, b: usize| self.between[a][b] as u64;
+        // Nearest neighbour from the pose (ties: the lower tray).
+        let mut order: Vec<usize> = Vec::with_capacity(missing.len());
+        let mut left: Vec<usize> = missing.to_vec();
+        let mut at: Option<usize> = None;
+        while !left.is_empty() {
+            let dist = |t: usize| at.map_or_else(|| first(t), |a| d(a, t));
+            let (i, _) = left.iter().enumerate().min_by_key(|&(_, &t)| (dist(t), t)).expect("not empty");
+            let t = left.remove(i);
+            order.push(t);
+            at = Some(t);
+        }
+        // 2-opt: reverse a stretch while that shortens the walk (the start
+        // at the pose and the end at the plate stay).
+        let len = |o: &[usize]| -> u64 {
+            let Some(&head) = o.first() else { return first(plate) };
+            let inner: u64 = o.windows(2).map(|w| d(w[0], w[1])).sum();
+            first(head).saturating_add(inner).saturating_add(d(o[o.len() - 1], plate))
+        };
+        let mut best = len(&order);
+        let mut improved = true;
+        let mut rounds = 0;
+        while improved && rounds < 8 {
+            improved = false;
+            rounds += 1;
+            for i in 0..order.len() {
+                for j in i + 1..order.len() {
+                    order[i..=j].reverse();
+                    let l = len(&order);
+                    if l < best {
+                        best = l;
+                        improved = true;
+                    } else {
+                        order[i..=j].reverse();
+                    }
+                }
+            }
+        }
+        best
+    }
+}
+
+/// Target number `i` of `targets` (the trays, then the plate).
+fn target(i: usize, targets: usize) -> Target {
+    if i + 1 == targets { Target::Plate } else { Target::Tray(TrayId(i as u8)) }
+}
+
+/// What one step's decision reads: the human's moves from its pose
+/// (target pose index, move), the poses, the walking distances
+/// (`dist[target][pose]`), each tray's proposition bit, the step's safety
+/// and fairness advice as bit cubes `(care, value)`, and the inventory.
+pub(crate) struct Step<'a> {
+    pub(crate) moves: &'a [(u32, HumanMove)],
+    pub(crate) poses: &'a [Pose],
+    pub(crate) dist: &'a [Vec<u32>],
+    pub(crate) tray_prop: &'a [Option<usize>],
+    pub(crate) forbidden: &'a [(u32, u32)],
+    pub(crate) encouraged: &'a [(u32, u32)],
+    pub(crate) inventory: Inventory,
+}
+
+/// The trays whose reaching-in the step's fairness advice encourages (the
+/// robot asks help there).
+fn helped_trays(tray_prop: &[Option<usize>], encouraged: &[(u32, u32)]) -> Vec<usize> {
+    (0..tray_prop.len())
+        .filter(|&t| tray_prop[t].is_some_and(|i| encouraged.iter().any(|&(care, value)| care & value & (1 << i) != 0)))
+        .collect()
+}
