@@ -103,7 +103,7 @@ impl Server {
     /// Read the study, synthesize its tables, open the database, set up the token, bind.
     pub async fn start(config: Config) -> Result<Server, StartError> {
         let (src, study) = start::read_study(&config.study)?;
-        let served = start::load_tables(&config.scenarios, &config.study, &study)?;
+        let served = start::load_tables(&config.scenarios, &config.study, &src, &study)?;
         let data_warning =
             start::private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
         let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));

@@ -79,7 +79,12 @@ pub(crate) struct Served {
 
 /// Read the study's scenario, synthesize its tables, check that the study
 /// and the scenario agree on the number of humans, and index them.
-pub(crate) fn load_tables(scenarios: &Path, study_file: &Path, study: &Study) -> Result<Served, StartError> {
+pub(crate) fn load_tables(
+    scenarios: &Path,
+    study_file: &Path,
+    study_src: &str,
+    study: &Study,
+) -> Result<Served, StartError> {
     let scenario_path = scenarios.join(format!("{}.toml", study.scenario));
     let ssrc = std::fs::read_to_string(&scenario_path).map_err(io(
         "cannot read the scenario file",
@@ -107,6 +112,17 @@ pub(crate) fn load_tables(scenarios: &Path, study_file: &Path, study: &Study) ->
     // A condition whose advice the tables do not hold would run without any.
     for &c in &study.conditions {
         kitchen.supports(c).map_err(|e| StartError::Invalid(format!("{}: {e}", study_file.display())))?;
+    }
+    if let Some(span) = &study.require_exact_plan
+        && let Some(b) = kitchen.tables().next_move.as_ref().and_then(|p| p.bounded.as_ref())
+    {
+        let msg = format!(
+            "the study requires the exact NextMove planner, but scenario `{}` does not fit it: {}; \
+             allow the bounded planner (`next_move_planner = \"any\"`) or pick a smaller kitchen",
+            study.scenario, b.exact_error
+        );
+        let e = layout::ScenarioError::at(span.clone(), msg);
+        return Err(StartError::Invalid(e.render(&study_file.display().to_string(), study_src)));
     }
     let kitchen = Arc::new(kitchen);
     let crowd = match &study.rooms {

@@ -43,6 +43,11 @@ pub struct Study {
     /// Several humans per game (`humans` of 2 or more): how rooms form and
     /// run. `None`: one participant per game, today's flow.
     pub rooms: Option<RoomRules>,
+    /// `next_move_planner = "exact"`: the study's next-move advice must be
+    /// the exact policy (a kitchen past its budget is refused at start, not
+    /// served the bounded planner's moves); the value's place in the file,
+    /// for that message. `None`: either planner (`"any"`, the default).
+    pub require_exact_plan: Option<std::ops::Range<usize>>,
 }
 
 /// How the rooms of a study with several humans form and run.
@@ -186,6 +191,7 @@ struct Raw {
     reconnect_grace_s: Option<Spanned<i64>>,
     start_timeout_s: Option<Spanned<i64>>,
     simulated_partner: Option<Spanned<String>>,
+    next_move_planner: Option<Spanned<String>>,
 }
 
 /// The default of `sessions_per_minute`: a participant reloading the page
@@ -251,6 +257,22 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
     };
     let humans = bounded(&raw.humans, "humans", 1, 4, 1)?;
     let rooms = room_rules_of(&raw, humans)?;
+    let require_exact_plan = match &raw.next_move_planner {
+        None => None,
+        Some(p) if p.get_ref() == "any" => None,
+        Some(p) if p.get_ref() == "exact" => {
+            if !conditions.contains(&Condition::NextMove) {
+                return Err(at(&p.span(), "`next_move_planner` is for a study with the next-move condition".into()));
+            }
+            Some(p.span())
+        }
+        Some(p) => {
+            return Err(at(
+                &p.span(),
+                format!("`next_move_planner` must be \"exact\" or \"any\", not {:?}", p.get_ref()),
+            ));
+        }
+    };
     Ok(Study {
         id: raw.id.into_inner(),
         title: raw.title.into_inner(),
@@ -265,6 +287,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         sessions_per_minute,
         unstarted_expire_s,
         rooms,
+        require_exact_plan,
     })
 }
 
@@ -455,6 +478,16 @@ consent = "I agree to **take part**. <script>x</script>"
     }
 
     #[test]
+    fn the_next_move_planner_may_be_required_exact() {
+        let s = parse_study(&format!("{OK}next_move_planner = \"exact\"\n"), Path::new(".")).unwrap();
+        let span = s.require_exact_plan.expect("required");
+        assert_eq!(&format!("{OK}next_move_planner = \"exact\"\n")[span], "\"exact\"");
+        let s = parse_study(&format!("{OK}next_move_planner = \"any\"\n"), Path::new(".")).unwrap();
+        assert_eq!(s.require_exact_plan, None);
+        assert_eq!(parse_study(OK, Path::new(".")).unwrap().require_exact_plan, None);
+    }
+
+    #[test]
     fn errors_have_positions() {
         let cases = [
             (OK.replace("\"next-move\"", "\"nextmove\""), 5, "unknown condition"),
@@ -474,6 +507,12 @@ consent = "I agree to **take part**. <script>x</script>"
                 "round_deadline_ms",
             ),
             (format!("{}humans = 2\nsimulated_partner = \"robot\"\n", OK.replace(", \"next-move\"", "")), 11, "robot"),
+            (format!("{OK}next_move_planner = \"fast\"\n"), 10, "\"exact\" or \"any\""),
+            (
+                format!("{}next_move_planner = \"exact\"\n", OK.replace(", \"next-move\"", "")),
+                10,
+                "next-move condition",
+            ),
         ];
         for (src, line, want) in cases {
             let e = parse_study(&src, Path::new(".")).unwrap_err();

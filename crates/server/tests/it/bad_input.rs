@@ -260,3 +260,26 @@ async fn a_next_move_study_past_the_exact_budget_runs_the_bounded_planner() {
     }
     assert_eq!(s.state().counters.violations, 0);
 }
+
+/// A study may require the exact NextMove planner: a kitchen past its
+/// budget is then refused at the study file's line, with the size reached.
+#[tokio::test]
+async fn a_study_requiring_the_exact_planner_refuses_a_kitchen_past_its_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenarios = dir.path().join("scenarios");
+    std::fs::create_dir_all(&scenarios).unwrap();
+    std::fs::write(scenarios.join("big.toml"), layout::generated_kitchen(12)).unwrap();
+    let study = "id = \"big\"\ntitle = \"Big\"\nscenario = \"big\"\nconditions = [\"next-move\"]\n\
+                 duration_s = 120\nconsent = \"I agree.\"\nnext_move_planner = \"exact\"\n";
+    let mut config = test_config(dir.path(), study);
+    config.scenarios = scenarios;
+    let e = match server::Server::start(config).await {
+        Ok(_) => panic!("a kitchen past the exact budget started under next_move_planner = \"exact\""),
+        Err(e) => e,
+    };
+    assert!(matches!(e, server::StartError::Invalid(_)), "bad input (exit 2), not {e:?}");
+    let msg = e.to_string();
+    assert!(msg.contains("study.toml:7:"), "at the line of `next_move_planner`: {msg}");
+    assert!(msg.contains("exceeded 2000000 joint states"), "with the size reached: {msg}");
+    assert!(msg.contains('^'), "{msg}");
+}
