@@ -241,13 +241,7 @@ impl RawRequest {
 #[tokio::test]
 async fn a_next_move_study_past_the_exact_budget_runs_the_bounded_planner() {
     let dir = tempfile::tempdir().unwrap();
-    let scenarios = dir.path().join("scenarios");
-    std::fs::create_dir_all(&scenarios).unwrap();
-    std::fs::write(scenarios.join("big.toml"), layout::generated_kitchen(12)).unwrap();
-    let study = "id = \"big\"\ntitle = \"Big\"\nscenario = \"big\"\nconditions = [\"next-move\"]\n\
-                 duration_s = 120\nconsent = \"I agree.\"\n";
-    let mut config = test_config(dir.path(), study);
-    config.scenarios = scenarios;
+    let config = big_kitchen_study(dir.path(), "");
     let server = server::Server::start(config).await.expect("a next-move study on a bounded plan starts");
     let k = server.state.kitchen.clone();
     assert_eq!(k.tables().next_move.as_ref().map(|p| p.planner()), Some("bounded"));
@@ -266,13 +260,7 @@ async fn a_next_move_study_past_the_exact_budget_runs_the_bounded_planner() {
 #[tokio::test]
 async fn a_study_requiring_the_exact_planner_refuses_a_kitchen_past_its_budget() {
     let dir = tempfile::tempdir().unwrap();
-    let scenarios = dir.path().join("scenarios");
-    std::fs::create_dir_all(&scenarios).unwrap();
-    std::fs::write(scenarios.join("big.toml"), layout::generated_kitchen(12)).unwrap();
-    let study = "id = \"big\"\ntitle = \"Big\"\nscenario = \"big\"\nconditions = [\"next-move\"]\n\
-                 duration_s = 120\nconsent = \"I agree.\"\nnext_move_planner = \"exact\"\n";
-    let mut config = test_config(dir.path(), study);
-    config.scenarios = scenarios;
+    let config = big_kitchen_study(dir.path(), "next_move_planner = \"exact\"\n");
     let e = match server::Server::start(config).await {
         Ok(_) => panic!("a kitchen past the exact budget started under next_move_planner = \"exact\""),
         Err(e) => e,
@@ -282,4 +270,19 @@ async fn a_study_requiring_the_exact_planner_refuses_a_kitchen_past_its_budget()
     assert!(msg.contains("study.toml:7:"), "at the line of `next_move_planner`: {msg}");
     assert!(msg.contains("exceeded 2000000 joint states"), "with the size reached: {msg}");
     assert!(msg.contains('^'), "{msg}");
+}
+
+/// A next-move study (with `extra` lines) of a twelve-ingredient kitchen,
+/// past the exact NextMove planner's default budget, in `dir`.
+fn big_kitchen_study(dir: &std::path::Path, extra: &str) -> server::Config {
+    let scenarios = dir.join("scenarios");
+    std::fs::create_dir_all(&scenarios).unwrap();
+    std::fs::write(scenarios.join("big.toml"), layout::generated_kitchen(12)).unwrap();
+    let study = format!(
+        "id = \"big\"\ntitle = \"Big\"\nscenario = \"big\"\nconditions = [\"next-move\"]\n\
+         duration_s = 120\nconsent = \"I agree.\"\n{extra}"
+    );
+    let mut config = test_config(dir, &study);
+    config.scenarios = scenarios;
+    config
 }
