@@ -138,9 +138,16 @@ fn gzip(text: &str) -> axum::body::Bytes {
     axum::body::Bytes::from(enc.finish().expect("writing to memory"))
 }
 
+/// Tables up to this size are compressed at Brotli's densest setting.
+const BROTLI_DENSE_MAX: usize = 2 << 20;
+
 fn brotli(text: &str) -> axum::body::Bytes {
     let mut out = Vec::new();
-    let params = brotli::enc::BrotliEncoderParams { quality: 11, lgwin: 22, ..Default::default() };
+    // The densest setting for tables a participant's page loads (the study
+    // kitchen's: a few hundred KB); large tables (a 12-ingredient kitchen's
+    // are 11 MB) at quality 9, which takes a second where 11 takes half a minute.
+    let quality = if text.len() > BROTLI_DENSE_MAX { 9 } else { 11 };
+    let params = brotli::enc::BrotliEncoderParams { quality, lgwin: 22, ..Default::default() };
     brotli::BrotliCompress(&mut text.as_bytes(), &mut out, &params).expect("writing to memory");
     axum::body::Bytes::from(out)
 }
