@@ -48,6 +48,8 @@ struct Transition {
     dfa: u32,
     /// Both inventories after the step (before a reset).
     inventories: Inventories,
+    /// The NextMove move advised for the step (next-move only).
+    plan_move: Option<HumanMove>,
 }
 
 /// A session in progress.
@@ -256,8 +258,12 @@ impl Session {
 
     /// [`Session::step`] with a timestamp (milliseconds since the start) for the log.
     pub fn step_at(&mut self, input: HumanInput, time_ms: Option<f64>) -> StepOutcome {
-        let advice = self.advice();
+        // The next move is planned once, by the transition (the bounded
+        // planner's is not a lookup); every other condition's advice here.
+        let other = (self.condition != Condition::NextMove).then(|| self.advice());
         let Some(t) = self.transition(input) else { return StepOutcome::Ignored };
+        let planned = t.plan_move.map_or(Advice::None, |m| Advice::NextMove { human_move: m });
+        let advice = other.unwrap_or(planned);
         let k = &*self.kitchen;
         let s = &self.state;
         let valuation: Vec<String> = Layout::reach_tray(t.human.reach)
@@ -376,6 +382,6 @@ impl Session {
             shown,
             restarted: advance.restarted,
         };
-        Some(Transition { step, robot, human: pose, dfa: advance.dfa, inventories: inv })
+        Some(Transition { step, robot, human: pose, dfa: advance.dfa, inventories: inv, plan_move })
     }
 }
