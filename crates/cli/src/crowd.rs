@@ -10,7 +10,7 @@ use kitchen::crowd::{
     Crowd, CrowdLog, CrowdOptions, CrowdResult, Duty, Priority, replay_crowd, sessions_of, simulate_central,
     simulate_crowd, simulate_crowd_results,
 };
-use kitchen::{Kitchen, Options};
+use kitchen::{Condition, Kitchen, Options};
 use serde::Serialize;
 use synthesis::Tables;
 
@@ -75,7 +75,11 @@ pub fn run_simulate(args: &SimulateArgs, tables: Tables, base: Options, steps: u
     let sessions = sessions_of(&seeds, k);
     let bot_names: Vec<String> = (0..k).map(|h| args.bot.get(h).unwrap_or(&args.bot[0]).to_string()).collect();
     let prio_name = args.priority.clone().unwrap_or_else(|| "fixed".into());
-    let duty_name = args.duty.clone().unwrap_or_else(|| "every".into());
+    let duty_name = match args.condition {
+        // One helper, the nearest: what next moves ask.
+        Condition::NextMove => "nearest".to_string(),
+        _ => args.duty.clone().unwrap_or_else(|| "every".into()),
+    };
     let mut rows = Vec::new();
     let mut logs: Vec<(String, Option<CrowdLog>)> = Vec::new();
     for one in &sessions {
@@ -155,6 +159,9 @@ fn setup(
     }
     if args.participant_id.is_some() {
         return Err("--participant-id names one participant; sessions with several humans get one id per human".into());
+    }
+    if args.condition == Condition::NextMove && args.duty.is_some() {
+        return Err("--duty is for least-limiting and text advice: next moves ask one human to help, the nearest".into());
     }
     let crowd = crowd_of(tables)?;
     let k = crowd.num_humans();

@@ -13,14 +13,17 @@
 
 use layout::{HumanMove, Inventory, Pose, Target, TrayId};
 
-/// What the rule needs beyond the kitchen's index: the walking distance
-/// between targets.
+/// What the rule needs beyond the kitchen's index, for one human: the
+/// walking distance between targets and its trays' proposition bits.
 #[derive(Clone, Debug)]
 pub(crate) struct Bounded {
     /// `between[a][b]`: the fewest steps from reaching into target `a` to
     /// reaching into target `b` (targets: the trays, then the plate;
     /// `u32::MAX`: never).
     between: Vec<Vec<u32>>,
+    /// Per tray: the human's proposition as a bit mask over
+    /// `propositions.human` (0: none).
+    tray_bits: Vec<u32>,
 }
 
 /// A distance that cannot be walked.
@@ -28,8 +31,9 @@ const FAR: u64 = u32::MAX as u64;
 
 impl Bounded {
     /// The distances between targets, from the human's poses and the
-    /// walking distances from each (`dist[target][pose]`).
-    pub(crate) fn new(poses: &[Pose], dist: &[Vec<u32>]) -> Bounded {
+    /// walking distances from each (`dist[target][pose]`), and its trays'
+    /// proposition bits.
+    pub(crate) fn new(poses: &[Pose], dist: &[Vec<u32>], tray_bits: Vec<u32>) -> Bounded {
         let targets = dist.len();
         let between = (0..targets)
             .map(|a| {
@@ -42,22 +46,28 @@ impl Bounded {
                 (0..targets).map(|b| from.iter().map(|&i| dist[b][i]).min().unwrap_or(u32::MAX)).collect()
             })
             .collect();
-        Bounded { between }
+        Bounded { between, tray_bits }
     }
 
     /// The advised move of a step (`None` when the safety advice allows
     /// no move).
     pub(crate) fn advise(&self, step: &Step<'_>) -> Option<HumanMove> {
+        self.ranked(step).first().map(|r| r.1)
+    }
+
+    /// Every move the step's safety advice allows, as (cost, move, target
+    /// pose index), cheapest first; among equal costs, in the layout's move
+    /// order (so the first is [`Bounded::advise`]'s).
+    pub(crate) fn ranked(&self, step: &Step<'_>) -> Vec<(u64, HumanMove, u32)> {
         let trays = step.dist.len() - 1;
-        let help = helped_trays(step.tray_prop, step.encouraged);
-        let missing: Vec<usize> =
-            (0..trays).filter(|&t| !step.inventory.has(TrayId(t as u8)) && !help.contains(&t)).collect();
-        let mut best: Option<(u64, HumanMove)> = None;
+        let help = helped_trays(&self.tray_bits, step.encouraged);
+        let missing: Vec<usize> = (0..trays)
+            .filter(|&t| !step.inventory.has(TrayId(t as u8)) && !help.contains(&t) && !step.put_off.contains(&t))
+            .collect();
+        let mut out: Vec<(u64, HumanMove, u32)> = Vec::with_capacity(step.moves.len());
         for &(w, m) in step.moves {
             let next = step.poses[w as usize];
-            let sigma = layout::Layout::reach_tray(next.reach)
-                .and_then(|t| step.tray_prop[t.0 as usize])
-                .map_or(0u32, |i| 1 << i);
+            let sigma = layout::Layout::reach_tray(next.reach).map_or(0u32, |t| self.tray_bits[t.0 as usize]);
             if step.forbidden.iter().any(|&(care, value)| sigma & care == value) {
                 continue;
             }
@@ -67,11 +77,11 @@ impl Bounded {
             } else {
                 self.tour(dist, &missing, trays)
             };
-            if best.is_none_or(|(c, _)| cost < c) {
-                best = Some((cost, m));
-            }
+            out.push((cost, m, w));
         }
-        best.map(|(_, m)| m)
+        // Stable: equal costs keep the move order.
+        out.sort_by_key(|r| r.0);
+        out
     }
 
     /// The length of a walk from the candidate pose (`first`: its distance
@@ -127,22 +137,28 @@ fn target(i: usize, targets: usize) -> Target {
 
 /// What one step's decision reads: the human's moves from its pose
 /// (target pose index, move), the poses, the walking distances
-/// (`dist[target][pose]`), each tray's proposition bit, the step's safety
-/// and fairness advice as bit cubes `(care, value)`, and the inventory.
+/// (`dist[target][pose]`), the step's safety
+/// and fairness advice as bit cubes `(care, value)`, the inventory and the
+/// trays put off.
 pub(crate) struct Step<'a> {
     pub(crate) moves: &'a [(u32, HumanMove)],
     pub(crate) poses: &'a [Pose],
     pub(crate) dist: &'a [Vec<u32>],
-    pub(crate) tray_prop: &'a [Option<usize>],
     pub(crate) forbidden: &'a [(u32, u32)],
     pub(crate) encouraged: &'a [(u32, u32)],
     pub(crate) inventory: Inventory,
+    /// Trays left out of the walk ahead for now (with other humans around,
+    /// the trays the step forbids: waiting at one could block a partner).
+    pub(crate) put_off: &'a [usize],
 }
 
 /// The trays whose reaching-in the step's fairness advice encourages (the
 /// robot asks help there).
-fn helped_trays(tray_prop: &[Option<usize>], encouraged: &[(u32, u32)]) -> Vec<usize> {
-    (0..tray_prop.len())
-        .filter(|&t| tray_prop[t].is_some_and(|i| encouraged.iter().any(|&(care, value)| care & value & (1 << i) != 0)))
+fn helped_trays(tray_bits: &[u32], encouraged: &[(u32, u32)]) -> Vec<usize> {
+    (0..tray_bits.len())
+        .filter(|&t| {
+            let bit = tray_bits[t];
+            bit != 0 && encouraged.iter().any(|&(care, value)| care & value & bit != 0)
+        })
         .collect()
 }

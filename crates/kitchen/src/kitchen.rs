@@ -174,7 +174,8 @@ impl Kitchen {
             bounded: None,
         };
         if k.policy.is_none() && k.tables.next_move.as_ref().is_some_and(|p| p.bounded.is_some()) {
-            k.bounded = Some(crate::bounded::Bounded::new(&k.human_poses, &k.human_dist));
+            let bits = k.human_prop.iter().map(|p| p.map_or(0, |i| 1u32 << i)).collect();
+            k.bounded = Some(crate::bounded::Bounded::new(&k.human_poses, &k.human_dist, bits));
         }
         Ok(k)
     }

@@ -148,10 +148,10 @@ impl Session {
             moves: &k.human_moves[pose],
             poses: &k.human_poses,
             dist: &k.human_dist,
-            tray_prop: &k.human_prop,
             forbidden: bits.map_or(&[][..], |b| &b.forbidden),
             encouraged: bits.map_or(&[][..], |b| &b.encouraged),
             inventory: self.state.human_inventory,
+            put_off: &[],
         })
     }
 

@@ -316,9 +316,9 @@ pub fn synthesize_timed(
     Ok(Synthesis { formula, dfa, mdp, game, safety, alone, fairness, strategy, assumed, humans, split, tables })
 }
 
-/// The NextMove plan of a one-human kitchen: the exact policy where it fits
-/// `opts.plan_max_states`, the bounded planner's past it (or at 0); else
-/// why there is none.
+/// The NextMove plan of a kitchen: with one human the exact policy where
+/// it fits `opts.plan_max_states`, the bounded planner's past it (or at 0);
+/// with several the bounded planner's; else why there is none.
 #[allow(clippy::too_many_arguments)]
 fn next_move_plan(
     scenario: &Scenario,
@@ -332,7 +332,11 @@ fn next_move_plan(
     opts: &Options,
 ) -> (Option<NextMovePlan>, Option<String>) {
     match (&scenario.robot, delivery) {
-        _ if humans > 1 => (None, Some(format!("NextMove plans are for one human, not {humans}"))),
+        // Several humans: the bounded planner's rule for several (the
+        // exact joint policy is for one).
+        (RobotModel::Grid(_), Some(_)) if humans > 1 && !opts.skip_next_move => {
+            (Some(plan::bounded_for_humans(mdp, humans)), None)
+        }
         (RobotModel::Grid(g), Some(d)) if !opts.skip_next_move => {
             let inp = plan::PlanInput {
                 layout: &g.layout,

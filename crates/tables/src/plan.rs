@@ -220,3 +220,10 @@ pub struct BoundedPlanner {
 /// plate, ordered by nearest neighbour improved by 2-opt), ties to the
 /// first in move order.
 pub const BOUNDED_RULE: &str = "safe-step-on-2opt-tour/1";
+
+/// The bounded planner's rule with several humans (its version): each
+/// human the cheapest move (as in [`BOUNDED_RULE`], over its own walk) that
+/// its own part of the split allows, the one human asked to help (the
+/// nearest) first and then the others in the step's priority order, never
+/// onto a cell another human stands on or is advised onto.
+pub const BOUNDED_CROWD_RULE: &str = "split-safe-steps-on-2opt-tours/1";

@@ -85,6 +85,10 @@ impl CrowdBot {
         if pose.reach.is_some() {
             return HumanInput::None; // the automatic withdrawal
         }
+        // A next move is never onto a partner's cell: a follower makes it.
+        if let (Advice::NextMove { human_move }, BotKind::Compliant | BotKind::NextmoveFollower) = (&advice, self.kind) {
+            return human_move.input();
+        }
         // Blocked last step: step aside (or wait) half of the time.
         let blocked = state.counters[h].blocked;
         if blocked != self.blocked_seen {
@@ -120,6 +124,9 @@ impl CrowdBot {
         let tray_of = |name: &str| -> Option<Target> {
             layout.trays.iter().position(|t| t.ingredient == name).map(|i| Target::Tray(TrayId(i as u8)))
         };
+        if obey && let Advice::NextMove { human_move } = &advice {
+            return human_move.input();
+        }
         if obey
             && let Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } =
                 &advice

@@ -190,6 +190,9 @@ pub struct Crowd {
     pub(crate) order_first: Vec<usize>,
     /// Whether any order may be used at any step.
     pub(crate) mixed_sound: bool,
+    /// Per human, the bounded NextMove planner (empty unless the tables'
+    /// plan is the bounded planner's).
+    pub(crate) bounded: Vec<crate::bounded::Bounded>,
 }
 
 fn human_index(layout: &Layout, i: HumanId, props: &[String], dprops: &[String]) -> HumanIndex {
@@ -325,7 +328,12 @@ impl Crowd {
             }
         };
         let orders = order_first.len();
-        Ok(Crowd { kitchen, humans, split, splits, covers, cover_cubes, orders, order_first, mixed_sound })
+        let bounded = if t.next_move.as_ref().is_some_and(|p| p.bounded.is_some()) {
+            humans.iter().map(|x| crate::bounded::Bounded::new(&x.poses, &x.dist, x.prop.clone())).collect()
+        } else {
+            Vec::new()
+        };
+        Ok(Crowd { kitchen, humans, split, splits, covers, cover_cubes, orders, order_first, mixed_sound, bounded })
     }
 
     /// The kitchen.

@@ -9,6 +9,7 @@
 mod bots;
 mod index;
 mod log;
+mod next;
 mod plan;
 mod record;
 mod session;

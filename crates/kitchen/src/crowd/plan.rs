@@ -50,8 +50,10 @@ fn nearest_order(c: &Crowd, state: &CrowdState, at: &SplitAt) -> u32 {
     (0..at.forbidden.len()).find(|&o| c.first_of_order(o) == first).unwrap_or(0) as u32
 }
 
-/// The advice of the coming step in `state`.
-pub(crate) fn plan_of<'c>(c: &'c Crowd, state: &CrowdState, options: &CrowdOptions) -> Plan<'c> {
+/// The advice of the coming step in `state`, with help duties asked by
+/// `duty` (the options' rule, or [`Duty::Nearest`] for next moves: one
+/// helper).
+pub(crate) fn plan_of<'c>(c: &'c Crowd, state: &CrowdState, options: &CrowdOptions, duty: Duty) -> Plan<'c> {
     let k = c.humans.len();
     let (Phase::Task(q) | Phase::Delivering(q)) = state.phase;
     let slot = c.kitchen.slot(state.robot, c.kitchen.robot_action(state.robot, state.phase), q);
@@ -72,7 +74,7 @@ pub(crate) fn plan_of<'c>(c: &'c Crowd, state: &CrowdState, options: &CrowdOptio
     let forbidden = at.forbidden[order.unwrap_or(0) as usize].clone();
     let mut asked: Vec<Vec<&CoverBits>> = vec![Vec::new(); k];
     for opts in &at.duties {
-        let chosen: Vec<usize> = match options.duty {
+        let chosen: Vec<usize> = match duty {
             Duty::Every => (0..opts.len()).collect(),
             Duty::Nearest => {
                 let cost = |o: usize| {

@@ -6,9 +6,10 @@
 
 use std::sync::Arc;
 
-use layout::{HumanId, HumanInput, Inventory, Layout, Pose, Target, TrayId};
+use layout::{HumanId, HumanInput, HumanMove, Inventory, Layout, Pose, Target, TrayId};
 
-use super::index::{Crowd, CrowdOptions};
+use super::index::{Crowd, CrowdOptions, Duty};
+use super::next::next_moves;
 use super::plan::{Plan, plan_of};
 use super::record::{CrowdRecord, CrowdState, CrowdView, HumanCounters};
 use crate::advice::Advice;
@@ -29,9 +30,10 @@ pub enum CrowdOutcome {
 /// Why a session with several humans cannot start.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum CrowdError {
-    /// The condition needs a NextMove plan, which is for one human.
-    #[error("the next-move condition needs a NextMove plan, which is computed for one human only")]
-    NextMove,
+    /// The condition needs advice the tables do not hold (a next-move
+    /// condition without a bounded NextMove plan).
+    #[error("{0}")]
+    NoAdvice(String),
     /// The options do not fit the tables.
     #[error("{0}")]
     Options(String),
@@ -54,8 +56,13 @@ impl CrowdSession {
         seed: u64,
         options: CrowdOptions,
     ) -> Result<CrowdSession, CrowdError> {
-        if condition == Condition::NextMove {
-            return Err(CrowdError::NextMove);
+        crowd.kitchen.supports(condition).map_err(|e| CrowdError::NoAdvice(e.to_string()))?;
+        if condition == Condition::NextMove && crowd.bounded.is_empty() {
+            return Err(CrowdError::NoAdvice(format!(
+                "scenario `{}`: its exact NextMove policy is for a one-human session; \
+                 a session with several humans needs the bounded planner's plan",
+                crowd.kitchen.tables().scenario.id
+            )));
         }
         crowd.check_options(&options).map_err(CrowdError::Options)?;
         let k = crowd.kitchen();
@@ -74,6 +81,24 @@ impl CrowdSession {
             resets: 0,
         };
         Ok(CrowdSession { crowd, condition, options, state })
+    }
+
+    /// A session that continues from `state` (one of a session of the same
+    /// crowd, for example another condition's): what oracles and
+    /// what-if tools start from.
+    pub fn with_state(
+        crowd: Arc<Crowd>,
+        condition: Condition,
+        options: CrowdOptions,
+        state: CrowdState,
+    ) -> Result<CrowdSession, CrowdError> {
+        let mut s = CrowdSession::new(crowd, condition, state.rng, options)?;
+        let k = s.crowd.humans.len();
+        if state.humans.len() != k || state.inventories.len() != k || state.counters.len() != k {
+            return Err(CrowdError::Options(format!("the state is of {} humans, the crowd of {k}", state.humans.len())));
+        }
+        s.state = state;
+        Ok(s)
     }
 
     /// The index.
@@ -100,13 +125,31 @@ impl CrowdSession {
         self.crowd.kitchen.robot_action(self.state.robot, self.state.phase)
     }
 
-    /// The advice of the coming step.
-    pub(crate) fn plan(&self) -> Plan<'_> {
-        plan_of(&self.crowd, &self.state, &self.options)
+    /// Who is asked to help: the options' rule, but one helper (the
+    /// nearest) when each human is told its next move.
+    fn duty(&self) -> Duty {
+        if self.condition == Condition::NextMove { Duty::Nearest } else { self.options.duty }
     }
 
-    fn advice_for(&self, plan: &Plan<'_>, h: usize) -> Advice {
+    /// The advice of the coming step.
+    pub(crate) fn plan(&self) -> Plan<'_> {
+        plan_of(&self.crowd, &self.state, &self.options, self.duty())
+    }
+
+    /// Per human, its next move in `plan` (none but in the next-move condition).
+    fn next(&self, plan: &Plan<'_>) -> Vec<Option<HumanMove>> {
+        if self.condition == Condition::NextMove {
+            next_moves(&self.crowd, &self.state, plan)
+        } else {
+            vec![None; self.crowd.humans.len()]
+        }
+    }
+
+    fn advice_for(&self, plan: &Plan<'_>, h: usize, next: Option<HumanMove>) -> Advice {
         let c = &*self.crowd;
+        if self.condition == Condition::NextMove {
+            return next.map_or(Advice::None, |m| Advice::NextMove { human_move: m });
+        }
         let Some(_) = plan.entry else { return Advice::None };
         let layout = c.kitchen.layout();
         let names = |trays: &mut dyn Iterator<Item = TrayId>| -> Vec<String> {
@@ -153,7 +196,8 @@ impl CrowdSession {
     /// The advice each human sees for the coming step.
     pub fn advice(&self) -> Vec<Advice> {
         let plan = self.plan();
-        (0..self.crowd.humans.len()).map(|h| self.advice_for(&plan, h)).collect()
+        let next = self.next(&plan);
+        (0..self.crowd.humans.len()).map(|h| self.advice_for(&plan, h, next[h])).collect()
     }
 
     /// Whether `inputs` would make a joint valuation the joint assumption
@@ -206,11 +250,12 @@ impl CrowdSession {
 
     /// Whether each human sees advice in `plan` (as [`Advice::is_shown`]
     /// of `advice`, which is built only when a record is).
-    fn seen(&self, plan: &Plan<'_>, advice: &[Advice]) -> Vec<bool> {
+    fn seen(&self, plan: &Plan<'_>, advice: &[Advice], next: &[Option<HumanMove>]) -> Vec<bool> {
         let c = &*self.crowd;
         (0..c.humans.len())
             .map(|h| match (advice.get(h), self.condition) {
                 (Some(a), _) => a.is_shown(),
+                (None, Condition::NextMove) => next[h].is_some(),
                 (None, Condition::LeastLimiting) => {
                     plan.entry.is_some()
                         && (!c.covers[plan.forbidden[h] as usize].trays.is_empty()
@@ -226,8 +271,11 @@ impl CrowdSession {
 
     /// Per human, whether it followed its advice, collided and violated
     /// the condition's rule, given what each reached into (`sigma`, its own
-    /// propositions' bits) and the joint assumption's cubes it broke.
-    fn judge(&self, plan: &Plan<'_>, sigma: &[u32], joint_broken: &[(u32, u32)], collisions: Vec<bool>) -> Judged {
+    /// propositions' bits), the joint assumption's cubes it broke, and (in
+    /// the next-move condition) its advised and its own move (the one it
+    /// chose, blocked or not).
+    fn judge(&self, plan: &Plan<'_>, sigma: &[u32], joint_broken: &[(u32, u32)], moves: Moves) -> Judged {
+        let Moves { next, own, collisions } = moves;
         let c = &*self.crowd;
         let k = c.humans.len();
         let mut followed = vec![None; k];
@@ -241,9 +289,13 @@ impl CrowdSession {
                 let taken = plan.asked[h].iter().any(|p| p.matches(sigma[h]));
                 followed[h] = Some(!forbidden_taken && (!listed || taken));
             }
+            if self.condition == Condition::NextMove {
+                followed[h] = next[h].map(|m| m == own[h]);
+            }
             violations[h] = match (self.options.base.violation, self.condition) {
                 (ViolationRule::CollisionOnly, _) => collisions[h],
                 (ViolationRule::Study, Condition::LeastLimiting | Condition::Text) => collisions[h] || forbidden_taken,
+                (ViolationRule::Study, Condition::NextMove) => collisions[h] || next[h].map_or(involved, |m| m != own[h]),
                 (ViolationRule::Study, _) => collisions[h] || involved,
             };
         }
@@ -264,9 +316,11 @@ impl CrowdSession {
         }
         let stepped: Vec<layout::Stepped> =
             layout.humans_step(&self.state.humans, inputs).into_iter().collect::<Option<_>>()?;
-        let plan = plan_of(c, &self.state, &self.options);
-        let advice: Vec<Advice> = if record { (0..k).map(|h| self.advice_for(&plan, h)).collect() } else { Vec::new() };
-        let seen = self.seen(&plan, &advice);
+        let plan = plan_of(c, &self.state, &self.options, self.duty());
+        let next = self.next(&plan);
+        let advice: Vec<Advice> =
+            if record { (0..k).map(|h| self.advice_for(&plan, h, next[h])).collect() } else { Vec::new() };
+        let seen = self.seen(&plan, &advice, &next);
         let (Phase::Task(q0) | Phase::Delivering(q0)) = self.state.phase;
         let joint = kitchen.advice[kitchen.slot(self.state.robot, self.robot_action(), q0)];
         let s = &mut self.state;
@@ -292,7 +346,9 @@ impl CrowdSession {
             let cubes = &kitchen.advice_bits[joint as usize].forbidden;
             cubes.iter().copied().filter(|&(care, value)| joint_sigma & care == value).collect()
         };
-        let judged = self.judge(&plan, &sigma, &joint_broken, ex.collision.iter().map(Option::is_some).collect());
+        let own = stepped.iter().map(|x| x.blocked.map_or(x.human_move, HumanMove::Move)).collect();
+        let collisions = ex.collision.iter().map(Option::is_some).collect();
+        let judged = self.judge(&plan, &sigma, &joint_broken, Moves { next, own, collisions });
         let advance = kitchen.advance(self.state.phase, robot.next, letter);
         let s = &mut self.state;
         s.robot = robot.next;
@@ -369,6 +425,14 @@ impl CrowdSession {
             seats: Vec::new(),
         }
     }
+}
+
+/// Per human: its advised move (next-move condition), its own move and
+/// whether it collided with the robot.
+struct Moves {
+    next: Vec<Option<HumanMove>>,
+    own: Vec<HumanMove>,
+    collisions: Vec<bool>,
 }
 
 /// Per human: what one step's judgement found.

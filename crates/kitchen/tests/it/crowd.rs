@@ -174,8 +174,16 @@ fn the_split_orders_show_the_lettuce_to_different_humans() {
 #[test]
 fn sessions_refuse_what_they_cannot_run() {
     let crowd = duo();
-    let err = CrowdSession::new(crowd.clone(), Condition::NextMove, 1, CrowdOptions::default()).unwrap_err();
-    assert!(err.to_string().contains("one human"), "{err}");
+    // Tables made without a NextMove plan run no next-move session, and an
+    // exact one-human policy runs in a one-human session only.
+    let src = crate::source("burger-duo");
+    let opts = synthesis::Options { skip_next_move: true, ..synthesis::Options::default() };
+    let tables = synthesis::synthesize(&layout::parse_scenario(&src).unwrap(), &opts).unwrap().tables;
+    let bare = Arc::new(Crowd::new(Arc::new(Kitchen::with_humans(tables).unwrap())).unwrap());
+    let err = CrowdSession::new(bare, Condition::NextMove, 1, CrowdOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("burger-duo") && err.to_string().contains("skipped"), "{err}");
+    let err = CrowdSession::new(crowd_of(&study()), Condition::NextMove, 1, CrowdOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("one-human session"), "{err}");
     let bad = CrowdOptions { priority: Priority::Fixed { order: 7 }, ..CrowdOptions::default() };
     let err = CrowdSession::new(crowd.clone(), Condition::LeastLimiting, 1, bad).unwrap_err();
     assert!(err.to_string().contains("order 7"), "{err}");

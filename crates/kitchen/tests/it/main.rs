@@ -3,6 +3,7 @@
 
 mod bounded;
 mod crowd;
+mod crowd_next;
 mod guarantee;
 mod replay;
 mod rules;

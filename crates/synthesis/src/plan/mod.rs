@@ -153,17 +153,25 @@ pub fn next_move(inp: &PlanInput<'_>) -> Result<NextMovePlan, PlanError> {
 /// kitchen decides each move as it steps, by the rule [`tables::BOUNDED_RULE`])
 /// and no nominal run.
 pub fn bounded(inp: &PlanInput<'_>, exact_error: String) -> NextMovePlan {
-    let stochastic = inp.mdp.states.iter().any(|s| s.actions.iter().any(|a| a.outcomes.len() > 1));
+    bounded_plan(inp.mdp, tables::BOUNDED_RULE, inp.max_states, exact_error)
+}
+
+/// The bounded NextMove plan of a kitchen with `humans` humans (2 or more),
+/// by the rule [`tables::BOUNDED_CROWD_RULE`]: the exact planner is for one
+/// human and is not tried.
+pub fn bounded_for_humans(mdp: &Mdp, humans: usize) -> NextMovePlan {
+    let why = format!("not tried (the exact planner is for one human, not {humans})");
+    bounded_plan(mdp, tables::BOUNDED_CROWD_RULE, 0, why)
+}
+
+fn bounded_plan(mdp: &Mdp, rule: &str, exact_budget: usize, exact_error: String) -> NextMovePlan {
+    let stochastic = mdp.states.iter().any(|s| s.actions.iter().any(|a| a.outcomes.len() > 1));
     NextMovePlan {
         prefix: Vec::new(),
         cycle: Vec::new(),
         nominal: stochastic,
         policy: None,
-        bounded: Some(tables::BoundedPlanner {
-            rule: tables::BOUNDED_RULE.to_string(),
-            exact_budget: inp.max_states,
-            exact_error,
-        }),
+        bounded: Some(tables::BoundedPlanner { rule: rule.to_string(), exact_budget, exact_error }),
     }
 }
 
