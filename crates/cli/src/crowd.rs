@@ -161,7 +161,9 @@ fn setup(
         return Err("--participant-id names one participant; sessions with several humans get one id per human".into());
     }
     if args.condition == Condition::NextMove && args.duty.is_some() {
-        return Err("--duty is for least-limiting and text advice: next moves ask one human to help, the nearest".into());
+        return Err(
+            "--duty is for least-limiting and text advice: next moves ask one human to help, the nearest".into()
+        );
     }
     let crowd = crowd_of(tables)?;
     let k = crowd.num_humans();

@@ -61,9 +61,7 @@ impl Bounded {
     pub(crate) fn ranked(&self, step: &Step<'_>) -> Vec<(u64, HumanMove, u32)> {
         let trays = step.dist.len() - 1;
         let help = helped_trays(&self.tray_bits, step.encouraged);
-        let missing: Vec<usize> = (0..trays)
-            .filter(|&t| !step.inventory.has(TrayId(t as u8)) && !help.contains(&t) && !step.put_off.contains(&t))
-            .collect();
+        let missing = self.missing(step, &help);
         let mut out: Vec<(u64, HumanMove, u32)> = Vec::with_capacity(step.moves.len());
         for &(w, m) in step.moves {
             let next = step.poses[w as usize];
@@ -88,6 +86,11 @@ impl Bounded {
     /// to each target) through every tray of `missing` and then to the plate
     /// (target `plate`): the order by nearest neighbour, then 2-opt.
     fn tour(&self, first: impl Fn(usize) -> u64, missing: &[usize], plate: usize) -> u64 {
+        self.tour_order(first, missing, plate).0
+    }
+
+    /// [`Bounded::tour`]'s length and its order of the trays.
+    fn tour_order(&self, first: impl Fn(usize) -> u64, missing: &[usize], plate: usize) -> (u64, Vec<usize>) {
         let d = |a: usize, b: usize| self.between[a][b] as u64;
         // Nearest neighbour from the pose (ties: the lower tray).
         let mut order: Vec<usize> = Vec::with_capacity(missing.len());
@@ -126,7 +129,35 @@ impl Bounded {
                 }
             }
         }
-        best
+        (best, order)
+    }
+
+    /// The target (trays, then the plate) the walk ahead from the step's
+    /// own pose goes to first: the nearest tray the robot asks help at, else
+    /// the first tray of the walk through the missing ones, else the plate
+    /// (with every ingredient); `None` when the only trays still missing are
+    /// put off (nothing to walk to now).
+    pub(crate) fn goal(&self, step: &Step<'_>) -> Option<usize> {
+        let trays = step.dist.len() - 1;
+        let from = |t: usize| step.dist[t][step.from as usize] as u64;
+        let help = helped_trays(&self.tray_bits, step.encouraged);
+        if let Some(&t) = help.iter().min_by_key(|&&t| (from(t), t)) {
+            return Some(t);
+        }
+        let missing = self.missing(step, &help);
+        match self.tour_order(from, &missing, trays).1.first() {
+            Some(&t) => Some(t),
+            None if (0..trays).all(|t| step.inventory.has(TrayId(t as u8))) => Some(trays),
+            None => None,
+        }
+    }
+
+    /// The trays the walk ahead goes through: not held, not asked help at,
+    /// not put off.
+    fn missing(&self, step: &Step<'_>, help: &[usize]) -> Vec<usize> {
+        (0..step.dist.len() - 1)
+            .filter(|&t| !step.inventory.has(TrayId(t as u8)) && !help.contains(&t) && !step.put_off.contains(&t))
+            .collect()
     }
 }
 
@@ -135,12 +166,14 @@ fn target(i: usize, targets: usize) -> Target {
     if i + 1 == targets { Target::Plate } else { Target::Tray(TrayId(i as u8)) }
 }
 
-/// What one step's decision reads: the human's moves from its pose
+/// What one step's decision reads: the human's pose and its moves from it
 /// (target pose index, move), the poses, the walking distances
 /// (`dist[target][pose]`), the step's safety
 /// and fairness advice as bit cubes `(care, value)`, the inventory and the
 /// trays put off.
 pub(crate) struct Step<'a> {
+    /// The human's pose (index into `poses`).
+    pub(crate) from: u32,
     pub(crate) moves: &'a [(u32, HumanMove)],
     pub(crate) poses: &'a [Pose],
     pub(crate) dist: &'a [Vec<u32>],

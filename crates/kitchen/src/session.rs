@@ -145,6 +145,7 @@ impl Session {
         let pose = k.human_poses.iter().position(|&p| p == self.state.human)?;
         let bits = self.advice_index(self.robot_action()).map(|i| &k.advice_bits[i]);
         b.advise(&bounded::Step {
+            from: pose as u32,
             moves: &k.human_moves[pose],
             poses: &k.human_poses,
             dist: &k.human_dist,

@@ -53,4 +53,6 @@ pub use document::{
 };
 pub use humans::{DutyEntry, HumanReport, HumansTable, OrderCost, RefusedOrder, SplitEntry};
 pub use mdp::{Mdp, MdpAction, MdpState, RobotStateId};
-pub use plan::{BOUNDED_CROWD_RULE, BOUNDED_RULE, BoundedPlanner, Delivery, MovePolicy, NextMovePlan, PlanStep, PolicyError};
+pub use plan::{
+    BOUNDED_CROWD_RULE, BOUNDED_RULE, BoundedPlanner, Delivery, MovePolicy, NextMovePlan, PlanStep, PolicyError,
+};

@@ -86,7 +86,8 @@ impl CrowdBot {
             return HumanInput::None; // the automatic withdrawal
         }
         // A next move is never onto a partner's cell: a follower makes it.
-        if let (Advice::NextMove { human_move }, BotKind::Compliant | BotKind::NextmoveFollower) = (&advice, self.kind) {
+        if let (Advice::NextMove { human_move }, BotKind::Compliant | BotKind::NextmoveFollower) = (&advice, self.kind)
+        {
             return human_move.input();
         }
         // Blocked last step: step aside (or wait) half of the time.

@@ -134,6 +134,8 @@ pub(crate) struct HumanIndex {
     pub(crate) letter: Vec<u64>,
     /// The names of its propositions, for sentences.
     pub(crate) names: Names,
+    /// Its walking cells, for the walks planned together.
+    pub(crate) walk: super::joint::WalkGraph,
     /// Pose index by [`pose_slot`] (`u32::MAX`: no such pose).
     slots: Vec<u32>,
     width: usize,
@@ -222,7 +224,8 @@ fn human_index(layout: &Layout, i: HumanId, props: &[String], dprops: &[String])
     for (x, &p) in poses.iter().enumerate() {
         slots[pose_slot(p, width, targets)] = x as u32;
     }
-    HumanIndex { poses, moves, dist, prop, letter, names: Names::of_human(layout, i), slots, width, targets }
+    let walk = super::joint::WalkGraph::of(&poses, &moves, targets + 1);
+    HumanIndex { poses, moves, dist, prop, letter, names: Names::of_human(layout, i), walk, slots, width, targets }
 }
 
 impl Crowd {

@@ -8,6 +8,7 @@
 
 mod bots;
 mod index;
+mod joint;
 mod log;
 mod next;
 mod plan;

@@ -95,7 +95,10 @@ impl CrowdSession {
         let mut s = CrowdSession::new(crowd, condition, state.rng, options)?;
         let k = s.crowd.humans.len();
         if state.humans.len() != k || state.inventories.len() != k || state.counters.len() != k {
-            return Err(CrowdError::Options(format!("the state is of {} humans, the crowd of {k}", state.humans.len())));
+            return Err(CrowdError::Options(format!(
+                "the state is of {} humans, the crowd of {k}",
+                state.humans.len()
+            )));
         }
         s.state = state;
         Ok(s)
@@ -295,7 +298,9 @@ impl CrowdSession {
             violations[h] = match (self.options.base.violation, self.condition) {
                 (ViolationRule::CollisionOnly, _) => collisions[h],
                 (ViolationRule::Study, Condition::LeastLimiting | Condition::Text) => collisions[h] || forbidden_taken,
-                (ViolationRule::Study, Condition::NextMove) => collisions[h] || next[h].map_or(involved, |m| m != own[h]),
+                (ViolationRule::Study, Condition::NextMove) => {
+                    collisions[h] || next[h].map_or(involved, |m| m != own[h])
+                }
                 (ViolationRule::Study, _) => collisions[h] || involved,
             };
         }

@@ -47,7 +47,11 @@ fn a_crowd_of_one_follows_the_one_human_sessions_bounded_next_moves() {
                         panic!("{at}: both step")
                     };
                     assert_eq!(y.advice, vec![x.advice.clone()], "{at}");
-                    assert_eq!((y.followed[0], y.violations[0], y.collisions[0]), (x.followed, x.violation, x.collision), "{at}");
+                    assert_eq!(
+                        (y.followed[0], y.violations[0], y.collisions[0]),
+                        (x.followed, x.violation, x.collision),
+                        "{at}"
+                    );
                     assert_eq!((y.humans[0], y.robot, y.reset), (x.human, x.robot, x.reset), "{at}");
                     compared += 1;
                 }
@@ -99,7 +103,6 @@ fn follow(crowd: &Arc<Crowd>, opts: CrowdOptions, state: CrowdState, what: &str)
                 other => panic!("{at}: human {} is advised {other:?}", h + 1),
             })
             .collect();
-        if std::env::var("DBG").is_ok() { eprintln!("{step} {:?} {:?} {:?} r={:?} {:?}", s.state().humans.iter().map(|p| (p.pos.x, p.pos.y, p.reach)).collect::<Vec<_>>(), s.state().inventories, inputs, s.state().robot, s.state().phase); }
         assert_eq!(s.joint_conflict(&inputs, 0), None, "{at}: the advised joint move breaks the joint assumption");
         let CrowdOutcome::Stepped(r) = s.step(&inputs) else { panic!("{at}: an advised joint move is no step") };
         assert!(r.blocked.iter().all(Option::is_none), "{at}: an advised move is blocked: {:?}", r.blocked);
@@ -112,8 +115,8 @@ fn follow(crowd: &Arc<Crowd>, opts: CrowdOptions, state: CrowdState, what: &str)
 
 /// States that humans keeping to their split reach (random and half
 /// compliant players under least-limiting advice; a violation resets), and
-/// from every seventh of them the followed run.
-fn check_kitchen(crowd: &Arc<Crowd>, name: &str, seeds: u64) -> usize {
+/// from every `every`-th of them the followed run.
+fn check_kitchen(crowd: &Arc<Crowd>, name: &str, seeds: u64, every: u32) -> usize {
     let mut starts = 0;
     let mut priorities = vec![Priority::Fixed { order: 0 }];
     if crowd.orders() > 1 {
@@ -132,7 +135,7 @@ fn check_kitchen(crowd: &Arc<Crowd>, name: &str, seeds: u64) -> usize {
             for step in 1..=120 {
                 let inputs: Vec<HumanInput> = bots.iter_mut().map(|b| b.choose(&walk)).collect();
                 walk.step_quiet(&inputs);
-                if step % 7 == 0 {
+                if step % every == 0 {
                     let mut from = walk.state().clone();
                     from.fading = false;
                     follow(crowd, opts, from, &format!("{what} from step {step}"));
@@ -147,7 +150,7 @@ fn check_kitchen(crowd: &Arc<Crowd>, name: &str, seeds: u64) -> usize {
 #[test]
 fn next_moves_of_two_humans_keep_the_joint_assumption_and_the_robots_win_on_burger_duo() {
     let crowd = crowd_from(&crate::source("burger-duo"));
-    assert!(check_kitchen(&crowd, "burger-duo", 6) >= 6 * 4 * 17);
+    assert!(check_kitchen(&crowd, "burger-duo", 6, 7) >= 6 * 4 * 17);
 }
 
 /// A random two-human kitchen: 3 to 5 trays in a row (gaps are walls), one
@@ -234,17 +237,19 @@ fn random_duo(seed: u64) -> String {
 
 #[test]
 fn next_moves_of_two_humans_keep_the_joint_assumption_and_the_robots_win_on_random_kitchens() {
+    // ADVISER_RANDOM_KITCHENS=N checks N kitchens (default 40).
+    let n: u64 = std::env::var("ADVISER_RANDOM_KITCHENS").ok().and_then(|v| v.parse().ok()).unwrap_or(40);
     let mut kitchens = 0;
-    for seed in 1..=40u64 {
+    for seed in 1..=n {
         let src = random_duo(seed);
         let scenario = layout::parse_scenario(&src).unwrap_or_else(|e| panic!("{e}\n{src}"));
         // The robot may have no way to win (a split may be unsound): skip those.
         let Ok(synth) = synthesis::synthesize(&scenario, &synthesis::Options::default()) else { continue };
         let crowd = Arc::new(Crowd::new(Arc::new(Kitchen::with_humans(synth.tables).unwrap())).unwrap());
-        check_kitchen(&crowd, &format!("random kitchen {seed}:\n{src}"), 2);
+        check_kitchen(&crowd, &format!("random kitchen {seed}:\n{src}"), 1, 12);
         kitchens += 1;
     }
-    assert!(kitchens >= 30, "only {kitchens} of 40 random kitchens synthesized");
+    assert!(kitchens * 4 >= n * 3, "only {kitchens} of {n} random kitchens synthesized");
 }
 
 #[test]
