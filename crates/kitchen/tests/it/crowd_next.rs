@@ -68,8 +68,8 @@ fn a_crowd_of_one_follows_the_one_human_sessions_bounded_next_moves() {
 type Key = (u32, String, Vec<layout::Pose>, Vec<u32>, u32, u32);
 
 fn key(s: &CrowdState, rotation: u32) -> Key {
-    let inv = s.inventories.iter().map(|i| i.0 as u32).collect();
-    (s.robot.0, format!("{:?}", s.phase), s.humans.clone(), inv, s.robot_inventory.0 as u32, s.robot_burgers % rotation)
+    let inv = s.inventories.iter().map(|i| i.0).collect();
+    (s.robot.0, format!("{:?}", s.phase), s.humans.clone(), inv, s.robot_inventory.0, s.robot_burgers % rotation)
 }
 
 /// Follows every human's next move from `state` until the run repeats a
