@@ -137,6 +137,7 @@ pub fn load(tables: tables::Tables, humans: u32, condition: Condition) -> Result
         return Ok(Loaded::One(Arc::new(k)));
     }
     let k = Kitchen::with_humans(tables).map_err(|e| e.to_string())?;
+    k.supports(condition).map_err(|e| e.to_string())?;
     kitchen::Crowd::new(Arc::new(k)).map(|c| Loaded::Many(Arc::new(c))).map_err(|e| e.to_string())
 }
 

@@ -4,7 +4,7 @@
 //! and waits for the partner. Reads the app, never changes it.
 
 use kitchen::crowd::CrowdView;
-use kitchen::{Advice, Condition, Kitchen};
+use kitchen::{Advice, Arrow, Condition, Kitchen};
 use layout::{HumanId, Layout, Pos, Pose};
 use macroquad::prelude::*;
 
@@ -12,9 +12,9 @@ use crate::app::{App, Screen};
 use crate::duo::Duo;
 use crate::remote::Remote;
 use crate::render::{
-    Board, GREEN, INK, PAPER, START_BUTTON, arrow, button, button_rect, cross, draw_cells, draw_error, ingredient,
-    inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered, tray_and_plate_rects, txt, wrap,
-    wrap_lines,
+    Board, GREEN, INK, PAPER, START_BUTTON, arrow, arrow_dir, button, button_rect, cross, draw_cells, draw_error,
+    idle_symbol, ingredient, inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered,
+    tray_and_plate_rects, txt, wrap, wrap_lines,
 };
 
 /// The players' colours.
@@ -104,6 +104,9 @@ fn draw_room_start(app: &App, k: Option<&Kitchen>) {
         ingredient("lettuce", vec2(x + s * 2.5, cy), s);
         txt("in your bubble: do not reach into this tray now", x + s * 3.2, cy + s * 0.1, size, INK);
     }
+    if app.params.as_ref().is_some_and(|p| p.condition == Condition::NextMove) {
+        next_move_legend(&[colour(r.seat)], x, y, s, size);
+    }
     let b = button_rect(START_BUTTON);
     match (k, r.ready) {
         (Some(_), false) => button(b, "Ready"),
@@ -116,6 +119,22 @@ fn draw_room_start(app: &App, k: Option<&Kitchen>) {
             text_centered("Loading...", b.x + b.w / 2.0, b.y + b.h * 0.66, b.h * 0.5, WHITE);
         }
     }
+}
+
+/// The next-move legend: per player (in its colour) an arrow to press, and
+/// the wait symbol.
+fn next_move_legend(players: &[Color], x: f32, y: f32, s: f32, size: f32) {
+    let many = players.len() > 1;
+    for (i, c) in players.iter().enumerate() {
+        let cy = y + s * (0.6 + 1.1 * i as f32);
+        person(vec2(x + s * 0.5, cy), s, *c);
+        arrow(vec2(x + s * 1.5, cy), s, vec2(0.0, 1.0), INK);
+        let who = if many { format!("player {}: ", i + 1) } else { "in your bubble: ".to_string() };
+        txt(&format!("{who}your next move (down above a tray: take from it)"), x + s * 2.2, cy + s * 0.1, size, INK);
+    }
+    let cy = y + s * (0.6 + 1.1 * players.len() as f32);
+    idle_symbol(vec2(x + s * 1.5, cy), s);
+    txt("wait", x + s * 2.2, cy + s * 0.1, size, INK);
 }
 
 /// The start screen for several players.
@@ -147,6 +166,9 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
             ingredient("lettuce", vec2(x + s * 2.5, cy), s);
             txt(&format!("player {}: do not reach into this tray now", i + 1), x + s * 3.2, cy + s * 0.1, size, INK);
         }
+    }
+    if app.params.as_ref().is_some_and(|p| p.condition == Condition::NextMove) {
+        next_move_legend(&COLOURS, x, y, s, size);
     }
     match k {
         Some(_) => button(button_rect(START_BUTTON), "Start"),
@@ -262,6 +284,8 @@ enum Icon {
     Cross,
     Help,
     Ingredient(String),
+    /// The player's next move (an arrow, or the wait symbol).
+    Move(layout::HumanMove),
 }
 
 /// Each player's bubble, stacked right of the kitchen below the counts,
@@ -287,6 +311,7 @@ fn bubbles(view: &CrowdView, robot_at: Vec2, board: &Board, layout: &Layout) -> 
                 None,
             ),
             Advice::Text { sentence, .. } if !sentence.is_empty() => (Vec::new(), Some(sentence.as_str())),
+            Advice::NextMove { human_move } => (vec![vec![Icon::Move(*human_move)]], None),
             _ => (Vec::new(), None),
         };
         rows_of.push(rows);
@@ -329,6 +354,10 @@ fn bubbles(view: &CrowdView, robot_at: Vec2, board: &Board, layout: &Layout) -> 
                     Icon::Cross => cross(ctr, s),
                     Icon::Help => arrow(ctr, s, vec2(1.0, 0.0), GREEN),
                     Icon::Ingredient(n) => ingredient(n, ctr, s),
+                    Icon::Move(m) => match arrow_dir(Arrow::of(*m)) {
+                        Some(d) => arrow(ctr, s, d, INK),
+                        None => idle_symbol(ctr, s),
+                    },
                 }
             }
         }

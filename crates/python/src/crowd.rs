@@ -5,7 +5,7 @@ use kitchen::crowd::{
     CrowdLog, CrowdOptions, CrowdOutcome, CrowdSession, Duty, Priority, replay_crowd as replay_log, simulate_central,
     simulate_crowd_results, simulated_sessions,
 };
-use kitchen::{BotKind, LogEnd, Options};
+use kitchen::{BotKind, Condition, LogEnd, Options};
 use layout::HumanInput;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -24,8 +24,16 @@ fn priority_of(name: &str) -> PyResult<Option<Priority>> {
     }
 }
 
-fn duty_of(name: &str) -> PyResult<Duty> {
-    name.parse().map_err(|()| PyValueError::new_err(format!("duty `{name}`: expected every or nearest")))
+fn duty_of(name: Option<&str>, condition: Condition) -> PyResult<Duty> {
+    match (name, condition) {
+        (Some(_), Condition::NextMove) => Err(PyValueError::new_err(
+            "duty is for least-limiting and text advice: next moves ask one human to help, the nearest",
+        )),
+        (None, _) => Ok(Duty::Every),
+        (Some(name), _) => {
+            name.parse().map_err(|()| PyValueError::new_err(format!("duty `{name}`: expected every or nearest")))
+        }
+    }
 }
 
 /// A session of several humans in a kitchen, stepped from Python.
@@ -40,22 +48,23 @@ impl PyCrowdSession {
     /// A session of `tables` (any number of humans) under `condition`
     /// (`least-limiting`, `no-advice`, `text`) with generator `seed`;
     /// `priority` (`nearest`, `alternate`, `fixed`, `fixed:N`) picks the
-    /// split order per step, `duty` (`every`, `nearest`) who is asked to help.
+    /// split order per step, `duty` (`every`, `nearest`; not with next moves,
+    /// which ask the nearest) who is asked to help.
     #[new]
-    #[pyo3(signature = (tables, condition, seed, *, priority="nearest", duty="every", participant_ids=None))]
+    #[pyo3(signature = (tables, condition, seed, *, priority="nearest", duty=None, participant_ids=None))]
     fn new(
         tables: &PyTables,
         condition: &str,
         seed: u64,
         priority: &str,
-        duty: &str,
+        duty: Option<&str>,
         participant_ids: Option<Vec<String>>,
     ) -> PyResult<PyCrowdSession> {
         let crowd = tables.crowd()?;
         let Some(priority) = priority_of(priority)? else {
             return Err(PyValueError::new_err("priority `central` is a simulation baseline: use simulate_crowd"));
         };
-        let opts = CrowdOptions { base: Options::default(), priority, duty: duty_of(duty)? };
+        let opts = CrowdOptions { base: Options::default(), priority, duty: duty_of(duty, condition_of(condition)?)? };
         let k = crowd.num_humans();
         let ids = participant_ids.unwrap_or_else(|| (1..=k).map(|h| format!("python-{h}")).collect());
         if ids.len() != k {
@@ -126,7 +135,7 @@ impl PyCrowdSession {
 /// Simulated sessions of several humans, as `adviser simulate` runs them
 /// (same seeds, same ids, same rows): a list of dicts, one per human and session.
 #[pyfunction]
-#[pyo3(signature = (tables, condition, bots, sessions, seed, *, steps=None, priority="nearest", duty="every"))]
+#[pyo3(signature = (tables, condition, bots, sessions, seed, *, steps=None, priority="nearest", duty=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn simulate_crowd(
     py: Python<'_>,
@@ -137,7 +146,7 @@ pub(crate) fn simulate_crowd(
     seed: u64,
     steps: Option<u32>,
     priority: &str,
-    duty: &str,
+    duty: Option<&str>,
 ) -> PyResult<PyObject> {
     let crowd = tables.crowd()?;
     let k = crowd.num_humans();
@@ -156,10 +165,15 @@ pub(crate) fn simulate_crowd(
     let opts = CrowdOptions {
         base: Options::default(),
         priority: prio.unwrap_or(Priority::Fixed { order: 0 }),
-        duty: duty_of(duty)?,
+        duty: duty_of(duty, condition)?,
     };
     crowd.check_options(&opts).map_err(PyValueError::new_err)?;
     let steps = steps.unwrap_or_else(|| opts.base.max_steps());
+    // As `adviser simulate` names it: next moves ask the nearest.
+    let duty_name = match condition {
+        Condition::NextMove => "nearest",
+        _ => duty.unwrap_or("every"),
+    };
     let rows = py.allow_threads(|| -> Result<Vec<serde_json::Value>, String> {
         let mut rows = Vec::new();
         for s in simulated_sessions(seed, sessions, k) {
@@ -195,7 +209,7 @@ pub(crate) fn simulate_crowd(
                     "resets": r.resets,
                     "bot": kinds.get(r.human as usize - 1).unwrap_or(&kinds[0]).to_string(),
                     "priority": priority,
-                    "duty": duty,
+                    "duty": duty_name,
                     "seed": s.seed,
                 }));
             }

@@ -221,6 +221,26 @@ def test_two_humans_step_replay_and_simulate_like_the_command_line(adviser_bin):
         adviser.simulate_crowd(duo, "least-limiting", ["compliant", "random", "ignorer"], 1, 0)
 
 
+def test_two_humans_follow_their_own_next_moves_like_the_command_line(adviser_bin):
+    duo = adviser.synthesize("burger-duo")
+    assert duo.summary["next_move_planner"] == "bounded"
+    s = adviser.CrowdSession(duo, "next-move", 3, priority="alternate")
+    advice = s.view()["advice"]
+    assert [a["kind"] for a in advice] == ["next-move", "next-move"]
+    with pytest.raises(ValueError, match="duty"):
+        adviser.CrowdSession(duo, "next-move", 3, duty="every")
+    path = ROOT / "assets" / "scenarios" / "burger-duo.toml"
+    rows = adviser.simulate_crowd(duo, "next-move", ["nextmove-follower"], 3, 4, priority="alternate")
+    assert all(r["safety_violated"] == 0 and r["collisions"] == 0 and r["blocked"] == 0 for r in rows)
+    assert all(r["human_burgers"] > 0 and r["duty"] == "nearest" for r in rows)
+    out = subprocess.run(
+        [adviser_bin, "simulate", "--scenario", str(path), "--condition", "next-move", "--bot", "nextmove-follower",
+         "--participants", "3", "--seed", "4", "--priority", "alternate", "--json"],
+        capture_output=True, text=True, check=True,
+    )
+    assert rows == json.loads(out.stdout)["participants"]
+
+
 def test_next_move_without_a_plan_is_refused_not_run_without_advice(adviser_bin, tmp_path):
     # Regression: tables without a NextMove plan gave next-move sessions that showed no advice.
     out = tmp_path / "no-plan.json"

@@ -374,7 +374,7 @@ fn consent_of(raw: &Raw, base: &Path) -> Result<String, ScenarioError> {
 }
 
 /// The room rules of a study with several humans (none of their keys with
-/// one human, and no next-move condition with several).
+/// one human).
 fn room_rules_of(raw: &Raw, humans: u32) -> Result<Option<RoomRules>, ScenarioError> {
     let room_keys = [
         ("lobby_timeout_s", &raw.lobby_timeout_s),
@@ -391,14 +391,6 @@ fn room_rules_of(raw: &Raw, humans: u32) -> Result<Option<RoomRules>, ScenarioEr
         }
         None
     } else {
-        if let Some(c) = raw.conditions.get_ref().iter().find(|c| c.get_ref() == "next-move") {
-            return Err(at(
-                &c.span(),
-                "the next-move condition needs a NextMove plan, which is computed for one human only; \
-                 a study with several humans can run least-limiting and no-advice"
-                    .into(),
-            ));
-        }
         let partner = match &raw.simulated_partner {
             Some(p) => p.get_ref().parse::<kitchen::BotKind>().map_err(|e| at(&p.span(), e.to_string()))?,
             None => kitchen::BotKind::Compliant,
@@ -452,8 +444,10 @@ consent = "I agree to **take part**. <script>x</script>"
 
     #[test]
     fn a_study_with_two_humans_gets_room_rules_with_defaults() {
-        let src = format!("{}humans = 2\nlobby_timeout_s = 5\n", OK.replace(", \"next-move\"", ""));
+        // Every condition, next-move too (the bounded planner's for several humans).
+        let src = format!("{OK}humans = 2\nlobby_timeout_s = 5\n");
         let s = parse_study(&src, Path::new(".")).unwrap();
+        assert_eq!(s.conditions, [Condition::LeastLimiting, Condition::NextMove]);
         let r = s.rooms.expect("room rules");
         assert_eq!((r.humans, r.lobby_timeout_s), (2, 5));
         assert_eq!(r.round_deadline_ms, DEFAULT_ROUND_DEADLINE_MS);
@@ -500,7 +494,6 @@ consent = "I agree to **take part**. <script>x</script>"
             (format!("{OK}unstarted_expire_s = 0\n"), 10, "unstarted_expire_s"),
             (format!("{OK}humans = 9\n"), 10, "humans"),
             (format!("{OK}lobby_timeout_s = 30\n"), 10, "humans` of 2 or more"),
-            (format!("{OK}humans = 2\n"), 5, "next-move"),
             (
                 format!("{}humans = 2\nround_deadline_ms = 5\n", OK.replace(", \"next-move\"", "")),
                 11,

@@ -212,9 +212,57 @@ fn two_human_options_are_checked() {
         assert_eq!(o.status.code(), Some(2), "{args:?}");
         assert!(text(&o.stderr).contains(says), "{args:?}: {}", text(&o.stderr));
     }
-    let o = adviser(&["simulate", "--scenario", &duo, "--condition", "next-move", "--bot", "compliant"]);
+    let o =
+        adviser(&["simulate", "--scenario", &duo, "--condition", "next-move", "--bot", "compliant", "--duty", "every"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("one human"), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("next moves ask one human"), "{}", text(&o.stderr));
+}
+
+#[test]
+fn two_humans_follow_their_next_moves_under_every_priority_and_their_logs_replay() {
+    let dir = tmp("duo-next");
+    let duo = scenario("burger-duo.toml");
+    for priority in ["fixed", "fixed:1", "alternate", "nearest"] {
+        let logs = dir.join(priority.replace(':', "-"));
+        std::fs::create_dir_all(&logs).unwrap();
+        let o = adviser(&[
+            "simulate",
+            "--scenario",
+            &duo,
+            "--condition",
+            "next-move",
+            "--bot",
+            "nextmove-follower",
+            "--participants",
+            "4",
+            "--seed",
+            "9",
+            "--priority",
+            priority,
+            "--json",
+            "--logs",
+            logs.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{priority}: {}", text(&o.stderr));
+        let v: serde_json::Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+        let rows = v["participants"].as_array().unwrap();
+        assert_eq!(rows.len(), 8);
+        for r in rows {
+            assert_eq!(
+                (r["safety_violated"].as_u64(), r["collisions"].as_u64()),
+                (Some(0), Some(0)),
+                "{priority}: {r}"
+            );
+            assert_eq!((r["adviser_mode"].as_str(), r["duty"].as_str()), (Some("NextMove"), Some("nearest")));
+            assert_eq!(r["advice_shown"], r["advice_followed"], "{priority}: followers follow");
+        }
+        assert!(rows.iter().any(|r| r["human_burgers"].as_u64() > Some(0)), "{priority}");
+        for e in std::fs::read_dir(&logs).unwrap() {
+            let p = e.unwrap().path();
+            let r = adviser(&["replay", p.to_str().unwrap()]);
+            assert!(r.status.success(), "{priority}: {}", text(&r.stderr));
+        }
+    }
 }
 
 /// Guards the next-move condition against tables without a NextMove plan:

@@ -134,7 +134,7 @@ class CrowdSession:
         seed: int,
         *,
         priority: str = ...,
-        duty: str = ...,
+        duty: str | None = ...,
         participant_ids: Optional[list[str]] = ...,
     ) -> None: ...
     def step(self, inputs: list[str]) -> Optional[dict[str, Any]]: ...
@@ -157,7 +157,7 @@ def simulate_crowd(
     *,
     steps: Optional[int] = ...,
     priority: str = ...,
-    duty: str = ...,
+    duty: str | None = ...,
 ) -> list[dict[str, Any]]: ...
 def simulate(
     tables: Tables, condition: str, bot: str, participants: int, seed: int, *, steps: Optional[int] = ...

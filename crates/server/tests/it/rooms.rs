@@ -182,7 +182,32 @@ async fn two_participants_play_a_room_on_postgres() {
     two_participants_case(TestServer::start_on(&duo_study(""), db).await).await;
 }
 
-async fn two_participants_case(s: TestServer) {
+/// A room in the next-move condition: each seat is shown its own next move
+/// (the bounded planner's for several humans), and two followers never
+/// violate, collide or block each other.
+#[tokio::test]
+async fn two_participants_follow_their_own_next_moves_in_a_room() {
+    let study = duo_study("").replace("[\"least-limiting\", \"no-advice\"]", "[\"next-move\"]");
+    assert!(study.contains("[\"next-move\"]"));
+    let (records, results) = two_participants_case(TestServer::start(&study).await).await;
+    for r in &records {
+        assert!(r.advice.iter().all(|a| matches!(a, kitchen::Advice::NextMove { .. })), "{:?}", r.advice);
+    }
+    // The first round is played blind (before the seats mirror the room);
+    // from the second on, both follow.
+    for r in &records[1..] {
+        assert_eq!(r.followed, vec![Some(true); 2], "round {}", r.index);
+        assert!(!r.violations.iter().any(|&v| v) && !r.collisions.iter().any(|&c| c), "round {}", r.index);
+    }
+    for r in &results {
+        assert_eq!((r.collisions, r.blocked), (0, 0), "{r:?}");
+        assert!(r.burgers > 0 && r.robot_burgers > 0, "{r:?}");
+    }
+}
+
+/// Two participants (compliant bots mirroring the room) play a room to the
+/// end; its rounds and per-human results.
+async fn two_participants_case(s: TestServer) -> (Vec<CrowdRecord>, Vec<kitchen::crowd::CrowdResult>) {
     let crowd = crowd_of(&s);
     let (a, b) = two(&s, "p-one", "p-two").await;
     let (mut x, mut y) = tokio::join!(Seat::join(&s, &a), Seat::join(&s, &b));
@@ -244,6 +269,7 @@ async fn two_participants_case(s: TestServer) {
     let r = s.researcher().get("/api/export/steps.csv").await.unwrap();
     let (_, rows) = csv_rows(&r.body);
     assert_eq!(rows.len(), 2 * log.steps.len(), "one row per round and seat");
+    (x.records, results)
 }
 
 #[tokio::test]
