@@ -290,12 +290,15 @@ for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
 // each player's own bubble covering no tray, plate or actor, the log replays.
 {
   const overlap = (a, b) => a[0] < b[0] + b[2] && b[0] < a[0] + a[2] && a[1] < b[1] + b[3] && b[1] < a[1] + a[3];
-  for (const condition of ["least-limiting", "text"]) {
+  for (const condition of ["least-limiting", "text", "next-move"]) {
     const { page, errors } = await open(`?humans=2&condition=${condition}&seed=7&pid=duo${condition.length}&duration=12`);
     check((await screen(page)) === "start", `two players ${condition}: the start screen comes up`);
     await startGame(page);
     const v0 = await view(page);
     check(v0 && v0.humans.length === 2 && v0.advice.length === 2, `two players ${condition}: two humans, advice for each`);
+    if (condition === "next-move") {
+      check(v0.advice.every((a) => a.kind === "next-move"), `two players next-move: each player is shown its own next move ${JSON.stringify(v0.advice)}`);
+    }
     // Only player 1 chooses: no step, a pending marker.
     await press(page, "ArrowDown");
     const v1 = await view(page);
@@ -304,6 +307,7 @@ for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
     const v2 = await view(page);
     check(v2.step === 1 && !v2.pending[0] && !v2.pending[1], `two players ${condition}: both chose, one step (step ${v2.step})`);
     if (condition === "least-limiting") await shot(page, "two-players");
+    if (condition === "next-move") await shot(page, "two-players-next-move");
     let seen = 0, differ = 0, bad = [];
     const p1 = ["ArrowLeft", "ArrowDown", "ArrowRight", "ArrowDown", "Space", "ArrowRight", "ArrowDown"];
     const p2 = ["d", "s", "a", "s", "e", "a", "s"];

@@ -104,6 +104,23 @@ fn crowds(c: &mut Criterion) {
             r.expect("session").len()
         })
     });
+    // Next moves for two humans: every step plans the walks together.
+    g.bench_function("duo/nextmove-follower/results", |b| {
+        b.iter(|| {
+            seed += 1;
+            let r = simulate_crowd_results(
+                &duo,
+                Condition::NextMove,
+                &[BotKind::NextmoveFollower],
+                black_box(seed),
+                "s",
+                &ids,
+                300,
+                opts,
+            );
+            r.expect("session").len()
+        })
+    });
     g.bench_function("study_as_a_crowd_of_one/compliant/log", |b| {
         b.iter(|| {
             seed += 1;

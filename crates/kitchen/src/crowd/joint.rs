@@ -2,9 +2,10 @@
 //! that bring every human to its next goal (a cell it reaches its next
 //! target from) with the fewest steps summed over the humans, where no two
 //! humans share a cell and nobody walks onto a cell someone stands on
-//! (the lockstep rule: such a move is blocked). Exact, by Dijkstra over
-//! the humans' joint cells and who has arrived; deterministic (fixed
-//! expansion order, ties to the first found). A human that has arrived may
+//! (the lockstep rule: such a move is blocked). Exact, by A* over the
+//! humans' joint cells and who has arrived (each human's own walk is the
+//! bound); deterministic (fixed expansion order, ties to the state found
+//! first). A human that has arrived may
 //! still step aside for the others at no cost, which is what keeps two
 //! humans from blocking each other in a dead end.
 
@@ -122,10 +123,18 @@ pub(crate) fn first_steps(walkers: &[Walker]) -> Option<(u32, Vec<HumanMove>)> {
     let mut index = Index::new(space);
     index.insert(keys[0], 0);
     let mut firsts: Vec<Vec<HumanMove>> = Vec::new();
-    let mut heap = BinaryHeap::from([Reverse((0u32, 0u32))]);
-    let (mut cells, mut next) = (Vec::with_capacity(k), Vec::with_capacity(k));
+    // A*: each human that has not arrived needs at least its own walk.
+    let alone: Vec<Vec<u32>> = walkers.iter().map(to_goal).collect();
+    let rest = |cells: &[u16], flags: u8| -> Option<u32> {
+        (0..k).filter(|&h| flags >> h & 1 == 0).try_fold(0u32, |a, h| {
+            let d = alone[h][cells[h] as usize];
+            (d != u32::MAX).then_some(a + d)
+        })
+    };
+    let mut heap = BinaryHeap::from([Reverse((rest(&start_cells, start_flags)?, 0u32, 0u32))]);
+    let (mut cells, mut next, mut moves) = (Vec::with_capacity(k), Vec::with_capacity(k), Vec::with_capacity(k));
     let mut choice = vec![0usize; k];
-    while let Some(Reverse((c, s))) = heap.pop() {
+    while let Some(Reverse((_, s, c))) = heap.pop() {
         if c > cost[s as usize] {
             continue;
         }
@@ -140,33 +149,36 @@ pub(crate) fn first_steps(walkers: &[Walker]) -> Option<(u32, Vec<HumanMove>)> {
             |h: usize| if root && walkers[h].frozen { 1 } else { 1 + walkers[h].graph.steps[cells[h] as usize].len() };
         choice.iter_mut().for_each(|x| *x = 0);
         loop {
-            if let Some(moves) = joint_step(walkers, &cells, &choice, &mut next) {
+            if joint_step(walkers, &cells, &choice, &mut next, &mut moves) {
                 let nflags = (0..k).fold(flags, |f, h| f | (u8::from(walkers[h].goal[next[h] as usize]) << h));
-                let key = encode(&next, nflags);
-                let nc = c + step_cost;
-                let t = match index.get(key) {
-                    Some(t) => t,
-                    None => {
-                        if keys.len() >= MAX_JOINT_STATES {
-                            return None;
+                // A state from which someone can no longer arrive is no way.
+                if let Some(hint) = rest(&next, nflags) {
+                    let key = encode(&next, nflags);
+                    let nc = c + step_cost;
+                    let t = match index.get(key) {
+                        Some(t) => t,
+                        None => {
+                            if keys.len() >= MAX_JOINT_STATES {
+                                return None;
+                            }
+                            let t = keys.len() as u32;
+                            index.insert(key, t);
+                            keys.push(key);
+                            cost.push(u32::MAX);
+                            first.push(None);
+                            t
                         }
-                        let t = keys.len() as u32;
-                        index.insert(key, t);
-                        keys.push(key);
-                        cost.push(u32::MAX);
-                        first.push(None);
-                        t
-                    }
-                };
-                if nc < cost[t as usize] {
-                    cost[t as usize] = nc;
-                    first[t as usize] = if root {
-                        firsts.push(moves);
-                        Some(firsts.len() as u32 - 1)
-                    } else {
-                        first[s as usize]
                     };
-                    heap.push(Reverse((nc, t)));
+                    if nc < cost[t as usize] {
+                        cost[t as usize] = nc;
+                        first[t as usize] = if root {
+                            firsts.push(moves.clone());
+                            Some(firsts.len() as u32 - 1)
+                        } else {
+                            first[s as usize]
+                        };
+                        heap.push(Reverse((nc + hint, t, nc)));
+                    }
                 }
             }
             // The next choice, odometer-wise.
@@ -187,12 +199,44 @@ pub(crate) fn first_steps(walkers: &[Walker]) -> Option<(u32, Vec<HumanMove>)> {
     None
 }
 
+/// Per cell of `w`'s graph, the fewest walking steps to one of its goal
+/// cells alone (`u32::MAX`: none).
+fn to_goal(w: &Walker<'_>) -> Vec<u32> {
+    let n = w.graph.pos.len();
+    let mut back: Vec<Vec<u16>> = vec![Vec::new(); n];
+    for (c, steps) in w.graph.steps.iter().enumerate() {
+        for &(to, _) in steps {
+            back[to as usize].push(c as u16);
+        }
+    }
+    let mut dist = vec![u32::MAX; n];
+    let mut queue: std::collections::VecDeque<u16> = (0..n as u16).filter(|&c| w.goal[c as usize]).collect();
+    for &c in &queue {
+        dist[c as usize] = 0;
+    }
+    while let Some(c) = queue.pop_front() {
+        for &b in &back[c as usize] {
+            if dist[b as usize] == u32::MAX {
+                dist[b as usize] = dist[c as usize] + 1;
+                queue.push_back(b);
+            }
+        }
+    }
+    dist
+}
+
 /// The cells after the joint step `choice` from `cells` (into `next`) and
-/// its moves, if the step is possible: no walking onto a cell someone
-/// stands on, no two onto one cell.
-fn joint_step(walkers: &[Walker], cells: &[u16], choice: &[usize], next: &mut Vec<u16>) -> Option<Vec<HumanMove>> {
+/// its moves (into `moves`); whether the step is possible: no walking onto
+/// a cell someone stands on, no two onto one cell.
+fn joint_step(
+    walkers: &[Walker],
+    cells: &[u16],
+    choice: &[usize],
+    next: &mut Vec<u16>,
+    moves: &mut Vec<HumanMove>,
+) -> bool {
     next.clear();
-    let mut moves = Vec::with_capacity(walkers.len());
+    moves.clear();
     for (h, w) in walkers.iter().enumerate() {
         if choice[h] == 0 {
             next.push(cells[h]);
@@ -202,7 +246,7 @@ fn joint_step(walkers: &[Walker], cells: &[u16], choice: &[usize], next: &mut Ve
         let (to, m) = w.graph.steps[cells[h] as usize][choice[h] - 1];
         let p = w.graph.pos[to as usize];
         if walkers.iter().zip(cells).enumerate().any(|(j, (v, &c))| j != h && v.graph.pos[c as usize] == p) {
-            return None;
+            return false;
         }
         next.push(to);
         moves.push(m);
@@ -211,11 +255,11 @@ fn joint_step(walkers: &[Walker], cells: &[u16], choice: &[usize], next: &mut Ve
         if matches!(moves[h], HumanMove::Move(_)) {
             let p = walkers[h].graph.pos[next[h] as usize];
             if (0..h).any(|j| walkers[j].graph.pos[next[j] as usize] == p) {
-                return None;
+                return false;
             }
         }
     }
-    Some(moves)
+    true
 }
 
 /// State numbers by key: a table over every key when there are few, else

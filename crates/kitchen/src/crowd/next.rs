@@ -42,8 +42,13 @@ pub(crate) fn next_moves(c: &Crowd, state: &CrowdState, plan: &Plan<'_>) -> Vec<
     }
     // Who helps: of the ways to meet the step's duties, the one whose
     // walks together are shortest (ties: the first).
+    let ways = assignments(c, plan);
+    if ways.len() == 1 {
+        // One way (the plan's own): its ranking is the base.
+        return together(&base).map_or_else(|| one_at_a_time(c, state, plan, &base), |b| b.1);
+    }
     let mut best: Option<(u32, Vec<Option<HumanMove>>)> = None;
-    for asked in assignments(c, plan) {
+    for asked in ways {
         let Some(all) = rank_all(c, state, plan, &asked) else { continue };
         if let Some((cost, moves)) = together(&all)
             && best.as_ref().is_none_or(|b| cost < b.0)
