@@ -280,3 +280,34 @@ fn two_next_move_followers_never_violate_collide_or_block_on_burger_duo() {
         }
     }
 }
+
+/// Followers on generated kitchens of two and three humans (side by side
+/// along one row of trays): no violation, collision or blocked move, and
+/// every human makes burgers; from reachable states the robot keeps winning.
+#[test]
+fn next_move_followers_on_generated_kitchens_of_two_and_three_humans() {
+    for name in ["kitchen:6:2", "kitchen:8:2", "kitchen:6:3"] {
+        let src = layout::KitchenFamily::parse(name).unwrap().scenario();
+        let crowd = crowd_from(&src);
+        let k = crowd.num_humans();
+        let ids: Vec<String> = (1..=k).map(|h| h.to_string()).collect();
+        // The rotating priority where mixing the split orders is sound (a
+        // fixed one can keep a human out of a shared tray for good).
+        let rotating = CrowdOptions { priority: Priority::Alternate, ..CrowdOptions::default() };
+        let opts = if crowd.check_options(&rotating).is_ok() { rotating } else { CrowdOptions::default() };
+        let mut burgers = vec![0; k];
+        for seed in 0..4 {
+            let bots = [BotKind::NextmoveFollower];
+            let results =
+                kitchen::crowd::simulate_crowd_results(&crowd, Condition::NextMove, &bots, seed, "s", &ids, 300, opts)
+                    .unwrap();
+            for (h, r) in results.iter().enumerate() {
+                assert_eq!((r.violations, r.collisions, r.blocked), (0, 0, 0), "{name} seed {seed}: {r:?}");
+                burgers[h] += r.burgers;
+            }
+        }
+        eprintln!("{name} {:?}: burgers per human over 4 sessions {burgers:?}", opts.priority);
+        assert!(burgers.iter().all(|&b| b > 0), "{name}: {burgers:?}");
+        check_kitchen(&crowd, name, 1, 20);
+    }
+}
