@@ -81,9 +81,18 @@ fn next_move_plans_replay_without_violation_and_complete_both_burgers() {
     let mut planned = 0;
     for (name, src) in shipped() {
         let out = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap();
-        if out.tables.kitchen.is_none() || out.humans.len() > 1 {
-            // NextMove plans are for one human in a kitchen.
+        if out.tables.kitchen.is_none() {
+            // NextMove plans are for kitchens.
             assert!(out.tables.next_move.is_none() && out.tables.next_move_error.is_some(), "{name}");
+            continue;
+        }
+        if out.humans.len() > 1 {
+            // Several humans: the bounded rule for several (no policy, no nominal run).
+            let plan = out.tables.next_move.as_ref().unwrap();
+            let b = plan.bounded.as_ref().unwrap();
+            assert_eq!((b.rule.as_str(), b.exact_budget), (tables::BOUNDED_CROWD_RULE, 0), "{name}");
+            assert!(plan.policy.is_none() && plan.cycle.is_empty(), "{name}");
+            assert_eq!(out.tables.summary.next_move_planner.as_deref(), Some("bounded"), "{name}");
             continue;
         }
         let plan = out.tables.next_move.as_ref().unwrap_or_else(|| panic!("{name}: {:?}", out.tables.next_move_error));
