@@ -88,39 +88,19 @@ fn crowds(c: &mut Criterion) {
             log.expect("session").steps.len()
         })
     });
-    g.bench_function("duo/compliant/results", |b| {
-        b.iter(|| {
-            seed += 1;
-            let r = simulate_crowd_results(
-                &duo,
-                Condition::LeastLimiting,
-                &[BotKind::Compliant],
-                black_box(seed),
-                "s",
-                &ids,
-                300,
-                opts,
-            );
-            r.expect("session").len()
-        })
-    });
-    // Next moves for two humans: every step plans the walks together.
-    g.bench_function("duo/nextmove-follower/results", |b| {
-        b.iter(|| {
-            seed += 1;
-            let r = simulate_crowd_results(
-                &duo,
-                Condition::NextMove,
-                &[BotKind::NextmoveFollower],
-                black_box(seed),
-                "s",
-                &ids,
-                300,
-                opts,
-            );
-            r.expect("session").len()
-        })
-    });
+    // Without records; next moves for two humans plan the walks together at every step.
+    for (name, condition, bot) in [
+        ("duo/compliant/results", Condition::LeastLimiting, BotKind::Compliant),
+        ("duo/nextmove-follower/results", Condition::NextMove, BotKind::NextmoveFollower),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                seed += 1;
+                let r = simulate_crowd_results(&duo, condition, &[bot], black_box(seed), "s", &ids, 300, opts);
+                r.expect("session").len()
+            })
+        });
+    }
     g.bench_function("study_as_a_crowd_of_one/compliant/log", |b| {
         b.iter(|| {
             seed += 1;
