@@ -36,17 +36,24 @@ pub(crate) fn next_moves(c: &Crowd, state: &CrowdState, plan: &Plan<'_>) -> Vec<
     if c.bounded.len() != k {
         return vec![None; k];
     }
-    let Some(base) = rank_all(c, state, plan, &plan.asked) else { return vec![None; k] };
-    if k == 1 {
+    // The plan's own way of meeting the duties (the nearest helper): alone,
+    // with one way, and where the walks together do not fit.
+    let fallback = || match rank_all(c, state, plan, &plan.asked) {
+        Some(base) => one_at_a_time(c, state, plan, &base),
+        None => vec![None; k],
+    };
+    let ways = assignments(c, plan);
+    if k == 1 || ways.len() == 1 {
+        let Some(base) = rank_all(c, state, plan, &plan.asked) else { return vec![None; k] };
+        if k > 1
+            && let Some((_, moves)) = together(&base)
+        {
+            return moves;
+        }
         return one_at_a_time(c, state, plan, &base);
     }
     // Who helps: of the ways to meet the step's duties, the one whose
     // walks together are shortest (ties: the first).
-    let ways = assignments(c, plan);
-    if ways.len() == 1 {
-        // One way (the plan's own): its ranking is the base.
-        return together(&base).map_or_else(|| one_at_a_time(c, state, plan, &base), |b| b.1);
-    }
     let mut best: Option<(u32, Vec<Option<HumanMove>>)> = None;
     for asked in ways {
         let Some(all) = rank_all(c, state, plan, &asked) else { continue };
@@ -56,7 +63,7 @@ pub(crate) fn next_moves(c: &Crowd, state: &CrowdState, plan: &Plan<'_>) -> Vec<
             best = Some((cost, moves));
         }
     }
-    best.map_or_else(|| one_at_a_time(c, state, plan, &base), |b| b.1)
+    best.map_or_else(fallback, |b| b.1)
 }
 
 /// The most ways of meeting a step's duties that are compared.
