@@ -3,7 +3,8 @@
 //! fairness assumption, and progress strategies that prefer fewer expected
 //! steps.
 
-use crate::game::{BaseGraph, Game, GroupId, P2Id};
+use crate::fair_check::FairChecker;
+use crate::game::{Game, GroupId, P2Id};
 use crate::solve::{Graph, Kind, Mode, Solution, almost_sure, almost_sure_below, almost_sure_with};
 
 /// The weakest safety assumption and the regions it is computed from.
@@ -74,33 +75,54 @@ pub fn after_acceptance(game: &Game, safety: &Safety) -> Vec<bool> {
 }
 
 /// Whether player 1 wins almost surely from every cooperatively winnable root
-/// when the groups in `removed` are never taken and those in `live` are taken fairly.
+/// when the groups in `removed` are never taken and those in `live` are taken
+/// fairly: by solving the fair game ([`crate::solve::fair_graph`]) on the
+/// whole graph. The fairness search checks with the faster
+/// `FairChecker` (undetermined nodes only, no fair game built); this is
+/// its oracle, and the check of a split's assumptions.
 pub fn sufficient(game: &Game, coop: &Solution, removed: &[bool], live: &[bool]) -> bool {
-    sufficient_below(game, &game.base_graph(Some(removed)), coop, live, None).0
+    let (g, target) = game.graph(Some(removed), Some(live));
+    let sol = almost_sure(&g, &target, Mode::Adversarial);
+    game.roots.iter().all(|r| !coop.win[r.0 as usize] || sol.win[r.0 as usize])
 }
 
-/// [`sufficient`], with the solve started below `above`: the winning flags
-/// of the game's own nodes (player-1, player-2, groups) under a live set
-/// that contains `live` (winning is monotone in the live set, so they
-/// contain this game's region). Also returns this game's flags of those nodes.
-fn sufficient_below(
+/// The regions (game-node flags) of the fair games of `sets`, in order, as
+/// the fairness search finds them: on the undetermined nodes only, each
+/// solve started below the previous one's region (so each set must be a
+/// subset of the one before it; the first starts from every node). `alone`
+/// is the robot's own region under `removed`. For the tests: the fair game
+/// on the whole graph is the oracle.
+#[doc(hidden)]
+pub fn fair_regions_by_checker(
     game: &Game,
-    base: &BaseGraph,
     coop: &Solution,
-    live: &[bool],
-    above: Option<&[bool]>,
-) -> (bool, Vec<bool>) {
-    let (g, target) = base.fair(Some(live)).unwrap_or_else(|| (base.graph.clone(), base.target.clone()));
-    let base = game.num_nodes();
-    let mut start = vec![true; g.len()];
-    if let Some(a) = above {
-        start[..base].copy_from_slice(a);
-    }
-    let (ps, pr) = g.predecessors();
-    let mut sol = almost_sure_below(&g, &ps, &pr, &target, Mode::Adversarial, start);
-    let ok = game.roots.iter().all(|r| !coop.win[r.0 as usize] || sol.win[r.0 as usize]);
-    sol.win.truncate(base);
-    (ok, sol.win)
+    removed: &[bool],
+    alone: &Solution,
+    sets: &[Vec<GroupId>],
+) -> Vec<Vec<bool>> {
+    let checker = FairChecker::new(game, removed, coop, alone);
+    let mut start = checker.localize(&vec![true; game.num_nodes()]);
+    sets.iter()
+        .map(|live| {
+            let (_, win) = checker.check(live, &start);
+            let out = checker.globalize(&win, alone);
+            start = win;
+            out
+        })
+        .collect()
+}
+
+/// The region and ranks (game nodes) of the fair game of `live`, solved in
+/// place on the whole base graph as the search for progress edges does. For
+/// the tests: [`crate::solve::fair_graph`]'s game is the oracle.
+#[doc(hidden)]
+pub fn fair_ranks_in_place(game: &Game, removed: &[bool], live: &[GroupId]) -> (Vec<bool>, Vec<u32>) {
+    let n = game.num_nodes();
+    let whole = FairChecker::whole(game.base_graph(Some(removed)), (game.p1.len() + game.p2.len()) as u32);
+    let (mut win, mut rank) = whole.region(live, vec![true; n + 2]);
+    win.truncate(n);
+    rank.truncate(n);
+    (win, rank)
 }
 
 /// Options for the fairness computation.
@@ -141,8 +163,16 @@ pub enum FairnessError {
 
 /// The robot's own almost-sure winning region once the safety edges are removed.
 pub fn robot_alone(game: &Game, removed: &[bool]) -> Solution {
+    robot_alone_below(game, removed, None)
+}
+
+/// [`robot_alone`], solved below `coop` (the cooperative region contains
+/// the robot's own): the same region and ranks in fewer rounds over fewer nodes.
+pub fn robot_alone_below(game: &Game, removed: &[bool], coop: Option<&Solution>) -> Solution {
     let (g, target) = game.graph(Some(removed), None);
-    almost_sure(&g, &target, Mode::Adversarial)
+    let (ps, pr) = g.predecessors();
+    let start = coop.map_or_else(|| vec![true; g.len()], |c| c.win.clone());
+    almost_sure_below(&g, &ps, &pr, &target, Mode::Adversarial, start)
 }
 
 /// A locally minimal sufficient fairness assumption (removing any one edge
@@ -155,6 +185,18 @@ pub fn fairness(
     alone: &Solution,
     opts: FairnessOptions,
 ) -> Result<Fairness, FairnessError> {
+    fairness_with_region(game, safety, alone, opts).map(|(f, _)| f)
+}
+
+/// [`fairness`], and the region (game-node flags) of the game in which its
+/// edges are live when one of its checks found it (to start the strategy's
+/// solve below: [`strategy_below`]).
+pub fn fairness_with_region(
+    game: &Game,
+    safety: &Safety,
+    alone: &Solution,
+    opts: FairnessOptions,
+) -> Result<(Fairness, Option<Vec<bool>>), FairnessError> {
     let coop = &safety.coop;
     let removed = &safety.removed;
     if !coop.win[game.roots[0].0 as usize] {
@@ -170,7 +212,9 @@ pub fn fairness(
     let mut checks = 1u64; // the all-live solve below
     let needs = game.roots.iter().any(|r| coop.win[r.0 as usize] && !alone.win[r.0 as usize]);
     if !needs {
-        return Ok(Fairness { edges: Vec::new(), candidates: cand.len(), checks: 0, proven_minimum: Some(true) });
+        let none = Fairness { edges: Vec::new(), candidates: cand.len(), checks: 0, proven_minimum: Some(true) };
+        // (`alone` may be the region without any edge removed, smaller than this game's.)
+        return Ok((none, None));
     }
     // All candidates live is sufficient whenever the root is cooperatively
     // winning; the one solve of that game also gives the progress edges its
@@ -180,22 +224,26 @@ pub fn fairness(
     if !all_sufficient {
         return Err(FairnessError::Unrealizable);
     }
-    // Each check starts its solve below the region of a live set that
-    // contains the one checked: the last accepted set while deleting (every
-    // later trial is a subset of it), the all-live set in the exact search.
-    let base = game.base_graph(Some(removed));
-    let mut above: Vec<bool> = all_win.clone();
-    let all_live: Vec<bool> = all_win;
+    // Each check solves only the nodes between the robot's own region and
+    // the cooperative one, with the fair nodes in place (no fair game is
+    // built), and starts below the region of a live set that contains the
+    // one checked: the last accepted set while deleting (every later trial
+    // is a subset of it), the all-live set in the exact search.
+    let checker = FairChecker::new(game, removed, coop, alone);
+    let all_live = checker.localize(&all_win);
+    let mut above = all_live.clone();
+    // The last set found sufficient, with its region.
+    let mut last_ok: Option<(Vec<u32>, Vec<bool>)> = None;
     let mut check = |live: &[u32], from_all: bool| {
         checks += 1;
-        let mut mask = vec![false; ng];
-        for &e in live {
-            mask[e as usize] = true;
-        }
+        let groups: Vec<GroupId> = live.iter().map(|&e| GroupId(e)).collect();
         let start = if from_all { &all_live } else { &above };
-        let (ok, win) = sufficient_below(game, &base, coop, &mask, Some(start));
-        if ok && !from_all {
-            above = win;
+        let (ok, win) = checker.check(&groups, start);
+        if ok {
+            if !from_all {
+                above.clone_from(&win);
+            }
+            last_ok = Some((live.to_vec(), win));
         }
         ok
     };
@@ -233,13 +281,21 @@ pub fn fairness(
             None => proven = Some(spent < budget),
         }
     }
+    // The region of the set kept, if a check found it (with all candidates
+    // live, the first solve did).
+    let region = match last_ok {
+        Some((live, win)) if live == set => Some(checker.globalize(&win, alone)),
+        _ if set == cand => Some(all_win),
+        _ => None,
+    };
     set.sort_unstable();
-    Ok(Fairness {
+    let fairness = Fairness {
         edges: set.into_iter().map(GroupId).collect(),
         candidates: cand.len(),
         checks,
         proven_minimum: proven,
-    })
+    };
+    Ok((fairness, region))
 }
 
 /// Greedy deletion in order: drop each element whose removal keeps `ok`
@@ -316,40 +372,53 @@ fn next_combination(idx: &mut [usize], n: usize) -> bool {
 
 /// For each fair node that the rank strategy of the game with `live` visits
 /// from the roots, its lowest-ranked live edge; and whether `live` is
-/// [`sufficient`] (from the same solve).
+/// [`sufficient`] (from the same solve), with the region's game-node flags.
+/// The fair game is solved in place on the base graph (its ranks are those
+/// of [`crate::solve::fair_graph`]'s game, where a fair node's copy comes
+/// between it and all of its edges).
 fn progress_edges(game: &Game, coop: &Solution, removed: &[bool], live: &[u32]) -> (Vec<u32>, bool, Vec<bool>) {
-    let mut mask = vec![false; game.groups.len()];
-    for &e in live {
-        mask[e as usize] = true;
-    }
-    let (g, target) = game.graph(Some(removed), Some(&mask));
-    let sol = almost_sure(&g, &target, Mode::Adversarial);
-    let sufficient = game.roots.iter().all(|r| !coop.win[r.0 as usize] || sol.win[r.0 as usize]);
     let n1 = game.p1.len() as u32;
     let n2 = game.p2.len() as u32;
+    let whole = FairChecker::whole(game.base_graph(Some(removed)), n1 + n2);
+    let live: Vec<GroupId> = live.iter().map(|&e| GroupId(e)).collect();
+    let mut is_live = vec![false; game.groups.len()];
+    for e in &live {
+        is_live[e.0 as usize] = true;
+    }
+    let (mut win, rank) = whole.region(&live, vec![true; whole.graph().len()]);
+    win.truncate(game.num_nodes());
+    let g = whole.graph();
+    let sufficient = game.roots.iter().all(|r| !coop.win[r.0 as usize] || win[r.0 as usize]);
     let mut seen = vec![false; g.len()];
-    let mut stack: Vec<u32> = game.roots.iter().map(|r| r.0).filter(|&r| sol.win[r as usize]).collect();
+    let mut stack: Vec<u32> = game.roots.iter().map(|r| r.0).filter(|&r| win[r as usize]).collect();
     for &r in &stack {
         seen[r as usize] = true;
     }
     let mut out = Vec::new();
+    let mut next = Vec::new();
     while let Some(v) = stack.pop() {
-        if target[v as usize] {
+        if whole.is_target(v) {
             continue;
         }
         let succ = g.successors(v);
-        let next: Vec<u32> = match g.kind[v as usize] {
-            Kind::P1 => succ.iter().copied().min_by_key(|&w| (sol.rank[w as usize], w)).into_iter().collect(),
-            _ => succ.to_vec(),
-        };
-        if (n1..n1 + n2).contains(&v) && g.kind[v as usize] == Kind::Random {
-            // A fair node: its live edges are the successors after the copy.
-            let best = succ[1..].iter().copied().min_by_key(|&w| (sol.rank[w as usize], w));
+        next.clear();
+        if g.kind[v as usize] == Kind::P1 {
+            next.extend(succ.iter().copied().min_by_key(|&w| (rank[w as usize], w)));
+        } else {
+            next.extend_from_slice(succ);
+        }
+        if (n1..n1 + n2).contains(&v) {
+            // A fair node (a player-2 node with live edges): its lowest-ranked live edge.
+            let best = succ
+                .iter()
+                .copied()
+                .filter(|&w| is_live[(w - n1 - n2) as usize])
+                .min_by_key(|&w| (rank[w as usize], w));
             if let Some(w) = best {
                 out.push(w - n1 - n2);
             }
         }
-        for w in next {
+        for &w in &next {
             if !seen[w as usize] {
                 seen[w as usize] = true;
                 stack.push(w);
@@ -358,8 +427,6 @@ fn progress_edges(game: &Game, coop: &Solution, removed: &[bool], live: &[u32]) 
     }
     out.sort_unstable();
     out.dedup();
-    let mut win = sol.win;
-    win.truncate(game.num_nodes());
     (out, sufficient, win)
 }
 
@@ -367,6 +434,12 @@ fn progress_edges(game: &Game, coop: &Solution, removed: &[bool], live: &[u32]) 
 /// that only takes rank-decreasing player-1 edges and picks the lowest value,
 /// against a player 2 maximising it. Losing nodes get `f64::INFINITY`.
 pub fn expected_steps(g: &Graph, target: &[bool], sol: &Solution) -> Vec<f64> {
+    let (pstart, pred) = g.predecessors();
+    expected_steps_with(g, &pstart, &pred, target, sol)
+}
+
+/// [`expected_steps`] with the graph's predecessors given.
+pub fn expected_steps_with(g: &Graph, pstart: &[u32], pred: &[u32], target: &[bool], sol: &Solution) -> Vec<f64> {
     let n = g.len();
     let mut order: Vec<u32> = (0..n as u32).filter(|&v| sol.win[v as usize] && !target[v as usize]).collect();
     order.sort_by_key(|&v| (sol.rank[v as usize], v));
@@ -376,7 +449,6 @@ pub fn expected_steps(g: &Graph, target: &[bool], sol: &Solution) -> Vec<f64> {
     // it is skipped: only nodes marked `dirty` (a successor changed) are
     // evaluated, and the values, the deltas and the number of sweeps are
     // exactly those of evaluating every node in every sweep.
-    let (pstart, pred) = g.predecessors();
     let mut dirty = vec![true; n];
     for _sweep in 0..10_000 {
         let mut delta: f64 = 0.0;
@@ -433,14 +505,32 @@ pub struct Strategy {
 /// edges taken fairly: rank-decreasing, fewest expected steps first, then
 /// lowest rank, then first action.
 pub fn strategy(game: &Game, coop: &Solution, removed: &[bool], live: &[GroupId]) -> (Strategy, Solution) {
+    strategy_below(game, coop, removed, live, None)
+}
+
+/// [`strategy`], with its game solved below `region` (game-node flags that
+/// contain the region of the game with `live` live, such as the one
+/// [`fairness_with_region`] returns): the same strategy and solution in
+/// fewer rounds.
+pub fn strategy_below(
+    game: &Game,
+    coop: &Solution,
+    removed: &[bool],
+    live: &[GroupId],
+    region: Option<&[bool]>,
+) -> (Strategy, Solution) {
     let mut mask = vec![false; game.groups.len()];
     for e in live {
         mask[e.0 as usize] = true;
     }
     let (g, target) = game.graph(Some(removed), Some(&mask));
     let (ps, pr) = g.predecessors();
-    let sol = almost_sure_with(&g, &ps, &pr, &target, Mode::Adversarial);
-    let val = expected_steps(&g, &target, &sol);
+    let mut start = vec![true; g.len()];
+    if let Some(r) = region {
+        start[..r.len()].copy_from_slice(r);
+    }
+    let sol = almost_sure_below(&g, &ps, &pr, &target, Mode::Adversarial, start);
+    let val = expected_steps_with(&g, &ps, &pr, &target, &sol);
     let n = game.p1.len();
     let mut action = vec![0u32; n];
     let mut guarantee = vec![Guarantee::Lost; n];

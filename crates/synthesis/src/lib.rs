@@ -34,6 +34,7 @@
 pub mod assume;
 pub mod cover;
 mod dfa_table;
+mod fair_check;
 pub mod game;
 pub mod humans;
 pub mod mdp;
@@ -268,11 +269,14 @@ pub fn synthesize_timed(
     } else {
         safety0
     };
-    let alone = if robot_wins_alone { plain } else { assume::robot_alone(&game, &safety.removed) };
+    let alone =
+        if robot_wins_alone { plain } else { assume::robot_alone_below(&game, &safety.removed, Some(&safety.coop)) };
     phase_done("safety");
-    let fairness = assume::fairness(&game, &safety, &alone, opts.fairness).map_err(|_| SynthError::Unrealizable)?;
+    let (fairness, region) =
+        assume::fairness_with_region(&game, &safety, &alone, opts.fairness).map_err(|_| SynthError::Unrealizable)?;
     phase_done("fairness");
-    let (strategy, assumed) = assume::strategy(&game, &safety.coop, &safety.removed, &fairness.edges);
+    let (strategy, assumed) =
+        assume::strategy_below(&game, &safety.coop, &safety.removed, &fairness.edges, region.as_deref());
     let split = (humans.len() > 1).then(|| {
         split::split_game(&split::SplitInput {
             game: &game,

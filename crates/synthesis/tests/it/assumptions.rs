@@ -231,3 +231,102 @@ fn study_kitchen_needs_one_fairness_edge_asking_for_ketchup_help() {
         }
     }
 }
+
+/// The fairness search's checks (undetermined nodes only, the fair nodes in
+/// place, each solve started below a superset's region) find exactly the
+/// region of the fair game solved on the whole graph, and its in-place solve
+/// of the whole graph the same ranks, on decreasing chains of live sets.
+fn checker_matches_the_fair_game(out: &Synthesis, rng: &mut Rng, what: &str) -> usize {
+    let game = &out.game;
+    let (coop, removed, alone) = (&out.safety.coop, &out.safety.removed, &out.alone);
+    if out.tables.summary.robot_wins_alone {
+        return 0;
+    }
+    let cand: Vec<GroupId> = (0..game.groups.len() as u32)
+        .map(GroupId)
+        .filter(|&e| {
+            let u = game.node_of_p2(game.groups[e.0 as usize].p2) as usize;
+            !removed[e.0 as usize] && coop.win[u] && !alone.win[u]
+        })
+        .collect();
+    let mut chains: Vec<Vec<Vec<GroupId>>> = Vec::new();
+    let mut chain = vec![cand.clone()];
+    for _ in 0..3 {
+        let keep = 1 + rng.below(3);
+        let next: Vec<GroupId> = chain.last().unwrap().iter().copied().filter(|_| rng.below(4) < keep).collect();
+        chain.push(next);
+    }
+    chain.push(Vec::new());
+    chains.push(chain);
+    // The robot's own region, solved below the cooperative one, is the one solved from scratch.
+    let below = synthesis::assume::robot_alone_below(game, removed, Some(coop));
+    let scratch = synthesis::assume::robot_alone(game, removed);
+    assert!(below.win == scratch.win && below.rank == scratch.rank, "{what}: the robot's own region below coop");
+    assert!(below.win == alone.win, "{what}: the synthesis's own region");
+    // The search's own region of its result starts the strategy's solve:
+    // it is the fair game's, and the strategy the one solved from scratch.
+    let (f, region) =
+        synthesis::assume::fairness_with_region(game, &out.safety, alone, synthesis::FairnessOptions::default())
+            .unwrap();
+    assert_eq!(f, out.fairness, "{what}");
+    let from_scratch = synthesis::assume::strategy(game, coop, removed, &f.edges);
+    if let Some(region) = &region {
+        let mut mask = vec![false; game.groups.len()];
+        for e in &f.edges {
+            mask[e.0 as usize] = true;
+        }
+        let (g, target) = game.graph(Some(removed), Some(&mask));
+        let want = synthesis::solve::almost_sure(&g, &target, synthesis::Mode::Adversarial).win;
+        assert!(region[..] == want[..game.num_nodes()], "{what}: the search's region of its result");
+        let below = synthesis::assume::strategy_below(game, coop, removed, &f.edges, Some(region));
+        let same =
+            below.0 == from_scratch.0 && below.1.win == from_scratch.1.win && below.1.rank == from_scratch.1.rank;
+        assert!(same, "{what}: the strategy solved below the region differs");
+        assert!(below.1.iterations <= from_scratch.1.iterations, "{what}: more rounds below the region");
+    }
+    let fair = out.fairness.edges.clone();
+    let mut fewer = fair.clone();
+    fewer.pop();
+    chains.push(vec![fair, fewer]);
+    let mut compared = 0;
+    for chain in chains {
+        let got = synthesis::assume::fair_regions_by_checker(game, coop, removed, alone, &chain);
+        for (live, got) in chain.iter().zip(got) {
+            let mut mask = vec![false; game.groups.len()];
+            for e in live {
+                mask[e.0 as usize] = true;
+            }
+            let (g, target) = game.graph(Some(removed), Some(&mask));
+            let sol = synthesis::solve::almost_sure(&g, &target, synthesis::Mode::Adversarial);
+            let (mut want, mut want_rank) = (sol.win, sol.rank);
+            want.truncate(game.num_nodes());
+            want_rank.truncate(game.num_nodes());
+            assert!(got == want, "{what}: the checker's region differs with {} live groups", live.len());
+            let (win, rank) = synthesis::assume::fair_ranks_in_place(game, removed, live);
+            assert!(
+                win == want && rank == want_rank,
+                "{what}: in place, the region or ranks differ with {} live groups",
+                live.len()
+            );
+            compared += 1;
+        }
+    }
+    compared
+}
+
+#[test]
+fn fairness_checks_find_the_fair_games_region_and_ranks_on_random_and_shipped_scenarios() {
+    let mut rng = Rng(0xfa1c);
+    let mut compared = 0;
+    for i in 0..300 {
+        let src = random_scenario(&mut rng);
+        let scenario = parse_scenario(&src).unwrap();
+        let Ok(out) = synthesize(&scenario, &Options::default()) else { continue };
+        compared += checker_matches_the_fair_game(&out, &mut rng, &format!("case {i}:\n{src}"));
+    }
+    for (name, src) in shipped() {
+        let out = synthesize(&parse_scenario(&src).unwrap(), &Options::default()).unwrap();
+        compared += checker_matches_the_fair_game(&out, &mut rng, &name);
+    }
+    assert!(compared > 300, "{compared} regions compared");
+}
