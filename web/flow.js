@@ -281,36 +281,88 @@ async function studyFlow(study) {
     if (!page.firstChild) page.innerHTML = study.questionnaire_html;
     show("page-questionnaire");
     const form = $("questionnaire");
-    form.onsubmit = async (e) => {
-      e.preventDefault();
-      const error = $("questionnaire-error");
-      const answers = {};
-      let missing = null;
-      for (const el of form.elements) {
-        if (!el.name || el.type === "submit") continue;
-        if (el.type === "radio") {
-          if (el.checked) answers[el.name] = el.value;
-          else if (!(el.name in answers) && !form.querySelector(`input[name="${el.name}"]:checked`) && !missing) missing = el;
-        } else if (el.name === "comments") {
-          if (el.value.trim() !== "") answers.comments = el.value;
-        } else {
-          if (el.value.trim() === "" && !missing) missing = el;
-          answers[el.name] = el.value.trim();
+    const error = $("questionnaire-error");
+    const pages = Array.from(form.querySelectorAll("section.q-page"));
+    const submit = form.querySelector("button[type=submit]");
+    // One item's answer: undefined when unanswered.
+    const answerOf = (box) => {
+      const kind = box.dataset.kind;
+      const int = "int" in box.dataset;
+      const inputs = Array.from(box.querySelectorAll("input, textarea"));
+      if (kind === "scale" || kind === "single") {
+        const on = inputs.find((i) => i.checked);
+        return on ? (int ? Number(on.value) : on.value) : undefined;
+      }
+      if (kind === "multiple") {
+        const on = inputs.filter((i) => i.checked).map((i) => (int ? Number(i.value) : i.value));
+        return on.length ? on : undefined;
+      }
+      const v = inputs[0].value.trim();
+      if (v === "") return undefined;
+      return kind === "number" ? Number(v) : inputs[0].value;
+    };
+    // The first item in `boxes` that is not answered as it must be, with a message.
+    const problem = (boxes) => {
+      for (const box of boxes) {
+        const v = answerOf(box);
+        const first = box.querySelector("input, textarea");
+        if (v === undefined) {
+          if ("required" in box.dataset) return [first, "Please answer every question (only those marked optional may be left out)."];
+          continue;
+        }
+        if (box.dataset.kind === "number") {
+          const lo = Number(first.min), hi = Number(first.max);
+          if (!Number.isInteger(v) || v < lo || v > hi) return [first, `Please give a whole number from ${lo} to ${hi}.`];
+        }
+        if (box.dataset.kind === "multiple") {
+          const hint = box.querySelector(".hint");
+          const lo = Number(hint.dataset.min), hi = Number(hint.dataset.max);
+          if (v.length < lo || v.length > hi) return [first, lo === hi ? `Please choose ${lo}.` : `Please choose from ${lo} to ${hi}.`];
         }
       }
-      if (missing) {
-        error.textContent = "Please answer every question (only the comments are optional).";
-        missing.focus();
+      return null;
+    };
+    let current = 0;
+    const showPage = (i) => {
+      current = i;
+      pages.forEach((p, k) => { p.hidden = k !== i; });
+      submit.hidden = i !== pages.length - 1;
+      error.textContent = "";
+      const first = pages[i].querySelector("input, textarea");
+      if (first) first.focus();
+    };
+    if (pages.length) {
+      showPage(0);
+      form.addEventListener("click", (e) => {
+        const nav = e.target.closest("button[data-q]");
+        if (!nav) return;
+        if (nav.dataset.q === "back") return showPage(current - 1);
+        const bad = problem(pages[current].querySelectorAll("[data-item]"));
+        if (bad) {
+          error.textContent = bad[1];
+          bad[0].focus();
+          return;
+        }
+        showPage(current + 1);
+      });
+    }
+    form.onsubmit = async (e) => {
+      e.preventDefault();
+      const answers = {};
+      const boxes = Array.from(form.querySelectorAll("[data-item]"));
+      for (const box of boxes) {
+        const v = answerOf(box);
+        if (v !== undefined) answers[box.dataset.item] = v;
+      }
+      const bad = problem(boxes);
+      if (bad) {
+        const page = pages.findIndex((p) => p.contains(bad[0]));
+        if (page >= 0 && page !== current) showPage(page);
+        error.textContent = bad[1];
+        bad[0].focus();
         return;
       }
-      const ints = ["attention_check", "Age", ...Array.from(form.querySelectorAll("fieldset.scale input")).map((i) => i.name)];
-      for (const k of ints) if (k in answers) answers[k] = Number(answers[k]);
-      if (!Number.isInteger(answers.Age) || answers.Age < 18 || answers.Age > 99) {
-        error.textContent = "Please give your age in whole years (18 to 99).";
-        $("q-Age").focus();
-        return;
-      }
-      const button = form.querySelector("button[type=submit]");
+      const button = submit;
       button.disabled = true;
       error.textContent = "Sending...";
       for (let delay = TIMING.RETRY_FIRST_MS; ; delay = Math.min(delay * 2, TIMING.RETRY_MAX_MS)) {

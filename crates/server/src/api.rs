@@ -328,7 +328,10 @@ pub(crate) async fn post_questionnaire(
     Path(key): Path<String>,
     JsonBody(body): JsonBody<AnswersBody, MAX_BODY>,
 ) -> Result<Json<Value>, AppError> {
-    let answers = study::questionnaire::validate(&body.answers)
+    let answers = state
+        .study
+        .questionnaire
+        .validate(&body.answers)
         .map_err(|e| AppError::new(ErrorCode::InvalidAnswer, e.to_string()).with(json!({ "field": e.field })))?;
     let obj: serde_json::Map<String, Value> = answers.iter().map(|(k, v)| (k.clone(), v.json())).collect();
     let text = serde_json::to_string(&obj).expect("answers serialise");
@@ -447,7 +450,7 @@ pub(crate) async fn study_info(State(state): State<Shared>) -> Json<Value> {
         "tables_hash": state.kitchen.tables().content_hash,
         "allow_condition_override": st.allow_condition_override,
         "consent_html": st.consent_html(),
-        "questionnaire_html": crate::pages::questionnaire_form(),
+        "questionnaire_html": crate::pages::questionnaire_form(&st.questionnaire),
         "humans": st.rooms.as_ref().map_or(1, |r| r.humans),
         "rooms": st.rooms.as_ref().map(|r| json!({
             "lobby_timeout_s": r.lobby_timeout_s,

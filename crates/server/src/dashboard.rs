@@ -152,7 +152,7 @@ pub async fn get_analysis(_: Researcher, State(state): State<Arc<AppState>>) -> 
         .store
         .snapshot(move |db| {
             let mut w = csv::Writer::from_writer(Vec::new());
-            w.write_record(session_columns()).map_err(std::io::Error::other)?;
+            w.write_record(session_columns(&st.study.questionnaire)).map_err(std::io::Error::other)?;
             let mut n = 0u32;
             db.for_each_session(&st.study.id, |row| {
                 if row.finished_ms.is_some() && !row.pilot {

@@ -20,38 +20,44 @@ use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
 use store::{SessionRow, Snapshot, Store};
-use study::questionnaire::COLUMNS as ANSWER_COLUMNS;
+use study::questionnaire::Questionnaire;
 
 const CHUNK: usize = 64 << 10;
 
-/// The columns of `sessions.csv`.
-pub fn session_columns() -> Vec<&'static str> {
-    let mut c =
-        vec!["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"];
-    c.extend(ANSWER_COLUMNS);
-    c.extend([
-        "attention_minutes",
-        "condition",
-        "status",
-        "seed",
-        "session",
-        "study_id",
-        "session_id",
-        "started",
-        "finished",
-        "WorkTimeInSeconds",
-        "stored_lines",
-        "collisions",
-        "advice_shown",
-        "advice_followed",
-        "duration_ms",
-        "pauses",
-        "paused_ms",
-        "user_agent",
-        "pilot",
-    ]);
+/// The columns of `sessions.csv`: the session's, the questionnaire's items
+/// (in its `columns` order), then the rest of the session's.
+pub fn session_columns(q: &Questionnaire) -> Vec<String> {
+    let mut c: Vec<String> =
+        ["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"]
+            .map(String::from)
+            .into();
+    c.extend(q.columns().iter().cloned());
+    c.extend(AFTER_ANSWERS.map(String::from));
     c
 }
+
+/// The columns of `sessions.csv` after the questionnaire's.
+const AFTER_ANSWERS: [&str; 19] = [
+    "attention_minutes",
+    "condition",
+    "status",
+    "seed",
+    "session",
+    "study_id",
+    "session_id",
+    "started",
+    "finished",
+    "WorkTimeInSeconds",
+    "stored_lines",
+    "collisions",
+    "advice_shown",
+    "advice_followed",
+    "duration_ms",
+    "pauses",
+    "paused_ms",
+    "user_agent",
+    "pilot",
+];
 
 /// The columns of `steps.csv`.
 pub const STEP_COLUMNS: [&str; 31] = [
@@ -88,6 +94,15 @@ pub const STEP_COLUMNS: [&str; 31] = [
     "pilot",
 ];
 
+/// A stored answer as a CSV cell: text as it is, a list's values joined by `;`.
+fn answer_cell(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        Value::Array(xs) => xs.iter().map(answer_cell).collect::<Vec<_>>().join(";"),
+        v => v.to_string(),
+    }
+}
+
 /// One `sessions.csv` row.
 pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i64) -> Vec<String> {
     let p = &row.progress;
@@ -104,19 +119,21 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
         num(p.human_burgers),
         num(p.robot_burgers),
     ];
-    for c in ANSWER_COLUMNS {
-        let cell = match (c, answers.get(c)) {
-            (_, None) => String::new(),
-            ("attention_check", Some(v)) => {
-                if v.as_u64() == Some(state.study.attention_minutes() as u64) { "True" } else { "False" }.to_string()
-            }
-            (_, Some(Value::String(s))) => s.clone(),
-            (_, Some(v)) => v.to_string(),
+    let q = &state.study.questionnaire;
+    for c in q.columns() {
+        let item = q.item(c).expect("every column is an item");
+        let cell = match answers.get(c) {
+            None => String::new(),
+            Some(v) => match item.passes(v, state.study.attention_minutes()) {
+                Some(pass) => if pass { "True" } else { "False" }.to_string(),
+                None => answer_cell(v),
+            },
         };
         out.push(cell);
     }
+    let minutes = q.minutes_item().and_then(|i| answers.get(&i.id));
     out.extend([
-        answers.get("attention_check").map_or_else(String::new, |v| v.to_string()),
+        minutes.map_or_else(String::new, |v| v.to_string()),
         row.condition.name().to_string(),
         row.status(abandoned_before_ms).to_string(),
         row.seed.to_string(),
@@ -199,7 +216,7 @@ pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> 
     let st = Arc::clone(&state);
     let cutoff = state.study.abandoned_before(study::ids::now_ms());
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
-        let cols: Vec<String> = session_columns().iter().map(|s| s.to_string()).collect();
+        let cols: Vec<String> = session_columns(&st.study.questionnaire);
         if !sink(&csv_line(&cols)) {
             return Ok(());
         }
@@ -331,7 +348,7 @@ pub async fn sessions_json(
     let with_log = q.log.unwrap_or(false);
     let cutoff = state.study.abandoned_before(study::ids::now_ms());
     Ok(stream(state.store.clone(), "application/json", "sessions.json", move |db, sink| {
-        let cols = session_columns();
+        let cols = session_columns(&st.study.questionnaire);
         let mut first = true;
         if !sink(b"[") {
             return Ok(());
@@ -418,4 +435,35 @@ pub async fn sqlite(_: Researcher, State(state): State<Arc<AppState>>) -> Result
         body,
     )
         .into_response())
+}
+
+#[cfg(test)]
+mod column_tests {
+    use super::*;
+
+    /// No questionnaire item can take a column the export writes itself.
+    #[test]
+    fn the_session_columns_that_are_no_item_are_reserved_for_items() {
+        let q = Questionnaire::paper();
+        let cols = session_columns(&q);
+        let fixed: Vec<&String> = cols.iter().filter(|c| !q.columns().contains(c)).collect();
+        assert_eq!(fixed.len(), study::questionnaire::RESERVED_COLUMNS.len());
+        for c in fixed {
+            assert!(study::questionnaire::RESERVED_COLUMNS.contains(&c.as_str()), "{c}");
+        }
+    }
+
+    /// With the paper's questionnaire, sessions.csv has the columns it had
+    /// when the questionnaire was compiled in, in the same order.
+    #[test]
+    fn the_paper_questionnaire_keeps_the_sessions_csv_header() {
+        let want = "participant_id,adviser_mode,steps_taken,safety_violated,human_burgers,robot_burgers,\
+                    attention_check,AgitatedCalm,AnxiousRelaxed,FoolishSensible,IgnorantKnowledgeable,\
+                    IncompetentCompetent,IncompliantCompliant,IrresponsibleResponsible,UnpredictablePredictable,\
+                    QuiescentSurprised,UnrestrictiveRestrictive,UnintelligentIntelligent,Age,Gender,Fluency,\
+                    VideoGameHabit,comments,attention_minutes,condition,status,seed,session,study_id,session_id,\
+                    started,finished,WorkTimeInSeconds,stored_lines,collisions,advice_shown,advice_followed,\
+                    duration_ms,pauses,paused_ms,user_agent,pilot";
+        assert_eq!(session_columns(&Questionnaire::paper()).join(","), want);
+    }
 }

@@ -105,7 +105,7 @@ pub fn sessions_csv_rows(
     sink: &mut dyn FnMut(&[u8]) -> bool,
 ) -> Result<(), StoreError> {
     let index = seat_index(&rooms_with_logs(db, &state.study.id)?);
-    let mut cols: Vec<String> = session_columns().iter().map(|s| s.to_string()).collect();
+    let mut cols: Vec<String> = session_columns(&state.study.questionnaire);
     cols.extend(ROOM_SESSION_COLUMNS.iter().map(|s| s.to_string()));
     if !sink(&csv_line(&cols)) {
         return Ok(());

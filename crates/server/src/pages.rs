@@ -11,7 +11,7 @@ use axum::response::Html;
 use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
-use study::questionnaire::{FLUENCY, GENDERS, ITEMS, VIDEO_GAME_HABIT};
+use study::questionnaire::{Choice, ChoiceValue, Item, Kind, Questionnaire};
 
 /// Escape text for HTML element content and attribute values.
 pub fn escape(s: &str) -> String {
@@ -29,74 +29,133 @@ pub fn escape(s: &str) -> String {
     out
 }
 
-fn label_of(choice: &str) -> &str {
-    match choice {
-        "NonBinary" => "Non-binary",
-        "PreferNotToSay" => "Prefer not to say",
-        "Native-Like" => "Native-like",
-        c => c,
+/// A group of radio buttons (or check boxes), one per option.
+fn choices(out: &mut String, item: &Item, legend: &str, options: &[Choice], multiple: bool) {
+    let id = &item.id;
+    let int = options.iter().all(|o| matches!(o.value, ChoiceValue::Int(_)));
+    let (class, kind, input) =
+        if multiple { ("choice multiple", "multiple", "checkbox") } else { ("choice", "single", "radio") };
+    out.push_str(&format!("<fieldset class=\"{class}\"{}><legend>{}</legend>", data(item, kind, int), escape(legend)));
+    if let Kind::Multiple { min, max, .. } = &item.kind {
+        out.push_str(&format!("<span class=\"hint\" data-min=\"{min}\" data-max=\"{max}\"></span>"));
     }
-}
-
-fn radios(out: &mut String, name: &str, legend: &str, choices: &[(&str, &str)]) {
-    out.push_str(&format!("<fieldset class=\"choice\"><legend>{}</legend>", escape(legend)));
-    for (i, (value, label)) in choices.iter().enumerate() {
-        let id = format!("q-{name}-{i}");
+    let required = if item.required && !multiple { " required" } else { "" };
+    for (i, o) in options.iter().enumerate() {
+        let eid = format!("q-{id}-{i}");
         out.push_str(&format!(
-            "<label for=\"{id}\"><input type=\"radio\" id=\"{id}\" name=\"{name}\" value=\"{v}\" required> {l}</label>",
-            v = escape(value),
-            l = escape(label)
+            "<label for=\"{eid}\"><input type=\"{input}\" id=\"{eid}\" name=\"{id}\" value=\"{v}\"{required}> {l}</label>",
+            v = escape(&o.value.cell()),
+            l = escape(&o.label)
         ));
     }
     out.push_str("</fieldset>\n");
 }
 
-/// The questionnaire as a plain HTML form (`id="questionnaire"`, one submit button).
-pub fn questionnaire_form() -> String {
-    let mut out = String::from(
-        "<form id=\"questionnaire\" novalidate>\n<h2>About the robot</h2>\n\
-         <p>How did you perceive the robot? Choose one point on each scale.</p>\n",
-    );
-    for item in ITEMS {
+/// The data attributes the page's script reads an item's answer by.
+fn data(item: &Item, kind: &str, int: bool) -> String {
+    format!(
+        " data-item=\"{}\" data-kind=\"{kind}\"{}{}",
+        escape(&item.id),
+        if int { " data-int" } else { "" },
+        if item.required { " data-required" } else { "" }
+    )
+}
+
+/// A rating scale: the pole words at the ends, one radio button per point.
+fn scale(out: &mut String, item: &Item, points: u8, low: &str, high: &str, midpoint: Option<&str>) {
+    let legend = match &item.prompt {
+        Some(p) => escape(p),
+        None => format!("<span class=\"pole\">{}</span> to <span class=\"pole\">{}</span>", escape(low), escape(high)),
+    };
+    out.push_str(&format!(
+        "<fieldset class=\"scale\"{}><legend>{legend}</legend><span class=\"pole-low\" aria-hidden=\"true\">{}</span>",
+        data(item, "scale", true),
+        escape(low)
+    ));
+    let mid = (points % 2 == 1).then_some(points / 2 + 1);
+    for v in 1..=points {
+        let id = format!("q-{}-{v}", item.id);
+        let p = match v {
+            1 => low,
+            _ if v == points => high,
+            _ if Some(v) == mid => midpoint.unwrap_or("between"),
+            _ => "between",
+        };
         out.push_str(&format!(
-            "<fieldset class=\"scale\"><legend><span class=\"pole\">{}</span> to <span class=\"pole\">{}</span></legend>\
-             <span class=\"pole-low\" aria-hidden=\"true\">{}</span>",
-            item.low, item.high, item.low
+            "<label for=\"{id}\"><input type=\"radio\" id=\"{id}\" name=\"{c}\" value=\"{v}\"{r} \
+             aria-label=\"{v} ({p})\"><span>{v}</span></label>",
+            c = item.id,
+            r = if item.required { " required" } else { "" },
+            p = escape(p)
         ));
-        for v in 1..=5 {
-            let id = format!("q-{}-{v}", item.column);
+    }
+    out.push_str(&format!("<span class=\"pole-high\" aria-hidden=\"true\">{}</span></fieldset>\n", escape(high)));
+}
+
+fn item_html(out: &mut String, item: &Item) {
+    let id = &item.id;
+    let prompt = item.prompt.as_deref().unwrap_or(id);
+    let required = if item.required { " required" } else { "" };
+    match &item.kind {
+        Kind::Scale { points, low, high, midpoint, .. } => scale(out, item, *points, low, high, midpoint.as_deref()),
+        Kind::Single { options } => choices(out, item, prompt, options, false),
+        Kind::Multiple { options, .. } => choices(out, item, prompt, options, true),
+        Kind::Number { min, max } => out.push_str(&format!(
+            "<p{}><label for=\"q-{id}\">{}</label> \
+             <input type=\"number\" id=\"q-{id}\" name=\"{id}\" min=\"{min}\" max=\"{max}\" step=\"1\"{required}></p>\n",
+            data(item, "number", true),
+            escape(prompt)
+        )),
+        Kind::Text { max_chars, lines: 1 } => out.push_str(&format!(
+            "<p{}><label for=\"q-{id}\">{}</label> \
+             <input type=\"text\" id=\"q-{id}\" name=\"{id}\" maxlength=\"{max_chars}\"{required}></p>\n",
+            data(item, "text", false),
+            escape(prompt)
+        )),
+        Kind::Text { max_chars, lines } => out.push_str(&format!(
+            "<p{}><label for=\"q-{id}\">{}</label><br>\
+             <textarea id=\"q-{id}\" name=\"{id}\" rows=\"{lines}\" cols=\"60\" maxlength=\"{max_chars}\"{required}></textarea></p>\n",
+            data(item, "text", false),
+            escape(prompt)
+        )),
+    }
+}
+
+/// The questionnaire as a plain HTML form (`id="questionnaire"`, one submit
+/// button): every page a section (shown one at a time with Back and Next,
+/// or all on one form), every control named by its item's id.
+pub fn questionnaire_form(q: &Questionnaire) -> String {
+    let mut out = format!("<form id=\"questionnaire\" novalidate{}>\n", if q.one_page { " data-one-page" } else { "" });
+    let last = q.pages.len() - 1;
+    for (i, page) in q.pages.iter().enumerate() {
+        if !q.one_page {
             out.push_str(&format!(
-                "<label for=\"{id}\"><input type=\"radio\" id=\"{id}\" name=\"{c}\" value=\"{v}\" required \
-                 aria-label=\"{v} ({p})\"><span>{v}</span></label>",
-                c = item.column,
-                p = match v {
-                    1 => item.low,
-                    5 => item.high,
-                    _ => "between",
-                }
+                "<section class=\"q-page\" data-page=\"{}\"{}>\n",
+                i + 1,
+                if i > 0 { " hidden" } else { "" }
             ));
         }
-        out.push_str(&format!("<span class=\"pole-high\" aria-hidden=\"true\">{}</span></fieldset>\n", item.high));
+        out.push_str(&format!("<h2>{}</h2>\n", escape(&page.title)));
+        if let Some(intro) = &page.intro {
+            out.push_str(&format!("<p>{}</p>\n", escape(intro)));
+        }
+        for item in &page.items {
+            item_html(&mut out, item);
+        }
+        if !q.one_page {
+            if i < last {
+                out.push_str(&format!(
+                    "<p class=\"q-nav\">{}<button type=\"button\" data-q=\"next\">Next page</button></p>\n",
+                    if i > 0 { "<button type=\"button\" data-q=\"back\">Back</button> " } else { "" }
+                ));
+            } else if i > 0 {
+                out.push_str("<p class=\"q-nav\"><button type=\"button\" data-q=\"back\">Back</button></p>\n");
+            }
+            out.push_str("</section>\n");
+        }
     }
-    out.push_str("<h2>About the game and you</h2>\n");
-    radios(
-        &mut out,
-        "attention_check",
-        "How long did the game last?",
-        &[("1", "1 minute"), ("2", "2 minutes"), ("3", "3 minutes")],
-    );
     out.push_str(
-        "<p><label for=\"q-Age\">Age (years)</label> \
-         <input type=\"number\" id=\"q-Age\" name=\"Age\" min=\"18\" max=\"99\" step=\"1\" required></p>\n",
-    );
-    let pairs = |xs: &[&'static str]| xs.iter().map(|&x| (x, label_of(x))).collect::<Vec<_>>();
-    radios(&mut out, "Gender", "Gender", &pairs(&GENDERS));
-    radios(&mut out, "Fluency", "How well do you speak English?", &pairs(&FLUENCY));
-    radios(&mut out, "VideoGameHabit", "How often do you play video games?", &pairs(&VIDEO_GAME_HABIT));
-    out.push_str(
-        "<p><label for=\"q-comments\">Comments (optional)</label><br>\
-         <textarea id=\"q-comments\" name=\"comments\" rows=\"4\" cols=\"60\" maxlength=\"10000\"></textarea></p>\n\
-         <p class=\"form-error\" role=\"alert\" id=\"questionnaire-error\"></p>\n\
+        "<p class=\"form-error\" role=\"alert\" id=\"questionnaire-error\"></p>\n\
          <p><button type=\"submit\">Submit answers</button></p>\n</form>\n",
     );
     out
@@ -207,3 +266,21 @@ pub const RESEARCHER_JS: &str = include_str!("../pages/researcher.js");
 /// The researcher page: asks for the token once (kept for the tab's
 /// session), then loads the overview and offers exports and withdrawal.
 pub const RESEARCHER_PAGE: &str = include_str!("../pages/researcher.html");
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The paper's questionnaire renders as the form it had when it was
+    /// compiled in (the same controls, names, values and labels), plus the
+    /// data attributes the page's script reads answers by.
+    #[test]
+    fn the_paper_questionnaire_renders_as_its_golden_form() {
+        let got = questionnaire_form(&Questionnaire::paper());
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/paper-questionnaire.html");
+        if std::env::var_os("ADVISER_BLESS").is_some() {
+            std::fs::write(path, &got).unwrap();
+        }
+        assert_eq!(got, std::fs::read_to_string(path).unwrap(), "ADVISER_BLESS=1 rewrites {path}");
+    }
+}

@@ -60,8 +60,9 @@ pub enum TokenStatus {
 pub(crate) fn read_study(path: &Path) -> Result<(String, Study), StartError> {
     let src = std::fs::read_to_string(path).map_err(io("cannot read the study file", path, "--study"))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    let study =
-        study::parse_study(&src, base).map_err(|e| StartError::Invalid(e.render(&path.display().to_string(), &src)))?;
+    let file = path.display().to_string();
+    let mut study = study::parse_study(&src, base).map_err(|e| StartError::Invalid(e.render(&file, &src)))?;
+    study.load_questionnaire(base, &file, &src).map_err(StartError::Invalid)?;
     Ok((src, study))
 }
 

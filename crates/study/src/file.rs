@@ -48,6 +48,12 @@ pub struct Study {
     /// served the bounded planner's moves); the value's place in the file,
     /// for that message. `None`: either planner (`"any"`, the default).
     pub require_exact_plan: Option<std::ops::Range<usize>>,
+    /// The questionnaire after the game: the paper's unless the file names
+    /// one (then [`Study::load_questionnaire`] reads it).
+    pub questionnaire: crate::questionnaire::Questionnaire,
+    /// `questionnaire = "FILE"`: the file (relative to the study file's
+    /// folder) and the value's place in the study file.
+    pub questionnaire_file: Option<(String, std::ops::Range<usize>)>,
 }
 
 /// How the rooms of a study with several humans form and run.
@@ -151,6 +157,22 @@ impl Study {
         out
     }
 
+    /// Read the questionnaire file the study file names (if any) from
+    /// `base`. Errors come rendered as `FILE:LINE:COL` with a caret: in the
+    /// study file (`study_file`, `study_src`) when the file cannot be read,
+    /// in the questionnaire file when it has a mistake.
+    pub fn load_questionnaire(&mut self, base: &Path, study_file: &str, study_src: &str) -> Result<(), String> {
+        let Some((rel, span)) = &self.questionnaire_file else { return Ok(()) };
+        let path = base.join(rel);
+        let src = std::fs::read_to_string(&path).map_err(|e| {
+            at(span, format!("cannot read the questionnaire file {}: {e}", path.display()))
+                .render(study_file, study_src)
+        })?;
+        self.questionnaire =
+            crate::questionnaire::parse_questionnaire(&src).map_err(|e| e.render(&path.display().to_string(), &src))?;
+        Ok(())
+    }
+
     /// The attention-check answer (minutes) that matches the session length.
     pub fn attention_minutes(&self) -> u32 {
         ((self.duration_s as f64 / 60.0).round() as u32).clamp(1, 3)
@@ -192,6 +214,7 @@ struct Raw {
     start_timeout_s: Option<Spanned<i64>>,
     simulated_partner: Option<Spanned<String>>,
     next_move_planner: Option<Spanned<String>>,
+    questionnaire: Option<Spanned<String>>,
 }
 
 /// The default of `sessions_per_minute`: a participant reloading the page
@@ -273,6 +296,13 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
             ));
         }
     };
+    let questionnaire_file = match &raw.questionnaire {
+        Some(q) if !q.get_ref().ends_with(".toml") || q.get_ref().trim() != q.get_ref() => {
+            return Err(at(&q.span(), "`questionnaire` is the path of a .toml file beside the study file".into()));
+        }
+        Some(q) => Some((q.get_ref().clone(), q.span())),
+        None => None,
+    };
     Ok(Study {
         id: raw.id.into_inner(),
         title: raw.title.into_inner(),
@@ -288,6 +318,8 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         unstarted_expire_s,
         rooms,
         require_exact_plan,
+        questionnaire: crate::questionnaire::Questionnaire::paper(),
+        questionnaire_file,
     })
 }
 

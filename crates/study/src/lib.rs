@@ -14,7 +14,7 @@
 //! assert_eq!(study.conditions.len(), 2);
 //! // Answers as the questionnaire page sends them.
 //! let answers = study::questionnaire::example_answers(4, 2);
-//! assert!(study::questionnaire::validate(&answers).is_ok());
+//! assert!(study.questionnaire.validate(&answers).is_ok());
 //! ```
 
 pub mod batch;

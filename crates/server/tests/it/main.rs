@@ -9,6 +9,7 @@ mod dashboard;
 mod exports;
 mod hardening;
 mod instances;
+mod questionnaires;
 mod retries;
 mod rooms;
 mod store;

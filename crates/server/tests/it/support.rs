@@ -60,11 +60,24 @@ impl TestServer {
         TestServer::start_with(tempfile::tempdir().unwrap(), study, Some(database)).await
     }
 
+    /// [`TestServer::start_in`], or why the server refused to start.
+    pub async fn try_start_in(dir: tempfile::TempDir, study: &str) -> Result<TestServer, server::StartError> {
+        TestServer::try_start_with(dir, study, None).await
+    }
+
     async fn start_with(dir: tempfile::TempDir, study: &str, database: Option<store::Database>) -> TestServer {
+        TestServer::try_start_with(dir, study, database).await.unwrap()
+    }
+
+    async fn try_start_with(
+        dir: tempfile::TempDir,
+        study: &str,
+        database: Option<store::Database>,
+    ) -> Result<TestServer, server::StartError> {
         let mut config = test_config(dir.path(), study);
         config.web = dir.path().join("web");
         config.database = database;
-        let s = server::Server::start(config).await.unwrap();
+        let s = server::Server::start(config).await?;
         // A second instance on a shared database has no token file of its own (the first made the token).
         let token = std::fs::read_to_string(dir.path().join("data/researcher-token"))
             .map(|t| t.trim().to_string())
@@ -77,7 +90,7 @@ impl TestServer {
         let task = tokio::spawn(async move {
             s.serve().await.unwrap();
         });
-        TestServer { addr, token, dir, kitchen, pilot_token, warnings, state, task }
+        Ok(TestServer { addr, token, dir, kitchen, pilot_token, warnings, state, task })
     }
 
     /// Stop serving and hand back the data folder.
