@@ -30,6 +30,38 @@ pub(crate) const INTELLIGENCE: [&str; 5] = [
 pub const REQUIRED: [&str; 6] =
     ["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"];
 
+/// A rating item of a questionnaire: its column, its points, its pole words.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Scale {
+    /// The CSV column.
+    pub id: String,
+    /// Answers run from 1 to this.
+    pub points: u8,
+    /// The word at 1.
+    pub low: String,
+    /// The word at `points`.
+    pub high: String,
+}
+
+impl Scale {
+    /// The paper's items (five points, poles from the column's two words).
+    pub fn paper() -> Vec<Scale> {
+        ITEMS
+            .iter()
+            .map(|id| {
+                let split =
+                    id.char_indices().skip(1).find(|(_, c)| c.is_ascii_uppercase()).map_or(id.len(), |(i, _)| i);
+                Scale { id: id.to_string(), points: 5, low: id[..split].to_string(), high: id[split..].to_string() }
+            })
+            .collect()
+    }
+
+    /// `low – high`, the item's label in tables and plots.
+    pub fn label(&self) -> String {
+        format!("{} \u{2013} {}", self.low, self.high)
+    }
+}
+
 /// Reading options.
 #[derive(Clone, Debug)]
 pub struct Options {
@@ -37,11 +69,14 @@ pub struct Options {
     pub min_steps: f64,
     /// Keep rows whose `pilot` column is true (default: skip them).
     pub include_pilot: bool,
+    /// The questionnaire's rating items (semantic differential and Likert),
+    /// in order; `None`: the paper's eleven.
+    pub scales: Option<Vec<Scale>>,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { min_steps: 5.0, include_pilot: false }
+        Options { min_steps: 5.0, include_pilot: false, scales: None }
     }
 }
 
@@ -76,8 +111,12 @@ pub struct Data {
     pub rows: Vec<Row>,
     /// Excluded rows: (participant id, reason).
     pub excluded: Vec<(String, String)>,
-    /// Likert items present as columns.
+    /// Rating items present as columns.
     pub items: Vec<String>,
+    /// Those items' scales, in the same order.
+    pub scales: Vec<Scale>,
+    /// Whether the items are the paper's (its composites are computed).
+    pub paper_items: bool,
     /// Pilot rows skipped (a `pilot` column true, without `include_pilot`).
     pub pilot_skipped: usize,
 }
@@ -101,8 +140,8 @@ pub enum DataError {
         /// The cell.
         value: String,
     },
-    /// A Likert answer outside 1..5.
-    #[error("line {line}, column `{column}`: {value} is not a Likert answer from 1 to 5")]
+    /// A rating outside its scale.
+    #[error("line {line}, column `{column}`: {value} is not a rating from 1 to {points}")]
     NotLikert {
         /// 1-based line.
         line: u64,
@@ -110,6 +149,8 @@ pub enum DataError {
         column: String,
         /// The value.
         value: f64,
+        /// The scale's points.
+        points: u8,
     },
     /// An unknown or empty condition.
     #[error(
@@ -142,7 +183,11 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
     for name in REQUIRED {
         idx.insert(name, col(name).ok_or_else(|| DataError::MissingColumn(name.to_string()))?);
     }
-    let items: Vec<String> = ITEMS.iter().filter(|i| col(i).is_some()).map(|s| s.to_string()).collect();
+    // The paper's questionnaire, given as a file, is analysed as the paper's.
+    let paper_items = opts.scales.as_ref().is_none_or(|s| *s == Scale::paper());
+    let scales: Vec<Scale> =
+        opts.scales.clone().unwrap_or_else(Scale::paper).into_iter().filter(|s| col(&s.id).is_some()).collect();
+    let items: Vec<String> = scales.iter().map(|s| s.id.clone()).collect();
     let pilot_col = col("pilot");
     let session_col = col("session_id");
     let human_col = col("human");
@@ -220,12 +265,12 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
                 })?),
             },
         };
-        for item in &items {
-            if let Some(v) = num(item, col(item).expect("present"))? {
-                if !(1.0..=5.0).contains(&v) {
-                    return Err(DataError::NotLikert { line, column: item.clone(), value: v });
+        for sc in &scales {
+            if let Some(v) = num(&sc.id, col(&sc.id).expect("present"))? {
+                if !(1.0..=sc.points as f64).contains(&v) {
+                    return Err(DataError::NotLikert { line, column: sc.id.clone(), value: v, points: sc.points });
                 }
-                row.items.insert(item.clone(), v);
+                row.items.insert(sc.id.clone(), v);
             }
         }
         match steps {
@@ -240,5 +285,5 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
     if conds.len() < 2 {
         return Err(DataError::TooFewConditions(conds.len()));
     }
-    Ok(Data { rows, excluded, items, pilot_skipped })
+    Ok(Data { rows, excluded, items, scales, paper_items, pilot_skipped })
 }

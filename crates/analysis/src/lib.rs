@@ -21,5 +21,5 @@ pub mod ptukey;
 pub mod report;
 pub mod stats;
 
-pub use data::{Data, DataError, ITEMS, Options, REQUIRED, Row, read_csv};
+pub use data::{Data, DataError, ITEMS, Options, REQUIRED, Row, Scale, read_csv};
 pub use report::{Analysis, AnovaReport, Coefficient, Excluded, PoissonReport, SessionsSummary, analyze, markdown};

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::data::{Data, DataError, INTELLIGENCE, ITEMS, Row};
+use crate::data::{Data, DataError, INTELLIGENCE, Row};
 use crate::stats;
 use crate::stats::{Anova, Summary, anova, poisson, profile_ci, summary, wald, z_p};
 
@@ -86,9 +86,14 @@ pub struct Analysis {
     /// Pilot sessions skipped before the analysis.
     #[serde(skip_serializing_if = "is_zero")]
     pub pilot_skipped: usize,
+    /// The rating items, in the questionnaire's order (the rows of Table I).
+    #[serde(skip)]
+    pub items: Vec<String>,
     /// Mean, SD and n per item and condition.
     pub table1: BTreeMap<String, BTreeMap<String, Summary>>,
-    /// ANOVAs: `perceived_safety`, `perceived_intelligence`, `IncompliantCompliant` (when present).
+    /// ANOVAs: with the paper's items `perceived_safety`,
+    /// `perceived_intelligence`, `IncompliantCompliant` (when present); with
+    /// a lab's own questionnaire, one per rating item.
     pub anova: BTreeMap<String, AnovaReport>,
     /// Why an ANOVA is missing, if one is.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
@@ -183,6 +188,7 @@ pub fn analyze(data: &Data) -> Result<Analysis, DataError> {
             .iter()
             .map(|(p, r)| Excluded { participant_id: p.clone(), reason: r.clone() })
             .collect(),
+        items: data.items.clone(),
         table1,
         anova: anovas,
         notes,
@@ -216,11 +222,24 @@ fn anovas(data: &Data, levels: &[String], notes: &mut BTreeMap<String, String>) 
     let intel_parts: Vec<(&str, bool)> = INTELLIGENCE.iter().map(|&i| (i, false)).collect();
     let mut anovas = BTreeMap::new();
     type Measure<'a> = Box<dyn Fn(&Row) -> Option<f64> + 'a>;
-    let measures: [(&str, Measure); 3] = [
-        ("perceived_safety", Box::new(|r: &Row| composite(r, &safety_parts))),
-        ("perceived_intelligence", Box::new(|r: &Row| composite(r, &intel_parts))),
-        ("IncompliantCompliant", Box::new(|r: &Row| r.items.get("IncompliantCompliant").copied())),
-    ];
+    // The paper's measures: two composites and the compliance item; for a
+    // lab's own questionnaire, every rating item.
+    let measures: Vec<(String, Measure)> = if data.paper_items {
+        vec![
+            ("perceived_safety".into(), Box::new(|r: &Row| composite(r, &safety_parts))),
+            ("perceived_intelligence".into(), Box::new(|r: &Row| composite(r, &intel_parts))),
+            ("IncompliantCompliant".into(), Box::new(|r: &Row| r.items.get("IncompliantCompliant").copied())),
+        ]
+    } else {
+        data.items
+            .iter()
+            .map(|item| {
+                let id = item.clone();
+                let f: Measure = Box::new(move |r: &Row| r.items.get(&id).copied());
+                (item.clone(), f)
+            })
+            .collect()
+    };
     for (name, f) in measures.iter() {
         let groups: Vec<(String, Vec<f64>)> = levels
             .iter()
@@ -367,7 +386,7 @@ pub fn markdown(a: &Analysis) -> String {
         s.push_str("\n|---|");
         s.push_str(&"---|".repeat(levels.len()));
         s.push('\n');
-        for item in ITEMS {
+        for item in &a.items {
             let Some(per) = a.table1.get(item) else { continue };
             s.push_str(&format!("| {item} |"));
             for l in &levels {

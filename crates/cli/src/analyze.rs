@@ -28,15 +28,43 @@ pub struct AnalyzeArgs {
     /// Keep pilot sessions (rows whose `pilot` column is true); by default they are skipped.
     #[arg(long)]
     include_pilot: bool,
+    /// The study's questionnaire file (the server exports it as
+    /// `questionnaire.toml`): its semantic-differential and Likert items are
+    /// analysed and plotted, each with its own points and pole words. By
+    /// default, the paper's eleven items and composites.
+    #[arg(long, value_name = "FILE")]
+    questionnaire: Option<PathBuf>,
+}
+
+/// The rating items of a questionnaire file, or why it cannot be read
+/// (rendered at its `FILE:LINE:COL`).
+fn scales_of(path: &std::path::Path) -> Result<std::result::Result<Vec<analysis::Scale>, String>> {
+    let file = path.display().to_string();
+    let src = std::fs::read_to_string(path).with_context(|| format!("cannot read {file}"))?;
+    let q = match study::questionnaire::parse_questionnaire(&src) {
+        Ok(q) => q,
+        Err(e) => return Ok(Err(e.render(&file, &src))),
+    };
+    Ok(Ok(server::dashboard::rating_scales(&q).unwrap_or_else(analysis::Scale::paper)))
 }
 
 /// Runs `adviser analyze`.
 pub fn run(args: &AnalyzeArgs) -> Result<Outcome> {
     let file = args.csv.display().to_string();
+    let scales = match &args.questionnaire {
+        None => None,
+        Some(q) => match scales_of(q)? {
+            Ok(s) => Some(s),
+            Err(rendered) => {
+                eprintln!("{rendered}");
+                return Ok(Outcome::BadInput);
+            }
+        },
+    };
     let f = std::fs::File::open(&args.csv).with_context(|| format!("cannot read {file}"))?;
     let data = match analysis::read_csv(
         f,
-        &analysis::Options { min_steps: args.min_steps, include_pilot: args.include_pilot },
+        &analysis::Options { min_steps: args.min_steps, include_pilot: args.include_pilot, scales },
     ) {
         Ok(d) => d,
         Err(e) => {

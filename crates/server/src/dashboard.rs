@@ -165,8 +165,10 @@ pub async fn get_analysis(_: Researcher, State(state): State<Arc<AppState>>) -> 
         })
         .await?;
     let (csv, finished) = csv;
+    let scales = rating_scales(&state.study.questionnaire);
     let out = tokio::task::spawn_blocking(move || -> Value {
-        let data = match analysis::read_csv(csv.as_slice(), &analysis::Options::default()) {
+        let opts = analysis::Options { scales, ..analysis::Options::default() };
+        let data = match analysis::read_csv(csv.as_slice(), &opts) {
             Ok(d) => d,
             Err(e) => return json!({ "finished": finished, "ready": false, "message": e.to_string() }),
         };
@@ -195,6 +197,24 @@ pub async fn get_analysis(_: Researcher, State(state): State<Arc<AppState>>) -> 
     .await
     .map_err(AppError::internal)?;
     Ok(Json(out))
+}
+
+/// The questionnaire's rating items as the analysis takes them: its
+/// semantic-differential and Likert items that are no check, each with its
+/// points and pole words; `None` for the paper's questionnaire (the
+/// paper's items and composites).
+pub fn rating_scales(q: &study::questionnaire::Questionnaire) -> Option<Vec<analysis::Scale>> {
+    let scales: Vec<analysis::Scale> = q
+        .items()
+        .filter(|i| i.check.is_none())
+        .filter_map(|i| match &i.kind {
+            study::questionnaire::Kind::Scale { points, low, high, .. } => {
+                Some(analysis::Scale { id: i.id.clone(), points: *points, low: low.clone(), high: high.clone() })
+            }
+            _ => None,
+        })
+        .collect();
+    (scales != analysis::Scale::paper()).then_some(scales)
 }
 
 #[cfg(test)]

@@ -20,6 +20,7 @@ use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
 use store::{SessionRow, Snapshot, Store};
+use study::codes::ErrorCode;
 use study::questionnaire::Questionnaire;
 
 const CHUNK: usize = 64 << 10;
@@ -309,6 +310,44 @@ pub fn step_record(
         r.state_hash.clone(),
         b(pilot),
     ]
+}
+
+/// `GET /api/export/bonuses.csv`: the study file's `[bonus]` rule applied to
+/// every finished, non-pilot participant, one `participant_id,amount` line
+/// each (two decimals, no header, amounts of 0 left out), in the order the
+/// sessions were created: the list Prolific's bulk bonus payment takes.
+/// 404 `not_found` when the study has no bonus rule.
+pub async fn bonuses_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
+    let Some(rule) = state.study.bonus else {
+        return Err(AppError::new(ErrorCode::NotFound, "the study file has no [bonus] rule"));
+    };
+    let st = Arc::clone(&state);
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "bonuses.csv", move |db, sink| {
+        db.for_each_session(&st.study.id, |row| {
+            if row.finished_ms.is_none() || row.pilot {
+                return true;
+            }
+            let cents = rule.cents(row.progress.human_burgers);
+            if cents == 0 {
+                return true;
+            }
+            sink(&csv_line(&[row.participant_id.clone(), study::BonusRule::amount(cents)]))
+        })
+    }))
+}
+
+/// `GET /api/export/questionnaire.toml`: the study's questionnaire file
+/// (the paper's unless the study file names one), for `adviser analyze
+/// --questionnaire` and the record of what participants were asked.
+pub async fn questionnaire_toml(_: Researcher, State(state): State<Arc<AppState>>) -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, "application/toml; charset=utf-8".to_string()),
+            (header::CONTENT_DISPOSITION, "attachment; filename=\"questionnaire.toml\"".to_string()),
+        ],
+        state.study.questionnaire.source.clone(),
+    )
+        .into_response()
 }
 
 /// `GET /api/export/steps.csv`.

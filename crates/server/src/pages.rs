@@ -194,10 +194,16 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
     if state.rooms.is_some() {
         out.push_str("<button type=\"button\" data-export=\"rooms.csv\">rooms.csv (one row per room)</button> ");
     }
+    if st.bonus.is_some() {
+        out.push_str(
+            "<button type=\"button\" data-export=\"bonuses.csv\">bonuses.csv (Prolific's bulk bonus list)</button> ",
+        );
+    }
     for (file, label) in [
         ("sessions.csv", "sessions.csv (one row per participant)"),
         ("steps.csv", "steps.csv (one row per step)"),
         ("sessions.json", "sessions.json"),
+        ("questionnaire.toml", "questionnaire.toml (what participants were asked)"),
         ("study.sqlite", "study.sqlite (consistent copy of the database)"),
     ] {
         out.push_str(&format!("<button type=\"button\" data-export=\"{file}\">{label}</button> "));

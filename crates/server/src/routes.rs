@@ -88,6 +88,8 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/export/sessions.csv", get(export_rooms::sessions_csv))
         .route("/export/steps.csv", get(export_rooms::steps_csv))
         .route("/export/sessions.json", get(export::sessions_json))
+        .route("/export/questionnaire.toml", get(export::questionnaire_toml))
+        .route("/export/bonuses.csv", get(export::bonuses_csv))
         .route("/export/study.sqlite", get(export::sqlite))
         .route("/researcher/overview", get(pages::overview))
         .route("/researcher/funnel", get(dashboard::get_funnel))

@@ -54,6 +54,34 @@ pub struct Study {
     /// `questionnaire = "FILE"`: the file (relative to the study file's
     /// folder) and the value's place in the study file.
     pub questionnaire_file: Option<(String, std::ops::Range<usize>)>,
+    /// `[bonus]`: what each finished participant earns on top of the
+    /// study's reward, for `bonuses.csv`.
+    pub bonus: Option<BonusRule>,
+}
+
+/// A bonus rule, in cents: `fixed + per_burger x the participant's burgers`,
+/// at most `cap`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BonusRule {
+    /// For finishing.
+    pub fixed_cents: u32,
+    /// Per burger the participant made.
+    pub per_burger_cents: u32,
+    /// At most this much in all.
+    pub cap_cents: Option<u32>,
+}
+
+impl BonusRule {
+    /// The bonus of a participant who made `burgers` burgers, in cents.
+    pub fn cents(&self, burgers: u32) -> u32 {
+        let earned = self.fixed_cents.saturating_add(self.per_burger_cents.saturating_mul(burgers));
+        self.cap_cents.map_or(earned, |cap| earned.min(cap))
+    }
+
+    /// Cents as an amount with two decimals (`1.05`).
+    pub fn amount(cents: u32) -> String {
+        format!("{}.{:02}", cents / 100, cents % 100)
+    }
 }
 
 /// How the rooms of a study with several humans form and run.
@@ -215,6 +243,40 @@ struct Raw {
     simulated_partner: Option<Spanned<String>>,
     next_move_planner: Option<Spanned<String>>,
     questionnaire: Option<Spanned<String>>,
+    bonus: Option<Spanned<RawBonus>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawBonus {
+    fixed: Option<Spanned<f64>>,
+    per_burger: Option<Spanned<f64>>,
+    cap: Option<Spanned<f64>>,
+}
+
+/// An amount of money in the study file as cents: from 0 to 1000, at most two decimals.
+fn cents_of(v: &Spanned<f64>, name: &str) -> Result<u32, ScenarioError> {
+    let x = *v.get_ref();
+    let cents = (x * 100.0).round();
+    if !(0.0..=1000.0).contains(&x) || (x * 100.0 - cents).abs() > 1e-6 {
+        return Err(at(&v.span(), format!("`{name}` must be an amount from 0 to 1000 with at most two decimals")));
+    }
+    Ok(cents as u32)
+}
+
+fn bonus_of(raw: &Raw) -> Result<Option<BonusRule>, ScenarioError> {
+    let Some(b) = &raw.bonus else { return Ok(None) };
+    let r = b.get_ref();
+    let cents = |v: &Option<Spanned<f64>>, name: &str| v.as_ref().map(|v| cents_of(v, name)).transpose();
+    let rule = BonusRule {
+        fixed_cents: cents(&r.fixed, "bonus.fixed")?.unwrap_or(0),
+        per_burger_cents: cents(&r.per_burger, "bonus.per_burger")?.unwrap_or(0),
+        cap_cents: cents(&r.cap, "bonus.cap")?,
+    };
+    if rule.fixed_cents == 0 && rule.per_burger_cents == 0 {
+        return Err(at(&b.span(), "`[bonus]` needs `fixed` or `per_burger` above 0".into()));
+    }
+    Ok(Some(rule))
 }
 
 /// The default of `sessions_per_minute`: a participant reloading the page
@@ -303,6 +365,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         Some(q) => Some((q.get_ref().clone(), q.span())),
         None => None,
     };
+    let bonus = bonus_of(&raw)?;
     Ok(Study {
         id: raw.id.into_inner(),
         title: raw.title.into_inner(),
@@ -320,6 +383,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         require_exact_plan,
         questionnaire: crate::questionnaire::Questionnaire::paper(),
         questionnaire_file,
+        bonus,
     })
 }
 
@@ -486,6 +550,29 @@ consent = "I agree to **take part**. <script>x</script>"
         assert_eq!(r.reconnect_grace_s, DEFAULT_RECONNECT_GRACE_S);
         assert_eq!(r.partner, kitchen::BotKind::Compliant);
         assert!(parse_study(OK, Path::new(".")).unwrap().rooms.is_none(), "one human: today's flow");
+    }
+
+    #[test]
+    fn a_bonus_rule_pays_per_burger_up_to_its_cap_in_cents() {
+        let src = format!("{OK}[bonus]\nfixed = 0.5\nper_burger = 0.15\ncap = 1.25\n");
+        let b = parse_study(&src, Path::new(".")).unwrap().bonus.expect("a rule");
+        assert_eq!((b.fixed_cents, b.per_burger_cents, b.cap_cents), (50, 15, Some(125)));
+        assert_eq!([0, 1, 5, 6, 100].map(|n| b.cents(n)), [50, 65, 125, 125, 125]);
+        assert_eq!(BonusRule::amount(b.cents(1)), "0.65");
+        assert_eq!(BonusRule::amount(7), "0.07");
+        assert!(parse_study(OK, Path::new(".")).unwrap().bonus.is_none());
+        for (bad, want) in [
+            ("per_burger = 0.125", "`bonus.per_burger` must be an amount from 0 to 1000 with at most two decimals"),
+            ("per_burger = -1.0", "`bonus.per_burger` must be an amount"),
+            ("cap = 1.0", "`[bonus]` needs `fixed` or `per_burger` above 0"),
+            ("per_burgers = 1.0", "unknown field `per_burgers`"),
+        ] {
+            let src = format!("{OK}[bonus]\n{bad}\n");
+            let e = parse_study(&src, Path::new(".")).unwrap_err();
+            assert!(e.message.contains(want), "{bad}: {}", e.message);
+            let (line, _) = e.line_column(&src);
+            assert!(line >= 10, "{bad}: at the [bonus] table, line {line}");
+        }
     }
 
     /// Regression: the consent page showed the study's title twice.

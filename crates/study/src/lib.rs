@@ -24,4 +24,4 @@ pub mod ids;
 pub mod questionnaire;
 pub mod rows;
 
-pub use file::{Completion, RoomRules, Study, parse_study};
+pub use file::{BonusRule, Completion, RoomRules, Study, parse_study};

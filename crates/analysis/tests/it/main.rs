@@ -5,6 +5,7 @@
 mod bad_input;
 mod distributions;
 mod four;
+mod own_items;
 mod textbook;
 
 /// `|a - b| <= tol`, with a message.

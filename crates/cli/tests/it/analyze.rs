@@ -167,3 +167,41 @@ fn two_human_rows_are_analysed_with_the_robot_counted_once_per_session() {
     let md = adviser(&["analyze", all.to_str().unwrap()]);
     assert!(text(&md.stdout).contains("## Sessions of several humans"), "{}", text(&md.stdout));
 }
+
+/// `--questionnaire`: a lab's rating items are analysed by their own points;
+/// the paper's file gives the paper's report; a mistake in the file exits 2
+/// at its `FILE:LINE:COL`.
+#[test]
+fn the_questionnaire_file_decides_which_items_are_analysed() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("s.csv");
+    let mut rows =
+        String::from("participant_id,adviser_mode,steps_taken,safety_violated,human_burgers,robot_burgers,liked\n");
+    for i in 0..8 {
+        rows.push_str(&format!("a{i},least-limiting,100,0,2,3,{}\n", 1 + i % 7));
+        rows.push_str(&format!("b{i},next-move,100,1,2,3,{}\n", 1 + (i + 3) % 7));
+    }
+    std::fs::write(&csv, &rows).unwrap();
+    let q = dir.path().join("q.toml");
+    std::fs::write(
+        &q,
+        "[[pages]]\ntitle = \"T\"\nitems = [\n  { id = \"liked\", kind = \"likert\", prompt = \"I liked it.\", \
+         points = 7, low = \"No\", high = \"Yes\" },\n]\n",
+    )
+    .unwrap();
+    let o = adviser(&["analyze", csv.to_str().unwrap(), "--questionnaire", q.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let md = text(&o.stdout);
+    assert!(md.contains("| liked |") && md.contains("## liked"), "{md}");
+    // Without the file the column is no item of the paper's.
+    let o = adviser(&["analyze", csv.to_str().unwrap()]);
+    assert!(!text(&o.stdout).contains("| liked |"));
+    std::fs::write(&q, "[[pages]]\ntitle = \"T\"\nitems = [\n  { id = \"liked\", kind = \"slider\" },\n]\n").unwrap();
+    let o = adviser(&["analyze", csv.to_str().unwrap(), "--questionnaire", q.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(err.contains("q.toml:4:") && err.contains("unknown item kind `slider`") && err.contains('^'), "{err}");
+    let paper = format!("{}/../../assets/questionnaires/paper.toml", env!("CARGO_MANIFEST_DIR"));
+    let o = adviser(&["analyze", csv.to_str().unwrap(), "--questionnaire", &paper]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+}

@@ -5,6 +5,7 @@
 use std::sync::Arc;
 
 use kitchen::BotKind;
+use serde_json::json;
 
 use crate::support::*;
 
@@ -192,4 +193,56 @@ async fn pauses_are_checked_stored_and_exported() {
     assert_eq!(rows[0][col(&h, "steps_taken")], "50");
     let steps = srv.researcher().get("/api/export/steps.csv").await.unwrap();
     assert_eq!(csv_rows(&steps.body).1.len(), 50, "pause lines are not steps");
+}
+
+/// `bonuses.csv`: the study file's rule over each finished, non-pilot
+/// participant's burgers, in cents, capped; the unfinished, the pilots and
+/// the zero amounts are left out; no rule, no list.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bonuses_follow_the_rule_over_each_finished_participants_burgers() {
+    let srv = TestServer::start(&study_toml("[bonus]\nper_burger = 0.35\ncap = 1.00\n")).await;
+    let mut c = srv.client();
+    let mut want = Vec::new();
+    for (i, bot) in
+        [BotKind::Compliant, BotKind::Ignorer, BotKind::Compliance(0.5), BotKind::Compliant].iter().enumerate()
+    {
+        let (_, a) = create(&mut c, &format!("bonus-{i}")).await;
+        let a = a.unwrap();
+        let log = play(&srv.kitchen, &a, *bot, 300);
+        let burgers = log.result().human_burgers;
+        if i == 3 {
+            // Unfinished: the log, no questionnaire.
+            assert_eq!(post_lines(&mut c, &a.session, 0, &lines(&log)).await.status, 200);
+            continue;
+        }
+        assert_eq!(complete(&mut c, &a, &lines(&log), 50).await.status, 200);
+        let cents = (35 * burgers).min(100);
+        if cents > 0 {
+            want.push(format!("{},{}.{:02}", a.pid, cents / 100, cents % 100));
+        }
+    }
+    // A pilot session earns nothing here.
+    let body = json!({ "participant_id": "bonus-pilot", "condition": "least-limiting", "pilot": srv.pilot_token });
+    let r = c.post("/api/sessions", &body).await.unwrap();
+    let v = r.json();
+    let pilot = Assigned {
+        session: v["session"].as_str().unwrap().to_string(),
+        condition: kitchen::Condition::LeastLimiting,
+        seed: v["seed"].as_u64().unwrap(),
+        pid: "bonus-pilot".into(),
+    };
+    let log = play(&srv.kitchen, &pilot, BotKind::Compliant, 300);
+    assert!(log.result().human_burgers > 0);
+    assert_eq!(complete(&mut c, &pilot, &lines(&log), 50).await.status, 200);
+    let r = srv.researcher().get("/api/export/bonuses.csv").await.unwrap();
+    assert_eq!(r.status, 200);
+    let text = String::from_utf8(r.body.to_vec()).unwrap();
+    let got: Vec<&str> = text.lines().collect();
+    assert!(!want.is_empty() && want.iter().any(|w| w.ends_with(",1.00")), "the cap is reached: {want:?}");
+    assert_eq!(got, want);
+    assert_eq!(c.get("/api/export/bonuses.csv").await.unwrap().status, 401, "researchers only");
+    // No rule, no list.
+    let plain = TestServer::start(&study_toml("")).await;
+    let r = plain.researcher().get("/api/export/bonuses.csv").await.unwrap();
+    assert_eq!((r.status, r.json()["code"].as_str()), (404, Some("not_found")));
 }

@@ -122,6 +122,10 @@ async fn a_labs_own_questionnaire_is_served_checked_and_exported() {
     assert_eq!(get("sides"), "bun;lettuce", "the options chosen, in the options' order");
     assert_eq!(get("hours"), "5");
     assert_eq!(get("why"), "");
+    // What participants were asked is exported beside their answers.
+    let q = srv.researcher().get("/api/export/questionnaire.toml").await.unwrap();
+    assert_eq!((q.status, String::from_utf8_lossy(&q.body).into_owned()), (200, LAB.to_string()));
+    assert_eq!(c.get("/api/export/questionnaire.toml").await.unwrap().status, 401, "researchers only");
 }
 
 #[tokio::test]

@@ -30,6 +30,8 @@ pub struct Questionnaire {
     pub pages: Vec<Page>,
     /// The items' ids in the export's order.
     columns: Vec<String>,
+    /// The file it was read from (exported beside the answers).
+    pub source: String,
 }
 
 /// A page of items.

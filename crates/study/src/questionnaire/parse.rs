@@ -174,7 +174,7 @@ pub fn parse_questionnaire(src: &str) -> Result<Questionnaire, ScenarioError> {
     if minutes_items > 1 {
         return Err(ScenarioError::whole("only one item may have `check = \"session-minutes\"`"));
     }
-    Ok(Questionnaire { one_page: raw.one_page.unwrap_or(false), pages, columns })
+    Ok(Questionnaire { one_page: raw.one_page.unwrap_or(false), pages, columns, source: src.to_string() })
 }
 
 /// One item: its kind's keys present, the others absent.

@@ -1,0 +1,153 @@
+// adviser browser test of a lab's own questionnaire: a study file that names
+// a questionnaire file of every item kind on two pages. The participant
+// plays a short game; the questionnaire comes one page at a time; Next with a
+// required item skipped is refused on the page, as is Submit on the second;
+// Back keeps the answers; the answers go through and sessions.csv has the
+// file's columns and cells; no console errors.
+
+import fs from "node:fs";
+import path from "node:path";
+import { spawn } from "node:child_process";
+
+const QUESTIONNAIRE = `
+columns = ["liked", "attention", "calm", "fetched", "minutes", "hours", "why"]
+
+[[pages]]
+title = "The robot"
+intro = "Tell us what you think of the robot."
+items = [
+  { id = "liked", kind = "likert", prompt = "I liked working with the robot.", points = 7, low = "Strongly disagree", high = "Strongly agree", midpoint = "Neither" },
+  { id = "attention", kind = "instructed", prompt = "Choose 'Agree' for this statement.", low = "Disagree", high = "Agree", expect = 5 },
+  { id = "calm", kind = "semantic-differential", points = 7, low = "Agitated", high = "Calm" },
+]
+
+[[pages]]
+title = "You"
+[[pages.items]]
+id = "fetched"
+kind = "multiple-choice"
+prompt = "Which ingredients did you fetch?"
+min = 1
+options = [{ value = "bun", label = "Bun" }, { value = "patty", label = "Patty" }, { value = "lettuce", label = "Lettuce" }]
+[[pages.items]]
+id = "minutes"
+kind = "single-choice"
+prompt = "How long did you play?"
+check = "session-minutes"
+options = [{ value = 1, label = "About a minute" }, { value = 2, label = "About two minutes" }]
+[[pages.items]]
+id = "hours"
+kind = "number"
+prompt = "Hours of video games a week"
+min = 0
+max = 100
+[[pages.items]]
+id = "why"
+kind = "text"
+prompt = "Anything else? (optional)"
+required = false
+max_chars = 200
+lines = 3
+`;
+
+function parseCsv(text) {
+  const rows = [];
+  let row = [], cell = "", quoted = false;
+  for (let i = 0; i < text.length; i++) {
+    const ch = text[i];
+    if (quoted) {
+      if (ch === '"' && text[i + 1] === '"') { cell += '"'; i++; } else if (ch === '"') quoted = false; else cell += ch;
+    } else if (ch === '"') quoted = true;
+    else if (ch === ",") { row.push(cell); cell = ""; } else if (ch === "\n") { row.push(cell); rows.push(row); row = []; cell = ""; } else cell += ch;
+  }
+  if (cell !== "" || row.length) { row.push(cell); rows.push(row); }
+  return rows;
+}
+
+export async function questionnaireFlow({ browser, root, site, check, shot }) {
+  console.log("--- a lab's own questionnaire: every item kind, two pages");
+  const dataDir = fs.mkdtempSync(path.join(root, "target/e2e/questionnaire-"));
+  fs.writeFileSync(path.join(dataDir, "lab-questions.toml"), QUESTIONNAIRE);
+  const studyFile = path.join(dataDir, "study.toml");
+  fs.writeFileSync(studyFile, [
+    'id = "e2e-lab"', 'title = "A lab\'s study (e2e)"', 'scenario = "burger-study"',
+    'conditions = ["least-limiting"]', "duration_s = 10", 'consent = "You agree to take part in a test."',
+    'questionnaire = "lab-questions.toml"',
+  ].join("\n") + "\n");
+  const adviserBin = path.join(root, "target/release/adviser");
+  const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
+    "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
+  const base = await new Promise((resolve, reject) => {
+    let buf = "";
+    srv.stdout.on("data", (d) => {
+      buf += d;
+      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+)\/researcher/);
+      if (m) resolve(m[1]);
+    });
+    srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
+  });
+  const token = fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim();
+  const page = await browser.newPage();
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push(String(e)));
+  await page.goto(`${base}/?PROLIFIC_PID=e2e-lab-1`);
+  await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
+  await page.check("#consent");
+  await page.click("#consent-form button[type=submit]");
+  await page.waitForFunction(() => window.adviser && window.adviser.screen() === "start", null, { timeout: 20000, polling: 50 });
+  await page.click("#glcanvas", { position: { x: 683, y: 300 } });
+  await page.keyboard.press("Enter");
+  await page.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 5000 });
+  for (let i = 0; i < 40 && (await page.evaluate(() => window.adviser.screen())) === "playing"; i++) {
+    await page.keyboard.press(i % 2 ? "Space" : "ArrowDown");
+    await page.waitForTimeout(480);
+  }
+  await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
+  const visible = (sel) => page.isVisible(sel);
+  check(await visible('section[data-page="1"]') && !(await visible('section[data-page="2"]')) && !(await visible("#questionnaire button[type=submit]")),
+    "lab questionnaire: the first page alone, no submit button yet");
+  check((await page.textContent('section[data-page="1"]')).includes("I liked working with the robot."), "lab questionnaire: the file's own items");
+  check(!(await page.content()).includes("Incompetent"), "lab questionnaire: none of the paper's items");
+  await shot(page, "lab-questionnaire-page-1");
+  // Next with a required item skipped is refused on the page.
+  await page.check('input[name="liked"][value="6"]');
+  await page.check('input[name="attention"][value="5"]');
+  await page.click('section[data-page="1"] button[data-q="next"]');
+  check((await page.textContent("#questionnaire-error")).includes("answer every question") && await visible('section[data-page="1"]'),
+    "lab questionnaire: Next with a required item skipped stays on the page");
+  await page.check('input[name="calm"][value="7"]');
+  await page.click('section[data-page="1"] button[data-q="next"]');
+  check(await visible('section[data-page="2"]') && !(await visible('section[data-page="1"]')) && await visible("#questionnaire button[type=submit]"),
+    "lab questionnaire: Next shows the second page and the submit button");
+  // Back keeps the answers.
+  await page.click('section[data-page="2"] button[data-q="back"]');
+  check(await page.isChecked('input[name="calm"][value="7"]'), "lab questionnaire: Back keeps the first page's answers");
+  await page.click('section[data-page="1"] button[data-q="next"]');
+  // Submit with a required item skipped is refused; a number out of range too.
+  await page.check('input[name="fetched"][value="lettuce"]');
+  await page.check('input[name="fetched"][value="bun"]');
+  await page.check('input[name="minutes"][value="1"]');
+  await page.click("#questionnaire button[type=submit]");
+  check((await page.textContent("#questionnaire-error")).includes("answer every question"), "lab questionnaire: the required number is asked for");
+  await page.fill('input[name="hours"]', "500");
+  await page.click("#questionnaire button[type=submit]");
+  check((await page.textContent("#questionnaire-error")).includes("from 0 to 100"), "lab questionnaire: a number out of its range is refused");
+  await page.fill('input[name="hours"]', "4");
+  await shot(page, "lab-questionnaire-page-2");
+  await page.click("#questionnaire button[type=submit]");
+  await page.waitForSelector("#page-done:not([hidden])", { timeout: 15000 });
+  check(true, "lab questionnaire: the answers go through");
+  const csv = await (await fetch(`${base}/api/export/sessions.csv`, { headers: { Authorization: `Bearer ${token}` } })).text();
+  const [cols, row] = parseCsv(csv);
+  const at = (name) => row[cols.indexOf(name)];
+  check(cols.slice(6, 13).join(",") === "liked,attention,calm,fetched,minutes,hours,why",
+    `lab questionnaire: sessions.csv has the file's columns in its order (${cols.slice(6, 13)})`);
+  check(at("liked") === "6" && at("attention") === "True" && at("calm") === "7" && at("fetched") === "bun;lettuce"
+    && at("minutes") === "True" && at("attention_minutes") === "1" && at("hours") === "4" && at("why") === "",
+    `lab questionnaire: the cells (${["liked", "attention", "calm", "fetched", "minutes", "attention_minutes", "hours", "why"].map(at)})`);
+  check(errors.length === 0, `lab questionnaire: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
+  await page.close();
+  srv.kill("SIGTERM");
+  fs.rmSync(dataDir, { recursive: true, force: true });
+}
