@@ -133,6 +133,14 @@ impl ChoiceValue {
         }
     }
 
+    /// As JSON: a number or a string.
+    pub fn json(&self) -> Value {
+        match self {
+            ChoiceValue::Int(i) => Value::from(*i),
+            ChoiceValue::Text(t) => Value::from(t.clone()),
+        }
+    }
+
     fn matches(&self, v: &Value) -> bool {
         match self {
             ChoiceValue::Int(i) => v.as_i64() == Some(*i) && !v.is_f64(),
@@ -186,14 +194,7 @@ impl Answer {
         match self {
             Answer::Int(i) => Value::from(*i),
             Answer::Text(t) => Value::from(t.clone()),
-            Answer::List(l) => Value::Array(
-                l.iter()
-                    .map(|c| match c {
-                        ChoiceValue::Int(i) => Value::from(*i),
-                        ChoiceValue::Text(t) => Value::from(t.clone()),
-                    })
-                    .collect(),
-            ),
+            Answer::List(l) => Value::Array(l.iter().map(ChoiceValue::json).collect()),
         }
     }
 }
@@ -331,24 +332,17 @@ impl Questionnaire {
         let mut a = serde_json::Map::new();
         for item in self.items() {
             let v: Value = match (&item.check, &item.kind) {
-                (Some(Check::Expect(want)), _) => match want {
-                    ChoiceValue::Int(i) => (*i).into(),
-                    ChoiceValue::Text(t) => t.clone().into(),
-                },
+                (Some(Check::Expect(want)), _) => want.json(),
                 (Some(Check::SessionMinutes), Kind::Number { min, max }) => minutes.clamp(*min, *max).into(),
                 (Some(Check::SessionMinutes), Kind::Single { options }) => {
-                    let c = options.iter().find(|c| c.value == ChoiceValue::Int(minutes)).unwrap_or(&options[0]);
-                    Answer::json(&match &c.value {
-                        ChoiceValue::Int(i) => Answer::Int(*i),
-                        ChoiceValue::Text(t) => Answer::Text(t.clone()),
-                    })
+                    options.iter().find(|c| c.value == ChoiceValue::Int(minutes)).unwrap_or(&options[0]).value.json()
                 }
                 (_, Kind::Scale { points, .. }) => rating.clamp(1, *points as i64).into(),
                 (_, Kind::Number { min, max }) => (min + (max - min) / 2).into(),
-                (_, Kind::Single { options }) => Answer::json(&Answer::List(vec![options[0].value.clone()]))[0].clone(),
-                (_, Kind::Multiple { options, min, .. }) => Answer::json(&Answer::List(
-                    options.iter().take((*min).max(1) as usize).map(|c| c.value.clone()).collect(),
-                )),
+                (_, Kind::Single { options }) => options[0].value.json(),
+                (_, Kind::Multiple { options, min, .. }) => {
+                    Value::Array(options.iter().take((*min).max(1) as usize).map(|c| c.value.json()).collect())
+                }
                 (_, Kind::Text { .. }) => "ok".into(),
             };
             a.insert(item.id.clone(), v);
