@@ -48,6 +48,11 @@ pub struct ServeArgs {
     /// Make a new researcher token (the old one stops working).
     #[arg(long)]
     new_token: bool,
+    /// A reverse proxy whose `Forwarded` / `X-Forwarded-For` headers give
+    /// the client's address: an address or CIDR range (`10.0.0.0/8`), as
+    /// often as needed; added to the study file's `trusted_proxies`.
+    #[arg(long = "trusted-proxy", value_name = "ADDR[/BITS]")]
+    trusted_proxy: Vec<String>,
     /// Write the server's log (stderr) as JSON lines, one event a line,
     /// instead of readable lines. Levels come from RUST_LOG (`info` by
     /// default; `tower_http=debug` adds a line per request).
@@ -90,6 +95,14 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
         Synchronous::Normal => store::Durability::Normal,
     };
     config.new_token = args.new_token;
+    config.trusted_proxies = match study::proxies::TrustedProxies::parse(args.trusted_proxy.iter().map(String::as_str))
+    {
+        Ok(t) => t,
+        Err(e) => {
+            eprintln!("--trusted-proxy {e}");
+            return Ok(Outcome::BadInput);
+        }
+    };
     if let Some(url) = &args.database {
         match store::Database::parse(url) {
             Ok(db) => config.database = Some(db),

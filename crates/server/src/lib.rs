@@ -62,6 +62,8 @@ pub struct Config {
     pub sync: store::Durability,
     /// Replace the researcher token with a new one.
     pub new_token: bool,
+    /// Reverse proxies trusted besides the study file's `trusted_proxies`.
+    pub trusted_proxies: study::proxies::TrustedProxies,
 }
 
 impl Config {
@@ -80,6 +82,7 @@ impl Config {
             database: None,
             sync: store::Durability::Full,
             new_token: false,
+            trusted_proxies: study::proxies::TrustedProxies::default(),
         }
     }
 }
@@ -127,7 +130,9 @@ impl Server {
             }))),
             _ => None,
         };
+        let proxies = study.trusted_proxies.clone().with(&config.trusted_proxies);
         let state = Arc::new(AppState {
+            proxies,
             live: live::LiveSessions::new(store.clone(), Arc::clone(&served.kitchen)),
             session_limit: ratelimit::Limiter::new(study.sessions_per_minute),
             study,

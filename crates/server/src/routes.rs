@@ -48,6 +48,7 @@ fn header_layer(name: HeaderName, value: &'static str) -> SetResponseHeaderLayer
 /// `Last-Modified` (a reload revalidates and gets 304), the tables
 /// `no-cache` with their hash as `ETag`.
 pub fn router(state: Arc<AppState>) -> Router {
+    let proxies = state.proxies.clone();
     // `cargo xtask web` writes a `.br` and a `.gz` beside each file; browsers get the best they take.
     let serve_dir = tower_http::services::ServeDir::new(&state.web)
         .append_index_html_on_directories(true)
@@ -110,8 +111,13 @@ pub fn router(state: Arc<AppState>) -> Router {
         .layer(header_layer(header::CONTENT_SECURITY_POLICY, PAGE_CSP))
         .layer(header_layer(header::X_CONTENT_TYPE_OPTIONS, "nosniff"))
         .layer(header_layer(header::REFERRER_POLICY, "no-referrer"))
-        // One span per request (method, path), responses and failures as
-        // debug and error events: `RUST_LOG=tower_http=debug` shows them.
-        .layer(tower_http::trace::TraceLayer::new_for_http())
+        // One span per request (method, path, the client's address as
+        // `ClientAddr` gives it: behind a trusted proxy the forwarded one),
+        // responses and failures as debug and error events:
+        // `RUST_LOG=tower_http=debug` shows them.
+        .layer(tower_http::trace::TraceLayer::new_for_http().make_span_with(move |req: &axum::http::Request<_>| {
+            let client = crate::ratelimit::client_of(req.extensions(), req.headers(), &proxies);
+            tracing::debug_span!("request", method = %req.method(), uri = %req.uri(), client = ?client)
+        }))
         .with_state(state)
 }

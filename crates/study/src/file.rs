@@ -57,6 +57,9 @@ pub struct Study {
     /// `[bonus]`: what each finished participant earns on top of the
     /// study's reward, for `bonuses.csv`.
     pub bonus: Option<BonusRule>,
+    /// `trusted_proxies`: the reverse proxies whose forwarding headers give
+    /// the client's address (none: the headers are ignored).
+    pub trusted_proxies: crate::proxies::TrustedProxies,
 }
 
 /// A bonus rule, in cents: `fixed + per_burger x the participant's burgers`,
@@ -244,6 +247,7 @@ struct Raw {
     next_move_planner: Option<Spanned<String>>,
     questionnaire: Option<Spanned<String>>,
     bonus: Option<Spanned<RawBonus>>,
+    trusted_proxies: Option<Vec<Spanned<String>>>,
 }
 
 #[derive(Deserialize)]
@@ -366,6 +370,12 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         None => None,
     };
     let bonus = bonus_of(&raw)?;
+    let mut trusted_proxies = crate::proxies::TrustedProxies::default();
+    for entry in raw.trusted_proxies.iter().flatten() {
+        let one = crate::proxies::TrustedProxies::parse([entry.get_ref().as_str()])
+            .map_err(|e| at(&entry.span(), format!("`trusted_proxies`: {e}")))?;
+        trusted_proxies = trusted_proxies.with(&one);
+    }
     Ok(Study {
         id: raw.id.into_inner(),
         title: raw.title.into_inner(),
@@ -384,6 +394,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         questionnaire: crate::questionnaire::Questionnaire::paper(),
         questionnaire_file,
         bonus,
+        trusted_proxies,
     })
 }
 
@@ -573,6 +584,18 @@ consent = "I agree to **take part**. <script>x</script>"
             let (line, _) = e.line_column(&src);
             assert!(line >= 10, "{bad}: at the [bonus] table, line {line}");
         }
+    }
+
+    #[test]
+    fn trusted_proxies_parse_and_a_bad_entry_is_refused_where_it_is() {
+        let src = format!("{OK}trusted_proxies = [\"127.0.0.1\", \"10.0.0.0/8\"]\n");
+        let s = parse_study(&src, Path::new(".")).unwrap();
+        assert!(s.trusted_proxies.trusts("10.9.9.9".parse().unwrap()));
+        assert!(parse_study(OK, Path::new(".")).unwrap().trusted_proxies.is_empty(), "none by default");
+        let src = format!("{OK}trusted_proxies = [\"127.0.0.1\", \"10.0.0.0/40\"]\n");
+        let e = parse_study(&src, Path::new(".")).unwrap_err();
+        assert!(e.message.contains("`trusted_proxies`: `10.0.0.0/40`: the prefix length"), "{}", e.message);
+        assert_eq!(e.line_column(&src), (10, 33), "at the entry");
     }
 
     /// Regression: the consent page showed the study's title twice.

@@ -21,6 +21,7 @@ pub mod batch;
 pub mod codes;
 pub mod file;
 pub mod ids;
+pub mod proxies;
 pub mod questionnaire;
 pub mod rows;
 

@@ -314,3 +314,22 @@ fn a_rust_log_that_does_not_parse_is_bad_input() {
     assert!(err.contains("RUST_LOG `=bogus`"), "{err}");
     assert!(!data.exists(), "nothing is made before the log is set up");
 }
+
+/// A `--trusted-proxy` that is no address or range stops `adviser serve`
+/// before anything starts: exit 2, naming the flag and what is wrong.
+#[test]
+fn a_trusted_proxy_that_is_no_range_is_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    for (bad, want) in [("10.0.0.0/99", "prefix length must be from 0 to 32"), ("proxy.lab", "not an IP address")] {
+        let out = Command::new(env!("CARGO_BIN_EXE_adviser"))
+            .args(["serve", "--bind", "127.0.0.1:0", "--data", data.to_str().unwrap(), "--trusted-proxy", bad])
+            .current_dir(repo())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{out:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--trusted-proxy") && err.contains(want), "{err}");
+        assert!(!data.exists(), "nothing is made before the flags are read");
+    }
+}

@@ -171,3 +171,36 @@ async fn too_many_sessions_from_one_address_get_429_with_retry_after() {
     }
     task.abort();
 }
+
+/// Behind a trusted reverse proxy (here the test's loopback client), the
+/// session limit counts the forwarded client address (`X-Forwarded-For` or
+/// `Forwarded`, right-most untrusted hop); a forged left part does not
+/// count, and without `trusted_proxies` the headers are ignored.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn behind_a_trusted_proxy_the_limit_counts_the_forwarded_client() {
+    async fn create_via(c: &mut loadgen::http::Client, pid: &str, header: (&str, &str)) -> u16 {
+        let body = serde_json::to_vec(&serde_json::json!({ "participant_id": pid })).unwrap();
+        c.request_with("POST", "/api/sessions", Some(body), &[header]).await.unwrap().status
+    }
+    let srv =
+        TestServer::start(&study_toml("sessions_per_minute = 2\ntrusted_proxies = [\"127.0.0.1\", \"::1\"]")).await;
+    let mut c = srv.client();
+    let a = ("x-forwarded-for", "203.0.113.9");
+    assert_eq!([create_via(&mut c, "a1", a).await, create_via(&mut c, "a2", a).await], [201, 201]);
+    assert_eq!(create_via(&mut c, "a3", a).await, 429, "the forwarded client's third session in a minute");
+    // Another client behind the same proxy has its own bucket, whatever it puts in front.
+    let b = ("x-forwarded-for", "203.0.113.9, 198.51.100.4");
+    assert_eq!(create_via(&mut c, "b1", b).await, 201);
+    // RFC 7239's header, with a port: the same client as `a`.
+    assert_eq!(create_via(&mut c, "a4", ("forwarded", "for=\"203.0.113.9:5555\";proto=https")).await, 429);
+    // The proxy's own requests (no header) are loopback's: never limited.
+    for i in 0..3 {
+        assert_eq!(create(&mut c, &format!("local{i}")).await.0.status, 201);
+    }
+    // Without trusted proxies the header is a client's claim, ignored: loopback is never limited.
+    let plain = TestServer::start(&study_toml("sessions_per_minute = 2")).await;
+    let mut p = plain.client();
+    for i in 0..4 {
+        assert_eq!(create_via(&mut p, &format!("p{i}"), a).await, 201, "an untrusted peer's header is ignored");
+    }
+}
