@@ -3,7 +3,9 @@
 // plays a short game; the questionnaire comes one page at a time; Next with a
 // required item skipped is refused on the page, as is Submit on the second;
 // Back keeps the answers; the answers go through and sessions.csv has the
-// file's columns and cells; no console errors.
+// file's columns and cells; no console errors. The server runs under a base
+// path (`--base-path /lab`, as behind a proxy that passes a path on): the
+// page, the game, its tables and the API all load from under it.
 
 import fs from "node:fs";
 import path from "node:path";
@@ -76,12 +78,12 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
   ].join("\n") + "\n");
   const adviserBin = path.join(root, "target/release/adviser");
   const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
-    "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
+    "--web", site, "--scenarios", path.join(root, "assets/scenarios"), "--base-path", "/lab"], { stdio: ["ignore", "pipe", "inherit"] });
   const base = await new Promise((resolve, reject) => {
     let buf = "";
     srv.stdout.on("data", (d) => {
       buf += d;
-      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+)\/researcher/);
+      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+\/lab)\/researcher/);
       if (m) resolve(m[1]);
     });
     srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
@@ -91,6 +93,10 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
   const errors = [];
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
   page.on("pageerror", (e) => errors.push(String(e)));
+  const outside = await fetch(`${base.replace(/\/lab$/, "")}/api/study`);
+  check(outside.status === 404, `under a base path: nothing answers outside it (${outside.status})`);
+  const requested = [];
+  page.on("request", (r) => requested.push(new URL(r.url()).pathname));
   await page.goto(`${base}/?PROLIFIC_PID=e2e-lab-1`);
   await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
   await page.check("#consent");
@@ -104,6 +110,9 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
     await page.waitForTimeout(480);
   }
   await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
+  const strays = requested.filter((p) => !p.startsWith("/lab/"));
+  check(requested.length > 5 && strays.length === 0,
+    `under a base path: the page, game, tables and API load from /lab/ (${requested.length} requests; outside: ${strays.join(", ") || "none"})`);
   const visible = (sel) => page.isVisible(sel);
   check(await visible('section[data-page="1"]') && !(await visible('section[data-page="2"]')) && !(await visible("#questionnaire button[type=submit]")),
     "lab questionnaire: the first page alone, no submit button yet");
@@ -148,6 +157,18 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
     `lab questionnaire: the cells (${["liked", "attention", "calm", "fetched", "minutes", "attention_minutes", "hours", "why"].map(at)})`);
   check(errors.length === 0, `lab questionnaire: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
   await page.close();
+  // The researcher page works under the base path too.
+  const rp = await browser.newPage();
+  const rErrors = [];
+  rp.on("console", (m) => { if (m.type() === "error") rErrors.push(m.text()); });
+  await rp.goto(`${base}/researcher`);
+  await rp.fill("#token", token);
+  await rp.click("#token-form button[type=submit]");
+  await rp.waitForSelector("#counts", { timeout: 10000 });
+  const exports = await rp.$$eval("button[data-export]", (bs) => bs.map((b) => b.dataset.export));
+  check(exports.includes("questionnaire.toml"), `under a base path: the researcher page loads its overview (${exports.join(", ")})`);
+  check(rErrors.length === 0, `under a base path: the researcher page has no console errors ${rErrors.length ? JSON.stringify(rErrors) : ""}`);
+  await rp.close();
   srv.kill("SIGTERM");
   fs.rmSync(dataDir, { recursive: true, force: true });
 }

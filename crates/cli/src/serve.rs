@@ -2,7 +2,7 @@
 //! participants posting to it over loopback).
 
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
@@ -25,9 +25,12 @@ pub struct ServeArgs {
     /// The study file (TOML).
     #[arg(long, value_name = "FILE", default_value = "assets/studies/burger-study.toml")]
     study: PathBuf,
-    /// The data folder: the database `study.sqlite` and the `researcher-token`.
-    #[arg(long, value_name = "DIR", default_value = "study-data")]
-    data: PathBuf,
+    /// The data folder: the database `study.sqlite`, the `researcher-token`
+    /// and the pilot secret [default: study-data/live, made mode 0700; an
+    /// earlier version's data in study-data/ is used where it is, with a
+    /// warning]
+    #[arg(long, value_name = "DIR")]
+    data: Option<PathBuf>,
     /// Address to listen on (port 0: any free port).
     #[arg(long, value_name = "ADDR", default_value = "127.0.0.1:8080")]
     bind: SocketAddr,
@@ -53,6 +56,12 @@ pub struct ServeArgs {
     /// often as needed; added to the study file's `trusted_proxies`.
     #[arg(long = "trusted-proxy", value_name = "ADDR[/BITS]")]
     trusted_proxy: Vec<String>,
+    /// Serve everything under this path (`/burger`: the page at
+    /// `/burger/`, the API at `/burger/api/...`), as behind a proxy that
+    /// passes `https://lab.example.org/burger/` on; overrides the study
+    /// file's `base_path`.
+    #[arg(long, value_name = "PATH")]
+    base_path: Option<String>,
     /// Write the server's log (stderr) as JSON lines, one event a line,
     /// instead of readable lines. Levels come from RUST_LOG (`info` by
     /// default; `tower_http=debug` adds a line per request).
@@ -77,6 +86,27 @@ fn install_log(json: bool) -> Result<()> {
     installed.context("cannot install the log")
 }
 
+/// The default data folder under `root`: `study-data/live` (the server
+/// makes it 0700; `study-data` itself comes from git, readable by all).
+/// When only an earlier version's default holds data (`study-data/study.sqlite`
+/// and no `study-data/live`), that folder, with what to do about it: a
+/// study's data is never left behind by an upgrade.
+pub fn default_data(root: &Path) -> (PathBuf, Option<String>) {
+    let old = root.join("study-data");
+    let live = old.join("live");
+    if !live.exists() && old.join("study.sqlite").exists() {
+        let note = format!(
+            "the study's data is in {old}, the default data folder of an earlier version (readable by others \
+             if git made it); it is used where it is. To move it to the new default, stop the server and run \
+             `mkdir -m 700 {live} && mv {old}/study.sqlite* {old}/researcher-token {old}/pilot-secret {live}/`",
+            old = old.display(),
+            live = live.display()
+        );
+        return (old, Some(note));
+    }
+    (live, None)
+}
+
 /// Runs `adviser serve`.
 pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
     if let Err(e) = install_log(args.log_json) {
@@ -84,7 +114,11 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
         eprintln!("{e:#}");
         return Ok(Outcome::BadInput);
     }
-    let mut config = server::Config::new(&args.study, &args.data);
+    let (data, legacy) = match &args.data {
+        Some(d) => (d.clone(), None),
+        None => default_data(Path::new("")),
+    };
+    let mut config = server::Config::new(&args.study, &data);
     config.bind = args.bind;
     config.web = args.web.clone();
     if let Some(s) = &args.scenarios {
@@ -103,6 +137,13 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
             return Ok(Outcome::BadInput);
         }
     };
+    if let Some(b) = &args.base_path {
+        if let Err(e) = study::check_base_path(b) {
+            eprintln!("--base-path: {e}");
+            return Ok(Outcome::BadInput);
+        }
+        config.base_path = Some(b.clone());
+    }
     if let Some(url) = &args.database {
         match store::Database::parse(url) {
             Ok(db) => config.database = Some(db),
@@ -126,6 +167,9 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
             }
             Err(e) => return Err(anyhow::Error::new(e).context("cannot start the study server")),
         };
+        if let Some(w) = &legacy {
+            eprintln!("warning: {w}");
+        }
         if !args.web.join("index.html").exists() {
             eprintln!("warning: {} has no index.html (build the game with `cargo xtask web`)", args.web.display());
         }
@@ -278,7 +322,7 @@ pub fn run_loadtest(args: &LoadtestArgs) -> Result<Outcome> {
 /// Arguments of `adviser migrate`.
 #[derive(Args)]
 pub struct MigrateArgs {
-    /// The database to copy from: an SQLite file (`study-data/study.sqlite`) or postgres://...
+    /// The database to copy from: an SQLite file (`study-data/live/study.sqlite`) or postgres://...
     #[arg(long, value_name = "DATABASE")]
     from: String,
     /// The database to copy into (created and migrated if new).

@@ -37,11 +37,11 @@ function seconds(s) {
   return s < 90 ? `${s.toFixed(0)} s` : `${(s / 60).toFixed(1)} min`;
 }
 async function loadOverview() {
-  const r = await call("/api/researcher/overview");
+  const r = await call("api/researcher/overview");
   overview.innerHTML = await r.text();
 }
 async function loadFunnel() {
-  const f = await (await call("/api/researcher/funnel")).json();
+  const f = await (await call("api/researcher/funnel")).json();
   const body = $("funnel").querySelector("tbody");
   body.textContent = "";
   const rows = Object.entries(f.conditions).concat([["all", f.all]]);
@@ -70,7 +70,7 @@ async function loadSessions() {
     const v = $("filter-" + name).value;
     if (v) q.set(name, v);
   }
-  const d = await (await call("/api/researcher/sessions?" + q)).json();
+  const d = await (await call("api/researcher/sessions?" + q)).json();
   page.total = d.total;
   const body = $("sessions").querySelector("tbody");
   body.textContent = "";
@@ -107,7 +107,7 @@ async function loadSessions() {
 async function runAnalysis() {
   const out = $("analysis");
   out.textContent = "Computing\u2026";
-  const a = await (await call("/api/researcher/analysis")).json();
+  const a = await (await call("api/researcher/analysis")).json();
   out.textContent = "";
   const note = document.createElement("p");
   note.className = "note";
@@ -148,7 +148,7 @@ async function load() {
 }
 async function fillConditions() {
   try {
-    const s = await (await fetch("/api/study")).json();
+    const s = await (await fetch("api/study")).json();
     for (const c of s.conditions) {
       const o = document.createElement("option");
       o.value = c;
@@ -171,20 +171,20 @@ document.addEventListener("click", async (e) => {
   if (!b) return;
   try {
     if (b.dataset.export) {
-      const r = await call("/api/export/" + b.dataset.export);
+      const r = await call("api/export/" + b.dataset.export);
       const url = URL.createObjectURL(await r.blob());
       const a = document.createElement("a");
       a.href = url; a.download = b.dataset.name || b.dataset.export; document.body.appendChild(a); a.click(); a.remove();
       setTimeout(() => URL.revokeObjectURL(url), 10000);
     } else if (b.dataset.removePilot !== undefined) {
       if (!confirm("Remove every pilot session? Their stored lines and answers are deleted.")) return;
-      const d = await (await call("/api/pilot-sessions", { method: "DELETE" })).json();
+      const d = await (await call("api/pilot-sessions", { method: "DELETE" })).json();
       error.textContent = "";
       await load();
       overview.dataset.removed = String(d.deleted);
     } else if (b.dataset.withdraw) {
       if (!confirm("Withdraw participant " + b.dataset.pid + "? Every stored line and answer of this session is deleted.")) return;
-      await call("/api/sessions/" + b.dataset.withdraw, { method: "DELETE" });
+      await call("api/sessions/" + b.dataset.withdraw, { method: "DELETE" });
       await load();
     }
   } catch (err) { error.textContent = err.message; }

@@ -43,6 +43,8 @@ pub struct AppState {
     pub session_limit: Limiter,
     /// The reverse proxies whose forwarding headers give the client's address.
     pub proxies: study::proxies::TrustedProxies,
+    /// The path everything is served under (`/burger`), or empty for the root.
+    pub base_path: String,
     /// The rooms and lobby of a study with several humans per game.
     pub rooms: Option<Arc<Rooms>>,
     /// Set when the server stops: room tasks and the lobby end (stored rounds stay as they are).

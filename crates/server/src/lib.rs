@@ -64,6 +64,9 @@ pub struct Config {
     pub new_token: bool,
     /// Reverse proxies trusted besides the study file's `trusted_proxies`.
     pub trusted_proxies: study::proxies::TrustedProxies,
+    /// The path everything is served under (`--base-path`; it overrides
+    /// the study file's `base_path`).
+    pub base_path: Option<String>,
 }
 
 impl Config {
@@ -83,6 +86,7 @@ impl Config {
             sync: store::Durability::Full,
             new_token: false,
             trusted_proxies: study::proxies::TrustedProxies::default(),
+            base_path: None,
         }
     }
 }
@@ -131,8 +135,13 @@ impl Server {
             _ => None,
         };
         let proxies = study.trusted_proxies.clone().with(&config.trusted_proxies);
+        if let Some(b) = &config.base_path {
+            study::check_base_path(b).map_err(|e| StartError::Invalid(format!("--base-path: {e}")))?;
+        }
+        let base_path = config.base_path.clone().or_else(|| study.base_path.clone()).unwrap_or_default();
         let state = Arc::new(AppState {
             proxies,
+            base_path,
             live: live::LiveSessions::new(store.clone(), Arc::clone(&served.kitchen)),
             session_limit: ratelimit::Limiter::new(study.sessions_per_minute),
             study,
@@ -155,7 +164,7 @@ impl Server {
     /// researcher page and where the token is.
     pub fn banner(&self) -> String {
         let mut out = String::new();
-        let base = format!("http://{}", self.addr);
+        let base = format!("http://{}{}", self.addr, self.state.base_path);
         out.push_str(&format!(
             "study `{}` ({}), database {} ({})\n",
             self.state.study.id,
@@ -212,7 +221,7 @@ impl Server {
                 }
             });
         }
-        let app = routes::router(self.state).into_make_service_with_connect_info::<SocketAddr>();
+        let app = routes::app(self.state).into_make_service_with_connect_info::<SocketAddr>();
         // Without TCP_NODELAY a room round's several small WebSocket writes
         // (and an HTTP response written in parts) wait for the client's
         // delayed ACK, about 40 ms each: Nagle's algorithm, not the database,

@@ -121,3 +121,45 @@ pub fn router(state: Arc<AppState>) -> Router {
         }))
         .with_state(state)
 }
+
+/// [`router`], under the study's base path when it has one: a request for
+/// `/burger/...` is served as `/...` (so every route, asset and the room
+/// socket move together), `/burger` redirects to `/burger/` (the page's
+/// relative links need the slash), and nothing else answers but 404.
+pub fn app(state: Arc<AppState>) -> Router {
+    let base = state.base_path.clone();
+    let inner = router(state);
+    if base.is_empty() {
+        return inner;
+    }
+    Router::new().fallback(move |req: axum::extract::Request| {
+        let (inner, base) = (inner.clone(), base.clone());
+        async move {
+            use axum::response::IntoResponse;
+            use tower::ServiceExt;
+            let path = req.uri().path().to_string();
+            let query = req.uri().query().map(|q| format!("?{q}")).unwrap_or_default();
+            if path == base {
+                return axum::response::Redirect::permanent(&format!("{base}/{query}")).into_response();
+            }
+            let Some(rest) = path.strip_prefix(base.as_str()).filter(|r| r.starts_with('/')).map(String::from) else {
+                return outside_base().await.into_response();
+            };
+            let (mut parts, body) = req.into_parts();
+            let mut uri = parts.uri.clone().into_parts();
+            uri.path_and_query = format!("{rest}{query}").parse().ok();
+            match axum::http::Uri::from_parts(uri) {
+                Ok(u) => parts.uri = u,
+                Err(_) => return outside_base().await.into_response(),
+            }
+            match inner.oneshot(axum::extract::Request::from_parts(parts, body)).await {
+                Ok(r) => r,
+                Err(never) => match never {},
+            }
+        }
+    })
+}
+
+async fn outside_base() -> AppError {
+    AppError::new(ErrorCode::NotFound, "not under the study's base path")
+}

@@ -60,6 +60,25 @@ pub struct Study {
     /// `trusted_proxies`: the reverse proxies whose forwarding headers give
     /// the client's address (none: the headers are ignored).
     pub trusted_proxies: crate::proxies::TrustedProxies,
+    /// `base_path`: the path every page, asset, API route and socket is
+    /// served under (`/burger`; `None`: the root).
+    pub base_path: Option<String>,
+}
+
+/// Check a base path: `/` then segments of letters, digits and `-._~`,
+/// separated by `/`, no `/` at the end (`/burger`, `/lab/burger`).
+pub fn check_base_path(p: &str) -> Result<(), String> {
+    let segments: Vec<&str> = p.strip_prefix('/').map(|r| r.split('/').collect()).unwrap_or_default();
+    let ok = !segments.is_empty()
+        && segments.iter().all(|s| !s.is_empty() && s.chars().all(|c| c.is_ascii_alphanumeric() || "-._~".contains(c)))
+        && !segments.iter().any(|s| *s == "." || *s == "..");
+    if ok {
+        Ok(())
+    } else {
+        Err(format!(
+            "the base path `{p}` must start with `/` and be segments of letters, digits, '-', '.', '_' or '~'              separated by `/`, without a `/` at the end (like /burger)"
+        ))
+    }
 }
 
 /// A bonus rule, in cents: `fixed + per_burger x the participant's burgers`,
@@ -248,6 +267,7 @@ struct Raw {
     questionnaire: Option<Spanned<String>>,
     bonus: Option<Spanned<RawBonus>>,
     trusted_proxies: Option<Vec<Spanned<String>>>,
+    base_path: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -370,6 +390,10 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         None => None,
     };
     let bonus = bonus_of(&raw)?;
+    if let Some(b) = &raw.base_path {
+        check_base_path(b.get_ref()).map_err(|e| at(&b.span(), format!("`base_path`: {e}")))?;
+    }
+    let base_path = raw.base_path.as_ref().map(|b| b.get_ref().clone());
     let mut trusted_proxies = crate::proxies::TrustedProxies::default();
     for entry in raw.trusted_proxies.iter().flatten() {
         let one = crate::proxies::TrustedProxies::parse([entry.get_ref().as_str()])
@@ -395,6 +419,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         questionnaire_file,
         bonus,
         trusted_proxies,
+        base_path,
     })
 }
 
@@ -596,6 +621,22 @@ consent = "I agree to **take part**. <script>x</script>"
         let e = parse_study(&src, Path::new(".")).unwrap_err();
         assert!(e.message.contains("`trusted_proxies`: `10.0.0.0/40`: the prefix length"), "{}", e.message);
         assert_eq!(e.line_column(&src), (10, 33), "at the entry");
+    }
+
+    #[test]
+    fn a_base_path_is_segments_under_the_root() {
+        for good in ["/burger", "/lab/burger-2", "/a.b_c~d"] {
+            assert!(check_base_path(good).is_ok(), "{good}");
+            let s = parse_study(&format!("{OK}base_path = \"{good}\"\n"), Path::new(".")).unwrap();
+            assert_eq!(s.base_path.as_deref(), Some(good));
+        }
+        for bad in ["", "/", "burger", "/burger/", "//x", "/a b", "/../x", "/x?y=1", "/%41"] {
+            assert!(check_base_path(bad).is_err(), "{bad}");
+        }
+        let src = format!("{OK}base_path = \"/burger/\"\n");
+        let e = parse_study(&src, Path::new(".")).unwrap_err();
+        assert!(e.message.starts_with("`base_path`: the base path `/burger/` must start with `/`"), "{}", e.message);
+        assert_eq!(e.line_column(&src).0, 10);
     }
 
     /// Regression: the consent page showed the study's title twice.

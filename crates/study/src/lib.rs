@@ -25,4 +25,4 @@ pub mod proxies;
 pub mod questionnaire;
 pub mod rows;
 
-pub use file::{BonusRule, Completion, RoomRules, Study, parse_study};
+pub use file::{BonusRule, Completion, RoomRules, Study, check_base_path, parse_study};

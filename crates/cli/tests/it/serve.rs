@@ -333,3 +333,69 @@ fn a_trusted_proxy_that_is_no_range_is_bad_input() {
         assert!(!data.exists(), "nothing is made before the flags are read");
     }
 }
+
+/// Without `--data`, the server keeps its data in `study-data/live`, made
+/// 0700 inside a `study-data` that git leaves readable to all: no warning on
+/// a fresh clone. An earlier version's data in `study-data/` is used where it
+/// is, with a warning that says how to move it: an upgrade never leaves a
+/// study's data behind.
+#[cfg(unix)]
+#[test]
+fn the_default_data_folder_is_private_and_an_earlier_versions_data_is_kept() {
+    use std::io::Read;
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let clone = dir.path();
+    std::fs::create_dir(clone.join("study-data")).unwrap();
+    std::fs::set_permissions(clone.join("study-data"), std::fs::Permissions::from_mode(0o755)).unwrap();
+    std::fs::create_dir(clone.join("web")).unwrap();
+    std::fs::write(clone.join("web/index.html"), "<html></html>").unwrap();
+    let run = || {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_adviser"))
+            .arg("serve")
+            .arg("--study")
+            .arg(repo().join("assets/studies/burger-study.toml"))
+            .args(["--bind", "127.0.0.1:0", "--web", "web"])
+            .current_dir(clone)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+        let mut banner = String::new();
+        for l in lines.by_ref() {
+            let l = l.unwrap();
+            banner.push_str(&l);
+            banner.push('\n');
+            if l.starts_with("researcher page:") {
+                break;
+            }
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let mut err = String::new();
+        child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+        (banner, err)
+    };
+    let (banner, err) = run();
+    let live = clone.join("study-data/live");
+    assert!(live.join("study.sqlite").exists() && live.join("researcher-token").exists(), "{banner}{err}");
+    assert_eq!(std::fs::metadata(&live).unwrap().permissions().mode() & 0o777, 0o700);
+    assert!(
+        !banner.contains("warning:") && !err.contains("warning:"),
+        "a fresh clone starts without a warning:\n{banner}{err}"
+    );
+    // An earlier version's default: the data right in study-data/.
+    for f in ["study.sqlite", "researcher-token", "pilot-secret"] {
+        std::fs::rename(live.join(f), clone.join("study-data").join(f)).unwrap();
+    }
+    for f in std::fs::read_dir(&live).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::rename(&f, clone.join("study-data").join(f.file_name().unwrap())).unwrap();
+    }
+    std::fs::remove_dir(&live).unwrap();
+    let (banner, err) = run();
+    assert!(!live.exists(), "the earlier data is used where it is, no new empty study is made");
+    assert!(err.contains("an earlier version") && err.contains("mkdir -m 700"), "{err}");
+    assert!(banner.contains("database study-data/study.sqlite"), "the earlier database is the study's: {banner}");
+}

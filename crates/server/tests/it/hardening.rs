@@ -204,3 +204,42 @@ async fn behind_a_trusted_proxy_the_limit_counts_the_forwarded_client() {
         assert_eq!(create_via(&mut p, &format!("p{i}"), a).await, 201, "an untrusted peer's header is ignored");
     }
 }
+
+/// Under a base path (`base_path = "/burger"`): the page, its assets, the
+/// API and the researcher page answer there, `/burger` redirects to
+/// `/burger/`, the banner's links carry the prefix, and nothing answers
+/// outside it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn everything_is_served_under_the_base_path() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("web")).unwrap();
+    std::fs::write(dir.path().join("web/index.html"), "<html><head></head><body>game</body></html>").unwrap();
+    std::fs::write(dir.path().join("web/flow.js"), "// flow").unwrap();
+    let srv = TestServer::start_in(dir, &study_toml("base_path = \"/burger\"")).await;
+    let mut c = srv.client();
+    let r = c.get("/burger").await.unwrap();
+    assert_eq!((r.status, r.header("location")), (308, "/burger/"), "the page needs its slash");
+    let page = c.get("/burger/").await.unwrap();
+    assert_eq!(page.status, 200, "{}", String::from_utf8_lossy(&page.body));
+    assert!(String::from_utf8_lossy(&page.body).contains("game"));
+    assert_eq!(c.get("/burger/flow.js").await.unwrap().status, 200);
+    assert_eq!(c.get("/burger/api/study").await.unwrap().json()["id"], "test-study");
+    assert_eq!(c.get("/burger/healthz").await.unwrap().status, 200);
+    assert_eq!(c.get("/burger/researcher").await.unwrap().status, 200);
+    let (r, a) = {
+        let r = c.post("/burger/api/sessions", &serde_json::json!({ "participant_id": "based" })).await.unwrap();
+        let s = r.json()["session"].as_str().map(String::from);
+        (r, s)
+    };
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    assert!(a.is_some());
+    let mut res = srv.researcher();
+    assert_eq!(res.get("/burger/api/export/sessions.csv").await.unwrap().status, 200);
+    // Nothing answers outside the base path.
+    for path in ["/", "/api/study", "/healthz", "/researcher", "/burgers/", "/flow.js"] {
+        let r = c.get(path).await.unwrap();
+        assert_eq!((r.status, r.json()["code"].as_str()), (404, Some("not_found")), "{path}");
+    }
+    let banner = srv.banner.clone();
+    assert!(banner.contains("/burger/?pilot=") && banner.contains("/burger/researcher"), "{banner}");
+}

@@ -41,6 +41,8 @@ pub struct TestServer {
     pub pilot_token: String,
     /// What the server warned about at start.
     pub warnings: Vec<String>,
+    /// What `adviser serve` would print at start.
+    pub banner: String,
     pub state: Arc<server::AppState>,
     task: tokio::task::JoinHandle<()>,
 }
@@ -86,11 +88,12 @@ impl TestServer {
         let kitchen = Arc::clone(&s.state.kitchen);
         let pilot_token = s.state.pilot.token(&s.state.study.id, s.state.study.conditions[0]);
         let warnings = s.warnings.clone();
+        let banner = s.banner();
         let state = Arc::clone(&s.state);
         let task = tokio::spawn(async move {
             s.serve().await.unwrap();
         });
-        Ok(TestServer { addr, token, dir, kitchen, pilot_token, warnings, state, task })
+        Ok(TestServer { addr, token, dir, kitchen, pilot_token, warnings, banner, state, task })
     }
 
     /// Stop serving and hand back the data folder.
