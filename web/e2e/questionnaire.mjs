@@ -11,46 +11,8 @@ import fs from "node:fs";
 import path from "node:path";
 import { spawn } from "node:child_process";
 
-const QUESTIONNAIRE = `
-columns = ["liked", "attention", "calm", "fetched", "minutes", "hours", "why"]
-
-[[pages]]
-title = "The robot"
-intro = "Tell us what you think of the robot."
-items = [
-  { id = "liked", kind = "likert", prompt = "I liked working with the robot.", points = 7, low = "Strongly disagree", high = "Strongly agree", midpoint = "Neither" },
-  { id = "attention", kind = "instructed", prompt = "Choose 'Agree' for this statement.", low = "Disagree", high = "Agree", expect = 5 },
-  { id = "calm", kind = "semantic-differential", points = 7, low = "Agitated", high = "Calm" },
-]
-
-[[pages]]
-title = "You"
-[[pages.items]]
-id = "fetched"
-kind = "multiple-choice"
-prompt = "Which ingredients did you fetch?"
-min = 1
-options = [{ value = "bun", label = "Bun" }, { value = "patty", label = "Patty" }, { value = "lettuce", label = "Lettuce" }]
-[[pages.items]]
-id = "minutes"
-kind = "single-choice"
-prompt = "How long did you play?"
-check = "session-minutes"
-options = [{ value = 1, label = "About a minute" }, { value = 2, label = "About two minutes" }]
-[[pages.items]]
-id = "hours"
-kind = "number"
-prompt = "Hours of video games a week"
-min = 0
-max = 100
-[[pages.items]]
-id = "why"
-kind = "text"
-prompt = "Anything else? (optional)"
-required = false
-max_chars = 200
-lines = 3
-`;
+// The questionnaire file the server's own test reads too.
+const QUESTIONNAIRE_FILE = "crates/server/tests/data/lab-questionnaire.toml";
 
 function parseCsv(text) {
   const rows = [];
@@ -69,7 +31,7 @@ function parseCsv(text) {
 export async function questionnaireFlow({ browser, root, site, check, shot }) {
   console.log("--- a lab's own questionnaire: every item kind, two pages");
   const dataDir = fs.mkdtempSync(path.join(root, "target/e2e/questionnaire-"));
-  fs.writeFileSync(path.join(dataDir, "lab-questions.toml"), QUESTIONNAIRE);
+  fs.copyFileSync(path.join(root, QUESTIONNAIRE_FILE), path.join(dataDir, "lab-questions.toml"));
   const studyFile = path.join(dataDir, "study.toml");
   fs.writeFileSync(studyFile, [
     'id = "e2e-lab"', 'title = "A lab\'s study (e2e)"', 'scenario = "burger-study"',
@@ -134,8 +96,8 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
   check(await page.isChecked('input[name="calm"][value="7"]'), "lab questionnaire: Back keeps the first page's answers");
   await page.click('section[data-page="1"] button[data-q="next"]');
   // Submit with a required item skipped is refused; a number out of range too.
-  await page.check('input[name="fetched"][value="lettuce"]');
-  await page.check('input[name="fetched"][value="bun"]');
+  await page.check('input[name="sides"][value="lettuce"]');
+  await page.check('input[name="sides"][value="bun"]');
   await page.check('input[name="minutes"][value="1"]');
   await page.click("#questionnaire button[type=submit]");
   check((await page.textContent("#questionnaire-error")).includes("answer every question"), "lab questionnaire: the required number is asked for");
@@ -150,11 +112,11 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
   const csv = await (await fetch(`${base}/api/export/sessions.csv`, { headers: { Authorization: `Bearer ${token}` } })).text();
   const [cols, row] = parseCsv(csv);
   const at = (name) => row[cols.indexOf(name)];
-  check(cols.slice(6, 13).join(",") === "liked,attention,calm,fetched,minutes,hours,why",
+  check(cols.slice(6, 13).join(",") === "minutes,liked,attention,calm,sides,hours,why",
     `lab questionnaire: sessions.csv has the file's columns in its order (${cols.slice(6, 13)})`);
-  check(at("liked") === "6" && at("attention") === "True" && at("calm") === "7" && at("fetched") === "bun;lettuce"
+  check(at("liked") === "6" && at("attention") === "True" && at("calm") === "7" && at("sides") === "bun;lettuce"
     && at("minutes") === "True" && at("attention_minutes") === "1" && at("hours") === "4" && at("why") === "",
-    `lab questionnaire: the cells (${["liked", "attention", "calm", "fetched", "minutes", "attention_minutes", "hours", "why"].map(at)})`);
+    `lab questionnaire: the cells (${["liked", "attention", "calm", "sides", "minutes", "attention_minutes", "hours", "why"].map(at)})`);
   check(errors.length === 0, `lab questionnaire: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
   await page.close();
   // The researcher page works under the base path too.

@@ -28,37 +28,12 @@ const CHUNK: usize = 64 << 10;
 /// The columns of `sessions.csv`: the session's, the questionnaire's items
 /// (in its `columns` order), then the rest of the session's.
 pub fn session_columns(q: &Questionnaire) -> Vec<String> {
-    let mut c: Vec<String> =
-        ["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"]
-            .map(String::from)
-            .into();
+    use study::questionnaire::{SESSION_COLUMNS_AFTER, SESSION_COLUMNS_BEFORE};
+    let mut c: Vec<String> = SESSION_COLUMNS_BEFORE.map(String::from).into();
     c.extend(q.columns().iter().cloned());
-    c.extend(AFTER_ANSWERS.map(String::from));
+    c.extend(SESSION_COLUMNS_AFTER.map(String::from));
     c
 }
-
-/// The columns of `sessions.csv` after the questionnaire's.
-const AFTER_ANSWERS: [&str; 19] = [
-    "attention_minutes",
-    "condition",
-    "status",
-    "seed",
-    "session",
-    "study_id",
-    "session_id",
-    "started",
-    "finished",
-    "WorkTimeInSeconds",
-    "stored_lines",
-    "collisions",
-    "advice_shown",
-    "advice_followed",
-    "duration_ms",
-    "pauses",
-    "paused_ms",
-    "user_agent",
-    "pilot",
-];
 
 /// The columns of `steps.csv`.
 pub const STEP_COLUMNS: [&str; 31] = [
@@ -484,12 +459,10 @@ mod column_tests {
     #[test]
     fn the_session_columns_that_are_no_item_are_reserved_for_items() {
         let q = Questionnaire::paper();
-        let cols = session_columns(&q);
-        let fixed: Vec<&String> = cols.iter().filter(|c| !q.columns().contains(c)).collect();
-        assert_eq!(fixed.len(), study::questionnaire::RESERVED_COLUMNS.len());
-        for c in fixed {
-            assert!(study::questionnaire::RESERVED_COLUMNS.contains(&c.as_str()), "{c}");
+        for c in session_columns(&q).iter().filter(|c| !q.columns().contains(c)) {
+            assert!(study::questionnaire::is_reserved_column(c), "{c}");
         }
+        assert!(!study::questionnaire::is_reserved_column("Age"));
     }
 
     /// With the paper's questionnaire, sessions.csv has the columns it had

@@ -10,46 +10,9 @@ use crate::support::*;
 
 /// Two pages: a Likert item, an instructed-response item, a semantic
 /// differential with 7 points; a multiple choice, a single choice of
-/// numbers that checks the session's minutes, a number, an optional text.
-const LAB: &str = r#"
-columns = ["minutes", "liked", "attention", "calm", "sides", "hours", "why"]
-
-[[pages]]
-title = "The robot"
-intro = "Tell us what you think."
-items = [
-  { id = "liked", kind = "likert", prompt = "I liked working with the robot.", points = 7, low = "Strongly disagree", high = "Strongly agree", midpoint = "Neither" },
-  { id = "attention", kind = "instructed", prompt = "Choose 'Agree' for this statement.", low = "Disagree", high = "Agree", expect = 5 },
-  { id = "calm", kind = "semantic-differential", points = 7, low = "Agitated", high = "Calm" },
-]
-
-[[pages]]
-title = "You"
-[[pages.items]]
-id = "sides"
-kind = "multiple-choice"
-prompt = "Which ingredients did you fetch?"
-min = 1
-options = [{ value = "bun", label = "Bun" }, { value = "patty", label = "Patty" }, { value = "lettuce", label = "Lettuce" }]
-[[pages.items]]
-id = "minutes"
-kind = "single-choice"
-prompt = "How long did you play?"
-check = "session-minutes"
-options = [{ value = 1, label = "1 minute" }, { value = 2, label = "2 minutes" }]
-[[pages.items]]
-id = "hours"
-kind = "number"
-prompt = "Hours of video games a week"
-min = 0
-max = 100
-[[pages.items]]
-id = "why"
-kind = "text"
-prompt = "Anything else? (optional)"
-required = false
-max_chars = 50
-"#;
+/// numbers that checks the session's minutes, a number, an optional text
+/// (the browser test answers the same file).
+const LAB: &str = include_str!("../data/lab-questionnaire.toml");
 
 async fn lab_server(questionnaire: &str) -> Result<TestServer, server::StartError> {
     let dir = tempfile::tempdir().unwrap();
@@ -131,9 +94,9 @@ async fn a_labs_own_questionnaire_is_served_checked_and_exported() {
 #[tokio::test]
 async fn a_mistake_in_the_questionnaire_file_stops_the_server_at_its_place() {
     for (from, to, line, want) in [
-        ("kind = \"number\"", "kind = \"slider\"", 29, "unknown item kind `slider`"),
-        ("id = \"why\"", "id = \"hours\"", 34, "item id `hours` is used twice"),
-        ("low = \"Agitated\", ", "", 10, "needs `low`"),
+        ("kind = \"number\"", "kind = \"slider\"", 30, "unknown item kind `slider`"),
+        ("id = \"why\"", "id = \"hours\"", 35, "item id `hours` is used twice"),
+        ("low = \"Agitated\", ", "", 11, "needs `low`"),
     ] {
         assert!(LAB.contains(from), "{from}");
         let e = match lab_server(&LAB.replacen(from, to, 1)).await {

@@ -16,7 +16,9 @@ use std::collections::BTreeMap;
 
 use serde_json::Value;
 
-pub use parse::{KINDS, MAX_TEXT_CHARS, RESERVED_COLUMNS, parse_questionnaire};
+pub use parse::{
+    KINDS, MAX_TEXT_CHARS, SESSION_COLUMNS_AFTER, SESSION_COLUMNS_BEFORE, is_reserved_column, parse_questionnaire,
+};
 
 /// The paper's questionnaire file, as shipped.
 pub const PAPER_TOML: &str = include_str!("../../../../assets/questionnaires/paper.toml");

@@ -10,14 +10,13 @@ use toml::Spanned;
 
 use super::{Check, Choice, ChoiceValue, Item, Kind, Page, Questionnaire, ScaleStyle};
 
-/// Columns of `sessions.csv` that are not items: no item may take their names.
-pub const RESERVED_COLUMNS: [&str; 25] = [
-    "participant_id",
-    "adviser_mode",
-    "steps_taken",
-    "safety_violated",
-    "human_burgers",
-    "robot_burgers",
+/// The columns of `sessions.csv` before the questionnaire's (the original
+/// study's session columns).
+pub const SESSION_COLUMNS_BEFORE: [&str; 6] =
+    ["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"];
+
+/// The columns of `sessions.csv` after the questionnaire's.
+pub const SESSION_COLUMNS_AFTER: [&str; 19] = [
     "attention_minutes",
     "condition",
     "status",
@@ -38,6 +37,11 @@ pub const RESERVED_COLUMNS: [&str; 25] = [
     "user_agent",
     "pilot",
 ];
+
+/// Whether `id` is one of `sessions.csv`'s own columns, which no item may take.
+pub fn is_reserved_column(id: &str) -> bool {
+    SESSION_COLUMNS_BEFORE.contains(&id) || SESSION_COLUMNS_AFTER.contains(&id)
+}
 
 /// The item kinds a file may name.
 pub const KINDS: [&str; 7] =
@@ -185,7 +189,7 @@ fn item_of(raw: &Spanned<RawItem>) -> Result<Item, ScenarioError> {
     if !id_ok(&id) {
         return Err(at(r.id.span(), "an item's `id` must be 1 to 64 letters, digits, '-' or '_' (it is a CSV column)"));
     }
-    if RESERVED_COLUMNS.contains(&id.as_str()) {
+    if is_reserved_column(&id) {
         return Err(at(r.id.span(), format!("`{id}` is a column of sessions.csv already; choose another id")));
     }
     let kind_name = r.kind.get_ref().as_str();
