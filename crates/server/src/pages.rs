@@ -81,9 +81,14 @@ fn scale(out: &mut String, item: &Item, points: u8, low: &str, high: &str, midpo
             _ if Some(v) == mid => midpoint.unwrap_or("between"),
             _ => "between",
         };
+        // The middle point's label is shown under its number.
+        let mid_label = match midpoint {
+            Some(m) if Some(v) == mid => format!("<span class=\"mid\" aria-hidden=\"true\">{}</span>", escape(m)),
+            _ => String::new(),
+        };
         out.push_str(&format!(
             "<label for=\"{id}\"><input type=\"radio\" id=\"{id}\" name=\"{c}\" value=\"{v}\"{r} \
-             aria-label=\"{v} ({p})\"><span>{v}</span></label>",
+             aria-label=\"{v} ({p})\"><span>{v}</span>{mid_label}</label>",
             c = item.id,
             r = if item.required { " required" } else { "" },
             p = escape(p)

@@ -29,6 +29,10 @@ async fn a_labs_own_questionnaire_is_served_checked_and_exported() {
     assert!(html.contains("<section class=\"q-page\" data-page=\"1\">"), "{html}");
     assert!(html.contains("<section class=\"q-page\" data-page=\"2\" hidden>"), "{html}");
     assert!(html.contains("type=\"checkbox\"") && html.contains("aria-label=\"4 (Neither)\""), "{html}");
+    assert!(
+        html.contains("<span>4</span><span class=\"mid\" aria-hidden=\"true\">Neither</span>"),
+        "the midpoint's label shows"
+    );
     assert!(!html.contains("Godspeed") && !html.contains("IncompetentCompetent"), "the paper's items are gone");
 
     let (_, a) = create(&mut c, "lab-1").await;
