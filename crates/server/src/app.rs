@@ -29,8 +29,8 @@ pub struct AppState {
     pub tables_br: axum::body::Bytes,
     /// Storage.
     pub store: Store,
-    /// SHA-256 of the researcher token.
-    pub token_sha256: String,
+    /// SHA-256 of the researcher token (re-read on a shared database).
+    pub token_sha256: crate::auth::TokenHash,
     /// The built game.
     pub web: PathBuf,
     /// The data folder (researcher token, temporary export copies).

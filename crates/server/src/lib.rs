@@ -135,6 +135,7 @@ impl Server {
             _ => None,
         };
         let proxies = study.trusted_proxies.clone().with(&config.trusted_proxies);
+        let shared = store.shared();
         if let Some(b) = &config.base_path {
             study::check_base_path(b).map_err(|e| StartError::Invalid(format!("--base-path: {e}")))?;
         }
@@ -152,7 +153,7 @@ impl Server {
             tables_gz: served.gz,
             tables_br: served.br,
             store,
-            token_sha256,
+            token_sha256: auth::TokenHash::new(token_sha256, shared),
             web: config.web.clone(),
             data: config.data.clone(),
             pilot,

@@ -260,3 +260,27 @@ async fn a_database_outage_is_answered_503_and_nothing_is_lost() {
     let held: Vec<String> = serde_json::from_value(all[0]["log"].clone()).unwrap();
     assert_eq!(held, log, "every line once, in order");
 }
+
+/// A new researcher token made on one instance (`--new-token` replaces the
+/// database's hash) reaches the other within `TOKEN_REFRESH` and a second:
+/// the new token works there, the old one stops.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn a_new_token_on_one_instance_reaches_the_others_within_seconds() {
+    let (a, b) = pair().await;
+    let old = a.token.clone();
+    assert_eq!(with_token(b.client(), &old).get("/api/export/sessions.csv").await.unwrap().status, 200);
+    // What `--new-token` does on instance a: a fresh token's hash replaces the database's.
+    let new = "ab".repeat(32);
+    assert!(a.state.store.set_meta("researcher_token_sha256", &study::ids::token_hash(&new), true).await.unwrap());
+    let deadline = std::time::Instant::now() + server::auth::TOKEN_REFRESH + std::time::Duration::from_secs(3);
+    loop {
+        let with_new = with_token(b.client(), &new).get("/api/export/sessions.csv").await.unwrap().status;
+        let with_old = with_token(b.client(), &old).get("/api/export/sessions.csv").await.unwrap().status;
+        if (with_new, with_old) == (200, 401) {
+            break;
+        }
+        assert!(std::time::Instant::now() < deadline, "instance b still has new {with_new}, old {with_old}");
+        tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    }
+}
