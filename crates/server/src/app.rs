@@ -30,7 +30,7 @@ pub struct AppState {
     /// Storage.
     pub store: Store,
     /// SHA-256 of the researcher token (re-read on a shared database).
-    pub token_sha256: crate::auth::TokenHash,
+    pub token_sha256: crate::token::TokenHash,
     /// The built game.
     pub web: PathBuf,
     /// The data folder (researcher token, temporary export copies).

@@ -21,6 +21,7 @@ pub mod api;
 pub mod app;
 pub mod auth;
 pub mod body;
+pub mod client;
 pub mod dashboard;
 pub mod error;
 pub mod export;
@@ -33,6 +34,7 @@ pub mod ratelimit;
 pub mod rooms;
 pub mod routes;
 mod start;
+pub mod token;
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -153,7 +155,7 @@ impl Server {
             tables_gz: served.gz,
             tables_br: served.br,
             store,
-            token_sha256: auth::TokenHash::new(token_sha256, shared),
+            token_sha256: token::TokenHash::new(token_sha256, shared),
             web: config.web.clone(),
             data: config.data.clone(),
             pilot,

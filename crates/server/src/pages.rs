@@ -67,12 +67,14 @@ fn scale(out: &mut String, item: &Item, points: u8, low: &str, high: &str, midpo
         Some(p) => escape(p),
         None => format!("<span class=\"pole\">{}</span> to <span class=\"pole\">{}</span>", escape(low), escape(high)),
     };
+    let mid = (points % 2 == 1).then_some(points / 2 + 1);
+    // A shown midpoint label: the points line up at the top.
+    let class = if mid.is_some() && midpoint.is_some() { "scale has-mid" } else { "scale" };
     out.push_str(&format!(
-        "<fieldset class=\"scale\"{}><legend>{legend}</legend><span class=\"pole-low\" aria-hidden=\"true\">{}</span>",
+        "<fieldset class=\"{class}\"{}><legend>{legend}</legend><span class=\"pole-low\" aria-hidden=\"true\">{}</span>",
         data(item, "scale", true),
         escape(low)
     ));
-    let mid = (points % 2 == 1).then_some(points / 2 + 1);
     for v in 1..=points {
         let id = format!("q-{}-{v}", item.id);
         let p = match v {

@@ -116,7 +116,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         // responses and failures as debug and error events:
         // `RUST_LOG=tower_http=debug` shows them.
         .layer(tower_http::trace::TraceLayer::new_for_http().make_span_with(move |req: &axum::http::Request<_>| {
-            let client = crate::ratelimit::client_of(req.extensions(), req.headers(), &proxies);
+            let client = crate::client::client_of(req.extensions(), req.headers(), &proxies);
             tracing::debug_span!("request", method = %req.method(), uri = %req.uri(), client = ?client)
         }))
         .with_state(state)

@@ -273,7 +273,7 @@ async fn a_new_token_on_one_instance_reaches_the_others_within_seconds() {
     // What `--new-token` does on instance a: a fresh token's hash replaces the database's.
     let new = "ab".repeat(32);
     assert!(a.state.store.set_meta("researcher_token_sha256", &study::ids::token_hash(&new), true).await.unwrap());
-    let deadline = std::time::Instant::now() + server::auth::TOKEN_REFRESH + std::time::Duration::from_secs(3);
+    let deadline = std::time::Instant::now() + server::token::TOKEN_REFRESH + std::time::Duration::from_secs(3);
     loop {
         let with_new = with_token(b.client(), &new).get("/api/export/sessions.csv").await.unwrap().status;
         let with_old = with_token(b.client(), &old).get("/api/export/sessions.csv").await.unwrap().status;
