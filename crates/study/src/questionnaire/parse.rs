@@ -235,52 +235,9 @@ fn item_of(raw: &Spanned<RawItem>) -> Result<Item, ScenarioError> {
     let mut check = None;
     let kind = match kind_name {
         "semantic-differential" | "likert" | "instructed" => {
-            let style = if kind_name == "semantic-differential" {
-                ScaleStyle::SemanticDifferential
-            } else {
-                ScaleStyle::Likert
-            };
-            if kind_name != "semantic-differential" && prompt.is_none() {
-                return Err(at(span, format!("item `{id}`: a {kind_name} item needs a `prompt` (its statement)")));
-            }
-            let points = match &r.points {
-                Some(p) if !(2..=11).contains(p.get_ref()) => {
-                    return Err(at(p.span(), "`points` must be from 2 to 11"));
-                }
-                Some(p) => *p.get_ref() as u8,
-                None => 5,
-            };
-            let pole = |v: &Option<Spanned<String>>, key: &str, what: &str| -> Result<String, ScenarioError> {
-                match v {
-                    None => Err(at(span.clone(), format!("item `{id}`: a {kind_name} item needs `{key}` ({what})"))),
-                    Some(w) if w.get_ref().trim().is_empty() => Err(at(w.span(), format!("`{key}` is empty"))),
-                    Some(w) => Ok(w.get_ref().clone()),
-                }
-            };
-            let low = pole(&r.low, "low", "the word at 1")?;
-            let high = pole(&r.high, "high", "the word at the last point")?;
-            let midpoint = match &r.midpoint {
-                Some(m) if points % 2 == 0 => {
-                    return Err(at(m.span(), format!("`midpoint` needs an odd number of points, not {points}")));
-                }
-                Some(m) => Some(m.get_ref().clone()),
-                None => None,
-            };
-            if kind_name == "instructed" {
-                let Some(e) = &r.expect else {
-                    return Err(at(
-                        span,
-                        format!("item `{id}`: an instructed item needs `expect` (the point to choose)"),
-                    ));
-                };
-                match e.get_ref() {
-                    RawValue::Int(i) if (1..=points as i64).contains(i) => {
-                        check = Some(Check::Expect(ChoiceValue::Int(*i)))
-                    }
-                    _ => return Err(at(e.span(), format!("`expect` must be a point from 1 to {points}"))),
-                }
-            }
-            Kind::Scale { style, points, low, high, midpoint }
+            let (kind, expect) = scale_of(r, span.clone(), &id, kind_name, prompt.is_some())?;
+            check = expect;
+            kind
         }
         "single-choice" | "multiple-choice" => {
             let options = options_of(r, span.clone(), &id, kind_name)?;
@@ -314,21 +271,7 @@ fn item_of(raw: &Spanned<RawItem>) -> Result<Item, ScenarioError> {
             }
             Kind::Number { min: *min.get_ref(), max: *max.get_ref() }
         }
-        _ => {
-            let max_chars = match &r.max_chars {
-                Some(m) if !(1..=MAX_TEXT_CHARS as i64).contains(m.get_ref()) => {
-                    return Err(at(m.span(), format!("`max_chars` must be from 1 to {MAX_TEXT_CHARS}")));
-                }
-                Some(m) => *m.get_ref() as u32,
-                None => 1000,
-            };
-            let lines = match &r.lines {
-                Some(l) if !(1..=20).contains(l.get_ref()) => return Err(at(l.span(), "`lines` must be from 1 to 20")),
-                Some(l) => *l.get_ref() as u32,
-                None => 1,
-            };
-            Kind::Text { max_chars, lines }
-        }
+        _ => text_of(r)?,
     };
     if let Some(c) = &r.check {
         if c.get_ref() != "session-minutes" {
@@ -349,6 +292,73 @@ fn item_of(raw: &Spanned<RawItem>) -> Result<Item, ScenarioError> {
         return Err(at(span, format!("item `{id}`: a {kind_name} item needs a `prompt`")));
     }
     Ok(Item { id, prompt, required, kind, check })
+}
+
+/// A rating scale's keys (`semantic-differential`, `likert`, `instructed`):
+/// its kind, and an instructed item's expected point.
+fn scale_of(
+    r: &RawItem,
+    span: Range<usize>,
+    id: &str,
+    kind_name: &str,
+    has_prompt: bool,
+) -> Result<(Kind, Option<Check>), ScenarioError> {
+    let mut expect = None;
+    let style =
+        if kind_name == "semantic-differential" { ScaleStyle::SemanticDifferential } else { ScaleStyle::Likert };
+    if kind_name != "semantic-differential" && !has_prompt {
+        return Err(at(span, format!("item `{id}`: a {kind_name} item needs a `prompt` (its statement)")));
+    }
+    let points = match &r.points {
+        Some(p) if !(2..=11).contains(p.get_ref()) => {
+            return Err(at(p.span(), "`points` must be from 2 to 11"));
+        }
+        Some(p) => *p.get_ref() as u8,
+        None => 5,
+    };
+    let pole = |v: &Option<Spanned<String>>, key: &str, what: &str| -> Result<String, ScenarioError> {
+        match v {
+            None => Err(at(span.clone(), format!("item `{id}`: a {kind_name} item needs `{key}` ({what})"))),
+            Some(w) if w.get_ref().trim().is_empty() => Err(at(w.span(), format!("`{key}` is empty"))),
+            Some(w) => Ok(w.get_ref().clone()),
+        }
+    };
+    let low = pole(&r.low, "low", "the word at 1")?;
+    let high = pole(&r.high, "high", "the word at the last point")?;
+    let midpoint = match &r.midpoint {
+        Some(m) if points % 2 == 0 => {
+            return Err(at(m.span(), format!("`midpoint` needs an odd number of points, not {points}")));
+        }
+        Some(m) => Some(m.get_ref().clone()),
+        None => None,
+    };
+    if kind_name == "instructed" {
+        let Some(e) = &r.expect else {
+            return Err(at(span, format!("item `{id}`: an instructed item needs `expect` (the point to choose)")));
+        };
+        match e.get_ref() {
+            RawValue::Int(i) if (1..=points as i64).contains(i) => expect = Some(Check::Expect(ChoiceValue::Int(*i))),
+            _ => return Err(at(e.span(), format!("`expect` must be a point from 1 to {points}"))),
+        }
+    }
+    Ok((Kind::Scale { style, points, low, high, midpoint }, expect))
+}
+
+/// A text item's keys: its longest answer (default 1,000 characters) and its lines.
+fn text_of(r: &RawItem) -> Result<Kind, ScenarioError> {
+    let max_chars = match &r.max_chars {
+        Some(m) if !(1..=MAX_TEXT_CHARS as i64).contains(m.get_ref()) => {
+            return Err(at(m.span(), format!("`max_chars` must be from 1 to {MAX_TEXT_CHARS}")));
+        }
+        Some(m) => *m.get_ref() as u32,
+        None => 1000,
+    };
+    let lines = match &r.lines {
+        Some(l) if !(1..=20).contains(l.get_ref()) => return Err(at(l.span(), "`lines` must be from 1 to 20")),
+        Some(l) => *l.get_ref() as u32,
+        None => 1,
+    };
+    Ok(Kind::Text { max_chars, lines })
 }
 
 /// A choice item's options: at least two, values of one type, none twice.
