@@ -231,18 +231,18 @@ pub fn fairness_with_region(
     // is a subset of it), the all-live set in the exact search.
     let checker = FairChecker::new(game, removed, coop, alone);
     let all_live = checker.localize(&all_win);
-    let mut above = all_live.clone();
-    // The last set found sufficient, with its region.
+    // The last set found sufficient, with its region (while deleting, the
+    // region every later trial starts below; the exact search comes after).
     let mut last_ok: Option<(Vec<u32>, Vec<bool>)> = None;
     let mut check = |live: &[u32], from_all: bool| {
         checks += 1;
         let groups: Vec<GroupId> = live.iter().map(|&e| GroupId(e)).collect();
-        let start = if from_all { &all_live } else { &above };
+        let start = match &last_ok {
+            Some((_, region)) if !from_all => region,
+            _ => &all_live,
+        };
         let (ok, win) = checker.check(&groups, start);
         if ok {
-            if !from_all {
-                above.clone_from(&win);
-            }
             last_ok = Some((live.to_vec(), win));
         }
         ok

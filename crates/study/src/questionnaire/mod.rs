@@ -283,7 +283,8 @@ impl Item {
 impl Questionnaire {
     /// The paper's questionnaire (the default).
     pub fn paper() -> Questionnaire {
-        parse_questionnaire(PAPER_TOML).expect("the shipped questionnaire parses")
+        static PAPER: std::sync::OnceLock<Questionnaire> = std::sync::OnceLock::new();
+        PAPER.get_or_init(|| parse_questionnaire(PAPER_TOML).expect("the shipped questionnaire parses")).clone()
     }
 
     /// Every item, page by page.
