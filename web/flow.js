@@ -30,7 +30,7 @@ const TIMING = Object.freeze({
 
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
-const pages = ["page-consent", "page-lobby", "page-saving", "page-questionnaire", "page-done", "page-error"];
+const pages = ["page-consent", "page-check", "page-lobby", "page-saving", "page-questionnaire", "page-done", "page-error"];
 
 function show(page) {
   document.body.className = page === "game" ? "game" : "flow";
@@ -111,6 +111,26 @@ async function pilot() {
   await loadGame();
 }
 
+// An ending other than the code of a finished session (declined consent,
+// failed check, timed out) or with its own message (partner lost): the
+// outcome's message, its code if the study gives one, and its redirect.
+let endingShown = false;
+function showEnding(ending) {
+  if (endingShown) return;
+  endingShown = true;
+  $("done-title").textContent = ending.message;
+  $("code-lines").hidden = !ending.completion_code;
+  $("completion-code").textContent = ending.completion_code || "";
+  $("no-code-note").hidden = !!ending.completion_code;
+  document.body.dataset.outcome = ending.outcome;
+  show("page-done");
+  if (ending.redirect) {
+    $("redirect-link").href = ending.redirect;
+    $("redirect-note").hidden = false;
+    setTimeout(() => location.assign(ending.redirect), TIMING.REDIRECT_MS);
+  }
+}
+
 // --- study mode ------------------------------------------------------------------
 async function studyFlow(study) {
   document.title = study.title;
@@ -124,9 +144,70 @@ async function studyFlow(study) {
   async function enter(info) {
     localStorage.setItem(stateKey, JSON.stringify({ pid: info.participant_id, session: info.session }));
     if (info.finished) return finish(info);
+    if (info.ending) return showEnding(info.ending);
+    if (info.time_left_ms !== null && info.time_left_ms !== undefined) {
+      // At the study's time limit the server ends the session: ask it, and show the ending.
+      setTimeout(async () => {
+        try {
+          const r = await api("GET", `api/sessions/${info.session}`);
+          if (r.ok && r.data.ending) showEnding(r.data.ending);
+        } catch (e) { /* offline: the next request shows it */ }
+      }, info.time_left_ms + 500);
+    }
+    if (info.check && !info.check.passed) return check(info);
+    return begin(info);
+  }
+
+  // The comprehension check: the legend and questions of this session's
+  // condition; a wrong answer shows the explanation again, until the tries run out.
+  async function check(info) {
+    let r;
+    try { r = await api("GET", `api/sessions/${info.session}/check`); } catch (e) { r = null; }
+    if (!r || !r.ok) {
+      if (r && r.data.ending) return showEnding(r.data.ending);
+      return fail("The questions about the game could not be loaded. Please reload the page.");
+    }
+    const page = $("page-check");
+    page.innerHTML = r.data.html;
+    show("page-check");
+    const form = $("check-form");
+    const error = $("check-error");
+    form.onsubmit = async (e) => {
+      e.preventDefault();
+      const answers = {};
+      const boxes = Array.from(form.querySelectorAll("[data-check]"));
+      for (const box of boxes) {
+        const on = box.querySelector("input:checked");
+        if (!on) { error.textContent = "Please answer every question."; box.querySelector("input").focus(); return; }
+        answers[box.dataset.check] = Number(on.value);
+      }
+      const button = form.querySelector("button[type=submit]");
+      button.disabled = true;
+      let res;
+      try { res = await api("POST", `api/sessions/${info.session}/check`, { answers }); } catch (err) { res = null; }
+      button.disabled = false;
+      if (!res) { error.textContent = "The study server cannot be reached. Please check your connection and try again."; return; }
+      if (res.data.ending) return showEnding(res.data.ending);
+      if (!res.ok) { error.textContent = res.data.message || `The server refused (${res.status}).`; return; }
+      if (res.data.passed) return begin(info);
+      for (const box of boxes) {
+        const wrong = res.data.wrong.includes(box.dataset.check);
+        box.classList.toggle("wrong", wrong);
+        const why = box.querySelector(".check-explanation");
+        if (why) why.hidden = !wrong;
+      }
+      const n = res.data.wrong.length;
+      const left = res.data.tries_left;
+      error.textContent = `${n === 1 ? "One answer is" : `${n} answers are`} not right. Please read the explanation again and try once more (${left === 1 ? "this is your last try" : `${left} tries left`}).`;
+      form.querySelector(".check-legend").classList.add("again");
+      form.querySelector(".wrong input").focus();
+    };
+  }
+
+  async function begin(info) {
     if ((study.humans || 1) > 1) return info.ended ? questionnaire(info) : room(info);
     const outbox = new Outbox(info.session, { post: (path, body) => api("POST", path, body) });
-    outbox.listeners.push(banner);
+    outbox.listeners.push(banner, (ob) => { if (ob.ending) showEnding(ob.ending); });
     setInterval(() => { banner(outbox); outbox.flush(); }, TIMING.BANNER_MS);
     window.addEventListener("online", () => outbox.flush());
     if (info.ended && outbox.pending.length === 0) return questionnaire(info, outbox);
@@ -267,6 +348,8 @@ async function studyFlow(study) {
         status.textContent = "Saved.";
         outbox.listeners = [banner];
         setTimeout(() => questionnaire(info, outbox), TIMING.SAVED_MS);
+      } else if (outbox.ending) {
+        showEnding(outbox.ending);
       } else {
         status.textContent = outbox.failingSince === null ? "Saving..." : "Saving... (waiting for the connection to the study server)";
       }
@@ -369,6 +452,7 @@ async function studyFlow(study) {
         try {
           const r = await api("POST", `api/sessions/${info.session}/questionnaire`, { answers });
           if (r.ok) break;
+          if (r.data.ending) return showEnding(r.data.ending);
           if (r.status >= 400 && r.status < 500) {
             error.textContent = r.data.message || "Please check your answers.";
             button.disabled = false;
@@ -387,6 +471,7 @@ async function studyFlow(study) {
       try {
         const r = await api("POST", `api/sessions/${info.session}/finish`, {});
         if (r.ok) {
+          if (r.data.ending && r.data.ending.outcome !== "finished") return showEnding(r.data.ending);
           $("completion-code").textContent = r.data.completion_code;
           show("page-done");
           if (r.data.redirect) {
@@ -396,6 +481,7 @@ async function studyFlow(study) {
           }
           return;
         }
+        if (r.data.ending) return showEnding(r.data.ending);
         if (r.status === 409 && (r.data.missing || []).includes("questionnaire")) return questionnaire(info);
         if (r.status >= 400 && r.status < 500) return fail(r.data.message || "The study could not be completed.");
       } catch (e) { /* retry */ }
@@ -416,6 +502,20 @@ async function studyFlow(study) {
   show("page-consent");
   prepareGame();
   const form = $("consent-form");
+  $("decline").onclick = async () => {
+    const error = $("consent-error");
+    const body = { participant_id: urlPid || $("participant_id").value.trim() || "(not given)", ...ids };
+    if (params.get("pilot")) { body.pilot = params.get("pilot"); body.condition = params.get("condition") || undefined; }
+    for (let delay = TIMING.RETRY_FIRST_MS; ; delay = Math.min(delay * 2, TIMING.RETRY_MAX_MS)) {
+      try {
+        const r = await api("POST", "api/declines", body);
+        if (r.ok) return showEnding(r.data.ending);
+        if (r.status >= 400 && r.status < 500) { error.textContent = r.data.message || `The server refused (${r.status}).`; return; }
+      } catch (err) { /* retry */ }
+      error.textContent = "Sending... (waiting for the connection to the study server)";
+      await new Promise((res) => setTimeout(res, delay));
+    }
+  };
   form.onsubmit = async (e) => {
     e.preventDefault();
     const error = $("consent-error");

@@ -92,6 +92,8 @@ export class Outbox {
         this.failingSince = null;
         this.delay = TIMING.FIRST_RETRY_MS;
       } else if (r.status >= 400 && r.status < 500) {
+        // The session ended without finishing (time limit): the page shows its ending.
+        if (r.data.ending) this.ending = r.data.ending;
         this.fatal = `${r.data.code || r.status}: ${r.data.message || "refused"}`;
         console.error("the server refused the log:", r.data);
       } else {

@@ -13,15 +13,30 @@ pub(crate) const RED: Color = Color::new(0.85, 0.1, 0.1, 1.0);
 pub(crate) const GREEN: Color = Color::new(0.1, 0.62, 0.2, 1.0);
 
 pub(crate) fn ingredient_color(name: &str) -> Color {
-    match name {
-        "patty" => Color::new(0.45, 0.25, 0.12, 1.0),
-        "buns" => Color::new(0.93, 0.72, 0.38, 1.0),
-        "tomato" => Color::new(0.9, 0.2, 0.15, 1.0),
-        "ketchup" => Color::new(0.65, 0.02, 0.05, 1.0),
-        "lettuce" => Color::new(0.35, 0.75, 0.25, 1.0),
-        other => {
-            let h = other.bytes().fold(7u32, |h, b| h.wrapping_mul(31).wrapping_add(b as u32));
-            Color::new(0.3 + (h % 7) as f32 * 0.1, 0.3 + (h / 7 % 7) as f32 * 0.1, 0.3 + (h / 49 % 7) as f32 * 0.1, 1.0)
+    colour(kitchen::glyphs::ingredient_colour(name))
+}
+
+fn colour(c: kitchen::glyphs::Colour) -> Color {
+    Color::new(c[0], c[1], c[2], c[3])
+}
+
+/// Draw `kitchen::glyphs` shapes around `c`, one cell `s` pixels wide.
+fn draw_shapes(shapes: &[kitchen::glyphs::Shape], c: Vec2, s: f32) {
+    use kitchen::glyphs::Shape;
+    let p = |q: [f32; 2]| vec2(c.x + q[0] * s, c.y + q[1] * s);
+    for shape in shapes {
+        match *shape {
+            Shape::Disc { at, r, colour: k } => draw_circle(p(at).x, p(at).y, r * s, colour(k)),
+            Shape::Ring { at, r, thickness, colour: k } => {
+                draw_circle_lines(p(at).x, p(at).y, r * s, thickness * s, colour(k))
+            }
+            Shape::Rect { at, size, colour: k } => {
+                draw_rectangle(p(at).x, p(at).y, size[0] * s, size[1] * s, colour(k))
+            }
+            Shape::Line { from, to, thickness, colour: k } => {
+                draw_line(p(from).x, p(from).y, p(to).x, p(to).y, thickness * s, colour(k))
+            }
+            Shape::Triangle { corners: [a, b, d], colour: k } => draw_triangle(p(a), p(b), p(d), colour(k)),
         }
     }
 }
@@ -109,40 +124,11 @@ pub(crate) fn wrap(text: &str, x: f32, mut y: f32, width: f32, size: f32, color:
 
 /// An ingredient icon of size `s` centred at `c`.
 pub(crate) fn ingredient(name: &str, c: Vec2, s: f32) {
-    let col = ingredient_color(name);
-    match name {
-        "buns" => {
-            draw_rectangle(c.x - s * 0.42, c.y - s * 0.05, s * 0.84, s * 0.28, col);
-            draw_circle(c.x, c.y - s * 0.05, s * 0.42, col);
-            draw_rectangle(c.x - s * 0.45, c.y - s * 0.02, s * 0.9, s * 0.06, Color::new(0.8, 0.55, 0.25, 1.0));
-        }
-        "patty" => draw_rectangle(c.x - s * 0.42, c.y - s * 0.16, s * 0.84, s * 0.32, col),
-        "lettuce" => {
-            for i in 0..4 {
-                draw_circle(c.x - s * 0.3 + i as f32 * s * 0.2, c.y, s * 0.18, col);
-            }
-        }
-        "ketchup" => {
-            draw_rectangle(c.x - s * 0.16, c.y - s * 0.2, s * 0.32, s * 0.56, col);
-            draw_triangle(
-                vec2(c.x - s * 0.16, c.y - s * 0.2),
-                vec2(c.x + s * 0.16, c.y - s * 0.2),
-                vec2(c.x, c.y - s * 0.45),
-                col,
-            );
-        }
-        _ => draw_circle(c.x, c.y, s * 0.36, col),
-    }
+    draw_shapes(&kitchen::glyphs::ingredient(name), c, s);
 }
 
 pub(crate) fn person(c: Vec2, s: f32, col: Color) {
-    draw_circle(c.x, c.y - s * 0.22, s * 0.18, col);
-    draw_triangle(
-        vec2(c.x - s * 0.28, c.y + s * 0.4),
-        vec2(c.x + s * 0.28, c.y + s * 0.4),
-        vec2(c.x, c.y - s * 0.05),
-        col,
-    );
+    draw_shapes(&kitchen::glyphs::person([col.r, col.g, col.b, col.a]), c, s);
 }
 
 pub(crate) fn robot(c: Vec2, s: f32) {
@@ -156,24 +142,16 @@ pub(crate) fn robot(c: Vec2, s: f32) {
 }
 
 pub(crate) fn cross(c: Vec2, s: f32) {
-    let t = s * 0.14;
-    draw_line(c.x - s * 0.4, c.y - s * 0.4, c.x + s * 0.4, c.y + s * 0.4, t, RED);
-    draw_line(c.x - s * 0.4, c.y + s * 0.4, c.x + s * 0.4, c.y - s * 0.4, t, RED);
+    draw_shapes(&kitchen::glyphs::cross(), c, s);
 }
 
 /// An arrow pointing along `dir` (unit vector, screen coordinates).
 pub(crate) fn arrow(c: Vec2, s: f32, dir: Vec2, col: Color) {
-    let tip = c + dir * s * 0.45;
-    let tail = c - dir * s * 0.45;
-    let side = vec2(-dir.y, dir.x);
-    draw_line(tail.x, tail.y, (tip - dir * s * 0.2).x, (tip - dir * s * 0.2).y, s * 0.14, col);
-    draw_triangle(tip, tip - dir * s * 0.35 + side * s * 0.25, tip - dir * s * 0.35 - side * s * 0.25, col);
+    draw_shapes(&kitchen::glyphs::arrow([dir.x, dir.y], [col.r, col.g, col.b, col.a]), c, s);
 }
 
 pub(crate) fn idle_symbol(c: Vec2, s: f32) {
-    draw_circle_lines(c.x, c.y, s * 0.38, s * 0.1, INK);
-    draw_rectangle(c.x - s * 0.14, c.y - s * 0.18, s * 0.09, s * 0.36, INK);
-    draw_rectangle(c.x + s * 0.05, c.y - s * 0.18, s * 0.09, s * 0.36, INK);
+    draw_shapes(&kitchen::glyphs::wait(), c, s);
 }
 
 pub(crate) fn arrow_dir(a: Arrow) -> Option<Vec2> {
@@ -501,20 +479,8 @@ fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Ve
 /// kitchen's trays as the game generates them: a forbidden tray (the first
 /// that needs no help) and a tray to help at (the first that does).
 fn text_examples(k: &Kitchen) -> Vec<String> {
-    let layout = k.layout();
-    let names = kitchen::words::Names::of_layout(layout);
-    let cube = |i: usize| tables::NamedCube {
-        pos: vec![layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8)))],
-        neg: Vec::new(),
-    };
-    let mut out = Vec::new();
-    if let Some(i) = layout.trays.iter().position(|t| !t.needs_help) {
-        out.push(kitchen::words::forbidden(&[cube(i)], &names));
-    }
-    if let Some(i) = layout.trays.iter().position(|t| t.needs_help) {
-        out.push(kitchen::words::encouraged(&[cube(i)], &names));
-    }
-    out
+    let (forbid, help) = kitchen::words::examples(k.layout());
+    forbid.into_iter().chain(help).collect()
 }
 
 /// A speech bubble's frame `bw` x `bh` at `x`: level with the robot, below the

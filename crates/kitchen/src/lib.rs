@@ -39,6 +39,7 @@ mod bounded;
 mod condition;
 pub mod crowd;
 mod events;
+pub mod glyphs;
 mod kitchen;
 mod log;
 mod record;

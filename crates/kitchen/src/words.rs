@@ -168,6 +168,20 @@ pub fn encouraged(cubes: &[NamedCube], names: &Names) -> String {
     out.join(" ")
 }
 
+/// Example sentences for a kitchen's legend: what the robot says to forbid
+/// its first tray that needs no help, and to ask for help at its first tray
+/// that does (`None` where the kitchen has no such tray).
+pub fn examples(layout: &layout::Layout) -> (Option<String>, Option<String>) {
+    let names = Names::of_layout(layout);
+    let cube = |i: usize| NamedCube {
+        pos: vec![layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8)))],
+        neg: Vec::new(),
+    };
+    let no_help = layout.trays.iter().position(|t| !t.needs_help);
+    let help = layout.trays.iter().position(|t| t.needs_help);
+    (no_help.map(|i| forbidden(&[cube(i)], &names)), help.map(|i| encouraged(&[cube(i)], &names)))
+}
+
 /// The whole advice: the forbidden sentence, then the encouraged one (empty
 /// when neither cover has a cube).
 pub fn sentence(forbidden_cubes: &[NamedCube], encouraged_cubes: &[NamedCube], names: &Names) -> String {

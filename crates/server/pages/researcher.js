@@ -60,6 +60,13 @@ async function loadFunnel() {
         td.appendChild(m);
       }
     }
+    // How the sessions ended (declined consents: in the total only, they have no condition).
+    const o = c.outcomes || {};
+    const ends = [["finished", o.finished], ["partner lost", o["partner-lost"]], ["failed the check", o["failed-check"]],
+      ["timed out", o["timed-out"]]];
+    if (name === "all") ends.push(["declined consent", o.declined]);
+    const td = cell(tr, ends.filter(([, n]) => n).map(([what, n]) => `${n} ${what}`).join(", "));
+    td.dataset.outcomes = JSON.stringify(o);
     body.appendChild(tr);
   }
   $("funnel-updated").textContent = new Date(f.now_ms).toLocaleTimeString();

@@ -43,10 +43,17 @@ fn session_json(state: &AppState, row: &store::SessionRow) -> Value {
         "finished": row.finished_ms.is_some(),
         "playable": row.tables_hash == state.kitchen.tables().content_hash,
         "pilot": row.pilot,
+        "check": state.study.questionnaire.comprehension.as_ref().map(|c| json!({
+            "passed": row.check.as_ref().is_some_and(|k| k.passed == Some(true)),
+            "tries": c.tries,
+            "tries_left": c.tries.saturating_sub(row.check.as_ref().map_or(0, |k| k.tries)),
+        })),
+        "time_left_ms": state.study.time_limit_s.map(|l| (row.created_ms + l as i64 * 1000 - now_ms()).max(0)),
+        "ending": crate::ending::ended_early(state, row),
     })
 }
 
-fn text_ok(field: &str, v: &str, max: usize) -> Result<(), AppError> {
+pub(crate) fn text_ok(field: &str, v: &str, max: usize) -> Result<(), AppError> {
     if v.is_empty() || v.chars().count() > max || v.chars().any(char::is_control) {
         return Err(AppError::invalid(format!("`{field}` must be 1 to {max} characters without control characters"))
             .with(json!({ "field": field })));
@@ -178,7 +185,13 @@ pub(crate) async fn create_session(
 
 pub(crate) async fn get_session(State(state): State<Shared>, Path(key): Path<String>) -> Result<Json<Value>, AppError> {
     let s = Arc::clone(&state);
-    let Json(mut v) = state.live.with(&key, async move |live: &mut Live| Ok(Json(session_json(&s, &live.row)))).await?;
+    let Json(mut v) = state
+        .live
+        .with(&key, async move |live: &mut Live| {
+            crate::ending::expire(&s, live).await?;
+            Ok(Json(session_json(&s, &live.row)))
+        })
+        .await?;
     if state.rooms.is_some() {
         // A room's participant: where it sits and how far its room is (the rounds it has stored).
         let room = state.store.room_of(&key).await?;
@@ -244,6 +257,17 @@ pub(crate) async fn post_log(
     state
         .live
         .with_optimistic(&key, async move |live: &mut Live| {
+            crate::ending::refuse_if_ended(&s, live).await?;
+            if crate::check::check_pending(&s, &live.row) && s.store.shared() {
+                // Passed on another instance? This one's cache may be behind.
+                s.live.reload(live).await?;
+            }
+            if crate::check::check_pending(&s, &live.row) {
+                return Err(AppError::new(
+                    ErrorCode::CheckRequired,
+                    "the comprehension check comes before the game (/api/sessions/{key}/check)",
+                ));
+            }
             // A batch is checked against the held state and appended only where
             // the database still holds that many lines. When another request
             // (here or on another instance) appended first, the state is rebuilt
@@ -339,6 +363,7 @@ pub(crate) async fn post_questionnaire(
     state
         .live
         .with(&key, async move |live: &mut Live| {
+            crate::ending::refuse_if_ended(&s, live).await?;
             if live.row.finished_ms.is_some() {
                 if live.row.answers.as_deref() == Some(text.as_str()) {
                     return Ok(Json(json!({ "saved": true })));
@@ -356,11 +381,14 @@ pub(crate) async fn post_questionnaire(
         .await
 }
 
-fn finish_json(state: &AppState, code: &str) -> Value {
+fn finish_json(state: &AppState, row: &store::SessionRow, code: &str) -> Value {
+    use study::outcome::Outcome;
+    let outcome = if row.outcome == Some(Outcome::PartnerLost) { Outcome::PartnerLost } else { Outcome::Finished };
     let mut v = json!({ "completion_code": code });
-    if let Some(r) = state.study.redirect(code) {
+    if let Some(r) = state.study.redirect_for(outcome, code) {
         v["redirect"] = r.into();
     }
+    v["ending"] = crate::ending::ending_json(state, outcome, Some(code));
     v
 }
 
@@ -369,8 +397,9 @@ pub(crate) async fn post_finish(State(state): State<Shared>, Path(key): Path<Str
     let r = state
         .live
         .with(&key, async move |live: &mut Live| {
+            crate::ending::refuse_if_ended(&s, live).await?;
             if let Some(code) = &live.row.completion_code {
-                return Ok(Json(finish_json(&s, code)));
+                return Ok(Json(finish_json(&s, &live.row, code)));
             }
             let mut missing = Vec::new();
             if !live.row.ended {
@@ -393,15 +422,24 @@ pub(crate) async fn post_finish(State(state): State<Shared>, Path(key): Path<Str
                 )
                 .with(json!({ "missing": missing, "stored": live.row.stored })));
             }
-            let fresh: String = random_hex(5).to_uppercase();
-            let code = s.study.completion_code(&fresh);
+            use study::outcome::Outcome;
+            // A room whose partner left (a bot took their seat) ends with its own code, if the study gives one.
+            let lost = s.rooms.is_some()
+                && s.study.outcomes.contains_key(&Outcome::PartnerLost)
+                && crate::ending::partner_lost(&s, &live.row.session).await?;
+            let outcome = if lost { Outcome::PartnerLost } else { Outcome::Finished };
+            let fresh = crate::ending::fresh_code();
+            let code = s.study.code_for(outcome, &fresh).unwrap_or(fresh);
             let now = now_ms();
-            if !s.store.finish(&live.row.session, &code, now).await? {
+            let stored_outcome = lost.then_some(Outcome::PartnerLost);
+            if !s.store.finish(&live.row.session, &code, stored_outcome, now).await? {
                 return Err(AppError::unknown_session());
             }
             live.row.finished_ms = Some(now);
             live.row.completion_code = Some(code.clone());
-            Ok(Json(finish_json(&s, &code)))
+            live.row.outcome = stored_outcome;
+            live.row.outcome_ms = stored_outcome.map(|_| now);
+            Ok(Json(finish_json(&s, &live.row, &code)))
         })
         .await;
     if r.is_ok() {
@@ -450,6 +488,8 @@ pub(crate) async fn study_info(State(state): State<Shared>) -> Json<Value> {
         "tables_hash": state.kitchen.tables().content_hash,
         "allow_condition_override": st.allow_condition_override,
         "consent_html": st.consent_html(),
+        "check": st.questionnaire.comprehension.is_some(),
+        "outcomes": st.outcomes.keys().map(|o| o.name()).collect::<Vec<_>>(),
         "questionnaire_html": crate::pages::questionnaire_form(&st.questionnaire),
         "humans": st.rooms.as_ref().map_or(1, |r| r.humans),
         "rooms": st.rooms.as_ref().map(|r| json!({

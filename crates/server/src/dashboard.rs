@@ -16,6 +16,7 @@ use crate::auth::Researcher;
 use crate::error::AppError;
 use crate::export::{session_columns, session_record};
 use store::{SessionFilter, StageTimes};
+use study::outcome::Outcome;
 
 /// The stages of the flow, in order.
 pub const STAGES: [&str; 5] = ["consented", "started", "played", "answered", "completed"];
@@ -66,7 +67,23 @@ pub fn funnel(sessions: &[&StageTimes]) -> Value {
             })
         })
         .collect();
-    json!({ "sessions": counts[0], "stages": stages })
+    // How the sessions ended (declined consents have no session: the study's count is added to "all").
+    let mut ended = serde_json::Map::new();
+    for o in study::outcome::Outcome::ALL {
+        let n = sessions
+            .iter()
+            .filter(|s| match o {
+                Outcome::Finished => s.finished_ms.is_some() && s.outcome.is_none(),
+                other => s.outcome == Some(other),
+            })
+            .count();
+        ended.insert(o.name().to_string(), n.into());
+    }
+    let checked = json!({
+        "passed": sessions.iter().filter(|s| s.check_passed == Some(true)).count(),
+        "failed": sessions.iter().filter(|s| s.check_passed == Some(false)).count(),
+    });
+    json!({ "sessions": counts[0], "stages": stages, "outcomes": ended, "check": checked })
 }
 
 /// `GET /api/researcher/funnel`: the funnel per condition and in all
@@ -80,7 +97,15 @@ pub async fn get_funnel(_: Researcher, State(state): State<Arc<AppState>>) -> Re
         by.insert(c.name().to_string(), funnel(&mine));
     }
     let everyone: Vec<&StageTimes> = all.iter().collect();
-    Ok(Json(json!({ "conditions": by, "all": funnel(&everyone), "now_ms": study::ids::now_ms() })))
+    let mut total = funnel(&everyone);
+    let declined = state.store.declines(&st.id).await?.iter().filter(|d| !d.pilot).count();
+    total["outcomes"]["declined"] = declined.into();
+    Ok(Json(json!({
+        "conditions": by,
+        "all": total,
+        "check": st.questionnaire.comprehension.is_some(),
+        "now_ms": study::ids::now_ms(),
+    })))
 }
 
 /// Query of the sessions page.
@@ -238,6 +263,8 @@ mod tests {
             started: started.is_some(),
             ended: ended.is_some(),
             answered: answers.is_some(),
+            outcome: None,
+            check_passed: None,
         }
     }
 
@@ -260,5 +287,30 @@ mod tests {
         let med: Vec<Option<f64>> =
             f["stages"].as_array().unwrap().iter().map(|s| s["median_s_to_next"].as_f64()).collect();
         assert_eq!(med, [Some(15.0), Some(120.0), Some(90.0), Some(1.5), None]);
+        assert_eq!(f["outcomes"]["finished"], 2);
+    }
+
+    #[test]
+    fn the_funnel_counts_each_outcome_and_the_check() {
+        let failed = StageTimes {
+            outcome: Some(Outcome::FailedCheck),
+            check_passed: Some(false),
+            ..s(0, None, None, None, None)
+        };
+        let lost = StageTimes {
+            outcome: Some(Outcome::PartnerLost),
+            check_passed: Some(true),
+            ..s(0, Some(1), Some(2), Some(3), Some(4))
+        };
+        let timed = StageTimes { outcome: Some(Outcome::TimedOut), ..s(0, Some(1), None, None, None) };
+        let done = StageTimes { check_passed: Some(true), ..s(0, Some(1), Some(2), Some(3), Some(4)) };
+        let all = [failed, lost, timed, done];
+        let f = funnel(&all.iter().collect::<Vec<_>>());
+        let o = &f["outcomes"];
+        assert_eq!(
+            [&o["finished"], &o["partner-lost"], &o["failed-check"], &o["timed-out"], &o["declined"]],
+            [1, 1, 1, 1, 0]
+        );
+        assert_eq!((f["check"]["passed"].as_u64(), f["check"]["failed"].as_u64()), (Some(2), Some(1)));
     }
 }

@@ -154,6 +154,8 @@ mod tests {
                 "too_many_sessions",
                 "internal",
                 "store_unavailable",
+                "check_required",
+                "session_ended",
             ]
         );
         let mut sorted = names.clone();

@@ -32,6 +32,9 @@ pub fn session_columns(q: &Questionnaire) -> Vec<String> {
     let mut c: Vec<String> = SESSION_COLUMNS_BEFORE.map(String::from).into();
     c.extend(q.columns().iter().cloned());
     c.extend(SESSION_COLUMNS_AFTER.map(String::from));
+    if q.comprehension.is_some() {
+        c.extend(study::questionnaire::CHECK_COLUMNS.map(String::from));
+    }
     c
 }
 
@@ -130,6 +133,18 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
         row.user_agent.clone(),
         if row.pilot { "True" } else { "False" }.to_string(),
     ]);
+    if q.comprehension.is_some() {
+        let c = row.check.as_ref();
+        out.extend([
+            c.map_or_else(|| "0".into(), |c| c.tries.to_string()),
+            match c.and_then(|c| c.passed) {
+                Some(true) => "True".into(),
+                Some(false) => "False".into(),
+                None => String::new(),
+            },
+            c.map_or_else(String::new, |c| c.first_right.to_string()),
+        ]);
+    }
     out
 }
 
@@ -302,12 +317,43 @@ pub async fn bonuses_csv(_: Researcher, State(state): State<Arc<AppState>>) -> R
             if row.finished_ms.is_none() || row.pilot {
                 return true;
             }
-            let cents = rule.cents(row.progress.human_burgers);
+            let cents = rule.cents(row.progress.human_burgers, row.check.as_ref().map_or(0, |c| c.first_right));
             if cents == 0 {
                 return true;
             }
             sink(&csv_line(&[row.participant_id.clone(), study::BonusRule::amount(cents)]))
         })
+    }))
+}
+
+/// The columns of `declines.csv`.
+pub const DECLINE_COLUMNS: [&str; 7] =
+    ["participant_id", "study_id", "session_id", "declined", "completion_code", "pilot", "user_agent"];
+
+/// `GET /api/export/declines.csv`: every participant who declined consent,
+/// in the order they came (no session was made for them).
+pub async fn declines_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
+    let st = Arc::clone(&state);
+    Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "declines.csv", move |db, sink| {
+        let cols: Vec<String> = DECLINE_COLUMNS.iter().map(|s| s.to_string()).collect();
+        if !sink(&csv_line(&cols)) {
+            return Ok(());
+        }
+        for d in db.declines(&st.study.id)? {
+            let line = [
+                d.participant_id,
+                d.platform_study_id.unwrap_or_default(),
+                d.platform_session_id.unwrap_or_default(),
+                study::rows::iso8601(d.created_ms),
+                d.completion_code.unwrap_or_default(),
+                if d.pilot { "True" } else { "False" }.to_string(),
+                d.user_agent,
+            ];
+            if !sink(&csv_line(&line)) {
+                break;
+            }
+        }
+        Ok(())
     }))
 }
 
@@ -381,6 +427,9 @@ pub async fn sessions_json(
                 "answers".into(),
                 row.answers.as_deref().and_then(|a| serde_json::from_str(a).ok()).unwrap_or(Value::Null),
             );
+            if let Some(c) = &row.check {
+                obj.insert("check_answers".into(), serde_json::from_str(&c.answers).unwrap_or(Value::Null));
+            }
             if with_log {
                 match db.log_lines(row.id) {
                     Ok(l) => {

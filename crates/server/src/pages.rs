@@ -211,6 +211,7 @@ pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Resu
         ("steps.csv", "steps.csv (one row per step)"),
         ("sessions.json", "sessions.json"),
         ("questionnaire.toml", "questionnaire.toml (what participants were asked)"),
+        ("declines.csv", "declines.csv (who declined consent)"),
         ("study.sqlite", "study.sqlite (consistent copy of the database)"),
     ] {
         out.push_str(&format!("<button type=\"button\" data-export=\"{file}\">{label}</button> "));

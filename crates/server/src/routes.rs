@@ -81,6 +81,11 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/sessions/{session}/log", get(get_log).post(post_log).fallback(method_not_allowed))
         .route("/sessions/{session}/questionnaire", post(post_questionnaire).fallback(method_not_allowed))
         .route("/sessions/{session}/finish", post(post_finish).fallback(method_not_allowed))
+        .route(
+            "/sessions/{session}/check",
+            get(crate::check::get_check).post(crate::check::post_check).fallback(method_not_allowed),
+        )
+        .route("/declines", post(crate::ending::post_decline).fallback(method_not_allowed))
         .route("/pilot-sessions", delete(delete_pilot_sessions).fallback(method_not_allowed))
         .route("/study", get(study_info))
         .route("/room/socket", get(crate::rooms::socket::room_socket))
@@ -91,6 +96,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/export/sessions.json", get(export::sessions_json))
         .route("/export/questionnaire.toml", get(export::questionnaire_toml))
         .route("/export/bonuses.csv", get(export::bonuses_csv))
+        .route("/export/declines.csv", get(export::declines_csv))
         .route("/export/study.sqlite", get(export::sqlite))
         .route("/researcher/overview", get(pages::overview))
         .route("/researcher/funnel", get(dashboard::get_funnel))

@@ -5,13 +5,15 @@
 //! still fits `query_map`).
 
 use kitchen::Condition;
-use study::rows::{Progress, RoomRow, SessionRow};
+use study::outcome::Outcome;
+use study::rows::{CheckRecord, Progress, RoomRow, SessionRow};
 
 /// The columns of a session row, in [`session_row`]'s order.
 pub(crate) const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
      scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
      collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
-     finished_ms, completion_code, pauses, paused_ms, pilot, started_ms, ended_ms";
+     finished_ms, completion_code, pauses, paused_ms, pilot, started_ms, ended_ms, outcome, outcome_ms, \
+     check_tries, check_passed, check_first_right, check_answers";
 
 /// The columns of a room row (without its seats), in [`room_head`]'s order.
 pub(crate) const ROOM_COLUMNS: &str =
@@ -39,6 +41,10 @@ pub(crate) trait Cells {
     fn opt_text(&self, i: usize) -> Result<Option<String>, Self::Error>;
     /// A condition's stored name.
     fn condition(&self, i: usize) -> Result<Condition, Self::Error>;
+    /// A boolean or `NULL`.
+    fn opt_flag(&self, i: usize) -> Result<Option<bool>, Self::Error>;
+    /// An outcome's stored name or `NULL`.
+    fn opt_outcome(&self, i: usize) -> Result<Option<Outcome>, Self::Error>;
 }
 
 /// A session row from the columns of [`SESSION_COLUMNS`].
@@ -79,6 +85,14 @@ pub(crate) fn session_row<C: Cells>(r: &C) -> Result<SessionRow, C::Error> {
         pilot: r.flag(30)?,
         started_ms: r.opt_int(31)?,
         ended_ms: r.opt_int(32)?,
+        outcome: r.opt_outcome(33)?,
+        outcome_ms: r.opt_int(34)?,
+        check: match r.opt_text(38)? {
+            None => None,
+            Some(answers) => {
+                Some(CheckRecord { tries: r.count(35)?, passed: r.opt_flag(36)?, first_right: r.count(37)?, answers })
+            }
+        },
     })
 }
 

@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 use super::error::StoreError;
 use super::handle::{Snapshot, Store};
 use super::sqlite;
-use study::rows::SessionRow;
+use study::rows::{DeclineRow, SessionRow};
 
 /// What a copy did, per study.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
@@ -38,6 +38,10 @@ pub struct StudyCopy {
     pub present: u64,
     /// SHA-256 over every session's key, row and log, in key order (equal on both sides).
     pub hash: String,
+    /// Declined consents in the source.
+    pub declines: u64,
+    /// Declined consents copied (the others the destination had already).
+    pub declines_copied: u64,
 }
 
 /// What one side holds of a study: per session key, its row's content and
@@ -114,10 +118,12 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
     let reader = from.snapshot(move |snap| {
         no_rooms(snap)?;
         let meta = snap.meta()?;
+        let mut declines = Vec::new();
         for study in snap.studies()? {
             each_log(snap, &study, |row, lines| Ok(tx.blocking_send((row, lines)).is_ok()))?;
+            declines.extend(snap.declines(&study)?);
         }
-        Ok(meta)
+        Ok((meta, declines))
     });
     let writer = async {
         let mut copied: BTreeMap<String, (u64, u64)> = BTreeMap::new();
@@ -129,8 +135,22 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
         }
         Ok::<_, StoreError>(copied)
     };
-    let (meta, copied) = tokio::join!(reader, writer);
-    let (meta, copied) = (meta?, copied?);
+    let (read, copied) = tokio::join!(reader, writer);
+    let ((meta, declines), copied) = (read?, copied?);
+    let mut declines_copied: BTreeMap<String, u64> = BTreeMap::new();
+    let mut declines_seen: BTreeMap<String, u64> = BTreeMap::new();
+    let mut present: BTreeMap<String, Vec<DeclineRow>> = BTreeMap::new();
+    for d in declines {
+        if !present.contains_key(&d.study) {
+            present.insert(d.study.clone(), to.declines(&d.study).await?);
+        }
+        *declines_seen.entry(d.study.clone()).or_default() += 1;
+        let same = |o: &DeclineRow| DeclineRow { id: 0, ..o.clone() } == DeclineRow { id: 0, ..d.clone() };
+        if !present[&d.study].iter().any(same) {
+            *declines_copied.entry(d.study.clone()).or_default() += 1;
+            to.decline(DeclineRow { id: 0, ..d }).await?;
+        }
+    }
     for (k, v) in meta {
         if to.set_meta(&k, &v, false).await? {
             report.meta_copied.push(k);
@@ -159,9 +179,24 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
             }
         }
         let (c, p) = copied.get(study).copied().unwrap_or_default();
+        let declines = declines_seen.get(study).copied().unwrap_or(0);
+        let held = to.declines(study).await?.len() as u64;
+        if held < declines {
+            return Err(StoreError::Corrupt(format!(
+                "study `{study}`: {declines} declined consents in the source, {held} in the copy"
+            )));
+        }
         report.studies.insert(
             study.clone(),
-            StudyCopy { sessions: d.sessions.len() as u64, lines: d.lines, copied: c, present: p, hash: combined(d) },
+            StudyCopy {
+                sessions: d.sessions.len() as u64,
+                lines: d.lines,
+                copied: c,
+                present: p,
+                hash: combined(d),
+                declines,
+                declines_copied: declines_copied.get(study).copied().unwrap_or(0),
+            },
         );
     }
     Ok(report)
@@ -194,6 +229,9 @@ pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(),
     }
     for study in snap.studies()? {
         each_log(snap, &study, |row, lines| sqlite::import(&tx, &row, &lines).map(|_| true))?;
+        for d in snap.declines(&study)? {
+            sqlite::import_decline(&tx, &d)?;
+        }
     }
     tx.commit()?;
     Ok(())

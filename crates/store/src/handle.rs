@@ -4,9 +4,10 @@
 use std::path::Path;
 
 use kitchen::Condition;
+use study::outcome::Outcome;
 use study::rows::{
-    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewRoom, NewSession, RoomAppend, RoomCreated,
-    RoomRow, SessionFilter, SessionRow, StageTimes,
+    Append, Appended, CheckRecord, ConditionCounts, Created, DeclineRow, Durability, LineRef, NewRoom, NewSession,
+    RoomAppend, RoomCreated, RoomRow, SessionFilter, SessionRow, StageTimes,
 };
 
 use super::database::Database;
@@ -63,6 +64,14 @@ impl Snapshot<'_> {
         match self {
             Snapshot::Sqlite(s) => s.for_each_line(study, each),
             Snapshot::Postgres(s) => s.for_each_line(study, each),
+        }
+    }
+
+    /// A study's declined consents, in the order they came.
+    pub fn declines(&self, study: &str) -> Result<Vec<DeclineRow>, StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.declines(study),
+            Snapshot::Postgres(s) => s.declines(study),
         }
     }
 
@@ -163,9 +172,51 @@ impl Store {
         via_writer!(self, save_answers(session, json, now_ms))
     }
 
-    /// Mark finished with `code`; `false` unless it was ended, answered and unfinished.
-    pub async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
-        via_writer!(self, finish(session, code, now_ms))
+    /// Mark finished with `code` (and `partner-lost` as its outcome when a
+    /// partner left); `false` unless it was ended, answered and unfinished.
+    pub async fn finish(
+        &self,
+        session: &str,
+        code: &str,
+        outcome: Option<Outcome>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        via_writer!(self, finish(session, code, outcome, now_ms))
+    }
+
+    /// Store a try of the comprehension check; a failed check
+    /// (`record.passed == Some(false)`) ends the session as `failed-check`
+    /// with `code`. `false` unless the session is there and open.
+    pub async fn save_check(
+        &self,
+        session: &str,
+        record: CheckRecord,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        via_writer!(self, save_check(session, record, code, now_ms))
+    }
+
+    /// End an open session unfinished as `outcome` (timed out) with `code`;
+    /// `false` unless the session is there and open.
+    pub async fn end_as(
+        &self,
+        session: &str,
+        outcome: Outcome,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        via_writer!(self, end_as(session, outcome, code, now_ms))
+    }
+
+    /// Record a participant who declined consent; the row's id.
+    pub async fn decline(&self, row: DeclineRow) -> Result<i64, StoreError> {
+        via_writer!(self, decline(row))
+    }
+
+    /// A study's declined consents, in the order they came.
+    pub async fn declines(&self, study: &str) -> Result<Vec<DeclineRow>, StoreError> {
+        both!(self, s => s.declines(study).await)
     }
 
     /// Delete a session and everything of it; the number of lines removed, `None` if unknown.

@@ -8,7 +8,10 @@
 use tokio::sync::{mpsc, oneshot};
 
 use super::error::StoreError;
-use study::rows::{Append, Appended, Created, NewRoom, NewSession, RoomAppend, RoomCreated, SessionRow};
+use study::outcome::Outcome;
+use study::rows::{
+    Append, Appended, CheckRecord, Created, DeclineRow, NewRoom, NewSession, RoomAppend, RoomCreated, SessionRow,
+};
 
 /// A request of type `R` and its answer of type `A`: filled by the backend
 /// that ran it, sent once the transaction holding it committed.
@@ -43,10 +46,29 @@ pub(super) struct SaveAnswers {
     pub(super) now_ms: i64,
 }
 
-/// The end of a session that has ended and answered, with its code.
+/// The end of a session that has ended and answered, with its code (and
+/// `partner-lost` when a partner left its room).
 pub(super) struct Finish {
     pub(super) session: String,
     pub(super) code: String,
+    pub(super) outcome: Option<Outcome>,
+    pub(super) now_ms: i64,
+}
+
+/// A try of the comprehension check of a session still open; a failed
+/// check (`record.passed == Some(false)`) ends the session with `code`.
+pub(super) struct SaveCheck {
+    pub(super) session: String,
+    pub(super) record: CheckRecord,
+    pub(super) code: Option<String>,
+    pub(super) now_ms: i64,
+}
+
+/// An open session ends unfinished (timed out), with its code if any.
+pub(super) struct EndAs {
+    pub(super) session: String,
+    pub(super) outcome: Outcome,
+    pub(super) code: Option<String>,
     pub(super) now_ms: i64,
 }
 
@@ -87,6 +109,10 @@ pub(super) enum Job {
     Import(Box<Ask<Import, bool>>),
     CreateRoom(Box<Ask<NewRoom, RoomCreated>>),
     AppendRoom(Ask<RoomAppend, Appended>),
+    Check(Box<Ask<SaveCheck, bool>>),
+    EndAs(Ask<EndAs, bool>),
+    /// Declined consent: the new row's id.
+    Decline(Box<Ask<DeclineRow, i64>>),
 }
 
 impl Job {
@@ -103,6 +129,9 @@ impl Job {
             Job::Import(a) => (*a).send(committed),
             Job::CreateRoom(a) => (*a).send(committed),
             Job::AppendRoom(a) => a.send(committed),
+            Job::Check(a) => (*a).send(committed),
+            Job::EndAs(a) => a.send(committed),
+            Job::Decline(a) => (*a).send(committed),
         }
     }
 
@@ -141,8 +170,39 @@ impl Writer {
         self.send(SaveAnswers { session: session.to_string(), json, now_ms }, Job::Answers).await
     }
 
-    pub(super) async fn finish(&self, session: &str, code: &str, now_ms: i64) -> Result<bool, StoreError> {
-        self.send(Finish { session: session.to_string(), code: code.to_string(), now_ms }, Job::Finish).await
+    pub(super) async fn finish(
+        &self,
+        session: &str,
+        code: &str,
+        outcome: Option<Outcome>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        self.send(Finish { session: session.to_string(), code: code.to_string(), outcome, now_ms }, Job::Finish).await
+    }
+
+    pub(super) async fn save_check(
+        &self,
+        session: &str,
+        record: CheckRecord,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        let req = SaveCheck { session: session.to_string(), record, code, now_ms };
+        self.send(req, |a| Job::Check(Box::new(a))).await
+    }
+
+    pub(super) async fn end_as(
+        &self,
+        session: &str,
+        outcome: Outcome,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        self.send(EndAs { session: session.to_string(), outcome, code, now_ms }, Job::EndAs).await
+    }
+
+    pub(super) async fn decline(&self, row: DeclineRow) -> Result<i64, StoreError> {
+        self.send(row, |a| Job::Decline(Box::new(a))).await
     }
 
     pub(super) async fn delete(&self, session: &str) -> Result<Option<u32>, StoreError> {

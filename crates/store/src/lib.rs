@@ -39,8 +39,8 @@ pub use self::postgres::PgStore;
 pub use self::postgres::scratch_database;
 pub use self::sqlite::SqliteStore;
 pub use study::rows::{
-    Append, Appended, ConditionCounts, Created, Durability, LineRef, NewRoom, NewSession, Progress, RoomAppend,
-    RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, SessionStatus, StageTimes,
+    Append, Appended, CheckRecord, ConditionCounts, Created, DeclineRow, Durability, LineRef, NewRoom, NewSession,
+    Progress, RoomAppend, RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, SessionStatus, StageTimes,
 };
 
 #[cfg(test)]

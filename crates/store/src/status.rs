@@ -8,10 +8,13 @@ use study::rows::SessionStatus;
 /// The `WHERE` clause of the sessions of `status`; `cutoff` is the
 /// placeholder of the idle cut-off (`abandoned_before_ms`).
 pub(crate) fn status_clause(status: SessionStatus, cutoff: &str) -> String {
-    let active = format!("finished_ms IS NULL AND last_seen_ms >= {cutoff}");
+    let active = format!("outcome IS NULL AND finished_ms IS NULL AND last_seen_ms >= {cutoff}");
     match status {
-        SessionStatus::Finished => "finished_ms IS NOT NULL".to_string(),
-        SessionStatus::Abandoned => format!("finished_ms IS NULL AND last_seen_ms < {cutoff}"),
+        SessionStatus::Finished => "outcome IS NULL AND finished_ms IS NOT NULL".to_string(),
+        SessionStatus::PartnerLost => "outcome = 'partner-lost'".to_string(),
+        SessionStatus::FailedCheck => "outcome = 'failed-check'".to_string(),
+        SessionStatus::TimedOut => "outcome = 'timed-out'".to_string(),
+        SessionStatus::Abandoned => format!("outcome IS NULL AND finished_ms IS NULL AND last_seen_ms < {cutoff}"),
         SessionStatus::Questionnaire => format!("{active} AND ended = TRUE"),
         SessionStatus::Playing => format!("{active} AND ended = FALSE AND (stored > 0 OR started_ms IS NOT NULL)"),
         SessionStatus::Consented => format!("{active} AND ended = FALSE AND stored = 0 AND started_ms IS NULL"),
@@ -29,7 +32,7 @@ mod tests {
         let conn = rusqlite::Connection::open_in_memory().unwrap();
         conn.execute_batch(
             "CREATE TABLE sessions (id INTEGER PRIMARY KEY, finished_ms INTEGER, last_seen_ms INTEGER NOT NULL, \
-             ended INTEGER NOT NULL, stored INTEGER NOT NULL, started_ms INTEGER)",
+             ended INTEGER NOT NULL, stored INTEGER NOT NULL, started_ms INTEGER, outcome TEXT)",
         )
         .unwrap();
         let mut rows = Vec::new();
@@ -38,7 +41,9 @@ mod tests {
                 for ended in [false, true] {
                     for stored in [0u32, 3] {
                         for started in [None, Some(7)] {
-                            rows.push((finished, last_seen, ended, stored, started));
+                            for outcome in [None, Some("failed-check"), Some("timed-out"), Some("partner-lost")] {
+                                rows.push((finished, last_seen, ended, stored, started, outcome));
+                            }
                         }
                     }
                 }
@@ -46,8 +51,8 @@ mod tests {
         }
         for (i, r) in rows.iter().enumerate() {
             conn.execute(
-                "INSERT INTO sessions VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
-                rusqlite::params![i as i64, r.0, r.1, r.2, r.3, r.4],
+                "INSERT INTO sessions VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+                rusqlite::params![i as i64, r.0, r.1, r.2, r.3, r.4, r.5],
             )
             .unwrap();
         }
@@ -71,6 +76,7 @@ mod tests {
                         ended: r.2,
                         stored: r.3,
                         started_ms: r.4,
+                        outcome: r.5.map(|o| o.parse().unwrap()),
                         ..example_row()
                     };
                     row.session_status(cutoff) == status
@@ -107,6 +113,9 @@ mod tests {
             pilot: false,
             started_ms: None,
             ended_ms: None,
+            outcome: None,
+            outcome_ms: None,
+            check: None,
         }
     }
 }

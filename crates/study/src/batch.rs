@@ -299,6 +299,9 @@ mod tests {
             pilot: false,
             started_ms: None,
             ended_ms: None,
+            outcome: None,
+            outcome_ms: None,
+            check: None,
         };
         let lines = log.to_jsonl().lines().map(str::to_string).collect();
         (row, lines, options)

@@ -57,6 +57,11 @@ pub enum ErrorCode {
     TooManySessions,
     /// 500: an internal error (logged).
     Internal,
+    /// 409: the comprehension check comes before the game.
+    CheckRequired,
+    /// 409: the session has ended without finishing (it failed the
+    /// comprehension check or timed out); the body's `ending` says how.
+    SessionEnded,
     /// 503: the database cannot be reached just now (PostgreSQL restarting,
     /// a network failure); nothing was stored, `Retry-After` says when to
     /// send again.
@@ -65,7 +70,7 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code, in declaration order.
-    pub const ALL: [ErrorCode; 26] = [
+    pub const ALL: [ErrorCode; 28] = [
         ErrorCode::MalformedJson,
         ErrorCode::InvalidBody,
         ErrorCode::UnsupportedMediaType,
@@ -92,6 +97,8 @@ impl ErrorCode {
         ErrorCode::TooManySessions,
         ErrorCode::Internal,
         ErrorCode::StoreUnavailable,
+        ErrorCode::CheckRequired,
+        ErrorCode::SessionEnded,
     ];
 
     /// The stable name sent as `code`.
@@ -123,6 +130,8 @@ impl ErrorCode {
             ErrorCode::TooManySessions => "too_many_sessions",
             ErrorCode::Internal => "internal",
             ErrorCode::StoreUnavailable => "store_unavailable",
+            ErrorCode::CheckRequired => "check_required",
+            ErrorCode::SessionEnded => "session_ended",
         }
     }
 
@@ -150,7 +159,9 @@ impl ErrorCode {
             | ErrorCode::Finished
             | ErrorCode::LogComplete
             | ErrorCode::TablesChanged
-            | ErrorCode::Incomplete => 409,
+            | ErrorCode::Incomplete
+            | ErrorCode::CheckRequired
+            | ErrorCode::SessionEnded => 409,
             ErrorCode::Internal => 500,
             ErrorCode::StoreUnavailable => 503,
         }

@@ -63,6 +63,13 @@ pub struct Study {
     /// `base_path`: the path every page, asset, API route and socket is
     /// served under (`/burger`; `None`: the root).
     pub base_path: Option<String>,
+    /// `[outcomes.NAME]`: the code or redirect of each way a session ends
+    /// other than finishing (finishing is `completion`); an outcome not
+    /// listed ends on a page without a code.
+    pub outcomes: std::collections::BTreeMap<crate::outcome::Outcome, Completion>,
+    /// `time_limit_s`: a session not finished this long after consent ends
+    /// as timed out (`None`: no limit).
+    pub time_limit_s: Option<u32>,
 }
 
 /// Check a base path: `/` then segments of letters, digits and `-._~`,
@@ -91,12 +98,18 @@ pub struct BonusRule {
     pub per_burger_cents: u32,
     /// At most this much in all.
     pub cap_cents: Option<u32>,
+    /// Per comprehension question answered right at the first try.
+    pub per_check_answer_cents: u32,
 }
 
 impl BonusRule {
-    /// The bonus of a participant who made `burgers` burgers, in cents.
-    pub fn cents(&self, burgers: u32) -> u32 {
-        let earned = self.fixed_cents.saturating_add(self.per_burger_cents.saturating_mul(burgers));
+    /// The bonus of a participant who made `burgers` burgers and answered
+    /// `check_right` comprehension questions right at the first try, in cents.
+    pub fn cents(&self, burgers: u32, check_right: u32) -> u32 {
+        let earned = self
+            .fixed_cents
+            .saturating_add(self.per_burger_cents.saturating_mul(burgers))
+            .saturating_add(self.per_check_answer_cents.saturating_mul(check_right));
         self.cap_cents.map_or(earned, |cap| earned.min(cap))
     }
 
@@ -171,10 +184,35 @@ impl Study {
 
     /// Where to send the participant with `code`, if anywhere.
     pub fn redirect(&self, code: &str) -> Option<String> {
-        match &self.completion {
-            Completion::Url { template, .. } => Some(template.replace("{code}", &percent_encode(code))),
-            _ => None,
+        redirect_of(&self.completion, code)
+    }
+
+    /// The code and redirect of `outcome` (finishing: `completion`;
+    /// `None`: the study file gives that outcome none).
+    pub fn completion_for(&self, outcome: crate::outcome::Outcome) -> Option<&Completion> {
+        match outcome {
+            crate::outcome::Outcome::Finished => Some(&self.completion),
+            other => self.outcomes.get(&other),
         }
+    }
+
+    /// The code a session that ends as `outcome` is given (`fresh`: a
+    /// random one, for a code per session), if the outcome has one.
+    pub fn code_for(&self, outcome: crate::outcome::Outcome, fresh: &str) -> Option<String> {
+        Some(match self.completion_for(outcome)? {
+            Completion::Code(c) | Completion::Url { code: Some(c), .. } => c.clone(),
+            _ => fresh.to_string(),
+        })
+    }
+
+    /// Where a participant whose session ended as `outcome` with `code` is sent, if anywhere.
+    pub fn redirect_for(&self, outcome: crate::outcome::Outcome, code: &str) -> Option<String> {
+        redirect_of(self.completion_for(outcome)?, code)
+    }
+
+    /// Whether a session created at `created_ms` is past the time limit at `now_ms`.
+    pub fn timed_out(&self, created_ms: i64, now_ms: i64) -> bool {
+        self.time_limit_s.is_some_and(|l| now_ms >= created_ms + l as i64 * 1000)
     }
 
     /// The consent text as HTML; raw HTML in the Markdown is shown as text,
@@ -229,6 +267,13 @@ impl Study {
     }
 }
 
+fn redirect_of(completion: &Completion, code: &str) -> Option<String> {
+    match completion {
+        Completion::Url { template, .. } => Some(template.replace("{code}", &percent_encode(code))),
+        _ => None,
+    }
+}
+
 fn percent_encode(s: &str) -> String {
     let mut out = String::new();
     for b in s.bytes() {
@@ -268,6 +313,15 @@ struct Raw {
     bonus: Option<Spanned<RawBonus>>,
     trusted_proxies: Option<Vec<Spanned<String>>>,
     base_path: Option<Spanned<String>>,
+    outcomes: Option<std::collections::BTreeMap<Spanned<String>, Spanned<RawEnding>>>,
+    time_limit_s: Option<Spanned<i64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEnding {
+    code: Option<Spanned<String>>,
+    url: Option<Spanned<String>>,
 }
 
 #[derive(Deserialize)]
@@ -276,6 +330,7 @@ struct RawBonus {
     fixed: Option<Spanned<f64>>,
     per_burger: Option<Spanned<f64>>,
     cap: Option<Spanned<f64>>,
+    per_check_answer: Option<Spanned<f64>>,
 }
 
 /// An amount of money in the study file as cents: from 0 to 1000, at most two decimals.
@@ -296,9 +351,10 @@ fn bonus_of(raw: &Raw) -> Result<Option<BonusRule>, ScenarioError> {
         fixed_cents: cents(&r.fixed, "bonus.fixed")?.unwrap_or(0),
         per_burger_cents: cents(&r.per_burger, "bonus.per_burger")?.unwrap_or(0),
         cap_cents: cents(&r.cap, "bonus.cap")?,
+        per_check_answer_cents: cents(&r.per_check_answer, "bonus.per_check_answer")?.unwrap_or(0),
     };
-    if rule.fixed_cents == 0 && rule.per_burger_cents == 0 {
-        return Err(at(&b.span(), "`[bonus]` needs `fixed` or `per_burger` above 0".into()));
+    if rule.fixed_cents == 0 && rule.per_burger_cents == 0 && rule.per_check_answer_cents == 0 {
+        return Err(at(&b.span(), "`[bonus]` needs `fixed`, `per_burger` or `per_check_answer` above 0".into()));
     }
     Ok(Some(rule))
 }
@@ -394,6 +450,17 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         check_base_path(b.get_ref()).map_err(|e| at(&b.span(), format!("`base_path`: {e}")))?;
     }
     let base_path = raw.base_path.as_ref().map(|b| b.get_ref().clone());
+    let time_limit_s = match &raw.time_limit_s {
+        Some(t) if *t.get_ref() < duration_s + 60 || *t.get_ref() > 86_400 => {
+            return Err(at(
+                &t.span(),
+                "`time_limit_s` must be at least `duration_s` plus 60 seconds and at most a day".into(),
+            ));
+        }
+        Some(t) => Some(*t.get_ref() as u32),
+        None => None,
+    };
+    let outcomes = outcomes_of(&raw)?;
     let mut trusted_proxies = crate::proxies::TrustedProxies::default();
     for entry in raw.trusted_proxies.iter().flatten() {
         let one = crate::proxies::TrustedProxies::parse([entry.get_ref().as_str()])
@@ -420,6 +487,8 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         bonus,
         trusted_proxies,
         base_path,
+        outcomes,
+        time_limit_s,
     })
 }
 
@@ -458,30 +527,70 @@ fn conditions_of(raw: &Raw) -> Result<Vec<Condition>, ScenarioError> {
 /// Where a participant goes at the end: a redirect with the code, one code
 /// for everyone, or a code per session.
 fn completion_of(raw: &Raw) -> Result<Completion, ScenarioError> {
-    let code = match &raw.completion_code {
+    ending_of(&raw.completion_code, &raw.completion_url, "completion_code", "completion_url")
+}
+
+/// The `[outcomes.NAME]` tables: each a known outcome other than finishing,
+/// with a `code`, a `url` or both.
+fn outcomes_of(raw: &Raw) -> Result<std::collections::BTreeMap<crate::outcome::Outcome, Completion>, ScenarioError> {
+    use crate::outcome::Outcome;
+    let mut out = std::collections::BTreeMap::new();
+    for (name, ending) in raw.outcomes.iter().flatten() {
+        let outcome: Outcome = name.get_ref().parse().map_err(|e| at(&name.span(), format!("`[outcomes]`: {e}")))?;
+        if outcome == Outcome::Finished {
+            return Err(at(
+                &name.span(),
+                "finishing's code and redirect are `completion_code` and `completion_url`".into(),
+            ));
+        }
+        let e = ending.get_ref();
+        if e.code.is_none() && e.url.is_none() {
+            return Err(at(&ending.span(), format!("`[outcomes.{outcome}]` needs a `code`, a `url` or both")));
+        }
+        out.insert(outcome, ending_of(&e.code, &e.url, "code", "url")?);
+    }
+    if out.contains_key(&Outcome::TimedOut) && raw.time_limit_s.is_none() {
+        let (name, _) = raw.outcomes.iter().flatten().find(|(n, _)| n.get_ref() == "timed-out").expect("listed");
+        return Err(at(&name.span(), "`[outcomes.timed-out]` is for a study with `time_limit_s`".into()));
+    }
+    if out.contains_key(&Outcome::PartnerLost) && raw.humans.as_ref().is_none_or(|h| *h.get_ref() < 2) {
+        let (name, _) = raw.outcomes.iter().flatten().find(|(n, _)| n.get_ref() == "partner-lost").expect("listed");
+        return Err(at(&name.span(), "`[outcomes.partner-lost]` is for studies with `humans` of 2 or more".into()));
+    }
+    Ok(out)
+}
+
+/// A code and a redirect template (either may be missing).
+fn ending_of(
+    code: &Option<Spanned<String>>,
+    url: &Option<Spanned<String>>,
+    code_key: &str,
+    url_key: &str,
+) -> Result<Completion, ScenarioError> {
+    let code = match code {
         Some(c) => {
             let t = c.get_ref();
             if t.is_empty() || t.len() > 64 || !t.chars().all(|c| c.is_ascii_graphic()) {
-                return Err(at(&c.span(), "`completion_code` must be 1 to 64 printable ASCII characters".into()));
+                return Err(at(&c.span(), format!("`{code_key}` must be 1 to 64 printable ASCII characters")));
             }
             Some(t.clone())
         }
         None => None,
     };
-    Ok(match &raw.completion_url {
+    Ok(match url {
         Some(u) => {
             let t = u.get_ref();
             if !(t.starts_with("https://") || t.starts_with("http://")) {
-                return Err(at(&u.span(), "`completion_url` must start with https:// or http://".into()));
+                return Err(at(&u.span(), format!("`{url_key}` must start with https:// or http://")));
             }
             if !t.contains("{code}") {
                 return Err(at(
                     &u.span(),
-                    "`completion_url` must contain `{code}` where the completion code goes".into(),
+                    format!("`{url_key}` must contain `{{code}}` where the completion code goes"),
                 ));
             }
             if t.chars().any(|c| c.is_whitespace() || c == '"' || c == '<' || c == '>') {
-                return Err(at(&u.span(), "`completion_url` contains a space, quote or angle bracket".into()));
+                return Err(at(&u.span(), format!("`{url_key}` contains a space, quote or angle bracket")));
             }
             Completion::Url { template: t.clone(), code }
         }
@@ -593,14 +702,17 @@ consent = "I agree to **take part**. <script>x</script>"
         let src = format!("{OK}[bonus]\nfixed = 0.5\nper_burger = 0.15\ncap = 1.25\n");
         let b = parse_study(&src, Path::new(".")).unwrap().bonus.expect("a rule");
         assert_eq!((b.fixed_cents, b.per_burger_cents, b.cap_cents), (50, 15, Some(125)));
-        assert_eq!([0, 1, 5, 6, 100].map(|n| b.cents(n)), [50, 65, 125, 125, 125]);
-        assert_eq!(BonusRule::amount(b.cents(1)), "0.65");
+        assert_eq!([0, 1, 5, 6, 100].map(|n| b.cents(n, 0)), [50, 65, 125, 125, 125]);
+        assert_eq!(BonusRule::amount(b.cents(1, 0)), "0.65");
+        let src = format!("{OK}[bonus]\nper_check_answer = 0.1\n");
+        let c = parse_study(&src, Path::new(".")).unwrap().bonus.expect("a rule");
+        assert_eq!([c.cents(3, 0), c.cents(3, 2)], [0, 20], "per question right at the first try");
         assert_eq!(BonusRule::amount(7), "0.07");
         assert!(parse_study(OK, Path::new(".")).unwrap().bonus.is_none());
         for (bad, want) in [
             ("per_burger = 0.125", "`bonus.per_burger` must be an amount from 0 to 1000 with at most two decimals"),
             ("per_burger = -1.0", "`bonus.per_burger` must be an amount"),
-            ("cap = 1.0", "`[bonus]` needs `fixed` or `per_burger` above 0"),
+            ("cap = 1.0", "`[bonus]` needs `fixed`, `per_burger` or `per_check_answer` above 0"),
             ("per_burgers = 1.0", "unknown field `per_burgers`"),
         ] {
             let src = format!("{OK}[bonus]\n{bad}\n");
@@ -637,6 +749,41 @@ consent = "I agree to **take part**. <script>x</script>"
         let e = parse_study(&src, Path::new(".")).unwrap_err();
         assert!(e.message.starts_with("`base_path`: the base path `/burger/` must start with `/`"), "{}", e.message);
         assert_eq!(e.line_column(&src).0, 10);
+    }
+
+    #[test]
+    fn each_outcome_has_its_own_code_or_redirect_and_mistakes_are_refused_where_they_are() {
+        use crate::outcome::Outcome;
+        let src = format!(
+            "{OK}time_limit_s = 3600\n[outcomes.declined]\ncode = \"NOPE\"\n\
+             [outcomes.failed-check]\nurl = \"https://app.example/x?cc={{code}}\"\n\
+             [outcomes.timed-out]\ncode = \"LATE\"\nurl = \"https://app.example/late?cc={{code}}\"\n"
+        );
+        let s = parse_study(&src, Path::new(".")).unwrap();
+        assert_eq!(s.time_limit_s, Some(3600));
+        assert_eq!(s.code_for(Outcome::Declined, "fresh").as_deref(), Some("NOPE"));
+        assert_eq!(s.redirect_for(Outcome::Declined, "NOPE"), None);
+        assert_eq!(s.code_for(Outcome::FailedCheck, "F1").as_deref(), Some("F1"), "a code per session");
+        assert_eq!(s.redirect_for(Outcome::FailedCheck, "F1").as_deref(), Some("https://app.example/x?cc=F1"));
+        assert_eq!(s.redirect_for(Outcome::TimedOut, "LATE").as_deref(), Some("https://app.example/late?cc=LATE"));
+        assert_eq!(s.code_for(Outcome::PartnerLost, "x"), None, "not given: no code");
+        assert_eq!(s.code_for(Outcome::Finished, "x").as_deref(), Some("C0DE"));
+        assert!(s.timed_out(0, 3_600_000) && !s.timed_out(0, 3_599_999));
+        assert!(!parse_study(OK, Path::new(".")).unwrap().timed_out(0, i64::MAX / 2), "no limit");
+        for (extra, line, want) in [
+            ("[outcomes.done]\ncode = \"X\"\n", 10, "unknown outcome `done`"),
+            ("[outcomes.finished]\ncode = \"X\"\n", 10, "`completion_code` and `completion_url`"),
+            ("[outcomes.declined]\n", 10, "needs a `code`, a `url` or both"),
+            ("[outcomes.declined]\nurl = \"https://x.example/\"\n", 11, "`url` must contain `{code}`"),
+            ("[outcomes.timed-out]\ncode = \"X\"\n", 10, "for a study with `time_limit_s`"),
+            ("[outcomes.partner-lost]\ncode = \"X\"\n", 10, "`humans` of 2 or more"),
+            ("time_limit_s = 150\n", 10, "at least `duration_s` plus 60"),
+        ] {
+            let src = format!("{OK}{extra}");
+            let e = parse_study(&src, Path::new(".")).unwrap_err();
+            assert!(e.message.contains(want), "{extra}: {}", e.message);
+            assert_eq!(e.line_column(&src).0, line, "{extra}: {}", e.message);
+        }
     }
 
     /// Regression: the consent page showed the study's title twice.

@@ -19,8 +19,10 @@
 
 pub mod batch;
 pub mod codes;
+pub mod comprehension;
 pub mod file;
 pub mod ids;
+pub mod outcome;
 pub mod proxies;
 pub mod questionnaire;
 pub mod rows;

@@ -63,6 +63,50 @@ pub struct SessionRow {
     pub started_ms: Option<i64>,
     /// When the end line was stored (the game finished).
     pub ended_ms: Option<i64>,
+    /// How the session ended when it did not simply finish: failed the
+    /// check, timed out (both unfinished), or partner lost (finished).
+    pub outcome: Option<crate::outcome::Outcome>,
+    /// When `outcome` was recorded.
+    pub outcome_ms: Option<i64>,
+    /// The comprehension check, if the study has one and it was tried.
+    pub check: Option<CheckRecord>,
+}
+
+/// A participant who declined consent (no session is made for them).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeclineRow {
+    /// Row id (internal; 0 for a new one).
+    pub id: i64,
+    /// Study id.
+    pub study: String,
+    /// Participant id.
+    pub participant_id: String,
+    /// Platform `STUDY_ID`.
+    pub platform_study_id: Option<String>,
+    /// Platform `SESSION_ID`.
+    pub platform_session_id: Option<String>,
+    /// The browser's user agent.
+    pub user_agent: String,
+    /// When (Unix ms).
+    pub created_ms: i64,
+    /// From a pilot link.
+    pub pilot: bool,
+    /// The code given out (the study file's `[outcomes.declined]`), if any.
+    pub completion_code: Option<String>,
+}
+
+/// A session's comprehension check as stored.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckRecord {
+    /// Tries made.
+    pub tries: u32,
+    /// Passed (`Some(true)`), failed with no tries left (`Some(false)`), or
+    /// still trying (`None`).
+    pub passed: Option<bool>,
+    /// Questions answered right at the first try.
+    pub first_right: u32,
+    /// The last try's answers (JSON object: question id to option index).
+    pub answers: String,
 }
 
 /// What replaying the stored log gives (the per-participant result).
@@ -363,6 +407,12 @@ pub struct ConditionCounts {
     pub abandoned: u32,
     /// Pilot sessions (not in the counts above).
     pub pilot: u32,
+    /// Failed the comprehension check.
+    pub failed_check: u32,
+    /// Timed out.
+    pub timed_out: u32,
+    /// Finished with a partner lost (also in `finished`).
+    pub partner_lost: u32,
 }
 
 /// One stored log line with its session's identity.
@@ -403,6 +453,10 @@ pub struct StageTimes {
     pub ended: bool,
     /// Answers are stored.
     pub answered: bool,
+    /// How it ended, when not simply finished.
+    pub outcome: Option<crate::outcome::Outcome>,
+    /// The comprehension check passed (`Some(true)`), failed, or not taken.
+    pub check_passed: Option<bool>,
 }
 
 /// Where a session stands, for people (the researcher's list and the
@@ -419,15 +473,24 @@ pub enum SessionStatus {
     Playing,
     /// Consented, no log yet.
     Consented,
+    /// Used up the comprehension check's tries.
+    FailedCheck,
+    /// Past the study's time limit before finishing.
+    TimedOut,
+    /// Finished, but a partner left the room and a bot took the seat.
+    PartnerLost,
 }
 
 impl SessionStatus {
     /// Every status, in the order the researcher's page lists them.
-    pub const ALL: [SessionStatus; 5] = [
+    pub const ALL: [SessionStatus; 8] = [
         SessionStatus::Consented,
         SessionStatus::Playing,
         SessionStatus::Questionnaire,
         SessionStatus::Finished,
+        SessionStatus::PartnerLost,
+        SessionStatus::FailedCheck,
+        SessionStatus::TimedOut,
         SessionStatus::Abandoned,
     ];
 
@@ -439,6 +502,9 @@ impl SessionStatus {
             SessionStatus::Questionnaire => "questionnaire",
             SessionStatus::Playing => "playing",
             SessionStatus::Consented => "consented",
+            SessionStatus::FailedCheck => "failed-check",
+            SessionStatus::TimedOut => "timed-out",
+            SessionStatus::PartnerLost => "partner-lost",
         }
     }
 }
@@ -480,6 +546,13 @@ impl SessionRow {
     /// [`SessionRow::status`] as the type (the store's SQL filters by the
     /// same rule: `store`'s `status_clause`).
     pub fn session_status(&self, abandoned_before_ms: i64) -> SessionStatus {
+        use crate::outcome::Outcome;
+        match self.outcome {
+            Some(Outcome::FailedCheck) => return SessionStatus::FailedCheck,
+            Some(Outcome::TimedOut) => return SessionStatus::TimedOut,
+            Some(Outcome::PartnerLost) => return SessionStatus::PartnerLost,
+            Some(Outcome::Finished | Outcome::Declined) | None => {}
+        }
         if self.finished_ms.is_some() {
             SessionStatus::Finished
         } else if self.last_seen_ms < abandoned_before_ms {

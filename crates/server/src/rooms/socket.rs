@@ -56,6 +56,13 @@ pub async fn room_socket(
     if row.finished_ms.is_some() {
         return Err(AppError::new(ErrorCode::Finished, "this session has finished"));
     }
+    if let Some(ending) = crate::ending::ended_early(&state, &row) {
+        return Err(AppError::new(ErrorCode::SessionEnded, "the session has ended")
+            .with(serde_json::json!({ "ending": ending })));
+    }
+    if crate::check::check_pending(&state, &row) {
+        return Err(AppError::new(ErrorCode::CheckRequired, "the comprehension check comes before the game"));
+    }
     Ok(ws.max_message_size(MAX_FRAME).max_frame_size(MAX_FRAME).on_upgrade(move |s| run(rooms, row, s)))
 }
 

@@ -9,6 +9,7 @@ mod dashboard;
 mod exports;
 mod hardening;
 mod instances;
+mod outcomes;
 mod questionnaires;
 mod retries;
 mod rooms;

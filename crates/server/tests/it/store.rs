@@ -315,12 +315,12 @@ async fn many_sessions_appended_at_once_each_get_their_own_answer(f: Fresh) {
 
 async fn answers_finishing_and_withdrawal(f: Fresh) {
     let row = created(&f.store, new_session("p", 0)).await;
-    assert!(!f.store.finish(&row.session, "C", 10).await.unwrap(), "not ended, not answered");
+    assert!(!f.store.finish(&row.session, "C", None, 10).await.unwrap(), "not ended, not answered");
     f.store.append(append(&row, 0, lines(0, 2, "a"), true)).await.unwrap();
-    assert!(!f.store.finish(&row.session, "C", 10).await.unwrap(), "not answered");
+    assert!(!f.store.finish(&row.session, "C", None, 10).await.unwrap(), "not answered");
     assert!(f.store.save_answers(&row.session, "{\"q\":1}".into(), 20).await.unwrap());
-    assert!(f.store.finish(&row.session, "CODE-1", 30).await.unwrap());
-    assert!(!f.store.finish(&row.session, "CODE-2", 40).await.unwrap(), "finished once");
+    assert!(f.store.finish(&row.session, "CODE-1", None, 30).await.unwrap());
+    assert!(!f.store.finish(&row.session, "CODE-2", None, 40).await.unwrap(), "finished once");
     assert!(!f.store.save_answers(&row.session, "{}".into(), 50).await.unwrap(), "answers are final");
     let at = f.store.session(&row.session).await.unwrap().unwrap();
     assert_eq!(
@@ -356,7 +356,7 @@ async fn counts_stage_times_and_pages_agree(f: Fresh) {
         }
         if i % 3 == 2 && i < 8 {
             f.store.save_answers(&r.session, "{}".into(), 3_000).await.unwrap();
-            f.store.finish(&r.session, "C", 3_001).await.unwrap();
+            f.store.finish(&r.session, "C", None, 3_001).await.unwrap();
         }
     }
     let counts = f.store.counts("s", 2_001).await.unwrap();
@@ -473,7 +473,7 @@ async fn some_study(store: &Store) {
             store.save_answers(&r.session, format!("{{\"i\":{i}}}"), 9).await.unwrap();
         }
         if i == 0 {
-            store.finish(&r.session, "CODE", 10).await.unwrap();
+            store.finish(&r.session, "CODE", None, 10).await.unwrap();
         }
     }
     let other = NewSession { study: "other".into(), ..new_session("x", 0) };
@@ -627,8 +627,8 @@ async fn the_backends_agree_on_random_operation_sequences() {
                     assert_eq!(x, b.store.save_answers(&key, json, now).await.unwrap(), "{ctx}");
                 }
                 70..=79 => {
-                    let x = a.store.finish(&key, "CODE", now).await.unwrap();
-                    assert_eq!(x, b.store.finish(&key, "CODE", now).await.unwrap(), "{ctx}");
+                    let x = a.store.finish(&key, "CODE", None, now).await.unwrap();
+                    assert_eq!(x, b.store.finish(&key, "CODE", None, now).await.unwrap(), "{ctx}");
                 }
                 80..=83 => {
                     let x = a.store.delete(&key).await.unwrap();

@@ -51,4 +51,11 @@ impl Cells for Row {
     fn condition(&self, i: usize) -> Result<Condition, StoreError> {
         condition(self.try_get(i)?)
     }
+    fn opt_flag(&self, i: usize) -> Result<Option<bool>, StoreError> {
+        Ok(self.try_get(i)?)
+    }
+    fn opt_outcome(&self, i: usize) -> Result<Option<study::outcome::Outcome>, StoreError> {
+        let s: Option<String> = self.try_get(i)?;
+        s.map(|s| s.parse().map_err(StoreError::Corrupt)).transpose()
+    }
 }

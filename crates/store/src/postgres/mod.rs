@@ -29,9 +29,9 @@ use self::decode::{Param, condition, session_row, u32_of};
 pub use self::schema::scratch_database;
 use self::schema::{connect, migrate};
 use super::jobs::Writer;
-use crate::columns::SESSION_COLUMNS;
+use crate::columns::{Cells, SESSION_COLUMNS};
 use crate::error::StoreError;
-use study::rows::{ConditionCounts, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
+use study::rows::{ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
 
 /// Read connections per instance.
 const POOL_SIZE: usize = 8;
@@ -124,7 +124,7 @@ impl PgSnap<'_> {
     /// The ids of every study with sessions, in order.
     pub fn studies(&self) -> Result<Vec<String>, StoreError> {
         let mut out = Vec::new();
-        self.each_row("SELECT DISTINCT study FROM sessions ORDER BY study", &[], |r| {
+        self.each_row("SELECT study FROM sessions UNION SELECT study FROM declines ORDER BY 1", &[], |r| {
             out.push(r.try_get(0)?);
             Ok(true)
         })?;
@@ -141,6 +141,16 @@ impl PgSnap<'_> {
         self.rt.block_on(rooms::room_lines(&**self.tx, rid))
     }
 
+    /// A study's declined consents, in the order they came.
+    pub fn declines(&self, study: &str) -> Result<Vec<DeclineRow>, StoreError> {
+        let mut out = Vec::new();
+        self.each_row(DECLINES, &[&study], |r| {
+            out.push(decline_row(r)?);
+            Ok(true)
+        })?;
+        Ok(out)
+    }
+
     /// Every metadata key and value, in key order.
     pub fn meta(&self) -> Result<Vec<(String, String)>, StoreError> {
         let mut out = Vec::new();
@@ -150,6 +160,23 @@ impl PgSnap<'_> {
         })?;
         Ok(out)
     }
+}
+
+const DECLINES: &str = "SELECT id, study, participant_id, platform_study_id, platform_session_id, user_agent, \
+     created_ms, pilot, completion_code FROM declines WHERE study = $1 ORDER BY id";
+
+fn decline_row(r: &tokio_postgres::Row) -> Result<DeclineRow, StoreError> {
+    Ok(DeclineRow {
+        id: r.try_get(0)?,
+        study: r.try_get(1)?,
+        participant_id: r.try_get(2)?,
+        platform_study_id: r.try_get(3)?,
+        platform_session_id: r.try_get(4)?,
+        user_agent: r.try_get(5)?,
+        created_ms: r.try_get(6)?,
+        pilot: r.try_get(7)?,
+        completion_code: r.try_get(8)?,
+    })
 }
 
 impl PgStore {
@@ -227,6 +254,13 @@ impl PgStore {
         Ok(c.query(&stmt, &[&session, &from, &to]).await?.iter().map(|r| r.try_get(0)).collect::<Result<_, _>>()?)
     }
 
+    /// A study's declined consents, in the order they came.
+    pub async fn declines(&self, study: &str) -> Result<Vec<DeclineRow>, StoreError> {
+        let c = self.pool.get().await?;
+        let stmt = c.prepare_cached(DECLINES).await?;
+        c.query(&stmt, &[&study]).await?.iter().map(decline_row).collect()
+    }
+
     /// Counts per condition of a study.
     pub async fn counts(
         &self,
@@ -238,8 +272,12 @@ impl PgStore {
             .prepare_cached(
                 "SELECT condition, COUNT(*) FILTER (WHERE NOT pilot)::INTEGER, \
                  COUNT(*) FILTER (WHERE NOT pilot AND finished_ms IS NOT NULL)::INTEGER, \
-                 COUNT(*) FILTER (WHERE NOT pilot AND finished_ms IS NULL AND last_seen_ms < $2)::INTEGER, \
-                 COUNT(*) FILTER (WHERE pilot)::INTEGER FROM sessions \
+                 COUNT(*) FILTER (WHERE NOT pilot AND finished_ms IS NULL AND outcome IS NULL \
+                 AND last_seen_ms < $2)::INTEGER, \
+                 COUNT(*) FILTER (WHERE pilot)::INTEGER, \
+                 COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'failed-check')::INTEGER, \
+                 COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'timed-out')::INTEGER, \
+                 COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'partner-lost')::INTEGER FROM sessions \
                  WHERE study = $1 GROUP BY condition ORDER BY condition",
             )
             .await?;
@@ -254,6 +292,9 @@ impl PgStore {
                         finished: u32_of(r.try_get(2)?),
                         abandoned: u32_of(r.try_get(3)?),
                         pilot: u32_of(r.try_get(4)?),
+                        failed_check: u32_of(r.try_get(5)?),
+                        timed_out: u32_of(r.try_get(6)?),
+                        partner_lost: u32_of(r.try_get(7)?),
                     },
                 ))
             })
@@ -266,7 +307,8 @@ impl PgStore {
         let stmt = c
             .prepare_cached(
                 "SELECT condition, created_ms, started_ms, ended_ms, answers_ms, finished_ms, stored, ended, \
-                 answers IS NOT NULL FROM sessions WHERE study = $1 AND NOT pilot ORDER BY created_ms, session",
+                 answers IS NOT NULL, outcome, check_passed FROM sessions WHERE study = $1 AND NOT pilot \
+                 ORDER BY created_ms, session",
             )
             .await?;
         c.query(&stmt, &[&study])
@@ -283,6 +325,8 @@ impl PgStore {
                     started: r.try_get::<_, i32>(6)? > 0,
                     ended: r.try_get(7)?,
                     answered: r.try_get(8)?,
+                    outcome: r.opt_outcome(9)?,
+                    check_passed: r.try_get(10)?,
                 })
             })
             .collect()

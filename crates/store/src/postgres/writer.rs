@@ -49,7 +49,8 @@ impl Stmts {
             counts: c
                 .prepare(
                     "SELECT condition, COUNT(*)::INTEGER FROM sessions WHERE study = $1 AND NOT pilot \
-                     AND (finished_ms IS NOT NULL OR (last_seen_ms >= $2 AND (stored > 1 OR created_ms >= $3))) \
+                     AND (finished_ms IS NOT NULL OR (outcome IS NULL AND last_seen_ms >= $2 \
+                     AND (stored > 1 OR created_ms >= $3))) \
                      GROUP BY condition",
                 )
                 .await?,
@@ -97,8 +98,10 @@ impl Stmts {
                 .await?,
             finish: c
                 .prepare(
-                    "UPDATE sessions SET finished_ms = $3, completion_code = $2, last_seen_ms = $3 \
-                     WHERE session = $1 AND finished_ms IS NULL AND ended AND answers IS NOT NULL",
+                    "UPDATE sessions SET finished_ms = $3, completion_code = $2, last_seen_ms = $3, outcome = $4, \
+                     outcome_ms = CASE WHEN $4::TEXT IS NULL THEN NULL ELSE $3 END \
+                     WHERE session = $1 AND finished_ms IS NULL AND outcome IS NULL AND ended \
+                     AND answers IS NOT NULL",
                 )
                 .await?,
         })
@@ -121,7 +124,12 @@ async fn import(
         return Ok(false);
     }
     let p = &row.progress;
-    let params: [Param<'_>; 32] = [
+    let outcome = row.outcome.map(|o| o.name());
+    let check_tries = row.check.as_ref().map_or(0, |c| c.tries as i32);
+    let check_passed = row.check.as_ref().and_then(|c| c.passed);
+    let check_first_right = row.check.as_ref().map_or(0, |c| c.first_right as i32);
+    let check_answers = row.check.as_ref().map(|c| c.answers.as_str());
+    let params: [Param<'_>; 38] = [
         &row.session,
         &row.study,
         &row.participant_id,
@@ -154,8 +162,14 @@ async fn import(
         &row.pilot,
         &row.started_ms,
         &row.ended_ms,
+        &outcome,
+        &row.outcome_ms,
+        &check_tries,
+        &check_passed,
+        &check_first_right,
+        &check_answers,
     ];
-    let placeholders: Vec<String> = (1..=32).map(|i| format!("${i}")).collect();
+    let placeholders: Vec<String> = (1..=38).map(|i| format!("${i}")).collect();
     let sid: i64 = c
         .query_one(
             &format!(
@@ -188,8 +202,67 @@ async fn exec(tx: &Transaction<'_>, st: &Stmts, job: &mut Job) -> Result<(), Sto
         }
         Job::Finish(a) => {
             let r = &a.req;
-            let n = tx.execute(&st.finish, &[&r.session, &r.code, &r.now_ms]).await?;
+            let outcome = r.outcome.map(|o| o.name());
+            let n = tx.execute(&st.finish, &[&r.session, &r.code, &r.now_ms, &outcome]).await?;
             a.set(n == 1);
+        }
+        Job::Check(a) => {
+            let r = &a.req;
+            let failed = r.record.passed == Some(false);
+            let n = tx
+                .execute(
+                    "UPDATE sessions SET check_tries = $2, check_passed = $3, check_first_right = $4, \
+                     check_answers = $5, last_seen_ms = $6, \
+                     outcome = CASE WHEN $7 THEN 'failed-check' ELSE NULL END, \
+                     outcome_ms = CASE WHEN $7 THEN $6 ELSE NULL END, \
+                     completion_code = CASE WHEN $7 THEN $8 ELSE NULL END \
+                     WHERE session = $1 AND finished_ms IS NULL AND outcome IS NULL",
+                    &[
+                        &r.session,
+                        &(r.record.tries as i32),
+                        &r.record.passed,
+                        &(r.record.first_right as i32),
+                        &r.record.answers,
+                        &r.now_ms,
+                        &failed,
+                        &r.code,
+                    ],
+                )
+                .await?;
+            a.set(n == 1);
+        }
+        Job::EndAs(a) => {
+            let r = &a.req;
+            let n = tx
+                .execute(
+                    "UPDATE sessions SET outcome = $2, outcome_ms = $3, completion_code = $4, last_seen_ms = $3 \
+                     WHERE session = $1 AND finished_ms IS NULL AND outcome IS NULL",
+                    &[&r.session, &r.outcome.name(), &r.now_ms, &r.code],
+                )
+                .await?;
+            a.set(n == 1);
+        }
+        Job::Decline(a) => {
+            let r = &a.req;
+            let id: i64 = tx
+                .query_one(
+                    "INSERT INTO declines (study, participant_id, platform_study_id, platform_session_id, \
+                     user_agent, created_ms, pilot, completion_code) VALUES ($1, $2, $3, $4, $5, $6, $7, $8) \
+                     RETURNING id",
+                    &[
+                        &r.study,
+                        &r.participant_id,
+                        &r.platform_study_id,
+                        &r.platform_session_id,
+                        &r.user_agent,
+                        &r.created_ms,
+                        &r.pilot,
+                        &r.completion_code,
+                    ],
+                )
+                .await?
+                .try_get(0)?;
+            a.set(id);
         }
         Job::Delete(a) => {
             let s = &a.req.session;

@@ -43,6 +43,19 @@ impl Cells for Row<'_> {
     fn condition(&self, i: usize) -> rusqlite::Result<Condition> {
         condition(self.get(i)?)
     }
+    fn opt_flag(&self, i: usize) -> rusqlite::Result<Option<bool>> {
+        self.get(i)
+    }
+    fn opt_outcome(&self, i: usize) -> rusqlite::Result<Option<study::outcome::Outcome>> {
+        let Some(s) = self.get::<_, Option<String>>(i)? else { return Ok(None) };
+        s.parse().map(Some).map_err(|e: String| {
+            rusqlite::Error::FromSqlConversionFailure(
+                i,
+                rusqlite::types::Type::Text,
+                Box::new(std::io::Error::other(e)),
+            )
+        })
+    }
 }
 
 /// A session row from the columns of `SESSION_COLUMNS` (for `query_map`).

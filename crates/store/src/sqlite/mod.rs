@@ -15,21 +15,22 @@ use kitchen::Condition;
 use rusqlite::{Connection, OptionalExtension, params};
 
 use self::decode::{condition, get_session, session_row};
-pub(crate) use self::writer::import;
 use self::writer::run_writer;
+pub(crate) use self::writer::{import, import_decline};
 use super::error::StoreError;
 use super::jobs::Writer;
-use crate::columns::SESSION_COLUMNS;
-use study::rows::{ConditionCounts, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
+use crate::columns::{Cells, SESSION_COLUMNS};
+use study::rows::{ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 5] = [
+const MIGRATIONS: [&str; 6] = [
     include_str!("../../migrations/sqlite/0001_init.sql"),
     include_str!("../../migrations/sqlite/0002_pauses.sql"),
     include_str!("../../migrations/sqlite/0003_pilot.sql"),
     include_str!("../../migrations/sqlite/0004_stage_times.sql"),
     include_str!("../../migrations/sqlite/0005_rooms.sql"),
+    include_str!("../../migrations/sqlite/0006_outcomes.sql"),
 ];
 
 /// A consistent read-only view of the database, for streaming exports.
@@ -78,7 +79,7 @@ impl SqliteSnap<'_> {
 
     /// The ids of every study with sessions, in order.
     pub fn studies(&self) -> Result<Vec<String>, StoreError> {
-        let mut stmt = self.0.prepare("SELECT DISTINCT study FROM sessions ORDER BY study")?;
+        let mut stmt = self.0.prepare("SELECT study FROM sessions UNION SELECT study FROM declines ORDER BY 1")?;
         let rows = stmt.query_map([], |r| r.get(0))?;
         Ok(rows.collect::<Result<Vec<String>, _>>()?)
     }
@@ -93,12 +94,38 @@ impl SqliteSnap<'_> {
         Ok(rooms::room_lines(self.0, rid)?)
     }
 
+    /// A study's declined consents, in the order they came.
+    pub fn declines(&self, study: &str) -> Result<Vec<DeclineRow>, StoreError> {
+        declines(self.0, study)
+    }
+
     /// Every metadata key and value, in key order.
     pub fn meta(&self) -> Result<Vec<(String, String)>, StoreError> {
         let mut stmt = self.0.prepare("SELECT key, value FROM meta ORDER BY key")?;
         let rows = stmt.query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?;
         Ok(rows.collect::<Result<Vec<_>, _>>()?)
     }
+}
+
+fn declines(c: &Connection, study: &str) -> Result<Vec<DeclineRow>, StoreError> {
+    let mut stmt = c.prepare_cached(
+        "SELECT id, study, participant_id, platform_study_id, platform_session_id, user_agent, created_ms, pilot, \
+         completion_code FROM declines WHERE study = ?1 ORDER BY id",
+    )?;
+    let rows = stmt.query_map([study], |r| {
+        Ok(DeclineRow {
+            id: r.get(0)?,
+            study: r.get(1)?,
+            participant_id: r.get(2)?,
+            platform_study_id: r.get(3)?,
+            platform_session_id: r.get(4)?,
+            user_agent: r.get(5)?,
+            created_ms: r.get(6)?,
+            pilot: r.get(7)?,
+            completion_code: r.get(8)?,
+        })
+    })?;
+    Ok(rows.collect::<Result<Vec<_>, _>>()?)
 }
 
 /// A new SQLite file at `dest` (owner-only, at this build's schema version,
@@ -235,6 +262,12 @@ impl SqliteStore {
             .await
     }
 
+    /// A study's declined consents, in the order they came.
+    pub async fn declines(&self, study: &str) -> Result<Vec<DeclineRow>, StoreError> {
+        let s = study.to_string();
+        self.read(move |c| declines(c, &s)).await
+    }
+
     /// One session.
     pub async fn session(&self, session: &str) -> Result<Option<SessionRow>, StoreError> {
         let s = session.to_string();
@@ -288,13 +321,23 @@ impl SqliteStore {
         self.read(move |c| {
             let mut stmt = c.prepare_cached(
                 "SELECT condition, SUM(pilot = 0), SUM(pilot = 0 AND finished_ms IS NOT NULL), \
-                 SUM(pilot = 0 AND finished_ms IS NULL AND last_seen_ms < ?2), SUM(pilot) FROM sessions \
+                 SUM(pilot = 0 AND finished_ms IS NULL AND outcome IS NULL AND last_seen_ms < ?2), SUM(pilot), \
+                 SUM(pilot = 0 AND outcome = 'failed-check'), SUM(pilot = 0 AND outcome = 'timed-out'), \
+                 SUM(pilot = 0 AND outcome = 'partner-lost') FROM sessions \
                  WHERE study = ?1 GROUP BY condition ORDER BY condition",
             )?;
             let rows = stmt.query_map(params![study, abandoned_before_ms], |r| {
                 Ok((
                     condition(r.get(0)?)?,
-                    ConditionCounts { started: r.get(1)?, finished: r.get(2)?, abandoned: r.get(3)?, pilot: r.get(4)? },
+                    ConditionCounts {
+                        started: r.get(1)?,
+                        finished: r.get(2)?,
+                        abandoned: r.get(3)?,
+                        pilot: r.get(4)?,
+                        failed_check: r.get(5)?,
+                        timed_out: r.get(6)?,
+                        partner_lost: r.get(7)?,
+                    },
                 ))
             })?;
             Ok(rows.collect::<Result<Vec<_>, _>>()?)
@@ -308,7 +351,8 @@ impl SqliteStore {
         self.read(move |c| {
             let mut stmt = c.prepare_cached(
                 "SELECT condition, created_ms, started_ms, ended_ms, answers_ms, finished_ms, stored, ended, \
-                 answers IS NOT NULL FROM sessions WHERE study = ?1 AND pilot = 0 ORDER BY created_ms, session",
+                 answers IS NOT NULL, outcome, check_passed FROM sessions WHERE study = ?1 AND pilot = 0 \
+                 ORDER BY created_ms, session",
             )?;
             let rows = stmt.query_map([study], |r| {
                 Ok(StageTimes {
@@ -321,6 +365,8 @@ impl SqliteStore {
                     started: r.get::<_, u32>(6)? > 0,
                     ended: r.get(7)?,
                     answered: r.get(8)?,
+                    outcome: r.opt_outcome(9)?,
+                    check_passed: r.get(10)?,
                 })
             })?;
             Ok(rows.collect::<Result<Vec<_>, _>>()?)

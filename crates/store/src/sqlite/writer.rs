@@ -11,7 +11,7 @@ use crate::columns::SESSION_COLUMNS;
 use crate::driver::{GroupWriter, Grouped, drive};
 use crate::error::StoreError;
 use crate::jobs::Job;
-use study::rows::{Append, Appended, Created, NewSession, SessionRow};
+use study::rows::{Append, Appended, Created, DeclineRow, NewSession, SessionRow};
 
 fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
     let existing = conn
@@ -30,7 +30,7 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
     // nor do sessions that posted no step since long.
     let mut stmt = conn.prepare_cached(
         "SELECT condition, COUNT(*) FROM sessions WHERE study = ?1 AND pilot = 0 AND (finished_ms IS NOT NULL \
-         OR (last_seen_ms >= ?2 AND (stored > 1 OR created_ms >= ?3))) GROUP BY condition",
+         OR (outcome IS NULL AND last_seen_ms >= ?2 AND (stored > 1 OR created_ms >= ?3))) GROUP BY condition",
     )?;
     let counts = stmt
         .query_map(params![n.study, n.abandoned_before_ms, n.unstarted_before_ms], |r| Ok((r.get(0)?, r.get(1)?)))?
@@ -120,7 +120,7 @@ pub(crate) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
     let p = &row.progress;
     conn.prepare_cached(&format!(
         "INSERT INTO sessions ({}) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, \
-         ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32)",
+         ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34, ?35, ?36, ?37, ?38)",
         &SESSION_COLUMNS["id, ".len()..]
     ))?
     .execute(params![
@@ -155,7 +155,13 @@ pub(crate) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
         p.paused_ms,
         row.pilot,
         row.started_ms,
-        row.ended_ms
+        row.ended_ms,
+        row.outcome.map(|o| o.name()),
+        row.outcome_ms,
+        row.check.as_ref().map_or(0, |c| c.tries),
+        row.check.as_ref().and_then(|c| c.passed),
+        row.check.as_ref().map_or(0, |c| c.first_right),
+        row.check.as_ref().map(|c| c.answers.as_str())
     ])?;
     let sid = conn.last_insert_rowid();
     let mut ins = conn.prepare_cached("INSERT INTO lines (sid, n, text) VALUES (?1, ?2, ?3)")?;
@@ -163,6 +169,25 @@ pub(crate) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
         ins.execute(params![sid, i as u32, l])?;
     }
     Ok(true)
+}
+
+/// Insert a declined consent (new, or copied from another store); its row id.
+pub(crate) fn import_decline(conn: &Connection, r: &DeclineRow) -> Result<i64, StoreError> {
+    conn.prepare_cached(
+        "INSERT INTO declines (study, participant_id, platform_study_id, platform_session_id, user_agent, \
+         created_ms, pilot, completion_code) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
+    )?
+    .execute(params![
+        r.study,
+        r.participant_id,
+        r.platform_study_id,
+        r.platform_session_id,
+        r.user_agent,
+        r.created_ms,
+        r.pilot,
+        r.completion_code
+    ])?;
+    Ok(conn.last_insert_rowid())
 }
 
 /// Run `job` in `conn`'s open transaction, setting its answer.
@@ -182,14 +207,52 @@ fn exec(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
         }
         Job::Finish(a) => {
             let r = &a.req;
+            let outcome = r.outcome.map(|o| o.name());
             let n = conn
                 .prepare_cached(
-                    "UPDATE sessions SET finished_ms = ?3, completion_code = ?2, last_seen_ms = ?3 \
-                     WHERE session = ?1 AND finished_ms IS NULL AND ended = 1 AND answers IS NOT NULL",
+                    "UPDATE sessions SET finished_ms = ?3, completion_code = ?2, last_seen_ms = ?3, outcome = ?4, \
+                     outcome_ms = CASE WHEN ?4 IS NULL THEN NULL ELSE ?3 END \
+                     WHERE session = ?1 AND finished_ms IS NULL AND outcome IS NULL AND ended = 1 \
+                     AND answers IS NOT NULL",
                 )?
-                .execute(params![r.session, r.code, r.now_ms])?;
+                .execute(params![r.session, r.code, r.now_ms, outcome])?;
             a.set(n == 1);
         }
+        Job::Check(a) => {
+            let r = &a.req;
+            let failed = r.record.passed == Some(false);
+            let n = conn
+                .prepare_cached(
+                    "UPDATE sessions SET check_tries = ?2, check_passed = ?3, check_first_right = ?4, \
+                     check_answers = ?5, last_seen_ms = ?6, \
+                     outcome = CASE WHEN ?7 THEN 'failed-check' ELSE NULL END, \
+                     outcome_ms = CASE WHEN ?7 THEN ?6 ELSE NULL END, \
+                     completion_code = CASE WHEN ?7 THEN ?8 ELSE NULL END \
+                     WHERE session = ?1 AND finished_ms IS NULL AND outcome IS NULL",
+                )?
+                .execute(params![
+                    r.session,
+                    r.record.tries,
+                    r.record.passed,
+                    r.record.first_right,
+                    r.record.answers,
+                    r.now_ms,
+                    failed,
+                    r.code
+                ])?;
+            a.set(n == 1);
+        }
+        Job::EndAs(a) => {
+            let r = &a.req;
+            let n = conn
+                .prepare_cached(
+                    "UPDATE sessions SET outcome = ?2, outcome_ms = ?3, completion_code = ?4, last_seen_ms = ?3 \
+                     WHERE session = ?1 AND finished_ms IS NULL AND outcome IS NULL",
+                )?
+                .execute(params![r.session, r.outcome.name(), r.now_ms, r.code])?;
+            a.set(n == 1);
+        }
+        Job::Decline(a) => a.set(import_decline(conn, &a.req)?),
         Job::Delete(a) => {
             let s = &a.req.session;
             let lines: u32 = conn.query_row(

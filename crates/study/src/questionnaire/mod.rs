@@ -17,7 +17,8 @@ use std::collections::BTreeMap;
 use serde_json::Value;
 
 pub use parse::{
-    KINDS, MAX_TEXT_CHARS, SESSION_COLUMNS_AFTER, SESSION_COLUMNS_BEFORE, is_reserved_column, parse_questionnaire,
+    CHECK_COLUMNS, KINDS, MAX_TEXT_CHARS, SESSION_COLUMNS_AFTER, SESSION_COLUMNS_BEFORE, is_reserved_column,
+    parse_questionnaire,
 };
 
 /// The paper's questionnaire file, as shipped.
@@ -34,6 +35,8 @@ pub struct Questionnaire {
     columns: Vec<String>,
     /// The file it was read from (exported beside the answers).
     pub source: String,
+    /// `[comprehension]`: the check before the game, if the file has one.
+    pub comprehension: Option<crate::comprehension::Comprehension>,
 }
 
 /// A page of items.

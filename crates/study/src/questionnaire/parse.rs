@@ -38,9 +38,14 @@ pub const SESSION_COLUMNS_AFTER: [&str; 19] = [
     "pilot",
 ];
 
+/// The columns of `sessions.csv` after those, when the questionnaire has a
+/// comprehension check: tries made, passed (`True`, `False`, empty while
+/// trying), questions right at the first try.
+pub const CHECK_COLUMNS: [&str; 3] = ["check_tries", "check_passed", "check_first_right"];
+
 /// Whether `id` is one of `sessions.csv`'s own columns, which no item may take.
 pub fn is_reserved_column(id: &str) -> bool {
-    SESSION_COLUMNS_BEFORE.contains(&id) || SESSION_COLUMNS_AFTER.contains(&id)
+    SESSION_COLUMNS_BEFORE.contains(&id) || SESSION_COLUMNS_AFTER.contains(&id) || CHECK_COLUMNS.contains(&id)
 }
 
 /// The item kinds a file may name.
@@ -56,6 +61,7 @@ struct RawQuestionnaire {
     one_page: Option<bool>,
     columns: Option<Spanned<Vec<Spanned<String>>>>,
     pages: Spanned<Vec<Spanned<RawPage>>>,
+    comprehension: Option<Spanned<crate::comprehension::RawComprehension>>,
 }
 
 #[derive(Deserialize)]
@@ -178,7 +184,15 @@ pub fn parse_questionnaire(src: &str) -> Result<Questionnaire, ScenarioError> {
     if minutes_items > 1 {
         return Err(ScenarioError::whole("only one item may have `check = \"session-minutes\"`"));
     }
-    Ok(Questionnaire { one_page: raw.one_page.unwrap_or(false), pages, columns, source: src.to_string() })
+    let comprehension =
+        raw.comprehension.as_ref().map(|c| crate::comprehension::comprehension_of(c, &columns)).transpose()?;
+    Ok(Questionnaire {
+        one_page: raw.one_page.unwrap_or(false),
+        pages,
+        columns,
+        source: src.to_string(),
+        comprehension,
+    })
 }
 
 /// One item: its kind's keys present, the others absent.
@@ -425,6 +439,34 @@ items = [
     }
 
     /// Each mistake is reported at the place it is, with what is wrong.
+    #[test]
+    fn a_comprehension_check_parses_and_its_mistakes_are_refused_where_they_are() {
+        let base = "[[pages]]\ntitle = \"P\"\n[[pages.items]]\nid = \"a\"\nkind = \"number\"\nprompt = \"N?\"\nmin = 0\nmax = 9\n";
+        let good = format!(
+            "{base}[comprehension]\ntries = 3\n[[comprehension.questions]]\nid = \"goal\"\nprompt = \"Goal?\"\n\
+             options = [\"Burgers\", \"Racing\"]\nanswer = \"Burgers\"\nconditions = [\"next-move\"]\n"
+        );
+        let q = parse_questionnaire(&good).unwrap();
+        let c = q.comprehension.expect("a check");
+        assert_eq!((c.tries, c.generated, c.questions.len(), c.questions[0].answer), (3, true, 1, 0));
+        assert_eq!(c.questions[0].conditions, Some(vec![kitchen::Condition::NextMove]));
+        assert!(parse_questionnaire(base).unwrap().comprehension.is_none());
+        for (bad, want) in [
+            (good.replace("tries = 3", "tries = 9"), "`tries` must be from 1 to 5"),
+            (good.replace("answer = \"Burgers\"", "answer = \"burgers\""), "one of the question's `options`"),
+            (good.replace("id = \"goal\"", "id = \"a\""), "the id `a` is used twice"),
+            (good.replace("id = \"goal\"", "id = \"legend-cross\""), "the id of a generated question"),
+            (good.replace("\"Racing\"", "\"Burgers\""), "listed twice"),
+            (good.replace("next-move", "nextmove"), "unknown condition"),
+            (good.replace("prompt = \"Goal?\"", "promt = \"Goal?\""), "unknown field `promt`"),
+            (format!("{base}[comprehension]\ngenerated = false\n"), "needs `[[comprehension.questions]]`"),
+        ] {
+            let e = parse_questionnaire(&bad).unwrap_err();
+            assert!(e.message.contains(want), "{}", e.message);
+            assert!(e.line_column(&bad).0 >= 9, "in the [comprehension] part: {}", e.message);
+        }
+    }
+
     #[test]
     fn mistakes_are_refused_where_they_are() {
         let cases: [(&str, &str, &str); 12] = [

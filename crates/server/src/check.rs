@@ -1,0 +1,333 @@
+//! The comprehension check before the game: its page for one session (the
+//! condition's legend and questions, with the game's own pictures drawn as
+//! SVG from `kitchen::glyphs`, options in a per-session order), and the
+//! grading of each try (`GET`/`POST /api/sessions/{key}/check`).
+
+use std::fmt::Write as _;
+use std::sync::Arc;
+
+use axum::Json;
+use axum::extract::{Path, State};
+use kitchen::glyphs::{self, Shape};
+use kitchen::{Arrow, Condition};
+use serde::Deserialize;
+use serde_json::{Value, json};
+use study::comprehension::{CheckQuestion, Comprehension, Glyph, grade, legend_text, option_order};
+use study::ids::now_ms;
+use study::outcome::Outcome;
+
+use crate::app::AppState;
+use crate::body::{JsonBody, MAX_BODY};
+use crate::ending::{ending_json, fresh_code, refuse_if_ended};
+use crate::error::{AppError, ErrorCode};
+use crate::live::Live;
+use crate::pages::escape;
+use store::{CheckRecord, SessionRow};
+
+/// The study's comprehension check, or 404 when it has none.
+fn check_of(state: &AppState) -> Result<&Comprehension, AppError> {
+    state
+        .study
+        .questionnaire
+        .comprehension
+        .as_ref()
+        .ok_or_else(|| AppError::new(ErrorCode::NotFound, "this study has no comprehension check"))
+}
+
+/// Whether `row` still has to pass the study's check before it plays.
+pub(crate) fn check_pending(state: &AppState, row: &SessionRow) -> bool {
+    state.study.questionnaire.comprehension.is_some() && row.check.as_ref().is_none_or(|c| c.passed != Some(true))
+}
+
+/// A number for SVG: at most three decimals, no trailing zeros.
+fn num(x: f32) -> String {
+    let s = format!("{:.3}", x);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
+}
+
+fn rgb(c: glyphs::Colour) -> String {
+    let b = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    format!("#{:02x}{:02x}{:02x}", b(c[0]), b(c[1]), b(c[2]))
+}
+
+/// One shape as SVG, in cell units, shifted `dx` cells to the right.
+fn shape_svg(out: &mut String, s: &Shape, dx: f32) {
+    let p = |q: [f32; 2]| (num(q[0] + dx), num(q[1]));
+    let _ = match *s {
+        Shape::Disc { at, r, colour } => {
+            let (x, y) = p(at);
+            write!(out, "<circle cx=\"{x}\" cy=\"{y}\" r=\"{}\" fill=\"{}\"/>", num(r), rgb(colour))
+        }
+        Shape::Ring { at, r, thickness, colour } => {
+            let (x, y) = p(at);
+            write!(
+                out,
+                "<circle cx=\"{x}\" cy=\"{y}\" r=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"/>",
+                num(r),
+                rgb(colour),
+                num(thickness)
+            )
+        }
+        Shape::Rect { at, size, colour } => {
+            let (x, y) = p(at);
+            write!(
+                out,
+                "<rect x=\"{x}\" y=\"{y}\" width=\"{}\" height=\"{}\" fill=\"{}\"/>",
+                num(size[0]),
+                num(size[1]),
+                rgb(colour)
+            )
+        }
+        Shape::Line { from, to, thickness, colour } => {
+            let ((x1, y1), (x2, y2)) = (p(from), p(to));
+            write!(
+                out,
+                "<line x1=\"{x1}\" y1=\"{y1}\" x2=\"{x2}\" y2=\"{y2}\" stroke=\"{}\" stroke-width=\"{}\"/>",
+                rgb(colour),
+                num(thickness)
+            )
+        }
+        Shape::Triangle { corners, colour } => {
+            let pts: Vec<String> = corners.iter().map(|&c| p(c)).map(|(x, y)| format!("{x},{y}")).collect();
+            write!(out, "<polygon points=\"{}\" fill=\"{}\"/>", pts.join(" "), rgb(colour))
+        }
+    };
+}
+
+fn shapes_of(g: &Glyph) -> Vec<Shape> {
+    match g {
+        Glyph::Person => glyphs::person(glyphs::INK),
+        Glyph::Cross => glyphs::cross(),
+        Glyph::HelpArrow => glyphs::arrow([1.0, 0.0], glyphs::GREEN),
+        Glyph::Move(a) => {
+            let dir = match a {
+                Arrow::Up => [0.0, -1.0],
+                Arrow::Down => [0.0, 1.0],
+                Arrow::Left => [-1.0, 0.0],
+                _ => [1.0, 0.0],
+            };
+            glyphs::arrow(dir, glyphs::INK)
+        }
+        Glyph::Wait => glyphs::wait(),
+        Glyph::Ingredient(name) => glyphs::ingredient(name),
+    }
+}
+
+/// A picture: its glyphs left to right, one cell each, 48 pixels a cell.
+pub fn picture_svg(picture: &[Glyph], label: &str) -> String {
+    let n = picture.len().max(1) as f32;
+    let mut out = format!(
+        "<svg class=\"glyphs\" viewBox=\"-0.5 -0.5 {} 1\" width=\"{}\" height=\"48\" role=\"img\" aria-label=\"{}\">",
+        num(n),
+        (48.0 * n) as u32,
+        escape(label)
+    );
+    for (i, g) in picture.iter().enumerate() {
+        for s in shapes_of(g) {
+            shape_svg(&mut out, &s, i as f32);
+        }
+    }
+    out.push_str("</svg>");
+    out
+}
+
+/// The condition's legend, as the game's start screen shows it.
+fn legend_html(condition: Condition, layout: &layout::Layout) -> String {
+    let plain = layout.trays.iter().find(|t| !t.needs_help).map(|t| t.ingredient.clone());
+    let helped = layout.trays.iter().find(|t| t.needs_help).map(|t| t.ingredient.clone());
+    let mut rows: Vec<(Vec<Glyph>, String)> = Vec::new();
+    match condition {
+        Condition::LeastLimiting => {
+            if let Some(x) = plain {
+                rows.push((
+                    vec![Glyph::Person, Glyph::Cross, Glyph::Ingredient(x)],
+                    "do not reach into this tray now".into(),
+                ));
+            }
+            if let Some(h) = helped {
+                rows.push((
+                    vec![Glyph::Person, Glyph::HelpArrow, Glyph::Ingredient(h)],
+                    "please come and help me here".into(),
+                ));
+            }
+        }
+        Condition::NextMove => {
+            rows.push((
+                vec![Glyph::Person, Glyph::Move(Arrow::Down)],
+                "press this arrow key (down above a tray: take from it)".into(),
+            ));
+            rows.push((vec![Glyph::Person, Glyph::Wait], "wait (space)".into()));
+        }
+        _ => {}
+    }
+    let mut out = format!("<div class=\"check-legend\"><p>{}</p>", escape(legend_text(condition)));
+    if condition == Condition::Text {
+        let (forbid, help) = kitchen::words::examples(layout);
+        for s in forbid.into_iter().chain(help) {
+            out.push_str(&format!("<blockquote>\u{201c}{}\u{201d}</blockquote>", escape(&s)));
+        }
+    }
+    for (picture, says) in rows {
+        out.push_str(&format!("<p class=\"legend-row\">{} {}</p>", picture_svg(&picture, &says), escape(&says)));
+    }
+    out.push_str("</div>");
+    out
+}
+
+fn question_html(out: &mut String, q: &CheckQuestion, seed: u64) {
+    let id = escape(&q.id);
+    out.push_str(&format!("<fieldset class=\"check-q\" data-check=\"{id}\"><legend>{}</legend>", escape(&q.prompt)));
+    if !q.picture.is_empty() {
+        out.push_str(&format!("<div class=\"check-picture\">{}</div>", picture_svg(&q.picture, "the robot's advice")));
+    }
+    if let Some(quote) = &q.quote {
+        out.push_str(&format!("<blockquote>\u{201c}{}\u{201d}</blockquote>", escape(quote)));
+    }
+    for i in option_order(q.options.len(), seed, &q.id) {
+        let eid = format!("c-{id}-{i}");
+        out.push_str(&format!(
+            "<label for=\"{eid}\"><input type=\"radio\" id=\"{eid}\" name=\"c-{id}\" value=\"{i}\"> {}</label>",
+            escape(&q.options[i])
+        ));
+    }
+    if !q.explanation.is_empty() {
+        out.push_str(&format!("<p class=\"check-explanation\" hidden>{}</p>", escape(&q.explanation)));
+    }
+    out.push_str("</fieldset>\n");
+}
+
+/// The check's page for a session in `condition` with `seed`.
+pub fn check_html(check: &Comprehension, condition: Condition, layout: &layout::Layout, seed: u64) -> String {
+    let questions = check.questions_for(condition, layout);
+    let tries = match check.tries {
+        1 => "one try".to_string(),
+        n => format!("{n} tries"),
+    };
+    let intro = check.intro.clone().unwrap_or_else(|| {
+        "Before you play, please read how the game works and answer a few questions about it.".to_string()
+    });
+    let mut out = format!(
+        "<form id=\"check-form\" novalidate>\n<h1>Before you play</h1>\n<p>{} You have {tries}.</p>\n{}\n",
+        escape(&intro),
+        legend_html(condition, layout)
+    );
+    for q in &questions {
+        question_html(&mut out, q, seed);
+    }
+    out.push_str(
+        "<p class=\"form-error\" role=\"alert\" id=\"check-error\"></p>\n<p><button type=\"submit\">Continue</button></p>\n</form>\n",
+    );
+    out
+}
+
+fn tries_left(check: &Comprehension, row: &SessionRow) -> u32 {
+    check.tries.saturating_sub(row.check.as_ref().map_or(0, |c| c.tries))
+}
+
+/// `GET /api/sessions/{key}/check`: the page and where the session stands.
+pub(crate) async fn get_check(
+    State(state): State<Arc<AppState>>,
+    Path(key): Path<String>,
+) -> Result<Json<Value>, AppError> {
+    let check = check_of(&state)?;
+    let s = Arc::clone(&state);
+    state
+        .live
+        .with(&key, async move |live: &mut Live| {
+            refuse_if_ended(&s, live).await?;
+            let row = &live.row;
+            Ok(Json(json!({
+                "html": check_html(check, row.condition, s.kitchen.layout(), row.seed),
+                "passed": row.check.as_ref().is_some_and(|c| c.passed == Some(true)),
+                "tries": check.tries,
+                "tries_left": tries_left(check, row),
+            })))
+        })
+        .await
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct CheckBody {
+    answers: serde_json::Map<String, Value>,
+}
+
+/// `POST /api/sessions/{key}/check`: grade one try. Right: the game may
+/// start. Wrong with tries left: which questions were wrong. Wrong at the
+/// last try: the session ends as `failed-check`, with that outcome's code.
+pub(crate) async fn post_check(
+    State(state): State<Arc<AppState>>,
+    Path(key): Path<String>,
+    JsonBody(body): JsonBody<CheckBody, MAX_BODY>,
+) -> Result<Json<Value>, AppError> {
+    let check = check_of(&state)?;
+    let s = Arc::clone(&state);
+    state
+        .live
+        .with(&key, async move |live: &mut Live| {
+            refuse_if_ended(&s, live).await?;
+            if live.row.check.as_ref().is_some_and(|c| c.passed == Some(true)) {
+                return Ok(Json(json!({ "passed": true, "wrong": [], "tries_left": tries_left(check, &live.row) })));
+            }
+            if live.row.finished_ms.is_some() {
+                return Err(AppError::new(ErrorCode::Finished, "the session is finished"));
+            }
+            let questions = check.questions_for(live.row.condition, s.kitchen.layout());
+            let g = grade(&questions, &body.answers).map_err(|e| {
+                AppError::new(ErrorCode::InvalidAnswer, e.to_string()).with(json!({ "field": e.field }))
+            })?;
+            let before = live.row.check.clone();
+            let tries = before.as_ref().map_or(0, |c| c.tries) + 1;
+            let passed = if g.passed() {
+                Some(true)
+            } else if tries >= check.tries {
+                Some(false)
+            } else {
+                None
+            };
+            let record = CheckRecord {
+                tries,
+                passed,
+                first_right: before.as_ref().map_or(g.right.len() as u32, |c| c.first_right),
+                answers: serde_json::to_string(&body.answers).expect("answers serialise"),
+            };
+            let code = (passed == Some(false)).then(|| s.study.code_for(Outcome::FailedCheck, &fresh_code())).flatten();
+            let now = now_ms();
+            if !s.store.save_check(&live.row.session, record.clone(), code.clone(), now).await? {
+                return Err(AppError::unknown_session());
+            }
+            live.row.check = Some(record);
+            live.row.last_seen_ms = now;
+            let mut v = json!({
+                "passed": passed == Some(true),
+                "wrong": g.wrong,
+                "tries_left": tries_left(check, &live.row),
+            });
+            if passed == Some(false) {
+                live.row.outcome = Some(Outcome::FailedCheck);
+                live.row.outcome_ms = Some(now);
+                live.row.completion_code = code.clone();
+                v["ending"] = ending_json(&s, Outcome::FailedCheck, code.as_deref());
+            }
+            Ok(Json(v))
+        })
+        .await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_short_and_pictures_are_svg_of_every_glyph() {
+        assert_eq!([num(0.5), num(-0.25), num(1.0), num(-0.0001), num(0.123456)], ["0.5", "-0.25", "1", "0", "0.123"]);
+        let svg = picture_svg(&[Glyph::Person, Glyph::Cross, Glyph::Ingredient("tomato".into())], "x < y");
+        assert!(svg.starts_with("<svg class=\"glyphs\" viewBox=\"-0.5 -0.5 3 1\" width=\"144\""), "{svg}");
+        assert!(svg.contains("aria-label=\"x &lt; y\""), "{svg}");
+        // The cross is two red lines in the second cell, the tomato a disc in the third.
+        assert_eq!(svg.matches("stroke=\"#d91a1a\"").count(), 2, "{svg}");
+        assert!(svg.contains("<circle cx=\"2\" cy=\"0\" r=\"0.36\" fill=\"#e63326\"/>"), "{svg}");
+        assert!(svg.ends_with("</svg>"));
+    }
+}
