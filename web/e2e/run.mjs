@@ -13,6 +13,7 @@ import { execFileSync, spawn } from "node:child_process";
 import { fileURLToPath } from "node:url";
 import { roomsFlow } from "./rooms.mjs";
 import { questionnaireFlow } from "./questionnaire.mjs";
+import { outcomesFlow } from "./outcomes.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -705,6 +706,7 @@ async function studyFlow(database) {
 await studyFlow([]);
 const roomsPerf = await roomsFlow({ browser, root, site, check, shot });
 await questionnaireFlow({ browser, root, site, check, shot });
+await outcomesFlow({ browser, root, site, check, shot });
 if (process.env.ADVISER_TEST_POSTGRES) {
   const base = process.env.ADVISER_TEST_POSTGRES;
   const name = `adviser_e2e_${process.pid}`;

@@ -26,6 +26,11 @@ pub(crate) const INTELLIGENCE: [&str; 5] = [
     "FoolishSensible",
 ];
 
+/// The `status` values (of the study server's `sessions.csv`) whose rows
+/// are left out: the participant failed the comprehension check, ran out of
+/// time, or lost the partner of a room.
+pub const ENDED_OUT: [&str; 3] = ["failed-check", "timed-out", "partner-lost"];
+
 /// Columns every input must have.
 pub const REQUIRED: [&str; 6] =
     ["participant_id", "adviser_mode", "steps_taken", "safety_violated", "human_burgers", "robot_burgers"];
@@ -189,6 +194,7 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
         opts.scales.clone().unwrap_or_else(Scale::paper).into_iter().filter(|s| col(&s.id).is_some()).collect();
     let items: Vec<String> = scales.iter().map(|s| s.id.clone()).collect();
     let pilot_col = col("pilot");
+    let status_col = col("status");
     let session_col = col("session_id");
     let human_col = col("human");
     let mut pilot_skipped = 0;
@@ -228,6 +234,11 @@ pub fn read_csv(reader: impl std::io::Read, opts: &Options) -> Result<Data, Data
             }
         }
         let pid = cell(idx["participant_id"]).to_string();
+        // Sessions that ended without their game counting: the study server's outcomes.
+        if let Some(st) = status_col.map(cell).filter(|s| ENDED_OUT.contains(s)) {
+            excluded.push((pid, format!("status {st}")));
+            continue;
+        }
         let condition = cell(idx["adviser_mode"]).to_string();
         let no_game = cell(idx["steps_taken"]).is_empty() || cell(idx["steps_taken"]) == "NA";
         if no_game && condition.is_empty() {

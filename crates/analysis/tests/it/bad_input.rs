@@ -66,3 +66,18 @@ fn pilot_rows_are_skipped_unless_asked_for() {
     let e = read_csv(format!("{head}\n1,None,10,0,1,1,maybe\n").as_bytes(), &Options::default()).unwrap_err();
     assert!(e.to_string().contains("pilot"), "{e}");
 }
+
+/// The study server's outcomes that end a session without its game
+/// counting are left out, each with its status as the reason.
+#[test]
+fn sessions_that_failed_the_check_timed_out_or_lost_a_partner_are_excluded() {
+    let csv = format!(
+        "{HEAD},status\n1,None,10,0,1,2,finished\n2,NextMove,30,1,0,1,failed-check\n3,NextMove,20,3,0,1,abandoned\n\
+         4,None,40,0,2,2,timed-out\n5,NextMove,25,0,1,1,partner-lost\n"
+    );
+    let d = read_csv(csv.as_bytes(), &Options::default()).unwrap();
+    let kept: Vec<&str> = d.rows.iter().map(|r| r.participant_id.as_str()).collect();
+    assert_eq!(kept, ["1", "3"]);
+    let why: Vec<(&str, &str)> = d.excluded.iter().map(|(p, w)| (p.as_str(), w.as_str())).collect();
+    assert_eq!(why, [("2", "status failed-check"), ("4", "status timed-out"), ("5", "status partner-lost")]);
+}

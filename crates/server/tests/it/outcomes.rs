@@ -22,11 +22,16 @@ fn check_questionnaire() -> String {
     )
 }
 
-async fn check_server(extra: &str) -> TestServer {
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("check.toml"), check_questionnaire()).unwrap();
-    let study = study_toml(&format!("questionnaire = \"check.toml\"\n{extra}"));
-    TestServer::try_start_in(dir, &study).await.expect("a study with a check starts")
+/// A server whose study has the check, on SQLite or on `db`. (The file is
+/// named by its absolute path, which a study file may do.)
+async fn check_server(extra: &str, db: Option<store::Database>, files: &tempfile::TempDir) -> TestServer {
+    let file = files.path().join("check.toml");
+    std::fs::write(&file, check_questionnaire()).unwrap();
+    let study = study_toml(&format!("questionnaire = \"{}\"\n{extra}", file.display()));
+    match db {
+        None => TestServer::start(&study).await,
+        Some(db) => TestServer::start_on(&study, db).await,
+    }
 }
 
 fn questions(srv: &TestServer, a: &Assigned) -> Vec<CheckQuestion> {
@@ -45,7 +50,18 @@ fn answers_of(qs: &[CheckQuestion], right: bool) -> Value {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_comprehension_check_comes_before_the_game_and_a_failed_one_ends_at_its_own_code() {
-    let srv = check_server("[outcomes.failed-check]\ncode = \"FAILCHK\"\n").await;
+    check_case(None).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn the_comprehension_check_on_postgres() {
+    check_case(Some(crate::store::postgres_database().await)).await;
+}
+
+async fn check_case(db: Option<store::Database>) {
+    let files = tempfile::tempdir().unwrap();
+    let srv = check_server("[outcomes.failed-check]\ncode = \"FAILCHK\"\n", db, &files).await;
     let mut c = srv.client();
     let study = c.get("/api/study").await.unwrap().json();
     assert_eq!(study["check"], true);
@@ -143,10 +159,21 @@ async fn the_comprehension_check_comes_before_the_game_and_a_failed_one_ends_at_
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_declined_consent_is_stored_with_its_code_counted_and_exported() {
-    let srv = TestServer::start(&study_toml(
-        "[outcomes.declined]\ncode = \"NOCONSENT\"\nurl = \"https://example.org/done?cc={code}\"\n",
-    ))
-    .await;
+    decline_case(None).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn a_declined_consent_on_postgres() {
+    decline_case(Some(crate::store::postgres_database().await)).await;
+}
+
+async fn decline_case(db: Option<store::Database>) {
+    let study = study_toml("[outcomes.declined]\ncode = \"NOCONSENT\"\nurl = \"https://example.org/done?cc={code}\"\n");
+    let srv = match db {
+        None => TestServer::start(&study).await,
+        Some(db) => TestServer::start_on(&study, db).await,
+    };
     let mut c = srv.client();
     let r = c.post("/api/declines", &json!({ "participant_id": "d-1", "study_id": "S" })).await.unwrap();
     assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
@@ -183,7 +210,21 @@ async fn a_declined_consent_is_stored_with_its_code_counted_and_exported() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_session_past_the_time_limit_ends_timed_out_at_its_own_code() {
-    let srv = TestServer::start(&study_toml("time_limit_s = 600\n[outcomes.timed-out]\ncode = \"LATE\"\n")).await;
+    time_limit_case(None).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs PostgreSQL: ADVISER_TEST_POSTGRES=postgres://... and --ignored (.ci/run does)"]
+async fn the_time_limit_on_postgres() {
+    time_limit_case(Some(crate::store::postgres_database().await)).await;
+}
+
+async fn time_limit_case(db: Option<store::Database>) {
+    let study = study_toml("time_limit_s = 600\n[outcomes.timed-out]\ncode = \"LATE\"\n");
+    let srv = match db {
+        None => TestServer::start(&study).await,
+        Some(db) => TestServer::start_on(&study, db).await,
+    };
     let mut c = srv.client();
     let (_, a) = create(&mut c, "on-time").await;
     let a = a.unwrap();

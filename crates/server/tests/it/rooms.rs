@@ -508,3 +508,37 @@ async fn room_rounds_do_not_wait_for_delayed_acks() {
         "a round takes {per_round_ms:.1} ms with 20 ms of thinking: the delayed-ACK floor is back ({report:?})"
     );
 }
+
+/// A room whose partner left (the bot took the seat) ends at the study's
+/// partner-lost code; its status in sessions.csv says so.
+#[tokio::test]
+async fn a_participant_whose_partner_left_finishes_at_the_partner_lost_code() {
+    let s = TestServer::start(&duo_study("[outcomes.partner-lost]\ncode = \"LOST\"\n")).await;
+    let (a, b) = two(&s, "l-one", "l-two").await;
+    let (mut x, mut y) = tokio::join!(Seat::join(&s, &a), Seat::join(&s, &b));
+    tokio::join!(x.play(Some(1)), y.play(Some(1)));
+    let gone = x.seat as usize;
+    x.ws.close().await;
+    loop {
+        let v = y.ws.next_of("seats", SECS).await.unwrap();
+        if v["seats"][gone]["controller"] == "bot" {
+            break;
+        }
+    }
+    y.move_now().await;
+    y.play(None).await;
+    let mut c = s.client();
+    let r =
+        c.post(&format!("/api/sessions/{}/questionnaire", b.session), &json!({ "answers": answers() })).await.unwrap();
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let r = c.post(&format!("/api/sessions/{}/finish", b.session), &json!({})).await.unwrap();
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let v = r.json();
+    assert_eq!((v["completion_code"].as_str(), v["ending"]["outcome"].as_str()), (Some("LOST"), Some("partner-lost")));
+    let again = c.post(&format!("/api/sessions/{}/finish", b.session), &json!({})).await.unwrap().json();
+    assert_eq!(again["ending"]["outcome"], "partner-lost", "the same ending again");
+    let csv = s.researcher().get("/api/export/sessions.csv").await.unwrap();
+    let (header, rows) = csv_rows(&csv.body);
+    let row = rows.iter().find(|r| r[col(&header, "participant_id")] == "l-two").unwrap();
+    assert_eq!(row[col(&header, "status")], "partner-lost");
+}

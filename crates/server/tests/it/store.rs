@@ -475,6 +475,37 @@ async fn some_study(store: &Store) {
         if i == 0 {
             store.finish(&r.session, "CODE", None, 10).await.unwrap();
         }
+        if i == 2 {
+            store.finish(&r.session, "LOST", Some(study::outcome::Outcome::PartnerLost), 11).await.unwrap();
+        }
+        if i == 3 {
+            let record =
+                store::CheckRecord { tries: 2, passed: Some(false), first_right: 1, answers: "{\"q\":1}".into() };
+            assert!(store.save_check(&r.session, record, Some("FAIL".into()), 12).await.unwrap());
+        }
+        if i == 5 {
+            let record =
+                store::CheckRecord { tries: 1, passed: Some(true), first_right: 3, answers: "{\"q\":0}".into() };
+            assert!(store.save_check(&r.session, record, None, 12).await.unwrap());
+            assert!(
+                store.end_as(&r.session, study::outcome::Outcome::TimedOut, Some("LATE".into()), 13).await.unwrap()
+            );
+            assert!(!store.end_as(&r.session, study::outcome::Outcome::TimedOut, None, 14).await.unwrap(), "once");
+        }
+    }
+    for (pid, pilot) in [("no-1", false), ("no-2", true)] {
+        let d = store::DeclineRow {
+            id: 0,
+            study: "s".into(),
+            participant_id: pid.into(),
+            platform_study_id: Some("P".into()),
+            platform_session_id: None,
+            user_agent: "ua".into(),
+            created_ms: 5,
+            pilot,
+            completion_code: Some("NO".into()),
+        };
+        store.decline(d).await.unwrap();
     }
     let other = NewSession { study: "other".into(), ..new_session("x", 0) };
     created(store, other).await;
@@ -491,6 +522,9 @@ async fn a_copy_is_checked_session_by_session(f: Fresh) {
     assert_eq!(r.studies.len(), 2);
     let s = &r.studies["s"];
     assert_eq!((s.sessions, s.lines, s.copied, s.present), (7, 3 + 4 + 5 + 6 + 7 + 8 + 9, 7, 0));
+    assert_eq!((s.declines, s.declines_copied), (2, 2));
+    let strip = |v: Vec<store::DeclineRow>| v.into_iter().map(|d| store::DeclineRow { id: 0, ..d }).collect::<Vec<_>>();
+    assert_eq!(strip(f.store.declines("s").await.unwrap()), strip(src.declines("s").await.unwrap()));
     assert_eq!(r.meta_copied, vec!["researcher_token_sha256".to_string(), "secret.pilot".into()]);
     // Every row and log is there as it was.
     let a = src.sessions_page("s", SessionFilter { limit: 100, ..SessionFilter::default() }).await.unwrap().1;
@@ -502,6 +536,7 @@ async fn a_copy_is_checked_session_by_session(f: Fresh) {
     // Again: nothing copied twice, the check still holds, the hash is the same.
     let again = copy_store(&src, &f.store).await.unwrap();
     assert_eq!((again.studies["s"].copied, again.studies["s"].present), (0, 7));
+    assert_eq!((again.studies["s"].declines, again.studies["s"].declines_copied), (2, 0), "declines not copied twice");
     assert_eq!(again.studies["s"].hash, s.hash);
     // A destination whose session differs fails the check, naming it.
     let other = tempfile::tempdir().unwrap();
@@ -529,6 +564,18 @@ async fn a_copy_to_portable_sqlite_keeps_everything_but_secrets(f: Fresh) {
     // Equal to the original, session by session (the copy check, run backwards).
     let back = copy_store(&copy, &f.store).await.unwrap();
     assert_eq!((back.studies["s"].sessions, back.studies["s"].present, back.studies["s"].copied), (7, 7, 0));
+    assert_eq!((back.studies["s"].declines, back.studies["s"].declines_copied), (2, 0), "the declines are in the copy");
+    let statuses: Vec<String> = copy
+        .sessions_page("s", SessionFilter { limit: 100, ..SessionFilter::default() })
+        .await
+        .unwrap()
+        .1
+        .iter()
+        .map(|r| r.status(0).to_string())
+        .collect();
+    for want in ["finished", "partner-lost", "failed-check", "timed-out"] {
+        assert!(statuses.iter().any(|s| s == want), "{want} in {statuses:?}");
+    }
     let c = rusqlite_count(&dest);
     assert_eq!(c, (8, 3 + 4 + 5 + 6 + 7 + 8 + 9));
     // An existing file is not overwritten.

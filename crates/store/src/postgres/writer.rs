@@ -99,7 +99,7 @@ impl Stmts {
             finish: c
                 .prepare(
                     "UPDATE sessions SET finished_ms = $3, completion_code = $2, last_seen_ms = $3, outcome = $4, \
-                     outcome_ms = CASE WHEN $4::TEXT IS NULL THEN NULL ELSE $3 END \
+                     outcome_ms = CASE WHEN $4::TEXT IS NULL THEN NULL ELSE $3::BIGINT END \
                      WHERE session = $1 AND finished_ms IS NULL AND outcome IS NULL AND ended \
                      AND answers IS NOT NULL",
                 )
@@ -213,9 +213,9 @@ async fn exec(tx: &Transaction<'_>, st: &Stmts, job: &mut Job) -> Result<(), Sto
                 .execute(
                     "UPDATE sessions SET check_tries = $2, check_passed = $3, check_first_right = $4, \
                      check_answers = $5, last_seen_ms = $6, \
-                     outcome = CASE WHEN $7 THEN 'failed-check' ELSE NULL END, \
-                     outcome_ms = CASE WHEN $7 THEN $6 ELSE NULL END, \
-                     completion_code = CASE WHEN $7 THEN $8 ELSE NULL END \
+                     outcome = CASE WHEN $7::BOOLEAN THEN 'failed-check' ELSE NULL END, \
+                     outcome_ms = CASE WHEN $7::BOOLEAN THEN $6::BIGINT ELSE NULL END, \
+                     completion_code = CASE WHEN $7::BOOLEAN THEN $8::TEXT ELSE NULL END \
                      WHERE session = $1 AND finished_ms IS NULL AND outcome IS NULL",
                     &[
                         &r.session,

@@ -322,8 +322,8 @@ impl SqliteStore {
             let mut stmt = c.prepare_cached(
                 "SELECT condition, SUM(pilot = 0), SUM(pilot = 0 AND finished_ms IS NOT NULL), \
                  SUM(pilot = 0 AND finished_ms IS NULL AND outcome IS NULL AND last_seen_ms < ?2), SUM(pilot), \
-                 SUM(pilot = 0 AND outcome = 'failed-check'), SUM(pilot = 0 AND outcome = 'timed-out'), \
-                 SUM(pilot = 0 AND outcome = 'partner-lost') FROM sessions \
+                 SUM(pilot = 0 AND outcome IS 'failed-check'), SUM(pilot = 0 AND outcome IS 'timed-out'), \
+                 SUM(pilot = 0 AND outcome IS 'partner-lost') FROM sessions \
                  WHERE study = ?1 GROUP BY condition ORDER BY condition",
             )?;
             let rows = stmt.query_map(params![study, abandoned_before_ms], |r| {
