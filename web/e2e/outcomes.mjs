@@ -10,6 +10,7 @@
 import fs from "node:fs";
 import path from "node:path";
 import { spawn } from "node:child_process";
+import { parseCsv } from "./questionnaire.mjs";
 
 const CHECK = `
 [comprehension]
@@ -108,7 +109,7 @@ export async function outcomesFlow({ browser, root, site, check, shot }) {
   await p3.close();
 
   const get = async (file) => (await fetch(`${base}/api/export/${file}`, { headers: { Authorization: `Bearer ${token}` } })).text();
-  const sessions = (await get("sessions.csv")).trim().split("\n").map((l) => l.split(","));
+  const sessions = parseCsv((await get("sessions.csv")).trim());
   const status = Object.fromEntries(sessions.slice(1).map((r) => [r[0], r[sessions[0].indexOf("status")]]));
   const tries = Object.fromEntries(sessions.slice(1).map((r) => [r[0], r[sessions[0].indexOf("check_tries")]]));
   check(status["e2e-fail"] === "failed-check" && status["e2e-pass"] === "consented" && tries["e2e-fail"] === "2" && tries["e2e-pass"] === "2",

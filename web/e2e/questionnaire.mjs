@@ -14,7 +14,7 @@ import { spawn } from "node:child_process";
 // The questionnaire file the server's own test reads too.
 const QUESTIONNAIRE_FILE = "crates/server/tests/data/lab-questionnaire.toml";
 
-function parseCsv(text) {
+export function parseCsv(text) {
   const rows = [];
   let row = [], cell = "", quoted = false;
   for (let i = 0; i < text.length; i++) {

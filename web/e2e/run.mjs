@@ -14,6 +14,7 @@ import { fileURLToPath } from "node:url";
 import { roomsFlow } from "./rooms.mjs";
 import { questionnaireFlow } from "./questionnaire.mjs";
 import { outcomesFlow } from "./outcomes.mjs";
+import { proxyFlow } from "./proxy.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -108,6 +109,8 @@ const browser = await chromium.launchPersistentContext(userDir, {
   executablePath: "/usr/bin/chromium",
   headless: true,
   acceptDownloads: true,
+  // The proxy test's self-signed certificate (web/e2e/proxy.mjs).
+  ignoreHTTPSErrors: true,
   viewport: { width: 1366, height: 768 },
   args: ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
     "--disable-background-networking", "--disable-component-update", "--disable-sync"],
@@ -707,6 +710,7 @@ await studyFlow([]);
 const roomsPerf = await roomsFlow({ browser, root, site, check, shot });
 await questionnaireFlow({ browser, root, site, check, shot });
 await outcomesFlow({ browser, root, site, check, shot });
+await proxyFlow({ browser, root, site, check, shot });
 if (process.env.ADVISER_TEST_POSTGRES) {
   const base = process.env.ADVISER_TEST_POSTGRES;
   const name = `adviser_e2e_${process.pid}`;

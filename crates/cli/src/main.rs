@@ -12,6 +12,7 @@ mod serve;
 mod sim;
 mod sim_args;
 mod synth;
+mod verify;
 
 use std::process::ExitCode;
 
@@ -48,6 +49,10 @@ enum Command {
     Loadtest(serve::LoadtestArgs),
     /// Copy a study database to another (SQLite to PostgreSQL), checked by counts and hashes of every log.
     Migrate(serve::MigrateArgs),
+    /// Check a study database or backup without changing it: replay every
+    /// stored log and room log and compare the stored results (exit 2 on
+    /// the first that does not replay, or a file that is no study database).
+    Verify(verify::VerifyArgs),
 }
 
 // `adviser dfa` alone. It runs once per formula, often on many formulas in
@@ -81,6 +86,7 @@ fn main() -> ExitCode {
         Command::Serve(args) => serve::run_serve(&args),
         Command::Loadtest(args) => serve::run_loadtest(&args),
         Command::Migrate(args) => serve::run_migrate(&args),
+        Command::Verify(args) => verify::run_verify(&args),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

@@ -20,6 +20,7 @@
 pub mod api;
 pub mod app;
 pub mod auth;
+pub mod backup;
 pub mod body;
 pub mod check;
 pub mod client;
@@ -119,6 +120,13 @@ impl Server {
             start::private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
         let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));
         let store = store::Store::open(&db, config.sync).await?;
+        if study.backup_every_s.is_some() && store.shared() {
+            return Err(StartError::Invalid(
+                "`backup_every_s` backs up an SQLite database; on PostgreSQL back up with pg_dump (README: \
+                 \"Backups\") and check the restored copy with `adviser verify`"
+                    .into(),
+            ));
+        }
         let mut warnings: Vec<String> = data_warning.into_iter().collect();
         warnings.extend(start::record_files(&store, &study, &src, &served.kitchen).await?);
         let token_file = config.data.join("researcher-token");
@@ -225,6 +233,17 @@ impl Server {
                     _ = async { stop.wait_for(|s| *s).await.is_ok() } => {}
                 }
             });
+        }
+        if let Some(every) = self.state.study.backup_every_s {
+            let st = &self.state;
+            tokio::spawn(backup::run(
+                st.store.clone(),
+                st.data.join("backups"),
+                st.study.id.clone(),
+                std::time::Duration::from_secs(every as u64),
+                st.study.backup_keep,
+                st.stopping.subscribe(),
+            ));
         }
         let app = routes::app(self.state).into_make_service_with_connect_info::<SocketAddr>();
         // Without TCP_NODELAY a room round's several small WebSocket writes

@@ -147,6 +147,36 @@ impl Store {
         matches!(self, Store::Postgres(_))
     }
 
+    /// Open `db` to read and check it without changing it (`adviser
+    /// verify`): an SQLite file is checked by SQLite and copied into
+    /// `scratch` through SQLite's backup (the copy is what is opened, at
+    /// this build's schema); a PostgreSQL database must be at this build's
+    /// schema version (it is not migrated).
+    pub async fn open_to_verify(db: &Database, scratch: &Path) -> Result<Store, StoreError> {
+        match db {
+            Database::Sqlite(path) => {
+                if !path.is_file() {
+                    return Err(StoreError::Io(std::io::Error::new(
+                        std::io::ErrorKind::NotFound,
+                        format!("{} is not a file", path.display()),
+                    )));
+                }
+                let copy = sqlite::readable_copy(path, scratch)?;
+                Store::open(&Database::Sqlite(copy), Durability::Normal).await
+            }
+            Database::Postgres(url) => {
+                let (v, ours) = PgStore::schema_version(url).await?;
+                if v != ours {
+                    return Err(StoreError::Corrupt(format!(
+                        "the database is at schema version {v} and this build's is {ours}; verify does not change a \
+                         database: start a server of this build on it first (or verify a restored copy)"
+                    )));
+                }
+                Store::open(db, Durability::Normal).await
+            }
+        }
+    }
+
     /// The backend's name (`sqlite`, `postgres`).
     pub fn backend(&self) -> &'static str {
         match self {

@@ -70,7 +70,15 @@ pub struct Study {
     /// `time_limit_s`: a session not finished this long after consent ends
     /// as timed out (`None`: no limit).
     pub time_limit_s: Option<u32>,
+    /// `backup_every_s`: an SQLite database is copied into `DATA/backups/`
+    /// this often (`None`: no backups).
+    pub backup_every_s: Option<u32>,
+    /// `backup_keep`: the newest this many backups are kept.
+    pub backup_keep: u32,
 }
+
+/// The default of `backup_keep`: two days of hourly backups.
+pub const DEFAULT_BACKUP_KEEP: u32 = 48;
 
 /// Check a base path: `/` then segments of letters, digits and `-._~`,
 /// separated by `/`, no `/` at the end (`/burger`, `/lab/burger`).
@@ -315,6 +323,8 @@ struct Raw {
     base_path: Option<Spanned<String>>,
     outcomes: Option<std::collections::BTreeMap<Spanned<String>, Spanned<RawEnding>>>,
     time_limit_s: Option<Spanned<i64>>,
+    backup_every_s: Option<Spanned<i64>>,
+    backup_keep: Option<Spanned<i64>>,
 }
 
 #[derive(Deserialize)]
@@ -461,6 +471,17 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         None => None,
     };
     let outcomes = outcomes_of(&raw)?;
+    let backup_every_s = match &raw.backup_every_s {
+        Some(b) if !(60..=604_800).contains(b.get_ref()) => {
+            return Err(at(&b.span(), "`backup_every_s` must be from 60 seconds to a week".into()));
+        }
+        Some(b) => Some(*b.get_ref() as u32),
+        None => None,
+    };
+    if let (Some(k), None) = (&raw.backup_keep, &raw.backup_every_s) {
+        return Err(at(&k.span(), "`backup_keep` is for a study with `backup_every_s`".into()));
+    }
+    let backup_keep = bounded(&raw.backup_keep, "backup_keep", 1, 10_000, DEFAULT_BACKUP_KEEP)?;
     let mut trusted_proxies = crate::proxies::TrustedProxies::default();
     for entry in raw.trusted_proxies.iter().flatten() {
         let one = crate::proxies::TrustedProxies::parse([entry.get_ref().as_str()])
@@ -489,6 +510,8 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         base_path,
         outcomes,
         time_limit_s,
+        backup_every_s,
+        backup_keep,
     })
 }
 
@@ -778,6 +801,9 @@ consent = "I agree to **take part**. <script>x</script>"
             ("[outcomes.timed-out]\ncode = \"X\"\n", 10, "for a study with `time_limit_s`"),
             ("[outcomes.partner-lost]\ncode = \"X\"\n", 10, "`humans` of 2 or more"),
             ("time_limit_s = 150\n", 10, "at least `duration_s` plus 60"),
+            ("backup_every_s = 10\n", 10, "from 60 seconds to a week"),
+            ("backup_keep = 3\n", 10, "for a study with `backup_every_s`"),
+            ("backup_every_s = 3600\nbackup_keep = 0\n", 11, "`backup_keep` must be from 1 to 10000"),
         ] {
             let src = format!("{OK}{extra}");
             let e = parse_study(&src, Path::new(".")).unwrap_err();

@@ -7,6 +7,7 @@ mod rooms;
 mod serve;
 mod simulate;
 mod synth;
+mod verify;
 
 use std::process::{Command, Output};
 

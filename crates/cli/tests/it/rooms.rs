@@ -150,4 +150,12 @@ fn kill_9_while_fifty_rooms_play_loses_no_acknowledged_round_and_every_room_fini
             assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         }
     }
+    // `adviser verify` replays every room log in the database, after the kill and the restart.
+    let db = dir.path().join("data/study.sqlite");
+    let scenarios = repo().join("assets/scenarios");
+    let out = crate::adviser(&["verify", db.to_str().unwrap(), "--scenarios", scenarios.to_str().unwrap(), "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let s = &v["studies"]["duo-kill"];
+    assert_eq!((s["rooms"].as_u64(), s["rooms_replayed"].as_u64()), (Some(50), Some(50)), "{v}");
 }

@@ -4,6 +4,7 @@
 //! database.
 
 mod api;
+mod backups;
 mod bad_input;
 mod dashboard;
 mod exports;

@@ -180,6 +180,18 @@ fn decline_row(r: &tokio_postgres::Row) -> Result<DeclineRow, StoreError> {
 }
 
 impl PgStore {
+    /// The schema version of the database at `url`, and this build's.
+    pub async fn schema_version(url: &str) -> Result<(usize, usize), StoreError> {
+        let describe = crate::database::redact(url);
+        let mut config: tokio_postgres::Config =
+            url.parse().map_err(|e| StoreError::Address(format!("`{describe}`: {e}")))?;
+        config.connect_timeout(Duration::from_secs(10));
+        schema::version(&config).await.map_err(|e| match e {
+            StoreError::Postgres(e) => StoreError::Address(format!("cannot connect to {describe}: {e}")),
+            other => other,
+        })
+    }
+
     /// Connect, migrate (once, however many instances start together), and
     /// start the writer.
     pub async fn open(url: &str, sync: Durability) -> Result<PgStore, StoreError> {

@@ -57,6 +57,22 @@ pub(super) async fn migrate(client: &mut Client) -> Result<(), StoreError> {
     r
 }
 
+/// The schema version of the database `config` points to (0 without
+/// adviser's tables), and this build's.
+pub(super) async fn version(config: &tokio_postgres::Config) -> Result<(usize, usize), StoreError> {
+    let client = connect(config).await?;
+    let exists: bool = client
+        .query_one("SELECT EXISTS (SELECT 1 FROM information_schema.tables WHERE table_name = 'adviser_schema')", &[])
+        .await?
+        .try_get(0)?;
+    let v: i32 = if exists {
+        client.query_opt("SELECT version FROM adviser_schema", &[]).await?.map_or(Ok(0), |r| r.try_get(0))?
+    } else {
+        0
+    };
+    Ok((v.max(0) as usize, MIGRATIONS.len()))
+}
+
 /// A new, empty database named `<prefix>_<random>` on the server that
 /// `base` (a `postgres://` URL) points to; its URL. For tests and load
 /// measurements, which each want a study database of their own (the

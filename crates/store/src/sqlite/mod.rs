@@ -139,6 +139,41 @@ pub(super) fn new_copy(dest: &Path) -> Result<Connection, StoreError> {
     Ok(conn)
 }
 
+/// A copy of the SQLite file `src` in `dir`, made without changing `src`
+/// (SQLite's backup from a read-only connection, so a live database's
+/// write-ahead log is included), after SQLite's own check of the file
+/// (`PRAGMA quick_check`) and of its schema version; for `adviser verify`.
+pub fn readable_copy(src: &Path, dir: &Path) -> Result<PathBuf, StoreError> {
+    let flags = rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY | rusqlite::OpenFlags::SQLITE_OPEN_NO_MUTEX;
+    let conn = Connection::open_with_flags(src, flags)?;
+    conn.busy_timeout(std::time::Duration::from_secs(30))?;
+    let problems = conn
+        .prepare("PRAGMA quick_check")?
+        .query_map([], |r| r.get::<_, String>(0))?
+        .collect::<Result<Vec<String>, _>>()?;
+    if problems != ["ok"] {
+        return Err(StoreError::Corrupt(format!("SQLite's check of the file fails: {}", problems.join("; "))));
+    }
+    let version: i64 = conn.query_row("PRAGMA user_version", [], |r| r.get(0))?;
+    if version as usize > MIGRATIONS.len() {
+        return Err(StoreError::TooNew(version, MIGRATIONS.len()));
+    }
+    let has_sessions: bool =
+        conn.query_row("SELECT EXISTS (SELECT 1 FROM sqlite_master WHERE name = 'sessions')", [], |r| r.get(0))?;
+    if !has_sessions {
+        return Err(StoreError::Corrupt("the file is an SQLite database but no study database (no sessions)".into()));
+    }
+    let dest = dir.join("verify.sqlite");
+    private_files(&dest)?;
+    let mut out = Connection::open(&dest)?;
+    rusqlite::backup::Backup::new(&conn, &mut out)?.run_to_completion(
+        256,
+        std::time::Duration::from_millis(0),
+        None,
+    )?;
+    Ok(dest)
+}
+
 /// The SQLite store's handle (cheap to clone).
 #[derive(Clone)]
 pub struct SqliteStore {
