@@ -307,8 +307,9 @@ async function studyFlow(study) {
         let m;
         try { m = JSON.parse(e.data); } catch (err) { return; }
         if (m.type === "lobby") {
-          const s = Math.floor(m.waited_ms / 1000);
-          $("lobby-status").textContent = `Waiting for your partner: ${m.waiting} waiting now, you have waited ${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}.`;
+          const clock = (ms) => { const s = Math.max(0, Math.floor(ms / 1000)); return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}`; };
+          const left = m.timeout_ms ? ` If no one comes, a simulated partner joins you in ${clock(m.timeout_ms - m.waited_ms)}.` : "";
+          $("lobby-status").textContent = `Waiting for your partner: ${m.waiting} waiting now, you have waited ${clock(m.waited_ms)}.${left}`;
           return;
         }
         if (m.type === "matched" && !playing) play(m);
@@ -317,7 +318,14 @@ async function studyFlow(study) {
         if (m.type === "end") {
           ended = true;
           ws.close();
-          setTimeout(() => questionnaire(info), TIMING.END_MS);
+          // A room that could not go on ends the session (room-failed): its ending, not the questionnaire.
+          setTimeout(async () => {
+            try {
+              const r = await api("GET", `api/sessions/${info.session}`);
+              if (r.ok && r.data.ending) return showEnding(r.data.ending);
+            } catch (err) { /* the questionnaire asks again */ }
+            questionnaire(info);
+          }, TIMING.END_MS);
         }
       };
       ws.onclose = async () => {

@@ -62,6 +62,12 @@ pub struct ServeArgs {
     /// file's `base_path`.
     #[arg(long, value_name = "PATH")]
     base_path: Option<String>,
+    /// How many instances share the study behind one load balancer: each
+    /// limits new sessions per client address on its own, so each takes
+    /// `sessions_per_minute / N` (rounded up) and together they allow about
+    /// the study file's rate.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    instances: u32,
     /// Write the server's log (stderr) as JSON lines, one event a line,
     /// instead of readable lines. Levels come from RUST_LOG (`info` by
     /// default; `tower_http=debug` adds a line per request).
@@ -137,6 +143,7 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
             return Ok(Outcome::BadInput);
         }
     };
+    config.instances = args.instances;
     if let Some(b) = &args.base_path {
         if let Err(e) = study::check_base_path(b) {
             eprintln!("--base-path: {e}");

@@ -42,7 +42,7 @@ pub(crate) fn fresh_code() -> String {
 /// timed out), if it did.
 pub(crate) fn ended_early(state: &AppState, row: &SessionRow) -> Option<Value> {
     match row.outcome {
-        Some(o @ (Outcome::FailedCheck | Outcome::TimedOut)) if row.finished_ms.is_none() => {
+        Some(o @ (Outcome::FailedCheck | Outcome::TimedOut | Outcome::RoomFailed)) if row.finished_ms.is_none() => {
             Some(ending_json(state, o, row.completion_code.as_deref()))
         }
         _ => None,

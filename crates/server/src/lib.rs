@@ -72,6 +72,9 @@ pub struct Config {
     /// The path everything is served under (`--base-path`; it overrides
     /// the study file's `base_path`).
     pub base_path: Option<String>,
+    /// Instances sharing the study (`--instances`): each limits new
+    /// sessions per address to `sessions_per_minute / instances`, rounded up.
+    pub instances: u32,
 }
 
 impl Config {
@@ -92,6 +95,7 @@ impl Config {
             new_token: false,
             trusted_proxies: study::proxies::TrustedProxies::default(),
             base_path: None,
+            instances: 1,
         }
     }
 }
@@ -143,6 +147,7 @@ impl Server {
                 crowd,
                 options: rooms::room_options(study.duration_s),
                 stopping: stopping.subscribe(),
+                room_failed: study.outcomes.get(&study::outcome::Outcome::RoomFailed).cloned(),
             }))),
             _ => None,
         };
@@ -156,7 +161,7 @@ impl Server {
             proxies,
             base_path,
             live: live::LiveSessions::new(store.clone(), Arc::clone(&served.kitchen)),
-            session_limit: ratelimit::Limiter::new(study.sessions_per_minute),
+            session_limit: ratelimit::Limiter::new(ratelimit::share(study.sessions_per_minute, config.instances)),
             study,
             kitchen: served.kitchen,
             rooms,

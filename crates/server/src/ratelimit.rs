@@ -23,6 +23,13 @@ struct Bucket {
     at_ms: i64,
 }
 
+/// One instance's share of a study's `per_minute` when `instances` share
+/// it behind one load balancer (each limits on its own): rounded up, and 0
+/// (no limit) stays 0.
+pub fn share(per_minute: u32, instances: u32) -> u32 {
+    per_minute.div_ceil(instances.max(1))
+}
+
 impl Limiter {
     /// A limiter of `per_minute` creations per address (0: unlimited).
     pub fn new(per_minute: u32) -> Limiter {
@@ -58,6 +65,11 @@ mod tests {
 
     fn ip(s: &str) -> IpAddr {
         s.parse().unwrap()
+    }
+
+    #[test]
+    fn several_instances_share_the_rate_rounded_up() {
+        assert_eq!([share(20, 1), share(20, 2), share(20, 3), share(0, 4), share(1, 5)], [20, 10, 7, 0, 1]);
     }
 
     #[test]

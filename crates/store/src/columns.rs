@@ -17,7 +17,7 @@ pub(crate) const SESSION_COLUMNS: &str = "id, session, study, participant_id, pl
 
 /// The columns of a room row (without its seats), in [`room_head`]'s order.
 pub(crate) const ROOM_COLUMNS: &str =
-    "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored";
+    "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored, failed";
 
 /// One row of a query, read by column index with the column's stored type.
 pub(crate) trait Cells {
@@ -111,5 +111,6 @@ pub(crate) fn room_head<C: Cells>(r: &C) -> Result<RoomRow, C::Error> {
         ended_ms: r.opt_int(9)?,
         stored: r.count(10)?,
         seats: Vec::new(),
+        failed: r.opt_text(11)?,
     })
 }

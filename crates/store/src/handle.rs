@@ -239,6 +239,25 @@ impl Store {
         via_writer!(self, end_as(session, outcome, code, now_ms))
     }
 
+    /// Mark a room whose stored log does not replay as failed (`reason`)
+    /// and end its participants' open sessions as `room-failed` with
+    /// `code`; the sessions ended.
+    pub async fn fail_room(
+        &self,
+        room: &str,
+        reason: &str,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<u32, StoreError> {
+        via_writer!(self, fail_room(room, reason, code, now_ms))
+    }
+
+    /// The sessions were seen now (waiting in a room's lobby): their idle
+    /// time starts again. The sessions found.
+    pub async fn touch(&self, sessions: Vec<String>, now_ms: i64) -> Result<u32, StoreError> {
+        via_writer!(self, touch(sessions, now_ms))
+    }
+
     /// Record a participant who declined consent; the row's id.
     pub async fn decline(&self, row: DeclineRow) -> Result<i64, StoreError> {
         via_writer!(self, decline(row))

@@ -95,6 +95,21 @@ pub(super) struct Import {
     pub(super) lines: Vec<String>,
 }
 
+/// A room whose stored log does not replay: marked failed with `reason`,
+/// its participants' open sessions ended as `room-failed` with `code`.
+pub(super) struct FailRoom {
+    pub(super) room: String,
+    pub(super) reason: String,
+    pub(super) code: Option<String>,
+    pub(super) now_ms: i64,
+}
+
+/// Sessions seen now (participants waiting in a room's lobby).
+pub(super) struct Touch {
+    pub(super) sessions: Vec<String>,
+    pub(super) now_ms: i64,
+}
+
 /// One write request and where its answer goes.
 pub(super) enum Job {
     Create(Box<Ask<NewSession, Created>>),
@@ -113,6 +128,10 @@ pub(super) enum Job {
     EndAs(Ask<EndAs, bool>),
     /// Declined consent: the new row's id.
     Decline(Box<Ask<DeclineRow, i64>>),
+    /// The sessions ended (those open).
+    FailRoom(Ask<FailRoom, u32>),
+    /// The sessions found.
+    Touch(Ask<Touch, u32>),
 }
 
 impl Job {
@@ -132,6 +151,8 @@ impl Job {
             Job::Check(a) => (*a).send(committed),
             Job::EndAs(a) => a.send(committed),
             Job::Decline(a) => (*a).send(committed),
+            Job::FailRoom(a) => a.send(committed),
+            Job::Touch(a) => a.send(committed),
         }
     }
 
@@ -199,6 +220,21 @@ impl Writer {
         now_ms: i64,
     ) -> Result<bool, StoreError> {
         self.send(EndAs { session: session.to_string(), outcome, code, now_ms }, Job::EndAs).await
+    }
+
+    pub(super) async fn fail_room(
+        &self,
+        room: &str,
+        reason: &str,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<u32, StoreError> {
+        let req = FailRoom { room: room.to_string(), reason: reason.to_string(), code, now_ms };
+        self.send(req, Job::FailRoom).await
+    }
+
+    pub(super) async fn touch(&self, sessions: Vec<String>, now_ms: i64) -> Result<u32, StoreError> {
+        self.send(Touch { sessions, now_ms }, Job::Touch).await
     }
 
     pub(super) async fn decline(&self, row: DeclineRow) -> Result<i64, StoreError> {

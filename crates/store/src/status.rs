@@ -14,6 +14,7 @@ pub(crate) fn status_clause(status: SessionStatus, cutoff: &str) -> String {
         SessionStatus::PartnerLost => "outcome = 'partner-lost'".to_string(),
         SessionStatus::FailedCheck => "outcome = 'failed-check'".to_string(),
         SessionStatus::TimedOut => "outcome = 'timed-out'".to_string(),
+        SessionStatus::RoomFailed => "outcome = 'room-failed'".to_string(),
         SessionStatus::Abandoned => format!("outcome IS NULL AND finished_ms IS NULL AND last_seen_ms < {cutoff}"),
         SessionStatus::Questionnaire => format!("{active} AND ended = TRUE"),
         SessionStatus::Playing => format!("{active} AND ended = FALSE AND (stored > 0 OR started_ms IS NOT NULL)"),
@@ -41,7 +42,13 @@ mod tests {
                 for ended in [false, true] {
                     for stored in [0u32, 3] {
                         for started in [None, Some(7)] {
-                            for outcome in [None, Some("failed-check"), Some("timed-out"), Some("partner-lost")] {
+                            for outcome in [
+                                None,
+                                Some("failed-check"),
+                                Some("timed-out"),
+                                Some("partner-lost"),
+                                Some("room-failed"),
+                            ] {
                                 rows.push((finished, last_seen, ended, stored, started, outcome));
                             }
                         }

@@ -576,9 +576,11 @@ fn outcomes_of(raw: &Raw) -> Result<std::collections::BTreeMap<crate::outcome::O
         let (name, _) = raw.outcomes.iter().flatten().find(|(n, _)| n.get_ref() == "timed-out").expect("listed");
         return Err(at(&name.span(), "`[outcomes.timed-out]` is for a study with `time_limit_s`".into()));
     }
-    if out.contains_key(&Outcome::PartnerLost) && raw.humans.as_ref().is_none_or(|h| *h.get_ref() < 2) {
-        let (name, _) = raw.outcomes.iter().flatten().find(|(n, _)| n.get_ref() == "partner-lost").expect("listed");
-        return Err(at(&name.span(), "`[outcomes.partner-lost]` is for studies with `humans` of 2 or more".into()));
+    for (o, name) in [(Outcome::PartnerLost, "partner-lost"), (Outcome::RoomFailed, "room-failed")] {
+        if out.contains_key(&o) && raw.humans.as_ref().is_none_or(|h| *h.get_ref() < 2) {
+            let (key, _) = raw.outcomes.iter().flatten().find(|(n, _)| n.get_ref() == name).expect("listed");
+            return Err(at(&key.span(), format!("`[outcomes.{name}]` is for studies with `humans` of 2 or more")));
+        }
     }
     Ok(out)
 }

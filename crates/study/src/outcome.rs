@@ -18,12 +18,21 @@ pub enum Outcome {
     PartnerLost,
     /// Passed the study's `time_limit_s` before finishing.
     TimedOut,
+    /// The room's stored log did not replay, so its game could not go on
+    /// (the server's failure, not the participant's).
+    RoomFailed,
 }
 
 impl Outcome {
     /// Every outcome, in the order the researcher's page lists them.
-    pub const ALL: [Outcome; 5] =
-        [Outcome::Finished, Outcome::PartnerLost, Outcome::Declined, Outcome::FailedCheck, Outcome::TimedOut];
+    pub const ALL: [Outcome; 6] = [
+        Outcome::Finished,
+        Outcome::PartnerLost,
+        Outcome::Declined,
+        Outcome::FailedCheck,
+        Outcome::TimedOut,
+        Outcome::RoomFailed,
+    ];
 
     /// Its name (`failed-check`, ...): stored, exported and the study file's key.
     pub fn name(self) -> &'static str {
@@ -33,6 +42,7 @@ impl Outcome {
             Outcome::FailedCheck => "failed-check",
             Outcome::PartnerLost => "partner-lost",
             Outcome::TimedOut => "timed-out",
+            Outcome::RoomFailed => "room-failed",
         }
     }
 
@@ -47,6 +57,10 @@ impl Outcome {
             }
             Outcome::PartnerLost => "Your partner left the game; a simulated partner took their place. Thank you!",
             Outcome::TimedOut => "The time for this study is over, so it ends here. Thank you for your time.",
+            Outcome::RoomFailed => {
+                "Something went wrong with the game on our side, so the study ends here. We are sorry, and thank you \
+                 for your time."
+            }
         }
     }
 }

@@ -269,6 +269,8 @@ pub struct RoomRow {
     pub stored: u32,
     /// Its seats, in order.
     pub seats: Vec<SeatRow>,
+    /// Why the room could not go on (its stored log did not replay).
+    pub failed: Option<String>,
 }
 
 impl RoomRow {
@@ -277,8 +279,12 @@ impl RoomRow {
         self.seats.iter().filter(|s| s.session.is_none()).count() as u32
     }
 
-    /// `waiting` (matched, clock not started), `playing` or `finished`.
+    /// `waiting` (matched, clock not started), `playing`, `finished`, or
+    /// `failed` (its stored log did not replay).
     pub fn status(&self) -> &'static str {
+        if self.failed.is_some() {
+            return "failed";
+        }
         match (self.started_ms, self.ended_ms) {
             (_, Some(_)) => "finished",
             (Some(_), None) => "playing",
@@ -479,11 +485,13 @@ pub enum SessionStatus {
     TimedOut,
     /// Finished, but a partner left the room and a bot took the seat.
     PartnerLost,
+    /// The room's stored log did not replay: the game could not go on.
+    RoomFailed,
 }
 
 impl SessionStatus {
     /// Every status, in the order the researcher's page lists them.
-    pub const ALL: [SessionStatus; 8] = [
+    pub const ALL: [SessionStatus; 9] = [
         SessionStatus::Consented,
         SessionStatus::Playing,
         SessionStatus::Questionnaire,
@@ -491,6 +499,7 @@ impl SessionStatus {
         SessionStatus::PartnerLost,
         SessionStatus::FailedCheck,
         SessionStatus::TimedOut,
+        SessionStatus::RoomFailed,
         SessionStatus::Abandoned,
     ];
 
@@ -505,6 +514,7 @@ impl SessionStatus {
             SessionStatus::FailedCheck => "failed-check",
             SessionStatus::TimedOut => "timed-out",
             SessionStatus::PartnerLost => "partner-lost",
+            SessionStatus::RoomFailed => "room-failed",
         }
     }
 }
@@ -551,6 +561,7 @@ impl SessionRow {
             Some(Outcome::FailedCheck) => return SessionStatus::FailedCheck,
             Some(Outcome::TimedOut) => return SessionStatus::TimedOut,
             Some(Outcome::PartnerLost) => return SessionStatus::PartnerLost,
+            Some(Outcome::RoomFailed) => return SessionStatus::RoomFailed,
             Some(Outcome::Finished | Outcome::Declined) | None => {}
         }
         if self.finished_ms.is_some() {

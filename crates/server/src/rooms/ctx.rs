@@ -29,6 +29,9 @@ pub struct RoomCtx {
     pub options: CrowdOptions,
     /// Turns true when the server stops: room tasks and the lobby end (stored rounds stay as they are).
     pub stopping: watch::Receiver<bool>,
+    /// The study's `[outcomes.room-failed]`: the code a room's participants
+    /// get when its stored log does not replay.
+    pub room_failed: Option<study::Completion>,
 }
 
 /// The options rooms run with: the study's session options, the nearest

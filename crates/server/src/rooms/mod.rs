@@ -86,17 +86,30 @@ impl Rooms {
             return Ok(Some(tx.clone()));
         }
         let Some(row) = self.ctx.store.room(room_key).await? else { return Ok(None) };
-        if row.ended_ms.is_some() {
+        if row.ended_ms.is_some() || row.failed.is_some() {
             return Ok(None);
         }
         let lines = self.ctx.store.room_lines(row.id).await?;
         match Room::resume(Arc::clone(&self.ctx), row, &lines) {
             Ok(room) => Ok(Some(self.spawn(room_key, room))),
             Err(e) => {
+                // It cannot go on: the room is marked failed and its
+                // participants' sessions end with the study's code for it.
                 tracing::error!("{e}");
+                let code = self.ctx.room_failed.as_ref().map(|c| match c {
+                    study::Completion::Code(c) | study::Completion::Url { code: Some(c), .. } => c.clone(),
+                    _ => random_hex(5).to_uppercase(),
+                });
+                let ended = self.ctx.store.fail_room(room_key, &e.to_string(), code, now_ms()).await?;
+                tracing::error!("room {room_key} marked failed; {ended} participant session(s) ended as room-failed");
                 Ok(None)
             }
         }
+    }
+
+    /// The sessions waiting in this instance's lobby.
+    fn waiting_sessions(&self) -> Vec<String> {
+        self.lobby.lock().expect("lobby").iter().map(|w| w.session.clone()).collect()
     }
 
     fn spawn(&self, key: &str, room: Room) -> mpsc::UnboundedSender<RoomMsg> {
@@ -261,12 +274,29 @@ impl Rooms {
     }
 }
 
-/// Match the lobby four times a second (and tell the waiting how long they have waited).
+/// How often the lobby's waiting participants are marked as seen, so that
+/// one who waits long keeps counting toward balance and `max_participants`
+/// (an unstarted session stops counting `unstarted_expire_s` after it was
+/// last seen).
+const TOUCH_EVERY: Duration = Duration::from_secs(30);
+
+/// Match the lobby four times a second (and tell the waiting how long they
+/// have waited); mark the waiting as seen every [`TOUCH_EVERY`].
 pub async fn run_lobby(rooms: Arc<Rooms>) {
     let mut every = tokio::time::interval(Duration::from_millis(250));
     every.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let mut touched = Instant::now();
     loop {
         every.tick().await;
         rooms.match_waiting().await;
+        if touched.elapsed() >= TOUCH_EVERY {
+            touched = Instant::now();
+            let waiting = rooms.waiting_sessions();
+            if !waiting.is_empty()
+                && let Err(e) = rooms.ctx.store.touch(waiting, now_ms()).await
+            {
+                tracing::warn!("cannot mark the lobby's participants as seen: {e}");
+            }
+        }
     }
 }

@@ -542,3 +542,50 @@ async fn a_participant_whose_partner_left_finishes_at_the_partner_lost_code() {
     let row = rows.iter().find(|r| r[col(&header, "participant_id")] == "l-two").unwrap();
     assert_eq!(row[col(&header, "status")], "partner-lost");
 }
+
+/// A room whose stored log no longer replays (here: a round changed in the
+/// database while the server was down) cannot go on: it is marked failed,
+/// its participants' sessions end as room-failed at the study's code, and
+/// the exports say so.
+#[tokio::test]
+async fn a_room_whose_log_does_not_replay_fails_with_its_own_outcome() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = duo_study("[outcomes.room-failed]\ncode = \"RFAIL\"\n");
+    let s = TestServer::start_in(dir, &study).await;
+    let (a, b) = two(&s, "f-one", "f-two").await;
+    let (mut x, mut y) = tokio::join!(Seat::join(&s, &a), Seat::join(&s, &b));
+    x.move_now().await;
+    tokio::join!(x.play(Some(3)), y.play(Some(3)));
+    let room = x.room.clone();
+    drop((x, y));
+    let dir = s.stop().await;
+    let db = rusqlite::Connection::open(dir.path().join("data/study.sqlite")).unwrap();
+    let n = db
+        .execute(
+            "UPDATE room_lines SET text = replace(text, '\"state_hash\":\"', '\"state_hash\":\"0') \
+             WHERE n = 2 AND rid = (SELECT id FROM rooms WHERE room = ?1)",
+            [&room],
+        )
+        .unwrap();
+    assert_eq!(n, 1);
+    drop(db);
+    let s = TestServer::start_in(dir, &study).await;
+    let mut xa = RoomClient::connect(s.addr, &a.session).await.unwrap();
+    let end = xa.next_of("end", SECS).await.unwrap();
+    assert_eq!(end["room"], room.as_str());
+    let mut c = s.client();
+    for key in [&a.session, &b.session] {
+        let v = c.get(&format!("/api/sessions/{key}")).await.unwrap().json();
+        assert_eq!(v["ending"]["outcome"], "room-failed", "{v}");
+        assert_eq!(v["ending"]["completion_code"], "RFAIL");
+        let r = c.post(&format!("/api/sessions/{key}/questionnaire"), &json!({ "answers": answers() })).await.unwrap();
+        assert_eq!((r.status, r.json()["code"].as_str()), (409, Some("session_ended")));
+    }
+    let mut res = s.researcher();
+    let rooms = res.get("/api/export/rooms.csv").await.unwrap();
+    let (header, rows) = csv_rows(&rooms.body);
+    assert_eq!(rows[0][col(&header, "status")], "failed");
+    let sessions = res.get("/api/export/sessions.csv").await.unwrap();
+    let (header, rows) = csv_rows(&sessions.body);
+    assert!(rows.iter().all(|r| r[col(&header, "status")] == "room-failed"), "{rows:?}");
+}

@@ -83,7 +83,48 @@ both!(
     rooms_are_balanced_over_rooms_and_a_seat_is_taken_once,
     room_rounds_append_only_where_the_room_is_and_update_each_seat,
     a_withdrawn_room_participant_leaves_a_nameless_seat_and_pilot_rooms_go,
+    a_waiting_participant_seen_again_keeps_counting_toward_the_cap,
 );
+
+/// Regression: a room participant waiting in the lobby past
+/// `unstarted_expire_s` stopped counting toward `max_participants`, so a full
+/// study over-recruited. A session seen again (the lobby touches its
+/// waiting every 30 s) counts from its last sighting; failed and timed-out
+/// sessions never count.
+async fn a_waiting_participant_seen_again_keeps_counting_toward_the_cap(f: Fresh) {
+    let capped = |pid: &str, now: i64| NewSession {
+        now_ms: now,
+        max_participants: Some(1),
+        unstarted_before_ms: now - 600_000,
+        abandoned_before_ms: now - 1_800_000,
+        ..new_session(pid, 0)
+    };
+    let a = created(&f.store, capped("waits", 1_000)).await;
+    // 11 minutes on: unseen, it no longer counts.
+    let later = 1_000 + 660_000;
+    assert!(matches!(f.store.create_session(capped("probe", later)).await.unwrap(), Created::New(_)));
+    f.store
+        .delete(
+            &f.store
+                .sessions_page("s", SessionFilter { limit: 10, ..SessionFilter::default() })
+                .await
+                .unwrap()
+                .1
+                .iter()
+                .find(|r| r.participant_id == "probe")
+                .unwrap()
+                .session,
+        )
+        .await
+        .unwrap();
+    // Seen again (waiting in the lobby): it counts, the study is full.
+    assert_eq!(f.store.touch(vec![a.session.clone(), "nobody".into()], later).await.unwrap(), 1);
+    assert!(matches!(f.store.create_session(capped("late", later + 1)).await.unwrap(), Created::Full));
+    // Ended as failed-check: it stops counting at once.
+    let record = store::CheckRecord { tries: 1, passed: Some(false), first_right: 0, answers: "{}".into() };
+    assert!(f.store.save_check(&a.session, record, None, later + 2).await.unwrap());
+    assert!(matches!(f.store.create_session(capped("next", later + 3)).await.unwrap(), Created::New(_)));
+}
 
 fn new_session(pid: &str, tie: u64) -> NewSession {
     NewSession {

@@ -21,3 +21,7 @@ CREATE TABLE declines (
 );
 
 CREATE INDEX declines_study ON declines (study, id);
+
+-- A room whose stored log does not replay cannot go on: why (its
+-- participants' sessions end as room-failed).
+ALTER TABLE rooms ADD COLUMN failed TEXT;

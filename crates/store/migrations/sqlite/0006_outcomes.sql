@@ -23,3 +23,7 @@ CREATE TABLE declines (
 ) STRICT;
 
 CREATE INDEX declines_study ON declines (study, id);
+
+-- A room whose stored log does not replay cannot go on: why (its
+-- participants' sessions end as room-failed).
+ALTER TABLE rooms ADD COLUMN failed TEXT;

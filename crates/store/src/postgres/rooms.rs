@@ -41,7 +41,7 @@ pub(super) async fn room_of(c: &impl GenericClient, session: &str) -> Result<Opt
 
 /// Every room of a study in creation order; only the unfinished ones with `open`.
 pub(super) async fn rooms(c: &impl GenericClient, study: &str, open: bool) -> Result<Vec<RoomRow>, StoreError> {
-    let filter = if open { " AND ended_ms IS NULL" } else { "" };
+    let filter = if open { " AND ended_ms IS NULL AND failed IS NULL" } else { "" };
     let sql = format!("SELECT {ROOM_COLUMNS} FROM rooms WHERE study = $1{filter} ORDER BY id");
     let mut out = Vec::new();
     for r in c.query(&sql, &[&study]).await? {

@@ -50,7 +50,7 @@ impl Stmts {
                 .prepare(
                     "SELECT condition, COUNT(*)::INTEGER FROM sessions WHERE study = $1 AND NOT pilot \
                      AND (finished_ms IS NOT NULL OR (outcome IS NULL AND last_seen_ms >= $2 \
-                     AND (stored > 1 OR created_ms >= $3))) \
+                     AND (stored > 1 OR started_ms IS NOT NULL OR last_seen_ms >= $3))) \
                      GROUP BY condition",
                 )
                 .await?,
@@ -241,6 +241,31 @@ async fn exec(tx: &Transaction<'_>, st: &Stmts, job: &mut Job) -> Result<(), Sto
                 )
                 .await?;
             a.set(n == 1);
+        }
+        Job::FailRoom(a) => {
+            let r = &a.req;
+            tx.execute("UPDATE rooms SET failed = $2 WHERE room = $1 AND failed IS NULL", &[&r.room, &r.reason])
+                .await?;
+            let n = tx
+                .execute(
+                    "UPDATE sessions SET outcome = 'room-failed', outcome_ms = $2, completion_code = $3, \
+                     last_seen_ms = $2 WHERE session IN (SELECT s.session FROM room_seats s JOIN rooms r \
+                     ON r.id = s.rid WHERE r.room = $1) AND finished_ms IS NULL AND outcome IS NULL",
+                    &[&r.room, &r.now_ms, &r.code],
+                )
+                .await?;
+            a.set(n as u32);
+        }
+        Job::Touch(a) => {
+            let r = &a.req;
+            let n = tx
+                .execute(
+                    "UPDATE sessions SET last_seen_ms = GREATEST(last_seen_ms, $2) \
+                     WHERE session = ANY($1) AND finished_ms IS NULL",
+                    &[&r.sessions, &r.now_ms],
+                )
+                .await?;
+            a.set(n as u32);
         }
         Job::Decline(a) => {
             let r = &a.req;

@@ -39,7 +39,7 @@ pub(super) fn room_of(c: &Connection, session: &str) -> rusqlite::Result<Option<
 
 /// Every room of a study in creation order; only the unfinished ones with `open`.
 pub(super) fn rooms(c: &Connection, study: &str, open: bool) -> rusqlite::Result<Vec<RoomRow>> {
-    let filter = if open { " AND ended_ms IS NULL" } else { "" };
+    let filter = if open { " AND ended_ms IS NULL AND failed IS NULL" } else { "" };
     let heads = c
         .prepare_cached(&format!("SELECT {ROOM_COLUMNS} FROM rooms WHERE study = ?1{filter} ORDER BY id"))?
         .query_map([study], room_head)?

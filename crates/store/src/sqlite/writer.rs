@@ -30,7 +30,8 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
     // nor do sessions that posted no step since long.
     let mut stmt = conn.prepare_cached(
         "SELECT condition, COUNT(*) FROM sessions WHERE study = ?1 AND pilot = 0 AND (finished_ms IS NOT NULL \
-         OR (outcome IS NULL AND last_seen_ms >= ?2 AND (stored > 1 OR created_ms >= ?3))) GROUP BY condition",
+         OR (outcome IS NULL AND last_seen_ms >= ?2 AND (stored > 1 OR started_ms IS NOT NULL \
+         OR last_seen_ms >= ?3))) GROUP BY condition",
     )?;
     let counts = stmt
         .query_map(params![n.study, n.abandoned_before_ms, n.unstarted_before_ms], |r| Ok((r.get(0)?, r.get(1)?)))?
@@ -253,6 +254,30 @@ fn exec(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
             a.set(n == 1);
         }
         Job::Decline(a) => a.set(import_decline(conn, &a.req)?),
+        Job::FailRoom(a) => {
+            let r = &a.req;
+            conn.prepare_cached("UPDATE rooms SET failed = ?2 WHERE room = ?1 AND failed IS NULL")?
+                .execute(params![r.room, r.reason])?;
+            let n = conn
+                .prepare_cached(
+                    "UPDATE sessions SET outcome = 'room-failed', outcome_ms = ?2, completion_code = ?3, \
+                     last_seen_ms = ?2 WHERE session IN (SELECT s.session FROM room_seats s JOIN rooms r \
+                     ON r.id = s.rid WHERE r.room = ?1) AND finished_ms IS NULL AND outcome IS NULL",
+                )?
+                .execute(params![r.room, r.now_ms, r.code])?;
+            a.set(n as u32);
+        }
+        Job::Touch(a) => {
+            let r = &a.req;
+            let mut stmt = conn.prepare_cached(
+                "UPDATE sessions SET last_seen_ms = MAX(last_seen_ms, ?2) WHERE session = ?1 AND finished_ms IS NULL",
+            )?;
+            let mut n = 0;
+            for s in &r.sessions {
+                n += stmt.execute(params![s, r.now_ms])? as u32;
+            }
+            a.set(n);
+        }
         Job::Delete(a) => {
             let s = &a.req.session;
             let lines: u32 = conn.query_row(
