@@ -12,10 +12,6 @@ pub(crate) const PAPER: Color = Color::new(0.97, 0.96, 0.93, 1.0);
 pub(crate) const RED: Color = Color::new(0.85, 0.1, 0.1, 1.0);
 pub(crate) const GREEN: Color = Color::new(0.1, 0.62, 0.2, 1.0);
 
-pub(crate) fn ingredient_color(name: &str) -> Color {
-    colour(kitchen::glyphs::ingredient_colour(name))
-}
-
 fn colour(c: kitchen::glyphs::Colour) -> Color {
     Color::new(c[0], c[1], c[2], c[3])
 }

@@ -93,6 +93,10 @@ pub struct Options {
     pub reset_on_violation: bool,
     /// What counts as a violation.
     pub violation: ViolationRule,
+    /// The language of the `text` condition's sentences (left out of a
+    /// log's header when English, so older logs read as English).
+    #[serde(default, skip_serializing_if = "crate::words::Language::is_english")]
+    pub language: crate::words::Language,
 }
 
 impl Default for Options {
@@ -103,6 +107,7 @@ impl Default for Options {
             duration_s: 120,
             reset_on_violation: true,
             violation: ViolationRule::Study,
+            language: crate::words::Language::English,
         }
     }
 }

@@ -67,7 +67,8 @@ pub struct Kitchen {
     /// The NextMove policy, decoded: sorted keys and their moves.
     pub(crate) policy: Option<(Vec<u64>, Vec<HumanMove>)>,
     /// Per advice entry, its sentence (the `text` condition).
-    pub(crate) advice_text: Vec<String>,
+    /// Each advice's sentence, per language (`Language::index`).
+    pub(crate) advice_text: Vec<Vec<String>>,
     /// Per advice entry, its cubes as bits.
     pub(crate) advice_bits: Vec<AdviceBits>,
     /// The bounded NextMove planner, when the tables' plan is its.
@@ -145,8 +146,16 @@ impl Kitchen {
             None => None,
         };
         let names = crate::words::Names::of_layout(layout);
-        let advice_text: Vec<String> =
-            tables.advice.iter().map(|a| crate::words::sentence(&a.forbidden, &a.encouraged, &names)).collect();
+        let advice_text: Vec<Vec<String>> = crate::words::Language::ALL
+            .iter()
+            .map(|&lang| {
+                tables
+                    .advice
+                    .iter()
+                    .map(|a| crate::words::sentence_in(lang, &a.forbidden, &a.encouraged, &names))
+                    .collect()
+            })
+            .collect();
         let human_poses = layout.human_poses();
         let index = |p: Pose| human_poses.iter().position(|&q| q == p).map(|i| i as u32);
         let human_moves: Vec<Vec<(u32, HumanMove)>> = human_poses
@@ -154,7 +163,7 @@ impl Kitchen {
             .map(|&p| layout.human_moves(p).into_iter().filter_map(|(q, m)| index(q).map(|i| (i, m))).collect())
             .collect();
         let human_dist = walking_distances(&human_poses, &human_moves, layout.trays.len());
-        let advice_bits = advice_bits(&tables, layout, &advice_text);
+        let advice_bits = advice_bits(&tables, layout, &advice_text[crate::words::Language::English.index()]);
         let mut k = Kitchen {
             tables,
             nq,

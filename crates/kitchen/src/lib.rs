@@ -62,6 +62,7 @@ pub use replay::{ReplayReport, check_canonical_step_line, check_step, check_step
 pub use rng::{participant_ids, participant_seed, splitmix64};
 pub use session::{Session, StepSummary};
 pub use state::{Counters, Phase, State};
+pub use words::Language;
 
 /// Run one simulated participant for up to `steps` steps; returns its log (with an end line).
 pub fn simulate(

@@ -211,7 +211,7 @@ impl Session {
                     Advice::Text {
                         forbidden: self.ingredients(&a.forbidden),
                         encouraged: self.ingredients(&a.encouraged),
-                        sentence: self.kitchen.advice_text[i].clone(),
+                        sentence: self.kitchen.advice_text[self.options.language.index()][i].clone(),
                     }
                 }
                 None => Advice::None,

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use tables::NamedCube;
 
 use crate::kitchen::{Kitchen, KitchenError, NONE};
-use crate::words::{Names, sentence};
+use crate::words::Names;
 
 /// Which split order a step uses (the orders are the tables' sound rotations).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -375,7 +375,7 @@ impl Crowd {
     }
 
     /// The sentence for human `h` of a forbidden cover and the duty parts asked of it.
-    pub(crate) fn sentence(&self, h: usize, cover: u32, asked: &[&CoverBits]) -> String {
+    pub(crate) fn sentence(&self, h: usize, cover: u32, asked: &[&CoverBits], lang: crate::words::Language) -> String {
         let forbidden = &self.cover_cubes[cover as usize];
         let mut encouraged: Vec<NamedCube> = Vec::new();
         for c in asked.iter().flat_map(|c| c.named.iter()) {
@@ -383,6 +383,6 @@ impl Crowd {
                 encouraged.push(c.clone());
             }
         }
-        sentence(forbidden, &encouraged, &self.humans[h].names)
+        crate::words::sentence_in(lang, forbidden, &encouraged, &self.humans[h].names)
     }
 }

@@ -167,7 +167,8 @@ impl CrowdSession {
             Condition::NoAdvice | Condition::NextMove => Advice::None,
             Condition::LeastLimiting => Advice::LeastLimiting { forbidden, encouraged },
             Condition::Text => {
-                Advice::Text { forbidden, encouraged, sentence: c.sentence(h, plan.forbidden[h], &plan.asked[h]) }
+                let sentence = c.sentence(h, plan.forbidden[h], &plan.asked[h], self.options.base.language);
+                Advice::Text { forbidden, encouraged, sentence }
             }
         }
     }
@@ -265,7 +266,9 @@ impl CrowdSession {
                             || plan.asked[h].iter().any(|p| !p.trays.is_empty()))
                 }
                 (None, Condition::Text) => {
-                    plan.entry.is_some() && !c.sentence(h, plan.forbidden[h], &plan.asked[h]).is_empty()
+                    // Shown when its sentence is not empty (in any language alike: English decides).
+                    plan.entry.is_some()
+                        && !c.sentence(h, plan.forbidden[h], &plan.asked[h], crate::words::Language::English).is_empty()
                 }
                 (None, _) => false,
             })

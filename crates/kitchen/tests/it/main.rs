@@ -5,6 +5,7 @@ mod bounded;
 mod crowd;
 mod crowd_next;
 mod guarantee;
+mod languages;
 mod replay;
 mod rules;
 

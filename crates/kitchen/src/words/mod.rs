@@ -20,7 +20,64 @@
 //! assert_eq!(sentence(&[], &[cube(&["ketchup_h"], &[])], &names), "Please come and help me with the ketchup.");
 //! ```
 
+use serde::{Deserialize, Serialize};
 use tables::NamedCube;
+
+pub mod german;
+
+/// The language a participant is shown words in: the `text` condition's
+/// sentences (logged with each step, so a log's language is part of its
+/// options and replay makes the same sentences).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub enum Language {
+    /// English (the default; a log without a language is English).
+    #[default]
+    #[serde(rename = "en")]
+    English,
+    /// German.
+    #[serde(rename = "de")]
+    German,
+}
+
+impl Language {
+    /// Every language the sentences are made in.
+    pub const ALL: [Language; 2] = [Language::English, Language::German];
+
+    /// Its code (`en`, `de`): logs, study files, `?lang=`.
+    pub fn code(self) -> &'static str {
+        match self {
+            Language::English => "en",
+            Language::German => "de",
+        }
+    }
+
+    /// English (a log leaves the language out then).
+    pub fn is_english(&self) -> bool {
+        *self == Language::English
+    }
+
+    /// Its place in [`Language::ALL`].
+    pub fn index(self) -> usize {
+        self as usize
+    }
+}
+
+impl std::str::FromStr for Language {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Language, String> {
+        Language::ALL.into_iter().find(|l| l.code() == s).ok_or_else(|| {
+            let codes: Vec<&str> = Language::ALL.iter().map(|l| l.code()).collect();
+            format!("unknown language `{s}`; expected one of: {}", codes.join(", "))
+        })
+    }
+}
+
+impl std::fmt::Display for Language {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.code())
+    }
+}
 
 /// What each human proposition is about: a tray's ingredient, or the
 /// human's plate (`None`).
@@ -172,6 +229,11 @@ pub fn encouraged(cubes: &[NamedCube], names: &Names) -> String {
 /// its first tray that needs no help, and to ask for help at its first tray
 /// that does (`None` where the kitchen has no such tray).
 pub fn examples(layout: &layout::Layout) -> (Option<String>, Option<String>) {
+    examples_in(Language::English, layout)
+}
+
+/// [`examples`] in `lang`.
+pub fn examples_in(lang: Language, layout: &layout::Layout) -> (Option<String>, Option<String>) {
     let names = Names::of_layout(layout);
     let cube = |i: usize| NamedCube {
         pos: vec![layout.human_proposition(layout::Target::Tray(layout::TrayId(i as u8)))],
@@ -179,13 +241,30 @@ pub fn examples(layout: &layout::Layout) -> (Option<String>, Option<String>) {
     };
     let no_help = layout.trays.iter().position(|t| !t.needs_help);
     let help = layout.trays.iter().position(|t| t.needs_help);
-    (no_help.map(|i| forbidden(&[cube(i)], &names)), help.map(|i| encouraged(&[cube(i)], &names)))
+    let (f, e): (fn(&[NamedCube], &Names) -> String, fn(&[NamedCube], &Names) -> String) = match lang {
+        Language::English => (forbidden, encouraged),
+        Language::German => (german::forbidden, german::encouraged),
+    };
+    (no_help.map(|i| f(&[cube(i)], &names)), help.map(|i| e(&[cube(i)], &names)))
 }
 
 /// The whole advice: the forbidden sentence, then the encouraged one (empty
 /// when neither cover has a cube).
 pub fn sentence(forbidden_cubes: &[NamedCube], encouraged_cubes: &[NamedCube], names: &Names) -> String {
-    let parts = [forbidden(forbidden_cubes, names), encouraged(encouraged_cubes, names)];
+    sentence_in(Language::English, forbidden_cubes, encouraged_cubes, names)
+}
+
+/// [`sentence`] in `lang`.
+pub fn sentence_in(
+    lang: Language,
+    forbidden_cubes: &[NamedCube],
+    encouraged_cubes: &[NamedCube],
+    names: &Names,
+) -> String {
+    let parts = match lang {
+        Language::English => [forbidden(forbidden_cubes, names), encouraged(encouraged_cubes, names)],
+        Language::German => [german::forbidden(forbidden_cubes, names), german::encouraged(encouraged_cubes, names)],
+    };
     parts.into_iter().filter(|p| !p.is_empty()).collect::<Vec<_>>().join(" ")
 }
 

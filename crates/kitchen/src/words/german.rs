@@ -1,0 +1,204 @@
+//! Advice in German words: the same covers as the English sentences, in
+//! German grammar. A tray is "das Fach mit ..." (the ingredient in the
+//! dative, with its article), which every ingredient fits, so the sentence
+//! needs no gender of its own for the tray; the plate is "dein Teller".
+//! "Reach into" becomes a prepositional phrase per place ("ins Fach mit
+//! dem Patty", "zu deinem Teller"), "keep out of" one with "von", "help
+//! with" one with "mit".
+
+use tables::NamedCube;
+
+use super::{Names, list};
+
+/// The ingredient in the dative with its article, as "mit" takes it
+/// ("dem Patty", "den Brötchen"); an ingredient this table does not know
+/// keeps its own name, without an article.
+pub fn dative(ingredient: &str) -> String {
+    match ingredient {
+        "patty" => "dem Patty",
+        "buns" => "den Brötchen",
+        "tomato" => "den Tomaten",
+        "ketchup" => "dem Ketchup",
+        "lettuce" => "dem Salat",
+        "cheese" => "dem Käse",
+        "ham" => "dem Schinken",
+        "bread" => "dem Brot",
+        other => return other.to_string(),
+    }
+    .to_string()
+}
+
+/// The ingredient's German name, as a list on a screen shows it ("Brötchen").
+pub fn name(ingredient: &str) -> String {
+    match ingredient {
+        "patty" => "Patty",
+        "buns" => "Brötchen",
+        "tomato" => "Tomaten",
+        "ketchup" => "Ketchup",
+        "lettuce" => "Salat",
+        "cheese" => "Käse",
+        "ham" => "Schinken",
+        "bread" => "Brot",
+        other => return other.to_string(),
+    }
+    .to_string()
+}
+
+/// "ins Fach mit dem Patty", "zu deinem Teller", or the proposition itself.
+fn into(names: &Names, prop: &str) -> String {
+    match names.thing(prop) {
+        Some(Some(i)) => format!("ins Fach mit {}", dative(i)),
+        Some(None) => "zu deinem Teller".to_string(),
+        None => format!("`{prop}`"),
+    }
+}
+
+/// "vom Fach mit dem Schinken", "von deinem Teller".
+fn away(names: &Names, prop: &str) -> String {
+    match names.thing(prop) {
+        Some(Some(i)) => format!("vom Fach mit {}", dative(i)),
+        Some(None) => "von deinem Teller".to_string(),
+        None => format!("von `{prop}`"),
+    }
+}
+
+/// "mit dem Ketchup", "mit deinem Teller".
+fn with(names: &Names, prop: &str) -> String {
+    match names.thing(prop) {
+        Some(Some(i)) => format!("mit {}", dative(i)),
+        Some(None) => "mit deinem Teller".to_string(),
+        None => format!("mit `{prop}`"),
+    }
+}
+
+/// ", ohne ins Fach mit dem Schinken zu greifen" (empty without negative literals).
+fn without(neg: &[String], names: &Names) -> String {
+    if neg.is_empty() {
+        return String::new();
+    }
+    let places: Vec<String> = neg.iter().map(|p| into(names, p)).collect();
+    format!(", ohne {} zu greifen", list(&places, "oder"))
+}
+
+/// "gleichzeitig A und B" for several places, the one place alone.
+fn together(phrases: Vec<String>) -> String {
+    if phrases.len() > 1 { format!("gleichzeitig {}", list(&phrases, "und")) } else { list(&phrases, "und") }
+}
+
+/// The German sentence for a forbidden cover.
+pub fn forbidden(cubes: &[NamedCube], names: &Names) -> String {
+    let mut single: Vec<String> = Vec::new();
+    let mut clauses: Vec<String> = Vec::new();
+    let mut required: Vec<String> = Vec::new();
+    for c in cubes {
+        match (c.pos.as_slice(), c.neg.is_empty()) {
+            ([p], true) => single.push(into(names, p)),
+            ([], false) => {
+                let places: Vec<String> = c.neg.iter().map(|p| into(names, p)).collect();
+                required.push(format!("Bitte greif jetzt {}.", list(&places, "oder")));
+            }
+            ([], true) => return "Bitte warte: Was du jetzt auch tust, ich kann meine Aufgabe nicht beenden.".into(),
+            (pos, _) => clauses.push(format!(
+                "{}{}",
+                together(pos.iter().map(|p| into(names, p)).collect()),
+                without(&c.neg, names)
+            )),
+        }
+    }
+    if !single.is_empty() {
+        clauses.insert(0, list(&single, "oder"));
+    }
+    let mut out: Vec<String> = Vec::new();
+    if !clauses.is_empty() {
+        out.push(format!("Bitte greif jetzt nicht {}.", list(&clauses, "oder")));
+    }
+    out.extend(required);
+    out.join(" ")
+}
+
+/// The German sentence for an encouraged cover.
+pub fn encouraged(cubes: &[NamedCube], names: &Names) -> String {
+    let mut single: Vec<String> = Vec::new();
+    let mut clauses: Vec<String> = Vec::new();
+    let mut keep_out: Vec<String> = Vec::new();
+    for c in cubes {
+        match (c.pos.as_slice(), c.neg.is_empty()) {
+            ([p], true) => single.push(with(names, p)),
+            ([], false) => keep_out.extend(c.neg.iter().map(|p| away(names, p))),
+            ([], true) => {}
+            (pos, _) => clauses.push(format!(
+                "{}{}",
+                together(pos.iter().map(|p| with(names, p)).collect()),
+                without(&c.neg, names)
+            )),
+        }
+    }
+    if !single.is_empty() {
+        clauses.insert(0, list(&single, "oder"));
+    }
+    let mut out: Vec<String> = Vec::new();
+    if !clauses.is_empty() {
+        out.push(format!("Bitte komm und hilf mir {}.", list(&clauses, "oder")));
+    }
+    if !keep_out.is_empty() {
+        out.push(format!("Bitte halte dich einen Moment {} fern.", list(&keep_out, "und")));
+    }
+    out.join(" ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cube(p: &[&str], n: &[&str]) -> NamedCube {
+        NamedCube { pos: p.iter().map(|s| s.to_string()).collect(), neg: n.iter().map(|s| s.to_string()).collect() }
+    }
+
+    fn names() -> Names {
+        Names::new([
+            ("cheese_h", Some("cheese")),
+            ("ham_h", Some("ham")),
+            ("bread_h", Some("bread")),
+            ("ketchup_h", Some("ketchup")),
+            ("plate_h", None),
+        ])
+    }
+
+    #[test]
+    fn every_shape_of_cover_reads_as_german() {
+        let n = names();
+        let cases = [
+            (forbidden(&[cube(&["cheese_h"], &[])], &n), "Bitte greif jetzt nicht ins Fach mit dem Käse."),
+            (
+                forbidden(&[cube(&["cheese_h"], &[]), cube(&["ham_h"], &[]), cube(&["bread_h"], &[])], &n),
+                "Bitte greif jetzt nicht ins Fach mit dem Käse, ins Fach mit dem Schinken oder ins Fach mit dem Brot.",
+            ),
+            (
+                forbidden(&[cube(&["cheese_h", "ham_h"], &[])], &n),
+                "Bitte greif jetzt nicht gleichzeitig ins Fach mit dem Käse und ins Fach mit dem Schinken.",
+            ),
+            (
+                forbidden(&[cube(&["cheese_h"], &["ham_h", "plate_h"])], &n),
+                "Bitte greif jetzt nicht ins Fach mit dem Käse, ohne ins Fach mit dem Schinken oder zu deinem Teller zu greifen.",
+            ),
+            (forbidden(&[cube(&[], &["ketchup_h"])], &n), "Bitte greif jetzt ins Fach mit dem Ketchup."),
+            (
+                forbidden(&[cube(&[], &[])], &n),
+                "Bitte warte: Was du jetzt auch tust, ich kann meine Aufgabe nicht beenden.",
+            ),
+            (encouraged(&[cube(&["ketchup_h"], &[])], &n), "Bitte komm und hilf mir mit dem Ketchup."),
+            (
+                encouraged(&[cube(&["ketchup_h"], &[]), cube(&["cheese_h"], &[])], &n),
+                "Bitte komm und hilf mir mit dem Ketchup oder mit dem Käse.",
+            ),
+            (
+                encouraged(&[cube(&["plate_h", "ketchup_h"], &["cheese_h"])], &n),
+                "Bitte komm und hilf mir gleichzeitig mit deinem Teller und mit dem Ketchup, ohne ins Fach mit dem Käse zu greifen.",
+            ),
+            (encouraged(&[cube(&[], &["ham_h"])], &n), "Bitte halte dich einen Moment vom Fach mit dem Schinken fern."),
+        ];
+        for (got, want) in cases {
+            assert_eq!(got, want);
+        }
+    }
+}
