@@ -67,12 +67,12 @@ impl KitchenCore {
     }
 }
 
-fn width(kitchen: &Kitchen) -> usize {
+pub(crate) fn width(kitchen: &Kitchen) -> usize {
     6 + 2 * kitchen.layout().trays.len() + 2 * kitchen.tables().propositions.human.len() + 1
 }
 
 /// Write session `s`'s observation (the layout of [`KitchenCore`]) into `out`.
-fn observe_into(kitchen: &Kitchen, s: &Session, out: &mut [i64]) {
+pub(crate) fn observe_into(kitchen: &Kitchen, s: &Session, out: &mut [i64]) {
     let st = s.state();
     let trays = kitchen.layout().trays.len();
     let h = kitchen.tables().propositions.human.len();

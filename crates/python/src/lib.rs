@@ -8,6 +8,7 @@ mod crowd;
 mod dfa;
 mod env;
 mod errors;
+mod policy;
 mod session;
 mod tables;
 

@@ -127,50 +127,85 @@ pub(crate) fn replay(py: Python<'_>, log_text: &str, tables: &PyTables) -> PyRes
     }
 }
 
+/// A participant's row, as `adviser simulate --json` prints it.
+fn row_of(log: &Log, player: &str, seed: u64, with_log: bool) -> serde_json::Value {
+    let r = log.result();
+    let mut row = serde_json::json!({
+        "participant_id": r.participant_id,
+        "adviser_mode": r.condition.study_name(),
+        "steps_taken": r.steps_taken,
+        "safety_violated": r.violations,
+        "human_burgers": r.human_burgers,
+        "robot_burgers": r.robot_burgers,
+        "collisions": r.collisions,
+        "advice_shown": r.advice_shown,
+        "advice_followed": r.advice_followed,
+        "duration_ms": r.duration_ms,
+        "pauses": r.pauses,
+        "paused_ms": r.paused_ms,
+        "bot": player,
+        "seed": seed,
+    });
+    if with_log {
+        row["log"] = log.to_jsonl().into();
+    }
+    row
+}
+
 /// Simulated participants, as `adviser simulate` runs them (same seeds, same
-/// ids, same rows): a list of dicts.
+/// ids, same rows): a list of dicts. `bot` plays them, or `policy`, a
+/// callable that gets each step's observation (`adviser.gym.KitchenEnv`'s
+/// keys, ints and lists of ints) and returns an action (0 up, 1 down, 2
+/// left, 3 right, 4 wait) or its name; its rows say `"bot": "policy"`.
+/// `logs=True` adds each session's log (JSON lines, `adviser replay`
+/// replays it) as `"log"`.
 #[pyfunction]
-#[pyo3(signature = (tables, condition, bot, participants, seed, *, steps=None))]
+#[pyo3(signature = (tables, condition, bot, participants, seed, *, steps=None, policy=None, logs=false))]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn simulate(
     py: Python<'_>,
     tables: &PyTables,
     condition: &str,
-    bot: &str,
+    bot: Option<&str>,
     participants: u32,
     seed: u64,
     steps: Option<u32>,
+    policy: Option<Bound<'_, PyAny>>,
+    logs: bool,
 ) -> PyResult<PyObject> {
     let condition = condition_of(condition)?;
     let k = tables.kitchen_for(condition)?;
-    let bot: BotKind = bot.parse().map_err(|e: kitchen::UnknownBot| PyValueError::new_err(e.to_string()))?;
     let opts = Options::default();
     let steps = steps.unwrap_or_else(|| opts.max_steps());
-    let rows = py.allow_threads(|| {
-        let seeds: Vec<u64> = (0..participants).map(|i| kitchen::participant_seed(seed, i as u64)).collect();
-        let ids = kitchen::participant_ids(&seeds);
-        seeds
-            .iter()
-            .zip(ids)
-            .map(|(&s, id)| {
-                let r = kitchen::simulate(&k, condition, bot, s, &id, steps, opts).result();
-                serde_json::json!({
-                    "participant_id": r.participant_id,
-                    "adviser_mode": r.condition.study_name(),
-                    "steps_taken": r.steps_taken,
-                    "safety_violated": r.violations,
-                    "human_burgers": r.human_burgers,
-                    "robot_burgers": r.robot_burgers,
-                    "collisions": r.collisions,
-                    "advice_shown": r.advice_shown,
-                    "advice_followed": r.advice_followed,
-                    "duration_ms": r.duration_ms,
-                    "pauses": r.pauses,
-                    "paused_ms": r.paused_ms,
-                    "bot": bot.to_string(),
-                    "seed": s,
-                })
+    let seeds: Vec<u64> = (0..participants).map(|i| kitchen::participant_seed(seed, i as u64)).collect();
+    let ids = kitchen::participant_ids(&seeds);
+    let rows = match (bot, policy) {
+        (Some(_), Some(_)) => return Err(PyValueError::new_err("give a bot or a policy, not both")),
+        (None, None) => return Err(PyValueError::new_err("give a bot (as `adviser simulate --bot`) or a policy")),
+        (None, Some(policy)) => {
+            if !policy.is_callable() {
+                return Err(PyValueError::new_err("the policy must be callable: observation -> action"));
+            }
+            let mut rows = Vec::new();
+            for (&s, id) in seeds.iter().zip(&ids) {
+                let log = crate::policy::policy_log(py, &k, condition, &policy, s, id, steps, opts)?;
+                rows.push(row_of(&log, "policy", s, logs));
+            }
+            rows
+        }
+        (Some(bot), None) => {
+            let bot: BotKind = bot.parse().map_err(|e: kitchen::UnknownBot| PyValueError::new_err(e.to_string()))?;
+            py.allow_threads(|| {
+                seeds
+                    .iter()
+                    .zip(&ids)
+                    .map(|(&s, id)| {
+                        let log = kitchen::simulate(&k, condition, bot, s, id, steps, opts);
+                        row_of(&log, &bot.to_string(), s, logs)
+                    })
+                    .collect::<Vec<_>>()
             })
-            .collect::<Vec<_>>()
-    });
+        }
+    };
     to_py(py, &serde_json::Value::Array(rows))
 }

@@ -13,7 +13,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use crate::auth::Researcher;
-use crate::body::{JsonBody, too_large};
+use crate::body::{JsonBody, text_ok, too_large};
 pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::client::ClientAddr;
 use crate::error::{AppError, ErrorCode};
@@ -51,14 +51,6 @@ fn session_json(state: &AppState, row: &store::SessionRow) -> Value {
         "time_left_ms": state.study.time_limit_s.map(|l| (row.created_ms + l as i64 * 1000 - now_ms()).max(0)),
         "ending": crate::ending::ended_early(state, row),
     })
-}
-
-pub(crate) fn text_ok(field: &str, v: &str, max: usize) -> Result<(), AppError> {
-    if v.is_empty() || v.chars().count() > max || v.chars().any(char::is_control) {
-        return Err(AppError::invalid(format!("`{field}` must be 1 to {max} characters without control characters"))
-            .with(json!({ "field": field })));
-    }
-    Ok(())
 }
 
 #[derive(Deserialize)]

@@ -70,3 +70,13 @@ impl<T: DeserializeOwned, S: Send + Sync, const CAP: usize> FromRequest<S> for J
 pub fn too_large(cap: usize) -> AppError {
     AppError::new(ErrorCode::BodyTooLarge, format!("the body is over {cap} bytes"))
 }
+
+/// A text field of a body: 1 to `max` characters, no control characters
+/// (422 `invalid_body` naming the field otherwise).
+pub(crate) fn text_ok(field: &str, v: &str, max: usize) -> Result<(), AppError> {
+    if v.is_empty() || v.chars().count() > max || v.chars().any(char::is_control) {
+        return Err(AppError::invalid(format!("`{field}` must be 1 to {max} characters without control characters"))
+            .with(serde_json::json!({ "field": field })));
+    }
+    Ok(())
+}

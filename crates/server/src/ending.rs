@@ -126,10 +126,10 @@ pub(crate) async fn post_decline(
     headers: HeaderMap,
     JsonBody(body): JsonBody<DeclineBody, { crate::body::MAX_BODY }>,
 ) -> Result<Response, AppError> {
-    crate::api::text_ok("participant_id", &body.participant_id, 128)?;
+    crate::body::text_ok("participant_id", &body.participant_id, 128)?;
     for (f, v) in [("study_id", &body.study_id), ("session_id", &body.session_id)] {
         if let Some(v) = v {
-            crate::api::text_ok(f, v, 128)?;
+            crate::body::text_ok(f, v, 128)?;
         }
     }
     if let Some(ip) = client.0

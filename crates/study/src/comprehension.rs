@@ -27,7 +27,7 @@ use serde::Deserialize;
 use serde_json::Value;
 use toml::Spanned;
 
-use crate::questionnaire::AnswerError;
+use crate::answer::AnswerError;
 
 /// The most tries a check may allow.
 pub const MAX_TRIES: u32 = 5;

@@ -460,28 +460,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         check_base_path(b.get_ref()).map_err(|e| at(&b.span(), format!("`base_path`: {e}")))?;
     }
     let base_path = raw.base_path.as_ref().map(|b| b.get_ref().clone());
-    let time_limit_s = match &raw.time_limit_s {
-        Some(t) if *t.get_ref() < duration_s + 60 || *t.get_ref() > 86_400 => {
-            return Err(at(
-                &t.span(),
-                "`time_limit_s` must be at least `duration_s` plus 60 seconds and at most a day".into(),
-            ));
-        }
-        Some(t) => Some(*t.get_ref() as u32),
-        None => None,
-    };
-    let outcomes = outcomes_of(&raw)?;
-    let backup_every_s = match &raw.backup_every_s {
-        Some(b) if !(60..=604_800).contains(b.get_ref()) => {
-            return Err(at(&b.span(), "`backup_every_s` must be from 60 seconds to a week".into()));
-        }
-        Some(b) => Some(*b.get_ref() as u32),
-        None => None,
-    };
-    if let (Some(k), None) = (&raw.backup_keep, &raw.backup_every_s) {
-        return Err(at(&k.span(), "`backup_keep` is for a study with `backup_every_s`".into()));
-    }
-    let backup_keep = bounded(&raw.backup_keep, "backup_keep", 1, 10_000, DEFAULT_BACKUP_KEEP)?;
+    let Endings { time_limit_s, outcomes, backup_every_s, backup_keep } = endings_of(&raw, duration_s)?;
     let mut trusted_proxies = crate::proxies::TrustedProxies::default();
     for entry in raw.trusted_proxies.iter().flatten() {
         let one = crate::proxies::TrustedProxies::parse([entry.get_ref().as_str()])
@@ -513,6 +492,41 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         backup_every_s,
         backup_keep,
     })
+}
+
+/// How sessions end besides finishing, and the backups: the study file's
+/// `time_limit_s`, `[outcomes]`, `backup_every_s` and `backup_keep`.
+struct Endings {
+    time_limit_s: Option<u32>,
+    outcomes: std::collections::BTreeMap<crate::outcome::Outcome, Completion>,
+    backup_every_s: Option<u32>,
+    backup_keep: u32,
+}
+
+fn endings_of(raw: &Raw, duration_s: i64) -> Result<Endings, ScenarioError> {
+    let time_limit_s = match &raw.time_limit_s {
+        Some(t) if *t.get_ref() < duration_s + 60 || *t.get_ref() > 86_400 => {
+            return Err(at(
+                &t.span(),
+                "`time_limit_s` must be at least `duration_s` plus 60 seconds and at most a day".into(),
+            ));
+        }
+        Some(t) => Some(*t.get_ref() as u32),
+        None => None,
+    };
+    let outcomes = outcomes_of(raw)?;
+    let backup_every_s = match &raw.backup_every_s {
+        Some(b) if !(60..=604_800).contains(b.get_ref()) => {
+            return Err(at(&b.span(), "`backup_every_s` must be from 60 seconds to a week".into()));
+        }
+        Some(b) => Some(*b.get_ref() as u32),
+        None => None,
+    };
+    if let (Some(k), None) = (&raw.backup_keep, &raw.backup_every_s) {
+        return Err(at(&k.span(), "`backup_keep` is for a study with `backup_every_s`".into()));
+    }
+    let backup_keep = bounded(&raw.backup_keep, "backup_keep", 1, 10_000, DEFAULT_BACKUP_KEEP)?;
+    Ok(Endings { time_limit_s, outcomes, backup_every_s, backup_keep })
 }
 
 fn at(s: &std::ops::Range<usize>, m: String) -> ScenarioError {

@@ -17,6 +17,7 @@
 //! assert!(study.questionnaire.validate(&answers).is_ok());
 //! ```
 
+pub mod answer;
 pub mod batch;
 pub mod codes;
 pub mod comprehension;

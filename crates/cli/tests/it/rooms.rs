@@ -71,6 +71,7 @@ async fn play_seat(addr: SocketAddr, session: String, seen: Arc<AtomicU32>, show
 
 #[test]
 fn kill_9_while_fifty_rooms_play_loses_no_acknowledged_round_and_every_room_finishes() {
+    let _one_at_a_time = crate::heavy();
     let dir = tempfile::tempdir().unwrap();
     let (mut child, addr) = spawn_rooms(dir.path());
     let rt = rt();

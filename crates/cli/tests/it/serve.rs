@@ -171,6 +171,7 @@ fn simulated_sessions_round_trip_through_the_server_into_analyze() {
 
 #[test]
 fn kill_9_while_fifty_participants_post_loses_no_acknowledged_line() {
+    let _one_at_a_time = crate::heavy();
     kill_9_case(&[]);
 }
 

@@ -21,6 +21,7 @@ fn verify(file: &Path, json: bool) -> std::process::Output {
 
 #[test]
 fn a_served_study_verifies_and_every_kind_of_damage_is_named() {
+    let _one_at_a_time = crate::heavy();
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let (mut child, addr) = spawn_with(&data, &[]);

@@ -8,7 +8,7 @@
 
 use tables::NamedCube;
 
-use super::{Names, list};
+use super::names::{Names, list};
 
 /// The ingredient in the dative with its article, as "mit" takes it
 /// ("dem Patty", "den Brötchen"); an ingredient this table does not know

@@ -24,6 +24,10 @@ use serde::{Deserialize, Serialize};
 use tables::NamedCube;
 
 pub mod german;
+mod names;
+
+pub use names::Names;
+use names::list;
 
 /// The language a participant is shown words in: the `text` condition's
 /// sentences (logged with each step, so a log's language is part of its
@@ -76,78 +80,6 @@ impl std::str::FromStr for Language {
 impl std::fmt::Display for Language {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.code())
-    }
-}
-
-/// What each human proposition is about: a tray's ingredient, or the
-/// human's plate (`None`).
-#[derive(Clone, Debug, Default)]
-pub struct Names {
-    things: Vec<(String, Option<String>)>,
-}
-
-impl Names {
-    /// From `(proposition, ingredient)` pairs; `None` is the human's plate.
-    pub fn new<'a>(pairs: impl IntoIterator<Item = (&'a str, Option<&'a str>)>) -> Names {
-        Names { things: pairs.into_iter().map(|(p, i)| (p.to_string(), i.map(str::to_string))).collect() }
-    }
-
-    /// The names of a kitchen: each tray's human proposition is about its
-    /// ingredient, the plate's about the human's plate.
-    pub fn of_layout(layout: &layout::Layout) -> Names {
-        let tray = |i: usize| layout::Target::Tray(layout::TrayId(i as u8));
-        let mut things: Vec<(String, Option<String>)> = layout
-            .trays
-            .iter()
-            .enumerate()
-            .map(|(i, t)| (layout.human_proposition(tray(i)), Some(t.ingredient.clone())))
-            .collect();
-        things.push((layout.human_proposition(layout::Target::Plate), None));
-        Names { things }
-    }
-
-    /// The names of human `i`'s propositions (its trays, "your plate").
-    pub fn of_human(layout: &layout::Layout, i: layout::HumanId) -> Names {
-        let tray = |t: usize| layout::Target::Tray(layout::TrayId(t as u8));
-        let mut things: Vec<(String, Option<String>)> = layout
-            .trays
-            .iter()
-            .enumerate()
-            .map(|(t, tr)| (layout.human_proposition_of(i, tray(t)), Some(tr.ingredient.clone())))
-            .collect();
-        things.push((layout.human_proposition_of(i, layout::Target::Plate), None));
-        Names { things }
-    }
-
-    fn thing(&self, prop: &str) -> Option<&Option<String>> {
-        self.things.iter().find(|(p, _)| p == prop).map(|(_, t)| t)
-    }
-
-    /// "the patty tray", "your plate", or the proposition itself.
-    fn place(&self, prop: &str) -> String {
-        match self.thing(prop) {
-            Some(Some(i)) => format!("the {i} tray"),
-            Some(None) => "your plate".to_string(),
-            None => format!("`{prop}`"),
-        }
-    }
-
-    /// "the ketchup", "your plate", or the proposition itself.
-    fn help(&self, prop: &str) -> String {
-        match self.thing(prop) {
-            Some(Some(i)) => format!("the {i}"),
-            Some(None) => "your plate".to_string(),
-            None => format!("`{prop}`"),
-        }
-    }
-}
-
-/// `a`, `a or b`, `a, b or c`.
-fn list(items: &[String], word: &str) -> String {
-    match items {
-        [] => String::new(),
-        [a] => a.clone(),
-        [init @ .., last] => format!("{} {word} {last}", init.join(", ")),
     }
 }
 
@@ -232,6 +164,9 @@ pub fn examples(layout: &layout::Layout) -> (Option<String>, Option<String>) {
     examples_in(Language::English, layout)
 }
 
+/// A cover's sentence maker (one language's forbidden or encouraged).
+type Cover = fn(&[NamedCube], &Names) -> String;
+
 /// [`examples`] in `lang`.
 pub fn examples_in(lang: Language, layout: &layout::Layout) -> (Option<String>, Option<String>) {
     let names = Names::of_layout(layout);
@@ -241,7 +176,7 @@ pub fn examples_in(lang: Language, layout: &layout::Layout) -> (Option<String>, 
     };
     let no_help = layout.trays.iter().position(|t| !t.needs_help);
     let help = layout.trays.iter().position(|t| t.needs_help);
-    let (f, e): (fn(&[NamedCube], &Names) -> String, fn(&[NamedCube], &Names) -> String) = match lang {
+    let (f, e): (Cover, Cover) = match lang {
         Language::English => (forbidden, encouraged),
         Language::German => (german::forbidden, german::encouraged),
     };

@@ -1,7 +1,7 @@
 """Type stubs of the Rust core (`adviser._adviser`)."""
 
 import os
-from typing import Any, Iterable, Optional, Union
+from typing import Callable, Any, Iterable, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -160,5 +160,21 @@ def simulate_crowd(
     duty: str | None = ...,
 ) -> list[dict[str, Any]]: ...
 def simulate(
-    tables: Tables, condition: str, bot: str, participants: int, seed: int, *, steps: Optional[int] = ...
-) -> list[dict[str, Any]]: ...
+    tables: Tables,
+    condition: str,
+    bot: str | None,
+    participants: int,
+    seed: int,
+    *,
+    steps: Optional[int] = ...,
+    policy: Callable[[dict[str, Any]], int | str] | None = ...,
+    logs: bool = ...,
+) -> list[dict[str, Any]]:
+    """Simulated participants, as `adviser simulate` runs them.
+
+    `bot` plays them, or `policy`: a callable that gets each step's
+    observation (the keys of `adviser.gym.KitchenEnv`'s, as ints and lists
+    of ints) and returns an action (0 up, 1 down, 2 left, 3 right, 4 wait)
+    or its name. `logs=True` adds each session's log as `"log"` (JSON
+    lines that `adviser replay` replays).
+    """

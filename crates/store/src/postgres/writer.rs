@@ -206,6 +206,68 @@ async fn exec(tx: &Transaction<'_>, st: &Stmts, job: &mut Job) -> Result<(), Sto
             let n = tx.execute(&st.finish, &[&r.session, &r.code, &r.now_ms, &outcome]).await?;
             a.set(n == 1);
         }
+        Job::Delete(a) => {
+            let s = &a.req.session;
+            // A room's seat keeps its place but no longer names the participant.
+            tx.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = $1", &[s])
+                .await?;
+            // The line count is read from the statement's snapshot, before the cascade.
+            let r = tx
+                .query_one(
+                    "WITH d AS (DELETE FROM sessions WHERE session = $1 RETURNING id) \
+                     SELECT (SELECT COUNT(*) FROM d)::INTEGER, \
+                     (SELECT COUNT(*) FROM lines WHERE sid IN (SELECT id FROM d))::INTEGER",
+                    &[s],
+                )
+                .await?;
+            let (n, lines): (i32, i32) = (r.try_get(0)?, r.try_get(1)?);
+            a.set((n > 0).then_some(u32_of(lines)));
+        }
+        Job::DeletePilot(a) => {
+            let study = &a.req.study;
+            // Pilot rooms (only pilots play in them) go with their logs.
+            tx.execute("DELETE FROM rooms WHERE study = $1 AND pilot", &[study]).await?;
+            let mut keys = tx
+                .query("DELETE FROM sessions WHERE study = $1 AND pilot RETURNING session", &[study])
+                .await?
+                .iter()
+                .map(|r| r.try_get(0))
+                .collect::<Result<Vec<String>, _>>()?;
+            keys.sort();
+            a.set(keys);
+        }
+        Job::SetMeta(a) => {
+            let r = &a.req;
+            let sql = if r.replace {
+                "INSERT INTO meta (key, value) VALUES ($1, $2) ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value"
+            } else {
+                "INSERT INTO meta (key, value) VALUES ($1, $2) ON CONFLICT (key) DO NOTHING"
+            };
+            let n = tx.execute(sql, &[&r.key, &r.value]).await?;
+            a.set(n == 1);
+        }
+        Job::Import(a) => {
+            let done = import(tx, &a.req.row, &a.req.lines).await?;
+            a.set(done);
+        }
+        Job::CreateRoom(a) => {
+            let lock = study_lock(&format!("rooms:{}", a.req.study));
+            let room = super::rooms::create_room(tx, &a.req, lock).await?;
+            a.set(room);
+        }
+        Job::AppendRoom(a) => {
+            let done = super::rooms::append_room(tx, &a.req).await?;
+            a.set(done);
+        }
+        other => endings(tx, other).await?,
+    }
+    Ok(())
+}
+
+/// The jobs of how sessions end and of who was seen: a check's try, an
+/// unfinished end, a failed room, the lobby's sightings, a declined consent.
+async fn endings(tx: &Transaction<'_>, job: &mut Job) -> Result<(), StoreError> {
+    match job {
         Job::Check(a) => {
             let r = &a.req;
             let failed = r.record.passed == Some(false);
@@ -289,59 +351,9 @@ async fn exec(tx: &Transaction<'_>, st: &Stmts, job: &mut Job) -> Result<(), Sto
                 .try_get(0)?;
             a.set(id);
         }
-        Job::Delete(a) => {
-            let s = &a.req.session;
-            // A room's seat keeps its place but no longer names the participant.
-            tx.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = $1", &[s])
-                .await?;
-            // The line count is read from the statement's snapshot, before the cascade.
-            let r = tx
-                .query_one(
-                    "WITH d AS (DELETE FROM sessions WHERE session = $1 RETURNING id) \
-                     SELECT (SELECT COUNT(*) FROM d)::INTEGER, \
-                     (SELECT COUNT(*) FROM lines WHERE sid IN (SELECT id FROM d))::INTEGER",
-                    &[s],
-                )
-                .await?;
-            let (n, lines): (i32, i32) = (r.try_get(0)?, r.try_get(1)?);
-            a.set((n > 0).then_some(u32_of(lines)));
-        }
-        Job::DeletePilot(a) => {
-            let study = &a.req.study;
-            // Pilot rooms (only pilots play in them) go with their logs.
-            tx.execute("DELETE FROM rooms WHERE study = $1 AND pilot", &[study]).await?;
-            let mut keys = tx
-                .query("DELETE FROM sessions WHERE study = $1 AND pilot RETURNING session", &[study])
-                .await?
-                .iter()
-                .map(|r| r.try_get(0))
-                .collect::<Result<Vec<String>, _>>()?;
-            keys.sort();
-            a.set(keys);
-        }
-        Job::SetMeta(a) => {
-            let r = &a.req;
-            let sql = if r.replace {
-                "INSERT INTO meta (key, value) VALUES ($1, $2) ON CONFLICT (key) DO UPDATE SET value = EXCLUDED.value"
-            } else {
-                "INSERT INTO meta (key, value) VALUES ($1, $2) ON CONFLICT (key) DO NOTHING"
-            };
-            let n = tx.execute(sql, &[&r.key, &r.value]).await?;
-            a.set(n == 1);
-        }
-        Job::Import(a) => {
-            let done = import(tx, &a.req.row, &a.req.lines).await?;
-            a.set(done);
-        }
-        Job::CreateRoom(a) => {
-            let lock = study_lock(&format!("rooms:{}", a.req.study));
-            let room = super::rooms::create_room(tx, &a.req, lock).await?;
-            a.set(room);
-        }
-        Job::AppendRoom(a) => {
-            let done = super::rooms::append_room(tx, &a.req).await?;
-            a.set(done);
-        }
+        // The others are `exec`'s; one left unanswered would be reported
+        // as a write without its answer.
+        _ => {}
     }
     Ok(())
 }

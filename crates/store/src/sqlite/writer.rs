@@ -219,6 +219,51 @@ fn exec(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
                 .execute(params![r.session, r.code, r.now_ms, outcome])?;
             a.set(n == 1);
         }
+        Job::Delete(a) => {
+            let s = &a.req.session;
+            let lines: u32 = conn.query_row(
+                "SELECT COUNT(*) FROM lines WHERE sid = (SELECT id FROM sessions WHERE session = ?1)",
+                [s],
+                |r| r.get(0),
+            )?;
+            // A room's seat keeps its place in the room (its partner's game is the same log) but no longer names the participant.
+            conn.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = ?1", [s])?;
+            let n = conn.execute("DELETE FROM sessions WHERE session = ?1", [s])?;
+            a.set((n > 0).then_some(lines));
+        }
+        Job::DeletePilot(a) => {
+            let study = &a.req.study;
+            let keys = conn
+                .prepare_cached("SELECT session FROM sessions WHERE study = ?1 AND pilot = 1 ORDER BY session")?
+                .query_map([study], |r| r.get(0))?
+                .collect::<Result<Vec<String>, _>>()?;
+            conn.execute("DELETE FROM sessions WHERE study = ?1 AND pilot = 1", [study])?;
+            // Pilot rooms (only pilots play in them) go with their logs.
+            conn.execute("DELETE FROM rooms WHERE study = ?1 AND pilot = 1", [study])?;
+            a.set(keys);
+        }
+        Job::SetMeta(a) => {
+            let r = &a.req;
+            let sql = if r.replace {
+                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO UPDATE SET value = ?2"
+            } else {
+                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO NOTHING"
+            };
+            let n = conn.execute(sql, [&r.key, &r.value])?;
+            a.set(n == 1);
+        }
+        Job::Import(a) => a.set(import(conn, &a.req.row, &a.req.lines)?),
+        Job::CreateRoom(a) => a.set(rooms::create_room(conn, &a.req)?),
+        Job::AppendRoom(a) => a.set(rooms::append_room(conn, &a.req)?),
+        other => endings(conn, other)?,
+    }
+    Ok(())
+}
+
+/// The jobs of how sessions end and of who was seen: a check's try, an
+/// unfinished end, a failed room, the lobby's sightings, a declined consent.
+fn endings(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
+    match job {
         Job::Check(a) => {
             let r = &a.req;
             let failed = r.record.passed == Some(false);
@@ -278,42 +323,9 @@ fn exec(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
             }
             a.set(n);
         }
-        Job::Delete(a) => {
-            let s = &a.req.session;
-            let lines: u32 = conn.query_row(
-                "SELECT COUNT(*) FROM lines WHERE sid = (SELECT id FROM sessions WHERE session = ?1)",
-                [s],
-                |r| r.get(0),
-            )?;
-            // A room's seat keeps its place in the room (its partner's game is the same log) but no longer names the participant.
-            conn.execute("UPDATE room_seats SET session = NULL, participant_id = 'withdrawn' WHERE session = ?1", [s])?;
-            let n = conn.execute("DELETE FROM sessions WHERE session = ?1", [s])?;
-            a.set((n > 0).then_some(lines));
-        }
-        Job::DeletePilot(a) => {
-            let study = &a.req.study;
-            let keys = conn
-                .prepare_cached("SELECT session FROM sessions WHERE study = ?1 AND pilot = 1 ORDER BY session")?
-                .query_map([study], |r| r.get(0))?
-                .collect::<Result<Vec<String>, _>>()?;
-            conn.execute("DELETE FROM sessions WHERE study = ?1 AND pilot = 1", [study])?;
-            // Pilot rooms (only pilots play in them) go with their logs.
-            conn.execute("DELETE FROM rooms WHERE study = ?1 AND pilot = 1", [study])?;
-            a.set(keys);
-        }
-        Job::SetMeta(a) => {
-            let r = &a.req;
-            let sql = if r.replace {
-                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO UPDATE SET value = ?2"
-            } else {
-                "INSERT INTO meta (key, value) VALUES (?1, ?2) ON CONFLICT (key) DO NOTHING"
-            };
-            let n = conn.execute(sql, [&r.key, &r.value])?;
-            a.set(n == 1);
-        }
-        Job::Import(a) => a.set(import(conn, &a.req.row, &a.req.lines)?),
-        Job::CreateRoom(a) => a.set(rooms::create_room(conn, &a.req)?),
-        Job::AppendRoom(a) => a.set(rooms::append_room(conn, &a.req)?),
+        // The others are `exec`'s; one left unanswered would be reported
+        // as a write without its answer.
+        _ => {}
     }
     Ok(())
 }

@@ -204,15 +204,7 @@ impl Answer {
     }
 }
 
-/// Why answers are refused: the field and what is wrong.
-#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("`{field}`: {message}")]
-pub struct AnswerError {
-    /// The field (column) at fault.
-    pub field: String,
-    /// What is wrong.
-    pub message: String,
-}
+pub use crate::answer::AnswerError;
 
 fn refuse(field: &str, message: String) -> AnswerError {
     AnswerError { field: field.into(), message }
