@@ -21,12 +21,13 @@ function freePort() {
   });
 }
 
-function serve(root, site, dir, studyLines) {
+function serve(root, site, dir, children, studyLines) {
   const studyFile = path.join(dir, "study.toml");
   fs.writeFileSync(studyFile, studyLines.join("\n") + "\n");
   const srv = spawn(path.join(root, "target/release/adviser"), ["serve", "--study", studyFile, "--data", path.join(dir, "data"),
     "--bind", "127.0.0.1:0", "--web", site, "--scenarios", path.join(root, "assets/scenarios"), "--base-path", "/burger",
     "--trusted-proxy", "127.0.0.1"], { stdio: ["ignore", "pipe", "inherit"] });
+  children.push(srv);
   return new Promise((resolve, reject) => {
     let buf = "";
     srv.stdout.on("data", (d) => {
@@ -38,14 +39,14 @@ function serve(root, site, dir, studyLines) {
   });
 }
 
-/** The shipped nginx configuration for `upstream` on `port`, with the test's certificate. */
-function nginxConf(root, dir, port, upstream) {
+/** The shipped nginx configuration for `upstream` on `port`, with the test's certificate in `certs`, its files in `dir`. */
+function nginxConf(root, dir, certs, port, upstream) {
   let conf = fs.readFileSync(path.join(root, "deploy/nginx/adviser.conf"), "utf8");
   for (const [from, to] of [
     ["listen 443 ssl;", `listen 127.0.0.1:${port} ssl;`],
     ["server_name lab.example.org;", "server_name 127.0.0.1;"],
-    ["/etc/ssl/certs/lab.example.org.pem", path.join(dir, "cert.pem")],
-    ["/etc/ssl/private/lab.example.org.key", path.join(dir, "key.pem")],
+    ["/etc/ssl/certs/lab.example.org.pem", path.join(certs, "cert.pem")],
+    ["/etc/ssl/private/lab.example.org.key", path.join(certs, "key.pem")],
     ["server 127.0.0.1:8080;", `server 127.0.0.1:${upstream};`],
   ]) {
     if (!conf.includes(from)) throw new Error(`deploy/nginx/adviser.conf no longer has \`${from}\``);
@@ -74,7 +75,17 @@ function request(url, method, body, headers = {}) {
   });
 }
 
-export async function proxyFlow({ browser, root, site, check, shot }) {
+export async function proxyFlow(args) {
+  // Every process started here stops again, also when a step fails.
+  const children = [];
+  try {
+    await proxySteps(args, children);
+  } finally {
+    for (const c of children) c.kill("SIGTERM");
+  }
+}
+
+async function proxySteps({ browser, root, site, check, shot }, children) {
   console.log("--- behind nginx with TLS under /burger/ (deploy/nginx/adviser.conf)");
   if (!fs.existsSync(NGINX)) {
     check(false, `behind a proxy: ${NGINX} is missing (.ci/run installs Debian's nginx)`);
@@ -85,19 +96,29 @@ export async function proxyFlow({ browser, root, site, check, shot }) {
     "-out", path.join(dir, "cert.pem"), "-days", "1", "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1"],
   { stdio: "ignore" });
   const one = fs.mkdtempSync(path.join(dir, "one-"));
-  const a = await serve(root, site, one, [
+  const a = await serve(root, site, one, children, [
     'id = "e2e-proxy"', 'title = "Behind a proxy (e2e)"', 'scenario = "burger-study"', 'conditions = ["least-limiting"]',
     "duration_s = 10", 'consent = "You agree to take part in a test."', "sessions_per_minute = 3",
   ]);
-  const port = await freePort();
-  const conf = path.join(dir, "nginx.conf");
-  fs.writeFileSync(conf, nginxConf(root, dir, port, a.port));
-  const nginx = spawn(NGINX, ["-c", conf, "-p", dir], { stdio: ["ignore", "inherit", "inherit"] });
-  const base = `https://127.0.0.1:${port}/burger`;
-  for (let i = 0; i < 100; i++) {
-    try { if ((await request(`${base}/healthz`, "GET")).status === 200) break; } catch (e) { /* not up yet */ }
-    await new Promise((r) => setTimeout(r, 100));
+  // nginx in front of the server on `upstream`, on a port of its own, up once the study answers through it.
+  const nginxes = [];
+  async function startNginx(upstream, studyId) {
+    const port = await freePort();
+    const sub = fs.mkdtempSync(path.join(dir, "nginx-"));
+    const conf = path.join(sub, "nginx.conf");
+    fs.writeFileSync(conf, nginxConf(root, sub, dir, port, upstream));
+    const n = spawn(NGINX, ["-c", conf, "-p", sub], { stdio: ["ignore", "inherit", "inherit"] });
+    nginxes.push(n);
+    children.push(n);
+    const url = `https://127.0.0.1:${port}/burger`;
+    for (let i = 0; i < 200; i++) {
+      const r = await request(`${url}/api/study`, "GET").catch(() => null);
+      if (r && r.status === 200 && r.text.includes(`"${studyId}"`)) return { port, base: url };
+      await new Promise((res) => setTimeout(res, 100));
+    }
+    throw new Error(`nginx on ${port} does not pass ${studyId} on`);
   }
+  const { port, base } = await startNginx(a.port, "e2e-proxy");
   // The browser takes the test's self-signed certificate (run.mjs launches it with ignoreHTTPSErrors).
   const ctx = browser;
   const errors = [];
@@ -153,24 +174,19 @@ export async function proxyFlow({ browser, root, site, check, shot }) {
 
   // A room of two pages through the proxy: nginx upgrades the socket.
   const two = fs.mkdtempSync(path.join(dir, "two-"));
-  const b = await serve(root, site, two, [
+  const b = await serve(root, site, two, children, [
     'id = "e2e-proxy-rooms"', 'title = "Two behind a proxy (e2e)"', 'scenario = "burger-duo"', 'conditions = ["least-limiting"]',
     "duration_s = 10", "humans = 2", "lobby_timeout_s = 30", "round_deadline_ms = 600", "start_timeout_s = 15",
     'consent = "You agree to take part in a test."',
   ]);
-  fs.writeFileSync(conf, nginxConf(root, dir, port, b.port));
-  execFileSync(NGINX, ["-c", conf, "-p", dir, "-s", "reload"]);
-  for (let i = 0; i < 100; i++) {
-    const h = await request(`${base}/api/study`, "GET").catch(() => null);
-    if (h && h.status === 200 && h.text.includes("e2e-proxy-rooms")) break;
-    await new Promise((r) => setTimeout(r, 100));
-  }
+  const second = await startNginx(b.port, "e2e-proxy-rooms");
+  const roomBase = second.base;
   const seat = async (pid) => {
     const p = await ctx.newPage();
     p.on("console", (m) => { if (m.type() === "error") errors.push(`${pid}: ${m.text()}`); });
     const sockets = [];
     p.on("websocket", (ws) => sockets.push(ws.url()));
-    await p.goto(`${base}/?PROLIFIC_PID=${pid}`);
+    await p.goto(`${roomBase}/?PROLIFIC_PID=${pid}`);
     await p.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
     await p.check("#consent");
     await p.click("#consent-form button[type=submit]");
@@ -184,20 +200,20 @@ export async function proxyFlow({ browser, root, site, check, shot }) {
       await p.keyboard.press("Enter");
     }
   }
-  check(x.sockets.concat(y.sockets).every((u) => u.startsWith(`wss://127.0.0.1:${port}/burger/api/room/socket`)) && x.sockets.length > 0,
+  check(x.sockets.concat(y.sockets).every((u) => u.startsWith(`wss://127.0.0.1:${second.port}/burger/api/room/socket`)) && x.sockets.length > 0,
     `behind nginx: the room's sockets go through the proxy (${x.sockets[0]})`);
   for (let i = 0; i < 30; i++) {
     for (const { p } of [x, y]) if ((await p.evaluate(() => window.adviser.screen())) === "playing") await p.keyboard.press("Space");
     await new Promise((r) => setTimeout(r, 400));
   }
   await Promise.all([x, y].map(({ p }) => p.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 30000 })));
-  const rooms = (await request(`${base}/api/export/rooms.csv`, "GET", undefined, { Authorization: `Bearer ${b.token}` })).text;
+  const rooms = (await request(`${roomBase}/api/export/rooms.csv`, "GET", undefined, { Authorization: `Bearer ${b.token}` })).text;
   check(rooms.split("\n").length >= 2 && rooms.includes("finished") && rooms.includes("proxy-room-a"),
     "behind nginx: two pages play one room to its end");
   check(errors.length === 0, `behind nginx: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
   await x.p.close();
   await y.p.close();
   b.srv.kill("SIGTERM");
-  nginx.kill("SIGTERM");
+  for (const n of nginxes) n.kill("SIGTERM");
   fs.rmSync(dir, { recursive: true, force: true });
 }

@@ -13,7 +13,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use crate::auth::Researcher;
-use crate::body::{JsonBody, text_ok, too_large};
+use crate::body::{JsonBody, too_large};
 pub use crate::body::{MAX_BATCH_LINES, MAX_BODY, MAX_DRAIN, MAX_LINE, MAX_LOG_BODY};
 use crate::client::ClientAddr;
 use crate::error::{AppError, ErrorCode};
@@ -114,22 +114,9 @@ pub(crate) async fn create_session(
     headers: HeaderMap,
     JsonBody(body): JsonBody<CreateBody, MAX_BODY>,
 ) -> Result<Response, AppError> {
-    text_ok("participant_id", &body.participant_id, 128)?;
-    for (f, v) in [("study_id", &body.study_id), ("session_id", &body.session_id)] {
-        if let Some(v) = v {
-            text_ok(f, v, 128)?;
-        }
-    }
+    crate::arrival::check_ids(&body.participant_id, body.study_id.as_deref(), body.session_id.as_deref())?;
     let study = &state.study;
-    if let Some(ip) = client.0
-        && let Err(wait) = state.session_limit.take(ip, now_ms())
-    {
-        return Err(AppError::new(
-            ErrorCode::TooManySessions,
-            format!("too many new sessions from this address; try again in {wait} s"),
-        )
-        .retry_after(wait));
-    }
+    crate::arrival::take_arrival(&state, &client)?;
     let (forced, pilot) = assignment(study, &state.pilot, &body)?;
     let ua = headers.get(header::USER_AGENT).and_then(|v| v.to_str().ok()).unwrap_or("");
     let now = now_ms();

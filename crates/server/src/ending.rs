@@ -126,21 +126,8 @@ pub(crate) async fn post_decline(
     headers: HeaderMap,
     JsonBody(body): JsonBody<DeclineBody, { crate::body::MAX_BODY }>,
 ) -> Result<Response, AppError> {
-    crate::body::text_ok("participant_id", &body.participant_id, 128)?;
-    for (f, v) in [("study_id", &body.study_id), ("session_id", &body.session_id)] {
-        if let Some(v) = v {
-            crate::body::text_ok(f, v, 128)?;
-        }
-    }
-    if let Some(ip) = client.0
-        && let Err(wait) = state.session_limit.take(ip, now_ms())
-    {
-        return Err(AppError::new(
-            ErrorCode::TooManySessions,
-            format!("too many requests from this address; try again in {wait} s"),
-        )
-        .retry_after(wait));
-    }
+    crate::arrival::check_ids(&body.participant_id, body.study_id.as_deref(), body.session_id.as_deref())?;
+    crate::arrival::take_arrival(&state, &client)?;
     // A pilot link's decline is a pilot's (its token must sign its condition).
     let pilot = match (&body.condition, &body.pilot) {
         (Some(c), Some(token)) => {

@@ -19,6 +19,7 @@
 
 pub mod api;
 pub mod app;
+mod arrival;
 pub mod auth;
 pub mod backup;
 pub mod body;

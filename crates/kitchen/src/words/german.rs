@@ -149,20 +149,7 @@ pub fn encouraged(cubes: &[NamedCube], names: &Names) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn cube(p: &[&str], n: &[&str]) -> NamedCube {
-        NamedCube { pos: p.iter().map(|s| s.to_string()).collect(), neg: n.iter().map(|s| s.to_string()).collect() }
-    }
-
-    fn names() -> Names {
-        Names::new([
-            ("cheese_h", Some("cheese")),
-            ("ham_h", Some("ham")),
-            ("bread_h", Some("bread")),
-            ("ketchup_h", Some("ketchup")),
-            ("plate_h", None),
-        ])
-    }
+    use crate::words::tests::{cube, names};
 
     #[test]
     fn every_shape_of_cover_reads_as_german() {

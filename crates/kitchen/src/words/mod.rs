@@ -204,14 +204,14 @@ pub fn sentence_in(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn cube(p: &[&str], n: &[&str]) -> NamedCube {
+    pub(crate) fn cube(p: &[&str], n: &[&str]) -> NamedCube {
         NamedCube { pos: p.iter().map(|s| s.to_string()).collect(), neg: n.iter().map(|s| s.to_string()).collect() }
     }
 
-    fn names() -> Names {
+    pub(crate) fn names() -> Names {
         Names::new([
             ("cheese_h", Some("cheese")),
             ("ham_h", Some("ham")),
