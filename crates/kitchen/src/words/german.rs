@@ -53,97 +53,75 @@ fn into(names: &Names, prop: &str) -> String {
     }
 }
 
-/// "vom Fach mit dem Schinken", "von deinem Teller".
-fn away(names: &Names, prop: &str) -> String {
-    match names.thing(prop) {
-        Some(Some(i)) => format!("vom Fach mit {}", dative(i)),
-        Some(None) => "von deinem Teller".to_string(),
-        None => format!("von `{prop}`"),
+/// German.
+struct German;
+
+impl super::grammar::Grammar for German {
+    fn or(&self) -> &'static str {
+        "oder"
+    }
+    fn place(&self, names: &Names, prop: &str) -> String {
+        into(names, prop)
+    }
+    /// "mit dem Ketchup", "mit deinem Teller".
+    fn thing(&self, names: &Names, prop: &str) -> String {
+        match names.thing(prop) {
+            Some(Some(i)) => format!("mit {}", dative(i)),
+            Some(None) => "mit deinem Teller".to_string(),
+            None => format!("mit `{prop}`"),
+        }
+    }
+    /// "vom Fach mit dem Schinken", "von deinem Teller".
+    fn keep(&self, names: &Names, prop: &str) -> String {
+        match names.thing(prop) {
+            Some(Some(i)) => format!("vom Fach mit {}", dative(i)),
+            Some(None) => "von deinem Teller".to_string(),
+            None => format!("von `{prop}`"),
+        }
+    }
+    fn reach_all(&self, places: &[String]) -> String {
+        together(places)
+    }
+    fn reach_one_of(&self, places: &str) -> String {
+        places.to_string()
+    }
+    fn help_all(&self, things: &[String]) -> String {
+        together(things)
+    }
+    /// ", ohne ins Fach mit dem Schinken zu greifen" (empty without places).
+    fn without(&self, places: &[String]) -> String {
+        if places.is_empty() { String::new() } else { format!(", ohne {} zu greifen", list(places, "oder")) }
+    }
+    fn dont(&self, clauses: &str) -> String {
+        format!("Bitte greif jetzt nicht {clauses}.")
+    }
+    fn reach_now(&self, places: &str) -> String {
+        format!("Bitte greif jetzt {places}.")
+    }
+    fn hopeless(&self) -> &'static str {
+        "Bitte warte: Was du jetzt auch tust, ich kann meine Aufgabe nicht beenden."
+    }
+    fn help_me(&self, clauses: &str) -> String {
+        format!("Bitte komm und hilf mir {clauses}.")
+    }
+    fn keep_out(&self, places: &[String]) -> String {
+        format!("Bitte halte dich einen Moment {} fern.", list(places, "und"))
     }
 }
 
-/// "mit dem Ketchup", "mit deinem Teller".
-fn with(names: &Names, prop: &str) -> String {
-    match names.thing(prop) {
-        Some(Some(i)) => format!("mit {}", dative(i)),
-        Some(None) => "mit deinem Teller".to_string(),
-        None => format!("mit `{prop}`"),
-    }
-}
-
-/// ", ohne ins Fach mit dem Schinken zu greifen" (empty without negative literals).
-fn without(neg: &[String], names: &Names) -> String {
-    if neg.is_empty() {
-        return String::new();
-    }
-    let places: Vec<String> = neg.iter().map(|p| into(names, p)).collect();
-    format!(", ohne {} zu greifen", list(&places, "oder"))
-}
-
-/// "gleichzeitig A und B" for several places, the one place alone.
-fn together(phrases: Vec<String>) -> String {
-    if phrases.len() > 1 { format!("gleichzeitig {}", list(&phrases, "und")) } else { list(&phrases, "und") }
+/// "gleichzeitig A und B" for several, the one alone.
+fn together(phrases: &[String]) -> String {
+    if phrases.len() > 1 { format!("gleichzeitig {}", list(phrases, "und")) } else { list(phrases, "und") }
 }
 
 /// The German sentence for a forbidden cover.
 pub fn forbidden(cubes: &[NamedCube], names: &Names) -> String {
-    let mut single: Vec<String> = Vec::new();
-    let mut clauses: Vec<String> = Vec::new();
-    let mut required: Vec<String> = Vec::new();
-    for c in cubes {
-        match (c.pos.as_slice(), c.neg.is_empty()) {
-            ([p], true) => single.push(into(names, p)),
-            ([], false) => {
-                let places: Vec<String> = c.neg.iter().map(|p| into(names, p)).collect();
-                required.push(format!("Bitte greif jetzt {}.", list(&places, "oder")));
-            }
-            ([], true) => return "Bitte warte: Was du jetzt auch tust, ich kann meine Aufgabe nicht beenden.".into(),
-            (pos, _) => clauses.push(format!(
-                "{}{}",
-                together(pos.iter().map(|p| into(names, p)).collect()),
-                without(&c.neg, names)
-            )),
-        }
-    }
-    if !single.is_empty() {
-        clauses.insert(0, list(&single, "oder"));
-    }
-    let mut out: Vec<String> = Vec::new();
-    if !clauses.is_empty() {
-        out.push(format!("Bitte greif jetzt nicht {}.", list(&clauses, "oder")));
-    }
-    out.extend(required);
-    out.join(" ")
+    super::grammar::forbidden(&German, cubes, names)
 }
 
 /// The German sentence for an encouraged cover.
 pub fn encouraged(cubes: &[NamedCube], names: &Names) -> String {
-    let mut single: Vec<String> = Vec::new();
-    let mut clauses: Vec<String> = Vec::new();
-    let mut keep_out: Vec<String> = Vec::new();
-    for c in cubes {
-        match (c.pos.as_slice(), c.neg.is_empty()) {
-            ([p], true) => single.push(with(names, p)),
-            ([], false) => keep_out.extend(c.neg.iter().map(|p| away(names, p))),
-            ([], true) => {}
-            (pos, _) => clauses.push(format!(
-                "{}{}",
-                together(pos.iter().map(|p| with(names, p)).collect()),
-                without(&c.neg, names)
-            )),
-        }
-    }
-    if !single.is_empty() {
-        clauses.insert(0, list(&single, "oder"));
-    }
-    let mut out: Vec<String> = Vec::new();
-    if !clauses.is_empty() {
-        out.push(format!("Bitte komm und hilf mir {}.", list(&clauses, "oder")));
-    }
-    if !keep_out.is_empty() {
-        out.push(format!("Bitte halte dich einen Moment {} fern.", list(&keep_out, "und")));
-    }
-    out.join(" ")
+    super::grammar::encouraged(&German, cubes, names)
 }
 
 #[cfg(test)]

@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 use tables::NamedCube;
 
 pub mod german;
+mod grammar;
 mod names;
 
 pub use names::Names;
@@ -83,78 +84,61 @@ impl std::fmt::Display for Language {
     }
 }
 
-/// "reach into the a tray", "reach into the a tray and the b tray at the same time".
-fn reach(pos: &[String], names: &Names) -> String {
-    let places: Vec<String> = pos.iter().map(|p| names.place(p)).collect();
-    let both = if places.len() > 1 { " at the same time" } else { "" };
-    format!("reach into {}{both}", list(&places, "and"))
-}
+/// English.
+struct English;
 
-/// ", without reaching into the b tray" (empty without negative literals).
-fn without(neg: &[String], names: &Names) -> String {
-    if neg.is_empty() {
-        return String::new();
+impl grammar::Grammar for English {
+    fn or(&self) -> &'static str {
+        "or"
     }
-    let places: Vec<String> = neg.iter().map(|p| names.place(p)).collect();
-    format!(" without reaching into {}", list(&places, "or"))
+    fn place(&self, names: &Names, prop: &str) -> String {
+        names.place(prop)
+    }
+    fn thing(&self, names: &Names, prop: &str) -> String {
+        names.help(prop)
+    }
+    fn keep(&self, names: &Names, prop: &str) -> String {
+        names.place(prop)
+    }
+    fn reach_all(&self, places: &[String]) -> String {
+        let both = if places.len() > 1 { " at the same time" } else { "" };
+        format!("reach into {}{both}", list(places, "and"))
+    }
+    fn reach_one_of(&self, places: &str) -> String {
+        format!("reach into {places}")
+    }
+    fn help_all(&self, things: &[String]) -> String {
+        let both = if things.len() > 1 { " at the same time" } else { "" };
+        format!("{}{both}", list(things, "and"))
+    }
+    fn without(&self, places: &[String]) -> String {
+        if places.is_empty() { String::new() } else { format!(" without reaching into {}", list(places, "or")) }
+    }
+    fn dont(&self, clauses: &str) -> String {
+        format!("Please don't {clauses} now.")
+    }
+    fn reach_now(&self, places: &str) -> String {
+        format!("Please reach into {places} now.")
+    }
+    fn hopeless(&self) -> &'static str {
+        "Please wait: whatever you do now, I cannot finish my task."
+    }
+    fn help_me(&self, clauses: &str) -> String {
+        format!("Please come and help me with {clauses}.")
+    }
+    fn keep_out(&self, places: &[String]) -> String {
+        format!("Please keep out of {} for a moment.", list(places, "or"))
+    }
 }
 
 /// The sentence for a forbidden cover: the human must satisfy none of the cubes now.
 pub fn forbidden(cubes: &[NamedCube], names: &Names) -> String {
-    let mut single: Vec<String> = Vec::new(); // one positive literal: merged into one "reach into a or b"
-    let mut clauses: Vec<String> = Vec::new();
-    let mut required: Vec<String> = Vec::new();
-    for c in cubes {
-        match (c.pos.as_slice(), c.neg.is_empty()) {
-            ([p], true) => single.push(names.place(p)),
-            ([], false) => {
-                // Forbidding "none of these" asks for one of them.
-                let places: Vec<String> = c.neg.iter().map(|p| names.place(p)).collect();
-                required.push(format!("Please reach into {} now.", list(&places, "or")));
-            }
-            ([], true) => return "Please wait: whatever you do now, I cannot finish my task.".to_string(),
-            (pos, _) => clauses.push(format!("{}{}", reach(pos, names), without(&c.neg, names))),
-        }
-    }
-    if !single.is_empty() {
-        clauses.insert(0, format!("reach into {}", list(&single, "or")));
-    }
-    let mut out: Vec<String> = Vec::new();
-    if !clauses.is_empty() {
-        out.push(format!("Please don't {} now.", list(&clauses, "or")));
-    }
-    out.extend(required);
-    out.join(" ")
+    grammar::forbidden(&English, cubes, names)
 }
 
 /// The sentence for an encouraged cover: the human is asked to satisfy one of the cubes.
 pub fn encouraged(cubes: &[NamedCube], names: &Names) -> String {
-    let mut single: Vec<String> = Vec::new();
-    let mut clauses: Vec<String> = Vec::new();
-    let mut keep_out: Vec<String> = Vec::new();
-    for c in cubes {
-        match (c.pos.as_slice(), c.neg.is_empty()) {
-            ([p], true) => single.push(names.help(p)),
-            ([], false) => keep_out.extend(c.neg.iter().map(|p| names.place(p))),
-            ([], true) => {}
-            (pos, _) => {
-                let things: Vec<String> = pos.iter().map(|p| names.help(p)).collect();
-                let both = if things.len() > 1 { " at the same time" } else { "" };
-                clauses.push(format!("{}{both}{}", list(&things, "and"), without(&c.neg, names)));
-            }
-        }
-    }
-    if !single.is_empty() {
-        clauses.insert(0, list(&single, "or"));
-    }
-    let mut out: Vec<String> = Vec::new();
-    if !clauses.is_empty() {
-        out.push(format!("Please come and help me with {}.", list(&clauses, "or")));
-    }
-    if !keep_out.is_empty() {
-        out.push(format!("Please keep out of {} for a moment.", list(&keep_out, "or")));
-    }
-    out.join(" ")
+    grammar::encouraged(&English, cubes, names)
 }
 
 /// Example sentences for a kitchen's legend: what the robot says to forbid
