@@ -4,7 +4,6 @@
 
 use std::net::SocketAddr;
 use std::path::Path;
-use std::process::Child;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::Duration;
@@ -19,7 +18,7 @@ const STUDY: &str = "id = \"duo-kill\"\ntitle = \"Two cooks\"\nscenario = \"burg
     conditions = [\"least-limiting\", \"no-advice\"]\nduration_s = 24\nhumans = 2\nlobby_timeout_s = 60\n\
     round_deadline_ms = 300\nreconnect_grace_s = 8\nconsent = \"I agree.\"\n";
 
-fn spawn_rooms(dir: &Path) -> (Child, SocketAddr) {
+fn spawn_rooms(dir: &Path) -> (crate::serve::Served, SocketAddr) {
     let study = dir.join("duo.toml");
     std::fs::write(&study, STUDY).unwrap();
     let scenarios = repo().join("assets/scenarios");

@@ -18,18 +18,42 @@ pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// A running `adviser serve`: killed when dropped, so that a test that
+/// fails midway leaves no server behind to slow the next one.
+pub struct Served(Child);
+
+impl std::ops::Deref for Served {
+    type Target = Child;
+    fn deref(&self) -> &Child {
+        &self.0
+    }
+}
+
+impl std::ops::DerefMut for Served {
+    fn deref_mut(&mut self) -> &mut Child {
+        &mut self.0
+    }
+}
+
+impl Drop for Served {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
 /// Start `adviser serve` on a free port with `data`; returns the process and its address.
-fn spawn(data: &Path) -> (Child, SocketAddr) {
+fn spawn(data: &Path) -> (Served, SocketAddr) {
     spawn_with(data, &[])
 }
 
 /// [`spawn`] with more arguments (`--database URL`).
-pub fn spawn_with(data: &Path, extra: &[&str]) -> (Child, SocketAddr) {
+pub fn spawn_with(data: &Path, extra: &[&str]) -> (Served, SocketAddr) {
     spawn_study(&repo().join("assets/studies/burger-study.toml"), data, extra)
 }
 
 /// [`spawn_with`] for another study file.
-pub fn spawn_study(study: &Path, data: &Path, extra: &[&str]) -> (Child, SocketAddr) {
+pub fn spawn_study(study: &Path, data: &Path, extra: &[&str]) -> (Served, SocketAddr) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_adviser"))
         .arg("serve")
         .args(extra)
@@ -53,7 +77,7 @@ pub fn spawn_study(study: &Path, data: &Path, extra: &[&str]) -> (Child, SocketA
     };
     // Keep draining stdout so the server never blocks on it.
     std::thread::spawn(move || for _ in lines {});
-    (child, addr)
+    (Served(child), addr)
 }
 
 pub fn token(data: &Path) -> String {
