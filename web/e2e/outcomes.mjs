@@ -9,8 +9,8 @@
 
 import fs from "node:fs";
 import path from "node:path";
-import { spawn } from "node:child_process";
 import { parseCsv } from "./questionnaire.mjs";
+import { startServer } from "./serve.mjs";
 
 const CHECK = `
 [comprehension]
@@ -36,18 +36,7 @@ export async function outcomesFlow({ browser, root, site, check, shot }) {
     'questionnaire = "check.toml"', 'completion_code = "DONE"',
     "[outcomes.declined]", 'code = "NOCONSENT"', "[outcomes.failed-check]", 'code = "FAILCHK"',
   ].join("\n") + "\n");
-  const srv = spawn(path.join(root, "target/release/adviser"), ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"),
-    "--bind", "127.0.0.1:0", "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
-  const base = await new Promise((resolve, reject) => {
-    let buf = "";
-    srv.stdout.on("data", (d) => {
-      buf += d;
-      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+)\/researcher/);
-      if (m) resolve(m[1]);
-    });
-    srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
-  });
-  const token = fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim();
+  const { srv, base, token } = await startServer({ root, site, studyFile, dataDir });
   const errors = [];
   async function participant(pid) {
     const page = await browser.newPage();

@@ -11,6 +11,7 @@ import https from "node:https";
 import net from "node:net";
 import path from "node:path";
 import { execFileSync, spawn } from "node:child_process";
+import { playToQuestionnaire } from "./serve.mjs";
 
 const NGINX = "/usr/sbin/nginx";
 
@@ -139,14 +140,7 @@ async function proxySteps({ browser, root, site, check, shot }, children) {
   await direct.page.close();
   const { page, ms } = await consentToFrame(base, "proxy-1");
   console.log(`     consent -> first frame: ${ms} ms through nginx with TLS, ${direct.ms} ms direct (${(ms / Math.max(1, direct.ms)).toFixed(2)}x)`);
-  await page.click("#glcanvas", { position: { x: 683, y: 300 } });
-  await page.keyboard.press("Enter");
-  await page.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 5000 });
-  for (let i = 0; i < 40 && (await page.evaluate(() => window.adviser.screen())) === "playing"; i++) {
-    await page.keyboard.press(i % 2 ? "Space" : "ArrowDown");
-    await page.waitForTimeout(480);
-  }
-  await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
+  await playToQuestionnaire(page);
   const items = await page.$$eval("fieldset.scale input[type=radio][value='4']", (els) => els.map((e) => e.name));
   for (const name of items) await page.check(`input[name="${name}"][value="4"]`);
   await page.check('input[name="attention_check"][value="1"]');

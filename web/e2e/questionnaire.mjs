@@ -9,7 +9,7 @@
 
 import fs from "node:fs";
 import path from "node:path";
-import { spawn } from "node:child_process";
+import { playToQuestionnaire, startServer } from "./serve.mjs";
 
 // The questionnaire file the server's own test reads too.
 const QUESTIONNAIRE_FILE = "crates/server/tests/data/lab-questionnaire.toml";
@@ -38,19 +38,7 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
     'conditions = ["least-limiting"]', "duration_s = 10", 'consent = "You agree to take part in a test."',
     'questionnaire = "lab-questions.toml"',
   ].join("\n") + "\n");
-  const adviserBin = path.join(root, "target/release/adviser");
-  const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
-    "--web", site, "--scenarios", path.join(root, "assets/scenarios"), "--base-path", "/lab"], { stdio: ["ignore", "pipe", "inherit"] });
-  const base = await new Promise((resolve, reject) => {
-    let buf = "";
-    srv.stdout.on("data", (d) => {
-      buf += d;
-      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+\/lab)\/researcher/);
-      if (m) resolve(m[1]);
-    });
-    srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
-  });
-  const token = fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim();
+  const { srv, base, token } = await startServer({ root, site, studyFile, dataDir, args: ["--base-path", "/lab"] });
   const page = await browser.newPage();
   const errors = [];
   page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
@@ -64,14 +52,7 @@ export async function questionnaireFlow({ browser, root, site, check, shot }) {
   await page.check("#consent");
   await page.click("#consent-form button[type=submit]");
   await page.waitForFunction(() => window.adviser && window.adviser.screen() === "start", null, { timeout: 20000, polling: 50 });
-  await page.click("#glcanvas", { position: { x: 683, y: 300 } });
-  await page.keyboard.press("Enter");
-  await page.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 5000 });
-  for (let i = 0; i < 40 && (await page.evaluate(() => window.adviser.screen())) === "playing"; i++) {
-    await page.keyboard.press(i % 2 ? "Space" : "ArrowDown");
-    await page.waitForTimeout(480);
-  }
-  await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
+  await playToQuestionnaire(page);
   const strays = requested.filter((p) => !p.startsWith("/lab/"));
   check(requested.length > 5 && strays.length === 0,
     `under a base path: the page, game, tables and API load from /lab/ (${requested.length} requests; outside: ${strays.join(", ") || "none"})`);

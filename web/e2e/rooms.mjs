@@ -8,7 +8,8 @@
 
 import fs from "node:fs";
 import path from "node:path";
-import { execFileSync, spawn } from "node:child_process";
+import { execFileSync } from "node:child_process";
+import { startServer } from "./serve.mjs";
 
 const GRACE_S = 2;
 const LOBBY_S = 4;
@@ -24,18 +25,7 @@ export async function roomsFlow({ browser, root, site, check, shot }) {
     'consent = "You agree to take part in a test."',
   ].join("\n") + "\n");
   const adviserBin = path.join(root, "target/release/adviser");
-  const srv = spawn(adviserBin, ["serve", "--study", studyFile, "--data", path.join(dataDir, "data"), "--bind", "127.0.0.1:0",
-    "--web", site, "--scenarios", path.join(root, "assets/scenarios")], { stdio: ["ignore", "pipe", "inherit"] });
-  const base = await new Promise((resolve, reject) => {
-    let buf = "";
-    srv.stdout.on("data", (d) => {
-      buf += d;
-      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+)\/researcher/);
-      if (m) resolve(m[1]);
-    });
-    srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
-  });
-  const token = fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim();
+  const { srv, base, token } = await startServer({ root, site, studyFile, dataDir });
   const errors = {};
   const view = (page) => page.evaluate(() => JSON.parse(window.adviser.view() || "null"));
   const screen = (page) => page.evaluate(() => window.adviser.screen());

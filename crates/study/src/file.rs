@@ -169,6 +169,16 @@ pub enum Completion {
     PerSession,
 }
 
+impl Completion {
+    /// The code it gives: its fixed one, else `fresh` (a code per session).
+    pub fn code(&self, fresh: &str) -> String {
+        match self {
+            Completion::Code(c) | Completion::Url { code: Some(c), .. } => c.clone(),
+            _ => fresh.to_string(),
+        }
+    }
+}
+
 impl Study {
     /// The session options the study requires of every log.
     pub fn session_options(&self) -> kitchen::Options {
@@ -184,10 +194,7 @@ impl Study {
 
     /// The completion code for a new session (`fresh` is a random code).
     pub fn completion_code(&self, fresh: &str) -> String {
-        match &self.completion {
-            Completion::Code(c) | Completion::Url { code: Some(c), .. } => c.clone(),
-            _ => fresh.to_string(),
-        }
+        self.completion.code(fresh)
     }
 
     /// Where to send the participant with `code`, if anywhere.
@@ -207,10 +214,7 @@ impl Study {
     /// The code a session that ends as `outcome` is given (`fresh`: a
     /// random one, for a code per session), if the outcome has one.
     pub fn code_for(&self, outcome: crate::outcome::Outcome, fresh: &str) -> Option<String> {
-        Some(match self.completion_for(outcome)? {
-            Completion::Code(c) | Completion::Url { code: Some(c), .. } => c.clone(),
-            _ => fresh.to_string(),
-        })
+        Some(self.completion_for(outcome)?.code(fresh))
     }
 
     /// Where a participant whose session ended as `outcome` with `code` is sent, if anywhere.

@@ -1,0 +1,41 @@
+// adviser browser tests' shared steps: starting `adviser serve` for a study
+// file on a free port (its page's address as the banner prints it, and the
+// researcher token), and playing a short game to the questionnaire and
+// answering the paper's questionnaire.
+
+import fs from "node:fs";
+import path from "node:path";
+import { spawn } from "node:child_process";
+
+/**
+ * Start the release `adviser serve` for `studyFile` with its data in
+ * `dataDir/data`, the built game from `site`, and `args` more; resolves to
+ * `{ srv, base, token }` once the banner names the researcher page (`base`:
+ * its address with any base path, e.g. `http://127.0.0.1:PORT/lab`).
+ */
+export function startServer({ root, site, studyFile, dataDir, args = [] }) {
+  const srv = spawn(path.join(root, "target/release/adviser"), ["serve", "--study", studyFile, "--data",
+    path.join(dataDir, "data"), "--bind", "127.0.0.1:0", "--web", site, "--scenarios", path.join(root, "assets/scenarios"),
+    ...args], { stdio: ["ignore", "pipe", "inherit"] });
+  return new Promise((resolve, reject) => {
+    let buf = "";
+    srv.stdout.on("data", (d) => {
+      buf += d;
+      const m = buf.match(/researcher page: (http:\/\/[0-9.:]+[^ \n]*)\/researcher\n/);
+      if (m) resolve({ srv, base: m[1], token: fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim() });
+    });
+    srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
+  });
+}
+
+/** From the game's start screen: start, move down and wait in turn until the questionnaire shows. */
+export async function playToQuestionnaire(page) {
+  await page.click("#glcanvas", { position: { x: 683, y: 300 } });
+  await page.keyboard.press("Enter");
+  await page.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 5000 });
+  for (let i = 0; i < 40 && (await page.evaluate(() => window.adviser.screen())) === "playing"; i++) {
+    await page.keyboard.press(i % 2 ? "Space" : "ArrowDown");
+    await page.waitForTimeout(480);
+  }
+  await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
+}
