@@ -407,7 +407,7 @@ pub(crate) async fn post_finish(State(state): State<Shared>, Path(key): Path<Str
                 && s.study.outcomes.contains_key(&Outcome::PartnerLost)
                 && crate::ending::partner_lost(&s, &live.row.session).await?;
             let outcome = if lost { Outcome::PartnerLost } else { Outcome::Finished };
-            let fresh = crate::ending::fresh_code();
+            let fresh = study::ids::fresh_code();
             let code = s.study.code_for(outcome, &fresh).unwrap_or(fresh);
             let now = now_ms();
             let stored_outcome = lost.then_some(Outcome::PartnerLost);

@@ -18,11 +18,12 @@ use study::outcome::Outcome;
 
 use crate::app::AppState;
 use crate::body::{JsonBody, MAX_BODY};
-use crate::ending::{ending_json, fresh_code, refuse_if_ended};
+use crate::ending::{ending_json, refuse_if_ended};
 use crate::error::{AppError, ErrorCode};
 use crate::live::Live;
 use crate::pages::escape;
 use store::{CheckRecord, SessionRow};
+use study::ids::fresh_code;
 
 /// The study's comprehension check, or 404 when it has none.
 fn check_of(state: &AppState) -> Result<&Comprehension, AppError> {

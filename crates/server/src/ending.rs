@@ -11,7 +11,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use serde_json::{Value, json};
-use study::ids::{now_ms, random_hex};
+use study::ids::{fresh_code, now_ms};
 use study::outcome::Outcome;
 
 use crate::app::AppState;
@@ -31,11 +31,6 @@ pub(crate) fn ending_json(state: &AppState, outcome: Outcome, code: Option<&str>
         "completion_code": code,
         "redirect": redirect,
     })
-}
-
-/// A fresh code per session, as finishing gives one.
-pub(crate) fn fresh_code() -> String {
-    random_hex(5).to_uppercase()
 }
 
 /// The ending of a session that ended without finishing (failed the check,

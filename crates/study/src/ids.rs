@@ -9,6 +9,12 @@ pub fn random_hex(bytes: usize) -> String {
     buf.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+/// A fresh completion code (ten upper-case hex digits), as finishing gives
+/// one per session.
+pub fn fresh_code() -> String {
+    random_hex(5).to_uppercase()
+}
+
 /// 64 random bits.
 pub fn random_u64() -> u64 {
     let mut buf = [0u8; 8];

@@ -96,7 +96,7 @@ impl Rooms {
                 // It cannot go on: the room is marked failed and its
                 // participants' sessions end with the study's code for it.
                 tracing::error!("{e}");
-                let code = self.ctx.room_failed.as_ref().map(|c| c.code(&crate::ending::fresh_code()));
+                let code = self.ctx.room_failed.as_ref().map(|c| c.code(&study::ids::fresh_code()));
                 let ended = self.ctx.store.fail_room(room_key, &e.to_string(), code, now_ms()).await?;
                 tracing::error!("room {room_key} marked failed; {ended} participant session(s) ended as room-failed");
                 Ok(None)
