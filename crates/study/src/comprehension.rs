@@ -10,7 +10,7 @@
 //! let layout::RobotModel::Grid(grid) = layout::parse_scenario(&src).unwrap().robot else { unreachable!() };
 //! let layout = grid.layout;
 //! let check = study::comprehension::Comprehension::generated_only(2);
-//! let questions = check.questions_for(Condition::LeastLimiting, &layout);
+//! let questions = check.questions_for(Condition::LeastLimiting, &layout, study::language::english());
 //! assert_eq!(questions[0].id, "rule-collide");
 //! assert!(questions.iter().any(|q| q.id == "legend-cross"));
 //! // The right answers pass.
@@ -28,6 +28,7 @@ use serde_json::Value;
 use toml::Spanned;
 
 use crate::answer::AnswerError;
+use crate::language::Texts;
 
 /// The most tries a check may allow.
 pub const MAX_TRIES: u32 = 5;
@@ -111,10 +112,10 @@ impl Comprehension {
     }
 
     /// The questions a participant in `condition` answers, in the
-    /// kitchen `layout`: the generated ones (if on), then the file's for
-    /// that condition.
-    pub fn questions_for(&self, condition: Condition, layout: &Layout) -> Vec<CheckQuestion> {
-        let mut out = if self.generated { generated(condition, layout) } else { Vec::new() };
+    /// kitchen `layout`, in `texts`' language: the generated ones (if on),
+    /// then the file's for that condition.
+    pub fn questions_for(&self, condition: Condition, layout: &Layout, texts: &Texts) -> Vec<CheckQuestion> {
+        let mut out = if self.generated { generated(condition, layout, texts) } else { Vec::new() };
         out.extend(
             self.questions.iter().filter(|q| q.conditions.as_ref().is_none_or(|c| c.contains(&condition))).cloned(),
         );
@@ -124,128 +125,63 @@ impl Comprehension {
 
 /// What the condition's legend says, as one paragraph (shown above the
 /// questions, and again after a wrong answer).
-pub fn legend_text(condition: Condition) -> &'static str {
-    match condition {
-        Condition::LeastLimiting => {
-            "The robot gives advice in a speech bubble. A red cross over an ingredient means: do not reach into \
-             that tray now. A green arrow to an ingredient means: please come and help the robot at that tray."
-        }
-        Condition::NextMove => {
-            "The robot shows you your next move in a speech bubble: an arrow is the arrow key to press (down \
-             above a tray: take from it); the pause sign means: wait (space)."
-        }
-        Condition::Text => "The robot tells you in words, in a speech bubble, what it needs from you.",
-        _ => "The robot gives no advice: watch where it goes.",
-    }
+pub fn legend_text(condition: Condition, texts: &Texts) -> &str {
+    let key = match condition {
+        Condition::LeastLimiting => "legend_least_limiting",
+        Condition::NextMove => "legend_next_move",
+        Condition::Text => "legend_text",
+        _ => "legend_none",
+    };
+    texts.get("check", key)
 }
 
-const RULE: &str = "Never reach into the tray the robot is reaching into: you would collide, and everything resets.";
-
-fn question(id: &str, prompt: &str, picture: Vec<Glyph>, options: [String; 4], explanation: &str) -> CheckQuestion {
+/// A generated question from the `[check]` keys `{stem}_right`,
+/// `{stem}_wrong_1..3` and `{stem}_explanation`, `{ingredient}` filled.
+fn question(texts: &Texts, id: &str, prompt: &str, stem: &str, picture: Vec<Glyph>, ingredient: &str) -> CheckQuestion {
+    let say = |suffix: &str| texts.fill("check", &format!("{stem}_{suffix}"), &[("ingredient", ingredient)]);
     CheckQuestion {
         id: id.into(),
-        prompt: prompt.into(),
+        prompt: texts.get("check", prompt).into(),
         picture,
         quote: None,
-        options: options.into(),
+        options: vec![say("right"), say("wrong_1"), say("wrong_2"), say("wrong_3")],
         answer: 0,
-        explanation: explanation.into(),
+        explanation: say("explanation"),
         conditions: None,
     }
 }
 
 /// The generated questions: the collision rule, then the condition's legend
 /// (the kitchen's first tray without help for the cross, its first help tray
-/// for the help arrow). The right answer is the first option.
-pub fn generated(condition: Condition, layout: &Layout) -> Vec<CheckQuestion> {
+/// for the help arrow), in `texts`' language. The right answer is the first
+/// option.
+pub fn generated(condition: Condition, layout: &Layout, texts: &Texts) -> Vec<CheckQuestion> {
+    let lang = texts.language;
     let plain = layout.trays.iter().find(|t| !t.needs_help).map(|t| t.ingredient.clone());
     let helped = layout.trays.iter().find(|t| t.needs_help).map(|t| t.ingredient.clone());
-    let mut out = vec![question(
-        "rule-collide",
-        "What happens when you reach into the tray the robot is reaching into?",
-        Vec::new(),
-        [
-            "We collide, and everything resets.".into(),
-            "The robot waits for me.".into(),
-            "I get two ingredients at once.".into(),
-            "Nothing happens.".into(),
-        ],
-        RULE,
-    )];
-    let what = "What does this picture in the robot's speech bubble mean?";
+    let with = |x: &str| kitchen::words::ingredient_with(lang, x);
+    let mut out = vec![question(texts, "rule-collide", "rule_prompt", "rule", Vec::new(), "")];
     match condition {
         Condition::LeastLimiting => {
             if let Some(x) = &plain {
-                out.push(question(
-                    "legend-cross",
-                    what,
-                    vec![Glyph::Person, Glyph::Cross, Glyph::Ingredient(x.clone())],
-                    [
-                        format!("Do not reach into the {x} tray now."),
-                        format!("Take the {x} now."),
-                        format!("The {x} tray is empty."),
-                        format!("Help the robot at the {x} tray."),
-                    ],
-                    "A red cross over an ingredient means: do not reach into that tray now.",
-                ));
+                let picture = vec![Glyph::Person, Glyph::Cross, Glyph::Ingredient(x.clone())];
+                out.push(question(texts, "legend-cross", "picture_prompt", "cross", picture, &with(x)));
             }
             if let Some(h) = &helped {
-                out.push(question(
-                    "legend-help",
-                    what,
-                    vec![Glyph::Person, Glyph::HelpArrow, Glyph::Ingredient(h.clone())],
-                    [
-                        format!("Please come and help the robot at the {h} tray."),
-                        format!("Do not reach into the {h} tray."),
-                        format!("The robot has finished the {h}."),
-                        "Deliver your burger now.".into(),
-                    ],
-                    "A green arrow to an ingredient means: please come and help the robot at that tray.",
-                ));
+                let picture = vec![Glyph::Person, Glyph::HelpArrow, Glyph::Ingredient(h.clone())];
+                out.push(question(texts, "legend-help", "picture_prompt", "help", picture, &with(h)));
             }
         }
         Condition::NextMove => {
-            out.push(question(
-                "legend-move",
-                what,
-                vec![Glyph::Person, Glyph::Move(Arrow::Down)],
-                [
-                    "Press the down arrow key (above a tray: take from it).".into(),
-                    "Never move down.".into(),
-                    "The robot moves down next.".into(),
-                    "Wait for the robot.".into(),
-                ],
-                "An arrow is the arrow key to press next.",
-            ));
-            out.push(question(
-                "legend-wait",
-                what,
-                vec![Glyph::Person, Glyph::Wait],
-                [
-                    "Wait: press space.".into(),
-                    "The game is paused.".into(),
-                    "The robot is broken.".into(),
-                    "Take from the tray above you.".into(),
-                ],
-                "The pause sign means: wait (press space).",
-            ));
+            let picture = vec![Glyph::Person, Glyph::Move(Arrow::Down)];
+            out.push(question(texts, "legend-move", "picture_prompt", "move", picture, ""));
+            out.push(question(texts, "legend-wait", "picture_prompt", "wait", vec![Glyph::Person, Glyph::Wait], ""));
         }
         Condition::Text => {
-            if let (Some(x), (Some(sentence), _)) = (&plain, kitchen::words::examples(layout)) {
+            if let (Some(x), (Some(sentence), _)) = (&plain, kitchen::words::examples_in(lang, layout)) {
                 out.push(CheckQuestion {
                     quote: Some(sentence),
-                    ..question(
-                        "legend-sentence",
-                        "The robot says this in its speech bubble. What should you do?",
-                        Vec::new(),
-                        [
-                            format!("Not reach into the {x} tray now."),
-                            format!("Take the {x} now."),
-                            format!("Bring the {x} to the robot."),
-                            "Deliver my burger.".into(),
-                        ],
-                        "The robot tells you in words what it needs from you: follow what it says.",
-                    )
+                    ..question(texts, "legend-sentence", "sentence_prompt", "sentence", Vec::new(), &with(x))
                 });
             }
         }
@@ -406,22 +342,53 @@ mod tests {
     #[test]
     fn each_condition_gets_the_rule_and_its_own_legend() {
         let l = layout();
-        let ids = |c| generated(c, &l).into_iter().map(|q| q.id).collect::<Vec<_>>();
+        let ids = |c| generated(c, &l, en()).into_iter().map(|q| q.id).collect::<Vec<_>>();
         assert_eq!(ids(Condition::LeastLimiting), ["rule-collide", "legend-cross", "legend-help"]);
         assert_eq!(ids(Condition::NextMove), ["rule-collide", "legend-move", "legend-wait"]);
         assert_eq!(ids(Condition::Text), ["rule-collide", "legend-sentence"]);
         assert_eq!(ids(Condition::NoAdvice), ["rule-collide"]);
-        let cross = &generated(Condition::LeastLimiting, &l)[1];
+        let cross = &generated(Condition::LeastLimiting, &l, en())[1];
         let Glyph::Ingredient(x) = &cross.picture[2] else { panic!("an ingredient") };
         assert!(l.trays.iter().any(|t| &t.ingredient == x && !t.needs_help), "the cross is on a tray without help");
         assert!(cross.options[cross.answer].contains(x.as_str()));
-        let text = &generated(Condition::Text, &l)[1];
+        let text = &generated(Condition::Text, &l, en())[1];
         assert!(text.quote.as_deref().is_some_and(|s| s.starts_with("Please don't reach into")), "{text:?}");
+        assert_eq!(cross.options[0], format!("Do not reach into the {x} tray now."), "the English words as before");
+    }
+
+    fn en() -> &'static Texts {
+        crate::language::english()
+    }
+
+    #[test]
+    fn the_generated_questions_are_made_in_the_sessions_language() {
+        let l = layout();
+        let de = Texts::shipped(kitchen::words::Language::German);
+        for c in Condition::ALL {
+            let (english, german) = (generated(c, &l, en()), generated(c, &l, de));
+            let shape = |qs: &[CheckQuestion]| {
+                qs.iter().map(|q| (q.id.clone(), q.options.len(), q.answer, q.picture.clone())).collect::<Vec<_>>()
+            };
+            assert_eq!(shape(&english), shape(&german), "{c}: the same questions and answers");
+            for (e, g) in english.iter().zip(&german) {
+                assert_ne!(e.prompt, g.prompt);
+                for (a, b) in e.options.iter().zip(&g.options) {
+                    assert_ne!(a, b, "{c} {}: an option left in English", e.id);
+                    assert!(!b.contains('{'), "{b}: a placeholder left");
+                }
+            }
+        }
+        let cross = &generated(Condition::LeastLimiting, &l, de)[1];
+        let Glyph::Ingredient(x) = &cross.picture[2] else { panic!("an ingredient") };
+        let dative = kitchen::words::ingredient_with(kitchen::words::Language::German, x);
+        assert_eq!(cross.options[0], format!("Greif jetzt nicht ins Fach mit {dative}."));
+        let text = &generated(Condition::Text, &l, de)[1];
+        assert!(text.quote.as_deref().is_some_and(|s| s.starts_with("Bitte greif jetzt nicht")), "{text:?}");
     }
 
     #[test]
     fn a_try_is_graded_and_bad_answers_name_their_question() {
-        let qs = generated(Condition::LeastLimiting, &layout());
+        let qs = generated(Condition::LeastLimiting, &layout(), en());
         let mut answers: serde_json::Map<String, Value> = qs.iter().map(|q| (q.id.clone(), 0.into())).collect();
         assert!(grade(&qs, &answers).unwrap().passed());
         answers.insert("legend-help".into(), 2.into());

@@ -75,6 +75,11 @@ pub struct Study {
     pub backup_every_s: Option<u32>,
     /// `backup_keep`: the newest this many backups are kept.
     pub backup_keep: u32,
+    /// `language` / `languages`: the languages the study runs in, the
+    /// first its default (English when the file gives none).
+    pub languages: Vec<kitchen::words::Language>,
+    /// `[translations.LANG]`: the study's own words in each further language.
+    pub translations: std::collections::BTreeMap<kitchen::words::Language, crate::translations::Translation>,
 }
 
 /// The default of `backup_keep`: two days of hourly backups.
@@ -182,7 +187,7 @@ impl Completion {
 impl Study {
     /// The session options the study requires of every log.
     pub fn session_options(&self) -> kitchen::Options {
-        kitchen::Options { duration_s: self.duration_s, ..kitchen::Options::default() }
+        kitchen::Options { duration_s: self.duration_s, language: self.languages[0], ..kitchen::Options::default() }
     }
 
     /// The cut-off for abandoned sessions at `now_ms`: an unfinished session
@@ -227,50 +232,31 @@ impl Study {
         self.time_limit_s.is_some_and(|l| now_ms >= created_ms + l as i64 * 1000)
     }
 
-    /// The consent text as HTML; raw HTML in the Markdown is shown as text,
-    /// never interpreted. A heading that opens the text and repeats the
-    /// study's title is left out (the page shows the title already).
+    /// The consent text (in the default language) as HTML; raw HTML in the
+    /// Markdown is shown as text, never interpreted. A heading that opens
+    /// the text and repeats the study's title is left out (the page shows
+    /// the title already).
     pub fn consent_html(&self) -> String {
-        use pulldown_cmark::{Event, Parser, Tag, TagEnd, html};
-        let mut events: Vec<Event<'_>> = Parser::new(&self.consent_markdown)
-            .map(|e| match e {
-                Event::Html(t) | Event::InlineHtml(t) => Event::Text(t),
-                e => e,
-            })
-            .collect();
-        if let Some(Event::Start(Tag::Heading { .. })) = events.first()
-            && let Some(end) = events.iter().position(|e| matches!(e, Event::End(TagEnd::Heading(_))))
-        {
-            let text: String = events[1..end]
-                .iter()
-                .filter_map(|e| match e {
-                    Event::Text(t) | Event::Code(t) => Some(t.as_ref()),
-                    _ => None,
-                })
-                .collect();
-            if text.trim().eq_ignore_ascii_case(self.title.trim()) {
-                events.drain(..=end);
-            }
-        }
-        let mut out = String::new();
-        html::push_html(&mut out, events.into_iter());
-        out
+        crate::consent::consent_html_of(&self.consent_markdown, &self.title)
     }
 
     /// Read the questionnaire file the study file names (if any) from
     /// `base`. Errors come rendered as `FILE:LINE:COL` with a caret: in the
     /// study file (`study_file`, `study_src`) when the file cannot be read,
     /// in the questionnaire file when it has a mistake.
+    /// The translations' questionnaires are read too, and checked to have
+    /// the study's questionnaire's shape.
     pub fn load_questionnaire(&mut self, base: &Path, study_file: &str, study_src: &str) -> Result<(), String> {
-        let Some((rel, span)) = &self.questionnaire_file else { return Ok(()) };
-        let path = base.join(rel);
-        let src = std::fs::read_to_string(&path).map_err(|e| {
-            at(span, format!("cannot read the questionnaire file {}: {e}", path.display()))
-                .render(study_file, study_src)
-        })?;
-        self.questionnaire =
-            crate::questionnaire::parse_questionnaire(&src).map_err(|e| e.render(&path.display().to_string(), &src))?;
-        Ok(())
+        if let Some((rel, span)) = &self.questionnaire_file {
+            let path = base.join(rel);
+            let src = std::fs::read_to_string(&path).map_err(|e| {
+                at(span, format!("cannot read the questionnaire file {}: {e}", path.display()))
+                    .render(study_file, study_src)
+            })?;
+            self.questionnaire = crate::questionnaire::parse_questionnaire(&src)
+                .map_err(|e| e.render(&path.display().to_string(), &src))?;
+        }
+        self.load_translated_questionnaires(base, study_file, study_src)
     }
 
     /// The attention-check answer (minutes) that matches the session length.
@@ -329,6 +315,9 @@ struct Raw {
     time_limit_s: Option<Spanned<i64>>,
     backup_every_s: Option<Spanned<i64>>,
     backup_keep: Option<Spanned<i64>>,
+    language: Option<Spanned<String>>,
+    languages: Option<Spanned<Vec<Spanned<String>>>>,
+    translations: Option<std::collections::BTreeMap<Spanned<String>, Spanned<crate::translations::RawTranslation>>>,
 }
 
 #[derive(Deserialize)]
@@ -405,7 +394,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         return Err(at(&raw.duration_s.span(), "`duration_s` must be from 10 to 3600 seconds".into()));
     }
     let completion = completion_of(&raw)?;
-    let consent_markdown = consent_of(&raw, base)?;
+    let consent_markdown = crate::consent::consent_text(&raw.consent, base)?;
     let max_participants = match &raw.max_participants {
         Some(m) if !(1..=10_000_000).contains(m.get_ref()) => {
             return Err(at(&m.span(), "`max_participants` must be from 1 to 10000000".into()));
@@ -465,6 +454,15 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
     }
     let base_path = raw.base_path.as_ref().map(|b| b.get_ref().clone());
     let Endings { time_limit_s, outcomes, backup_every_s, backup_keep } = endings_of(&raw, duration_s)?;
+    let (languages, translations) = crate::translations::languages_of(
+        crate::translations::RawLanguages {
+            language: &raw.language,
+            languages: &raw.languages,
+            translations: &raw.translations,
+            own_questionnaire: questionnaire_file.is_some(),
+        },
+        base,
+    )?;
     let mut trusted_proxies = crate::proxies::TrustedProxies::default();
     for entry in raw.trusted_proxies.iter().flatten() {
         let one = crate::proxies::TrustedProxies::parse([entry.get_ref().as_str()])
@@ -486,7 +484,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         unstarted_expire_s,
         rooms,
         require_exact_plan,
-        questionnaire: crate::questionnaire::Questionnaire::paper(),
+        questionnaire: crate::questionnaire::Questionnaire::paper_in(languages[0]),
         questionnaire_file,
         bonus,
         trusted_proxies,
@@ -495,6 +493,8 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         time_limit_s,
         backup_every_s,
         backup_keep,
+        languages,
+        translations,
     })
 }
 
@@ -639,22 +639,6 @@ fn ending_of(
         }
         None => code.map_or(Completion::PerSession, Completion::Code),
     })
-}
-
-/// The consent text: inline Markdown, or a `.md` file beside the study file; not empty.
-fn consent_of(raw: &Raw, base: &Path) -> Result<String, ScenarioError> {
-    let consent = raw.consent.get_ref();
-    let consent_markdown = if !consent.contains('\n') && consent.trim_end().ends_with(".md") {
-        let path = base.join(consent.trim());
-        std::fs::read_to_string(&path)
-            .map_err(|e| at(&raw.consent.span(), format!("cannot read the consent file {}: {e}", path.display())))?
-    } else {
-        consent.clone()
-    };
-    if consent_markdown.trim().is_empty() {
-        return Err(at(&raw.consent.span(), "`consent` is empty".into()));
-    }
-    Ok(consent_markdown)
 }
 
 /// The room rules of a study with several humans (none of their keys with

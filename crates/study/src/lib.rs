@@ -21,11 +21,14 @@ pub mod answer;
 pub mod batch;
 pub mod codes;
 pub mod comprehension;
+pub mod consent;
 pub mod file;
 pub mod ids;
+pub mod language;
 pub mod outcome;
 pub mod proxies;
 pub mod questionnaire;
 pub mod rows;
+pub mod translations;
 
 pub use file::{BonusRule, Completion, RoomRules, Study, check_base_path, parse_study};

@@ -46,22 +46,9 @@ impl Outcome {
         }
     }
 
-    /// What the participant's page says above the code.
-    pub fn message(self) -> &'static str {
-        match self {
-            Outcome::Finished => "Thank you for taking part!",
-            Outcome::Declined => "You did not agree to take part, so the study ends here. Thank you for your time.",
-            Outcome::FailedCheck => {
-                "The answers to the questions about the game were not right, so the study ends here. Thank you for \
-                 your time."
-            }
-            Outcome::PartnerLost => "Your partner left the game; a simulated partner took their place. Thank you!",
-            Outcome::TimedOut => "The time for this study is over, so it ends here. Thank you for your time.",
-            Outcome::RoomFailed => {
-                "Something went wrong with the game on our side, so the study ends here. We are sorry, and thank you \
-                 for your time."
-            }
-        }
+    /// What the participant's page says above the code, in `texts`' language.
+    pub fn message(self, texts: &crate::language::Texts) -> &str {
+        texts.get("outcomes", self.name())
     }
 }
 

@@ -148,6 +148,26 @@ pub fn examples(layout: &layout::Layout) -> (Option<String>, Option<String>) {
     examples_in(Language::English, layout)
 }
 
+/// An ingredient's name as a list on a screen shows it in `lang`
+/// ("patty"; German "Patty").
+pub fn ingredient_name(lang: Language, ingredient: &str) -> String {
+    match lang {
+        Language::English => ingredient.to_string(),
+        Language::German => german::name(ingredient),
+    }
+}
+
+/// An ingredient as `lang`'s sentences name it after "with" (English
+/// "patty", as in "the patty tray"; German the dative with its article,
+/// "dem Patty", as in "ins Fach mit dem Patty"): the `{ingredient}` of a
+/// language file.
+pub fn ingredient_with(lang: Language, ingredient: &str) -> String {
+    match lang {
+        Language::English => ingredient.to_string(),
+        Language::German => german::dative(ingredient),
+    }
+}
+
 /// A cover's sentence maker (one language's forbidden or encouraged).
 type Cover = fn(&[NamedCube], &Names) -> String;
 

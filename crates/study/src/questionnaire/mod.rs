@@ -23,6 +23,8 @@ pub use parse::{
 
 /// The paper's questionnaire file, as shipped.
 pub const PAPER_TOML: &str = include_str!("../../../../assets/questionnaires/paper.toml");
+/// The paper's questionnaire in German (the same shape as [`PAPER_TOML`]).
+pub const PAPER_DE_TOML: &str = include_str!("../../../../assets/questionnaires/paper.de.toml");
 
 /// A questionnaire: its pages, in order, and the order of its columns.
 #[derive(Clone, Debug, PartialEq)]
@@ -275,11 +277,83 @@ impl Item {
     }
 }
 
+/// The same kind of answer: the same points, option values (labels may
+/// differ), ranges and lengths.
+fn same_kind(a: &Kind, b: &Kind) -> bool {
+    let values = |o: &[Choice]| o.iter().map(|c| c.value.clone()).collect::<Vec<_>>();
+    match (a, b) {
+        (
+            Kind::Scale { style: s1, points: p1, midpoint: m1, .. },
+            Kind::Scale { style: s2, points: p2, midpoint: m2, .. },
+        ) => s1 == s2 && p1 == p2 && m1.is_some() == m2.is_some(),
+        (Kind::Single { options: o1 }, Kind::Single { options: o2 }) => values(o1) == values(o2),
+        (Kind::Multiple { options: o1, min: a1, max: b1 }, Kind::Multiple { options: o2, min: a2, max: b2 }) => {
+            values(o1) == values(o2) && a1 == a2 && b1 == b2
+        }
+        (Kind::Number { .. }, Kind::Number { .. }) | (Kind::Text { .. }, Kind::Text { .. }) => a == b,
+        _ => false,
+    }
+}
+
 impl Questionnaire {
     /// The paper's questionnaire (the default).
     pub fn paper() -> Questionnaire {
         static PAPER: std::sync::OnceLock<Questionnaire> = std::sync::OnceLock::new();
         PAPER.get_or_init(|| parse_questionnaire(PAPER_TOML).expect("the shipped questionnaire parses")).clone()
+    }
+
+    /// The paper's questionnaire in `language`.
+    pub fn paper_in(language: kitchen::words::Language) -> Questionnaire {
+        use kitchen::words::Language;
+        static DE: std::sync::OnceLock<Questionnaire> = std::sync::OnceLock::new();
+        match language {
+            Language::English => Questionnaire::paper(),
+            Language::German => DE
+                .get_or_init(|| parse_questionnaire(PAPER_DE_TOML).expect("the shipped German questionnaire parses"))
+                .clone(),
+        }
+    }
+
+    /// Whether `other` asks the same as this in other words: the same
+    /// pages, item ids, kinds, points, option values, ranges, required
+    /// items, checks and columns, and the same comprehension questions with
+    /// their answers (so answers to either validate and export alike).
+    /// `Err` names the first difference.
+    pub fn same_shape(&self, other: &Questionnaire) -> Result<(), String> {
+        if self.one_page != other.one_page {
+            return Err("`one_page` differs".into());
+        }
+        if self.pages.len() != other.pages.len() {
+            return Err(format!("it has {} pages, not {}", other.pages.len(), self.pages.len()));
+        }
+        for (i, (a, b)) in self.pages.iter().zip(&other.pages).enumerate() {
+            let ids = |p: &Page| p.items.iter().map(|i| i.id.clone()).collect::<Vec<_>>();
+            if ids(a) != ids(b) {
+                return Err(format!("page {} has the items {:?}, not {:?}", i + 1, ids(b), ids(a)));
+            }
+            for (x, y) in a.items.iter().zip(&b.items) {
+                if x.required != y.required || x.check != y.check || !same_kind(&x.kind, &y.kind) {
+                    return Err(format!("item `{}` differs in kind, points, values, range, `required` or check", x.id));
+                }
+            }
+        }
+        if self.columns != other.columns {
+            return Err("`columns` differs".into());
+        }
+        let questions = |q: &Questionnaire| {
+            q.comprehension.as_ref().map(|c| {
+                let qs: Vec<_> = c
+                    .questions
+                    .iter()
+                    .map(|q| (q.id.clone(), q.options.len(), q.answer, q.conditions.clone()))
+                    .collect();
+                (c.tries, c.generated, qs)
+            })
+        };
+        if questions(self) != questions(other) {
+            return Err("the comprehension check differs in tries, questions, their options or answers".into());
+        }
+        Ok(())
     }
 
     /// Every item, page by page.
@@ -370,6 +444,27 @@ pub fn example_answers(item: i64, minutes: i64) -> serde_json::Map<String, Value
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_german_paper_questionnaire_has_the_shape_of_the_english_one() {
+        let (en, de) = (Questionnaire::paper(), Questionnaire::paper_in(kitchen::words::Language::German));
+        assert_eq!(en.same_shape(&de), Ok(()));
+        assert_ne!(en.pages[0].title, de.pages[0].title, "in other words");
+        let answers = example_answers(4, 2);
+        assert_eq!(en.validate(&answers).unwrap(), de.validate(&answers).unwrap(), "the same answers, the same cells");
+        // A changed value, a changed item, a missing page: each named.
+        let mut other = de.clone();
+        if let Kind::Single { options } = &mut other.pages[1].items[2].kind {
+            options[0].value = ChoiceValue::Text("F".into());
+        }
+        assert!(en.same_shape(&other).unwrap_err().contains("item `Gender`"), "{:?}", en.same_shape(&other));
+        let mut other = de.clone();
+        other.pages[1].items.pop();
+        assert!(en.same_shape(&other).unwrap_err().contains("page 2 has the items"));
+        let mut other = de.clone();
+        other.pages.pop();
+        assert!(en.same_shape(&other).unwrap_err().contains("1 pages, not 2"));
+    }
 
     fn full() -> serde_json::Map<String, Value> {
         example_answers(3, 2)
