@@ -30,6 +30,35 @@ const TIMING = Object.freeze({
 
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
+
+// The page's words, in the participant's language (the study server's
+// language file, `api/study`'s `text.page`): t("key", { name: value }).
+let words = {};
+function t(key, values) {
+  let s = words[key];
+  if (s === undefined) return key;
+  for (const [k, v] of Object.entries(values || {})) s = s.split(`{${k}}`).join(String(v));
+  return s;
+}
+
+// The languages this browser asks for, best first (`?lang=` before them).
+function wantedLanguages() {
+  const list = [params.get("lang"), ...(navigator.languages || [navigator.language])].filter(Boolean);
+  return list.map((l) => l.toLowerCase().split("-")[0]).join(",");
+}
+
+// Put the study's words on the page: every element marked data-t, the
+// language of the document, the redirect note with its link.
+function applyWords(study) {
+  words = study.text.page;
+  document.documentElement.lang = study.language;
+  for (const el of document.querySelectorAll("[data-t]")) el.textContent = t(el.dataset.t);
+  const note = $("redirect-note");
+  const [before, after] = t("redirect_note").split("{link}");
+  const link = $("redirect-link");
+  link.textContent = t("redirect_link");
+  note.replaceChildren(document.createTextNode(before), link, document.createTextNode(after === undefined ? "" : after));
+}
 const pages = ["page-consent", "page-check", "page-lobby", "page-saving", "page-questionnaire", "page-done", "page-error"];
 
 function show(page) {
@@ -102,7 +131,7 @@ function banner(outbox) {
   const b = $("net-banner");
   const long = outbox.lost();
   b.hidden = !long;
-  if (long) b.textContent = "The connection to the study server is lost. Your game is kept in this browser and is sent as soon as the connection is back. Please keep this page open.";
+  if (long) b.textContent = t("net_lost");
 }
 
 // --- pilot mode ----------------------------------------------------------------
@@ -133,6 +162,7 @@ function showEnding(ending) {
 
 // --- study mode ------------------------------------------------------------------
 async function studyFlow(study) {
+  applyWords(study);
   document.title = study.title;
   $("study-title").textContent = study.title;
   prepareGame();
@@ -143,6 +173,16 @@ async function studyFlow(study) {
 
   async function enter(info) {
     localStorage.setItem(stateKey, JSON.stringify({ pid: info.participant_id, session: info.session }));
+    if (info.language && info.language !== study.language) {
+      // A session keeps the language it began in (its log's): the page follows it.
+      const other = await loadStudy(info.language);
+      if (other) {
+        study = other;
+        applyWords(study);
+        document.title = study.title;
+        $("page-questionnaire").replaceChildren();
+      }
+    }
     if (info.finished) return finish(info);
     if (info.ending) return showEnding(info.ending);
     if (info.time_left_ms !== null && info.time_left_ms !== undefined) {
@@ -165,7 +205,7 @@ async function studyFlow(study) {
     try { r = await api("GET", `api/sessions/${info.session}/check`); } catch (e) { r = null; }
     if (!r || !r.ok) {
       if (r && r.data.ending) return showEnding(r.data.ending);
-      return fail("The questions about the game could not be loaded. Please reload the page.");
+      return fail(t("check_load_failed"));
     }
     const page = $("page-check");
     page.innerHTML = r.data.html;
@@ -178,7 +218,7 @@ async function studyFlow(study) {
       const boxes = Array.from(form.querySelectorAll("[data-check]"));
       for (const box of boxes) {
         const on = box.querySelector("input:checked");
-        if (!on) { error.textContent = "Please answer every question."; box.querySelector("input").focus(); return; }
+        if (!on) { error.textContent = t("check_answer_every"); box.querySelector("input").focus(); return; }
         answers[box.dataset.check] = Number(on.value);
       }
       const button = form.querySelector("button[type=submit]");
@@ -186,9 +226,9 @@ async function studyFlow(study) {
       let res;
       try { res = await api("POST", `api/sessions/${info.session}/check`, { answers }); } catch (err) { res = null; }
       button.disabled = false;
-      if (!res) { error.textContent = "The study server cannot be reached. Please check your connection and try again."; return; }
+      if (!res) { error.textContent = t("unreachable"); return; }
       if (res.data.ending) return showEnding(res.data.ending);
-      if (!res.ok) { error.textContent = res.data.message || `The server refused (${res.status}).`; return; }
+      if (!res.ok) { error.textContent = res.data.message || t("refused", { status: res.status }); return; }
       if (res.data.passed) return begin(info);
       for (const box of boxes) {
         const wrong = res.data.wrong.includes(box.dataset.check);
@@ -198,7 +238,8 @@ async function studyFlow(study) {
       }
       const n = res.data.wrong.length;
       const left = res.data.tries_left;
-      error.textContent = `${n === 1 ? "One answer is" : `${n} answers are`} not right. Please read the explanation again and try once more (${left === 1 ? "this is your last try" : `${left} tries left`}).`;
+      const tries = left === 1 ? t("check_last_try") : t("check_tries_left", { n: left });
+      error.textContent = `${n === 1 ? t("check_wrong_one") : t("check_wrong_many", { n })} ${t("check_try_again", { tries })}`;
       form.querySelector(".check-legend").classList.add("again");
       form.querySelector(".wrong input").focus();
     };
@@ -215,7 +256,7 @@ async function studyFlow(study) {
     let lines = [];
     if (info.stored > 0) {
       const r = await api("GET", `api/sessions/${info.session}/log`);
-      if (!r.ok) return fail("The saved game could not be loaded. Please reload the page.");
+      if (!r.ok) return fail(t("log_load_failed"));
       lines = r.data.lines;
     }
     if (outbox.acked > lines.length) outbox.acked = lines.length; // never skip what the server lacks
@@ -240,6 +281,8 @@ async function studyFlow(study) {
       duration_s: info.duration_s,
       scenario: info.scenario,
       resume: all,
+      language: info.language,
+      text: study.text.game,
     };
     window.adviserFlow = { session: info.session, outbox };
     show("game");
@@ -279,7 +322,7 @@ async function studyFlow(study) {
     const netBanner = (down) => {
       const b = $("net-banner");
       b.hidden = !down;
-      if (down) b.textContent = "The connection to the study server is lost; reconnecting. Your seat is kept for you.";
+      if (down) b.textContent = t("net_room");
     };
     function play(m) {
       playing = true;
@@ -293,6 +336,8 @@ async function studyFlow(study) {
         scenario: info.scenario,
         resume: [],
         room: { seat: m.seat, humans: m.humans },
+        language: info.language,
+        text: study.text.game,
       };
       show("game");
       loadGame();
@@ -308,8 +353,8 @@ async function studyFlow(study) {
         try { m = JSON.parse(e.data); } catch (err) { return; }
         if (m.type === "lobby") {
           const clock = (ms) => { const s = Math.max(0, Math.floor(ms / 1000)); return `${Math.floor(s / 60)}:${String(s % 60).padStart(2, "0")}`; };
-          const left = m.timeout_ms ? ` If no one comes, a simulated partner joins you in ${clock(m.timeout_ms - m.waited_ms)}.` : "";
-          $("lobby-status").textContent = `Waiting for your partner: ${m.waiting} waiting now, you have waited ${clock(m.waited_ms)}.${left}`;
+          const left = m.timeout_ms ? ` ${t("lobby_partner_in", { left: clock(m.timeout_ms - m.waited_ms) })}` : "";
+          $("lobby-status").textContent = t("lobby_status", { waiting: m.waiting, waited: clock(m.waited_ms) }) + left;
           return;
         }
         if (m.type === "matched" && !playing) play(m);
@@ -336,7 +381,7 @@ async function studyFlow(study) {
           // Refused again and again: is the session still there?
           try {
             const r = await api("GET", `api/sessions/${info.session}`);
-            if (r.status === 404) return fail("This session is not known to the study server any more.");
+            if (r.status === 404) return fail(t("session_unknown"));
             if (r.ok && r.data.ended) { ended = true; return questionnaire(info); }
           } catch (err) { /* the server is away: keep trying */ }
         }
@@ -351,15 +396,15 @@ async function studyFlow(study) {
     show("page-saving");
     const status = $("save-status");
     const update = () => {
-      if (outbox.fatal) { status.textContent = `Your game could not be saved (${outbox.fatal}). Please contact the researchers.`; return; }
+      if (outbox.fatal) { status.textContent = t("save_failed", { reason: outbox.fatal }); return; }
       if (outbox.pending.length === 0) {
-        status.textContent = "Saved.";
+        status.textContent = t("saved");
         outbox.listeners = [banner];
         setTimeout(() => questionnaire(info, outbox), TIMING.SAVED_MS);
       } else if (outbox.ending) {
         showEnding(outbox.ending);
       } else {
-        status.textContent = outbox.failingSince === null ? "Saving..." : "Saving... (waiting for the connection to the study server)";
+        status.textContent = outbox.failingSince === null ? t("saving") : t("saving_waiting");
       }
     };
     outbox.listeners = [banner, update];
@@ -398,17 +443,17 @@ async function studyFlow(study) {
         const v = answerOf(box);
         const first = box.querySelector("input, textarea");
         if (v === undefined) {
-          if ("required" in box.dataset) return [first, "Please answer every question (only those marked optional may be left out)."];
+          if ("required" in box.dataset) return [first, t("questionnaire_required")];
           continue;
         }
         if (box.dataset.kind === "number") {
           const lo = Number(first.min), hi = Number(first.max);
-          if (!Number.isInteger(v) || v < lo || v > hi) return [first, `Please give a whole number from ${lo} to ${hi}.`];
+          if (!Number.isInteger(v) || v < lo || v > hi) return [first, t("questionnaire_number", { min: lo, max: hi })];
         }
         if (box.dataset.kind === "multiple") {
           const hint = box.querySelector(".hint");
           const lo = Number(hint.dataset.min), hi = Number(hint.dataset.max);
-          if (v.length < lo || v.length > hi) return [first, lo === hi ? `Please choose ${lo}.` : `Please choose from ${lo} to ${hi}.`];
+          if (v.length < lo || v.length > hi) return [first, lo === hi ? t("questionnaire_choose", { n: lo }) : t("questionnaire_choose_range", { min: lo, max: hi })];
         }
       }
       return null;
@@ -455,19 +500,19 @@ async function studyFlow(study) {
       }
       const button = submit;
       button.disabled = true;
-      error.textContent = "Sending...";
+      error.textContent = t("sending");
       for (let delay = TIMING.RETRY_FIRST_MS; ; delay = Math.min(delay * 2, TIMING.RETRY_MAX_MS)) {
         try {
           const r = await api("POST", `api/sessions/${info.session}/questionnaire`, { answers });
           if (r.ok) break;
           if (r.data.ending) return showEnding(r.data.ending);
           if (r.status >= 400 && r.status < 500) {
-            error.textContent = r.data.message || "Please check your answers.";
+            error.textContent = r.data.message || t("questionnaire_check");
             button.disabled = false;
             return;
           }
         } catch (err) { /* retry */ }
-        error.textContent = "Sending... (waiting for the connection to the study server)";
+        error.textContent = t("sending_waiting");
         await new Promise((res) => setTimeout(res, delay));
       }
       finish(info);
@@ -491,7 +536,7 @@ async function studyFlow(study) {
         }
         if (r.data.ending) return showEnding(r.data.ending);
         if (r.status === 409 && (r.data.missing || []).includes("questionnaire")) return questionnaire(info);
-        if (r.status >= 400 && r.status < 500) return fail(r.data.message || "The study could not be completed.");
+        if (r.status >= 400 && r.status < 500) return fail(r.data.message || t("not_completed"));
       } catch (e) { /* retry */ }
       await new Promise((res) => setTimeout(res, delay));
     }
@@ -512,15 +557,15 @@ async function studyFlow(study) {
   const form = $("consent-form");
   $("decline").onclick = async () => {
     const error = $("consent-error");
-    const body = { participant_id: urlPid || $("participant_id").value.trim() || "(not given)", ...ids };
+    const body = { participant_id: urlPid || $("participant_id").value.trim() || "(not given)", ...ids, language: study.language };
     if (params.get("pilot")) { body.pilot = params.get("pilot"); body.condition = params.get("condition") || undefined; }
     for (let delay = TIMING.RETRY_FIRST_MS; ; delay = Math.min(delay * 2, TIMING.RETRY_MAX_MS)) {
       try {
         const r = await api("POST", "api/declines", body);
         if (r.ok) return showEnding(r.data.ending);
-        if (r.status >= 400 && r.status < 500) { error.textContent = r.data.message || `The server refused (${r.status}).`; return; }
+        if (r.status >= 400 && r.status < 500) { error.textContent = r.data.message || t("refused", { status: r.status }); return; }
       } catch (err) { /* retry */ }
-      error.textContent = "Sending... (waiting for the connection to the study server)";
+      error.textContent = t("sending_waiting");
       await new Promise((res) => setTimeout(res, delay));
     }
   };
@@ -528,24 +573,33 @@ async function studyFlow(study) {
     e.preventDefault();
     const error = $("consent-error");
     const pid = urlPid || $("participant_id").value.trim();
-    if (!pid) { error.textContent = "Please enter your participant id."; $("participant_id").focus(); return; }
-    if (!$("consent").checked) { error.textContent = "Please tick the box to agree before you continue."; $("consent").focus(); return; }
+    if (!pid) { error.textContent = t("pid_missing"); $("participant_id").focus(); return; }
+    if (!$("consent").checked) { error.textContent = t("consent_missing"); $("consent").focus(); return; }
     error.textContent = "";
-    const body = { participant_id: pid, ...ids };
+    const body = { participant_id: pid, ...ids, language: study.language };
     if (params.get("condition")) body.condition = params.get("condition");
     if (params.get("pilot")) body.pilot = params.get("pilot"); // a pilot link signs its condition
     let r;
     try {
       r = await api("POST", "api/sessions", body);
     } catch (err) {
-      error.textContent = "The study server cannot be reached. Please check your connection and try again.";
+      error.textContent = t("unreachable");
       return;
     }
     if (r.ok) return enter(r.data);
-    if (r.data.code === "already_participated") return fail("You have already taken part in this study. Thank you!");
-    if (r.data.code === "study_full") return fail("This study has all the participants it needs. Thank you for your interest!");
-    error.textContent = r.data.message || `The server refused (${r.status}).`;
+    if (r.data.code === "already_participated") return fail(t("already_participated"));
+    if (r.data.code === "study_full") return fail(t("study_full"));
+    error.textContent = r.data.message || t("refused", { status: r.status });
   };
+}
+
+// The study's description in the first of `languages` it runs in (its default otherwise); null when unreachable.
+async function loadStudy(languages) {
+  try {
+    const r = await fetch(`api/study?lang=${encodeURIComponent(languages)}`, { cache: "no-store" });
+    if (r.ok) return await r.json();
+  } catch (e) { /* retry: the server is there, the connection is not */ }
+  return null;
 }
 
 async function main() {
@@ -553,11 +607,9 @@ async function main() {
   const mark = document.querySelector('meta[name="adviser-server"]');
   if (!mark) return pilot();
   let study = null;
+  const wanted = wantedLanguages();
   for (let delay = TIMING.RETRY_FIRST_MS; !study; delay = Math.min(delay * 2, TIMING.STUDY_RETRY_MAX_MS)) {
-    try {
-      const r = await fetch("api/study", { cache: "no-store" });
-      if (r.ok) study = await r.json();
-    } catch (e) { /* retry: the server is there, the connection is not */ }
+    study = await loadStudy(wanted);
     if (!study) await new Promise((res) => setTimeout(res, delay));
   }
   studyFlow(study);

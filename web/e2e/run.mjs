@@ -15,6 +15,7 @@ import { roomsFlow } from "./rooms.mjs";
 import { questionnaireFlow } from "./questionnaire.mjs";
 import { outcomesFlow } from "./outcomes.mjs";
 import { proxyFlow } from "./proxy.mjs";
+import { languagesFlow } from "./languages.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -710,6 +711,7 @@ await studyFlow([]);
 const roomsPerf = await roomsFlow({ browser, root, site, check, shot });
 await questionnaireFlow({ browser, root, site, check, shot });
 await outcomesFlow({ browser, root, site, check, shot });
+await languagesFlow({ browser, root, site, check, shot });
 await proxyFlow({ browser, root, site, check, shot });
 if (process.env.ADVISER_TEST_POSTGRES) {
   const base = process.env.ADVISER_TEST_POSTGRES;

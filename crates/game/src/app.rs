@@ -50,6 +50,12 @@ pub struct StudyConfig {
     /// runs the kitchen, the page carries its messages.
     #[serde(default)]
     pub room: Option<remote::RoomSeat>,
+    /// The session's language (its log's; English when not given).
+    #[serde(default)]
+    pub language: kitchen::words::Language,
+    /// The game's words in that language (the language file's `[game]`).
+    #[serde(default)]
+    pub text: serde_json::Map<String, serde_json::Value>,
 }
 
 impl Screen {
@@ -103,6 +109,8 @@ pub struct App {
     pub duo: Option<duo::Duo>,
     /// This participant's seat in a room of the study server.
     pub remote: Option<remote::Remote>,
+    /// The words the screens draw.
+    pub words: crate::text::Words,
 }
 
 /// What the tables loaded into: one human's kitchen, or several humans'.
@@ -170,6 +178,7 @@ impl App {
             page_loaded: now,
             duo: None,
             remote: None,
+            words: crate::text::Words::default(),
         }
     }
 
@@ -177,6 +186,7 @@ impl App {
         let mut o = Options::default();
         if let Some(p) = &self.params {
             o.duration_s = p.duration_s;
+            o.language = p.language;
         }
         o
     }

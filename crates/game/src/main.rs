@@ -8,6 +8,7 @@ mod params;
 mod remote;
 mod render;
 mod render_duo;
+mod text;
 mod web;
 
 use std::sync::Arc;
@@ -108,7 +109,6 @@ async fn main() {
 /// participant of a study, maybe in a room), else from the URL (pilot mode).
 fn params_of(app: &mut App) -> Result<params::Params, String> {
     // A study page hands over the server's session; otherwise the URL decides (pilot mode).
-    // A study page hands over the server's session; otherwise the URL decides (pilot mode).
     match web::study_config() {
         Some(json) => match serde_json::from_str::<StudyConfig>(&json) {
             Ok(c) => {
@@ -116,6 +116,7 @@ fn params_of(app: &mut App) -> Result<params::Params, String> {
                 app.resume = c.resume;
                 let humans = c.room.as_ref().map_or(1, |r| r.humans);
                 app.remote = c.room.as_ref().map(remote::Remote::new);
+                app.words = text::Words::with(&c.text);
                 Ok(params::Params {
                     condition: c.condition,
                     participant_id: Some(c.participant_id),
@@ -127,6 +128,7 @@ fn params_of(app: &mut App) -> Result<params::Params, String> {
                     humans,
                     priority: kitchen::crowd::Priority::Nearest,
                     duty: kitchen::crowd::Duty::Every,
+                    language: c.language,
                 })
             }
             Err(e) => Err(format!("The study page passed a configuration the game cannot read: {e}")),

@@ -29,6 +29,9 @@ pub struct Params {
     pub priority: kitchen::crowd::Priority,
     /// With several players: who is asked to help (`duty=every` or `nearest`; default `every`).
     pub duty: kitchen::crowd::Duty,
+    /// The language of the `text` condition's sentences (`lang=`, `en` or
+    /// `de`; default `en`). A study page gives its session's.
+    pub language: kitchen::words::Language,
 }
 
 /// A parameter with a bad or missing value.
@@ -147,7 +150,12 @@ pub fn parse(query: &str, default_condition: Option<Condition>) -> Result<Params
         None => kitchen::crowd::Duty::Every,
         Some(v) => v.parse().map_err(|()| err("duty", Some(v), "every or nearest"))?,
     };
+    let language = match get("lang") {
+        None => kitchen::words::Language::English,
+        Some(v) => v.parse().map_err(|_| err("lang", Some(v), "en or de"))?,
+    };
     Ok(Params {
+        language,
         condition,
         participant_id,
         study_id: ident("STUDY_ID")?,
@@ -188,6 +196,8 @@ mod tests {
         assert_eq!(parse("condition=no-advice&duration=5", None).unwrap_err().param, "duration");
         assert_eq!(parse("condition=no-advice&pid=a%20b", None).unwrap_err().param, "pid");
         assert_eq!(parse("condition=no-advice&scenario=../x", None).unwrap_err().param, "scenario");
+        assert_eq!(parse("condition=text&lang=sv", None).unwrap_err().param, "lang");
+        assert_eq!(parse("condition=text&lang=de", None).unwrap().language, kitchen::words::Language::German);
     }
 
     #[test]

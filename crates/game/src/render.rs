@@ -6,6 +6,7 @@ use layout::{Cell, HumanMove, Layout, Pos, Pose};
 use macroquad::prelude::*;
 
 use crate::app::{App, Screen};
+use crate::text::Words;
 
 pub(crate) const INK: Color = Color::new(0.12, 0.12, 0.14, 1.0);
 pub(crate) const PAPER: Color = Color::new(0.97, 0.96, 0.93, 1.0);
@@ -68,9 +69,11 @@ fn base(size: f32) -> (u16, f32) {
     (b, size / b as f32)
 }
 
-/// Fill the font atlas once, at start-up.
+/// Fill the font atlas once, at start-up: printable ASCII and the rest of
+/// Latin-1 (umlauts, å, ß, « »), every character a language file's
+/// `[game]` may use.
 pub fn warm_font_cache() {
-    let chars: Vec<char> = (' '..='~').collect();
+    let chars: Vec<char> = (' '..='~').chain('\u{a1}'..='\u{ff}').collect();
     let font = get_default_font();
     for b in BASE_SIZES {
         font.populate_font_cache(&chars, b);
@@ -193,20 +196,14 @@ pub fn download_clicked() -> bool {
 pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
     clear_background(PAPER);
     match (&app.screen, kitchen) {
-        (Screen::Error(msg), _) => draw_error(msg),
+        (Screen::Error(msg), _) => draw_error(msg, &app.words),
         (Screen::Start, k) => draw_start(app, k),
         (Screen::Playing, Some(k)) => {
             draw_game(app, k);
             if app.paused.is_some() {
                 let (w, h) = (screen_width(), screen_height());
                 draw_rectangle(0.0, 0.0, w, h, Color::new(0.0, 0.0, 0.0, 0.55));
-                text_centered(
-                    "Paused - click or press a key to continue",
-                    w / 2.0,
-                    h / 2.0,
-                    (h / 16.0).max(28.0),
-                    WHITE,
-                );
+                text_centered(app.words.get("paused"), w / 2.0, h / 2.0, (h / 16.0).max(28.0), WHITE);
             }
         }
         (Screen::End, _) => draw_end(app),
@@ -214,11 +211,27 @@ pub fn draw(app: &App, kitchen: Option<&Kitchen>) {
     }
 }
 
-pub(crate) fn draw_error(msg: &str) {
+pub(crate) fn draw_error(msg: &str, words: &Words) {
     let (w, h) = (screen_width(), screen_height());
-    text_centered("This study link is not valid", w / 2.0, h * 0.3, 48.0, RED);
+    text_centered(words.get("bad_link"), w / 2.0, h * 0.3, 48.0, RED);
     wrap(msg, w * 0.2, h * 0.42, w * 0.6, 30.0, INK);
-    wrap("Please check the link you were given, or contact the researchers.", w * 0.2, h * 0.6, w * 0.6, 26.0, INK);
+    wrap(words.get("bad_link_help"), w * 0.2, h * 0.6, w * 0.6, 26.0, INK);
+}
+
+/// `" (a, b, c)"`: the kitchen's ingredients in the session's language for
+/// a start screen's `{listed}` (nothing while the kitchen loads).
+pub(crate) fn listed(app: &App, k: Option<&Kitchen>) -> String {
+    let lang = app.params.as_ref().map_or_else(Default::default, |p| p.language);
+    let trays: Vec<String> = k.map_or(Vec::new(), |k| {
+        k.layout().trays.iter().map(|t| kitchen::words::ingredient_name(lang, &t.ingredient)).collect()
+    });
+    if trays.is_empty() { String::new() } else { format!(" ({})", trays.join(", ")) }
+}
+
+/// "The game lasts ... seconds."
+pub(crate) fn lasts(app: &App) -> String {
+    let seconds = app.params.as_ref().map_or(120, |p| p.duration_s).to_string();
+    app.words.fill("lasts", &[("seconds", &seconds)])
 }
 
 /// The start screen: instructions and the advice legend at once, the
@@ -227,26 +240,29 @@ pub(crate) fn draw_error(msg: &str) {
 fn draw_start(app: &App, k: Option<&Kitchen>) {
     let (w, h) = (screen_width(), screen_height());
     let size = (h / 28.0).max(18.0);
-    text_centered("Make burgers with the robot", w / 2.0, h * 0.1, size * 1.8, INK);
+    let words = &app.words;
+    text_centered(words.get("title"), w / 2.0, h * 0.1, size * 1.8, INK);
     let x = w * 0.18;
     let mut y = h * 0.18;
-    let trays: Vec<&str> = k.map_or(Vec::new(), |k| k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect());
-    let helped: Vec<&str> = k.map_or(Vec::new(), |k| {
-        k.layout().trays.iter().filter(|t| t.needs_help).map(|t| t.ingredient.as_str()).collect()
+    let lang = app.params.as_ref().map_or_else(Default::default, |p| p.language);
+    let helped: Vec<String> = k.map_or(Vec::new(), |k| {
+        k.layout()
+            .trays
+            .iter()
+            .filter(|t| t.needs_help)
+            .map(|t| kitchen::words::ingredient_with(lang, &t.ingredient))
+            .collect()
     });
-    let listed = if trays.is_empty() { String::new() } else { format!(" ({})", trays.join(", ")) };
-    let help = match helped.as_slice() {
-        [] => String::new(),
-        [one] => format!(" The robot needs your help with the {one}: reach in while it does."),
-        many => format!(" The robot needs your help with the {}: reach in while it does.", many.join(" and the ")),
+    let help = if helped.is_empty() {
+        String::new()
+    } else {
+        words.fill("help", &[("ingredients", &helped.join(words.get("help_and")))])
     };
     let lines = [
-        format!(
-            "You and the robot share a kitchen. Collect one of each ingredient{listed} from the trays and deliver your burger to your plate. Make as many burgers as you can together."
-        ),
-        "Arrow keys move you; press down above a tray to take from it, and left next to your plate to deliver. Space waits. Every time you move, the robot moves.".to_string(),
-        format!("Never reach into the tray the robot is reaching into: you would collide, and everything resets.{help}"),
-        format!("The game lasts {} seconds.", app.params.as_ref().map_or(120, |p| p.duration_s)),
+        words.fill("intro", &[("listed", &listed(app, k))]),
+        words.get("keys").to_string(),
+        words.fill("rule", &[("help", &help)]),
+        lasts(app),
     ];
     for l in &lines {
         y = wrap(l, x, y, w * 0.64, size, INK) + size * 0.4;
@@ -255,46 +271,43 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
     let legend_y = y + s * 0.4;
     match app.params.as_ref().map(|p| p.condition) {
         Some(Condition::LeastLimiting) => {
-            txt("The robot gives advice in a speech bubble:", x, y + size * 0.2, size, INK);
+            txt(words.get("legend_least_limiting"), x, y + size * 0.2, size, INK);
             person(vec2(x + s * 0.5, legend_y + s * 0.5), s, INK);
             cross(vec2(x + s * 1.5, legend_y + s * 0.5), s);
             ingredient("patty", vec2(x + s * 2.5, legend_y + s * 0.5), s);
-            txt("do not reach into this tray now", x + s * 3.2, legend_y + s * 0.6, size, INK);
+            txt(words.get("row_cross"), x + s * 3.2, legend_y + s * 0.6, size, INK);
             person(vec2(x + s * 0.5, legend_y + s * 1.6), s, INK);
             arrow(vec2(x + s * 1.5, legend_y + s * 1.6), s, vec2(1.0, 0.0), GREEN);
             ingredient("ketchup", vec2(x + s * 2.5, legend_y + s * 1.6), s);
-            txt("please come and help me here", x + s * 3.2, legend_y + s * 1.7, size, INK);
+            txt(words.get("row_help"), x + s * 3.2, legend_y + s * 1.7, size, INK);
         }
         Some(Condition::Text) => {
-            txt(
-                "The robot tells you in words, in a speech bubble, what it needs, for example:",
-                x,
-                y + size * 0.2,
-                size,
-                INK,
-            );
+            txt(words.get("legend_text"), x, y + size * 0.2, size, INK);
             let mut ly = legend_y + size * 1.2;
-            for example in k.map_or(Vec::new(), text_examples) {
-                ly = wrap(&format!("\u{201c}{example}\u{201d}"), x + s * 0.5, ly, w * 0.6, size, INK) + size * 0.2;
+            for example in k.map_or(Vec::new(), |k| text_examples(k, lang)) {
+                let quoted = words.fill("quote", &[("sentence", &example)]);
+                ly = wrap(&quoted, x + s * 0.5, ly, w * 0.6, size, INK) + size * 0.2;
             }
         }
         Some(Condition::NextMove) => {
-            txt("The robot shows you your next move in a speech bubble:", x, y + size * 0.2, size, INK);
+            txt(words.get("legend_next_move"), x, y + size * 0.2, size, INK);
             person(vec2(x + s * 0.5, legend_y + s * 0.5), s, INK);
             arrow(vec2(x + s * 1.5, legend_y + s * 0.5), s, vec2(0.0, 1.0), INK);
-            txt("press this arrow key (down above a tray: take from it)", x + s * 2.2, legend_y + s * 0.6, size, INK);
+            txt(words.get("row_move"), x + s * 2.2, legend_y + s * 0.6, size, INK);
             person(vec2(x + s * 0.5, legend_y + s * 1.6), s, INK);
             idle_symbol(vec2(x + s * 1.5, legend_y + s * 1.6), s);
-            txt("wait (space)", x + s * 2.2, legend_y + s * 1.7, size, INK);
+            txt(words.get("row_wait"), x + s * 2.2, legend_y + s * 1.7, size, INK);
         }
         _ => {}
     }
     match k {
-        Some(_) => button(button_rect(START_BUTTON), if app.resume.is_empty() { "Start" } else { "Continue" }),
+        Some(_) => {
+            button(button_rect(START_BUTTON), words.get(if app.resume.is_empty() { "start" } else { "continue" }))
+        }
         None => {
             let r = button_rect(START_BUTTON);
             draw_rectangle(r.x, r.y, r.w, r.h, Color::new(0.6, 0.6, 0.6, 1.0));
-            text_centered("Loading...", r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
+            text_centered(words.get("loading"), r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
         }
     }
 }
@@ -303,24 +316,25 @@ fn draw_end(app: &App) {
     let (w, h) = (screen_width(), screen_height());
     if app.study {
         // The study page takes over (saving, then the questionnaire).
-        text_centered("Thank you! The game is over.", w / 2.0, h * 0.3, h / 14.0, INK);
-        text_centered("Saving your game...", w / 2.0, h * 0.5, h / 22.0, INK);
+        text_centered(app.words.get("over"), w / 2.0, h * 0.3, h / 14.0, INK);
+        text_centered(app.words.get("saving"), w / 2.0, h * 0.5, h / 22.0, INK);
         return;
     }
-    text_centered("Thank you! The game is over.", w / 2.0, h * 0.18, h / 14.0, INK);
-    text_centered("Your participant id:", w / 2.0, h * 0.32, h / 22.0, INK);
+    text_centered(app.words.get("over"), w / 2.0, h * 0.18, h / 14.0, INK);
+    text_centered(app.words.get("your_pid"), w / 2.0, h * 0.32, h / 22.0, INK);
     text_centered(&app.participant_id, w / 2.0, h * 0.47, h / 7.0, GREEN);
-    button(button_rect(DOWNLOAD_BUTTON), "Download log");
+    button(button_rect(DOWNLOAD_BUTTON), app.words.get("download"));
     if let Some(v) = &app.view {
+        let (you, robot) = (v.human_burgers.to_string(), v.robot_burgers.to_string());
         text_centered(
-            &format!("Burgers: you {}, robot {}", v.human_burgers, v.robot_burgers),
+            &app.words.fill("burgers_you_robot", &[("you", &you), ("robot", &robot)]),
             w / 2.0,
             h * 0.8,
             h / 26.0,
             INK,
         );
     }
-    text_centered("Please enter this id in the questionnaire to continue.", w / 2.0, h * 0.88, h / 26.0, INK);
+    text_centered(app.words.get("enter_id"), w / 2.0, h * 0.88, h / 26.0, INK);
 }
 
 pub(crate) fn lerp_pose(board: &Board, a: Pose, b: Pose, t: f32) -> Vec2 {
@@ -342,7 +356,7 @@ fn draw_game(app: &App, k: &Kitchen) {
     let board = Board::new(layout);
     let c = board.cell;
     let marked: Vec<Pos> = if view.delivery_marker { vec![layout.human.plate] } else { Vec::new() };
-    draw_cells(&board, layout, &marked);
+    draw_cells(&board, layout, &marked, app.words.get("deliver"));
     // Actors, animated over the step.
     let t = app.anim_t();
     let prev = app.prev.as_ref().unwrap_or(view);
@@ -360,16 +374,26 @@ fn draw_game(app: &App, k: &Kitchen) {
     let (w, h) = (screen_width(), screen_height());
     let size = (h / 30.0).max(16.0);
     let left = board.x * 0.08;
-    inventory_panel("Your ingredients", &view.human_inventory, layout, left, h * 0.12, board.x * 0.86, size);
-    inventory_panel("Robot's ingredients", &view.robot_inventory, layout, left, h * 0.55, board.x * 0.86, size);
+    let words = &app.words;
+    inventory_panel(words.get("your_ingredients"), &view.human_inventory, layout, left, h * 0.12, board.x * 0.86, size);
+    inventory_panel(
+        words.get("robot_ingredients"),
+        &view.robot_inventory,
+        layout,
+        left,
+        h * 0.55,
+        board.x * 0.86,
+        size,
+    );
     let right = board.x + board.cell * layout.width as f32 + board.x * 0.1;
     let secs = app.remaining_s().ceil() as u32;
-    txt("Time left", right, h * 0.15, size, INK);
+    txt(words.get("time_left"), right, h * 0.15, size, INK);
     txt(&format!("{}:{:02}", secs / 60, secs % 60), right, h * 0.15 + size * 2.2, size * 2.2, INK);
-    txt("Burgers", right, h * 0.4, size, INK);
+    txt(words.get("burgers"), right, h * 0.4, size, INK);
     txt(&format!("{}", view.human_burgers + view.robot_burgers), right, h * 0.4 + size * 2.2, size * 2.2, INK);
     txt(
-        &format!("you {} / robot {}", view.human_burgers, view.robot_burgers),
+        &words
+            .fill("you_robot", &[("you", &view.human_burgers.to_string()), ("robot", &view.robot_burgers.to_string())]),
         right,
         h * 0.4 + size * 3.4,
         size * 0.8,
@@ -385,7 +409,7 @@ fn draw_game(app: &App, k: &Kitchen) {
 
 /// The grid: walls, both floors, trays with their ingredient, plates (a
 /// ring and "deliver!" over the plates in `marked`).
-pub(crate) fn draw_cells(board: &Board, layout: &Layout, marked: &[Pos]) {
+pub(crate) fn draw_cells(board: &Board, layout: &Layout, marked: &[Pos], deliver: &str) {
     let c = board.cell;
     for y in 0..layout.height {
         for x in 0..layout.width {
@@ -407,7 +431,7 @@ pub(crate) fn draw_cells(board: &Board, layout: &Layout, marked: &[Pos]) {
                     draw_circle_lines(ctr.x, ctr.y, c * 0.36, 3.0, Color::new(0.7, 0.7, 0.7, 1.0));
                     if marked.contains(&p) {
                         draw_circle_lines(ctr.x, ctr.y, c * 0.46, c * 0.07, Color::new(1.0, 0.8, 0.0, 1.0));
-                        text_centered("deliver!", ctr.x, y0 + c * 0.16, c * 0.2, INK);
+                        text_centered(deliver, ctr.x, y0 + c * 0.16, c * 0.2, INK);
                     }
                 }
             }
@@ -474,8 +498,8 @@ fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Ve
 /// Examples of advice in words for the start screen, generated from this
 /// kitchen's trays as the game generates them: a forbidden tray (the first
 /// that needs no help) and a tray to help at (the first that does).
-fn text_examples(k: &Kitchen) -> Vec<String> {
-    let (forbid, help) = kitchen::words::examples(k.layout());
+fn text_examples(k: &Kitchen, lang: kitchen::words::Language) -> Vec<String> {
+    let (forbid, help) = kitchen::words::examples_in(lang, k.layout());
     forbid.into_iter().chain(help).collect()
 }
 

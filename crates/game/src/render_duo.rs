@@ -13,13 +13,14 @@ use crate::duo::Duo;
 use crate::remote::Remote;
 use crate::render::{
     Board, GREEN, INK, PAPER, START_BUTTON, arrow, arrow_dir, button, button_rect, cross, draw_cells, draw_error,
-    idle_symbol, ingredient, inventory_panel, lerp_pose, person, reach_line, rect, robot, text_centered,
+    idle_symbol, ingredient, inventory_panel, lasts, lerp_pose, listed, person, reach_line, rect, robot, text_centered,
     tray_and_plate_rects, txt, wrap, wrap_lines,
 };
+use crate::text::Words;
 
 /// The players' colours.
 pub(crate) const COLOURS: [Color; 2] = [Color::new(0.15, 0.3, 0.75, 1.0), Color::new(0.8, 0.38, 0.05, 1.0)];
-const KEYS: [&str; 2] = ["arrow keys, Space waits", "W A S D, E waits"];
+const KEYS: [&str; 2] = ["keys_arrows", "keys_wasd"];
 
 fn colour(h: usize) -> Color {
     COLOURS[h % COLOURS.len()]
@@ -63,7 +64,7 @@ pub(crate) fn draw(app: &App, kitchen: Option<&Kitchen>) {
     clear_background(PAPER);
     let frame = app.duo.as_ref().map(Duo::frame).or_else(|| app.remote.as_ref().and_then(Remote::frame));
     match (&app.screen, kitchen, frame) {
-        (Screen::Error(msg), _, _) => draw_error(msg),
+        (Screen::Error(msg), _, _) => draw_error(msg, &app.words),
         (Screen::Start, k, _) if app.remote.is_some() => draw_room_start(app, k),
         (Screen::Start, k, _) => draw_start(app, k),
         (Screen::Playing, Some(k), Some(f)) => draw_game(app, &f, k),
@@ -78,20 +79,17 @@ fn draw_room_start(app: &App, k: Option<&Kitchen>) {
     let Some(r) = &app.remote else { return };
     let (w, h) = (screen_width(), screen_height());
     let size = (h / 28.0).max(18.0);
-    text_centered("Make burgers with the robot and your partner", w / 2.0, h * 0.1, size * 1.6, INK);
+    let words = &app.words;
+    text_centered(words.get("room_title"), w / 2.0, h * 0.1, size * 1.6, INK);
     let x = w * 0.18;
     let mut y = h * 0.18;
-    let trays: Vec<&str> = k.map_or(Vec::new(), |k| k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect());
-    let listed = if trays.is_empty() { String::new() } else { format!(" ({})", trays.join(", ")) };
-    let colour_name = ["blue", "orange"][r.seat % 2];
+    let colour_name = words.get(["colour_blue", "colour_orange"][r.seat % 2]);
+    let seat = (r.seat + 1).to_string();
     let lines = [
-        format!(
-            "You are cook {} ({colour_name}). Your partner, in another browser, is the other cook; the robot shares the kitchen with you both. Collect one of each ingredient{listed} and deliver the burger to your own plate.",
-            r.seat + 1
-        ),
-        "Move with the arrow keys; Space waits. A step happens when you and your partner have both chosen (or shortly after the first of you has); the robot moves with you.".to_string(),
-        "The speech bubble headed by your figure is your advice: follow it. Reaching into the robot's tray, or against your advice, resets everything.".to_string(),
-        format!("The game lasts {} seconds.", app.params.as_ref().map_or(120, |p| p.duration_s)),
+        words.fill("room_intro", &[("seat", &seat), ("colour", colour_name), ("listed", &listed(app, k))]),
+        words.get("room_keys").to_string(),
+        words.get("room_bubble").to_string(),
+        lasts(app),
     ];
     for l in &lines {
         y = wrap(l, x, y, w * 0.64, size, INK) + size * 0.4;
@@ -102,57 +100,58 @@ fn draw_room_start(app: &App, k: Option<&Kitchen>) {
         person(vec2(x + s * 0.5, cy), s, colour(r.seat));
         cross(vec2(x + s * 1.5, cy), s);
         ingredient("lettuce", vec2(x + s * 2.5, cy), s);
-        txt("in your bubble: do not reach into this tray now", x + s * 3.2, cy + s * 0.1, size, INK);
+        txt(words.get("room_cross"), x + s * 3.2, cy + s * 0.1, size, INK);
     }
     if app.params.as_ref().is_some_and(|p| p.condition == Condition::NextMove) {
-        next_move_legend(&[colour(r.seat)], x, y, s, size);
+        next_move_legend(&[colour(r.seat)], x, y, s, size, words);
     }
     let b = button_rect(START_BUTTON);
     match (k, r.ready) {
-        (Some(_), false) => button(b, "Ready"),
+        (Some(_), false) => button(b, words.get("ready")),
         (Some(_), true) => {
             draw_rectangle(b.x, b.y, b.w, b.h, Color::new(0.6, 0.6, 0.6, 1.0));
-            text_centered("Waiting for your partner...", b.x + b.w / 2.0, b.y + b.h * 0.66, b.h * 0.32, WHITE);
+            text_centered(words.get("waiting_partner"), b.x + b.w / 2.0, b.y + b.h * 0.66, b.h * 0.32, WHITE);
         }
         (None, _) => {
             draw_rectangle(b.x, b.y, b.w, b.h, Color::new(0.6, 0.6, 0.6, 1.0));
-            text_centered("Loading...", b.x + b.w / 2.0, b.y + b.h * 0.66, b.h * 0.5, WHITE);
+            text_centered(words.get("loading"), b.x + b.w / 2.0, b.y + b.h * 0.66, b.h * 0.5, WHITE);
         }
     }
 }
 
 /// The next-move legend: per player (in its colour) an arrow to press, and
 /// the wait symbol.
-fn next_move_legend(players: &[Color], x: f32, y: f32, s: f32, size: f32) {
+fn next_move_legend(players: &[Color], x: f32, y: f32, s: f32, size: f32, words: &Words) {
     let many = players.len() > 1;
     for (i, c) in players.iter().enumerate() {
         let cy = y + s * (0.6 + 1.1 * i as f32);
         person(vec2(x + s * 0.5, cy), s, *c);
         arrow(vec2(x + s * 1.5, cy), s, vec2(0.0, 1.0), INK);
-        let who = if many { format!("player {}: ", i + 1) } else { "in your bubble: ".to_string() };
-        txt(&format!("{who}your next move (down above a tray: take from it)"), x + s * 2.2, cy + s * 0.1, size, INK);
+        let who = if many {
+            words.fill("player_prefix", &[("n", &(i + 1).to_string())])
+        } else {
+            words.get("in_your_bubble").into()
+        };
+        txt(&format!("{who}{}", words.get("next_move")), x + s * 2.2, cy + s * 0.1, size, INK);
     }
     let cy = y + s * (0.6 + 1.1 * players.len() as f32);
     idle_symbol(vec2(x + s * 1.5, cy), s);
-    txt("wait", x + s * 2.2, cy + s * 0.1, size, INK);
+    txt(words.get("wait"), x + s * 2.2, cy + s * 0.1, size, INK);
 }
 
 /// The start screen for several players.
 fn draw_start(app: &App, k: Option<&Kitchen>) {
     let (w, h) = (screen_width(), screen_height());
     let size = (h / 28.0).max(18.0);
-    text_centered("Make burgers with the robot", w / 2.0, h * 0.1, size * 1.8, INK);
+    let words = &app.words;
+    text_centered(words.get("title"), w / 2.0, h * 0.1, size * 1.8, INK);
     let x = w * 0.18;
     let mut y = h * 0.18;
-    let trays: Vec<&str> = k.map_or(Vec::new(), |k| k.layout().trays.iter().map(|t| t.ingredient.as_str()).collect());
-    let listed = if trays.is_empty() { String::new() } else { format!(" ({})", trays.join(", ")) };
     let lines = [
-        format!(
-            "Two players and the robot share a kitchen. Each player collects one of each ingredient{listed} and delivers the burger to their own plate."
-        ),
-        "Player 1 (blue) uses the arrow keys, Space waits; player 2 (orange) uses W, A, S, D, E waits. A step happens when both have chosen; the robot moves with you.".to_string(),
-        "Each player has their own speech bubble, headed by their figure: follow yours. Reaching into the robot's tray, or against your advice, resets everything.".to_string(),
-        format!("The game lasts {} seconds.", app.params.as_ref().map_or(120, |p| p.duration_s)),
+        words.fill("shared_intro", &[("listed", &listed(app, k))]),
+        words.get("shared_keys").to_string(),
+        words.get("shared_bubble").to_string(),
+        lasts(app),
     ];
     for l in &lines {
         y = wrap(l, x, y, w * 0.64, size, INK) + size * 0.4;
@@ -164,18 +163,19 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
             person(vec2(x + s * 0.5, cy), s, *c);
             cross(vec2(x + s * 1.5, cy), s);
             ingredient("lettuce", vec2(x + s * 2.5, cy), s);
-            txt(&format!("player {}: do not reach into this tray now", i + 1), x + s * 3.2, cy + s * 0.1, size, INK);
+            let says = words.fill("player_cross", &[("n", &(i + 1).to_string())]);
+            txt(&says, x + s * 3.2, cy + s * 0.1, size, INK);
         }
     }
     if app.params.as_ref().is_some_and(|p| p.condition == Condition::NextMove) {
-        next_move_legend(&COLOURS, x, y, s, size);
+        next_move_legend(&COLOURS, x, y, s, size, words);
     }
     match k {
-        Some(_) => button(button_rect(START_BUTTON), "Start"),
+        Some(_) => button(button_rect(START_BUTTON), words.get("start")),
         None => {
             let r = button_rect(START_BUTTON);
             draw_rectangle(r.x, r.y, r.w, r.h, Color::new(0.6, 0.6, 0.6, 1.0));
-            text_centered("Loading...", r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
+            text_centered(words.get("loading"), r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
         }
     }
 }
@@ -184,16 +184,23 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
 /// (a room's log is the server's: no download).
 fn draw_end(app: &App, d: &Frame<'_>) {
     let (w, h) = (screen_width(), screen_height());
-    text_centered("Thank you! The game is over.", w / 2.0, h * 0.18, h / 14.0, INK);
+    let words = &app.words;
+    text_centered(words.get("over"), w / 2.0, h * 0.18, h / 14.0, INK);
     if d.own.is_none() {
-        text_centered("Your session id:", w / 2.0, h * 0.32, h / 22.0, INK);
+        text_centered(words.get("your_session_id"), w / 2.0, h * 0.32, h / 22.0, INK);
         text_centered(&app.participant_id, w / 2.0, h * 0.47, h / 7.0, GREEN);
-        button(button_rect(crate::render::DOWNLOAD_BUTTON), "Download log");
+        button(button_rect(crate::render::DOWNLOAD_BUTTON), words.get("download"));
     }
-    let per: Vec<String> =
-        d.view.human_burgers.iter().enumerate().map(|(i, b)| format!("player {} {b}", i + 1)).collect();
+    let per: Vec<String> = d
+        .view
+        .human_burgers
+        .iter()
+        .enumerate()
+        .map(|(i, b)| words.fill("player_burgers", &[("n", &(i + 1).to_string()), ("burgers", &b.to_string())]))
+        .collect();
+    let robot = d.view.robot_burgers.to_string();
     text_centered(
-        &format!("Burgers: {}, robot {}", per.join(", "), d.view.robot_burgers),
+        &words.fill("burgers_players", &[("players", &per.join(", ")), ("robot", &robot)]),
         w / 2.0,
         h * 0.8,
         h / 26.0,
@@ -217,7 +224,8 @@ fn draw_game(app: &App, d: &Frame<'_>, k: &Kitchen) {
         .filter(|i| view.delivery_markers.get(i.0 as usize).copied().unwrap_or(false))
         .map(|i| layout.human_side(i).plate)
         .collect();
-    draw_cells(&board, layout, &marked);
+    let words = &app.words;
+    draw_cells(&board, layout, &marked, words.get("deliver"));
     // Each plate in its owner's colour.
     for i in layout.humans() {
         let p = board.centre(layout.human_side(i).plate);
@@ -257,23 +265,26 @@ fn draw_game(app: &App, d: &Frame<'_>, k: &Kitchen) {
         let y = h * (0.06 + 0.3 * i as f32);
         // The panel with its title in the player's colour.
         inventory_panel("", inv, layout, left, y, width, size);
+        let n = (i + 1).to_string();
         let who = match d.own {
-            None => format!("Player {} ({})", i + 1, KEYS[i % 2]),
-            Some(o) if o == i => format!("You, cook {} (arrow keys)", i + 1),
-            Some(_) => format!("Your partner, cook {}", i + 1),
+            None => words.fill("player_keys", &[("n", &n), ("keys", words.get(KEYS[i % 2]))]),
+            Some(o) if o == i => words.fill("you_cook", &[("n", &n)]),
+            Some(_) => words.fill("partner_cook", &[("n", &n)]),
         };
         txt(&who, left, y, size, colour(i));
     }
-    inventory_panel("Robot's ingredients", &view.robot_inventory, layout, left, h * 0.66, width, size);
+    inventory_panel(words.get("robot_ingredients"), &view.robot_inventory, layout, left, h * 0.66, width, size);
     let right = board.x + c * layout.width as f32 + board.x * 0.1;
     let secs = app.remaining_s().ceil() as u32;
-    txt("Time left", right, h * 0.08, size, INK);
+    txt(words.get("time_left"), right, h * 0.08, size, INK);
     txt(&format!("{}:{:02}", secs / 60, secs % 60), right, h * 0.08 + size * 2.0, size * 2.0, INK);
     let burgers: u32 = view.human_burgers.iter().sum::<u32>() + view.robot_burgers;
-    txt("Burgers", right, h * 0.24, size, INK);
+    txt(words.get("burgers"), right, h * 0.24, size, INK);
     txt(&format!("{burgers}"), right, h * 0.24 + size * 2.0, size * 2.0, INK);
     let per: Vec<String> = view.human_burgers.iter().enumerate().map(|(i, b)| format!("{}: {b}", i + 1)).collect();
-    txt(&format!("{} / robot {}", per.join(" "), view.robot_burgers), right, h * 0.24 + size * 3.1, size * 0.8, INK);
+    let counts =
+        words.fill("players_robot", &[("players", &per.join(" ")), ("robot", &view.robot_burgers.to_string())]);
+    txt(&counts, right, h * 0.24 + size * 3.1, size * 0.8, INK);
     let f = app.fade();
     if f > 0.0 {
         draw_rectangle(0.0, 0.0, screen_width(), screen_height(), Color::new(0.0, 0.0, 0.0, f));

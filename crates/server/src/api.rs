@@ -43,7 +43,8 @@ fn session_json(state: &AppState, row: &store::SessionRow) -> Value {
         "finished": row.finished_ms.is_some(),
         "playable": row.tables_hash == state.kitchen.tables().content_hash,
         "pilot": row.pilot,
-        "check": state.study.questionnaire.comprehension.as_ref().map(|c| json!({
+        "language": row.language.code(),
+        "check": state.study.questionnaire_in(row.language).comprehension.as_ref().map(|c| json!({
             "passed": row.check.as_ref().is_some_and(|k| k.passed == Some(true)),
             "tries": c.tries,
             "tries_left": c.tries.saturating_sub(row.check.as_ref().map_or(0, |k| k.tries)),
@@ -62,6 +63,8 @@ pub(crate) struct CreateBody {
     condition: Option<String>,
     /// A pilot link's token (`?pilot=`), signing `condition`.
     pilot: Option<String>,
+    /// The page's language (one of the study's; another gives the default).
+    language: Option<String>,
 }
 
 /// The condition a new session is given (`None`: assigned in balance) and
@@ -142,6 +145,7 @@ pub(crate) async fn create_session(
             max_participants: study.max_participants,
             unstarted_before_ms: now - study.unstarted_expire_s as i64 * 1000,
             pilot,
+            language: study.language_for(body.language.as_deref()),
         })
         .await?;
     match created {
@@ -274,8 +278,11 @@ pub(crate) async fn post_log(
                 }
                 batch::check_open(&live.row, &s.kitchen.tables().content_hash)?;
                 // Check every new line by replay, on a copy of the live state.
-                let rules =
-                    Rules { kitchen: &s.kitchen, options: s.study.session_options(), duration_s: s.study.duration_s };
+                let rules = Rules {
+                    kitchen: &s.kitchen,
+                    options: s.study.session_options_in(live.row.language),
+                    duration_s: s.study.duration_s,
+                };
                 let start = Replayed { session: live.session.clone(), events: live.events.clone(), end_ms: None };
                 let checked = batch::check_new_lines(&rules, &live.row, start, stored, new)?;
                 let added = new.len() as u32;
@@ -367,7 +374,7 @@ fn finish_json(state: &AppState, row: &store::SessionRow, code: &str) -> Value {
     if let Some(r) = state.study.redirect_for(outcome, code) {
         v["redirect"] = r.into();
     }
-    v["ending"] = crate::ending::ending_json(state, outcome, Some(code));
+    v["ending"] = crate::ending::ending_json(state, outcome, Some(code), row.language);
     v
 }
 
@@ -456,20 +463,38 @@ pub(crate) async fn delete_pilot_sessions(_: Researcher, State(state): State<Sha
     Ok(Json(json!({ "deleted": keys.len() })))
 }
 
-pub(crate) async fn study_info(State(state): State<Shared>) -> Json<Value> {
+#[derive(Deserialize)]
+pub(crate) struct StudyQuery {
+    /// The language asked for (`?lang=` or the browser's); one the study
+    /// does not run in gives its default.
+    lang: Option<String>,
+}
+
+/// `GET /api/study?lang=`: what the page needs, in the participant's
+/// language: the title, consent, questionnaire form and adviser's own
+/// words (`text`: the page's, the questionnaire's and the game's).
+pub(crate) async fn study_info(State(state): State<Shared>, Query(q): Query<StudyQuery>) -> Json<Value> {
     let st = &state.study;
+    let lang = st.language_for(q.lang.as_deref());
+    let texts = st.texts(lang);
     Json(json!({
         "id": st.id,
-        "title": st.title,
+        "language": lang.code(),
+        "languages": st.languages.iter().map(|l| l.code()).collect::<Vec<_>>(),
+        "text": {
+            "page": texts.section_json("page"),
+            "game": texts.section_json("game"),
+        },
+        "title": st.title_in(lang),
         "scenario": st.scenario,
         "conditions": st.conditions.iter().map(|c| c.name()).collect::<Vec<_>>(),
         "duration_s": st.duration_s,
         "tables_hash": state.kitchen.tables().content_hash,
         "allow_condition_override": st.allow_condition_override,
-        "consent_html": st.consent_html(),
-        "check": st.questionnaire.comprehension.is_some(),
+        "consent_html": st.consent_html_in(lang),
+        "check": st.questionnaire_in(lang).comprehension.is_some(),
         "outcomes": st.outcomes.keys().map(|o| o.name()).collect::<Vec<_>>(),
-        "questionnaire_html": crate::pages::questionnaire_form(&st.questionnaire),
+        "questionnaire_html": crate::pages::questionnaire_form(st.questionnaire_in(lang), texts),
         "humans": st.rooms.as_ref().map_or(1, |r| r.humans),
         "rooms": st.rooms.as_ref().map(|r| json!({
             "lobby_timeout_s": r.lobby_timeout_s,

@@ -9,11 +9,13 @@ use std::sync::Arc;
 use axum::Json;
 use axum::extract::{Path, State};
 use kitchen::glyphs::{self, Shape};
+use kitchen::words::Language;
 use kitchen::{Arrow, Condition};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use study::comprehension::{CheckQuestion, Comprehension, Glyph, grade, legend_text, option_order};
 use study::ids::now_ms;
+use study::language::Texts;
 use study::outcome::Outcome;
 
 use crate::app::AppState;
@@ -26,10 +28,11 @@ use store::{CheckRecord, SessionRow};
 use study::ids::fresh_code;
 
 /// The study's comprehension check, or 404 when it has none.
-fn check_of(state: &AppState) -> Result<&Comprehension, AppError> {
+/// The check of a session in `lang` (its questions in that language).
+fn check_of(state: &AppState, lang: Language) -> Result<&Comprehension, AppError> {
     state
         .study
-        .questionnaire
+        .questionnaire_in(lang)
         .comprehension
         .as_ref()
         .ok_or_else(|| AppError::new(ErrorCode::NotFound, "this study has no comprehension check"))
@@ -37,7 +40,8 @@ fn check_of(state: &AppState) -> Result<&Comprehension, AppError> {
 
 /// Whether `row` still has to pass the study's check before it plays.
 pub(crate) fn check_pending(state: &AppState, row: &SessionRow) -> bool {
-    state.study.questionnaire.comprehension.is_some() && row.check.as_ref().is_none_or(|c| c.passed != Some(true))
+    state.study.questionnaire_in(row.language).comprehension.is_some()
+        && row.check.as_ref().is_none_or(|c| c.passed != Some(true))
 }
 
 /// A number for SVG: at most three decimals, no trailing zeros.
@@ -133,40 +137,35 @@ pub fn picture_svg(picture: &[Glyph], label: &str) -> String {
     out
 }
 
-/// The condition's legend, as the game's start screen shows it.
-fn legend_html(condition: Condition, layout: &layout::Layout) -> String {
+/// The condition's legend, as the game's start screen shows it, in `texts`' language.
+fn legend_html(condition: Condition, layout: &layout::Layout, texts: &Texts) -> String {
     let plain = layout.trays.iter().find(|t| !t.needs_help).map(|t| t.ingredient.clone());
     let helped = layout.trays.iter().find(|t| t.needs_help).map(|t| t.ingredient.clone());
+    let row = |key: &str| texts.get("check", key).to_string();
     let mut rows: Vec<(Vec<Glyph>, String)> = Vec::new();
     match condition {
         Condition::LeastLimiting => {
             if let Some(x) = plain {
-                rows.push((
-                    vec![Glyph::Person, Glyph::Cross, Glyph::Ingredient(x)],
-                    "do not reach into this tray now".into(),
-                ));
+                rows.push((vec![Glyph::Person, Glyph::Cross, Glyph::Ingredient(x)], row("row_cross")));
             }
             if let Some(h) = helped {
-                rows.push((
-                    vec![Glyph::Person, Glyph::HelpArrow, Glyph::Ingredient(h)],
-                    "please come and help me here".into(),
-                ));
+                rows.push((vec![Glyph::Person, Glyph::HelpArrow, Glyph::Ingredient(h)], row("row_help")));
             }
         }
         Condition::NextMove => {
-            rows.push((
-                vec![Glyph::Person, Glyph::Move(Arrow::Down)],
-                "press this arrow key (down above a tray: take from it)".into(),
-            ));
-            rows.push((vec![Glyph::Person, Glyph::Wait], "wait (space)".into()));
+            rows.push((vec![Glyph::Person, Glyph::Move(Arrow::Down)], row("row_move")));
+            rows.push((vec![Glyph::Person, Glyph::Wait], row("row_wait")));
         }
         _ => {}
     }
-    let mut out = format!("<div class=\"check-legend\"><p>{}</p>", escape(legend_text(condition)));
+    let mut out = format!("<div class=\"check-legend\"><p>{}</p>", escape(legend_text(condition, texts)));
     if condition == Condition::Text {
-        let (forbid, help) = kitchen::words::examples(layout);
+        let (forbid, help) = kitchen::words::examples_in(texts.language, layout);
         for s in forbid.into_iter().chain(help) {
-            out.push_str(&format!("<blockquote>\u{201c}{}\u{201d}</blockquote>", escape(&s)));
+            out.push_str(&format!(
+                "<blockquote>{}</blockquote>",
+                escape(&texts.fill("check", "quote", &[("sentence", &s)]))
+            ));
         }
     }
     for (picture, says) in rows {
@@ -176,14 +175,18 @@ fn legend_html(condition: Condition, layout: &layout::Layout) -> String {
     out
 }
 
-fn question_html(out: &mut String, q: &CheckQuestion, seed: u64) {
+fn question_html(out: &mut String, q: &CheckQuestion, seed: u64, texts: &Texts) {
     let id = escape(&q.id);
     out.push_str(&format!("<fieldset class=\"check-q\" data-check=\"{id}\"><legend>{}</legend>", escape(&q.prompt)));
     if !q.picture.is_empty() {
-        out.push_str(&format!("<div class=\"check-picture\">{}</div>", picture_svg(&q.picture, "the robot's advice")));
+        let label = texts.get("check", "picture_label");
+        out.push_str(&format!("<div class=\"check-picture\">{}</div>", picture_svg(&q.picture, label)));
     }
     if let Some(quote) = &q.quote {
-        out.push_str(&format!("<blockquote>\u{201c}{}\u{201d}</blockquote>", escape(quote)));
+        out.push_str(&format!(
+            "<blockquote>{}</blockquote>",
+            escape(&texts.fill("check", "quote", &[("sentence", quote)]))
+        ));
     }
     for i in option_order(q.options.len(), seed, &q.id) {
         let eid = format!("c-{id}-{i}");
@@ -198,27 +201,34 @@ fn question_html(out: &mut String, q: &CheckQuestion, seed: u64) {
     out.push_str("</fieldset>\n");
 }
 
-/// The check's page for a session in `condition` with `seed`.
-pub fn check_html(check: &Comprehension, condition: Condition, layout: &layout::Layout, seed: u64) -> String {
-    let questions = check.questions_for(condition, layout);
+/// The check's page for a session in `condition` with `seed`, in `texts`' language.
+pub fn check_html(
+    check: &Comprehension,
+    condition: Condition,
+    layout: &layout::Layout,
+    seed: u64,
+    texts: &Texts,
+) -> String {
+    let questions = check.questions_for(condition, layout, texts);
     let tries = match check.tries {
-        1 => "one try".to_string(),
-        n => format!("{n} tries"),
+        1 => texts.get("check", "tries_one").to_string(),
+        n => texts.fill("check", "tries_many", &[("n", &n.to_string())]),
     };
-    let intro = check.intro.clone().unwrap_or_else(|| {
-        "Before you play, please read how the game works and answer a few questions about it.".to_string()
-    });
+    let intro = check.intro.clone().unwrap_or_else(|| texts.get("check", "intro").to_string());
     let mut out = format!(
-        "<form id=\"check-form\" novalidate>\n<h1>Before you play</h1>\n<p>{} You have {tries}.</p>\n{}\n",
+        "<form id=\"check-form\" novalidate>\n<h1>{}</h1>\n<p>{} {}</p>\n{}\n",
+        escape(texts.get("check", "heading")),
         escape(&intro),
-        legend_html(condition, layout)
+        escape(&tries),
+        legend_html(condition, layout, texts)
     );
     for q in &questions {
-        question_html(&mut out, q, seed);
+        question_html(&mut out, q, seed, texts);
     }
-    out.push_str(
-        "<p class=\"form-error\" role=\"alert\" id=\"check-error\"></p>\n<p><button type=\"submit\">Continue</button></p>\n</form>\n",
-    );
+    out.push_str(&format!(
+        "<p class=\"form-error\" role=\"alert\" id=\"check-error\"></p>\n<p><button type=\"submit\">{}</button></p>\n</form>\n",
+        escape(texts.get("check", "continue"))
+    ));
     out
 }
 
@@ -231,15 +241,16 @@ pub(crate) async fn get_check(
     State(state): State<Arc<AppState>>,
     Path(key): Path<String>,
 ) -> Result<Json<Value>, AppError> {
-    let check = check_of(&state)?;
+    check_of(&state, state.study.default_language())?;
     let s = Arc::clone(&state);
     state
         .live
         .with(&key, async move |live: &mut Live| {
             refuse_if_ended(&s, live).await?;
             let row = &live.row;
+            let check = check_of(&s, row.language)?;
             Ok(Json(json!({
-                "html": check_html(check, row.condition, s.kitchen.layout(), row.seed),
+                "html": check_html(check, row.condition, s.kitchen.layout(), row.seed, s.study.texts(row.language)),
                 "passed": row.check.as_ref().is_some_and(|c| c.passed == Some(true)),
                 "tries": check.tries,
                 "tries_left": tries_left(check, row),
@@ -262,19 +273,21 @@ pub(crate) async fn post_check(
     Path(key): Path<String>,
     JsonBody(body): JsonBody<CheckBody, MAX_BODY>,
 ) -> Result<Json<Value>, AppError> {
-    let check = check_of(&state)?;
+    check_of(&state, state.study.default_language())?;
     let s = Arc::clone(&state);
     state
         .live
         .with(&key, async move |live: &mut Live| {
             refuse_if_ended(&s, live).await?;
+            let lang = live.row.language;
+            let check = check_of(&s, lang)?;
             if live.row.check.as_ref().is_some_and(|c| c.passed == Some(true)) {
                 return Ok(Json(json!({ "passed": true, "wrong": [], "tries_left": tries_left(check, &live.row) })));
             }
             if live.row.finished_ms.is_some() {
                 return Err(AppError::new(ErrorCode::Finished, "the session is finished"));
             }
-            let questions = check.questions_for(live.row.condition, s.kitchen.layout());
+            let questions = check.questions_for(live.row.condition, s.kitchen.layout(), s.study.texts(lang));
             let g = grade(&questions, &body.answers).map_err(|e| {
                 AppError::new(ErrorCode::InvalidAnswer, e.to_string()).with(json!({ "field": e.field }))
             })?;
@@ -309,7 +322,7 @@ pub(crate) async fn post_check(
                 live.row.outcome = Some(Outcome::FailedCheck);
                 live.row.outcome_ms = Some(now);
                 live.row.completion_code = code.clone();
-                v["ending"] = ending_json(&s, Outcome::FailedCheck, code.as_deref());
+                v["ending"] = ending_json(&s, Outcome::FailedCheck, code.as_deref(), lang);
             }
             Ok(Json(v))
         })

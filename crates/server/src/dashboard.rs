@@ -14,7 +14,7 @@ use serde_json::{Value, json};
 use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
-use crate::export::{session_columns, session_record};
+use crate::export::{session_record, study_session_columns};
 use store::{SessionFilter, StageTimes};
 use study::outcome::Outcome;
 
@@ -177,7 +177,7 @@ pub async fn get_analysis(_: Researcher, State(state): State<Arc<AppState>>) -> 
         .store
         .snapshot(move |db| {
             let mut w = csv::Writer::from_writer(Vec::new());
-            w.write_record(session_columns(&st.study.questionnaire)).map_err(std::io::Error::other)?;
+            w.write_record(study_session_columns(&st.study)).map_err(std::io::Error::other)?;
             let mut n = 0u32;
             db.for_each_session(&st.study.id, |row| {
                 if row.finished_ms.is_some() && !row.pilot {

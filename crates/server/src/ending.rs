@@ -9,6 +9,7 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use kitchen::words::Language;
 use serde::Deserialize;
 use serde_json::{Value, json};
 use study::ids::{fresh_code, now_ms};
@@ -22,12 +23,13 @@ use crate::live::Live;
 use store::{DeclineRow, SessionRow};
 
 /// What a page shows at an ending: the outcome, its message, the code (if
-/// the outcome has one) and the redirect (if the study file gives one).
-pub(crate) fn ending_json(state: &AppState, outcome: Outcome, code: Option<&str>) -> Value {
+/// the outcome has one) and the redirect (if the study file gives one); the
+/// message in the participant's language `lang`.
+pub(crate) fn ending_json(state: &AppState, outcome: Outcome, code: Option<&str>, lang: Language) -> Value {
     let redirect = code.and_then(|c| state.study.redirect_for(outcome, c));
     json!({
         "outcome": outcome.name(),
-        "message": outcome.message(),
+        "message": outcome.message(state.study.texts(lang)),
         "completion_code": code,
         "redirect": redirect,
     })
@@ -38,7 +40,7 @@ pub(crate) fn ending_json(state: &AppState, outcome: Outcome, code: Option<&str>
 pub(crate) fn ended_early(state: &AppState, row: &SessionRow) -> Option<Value> {
     match row.outcome {
         Some(o @ (Outcome::FailedCheck | Outcome::TimedOut | Outcome::RoomFailed)) if row.finished_ms.is_none() => {
-            Some(ending_json(state, o, row.completion_code.as_deref()))
+            Some(ending_json(state, o, row.completion_code.as_deref(), row.language))
         }
         _ => None,
     }
@@ -110,6 +112,8 @@ pub(crate) struct DeclineBody {
     session_id: Option<String>,
     condition: Option<String>,
     pilot: Option<String>,
+    /// The page's language (one of the study's; another gives the default).
+    language: Option<String>,
 }
 
 /// `POST /api/declines`: a participant did not agree on the consent page.
@@ -153,6 +157,7 @@ pub(crate) async fn post_decline(
             completion_code: code.clone(),
         })
         .await?;
-    let ending = ending_json(&state, Outcome::Declined, code.as_deref());
+    let lang = state.study.language_for(body.language.as_deref());
+    let ending = ending_json(&state, Outcome::Declined, code.as_deref(), lang);
     Ok((StatusCode::CREATED, Json(json!({ "ending": ending }))).into_response())
 }

@@ -26,8 +26,10 @@ use study::questionnaire::Questionnaire;
 const CHUNK: usize = 64 << 10;
 
 /// The columns of `sessions.csv`: the session's, the questionnaire's items
-/// (in its `columns` order), then the rest of the session's.
-pub fn session_columns(q: &Questionnaire) -> Vec<String> {
+/// (in its `columns` order), then the rest of the session's; the check's
+/// when the questionnaire has one, the language when `languages` (the
+/// study does not run in English only).
+pub fn session_columns(q: &Questionnaire, languages: bool) -> Vec<String> {
     use study::questionnaire::{SESSION_COLUMNS_AFTER, SESSION_COLUMNS_BEFORE};
     let mut c: Vec<String> = SESSION_COLUMNS_BEFORE.map(String::from).into();
     c.extend(q.columns().iter().cloned());
@@ -35,7 +37,15 @@ pub fn session_columns(q: &Questionnaire) -> Vec<String> {
     if q.comprehension.is_some() {
         c.extend(study::questionnaire::CHECK_COLUMNS.map(String::from));
     }
+    if languages {
+        c.push(study::questionnaire::LANGUAGE_COLUMN.to_string());
+    }
     c
+}
+
+/// [`session_columns`] of `study`.
+pub fn study_session_columns(study: &study::Study) -> Vec<String> {
+    session_columns(&study.questionnaire, !study.english_only())
 }
 
 /// The columns of `steps.csv`.
@@ -145,6 +155,9 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
             c.map_or_else(String::new, |c| c.first_right.to_string()),
         ]);
     }
+    if !state.study.english_only() {
+        out.push(row.language.code().to_string());
+    }
     out
 }
 
@@ -207,7 +220,7 @@ pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> 
     let st = Arc::clone(&state);
     let cutoff = state.study.abandoned_before(study::ids::now_ms());
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "sessions.csv", move |db, sink| {
-        let cols: Vec<String> = session_columns(&st.study.questionnaire);
+        let cols: Vec<String> = study_session_columns(&st.study);
         if !sink(&csv_line(&cols)) {
             return Ok(());
         }
@@ -408,7 +421,7 @@ pub async fn sessions_json(
     let with_log = q.log.unwrap_or(false);
     let cutoff = state.study.abandoned_before(study::ids::now_ms());
     Ok(stream(state.store.clone(), "application/json", "sessions.json", move |db, sink| {
-        let cols = session_columns(&st.study.questionnaire);
+        let cols = study_session_columns(&st.study);
         let mut first = true;
         if !sink(b"[") {
             return Ok(());
@@ -508,7 +521,7 @@ mod column_tests {
     #[test]
     fn the_session_columns_that_are_no_item_are_reserved_for_items() {
         let q = Questionnaire::paper();
-        for c in session_columns(&q).iter().filter(|c| !q.columns().contains(c)) {
+        for c in session_columns(&q, true).iter().filter(|c| !q.columns().contains(c)) {
             assert!(study::questionnaire::is_reserved_column(c), "{c}");
         }
         assert!(!study::questionnaire::is_reserved_column("Age"));
@@ -525,6 +538,6 @@ mod column_tests {
                     VideoGameHabit,comments,attention_minutes,condition,status,seed,session,study_id,session_id,\
                     started,finished,WorkTimeInSeconds,stored_lines,collisions,advice_shown,advice_followed,\
                     duration_ms,pauses,paused_ms,user_agent,pilot";
-        assert_eq!(session_columns(&Questionnaire::paper()).join(","), want);
+        assert_eq!(session_columns(&Questionnaire::paper(), false).join(","), want);
     }
 }

@@ -16,7 +16,7 @@ use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::{AppError, ErrorCode};
 use crate::export::{
-    STEP_COLUMNS, advice_cells, csv_line, name_of, pose_cells, session_columns, session_record, stream,
+    STEP_COLUMNS, advice_cells, csv_line, name_of, pose_cells, session_record, stream, study_session_columns,
 };
 use store::{Snapshot, StoreError};
 use study::rows::{RoomRow, iso8601};
@@ -105,7 +105,7 @@ pub fn sessions_csv_rows(
     sink: &mut dyn FnMut(&[u8]) -> bool,
 ) -> Result<(), StoreError> {
     let index = seat_index(&rooms_with_logs(db, &state.study.id)?);
-    let mut cols: Vec<String> = session_columns(&state.study.questionnaire);
+    let mut cols: Vec<String> = study_session_columns(&state.study);
     cols.extend(ROOM_SESSION_COLUMNS.iter().map(|s| s.to_string()));
     if !sink(&csv_line(&cols)) {
         return Ok(());

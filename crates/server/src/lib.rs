@@ -146,7 +146,7 @@ impl Server {
                 conditions: study.conditions.clone(),
                 rules: rules.clone(),
                 crowd,
-                options: rooms::room_options(study.duration_s),
+                options: rooms::room_options(study.duration_s, study.default_language()),
                 stopping: stopping.subscribe(),
                 room_failed: study.outcomes.get(&study::outcome::Outcome::RoomFailed).cloned(),
             }))),

@@ -11,6 +11,7 @@ use axum::response::Html;
 use crate::app::AppState;
 use crate::auth::Researcher;
 use crate::error::AppError;
+use study::language::Texts;
 use study::questionnaire::{Choice, ChoiceValue, Item, Kind, Questionnaire};
 
 /// Escape text for HTML element content and attribute values.
@@ -62,11 +63,15 @@ fn data(item: &Item, kind: &str, int: bool) -> String {
 }
 
 /// A rating scale: the pole words at the ends, one radio button per point.
-fn scale(out: &mut String, item: &Item, points: u8, low: &str, high: &str, midpoint: Option<&str>) {
+fn scale(out: &mut String, item: &Item, points: u8, poles: (&str, &str), midpoint: Option<&str>, texts: &Texts) {
+    let (low, high) = poles;
     let legend = match &item.prompt {
         Some(p) => escape(p),
-        None => format!("<span class=\"pole\">{}</span> to <span class=\"pole\">{}</span>", escape(low), escape(high)),
+        None => escape(texts.get("questionnaire", "poles"))
+            .replace("{low}", &format!("<span class=\"pole\">{}</span>", escape(low)))
+            .replace("{high}", &format!("<span class=\"pole\">{}</span>", escape(high))),
     };
+    let between = texts.get("questionnaire", "between");
     let mid = (points % 2 == 1).then_some(points / 2 + 1);
     // A shown midpoint label: the points line up at the top.
     let class = if mid.is_some() && midpoint.is_some() { "scale has-mid" } else { "scale" };
@@ -80,8 +85,8 @@ fn scale(out: &mut String, item: &Item, points: u8, low: &str, high: &str, midpo
         let p = match v {
             1 => low,
             _ if v == points => high,
-            _ if Some(v) == mid => midpoint.unwrap_or("between"),
-            _ => "between",
+            _ if Some(v) == mid => midpoint.unwrap_or(between),
+            _ => between,
         };
         // The middle point's label is shown under its number.
         let mid_label = match midpoint {
@@ -99,12 +104,14 @@ fn scale(out: &mut String, item: &Item, points: u8, low: &str, high: &str, midpo
     out.push_str(&format!("<span class=\"pole-high\" aria-hidden=\"true\">{}</span></fieldset>\n", escape(high)));
 }
 
-fn item_html(out: &mut String, item: &Item) {
+fn item_html(out: &mut String, item: &Item, texts: &Texts) {
     let id = &item.id;
     let prompt = item.prompt.as_deref().unwrap_or(id);
     let required = if item.required { " required" } else { "" };
     match &item.kind {
-        Kind::Scale { points, low, high, midpoint, .. } => scale(out, item, *points, low, high, midpoint.as_deref()),
+        Kind::Scale { points, low, high, midpoint, .. } => {
+            scale(out, item, *points, (low, high), midpoint.as_deref(), texts)
+        }
         Kind::Single { options } => choices(out, item, prompt, options, false),
         Kind::Multiple { options, .. } => choices(out, item, prompt, options, true),
         Kind::Number { min, max } => out.push_str(&format!(
@@ -130,8 +137,10 @@ fn item_html(out: &mut String, item: &Item) {
 
 /// The questionnaire as a plain HTML form (`id="questionnaire"`, one submit
 /// button): every page a section (shown one at a time with Back and Next,
-/// or all on one form), every control named by its item's id.
-pub fn questionnaire_form(q: &Questionnaire) -> String {
+/// or all on one form), every control named by its item's id; its buttons
+/// in `texts`' language.
+pub fn questionnaire_form(q: &Questionnaire, texts: &Texts) -> String {
+    let word = |key: &str| escape(texts.get("questionnaire", key));
     let mut out = format!("<form id=\"questionnaire\" novalidate{}>\n", if q.one_page { " data-one-page" } else { "" });
     let last = q.pages.len() - 1;
     for (i, page) in q.pages.iter().enumerate() {
@@ -147,24 +156,33 @@ pub fn questionnaire_form(q: &Questionnaire) -> String {
             out.push_str(&format!("<p>{}</p>\n", escape(intro)));
         }
         for item in &page.items {
-            item_html(&mut out, item);
+            item_html(&mut out, item, texts);
         }
         if !q.one_page {
             if i < last {
+                let back = if i > 0 {
+                    format!("<button type=\"button\" data-q=\"back\">{}</button> ", word("back"))
+                } else {
+                    String::new()
+                };
                 out.push_str(&format!(
-                    "<p class=\"q-nav\">{}<button type=\"button\" data-q=\"next\">Next page</button></p>\n",
-                    if i > 0 { "<button type=\"button\" data-q=\"back\">Back</button> " } else { "" }
+                    "<p class=\"q-nav\">{back}<button type=\"button\" data-q=\"next\">{}</button></p>\n",
+                    word("next")
                 ));
             } else if i > 0 {
-                out.push_str("<p class=\"q-nav\"><button type=\"button\" data-q=\"back\">Back</button></p>\n");
+                out.push_str(&format!(
+                    "<p class=\"q-nav\"><button type=\"button\" data-q=\"back\">{}</button></p>\n",
+                    word("back")
+                ));
             }
             out.push_str("</section>\n");
         }
     }
-    out.push_str(
+    out.push_str(&format!(
         "<p class=\"form-error\" role=\"alert\" id=\"questionnaire-error\"></p>\n\
-         <p><button type=\"submit\">Submit answers</button></p>\n</form>\n",
-    );
+         <p><button type=\"submit\">{}</button></p>\n</form>\n",
+        word("submit")
+    ));
     out
 }
 
@@ -290,7 +308,7 @@ mod tests {
     /// data attributes the page's script reads answers by.
     #[test]
     fn the_paper_questionnaire_renders_as_its_golden_form() {
-        let got = questionnaire_form(&Questionnaire::paper());
+        let got = questionnaire_form(&Questionnaire::paper(), study::language::english());
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/paper-questionnaire.html");
         if std::env::var_os("ADVISER_BLESS").is_some() {
             std::fs::write(path, &got).unwrap();

@@ -13,7 +13,7 @@ pub(crate) const SESSION_COLUMNS: &str = "id, session, study, participant_id, pl
      scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
      collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
      finished_ms, completion_code, pauses, paused_ms, pilot, started_ms, ended_ms, outcome, outcome_ms, \
-     check_tries, check_passed, check_first_right, check_answers";
+     check_tries, check_passed, check_first_right, check_answers, language";
 
 /// The columns of a room row (without its seats), in [`room_head`]'s order.
 pub(crate) const ROOM_COLUMNS: &str =
@@ -93,6 +93,8 @@ pub(crate) fn session_row<C: Cells>(r: &C) -> Result<SessionRow, C::Error> {
                 Some(CheckRecord { tries: r.count(35)?, passed: r.opt_flag(36)?, first_right: r.count(37)?, answers })
             }
         },
+        // NULL (before schema 7) and a code this build does not know read as English.
+        language: r.opt_text(39)?.and_then(|c| c.parse().ok()).unwrap_or_default(),
     })
 }
 

@@ -123,6 +123,7 @@ mod tests {
             outcome: None,
             outcome_ms: None,
             check: None,
+            language: Default::default(),
         }
     }
 }

@@ -80,6 +80,12 @@ pub struct Study {
     pub languages: Vec<kitchen::words::Language>,
     /// `[translations.LANG]`: the study's own words in each further language.
     pub translations: std::collections::BTreeMap<kitchen::words::Language, crate::translations::Translation>,
+    /// `language_files = { de = "FILE" }`: a lab's own words for a
+    /// language, read by [`Study::load_questionnaire`] (the shipped file's
+    /// words otherwise), and the value's place in the study file.
+    pub language_files: std::collections::BTreeMap<kitchen::words::Language, (String, std::ops::Range<usize>)>,
+    /// The words of each language of the study (the shipped files', or the lab's).
+    pub words: std::collections::BTreeMap<kitchen::words::Language, crate::language::Texts>,
 }
 
 /// The default of `backup_keep`: two days of hourly backups.
@@ -256,7 +262,8 @@ impl Study {
             self.questionnaire = crate::questionnaire::parse_questionnaire(&src)
                 .map_err(|e| e.render(&path.display().to_string(), &src))?;
         }
-        self.load_translated_questionnaires(base, study_file, study_src)
+        self.load_translated_questionnaires(base, study_file, study_src)?;
+        self.load_language_files(base, study_file, study_src)
     }
 
     /// The attention-check answer (minutes) that matches the session length.
@@ -318,6 +325,7 @@ struct Raw {
     language: Option<Spanned<String>>,
     languages: Option<Spanned<Vec<Spanned<String>>>>,
     translations: Option<std::collections::BTreeMap<Spanned<String>, Spanned<crate::translations::RawTranslation>>>,
+    language_files: Option<std::collections::BTreeMap<Spanned<String>, Spanned<String>>>,
 }
 
 #[derive(Deserialize)]
@@ -454,12 +462,14 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
     }
     let base_path = raw.base_path.as_ref().map(|b| b.get_ref().clone());
     let Endings { time_limit_s, outcomes, backup_every_s, backup_keep } = endings_of(&raw, duration_s)?;
-    let (languages, translations) = crate::translations::languages_of(
+    let crate::translations::Languages { languages, translations, language_files } = crate::translations::languages_of(
         crate::translations::RawLanguages {
             language: &raw.language,
             languages: &raw.languages,
             translations: &raw.translations,
+            language_files: &raw.language_files,
             own_questionnaire: questionnaire_file.is_some(),
+            rooms: humans > 1,
         },
         base,
     )?;
@@ -493,8 +503,10 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         time_limit_s,
         backup_every_s,
         backup_keep,
+        words: languages.iter().map(|&l| (l, crate::language::Texts::shipped(l).clone())).collect(),
         languages,
         translations,
+        language_files,
     })
 }
 

@@ -70,6 +70,9 @@ pub struct SessionRow {
     pub outcome_ms: Option<i64>,
     /// The comprehension check, if the study has one and it was tried.
     pub check: Option<CheckRecord>,
+    /// The language the participant was shown (schema 7; English for
+    /// sessions stored before it).
+    pub language: kitchen::words::Language,
 }
 
 /// A participant who declined consent (no session is made for them).
@@ -192,6 +195,8 @@ pub struct NewSession {
     /// A pilot session (from a signed pilot link): it does not count, and
     /// the cap does not apply to it.
     pub pilot: bool,
+    /// The participant's language (one of the study's).
+    pub language: kitchen::words::Language,
 }
 
 /// The outcome of a session request.

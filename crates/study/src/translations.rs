@@ -58,8 +58,11 @@ pub(crate) struct RawLanguages<'a> {
     pub language: &'a Option<Spanned<String>>,
     pub languages: &'a Option<Spanned<Vec<Spanned<String>>>>,
     pub translations: &'a Option<BTreeMap<Spanned<String>, Spanned<RawTranslation>>>,
+    pub language_files: &'a Option<BTreeMap<Spanned<String>, Spanned<String>>>,
     /// Whether the study names its own questionnaire file.
     pub own_questionnaire: bool,
+    /// Whether the study has rooms (several humans per game).
+    pub rooms: bool,
 }
 
 fn at(s: Range<usize>, m: String) -> ScenarioError {
@@ -70,12 +73,16 @@ fn language_of(v: &Spanned<String>) -> Result<Language, ScenarioError> {
     v.get_ref().parse().map_err(|e: String| at(v.span(), e))
 }
 
-/// The study's languages (the first the default) and the translations of
-/// the others. Consent files are read from `base`.
-pub(crate) fn languages_of(
-    raw: RawLanguages<'_>,
-    base: &Path,
-) -> Result<(Vec<Language>, BTreeMap<Language, Translation>), ScenarioError> {
+/// What the study file says of languages.
+pub(crate) struct Languages {
+    pub languages: Vec<Language>,
+    pub translations: BTreeMap<Language, Translation>,
+    pub language_files: BTreeMap<Language, (String, Range<usize>)>,
+}
+
+/// The study's languages (the first the default), the translations of the
+/// others and the lab's own language files. Consent files are read from `base`.
+pub(crate) fn languages_of(raw: RawLanguages<'_>, base: &Path) -> Result<Languages, ScenarioError> {
     let languages = match (raw.language, raw.languages) {
         (Some(_), Some(l)) => return Err(at(l.span(), "give `language` or `languages`, not both".into())),
         (Some(l), None) => vec![language_of(l)?],
@@ -95,6 +102,17 @@ pub(crate) fn languages_of(
         }
         (None, None) => vec![Language::English],
     };
+    if raw.rooms
+        && languages.len() > 1
+        && let Some(l) = raw.languages
+    {
+        return Err(at(
+            l.span(),
+            "a study with rooms runs in one language (a room's log and its partners' advice have one): \
+             give `language`"
+                .into(),
+        ));
+    }
     let mut translations = BTreeMap::new();
     for (key, t) in raw.translations.iter().flatten() {
         let lang = language_of(key)?;
@@ -147,21 +165,61 @@ pub(crate) fn languages_of(
         let span = raw.languages.as_ref().map_or(0..0, |l| l.span());
         return Err(at(span, format!("`languages` lists `{missing}`, but there is no `[translations.{missing}]`")));
     }
-    Ok((languages, translations))
+    let mut language_files = BTreeMap::new();
+    for (key, file) in raw.language_files.iter().flatten() {
+        let lang = language_of(key)?;
+        if !languages.contains(&lang) {
+            return Err(at(key.span(), format!("`language_files.{lang}` is for a language the study runs in")));
+        }
+        if !file.get_ref().ends_with(".toml") || file.get_ref().trim() != file.get_ref() {
+            return Err(at(file.span(), "a language file is the path of a .toml file beside the study file".into()));
+        }
+        language_files.insert(lang, (file.get_ref().clone(), file.span()));
+    }
+    Ok(Languages { languages, translations, language_files })
 }
 
 impl Study {
+    /// Read the lab's language files (from `base`), each checked against
+    /// the English reference, at its own `FILE:LINE:COL` (the study file's
+    /// when it cannot be read or is for another language).
+    pub(crate) fn load_language_files(&mut self, base: &Path, study_file: &str, study_src: &str) -> Result<(), String> {
+        for (lang, (rel, span)) in &self.language_files {
+            let path = base.join(rel);
+            let shown = path.display().to_string();
+            let src = std::fs::read_to_string(&path).map_err(|e| {
+                at(span.clone(), format!("cannot read the language file {shown}: {e}")).render(study_file, study_src)
+            })?;
+            let texts = crate::language::parse_language(&src).map_err(|e| e.render(&shown, &src))?;
+            if texts.language != *lang {
+                return Err(at(
+                    span.clone(),
+                    format!("{shown} is the `{}` language file, not `{lang}`'s", texts.language),
+                )
+                .render(study_file, study_src));
+            }
+            self.words.insert(*lang, texts);
+        }
+        Ok(())
+    }
+
     /// The study's first language, its default.
     pub fn default_language(&self) -> Language {
         self.languages[0]
     }
 
-    /// The language a participant gets who asks for `requested` (a code
-    /// from `?lang=` or the browser): it if the study runs in it, else the default.
+    /// The language a participant gets who asks for `requested`: a code
+    /// from `?lang=`, or the browser's list best first (`de-CH,de;q=0.9,en`):
+    /// the first the study runs in, else the study's default.
     pub fn language_for(&self, requested: Option<&str>) -> Language {
         requested
-            .and_then(|r| r.parse::<Language>().ok())
-            .filter(|l| self.languages.contains(l))
+            .into_iter()
+            .flat_map(|r| r.split(','))
+            .filter_map(|tag| {
+                let primary = tag.split(';').next()?.trim().split(['-', '_']).next()?.to_ascii_lowercase();
+                primary.parse::<Language>().ok()
+            })
+            .find(|l| self.languages.contains(l))
             .unwrap_or_else(|| self.default_language())
     }
 
@@ -171,9 +229,10 @@ impl Study {
         self.languages == [Language::English]
     }
 
-    /// adviser's own words in `lang`.
-    pub fn texts(&self, lang: Language) -> &'static Texts {
-        Texts::shipped(lang)
+    /// adviser's own words in `lang` (the lab's language file's, if the
+    /// study file names one; a language the study lacks: the shipped ones).
+    pub fn texts(&self, lang: Language) -> &Texts {
+        self.words.get(&lang).unwrap_or_else(|| Texts::shipped(lang))
     }
 
     fn translation(&self, lang: Language) -> Option<&Translation> {
@@ -261,6 +320,8 @@ mod tests {
         .unwrap();
         assert_eq!(s.language_for(None), Language::German);
         assert_eq!(s.language_for(Some("en")), Language::English);
+        assert_eq!(s.language_for(Some("sv,en-GB;q=0.9,de")), Language::English, "the first the study has");
+        assert_eq!(s.language_for(Some("sv, fr")), Language::German, "none: the default");
         assert_eq!(s.title_in(Language::English), "Cooking EN");
         assert_eq!(s.title_in(Language::German), "Cooking");
         assert_eq!(s.consent_html_in(Language::English), "<p>Yes.</p>\n", "the repeated title is left out");
@@ -275,6 +336,7 @@ mod tests {
             ("languages = []\n", 7, "at least one"),
             ("languages = [\"de\", \"de\"]\n", 7, "listed twice"),
             ("languages = [\"en\", \"de\"]\n", 7, "no `[translations.de]`"),
+            ("humans = 2\nlanguages = [\"en\", \"de\"]\n", 8, "runs in one language"),
             ("[translations.de]\ntitle = \"T\"\nconsent = \"C\"\n", 7, "a language the study lists"),
             ("languages = [\"en\", \"de\"]\n[translations.en]\ntitle = \"T\"\nconsent = \"C\"\n", 8, "first language"),
             (

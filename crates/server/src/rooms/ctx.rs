@@ -37,10 +37,11 @@ pub struct RoomCtx {
 /// The options rooms run with: the study's session options, the nearest
 /// human first where the split orders differ (it costs nothing against the
 /// central controller, measured in `adviser simulate`), every capable
-/// human asked to meet a duty.
-pub fn room_options(duration_s: u32) -> CrowdOptions {
+/// human asked to meet a duty; the sentences in `language` (a room study
+/// runs in one language).
+pub fn room_options(duration_s: u32, language: kitchen::words::Language) -> CrowdOptions {
     CrowdOptions {
-        base: kitchen::Options { duration_s, ..kitchen::Options::default() },
+        base: kitchen::Options { duration_s, language, ..kitchen::Options::default() },
         priority: Priority::Nearest,
         duty: Duty::Every,
     }

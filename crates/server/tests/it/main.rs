@@ -10,6 +10,7 @@ mod dashboard;
 mod exports;
 mod hardening;
 mod instances;
+mod languages;
 mod outcomes;
 mod questionnaires;
 mod retries;

@@ -36,7 +36,7 @@ async fn check_server(extra: &str, db: Option<store::Database>, files: &tempfile
 
 fn questions(srv: &TestServer, a: &Assigned) -> Vec<CheckQuestion> {
     let check = srv.state.study.questionnaire.comprehension.as_ref().expect("a check");
-    check.questions_for(a.condition, srv.kitchen.layout())
+    check.questions_for(a.condition, srv.kitchen.layout(), study::language::english())
 }
 
 /// Every question answered right (`right`) or wrong.

@@ -87,8 +87,10 @@ impl Seat {
 
     fn start_mirror(&mut self, crowd: &Arc<Crowd>, seed_from_log: Option<u64>) {
         let cond = self.condition.parse().unwrap();
-        self.mirror =
-            seed_from_log.map(|seed| CrowdSession::new(Arc::clone(crowd), cond, seed, room_options(10)).unwrap());
+        self.mirror = seed_from_log.map(|seed| {
+            CrowdSession::new(Arc::clone(crowd), cond, seed, room_options(10, kitchen::words::Language::English))
+                .unwrap()
+        });
     }
 
     /// Play until the room ends (or `stop_after` rounds), moving when it is this seat's turn. Returns the last message.

@@ -146,6 +146,7 @@ fn new_session(pid: &str, tie: u64) -> NewSession {
         max_participants: None,
         unstarted_before_ms: 0,
         pilot: false,
+        language: kitchen::words::Language::English,
     }
 }
 
@@ -508,7 +509,14 @@ async fn some_study(store: &Store) {
         let mut n = new_session(&format!("c{i}"), i);
         n.pilot = i == 6;
         n.forced = n.pilot.then_some(Condition::NoAdvice);
+        if i == 4 {
+            n.language = kitchen::words::Language::German;
+        }
         let r = created(store, n).await;
+        assert_eq!(
+            r.language,
+            if i == 4 { kitchen::words::Language::German } else { kitchen::words::Language::English }
+        );
         store.append(append(&r, 0, lines(0, 3 + i as u32, "c"), i % 2 == 0)).await.unwrap();
         if i % 2 == 0 {
             store.save_answers(&r.session, format!("{{\"i\":{i}}}"), 9).await.unwrap();
@@ -567,8 +575,9 @@ async fn a_copy_is_checked_session_by_session(f: Fresh) {
     let strip = |v: Vec<store::DeclineRow>| v.into_iter().map(|d| store::DeclineRow { id: 0, ..d }).collect::<Vec<_>>();
     assert_eq!(strip(f.store.declines("s").await.unwrap()), strip(src.declines("s").await.unwrap()));
     assert_eq!(r.meta_copied, vec!["researcher_token_sha256".to_string(), "secret.pilot".into()]);
-    // Every row and log is there as it was.
+    // Every row and log is there as it was (its language too).
     let a = src.sessions_page("s", SessionFilter { limit: 100, ..SessionFilter::default() }).await.unwrap().1;
+    assert_eq!(a.iter().filter(|r| r.language == kitchen::words::Language::German).count(), 1);
     for row in &a {
         let b = f.store.session(&row.session).await.unwrap().unwrap();
         assert_eq!(store::SessionRow { id: 0, ..b }, store::SessionRow { id: 0, ..row.clone() });

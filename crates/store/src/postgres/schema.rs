@@ -8,13 +8,14 @@ use crate::error::StoreError;
 
 /// The numbered migrations, applied in order; `adviser_schema.version` is
 /// the number applied. Version N is the same schema as SQLite's version N.
-const MIGRATIONS: [&str; 6] = [
+const MIGRATIONS: [&str; 7] = [
     include_str!("../../migrations/postgres/0001_init.sql"),
     include_str!("../../migrations/postgres/0002_pauses.sql"),
     include_str!("../../migrations/postgres/0003_pilot.sql"),
     include_str!("../../migrations/postgres/0004_stage_times.sql"),
     include_str!("../../migrations/postgres/0005_rooms.sql"),
     include_str!("../../migrations/postgres/0006_outcomes.sql"),
+    include_str!("../../migrations/postgres/0007_languages.sql"),
 ];
 
 /// The advisory lock key that serialises migrations (any constant; "adviser" in ASCII).

@@ -57,8 +57,9 @@ impl Stmts {
             insert: c
                 .prepare(&format!(
                     "INSERT INTO sessions (session, study, participant_id, platform_study_id, platform_session_id, \
-                     condition, seed, scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, pilot) \
-                     VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $12, $13) RETURNING {SESSION_COLUMNS}"
+                     condition, seed, scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, pilot, \
+                     language) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12, $12, $13, $14) \
+                     RETURNING {SESSION_COLUMNS}"
                 ))
                 .await?,
             // Many sessions' appends as one statement (a group's): the same
@@ -129,7 +130,8 @@ async fn import(
     let check_passed = row.check.as_ref().and_then(|c| c.passed);
     let check_first_right = row.check.as_ref().map_or(0, |c| c.first_right as i32);
     let check_answers = row.check.as_ref().map(|c| c.answers.as_str());
-    let params: [Param<'_>; 38] = [
+    let language = row.language.code();
+    let params: [Param<'_>; 39] = [
         &row.session,
         &row.study,
         &row.participant_id,
@@ -168,8 +170,9 @@ async fn import(
         &check_passed,
         &check_first_right,
         &check_answers,
+        &language,
     ];
-    let placeholders: Vec<String> = (1..=38).map(|i| format!("${i}")).collect();
+    let placeholders: Vec<String> = (1..=39).map(|i| format!("${i}")).collect();
     let sid: i64 = c
         .query_one(
             &format!(
@@ -482,6 +485,7 @@ async fn creates(tx: &Transaction<'_>, st: &Stmts, asks: &mut [&mut CreateAsk]) 
                         &n.user_agent,
                         &n.now_ms,
                         &n.pilot,
+                        &n.language.code(),
                     ],
                 )
                 .await

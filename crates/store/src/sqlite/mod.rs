@@ -24,13 +24,14 @@ use study::rows::{ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, Ses
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 6] = [
+const MIGRATIONS: [&str; 7] = [
     include_str!("../../migrations/sqlite/0001_init.sql"),
     include_str!("../../migrations/sqlite/0002_pauses.sql"),
     include_str!("../../migrations/sqlite/0003_pilot.sql"),
     include_str!("../../migrations/sqlite/0004_stage_times.sql"),
     include_str!("../../migrations/sqlite/0005_rooms.sql"),
     include_str!("../../migrations/sqlite/0006_outcomes.sql"),
+    include_str!("../../migrations/sqlite/0007_languages.sql"),
 ];
 
 /// A consistent read-only view of the database, for streaming exports.

@@ -41,8 +41,8 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
     };
     conn.prepare_cached(
         "INSERT INTO sessions (session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
-         scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, pilot) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?12, ?13)",
+         scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, pilot, language) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?12, ?13, ?14)",
     )?
     .execute(params![
         n.session,
@@ -57,7 +57,8 @@ fn create(conn: &Connection, n: &NewSession) -> Result<Created, StoreError> {
         n.duration_s,
         n.user_agent,
         n.now_ms,
-        n.pilot
+        n.pilot,
+        n.language.code()
     ])?;
     Ok(Created::New(get_session(conn, &n.session)?.expect("just inserted")))
 }
@@ -121,7 +122,7 @@ pub(crate) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
     let p = &row.progress;
     conn.prepare_cached(&format!(
         "INSERT INTO sessions ({}) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, \
-         ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34, ?35, ?36, ?37, ?38)",
+         ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34, ?35, ?36, ?37, ?38, ?39)",
         &SESSION_COLUMNS["id, ".len()..]
     ))?
     .execute(params![
@@ -162,7 +163,8 @@ pub(crate) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
         row.check.as_ref().map_or(0, |c| c.tries),
         row.check.as_ref().and_then(|c| c.passed),
         row.check.as_ref().map_or(0, |c| c.first_right),
-        row.check.as_ref().map(|c| c.answers.as_str())
+        row.check.as_ref().map(|c| c.answers.as_str()),
+        row.language.code()
     ])?;
     let sid = conn.last_insert_rowid();
     let mut ins = conn.prepare_cached("INSERT INTO lines (sid, n, text) VALUES (?1, ?2, ?3)")?;

@@ -43,9 +43,16 @@ pub const SESSION_COLUMNS_AFTER: [&str; 19] = [
 /// trying), questions right at the first try.
 pub const CHECK_COLUMNS: [&str; 3] = ["check_tries", "check_passed", "check_first_right"];
 
+/// The column of `sessions.csv` after those, when the study runs in a
+/// language other than English: the participant's language's code.
+pub const LANGUAGE_COLUMN: &str = "language";
+
 /// Whether `id` is one of `sessions.csv`'s own columns, which no item may take.
 pub fn is_reserved_column(id: &str) -> bool {
-    SESSION_COLUMNS_BEFORE.contains(&id) || SESSION_COLUMNS_AFTER.contains(&id) || CHECK_COLUMNS.contains(&id)
+    SESSION_COLUMNS_BEFORE.contains(&id)
+        || SESSION_COLUMNS_AFTER.contains(&id)
+        || CHECK_COLUMNS.contains(&id)
+        || id == LANGUAGE_COLUMN
 }
 
 /// The item kinds a file may name.
