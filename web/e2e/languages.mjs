@@ -32,6 +32,9 @@ export async function languagesFlow({ browser, root, site, check, shot }) {
   // English words that would show: every value of en.toml that German does not share, without its placeholders.
   const phrases = english.filter((v) => !german.has(v)).flatMap((v) => v.split(/\{[a-z_]+\}/))
     .map((s) => s.trim()).filter((s) => s.length >= 12);
+  // The check can fail: the English consent page's own words are among the phrases.
+  check(phrases.length > 100 && phrases.includes("I have read the information above and agree to take part."),
+    `German: ${phrases.length} English phrases to look for`);
   const dataDir = fs.mkdtempSync(path.join(root, "target/e2e/languages-"));
   fs.copyFileSync(path.join(root, QUESTIONNAIRE_FILE), path.join(dataDir, "fragen.toml"));
   const studyFile = path.join(dataDir, "study.toml");
