@@ -122,6 +122,7 @@ fn session_options(args: &SimulateArgs) -> Result<Options, String> {
         opts.violation = ViolationRule::CollisionOnly;
     }
     opts.reset_on_violation = !args.no_reset;
+    opts.language = args.language.parse().map_err(|e: String| format!("--language: {e}"))?;
     if let Some(d) = args.duration_s {
         if !(1..=86_400).contains(&d) {
             return Err("--duration-s must be from 1 to 86400 seconds".into());

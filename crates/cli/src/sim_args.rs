@@ -66,6 +66,10 @@ pub struct SimulateArgs {
     /// Do not reset after a violation.
     #[arg(long)]
     pub(crate) no_reset: bool,
+    /// The language of the `text` condition's sentences (`en`, `de`; a
+    /// study's session options carry it).
+    #[arg(long, value_name = "CODE", default_value = "en")]
+    pub(crate) language: String,
     /// Print `{"participants": [rows]}` on stdout.
     #[arg(long)]
     pub(crate) json: bool,

@@ -296,3 +296,42 @@ fn next_move_on_tables_without_a_plan_is_bad_input() {
     assert!(run("least-limiting").status.success(), "least-limiting needs no plan");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn simulate_in_german_logs_german_sentences_that_replay() {
+    let dir = tmp("german");
+    let logs = dir.join("logs");
+    let study = scenario("burger-study.toml");
+    let run = |lang: &str| {
+        adviser(&[
+            "simulate",
+            "--scenario",
+            &study,
+            "--condition",
+            "text",
+            "--bot",
+            "compliant",
+            "--participants",
+            "1",
+            "--participant-id",
+            "p1",
+            "--duration-steps",
+            "60",
+            "--language",
+            lang,
+            "--logs",
+            logs.to_str().unwrap(),
+        ])
+    };
+    let o = run("de");
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let log = logs.join("p1.jsonl");
+    let src = std::fs::read_to_string(&log).unwrap();
+    assert!(src.lines().next().unwrap().contains("\"language\":\"de\""), "{src}");
+    assert!(src.contains("\"sentence\":\"Bitte"), "German sentences");
+    let o = adviser(&["replay", log.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let o = run("sv");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o.stderr).contains("--language: unknown language `sv`"), "{}", text(&o.stderr));
+}
