@@ -1,6 +1,8 @@
 """Speed of adviser from Python, measured in one run (python bench.py):
-synthesis of the study kitchen, KitchenEnv.step with observations, and
-KitchenVecEnv steps per second."""
+synthesis of the study kitchen, KitchenEnv.step with observations,
+KitchenVecEnv steps per second, and the PettingZoo environment's agent-steps
+per second on burger-duo (random actions, parallel_env; when pettingzoo is
+installed)."""
 
 import json
 import time
@@ -43,6 +45,21 @@ def vec_steps(num_envs=4096, calls=300, copy=False):
     return num_envs * calls / (time.perf_counter() - t0)
 
 
+def pettingzoo_agent_steps(steps=100_000):
+    from adviser.pettingzoo import parallel_env
+
+    env = parallel_env("burger-duo")
+    env.reset(seed=0)
+    agents = env.possible_agents
+    actions = np.random.default_rng(0).integers(0, 5, size=(steps, len(agents))).tolist()
+    t0 = time.perf_counter()
+    for row in actions:
+        env.step(dict(zip(agents, row)))
+        if not env.agents:
+            env.reset()
+    return steps * len(agents) / (time.perf_counter() - t0)
+
+
 if __name__ == "__main__":
     report = {
         "synthesize_study_ms": round(best(synth, 20) * 1e3, 2),
@@ -50,4 +67,10 @@ if __name__ == "__main__":
         "kitchen_vec_env_steps_per_s": round(best(lambda: -vec_steps(), 3) * -1),
         "kitchen_vec_env_copy_steps_per_s": round(best(lambda: -vec_steps(copy=True), 3) * -1),
     }
+    try:
+        import pettingzoo  # noqa: F401
+
+        report["pettingzoo_duo_agent_steps_per_s"] = round(best(lambda: -pettingzoo_agent_steps(), 3) * -1)
+    except ImportError:
+        report["pettingzoo_duo_agent_steps_per_s"] = None
     print(json.dumps(report, indent=2))

@@ -15,7 +15,7 @@ use crate::errors::LogError;
 use crate::tables::PyTables;
 
 /// `priority` as the session rule (`None`: the central baseline).
-fn priority_of(name: &str) -> PyResult<Option<Priority>> {
+pub(crate) fn priority_of(name: &str) -> PyResult<Option<Priority>> {
     match name {
         "central" => Ok(None),
         other => other.parse().map(Some).map_err(|()| {
@@ -24,7 +24,7 @@ fn priority_of(name: &str) -> PyResult<Option<Priority>> {
     }
 }
 
-fn duty_of(name: Option<&str>, condition: Condition) -> PyResult<Duty> {
+pub(crate) fn duty_of(name: Option<&str>, condition: Condition) -> PyResult<Duty> {
     match (name, condition) {
         (Some(_), Condition::NextMove) => Err(PyValueError::new_err(
             "duty is for least-limiting and text advice: next moves ask one human to help, the nearest",

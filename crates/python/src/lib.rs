@@ -5,6 +5,7 @@
 
 mod convert;
 mod crowd;
+mod crowd_env;
 mod dfa;
 mod env;
 mod errors;
@@ -35,6 +36,7 @@ fn _adviser(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySession>()?;
     m.add_class::<PyCrowdSession>()?;
     m.add_class::<KitchenCore>()?;
+    m.add_class::<crowd_env::CrowdCore>()?;
     m.add_function(wrap_pyfunction!(synthesize, m)?)?;
     m.add_function(wrap_pyfunction!(replay, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;

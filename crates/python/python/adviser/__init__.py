@@ -17,6 +17,7 @@ the ``gym`` extra).
 """
 
 from ._adviser import (
+    CrowdCore,
     CrowdSession,
     Dfa,
     FormulaError,
@@ -42,6 +43,7 @@ CONDITIONS = ("least-limiting", "next-move", "no-advice", "text")
 
 __all__ = [
     "CONDITIONS",
+    "CrowdCore",
     "CrowdSession",
     "Dfa",
     "FormulaError",

@@ -1,0 +1,143 @@
+"""The PettingZoo environment: PettingZoo's own API and seed tests, each
+agent's own advice, rewards per agent, rendering, bad input, and the oracle
+that an `adviser simulate` session fed through the environment gives its log
+byte for byte (which `adviser replay` then checks)."""
+
+import json
+import pathlib
+import subprocess
+
+import numpy as np
+import pytest
+
+pettingzoo = pytest.importorskip("pettingzoo")
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test  # noqa: E402
+
+import adviser  # noqa: E402
+from adviser.pettingzoo import env as aec_env  # noqa: E402
+from adviser.pettingzoo import parallel_env  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[3]
+
+
+@pytest.mark.parametrize("condition", ["least-limiting", "next-move", "no-advice", "text"])
+def test_pettingzoos_api_and_seed_tests_pass(condition):
+    parallel_api_test(parallel_env("burger-duo", condition=condition), num_cycles=400)
+    parallel_seed_test(lambda: parallel_env("burger-duo", condition=condition))
+
+
+def test_the_aec_wrapper_passes_the_aec_api_test():
+    api_test(aec_env("burger-duo"), num_cycles=200)
+
+
+def test_each_agent_sees_its_own_part_of_the_advice():
+    # The oracle is the session's log: each step record holds the advice
+    # every human was shown before it, and where each human is after it.
+    env = parallel_env("burger-duo", condition="least-limiting")
+    obs, _ = env.reset(seed=11)
+    rng = np.random.default_rng(3)
+    before, after = [], []
+    for _ in range(150):
+        before.append(obs)
+        obs, _, terms, _, _ = env.step({a: int(rng.integers(5)) for a in env.agents})
+        after.append(obs)
+        assert not any(terms.values())
+    records = [json.loads(line) for line in env.log().splitlines()[1:] if '"inputs"' in line]
+    assert len(records) == 150
+    differed = 0
+    for record, shown, now in zip(records, before, after):
+        for h, agent in enumerate(env.possible_agents):
+            advice = record["advice"][h]
+            assert int(shown[agent]["forbidden"].sum()) == len(advice.get("forbidden", [])), (h, advice)
+            assert int(shown[agent]["encouraged"].sum()) == len(advice.get("encouraged", [])), (h, advice)
+            if record["reset"]:
+                continue  # a violation put everyone back: the record has where it happened
+            pos = record["humans"][h]["pos"]
+            assert now[agent]["human"].tolist() == [pos["x"], pos["y"]]
+            other = record["humans"][1 - h]["pos"]
+            assert now[agent]["others"][0][:2].tolist() == [other["x"], other["y"]]
+        if record["advice"][0] != record["advice"][1]:
+            differed += 1
+    assert differed > 0, "the split gives the humans different advice"
+
+
+def test_rewards_count_each_agents_burgers_and_violations_and_episodes_truncate():
+    env = parallel_env("burger-duo", condition="no-advice", max_steps=300, violation_penalty=2.0)
+    env.reset(seed=5)
+    rng = np.random.default_rng(1)
+    total = {a: 0.0 for a in env.possible_agents}
+    steps = 0
+    while env.agents:
+        _, rewards, _, truncs, _ = env.step({a: int(rng.integers(5)) for a in env.agents})
+        for a, r in rewards.items():
+            total[a] += r
+        steps += 1
+    assert steps == 300 and all(truncs.values())
+    results = env.results()
+    for h, a in enumerate(env.possible_agents):
+        assert total[a] == results[h]["burgers"] - 2.0 * results[h]["violations"], (a, results[h])
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step({})
+
+
+def test_a_simulated_session_fed_through_the_environment_gives_its_log_byte_for_byte(adviser_bin, tmp_path):
+    subprocess.run(
+        [adviser_bin, "simulate", "--scenario", str(ROOT / "assets/scenarios/burger-duo.toml"),
+         "--condition", "least-limiting", "--bot", "random", "--participants", "1", "--seed", "7",
+         "--duration-steps", "120", "--logs", str(tmp_path)],
+        check=True, capture_output=True,
+    )
+    [path] = list(tmp_path.glob("*.jsonl"))
+    text = path.read_text()
+    lines = text.splitlines()
+    header = json.loads(lines[0])
+    env = parallel_env("burger-duo", condition="least-limiting", priority="fixed")
+    env.reset(seed=header["seed"], options={"session_id": header["session_id"], "participant_ids": header["participant_ids"]})
+    code = {"up": 0, "down": 1, "left": 2, "right": 3}
+    for line in lines[1:]:
+        record = json.loads(line)
+        if "inputs" not in record:
+            continue
+        actions = [code[i["key"]] if isinstance(i, dict) and "key" in i else 4 for i in record["inputs"]]
+        env.step(dict(zip(env.possible_agents, actions)))
+    assert env.log() == text
+    # And the environment's own episodes replay.
+    out = tmp_path / "env.jsonl"
+    env.reset(seed=9)
+    rng = np.random.default_rng(2)
+    for _ in range(80):
+        env.step({a: int(rng.integers(5)) for a in env.agents})
+    out.write_text(env.log())
+    subprocess.run([adviser_bin, "replay", str(out)], check=True, capture_output=True)
+    assert adviser.replay_crowd(env.log(), env.tables)
+
+
+def test_rendering_as_text_and_as_an_image():
+    env = parallel_env("burger-duo", render_mode="ansi")
+    env.reset(seed=1)
+    text = env.render()
+    assert "1" in text and "2" in text and "R" in text and text.endswith("robot 0\n")
+    env = parallel_env("burger-duo", render_mode="rgb_array")
+    env.reset(seed=1)
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[0] % 16 == 0
+    assert len({tuple(p) for p in img.reshape(-1, 3)}) >= 6, "walls, floors, trays, plates, the robot and the humans"
+
+
+def test_bad_input_is_a_clear_python_error():
+    with pytest.raises(ValueError, match="no-such-kitchen"):
+        parallel_env("no-such-kitchen")
+    with pytest.raises(ValueError, match="render_mode"):
+        parallel_env("burger-duo", render_mode="human")
+    with pytest.raises(ValueError, match="condition"):
+        parallel_env("burger-duo", condition="loud")
+    env = parallel_env("burger-duo")
+    env.reset(seed=1)
+    with pytest.raises(ValueError, match="human 1: action 7"):
+        env.step({"human_0": 0, "human_1": 7})
+    with pytest.raises(ValueError, match="human_5"):
+        env.step({"human_0": 0, "human_1": 0, "human_5": 1})
+    with pytest.raises(ValueError, match="no action"):
+        env.step({"human_0": 0})
+    with pytest.raises(ValueError, match="human_9"):
+        env.observation_space("human_9")
