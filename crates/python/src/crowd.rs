@@ -3,7 +3,7 @@
 
 use kitchen::crowd::{
     CrowdLog, CrowdOptions, CrowdOutcome, CrowdSession, Duty, Priority, replay_crowd as replay_log, simulate_central,
-    simulate_crowd_results, simulated_sessions,
+    simulate_crowd as simulate_logged, simulate_crowd_results, simulated_sessions,
 };
 use kitchen::{BotKind, Condition, LogEnd, Options};
 use layout::HumanInput;
@@ -133,34 +133,32 @@ impl PyCrowdSession {
 }
 
 /// Simulated sessions of several humans, as `adviser simulate` runs them
-/// (same seeds, same ids, same rows): a list of dicts, one per human and session.
+/// (same seeds, same ids, same rows): a list of dicts, one per human and
+/// session. `bots` play them (one kind per human, or one for all), or
+/// `policies`: Python callables (one per human, or one for all), each
+/// getting its human's observation as `adviser.pettingzoo` gives it and
+/// returning an action (0 up, 1 down, 2 left, 3 right, 4 wait) or its name;
+/// their rows say `"bot": "policy"`. `logs=True` adds each session's log
+/// (on each of its humans' rows).
 #[pyfunction]
-#[pyo3(signature = (tables, condition, bots, sessions, seed, *, steps=None, priority="nearest", duty=None))]
+#[pyo3(signature = (tables, condition, bots, sessions, seed, *, steps=None, priority="nearest", duty=None, policies=None, logs=false))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn simulate_crowd(
     py: Python<'_>,
     tables: &PyTables,
     condition: &str,
-    bots: Vec<String>,
+    bots: Option<Vec<String>>,
     sessions: u32,
     seed: u64,
     steps: Option<u32>,
     priority: &str,
     duty: Option<&str>,
+    policies: Option<Vec<Bound<'_, PyAny>>>,
+    logs: bool,
 ) -> PyResult<PyObject> {
     let crowd = tables.crowd()?;
     let k = crowd.num_humans();
     let condition = condition_of(condition)?;
-    let kinds: Vec<BotKind> = bots
-        .iter()
-        .map(|b| b.parse().map_err(|e: kitchen::UnknownBot| PyValueError::new_err(e.to_string())))
-        .collect::<PyResult<_>>()?;
-    if kinds.len() != 1 && kinds.len() != k {
-        return Err(PyValueError::new_err(format!(
-            "{} bots for {k} humans: one per human, or one for all",
-            kinds.len()
-        )));
-    }
     let prio = priority_of(priority)?;
     let opts = CrowdOptions {
         base: Options::default(),
@@ -174,49 +172,108 @@ pub(crate) fn simulate_crowd(
         Condition::NextMove => "nearest",
         _ => duty.unwrap_or("every"),
     };
-    let rows = py.allow_threads(|| -> Result<Vec<serde_json::Value>, String> {
-        let mut rows = Vec::new();
-        for s in simulated_sessions(seed, sessions, k) {
-            let results = match prio {
-                Some(_) => simulate_crowd_results(
+    let row = |r: &kitchen::crowd::CrowdResult, bot: String, seed: u64, log: Option<&String>| {
+        let mut v = serde_json::json!({
+            "session_id": r.session_id,
+            "human": r.human,
+            "participant_id": r.participant_id,
+            "adviser_mode": if prio.is_some() { r.condition.study_name() } else { "Central" },
+            "steps_taken": r.steps,
+            "safety_violated": r.violations,
+            "human_burgers": r.burgers,
+            "robot_burgers": r.robot_burgers,
+            "collisions": r.collisions,
+            "advice_shown": r.advice_shown,
+            "advice_followed": r.advice_followed,
+            "blocked": r.blocked,
+            "resets": r.resets,
+            "bot": bot,
+            "priority": priority,
+            "duty": duty_name,
+            "seed": seed,
+        });
+        if let Some(l) = log {
+            v["log"] = l.clone().into();
+        }
+        v
+    };
+    let rows = match (bots, policies) {
+        (Some(_), Some(_)) => return Err(PyValueError::new_err("give bots or policies, not both")),
+        (None, None) => return Err(PyValueError::new_err("give bots (as `adviser simulate --bot`) or policies")),
+        (None, Some(policies)) => {
+            if prio.is_none() {
+                return Err(PyValueError::new_err("priority `central` plays bots only: give bots"));
+            }
+            if policies.len() != 1 && policies.len() != k {
+                return Err(PyValueError::new_err(format!(
+                    "{} policies for {k} humans: one per human, or one for all",
+                    policies.len()
+                )));
+            }
+            if let Some(i) = policies.iter().position(|p| !p.is_callable()) {
+                return Err(PyValueError::new_err(format!("policy {i} is not callable: observation -> action")));
+            }
+            let each: Vec<Bound<'_, PyAny>> = (0..k).map(|h| policies[h.min(policies.len() - 1)].clone()).collect();
+            let mut rows = Vec::new();
+            for s in simulated_sessions(seed, sessions, k) {
+                let log = crate::crowd_policy::policies_log(
+                    py,
                     &crowd,
                     condition,
-                    &kinds,
+                    &each,
                     s.seed,
                     &s.session_id,
                     &s.participant_ids,
                     steps,
                     opts,
-                ),
-                None => simulate_central(&crowd, &kinds, s.seed, &s.session_id, &s.participant_ids, steps, opts)
-                    .map(|l| l.results()),
+                )?;
+                let text = logs.then(|| log.to_jsonl());
+                for r in log.results() {
+                    rows.push(row(&r, "policy".into(), s.seed, text.as_ref()));
+                }
             }
-            .map_err(|e| e.to_string())?;
-            for r in results {
-                rows.push(serde_json::json!({
-                    "session_id": r.session_id,
-                    "human": r.human,
-                    "participant_id": r.participant_id,
-                    "adviser_mode": if prio.is_some() { r.condition.study_name() } else { "Central" },
-                    "steps_taken": r.steps,
-                    "safety_violated": r.violations,
-                    "human_burgers": r.burgers,
-                    "robot_burgers": r.robot_burgers,
-                    "collisions": r.collisions,
-                    "advice_shown": r.advice_shown,
-                    "advice_followed": r.advice_followed,
-                    "blocked": r.blocked,
-                    "resets": r.resets,
-                    "bot": kinds.get(r.human as usize - 1).unwrap_or(&kinds[0]).to_string(),
-                    "priority": priority,
-                    "duty": duty_name,
-                    "seed": s.seed,
-                }));
-            }
+            rows
         }
-        Ok(rows)
-    });
-    let rows = rows.map_err(PyValueError::new_err)?;
+        (Some(bots), None) => {
+            let kinds: Vec<BotKind> = bots
+                .iter()
+                .map(|b| b.parse().map_err(|e: kitchen::UnknownBot| PyValueError::new_err(e.to_string())))
+                .collect::<PyResult<_>>()?;
+            if kinds.len() != 1 && kinds.len() != k {
+                return Err(PyValueError::new_err(format!(
+                    "{} bots for {k} humans: one per human, or one for all",
+                    kinds.len()
+                )));
+            }
+            let run = || -> Result<Vec<serde_json::Value>, String> {
+                let mut rows = Vec::new();
+                for s in simulated_sessions(seed, sessions, k) {
+                    let (ids, sid) = (&s.participant_ids, &s.session_id);
+                    let (results, text) = match (prio, logs) {
+                        (Some(_), false) => {
+                            (simulate_crowd_results(&crowd, condition, &kinds, s.seed, sid, ids, steps, opts), None)
+                        }
+                        (Some(_), true) => {
+                            let log = simulate_logged(&crowd, condition, &kinds, s.seed, sid, ids, steps, opts)
+                                .map_err(|e| e.to_string())?;
+                            (Ok(log.results()), Some(log.to_jsonl()))
+                        }
+                        (None, _) => {
+                            let log = simulate_central(&crowd, &kinds, s.seed, sid, ids, steps, opts)
+                                .map_err(|e| e.to_string())?;
+                            (Ok(log.results()), logs.then(|| log.to_jsonl()))
+                        }
+                    };
+                    for r in results.map_err(|e| e.to_string())? {
+                        let bot = kinds.get(r.human as usize - 1).unwrap_or(&kinds[0]).to_string();
+                        rows.push(row(&r, bot, s.seed, text.as_ref()));
+                    }
+                }
+                Ok(rows)
+            };
+            py.allow_threads(run).map_err(PyValueError::new_err)?
+        }
+    };
     to_py(py, &serde_json::Value::Array(rows))
 }
 

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use kitchen::crowd::{Crowd, CrowdLog, CrowdOptions, CrowdOutcome, CrowdSession};
+use kitchen::crowd::{Crowd, CrowdLog, CrowdOptions, CrowdOutcome, CrowdRecord, CrowdSession};
 use kitchen::{Advice, Condition, LogEnd, Options};
 use layout::{Dir, HumanInput, HumanMove, Target};
 use numpy::{PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2};
@@ -15,7 +15,7 @@ use crate::convert::condition_of;
 use crate::crowd::{duty_of, priority_of};
 use crate::tables::PyTables;
 
-const ACTIONS: [HumanInput; 5] = [
+pub(crate) const ACTIONS: [HumanInput; 5] = [
     HumanInput::Key(Dir::Up),
     HumanInput::Key(Dir::Down),
     HumanInput::Key(Dir::Left),
@@ -44,6 +44,86 @@ fn move_code(m: &HumanMove) -> i64 {
     }
 }
 
+/// The observation row length of one human of `crowd`.
+pub(crate) fn width_of(crowd: &Crowd) -> usize {
+    6 + 3 * (crowd.num_humans() - 1) + 4 * crowd.kitchen().layout().trays.len() + 1
+}
+
+/// Every human's observation row of `session` ([`CrowdCore`]'s layout), one after another into `out`.
+pub(crate) fn observe_all(crowd: &Crowd, session: &CrowdSession, out: &mut [i64]) {
+    let k = crowd.num_humans();
+    let w = width_of(crowd);
+    let kitchen = crowd.kitchen();
+    let layout = kitchen.layout();
+    let trays = layout.trays.len();
+    let st = session.state();
+    let rp = kitchen.robot_pose(st.robot);
+    let advice = session.advice();
+    let tray_of = |name: &str| layout.trays.iter().position(|t| t.ingredient == name);
+    for h in 0..k {
+        let o = &mut out[h * w..(h + 1) * w];
+        let me = st.humans[h];
+        o[..6].copy_from_slice(&[
+            me.pos.x as i64,
+            me.pos.y as i64,
+            reach_code(me.reach),
+            rp.pos.x as i64,
+            rp.pos.y as i64,
+            reach_code(rp.reach),
+        ]);
+        let mut at = 6;
+        for (j, other) in st.humans.iter().enumerate() {
+            if j != h {
+                o[at..at + 3].copy_from_slice(&[other.pos.x as i64, other.pos.y as i64, reach_code(other.reach)]);
+                at += 3;
+            }
+        }
+        for t in 0..trays {
+            o[at + t] = i64::from(st.inventories[h].0 >> t & 1);
+            o[at + trays + t] = i64::from(st.robot_inventory.0 >> t & 1);
+            o[at + 2 * trays + t] = 0;
+            o[at + 3 * trays + t] = 0;
+        }
+        let mut advised = 5;
+        match &advice[h] {
+            Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } => {
+                for (names, off) in [(forbidden, 2 * trays), (encouraged, 3 * trays)] {
+                    for t in names.iter().filter_map(|n| tray_of(n)) {
+                        o[at + off + t] = 1;
+                    }
+                }
+            }
+            Advice::NextMove { human_move } => advised = move_code(human_move),
+            Advice::None => {}
+        }
+        o[at + 4 * trays] = advised;
+    }
+}
+
+/// One lockstep step of `session` with `inputs` as an agent chose them: a
+/// human reaching into something withdraws, whatever its input; a move
+/// that is not possible is a wait (each such human in turn, last first).
+/// The step's record, or `None` when not even waiting is possible.
+pub(crate) fn step_inputs(session: &mut CrowdSession, mut inputs: Vec<HumanInput>) -> Option<CrowdRecord> {
+    let k = inputs.len();
+    for (h, input) in inputs.iter_mut().enumerate() {
+        if session.state().humans[h].reach.is_some() {
+            *input = HumanInput::None;
+        }
+    }
+    for _ in 0..=k {
+        match session.step(&inputs) {
+            CrowdOutcome::Stepped(r) => return Some(*r),
+            CrowdOutcome::Ignored => {
+                let st = session.state();
+                let h = (0..k).rev().find(|&h| inputs[h] != HumanInput::Wait && st.humans[h].reach.is_none())?;
+                inputs[h] = HumanInput::Wait;
+            }
+        }
+    }
+    None
+}
+
 /// The PettingZoo environment's core: one session of a kitchen for `k`
 /// humans, stepped in lockstep with one action per human.
 ///
@@ -69,62 +149,12 @@ impl CrowdCore {
         self.crowd.num_humans()
     }
 
-    fn trays(&self) -> usize {
-        self.crowd.kitchen().layout().trays.len()
-    }
-
     fn width(&self) -> usize {
-        6 + 3 * (self.humans() - 1) + 4 * self.trays() + 1
+        width_of(&self.crowd)
     }
 
     fn observe(&self, out: &mut [i64]) {
-        let k = self.humans();
-        let w = self.width();
-        let trays = self.trays();
-        let kitchen = self.crowd.kitchen();
-        let layout = kitchen.layout();
-        let st = self.session.state();
-        let rp = kitchen.robot_pose(st.robot);
-        let advice = self.session.advice();
-        let tray_of = |name: &str| layout.trays.iter().position(|t| t.ingredient == name);
-        for h in 0..k {
-            let o = &mut out[h * w..(h + 1) * w];
-            let me = st.humans[h];
-            o[..6].copy_from_slice(&[
-                me.pos.x as i64,
-                me.pos.y as i64,
-                reach_code(me.reach),
-                rp.pos.x as i64,
-                rp.pos.y as i64,
-                reach_code(rp.reach),
-            ]);
-            let mut at = 6;
-            for (j, other) in st.humans.iter().enumerate() {
-                if j != h {
-                    o[at..at + 3].copy_from_slice(&[other.pos.x as i64, other.pos.y as i64, reach_code(other.reach)]);
-                    at += 3;
-                }
-            }
-            for t in 0..trays {
-                o[at + t] = i64::from(st.inventories[h].0 >> t & 1);
-                o[at + trays + t] = i64::from(st.robot_inventory.0 >> t & 1);
-                o[at + 2 * trays + t] = 0;
-                o[at + 3 * trays + t] = 0;
-            }
-            let mut advised = 5;
-            match &advice[h] {
-                Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } => {
-                    for (names, off) in [(forbidden, 2 * trays), (encouraged, 3 * trays)] {
-                        for t in names.iter().filter_map(|n| tray_of(n)) {
-                            o[at + off + t] = 1;
-                        }
-                    }
-                }
-                Advice::NextMove { human_move } => advised = move_code(human_move),
-                Advice::None => {}
-            }
-            o[at + 4 * trays] = advised;
-        }
+        observe_all(&self.crowd, &self.session, out);
     }
 
     fn fresh(&self, seed: u64, session_id: &str, ids: &[String]) -> PyResult<(CrowdSession, CrowdLog)> {
@@ -257,32 +287,9 @@ impl CrowdCore {
             }
         }
         let st = self.session.state();
-        let mut inputs: Vec<HumanInput> = (0..k)
-            .map(|h| if st.humans[h].reach.is_some() { HumanInput::None } else { ACTIONS[actions[h] as usize] })
-            .collect();
+        let inputs: Vec<HumanInput> = (0..k).map(|h| ACTIONS[actions[h] as usize]).collect();
         let before: Vec<(u32, u32)> = st.counters.iter().map(|c| (c.burgers, c.violations)).collect();
-        // A move that is not possible is a wait: each such human in turn, then everyone waits.
-        let mut stepped = None;
-        for attempt in 0..=k {
-            match self.session.step(&inputs) {
-                CrowdOutcome::Stepped(r) => {
-                    stepped = Some(*r);
-                    break;
-                }
-                CrowdOutcome::Ignored => {
-                    if attempt == k {
-                        break;
-                    }
-                    let st = self.session.state();
-                    let human = (0..k).rev().find(|&h| inputs[h] != HumanInput::Wait && st.humans[h].reach.is_none());
-                    match human {
-                        Some(h) => inputs[h] = HumanInput::Wait,
-                        None => break,
-                    }
-                }
-            }
-        }
-        if let Some(r) = stepped {
+        if let Some(r) = step_inputs(&mut self.session, inputs) {
             self.log.steps.push(r);
         }
         let st = self.session.state();

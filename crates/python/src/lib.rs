@@ -6,6 +6,7 @@
 mod convert;
 mod crowd;
 mod crowd_env;
+mod crowd_policy;
 mod dfa;
 mod env;
 mod errors;

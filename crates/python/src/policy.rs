@@ -37,7 +37,7 @@ pub(crate) fn observation<'py>(py: Python<'py>, kitchen: &Kitchen, s: &Session) 
 }
 
 /// A policy's answer as an input: an action number or its name.
-fn input_of_answer(v: &Bound<'_, PyAny>) -> PyResult<HumanInput> {
+pub(crate) fn input_of_answer(v: &Bound<'_, PyAny>) -> PyResult<HumanInput> {
     const NAMES: [&str; 5] = ["up", "down", "left", "right", "wait"];
     let index = if let Ok(i) = v.extract::<i64>() {
         (0..5).contains(&i).then_some(i as usize)

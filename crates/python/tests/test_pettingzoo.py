@@ -141,3 +141,62 @@ def test_bad_input_is_a_clear_python_error():
         env.step({"human_0": 0})
     with pytest.raises(ValueError, match="human_9"):
         env.observation_space("human_9")
+
+
+def test_python_policies_play_several_humans_in_the_simulator_and_see_the_environments_observations(adviser_bin, tmp_path):
+    duo = adviser.synthesize("burger-duo")
+    seen = [[], []]
+    rng = np.random.default_rng(4)
+
+    def player(h):
+        def choose(obs):
+            seen[h].append(obs)
+            return int(rng.integers(5)) if h == 0 else ("wait" if obs["advised_move"] == 5 else obs["advised_move"])
+        return choose
+
+    rows = adviser.simulate_crowd(duo, "next-move", None, 1, 3, steps=90, policies=[player(0), player(1)], logs=True)
+    assert [r["bot"] for r in rows] == ["policy", "policy"] and rows[0]["steps_taken"] == 90
+    log = rows[0]["log"]
+    assert rows[1]["log"] == log
+    # The oracle: the environment reset to the same session, fed the same inputs, gives the same observations.
+    header = json.loads(log.splitlines()[0])
+    env = parallel_env(duo, condition="next-move", priority="nearest")
+    obs, _ = env.reset(seed=header["seed"], options={"session_id": header["session_id"], "participant_ids": header["participant_ids"]})
+    code = {"up": 0, "down": 1, "left": 2, "right": 3}
+    records = [json.loads(line) for line in log.splitlines()[1:] if '"inputs"' in line]
+    for i, record in enumerate(records):
+        for h, agent in enumerate(env.possible_agents):
+            mine = {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in obs[agent].items()}
+            assert mine == seen[h][i], (i, h)
+        actions = [code[x["key"]] if isinstance(x, dict) and "key" in x else 4 for x in record["inputs"]]
+        obs, *_ = env.step(dict(zip(env.possible_agents, actions)))
+    assert env.log() == log
+    path = tmp_path / "policies.jsonl"
+    path.write_text(log)
+    subprocess.run([adviser_bin, "replay", str(path)], check=True, capture_output=True)
+    # Bots with logs=True: the very logs `adviser simulate` writes.
+    rows = adviser.simulate_crowd(duo, "least-limiting", ["random"], 2, 7, steps=60, priority="fixed", logs=True)
+    subprocess.run(
+        [adviser_bin, "simulate", "--scenario", str(ROOT / "assets/scenarios/burger-duo.toml"), "--condition",
+         "least-limiting", "--bot", "random", "--participants", "2", "--seed", "7", "--duration-steps", "60",
+         "--logs", str(tmp_path / "cli")],
+        check=True, capture_output=True,
+    )
+    for r in rows[::2]:
+        assert (tmp_path / "cli" / f"{r['session_id']}.jsonl").read_text() == r["log"]
+
+
+def test_bad_policies_are_clear_errors():
+    duo = adviser.synthesize("burger-duo")
+    with pytest.raises(ValueError, match="not both"):
+        adviser.simulate_crowd(duo, "least-limiting", ["random"], 1, 1, policies=[lambda o: 4])
+    with pytest.raises(ValueError, match="bots .* or policies"):
+        adviser.simulate_crowd(duo, "least-limiting", None, 1, 1)
+    with pytest.raises(ValueError, match="3 policies for 2 humans"):
+        adviser.simulate_crowd(duo, "least-limiting", None, 1, 1, policies=[lambda o: 4] * 3)
+    with pytest.raises(ValueError, match="policy 1 is not callable"):
+        adviser.simulate_crowd(duo, "least-limiting", None, 1, 1, policies=[lambda o: 4, 4])
+    with pytest.raises(ValueError, match="human 1's policy: the policy returned 'jump'"):
+        adviser.simulate_crowd(duo, "least-limiting", None, 1, 1, policies=[lambda o: 4, lambda o: "jump"])
+    with pytest.raises(ZeroDivisionError):
+        adviser.simulate_crowd(duo, "least-limiting", None, 1, 1, policies=[lambda o: 1 / 0])

@@ -186,13 +186,15 @@ def replay_crowd(log_text: str, tables: Tables) -> list[dict[str, Any]]: ...
 def simulate_crowd(
     tables: Tables,
     condition: str,
-    bots: list[str],
+    bots: Optional[list[str]],
     sessions: int,
     seed: int,
     *,
     steps: Optional[int] = ...,
     priority: str = ...,
     duty: str | None = ...,
+    policies: Optional[list[Callable[[dict[str, Any]], Union[int, str]]]] = ...,
+    logs: bool = ...,
 ) -> list[dict[str, Any]]: ...
 def simulate(
     tables: Tables,
