@@ -45,6 +45,27 @@ def vec_steps(num_envs=4096, calls=300, copy=False):
     return num_envs * calls / (time.perf_counter() - t0)
 
 
+def dataset_export(sessions=1000):
+    """Seconds to turn `sessions` recorded sessions (a sessions.json export with logs) into Minari datasets."""
+    import os
+    import tempfile
+
+    import adviser.datasets
+
+    t = adviser.synthesize("burger-study")
+    rows = adviser.simulate(t, "least-limiting", "compliance=0.9", sessions, 1, logs=True)
+    export = [{"session": r["participant_id"], "participant_id": r["participant_id"], "pilot": "False",
+               "log": r["log"].splitlines()} for r in rows]
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "sessions.json")
+        with open(path, "w") as f:
+            json.dump(export, f)
+        os.environ["MINARI_DATASETS_PATH"] = os.path.join(d, "minari")
+        t0 = time.perf_counter()
+        adviser.datasets.from_export(path)
+        return time.perf_counter() - t0
+
+
 def pettingzoo_agent_steps(steps=100_000):
     from adviser.pettingzoo import parallel_env
 
@@ -73,4 +94,10 @@ if __name__ == "__main__":
         report["pettingzoo_duo_agent_steps_per_s"] = round(best(lambda: -pettingzoo_agent_steps(), 3) * -1)
     except ImportError:
         report["pettingzoo_duo_agent_steps_per_s"] = None
+    try:
+        import minari  # noqa: F401
+
+        report["dataset_export_1000_sessions_s"] = round(dataset_export(), 2)
+    except ImportError:
+        report["dataset_export_1000_sessions_s"] = None
     print(json.dumps(report, indent=2))

@@ -9,6 +9,7 @@ mod crowd_env;
 mod crowd_policy;
 mod dfa;
 mod env;
+mod episodes;
 mod errors;
 mod policy;
 mod session;
@@ -43,6 +44,7 @@ fn _adviser(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate_crowd, m)?)?;
     m.add_function(wrap_pyfunction!(replay_crowd, m)?)?;
+    m.add_function(wrap_pyfunction!(episodes::log_episodes, m)?)?;
     m.add_function(wrap_pyfunction!(scenarios, m)?)?;
     m.add_function(wrap_pyfunction!(scenario_text, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -143,8 +143,16 @@ class KitchenEnv(gym.Env):
         }
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """A new episode. ``options={"session_seed": s}`` starts the session
+        with generator seed ``s`` exactly (a recorded session's, as in
+        ``adviser.datasets``); otherwise it is drawn from ``seed``."""
         super().reset(seed=seed)
-        self._core.reset(0, int(self.np_random.integers(0, 2**63)), self._buf)
+        session_seed = (options or {}).get("session_seed")
+        if session_seed is None:
+            session_seed = int(self.np_random.integers(0, 2**63))
+        elif not isinstance(session_seed, (int, np.integer)) or not 0 <= int(session_seed) < 2**64:
+            raise ValueError(f"session_seed {session_seed!r}: expected a whole number from 0 to 2**64 - 1")
+        self._core.reset(0, int(session_seed), self._buf)
         return self._obs(), {}
 
     def step(self, action):
