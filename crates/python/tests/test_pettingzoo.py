@@ -200,3 +200,31 @@ def test_bad_policies_are_clear_errors():
         adviser.simulate_crowd(duo, "least-limiting", None, 1, 1, policies=[lambda o: 4, lambda o: "jump"])
     with pytest.raises(ZeroDivisionError):
         adviser.simulate_crowd(duo, "least-limiting", None, 1, 1, policies=[lambda o: 1 / 0])
+
+
+@pytest.mark.parametrize("condition", ["least-limiting", "no-advice", "text"])
+def test_one_human_gives_the_gymnasium_environments_trajectories(condition):
+    from adviser.gym import KitchenEnv
+
+    penv = parallel_env("burger-study", condition=condition)
+    genv = KitchenEnv(condition=condition)
+    assert penv.tables.human_propositions == ["patty_h", "buns_h", "tomato_h", "ketchup_h", "lettuce_h"], "one per tray"
+    po, _ = penv.reset(seed=123)
+    go, _ = genv.reset(options={"session_seed": 123})
+    rng = np.random.default_rng(0)
+    for t in range(300):
+        mine = po["human_0"]
+        assert mine["others"].shape == (0, 3)
+        for key, value in go.items():
+            assert np.array_equal(np.asarray(value), np.asarray(mine[key])), (t, key)
+        action = int(rng.integers(5))
+        po, pr, _, ptrunc, _ = penv.step({"human_0": action})
+        go, gr, _, gtrunc, _ = genv.step(action)
+        assert pr["human_0"] == gr and ptrunc["human_0"] == gtrunc
+    assert not penv.agents
+
+
+def test_next_move_for_one_human_is_the_gymnasium_environments():
+    # A one-human kitchen's next moves are its exact policy, which sessions of several humans do not use.
+    with pytest.raises(ValueError, match="exact NextMove policy is for a one-human session"):
+        parallel_env("burger-study", condition="next-move")
