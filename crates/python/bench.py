@@ -66,6 +66,26 @@ def dataset_export(sessions=1000):
         return time.perf_counter() - t0
 
 
+def overcooked_env_steps(seconds=2.0):
+    """Overcooked-AI's environment (cramped_room, two random agents), when installed:
+    environment steps per second, each step one action per agent."""
+    from overcooked_ai_py.mdp.actions import Action
+    from overcooked_ai_py.mdp.overcooked_env import OvercookedEnv
+    from overcooked_ai_py.mdp.overcooked_mdp import OvercookedGridworld
+
+    env = OvercookedEnv.from_mdp(OvercookedGridworld.from_layout_name("cramped_room"), horizon=400, info_level=0)
+    env.reset()
+    rng = np.random.default_rng(0)
+    acts = Action.ALL_ACTIONS
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        _, _, done, _ = env.step((acts[rng.integers(len(acts))], acts[rng.integers(len(acts))]))
+        n += 1
+        if done:
+            env.reset()
+    return n / (time.perf_counter() - t0)
+
+
 def pettingzoo_agent_steps(steps=100_000):
     from adviser.pettingzoo import parallel_env
 
@@ -94,6 +114,10 @@ if __name__ == "__main__":
         report["pettingzoo_duo_agent_steps_per_s"] = round(best(lambda: -pettingzoo_agent_steps(), 3) * -1)
     except ImportError:
         report["pettingzoo_duo_agent_steps_per_s"] = None
+    try:
+        report["overcooked_cramped_room_env_steps_per_s"] = round(best(lambda: -overcooked_env_steps(), 3) * -1)
+    except ImportError:
+        report["overcooked_cramped_room_env_steps_per_s"] = None
     try:
         import minari  # noqa: F401
 
