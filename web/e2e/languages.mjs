@@ -11,7 +11,7 @@
 import fs from "node:fs";
 import path from "node:path";
 import { parseCsv } from "./questionnaire.mjs";
-import { playToQuestionnaire, startServer } from "./serve.mjs";
+import { answerCheck, openParticipant, playToQuestionnaire, startServer } from "./serve.mjs";
 
 const QUESTIONNAIRE_FILE = "crates/server/tests/data/lab-questionnaire.de.toml";
 
@@ -53,14 +53,7 @@ export async function languagesFlow({ browser, root, site, check, shot }) {
     check(left.length === 0, `German: no English words on the ${where} page${left.length ? `: ${JSON.stringify(left.slice(0, 3))}` : ""}`);
     check(await page.evaluate(() => document.documentElement.lang) === "de", `German: the ${where} page is marked lang="de"`);
   }
-  async function participant(pid) {
-    const page = await browser.newPage();
-    page.on("console", (m) => { if (m.type() === "error") errors.push(`${pid}: ${m.text()}`); });
-    page.on("pageerror", (e) => errors.push(`${pid}: ${e}`));
-    await page.goto(`${base}/?PROLIFIC_PID=${pid}`);
-    await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
-    return page;
-  }
+  const participant = (pid) => openParticipant(browser, base, pid, errors);
   async function toCheck(page) {
     await page.click("#consent-form button[type=submit]");
     check((await page.textContent("#consent-error")).includes("Häkchen"), "German: consent without the box ticked is refused in German");
@@ -68,12 +61,7 @@ export async function languagesFlow({ browser, root, site, check, shot }) {
     await page.click("#consent-form button[type=submit]");
     await page.waitForSelector("#page-check:not([hidden]) #check-form", { timeout: 20000 });
   }
-  async function answer(page, right) {
-    const ids = await page.$$eval("[data-check]", (fs) => fs.map((f) => f.dataset.check));
-    for (const id of ids) await page.check(`input[name="c-${id}"][value="${right ? 0 : 1}"]`);
-    await page.click("#check-form button[type=submit]");
-    return ids;
-  }
+  const answer = answerCheck;
 
   // 1. Fails the check: its own code, the German message.
   const a = await participant("e2e-de-a");

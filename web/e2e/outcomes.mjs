@@ -10,7 +10,7 @@
 import fs from "node:fs";
 import path from "node:path";
 import { parseCsv } from "./questionnaire.mjs";
-import { startServer } from "./serve.mjs";
+import { answerCheck, openParticipant, startServer } from "./serve.mjs";
 
 const CHECK = `
 [comprehension]
@@ -38,26 +38,13 @@ export async function outcomesFlow({ browser, root, site, check, shot }) {
   ].join("\n") + "\n");
   const { srv, base, token } = await startServer({ root, site, studyFile, dataDir });
   const errors = [];
-  async function participant(pid) {
-    const page = await browser.newPage();
-    page.on("console", (m) => { if (m.type() === "error") errors.push(`${pid}: ${m.text()}`); });
-    page.on("pageerror", (e) => errors.push(`${pid}: ${e}`));
-    await page.goto(`${base}/?PROLIFIC_PID=${pid}`);
-    await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
-    return page;
-  }
+  const participant = (pid) => openParticipant(browser, base, pid, errors);
   async function consentAndCheck(page) {
     await page.check("#consent");
     await page.click("#consent-form button[type=submit]");
     await page.waitForSelector("#page-check:not([hidden]) #check-form", { timeout: 20000 });
   }
-  // Every question answered with its right option (the generated ones' and the file's are each the first, "0") or a wrong one.
-  async function answer(page, right) {
-    const ids = await page.$$eval("[data-check]", (fs) => fs.map((f) => f.dataset.check));
-    for (const id of ids) await page.check(`input[name="c-${id}"][value="${right ? 0 : 1}"]`);
-    await page.click("#check-form button[type=submit]");
-    return ids;
-  }
+  const answer = answerCheck;
 
   // 1. Fails the check twice.
   const p1 = await participant("e2e-fail");

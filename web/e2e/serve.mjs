@@ -39,3 +39,27 @@ export async function playToQuestionnaire(page) {
   }
   await page.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 20000 });
 }
+
+/**
+ * A participant's page at the study's consent page (`base` the study's
+ * address), its console errors and page errors collected into `errors`.
+ */
+export async function openParticipant(browser, base, pid, errors) {
+  const page = await browser.newPage();
+  page.on("console", (m) => { if (m.type() === "error") errors.push(`${pid}: ${m.text()}`); });
+  page.on("pageerror", (e) => errors.push(`${pid}: ${e}`));
+  await page.goto(`${base}/?PROLIFIC_PID=${pid}`);
+  await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
+  return page;
+}
+
+/**
+ * The comprehension check answered: every question with its right option
+ * (the generated ones' and a file's are each the first, "0") or a wrong one; the question ids.
+ */
+export async function answerCheck(page, right) {
+  const ids = await page.$$eval("[data-check]", (fs) => fs.map((f) => f.dataset.check));
+  for (const id of ids) await page.check(`input[name="c-${id}"][value="${right ? 0 : 1}"]`);
+  await page.click("#check-form button[type=submit]");
+  return ids;
+}

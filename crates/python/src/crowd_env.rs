@@ -6,43 +6,15 @@ use std::sync::Arc;
 
 use kitchen::crowd::{Crowd, CrowdLog, CrowdOptions, CrowdOutcome, CrowdRecord, CrowdSession};
 use kitchen::{Advice, Condition, LogEnd, Options};
-use layout::{Dir, HumanInput, HumanMove, Target};
+use layout::HumanInput;
 use numpy::{PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use crate::convert::condition_of;
 use crate::crowd::{duty_of, priority_of};
+use crate::env::{ACTIONS, move_code, reach_code};
 use crate::tables::PyTables;
-
-pub(crate) const ACTIONS: [HumanInput; 5] = [
-    HumanInput::Key(Dir::Up),
-    HumanInput::Key(Dir::Down),
-    HumanInput::Key(Dir::Left),
-    HumanInput::Key(Dir::Right),
-    HumanInput::Wait,
-];
-
-fn reach_code(r: Option<Target>) -> i64 {
-    match r {
-        None => 0,
-        Some(Target::Plate) => 1,
-        Some(Target::Tray(t)) => 2 + t.0 as i64,
-    }
-}
-
-fn move_code(m: &HumanMove) -> i64 {
-    match m {
-        HumanMove::Move(d) | HumanMove::Reach(d) => match d {
-            Dir::Up => 0,
-            Dir::Down => 1,
-            Dir::Left => 2,
-            Dir::Right => 3,
-        },
-        HumanMove::Wait => 4,
-        HumanMove::Withdraw => 5,
-    }
-}
 
 /// The observation row length of one human of `crowd`.
 pub(crate) fn width_of(crowd: &Crowd) -> usize {
@@ -93,7 +65,7 @@ pub(crate) fn observe_all(crowd: &Crowd, session: &CrowdSession, out: &mut [i64]
                     }
                 }
             }
-            Advice::NextMove { human_move } => advised = move_code(human_move),
+            Advice::NextMove { human_move } => advised = move_code(Some(*human_move)),
             Advice::None => {}
         }
         o[at + 4 * trays] = advised;

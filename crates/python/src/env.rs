@@ -32,7 +32,7 @@ pub(crate) struct KitchenCore {
     penalty: f64,
 }
 
-const ACTIONS: [HumanInput; 5] = [
+pub(crate) const ACTIONS: [HumanInput; 5] = [
     HumanInput::Key(Dir::Up),
     HumanInput::Key(Dir::Down),
     HumanInput::Key(Dir::Left),
@@ -40,7 +40,7 @@ const ACTIONS: [HumanInput; 5] = [
     HumanInput::Wait,
 ];
 
-fn reach_code(r: Option<Target>) -> i64 {
+pub(crate) fn reach_code(r: Option<Target>) -> i64 {
     match r {
         None => 0,
         Some(Target::Plate) => 1,
@@ -48,7 +48,7 @@ fn reach_code(r: Option<Target>) -> i64 {
     }
 }
 
-fn move_code(m: Option<HumanMove>) -> i64 {
+pub(crate) fn move_code(m: Option<HumanMove>) -> i64 {
     match m {
         Some(HumanMove::Move(d) | HumanMove::Reach(d)) => match d {
             Dir::Up => 0,
