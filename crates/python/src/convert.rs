@@ -2,6 +2,7 @@
 //! Python objects, and condition and input names.
 
 use kitchen::Condition;
+use kitchen::crowd::{Duty, Priority};
 use layout::{Dir, HumanInput};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -56,4 +57,26 @@ pub(crate) fn input_of(name: &str) -> PyResult<HumanInput> {
             return Err(PyValueError::new_err(format!("input `{other}`: expected up, down, left, right or wait")));
         }
     })
+}
+
+/// `priority` as the session rule (`None`: the central baseline).
+pub(crate) fn priority_of(name: &str) -> PyResult<Option<Priority>> {
+    match name {
+        "central" => Ok(None),
+        other => other.parse().map(Some).map_err(|()| {
+            PyValueError::new_err(format!("priority `{other}`: expected fixed, fixed:N, alternate, nearest or central"))
+        }),
+    }
+}
+
+pub(crate) fn duty_of(name: Option<&str>, condition: Condition) -> PyResult<Duty> {
+    match (name, condition) {
+        (Some(_), Condition::NextMove) => Err(PyValueError::new_err(
+            "duty is for least-limiting and text advice: next moves ask one human to help, the nearest",
+        )),
+        (None, _) => Ok(Duty::Every),
+        (Some(name), _) => {
+            name.parse().map_err(|()| PyValueError::new_err(format!("duty `{name}`: expected every or nearest")))
+        }
+    }
 }

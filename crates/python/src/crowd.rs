@@ -2,7 +2,7 @@
 //! several humans and one robot from Python (`kitchen::crowd`).
 
 use kitchen::crowd::{
-    CrowdLog, CrowdOptions, CrowdOutcome, CrowdSession, Duty, Priority, replay_crowd as replay_log, simulate_central,
+    CrowdLog, CrowdOptions, CrowdOutcome, CrowdSession, Priority, replay_crowd as replay_log, simulate_central,
     simulate_crowd as simulate_logged, simulate_crowd_results, simulated_sessions,
 };
 use kitchen::{BotKind, Condition, LogEnd, Options};
@@ -10,31 +10,9 @@ use layout::HumanInput;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::{condition_of, input_of, ser, to_py};
+use crate::convert::{condition_of, duty_of, input_of, priority_of, ser, to_py};
 use crate::errors::LogError;
 use crate::tables::PyTables;
-
-/// `priority` as the session rule (`None`: the central baseline).
-pub(crate) fn priority_of(name: &str) -> PyResult<Option<Priority>> {
-    match name {
-        "central" => Ok(None),
-        other => other.parse().map(Some).map_err(|()| {
-            PyValueError::new_err(format!("priority `{other}`: expected fixed, fixed:N, alternate, nearest or central"))
-        }),
-    }
-}
-
-pub(crate) fn duty_of(name: Option<&str>, condition: Condition) -> PyResult<Duty> {
-    match (name, condition) {
-        (Some(_), Condition::NextMove) => Err(PyValueError::new_err(
-            "duty is for least-limiting and text advice: next moves ask one human to help, the nearest",
-        )),
-        (None, _) => Ok(Duty::Every),
-        (Some(name), _) => {
-            name.parse().map_err(|()| PyValueError::new_err(format!("duty `{name}`: expected every or nearest")))
-        }
-    }
-}
 
 /// A session of several humans in a kitchen, stepped from Python.
 #[pyclass(module = "adviser._adviser", name = "CrowdSession")]
@@ -204,33 +182,10 @@ pub(crate) fn simulate_crowd(
             if prio.is_none() {
                 return Err(PyValueError::new_err("priority `central` plays bots only: give bots"));
             }
-            if policies.len() != 1 && policies.len() != k {
-                return Err(PyValueError::new_err(format!(
-                    "{} policies for {k} humans: one per human, or one for all",
-                    policies.len()
-                )));
-            }
-            if let Some(i) = policies.iter().position(|p| !p.is_callable()) {
-                return Err(PyValueError::new_err(format!("policy {i} is not callable: observation -> action")));
-            }
-            let each: Vec<Bound<'_, PyAny>> = (0..k).map(|h| policies[h.min(policies.len() - 1)].clone()).collect();
             let mut rows = Vec::new();
-            for s in simulated_sessions(seed, sessions, k) {
-                let log = crate::crowd_policy::policies_log(
-                    py,
-                    &crowd,
-                    condition,
-                    &each,
-                    s.seed,
-                    &s.session_id,
-                    &s.participant_ids,
-                    steps,
-                    opts,
-                )?;
-                let text = logs.then(|| log.to_jsonl());
-                for r in log.results() {
-                    rows.push(row(&r, "policy".into(), s.seed, text.as_ref()));
-                }
+            for (r, seed, text) in policy_results(py, &crowd, condition, &policies, sessions, seed, steps, opts, logs)?
+            {
+                rows.push(row(&r, "policy".into(), seed, text.as_ref()));
             }
             rows
         }
@@ -275,6 +230,50 @@ pub(crate) fn simulate_crowd(
         }
     };
     to_py(py, &serde_json::Value::Array(rows))
+}
+
+/// Sessions played by Python `policies` (one per human, or one for all):
+/// each human's result with its session's seed and (if `logs`) its log.
+#[allow(clippy::too_many_arguments)]
+fn policy_results(
+    py: Python<'_>,
+    crowd: &std::sync::Arc<kitchen::crowd::Crowd>,
+    condition: Condition,
+    policies: &[Bound<'_, PyAny>],
+    sessions: u32,
+    seed: u64,
+    steps: u32,
+    opts: CrowdOptions,
+    logs: bool,
+) -> PyResult<Vec<(kitchen::crowd::CrowdResult, u64, Option<String>)>> {
+    let k = crowd.num_humans();
+    if policies.len() != 1 && policies.len() != k {
+        return Err(PyValueError::new_err(format!(
+            "{} policies for {k} humans: one per human, or one for all",
+            policies.len()
+        )));
+    }
+    if let Some(i) = policies.iter().position(|p| !p.is_callable()) {
+        return Err(PyValueError::new_err(format!("policy {i} is not callable: observation -> action")));
+    }
+    let each: Vec<Bound<'_, PyAny>> = (0..k).map(|h| policies[h.min(policies.len() - 1)].clone()).collect();
+    let mut out = Vec::new();
+    for s in simulated_sessions(seed, sessions, k) {
+        let log = crate::crowd_policy::policies_log(
+            py,
+            crowd,
+            condition,
+            &each,
+            s.seed,
+            &s.session_id,
+            &s.participant_ids,
+            steps,
+            opts,
+        )?;
+        let text = logs.then(|| log.to_jsonl());
+        out.extend(log.results().into_iter().map(|r| (r, s.seed, text.clone())));
+    }
+    Ok(out)
 }
 
 /// Replay a log of several humans against `tables`; the per-human results,

@@ -11,8 +11,7 @@ use numpy::{PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
-use crate::convert::condition_of;
-use crate::crowd::{duty_of, priority_of};
+use crate::convert::{condition_of, duty_of, priority_of};
 use crate::env::{ACTIONS, move_code, reach_code};
 use crate::tables::PyTables;
 

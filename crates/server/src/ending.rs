@@ -29,7 +29,7 @@ pub(crate) fn ending_json(state: &AppState, outcome: Outcome, code: Option<&str>
     let redirect = code.and_then(|c| state.study.redirect_for(outcome, c));
     json!({
         "outcome": outcome.name(),
-        "message": outcome.message(state.study.texts(lang)),
+        "message": state.study.texts(lang).outcome(outcome),
         "completion_code": code,
         "redirect": redirect,
     })

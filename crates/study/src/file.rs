@@ -433,22 +433,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
     };
     let humans = bounded(&raw.humans, "humans", 1, 4, 1)?;
     let rooms = room_rules_of(&raw, humans)?;
-    let require_exact_plan = match &raw.next_move_planner {
-        None => None,
-        Some(p) if p.get_ref() == "any" => None,
-        Some(p) if p.get_ref() == "exact" => {
-            if !conditions.contains(&Condition::NextMove) {
-                return Err(at(&p.span(), "`next_move_planner` is for a study with the next-move condition".into()));
-            }
-            Some(p.span())
-        }
-        Some(p) => {
-            return Err(at(
-                &p.span(),
-                format!("`next_move_planner` must be \"exact\" or \"any\", not {:?}", p.get_ref()),
-            ));
-        }
-    };
+    let require_exact_plan = planner_of(&raw, &conditions)?;
     let questionnaire_file = match &raw.questionnaire {
         Some(q) if !q.get_ref().ends_with(".toml") || q.get_ref().trim() != q.get_ref() => {
             return Err(at(&q.span(), "`questionnaire` is the path of a .toml file beside the study file".into()));
@@ -508,6 +493,23 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         translations,
         language_files,
     })
+}
+
+/// `next_move_planner`: `"exact"` (its place in the file), or `"any"`.
+fn planner_of(raw: &Raw, conditions: &[Condition]) -> Result<Option<std::ops::Range<usize>>, ScenarioError> {
+    match &raw.next_move_planner {
+        None => Ok(None),
+        Some(p) if p.get_ref() == "any" => Ok(None),
+        Some(p) if p.get_ref() == "exact" => {
+            if !conditions.contains(&Condition::NextMove) {
+                return Err(at(&p.span(), "`next_move_planner` is for a study with the next-move condition".into()));
+            }
+            Ok(Some(p.span()))
+        }
+        Some(p) => {
+            Err(at(&p.span(), format!("`next_move_planner` must be \"exact\" or \"any\", not {:?}", p.get_ref())))
+        }
+    }
 }
 
 /// How sessions end besides finishing, and the backups: the study file's

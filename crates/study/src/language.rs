@@ -75,6 +75,11 @@ impl Texts {
         fill(self.get(section, key), values)
     }
 
+    /// What the participant's page says above the code when a session ends as `outcome`.
+    pub fn outcome(&self, outcome: crate::outcome::Outcome) -> &str {
+        self.get("outcomes", outcome.name())
+    }
+
     /// A section as a JSON object of its keys (for the page and the game).
     pub fn section_json(&self, section: &str) -> serde_json::Value {
         let map: serde_json::Map<String, serde_json::Value> = self
@@ -140,7 +145,7 @@ pub fn parse_language(src: &str) -> Result<Texts, ScenarioError> {
         None => ScenarioError::whole(e.message().to_string()),
     })?;
     let find = |name: &str| raw.iter().find(|(k, _)| k.get_ref() == name);
-    for (section, _) in &raw {
+    for section in raw.keys() {
         if !SECTIONS.contains(&section.get_ref().as_str()) {
             return Err(ScenarioError::at(
                 section.span(),

@@ -25,6 +25,7 @@ pub mod consent;
 pub mod file;
 pub mod ids;
 pub mod language;
+pub mod localized;
 pub mod outcome;
 pub mod proxies;
 pub mod questionnaire;

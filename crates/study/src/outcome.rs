@@ -45,11 +45,6 @@ impl Outcome {
             Outcome::RoomFailed => "room-failed",
         }
     }
-
-    /// What the participant's page says above the code, in `texts`' language.
-    pub fn message(self, texts: &crate::language::Texts) -> &str {
-        texts.get("outcomes", self.name())
-    }
 }
 
 impl std::fmt::Display for Outcome {
