@@ -311,14 +311,7 @@ impl CrowdCore {
                             'R'
                         }
                     }
-                    None => match layout.cell(p) {
-                        Some(layout::Cell::Tray(t)) => {
-                            layout.trays[t.0 as usize].ingredient.chars().next().map_or('T', |c| c.to_ascii_uppercase())
-                        }
-                        Some(layout::Cell::Plate(_)) => 'p',
-                        Some(layout::Cell::Floor(_)) => '.',
-                        _ => '#',
-                    },
+                    None => crate::env::cell_char(layout, p),
                 };
                 out.push(c);
             }

@@ -302,6 +302,19 @@ impl KitchenCore {
 /// The kitchen as text, top row first: `#` wall, `.` floor, tray initials,
 /// `p` plates, `H`/`R` the actors (lower-case while reaching), then the
 /// counts and the advice.
+/// A cell without an actor as text: `#` wall, `.` floor, the tray's
+/// ingredient's initial, `p` a plate.
+pub(crate) fn cell_char(layout: &layout::Layout, p: layout::Pos) -> char {
+    match layout.cell(p) {
+        Some(layout::Cell::Tray(t)) => {
+            layout.trays[t.0 as usize].ingredient.chars().next().map_or('T', |c| c.to_ascii_uppercase())
+        }
+        Some(layout::Cell::Plate(_)) => 'p',
+        Some(layout::Cell::Floor(_)) => '.',
+        _ => '#',
+    }
+}
+
 fn render_text(kitchen: &Kitchen, s: &Session) -> String {
     let layout = kitchen.layout();
     let st = s.state();
@@ -315,14 +328,7 @@ fn render_text(kitchen: &Kitchen, s: &Session) -> String {
             } else if rp.pos == p {
                 if rp.reach.is_some() { 'r' } else { 'R' }
             } else {
-                match layout.cell(p) {
-                    Some(layout::Cell::Tray(t)) => {
-                        layout.trays[t.0 as usize].ingredient.chars().next().map_or('T', |c| c.to_ascii_uppercase())
-                    }
-                    Some(layout::Cell::Plate(_)) => 'p',
-                    Some(layout::Cell::Floor(_)) => '.',
-                    _ => '#',
-                }
+                cell_char(layout, p)
             };
             out.push(c);
         }
