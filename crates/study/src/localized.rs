@@ -14,10 +14,6 @@ use crate::language::Texts;
 use crate::questionnaire::Questionnaire;
 use crate::translations::Translation;
 
-fn at(s: std::ops::Range<usize>, m: String) -> ScenarioError {
-    ScenarioError::at(s, m)
-}
-
 impl Study {
     /// Read the lab's language files (from `base`), each checked against
     /// the English reference, at its own `FILE:LINE:COL` (the study file's
@@ -27,11 +23,12 @@ impl Study {
             let path = base.join(rel);
             let shown = path.display().to_string();
             let src = std::fs::read_to_string(&path).map_err(|e| {
-                at(span.clone(), format!("cannot read the language file {shown}: {e}")).render(study_file, study_src)
+                ScenarioError::at(span.clone(), format!("cannot read the language file {shown}: {e}"))
+                    .render(study_file, study_src)
             })?;
             let texts = crate::language::parse_language(&src).map_err(|e| e.render(&shown, &src))?;
             if texts.language != *lang {
-                return Err(at(
+                return Err(ScenarioError::at(
                     span.clone(),
                     format!("{shown} is the `{}` language file, not `{lang}`'s", texts.language),
                 )
@@ -116,16 +113,22 @@ impl Study {
             if let Some((rel, span)) = &t.questionnaire_file {
                 let path = base.join(rel);
                 let src = std::fs::read_to_string(&path).map_err(|e| {
-                    at(span.clone(), format!("cannot read the questionnaire file {}: {e}", path.display()))
-                        .render(study_file, study_src)
+                    ScenarioError::at(
+                        span.clone(),
+                        format!("cannot read the questionnaire file {}: {e}", path.display()),
+                    )
+                    .render(study_file, study_src)
                 })?;
                 t.questionnaire = crate::questionnaire::parse_questionnaire(&src)
                     .map_err(|e| e.render(&path.display().to_string(), &src))?;
             }
             if let Err(why) = main.same_shape(&t.questionnaire) {
                 let span = t.questionnaire_file.as_ref().map_or(0..0, |(_, s)| s.clone());
-                return Err(at(span, format!("the {lang} questionnaire does not ask what the study's does: {why}"))
-                    .render(study_file, study_src));
+                return Err(ScenarioError::at(
+                    span,
+                    format!("the {lang} questionnaire does not ask what the study's does: {why}"),
+                )
+                .render(study_file, study_src));
             }
         }
         Ok(())

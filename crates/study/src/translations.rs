@@ -63,12 +63,8 @@ pub(crate) struct RawLanguages<'a> {
     pub rooms: bool,
 }
 
-fn at(s: Range<usize>, m: String) -> ScenarioError {
-    ScenarioError::at(s, m)
-}
-
 fn language_of(v: &Spanned<String>) -> Result<Language, ScenarioError> {
-    v.get_ref().parse().map_err(|e: String| at(v.span(), e))
+    v.get_ref().parse().map_err(|e: String| ScenarioError::at(v.span(), e))
 }
 
 /// What the study file says of languages.
@@ -82,17 +78,17 @@ pub(crate) struct Languages {
 /// others and the lab's own language files. Consent files are read from `base`.
 pub(crate) fn languages_of(raw: RawLanguages<'_>, base: &Path) -> Result<Languages, ScenarioError> {
     let languages = match (raw.language, raw.languages) {
-        (Some(_), Some(l)) => return Err(at(l.span(), "give `language` or `languages`, not both".into())),
+        (Some(_), Some(l)) => return Err(ScenarioError::at(l.span(), "give `language` or `languages`, not both")),
         (Some(l), None) => vec![language_of(l)?],
         (None, Some(list)) => {
             if list.get_ref().is_empty() {
-                return Err(at(list.span(), "`languages` needs at least one language".into()));
+                return Err(ScenarioError::at(list.span(), "`languages` needs at least one language"));
             }
             let mut out = Vec::new();
             for l in list.get_ref() {
                 let lang = language_of(l)?;
                 if out.contains(&lang) {
-                    return Err(at(l.span(), format!("language `{lang}` is listed twice")));
+                    return Err(ScenarioError::at(l.span(), format!("language `{lang}` is listed twice")));
                 }
                 out.push(lang);
             }
@@ -104,18 +100,17 @@ pub(crate) fn languages_of(raw: RawLanguages<'_>, base: &Path) -> Result<Languag
         && languages.len() > 1
         && let Some(l) = raw.languages
     {
-        return Err(at(
+        return Err(ScenarioError::at(
             l.span(),
             "a study with rooms runs in one language (a room's log and its partners' advice have one): \
-             give `language`"
-                .into(),
+             give `language`",
         ));
     }
     let mut translations = BTreeMap::new();
     for (key, t) in raw.translations.iter().flatten() {
         let lang = language_of(key)?;
         if lang == languages[0] {
-            return Err(at(
+            return Err(ScenarioError::at(
                 key.span(),
                 format!(
                     "`[translations.{lang}]`: `{lang}` is the study's first language, whose words are the file's own"
@@ -123,23 +118,26 @@ pub(crate) fn languages_of(raw: RawLanguages<'_>, base: &Path) -> Result<Languag
             ));
         }
         if !languages.contains(&lang) {
-            return Err(at(
+            return Err(ScenarioError::at(
                 key.span(),
                 format!("`[translations.{lang}]` is for a language the study lists in `languages`"),
             ));
         }
         let t = t.get_ref();
         if t.title.get_ref().trim().is_empty() {
-            return Err(at(t.title.span(), "`title` is empty".into()));
+            return Err(ScenarioError::at(t.title.span(), "`title` is empty"));
         }
         let consent_markdown = crate::consent::consent_text(&t.consent, base)?;
         let questionnaire_file = match &t.questionnaire {
             Some(q) if !q.get_ref().ends_with(".toml") || q.get_ref().trim() != q.get_ref() => {
-                return Err(at(q.span(), "`questionnaire` is the path of a .toml file beside the study file".into()));
+                return Err(ScenarioError::at(
+                    q.span(),
+                    "`questionnaire` is the path of a .toml file beside the study file",
+                ));
             }
             Some(q) => Some((q.get_ref().clone(), q.span())),
             None if raw.own_questionnaire => {
-                return Err(at(
+                return Err(ScenarioError::at(
                     key.span(),
                     format!(
                         "`[translations.{lang}]` needs `questionnaire`: the study names its own, so its {lang} \
@@ -161,16 +159,25 @@ pub(crate) fn languages_of(raw: RawLanguages<'_>, base: &Path) -> Result<Languag
     }
     if let Some(missing) = languages.iter().skip(1).find(|l| !translations.contains_key(l)) {
         let span = raw.languages.as_ref().map_or(0..0, |l| l.span());
-        return Err(at(span, format!("`languages` lists `{missing}`, but there is no `[translations.{missing}]`")));
+        return Err(ScenarioError::at(
+            span,
+            format!("`languages` lists `{missing}`, but there is no `[translations.{missing}]`"),
+        ));
     }
     let mut language_files = BTreeMap::new();
     for (key, file) in raw.language_files.iter().flatten() {
         let lang = language_of(key)?;
         if !languages.contains(&lang) {
-            return Err(at(key.span(), format!("`language_files.{lang}` is for a language the study runs in")));
+            return Err(ScenarioError::at(
+                key.span(),
+                format!("`language_files.{lang}` is for a language the study runs in"),
+            ));
         }
         if !file.get_ref().ends_with(".toml") || file.get_ref().trim() != file.get_ref() {
-            return Err(at(file.span(), "a language file is the path of a .toml file beside the study file".into()));
+            return Err(ScenarioError::at(
+                file.span(),
+                "a language file is the path of a .toml file beside the study file",
+            ));
         }
         language_files.insert(lang, (file.get_ref().clone(), file.span()));
     }

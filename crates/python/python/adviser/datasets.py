@@ -49,6 +49,19 @@ class ExportError(ValueError):
     """The export cannot be read, or has no session logs to make episodes of."""
 
 
+def _logs(db: sqlite3.Connection, query: str) -> Iterable[dict[str, Any]]:
+    """The logs of `query`'s rows (key, participant id, pilot, line text), grouped by key in row order."""
+    current = None
+    for key, pid, pilot, text in db.execute(query):
+        if current is None or current["session"] != key:
+            if current is not None:
+                yield current
+            current = {"session": key, "participant_id": pid, "pilot": bool(pilot), "log": []}
+        current["log"].append(text)
+    if current is not None:
+        yield current
+
+
 def _sqlite_sessions(path: pathlib.Path) -> Iterable[dict[str, Any]]:
     uri = f"file:{path}?mode=ro"
     try:
@@ -57,19 +70,13 @@ def _sqlite_sessions(path: pathlib.Path) -> Iterable[dict[str, Any]]:
     except sqlite3.Error as e:
         raise ExportError(f"{path}: not a study database ({e})") from e
     try:
-        sessions = db.execute(
-            "SELECT id, session, participant_id, pilot FROM sessions ORDER BY id"
-        ).fetchall()
-        for sid, key, pid, pilot in sessions:
-            lines = [t for (t,) in db.execute("SELECT text FROM lines WHERE sid = ? ORDER BY n", (sid,))]
-            if lines:
-                yield {"session": key, "participant_id": pid, "pilot": bool(pilot), "log": lines}
+        # One pass over each lines table, in session order (not a query per session).
+        yield from _logs(db, "SELECT s.session, s.participant_id, s.pilot, l.text FROM lines l "
+                         "JOIN sessions s ON s.id = l.sid ORDER BY l.sid, l.n")
         tables = {n for (n,) in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
         if "rooms" in tables:
-            for rid, room, pilot in db.execute("SELECT id, room, pilot FROM rooms ORDER BY id").fetchall():
-                lines = [t for (t,) in db.execute("SELECT text FROM room_lines WHERE rid = ? ORDER BY n", (rid,))]
-                if lines:
-                    yield {"session": room, "participant_id": None, "pilot": bool(pilot), "log": lines}
+            yield from _logs(db, "SELECT r.room, NULL, r.pilot, l.text FROM room_lines l "
+                             "JOIN rooms r ON r.id = l.rid ORDER BY l.rid, l.n")
     finally:
         db.close()
 

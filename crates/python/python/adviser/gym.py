@@ -58,6 +58,12 @@ def _tables(scenario: Any) -> Tables:
     return _TABLES[key]
 
 
+def _check_render_mode(render_mode: str | None, modes: list[str]) -> None:
+    """A ValueError for a render mode the environment does not have."""
+    if render_mode is not None and render_mode not in modes:
+        raise ValueError(f"render_mode {render_mode!r}: expected one of {modes}")
+
+
 def _observation_space(core: KitchenCore) -> spaces.Dict:
     width, height, trays, humans = core.dims
     cell = spaces.MultiDiscrete([width, height])
@@ -115,8 +121,7 @@ class KitchenEnv(gym.Env):
         reset_on_violation: bool = True,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r}: expected one of {self.metadata['render_modes']}")
+        _check_render_mode(render_mode, self.metadata["render_modes"])
         self.tables = _tables(scenario)
         self.condition = condition
         self.render_mode = render_mode

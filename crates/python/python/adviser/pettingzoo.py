@@ -49,7 +49,7 @@ except ImportError as e:  # pragma: no cover - depends on the environment
     raise ImportError("adviser.pettingzoo needs pettingzoo: pip install 'adviser[pettingzoo]'") from e
 
 from . import CrowdCore
-from .gym import _tables
+from .gym import _check_render_mode, _tables
 
 __all__ = ["KitchenParallelEnv", "env", "parallel_env"]
 
@@ -78,8 +78,7 @@ class KitchenParallelEnv(ParallelEnv):
         reset_on_violation: bool = True,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode {render_mode!r}: expected one of {self.metadata['render_modes']}")
+        _check_render_mode(render_mode, self.metadata["render_modes"])
         self.tables = _tables(scenario)
         self.condition = condition
         self.render_mode = render_mode
