@@ -16,6 +16,7 @@ import { questionnaireFlow } from "./questionnaire.mjs";
 import { outcomesFlow } from "./outcomes.mjs";
 import { proxyFlow } from "./proxy.mjs";
 import { languagesFlow } from "./languages.mjs";
+import { studioFlow } from "./studio.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -713,6 +714,7 @@ await questionnaireFlow({ browser, root, site, check, shot });
 await outcomesFlow({ browser, root, site, check, shot });
 await languagesFlow({ browser, root, site, check, shot });
 await proxyFlow({ browser, root, site, check, shot });
+const studioPerf = await studioFlow({ browser, root, site, check, shot });
 if (process.env.ADVISER_TEST_POSTGRES) {
   const base = process.env.ADVISER_TEST_POSTGRES;
   const name = `adviser_e2e_${process.pid}`;
@@ -735,7 +737,7 @@ for (const [name, body] of served) {
 }
 const frameMs = perf.frame_ms;
 delete perf.frame_ms;
-const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, pages: perf, frame_ms: frameMs, study: studyPerf, rooms: roomsPerf };
+const report = { transfer_bytes: raw, transfer_gzip_bytes: gz, pages: perf, frame_ms: frameMs, study: studyPerf, rooms: roomsPerf, studio: studioPerf };
 fs.writeFileSync(path.join(shots, "perf.json"), JSON.stringify(report, null, 2));
 console.log(JSON.stringify(report));
 check(gz < 400 * 1024, `the page transfers ${gz} bytes gzipped (goal: under 400 KB)`);

@@ -183,12 +183,31 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
         print!("{}", server.banner());
         use std::io::Write;
         let _ = std::io::stdout().flush();
+        let stopper = server.stopper();
         tokio::select! {
             r = server.serve() => r.context("serving")?,
-            _ = tokio::signal::ctrl_c() => eprintln!("stopping"),
+            _ = stop_signal() => {
+                eprintln!("stopping");
+                stopper.stop().await;
+            }
         }
         Ok(Outcome::Ok)
     })
+}
+
+/// Ctrl-C or SIGTERM (what systemd and `kill` send).
+async fn stop_signal() {
+    #[cfg(unix)]
+    {
+        if let Ok(mut term) = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            tokio::select! {
+                _ = tokio::signal::ctrl_c() => {}
+                _ = term.recv() => {}
+            }
+            return;
+        }
+    }
+    let _ = tokio::signal::ctrl_c().await;
 }
 
 /// Arguments of `adviser loadtest`.

@@ -5,9 +5,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use layout::{Scenario, ScenarioError, parse_scenario};
+use layout::{Scenario, parse_scenario};
 use serde::Serialize;
-use synthesis::{Options, PHASES, SynthError, Synthesis, synthesize_timed};
+use synthesis::{Diagnosis, Options, PHASES, SynthError, Synthesis, synthesize_timed};
 
 use crate::outcome::Outcome;
 
@@ -170,23 +170,14 @@ fn source(args: &SynthArgs) -> Result<Option<(String, String)>> {
 /// a size limit is an error (exit 1), a mistake in the file bad input with
 /// its place.
 fn failed(e: SynthError, file: &str, src: &str) -> Result<Outcome> {
-    let err = match e {
-        SynthError::TooLarge(e) => return Err(anyhow::anyhow!("{file}: {e}")),
+    match e.diagnose() {
         // A size limit, not a mistake in the file: exit 1 like the game's.
-        SynthError::Dfa(e @ ltlf::DfaError::TooLarge { .. }) => {
-            return Err(anyhow::anyhow!("{file}: the task's {e}"));
+        Diagnosis::Limit(m) => Err(anyhow::anyhow!("{file}: {m}")),
+        Diagnosis::Mistake(err) => {
+            eprintln!("{}", err.render(file, src));
+            Ok(Outcome::BadInput)
         }
-        SynthError::Formula { error, offset } => ScenarioError::at(
-            offset + error.span.start..offset + error.span.end.max(error.span.start + 1),
-            format!("in the formula: {}", error.kind),
-        ),
-        other => match other.offset() {
-            Some(at) => ScenarioError::at(at..at + 1, other.to_string()),
-            None => ScenarioError::whole(other.to_string()),
-        },
-    };
-    eprintln!("{}", err.render(file, src));
-    Ok(Outcome::BadInput)
+    }
 }
 
 /// The report as JSON on stdout (`--json`), with each phase's time.

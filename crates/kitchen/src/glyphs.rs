@@ -12,6 +12,8 @@
 //! assert!(matches!(cross[0], Shape::Line { colour, .. } if colour == glyphs::RED));
 //! ```
 
+use std::fmt::Write as _;
+
 /// A colour, red, green, blue and alpha from 0 to 1.
 pub type Colour = [f32; 4];
 
@@ -142,6 +144,78 @@ pub fn wait() -> Vec<Shape> {
     ]
 }
 
+/// An ingredient's picture as a whole SVG element, `px` pixels square.
+pub fn ingredient_svg(name: &str, px: u32) -> String {
+    let mut out = format!("<svg viewBox=\"-0.5 -0.5 1 1\" width=\"{px}\" height=\"{px}\" role=\"img\" aria-label=\"");
+    for c in name.chars().filter(|c| c.is_ascii_alphanumeric() || *c == '_' || *c == ' ') {
+        out.push(c);
+    }
+    out.push_str("\">");
+    for s in ingredient(name) {
+        svg_shape(&mut out, &s, 0.0);
+    }
+    out.push_str("</svg>");
+    out
+}
+
+/// A number for SVG: at most three decimals, no trailing zeros.
+pub fn svg_number(x: f32) -> String {
+    let s = format!("{:.3}", x);
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.into() }
+}
+
+fn rgb(c: Colour) -> String {
+    let b = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+    format!("#{:02x}{:02x}{:02x}", b(c[0]), b(c[1]), b(c[2]))
+}
+
+/// One shape as SVG, in cell units, shifted `dx` cells to the right (the
+/// study server's comprehension check and the studio draw the game's
+/// pictures so).
+pub fn svg_shape(out: &mut String, s: &Shape, dx: f32) {
+    let p = |q: [f32; 2]| (svg_number(q[0] + dx), svg_number(q[1]));
+    let _ = match *s {
+        Shape::Disc { at, r, colour } => {
+            let (x, y) = p(at);
+            write!(out, "<circle cx=\"{x}\" cy=\"{y}\" r=\"{}\" fill=\"{}\"/>", svg_number(r), rgb(colour))
+        }
+        Shape::Ring { at, r, thickness, colour } => {
+            let (x, y) = p(at);
+            write!(
+                out,
+                "<circle cx=\"{x}\" cy=\"{y}\" r=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"/>",
+                svg_number(r),
+                rgb(colour),
+                svg_number(thickness)
+            )
+        }
+        Shape::Rect { at, size, colour } => {
+            let (x, y) = p(at);
+            write!(
+                out,
+                "<rect x=\"{x}\" y=\"{y}\" width=\"{}\" height=\"{}\" fill=\"{}\"/>",
+                svg_number(size[0]),
+                svg_number(size[1]),
+                rgb(colour)
+            )
+        }
+        Shape::Line { from, to, thickness, colour } => {
+            let ((x1, y1), (x2, y2)) = (p(from), p(to));
+            write!(
+                out,
+                "<line x1=\"{x1}\" y1=\"{y1}\" x2=\"{x2}\" y2=\"{y2}\" stroke=\"{}\" stroke-width=\"{}\"/>",
+                rgb(colour),
+                svg_number(thickness)
+            )
+        }
+        Shape::Triangle { corners, colour } => {
+            let pts: Vec<String> = corners.iter().map(|&c| p(c)).map(|(x, y)| format!("{x},{y}")).collect();
+            write!(out, "<polygon points=\"{}\" fill=\"{}\"/>", pts.join(" "), rgb(colour))
+        }
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -154,6 +228,16 @@ mod tests {
             let Shape::Triangle { corners, .. } = shapes[1] else { panic!("a head") };
             assert!((corners[0][0] - dir[0] * 0.45).abs() < 1e-6 && (corners[0][1] - dir[1] * 0.45).abs() < 1e-6);
         }
+    }
+
+    #[test]
+    fn svg_numbers_are_short_and_an_ingredient_is_a_whole_svg() {
+        let n = svg_number;
+        assert_eq!([n(0.5), n(-0.25), n(1.0), n(-0.0001), n(0.123456)], ["0.5", "-0.25", "1", "0", "0.123"]);
+        let svg = ingredient_svg("tomato\"<x>", 28);
+        assert!(svg.starts_with("<svg viewBox=\"-0.5 -0.5 1 1\" width=\"28\""), "{svg}");
+        assert!(svg.contains("aria-label=\"tomatox\""), "nothing but letters in the label: {svg}");
+        assert!(svg.contains("<circle cx=\"0\" cy=\"0\" r=\"0.36\"") && svg.ends_with("</svg>"), "{svg}");
     }
 
     #[test]

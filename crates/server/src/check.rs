@@ -3,7 +3,6 @@
 //! SVG from `kitchen::glyphs`, options in a per-session order), and the
 //! grading of each try (`GET`/`POST /api/sessions/{key}/check`).
 
-use std::fmt::Write as _;
 use std::sync::Arc;
 
 use axum::Json;
@@ -44,62 +43,6 @@ pub(crate) fn check_pending(state: &AppState, row: &SessionRow) -> bool {
         && row.check.as_ref().is_none_or(|c| c.passed != Some(true))
 }
 
-/// A number for SVG: at most three decimals, no trailing zeros.
-fn num(x: f32) -> String {
-    let s = format!("{:.3}", x);
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.into() }
-}
-
-fn rgb(c: glyphs::Colour) -> String {
-    let b = |v: f32| (v.clamp(0.0, 1.0) * 255.0).round() as u8;
-    format!("#{:02x}{:02x}{:02x}", b(c[0]), b(c[1]), b(c[2]))
-}
-
-/// One shape as SVG, in cell units, shifted `dx` cells to the right.
-fn shape_svg(out: &mut String, s: &Shape, dx: f32) {
-    let p = |q: [f32; 2]| (num(q[0] + dx), num(q[1]));
-    let _ = match *s {
-        Shape::Disc { at, r, colour } => {
-            let (x, y) = p(at);
-            write!(out, "<circle cx=\"{x}\" cy=\"{y}\" r=\"{}\" fill=\"{}\"/>", num(r), rgb(colour))
-        }
-        Shape::Ring { at, r, thickness, colour } => {
-            let (x, y) = p(at);
-            write!(
-                out,
-                "<circle cx=\"{x}\" cy=\"{y}\" r=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\"/>",
-                num(r),
-                rgb(colour),
-                num(thickness)
-            )
-        }
-        Shape::Rect { at, size, colour } => {
-            let (x, y) = p(at);
-            write!(
-                out,
-                "<rect x=\"{x}\" y=\"{y}\" width=\"{}\" height=\"{}\" fill=\"{}\"/>",
-                num(size[0]),
-                num(size[1]),
-                rgb(colour)
-            )
-        }
-        Shape::Line { from, to, thickness, colour } => {
-            let ((x1, y1), (x2, y2)) = (p(from), p(to));
-            write!(
-                out,
-                "<line x1=\"{x1}\" y1=\"{y1}\" x2=\"{x2}\" y2=\"{y2}\" stroke=\"{}\" stroke-width=\"{}\"/>",
-                rgb(colour),
-                num(thickness)
-            )
-        }
-        Shape::Triangle { corners, colour } => {
-            let pts: Vec<String> = corners.iter().map(|&c| p(c)).map(|(x, y)| format!("{x},{y}")).collect();
-            write!(out, "<polygon points=\"{}\" fill=\"{}\"/>", pts.join(" "), rgb(colour))
-        }
-    };
-}
-
 fn shapes_of(g: &Glyph) -> Vec<Shape> {
     match g {
         Glyph::Person => glyphs::person(glyphs::INK),
@@ -124,13 +67,13 @@ pub fn picture_svg(picture: &[Glyph], label: &str) -> String {
     let n = picture.len().max(1) as f32;
     let mut out = format!(
         "<svg class=\"glyphs\" viewBox=\"-0.5 -0.5 {} 1\" width=\"{}\" height=\"48\" role=\"img\" aria-label=\"{}\">",
-        num(n),
+        glyphs::svg_number(n),
         (48.0 * n) as u32,
         escape(label)
     );
     for (i, g) in picture.iter().enumerate() {
         for s in shapes_of(g) {
-            shape_svg(&mut out, &s, i as f32);
+            glyphs::svg_shape(&mut out, &s, i as f32);
         }
     }
     out.push_str("</svg>");
@@ -335,7 +278,6 @@ mod tests {
 
     #[test]
     fn numbers_are_short_and_pictures_are_svg_of_every_glyph() {
-        assert_eq!([num(0.5), num(-0.25), num(1.0), num(-0.0001), num(0.123456)], ["0.5", "-0.25", "1", "0", "0.123"]);
         let svg = picture_svg(&[Glyph::Person, Glyph::Cross, Glyph::Ingredient("tomato".into())], "x < y");
         assert!(svg.starts_with("<svg class=\"glyphs\" viewBox=\"-0.5 -0.5 3 1\" width=\"144\""), "{svg}");
         assert!(svg.contains("aria-label=\"x &lt; y\""), "{svg}");

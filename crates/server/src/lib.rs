@@ -38,6 +38,7 @@ pub mod ratelimit;
 pub mod rooms;
 pub mod routes;
 mod start;
+pub mod studio;
 pub mod token;
 
 use std::net::SocketAddr;
@@ -101,6 +102,22 @@ impl Config {
     }
 }
 
+/// Stops a serving server's rooms in order: on a shared database their
+/// leases are given up first, so that the other instances take them at
+/// once instead of after the lease runs out; then the rooms' tasks and the
+/// lobby end (stored rounds stay as they are).
+pub struct Stopper(Arc<AppState>);
+
+impl Stopper {
+    /// Stop the rooms (the caller then ends the process).
+    pub async fn stop(&self) {
+        if let Some(r) = &self.0.rooms {
+            r.release_all().await;
+        }
+        self.0.stopping.send_replace(true);
+    }
+}
+
 /// A bound server, not yet serving.
 pub struct Server {
     /// The address it listens on.
@@ -149,6 +166,7 @@ impl Server {
                 options: rooms::room_options(study.duration_s, study.default_language()),
                 stopping: stopping.subscribe(),
                 room_failed: study.outcomes.get(&study::outcome::Outcome::RoomFailed).cloned(),
+                instance: store.shared().then(|| study::ids::random_hex(8)),
             }))),
             _ => None,
         };
@@ -220,6 +238,11 @@ impl Server {
         out
     }
 
+    /// What stops this server from outside [`Server::serve`] (a signal).
+    pub fn stopper(&self) -> Stopper {
+        Stopper(Arc::clone(&self.state))
+    }
+
     /// Serve until the process ends.
     pub async fn serve(self) -> std::io::Result<()> {
         if self.state.rooms.is_some() {
@@ -233,6 +256,8 @@ impl Server {
                     Ok(n) => tracing::info!("resumed {n} room(s) from their stored logs"),
                     Err(e) => tracing::error!("cannot resume the stored rooms: {e}"),
                 }
+                // On a shared database: leases, take-overs and the relay between instances.
+                tokio::spawn(rooms::shared::run_leases(Arc::clone(&r), st.stopping.subscribe()));
                 let mut stop = st.stopping.subscribe();
                 tokio::select! {
                     _ = rooms::run_lobby(r) => {}

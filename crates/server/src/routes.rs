@@ -15,7 +15,7 @@ use crate::api::{
 };
 use crate::app::AppState;
 use crate::error::{AppError, ErrorCode};
-use crate::{dashboard, export, export_rooms, files, pages};
+use crate::{dashboard, export, export_rooms, files, pages, studio};
 
 async fn api_not_found() -> AppError {
     AppError::new(ErrorCode::NotFound, "no such API route")
@@ -112,6 +112,10 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/researcher", get(researcher))
         .route("/researcher.js", get(researcher_js))
         .route("/tables/{file}", get(files::tables))
+        .route("/studio", get(|| async { axum::response::Redirect::permanent("studio/") }))
+        .route("/studio/", get(studio::files))
+        .route("/studio/login", post(studio::login))
+        .route("/studio/{*rest}", get(studio::files))
         .fallback_service(static_files)
         .layer(header_layer(header::CACHE_CONTROL, "no-store"))
         .layer(header_layer(header::CONTENT_SECURITY_POLICY, PAGE_CSP))

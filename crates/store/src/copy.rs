@@ -1,6 +1,6 @@
 //! Copying a study store to another (`adviser migrate`) and to a portable
 //! SQLite file (the `study.sqlite` export of a PostgreSQL store), checked by
-//! counts and a hash of every log on both sides.
+//! counts and a hash of every session's and every room's log on both sides.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 use super::error::StoreError;
 use super::handle::{Snapshot, Store};
 use super::sqlite;
-use study::rows::{DeclineRow, SessionRow};
+use study::rows::{DeclineRow, RoomRow, SessionRow};
 
 /// What a copy did, per study.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
@@ -42,6 +42,12 @@ pub struct StudyCopy {
     pub declines: u64,
     /// Declined consents copied (the others the destination had already).
     pub declines_copied: u64,
+    /// Rooms in the source (studies with several humans per game).
+    pub rooms: u64,
+    /// Rooms copied (the others the destination had already, identical).
+    pub rooms_copied: u64,
+    /// SHA-256 over every room's key, row, seats and log, in key order (equal on both sides).
+    pub rooms_hash: String,
 }
 
 /// What one side holds of a study: per session key, its row's content and
@@ -50,13 +56,34 @@ pub struct StudyCopy {
 struct Digests {
     sessions: BTreeMap<String, [u8; 32]>,
     lines: u64,
+    rooms: BTreeMap<String, [u8; 32]>,
+}
+
+/// A room's digest: every stored column but the row id, its seats, then each line.
+fn room_digest(row: &RoomRow, lines: &[String]) -> [u8; 32] {
+    log_digest(&RoomRow { id: 0, ..row.clone() }, lines)
+}
+
+/// Every room of `study` with its log, in creation order.
+fn each_room(snap: &Snapshot<'_>, study: &str) -> Result<Vec<(RoomRow, Vec<String>)>, StoreError> {
+    snap.rooms(study)?
+        .into_iter()
+        .map(|r| {
+            let lines = snap.room_lines(r.id)?;
+            Ok((r, lines))
+        })
+        .collect()
 }
 
 /// A session's digest: every stored column but the row id, then each line.
 fn digest(row: &SessionRow, lines: &[String]) -> [u8; 32] {
+    log_digest(&SessionRow { id: 0, ..row.clone() }, lines)
+}
+
+/// SHA-256 of a row's every field (its `Debug` form) and then each line, length first.
+fn log_digest(row: &impl std::fmt::Debug, lines: &[String]) -> [u8; 32] {
     let mut h = Sha256::new();
-    let r = SessionRow { id: 0, ..row.clone() };
-    h.update(format!("{r:?}").as_bytes());
+    h.update(format!("{row:?}").as_bytes());
     for l in lines {
         h.update((l.len() as u64).to_le_bytes());
         h.update(l.as_bytes());
@@ -91,52 +118,74 @@ fn study_digests(snap: &Snapshot<'_>) -> Result<BTreeMap<String, Digests>, Store
             d.sessions.insert(row.session.clone(), digest(&row, &lines));
             Ok(true)
         })?;
+        for (row, lines) in each_room(snap, &study)? {
+            d.rooms.insert(row.room.clone(), room_digest(&row, &lines));
+        }
         out.insert(study, d);
     }
     Ok(out)
 }
 
-fn combined(d: &Digests) -> String {
+fn combined(digests: &BTreeMap<String, [u8; 32]>) -> String {
     let mut h = Sha256::new();
-    for (k, v) in &d.sessions {
+    for (k, v) in digests {
         h.update(k.as_bytes());
         h.update(v);
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Copy every study, session, log line and metadata value of `from` into
-/// `to`, then read both back and compare counts and per-session hashes. A
-/// session already in `to` is not copied again (so a copy that stopped can
-/// be run again), but must be identical. Any difference is an error naming
-/// the session.
+/// Copy every study, session, log line, room (its seats and log) and
+/// metadata value of `from` into `to`, then read both back and compare
+/// counts and per-session and per-room hashes. A session or room already in
+/// `to` is not copied again (so a copy that stopped can be run again), but
+/// must be identical. Any difference is an error naming the session or room.
 pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreError> {
     let mut report = CopyReport::default();
     // The source is read in one snapshot on a blocking thread; sessions
     // cross to the async side through a small channel.
-    let (tx, mut rx) = tokio::sync::mpsc::channel::<(SessionRow, Vec<String>)>(64);
+    let (tx, mut rx) = tokio::sync::mpsc::channel::<Item>(64);
     let reader = from.snapshot(move |snap| {
-        no_rooms(snap)?;
         let meta = snap.meta()?;
         let mut declines = Vec::new();
-        for study in snap.studies()? {
-            each_log(snap, &study, |row, lines| Ok(tx.blocking_send((row, lines)).is_ok()))?;
-            declines.extend(snap.declines(&study)?);
+        let studies = snap.studies()?;
+        for study in &studies {
+            each_log(snap, study, |row, lines| Ok(tx.blocking_send(Item::Session(Box::new(row), lines)).is_ok()))?;
+            declines.extend(snap.declines(study)?);
+        }
+        // Rooms after every session: their seats name sessions.
+        for study in &studies {
+            for (row, lines) in each_room(snap, study)? {
+                if tx.blocking_send(Item::Room(row, lines)).is_err() {
+                    break;
+                }
+            }
         }
         Ok((meta, declines))
     });
     let writer = async {
         let mut copied: BTreeMap<String, (u64, u64)> = BTreeMap::new();
-        while let Some((row, lines)) = rx.recv().await {
-            let study = row.study.clone();
-            let ok = to.import(row, lines).await?;
-            let e = copied.entry(study).or_default();
-            if ok { e.0 += 1 } else { e.1 += 1 }
+        let mut rooms_copied: BTreeMap<String, u64> = BTreeMap::new();
+        while let Some(item) = rx.recv().await {
+            match item {
+                Item::Session(row, lines) => {
+                    let study = row.study.clone();
+                    let ok = to.import(*row, lines).await?;
+                    let e = copied.entry(study).or_default();
+                    if ok { e.0 += 1 } else { e.1 += 1 }
+                }
+                Item::Room(row, lines) => {
+                    let study = row.study.clone();
+                    if to.import_room(row, lines).await? {
+                        *rooms_copied.entry(study).or_default() += 1;
+                    }
+                }
+            }
         }
-        Ok::<_, StoreError>(copied)
+        Ok::<_, StoreError>((copied, rooms_copied))
     };
     let (read, copied) = tokio::join!(reader, writer);
-    let ((meta, declines), copied) = (read?, copied?);
+    let ((meta, declines), (copied, rooms_copied)) = (read?, copied?);
     let mut declines_copied: BTreeMap<String, u64> = BTreeMap::new();
     let mut declines_seen: BTreeMap<String, u64> = BTreeMap::new();
     let mut present: BTreeMap<String, Vec<DeclineRow>> = BTreeMap::new();
@@ -165,19 +214,8 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
         let Some(o) = dst.get(study) else {
             return Err(StoreError::Corrupt(format!("study `{study}` is missing from the copy")));
         };
-        for (key, h) in &d.sessions {
-            match o.sessions.get(key) {
-                None => {
-                    return Err(StoreError::Corrupt(format!("session {key} of `{study}` is missing from the copy")));
-                }
-                Some(g) if g != h => {
-                    return Err(StoreError::Corrupt(format!(
-                        "session {key} of `{study}` differs between the source and the copy (row or log)"
-                    )));
-                }
-                Some(_) => {}
-            }
-        }
+        same_in_copy(study, "session", &d.sessions, &o.sessions, "row or log")?;
+        same_in_copy(study, "room", &d.rooms, &o.rooms, "row, seats or log")?;
         let (c, p) = copied.get(study).copied().unwrap_or_default();
         let declines = declines_seen.get(study).copied().unwrap_or(0);
         let held = to.declines(study).await?.len() as u64;
@@ -193,33 +231,49 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
                 lines: d.lines,
                 copied: c,
                 present: p,
-                hash: combined(d),
+                hash: combined(&d.sessions),
                 declines,
                 declines_copied: declines_copied.get(study).copied().unwrap_or(0),
+                rooms: d.rooms.len() as u64,
+                rooms_copied: rooms_copied.get(study).copied().unwrap_or(0),
+                rooms_hash: combined(&d.rooms),
             },
         );
     }
     Ok(report)
 }
 
-/// Rooms (studies with several humans) are not copied yet: a copy without
-/// them would lose rounds, so it is refused.
-fn no_rooms(snap: &Snapshot<'_>) -> Result<(), StoreError> {
-    for study in snap.studies()? {
-        if !snap.rooms(&study)?.is_empty() {
-            return Err(StoreError::Corrupt(format!(
-                "study `{study}` has rooms (several humans per game), which this build cannot copy yet; \
-                 export them instead (rooms.csv, room logs)"
-            )));
+/// Every one of `src`'s digests (of a `what`, by key) is in `dst`, equal.
+fn same_in_copy(
+    study: &str,
+    what: &str,
+    src: &BTreeMap<String, [u8; 32]>,
+    dst: &BTreeMap<String, [u8; 32]>,
+    parts: &str,
+) -> Result<(), StoreError> {
+    for (key, h) in src {
+        match dst.get(key) {
+            None => return Err(StoreError::Corrupt(format!("{what} {key} of `{study}` is missing from the copy"))),
+            Some(g) if g != h => {
+                return Err(StoreError::Corrupt(format!(
+                    "{what} {key} of `{study}` differs between the source and the copy ({parts})"
+                )));
+            }
+            Some(_) => {}
         }
     }
     Ok(())
 }
 
+/// What crosses from the source's snapshot to the destination's writer.
+enum Item {
+    Session(Box<SessionRow>, Vec<String>),
+    Room(RoomRow, Vec<String>),
+}
+
 /// Write everything `snap` holds into a new SQLite file at `dest` (one
 /// transaction), leaving out `secret.` metadata.
 pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(), StoreError> {
-    no_rooms(snap)?;
     let mut conn = sqlite::new_copy(dest)?;
     let tx = conn.transaction()?;
     for (k, v) in snap.meta()? {
@@ -231,6 +285,11 @@ pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(),
         each_log(snap, &study, |row, lines| sqlite::import(&tx, &row, &lines).map(|_| true))?;
         for d in snap.declines(&study)? {
             sqlite::import_decline(&tx, &d)?;
+        }
+    }
+    for study in snap.studies()? {
+        for (row, lines) in each_room(snap, &study)? {
+            sqlite::import_room(&tx, &row, &lines)?;
         }
     }
     tx.commit()?;

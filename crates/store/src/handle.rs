@@ -147,6 +147,15 @@ impl Store {
         matches!(self, Store::Postgres(_))
     }
 
+    /// The PostgreSQL store, where several instances share the database:
+    /// its lobby, rooms' leases and the channel between instances.
+    pub fn coordination(&self) -> Option<&PgStore> {
+        match self {
+            Store::Sqlite(_) => None,
+            Store::Postgres(p) => Some(p),
+        }
+    }
+
     /// Open `db` to read and check it without changing it (`adviser
     /// verify`): an SQLite file is checked by SQLite and copied into
     /// `scratch` through SQLite's backup (the copy is what is opened, at
@@ -293,6 +302,12 @@ impl Store {
     /// its key or participant is there already).
     pub async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
         via_writer!(self, import(row, lines))
+    }
+
+    /// Insert a stored room as it is, with its seats and log (`adviser
+    /// migrate`; its sessions first); `false` if the room key is there already.
+    pub async fn import_room(&self, row: RoomRow, lines: Vec<String>) -> Result<bool, StoreError> {
+        via_writer!(self, import_room(row, lines))
     }
 
     /// Create a room of matched participants (`None` seats: simulated);

@@ -10,7 +10,8 @@ use tokio::sync::{mpsc, oneshot};
 use super::error::StoreError;
 use study::outcome::Outcome;
 use study::rows::{
-    Append, Appended, CheckRecord, Created, DeclineRow, NewRoom, NewSession, RoomAppend, RoomCreated, SessionRow,
+    Append, Appended, CheckRecord, Created, DeclineRow, NewRoom, NewSession, RoomAppend, RoomCreated, RoomRow,
+    SessionRow,
 };
 
 /// A request of type `R` and its answer of type `A`: filled by the backend
@@ -95,6 +96,13 @@ pub(super) struct Import {
     pub(super) lines: Vec<String>,
 }
 
+/// A whole room copied from another store (`adviser migrate`): its row,
+/// seats and log; its participants' sessions are copied first.
+pub(super) struct ImportRoom {
+    pub(super) row: RoomRow,
+    pub(super) lines: Vec<String>,
+}
+
 /// A room whose stored log does not replay: marked failed with `reason`,
 /// its participants' open sessions ended as `room-failed` with `code`.
 pub(super) struct FailRoom {
@@ -122,6 +130,8 @@ pub(super) enum Job {
     DeletePilot(Ask<DeletePilot, Vec<String>>),
     SetMeta(Ask<SetMeta, bool>),
     Import(Box<Ask<Import, bool>>),
+    /// `false`: the room key is there already.
+    ImportRoom(Box<Ask<ImportRoom, bool>>),
     CreateRoom(Box<Ask<NewRoom, RoomCreated>>),
     AppendRoom(Ask<RoomAppend, Appended>),
     Check(Box<Ask<SaveCheck, bool>>),
@@ -146,6 +156,7 @@ impl Job {
             Job::DeletePilot(a) => a.send(committed),
             Job::SetMeta(a) => a.send(committed),
             Job::Import(a) => (*a).send(committed),
+            Job::ImportRoom(a) => (*a).send(committed),
             Job::CreateRoom(a) => (*a).send(committed),
             Job::AppendRoom(a) => a.send(committed),
             Job::Check(a) => (*a).send(committed),
@@ -263,5 +274,9 @@ impl Writer {
 
     pub(super) async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
         self.send(Import { row, lines }, |a| Job::Import(Box::new(a))).await
+    }
+
+    pub(super) async fn import_room(&self, row: RoomRow, lines: Vec<String>) -> Result<bool, StoreError> {
+        self.send(ImportRoom { row, lines }, |a| Job::ImportRoom(Box::new(a))).await
     }
 }

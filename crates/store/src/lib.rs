@@ -34,13 +34,14 @@ pub use self::copy::{CopyReport, copy_store};
 pub use self::database::{Database, redact};
 pub use self::error::StoreError;
 pub use self::handle::{Snapshot, Store};
-pub use self::postgres::PgStore;
 #[cfg(feature = "testing")]
 pub use self::postgres::scratch_database;
+pub use self::postgres::{Listener, Notifier, PgStore};
 pub use self::sqlite::SqliteStore;
 pub use study::rows::{
-    Append, Appended, CheckRecord, ConditionCounts, Created, DeclineRow, Durability, LineRef, NewRoom, NewSession,
-    Progress, RoomAppend, RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, SessionStatus, StageTimes,
+    Append, Appended, CheckRecord, Claim, ConditionCounts, Created, DeclineRow, Durability, LineRef, LobbyEntry,
+    NewRoom, NewSession, Progress, RoomAppend, RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, SessionStatus,
+    StageTimes,
 };
 
 #[cfg(test)]

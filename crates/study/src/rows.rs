@@ -369,6 +369,40 @@ pub struct RoomAppend {
     pub seats: Vec<(String, Progress)>,
     /// Now (Unix ms).
     pub now_ms: i64,
+    /// The instance that runs the room, on a shared database: the append
+    /// holds only while the room's lease names it (a runner whose lease
+    /// another instance took stores nothing more). `None`: one instance.
+    pub runner: Option<String>,
+}
+
+/// A participant waiting in a study's lobby, as every instance on a shared
+/// database sees it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LobbyEntry {
+    /// The session key.
+    pub session: String,
+    /// The participant's id.
+    pub participant_id: String,
+    /// A pilot (matched only with pilots of the same forced condition).
+    pub pilot: bool,
+    /// The pilot link's condition.
+    pub forced: Option<Condition>,
+    /// When it first arrived in the lobby (Unix ms; kept across reconnects).
+    pub since_ms: i64,
+}
+
+/// What taking a room's lease found.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Claim {
+    /// This instance runs the room now (its lease is this instance's until renewed).
+    Claimed(RoomRow),
+    /// Another instance holds a lease that has not run out.
+    Held {
+        /// That instance.
+        runner: String,
+    },
+    /// The room has ended or failed, or is unknown.
+    Closed,
 }
 
 /// What an append did.

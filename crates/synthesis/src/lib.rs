@@ -128,6 +128,34 @@ impl SynthError {
             _ => None,
         }
     }
+
+    /// How the failure is told, by `adviser synth` and the studio alike: a
+    /// mistake in the scenario file at its place (the formula's own span
+    /// for a formula that does not parse), or a size limit of the machine
+    /// (not a mistake in the file).
+    pub fn diagnose(&self) -> Diagnosis {
+        match self {
+            SynthError::TooLarge(e) => Diagnosis::Limit(e.to_string()),
+            SynthError::Dfa(e @ DfaError::TooLarge { .. }) => Diagnosis::Limit(format!("the task's {e}")),
+            SynthError::Formula { error, offset } => Diagnosis::Mistake(layout::ScenarioError::at(
+                offset + error.span.start..offset + error.span.end.max(error.span.start + 1),
+                format!("in the formula: {}", error.kind),
+            )),
+            other => Diagnosis::Mistake(match other.offset() {
+                Some(at) => layout::ScenarioError::at(at..at + 1, other.to_string()),
+                None => layout::ScenarioError::whole(other.to_string()),
+            }),
+        }
+    }
+}
+
+/// A failed synthesis as it is told ([`SynthError::diagnose`]).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Diagnosis {
+    /// A mistake in the scenario, at a place in its source (`FILE:LINE:COL`).
+    Mistake(layout::ScenarioError),
+    /// A size limit (the game or the automaton outgrew it).
+    Limit(String),
 }
 
 /// Synthesis options.

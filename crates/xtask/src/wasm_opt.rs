@@ -11,8 +11,17 @@ use wasmparser::{ExternalKind, Parser, Payload, RefType, TypeRef};
 /// Shrink the wasm with Binaryen's `wasm-opt -Oz` where it is installed
 /// (Debian's `binaryen`); without it, copy it as it is.
 pub fn optimise_wasm(from: &Path, to: &Path) -> Result<()> {
+    optimise(from, to, "-Oz")
+}
+
+/// The studio's wasm: `wasm-opt -O3` (for speed; it is not the participant's).
+pub fn optimise_studio(from: &Path, to: &Path) -> Result<()> {
+    optimise(from, to, "-O3")
+}
+
+fn optimise(from: &Path, to: &Path, level: &str) -> Result<()> {
     let status = Command::new("wasm-opt")
-        .args(["-Oz", "--enable-bulk-memory", "--enable-sign-ext", "--enable-mutable-globals"])
+        .args([level, "--enable-bulk-memory", "--enable-sign-ext", "--enable-mutable-globals"])
         .args(["--enable-nontrapping-float-to-int", "--enable-reference-types", "--enable-multivalue"])
         .arg(from)
         .arg("-o")
@@ -28,7 +37,7 @@ pub fn optimise_wasm(from: &Path, to: &Path) -> Result<()> {
                         println!("wasm-opt: {fixed} table export(s) pointed at the wrong table; fixed");
                     }
                     std::fs::write(to, &optimised)?;
-                    println!("wasm-opt -Oz: {} -> {} bytes", original.len(), optimised.len());
+                    println!("wasm-opt {level}: {} -> {} bytes", original.len(), optimised.len());
                 }
                 Err(e) => {
                     println!("wasm-opt output unusable ({e}): the wasm is not size-optimised");

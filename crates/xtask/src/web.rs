@@ -8,7 +8,7 @@ use std::process::Command;
 use anyhow::{Context, Result, bail};
 
 use crate::cmd::{root, run, walk};
-use crate::wasm_opt::optimise_wasm;
+use crate::wasm_opt::{optimise_studio, optimise_wasm};
 
 /// Where miniquad's `gl.js` is (it ships inside the crate source).
 fn gl_js(root: &Path) -> Result<PathBuf> {
@@ -101,9 +101,14 @@ pub fn web() -> Result<PathBuf> {
     run(Command::new(env!("CARGO"))
         .args(["build", "-p", "game", "--target", "wasm32-unknown-unknown", "--profile", "wasm-release", "--locked"])
         .current_dir(&root))?;
+    run(Command::new(env!("CARGO"))
+        .args(["build", "-p", "studio", "--lib", "--target", "wasm32-unknown-unknown", "--profile", "wasm-studio"])
+        .arg("--locked")
+        .current_dir(&root))?;
     let wasm = root.join("target/wasm32-unknown-unknown/wasm-release/game.wasm");
+    let studio_wasm = root.join("target/wasm32-unknown-unknown/wasm-studio/studio.wasm");
     let out = root.join("target/web");
-    if fresh(&root, &wasm, &out) {
+    if fresh(&root, &[&wasm, &studio_wasm], &out) {
         println!("{} is up to date", out.display());
         return Ok(out);
     }
@@ -124,6 +129,7 @@ pub fn web() -> Result<PathBuf> {
     std::fs::write(out.join("game.js"), patch_glue(&js)?)?;
     optimise_wasm(&gen_dir.join("game_bg.wasm"), &out.join("game_bg.wasm"))?;
     std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
+    studio(&root, &studio_wasm, &gen_dir, &out.join("studio"))?;
     std::fs::copy(root.join("index.html"), out.join("index.html"))?;
     for page_script in ["flow.js", "outbox.js"] {
         std::fs::copy(root.join("web").join(page_script), out.join(page_script))?;
@@ -168,23 +174,46 @@ pub fn web() -> Result<PathBuf> {
             std::fs::write(PathBuf::from(name), data)?;
         }
     }
-    std::fs::write(out.join(".stamp"), stamp(&root, &wasm)?)?;
+    std::fs::write(out.join(".stamp"), stamp(&root, &[&wasm, &studio_wasm])?)?;
     println!("built {} ({total} bytes, {gz_total} gzipped, {br_total} with Brotli)", out.display());
     Ok(out)
 }
 
+/// The studio (`target/web/studio/`): its synthesis wasm through
+/// wasm-bindgen and wasm-opt, and its page. Nothing of it is loaded by the
+/// participant's page.
+fn studio(root: &Path, wasm: &Path, gen_dir: &Path, out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)?;
+    wasm_bindgen_cli_support::Bindgen::new()
+        .input_path(wasm)
+        .web(true)?
+        .out_name("studio_wasm")
+        .typescript(false)
+        .generate(gen_dir)
+        .context("wasm-bindgen (studio)")?;
+    std::fs::copy(gen_dir.join("studio_wasm.js"), out.join("studio_wasm.js"))?;
+    optimise_studio(&gen_dir.join("studio_wasm_bg.wasm"), &out.join("studio_wasm_bg.wasm"))?;
+    for f in walk(&root.join("web/studio"))? {
+        std::fs::copy(&f, out.join(f.file_name().context("a file name")?))?;
+    }
+    Ok(())
+}
+
 /// What `target/web` was built from: the wasm's size and time, the page
 /// files, the scenarios and this tool (any change rebuilds).
-fn stamp(root: &Path, wasm: &Path) -> Result<String> {
+fn stamp(root: &Path, wasms: &[&Path]) -> Result<String> {
     let mut s = String::new();
-    let meta = std::fs::metadata(wasm).with_context(|| format!("{}", wasm.display()))?;
-    s.push_str(&format!("wasm {} {:?}\n", meta.len(), meta.modified()?));
+    for wasm in wasms {
+        let meta = std::fs::metadata(wasm).with_context(|| format!("{}", wasm.display()))?;
+        s.push_str(&format!("wasm {} {} {:?}\n", wasm.display(), meta.len(), meta.modified()?));
+    }
     let opt =
         Command::new("wasm-opt").arg("--version").output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
     s.push_str(&format!("wasm-opt {}\n", opt.unwrap_or_default().trim()));
     let mut inputs =
         vec![root.join("index.html"), root.join("web/flow.js"), root.join("web/outbox.js"), std::env::current_exe()?];
     inputs.extend(walk(&root.join("assets/scenarios"))?);
+    inputs.extend(walk(&root.join("web/studio"))?);
     for p in inputs {
         let m = std::fs::metadata(&p).with_context(|| format!("{}", p.display()))?;
         s.push_str(&format!("{} {} {:?}\n", p.display(), m.len(), m.modified()?));
@@ -192,8 +221,8 @@ fn stamp(root: &Path, wasm: &Path) -> Result<String> {
     Ok(s)
 }
 
-fn fresh(root: &Path, wasm: &Path, out: &Path) -> bool {
-    match (stamp(root, wasm), std::fs::read_to_string(out.join(".stamp"))) {
+fn fresh(root: &Path, wasms: &[&Path], out: &Path) -> bool {
+    match (stamp(root, wasms), std::fs::read_to_string(out.join(".stamp"))) {
         (Ok(now), Ok(then)) => now == then,
         _ => false,
     }

@@ -32,6 +32,9 @@ pub struct RoomCtx {
     /// The study's `[outcomes.room-failed]`: the code a room's participants
     /// get when its stored log does not replay.
     pub room_failed: Option<study::Completion>,
+    /// This instance's id on a shared database (rooms' runner and lease,
+    /// the lobby's rows); `None` on SQLite, where one instance runs everything.
+    pub instance: Option<String>,
 }
 
 /// The options rooms run with: the study's session options, the nearest

@@ -25,6 +25,14 @@ use super::ctx::RoomCtx;
 /// Where a connection's frames go.
 pub type Outbox = mpsc::UnboundedSender<Arc<str>>;
 
+/// Who runs a room.
+pub(crate) enum Runner {
+    /// This instance: its task.
+    Here(mpsc::UnboundedSender<RoomMsg>),
+    /// Another instance (its id) holds the room's lease.
+    There(String),
+}
+
 /// What a room's task is told.
 pub enum RoomMsg {
     /// A connection for `seat` (a reload replaces the seat's older one).
@@ -61,6 +69,8 @@ pub enum RoomMsg {
         /// The seat the client named, if any.
         claimed: Option<u32>,
     },
+    /// Stop now (another instance holds the room's lease): nothing more is stored or sent.
+    Stop,
 }
 
 struct Seat {
@@ -327,6 +337,7 @@ impl Room {
 
     async fn handle(&mut self, m: RoomMsg) {
         match m {
+            RoomMsg::Stop => self.done = true,
             RoomMsg::Join { seat, conn, tx } => {
                 let s = &mut self.seats[seat as usize];
                 s.conn = Some((conn, tx));
@@ -518,6 +529,7 @@ impl Room {
                 ended,
                 seats: seats.clone(),
                 now_ms: now_ms(),
+                runner: self.ctx.instance.clone(),
             };
             match self.ctx.store.append_room(a).await {
                 Ok(Appended::Stored) => {
@@ -599,6 +611,11 @@ impl Room {
             );
         }
         self.done = true;
+    }
+
+    /// The room's row id.
+    pub fn rid(&self) -> i64 {
+        self.row.id
     }
 
     /// The room's condition.

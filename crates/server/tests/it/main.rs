@@ -15,5 +15,7 @@ mod outcomes;
 mod questionnaires;
 mod retries;
 mod rooms;
+mod shared_rooms;
 mod store;
+mod studio;
 mod support;

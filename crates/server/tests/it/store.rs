@@ -126,7 +126,7 @@ async fn a_waiting_participant_seen_again_keeps_counting_toward_the_cap(f: Fresh
     assert!(matches!(f.store.create_session(capped("next", later + 3)).await.unwrap(), Created::New(_)));
 }
 
-fn new_session(pid: &str, tie: u64) -> NewSession {
+pub fn new_session(pid: &str, tie: u64) -> NewSession {
     NewSession {
         session: study::ids::random_hex(16),
         study: "s".into(),
@@ -150,7 +150,7 @@ fn new_session(pid: &str, tie: u64) -> NewSession {
     }
 }
 
-async fn created(store: &Store, n: NewSession) -> store::SessionRow {
+pub async fn created(store: &Store, n: NewSession) -> store::SessionRow {
     match store.create_session(n).await.unwrap() {
         Created::New(r) => r,
         other => panic!("expected a new session, got {other:?}"),
@@ -775,7 +775,7 @@ async fn the_backends_agree_on_random_operation_sequences() {
     }
 }
 
-fn new_room(seats: &[Option<&str>], tie: u64) -> NewRoom {
+pub fn new_room(seats: &[Option<&str>], tie: u64) -> NewRoom {
     let key = study::ids::random_hex(16);
     NewRoom {
         room: key.clone(),
@@ -860,6 +860,7 @@ async fn room_rounds_append_only_where_the_room_is_and_update_each_seat(f: Fresh
         lines,
         ended,
         now_ms: 5_000 + from as i64,
+        runner: None,
     };
     assert_eq!(f.store.append_room(app(0, lines(0, 1, "h"), false)).await.unwrap(), Appended::Stored);
     assert_eq!(f.store.room(&r.room).await.unwrap().unwrap().status(), "playing");
@@ -888,11 +889,14 @@ async fn room_rounds_append_only_where_the_room_is_and_update_each_seat(f: Fresh
     let snap = f.store.snapshot(move |db| Ok((db.rooms("s")?, db.room_lines(r.id)?))).await.unwrap();
     assert_eq!(snap.0, vec![row]);
     assert_eq!(snap.1, held);
-    // A copy refuses rooms (it cannot copy them yet) rather than lose them.
+    // A copy holds the room whole: its row, seats and every line.
     let dir = tempfile::tempdir().unwrap();
     let to = Store::open(&Database::Sqlite(dir.path().join("copy.sqlite")), Durability::Full).await.unwrap();
-    let e = copy_store(&f.store, &to).await.unwrap_err().to_string();
-    assert!(e.contains("rooms"), "{e}");
+    let report = copy_store(&f.store, &to).await.unwrap();
+    assert_eq!((report.studies["s"].rooms, report.studies["s"].rooms_copied), (1, 1));
+    let copied = to.room(&r.room).await.unwrap().unwrap();
+    assert_eq!(to.room_lines(copied.id).await.unwrap(), held);
+    assert_eq!(copied.seats, snap.0[0].seats);
 }
 
 async fn a_withdrawn_room_participant_leaves_a_nameless_seat_and_pilot_rooms_go(f: Fresh) {
@@ -912,7 +916,15 @@ async fn a_withdrawn_room_participant_leaves_a_nameless_seat_and_pilot_rooms_go(
     let mut room = new_room(&[Some(&p), None], 1);
     room.pilot = true;
     let RoomCreated::New(pr) = f.store.create_room(room).await.unwrap() else { panic!() };
-    let app = RoomAppend { rid: pr.id, from: 0, lines: lines(0, 2, "p"), ended: false, seats: vec![], now_ms: 9 };
+    let app = RoomAppend {
+        rid: pr.id,
+        from: 0,
+        lines: lines(0, 2, "p"),
+        ended: false,
+        seats: vec![],
+        now_ms: 9,
+        runner: None,
+    };
     assert_eq!(f.store.append_room(app).await.unwrap(), Appended::Stored);
     assert_eq!(f.store.delete_pilot("s").await.unwrap(), vec![p]);
     assert_eq!(f.store.room(&pr.room).await.unwrap(), None);

@@ -15,6 +15,7 @@
 mod decode;
 mod rooms;
 mod schema;
+mod shared;
 mod writer;
 
 use std::sync::Arc;
@@ -28,6 +29,7 @@ use self::decode::{Param, condition, session_row, u32_of};
 #[cfg(feature = "testing")]
 pub use self::schema::scratch_database;
 use self::schema::{connect, migrate};
+pub use self::shared::{Listener, Notifier};
 use super::jobs::Writer;
 use crate::columns::{Cells, SESSION_COLUMNS};
 use crate::error::StoreError;
@@ -42,6 +44,8 @@ pub struct PgStore {
     pub(super) writer: Writer,
     pool: Pool,
     describe: Arc<str>,
+    /// For the connections of their own that notifications need.
+    config: Arc<tokio_postgres::Config>,
 }
 
 /// A consistent read-only view: a `REPEATABLE READ READ ONLY` transaction,
@@ -210,8 +214,8 @@ impl PgStore {
             Manager::from_config(config.clone(), NoTls, ManagerConfig { recycling_method: RecyclingMethod::Fast });
         let pool = Pool::builder(mgr).max_size(POOL_SIZE).build().map_err(|e| StoreError::Pool(e.to_string()))?;
         let (writer, rx) = Writer::new();
-        tokio::spawn(writer::run_writer(config, sync, rx));
-        Ok(PgStore { writer, pool, describe })
+        tokio::spawn(writer::run_writer(config.clone(), sync, rx));
+        Ok(PgStore { writer, pool, describe, config: Arc::new(config) })
     }
 
     /// The address, without its password.

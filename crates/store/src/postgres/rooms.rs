@@ -2,7 +2,8 @@
 //! (`sqlite_rooms`). A room's condition is chosen under a per-study
 //! advisory lock held to the end of its transaction, so rooms that
 //! instances create at once are balanced on every instance's rooms; an
-//! append moves the room row on only where it holds the batch's first line.
+//! append moves the room row on only where it holds the batch's first line
+//! and, on a shared database, only while the room's lease names its runner.
 
 use tokio_postgres::GenericClient;
 
@@ -119,11 +120,14 @@ pub(super) async fn append_room(c: &impl GenericClient, a: &RoomAppend) -> Resul
     let changed = c
         .execute(
             "UPDATE rooms SET stored = $2, started_ms = COALESCE(started_ms, CASE WHEN $3 = 0 THEN $4::BIGINT END), \
-             ended_ms = CASE WHEN $5 THEN COALESCE(ended_ms, $4) ELSE ended_ms END WHERE id = $1 AND stored = $3",
-            &[&a.rid, &to, &from, &a.now_ms, &a.ended],
+             ended_ms = CASE WHEN $5 THEN COALESCE(ended_ms, $4) ELSE ended_ms END \
+             WHERE id = $1 AND stored = $3 AND ($6::TEXT IS NULL OR runner = $6)",
+            &[&a.rid, &to, &from, &a.now_ms, &a.ended, &a.runner],
         )
         .await?;
     if changed == 0 {
+        // Moved on by another writer, or another instance took the lease:
+        // either way this writer's lines are not the room's.
         let stored = c.query_opt("SELECT stored FROM rooms WHERE id = $1", &[&a.rid]).await?;
         return Ok(match stored {
             Some(r) => Appended::Moved { stored: u32_of(r.try_get(0)?) },
@@ -164,4 +168,48 @@ pub(super) async fn append_room(c: &impl GenericClient, a: &RoomAppend) -> Resul
         .await?;
     }
     Ok(Appended::Stored)
+}
+
+/// Insert a stored room as it is (a copy from another store): its row but
+/// the row id (and no runner), its seats and its log. `false` if the room
+/// key is there already.
+pub(super) async fn import_room(c: &impl GenericClient, row: &RoomRow, lines: &[String]) -> Result<bool, StoreError> {
+    if c.query_opt("SELECT 1 FROM rooms WHERE room = $1", &[&row.room]).await?.is_some() {
+        return Ok(false);
+    }
+    let (humans, stored) = (row.humans as i32, row.stored as i32);
+    let rid: i64 = c
+        .query_one(
+            "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored, \
+             failed) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) RETURNING id",
+            &[
+                &row.room,
+                &row.study,
+                &row.condition.name(),
+                &(row.seed as i64),
+                &humans,
+                &row.pilot,
+                &row.created_ms,
+                &row.started_ms,
+                &row.ended_ms,
+                &stored,
+                &row.failed,
+            ],
+        )
+        .await?
+        .try_get(0)?;
+    for s in &row.seats {
+        c.execute(
+            "INSERT INTO room_seats (rid, seat, session, participant_id) VALUES ($1, $2, $3, $4)",
+            &[&rid, &(s.seat as i32), &s.session, &s.participant_id],
+        )
+        .await?;
+    }
+    let ns: Vec<i32> = (0..lines.len() as i32).collect();
+    c.execute(
+        "INSERT INTO room_lines (rid, n, text) SELECT $1, * FROM unnest($2::INTEGER[], $3::TEXT[])",
+        &[&rid, &ns, &lines],
+    )
+    .await?;
+    Ok(true)
 }

@@ -20,7 +20,7 @@ use crate::jobs::{Ask, Job};
 use study::rows::{Append, Appended, Created, Durability, NewSession, SessionRow};
 
 /// A per-study advisory lock key: the first 8 bytes of the study id's SHA-256.
-fn study_lock(study: &str) -> i64 {
+pub(super) fn study_lock(study: &str) -> i64 {
     use sha2::Digest;
     let d = sha2::Sha256::digest(study.as_bytes());
     i64::from_le_bytes(d[..8].try_into().expect("8 bytes"))
@@ -251,6 +251,10 @@ async fn exec(tx: &Transaction<'_>, st: &Stmts, job: &mut Job) -> Result<(), Sto
         }
         Job::Import(a) => {
             let done = import(tx, &a.req.row, &a.req.lines).await?;
+            a.set(done);
+        }
+        Job::ImportRoom(a) => {
+            let done = super::rooms::import_room(tx, &a.req.row, &a.req.lines).await?;
             a.set(done);
         }
         Job::CreateRoom(a) => {

@@ -15,6 +15,7 @@ use kitchen::Condition;
 use rusqlite::{Connection, OptionalExtension, params};
 
 use self::decode::{condition, get_session, session_row};
+pub(crate) use self::rooms::import_room;
 use self::writer::run_writer;
 pub(crate) use self::writer::{import, import_decline};
 use super::error::StoreError;
@@ -24,7 +25,7 @@ use study::rows::{ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, Ses
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 7] = [
+const MIGRATIONS: [&str; 8] = [
     include_str!("../../migrations/sqlite/0001_init.sql"),
     include_str!("../../migrations/sqlite/0002_pauses.sql"),
     include_str!("../../migrations/sqlite/0003_pilot.sql"),
@@ -32,6 +33,7 @@ const MIGRATIONS: [&str; 7] = [
     include_str!("../../migrations/sqlite/0005_rooms.sql"),
     include_str!("../../migrations/sqlite/0006_outcomes.sql"),
     include_str!("../../migrations/sqlite/0007_languages.sql"),
+    include_str!("../../migrations/sqlite/0008_shared_rooms.sql"),
 ];
 
 /// A consistent read-only view of the database, for streaming exports.

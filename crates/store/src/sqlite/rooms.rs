@@ -93,9 +93,10 @@ pub(super) fn append_room(c: &Connection, a: &RoomAppend) -> Result<Appended, St
     let changed = c
         .prepare_cached(
             "UPDATE rooms SET stored = ?2, started_ms = COALESCE(started_ms, CASE WHEN ?3 = 0 THEN ?4 END), \
-             ended_ms = CASE WHEN ?5 THEN COALESCE(ended_ms, ?4) ELSE ended_ms END WHERE id = ?1 AND stored = ?3",
+             ended_ms = CASE WHEN ?5 THEN COALESCE(ended_ms, ?4) ELSE ended_ms END \
+             WHERE id = ?1 AND stored = ?3 AND (?6 IS NULL OR runner = ?6)",
         )?
-        .execute(params![a.rid, a.from + a.lines.len() as u32, a.from, a.now_ms, a.ended])?;
+        .execute(params![a.rid, a.from + a.lines.len() as u32, a.from, a.now_ms, a.ended, a.runner])?;
     if changed == 0 {
         let stored: Option<u32> =
             c.prepare_cached("SELECT stored FROM rooms WHERE id = ?1")?.query_row([a.rid], |r| r.get(0)).optional()?;
@@ -127,4 +128,44 @@ pub(super) fn append_room(c: &Connection, a: &RoomAppend) -> Result<Appended, St
         ])?;
     }
     Ok(Appended::Stored)
+}
+
+/// Insert a stored room as it is (a copy from another store): its row but
+/// the row id (and no runner), its seats and its log. `false` if the room
+/// key is there already.
+pub(crate) fn import_room(c: &Connection, row: &RoomRow, lines: &[String]) -> Result<bool, StoreError> {
+    let there: bool = c
+        .prepare_cached("SELECT EXISTS (SELECT 1 FROM rooms WHERE room = ?1)")?
+        .query_row([&row.room], |r| r.get(0))?;
+    if there {
+        return Ok(false);
+    }
+    c.prepare_cached(
+        "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored, \
+         failed) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+    )?
+    .execute(params![
+        row.room,
+        row.study,
+        row.condition.name(),
+        row.seed as i64,
+        row.humans,
+        row.pilot,
+        row.created_ms,
+        row.started_ms,
+        row.ended_ms,
+        row.stored,
+        row.failed
+    ])?;
+    let rid = c.last_insert_rowid();
+    let mut seat =
+        c.prepare_cached("INSERT INTO room_seats (rid, seat, session, participant_id) VALUES (?1, ?2, ?3, ?4)")?;
+    for s in &row.seats {
+        seat.execute(params![rid, s.seat, s.session, s.participant_id])?;
+    }
+    let mut ins = c.prepare_cached("INSERT INTO room_lines (rid, n, text) VALUES (?1, ?2, ?3)")?;
+    for (i, l) in lines.iter().enumerate() {
+        ins.execute(params![rid, i as u32, l])?;
+    }
+    Ok(true)
 }

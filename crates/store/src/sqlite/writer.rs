@@ -255,6 +255,7 @@ fn exec(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
             a.set(n == 1);
         }
         Job::Import(a) => a.set(import(conn, &a.req.row, &a.req.lines)?),
+        Job::ImportRoom(a) => a.set(rooms::import_room(conn, &a.req.row, &a.req.lines)?),
         Job::CreateRoom(a) => a.set(rooms::create_room(conn, &a.req)?),
         Job::AppendRoom(a) => a.set(rooms::append_room(conn, &a.req)?),
         other => endings(conn, other)?,
