@@ -38,6 +38,56 @@ async function waitRun(page, before) {
 }
 
 /**
+ * Play the synthesized kitchen in `condition` with real key presses on the
+ * board; at every step the board's red crosses are the advice's; the log
+ * downloads and `adviser replay` (with `scenarioFile`) replays it.
+ */
+async function playTest({ page, dataDir, adviser, check, shot }, condition, scenarioFile, label) {
+  const why = await page.evaluate((c) => window.__studio.play.start(c), condition);
+  check(why === null, `studio play-test (${label}, ${condition}): starts (${why})`);
+  const keys = ["ArrowLeft", "ArrowDown", "ArrowDown", "ArrowRight", " ", "ArrowDown", "ArrowLeft", "ArrowUp", "ArrowRight",
+    "ArrowRight", "ArrowDown", "ArrowUp", "ArrowLeft", "ArrowDown", " ", "ArrowRight", "ArrowDown", "ArrowUp"];
+  const start = await page.evaluate(() => window.__studio.play.view());
+  let crossesMatch = 0, crossed = 0, sentences = 0, arrows = 0, steps = 0;
+  await page.focus("#play table.grid");
+  for (let round = 0; round < 3; round++) {
+    for (const k of keys) {
+      await page.keyboard.press(k);
+      await page.waitForTimeout(k === "ArrowDown" ? 260 : 30);
+      const [v, crosses, bubble, arrowMarks] = await page.evaluate(() => [
+        window.__studio.play.view(),
+        [...document.querySelectorAll("#play td")].filter((td) => td.querySelector(".mark.cross")).map((td) => td.title.split(" ")[0]).sort(),
+        document.querySelector("#play .bubble").textContent,
+        document.querySelectorAll("#play .mark.arrow").length,
+      ]);
+      steps = v.step;
+      // Red crosses in least-limiting only (text says it in words).
+      const want = v.advice.kind === "least-limiting" ? [...(v.advice.forbidden ?? [])].sort() : [];
+      if (JSON.stringify(want) === JSON.stringify(crosses)) crossesMatch++;
+      if (crosses.length) crossed++;
+      if (v.advice.kind === "text" && v.advice.sentence && bubble.includes(v.advice.sentence)) sentences++;
+      if (v.advice.kind === "next-move" && arrowMarks === 1) arrows++;
+    }
+  }
+  const n = keys.length * 3;
+  check(steps > 20, `studio play-test (${label}): the keys step the kitchen (${steps} steps)`);
+  check(crossesMatch === n, `studio play-test (${label}): the board's red crosses are the advice's at every step (${crossesMatch}/${n}, ${crossed} with crosses)`);
+  if (condition === "text") check(sentences > 0, `studio play-test (${label}): the robot's sentence shows (${sentences} steps)`);
+  if (condition === "next-move") check(arrows > 0, `studio play-test (${label}): the black arrow shows (${arrows} steps)`);
+  const end = await page.evaluate(() => window.__studio.play.view());
+  if (end.humans.length > 1) {
+    check(JSON.stringify(end.humans[1]) !== JSON.stringify(start.humans[1]), `studio play-test (${label}): a simulated participant plays human 2`);
+  }
+  await shot(page, `studio-play-test-${label}`);
+  const [download] = await Promise.all([page.waitForEvent("download"), page.click("#pt-log")]);
+  const saved = path.join(dataDir, `play-${label}.jsonl`);
+  await download.saveAs(saved);
+  const out = execFileSync(adviser, ["replay", saved, "--scenario", scenarioFile], { encoding: "utf8" });
+  check(/replay identically/.test(out) && fs.readFileSync(saved, "utf8").split("\n").filter(Boolean).length >= steps + 2,
+    `studio play-test (${label}): the downloaded log replays with adviser replay (${out.trim().split("\n")[0]})`);
+}
+
+/**
  * From an empty grid, by clicks and keys: two humans, four trays (one
  * needs help), the starts and plates; synthesized; a broken formula fixed
  * from its caret message; undo and redo; the scenario downloaded, and
@@ -116,6 +166,7 @@ async function buildKitchen({ page, root, dataDir, adviser, check, shot }) {
   await tables.saveAs(savedTables);
   check(fs.readFileSync(savedTables, "utf8") === r.tables, "studio: the downloaded tables are the page's");
   await shot(page, "studio-exported");
+  await playTest({ page, dataDir, adviser, check, shot }, "least-limiting", saved, "new-kitchen");
 }
 
 export async function studioFlow({ browser, root, site, check, shot }) {
@@ -175,11 +226,19 @@ export async function studioFlow({ browser, root, site, check, shot }) {
     const rowsText = await page.textContent("#preview");
     const sentence = pv.steps[crossAt].shown.text.advice.sentence;
     check(rowsText.includes("red cross on") && rowsText.includes(sentence), `studio preview: the step shows the crosses and the sentence ("${sentence}")`);
+    const why = pv.steps[crossAt].why;
+    check(why && why.forbidden.length > 0 && rowsText.includes("never now") && why.forbidden.every((c) => rowsText.includes(c)),
+      `studio preview: the step says why: the assumption's cubes (${why ? why.forbidden.join("; ") : "none"})`);
     const here = await page.locator("#k-grid td.human-here").count();
     const hv = pv.steps[crossAt].view.human.pos;
     const marked = await page.getAttribute("#k-grid td.human-here", "data-x");
     check(here === 1 && Number(marked) === hv.x, "studio preview: the participant's cell is marked in the grid");
     await shot(page, "studio-advice-preview");
+    // The study's kitchen as the studio drew it: the scenario the page synthesized.
+    const studyFile = path.join(dataDir, "studio-study-kitchen.toml");
+    fs.writeFileSync(studyFile, await page.inputValue("#scenario"));
+    await playTest({ page, dataDir, adviser, check, shot }, "text", studyFile, "study-text");
+    await playTest({ page, dataDir, adviser, check, shot }, "next-move", studyFile, "study-next-move");
     // A broken formula: the command line's message, and the place selected.
     const src = fs.readFileSync(path.join(root, "assets/scenarios/burger-study.toml"), "utf8");
     const at = src.indexOf('\nformula = """') + '\nformula = """'.length;

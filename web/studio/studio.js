@@ -7,8 +7,9 @@
 // as `adviser synth`; a mistake in the map is marked at its cell.
 // `window.__studio` is the browser tests' hook.
 
-import init, { synthesize, check_formula, draft, ingredient_icon, preview } from "./studio_wasm.js";
+import init, { synthesize, check_formula, draft, ingredient_icon, preview, Play } from "./studio_wasm.js";
 import { KitchenEditor, emptyKitchen, studyKitchen } from "./kitchen.js";
+import { PlayBoard } from "./play.js";
 
 const $ = (id) => document.getElementById(id);
 const hook = { ready: false, runs: 0, last: null };
@@ -37,6 +38,7 @@ function show(r) {
   $("summary").hidden = !r.ok;
   $("humans").hidden = $("humans-title").hidden = !(r.ok && r.humans);
   $("download-tables").disabled = !r.ok;
+  $("pt-start").disabled = !r.ok;
   if (!r.ok) {
     status.className = "status bad";
     status.textContent = r.limit ? "Over the size limit" : `A mistake at line ${r.line}, column ${r.column}`;
@@ -150,6 +152,16 @@ function showStep() {
   for (const c of ["least-limiting", "text", "no-advice"]) rows.push(row(c, adviceText(c, s.shown[c].advice, s.shown[c].arrow)));
   const n = s.shown["next-move"];
   rows.push(row("next-move", `${adviceText("next-move", n.advice, n.arrow)} (its participant at ${pose(n.human)})`));
+  const w = s.why;
+  rows.push(row(
+    "why",
+    w
+      ? `the assumption at robot ${w.robot}, ${w.action}, DFA state ${w.dfa}: ` +
+          [w.forbidden.length ? `never now ${w.forbidden.map((c) => `(${c})`).join(", ")}` : "",
+           w.encouraged.length ? `eventually one of ${w.encouraged.map((c) => `(${c})`).join(", ")}` : ""]
+            .filter(Boolean).join("; ")
+      : "the robot assumes nothing of the participant here",
+  ));
   $("preview").tBodies[0].replaceChildren(...rows);
   editor.markHere([v.human.pos.x, v.human.pos.y]);
 }
@@ -272,6 +284,32 @@ $("task-pattern").addEventListener("click", () => {
 });
 $("new-kitchen").addEventListener("click", () => editor.load(emptyKitchen()));
 $("study-kitchen").addEventListener("click", () => editor.load(studyKitchen()));
+
+// --- the play-test ----------------------------------------------------------
+const board = new PlayBoard($("play"), { Play, icon, onStep: () => ($("pt-log").disabled = false) });
+/** The tables the play-test plays (those of the last synthesis when it started). */
+let played = null;
+function startPlay() {
+  if (!hook.last?.ok) return "nothing synthesized to play";
+  played = hook.last;
+  const why = board.start(played.tables, $("pt-condition").value, $("pt-bot").value);
+  $("pt-log").disabled = true;
+  return why;
+}
+$("pt-start").addEventListener("click", startPlay);
+$("pt-log").addEventListener("click", () => {
+  if (played) download(`${played.scenario}-${$("pt-condition").value}.jsonl`, board.log(), "application/x-ndjson");
+});
+hook.play = {
+  start: (condition, bot = "compliant") => {
+    $("pt-condition").value = condition;
+    $("pt-bot").value = bot;
+    return startPlay();
+  },
+  press: (key) => board.press(key),
+  view: () => board.view(),
+  log: () => board.log(),
+};
 
 hook.synthesize = (src, name = "scenario.toml") => {
   $("scenario").value = src;

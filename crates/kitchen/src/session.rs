@@ -194,6 +194,15 @@ impl Session {
         m
     }
 
+    /// The assumption behind the coming step's least-limiting and text
+    /// advice: the tables' entry for the robot's state and decided action
+    /// at the DFA state, with its safety cubes (`forbidden`) and fairness
+    /// cubes (`encouraged`); `None` where the robot assumes nothing of the
+    /// human. The same in every condition (what the studio shows as why).
+    pub fn assumption(&self) -> Option<&tables::AdviceEntry> {
+        self.advice_entry(self.robot_action())
+    }
+
     /// The advice for the coming step, per the condition.
     pub fn advice(&self) -> Advice {
         match self.condition {

@@ -1,8 +1,9 @@
 //! The studio's synthesis in the page: a researcher's scenario (TOML, as
 //! `adviser synth` reads it) synthesized where they edit it, with the same
 //! tables (byte for byte) and the same messages (`FILE:LINE:COL` and a
-//! caret) as the command line, and a formula checked on its own while it is
-//! typed. This crate is compiled to a wasm of its own (`cargo xtask web`
+//! caret) as the command line, a formula checked on its own while it is
+//! typed, the advice previewed step by step with the assumption behind it,
+//! and a play-test whose log `adviser replay` replays. This crate is compiled to a wasm of its own (`cargo xtask web`
 //! puts it in `studio/`); the participant's page never loads it.
 //!
 //! ```
@@ -17,6 +18,7 @@
 //! ```
 
 pub mod draft;
+pub mod play;
 pub mod preview;
 mod report;
 #[cfg(target_arch = "wasm32")]

@@ -62,7 +62,7 @@ pub fn preview(tables_json: &str, bot: &str, seed: u64, steps: u32) -> Value {
             Condition::NextMove.name().to_string(),
             json!({ "advice": nv.advice, "arrow": nv.arrow, "human": nv.human, "robot": nv.robot }),
         );
-        out.push(json!({ "view": first, "shown": shown }));
+        out.push(json!({ "view": first, "shown": shown, "why": why(&sessions[0]) }));
         let input = participant.choose(&sessions[0]);
         let stepped: Vec<bool> =
             sessions.iter_mut().map(|s| matches!(s.step(input), StepOutcome::Stepped(_))).collect();
@@ -77,6 +77,25 @@ pub fn preview(tables_json: &str, bot: &str, seed: u64, steps: u32) -> Value {
         "conditions": ["least-limiting", "text", "no-advice", "next-move"],
         "steps": out,
     })
+}
+
+/// Why the least-limiting session's advice is what it is: the
+/// assumption's entry at its state (robot state, action, DFA state) and
+/// its cubes as formulas, or `null` where the robot assumes nothing.
+fn why(session: &Session) -> Value {
+    match session.assumption() {
+        None => Value::Null,
+        Some(a) => {
+            let state = session.kitchen().tables().robot.states.get(a.robot as usize);
+            json!({
+            "robot": state.map(|s| s.name.as_str()),
+            "action": state.and_then(|s| s.actions.get(a.action as usize)).map(|x| x.name.as_str()),
+            "dfa": a.dfa,
+            "forbidden": a.forbidden.iter().map(tables::NamedCube::display).collect::<Vec<_>>(),
+            "encouraged": a.encouraged.iter().map(tables::NamedCube::display).collect::<Vec<_>>(),
+            })
+        }
+    }
 }
 
 #[cfg(test)]
@@ -110,6 +129,12 @@ mod tests {
                 "text shows the least-limiting advice in words, at the same step"
             );
             assert!(advice(s, "text")["sentence"].as_str().is_some_and(|t| !t.is_empty()));
+            // Why: the assumption's safety cubes, each naming a forbidden tray's proposition.
+            let why = s["why"]["forbidden"].as_array().expect("a step with crosses has its cubes");
+            for tray in advice(s, "least-limiting")["forbidden"].as_array().unwrap() {
+                let tray = tray.as_str().unwrap();
+                assert!(why.iter().any(|c| c.as_str().unwrap().contains(tray)), "{tray} in {why:?}");
+            }
         }
         assert!(n > 0, "some step shows red crosses");
         assert!(steps.iter().any(|s| !s["shown"]["next-move"]["arrow"].is_null()), "next-move shows arrows");

@@ -48,3 +48,43 @@ pub fn ingredient_icon(name: &str) -> String {
 pub fn preview(tables_json: &str, bot: &str, seed: u32, steps: u32) -> String {
     crate::preview::preview(tables_json, bot, u64::from(seed), steps).to_string()
 }
+
+/// A play-test in the page (see [`crate::play::PlayTest`]): human 1 by the
+/// keys, the other humans by simulated participants.
+#[wasm_bindgen]
+pub struct Play(crate::play::PlayTest);
+
+#[wasm_bindgen]
+impl Play {
+    /// A play-test of the tables (JSON) in `condition`; the other humans
+    /// played by `bot`. Throws the reason as a string when it cannot start.
+    #[wasm_bindgen(constructor)]
+    pub fn new(tables_json: &str, condition: &str, bot: &str, seed: u32) -> Result<Play, String> {
+        crate::play::PlayTest::new(tables_json, condition, bot, u64::from(seed)).map(Play)
+    }
+
+    /// The kitchen's map: the answer's JSON.
+    pub fn board(&self) -> String {
+        self.0.board().to_string()
+    }
+
+    /// What the screen shows now: the answer's JSON.
+    pub fn view(&self) -> String {
+        self.0.view().to_string()
+    }
+
+    /// Human 1 presses `key` at `time_ms` since the start; whether a step happened.
+    pub fn press(&mut self, key: &str, time_ms: f64) -> Result<bool, String> {
+        self.0.press(key, time_ms)
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u32 {
+        self.0.steps()
+    }
+
+    /// The log so far (JSON lines, with its end line), for `adviser replay`.
+    pub fn log(&self) -> String {
+        self.0.log_jsonl()
+    }
+}
