@@ -214,7 +214,15 @@ export async function studioFlow({ browser, root, site, check, shot }) {
     }
     const duo = await page.evaluate(() => window.__studio.last);
     check(duo.humans !== null && duo.humans !== undefined, "studio: the two-human kitchen shows its per-human split");
-    check(/one human/.test(await page.textContent("#pv-message")), "studio: the advice preview says it plays kitchens for one human");
+    await page.waitForFunction(() => window.__studio.preview && window.__studio.preview.humans === 2, null, { timeout: 20000 });
+    const duoPv = await page.evaluate(() => window.__studio.preview);
+    const duoCross = duoPv.steps.findIndex((s) => s.shown["least-limiting"].advice.some((a) => a.forbidden?.length));
+    check(duoPv.ok && duoCross >= 0, `studio preview: the two-human kitchen shows each human's advice (first red cross at step ${duoCross})`);
+    await page.fill("#pv-step", String(Math.max(duoCross, 0)));
+    await page.dispatchEvent("#pv-step", "input");
+    const duoRows = await page.textContent("#preview");
+    check(duoRows.includes("human 1") && duoRows.includes("human 2") && duoRows.includes("red cross on"),
+      "studio preview: the step lists both humans and the red crosses");
     // The advice, step by step, in the study's kitchen.
     await page.click("#study-kitchen");
     await page.waitForFunction(() => window.__studio.preview && window.__studio.preview.ok, null, { timeout: 20000 });

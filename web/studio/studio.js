@@ -9,7 +9,7 @@
 
 import init, { synthesize, check_formula, draft, ingredient_icon, preview, Play } from "./studio_wasm.js";
 import { KitchenEditor, emptyKitchen, studyKitchen } from "./kitchen.js";
-import { PlayBoard } from "./play.js";
+import { PlayBoard, moveWord } from "./play.js";
 
 const $ = (id) => document.getElementById(id);
 const hook = { ready: false, runs: 0, last: null };
@@ -125,7 +125,7 @@ function listed(xs) {
 
 function adviceText(condition, a, arrow) {
   if (!a || a.kind === "none") return arrow ? `arrow: ${arrow}` : "nothing";
-  if (a.kind === "next-move") return `black arrow: ${arrow ?? a.human_move}`;
+  if (a.kind === "next-move") return `black arrow: ${arrow ?? moveWord(a.human_move)}`;
   const parts = [];
   if (a.forbidden?.length) parts.push(`red cross on ${listed(a.forbidden)}`);
   if (a.encouraged?.length) parts.push(`green arrow to ${listed(a.encouraged)}`);
@@ -145,25 +145,40 @@ function showStep() {
   $("pv-at").textContent = String(i);
   const s = previewed.steps[i];
   const v = s.view;
-  const rows = [
-    row("the participant", `${pose(v.human)}, holding ${listed(v.human_inventory) || "nothing"}`),
-    row("the robot", `${pose(v.robot)}, next: ${v.robot_next}`),
-  ];
-  for (const c of ["least-limiting", "text", "no-advice"]) rows.push(row(c, adviceText(c, s.shown[c].advice, s.shown[c].arrow)));
+  const rows = [];
+  // One human: the view's `human`; several: `humans`, and each condition's advice per human.
+  const humans = v.humans ?? [v.human];
+  const held = v.human_inventories ?? [v.human_inventory];
+  humans.forEach((h, k) => {
+    const who = humans.length > 1 ? `human ${k + 1}` : "the participant";
+    rows.push(row(who, `${pose(h)}, holding ${listed(held[k]) || "nothing"}`));
+  });
+  rows.push(row("the robot", `${pose(v.robot)}, next: ${v.robot_next}`));
+  const per = (c, advice, arrow) =>
+    Array.isArray(advice)
+      ? advice.map((a, k) => `${k + 1}: ${adviceText(c, a, null)}`).join(" | ")
+      : adviceText(c, advice, arrow);
+  for (const c of ["least-limiting", "text", "no-advice"]) rows.push(row(c, per(c, s.shown[c].advice, s.shown[c].arrow)));
   const n = s.shown["next-move"];
-  rows.push(row("next-move", `${adviceText("next-move", n.advice, n.arrow)} (its participant at ${pose(n.human)})`));
-  const w = s.why;
-  rows.push(row(
-    "why",
-    w
-      ? `the assumption at robot ${w.robot}, ${w.action}, DFA state ${w.dfa}: ` +
-          [w.forbidden.length ? `never now ${w.forbidden.map((c) => `(${c})`).join(", ")}` : "",
-           w.encouraged.length ? `eventually one of ${w.encouraged.map((c) => `(${c})`).join(", ")}` : ""]
-            .filter(Boolean).join("; ")
-      : "the robot assumes nothing of the participant here",
-  ));
+  if (n.message) rows.push(row("next-move", `not shown: ${n.message}`));
+  else {
+    const where = n.humans ? n.humans.map(pose).join(", ") : pose(n.human);
+    rows.push(row("next-move", `${per("next-move", n.advice, n.arrow)} (its participants at ${where})`));
+  }
+  if ("why" in s) {
+    const w = s.why;
+    rows.push(row(
+      "why",
+      w
+        ? `the assumption at robot ${w.robot}, ${w.action}, DFA state ${w.dfa}: ` +
+            [w.forbidden.length ? `never now ${w.forbidden.map((c) => `(${c})`).join(", ")}` : "",
+             w.encouraged.length ? `eventually one of ${w.encouraged.map((c) => `(${c})`).join(", ")}` : ""]
+              .filter(Boolean).join("; ")
+        : "the robot assumes nothing of the participant here",
+    ));
+  }
   $("preview").tBodies[0].replaceChildren(...rows);
-  editor.markHere([v.human.pos.x, v.human.pos.y]);
+  editor.markHere([humans[0].pos.x, humans[0].pos.y]);
 }
 
 function download(name, text, type) {

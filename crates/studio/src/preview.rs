@@ -7,10 +7,13 @@
 //! arrows, the robot's sentence. In next-move the robot follows the joint
 //! plan, so its kitchen goes its own way: it gets a session of its own with
 //! the same participant, and each step shows its state and black arrow.
+//! A kitchen for several humans is previewed the same way, a simulated
+//! participant per human and every human's advice at each step.
 
 use std::sync::Arc;
 
-use kitchen::{Bot, BotKind, Condition, Kitchen, Options, Session, StepOutcome};
+use kitchen::crowd::CrowdBot;
+use kitchen::{Bot, BotKind, Condition, Crowd, CrowdOptions, CrowdSession, Kitchen, Options, Session, StepOutcome};
 use serde_json::{Value, json};
 
 /// The most steps one preview takes.
@@ -28,15 +31,16 @@ pub fn preview(tables_json: &str, bot: &str, seed: u64, steps: u32) -> Value {
         Ok(t) => t,
         Err(e) => return fail(format!("the tables cannot be read: {e}")),
     };
-    if tables.humans.is_some() {
-        return fail(
-            "the preview plays kitchens for one human; a kitchen for several humans is not previewed yet".into(),
-        );
-    }
     let kind: BotKind = match bot.parse() {
         Ok(k) => k,
         Err(e) => return fail(format!("{e}")),
     };
+    if tables.humans.is_some() {
+        return match crowd_preview(tables, kind, seed, steps) {
+            Ok(v) => v,
+            Err(m) => fail(m),
+        };
+    }
     let kitchen = match Kitchen::new(tables) {
         Ok(k) => Arc::new(k),
         Err(e) => return fail(format!("the tables have no kitchen to play: {e}")),
@@ -77,6 +81,75 @@ pub fn preview(tables_json: &str, bot: &str, seed: u64, steps: u32) -> Value {
         "conditions": ["least-limiting", "text", "no-advice", "next-move"],
         "steps": out,
     })
+}
+
+/// [`preview`] of a kitchen with several humans: a simulated participant
+/// per human (each told its own part of the split), the conditions'
+/// sessions in lockstep as for one human, each step showing every human's
+/// advice; next-move (when the tables hold its bounded plan) in a session
+/// of its own. The preview's sessions never reset after a violation: with
+/// several humans the conditions' violation rules differ (the split's
+/// parts, or the joint assumption), and a reset in one would part them.
+fn crowd_preview(tables: tables::Tables, kind: BotKind, seed: u64, steps: u32) -> Result<Value, String> {
+    let kitchen = Kitchen::with_humans(tables).map_err(|e| format!("the tables have no kitchen to play: {e}"))?;
+    let crowd = Arc::new(Crowd::new(Arc::new(kitchen)).map_err(|e| e.to_string())?);
+    let mut options = CrowdOptions::default();
+    options.base.reset_on_violation = false;
+    let together = [Condition::LeastLimiting, Condition::Text, Condition::NoAdvice];
+    let mut sessions = Vec::new();
+    for c in together {
+        sessions.push(CrowdSession::new(Arc::clone(&crowd), c, seed, options).map_err(|e| e.to_string())?);
+    }
+    let n = crowd.num_humans();
+    let bots = |seed: u64| -> Vec<CrowdBot> {
+        (0..n)
+            .map(|h| CrowdBot::new(kind, h, if h == 0 { seed } else { kitchen::participant_seed(seed, h as u64) }))
+            .collect()
+    };
+    let mut players = bots(seed);
+    // Next-move needs the bounded planner's plan; without it, the reason.
+    let mut next = CrowdSession::new(Arc::clone(&crowd), Condition::NextMove, seed, options)
+        .map(|s| (s, bots(seed)))
+        .map_err(|e| e.to_string());
+    let mut out = Vec::new();
+    for _ in 0..steps.min(MAX_STEPS) {
+        let views: Vec<kitchen::crowd::CrowdView> = sessions.iter().map(CrowdSession::view).collect();
+        let first = &views[0];
+        if views.iter().any(|v| v.humans != first.humans || v.robot != first.robot || v.step != first.step) {
+            return Err(format!("the conditions' sessions parted at step {}; this is a bug", first.step));
+        }
+        let mut shown = serde_json::Map::new();
+        for (c, v) in together.iter().zip(&views) {
+            shown.insert(c.name().to_string(), json!({ "advice": v.advice }));
+        }
+        shown.insert(
+            Condition::NextMove.name().to_string(),
+            match &next {
+                Ok((s, _)) => {
+                    let v = s.view();
+                    json!({ "advice": v.advice, "humans": v.humans, "robot": v.robot })
+                }
+                Err(m) => json!({ "message": m }),
+            },
+        );
+        out.push(json!({ "view": first, "shown": shown }));
+        let now = &sessions[0];
+        let inputs: Vec<_> = players.iter_mut().zip(now.advice()).map(|(b, a)| b.choose_with(now, a)).collect();
+        let stepped: Vec<bool> = sessions.iter_mut().map(|s| s.step_quiet(&inputs)).collect();
+        if stepped.iter().any(|&x| x != stepped[0]) {
+            return Err(format!("the conditions' sessions parted at step {}; this is a bug", first.step));
+        }
+        if let Ok((s, followers)) = &mut next {
+            let own: Vec<_> = followers.iter_mut().zip(s.advice()).map(|(b, a)| b.choose_with(s, a)).collect();
+            s.step_quiet(&own);
+        }
+    }
+    Ok(json!({
+        "ok": true,
+        "humans": n,
+        "conditions": ["least-limiting", "text", "no-advice", "next-move"],
+        "steps": out,
+    }))
 }
 
 /// Why the least-limiting session's advice is what it is: the
@@ -138,6 +211,39 @@ mod tests {
         }
         assert!(n > 0, "some step shows red crosses");
         assert!(steps.iter().any(|s| !s["shown"]["next-move"]["arrow"].is_null()), "next-move shows arrows");
+    }
+
+    #[test]
+    fn a_kitchen_for_two_humans_shows_each_humans_advice_in_every_condition() {
+        let src =
+            std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../assets/scenarios/burger-duo.toml"))
+                .unwrap();
+        let s = layout::parse_scenario(&src).unwrap();
+        let json = synthesis::synthesize(&s, &synthesis::Options::default()).unwrap().tables.to_json();
+        let p = preview(&json, "compliant", 3, 150);
+        assert_eq!(p["ok"], true, "{p}");
+        assert_eq!(p["humans"], 2);
+        let steps = p["steps"].as_array().unwrap();
+        assert_eq!(steps.len(), 150);
+        let advice = |s: &Value, c: &str| s["shown"][c]["advice"].as_array().unwrap().clone();
+        let mut crossed = 0;
+        for s in steps {
+            assert_eq!(s["view"]["humans"].as_array().unwrap().len(), 2);
+            let (ll, text) = (advice(s, "least-limiting"), advice(s, "text"));
+            assert_eq!(ll.len(), 2);
+            assert!(advice(s, "no-advice").iter().all(|a| a["kind"] == "none"));
+            for (a, t) in ll.iter().zip(&text) {
+                // Text says each human's least-limiting advice in words, at the same step.
+                assert_eq!(a["forbidden"], t["forbidden"]);
+                if a["forbidden"].is_array() {
+                    crossed += 1;
+                    assert!(t["sentence"].as_str().is_some_and(|x| !x.is_empty()));
+                }
+            }
+        }
+        assert!(crossed > 0, "some human sees red crosses");
+        let nm = &steps[0]["shown"]["next-move"];
+        assert!(nm["advice"].is_array() || nm["message"].is_string(), "{nm}");
     }
 
     #[test]
