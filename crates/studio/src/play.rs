@@ -66,7 +66,7 @@ impl PlayTest {
             let ids: Vec<String> =
                 (0..n).map(|h| if h == 0 { "researcher".into() } else { format!("bot-{}", h + 1) }).collect();
             let log = CrowdLog::new(&session, seed, id, &ids);
-            let others = (1..n).map(|h| CrowdBot::new(kind, h, kitchen::participant_seed(seed, h as u64))).collect();
+            let others = kitchen::crowd::players(&[kind], n, seed).into_iter().skip(1).collect();
             Played::Crowd { session, log, others }
         } else {
             let session = Session::new(kitchen, condition, seed, Options::default());
@@ -168,19 +168,13 @@ impl PlayTest {
     /// The session's log so far as JSON lines, with its end line: what a
     /// participant's session stores, for `adviser replay`.
     pub fn log_jsonl(&self) -> String {
-        let end = LogEnd::new(self.last_ms, self.steps());
-        match &self.played {
-            Played::One { log, .. } => {
-                let mut l = log.clone();
-                l.end = Some(end);
-                l.to_jsonl()
-            }
-            Played::Crowd { log, .. } => {
-                let mut l = log.clone();
-                l.end = Some(end);
-                l.to_jsonl()
-            }
-        }
+        // The end line after the steps so far (the log itself stays open for more).
+        let end = LogEnd::new(self.last_ms, self.steps()).to_line();
+        let steps = match &self.played {
+            Played::One { log, .. } => log.to_jsonl(),
+            Played::Crowd { log, .. } => log.to_jsonl(),
+        };
+        format!("{steps}{end}\n")
     }
 }
 

@@ -12,7 +12,6 @@
 
 use std::sync::Arc;
 
-use kitchen::crowd::CrowdBot;
 use kitchen::{Bot, BotKind, Condition, Crowd, CrowdOptions, CrowdSession, Kitchen, Options, Session, StepOutcome};
 use serde_json::{Value, json};
 
@@ -101,15 +100,10 @@ fn crowd_preview(tables: tables::Tables, kind: BotKind, seed: u64, steps: u32) -
         sessions.push(CrowdSession::new(Arc::clone(&crowd), c, seed, options).map_err(|e| e.to_string())?);
     }
     let n = crowd.num_humans();
-    let bots = |seed: u64| -> Vec<CrowdBot> {
-        (0..n)
-            .map(|h| CrowdBot::new(kind, h, if h == 0 { seed } else { kitchen::participant_seed(seed, h as u64) }))
-            .collect()
-    };
-    let mut players = bots(seed);
+    let mut players = kitchen::crowd::players(&[kind], n, seed);
     // Next-move needs the bounded planner's plan; without it, the reason.
     let mut next = CrowdSession::new(Arc::clone(&crowd), Condition::NextMove, seed, options)
-        .map(|s| (s, bots(seed)))
+        .map(|s| (s, kitchen::crowd::players(&[kind], n, seed)))
         .map_err(|e| e.to_string());
     let mut out = Vec::new();
     for _ in 0..steps.min(MAX_STEPS) {

@@ -295,7 +295,12 @@ fn drive(
     }
 }
 
-fn players(bots: &[BotKind], k: usize, seed: u64) -> Vec<CrowdBot> {
+/// The simulated participants of a session with `k` humans: `bots[i]`
+/// plays human `i` (the last kind plays the rest); human 1 plays with the
+/// session's seed, like a one-human bot, human `h` with
+/// [`crate::participant_seed`]`(seed, h)`. What every simulated session
+/// (and the studio's preview and play-test) seats.
+pub fn players(bots: &[BotKind], k: usize, seed: u64) -> Vec<CrowdBot> {
     (0..k)
         .map(|h| {
             let kind = bots.get(h).or(bots.last()).copied().unwrap_or(BotKind::Compliant);

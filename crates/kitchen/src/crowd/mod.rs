@@ -16,7 +16,7 @@ mod record;
 mod session;
 
 pub use bots::{
-    CrowdBot, SimulatedSession, sessions_of, simulate_central, simulate_crowd, simulate_crowd_results,
+    CrowdBot, SimulatedSession, players, sessions_of, simulate_central, simulate_crowd, simulate_crowd_results,
     simulated_sessions,
 };
 pub use index::{Crowd, CrowdOptions, Duty, Priority};
