@@ -39,6 +39,7 @@ function show(r) {
   $("humans").hidden = $("humans-title").hidden = !(r.ok && r.humans);
   $("download-tables").disabled = !r.ok;
   $("pt-start").disabled = !r.ok;
+  $("publish").disabled = !r.ok;
   if (!r.ok) {
     status.className = "status bad";
     status.textContent = r.limit ? "Over the size limit" : `A mistake at line ${r.line}, column ${r.column}`;
@@ -190,6 +191,50 @@ function download(name, text, type) {
   setTimeout(() => URL.revokeObjectURL(url), 1000);
 }
 
+// --- publish to the study server ---------------------------------------------
+/** Send the scenario to the server this page came from (`POST publish`,
+ * with the studio's cookie); what it answered is shown and kept in the hook. */
+async function publish() {
+  const out = $("publish-status");
+  const detail = $("publish-error");
+  detail.hidden = true;
+  out.className = "status";
+  out.textContent = "Publishing…";
+  const bad = (text, more) => {
+    out.className = "status bad";
+    out.textContent = text;
+    detail.hidden = !more;
+    detail.textContent = more || "";
+  };
+  let r;
+  try {
+    r = await fetch("publish", {
+      method: "POST",
+      headers: { "Content-Type": "application/json" },
+      credentials: "same-origin",
+      body: JSON.stringify({ scenario_toml: $("scenario").value, file }),
+    });
+  } catch (e) {
+    hook.published = { status: 0 };
+    return bad(`The study server cannot be reached (${e.message}); nothing was published.`);
+  }
+  let d = {};
+  try { d = await r.json(); } catch (e) { d = {}; }
+  hook.published = { status: r.status, ...d };
+  if (r.ok) {
+    out.className = "status ok";
+    out.textContent = d.new
+      ? `Published as version ${d.number} of the study's scenario: new sessions get it from now on.`
+      : `The study had these tables already (version ${d.number}); new sessions get it again from now on.`;
+  } else if (r.status === 401) {
+    bad("The researcher token is not valid (it was renewed?): open /studio/ again and give the token. Nothing was published.");
+  } else if (d.code) {
+    bad(`The server refused it (${d.code}); nothing was published.`, d.message);
+  } else {
+    bad("This studio is not served by a study server (adviser serve), so it cannot publish: download the scenario instead.");
+  }
+}
+
 function checkFormula() {
   const text = $("formula").value;
   const out = $("formula-check");
@@ -226,6 +271,7 @@ $("download-tables").addEventListener("click", () => {
   if (hook.last?.ok) download(`${hook.last.scenario}.json`, hook.last.tables, "application/json");
 });
 $("download-scenario").addEventListener("click", () => download(file, $("scenario").value, "text/plain"));
+$("publish").addEventListener("click", () => publish());
 // --- the kitchen and the task ---------------------------------------------
 const iconCache = new Map();
 const icon = (name) => {

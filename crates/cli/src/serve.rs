@@ -419,6 +419,9 @@ pub fn run_migrate(args: &MigrateArgs) -> Result<Outcome> {
                 println!("no sessions to copy");
             }
             println!("metadata copied: {}", report.meta_copied.join(", "));
+            for (study, n) in &report.versions_copied {
+                println!("scenario version {n} of `{study}` copied");
+            }
             if !report.meta_kept.is_empty() {
                 println!("metadata the destination had with other values (kept): {}", report.meta_kept.join(", "));
             }

@@ -188,6 +188,10 @@ pub enum ServerMsg {
         humans: u32,
         /// Per seat: simulated from the start.
         simulated: Vec<bool>,
+        /// Where the room's tables are (`tables/<key>.json`: its scenario
+        /// version's); absent from a server before scenario versions.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        tables: Option<String>,
     },
     /// The whole state (on every join, and when the clock starts).
     State {
@@ -355,6 +359,15 @@ mod tests {
                 condition: "no-advice".into(),
                 humans: 2,
                 simulated: vec![false, true],
+                tables: Some("tables/00ff.json".into()),
+            },
+            ServerMsg::Matched {
+                room: "r1".into(),
+                seat: 0,
+                condition: "no-advice".into(),
+                humans: 2,
+                simulated: vec![false, false],
+                tables: None,
             },
             ServerMsg::Pending { seat: 0, round: 3, input: "up".into() },
             ServerMsg::Seats { seats },

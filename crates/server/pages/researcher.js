@@ -93,6 +93,7 @@ async function loadSessions() {
       pid.append(" ", b);
     }
     cell(tr, s.condition);
+    cell(tr, s.version ? String(s.version) : "\u2013", "version").title = s.tables_hash;
     cell(tr, s.status);
     cell(tr, String(s.steps));
     cell(tr, String(s.violations));
@@ -182,6 +183,12 @@ document.addEventListener("click", async (e) => {
       const url = URL.createObjectURL(await r.blob());
       const a = document.createElement("a");
       a.href = url; a.download = b.dataset.name || b.dataset.export; document.body.appendChild(a); a.click(); a.remove();
+      setTimeout(() => URL.revokeObjectURL(url), 10000);
+    } else if (b.dataset.scenarioVersion) {
+      const v = await (await call("api/researcher/versions/" + b.dataset.scenarioVersion)).json();
+      const url = URL.createObjectURL(new Blob([v.scenario_toml], { type: "application/toml" }));
+      const a = document.createElement("a");
+      a.href = url; a.download = `${v.scenario}-v${v.number}.toml`; document.body.appendChild(a); a.click(); a.remove();
       setTimeout(() => URL.revokeObjectURL(url), 10000);
     } else if (b.dataset.removePilot !== undefined) {
       if (!confirm("Remove every pilot session? Their stored lines and answers are deleted.")) return;

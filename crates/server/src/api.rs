@@ -41,7 +41,8 @@ fn session_json(state: &AppState, row: &store::SessionRow) -> Value {
         "ended": row.ended,
         "answered": row.answers.is_some(),
         "finished": row.finished_ms.is_some(),
-        "playable": row.tables_hash == state.kitchen.tables().content_hash,
+        "playable": state.versions.built(&row.tables_hash).is_some(),
+        "tables": format!("tables/{}.json", crate::versions::file_key(&row.tables_hash)),
         "pilot": row.pilot,
         "language": row.language.code(),
         "check": state.study.questionnaire_in(row.language).comprehension.as_ref().map(|c| json!({
@@ -123,6 +124,7 @@ pub(crate) async fn create_session(
     let (forced, pilot) = assignment(study, &state.pilot, &body)?;
     let ua = headers.get(header::USER_AGENT).and_then(|v| v.to_str().ok()).unwrap_or("");
     let now = now_ms();
+    let current = state.versions.current();
     let created = state
         .store
         .create_session(NewSession {
@@ -136,8 +138,8 @@ pub(crate) async fn create_session(
             // 53 bits: exact as a JavaScript number.
             seed: random_u64() >> 11,
             tie_break: random_u64(),
-            scenario: study.scenario.clone(),
-            tables_hash: state.kitchen.tables().content_hash.clone(),
+            scenario: current.row.scenario.clone(),
+            tables_hash: current.hash().to_string(),
             duration_s: study.duration_s,
             user_agent: ua.chars().take(512).collect(),
             now_ms: now,
@@ -155,6 +157,8 @@ pub(crate) async fn create_session(
             Ok((StatusCode::CREATED, Json(v)).into_response())
         }
         Created::Resumed(row) => {
+            // Its version built here (begun before a restart, or on another instance).
+            state.versions.find(&state.store, &row.tables_hash).await?;
             let mut v = session_json(&state, &row);
             v["resumed"] = true.into();
             Ok((StatusCode::OK, Json(v)).into_response())
@@ -276,10 +280,12 @@ pub(crate) async fn post_log(
                 if new.is_empty() {
                     return Ok(Json(json!({ "stored": stored })));
                 }
-                batch::check_open(&live.row, &s.kitchen.tables().content_hash)?;
+                let kitchen = live.kitchen.clone();
+                batch::check_open(&live.row, kitchen.as_ref().map_or("", |k| &k.tables().content_hash))?;
+                let Some(kitchen) = kitchen else { return Err(AppError::internal("open with no kitchen")) };
                 // Check every new line by replay, on a copy of the live state.
                 let rules = Rules {
-                    kitchen: &s.kitchen,
+                    kitchen: &kitchen,
                     options: s.study.session_options_in(live.row.language),
                     duration_s: s.study.duration_s,
                 };
@@ -477,6 +483,7 @@ pub(crate) async fn study_info(State(state): State<Shared>, Query(q): Query<Stud
     let st = &state.study;
     let lang = st.language_for(q.lang.as_deref());
     let texts = st.texts(lang);
+    let current = state.versions.current();
     Json(json!({
         "id": st.id,
         "language": lang.code(),
@@ -486,10 +493,10 @@ pub(crate) async fn study_info(State(state): State<Shared>, Query(q): Query<Stud
             "game": texts.section_json("game"),
         },
         "title": st.title_in(lang),
-        "scenario": st.scenario,
+        "scenario": current.row.scenario,
         "conditions": st.conditions.iter().map(|c| c.name()).collect::<Vec<_>>(),
         "duration_s": st.duration_s,
-        "tables_hash": state.kitchen.tables().content_hash,
+        "tables_hash": current.hash(),
         "allow_condition_override": st.allow_condition_override,
         "consent_html": st.consent_html_in(lang),
         "check": st.questionnaire_in(lang).comprehension.is_some(),

@@ -6,27 +6,22 @@
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use kitchen::Kitchen;
 use study::Study;
 
 use crate::live::LiveSessions;
 use crate::pilot::PilotKey;
 use crate::ratelimit::Limiter;
 use crate::rooms::Rooms;
+use crate::versions::Versions;
 use store::Store;
 
 /// Everything the handlers share.
 pub struct AppState {
     /// The study.
     pub study: Study,
-    /// The study's kitchen (tables indexed for stepping).
-    pub kitchen: Arc<Kitchen>,
-    /// The tables as served to the game (`/tables/<scenario>.json`).
-    pub tables_json: String,
-    /// The same, gzipped (sent to clients that accept gzip).
-    pub tables_gz: axum::body::Bytes,
-    /// The same, Brotli (sent to clients that accept it).
-    pub tables_br: axum::body::Bytes,
+    /// The versions of the study's scenario: the current one for new
+    /// sessions, each session's own by its tables hash.
+    pub versions: Arc<Versions>,
     /// Storage.
     pub store: Store,
     /// SHA-256 of the researcher token (re-read on a shared database).

@@ -192,8 +192,9 @@ pub(crate) async fn get_check(
             refuse_if_ended(&s, live).await?;
             let row = &live.row;
             let check = check_of(&s, row.language)?;
+            let kitchen = session_kitchen(&s, live);
             Ok(Json(json!({
-                "html": check_html(check, row.condition, s.kitchen.layout(), row.seed, s.study.texts(row.language)),
+                "html": check_html(check, row.condition, kitchen.layout(), row.seed, s.study.texts(row.language)),
                 "passed": row.check.as_ref().is_some_and(|c| c.passed == Some(true)),
                 "tries": check.tries,
                 "tries_left": tries_left(check, row),
@@ -230,7 +231,8 @@ pub(crate) async fn post_check(
             if live.row.finished_ms.is_some() {
                 return Err(AppError::new(ErrorCode::Finished, "the session is finished"));
             }
-            let questions = check.questions_for(live.row.condition, s.kitchen.layout(), s.study.texts(lang));
+            let kitchen = session_kitchen(&s, live);
+            let questions = check.questions_for(live.row.condition, kitchen.layout(), s.study.texts(lang));
             let g = grade(&questions, &body.answers).map_err(|e| {
                 AppError::new(ErrorCode::InvalidAnswer, e.to_string()).with(json!({ "field": e.field }))
             })?;
@@ -270,6 +272,13 @@ pub(crate) async fn post_check(
             Ok(Json(v))
         })
         .await
+}
+
+/// The kitchen the session plays (its scenario version's; the current one
+/// for a session whose tables the study has no version of, which cannot
+/// play anyway).
+fn session_kitchen(state: &AppState, live: &Live) -> Arc<kitchen::Kitchen> {
+    live.kitchen.clone().unwrap_or_else(|| Arc::clone(state.versions.current().kitchen()))
 }
 
 #[cfg(test)]

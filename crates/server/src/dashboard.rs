@@ -148,6 +148,7 @@ pub async fn get_sessions(
     let offset = q.offset.unwrap_or(0);
     let filter = SessionFilter { condition, status, pilot: q.pilot, abandoned_before_ms: cutoff, offset, limit };
     let (total, rows) = state.store.sessions_page(&st.id, filter).await?;
+    let versions = state.store.scenario_versions(&st.id).await?;
     let rows: Vec<Value> = rows
         .iter()
         .map(|r| {
@@ -155,6 +156,8 @@ pub async fn get_sessions(
                 "session": r.session,
                 "participant_id": r.participant_id,
                 "condition": r.condition.name(),
+                "tables_hash": r.tables_hash,
+                "version": versions.iter().find(|v| v.tables_hash == r.tables_hash).map(|v| v.number),
                 "status": r.status(cutoff),
                 "started": r.created_iso8601(),
                 "steps": r.progress.steps,
@@ -165,6 +168,30 @@ pub async fn get_sessions(
         })
         .collect();
     Ok(Json(json!({ "total": total, "offset": offset, "limit": limit, "sessions": rows })))
+}
+
+/// `GET /api/researcher/versions/{number}`: one version of the study's
+/// scenario: its row and its text (`scenario_toml`), which `adviser synth`
+/// and `adviser replay --scenario` take as they are.
+pub async fn get_version(
+    State(state): State<Arc<AppState>>,
+    axum::extract::Path(number): axum::extract::Path<u32>,
+    _: Researcher,
+) -> Result<Json<Value>, AppError> {
+    let rows = state.store.scenario_versions(&state.study.id).await?;
+    let v = rows.into_iter().find(|v| v.number == number).ok_or_else(|| {
+        AppError::new(crate::error::ErrorCode::NotFound, format!("the study has no version {number}"))
+    })?;
+    Ok(Json(json!({
+        "number": v.number,
+        "scenario": v.scenario,
+        "tables_hash": v.tables_hash,
+        "origin": v.origin.name(),
+        "recorded": study::rows::iso8601(v.recorded_ms),
+        "current_since": study::rows::iso8601(v.current_ms),
+        "current": v.tables_hash == state.versions.current().hash(),
+        "scenario_toml": v.scenario_toml,
+    })))
 }
 
 /// `GET /api/researcher/analysis`: the paper's statistics on the finished,

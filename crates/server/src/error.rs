@@ -156,6 +156,7 @@ mod tests {
                 "store_unavailable",
                 "check_required",
                 "session_ended",
+                "scenario_invalid",
             ]
         );
         let mut sorted = names.clone();

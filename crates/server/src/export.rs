@@ -228,16 +228,14 @@ pub async fn sessions_csv(_: Researcher, State(state): State<Arc<AppState>>) -> 
     }))
 }
 
-pub(crate) fn pose_cells(state: &AppState, pose: &layout::Pose) -> [String; 3] {
+/// A pose's cells (x, y, what it reaches into) in the kitchen `layout` of its session.
+pub(crate) fn pose_cells(layout: &layout::Layout, pose: &layout::Pose) -> [String; 3] {
     let reach = match pose.reach {
         None => String::new(),
         Some(layout::Target::Plate) => "plate".into(),
-        Some(layout::Target::Tray(t)) => state
-            .kitchen
-            .layout()
-            .trays
-            .get(t.0 as usize)
-            .map_or_else(|| format!("tray {}", t.0), |t| t.ingredient.clone()),
+        Some(layout::Target::Tray(t)) => {
+            layout.trays.get(t.0 as usize).map_or_else(|| format!("tray {}", t.0), |t| t.ingredient.clone())
+        }
     };
     [pose.pos.x.to_string(), pose.pos.y.to_string(), reach]
 }
@@ -269,7 +267,7 @@ pub(crate) fn advice_cells(a: &kitchen::Advice) -> [String; 4] {
 
 /// One `steps.csv` row of a step record.
 pub fn step_record(
-    state: &AppState,
+    layout: &layout::Layout,
     pid: &str,
     session: &str,
     condition: &str,
@@ -277,8 +275,8 @@ pub fn step_record(
     r: &StepRecord,
 ) -> Vec<String> {
     let b = |v: bool| if v { "True" } else { "False" }.to_string();
-    let [hx, hy, hr] = pose_cells(state, &r.human);
-    let [rx, ry, rr] = pose_cells(state, &r.robot_pose);
+    let [hx, hy, hr] = pose_cells(layout, &r.human);
+    let [rx, ry, rr] = pose_cells(layout, &r.robot_pose);
     let [advice, forbidden, encouraged, text] = advice_cells(&r.advice);
     vec![
         pid.to_string(),
@@ -384,24 +382,57 @@ pub async fn questionnaire_toml(_: Researcher, State(state): State<Arc<AppState>
         .into_response()
 }
 
-/// `GET /api/export/steps.csv`.
+/// `GET /api/export/steps.csv`: each step's trays named by its session's
+/// scenario version.
 pub async fn steps_csv(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let st = Arc::clone(&state);
+    let layouts = version_kitchens(&state).await?;
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |db, sink| {
         let cols: Vec<String> = STEP_COLUMNS.iter().map(|s| s.to_string()).collect();
         if !sink(&csv_line(&cols)) {
             return Ok(());
         }
+        // Each session's tables, read first (a row per session, not per line).
+        let mut hash_of = std::collections::HashMap::new();
+        db.for_each_session(&st.study.id, |row| {
+            hash_of.insert(row.session, row.tables_hash);
+            true
+        })?;
+        let current = st.versions.current();
+        let layout_of = |session: &str| {
+            hash_of.get(session).and_then(|h| layouts.get(h)).map_or(current.kitchen().layout(), |k| k.layout())
+        };
         db.for_each_line(&st.study.id, |l| {
             if l.n == 0 || kitchen::EventLine::from_line(l.text).is_some() {
                 return true;
             }
             match serde_json::from_str::<StepRecord>(l.text) {
-                Ok(r) => sink(&csv_line(&step_record(&st, l.participant_id, l.session, l.condition, l.pilot, &r))),
+                Ok(r) => sink(&csv_line(&step_record(
+                    layout_of(l.session),
+                    l.participant_id,
+                    l.session,
+                    l.condition,
+                    l.pilot,
+                    &r,
+                ))),
                 Err(_) => true,
             }
         })
     }))
+}
+
+/// Kitchens by tables hash.
+pub(crate) type Kitchens = std::collections::HashMap<String, Arc<kitchen::Kitchen>>;
+
+/// The kitchen of every stored version of the study's scenario, by tables hash.
+pub(crate) async fn version_kitchens(state: &AppState) -> Result<Kitchens, AppError> {
+    let mut out = std::collections::HashMap::new();
+    for row in state.store.scenario_versions(&state.study.id).await? {
+        if let Some(v) = state.versions.find(&state.store, &row.tables_hash).await? {
+            out.insert(row.tables_hash, Arc::clone(v.kitchen()));
+        }
+    }
+    Ok(out)
 }
 
 /// Query of `sessions.json`.

@@ -160,8 +160,9 @@ pub async fn steps_csv(r: Researcher, State(state): State<Arc<AppState>>) -> Res
         return crate::export::steps_csv(r, State(state)).await;
     }
     let st = Arc::clone(&state);
+    let kitchens = crate::export::version_kitchens(&state).await?;
     Ok(stream(state.store.clone(), "text/csv; charset=utf-8", "steps.csv", move |db, sink| {
-        steps_csv_rows(&st, db, sink)
+        steps_csv_rows(&st, &kitchens, db, sink)
     }))
 }
 
@@ -208,11 +209,11 @@ pub async fn room_log(
 }
 
 /// One `steps.csv` row of seat `h` in a round.
-fn seat_step_cells(state: &AppState, row: &RoomRow, h: usize, r: &CrowdRecord) -> Vec<String> {
+fn seat_step_cells(layout: &layout::Layout, row: &RoomRow, h: usize, r: &CrowdRecord) -> Vec<String> {
     let b = |v: bool| if v { "True" } else { "False" }.to_string();
     let seat = &row.seats[h];
-    let [hx, hy, hr] = r.humans.get(h).map_or_else(Default::default, |p| pose_cells(state, p));
-    let [rx, ry, rr] = pose_cells(state, &r.robot_pose);
+    let [hx, hy, hr] = r.humans.get(h).map_or_else(Default::default, |p| pose_cells(layout, p));
+    let [rx, ry, rr] = pose_cells(layout, &r.robot_pose);
     let [advice, forbidden, encouraged, text] =
         r.advice.get(h).map_or_else(|| advice_cells(&kitchen::Advice::None), advice_cells);
     let info = r.seats.get(h);
@@ -259,9 +260,11 @@ fn seat_step_cells(state: &AppState, row: &RoomRow, h: usize, r: &CrowdRecord) -
     cells
 }
 
-/// `steps.csv` of a study with rooms: one row per round and seat.
+/// `steps.csv` of a study with rooms: one row per round and seat, each
+/// room's trays named by its scenario version (`kitchens`, by tables hash).
 pub fn steps_csv_rows(
     state: &AppState,
+    kitchens: &crate::export::Kitchens,
     db: &Snapshot<'_>,
     sink: &mut dyn FnMut(&[u8]) -> bool,
 ) -> Result<(), StoreError> {
@@ -270,12 +273,14 @@ pub fn steps_csv_rows(
     if !sink(&csv_line(&cols)) {
         return Ok(());
     }
+    let from_file = state.versions.from_file();
     for row in db.rooms(&state.study.id)? {
+        let layout = row.tables_hash.as_ref().and_then(|h| kitchens.get(h)).unwrap_or(from_file.kitchen()).layout();
         let lines = db.room_lines(row.id)?;
         for line in lines.iter().skip(1) {
             let Ok(r) = serde_json::from_str::<CrowdRecord>(line) else { continue };
             for h in 0..row.seats.len() {
-                if !sink(&csv_line(&seat_step_cells(state, &row, h, &r))) {
+                if !sink(&csv_line(&seat_step_cells(layout, &row, h, &r))) {
                     return Ok(());
                 }
             }

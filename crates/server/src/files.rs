@@ -49,17 +49,24 @@ pub fn best_encoding(headers: &HeaderMap) -> Encoding {
     }
 }
 
-/// `GET /tables/{file}`: the study's tables, nothing else; revalidated by
-/// their content hash (`ETag`), Brotli or gzip where the client takes it.
+/// `GET /tables/{file}`: the study's tables, nothing else: `<scenario>.json`
+/// the current version's, `<key>.json` any version's by its hash's digits
+/// (what a session's page loads: its own version's). Revalidated by their
+/// content hash (`ETag`), Brotli or gzip where the client takes it.
 pub async fn tables(
     State(state): State<Arc<AppState>>,
     Path(file): Path<String>,
     headers: HeaderMap,
 ) -> Result<Response, AppError> {
-    if file != format!("{}.json", state.study.scenario) {
-        return Err(AppError::new(ErrorCode::NotFound, "this server serves its study's tables only"));
-    }
-    let etag = format!("\"{}\"", state.kitchen.tables().content_hash);
+    let not_found = || AppError::new(ErrorCode::NotFound, "this server serves its study's tables only");
+    let key = file.strip_suffix(".json").ok_or_else(not_found)?;
+    let current = state.versions.current();
+    let v = if key == current.row.scenario || key == state.study.scenario {
+        current
+    } else {
+        state.versions.find_by_key(&state.store, key).await?.ok_or_else(not_found)?
+    };
+    let etag = format!("\"{}\"", v.hash());
     let cache = [
         (header::CACHE_CONTROL, "no-cache".to_string()),
         (header::ETAG, etag.clone()),
@@ -76,9 +83,9 @@ pub async fn tables(
     }
     let json = [(header::CONTENT_TYPE, "application/json")];
     Ok(match best_encoding(&headers) {
-        Encoding::Brotli => (json, cache, [(header::CONTENT_ENCODING, "br")], state.tables_br.clone()).into_response(),
-        Encoding::Gzip => (json, cache, [(header::CONTENT_ENCODING, "gzip")], state.tables_gz.clone()).into_response(),
-        Encoding::Identity => (json, cache, state.tables_json.clone()).into_response(),
+        Encoding::Brotli => (json, cache, [(header::CONTENT_ENCODING, "br")], v.served.br.clone()).into_response(),
+        Encoding::Gzip => (json, cache, [(header::CONTENT_ENCODING, "gzip")], v.served.gz.clone()).into_response(),
+        Encoding::Identity => (json, cache, v.served.json.clone()).into_response(),
     })
 }
 

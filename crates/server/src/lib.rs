@@ -40,6 +40,7 @@ pub mod routes;
 mod start;
 pub mod studio;
 pub mod token;
+pub mod versions;
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -137,7 +138,9 @@ impl Server {
     /// Read the study, synthesize its tables, open the database, set up the token, bind.
     pub async fn start(config: Config) -> Result<Server, StartError> {
         let (src, study) = start::read_study(&config.study)?;
-        let served = start::load_tables(&config.scenarios, &config.study, &src, &study)?;
+        let (scenario_path, scenario_src) = start::read_scenario(&config.scenarios, &study)?;
+        let served =
+            start::build_served(&scenario_src, &scenario_path.display().to_string(), &config.study, &src, &study)?;
         let data_warning =
             start::private_folder(&config.data).map_err(io("cannot create the data folder", &config.data, "--data"))?;
         let db = config.database.clone().unwrap_or_else(|| store::Database::Sqlite(config.data.join("study.sqlite")));
@@ -151,24 +154,29 @@ impl Server {
         }
         let mut warnings: Vec<String> = data_warning.into_iter().collect();
         warnings.extend(start::record_files(&store, &study, &src, &served.kitchen).await?);
+        let (versions, more) =
+            versions::Versions::start(&store, &study, config.study.clone(), src.clone(), (served, scenario_src))
+                .await?;
+        warnings.extend(more);
+        let versions = Arc::new(versions);
         let token_file = config.data.join("researcher-token");
         let (token_sha256, token) = start::setup_token(&store, &token_file, config.new_token).await?;
         let pilot = start::setup_pilot(&store, &config.data.join("pilot-secret"), config.new_token).await?;
         let (listener, addr) = start::bind(config.bind).await?;
         let stopping = tokio::sync::watch::Sender::new(false);
-        let rooms = match (&study.rooms, served.crowd) {
-            (Some(rules), Some(crowd)) => Some(Arc::new(rooms::Rooms::new(rooms::RoomCtx {
+        let rooms = match &study.rooms {
+            Some(rules) => Some(Arc::new(rooms::Rooms::new(rooms::RoomCtx {
                 store: store.clone(),
                 study: study.id.clone(),
                 conditions: study.conditions.clone(),
                 rules: rules.clone(),
-                crowd,
+                versions: Arc::clone(&versions),
                 options: rooms::room_options(study.duration_s, study.default_language()),
                 stopping: stopping.subscribe(),
                 room_failed: study.outcomes.get(&study::outcome::Outcome::RoomFailed).cloned(),
                 instance: store.shared().then(|| study::ids::random_hex(8)),
             }))),
-            _ => None,
+            None => None,
         };
         let proxies = study.trusted_proxies.clone().with(&config.trusted_proxies);
         let shared = store.shared();
@@ -179,15 +187,12 @@ impl Server {
         let state = Arc::new(AppState {
             proxies,
             base_path,
-            live: live::LiveSessions::new(store.clone(), Arc::clone(&served.kitchen)),
+            live: live::LiveSessions::new(store.clone(), Arc::clone(&versions)),
             session_limit: ratelimit::Limiter::new(ratelimit::share(study.sessions_per_minute, config.instances)),
             study,
-            kitchen: served.kitchen,
+            versions,
             rooms,
             stopping,
-            tables_json: served.json,
-            tables_gz: served.gz,
-            tables_br: served.br,
             store,
             token_sha256: token::TokenHash::new(token_sha256, shared),
             web: config.web.clone(),
@@ -264,6 +269,16 @@ impl Server {
                     _ = async { stop.wait_for(|s| *s).await.is_ok() } => {}
                 }
             });
+        }
+        if self.state.store.shared() {
+            // What another instance publishes reaches this one's new sessions within 2 s.
+            let st = &self.state;
+            tokio::spawn(versions::run_refresh(
+                Arc::clone(&st.versions),
+                st.store.clone(),
+                std::time::Duration::from_secs(2),
+                st.stopping.subscribe(),
+            ));
         }
         if let Some(every) = self.state.study.backup_every_s {
             let st = &self.state;

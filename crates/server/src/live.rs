@@ -12,6 +12,7 @@ use std::sync::{Arc, Mutex};
 use kitchen::{EventCheck, Kitchen, Session};
 
 use crate::error::AppError;
+use crate::versions::Versions;
 use store::{Progress, SessionRow, Store};
 
 /// One session's slot: empty until loaded, or after it was cleared.
@@ -25,6 +26,9 @@ pub struct Live {
     pub session: Option<Session>,
     /// Pauses, times and the end line, as checked so far.
     pub events: EventCheck,
+    /// The kitchen of the session's scenario version (`None`: tables the
+    /// study has no stored version of; such a session is not playable).
+    pub kitchen: Option<Arc<Kitchen>>,
 }
 
 impl Live {
@@ -37,17 +41,17 @@ impl Live {
 }
 
 /// The sessions being played on this instance, over the store and the
-/// kitchen they are replayed with.
+/// scenario versions they are replayed with (each session its own).
 pub struct LiveSessions {
     map: Mutex<HashMap<String, Slot>>,
     store: Store,
-    kitchen: Arc<Kitchen>,
+    versions: Arc<Versions>,
 }
 
 impl LiveSessions {
     /// None held yet.
-    pub fn new(store: Store, kitchen: Arc<Kitchen>) -> LiveSessions {
-        LiveSessions { map: Mutex::new(HashMap::new()), store, kitchen }
+    pub fn new(store: Store, versions: Arc<Versions>) -> LiveSessions {
+        LiveSessions { map: Mutex::new(HashMap::new()), store, versions }
     }
 
     /// Load a live session (replaying its stored log) or find it in
@@ -137,13 +141,12 @@ impl LiveSessions {
     }
 
     async fn rebuild(&self, row: SessionRow) -> Result<Live, AppError> {
-        let mut live = Live { session: None, events: EventCheck::default(), row };
-        if live.row.stored == 0 || live.row.tables_hash != self.kitchen.tables().content_hash {
-            return Ok(live);
-        }
+        let kitchen = self.versions.find(&self.store, &row.tables_hash).await?.map(|v| Arc::clone(v.kitchen()));
+        let mut live = Live { session: None, events: EventCheck::default(), kitchen, row };
+        let Some(kitchen) = live.kitchen.as_ref().filter(|_| live.row.stored > 0) else { return Ok(live) };
         let lines = self.store.lines(&live.row.session, 0, live.row.stored).await?;
         let log = kitchen::Log::from_jsonl(&lines.join("\n")).map_err(AppError::internal)?;
-        let (session, events) = kitchen::replay_session(&self.kitchen, &log).map_err(AppError::internal)?;
+        let (session, events) = kitchen::replay_session(kitchen, &log).map_err(AppError::internal)?;
         live.events = events;
         live.session = Some(session);
         Ok(live)

@@ -186,19 +186,51 @@ pub fn questionnaire_form(q: &Questionnaire, texts: &Texts) -> String {
     out
 }
 
+/// The study's scenario versions: which one new sessions get, where each
+/// came from, and its text to download (`data-version`).
+fn versions_table(rows: &[store::ScenarioVersion], current: &str) -> String {
+    let mut out = String::from(
+        "<table id=\"versions\"><thead><tr><th>version</th><th>scenario</th><th>tables</th><th>from</th>\
+         <th>recorded</th><th>current since</th><th></th></tr></thead><tbody>\n",
+    );
+    for v in rows {
+        let now = if v.tables_hash == current { " <span class=\"badge\">new sessions</span>" } else { "" };
+        out.push_str(&format!(
+            "<tr data-version=\"{n}\"><td>{n}{now}</td><td><code>{}</code></td><td><code>{}</code></td><td>{}</td>\
+             <td>{}</td><td>{}</td><td><button type=\"button\" data-scenario-version=\"{n}\">scenario {n}.toml\
+             </button></td></tr>\n",
+            escape(&v.scenario),
+            escape(&v.tables_hash),
+            match v.origin {
+                store::VersionOrigin::StudyFile => "study file",
+                store::VersionOrigin::Studio => "studio",
+            },
+            study::rows::iso8601(v.recorded_ms),
+            study::rows::iso8601(v.current_ms),
+            n = v.number,
+        ));
+    }
+    out.push_str("</tbody></table>\n");
+    out
+}
+
 /// `GET /api/researcher/overview`: the researcher page's content (HTML fragment).
 pub async fn overview(_: Researcher, State(state): State<Arc<AppState>>) -> Result<Html<String>, AppError> {
     let st = &state.study;
     let cutoff = st.abandoned_before(study::ids::now_ms());
     let counts = state.store.counts(&st.id, cutoff).await?;
+    let current = state.versions.current();
     let mut out = format!(
-        "<h2>{} <small>({})</small></h2>\n<p>Scenario <code>{}</code>, {} s per session, tables <code>{}</code>.</p>\n",
+        "<h2>{} <small>({})</small></h2>\n<p>Scenario <code>{}</code> (version {}), {} s per session, tables \
+         <code>{}</code>.</p>\n",
         escape(&st.title),
         escape(&st.id),
-        escape(&st.scenario),
+        escape(&current.row.scenario),
+        current.row.number,
         st.duration_s,
-        escape(&state.kitchen.tables().content_hash)
+        escape(current.hash())
     );
+    out.push_str(&versions_table(&state.store.scenario_versions(&st.id).await?, current.hash()));
     out.push_str(
         "<table id=\"counts\"><thead><tr><th>condition</th><th>started</th><th>finished</th><th>abandoned</th>\
          <th>pilot</th></tr></thead><tbody>\n",

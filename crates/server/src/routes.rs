@@ -102,6 +102,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/researcher/funnel", get(dashboard::get_funnel))
         .route("/researcher/sessions", get(dashboard::get_sessions))
         .route("/researcher/analysis", get(dashboard::get_analysis))
+        .route("/researcher/versions/{number}", get(dashboard::get_version))
         .fallback(api_not_found)
         .layer(header_layer(header::CACHE_CONTROL, "no-store"));
     Router::new()
@@ -115,6 +116,7 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/studio", get(|| async { axum::response::Redirect::permanent("studio/") }))
         .route("/studio/", get(studio::files))
         .route("/studio/login", post(studio::login))
+        .route("/studio/publish", post(studio::publish))
         .route("/studio/{*rest}", get(studio::files))
         .fallback_service(static_files)
         .layer(header_layer(header::CACHE_CONTROL, "no-store"))

@@ -67,7 +67,8 @@ pub(crate) fn read_study(path: &Path) -> Result<(String, Study), StartError> {
 }
 
 /// The study's tables as the server plays and serves them.
-pub(crate) struct Served {
+#[derive(Clone)]
+pub struct Served {
     /// The kitchen (tables indexed for stepping).
     pub kitchen: Arc<Kitchen>,
     /// The per-human index, for a study with rooms.
@@ -78,24 +79,39 @@ pub(crate) struct Served {
     pub br: axum::body::Bytes,
 }
 
-/// Read the study's scenario, synthesize its tables, check that the study
-/// and the scenario agree on the number of humans, and index them.
-pub(crate) fn load_tables(
-    scenarios: &Path,
-    study_file: &Path,
-    study_src: &str,
-    study: &Study,
-) -> Result<Served, StartError> {
+/// The study file's scenario: its path and text.
+pub(crate) fn read_scenario(scenarios: &Path, study: &Study) -> Result<(PathBuf, String), StartError> {
     let scenario_path = scenarios.join(format!("{}.toml", study.scenario));
     let ssrc = std::fs::read_to_string(&scenario_path).map_err(io(
         "cannot read the scenario file",
         &scenario_path,
         "the study's `scenario` in the folder --scenarios",
     ))?;
-    let invalid = |e: &dyn std::fmt::Display| StartError::Invalid(format!("{}: {e}", scenario_path.display()));
-    let scenario = layout::parse_scenario(&ssrc)
-        .map_err(|e| StartError::Invalid(e.render(&scenario_path.display().to_string(), &ssrc)))?;
-    let tables = synthesis::synthesize(&scenario, &synthesis::Options::default()).map_err(|e| invalid(&e))?.tables;
+    Ok((scenario_path, ssrc))
+}
+
+/// Synthesize a scenario's tables (`ssrc`, named `label` in messages),
+/// check that the study and the scenario agree on the number of humans and
+/// that the tables hold every condition's advice, and index them. The same
+/// checks for the study file's scenario at start and for one the studio
+/// publishes.
+pub(crate) fn build_served(
+    ssrc: &str,
+    label: &str,
+    study_file: &Path,
+    study_src: &str,
+    study: &Study,
+) -> Result<Served, StartError> {
+    let invalid = |e: &dyn std::fmt::Display| StartError::Invalid(format!("{label}: {e}"));
+    let scenario = layout::parse_scenario(ssrc).map_err(|e| StartError::Invalid(e.render(label, ssrc)))?;
+    let tables = synthesis::synthesize(&scenario, &synthesis::Options::default())
+        .map_err(|e| {
+            StartError::Invalid(match e.diagnose() {
+                synthesis::Diagnosis::Limit(m) => format!("{label}: {m}"),
+                synthesis::Diagnosis::Mistake(err) => err.render(label, ssrc),
+            })
+        })?
+        .tables;
     let json = tables.to_json();
     let scenario_humans = tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans() as u32);
     let study_humans = study.rooms.as_ref().map_or(1, |r| r.humans);
@@ -104,7 +120,7 @@ pub(crate) fn load_tables(
             "{}: the study has `humans = {study_humans}` but its scenario `{}` has {scenario_humans} human{}; \
              set `humans = {scenario_humans}` in the study file, or pick a scenario for {study_humans}",
             study_file.display(),
-            study.scenario,
+            scenario.id,
             if scenario_humans == 1 { "" } else { "s" },
         )));
     }
@@ -120,7 +136,7 @@ pub(crate) fn load_tables(
         let msg = format!(
             "the study requires the exact NextMove planner, but scenario `{}` does not fit it: {}; \
              allow the bounded planner (`next_move_planner = \"any\"`) or pick a smaller kitchen",
-            study.scenario, b.exact_error
+            scenario.id, b.exact_error
         );
         let e = layout::ScenarioError::at(span.clone(), msg);
         return Err(StartError::Invalid(e.render(&study_file.display().to_string(), study_src)));

@@ -111,3 +111,54 @@ pub async fn login(State(state): State<Arc<AppState>>, Form(f): Form<Login>) -> 
     }
     r
 }
+
+/// Largest scenario the studio publishes (bytes of the request).
+pub const MAX_PUBLISH_BODY: usize = 256 << 10;
+
+/// The publish request's body.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PublishBody {
+    /// The scenario file's text, as the studio exports it.
+    pub scenario_toml: String,
+    /// The file's name in messages (`scenario.toml` when not given).
+    pub file: Option<String>,
+}
+
+/// `POST /studio/publish`: the researcher token (the studio's cookie, or
+/// `Authorization: Bearer`) first, then the scenario, checked by the code
+/// that checks the study file's at start; stored as a version of the
+/// study's scenario that new sessions get from now on (201, or 200 when
+/// the study had these tables already and they are current again). A
+/// refusal changes nothing: 401 for the token, 422 `scenario_invalid` with
+/// the `FILE:LINE:COL` message (a scenario for another number of humans
+/// than the study's among them).
+pub async fn publish(State(state): State<Arc<AppState>>, req: Request) -> Result<Response, crate::error::AppError> {
+    let mut auth = cookie_as_bearer(req.headers());
+    if let Some(a) = req.headers().get(header::AUTHORIZATION) {
+        auth.insert(header::AUTHORIZATION, a.clone());
+    }
+    Researcher::check(&state, &auth).await?;
+    let crate::body::JsonBody(body) =
+        <crate::body::JsonBody<PublishBody, MAX_PUBLISH_BODY> as axum::extract::FromRequest<()>>::from_request(
+            req,
+            &(),
+        )
+        .await?;
+    let file = body
+        .file
+        .filter(|f| !f.is_empty() && f.len() <= 200 && !f.chars().any(char::is_control))
+        .unwrap_or_else(|| "scenario.toml".to_string());
+    let p = state.versions.publish(&state.store, body.scenario_toml, &file).await?;
+    let status = if p.new { StatusCode::CREATED } else { StatusCode::OK };
+    let v = &p.row;
+    let json = serde_json::json!({
+        "number": v.number,
+        "scenario": v.scenario,
+        "tables_hash": v.tables_hash,
+        "tables": format!("tables/{}.json", crate::versions::file_key(&v.tables_hash)),
+        "new": p.new,
+        "current_since": study::rows::iso8601(v.current_ms),
+    });
+    Ok((status, axum::Json(json)).into_response())
+}

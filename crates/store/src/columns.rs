@@ -17,7 +17,7 @@ pub(crate) const SESSION_COLUMNS: &str = "id, session, study, participant_id, pl
 
 /// The columns of a room row (without its seats), in [`room_head`]'s order.
 pub(crate) const ROOM_COLUMNS: &str =
-    "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored, failed";
+    "id, room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored, failed, tables_hash";
 
 /// One row of a query, read by column index with the column's stored type.
 pub(crate) trait Cells {
@@ -114,5 +114,6 @@ pub(crate) fn room_head<C: Cells>(r: &C) -> Result<RoomRow, C::Error> {
         stored: r.count(10)?,
         seats: Vec::new(),
         failed: r.opt_text(11)?,
+        tables_hash: r.opt_text(12)?,
     })
 }

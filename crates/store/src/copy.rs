@@ -11,7 +11,7 @@ use sha2::{Digest, Sha256};
 use super::error::StoreError;
 use super::handle::{Snapshot, Store};
 use super::sqlite;
-use study::rows::{DeclineRow, RoomRow, SessionRow};
+use study::rows::{DeclineRow, RoomRow, ScenarioVersion, SessionRow};
 
 /// What a copy did, per study.
 #[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
@@ -23,6 +23,8 @@ pub struct CopyReport {
     pub meta_copied: Vec<String>,
     /// Metadata keys the destination held already with another value (kept).
     pub meta_kept: Vec<String>,
+    /// Scenario versions (study, number in the source) the destination did not hold.
+    pub versions_copied: Vec<(String, u32)>,
 }
 
 /// One study's copy.
@@ -161,7 +163,7 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
                 }
             }
         }
-        Ok((meta, declines))
+        Ok((meta, declines, snap.scenario_versions()?))
     });
     let writer = async {
         let mut copied: BTreeMap<String, (u64, u64)> = BTreeMap::new();
@@ -185,7 +187,7 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
         Ok::<_, StoreError>((copied, rooms_copied))
     };
     let (read, copied) = tokio::join!(reader, writer);
-    let ((meta, declines), (copied, rooms_copied)) = (read?, copied?);
+    let ((meta, declines, versions), (copied, rooms_copied)) = (read?, copied?);
     let mut declines_copied: BTreeMap<String, u64> = BTreeMap::new();
     let mut declines_seen: BTreeMap<String, u64> = BTreeMap::new();
     let mut present: BTreeMap<String, Vec<DeclineRow>> = BTreeMap::new();
@@ -207,6 +209,7 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
             report.meta_kept.push(k);
         }
     }
+    copy_versions(to, versions, &mut report).await?;
     // Read both sides back and compare.
     let src = from.snapshot(study_digests).await?;
     let dst = to.snapshot(study_digests).await?;
@@ -241,6 +244,29 @@ pub async fn copy_store(from: &Store, to: &Store) -> Result<CopyReport, StoreErr
         );
     }
     Ok(report)
+}
+
+/// Record every scenario version in `to` (a known hash keeps its number
+/// there; the newest `current_ms` of both sides stays), then check that
+/// `to` holds each with the same text.
+async fn copy_versions(to: &Store, versions: Vec<ScenarioVersion>, report: &mut CopyReport) -> Result<(), StoreError> {
+    let mut held: BTreeMap<String, Vec<ScenarioVersion>> = BTreeMap::new();
+    for v in versions {
+        if !held.contains_key(&v.study) {
+            held.insert(v.study.clone(), to.scenario_versions(&v.study).await?);
+        }
+        if !held[&v.study].iter().any(|h| h.tables_hash == v.tables_hash) {
+            report.versions_copied.push((v.study.clone(), v.number));
+        }
+        let stored = to.record_version(v.clone(), true).await?;
+        if stored.scenario_toml != v.scenario_toml || stored.scenario != v.scenario {
+            return Err(StoreError::Corrupt(format!(
+                "scenario version {} of `{}` (tables {}) has another text in the destination",
+                v.number, v.study, v.tables_hash
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Every one of `src`'s digests (of a `what`, by key) is in `dst`, equal.
@@ -291,6 +317,9 @@ pub(super) fn snapshot_to_sqlite(snap: &Snapshot<'_>, dest: &Path) -> Result<(),
         for (row, lines) in each_room(snap, &study)? {
             sqlite::import_room(&tx, &row, &lines)?;
         }
+    }
+    for v in snap.scenario_versions()? {
+        sqlite::import_version(&tx, &v)?;
     }
     tx.commit()?;
     Ok(())

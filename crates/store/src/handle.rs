@@ -7,7 +7,7 @@ use kitchen::Condition;
 use study::outcome::Outcome;
 use study::rows::{
     Append, Appended, CheckRecord, ConditionCounts, Created, DeclineRow, Durability, LineRef, NewRoom, NewSession,
-    RoomAppend, RoomCreated, RoomRow, SessionFilter, SessionRow, StageTimes,
+    RoomAppend, RoomCreated, RoomRow, ScenarioVersion, SessionFilter, SessionRow, StageTimes,
 };
 
 use super::database::Database;
@@ -112,6 +112,14 @@ impl Snapshot<'_> {
         match self {
             Snapshot::Sqlite(s) => s.meta(),
             Snapshot::Postgres(s) => s.meta(),
+        }
+    }
+
+    /// Every study's scenario versions, by study and number.
+    pub fn scenario_versions(&self) -> Result<Vec<ScenarioVersion>, StoreError> {
+        match self {
+            Snapshot::Sqlite(s) => s.scenario_versions(None),
+            Snapshot::Postgres(s) => s.scenario_versions(),
         }
     }
 }
@@ -296,6 +304,19 @@ impl Store {
     /// A metadata value.
     pub async fn meta(&self, key: &str) -> Result<Option<String>, StoreError> {
         both!(self, s => s.meta(key).await)
+    }
+
+    /// Record a version of a study's scenario (its `number` is given by the
+    /// store): a hash new to the study is added as its next version; with
+    /// `make_current`, a known one becomes current again at its
+    /// `current_ms`. The version as stored.
+    pub async fn record_version(&self, v: ScenarioVersion, make_current: bool) -> Result<ScenarioVersion, StoreError> {
+        via_writer!(self, record_version(v, make_current))
+    }
+
+    /// A study's scenario versions by number (the current one: the newest `current_ms`).
+    pub async fn scenario_versions(&self, study: &str) -> Result<Vec<ScenarioVersion>, StoreError> {
+        both!(self, s => s.scenario_versions(study).await)
     }
 
     /// Insert a session copied from another store with its lines (`false`:

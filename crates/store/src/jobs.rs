@@ -11,7 +11,7 @@ use super::error::StoreError;
 use study::outcome::Outcome;
 use study::rows::{
     Append, Appended, CheckRecord, Created, DeclineRow, NewRoom, NewSession, RoomAppend, RoomCreated, RoomRow,
-    SessionRow,
+    ScenarioVersion, SessionRow,
 };
 
 /// A request of type `R` and its answer of type `A`: filled by the backend
@@ -118,6 +118,14 @@ pub(super) struct Touch {
     pub(super) now_ms: i64,
 }
 
+/// A version of a study's scenario recorded: inserted if its hash is new
+/// to the study (numbered next); with `make_current` an existing one's
+/// `current_ms` is moved up to the request's.
+pub(super) struct RecordVersion {
+    pub(super) version: ScenarioVersion,
+    pub(super) make_current: bool,
+}
+
 /// One write request and where its answer goes.
 pub(super) enum Job {
     Create(Box<Ask<NewSession, Created>>),
@@ -142,6 +150,8 @@ pub(super) enum Job {
     FailRoom(Ask<FailRoom, u32>),
     /// The sessions found.
     Touch(Ask<Touch, u32>),
+    /// The version as stored (its number; its `current_ms` after the write).
+    Version(Box<Ask<RecordVersion, ScenarioVersion>>),
 }
 
 impl Job {
@@ -164,6 +174,7 @@ impl Job {
             Job::Decline(a) => (*a).send(committed),
             Job::FailRoom(a) => a.send(committed),
             Job::Touch(a) => a.send(committed),
+            Job::Version(a) => (*a).send(committed),
         }
     }
 
@@ -274,6 +285,14 @@ impl Writer {
 
     pub(super) async fn import(&self, row: SessionRow, lines: Vec<String>) -> Result<bool, StoreError> {
         self.send(Import { row, lines }, |a| Job::Import(Box::new(a))).await
+    }
+
+    pub(super) async fn record_version(
+        &self,
+        version: ScenarioVersion,
+        make_current: bool,
+    ) -> Result<ScenarioVersion, StoreError> {
+        self.send(RecordVersion { version, make_current }, |a| Job::Version(Box::new(a))).await
     }
 
     pub(super) async fn import_room(&self, row: RoomRow, lines: Vec<String>) -> Result<bool, StoreError> {

@@ -40,8 +40,8 @@ pub use self::postgres::{Listener, Notifier, PgStore};
 pub use self::sqlite::SqliteStore;
 pub use study::rows::{
     Append, Appended, CheckRecord, Claim, ConditionCounts, Created, DeclineRow, Durability, LineRef, LobbyEntry,
-    NewRoom, NewSession, Progress, RoomAppend, RoomCreated, RoomRow, SeatRow, SessionFilter, SessionRow, SessionStatus,
-    StageTimes,
+    NewRoom, NewSession, Progress, RoomAppend, RoomCreated, RoomRow, ScenarioVersion, SeatRow, SessionFilter,
+    SessionRow, SessionStatus, StageTimes, VersionOrigin,
 };
 
 #[cfg(test)]

@@ -66,11 +66,14 @@ pub enum ErrorCode {
     /// a network failure); nothing was stored, `Retry-After` says when to
     /// send again.
     StoreUnavailable,
+    /// 422: a published scenario does not parse, is unrealizable, over a
+    /// limit, or does not fit the study (the body's `message` says where).
+    ScenarioInvalid,
 }
 
 impl ErrorCode {
     /// Every code, in declaration order.
-    pub const ALL: [ErrorCode; 28] = [
+    pub const ALL: [ErrorCode; 29] = [
         ErrorCode::MalformedJson,
         ErrorCode::InvalidBody,
         ErrorCode::UnsupportedMediaType,
@@ -99,6 +102,7 @@ impl ErrorCode {
         ErrorCode::StoreUnavailable,
         ErrorCode::CheckRequired,
         ErrorCode::SessionEnded,
+        ErrorCode::ScenarioInvalid,
     ];
 
     /// The stable name sent as `code`.
@@ -132,6 +136,7 @@ impl ErrorCode {
             ErrorCode::StoreUnavailable => "store_unavailable",
             ErrorCode::CheckRequired => "check_required",
             ErrorCode::SessionEnded => "session_ended",
+            ErrorCode::ScenarioInvalid => "scenario_invalid",
         }
     }
 
@@ -151,7 +156,8 @@ impl ErrorCode {
             | ErrorCode::MalformedLine
             | ErrorCode::HeaderMismatch
             | ErrorCode::ReplayMismatch
-            | ErrorCode::InvalidAnswer => 422,
+            | ErrorCode::InvalidAnswer
+            | ErrorCode::ScenarioInvalid => 422,
             ErrorCode::AlreadyParticipated
             | ErrorCode::StudyFull
             | ErrorCode::Gap

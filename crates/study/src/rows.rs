@@ -276,6 +276,9 @@ pub struct RoomRow {
     pub seats: Vec<SeatRow>,
     /// Why the room could not go on (its stored log did not replay).
     pub failed: Option<String>,
+    /// The tables of the scenario version it plays (`None`: stored before
+    /// schema 9, when a study had one version: its study file's).
+    pub tables_hash: Option<String>,
 }
 
 impl RoomRow {
@@ -331,6 +334,8 @@ pub struct NewRoom {
     pub pilot: bool,
     /// Now (Unix ms).
     pub now_ms: i64,
+    /// The tables of the scenario version it plays (the current one).
+    pub tables_hash: String,
 }
 
 impl NewRoom {
@@ -643,4 +648,53 @@ pub fn iso8601(ms: i64) -> String {
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = yoe + era * 400 + i64::from(m <= 2);
     format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}.{:03}Z", rem / 3600, rem % 3600 / 60, rem % 60, ms.rem_euclid(1000))
+}
+
+/// Where a version of a study's scenario came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VersionOrigin {
+    /// The study file's scenario, recorded when a server started with it.
+    StudyFile,
+    /// Published from the studio.
+    Studio,
+}
+
+impl VersionOrigin {
+    /// The stored name (`study-file`, `studio`).
+    pub fn name(self) -> &'static str {
+        match self {
+            VersionOrigin::StudyFile => "study-file",
+            VersionOrigin::Studio => "studio",
+        }
+    }
+
+    /// The origin of a stored name.
+    pub fn parse(s: &str) -> Option<VersionOrigin> {
+        [VersionOrigin::StudyFile, VersionOrigin::Studio].into_iter().find(|o| o.name() == s)
+    }
+}
+
+/// One version of a study's scenario (schema 9), kept by its tables' hash:
+/// the text it was synthesized from, so a session of any version can be
+/// replayed and continued by a later server.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ScenarioVersion {
+    /// Study id.
+    pub study: String,
+    /// The tables' content hash (what sessions store as `tables_hash`).
+    pub tables_hash: String,
+    /// 1, 2, ...: the order the study's versions were first recorded in
+    /// (given by the store; ignored when recording).
+    pub number: u32,
+    /// The scenario's id (its file's `id`).
+    pub scenario: String,
+    /// The scenario file's text.
+    pub scenario_toml: String,
+    /// Where it came from.
+    pub origin: VersionOrigin,
+    /// When it was first recorded (Unix ms).
+    pub recorded_ms: i64,
+    /// When it last became the version new sessions get (Unix ms): the
+    /// newest of a study's is its current version.
+    pub current_ms: i64,
 }

@@ -139,7 +139,11 @@ impl Rooms {
         }
         let room_key = row.room.clone();
         let lines = self.ctx.store.room_lines(row.id).await?;
-        match Room::resume(Arc::clone(&self.ctx), row, &lines) {
+        let resumed = match self.ctx.crowd_for(&row).await {
+            Ok(crowd) => Room::resume(Arc::clone(&self.ctx), crowd, row, &lines),
+            Err(e) => Err(e),
+        };
+        match resumed {
             Ok(room) => Ok(Some(self.spawn(&room_key, room))),
             Err(e) => {
                 // It cannot go on: the room is marked failed and its
@@ -290,6 +294,7 @@ impl Rooms {
             seats,
             pilot,
             now_ms: now_ms(),
+            tables_hash: self.ctx.versions.current().hash().to_string(),
         }
     }
 
@@ -301,7 +306,8 @@ impl Rooms {
         let room_key = new.room.clone();
         match self.ctx.store.create_room(new).await {
             Ok(RoomCreated::New(row)) => {
-                let room = Room::resume(Arc::clone(&self.ctx), row.clone(), &[])
+                let crowd = self.ctx.crowd_for(&row).await.map_err(|e| store::StoreError::Corrupt(e.to_string()))?;
+                let room = Room::resume(Arc::clone(&self.ctx), crowd, row.clone(), &[])
                     .map_err(|e| store::StoreError::Corrupt(e.to_string()))?;
                 self.spawn(&room_key, room);
                 for (i, w) in group.iter_mut().enumerate() {

@@ -131,10 +131,16 @@ impl Room {
     /// A room from its stored row and log (a new room holds no lines):
     /// every stored round is stepped again and must give the stored record,
     /// and the bots' choices are made again where they played.
-    pub fn resume(ctx: Arc<RoomCtx>, row: RoomRow, lines: &[String]) -> Result<Room, ResumeError> {
+    /// `crowd` is the per-human index of the room's scenario version ([`RoomCtx::crowd_for`]).
+    pub fn resume(
+        ctx: Arc<RoomCtx>,
+        crowd: Arc<kitchen::Crowd>,
+        row: RoomRow,
+        lines: &[String],
+    ) -> Result<Room, ResumeError> {
         let err = |why: String| ResumeError::Log { room: row.room.clone(), why };
-        let mut session = CrowdSession::new(Arc::clone(&ctx.crowd), row.condition, row.seed, ctx.options)
-            .map_err(|e| err(e.to_string()))?;
+        let mut session =
+            CrowdSession::new(crowd, row.condition, row.seed, ctx.options).map_err(|e| err(e.to_string()))?;
         let now = Instant::now();
         let mut seats: Vec<Seat> = row
             .seats
@@ -351,6 +357,10 @@ impl Room {
                     condition: self.row.condition.name().to_string(),
                     humans: self.row.humans,
                     simulated: self.seats.iter().map(|s| s.simulated).collect(),
+                    tables: Some(format!(
+                        "tables/{}.json",
+                        crate::versions::file_key(&self.session.crowd().kitchen().tables().content_hash)
+                    )),
                 }
                 .text();
                 self.send(seat as usize, matched.into());

@@ -108,7 +108,11 @@ impl Rooms {
                         let key = row.room.clone();
                         let seats: Vec<(String, u32)> =
                             row.seats.iter().filter_map(|s| s.session.clone().map(|k| (k, s.seat))).collect();
-                        match Room::resume(Arc::clone(&self.ctx), row, &[]) {
+                        let resumed = match self.ctx.crowd_for(&row).await {
+                            Ok(crowd) => Room::resume(Arc::clone(&self.ctx), crowd, row, &[]),
+                            Err(e) => Err(e),
+                        };
+                        match resumed {
                             Ok(room) => {
                                 self.spawn(&key, room);
                             }

@@ -243,7 +243,7 @@ async fn a_next_move_study_past_the_exact_budget_runs_the_bounded_planner() {
     let dir = tempfile::tempdir().unwrap();
     let config = big_kitchen_study(dir.path(), "");
     let server = server::Server::start(config).await.expect("a next-move study on a bounded plan starts");
-    let k = server.state.kitchen.clone();
+    let k = std::sync::Arc::clone(server.state.versions.current().kitchen());
     assert_eq!(k.tables().next_move.as_ref().map(|p| p.planner()), Some("bounded"));
     k.supports(kitchen::Condition::NextMove).unwrap();
     let mut s = kitchen::Session::new(k, kitchen::Condition::NextMove, 5, kitchen::Options::default());

@@ -591,3 +591,72 @@ async fn a_room_whose_log_does_not_replay_fails_with_its_own_outcome() {
     let (header, rows) = csv_rows(&sessions.body);
     assert!(rows.iter().all(|r| r[col(&header, "status")] == "room-failed"), "{rows:?}");
 }
+
+/// The duo kitchen with its trays in another order: other tables.
+fn lab_duo() -> String {
+    let src = std::fs::read_to_string(crate::support::repo().join("assets/scenarios/burger-duo.toml")).unwrap();
+    let out = src.replace("id = \"burger-duo\"", "id = \"lab-duo\"").replace("\"#PBTKL#\"", "\"#PTBKL#\"");
+    assert_ne!(out, src);
+    out
+}
+
+#[tokio::test]
+async fn a_published_scenario_plays_in_new_rooms_while_a_room_in_play_keeps_its_own() {
+    let s = TestServer::start(&duo_study("")).await;
+    let old = crowd_of(&s);
+    // A room playing before the publish.
+    let (a, b) = two(&s, "early-1", "early-2").await;
+    let (mut x, mut y) = tokio::join!(Seat::join(&s, &a), Seat::join(&s, &b));
+    x.move_now().await;
+    tokio::join!(x.play(Some(3)), y.play(Some(3)));
+    // One human's scenario for a study of two: refused, with why.
+    let one = std::fs::read_to_string(crate::support::repo().join("assets/scenarios/burger-study.toml")).unwrap();
+    let body = |t: &str| json!({ "scenario_toml": t, "file": "lab.toml" });
+    let r = s.researcher().post("/studio/publish", &body(&one)).await.unwrap();
+    assert_eq!((r.status, r.json()["code"].as_str()), (422, Some("scenario_invalid")));
+    assert!(r.json()["message"].as_str().unwrap().contains("humans = 2"), "{}", r.json());
+    // The duo kitchen, changed: version 2.
+    let r = s.researcher().post("/studio/publish", &body(&lab_duo())).await.unwrap();
+    assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    let tables = r.json()["tables"].as_str().unwrap().to_string();
+    let mut c = s.client();
+    let t = c.get(&format!("/{tables}")).await.unwrap();
+    let new_tables = tables::Tables::from_json_as_written(&String::from_utf8_lossy(&t.body)).unwrap();
+    let new = Arc::new(Crowd::new(Arc::new(kitchen::Kitchen::with_humans(new_tables).unwrap())).unwrap());
+    // A new participant: a room of the new version (told where its tables are).
+    let (_, lone) = create(&mut s.client(), "late").await;
+    let lone = lone.unwrap();
+    let mut ws = RoomClient::connect(s.addr, &lone.session).await.unwrap();
+    let m = ws.next_of("matched", SECS).await.unwrap();
+    assert_eq!(m["tables"].as_str(), Some(tables.as_str()), "{m}");
+    ws.ready().await.unwrap();
+    let mut z = Seat {
+        ws,
+        seat: 0,
+        room: m["room"].as_str().unwrap().into(),
+        condition: m["condition"].as_str().unwrap().into(),
+        mirror: None,
+        bot: CrowdBot::new(BotKind::Compliant, 0, 1),
+        rounds: 0,
+        records: Vec::new(),
+        refusals: Vec::new(),
+        last: None,
+    };
+    // Both rooms play to the end, each replaying with its own version's tables.
+    x.move_now().await;
+    y.move_now().await;
+    let (ex, _, ez) = tokio::join!(x.play(None), y.play(None), z.play(None));
+    assert_eq!((ex["type"].as_str(), ez["type"].as_str()), (Some("end"), Some("end")));
+    let early = CrowdLog::from_jsonl(&room_log(&s, &x.room).await).unwrap();
+    let late = CrowdLog::from_jsonl(&room_log(&s, &z.room).await).unwrap();
+    kitchen::crowd::replay_crowd(&old, &early).expect("the early room plays version 1");
+    kitchen::crowd::replay_crowd(&new, &late).expect("the late room plays version 2");
+    assert!(kitchen::crowd::replay_crowd(&old, &late).is_err(), "the versions differ");
+    let rows = s.state.store.rooms("duo-study", false).await.unwrap();
+    let hash_of = |k: &str| rows.iter().find(|r| r.room == k).unwrap().tables_hash.clone();
+    assert_eq!(hash_of(&x.room).as_deref(), Some(old.kitchen().tables().content_hash.as_str()));
+    assert_eq!(hash_of(&z.room).as_deref(), Some(new.kitchen().tables().content_hash.as_str()));
+    // steps.csv names each room's trays by its own version.
+    let r = s.researcher().get("/api/export/steps.csv").await.unwrap();
+    assert_eq!(r.status, 200);
+}

@@ -84,7 +84,56 @@ both!(
     room_rounds_append_only_where_the_room_is_and_update_each_seat,
     a_withdrawn_room_participant_leaves_a_nameless_seat_and_pilot_rooms_go,
     a_waiting_participant_seen_again_keeps_counting_toward_the_cap,
+    scenario_versions_are_numbered_once_per_hash_and_made_current_by_time,
 );
+
+fn version(hash: &str, at: i64) -> store::ScenarioVersion {
+    store::ScenarioVersion {
+        study: "s".into(),
+        tables_hash: hash.into(),
+        number: 0,
+        scenario: "burger-study".into(),
+        scenario_toml: format!("id = \"burger-study\" # {hash}\n"),
+        origin: store::VersionOrigin::Studio,
+        recorded_ms: at,
+        current_ms: at,
+    }
+}
+
+/// A study's scenario versions: a hash is numbered when first recorded and
+/// never again; recording a known hash without `make_current` changes
+/// nothing (a restart with the study file's scenario does not undo a
+/// publish); with it, only a later time moves it up; studies number apart.
+async fn scenario_versions_are_numbered_once_per_hash_and_made_current_by_time(f: Fresh) {
+    let st = &f.store;
+    let a = st
+        .record_version(store::ScenarioVersion { origin: store::VersionOrigin::StudyFile, ..version("aa", 10) }, false);
+    assert_eq!(a.await.unwrap().number, 1);
+    assert_eq!(st.record_version(version("bb", 20), true).await.unwrap().number, 2);
+    // The study file's again at a restart: kept as it was.
+    let again = st.record_version(version("aa", 30), false).await.unwrap();
+    assert_eq!((again.number, again.current_ms, again.origin), (1, 10, store::VersionOrigin::StudyFile));
+    // Published again: current from then on, still number 1.
+    let back = st.record_version(version("aa", 40), true).await.unwrap();
+    assert_eq!((back.number, back.current_ms, back.recorded_ms), (1, 40, 10));
+    // An older time never moves it back.
+    assert_eq!(st.record_version(version("aa", 35), true).await.unwrap().current_ms, 40);
+    let other = store::ScenarioVersion { study: "t".into(), ..version("aa", 50) };
+    assert_eq!(st.record_version(other, true).await.unwrap().number, 1, "numbered per study");
+    let all = st.scenario_versions("s").await.unwrap();
+    assert_eq!(
+        all.iter().map(|v| (v.number, v.tables_hash.as_str(), v.current_ms)).collect::<Vec<_>>(),
+        [(1, "aa", 40), (2, "bb", 20)]
+    );
+    assert_eq!(all[1].scenario_toml, "id = \"burger-study\" # bb\n");
+    // Many at once (two instances publishing together): each its own number.
+    let many =
+        futures_util::future::join_all((0..20).map(|i| st.record_version(version(&format!("h{i}"), 60 + i), true)));
+    let mut numbers: Vec<u32> = many.await.into_iter().map(|r| r.unwrap().number).collect();
+    numbers.sort();
+    assert_eq!(numbers, (3..23).collect::<Vec<_>>());
+    assert!(st.scenario_versions("nobody").await.unwrap().is_empty());
+}
 
 /// Regression: a room participant waiting in the lobby past
 /// `unstarted_expire_s` stopped counting toward `max_participants`, so a full
@@ -560,6 +609,8 @@ async fn some_study(store: &Store) {
     created(store, other).await;
     store.set_meta("researcher_token_sha256", "abc", true).await.unwrap();
     store.set_meta("secret.pilot", "not for exports", true).await.unwrap();
+    store.record_version(version("v1", 5), false).await.unwrap();
+    store.record_version(version("v2", 6), true).await.unwrap();
 }
 
 async fn a_copy_is_checked_session_by_session(f: Fresh) {
@@ -575,6 +626,8 @@ async fn a_copy_is_checked_session_by_session(f: Fresh) {
     let strip = |v: Vec<store::DeclineRow>| v.into_iter().map(|d| store::DeclineRow { id: 0, ..d }).collect::<Vec<_>>();
     assert_eq!(strip(f.store.declines("s").await.unwrap()), strip(src.declines("s").await.unwrap()));
     assert_eq!(r.meta_copied, vec!["researcher_token_sha256".to_string(), "secret.pilot".into()]);
+    assert_eq!(r.versions_copied, vec![("s".to_string(), 1), ("s".to_string(), 2)]);
+    assert_eq!(f.store.scenario_versions("s").await.unwrap(), src.scenario_versions("s").await.unwrap());
     // Every row and log is there as it was (its language too).
     let a = src.sessions_page("s", SessionFilter { limit: 100, ..SessionFilter::default() }).await.unwrap().1;
     assert_eq!(a.iter().filter(|r| r.language == kitchen::words::Language::German).count(), 1);
@@ -585,6 +638,7 @@ async fn a_copy_is_checked_session_by_session(f: Fresh) {
     }
     // Again: nothing copied twice, the check still holds, the hash is the same.
     let again = copy_store(&src, &f.store).await.unwrap();
+    assert!(again.versions_copied.is_empty(), "versions not copied twice");
     assert_eq!((again.studies["s"].copied, again.studies["s"].present), (0, 7));
     assert_eq!((again.studies["s"].declines, again.studies["s"].declines_copied), (2, 0), "declines not copied twice");
     assert_eq!(again.studies["s"].hash, s.hash);
@@ -611,6 +665,7 @@ async fn a_copy_to_portable_sqlite_keeps_everything_but_secrets(f: Fresh) {
     let copy = Store::open(&Database::Sqlite(dest.clone()), Durability::Full).await.unwrap();
     assert_eq!(copy.meta("researcher_token_sha256").await.unwrap().as_deref(), Some("abc"));
     assert_eq!(copy.meta("secret.pilot").await.unwrap(), None, "secrets stay in the server");
+    assert_eq!(copy.scenario_versions("s").await.unwrap(), f.store.scenario_versions("s").await.unwrap());
     // Equal to the original, session by session (the copy check, run backwards).
     let back = copy_store(&copy, &f.store).await.unwrap();
     assert_eq!((back.studies["s"].sessions, back.studies["s"].present, back.studies["s"].copied), (7, 7, 0));
@@ -795,6 +850,7 @@ pub fn new_room(seats: &[Option<&str>], tie: u64) -> NewRoom {
             .collect(),
         pilot: false,
         now_ms: 3_000,
+        tables_hash: format!("fnv1a64:{tie:016x}"),
     }
 }
 
@@ -821,6 +877,9 @@ async fn rooms_are_balanced_over_rooms_and_a_seat_is_taken_once(f: Fresh) {
             assert_eq!(row.condition, r.condition);
         }
         assert_eq!(r.status(), "waiting");
+        // The room keeps the scenario version it was made with.
+        let stored = f.store.room(&r.room).await.unwrap().unwrap();
+        assert_eq!(stored.tables_hash, Some(format!("fnv1a64:{:016x}", r.seed - (1u64 << 60))));
     }
     assert_eq!(per.values().copied().collect::<Vec<_>>(), vec![5, 5], "{per:?}");
     // A seated participant cannot be seated again, nor an unknown session; nothing is written then.

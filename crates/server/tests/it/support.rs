@@ -85,7 +85,7 @@ impl TestServer {
             .map(|t| t.trim().to_string())
             .unwrap_or_default();
         let addr = s.addr;
-        let kitchen = Arc::clone(&s.state.kitchen);
+        let kitchen = Arc::clone(s.state.versions.current().kitchen());
         let pilot_token = s.state.pilot.token(&s.state.study.id, s.state.study.conditions[0]);
         let warnings = s.warnings.clone();
         let banner = s.banner();

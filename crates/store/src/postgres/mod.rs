@@ -16,6 +16,7 @@ mod decode;
 mod rooms;
 mod schema;
 mod shared;
+mod versions;
 mod writer;
 
 use std::sync::Arc;
@@ -33,7 +34,9 @@ pub use self::shared::{Listener, Notifier};
 use super::jobs::Writer;
 use crate::columns::{Cells, SESSION_COLUMNS};
 use crate::error::StoreError;
-use study::rows::{ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
+use study::rows::{
+    ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, ScenarioVersion, SessionFilter, SessionRow, StageTimes,
+};
 
 /// Read connections per instance.
 const POOL_SIZE: usize = 8;
@@ -164,6 +167,11 @@ impl PgSnap<'_> {
         })?;
         Ok(out)
     }
+
+    /// Every study's scenario versions, by study and number.
+    pub fn scenario_versions(&self) -> Result<Vec<ScenarioVersion>, StoreError> {
+        self.rt.block_on(versions::list(&**self.tx, None))
+    }
 }
 
 const DECLINES: &str = "SELECT id, study, participant_id, platform_study_id, platform_session_id, user_agent, \
@@ -268,6 +276,11 @@ impl PgStore {
             .await?;
         let (from, to) = (from.min(i32::MAX as u32) as i32, to.min(i32::MAX as u32) as i32);
         Ok(c.query(&stmt, &[&session, &from, &to]).await?.iter().map(|r| r.try_get(0)).collect::<Result<_, _>>()?)
+    }
+
+    /// A study's scenario versions by number.
+    pub async fn scenario_versions(&self, study: &str) -> Result<Vec<ScenarioVersion>, StoreError> {
+        versions::list(&**self.pool.get().await?, Some(study)).await
     }
 
     /// A study's declined consents, in the order they came.

@@ -89,9 +89,9 @@ pub(super) async fn create_room(c: &impl GenericClient, n: &NewRoom, lock: i64) 
     let humans = n.seats.len() as i32;
     let rid: i64 = c
         .query_one(
-            "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms) \
-             VALUES ($1, $2, $3, $4, $5, $6, $7) RETURNING id",
-            &[&n.room, &n.study, &cond.name(), &(n.seed as i64), &humans, &n.pilot, &n.now_ms],
+            "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms, tables_hash) \
+             VALUES ($1, $2, $3, $4, $5, $6, $7, $8) RETURNING id",
+            &[&n.room, &n.study, &cond.name(), &(n.seed as i64), &humans, &n.pilot, &n.now_ms, &n.tables_hash],
         )
         .await?
         .try_get(0)?;
@@ -181,7 +181,7 @@ pub(super) async fn import_room(c: &impl GenericClient, row: &RoomRow, lines: &[
     let rid: i64 = c
         .query_one(
             "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored, \
-             failed) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11) RETURNING id",
+             failed, tables_hash) VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9, $10, $11, $12) RETURNING id",
             &[
                 &row.room,
                 &row.study,
@@ -194,6 +194,7 @@ pub(super) async fn import_room(c: &impl GenericClient, row: &RoomRow, lines: &[
                 &row.ended_ms,
                 &stored,
                 &row.failed,
+                &row.tables_hash,
             ],
         )
         .await?

@@ -8,7 +8,7 @@ use crate::error::StoreError;
 
 /// The numbered migrations, applied in order; `adviser_schema.version` is
 /// the number applied. Version N is the same schema as SQLite's version N.
-const MIGRATIONS: [&str; 8] = [
+const MIGRATIONS: [&str; 9] = [
     include_str!("../../migrations/postgres/0001_init.sql"),
     include_str!("../../migrations/postgres/0002_pauses.sql"),
     include_str!("../../migrations/postgres/0003_pilot.sql"),
@@ -17,6 +17,7 @@ const MIGRATIONS: [&str; 8] = [
     include_str!("../../migrations/postgres/0006_outcomes.sql"),
     include_str!("../../migrations/postgres/0007_languages.sql"),
     include_str!("../../migrations/postgres/0008_shared_rooms.sql"),
+    include_str!("../../migrations/postgres/0009_scenario_versions.sql"),
 ];
 
 /// The advisory lock key that serialises migrations (any constant; "adviser" in ASCII).

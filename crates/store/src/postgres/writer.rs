@@ -336,6 +336,10 @@ async fn endings(tx: &Transaction<'_>, job: &mut Job) -> Result<(), StoreError> 
                 .await?;
             a.set(n as u32);
         }
+        Job::Version(a) => {
+            let v = super::versions::record(tx, &a.req).await?;
+            a.set(v);
+        }
         Job::Decline(a) => {
             let r = &a.req;
             let id: i64 = tx

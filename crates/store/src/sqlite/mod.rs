@@ -6,6 +6,7 @@
 
 mod decode;
 mod rooms;
+mod versions;
 mod writer;
 
 use std::path::{Path, PathBuf};
@@ -16,16 +17,19 @@ use rusqlite::{Connection, OptionalExtension, params};
 
 use self::decode::{condition, get_session, session_row};
 pub(crate) use self::rooms::import_room;
+pub(crate) use self::versions::import as import_version;
 use self::writer::run_writer;
 pub(crate) use self::writer::{import, import_decline};
 use super::error::StoreError;
 use super::jobs::Writer;
 use crate::columns::{Cells, SESSION_COLUMNS};
-use study::rows::{ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, SessionFilter, SessionRow, StageTimes};
+use study::rows::{
+    ConditionCounts, DeclineRow, Durability, LineRef, RoomRow, ScenarioVersion, SessionFilter, SessionRow, StageTimes,
+};
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 8] = [
+const MIGRATIONS: [&str; 9] = [
     include_str!("../../migrations/sqlite/0001_init.sql"),
     include_str!("../../migrations/sqlite/0002_pauses.sql"),
     include_str!("../../migrations/sqlite/0003_pilot.sql"),
@@ -34,6 +38,7 @@ const MIGRATIONS: [&str; 8] = [
     include_str!("../../migrations/sqlite/0006_outcomes.sql"),
     include_str!("../../migrations/sqlite/0007_languages.sql"),
     include_str!("../../migrations/sqlite/0008_shared_rooms.sql"),
+    include_str!("../../migrations/sqlite/0009_scenario_versions.sql"),
 ];
 
 /// A consistent read-only view of the database, for streaming exports.
@@ -107,6 +112,11 @@ impl SqliteSnap<'_> {
         let mut stmt = self.0.prepare("SELECT key, value FROM meta ORDER BY key")?;
         let rows = stmt.query_map([], |r| Ok((r.get(0)?, r.get(1)?)))?;
         Ok(rows.collect::<Result<Vec<_>, _>>()?)
+    }
+
+    /// A study's scenario versions by number, or every study's.
+    pub fn scenario_versions(&self, study: Option<&str>) -> Result<Vec<ScenarioVersion>, StoreError> {
+        versions::list(self.0, study)
     }
 }
 
@@ -298,6 +308,12 @@ impl SqliteStore {
         let key = key.to_string();
         self.read(move |c| Ok(c.query_row("SELECT value FROM meta WHERE key = ?1", [key], |r| r.get(0)).optional()?))
             .await
+    }
+
+    /// A study's scenario versions by number.
+    pub async fn scenario_versions(&self, study: &str) -> Result<Vec<ScenarioVersion>, StoreError> {
+        let s = study.to_string();
+        self.read(move |c| versions::list(c, Some(&s))).await
     }
 
     /// A study's declined consents, in the order they came.

@@ -71,9 +71,19 @@ pub(super) fn create_room(c: &Connection, n: &NewRoom) -> Result<RoomCreated, St
         .collect::<Result<Vec<(String, u32)>, _>>()?;
     let cond = n.assign(&counts);
     c.prepare_cached(
-        "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms, tables_hash) \
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     )?
-    .execute(params![n.room, n.study, cond.name(), n.seed as i64, n.seats.len() as u32, n.pilot, n.now_ms])?;
+    .execute(params![
+        n.room,
+        n.study,
+        cond.name(),
+        n.seed as i64,
+        n.seats.len() as u32,
+        n.pilot,
+        n.now_ms,
+        n.tables_hash
+    ])?;
     let rid = c.last_insert_rowid();
     let mut ins =
         c.prepare_cached("INSERT INTO room_seats (rid, seat, session, participant_id) VALUES (?1, ?2, ?3, ?4)")?;
@@ -142,7 +152,7 @@ pub(crate) fn import_room(c: &Connection, row: &RoomRow, lines: &[String]) -> Re
     }
     c.prepare_cached(
         "INSERT INTO rooms (room, study, condition, seed, humans, pilot, created_ms, started_ms, ended_ms, stored, \
-         failed) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+         failed, tables_hash) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)",
     )?
     .execute(params![
         row.room,
@@ -155,7 +165,8 @@ pub(crate) fn import_room(c: &Connection, row: &RoomRow, lines: &[String]) -> Re
         row.started_ms,
         row.ended_ms,
         row.stored,
-        row.failed
+        row.failed,
+        row.tables_hash
     ])?;
     let rid = c.last_insert_rowid();
     let mut seat =

@@ -302,6 +302,7 @@ fn endings(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
             a.set(n == 1);
         }
         Job::Decline(a) => a.set(import_decline(conn, &a.req)?),
+        Job::Version(a) => a.set(super::versions::record(conn, &a.req)?),
         Job::FailRoom(a) => {
             let r = &a.req;
             conn.prepare_cached("UPDATE rooms SET failed = ?2 WHERE room = ?1 AND failed IS NULL")?
