@@ -7,7 +7,7 @@
 use std::sync::Arc;
 
 use kitchen::Condition;
-use kitchen::crowd::{Crowd, CrowdOptions, Duty, Priority};
+use kitchen::crowd::{CrowdOptions, Duty, Priority};
 use study::RoomRules;
 use tokio::sync::watch;
 
@@ -36,22 +36,6 @@ pub struct RoomCtx {
     /// This instance's id on a shared database (rooms' runner and lease,
     /// the lobby's rows); `None` on SQLite, where one instance runs everything.
     pub instance: Option<String>,
-}
-
-impl RoomCtx {
-    /// The per-human index of the tables `row` plays: its scenario
-    /// version's, rebuilt from the store if need be (the study file's for a
-    /// room stored before versions were kept).
-    pub async fn crowd_for(&self, row: &study::rows::RoomRow) -> Result<Arc<Crowd>, super::room::ResumeError> {
-        let err = |why: String| super::room::ResumeError::Log { room: row.room.clone(), why };
-        let version = match &row.tables_hash {
-            None => Some(self.versions.from_file()),
-            Some(h) => self.versions.find(&self.store, h).await.map_err(|e| err(format!("{e:?}")))?,
-        };
-        version.and_then(|v| v.served.crowd.clone()).ok_or_else(|| {
-            err(format!("its scenario version (tables {}) is not stored", row.tables_hash.as_deref().unwrap_or("?")))
-        })
-    }
 }
 
 /// The options rooms run with: the study's session options, the nearest

@@ -139,7 +139,7 @@ impl Rooms {
         }
         let room_key = row.room.clone();
         let lines = self.ctx.store.room_lines(row.id).await?;
-        let resumed = match self.ctx.crowd_for(&row).await {
+        let resumed = match room::crowd_for(&self.ctx, &row).await {
             Ok(crowd) => Room::resume(Arc::clone(&self.ctx), crowd, row, &lines),
             Err(e) => Err(e),
         };
@@ -306,7 +306,8 @@ impl Rooms {
         let room_key = new.room.clone();
         match self.ctx.store.create_room(new).await {
             Ok(RoomCreated::New(row)) => {
-                let crowd = self.ctx.crowd_for(&row).await.map_err(|e| store::StoreError::Corrupt(e.to_string()))?;
+                let crowd =
+                    room::crowd_for(&self.ctx, &row).await.map_err(|e| store::StoreError::Corrupt(e.to_string()))?;
                 let room = Room::resume(Arc::clone(&self.ctx), crowd, row.clone(), &[])
                     .map_err(|e| store::StoreError::Corrupt(e.to_string()))?;
                 self.spawn(&room_key, room);

@@ -123,6 +123,20 @@ pub enum ResumeError {
     },
 }
 
+/// The per-human index of the tables `row` plays: its scenario version's,
+/// rebuilt from the store if need be (the study file's for a room stored
+/// before versions were kept).
+pub async fn crowd_for(ctx: &RoomCtx, row: &RoomRow) -> Result<Arc<kitchen::Crowd>, ResumeError> {
+    let err = |why: String| ResumeError::Log { room: row.room.clone(), why };
+    let version = match &row.tables_hash {
+        None => Some(ctx.versions.from_file()),
+        Some(h) => ctx.versions.find(&ctx.store, h).await.map_err(|e| err(format!("{e:?}")))?,
+    };
+    version.and_then(|v| v.served.crowd.clone()).ok_or_else(|| {
+        err(format!("its scenario version (tables {}) is not stored", row.tables_hash.as_deref().unwrap_or("?")))
+    })
+}
+
 fn bot_seed(room_seed: u64, seat: usize) -> u64 {
     kitchen::participant_seed(room_seed ^ 0x5eed_b075, seat as u64 + 1)
 }
@@ -131,7 +145,7 @@ impl Room {
     /// A room from its stored row and log (a new room holds no lines):
     /// every stored round is stepped again and must give the stored record,
     /// and the bots' choices are made again where they played.
-    /// `crowd` is the per-human index of the room's scenario version ([`RoomCtx::crowd_for`]).
+    /// `crowd` is the per-human index of the room's scenario version ([`crowd_for`]).
     pub fn resume(
         ctx: Arc<RoomCtx>,
         crowd: Arc<kitchen::Crowd>,

@@ -27,7 +27,7 @@ use study::rows::LobbyEntry;
 
 use super::coord::{LEASE_MS, LIVE_MS, TAKE_PER_SECOND};
 use super::relay::{Relay, RoomsHere, run_relay};
-use super::room::{Room, RoomMsg, Runner};
+use super::room::{Room, RoomMsg, Runner, crowd_for};
 use super::{Rooms, pick};
 
 fn kind(e: &LobbyEntry) -> (bool, Option<kitchen::Condition>) {
@@ -108,7 +108,7 @@ impl Rooms {
                         let key = row.room.clone();
                         let seats: Vec<(String, u32)> =
                             row.seats.iter().filter_map(|s| s.session.clone().map(|k| (k, s.seat))).collect();
-                        let resumed = match self.ctx.crowd_for(&row).await {
+                        let resumed = match crowd_for(&self.ctx, &row).await {
                             Ok(crowd) => Room::resume(Arc::clone(&self.ctx), crowd, row, &[]),
                             Err(e) => Err(e),
                         };

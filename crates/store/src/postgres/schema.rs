@@ -20,6 +20,13 @@ const MIGRATIONS: [&str; 9] = [
     include_str!("../../migrations/postgres/0009_scenario_versions.sql"),
 ];
 
+/// A per-study advisory lock key: the first 8 bytes of the study id's SHA-256.
+pub(super) fn study_lock(study: &str) -> i64 {
+    use sha2::Digest;
+    let d = sha2::Sha256::digest(study.as_bytes());
+    i64::from_le_bytes(d[..8].try_into().expect("8 bytes"))
+}
+
 /// The advisory lock key that serialises migrations (any constant; "adviser" in ASCII).
 const MIGRATION_LOCK: i64 = 0x61_6476_6973_6572;
 

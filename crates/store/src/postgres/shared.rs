@@ -20,7 +20,7 @@ use tokio_postgres::{AsyncMessage, GenericClient, NoTls};
 
 use super::PgStore;
 use super::decode::condition;
-use super::writer::study_lock;
+use super::schema::study_lock;
 use crate::error::StoreError;
 use study::rows::{Claim, LobbyEntry, NewRoom, RoomCreated, RoomRow};
 

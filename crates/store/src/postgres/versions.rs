@@ -6,7 +6,7 @@
 use tokio_postgres::{GenericClient, Row};
 
 use super::decode::u32_of;
-use super::writer::study_lock;
+use super::schema::study_lock;
 use crate::error::StoreError;
 use crate::jobs::RecordVersion;
 use study::rows::{ScenarioVersion, VersionOrigin};

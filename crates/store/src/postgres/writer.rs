@@ -12,19 +12,12 @@ use tokio::sync::mpsc;
 use tokio_postgres::{Client, Statement, Transaction};
 
 use super::decode::{Param, session_row, u32_of};
-use super::schema::connect;
+use super::schema::{connect, study_lock};
 use crate::columns::SESSION_COLUMNS;
 use crate::driver::{GroupWriter, Grouped, drive};
 use crate::error::StoreError;
 use crate::jobs::{Ask, Job};
 use study::rows::{Append, Appended, Created, Durability, NewSession, SessionRow};
-
-/// A per-study advisory lock key: the first 8 bytes of the study id's SHA-256.
-pub(super) fn study_lock(study: &str) -> i64 {
-    use sha2::Digest;
-    let d = sha2::Sha256::digest(study.as_bytes());
-    i64::from_le_bytes(d[..8].try_into().expect("8 bytes"))
-}
 
 /// The writer's prepared statements (prepared once per connection).
 struct Stmts {
