@@ -167,6 +167,113 @@ async function buildKitchen({ page, root, dataDir, adviser, check, shot }) {
   check(fs.readFileSync(savedTables, "utf8") === r.tables, "studio: the downloaded tables are the page's");
   await shot(page, "studio-exported");
   await playTest({ page, dataDir, adviser, check, shot }, "least-limiting", saved, "new-kitchen");
+  return saved;
+}
+
+/** What the page's last publish got (the hook), once it came. */
+async function publishNow(page) {
+  await page.evaluate(() => { window.__studio.published = null; });
+  await page.click("#publish");
+  await page.waitForFunction(() => window.__studio.published, null, { timeout: 30000 });
+  return page.evaluate(() => window.__studio.published);
+}
+
+/**
+ * Publish: to this server's study (one human) the two-human kitchen is
+ * refused with why, and nothing changes; to a study with rooms of two it
+ * becomes version 2, a participant then plays it (a simulated partner
+ * after the lobby's wait) to the questionnaire, the page loads that
+ * version's tables, the researcher page shows the session's version, and
+ * the room's log replays with `adviser replay --scenario` on the file.
+ */
+async function publishFlow({ browser, root, site, page, base, token, dataDir, adviser, check, shot }, scenarioFile) {
+  const auth = (t) => ({ headers: { Authorization: `Bearer ${t}` } });
+  const hashBefore = (await (await fetch(`${base}/api/study`)).json()).tables_hash;
+  const refused = await publishNow(page);
+  const shownRefusal = await page.textContent("#publish-error");
+  check(refused.status === 422 && refused.code === "scenario_invalid" && /humans = 1/.test(refused.message) && shownRefusal.includes("humans"),
+    `studio publish: a two-human kitchen for a one-human study is refused, with why (${(refused.message || "").split("\n")[0]})`);
+  const hashAfter = (await (await fetch(`${base}/api/study`)).json()).tables_hash;
+  check(hashAfter === hashBefore, "studio publish: a refusal changes nothing on the server");
+  await shot(page, "studio-publish-refused");
+  // A study of two humans per room.
+  const roomsDir = fs.mkdtempSync(path.join(root, "target/e2e/studio-publish-"));
+  const studyFile = path.join(roomsDir, "study.toml");
+  fs.writeFileSync(studyFile, [
+    'id = "e2e-publish"', 'title = "A lab kitchen (e2e)"', 'scenario = "burger-duo"',
+    'conditions = ["least-limiting"]', "duration_s = 12", "humans = 2",
+    "lobby_timeout_s = 2", "round_deadline_ms = 600", "reconnect_grace_s = 2", "start_timeout_s = 15",
+    'consent = "You agree to take part in a test."',
+  ].join("\n") + "\n");
+  const two = await startServer({ root, site, studyFile, dataDir: roomsDir });
+  try {
+    const studio = await browser.newPage();
+    await studio.goto(`${two.base}/studio/`);
+    await studio.fill('input[name="token"]', two.token);
+    await Promise.all([studio.waitForNavigation(), studio.click('button[type="submit"]')]);
+    await studio.waitForFunction(() => window.__studio && window.__studio.ready, null, { timeout: 30000 });
+    const runs = await studio.evaluate(() => window.__studio.runs);
+    await studio.setInputFiles("#file", scenarioFile);
+    await studio.waitForFunction((n) => window.__studio.runs > n && window.__studio.last.ok, runs, { timeout: 30000 });
+    const wrong = await studio.evaluate(async () => (await fetch("publish", {
+      method: "POST", headers: { "Content-Type": "application/json", Authorization: "Bearer not-the-token" }, credentials: "omit",
+      body: JSON.stringify({ scenario_toml: "id = \"x\"" }),
+    })).status);
+    check(wrong === 401, `studio publish: a wrong token is refused (${wrong})`);
+    const pub = await publishNow(studio);
+    const said = await studio.textContent("#publish-status");
+    check(pub.status === 201 && pub.number === 2 && pub.new === true && said.includes("version 2"),
+      `studio publish: the new kitchen is the study's scenario version ${pub.number} (${said})`);
+    const study = await (await fetch(`${two.base}/api/study`)).json();
+    check(study.tables_hash === pub.tables_hash, "studio publish: the server gives new sessions the published tables");
+    await shot(studio, "studio-published");
+    await studio.close();
+    // A participant plays the published version.
+    const errors = [];
+    const p = await browser.newPage();
+    const urls = [];
+    p.on("request", (r) => urls.push(new URL(r.url()).pathname));
+    p.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    p.on("pageerror", (e) => errors.push(String(e)));
+    await p.goto(`${two.base}/?PROLIFIC_PID=published-1`);
+    await p.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
+    await p.check("#consent");
+    await p.click("#consent-form button[type=submit]");
+    await p.waitForFunction(() => window.adviser && ["start", "playing"].includes(window.adviser.screen()), null, { timeout: 30000 });
+    if ((await p.evaluate(() => window.adviser.screen())) === "start") {
+      await p.click("#glcanvas", { position: { x: 683, y: 300 } });
+      await p.keyboard.press("Enter");
+    }
+    await p.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 20000 });
+    check(urls.includes(`/${pub.tables}`), `studio publish: the participant's game loads the published tables (${pub.tables})`);
+    const v = await p.evaluate(() => JSON.parse(window.adviser.view() || "null"));
+    check(v && v.humans && v.humans.length === 2, "studio publish: the participant plays the published two-human kitchen");
+    await shot(p, "studio-published-played");
+    const keys = ["ArrowDown", "ArrowLeft", "ArrowUp", "ArrowRight", "Space"];
+    for (let i = 0; i < 60 && !(await p.isVisible("#page-questionnaire")); i++) {
+      const w = await p.evaluate(() => JSON.parse(window.adviser.view() || "null"));
+      if (w && w.started && !w.pending[w.seat] && !w.withdrawing[w.seat]) await p.keyboard.press(keys[i % keys.length]);
+      await p.waitForTimeout(400);
+    }
+    await p.waitForSelector("#page-questionnaire:not([hidden])", { timeout: 40000 });
+    const list = await (await fetch(`${two.base}/api/researcher/sessions?limit=10`, auth(two.token))).json();
+    const row = list.sessions.find((r) => r.participant_id === "published-1");
+    check(row && row.version === 2, `studio publish: the researcher page shows the session's version (${row && row.version})`);
+    const overview = await (await fetch(`${two.base}/api/researcher/overview`, auth(two.token))).text();
+    check(overview.includes('data-version="2"') && overview.includes("(version 2)"), "studio publish: the researcher page lists the versions");
+    const rooms = (await (await fetch(`${two.base}/api/export/rooms.csv`, auth(two.token))).text()).trim().split("\n").slice(1);
+    const key = rooms[0].split(",")[0];
+    const log = await (await fetch(`${two.base}/api/export/rooms/${key}/log`, auth(two.token))).text();
+    const logFile = path.join(roomsDir, "published-room.jsonl");
+    fs.writeFileSync(logFile, log);
+    let out = "";
+    try { out = execFileSync(adviser, ["replay", logFile, "--scenario", scenarioFile], { encoding: "utf8" }); } catch (e) { out = String(e.stderr || e); }
+    check(/replay identically/.test(out), `studio publish: the room's log replays with the published scenario (${out.trim().split("\n")[0]})`);
+    check(errors.length === 0, `studio publish: no console errors (${errors.join("; ")})`);
+    await p.close();
+  } finally {
+    two.srv.kill("SIGTERM");
+  }
 }
 
 export async function studioFlow({ browser, root, site, check, shot }) {
@@ -223,6 +330,10 @@ export async function studioFlow({ browser, root, site, check, shot }) {
     const duoRows = await page.textContent("#preview");
     check(duoRows.includes("human 1") && duoRows.includes("human 2") && duoRows.includes("red cross on"),
       "studio preview: the step lists both humans and the red crosses");
+    const duoWhy = duoPv.steps[Math.max(duoCross, 0)].why;
+    check(duoWhy && duoWhy.humans.length === 2 && duoRows.includes("why, human 1") && duoRows.includes("why, human 2")
+      && duoWhy.humans.some((p) => p.forbidden.length && p.forbidden.every((c) => duoRows.includes(c))),
+      `studio preview: each human's part of the split says why (${duoWhy ? duoWhy.humans.map((p) => p.forbidden.join("; ")).join(" | ") : "none"})`);
     // The advice, step by step, in the study's kitchen.
     await page.click("#study-kitchen");
     await page.waitForFunction(() => window.__studio.preview && window.__studio.preview.ok, null, { timeout: 20000 });
@@ -276,7 +387,8 @@ export async function studioFlow({ browser, root, site, check, shot }) {
     check(fc.includes("^"), "studio: a formula alone gets its caret while typed");
     await page.fill("#formula", "G (a -> F b)");
     check((await page.textContent("#formula-check")).includes("propositions: a, b"), "studio: a good formula lists its propositions");
-    await buildKitchen({ page, root, dataDir, adviser, check, shot });
+    const newKitchen = await buildKitchen({ page, root, dataDir, adviser, check, shot });
+    await publishFlow({ browser, root, site, page, base, token, dataDir, adviser, check, shot }, newKitchen);
     check(errors.length === 0, `studio: no console errors (${errors.join("; ")})`);
     await page.close();
     // The participant's page loads nothing of the studio.

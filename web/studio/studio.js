@@ -168,15 +168,21 @@ function showStep() {
   }
   if ("why" in s) {
     const w = s.why;
+    const cubes = (f, e) =>
+      [f.length ? `never now ${f.map((c) => `(${c})`).join(", ")}` : "",
+       e.length ? `eventually one of ${e.map((c) => `(${c})`).join(", ")}` : ""]
+        .filter(Boolean).join("; ") || "nothing";
     rows.push(row(
       "why",
       w
-        ? `the assumption at robot ${w.robot}, ${w.action}, DFA state ${w.dfa}: ` +
-            [w.forbidden.length ? `never now ${w.forbidden.map((c) => `(${c})`).join(", ")}` : "",
-             w.encouraged.length ? `eventually one of ${w.encouraged.map((c) => `(${c})`).join(", ")}` : ""]
-              .filter(Boolean).join("; ")
-        : "the robot assumes nothing of the participant here",
+        ? `the assumption at robot ${w.robot}, ${w.action}, DFA state ${w.dfa}: ${cubes(w.forbidden, w.encouraged)}`
+        : `the robot assumes nothing of the ${humans.length > 1 ? "humans" : "participant"} here`,
     ));
+    // Several humans: each one's part of the split (in the order the step uses).
+    if (w && w.humans) {
+      const order = w.order === null || w.order === undefined ? "the same in every order" : `order ${w.order}`;
+      w.humans.forEach((p, k) => rows.push(row(`why, human ${k + 1}`, `its part (${order}): ${cubes(p.forbidden, p.encouraged)}`)));
+    }
   }
   $("preview").tBodies[0].replaceChildren(...rows);
   editor.markHere([humans[0].pos.x, humans[0].pos.y]);

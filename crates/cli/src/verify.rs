@@ -57,13 +57,36 @@ struct Report {
     problems: u64,
 }
 
-/// The tables of each scenario, synthesized once, keyed by scenario id.
+/// The tables of each scenario, synthesized once: the versions the
+/// database keeps (schema 9: the text each session's and room's tables
+/// were synthesized from), keyed by their hash, else the scenario files,
+/// keyed by scenario id.
 struct Tables {
     dir: PathBuf,
     by_scenario: BTreeMap<String, Result<synthesis::Tables, String>>,
+    /// The stored versions' texts by tables hash.
+    stored: BTreeMap<String, (u32, String)>,
+    by_hash: BTreeMap<String, Result<synthesis::Tables, String>>,
 }
 
 impl Tables {
+    /// The tables of the stored version with `hash`, if the database keeps one.
+    fn stored(&mut self, hash: &str) -> Option<Result<&synthesis::Tables, String>> {
+        let (number, text) = self.stored.get(hash)?.clone();
+        let r = self.by_hash.entry(hash.to_string()).or_insert_with(|| {
+            let label = format!("stored scenario version {number}");
+            let sc = layout::parse_scenario(&text).map_err(|e| e.render(&label, &text))?;
+            let t = synthesis::synthesize(&sc, &synthesis::Options::default())
+                .map(|o| o.tables)
+                .map_err(|e| format!("{label}: {e}"))?;
+            if t.content_hash != hash {
+                return Err(format!("{label} was stored with tables {hash} but its text gives {}", t.content_hash));
+            }
+            Ok(t)
+        });
+        Some(r.as_ref().map_err(Clone::clone))
+    }
+
     fn of(&mut self, scenario: &str) -> Result<&synthesis::Tables, String> {
         let dir = self.dir.clone();
         self.by_scenario
@@ -83,6 +106,11 @@ impl Tables {
 
     /// The kitchen for a log of `scenario` with `hash`, or why there is none.
     fn kitchen(&mut self, scenario: &str, hash: &str, humans: bool) -> Result<Arc<Kitchen>, String> {
+        if let Some(t) = self.stored(hash) {
+            let t = t?.clone();
+            let k = if humans { Kitchen::with_humans(t) } else { Kitchen::new(t) };
+            return k.map(Arc::new).map_err(|e| e.to_string());
+        }
         let t = self.of(scenario)?;
         if t.content_hash != hash {
             return Err(format!(
@@ -130,20 +158,16 @@ fn check_session(tables: &mut Tables, row: &SessionRow, lines: &[String]) -> Res
 
 fn check_room(tables: &mut Tables, lines: &[String]) -> Result<(), String> {
     let log = kitchen::CrowdLog::from_jsonl(&lines.join("\n")).map_err(|e| e.to_string())?;
-    let t = tables.of(&log.header.scenario)?.clone();
-    if t.content_hash != log.header.tables_hash {
-        return Err(format!(
-            "stored with tables {}, but the scenario's are now {}",
-            log.header.tables_hash, t.content_hash
-        ));
-    }
-    let k = Kitchen::with_humans(t).map_err(|e| e.to_string())?;
-    let crowd = kitchen::Crowd::new(Arc::new(k)).map(Arc::new).map_err(|e| e.to_string())?;
+    let k = tables.kitchen(&log.header.scenario, &log.header.tables_hash, true)?;
+    let crowd = kitchen::Crowd::new(k).map(Arc::new).map_err(|e| e.to_string())?;
     kitchen::crowd::replay_crowd(&crowd, &log).map(|_| ()).map_err(|e| e.to_string())
 }
 
 /// Everything in `snap`, checked.
 fn verify(snap: &Snapshot<'_>, tables: &mut Tables, report: &mut Report) -> Result<(), StoreError> {
+    for v in snap.scenario_versions()? {
+        tables.stored.insert(v.tables_hash, (v.number, v.scenario_toml));
+    }
     for study in snap.studies()? {
         let mut r = StudyReport::default();
         let mut err = None;
@@ -210,7 +234,8 @@ pub fn run_verify(args: &VerifyArgs) -> Result<Outcome> {
         let store = Store::open_to_verify(&db, scratch.path()).await?;
         let out = store
             .snapshot(move |snap| {
-                let mut tables = Tables { dir, by_scenario: BTreeMap::new() };
+                let mut tables =
+                    Tables { dir, by_scenario: BTreeMap::new(), stored: BTreeMap::new(), by_hash: BTreeMap::new() };
                 let mut report = Report::default();
                 verify(snap, &mut tables, &mut report).map(|()| report)
             })

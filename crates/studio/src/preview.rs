@@ -126,7 +126,7 @@ fn crowd_preview(tables: tables::Tables, kind: BotKind, seed: u64, steps: u32) -
                 Err(m) => json!({ "message": m }),
             },
         );
-        out.push(json!({ "view": first, "shown": shown }));
+        out.push(json!({ "view": first, "shown": shown, "why": crowd_why(&sessions[0]) }));
         let now = &sessions[0];
         let inputs: Vec<_> = players.iter_mut().zip(now.advice()).map(|(b, a)| b.choose_with(now, a)).collect();
         let stepped: Vec<bool> = sessions.iter_mut().map(|s| s.step_quiet(&inputs)).collect();
@@ -163,6 +163,26 @@ fn why(session: &Session) -> Value {
             })
         }
     }
+}
+
+/// Why the least-limiting session's advice is what it is with several
+/// humans: the joint assumption's entry and cubes, the split order, and
+/// each human's part (its safety and duty cubes), or `null`.
+fn crowd_why(session: &CrowdSession) -> Value {
+    let Some(w) = session.assumption() else { return Value::Null };
+    let a = w.joint;
+    let state = session.crowd().kitchen().tables().robot.states.get(a.robot as usize);
+    let show = |cs: &[tables::NamedCube]| cs.iter().map(tables::NamedCube::display).collect::<Vec<_>>();
+    json!({
+        "robot": state.map(|s| s.name.as_str()),
+        "action": state.and_then(|s| s.actions.get(a.action as usize)).map(|x| x.name.as_str()),
+        "dfa": a.dfa,
+        "forbidden": show(&a.forbidden),
+        "encouraged": show(&a.encouraged),
+        "order": w.order,
+        "humans": w.forbidden.iter().zip(&w.asked).map(|(f, e)| json!({ "forbidden": show(f), "encouraged": show(e) }))
+            .collect::<Vec<_>>(),
+    })
 }
 
 #[cfg(test)]
@@ -226,12 +246,20 @@ mod tests {
             let (ll, text) = (advice(s, "least-limiting"), advice(s, "text"));
             assert_eq!(ll.len(), 2);
             assert!(advice(s, "no-advice").iter().all(|a| a["kind"] == "none"));
-            for (a, t) in ll.iter().zip(&text) {
+            for (h, (a, t)) in ll.iter().zip(&text).enumerate() {
                 // Text says each human's least-limiting advice in words, at the same step.
                 assert_eq!(a["forbidden"], t["forbidden"]);
-                if a["forbidden"].is_array() {
+                if let Some(trays) = a["forbidden"].as_array() {
                     crossed += 1;
                     assert!(t["sentence"].as_str().is_some_and(|x| !x.is_empty()));
+                    // Why: this human's part of the split names each tray it must not reach into,
+                    // and the joint assumption's cubes are there too.
+                    let part = s["why"]["humans"][h]["forbidden"].as_array().expect("a human's part");
+                    for tray in trays {
+                        let tray = tray.as_str().unwrap();
+                        assert!(part.iter().any(|c| c.as_str().unwrap().contains(tray)), "{tray} in {part:?}");
+                    }
+                    assert!(!s["why"]["forbidden"].as_array().unwrap().is_empty());
                 }
             }
         }

@@ -106,3 +106,57 @@ fn a_served_study_verifies_and_every_kind_of_damage_is_named() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("is not a file"));
 }
+
+/// A database whose sessions played two versions of the study's scenario
+/// (the study file's, then one published from the studio, whose file is in
+/// no scenarios folder) verifies from the texts the database keeps, even
+/// with an empty scenarios folder.
+#[test]
+fn sessions_of_a_published_scenario_verify_from_the_stored_version() {
+    let _one_at_a_time = crate::heavy();
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let (mut child, addr) = spawn_with(&data, &[]);
+    let load = || {
+        let out = adviser(&["loadtest", "--url", &format!("http://{addr}"), "--participants", "3", "--json"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    load();
+    let src = std::fs::read_to_string(repo().join("assets/scenarios/burger-study.toml")).unwrap();
+    let lab = src.replace("id = \"burger-study\"", "id = \"lab-kitchen\"").replace("\"PBTKL\"", "\"PTBKL\"");
+    crate::serve::rt().block_on(async {
+        let mut c = loadgen::http::Client::new(addr);
+        c.authorization = Some(crate::serve::token(&data));
+        let r = c.post("/studio/publish", &serde_json::json!({ "scenario_toml": lab })).await.unwrap();
+        assert_eq!(r.status, 201, "{}", String::from_utf8_lossy(&r.body));
+    });
+    load();
+    child.kill().unwrap();
+    let _ = child.wait();
+    let db = data.join("study.sqlite");
+    for scenarios in [repo().join("assets/scenarios"), dir.path().join("empty")] {
+        std::fs::create_dir_all(&scenarios).unwrap();
+        let out = adviser(&["verify", db.to_str().unwrap(), "--scenarios", scenarios.to_str().unwrap(), "--json"]);
+        assert!(
+            out.status.success(),
+            "{}{}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let s = &report["studies"]["burger-study"];
+        assert_eq!((s["sessions"].as_u64(), s["replayed"].as_u64()), (Some(6), Some(6)), "{report}");
+    }
+    // A stored version's text tampered with: named, exit 2.
+    let c = rusqlite::Connection::open(&db).unwrap();
+    c.execute(
+        "UPDATE scenario_versions SET scenario_toml = replace(scenario_toml, 'PTBKL', 'PBTKL') WHERE number = 2",
+        [],
+    )
+    .unwrap();
+    drop(c);
+    let out = adviser(&["verify", db.to_str().unwrap(), "--scenarios", dir.path().join("empty").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stdout));
+    let text = String::from_utf8_lossy(&out.stdout).to_string() + &String::from_utf8_lossy(&out.stderr);
+    assert!(text.contains("stored scenario version 2"), "{text}");
+}

@@ -22,4 +22,4 @@ pub use bots::{
 pub use index::{Crowd, CrowdOptions, Duty, Priority};
 pub use log::{CROWD_LOG_FORMAT, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
 pub use record::{Controller, CrowdRecord, CrowdState, CrowdView, HumanCounters, SeatRound};
-pub use session::{CrowdError, CrowdOutcome, CrowdSession};
+pub use session::{CrowdError, CrowdOutcome, CrowdSession, CrowdWhy};

@@ -197,6 +197,30 @@ impl CrowdSession {
         }
     }
 
+    /// Why each human's least-limiting and text advice is what it is (what
+    /// the studio shows): the joint assumption's entry at the robot's state,
+    /// decided action and DFA state, the split order the step uses, and each
+    /// human's own part of it (its safety cubes, and the fairness cubes it
+    /// is asked to meet). `None` where the robot assumes nothing of the humans.
+    pub fn assumption(&self) -> Option<CrowdWhy<'_>> {
+        let k = &*self.crowd.kitchen;
+        let (Phase::Task(q) | Phase::Delivering(q)) = self.state.phase;
+        let i = k.advice[k.slot(self.state.robot, self.robot_action(), q)];
+        let joint = (i != crate::kitchen::NONE).then(|| &k.tables.advice[i as usize])?;
+        let plan = self.plan();
+        let named = |i: u32| self.crowd.covers.get(i as usize).map_or(&[][..], |c| &c.named[..]);
+        Some(CrowdWhy {
+            joint,
+            order: plan.order,
+            forbidden: plan.forbidden.iter().map(|&i| named(i).to_vec()).collect(),
+            asked: plan
+                .asked
+                .iter()
+                .map(|parts| parts.iter().flat_map(|p| p.named.iter().cloned()).collect())
+                .collect(),
+        })
+    }
+
     /// The advice each human sees for the coming step.
     pub fn advice(&self) -> Vec<Advice> {
         let plan = self.plan();
@@ -465,4 +489,17 @@ struct CrowdTransition {
     robot_inv: Inventory,
     dfa: u32,
     reset: bool,
+}
+
+/// Why a step's advice is what it is with several humans ([`CrowdSession::assumption`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrowdWhy<'a> {
+    /// The joint assumption's entry (robot state, action, DFA state, its cubes over every human's propositions).
+    pub joint: &'a tables::AdviceEntry,
+    /// The split order used (`None`: the split is the same in every order).
+    pub order: Option<u32>,
+    /// Per human: the safety cubes of its part (what it must not do).
+    pub forbidden: Vec<Vec<tables::NamedCube>>,
+    /// Per human: the fairness cubes it is asked to meet.
+    pub asked: Vec<Vec<tables::NamedCube>>,
 }
