@@ -284,7 +284,8 @@ export async function studioFlow({ browser, root, site, check, shot }) {
   try {
     const page = await browser.newPage();
     const errors = [];
-    page.on("console", (m) => { if (m.type() === "error" && !/status of 401/.test(m.text())) errors.push(m.text()); });
+    // 401: the wrong token typed into the form; 422: the refused publish (both checked above).
+    page.on("console", (m) => { if (m.type() === "error" && !/status of (401|422)/.test(m.text())) errors.push(m.text()); });
     page.on("pageerror", (e) => errors.push(String(e)));
     // Behind the researcher token: the form, a wrong token refused, the right one opens the studio.
     await page.goto(`${base}/studio/`);
