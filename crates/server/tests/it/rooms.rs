@@ -58,6 +58,22 @@ pub fn crowd_of(s: &TestServer) -> Arc<Crowd> {
 }
 
 impl Seat {
+    /// The seat `matched` (a `matched` message) gave on `ws`, its moves cycling through the keys.
+    fn matched(ws: RoomClient, m: &Value) -> Seat {
+        Seat {
+            ws,
+            seat: m["seat"].as_u64().unwrap() as u32,
+            room: m["room"].as_str().unwrap().into(),
+            condition: m["condition"].as_str().unwrap().into(),
+            mirror: None,
+            bot: CrowdBot::new(BotKind::Compliant, 0, 1),
+            rounds: 0,
+            records: Vec::new(),
+            refusals: Vec::new(),
+            last: None,
+        }
+    }
+
     /// Connect, wait for the match, say ready.
     pub async fn join(s: &TestServer, a: &Assigned) -> Seat {
         let mut ws = RoomClient::connect(s.addr, &a.session).await.unwrap();
@@ -287,18 +303,7 @@ async fn a_lone_participant_plays_with_a_simulated_partner_after_the_lobby_timeo
     let waited = t.elapsed();
     assert!(waited >= Duration::from_millis(1900), "matched after the timeout, not before: {waited:?}");
     assert_eq!(m["simulated"], json!([false, true]));
-    let mut x = Seat {
-        ws,
-        seat: 0,
-        room: m["room"].as_str().unwrap().into(),
-        condition: m["condition"].as_str().unwrap().into(),
-        mirror: None,
-        bot: CrowdBot::new(BotKind::Compliant, 0, 1),
-        rounds: 0,
-        records: Vec::new(),
-        refusals: Vec::new(),
-        last: None,
-    };
+    let mut x = Seat::matched(ws, &m);
     x.ws.ready().await.unwrap();
     let end = x.play(None).await;
     assert_eq!(end["type"], "end");
@@ -630,18 +635,7 @@ async fn a_published_scenario_plays_in_new_rooms_while_a_room_in_play_keeps_its_
     let m = ws.next_of("matched", SECS).await.unwrap();
     assert_eq!(m["tables"].as_str(), Some(tables.as_str()), "{m}");
     ws.ready().await.unwrap();
-    let mut z = Seat {
-        ws,
-        seat: 0,
-        room: m["room"].as_str().unwrap().into(),
-        condition: m["condition"].as_str().unwrap().into(),
-        mirror: None,
-        bot: CrowdBot::new(BotKind::Compliant, 0, 1),
-        rounds: 0,
-        records: Vec::new(),
-        refusals: Vec::new(),
-        last: None,
-    };
+    let mut z = Seat::matched(ws, &m);
     // Both rooms play to the end, each replaying with its own version's tables.
     x.move_now().await;
     y.move_now().await;

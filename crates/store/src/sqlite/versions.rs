@@ -48,20 +48,9 @@ pub(super) fn record(conn: &Connection, r: &RecordVersion) -> Result<ScenarioVer
             let number: u32 = conn
                 .prepare_cached("SELECT COALESCE(MAX(number), 0) + 1 FROM scenario_versions WHERE study = ?1")?
                 .query_row([&v.study], |r| r.get(0))?;
-            conn.prepare_cached(&format!(
-                "INSERT INTO scenario_versions ({COLUMNS}) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)"
-            ))?
-            .execute(params![
-                v.study,
-                v.tables_hash,
-                number,
-                v.scenario,
-                v.scenario_toml,
-                v.origin.name(),
-                v.recorded_ms,
-                v.current_ms
-            ])?;
-            Ok(ScenarioVersion { number, ..v.clone() })
+            let stored = ScenarioVersion { number, ..v.clone() };
+            import(conn, &stored)?;
+            Ok(stored)
         }
     }
 }
