@@ -426,13 +426,8 @@ pub(crate) type Kitchens = std::collections::HashMap<String, Arc<kitchen::Kitche
 
 /// The kitchen of every stored version of the study's scenario, by tables hash.
 pub(crate) async fn version_kitchens(state: &AppState) -> Result<Kitchens, AppError> {
-    let mut out = std::collections::HashMap::new();
-    for row in state.store.scenario_versions(&state.study.id).await? {
-        if let Some(v) = state.versions.find(&state.store, &row.tables_hash).await? {
-            out.insert(row.tables_hash, Arc::clone(v.kitchen()));
-        }
-    }
-    Ok(out)
+    let all = state.versions.all(&state.store).await?;
+    Ok(all.iter().map(|v| (v.hash().to_string(), Arc::clone(v.kitchen()))).collect())
 }
 
 /// Query of `sessions.json`.

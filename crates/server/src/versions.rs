@@ -67,7 +67,7 @@ struct Inner {
 
 /// The study's versions held by this instance.
 pub struct Versions {
-    rules: Rules,
+    rules: Arc<Rules>,
     inner: RwLock<Inner>,
 }
 
@@ -112,7 +112,7 @@ impl Versions {
             )
             .await?;
         let from_file = Arc::new(Version { row, served });
-        let rules = Rules { study: study.clone(), study_file, study_src };
+        let rules = Arc::new(Rules { study: study.clone(), study_file, study_src });
         let mut built = HashMap::new();
         built.insert(from_file.hash().to_string(), Arc::clone(&from_file));
         let versions = Versions {
@@ -165,14 +165,33 @@ impl Versions {
             return Ok(Some(v));
         }
         let rows = store.scenario_versions(&self.rules.study.id).await?;
-        let Some(row) = rows.into_iter().find(|r| r.tables_hash == hash) else { return Ok(None) };
-        match self.build(row).await {
-            Ok(v) => Ok(Some(v)),
-            Err(e) => {
-                tracing::error!("scenario version with tables {hash} cannot be rebuilt: {e}");
-                Ok(None)
-            }
+        match rows.into_iter().find(|r| r.tables_hash == hash) {
+            Some(row) => Ok(self.built_or_rebuilt(row).await),
+            None => Ok(None),
         }
+    }
+
+    /// Every stored version of the study this instance can play (rebuilding
+    /// those it has not built), by number.
+    pub async fn all(&self, store: &Store) -> Result<Vec<Arc<Version>>, AppError> {
+        let mut out = Vec::new();
+        for row in store.scenario_versions(&self.rules.study.id).await? {
+            out.extend(self.built_or_rebuilt(row).await);
+        }
+        Ok(out)
+    }
+
+    /// The stored version `row`: built here, or rebuilt from its text
+    /// (`None`, logged, if it cannot be).
+    async fn built_or_rebuilt(&self, row: ScenarioVersion) -> Option<Arc<Version>> {
+        if let Some(v) = self.built(&row.tables_hash) {
+            return Some(v);
+        }
+        let hash = row.tables_hash.clone();
+        self.build(row)
+            .await
+            .map_err(|e| tracing::error!("scenario version with tables {hash} cannot be rebuilt: {e}"))
+            .ok()
     }
 
     /// The version whose tables are served as `/tables/<key>.json` (built
@@ -183,7 +202,7 @@ impl Versions {
         }
         let rows = store.scenario_versions(&self.rules.study.id).await?;
         match rows.into_iter().find(|r| file_key(&r.tables_hash) == key) {
-            Some(row) => self.find(store, &row.tables_hash).await,
+            Some(row) => Ok(self.built_or_rebuilt(row).await),
             None => Ok(None),
         }
     }
@@ -210,13 +229,8 @@ impl Versions {
     /// again) and give it to new sessions from now on. A refusal changes
     /// nothing.
     pub async fn publish(&self, store: &Store, toml: String, label: &str) -> Result<Published, AppError> {
-        let rules = self.rules_for_build();
-        let label = label.to_string();
-        let text = toml.clone();
-        let served = tokio::task::spawn_blocking(move || build_served(&text, &label, &rules.1, &rules.2, &rules.0))
-            .await
-            .map_err(AppError::internal)?
-            .map_err(invalid)?;
+        let served =
+            self.synthesize(toml.clone(), label.to_string()).await.map_err(AppError::internal)?.map_err(invalid)?;
         let now = study::ids::now_ms();
         let hash = served.kitchen.tables().content_hash.clone();
         let before = store.scenario_versions(&self.rules.study.id).await?;
@@ -248,17 +262,23 @@ impl Versions {
         Ok(Published { row, new })
     }
 
-    fn rules_for_build(&self) -> (Study, PathBuf, String) {
-        (self.rules.study.clone(), self.rules.study_file.clone(), self.rules.study_src.clone())
+    /// A scenario's text checked against the study and synthesized, on a
+    /// blocking thread (synthesis takes milliseconds to seconds).
+    async fn synthesize(
+        &self,
+        text: String,
+        label: String,
+    ) -> Result<Result<Served, StartError>, tokio::task::JoinError> {
+        let r = Arc::clone(&self.rules);
+        tokio::task::spawn_blocking(move || build_served(&text, &label, &r.study_file, &r.study_src, &r.study)).await
     }
 
-    /// Build a stored version's tables (on a blocking thread: synthesis) and
-    /// keep it; its tables must have its stored hash.
+    /// Build a stored version's tables and keep it; its tables must have its
+    /// stored hash.
     async fn build(&self, row: ScenarioVersion) -> Result<Arc<Version>, StartError> {
-        let (study, file, src) = self.rules_for_build();
         let label = format!("scenario version {} of study `{}`", row.number, row.study);
-        let text = row.scenario_toml.clone();
-        let served = tokio::task::spawn_blocking(move || build_served(&text, &label, &file, &src, &study))
+        let served = self
+            .synthesize(row.scenario_toml.clone(), label)
             .await
             .map_err(|e| StartError::Invalid(e.to_string()))??;
         let got = &served.kitchen.tables().content_hash;
