@@ -115,6 +115,9 @@ async function loadGame() {
   canvas.focus();
 }
 
+// `tables/<name>.json` (a session's or room's own scenario version) -> its name.
+const tablesName = (path) => (path || "").replace(/^tables\/(.+)\.json$/, "$1");
+
 async function api(method, path, body) {
   const init = { method, headers: {}, cache: "no-store" };
   if (body !== undefined) {
@@ -279,8 +282,8 @@ async function studyFlow(study) {
       study_id: info.study_id || undefined,
       session_id: info.session_id || undefined,
       duration_s: info.duration_s,
-      scenario: info.scenario,
-      tables: info.tables,
+      // The game loads tables/<scenario>.json: the session's own version's.
+      scenario: tablesName(info.tables) || info.scenario,
       resume: all,
       language: info.language,
       text: study.text.game,
@@ -334,8 +337,7 @@ async function studyFlow(study) {
         study_id: info.study_id || undefined,
         session_id: info.session_id || undefined,
         duration_s: info.duration_s,
-        scenario: info.scenario,
-        tables: m.tables,
+        scenario: tablesName(m.tables) || info.scenario,
         resume: [],
         room: { seat: m.seat, humans: m.humans },
         language: info.language,

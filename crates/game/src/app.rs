@@ -53,10 +53,6 @@ pub struct StudyConfig {
     /// The session's language (its log's; English when not given).
     #[serde(default)]
     pub language: kitchen::words::Language,
-    /// The session's tables (`tables/<key>.json`: its scenario version's);
-    /// `tables/<scenario>.json` when not given.
-    #[serde(default)]
-    pub tables: Option<String>,
     /// The game's words in that language (the language file's `[game]`).
     #[serde(default)]
     pub text: serde_json::Map<String, serde_json::Value>,

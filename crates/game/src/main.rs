@@ -52,7 +52,7 @@ async fn main() {
     let mut loading = None;
     match parsed {
         Ok(p) => {
-            let path = p.tables_path();
+            let path = format!("tables/{}.json", p.scenario);
             let (humans, condition) = (p.humans, p.condition);
             app.params = Some(p);
             loading = Some(macroquad::experimental::coroutines::start_coroutine(async move {
@@ -129,12 +129,6 @@ fn params_of(app: &mut App) -> Result<params::Params, String> {
                     priority: kitchen::crowd::Priority::Nearest,
                     duty: kitchen::crowd::Duty::Every,
                     language: c.language,
-                    // Only the server's own tables folder.
-                    tables: c.tables.filter(|t| {
-                        t.strip_prefix("tables/")
-                            .and_then(|f| f.strip_suffix(".json"))
-                            .is_some_and(|k| !k.is_empty() && k.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-'))
-                    }),
                 })
             }
             Err(e) => Err(format!("The study page passed a configuration the game cannot read: {e}")),

@@ -32,16 +32,6 @@ pub struct Params {
     /// The language of the `text` condition's sentences (`lang=`, `en` or
     /// `de`; default `en`). A study page gives its session's.
     pub language: kitchen::words::Language,
-    /// Where the tables are, when the study page says (its session's
-    /// scenario version: `tables/<key>.json`); else `tables/<scenario>.json`.
-    pub tables: Option<String>,
-}
-
-impl Params {
-    /// The path the tables load from.
-    pub fn tables_path(&self) -> String {
-        self.tables.clone().unwrap_or_else(|| format!("tables/{}.json", self.scenario))
-    }
 }
 
 /// A parameter with a bad or missing value.
@@ -176,7 +166,6 @@ pub fn parse(query: &str, default_condition: Option<Condition>) -> Result<Params
         humans,
         priority,
         duty,
-        tables: None,
     })
 }
 
