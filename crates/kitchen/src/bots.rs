@@ -128,7 +128,12 @@ impl Bot {
         if obey {
             match &advice {
                 Advice::NextMove { human_move } => return human_move.input(),
-                Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } => {
+                // (A sound's warnings are the forbidden trays one key away,
+                // the only ones a step can reach into.)
+                Advice::LeastLimiting { forbidden, encouraged }
+                | Advice::Text { forbidden, encouraged, .. }
+                | Advice::Light { forbidden, encouraged }
+                | Advice::Sound { warn: forbidden, call: encouraged } => {
                     let wanted = encouraged.first().and_then(|e| tray_of(e));
                     let plan = match wanted {
                         Some(t) => self.towards(k, state.human, t),

@@ -18,15 +18,34 @@ pub enum Condition {
     /// in words instead of pictograms: `text`.
     #[serde(rename = "text")]
     Text,
+    /// The least-limiting advice at the same moments, counted the same way,
+    /// as light: forbidden trays glow steadily in one colour, the tray to
+    /// help at pulses in another, and the robot's lamp shows its state:
+    /// `light`.
+    #[serde(rename = "light")]
+    Light,
+    /// The least-limiting advice as earcons: a warning tone, panned towards
+    /// the tray, whenever the human's next move could enter a forbidden tray,
+    /// and a two-note call while the robot asks for help; silence otherwise:
+    /// `sound`.
+    #[serde(rename = "sound")]
+    Sound,
 }
 
 impl Condition {
-    /// All conditions: the paper's three in its order, then advice in words.
-    pub const ALL: [Condition; 4] =
-        [Condition::LeastLimiting, Condition::NextMove, Condition::NoAdvice, Condition::Text];
+    /// All conditions: the paper's three in its order, then advice in
+    /// words, by light and by sound.
+    pub const ALL: [Condition; 6] = [
+        Condition::LeastLimiting,
+        Condition::NextMove,
+        Condition::NoAdvice,
+        Condition::Text,
+        Condition::Light,
+        Condition::Sound,
+    ];
 
     /// The names of [`Condition::ALL`], comma-separated (for messages).
-    pub const NAMES: &'static str = "least-limiting, next-move, no-advice, text";
+    pub const NAMES: &'static str = "least-limiting, next-move, no-advice, text, light, sound";
 
     /// The name used in URLs, the CLI and logs.
     pub fn name(self) -> &'static str {
@@ -35,6 +54,8 @@ impl Condition {
             Condition::NextMove => "next-move",
             Condition::NoAdvice => "no-advice",
             Condition::Text => "text",
+            Condition::Light => "light",
+            Condition::Sound => "sound",
         }
     }
 
@@ -46,13 +67,21 @@ impl Condition {
             Condition::NextMove => "NextMove",
             Condition::NoAdvice => "None",
             Condition::Text => "Text",
+            Condition::Light => "Light",
+            Condition::Sound => "Sound",
         }
+    }
+
+    /// Whether the condition shows the least-limiting advice (safety and
+    /// fairness cubes) in some modality: pictograms, words, light or sound.
+    pub fn is_least_limiting(self) -> bool {
+        matches!(self, Condition::LeastLimiting | Condition::Text | Condition::Light | Condition::Sound)
     }
 }
 
 /// An unknown condition name.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("unknown condition `{0}`; expected one of: least-limiting, next-move, no-advice, text")]
+#[error("unknown condition `{0}`; expected one of: least-limiting, next-move, no-advice, text, light, sound")]
 pub struct UnknownCondition(pub String);
 
 impl std::str::FromStr for Condition {
@@ -72,7 +101,8 @@ impl std::fmt::Display for Condition {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum ViolationRule {
-    /// As in the study: under LeastLimiting, Text and NoAdvice a choice the
+    /// As in the study: under LeastLimiting (and its modalities Text, Light
+    /// and Sound) and NoAdvice a choice the
     /// safety advice forbids (a collision); under NextMove any deviation from
     /// the advised move.
     Study,

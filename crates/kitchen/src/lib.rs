@@ -46,6 +46,7 @@ mod record;
 mod replay;
 mod rng;
 mod session;
+pub mod signals;
 mod state;
 mod step;
 pub mod words;

@@ -182,7 +182,7 @@ impl Session {
         let mut m = AdviceMasks::default();
         match self.condition {
             Condition::NoAdvice => {}
-            Condition::LeastLimiting | Condition::Text => {
+            Condition::LeastLimiting | Condition::Text | Condition::Light | Condition::Sound => {
                 if let Some(i) = self.advice_index(self.robot_action()) {
                     let b = &self.kitchen.advice_bits[i];
                     m.forbidden = b.forbidden.iter().fold(0, |acc, &(_, value)| acc | value);
@@ -222,6 +222,22 @@ impl Session {
                         encouraged: self.ingredients(&a.encouraged),
                         sentence: self.kitchen.advice_text[self.options.language.index()][i].clone(),
                     }
+                }
+                None => Advice::None,
+            },
+            Condition::Light => match self.advice_entry(self.robot_action()) {
+                Some(a) => {
+                    Advice::Light { forbidden: self.ingredients(&a.forbidden), encouraged: self.ingredients(&a.encouraged) }
+                }
+                None => Advice::None,
+            },
+            Condition::Sound => match self.advice_entry(self.robot_action()) {
+                Some(a) => {
+                    let layout = self.kitchen.layout();
+                    let near = layout.trays_one_key_away(self.state.human);
+                    let near = |i: &String| near.iter().any(|t| layout.trays[t.0 as usize].ingredient == *i);
+                    let warn = self.ingredients(&a.forbidden).into_iter().filter(near).collect();
+                    Advice::Sound { warn, call: self.ingredients(&a.encouraged) }
                 }
                 None => Advice::None,
             },
@@ -321,7 +337,10 @@ impl Session {
         let (pose, human_move) = layout.human_step(self.state.human, input)?;
         let action = self.robot_action();
         let index = self.advice_index(action);
-        let entry = index.filter(|_| matches!(self.condition, Condition::LeastLimiting | Condition::Text));
+        let entry = index.filter(|_| self.condition.is_least_limiting());
+        // What is heard depends on where the human stands, not on the
+        // entry alone (and is only worked out when it is heard at all).
+        let heard = self.condition == Condition::Sound && self.advice().is_shown();
         let safety = index.map(|i| &k.advice_bits[i]);
         let plan_move = if self.condition == Condition::NextMove { self.policy_move() } else { None };
         let s = &mut self.state;
@@ -338,13 +357,17 @@ impl Session {
         // Advice followed, and violations (the safety advice holds in every condition).
         let forbidden_taken = safety.is_some_and(|b| b.forbidden.iter().any(|&(care, value)| sigma & care == value));
         let (followed, shown) = match (self.condition, entry.map(|i| &k.advice_bits[i])) {
-            (Condition::NoAdvice, _) | (Condition::LeastLimiting | Condition::Text, None) => (None, false),
-            (Condition::LeastLimiting | Condition::Text, Some(b)) => {
+            (Condition::NextMove, _) => (plan_move.map(|m| m == human_move), plan_move.is_some()),
+            (_, None) => (None, false),
+            (c, Some(b)) => {
                 let encouraged_taken = b.encouraged.iter().any(|&(care, value)| sigma & care == value);
-                let shown = if self.condition == Condition::Text { b.text_shown } else { b.pictograms_shown };
+                let shown = match c {
+                    Condition::Text => b.text_shown,
+                    Condition::Sound => heard,
+                    _ => b.pictograms_shown,
+                };
                 (Some(!forbidden_taken && (!b.encouraged_listed || encouraged_taken)), shown)
             }
-            (Condition::NextMove, _) => (plan_move.map(|m| m == human_move), plan_move.is_some()),
         };
         let collision = ex.collision.is_some();
         let violation = match (self.options.violation, self.condition) {

@@ -380,6 +380,11 @@ impl Layout {
         self.human_step_of(HumanId(0), pose, input)
     }
 
+    /// The trays the human would reach into with one key press from `pose`.
+    pub fn trays_one_key_away(&self, pose: Pose) -> Vec<TrayId> {
+        self.trays_one_key_away_of(HumanId(0), pose)
+    }
+
     /// Every step the human can take from `pose`, in a fixed order
     /// (up, down, left, right, wait; or just the withdrawal).
     pub fn human_moves(&self, pose: Pose) -> Vec<(Pose, HumanMove)> {

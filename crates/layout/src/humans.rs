@@ -107,6 +107,19 @@ impl Layout {
         }
     }
 
+    /// The trays human `i` would reach into with one key press from `pose`
+    /// (none while it reaches: its next step is the withdrawal), in tray order.
+    pub fn trays_one_key_away_of(&self, i: HumanId, pose: Pose) -> Vec<TrayId> {
+        let mut out: Vec<TrayId> = Dir::ALL
+            .into_iter()
+            .filter_map(|d| self.human_step_of(i, pose, HumanInput::Key(d)))
+            .filter_map(|(p, _)| Layout::reach_tray(p.reach))
+            .collect();
+        out.sort();
+        out.dedup();
+        out
+    }
+
     /// Every step human `i` can take from `pose` on its own, in the order of
     /// [`Layout::human_moves`].
     pub fn human_moves_of(&self, i: HumanId, pose: Pose) -> Vec<(Pose, HumanMove)> {

@@ -262,6 +262,11 @@ pub(crate) fn advice_cells(a: &kitchen::Advice) -> [String; 4] {
         kitchen::Advice::Text { forbidden, encouraged, sentence } => {
             ["text".to_string(), forbidden.join(";"), encouraged.join(";"), sentence.clone()]
         }
+        kitchen::Advice::Light { forbidden, encouraged } => {
+            ["light".to_string(), forbidden.join(";"), encouraged.join(";"), String::new()]
+        }
+        // What was heard: the warned trays as forbidden, the called ones as encouraged.
+        kitchen::Advice::Sound { warn, call } => ["sound".to_string(), warn.join(";"), call.join(";"), String::new()],
     }
 }
 

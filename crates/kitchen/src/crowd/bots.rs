@@ -129,8 +129,11 @@ impl CrowdBot {
             return human_move.input();
         }
         if obey
-            && let Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } =
-                &advice
+            && let Advice::LeastLimiting { forbidden, encouraged }
+            | Advice::Text { forbidden, encouraged, .. }
+            | Advice::Light { forbidden, encouraged }
+            // A sound warns only of the forbidden trays one key away.
+            | Advice::Sound { warn: forbidden, call: encouraged } = &advice
         {
             let wanted = encouraged.first().and_then(|e| tray_of(e));
             // With other humans around, a forbidden tray is no goal for now

@@ -166,6 +166,12 @@ impl CrowdSession {
         match self.condition {
             Condition::NoAdvice | Condition::NextMove => Advice::None,
             Condition::LeastLimiting => Advice::LeastLimiting { forbidden, encouraged },
+            Condition::Light => Advice::Light { forbidden, encouraged },
+            Condition::Sound => {
+                let near = layout.trays_one_key_away_of(HumanId(h as u32), self.state.humans[h]);
+                let near = |i: &String| near.iter().any(|t| layout.trays[t.0 as usize].ingredient == *i);
+                Advice::Sound { warn: forbidden.into_iter().filter(near).collect(), call: encouraged }
+            }
             Condition::Text => {
                 let sentence = c.sentence(h, plan.forbidden[h], &plan.asked[h], self.options.base.language);
                 Advice::Text { forbidden, encouraged, sentence }
@@ -284,7 +290,8 @@ impl CrowdSession {
             .map(|h| match (advice.get(h), self.condition) {
                 (Some(a), _) => a.is_shown(),
                 (None, Condition::NextMove) => next[h].is_some(),
-                (None, Condition::LeastLimiting) => {
+                (None, Condition::Sound) => self.advice_for(plan, h, None).is_shown(),
+                (None, Condition::LeastLimiting | Condition::Light) => {
                     plan.entry.is_some()
                         && (!c.covers[plan.forbidden[h] as usize].trays.is_empty()
                             || plan.asked[h].iter().any(|p| !p.trays.is_empty()))
@@ -314,7 +321,7 @@ impl CrowdSession {
             let own_mask: u32 = c.humans[h].prop.iter().fold(0, |a, b| a | b);
             let forbidden_taken = c.covers[plan.forbidden[h] as usize].matches(sigma[h]);
             let involved = joint_broken.iter().any(|&(care, _)| care & own_mask != 0);
-            if plan.entry.is_some() && matches!(self.condition, Condition::LeastLimiting | Condition::Text) {
+            if plan.entry.is_some() && self.condition.is_least_limiting() {
                 let listed = plan.asked[h].iter().any(|p| !p.trays.is_empty());
                 let taken = plan.asked[h].iter().any(|p| p.matches(sigma[h]));
                 followed[h] = Some(!forbidden_taken && (!listed || taken));
@@ -324,7 +331,7 @@ impl CrowdSession {
             }
             violations[h] = match (self.options.base.violation, self.condition) {
                 (ViolationRule::CollisionOnly, _) => collisions[h],
-                (ViolationRule::Study, Condition::LeastLimiting | Condition::Text) => collisions[h] || forbidden_taken,
+                (ViolationRule::Study, c) if c.is_least_limiting() => collisions[h] || forbidden_taken,
                 (ViolationRule::Study, Condition::NextMove) => {
                     collisions[h] || next[h].map_or(involved, |m| m != own[h])
                 }

@@ -8,6 +8,7 @@ mod guarantee;
 mod languages;
 mod replay;
 mod rules;
+mod signals;
 
 use std::sync::{Arc, OnceLock};
 
