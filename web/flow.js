@@ -140,7 +140,13 @@ function banner(outbox) {
 // --- pilot mode ----------------------------------------------------------------
 async function pilot() {
   show("game");
+  await withSound(new URLSearchParams(location.search).get("condition"));
   await loadGame();
+}
+
+// The sound condition's audio module, loaded only for it.
+async function withSound(condition) {
+  if (condition === "sound") await import("./sound.js");
 }
 
 // An ending other than the code of a finished session (declined consent,
@@ -290,6 +296,7 @@ async function studyFlow(study) {
     };
     window.adviserFlow = { session: info.session, outbox };
     show("game");
+    await withSound(info.condition);
     await loadGame();
   }
 
@@ -344,7 +351,7 @@ async function studyFlow(study) {
         text: study.text.game,
       };
       show("game");
-      loadGame();
+      withSound(m.condition).then(loadGame);
     }
     function connect() {
       ws = new WebSocket(url);

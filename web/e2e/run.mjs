@@ -17,6 +17,7 @@ import { outcomesFlow } from "./outcomes.mjs";
 import { proxyFlow } from "./proxy.mjs";
 import { languagesFlow } from "./languages.mjs";
 import { studioFlow } from "./studio.mjs";
+import { signalsFlow } from "./signals.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -118,10 +119,12 @@ const browser = await chromium.launchPersistentContext(userDir, {
     "--disable-background-networking", "--disable-component-update", "--disable-sync"],
 });
 
-async function open(query) {
+async function open(query, { init } = {}) {
   const page = await browser.newPage();
+  if (init) await page.addInitScript(init);
   const errors = [];
-  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  const warnings = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); if (m.type() === "warning") warnings.push(m.text()); });
   page.on("pageerror", (e) => errors.push(String(e)));
   const t0 = Date.now();
   await page.goto(`${base}/${query}`);
@@ -134,7 +137,7 @@ async function open(query) {
   // The start screen is drawn before the tables are there; then its Start button works.
   await page.waitForFunction(() => window.adviser.screen() !== "loading", null, { timeout: 20000, polling: 10 });
   const readyMs = await page.evaluate(() => performance.now());
-  return { page, errors, firstFrameMs, wallMs, readyMs };
+  return { page, errors, warnings, firstFrameMs, wallMs, readyMs };
 }
 
 const view = (page) => page.evaluate(() => JSON.parse(window.adviser.view() || "null"));
@@ -154,7 +157,7 @@ async function startGame(page) {
 
 const perf = {};
 const studyPerf = {};
-for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
+for (const condition of ["least-limiting", "next-move", "no-advice", "text", "light", "sound"]) {
   const { page, errors, firstFrameMs, wallMs, readyMs } = await open(`?condition=${condition}&seed=3&pid=e2e${condition.length}`);
   perf[condition] = { first_frame_ms: Math.round(firstFrameMs), tables_ready_ms: Math.round(readyMs), driver_wall_ms: wallMs };
   check((await screen(page)) === "start", `${condition}: the start screen comes up`);
@@ -216,6 +219,9 @@ for (const condition of ["least-limiting", "next-move", "no-advice", "text"]) {
   check(errors.length === 0, `${condition}: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
   await page.close();
 }
+
+// Light and sound: the signals are the tables' advice, on the canvas and in the audio graph.
+await signalsFlow({ open, view, screen, startGame, shot, decodePng, root, site, check });
 
 // The speech bubble never covers a tray, a plate or an actor, in every shipped kitchen.
 {

@@ -159,7 +159,7 @@ pub enum DataError {
     },
     /// An unknown or empty condition.
     #[error(
-        "line {line}: condition `{value}` is not one of LeastLimiting, NextMove, None, Text (or least-limiting, next-move, no-advice, text), or Central (simulated several humans)"
+        "line {line}: condition `{value}` is not one of LeastLimiting, NextMove, None, Text, Light, Sound (or least-limiting, next-move, no-advice, text, light, sound), or Central (simulated several humans)"
     )]
     BadCondition {
         /// 1-based line.
@@ -175,8 +175,22 @@ pub enum DataError {
 fn condition_ok(c: &str) -> bool {
     // `Central`: the simulated baseline of several humans (the unsplit joint
     // assumption followed by one controller of all humans).
-    ["LeastLimiting", "NextMove", "None", "Text", "Central", "least-limiting", "next-move", "no-advice", "text"]
-        .contains(&c)
+    [
+        "LeastLimiting",
+        "NextMove",
+        "None",
+        "Text",
+        "Light",
+        "Sound",
+        "Central",
+        "least-limiting",
+        "next-move",
+        "no-advice",
+        "text",
+        "light",
+        "sound",
+    ]
+    .contains(&c)
 }
 
 /// Read a per-participant CSV (ours or the original study's layout) and apply the exclusion rule.

@@ -8,6 +8,7 @@ mod params;
 mod remote;
 mod render;
 mod render_duo;
+mod signal;
 mod text;
 mod web;
 
@@ -101,6 +102,7 @@ async fn main() {
             render::draw(&app, kitchen.as_deref());
         }
         publish(&app, kitchen.is_some());
+        cue(&app, kitchen.as_deref());
         next_frame().await;
     }
 }
@@ -165,6 +167,20 @@ fn step(app: &mut App, loaded: Option<&Loaded>, key: Option<HumanInput>) {
         let any = key.is_some() || get_last_key_pressed().is_some() || is_mouse_button_pressed(MouseButton::Left);
         app.update(key, any);
     }
+}
+
+/// The sound condition's cue for this frame (the participant's own
+/// advice; on only while playing), handed to the page when it changes.
+fn cue(app: &App, kitchen: Option<&Kitchen>) {
+    let Some(k) = kitchen.filter(|_| signal::heard(app.params.as_ref().map(|p| p.condition))) else { return };
+    let on = app.screen == Screen::Playing && app.paused.is_none();
+    let own = match (&app.remote, &app.view) {
+        (Some(r), _) => r.view.as_ref().and_then(|v| Some((v.step, v.advice.get(r.seat)?.clone()))),
+        (None, Some(v)) if app.duo.is_none() => Some((v.step, v.advice.clone())),
+        _ => None,
+    };
+    let (step, advice) = own.unwrap_or((0, kitchen::Advice::None));
+    web::sound_cue(&signal::cue(k.layout(), step, &advice, on));
 }
 
 /// What the page's tests and the study page read: the view, the log and

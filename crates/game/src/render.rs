@@ -6,7 +6,9 @@ use layout::{Cell, HumanMove, Layout, Pos, Pose};
 use macroquad::prelude::*;
 
 use crate::app::{App, Screen};
+use crate::signal::{self, Lit};
 use crate::text::Words;
+use crate::web;
 
 pub(crate) const INK: Color = Color::new(0.12, 0.12, 0.14, 1.0);
 pub(crate) const PAPER: Color = Color::new(0.97, 0.96, 0.93, 1.0);
@@ -289,6 +291,20 @@ fn draw_start(app: &App, k: Option<&Kitchen>) {
                 ly = wrap(&quoted, x + s * 0.5, ly, w * 0.6, size, INK) + size * 0.2;
             }
         }
+        Some(Condition::Light) => {
+            txt(words.get("legend_light"), x, y + size * 0.2, size, INK);
+            legend_light(vec2(x, legend_y), s, size, words, app.now / 1000.0);
+        }
+        Some(Condition::Sound) => {
+            txt(words.get("legend_sound"), x, y + size * 0.2, size, INK);
+            let mut ly = legend_y + size * 1.2;
+            for key in ["row_buzz", "row_call"] {
+                ly = wrap(&format!("- {}", words.get(key)), x + s * 0.5, ly, w * 0.6, size, INK) + size * 0.2;
+            }
+            if web::sound_failed() {
+                wrap(words.get("no_sound"), x + s * 0.5, ly + size, w * 0.6, size, Color::new(0.7, 0.1, 0.0, 1.0));
+            }
+        }
         Some(Condition::NextMove) => {
             txt(words.get("legend_next_move"), x, y + size * 0.2, size, INK);
             person(vec2(x + s * 0.5, legend_y + s * 0.5), s, INK);
@@ -357,6 +373,8 @@ fn draw_game(app: &App, k: &Kitchen) {
     let c = board.cell;
     let marked: Vec<Pos> = if view.delivery_marker { vec![layout.human.plate] } else { Vec::new() };
     draw_cells(&board, layout, &marked, app.words.get("deliver"));
+    let t_s = app.now / 1000.0;
+    draw_lit_trays(&board, layout, &view.advice, t_s, None);
     // Actors, animated over the step.
     let t = app.anim_t();
     let prev = app.prev.as_ref().unwrap_or(view);
@@ -365,11 +383,14 @@ fn draw_game(app: &App, k: &Kitchen) {
     reach_line(&board, layout, layout::Actor::Robot, rpos, view.robot, Color::new(0.35, 0.45, 0.6, 1.0));
     reach_line(&board, layout, layout::Actor::Human, hpos, view.human, INK);
     robot(rpos, c * 0.8);
+    let lit = app.params.as_ref().is_some_and(|p| p.condition == Condition::Light);
+    let lamp = lit.then(|| (draw_lamp(rpos, c, &view.advice, t_s), view));
     person(hpos, c * 0.8, Color::new(0.15, 0.3, 0.75, 1.0));
     // The speech bubble: beside the kitchen, level with the robot, with a
     // tail pointing at it, so it never covers a tray, a plate or an actor.
     let bubble = speech_bubble(view, rpos, &board, layout);
-    publish_geometry(&board, layout, rpos, hpos, bubble);
+    let lamp = lamp.map(|(r, v)| (r, signal::lamp_name(&v.advice)));
+    publish_geometry(&board, layout, rpos, hpos, bubble, lamp);
     // Side panels.
     let (w, h) = (screen_width(), screen_height());
     let size = (h / 30.0).max(16.0);
@@ -478,8 +499,28 @@ pub(crate) fn tray_and_plate_rects(board: &Board, layout: &Layout) -> (Vec<[f32;
     (trays, plates)
 }
 
+/// The trays' ingredients in the order of [`tray_and_plate_rects`]' trays.
+fn tray_names(layout: &Layout) -> Vec<&str> {
+    let mut out = Vec::new();
+    for y in 0..layout.height {
+        for x in 0..layout.width {
+            if let Some(Cell::Tray(t)) = layout.cell(Pos::new(x, y)) {
+                out.push(layout.trays[t.0 as usize].ingredient.as_str());
+            }
+        }
+    }
+    out
+}
+
 /// Where the trays, plates, actors and the bubble are, for the browser test.
-fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Vec2, bubble: Option<[f32; 4]>) {
+fn publish_geometry(
+    board: &Board,
+    layout: &Layout,
+    robot_at: Vec2,
+    human_at: Vec2,
+    bubble: Option<[f32; 4]>,
+    lamp: Option<([f32; 4], &str)>,
+) {
     let c = board.cell;
     let (trays, plates) = tray_and_plate_rects(board, layout);
     let actor = |v: Vec2| rect(v.x - c * 0.4, v.y - c * 0.4, c * 0.8, c * 0.8);
@@ -491,6 +532,8 @@ fn publish_geometry(board: &Board, layout: &Layout, robot_at: Vec2, human_at: Ve
         "robot": actor(robot_at),
         "human": actor(human_at),
         "bubble": bubble,
+        "tray_names": tray_names(layout),
+        "lamp": lamp.map(|(r, state)| serde_json::json!({ "rect": r, "state": state })),
     });
     crate::web::publish_geometry(&g.to_string());
 }
@@ -549,7 +592,8 @@ fn speech_bubble(view: &View, robot_at: Vec2, board: &Board, layout: &Layout) ->
             .chain(encouraged.iter().map(|i| vec![Icon::Person, Icon::Help, Icon::Ingredient(i.clone())]))
             .collect(),
         Advice::NextMove { human_move } => vec![vec![Icon::Person, Icon::Move(*human_move)]],
-        Advice::Text { .. } => return None,
+        // Text has its own bubble; light and sound have none.
+        Advice::Text { .. } | Advice::Light { .. } | Advice::Sound { .. } => return None,
     };
     if rows.is_empty() {
         return None;
@@ -581,6 +625,55 @@ fn speech_bubble(view: &View, robot_at: Vec2, board: &Board, layout: &Layout) ->
         }
     }
     Some(rect(x, y, bw, bh))
+}
+
+/// Light the trays `advice` names (over the drawn kitchen) at `t_s`
+/// seconds: the frame in the signal's colour, the inner ring steady or
+/// pulsing; `label` marks whose light it is when several players share the
+/// screen.
+pub(crate) fn draw_lit_trays(board: &Board, layout: &Layout, advice: &Advice, t_s: f64, label: Option<(usize, Color)>) {
+    let c = board.cell;
+    for (i, lit) in signal::lit_trays(layout, advice) {
+        let tray = &layout.trays[i];
+        let ctr = board.centre(tray.pos);
+        let (x0, y0) = (ctr.x - c / 2.0, ctr.y - c / 2.0);
+        lit_tile(x0, y0, c, lit, t_s, &tray.ingredient);
+        if let Some((h, col)) = label {
+            draw_circle(x0 + c * 0.17, y0 + c * 0.17, c * 0.13, col);
+            text_centered(&format!("{}", h + 1), x0 + c * 0.17, y0 + c * 0.23, c * 0.18, WHITE);
+        }
+    }
+}
+
+/// One lit tray `c` wide at `(x0, y0)`. The frame is solid, the colour a
+/// test reads; inside it the ring that pulses (or not), then the tray's
+/// white and its ingredient.
+fn lit_tile(x0: f32, y0: f32, c: f32, lit: Lit, t_s: f64, name: &str) {
+    let (base, strength) = signal::tray_light(lit, t_s);
+    draw_rectangle(x0, y0, c, c, base);
+    draw_rectangle(x0 + c * 0.08, y0 + c * 0.08, c * 0.84, c * 0.84, WHITE);
+    draw_rectangle(x0 + c * 0.08, y0 + c * 0.08, c * 0.84, c * 0.84, Color { a: strength, ..base });
+    draw_rectangle(x0 + c * 0.17, y0 + c * 0.17, c * 0.66, c * 0.66, Color::new(0.97, 0.97, 0.97, 1.0));
+    ingredient(name, vec2(x0 + c / 2.0, y0 + c / 2.0), c * 0.5);
+}
+
+/// The start screen's legend for light: a steadily glowing and a pulsing
+/// tray, `s` wide, from `at`, with what each means.
+pub(crate) fn legend_light(at: Vec2, s: f32, size: f32, words: &Words, t_s: f64) {
+    lit_tile(at.x + s * 0.1, at.y, s, Lit::Forbidden, t_s, "patty");
+    txt(words.get("row_glow"), at.x + s * 1.4, at.y + s * 0.6, size, INK);
+    lit_tile(at.x + s * 0.1, at.y + s * 1.15, s, Lit::Help, t_s, "ketchup");
+    txt(words.get("row_pulse"), at.x + s * 1.4, at.y + s * 1.75, size, INK);
+}
+
+/// The robot's lamp, on its head at `robot_at`: its state's colour, a
+/// pulsing lamp fading towards white and back. Returns where it was drawn.
+pub(crate) fn draw_lamp(robot_at: Vec2, cell: f32, advice: &Advice, t_s: f64) -> [f32; 4] {
+    let shown = signal::lamp_colour(advice, t_s);
+    let (x, y, r) = (robot_at.x, robot_at.y - cell * 0.38, cell * 0.12);
+    draw_circle(x, y, r * 1.25, Color::new(0.15, 0.15, 0.18, 1.0));
+    draw_circle(x, y, r, shown);
+    [x - r, y - r, 2.0 * r, 2.0 * r]
 }
 
 enum Icon {

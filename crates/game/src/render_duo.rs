@@ -105,6 +105,15 @@ fn draw_room_start(app: &App, k: Option<&Kitchen>) {
     if app.params.as_ref().is_some_and(|p| p.condition == Condition::NextMove) {
         next_move_legend(&[colour(r.seat)], x, y, s, size, words);
     }
+    if app.params.as_ref().is_some_and(|p| p.condition == Condition::Light) {
+        crate::render::legend_light(vec2(x, y + s * 0.2), s, size, words, app.now / 1000.0);
+    }
+    if app.params.as_ref().is_some_and(|p| p.condition == Condition::Sound) {
+        let mut ly = y + size;
+        for key in ["row_buzz", "row_call"] {
+            ly = wrap(&format!("- {}", words.get(key)), x, ly, w * 0.64, size, INK) + size * 0.2;
+        }
+    }
     let b = button_rect(START_BUTTON);
     match (k, r.ready) {
         (Some(_), false) => button(b, words.get("ready")),
@@ -226,6 +235,16 @@ fn draw_game(app: &App, d: &Frame<'_>, k: &Kitchen) {
         .collect();
     let words = &app.words;
     draw_cells(&board, layout, &marked, words.get("deliver"));
+    // Light: in a room the seat's own advice; on a shared screen every
+    // player's, each lit tray marked with the player's number.
+    let t_s = app.now / 1000.0;
+    for (h, a) in view.advice.iter().enumerate() {
+        match d.own {
+            Some(o) if o == h => crate::render::draw_lit_trays(&board, layout, a, t_s, None),
+            Some(_) => {}
+            None => crate::render::draw_lit_trays(&board, layout, a, t_s, Some((h, colour(h)))),
+        }
+    }
     // Each plate in its owner's colour.
     for i in layout.humans() {
         let p = board.centre(layout.human_side(i).plate);
@@ -235,6 +254,9 @@ fn draw_game(app: &App, d: &Frame<'_>, k: &Kitchen) {
     let rpos = lerp_pose(&board, prev.robot, view.robot, t);
     reach_line(&board, layout, layout::Actor::Robot, rpos, view.robot, Color::new(0.35, 0.45, 0.6, 1.0));
     robot(rpos, c * 0.8);
+    if let Some(a) = d.own.and_then(|o| view.advice.get(o)).filter(|a| matches!(a, Advice::Light { .. })) {
+        crate::render::draw_lamp(rpos, c, a, t_s);
+    }
     let mut at = Vec::new();
     for (h, pose) in view.humans.iter().enumerate() {
         let from = prev.humans.get(h).copied().unwrap_or(*pose);

@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 
 /// The English words, the `[game]` section of `assets/languages/en.toml`.
-pub const ENGLISH: [(&str, &str); 59] = [
+pub const ENGLISH: [(&str, &str); 66] = [
     ("title", "Make burgers with the robot"),
     (
         "intro",
@@ -28,6 +28,13 @@ pub const ENGLISH: [(&str, &str); 59] = [
     ("legend_next_move", "The robot shows you your next move in a speech bubble:"),
     ("row_move", "press this arrow key (down above a tray: take from it)"),
     ("row_wait", "wait (space)"),
+    ("legend_light", "The robot shows its advice with light on the trays (and with the lamp on its head):"),
+    ("row_glow", "steady orange glow: do not reach into this tray now"),
+    ("row_pulse", "pulsing blue light: please come and help me here"),
+    ("legend_sound", "The robot gives its advice with sounds. Please keep your sound on:"),
+    ("row_buzz", "a low buzz, from the side of a tray: your next step could reach into a tray you must not touch now"),
+    ("row_call", "two rising notes, from the side of a tray: please come and help me there"),
+    ("no_sound", "Sound cannot be played in this browser: you will not hear the robot's advice."),
     ("start", "Start"),
     ("continue", "Continue"),
     ("loading", "Loading..."),

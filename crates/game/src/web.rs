@@ -14,6 +14,8 @@ mod imp {
         /// When the first frame was drawn (ms since navigation), for `window.adviser.firstFrame()`.
         static FIRST_FRAME: std::cell::Cell<f64> = const { std::cell::Cell::new(-1.0) };
         static GEOMETRY: RefCell<String> = const { RefCell::new(String::new()) };
+        /// The last sound cue handed to the page.
+        static CUE: RefCell<String> = const { RefCell::new(String::new()) };
     }
 
     /// The query string of the page (`?a=b`).
@@ -92,6 +94,37 @@ mod imp {
         log.forget();
         screen.forget();
         let _ = js_sys::Reflect::set(&window, &"adviser".into(), &obj);
+    }
+
+    /// Hand the sound condition's cue to the page's audio module
+    /// (`window.adviserSound(json)`), only when it changed.
+    pub fn sound_cue(json: &str) {
+        let changed = CUE.with(|c| {
+            let mut c = c.borrow_mut();
+            let changed = *c != json;
+            if changed {
+                *c = json.to_string();
+            }
+            changed
+        });
+        if !changed {
+            return;
+        }
+        let Some(window) = web_sys::window() else { return };
+        let Ok(f) = js_sys::Reflect::get(&window, &"adviserSound".into()) else { return };
+        if let Some(f) = f.dyn_ref::<js_sys::Function>() {
+            let _ = f.call1(&JsValue::NULL, &JsValue::from_str(json));
+        }
+    }
+
+    /// The page's audio module could not start (`window.adviserAudio.failed`).
+    pub fn sound_failed() -> bool {
+        let run = || -> Option<bool> {
+            let window: JsValue = web_sys::window()?.into();
+            let audio = js_sys::Reflect::get(&window, &"adviserAudio".into()).ok()?;
+            js_sys::Reflect::get(&audio, &"failed".into()).ok()?.as_bool()
+        };
+        run().unwrap_or(false)
     }
 
     /// Publish where things were drawn in the last frame (JSON, CSS pixels).
@@ -216,6 +249,14 @@ mod imp {
 
     /// No hook natively.
     pub fn publish_geometry(_json: &str) {}
+
+    /// No sound natively.
+    pub fn sound_cue(_json: &str) {}
+
+    /// No sound natively, and nothing failed.
+    pub fn sound_failed() -> bool {
+        false
+    }
 
     /// No room natively.
     pub fn room_take() -> Vec<String> {

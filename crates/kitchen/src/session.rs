@@ -187,6 +187,13 @@ impl Session {
                     let b = &self.kitchen.advice_bits[i];
                     m.forbidden = b.forbidden.iter().fold(0, |acc, &(_, value)| acc | value);
                     m.encouraged = b.encouraged.iter().fold(0, |acc, &(_, value)| acc | value);
+                    if self.condition == Condition::Sound {
+                        // What is heard: only the forbidden trays one key away.
+                        let k = &self.kitchen;
+                        let near = k.layout().trays_one_key_away(self.state.human);
+                        let bits = near.iter().filter_map(|t| k.human_prop[t.0 as usize]).fold(0, |a, i| a | 1 << i);
+                        m.forbidden &= bits;
+                    }
                 }
             }
             Condition::NextMove => m.next_move = self.policy_move(),
@@ -226,9 +233,10 @@ impl Session {
                 None => Advice::None,
             },
             Condition::Light => match self.advice_entry(self.robot_action()) {
-                Some(a) => {
-                    Advice::Light { forbidden: self.ingredients(&a.forbidden), encouraged: self.ingredients(&a.encouraged) }
-                }
+                Some(a) => Advice::Light {
+                    forbidden: self.ingredients(&a.forbidden),
+                    encouraged: self.ingredients(&a.encouraged),
+                },
                 None => Advice::None,
             },
             Condition::Sound => match self.advice_entry(self.robot_action()) {

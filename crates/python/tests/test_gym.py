@@ -69,6 +69,22 @@ def test_a_follower_of_next_move_advice_never_violates():
     assert total >= 10  # burgers, and no penalty
 
 
+def test_light_observes_the_least_limiting_flags_and_sound_only_what_is_heard():
+    envs = {c: KitchenEnv(condition=c) for c in ("least-limiting", "light", "sound")}
+    obs = {c: e.reset(seed=4)[0] for c, e in envs.items()}
+    rng = np.random.default_rng(4)
+    fewer = 0
+    for _ in range(300):
+        ll, light, sound = obs["least-limiting"], obs["light"], obs["sound"]
+        assert (light["forbidden"] == ll["forbidden"]).all() and (light["encouraged"] == ll["encouraged"]).all()
+        assert (sound["encouraged"] == ll["encouraged"]).all()
+        assert (sound["forbidden"] <= ll["forbidden"]).all()
+        fewer += int(sound["forbidden"].sum() < ll["forbidden"].sum())
+        a = int(rng.integers(5))
+        obs = {c: e.step(a)[0] for c, e in envs.items()}
+    assert fewer > 0  # some forbidden trays are too far away to be heard
+
+
 def test_random_policy_rollout_of_ten_thousand_steps():
     env = KitchenEnv(scenario="burger-slippery", condition="text", max_steps=300)
     env.reset(seed=123)

@@ -130,7 +130,9 @@ pub fn legend_text(condition: Condition, texts: &Texts) -> &str {
         Condition::LeastLimiting => "legend_least_limiting",
         Condition::NextMove => "legend_next_move",
         Condition::Text => "legend_text",
-        _ => "legend_none",
+        Condition::Light => "legend_light",
+        Condition::Sound => "legend_sound",
+        Condition::NoAdvice => "legend_none",
     };
     texts.get("check", key)
 }
@@ -141,7 +143,7 @@ fn question(texts: &Texts, id: &str, prompt: &str, stem: &str, picture: Vec<Glyp
     let say = |suffix: &str| texts.fill("check", &format!("{stem}_{suffix}"), &[("ingredient", ingredient)]);
     CheckQuestion {
         id: id.into(),
-        prompt: texts.get("check", prompt).into(),
+        prompt: texts.fill("check", prompt, &[("ingredient", ingredient)]),
         picture,
         quote: None,
         options: vec![say("right"), say("wrong_1"), say("wrong_2"), say("wrong_3")],
@@ -185,7 +187,21 @@ pub fn generated(condition: Condition, layout: &Layout, texts: &Texts) -> Vec<Ch
                 });
             }
         }
-        _ => {}
+        // Light and sound have no picture to show: the prompt describes the
+        // signal (on the kitchen's own trays for light).
+        Condition::Light => {
+            if let Some(x) = &plain {
+                out.push(question(texts, "legend-glow", "glow_prompt", "glow", Vec::new(), &with(x)));
+            }
+            if let Some(h) = &helped {
+                out.push(question(texts, "legend-pulse", "pulse_prompt", "pulse", Vec::new(), &with(h)));
+            }
+        }
+        Condition::Sound => {
+            out.push(question(texts, "legend-buzz", "buzz_prompt", "buzz", Vec::new(), ""));
+            out.push(question(texts, "legend-call", "call_prompt", "call", Vec::new(), ""));
+        }
+        Condition::NoAdvice => {}
     }
     out
 }
@@ -347,6 +363,12 @@ mod tests {
         assert_eq!(ids(Condition::NextMove), ["rule-collide", "legend-move", "legend-wait"]);
         assert_eq!(ids(Condition::Text), ["rule-collide", "legend-sentence"]);
         assert_eq!(ids(Condition::NoAdvice), ["rule-collide"]);
+        assert_eq!(ids(Condition::Light), ["rule-collide", "legend-glow", "legend-pulse"]);
+        assert_eq!(ids(Condition::Sound), ["rule-collide", "legend-buzz", "legend-call"]);
+        let glow = &generated(Condition::Light, &l, en())[1];
+        let plain = &l.trays.iter().find(|t| !t.needs_help).unwrap().ingredient;
+        assert_eq!(glow.prompt, format!("The {plain} tray glows steadily orange. What does that mean?"));
+        assert!(legend_text(Condition::Sound, en()).contains("buzz"));
         let cross = &generated(Condition::LeastLimiting, &l, en())[1];
         let Glyph::Ingredient(x) = &cross.picture[2] else { panic!("an ingredient") };
         assert!(l.trays.iter().any(|t| &t.ingredient == x && !t.needs_help), "the cross is on a tray without help");

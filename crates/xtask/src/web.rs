@@ -131,7 +131,7 @@ pub fn web() -> Result<PathBuf> {
     std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
     studio(&root, &studio_wasm, &gen_dir, &out.join("studio"))?;
     std::fs::copy(root.join("index.html"), out.join("index.html"))?;
-    for page_script in ["flow.js", "outbox.js"] {
+    for page_script in ["flow.js", "outbox.js", "sound.js"] {
         std::fs::copy(root.join("web").join(page_script), out.join(page_script))?;
     }
     // Tables for every shipped kitchen scenario.
@@ -210,8 +210,13 @@ fn stamp(root: &Path, wasms: &[&Path]) -> Result<String> {
     let opt =
         Command::new("wasm-opt").arg("--version").output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned());
     s.push_str(&format!("wasm-opt {}\n", opt.unwrap_or_default().trim()));
-    let mut inputs =
-        vec![root.join("index.html"), root.join("web/flow.js"), root.join("web/outbox.js"), std::env::current_exe()?];
+    let mut inputs = vec![
+        root.join("index.html"),
+        root.join("web/flow.js"),
+        root.join("web/outbox.js"),
+        root.join("web/sound.js"),
+        std::env::current_exe()?,
+    ];
     inputs.extend(walk(&root.join("assets/scenarios"))?);
     inputs.extend(walk(&root.join("web/studio"))?);
     for p in inputs {

@@ -38,7 +38,9 @@ fn a_crowd_of_one_steps_exactly_like_the_one_human_session() {
     let mut compared = 0;
     for (name, k) in [("study", study()), ("slippery", slippery()), ("sandwich", sandwich())] {
         let crowd = crowd_of(&k);
-        for condition in [Condition::NoAdvice, Condition::LeastLimiting, Condition::Text, Condition::Light, Condition::Sound] {
+        for condition in
+            [Condition::NoAdvice, Condition::LeastLimiting, Condition::Text, Condition::Light, Condition::Sound]
+        {
             for &kind in &bots {
                 for seed in 0..4u64 {
                     let what = format!("{name} {condition:?} {kind} seed {seed}");
@@ -197,7 +199,9 @@ fn sessions_refuse_what_they_cannot_run() {
 fn results_without_a_log_equal_the_results_of_the_log() {
     let crowd = duo();
     let ids = vec!["100001".to_string(), "100002".to_string()];
-    for condition in [Condition::NoAdvice, Condition::LeastLimiting, Condition::Text, Condition::Light, Condition::Sound] {
+    for condition in
+        [Condition::NoAdvice, Condition::LeastLimiting, Condition::Text, Condition::Light, Condition::Sound]
+    {
         for bots in
             [vec![BotKind::Compliant], vec![BotKind::Compliant, BotKind::Random], vec![BotKind::Compliance(0.7)]]
         {

@@ -7,7 +7,9 @@
 
 use std::sync::Arc;
 
-use kitchen::{Advice, Bot, BotKind, Condition, Kitchen, Log, LogError, Options, Session, StepOutcome, replay, simulate};
+use kitchen::{
+    Advice, Bot, BotKind, Condition, Kitchen, Log, LogError, Options, Session, StepOutcome, replay, simulate,
+};
 use layout::{Dir, HumanInput, Layout};
 
 use crate::{sandwich, slippery, study};
@@ -48,7 +50,11 @@ fn light_and_sound_step_and_judge_as_least_limiting_and_signal_its_trays() {
                     assert_eq!(matches!(x, StepOutcome::Ignored), matches!(z, StepOutcome::Ignored), "{at}");
                     continue;
                 };
-                assert_eq!(light.advice(), Advice::Light { forbidden: forbidden.clone(), encouraged: encouraged.clone() }, "{at}");
+                assert_eq!(
+                    light.advice(),
+                    Advice::Light { forbidden: forbidden.clone(), encouraged: encouraged.clone() },
+                    "{at}"
+                );
                 let warn = one_key_away(&k, &sound, &forbidden);
                 assert_eq!(sound.advice(), Advice::Sound { warn: warn.clone(), call: encouraged.clone() }, "{at}");
                 match (warn.is_empty(), encouraged.is_empty()) {
@@ -77,7 +83,10 @@ fn light_and_sound_step_and_judge_as_least_limiting_and_signal_its_trays() {
             }
             let (a, b, c) = (ll.state().counters, light.state().counters, sound.state().counters);
             assert_eq!(a.advice_shown, b.advice_shown, "{name} {kind}: light is shown when the bubble is");
-            assert_eq!((a.advice_followed, a.violations, a.human_burgers), (c.advice_followed, c.violations, c.human_burgers));
+            assert_eq!(
+                (a.advice_followed, a.violations, a.human_burgers),
+                (c.advice_followed, c.violations, c.human_burgers)
+            );
             assert!(c.advice_shown <= a.advice_shown + c.steps, "{name} {kind}");
         }
     }
@@ -130,4 +139,45 @@ fn unknown_conditions_name_all_six() {
     assert_eq!(Condition::ALL.len(), 6);
     assert_eq!(Condition::Sound.study_name(), "Sound");
     let _ = Arc::strong_count(&study());
+}
+
+#[test]
+fn the_fast_masks_say_what_is_signalled() {
+    let k = study();
+    let layout = k.layout();
+    let names = |mask: u32| -> Vec<String> {
+        let props = &k.tables().propositions.human;
+        let mut out: Vec<(usize, String)> = layout
+            .trays
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| {
+                let p = layout.human_proposition(layout::Target::Tray(layout::TrayId(*i as u8)));
+                props.iter().position(|q| *q == p).is_some_and(|b| mask & (1 << b) != 0)
+            })
+            .map(|(i, t)| (i, t.ingredient.clone()))
+            .collect();
+        out.sort();
+        out.into_iter().map(|x| x.1).collect()
+    };
+    let mut checked = 0;
+    for c in [Condition::LeastLimiting, Condition::Light, Condition::Sound] {
+        let mut s = Session::new(k.clone(), c, 5, Options::default());
+        let mut bot = Bot::new(BotKind::Random, 5);
+        for _ in 0..300 {
+            let m = s.advice_masks();
+            let (f, e) = match s.advice() {
+                Advice::LeastLimiting { forbidden, encouraged } | Advice::Light { forbidden, encouraged } => {
+                    (forbidden, encouraged)
+                }
+                Advice::Sound { warn, call } => (warn, call),
+                Advice::None => (Vec::new(), Vec::new()),
+                other => panic!("{other:?}"),
+            };
+            assert_eq!((names(m.forbidden), names(m.encouraged)), (f, e), "{c}");
+            checked += 1;
+            s.step(bot.choose(&s));
+        }
+    }
+    assert_eq!(checked, 900);
 }

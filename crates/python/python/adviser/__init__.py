@@ -39,7 +39,7 @@ from ._adviser import (
     synthesize,
 )
 
-CONDITIONS = ("least-limiting", "next-move", "no-advice", "text")
+CONDITIONS = ("least-limiting", "next-move", "no-advice", "text", "light", "sound")
 """The study conditions (the paper's three, then advice in words)."""
 
 __all__ = [

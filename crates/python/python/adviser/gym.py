@@ -13,8 +13,9 @@ wait. Observations (a ``Dict``): ``human`` and ``robot`` cells (x, y),
 ``human_reach`` and ``robot_reach`` (0 nothing, 1 the plate, 2 + t tray t),
 both inventories (one flag per tray), and the advice shown for the coming
 step over the human propositions (``Tables.human_propositions``):
-``forbidden`` and ``encouraged`` flags, and ``advised_move`` (the NextMove
-advice as an action, 5 when none). Reward: +1 per burger the human delivers,
+``forbidden`` and ``encouraged`` flags (under ``sound`` what is heard: only
+the forbidden trays one key away, and the trays called to), and
+``advised_move`` (the NextMove advice as an action, 5 when none). Reward: +1 per burger the human delivers,
 ``-violation_penalty`` per violation. Episodes never terminate; they are
 truncated after ``max_steps`` steps (300, the study's 120 s).
 """
@@ -105,8 +106,8 @@ class KitchenEnv(gym.Env):
 
     ``scenario``: a shipped scenario id (``adviser.scenarios()``), a path, TOML
     text, or ``Tables``. ``condition``: ``least-limiting``, ``next-move``,
-    ``no-advice`` or ``text`` (what advice the observation carries and which
-    violation rule counts). ``reset(seed=...)`` gives identical episodes for
+    ``no-advice``, ``text``, ``light`` or ``sound`` (what advice the
+    observation carries and which violation rule counts). ``reset(seed=...)`` gives identical episodes for
     the same seed and actions.
     """
 
