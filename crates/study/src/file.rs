@@ -859,6 +859,7 @@ consent = "I agree to **take part**. <script>x</script>"
     fn errors_have_positions() {
         let cases = [
             (OK.replace("\"next-move\"", "\"nextmove\""), 5, "unknown condition"),
+            (OK.replace("\"next-move\"", "\"lights\""), 5, "text, light, sound"),
             (OK.replace("120", "5"), 6, "duration_s"),
             (OK.replace("?cc={code}", ""), 7, "{code}"),
             (OK.replace("id = \"s1\"", "id = \"s 1\""), 2, "id"),

@@ -16,6 +16,7 @@ mod questionnaires;
 mod retries;
 mod rooms;
 mod shared_rooms;
+mod signals;
 mod store;
 mod studio;
 mod support;
