@@ -212,47 +212,29 @@ impl Session {
 
     /// The advice for the coming step, per the condition.
     pub fn advice(&self) -> Advice {
-        match self.condition {
-            Condition::NoAdvice => Advice::None,
-            Condition::LeastLimiting => match self.advice_entry(self.robot_action()) {
-                Some(a) => Advice::LeastLimiting {
-                    forbidden: self.ingredients(&a.forbidden),
-                    encouraged: self.ingredients(&a.encouraged),
-                },
-                None => Advice::None,
-            },
-            Condition::Text => match self.advice_index(self.robot_action()) {
-                Some(i) => {
-                    let a = &self.kitchen.tables.advice[i];
-                    Advice::Text {
-                        forbidden: self.ingredients(&a.forbidden),
-                        encouraged: self.ingredients(&a.encouraged),
-                        sentence: self.kitchen.advice_text[self.options.language.index()][i].clone(),
-                    }
-                }
-                None => Advice::None,
-            },
-            Condition::Light => match self.advice_entry(self.robot_action()) {
-                Some(a) => Advice::Light {
-                    forbidden: self.ingredients(&a.forbidden),
-                    encouraged: self.ingredients(&a.encouraged),
-                },
-                None => Advice::None,
-            },
-            Condition::Sound => match self.advice_entry(self.robot_action()) {
-                Some(a) => {
-                    let layout = self.kitchen.layout();
-                    let near = layout.trays_one_key_away(self.state.human);
-                    let near = |i: &String| near.iter().any(|t| layout.trays[t.0 as usize].ingredient == *i);
-                    let warn = self.ingredients(&a.forbidden).into_iter().filter(near).collect();
-                    Advice::Sound { warn, call: self.ingredients(&a.encouraged) }
-                }
-                None => Advice::None,
-            },
-            Condition::NextMove => match self.policy_move() {
-                Some(m) => Advice::NextMove { human_move: m },
-                None => Advice::None,
-            },
+        let c = self.condition;
+        if c == Condition::NextMove {
+            return self.policy_move().map_or(Advice::None, |m| Advice::NextMove { human_move: m });
+        }
+        let Some(i) = self.advice_index(self.robot_action()).filter(|_| c.is_least_limiting()) else {
+            return Advice::None;
+        };
+        let a = &self.kitchen.tables.advice[i];
+        let (forbidden, encouraged) = (self.ingredients(&a.forbidden), self.ingredients(&a.encouraged));
+        match c {
+            Condition::Text => {
+                let sentence = self.kitchen.advice_text[self.options.language.index()][i].clone();
+                Advice::Text { forbidden, encouraged, sentence }
+            }
+            Condition::Light => Advice::Light { forbidden, encouraged },
+            Condition::Sound => {
+                // What is heard: only the forbidden trays one key away.
+                let layout = self.kitchen.layout();
+                let near = layout.trays_one_key_away(self.state.human);
+                let near = |i: &String| near.iter().any(|t| layout.trays[t.0 as usize].ingredient == *i);
+                Advice::Sound { warn: forbidden.into_iter().filter(near).collect(), call: encouraged }
+            }
+            _ => Advice::LeastLimiting { forbidden, encouraged },
         }
     }
 
