@@ -57,7 +57,11 @@ pub(crate) fn observe_all(crowd: &Crowd, session: &CrowdSession, out: &mut [i64]
         }
         let mut advised = 5;
         match &advice[h] {
-            Advice::LeastLimiting { forbidden, encouraged } | Advice::Text { forbidden, encouraged, .. } => {
+            // Under sound, what is heard: the warned and the called trays.
+            Advice::LeastLimiting { forbidden, encouraged }
+            | Advice::Text { forbidden, encouraged, .. }
+            | Advice::Light { forbidden, encouraged }
+            | Advice::Sound { warn: forbidden, call: encouraged } => {
                 for (names, off) in [(forbidden, 2 * trays), (encouraged, 3 * trays)] {
                     for t in names.iter().filter_map(|n| tray_of(n)) {
                         o[at + off + t] = 1;

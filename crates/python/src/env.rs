@@ -345,6 +345,10 @@ fn render_text(kitchen: &Kitchen, s: &Session) -> String {
             format!("don't: {:?}, help: {:?}", forbidden, encouraged)
         }
         kitchen::Advice::Text { sentence, .. } => sentence,
+        kitchen::Advice::Light { forbidden, encouraged } => {
+            format!("glows: {:?}, pulses: {:?}", forbidden, encouraged)
+        }
+        kitchen::Advice::Sound { warn, call } => format!("buzz: {:?}, call: {:?}", warn, call),
         kitchen::Advice::NextMove { human_move } => format!("next move: {human_move:?}"),
     };
     out.push_str(&format!("advice: {advice}\n"));
