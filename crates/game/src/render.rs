@@ -384,12 +384,11 @@ fn draw_game(app: &App, k: &Kitchen) {
     reach_line(&board, layout, layout::Actor::Human, hpos, view.human, INK);
     robot(rpos, c * 0.8);
     let lit = app.params.as_ref().is_some_and(|p| p.condition == Condition::Light);
-    let lamp = lit.then(|| (draw_lamp(rpos, c, &view.advice, t_s), view));
+    let lamp = lit.then(|| (draw_lamp(rpos, c, &view.advice, t_s), signal::lamp_name(&view.advice)));
     person(hpos, c * 0.8, Color::new(0.15, 0.3, 0.75, 1.0));
     // The speech bubble: beside the kitchen, level with the robot, with a
     // tail pointing at it, so it never covers a tray, a plate or an actor.
     let bubble = speech_bubble(view, rpos, &board, layout);
-    let lamp = lamp.map(|(r, v)| (r, signal::lamp_name(&v.advice)));
     publish_geometry(&board, layout, rpos, hpos, bubble, lamp);
     // Side panels.
     let (w, h) = (screen_width(), screen_height());
@@ -499,17 +498,12 @@ pub(crate) fn tray_and_plate_rects(board: &Board, layout: &Layout) -> (Vec<[f32;
     (trays, plates)
 }
 
-/// The trays' ingredients in the order of [`tray_and_plate_rects`]' trays.
+/// The trays' ingredients in the order of [`tray_and_plate_rects`]' trays
+/// (row by row, then along the row).
 fn tray_names(layout: &Layout) -> Vec<&str> {
-    let mut out = Vec::new();
-    for y in 0..layout.height {
-        for x in 0..layout.width {
-            if let Some(Cell::Tray(t)) = layout.cell(Pos::new(x, y)) {
-                out.push(layout.trays[t.0 as usize].ingredient.as_str());
-            }
-        }
-    }
-    out
+    let mut trays: Vec<&layout::Tray> = layout.trays.iter().collect();
+    trays.sort_by_key(|t| (t.pos.y, t.pos.x));
+    trays.into_iter().map(|t| t.ingredient.as_str()).collect()
 }
 
 /// Where the trays, plates, actors and the bubble are, for the browser test.

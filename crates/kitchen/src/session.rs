@@ -3,7 +3,7 @@
 
 use std::sync::Arc;
 
-use layout::{HumanInput, HumanMove, Inventories, Inventory, Layout, Pose, Target, TrayId};
+use layout::{HumanId, HumanInput, HumanMove, Inventories, Inventory, Layout, Pose, Target, TrayId};
 use tables::NamedCube;
 
 use crate::advice::{Advice, AdviceMasks, Arrow};
@@ -228,11 +228,7 @@ impl Session {
             }
             Condition::Light => Advice::Light { forbidden, encouraged },
             Condition::Sound => {
-                // What is heard: only the forbidden trays one key away.
-                let layout = self.kitchen.layout();
-                let near = layout.trays_one_key_away(self.state.human);
-                let near = |i: &String| near.iter().any(|t| layout.trays[t.0 as usize].ingredient == *i);
-                Advice::Sound { warn: forbidden.into_iter().filter(near).collect(), call: encouraged }
+                crate::signals::sound_of(self.kitchen.layout(), HumanId(0), self.state.human, forbidden, encouraged)
             }
             _ => Advice::LeastLimiting { forbidden, encouraged },
         }

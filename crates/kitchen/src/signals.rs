@@ -19,6 +19,8 @@
 //! assert_eq!(signals::tray_pan(0, 7), -1.0);
 //! ```
 
+use layout::{HumanId, Layout, Pose};
+
 use crate::advice::Advice;
 use crate::glyphs::Colour;
 
@@ -102,6 +104,16 @@ impl Lamp {
             Lamp::AsksHelp => "asks-help",
         }
     }
+}
+
+/// What `sound` plays for least-limiting advice (`forbidden` and
+/// `encouraged` trays, by ingredient) to human `i` standing at `pose`: a
+/// warning for each forbidden tray its next key could reach into, a call
+/// for each encouraged one.
+pub fn sound_of(layout: &Layout, i: HumanId, pose: Pose, forbidden: Vec<String>, encouraged: Vec<String>) -> Advice {
+    let near = layout.trays_one_key_away_of(i, pose);
+    let near = |name: &String| near.iter().any(|t| layout.trays[t.0 as usize].ingredient == *name);
+    Advice::Sound { warn: forbidden.into_iter().filter(near).collect(), call: encouraged }
 }
 
 /// How strongly a pulsing light shines `t_s` seconds into the session,

@@ -168,9 +168,7 @@ impl CrowdSession {
             Condition::LeastLimiting => Advice::LeastLimiting { forbidden, encouraged },
             Condition::Light => Advice::Light { forbidden, encouraged },
             Condition::Sound => {
-                let near = layout.trays_one_key_away_of(HumanId(h as u32), self.state.humans[h]);
-                let near = |i: &String| near.iter().any(|t| layout.trays[t.0 as usize].ingredient == *i);
-                Advice::Sound { warn: forbidden.into_iter().filter(near).collect(), call: encouraged }
+                crate::signals::sound_of(layout, HumanId(h as u32), self.state.humans[h], forbidden, encouraged)
             }
             Condition::Text => {
                 let sentence = c.sentence(h, plan.forbidden[h], &plan.asked[h], self.options.base.language);
