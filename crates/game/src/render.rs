@@ -498,12 +498,17 @@ pub(crate) fn tray_and_plate_rects(board: &Board, layout: &Layout) -> (Vec<[f32;
     (trays, plates)
 }
 
-/// The trays' ingredients in the order of [`tray_and_plate_rects`]' trays
-/// (row by row, then along the row).
+/// The trays' ingredients in the order of [`tray_and_plate_rects`]' trays.
 fn tray_names(layout: &Layout) -> Vec<&str> {
-    let mut trays: Vec<&layout::Tray> = layout.trays.iter().collect();
-    trays.sort_by_key(|t| (t.pos.y, t.pos.x));
-    trays.into_iter().map(|t| t.ingredient.as_str()).collect()
+    let mut out = Vec::new();
+    for y in 0..layout.height {
+        for x in 0..layout.width {
+            if let Some(Cell::Tray(t)) = layout.cell(Pos::new(x, y)) {
+                out.push(layout.trays[t.0 as usize].ingredient.as_str());
+            }
+        }
+    }
+    out
 }
 
 /// Where the trays, plates, actors and the bubble are, for the browser test.
