@@ -59,7 +59,7 @@ function applyWords(study) {
   link.textContent = t("redirect_link");
   note.replaceChildren(document.createTextNode(before), link, document.createTextNode(after === undefined ? "" : after));
 }
-const pages = ["page-consent", "page-check", "page-lobby", "page-saving", "page-questionnaire", "page-done", "page-error"];
+const pages = ["page-consent", "page-sound", "page-check", "page-lobby", "page-saving", "page-questionnaire", "page-done", "page-error"];
 
 function show(page) {
   document.body.className = page === "game" ? "game" : "flow";
@@ -203,8 +203,52 @@ async function studyFlow(study) {
         } catch (e) { /* offline: the next request shows it */ }
       }, info.time_left_ms + 500);
     }
+    if (info.sound_check && !info.sound_check.heard) return soundCheck(info, info.sound_check);
     if (info.check && !info.check.passed) return check(info);
     return begin(info);
+  }
+
+  // The sound condition's sound check: Play plays the tones the server
+  // chose for this try; the participant says how many they heard (or
+  // none). Wrong: another try with other tones, until the tries run out
+  // (then the server ends the session: the participant cannot take part).
+  async function soundCheck(info, sc) {
+    await withSound("sound");
+    show("page-sound");
+    const form = $("sound-form");
+    const error = $("sound-error");
+    let audio = window.adviserAudio && window.adviserAudio.failed ? window.adviserAudio.reason : "";
+    let played = false;
+    $("sound-play").onclick = async () => {
+      $("sound-play").disabled = true;
+      try { audio = await window.adviserAudio.checkTone(sc.tones); } catch (e) { audio = String(e && e.message ? e.message : e); }
+      $("sound-play").disabled = false;
+      played = true;
+      error.textContent = "";
+    };
+    form.onsubmit = async (e) => {
+      e.preventDefault();
+      const on = form.querySelector("input[name=tones]:checked");
+      if (!on || !played) { error.textContent = t("sound_choose"); (played ? form.querySelector("input[name=tones]") : $("sound-play")).focus(); return; }
+      const button = form.querySelector("button[type=submit]");
+      button.disabled = true;
+      let res;
+      try { res = await api("POST", `api/sessions/${info.session}/sound-check`, { answer: Number(on.value), audio: String(audio || "none").slice(0, 200) }); } catch (err) { res = null; }
+      button.disabled = false;
+      if (!res) { error.textContent = t("unreachable"); return; }
+      if (res.data.ending) return showEnding(res.data.ending);
+      if (!res.ok) { error.textContent = res.data.message || t("refused", { status: res.status }); return; }
+      if (res.data.heard) {
+        if (info.check && !info.check.passed) return check(info);
+        return begin(info);
+      }
+      sc = res.data;
+      played = false;
+      on.checked = false;
+      const left = sc.tries_left;
+      error.textContent = t("sound_wrong", { tries: left === 1 ? t("check_last_try") : t("check_tries_left", { n: left }) });
+      $("sound-play").focus();
+    };
   }
 
   // The comprehension check: the legend and questions of this session's

@@ -9,14 +9,15 @@
 // press or click. A hidden tab or the game's pause silences it. If audio
 // cannot start, the page says so and the session goes on without it.
 // window.adviserAudio is the test hook: its events, its state, and the
-// sound check's tone. The notes are kitchen::signals' (a test keeps them equal).
+// sound check's tones. The notes are kitchen::signals' (a test keeps them equal).
 
 const WARN_HZ = 220;
 const WARN_MS = 160;
 const CALL_HZ = [660, 880];
 const CALL_NOTE_MS = 120;
 const CALL_REPEAT_MS = 2400;
-const CHECK_TONE = [440, 700];
+const CHECK_TONE = [440, 250];
+const CHECK_GAP_MS = 350;
 
 const audio = { failed: false, reason: "", events: [], state: () => (ctx ? ctx.state : "none"), checkTone };
 window.adviserAudio = audio;
@@ -123,12 +124,17 @@ window.adviserSound = (json) => {
   if (fresh) play(cue);
 };
 
-// The sound check's tone (a click's gesture starts the context): resolves
-// whether it could be played.
-function checkTone() {
+// The sound check's `n` tones (a click's gesture starts the context):
+// resolves with the audio state ("running", or why it could not start)
+// once they have been played.
+function checkTone(n) {
+  const count = Math.max(1, Math.min(3, Number(n) || 1));
   return unlock().then((ok) => {
-    record("check", -1, "", 0);
-    if (ok) note(CHECK_TONE[0], CHECK_TONE[1], ctx.currentTime + 0.01, 0, "sine");
-    return ok;
+    audio.events.push({ kind: "check", tones: count, state: ctx ? ctx.state : "none", t: Math.round(performance.now()) });
+    if (!ok) return audio.reason || (ctx ? ctx.state : "none");
+    const at = ctx.currentTime + 0.05;
+    const each = (CHECK_TONE[1] + CHECK_GAP_MS) / 1000;
+    for (let i = 0; i < count; i++) note(CHECK_TONE[0], CHECK_TONE[1], at + i * each, 0, "sine");
+    return new Promise((done) => setTimeout(() => done(ctx.state), count * each * 1000 + 50));
   });
 }

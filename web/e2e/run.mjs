@@ -18,6 +18,7 @@ import { proxyFlow } from "./proxy.mjs";
 import { languagesFlow } from "./languages.mjs";
 import { studioFlow } from "./studio.mjs";
 import { signalsFlow } from "./signals.mjs";
+import { soundCheckFlow } from "./sound_check.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -718,6 +719,7 @@ await studyFlow([]);
 const roomsPerf = await roomsFlow({ browser, root, site, check, shot });
 await questionnaireFlow({ browser, root, site, check, shot });
 await outcomesFlow({ browser, root, site, check, shot });
+await soundCheckFlow({ browser, root, site, check, shot });
 await languagesFlow({ browser, root, site, check, shot });
 await proxyFlow({ browser, root, site, check, shot });
 const studioPerf = await studioFlow({ browser, root, site, check, shot });

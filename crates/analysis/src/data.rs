@@ -27,9 +27,10 @@ pub(crate) const INTELLIGENCE: [&str; 5] = [
 ];
 
 /// The `status` values (of the study server's `sessions.csv`) whose rows
-/// are left out: the participant failed the comprehension check, ran out of
+/// are left out: the participant failed the comprehension check, could not
+/// hear the sound check, ran out of
 /// time, lost the partner of a room, or the room's game could not go on.
-pub const ENDED_OUT: [&str; 4] = ["failed-check", "timed-out", "partner-lost", "room-failed"];
+pub const ENDED_OUT: [&str; 5] = ["failed-check", "cannot-take-part", "timed-out", "partner-lost", "room-failed"];
 
 /// Columns every input must have.
 pub const REQUIRED: [&str; 6] =

@@ -119,6 +119,7 @@ mod tests {
         assert_eq!(constant("CALL_NOTE_MS"), format!("{}", signals::CALL_NOTE_MS));
         assert_eq!(constant("CALL_REPEAT_MS"), format!("{}", signals::CALL_REPEAT_MS));
         assert_eq!(constant("CHECK_TONE"), format!("[{}, {}]", signals::CHECK_TONE.0, signals::CHECK_TONE.1));
+        assert_eq!(constant("CHECK_GAP_MS"), format!("{}", signals::CHECK_GAP_MS));
     }
 
     #[test]

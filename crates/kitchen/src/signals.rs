@@ -43,8 +43,11 @@ pub const CALL_HZ: [f32; 2] = [660.0, 880.0];
 pub const CALL_NOTE_MS: u32 = 120;
 /// While help is still asked for, the call repeats this often, in milliseconds.
 pub const CALL_REPEAT_MS: u32 = 2400;
-/// The sound check's tone, in hertz, and its length in milliseconds.
-pub const CHECK_TONE: (f32, u32) = (440.0, 700);
+/// The sound check's tone, in hertz, and each tone's length in
+/// milliseconds (the check plays one to three of them).
+pub const CHECK_TONE: (f32, u32) = (440.0, 250);
+/// The silence between the sound check's tones, in milliseconds.
+pub const CHECK_GAP_MS: u32 = 350;
 
 /// The smallest CIELAB distance at which two signal colours count as
 /// distinct for [`cvd_distance`] (about ten times a just-noticeable step).

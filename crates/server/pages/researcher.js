@@ -63,7 +63,7 @@ async function loadFunnel() {
     // How the sessions ended (declined consents: in the total only, they have no condition).
     const o = c.outcomes || {};
     const ends = [["finished", o.finished], ["partner lost", o["partner-lost"]], ["failed the check", o["failed-check"]],
-      ["timed out", o["timed-out"]], ["room failed", o["room-failed"]]];
+      ["could not hear the sound check", o["cannot-take-part"]], ["timed out", o["timed-out"]], ["room failed", o["room-failed"]]];
     if (name === "all") ends.push(["declined consent", o.declined]);
     const td = cell(tr, ends.filter(([, n]) => n).map(([what, n]) => `${n} ${what}`).join(", "));
     td.dataset.outcomes = JSON.stringify(o);

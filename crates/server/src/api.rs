@@ -50,6 +50,7 @@ fn session_json(state: &AppState, row: &store::SessionRow) -> Value {
             "tries": c.tries,
             "tries_left": c.tries.saturating_sub(row.check.as_ref().map_or(0, |k| k.tries)),
         })),
+        "sound_check": crate::sound_check::sound_json(state, row),
         "time_left_ms": state.study.time_limit_s.map(|l| (row.created_ms + l as i64 * 1000 - now_ms()).max(0)),
         "ending": crate::ending::ended_early(state, row),
     })
@@ -245,9 +246,18 @@ pub(crate) async fn post_log(
         .live
         .with_optimistic(&key, async move |live: &mut Live| {
             crate::ending::refuse_if_ended(&s, live).await?;
-            if crate::check::check_pending(&s, &live.row) && s.store.shared() {
+            let pending = |row: &store::SessionRow| {
+                crate::check::check_pending(&s, row) || crate::sound_check::sound_pending(&s, row)
+            };
+            if pending(&live.row) && s.store.shared() {
                 // Passed on another instance? This one's cache may be behind.
                 s.live.reload(live).await?;
+            }
+            if crate::sound_check::sound_pending(&s, &live.row) {
+                return Err(AppError::new(
+                    ErrorCode::SoundCheckRequired,
+                    "the sound check comes before the game (/api/sessions/{key}/sound-check)",
+                ));
             }
             if crate::check::check_pending(&s, &live.row) {
                 return Err(AppError::new(

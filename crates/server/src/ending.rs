@@ -39,7 +39,9 @@ pub(crate) fn ending_json(state: &AppState, outcome: Outcome, code: Option<&str>
 /// timed out), if it did.
 pub(crate) fn ended_early(state: &AppState, row: &SessionRow) -> Option<Value> {
     match row.outcome {
-        Some(o @ (Outcome::FailedCheck | Outcome::TimedOut | Outcome::RoomFailed)) if row.finished_ms.is_none() => {
+        Some(o @ (Outcome::FailedCheck | Outcome::CannotTakePart | Outcome::TimedOut | Outcome::RoomFailed))
+            if row.finished_ms.is_none() =>
+        {
             Some(ending_json(state, o, row.completion_code.as_deref(), row.language))
         }
         _ => None,

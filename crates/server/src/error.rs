@@ -155,6 +155,7 @@ mod tests {
                 "internal",
                 "store_unavailable",
                 "check_required",
+                "sound_check_required",
                 "session_ended",
                 "scenario_invalid",
             ]

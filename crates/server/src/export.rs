@@ -27,15 +27,19 @@ const CHUNK: usize = 64 << 10;
 
 /// The columns of `sessions.csv`: the session's, the questionnaire's items
 /// (in its `columns` order), then the rest of the session's; the check's
-/// when the questionnaire has one, the language when `languages` (the
-/// study does not run in English only).
-pub fn session_columns(q: &Questionnaire, languages: bool) -> Vec<String> {
+/// when the questionnaire has one, the sound check's when `sound` (the study
+/// has one), the language when `languages` (the study does not run in
+/// English only).
+pub fn session_columns(q: &Questionnaire, sound: bool, languages: bool) -> Vec<String> {
     use study::questionnaire::{SESSION_COLUMNS_AFTER, SESSION_COLUMNS_BEFORE};
     let mut c: Vec<String> = SESSION_COLUMNS_BEFORE.map(String::from).into();
     c.extend(q.columns().iter().cloned());
     c.extend(SESSION_COLUMNS_AFTER.map(String::from));
     if q.comprehension.is_some() {
         c.extend(study::questionnaire::CHECK_COLUMNS.map(String::from));
+    }
+    if sound {
+        c.extend(study::questionnaire::SOUND_COLUMNS.map(String::from));
     }
     if languages {
         c.push(study::questionnaire::LANGUAGE_COLUMN.to_string());
@@ -45,7 +49,7 @@ pub fn session_columns(q: &Questionnaire, languages: bool) -> Vec<String> {
 
 /// [`session_columns`] of `study`.
 pub fn study_session_columns(study: &study::Study) -> Vec<String> {
-    session_columns(&study.questionnaire, !study.english_only())
+    session_columns(&study.questionnaire, study.has_sound_check(), !study.english_only())
 }
 
 /// The columns of `steps.csv`.
@@ -153,6 +157,23 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
                 None => String::new(),
             },
             c.map_or_else(String::new, |c| c.first_right.to_string()),
+        ]);
+    }
+    if state.study.has_sound_check() {
+        let c = row.sound.as_ref();
+        // The last try's audio state, from the tries kept.
+        let audio = c
+            .and_then(|c| serde_json::from_str::<Vec<serde_json::Value>>(&c.tries_json).ok())
+            .and_then(|t| t.last().and_then(|l| l["audio"].as_str().map(String::from)))
+            .unwrap_or_default();
+        out.extend([
+            c.map_or_else(|| "0".into(), |c| c.tries.to_string()),
+            match c.and_then(|c| c.heard) {
+                Some(true) => "True".into(),
+                Some(false) => "False".into(),
+                None => String::new(),
+            },
+            audio,
         ]);
     }
     if !state.study.english_only() {
@@ -552,7 +573,7 @@ mod column_tests {
     #[test]
     fn the_session_columns_that_are_no_item_are_reserved_for_items() {
         let q = Questionnaire::paper();
-        for c in session_columns(&q, true).iter().filter(|c| !q.columns().contains(c)) {
+        for c in session_columns(&q, true, true).iter().filter(|c| !q.columns().contains(c)) {
             assert!(study::questionnaire::is_reserved_column(c), "{c}");
         }
         assert!(!study::questionnaire::is_reserved_column("Age"));
@@ -569,6 +590,6 @@ mod column_tests {
                     VideoGameHabit,comments,attention_minutes,condition,status,seed,session,study_id,session_id,\
                     started,finished,WorkTimeInSeconds,stored_lines,collisions,advice_shown,advice_followed,\
                     duration_ms,pauses,paused_ms,user_agent,pilot";
-        assert_eq!(session_columns(&Questionnaire::paper(), false).join(","), want);
+        assert_eq!(session_columns(&Questionnaire::paper(), false, false).join(","), want);
     }
 }

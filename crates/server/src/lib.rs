@@ -37,6 +37,7 @@ pub mod pilot;
 pub mod ratelimit;
 pub mod rooms;
 pub mod routes;
+pub mod sound_check;
 mod start;
 pub mod studio;
 pub mod token;

@@ -85,6 +85,12 @@ pub fn router(state: Arc<AppState>) -> Router {
             "/sessions/{session}/check",
             get(crate::check::get_check).post(crate::check::post_check).fallback(method_not_allowed),
         )
+        .route(
+            "/sessions/{session}/sound-check",
+            get(crate::sound_check::get_sound_check)
+                .post(crate::sound_check::post_sound_check)
+                .fallback(method_not_allowed),
+        )
         .route("/declines", post(crate::ending::post_decline).fallback(method_not_allowed))
         .route("/pilot-sessions", delete(delete_pilot_sessions).fallback(method_not_allowed))
         .route("/study", get(study_info))

@@ -6,14 +6,14 @@
 
 use kitchen::Condition;
 use study::outcome::Outcome;
-use study::rows::{CheckRecord, Progress, RoomRow, SessionRow};
+use study::rows::{CheckRecord, Progress, RoomRow, SessionRow, SoundCheck};
 
 /// The columns of a session row, in [`session_row`]'s order.
 pub(crate) const SESSION_COLUMNS: &str = "id, session, study, participant_id, platform_study_id, platform_session_id, condition, seed, \
      scenario, tables_hash, duration_s, user_agent, created_ms, last_seen_ms, stored, ended, steps, violations, \
      collisions, human_burgers, robot_burgers, advice_shown, advice_followed, duration_ms, answers, answers_ms, \
      finished_ms, completion_code, pauses, paused_ms, pilot, started_ms, ended_ms, outcome, outcome_ms, \
-     check_tries, check_passed, check_first_right, check_answers, language";
+     check_tries, check_passed, check_first_right, check_answers, language, sound_tries, sound_heard, sound_tries_json";
 
 /// The columns of a room row (without its seats), in [`room_head`]'s order.
 pub(crate) const ROOM_COLUMNS: &str =
@@ -95,6 +95,11 @@ pub(crate) fn session_row<C: Cells>(r: &C) -> Result<SessionRow, C::Error> {
         },
         // NULL (before schema 7) and a code this build does not know read as English.
         language: r.opt_text(39)?.and_then(|c| c.parse().ok()).unwrap_or_default(),
+        // NULL: no try yet (and every session stored before schema 10).
+        sound: match r.opt_text(42)? {
+            None => None,
+            Some(tries_json) => Some(SoundCheck { tries: r.count(40)?, heard: r.opt_flag(41)?, tries_json }),
+        },
     })
 }
 

@@ -7,7 +7,7 @@ use kitchen::Condition;
 use study::outcome::Outcome;
 use study::rows::{
     Append, Appended, CheckRecord, ConditionCounts, Created, DeclineRow, Durability, LineRef, NewRoom, NewSession,
-    RoomAppend, RoomCreated, RoomRow, ScenarioVersion, SessionFilter, SessionRow, StageTimes,
+    RoomAppend, RoomCreated, RoomRow, ScenarioVersion, SessionFilter, SessionRow, SoundCheck, StageTimes,
 };
 
 use super::database::Database;
@@ -242,6 +242,20 @@ impl Store {
         now_ms: i64,
     ) -> Result<bool, StoreError> {
         via_writer!(self, save_check(session, record, code, now_ms))
+    }
+
+    /// Store a try of the sound check; a check whose tries ran out unheard
+    /// (`record.heard == Some(false)`) ends the session as
+    /// `cannot-take-part` with `code`. `false` unless the session is there
+    /// and open.
+    pub async fn save_sound(
+        &self,
+        session: &str,
+        record: SoundCheck,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        via_writer!(self, save_sound(session, record, code, now_ms))
     }
 
     /// End an open session unfinished as `outcome` (timed out) with `code`;

@@ -11,7 +11,7 @@ use super::error::StoreError;
 use study::outcome::Outcome;
 use study::rows::{
     Append, Appended, CheckRecord, Created, DeclineRow, NewRoom, NewSession, RoomAppend, RoomCreated, RoomRow,
-    ScenarioVersion, SessionRow,
+    ScenarioVersion, SessionRow, SoundCheck,
 };
 
 /// A request of type `R` and its answer of type `A`: filled by the backend
@@ -61,6 +61,16 @@ pub(super) struct Finish {
 pub(super) struct SaveCheck {
     pub(super) session: String,
     pub(super) record: CheckRecord,
+    pub(super) code: Option<String>,
+    pub(super) now_ms: i64,
+}
+
+/// A try of the sound check of a session still open; a check whose tries
+/// ran out unheard (`record.heard == Some(false)`) ends the session as
+/// `cannot-take-part` with `code`.
+pub(super) struct SaveSound {
+    pub(super) session: String,
+    pub(super) record: SoundCheck,
     pub(super) code: Option<String>,
     pub(super) now_ms: i64,
 }
@@ -143,6 +153,7 @@ pub(super) enum Job {
     CreateRoom(Box<Ask<NewRoom, RoomCreated>>),
     AppendRoom(Ask<RoomAppend, Appended>),
     Check(Box<Ask<SaveCheck, bool>>),
+    Sound(Box<Ask<SaveSound, bool>>),
     EndAs(Ask<EndAs, bool>),
     /// Declined consent: the new row's id.
     Decline(Box<Ask<DeclineRow, i64>>),
@@ -170,6 +181,7 @@ impl Job {
             Job::CreateRoom(a) => (*a).send(committed),
             Job::AppendRoom(a) => a.send(committed),
             Job::Check(a) => (*a).send(committed),
+            Job::Sound(a) => (*a).send(committed),
             Job::EndAs(a) => a.send(committed),
             Job::Decline(a) => (*a).send(committed),
             Job::FailRoom(a) => a.send(committed),
@@ -232,6 +244,17 @@ impl Writer {
     ) -> Result<bool, StoreError> {
         let req = SaveCheck { session: session.to_string(), record, code, now_ms };
         self.send(req, |a| Job::Check(Box::new(a))).await
+    }
+
+    pub(super) async fn save_sound(
+        &self,
+        session: &str,
+        record: SoundCheck,
+        code: Option<String>,
+        now_ms: i64,
+    ) -> Result<bool, StoreError> {
+        let req = SaveSound { session: session.to_string(), record, code, now_ms };
+        self.send(req, |a| Job::Sound(Box::new(a))).await
     }
 
     pub(super) async fn end_as(

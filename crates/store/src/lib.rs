@@ -41,7 +41,7 @@ pub use self::sqlite::SqliteStore;
 pub use study::rows::{
     Append, Appended, CheckRecord, Claim, ConditionCounts, Created, DeclineRow, Durability, LineRef, LobbyEntry,
     NewRoom, NewSession, Progress, RoomAppend, RoomCreated, RoomRow, ScenarioVersion, SeatRow, SessionFilter,
-    SessionRow, SessionStatus, StageTimes, VersionOrigin,
+    SessionRow, SessionStatus, SoundCheck, StageTimes, VersionOrigin,
 };
 
 #[cfg(test)]

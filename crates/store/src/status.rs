@@ -13,6 +13,7 @@ pub(crate) fn status_clause(status: SessionStatus, cutoff: &str) -> String {
         SessionStatus::Finished => "outcome IS NULL AND finished_ms IS NOT NULL".to_string(),
         SessionStatus::PartnerLost => "outcome = 'partner-lost'".to_string(),
         SessionStatus::FailedCheck => "outcome = 'failed-check'".to_string(),
+        SessionStatus::CannotTakePart => "outcome = 'cannot-take-part'".to_string(),
         SessionStatus::TimedOut => "outcome = 'timed-out'".to_string(),
         SessionStatus::RoomFailed => "outcome = 'room-failed'".to_string(),
         SessionStatus::Abandoned => format!("outcome IS NULL AND finished_ms IS NULL AND last_seen_ms < {cutoff}"),
@@ -45,6 +46,7 @@ mod tests {
                             for outcome in [
                                 None,
                                 Some("failed-check"),
+                                Some("cannot-take-part"),
                                 Some("timed-out"),
                                 Some("partner-lost"),
                                 Some("room-failed"),
@@ -123,6 +125,7 @@ mod tests {
             outcome: None,
             outcome_ms: None,
             check: None,
+            sound: None,
             language: Default::default(),
         }
     }

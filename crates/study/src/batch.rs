@@ -302,6 +302,7 @@ mod tests {
             outcome: None,
             outcome_ms: None,
             check: None,
+            sound: None,
             language: Default::default(),
         };
         let lines = log.to_jsonl().lines().map(str::to_string).collect();

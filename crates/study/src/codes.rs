@@ -59,6 +59,8 @@ pub enum ErrorCode {
     Internal,
     /// 409: the comprehension check comes before the game.
     CheckRequired,
+    /// 409: the sound check comes before the game (the `sound` condition).
+    SoundCheckRequired,
     /// 409: the session has ended without finishing (it failed the
     /// comprehension check or timed out); the body's `ending` says how.
     SessionEnded,
@@ -73,7 +75,7 @@ pub enum ErrorCode {
 
 impl ErrorCode {
     /// Every code, in declaration order.
-    pub const ALL: [ErrorCode; 29] = [
+    pub const ALL: [ErrorCode; 30] = [
         ErrorCode::MalformedJson,
         ErrorCode::InvalidBody,
         ErrorCode::UnsupportedMediaType,
@@ -101,6 +103,7 @@ impl ErrorCode {
         ErrorCode::Internal,
         ErrorCode::StoreUnavailable,
         ErrorCode::CheckRequired,
+        ErrorCode::SoundCheckRequired,
         ErrorCode::SessionEnded,
         ErrorCode::ScenarioInvalid,
     ];
@@ -135,6 +138,7 @@ impl ErrorCode {
             ErrorCode::Internal => "internal",
             ErrorCode::StoreUnavailable => "store_unavailable",
             ErrorCode::CheckRequired => "check_required",
+            ErrorCode::SoundCheckRequired => "sound_check_required",
             ErrorCode::SessionEnded => "session_ended",
             ErrorCode::ScenarioInvalid => "scenario_invalid",
         }
@@ -167,6 +171,7 @@ impl ErrorCode {
             | ErrorCode::TablesChanged
             | ErrorCode::Incomplete
             | ErrorCode::CheckRequired
+            | ErrorCode::SoundCheckRequired
             | ErrorCode::SessionEnded => 409,
             ErrorCode::Internal => 500,
             ErrorCode::StoreUnavailable => 503,

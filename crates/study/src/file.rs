@@ -70,6 +70,9 @@ pub struct Study {
     /// `time_limit_s`: a session not finished this long after consent ends
     /// as timed out (`None`: no limit).
     pub time_limit_s: Option<u32>,
+    /// `sound_check_tries`: the tries of the sound check that a `sound`
+    /// session passes before its game (0: no sound check).
+    pub sound_check_tries: u32,
     /// `backup_every_s`: an SQLite database is copied into `DATA/backups/`
     /// this often (`None`: no backups).
     pub backup_every_s: Option<u32>,
@@ -87,6 +90,9 @@ pub struct Study {
     /// The words of each language of the study (the shipped files', or the lab's).
     pub words: std::collections::BTreeMap<kitchen::words::Language, crate::language::Texts>,
 }
+
+/// The default of `sound_check_tries`.
+pub const DEFAULT_SOUND_CHECK_TRIES: u32 = 3;
 
 /// The default of `backup_keep`: two days of hourly backups.
 pub const DEFAULT_BACKUP_KEEP: u32 = 48;
@@ -233,6 +239,19 @@ impl Study {
         redirect_of(self.completion_for(outcome)?, code)
     }
 
+    /// The tries of the sound check a session of `condition` passes before
+    /// its game: the `sound` condition's when the file does not turn it off.
+    pub fn sound_check_for(&self, condition: kitchen::Condition) -> Option<u32> {
+        (condition == kitchen::Condition::Sound && self.sound_check_tries > 0).then_some(self.sound_check_tries)
+    }
+
+    /// Whether some sessions of the study pass a sound check (it has the
+    /// `sound` condition and does not turn the check off).
+    pub fn has_sound_check(&self) -> bool {
+        self.sound_check_for(kitchen::Condition::Sound).is_some()
+            && self.conditions.contains(&kitchen::Condition::Sound)
+    }
+
     /// Whether a session created at `created_ms` is past the time limit at `now_ms`.
     pub fn timed_out(&self, created_ms: i64, now_ms: i64) -> bool {
         self.time_limit_s.is_some_and(|l| now_ms >= created_ms + l as i64 * 1000)
@@ -320,6 +339,7 @@ struct Raw {
     base_path: Option<Spanned<String>>,
     outcomes: Option<std::collections::BTreeMap<Spanned<String>, Spanned<RawEnding>>>,
     time_limit_s: Option<Spanned<i64>>,
+    sound_check_tries: Option<Spanned<i64>>,
     backup_every_s: Option<Spanned<i64>>,
     backup_keep: Option<Spanned<i64>>,
     language: Option<Spanned<String>>,
@@ -486,6 +506,7 @@ pub fn parse_study(src: &str, base: &Path) -> Result<Study, ScenarioError> {
         base_path,
         outcomes,
         time_limit_s,
+        sound_check_tries: bounded(&raw.sound_check_tries, "sound_check_tries", 0, 10, DEFAULT_SOUND_CHECK_TRIES)?,
         backup_every_s,
         backup_keep,
         words: languages.iter().map(|&l| (l, crate::language::Texts::shipped(l).clone())).collect(),
@@ -856,6 +877,18 @@ consent = "I agree to **take part**. <script>x</script>"
     }
 
     #[test]
+    fn only_sound_sessions_have_the_sound_check_unless_it_is_off() {
+        let with_sound = OK.replace("\"next-move\"", "\"sound\"");
+        let s = parse_study(&with_sound, Path::new(".")).unwrap();
+        assert_eq!(s.sound_check_for(Condition::Sound), Some(DEFAULT_SOUND_CHECK_TRIES));
+        assert_eq!(s.sound_check_for(Condition::LeastLimiting), None);
+        assert!(s.has_sound_check());
+        let off = parse_study(&format!("{with_sound}sound_check_tries = 0\n"), Path::new(".")).unwrap();
+        assert_eq!((off.sound_check_for(Condition::Sound), off.has_sound_check()), (None, false));
+        assert!(!parse_study(OK, Path::new(".")).unwrap().has_sound_check(), "no sound condition");
+    }
+
+    #[test]
     fn errors_have_positions() {
         let cases = [
             (OK.replace("\"next-move\"", "\"nextmove\""), 5, "unknown condition"),
@@ -868,6 +901,7 @@ consent = "I agree to **take part**. <script>x</script>"
             (format!("{OK}sessions_per_minute = -1\n"), 10, "sessions_per_minute"),
             (format!("{OK}unstarted_expire_s = 0\n"), 10, "unstarted_expire_s"),
             (format!("{OK}humans = 9\n"), 10, "humans"),
+            (format!("{OK}sound_check_tries = 11\n"), 10, "`sound_check_tries` must be from 0 to 10"),
             (format!("{OK}lobby_timeout_s = 30\n"), 10, "humans` of 2 or more"),
             (
                 format!("{}humans = 2\nround_deadline_ms = 5\n", OK.replace(", \"next-move\"", "")),

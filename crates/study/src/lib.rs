@@ -30,6 +30,7 @@ pub mod outcome;
 pub mod proxies;
 pub mod questionnaire;
 pub mod rows;
+pub mod sound_check;
 pub mod translations;
 
 pub use file::{BonusRule, Completion, RoomRules, Study, check_base_path, parse_study};

@@ -1,6 +1,7 @@
 //! How a participant's part in a study ends: finished, declined consent,
-//! failed the comprehension check, partner lost (rooms) or timed out; each
-//! with its own completion code or redirect from the study file.
+//! failed the comprehension check, could not hear the sound check, partner
+//! lost (rooms) or timed out; each with its own completion code or redirect
+//! from the study file.
 //!
 //! **Invariant:** an [`Outcome`]'s name never changes once shipped (it is
 //! stored, exported and named in study files).
@@ -14,6 +15,9 @@ pub enum Outcome {
     Declined,
     /// Used up the comprehension check's tries.
     FailedCheck,
+    /// Could not hear the sound check (the `sound` condition's): the
+    /// participant cannot take part.
+    CannotTakePart,
     /// Finished, but a partner in the room left and a bot took the seat.
     PartnerLost,
     /// Passed the study's `time_limit_s` before finishing.
@@ -25,11 +29,12 @@ pub enum Outcome {
 
 impl Outcome {
     /// Every outcome, in the order the researcher's page lists them.
-    pub const ALL: [Outcome; 6] = [
+    pub const ALL: [Outcome; 7] = [
         Outcome::Finished,
         Outcome::PartnerLost,
         Outcome::Declined,
         Outcome::FailedCheck,
+        Outcome::CannotTakePart,
         Outcome::TimedOut,
         Outcome::RoomFailed,
     ];
@@ -40,6 +45,7 @@ impl Outcome {
             Outcome::Finished => "finished",
             Outcome::Declined => "declined",
             Outcome::FailedCheck => "failed-check",
+            Outcome::CannotTakePart => "cannot-take-part",
             Outcome::PartnerLost => "partner-lost",
             Outcome::TimedOut => "timed-out",
             Outcome::RoomFailed => "room-failed",

@@ -70,6 +70,8 @@ pub struct SessionRow {
     pub outcome_ms: Option<i64>,
     /// The comprehension check, if the study has one and it was tried.
     pub check: Option<CheckRecord>,
+    /// The sound check (the `sound` condition's, schema 10), if it was tried.
+    pub sound: Option<SoundCheck>,
     /// The language the participant was shown (schema 7; English for
     /// sessions stored before it).
     pub language: kitchen::words::Language,
@@ -110,6 +112,22 @@ pub struct CheckRecord {
     pub first_right: u32,
     /// The last try's answers (JSON object: question id to option index).
     pub answers: String,
+}
+
+/// A session's sound check as stored: the `sound` condition's participant
+/// hears a few tones and says how many.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SoundCheck {
+    /// Tries made.
+    pub tries: u32,
+    /// Heard (`Some(true)`: the right count), could not hear with no tries
+    /// left (`Some(false)`: the session ends as `cannot-take-part`), or
+    /// still trying (`None`).
+    pub heard: Option<bool>,
+    /// Every try, in order (JSON array of `{"tones", "answer", "audio"}`:
+    /// the tones played, the count answered, 0 for "I heard nothing", and
+    /// the page's audio state or why it could not start).
+    pub tries_json: String,
 }
 
 /// What replaying the stored log gives (the per-participant result).
@@ -459,6 +477,8 @@ pub struct ConditionCounts {
     pub pilot: u32,
     /// Failed the comprehension check.
     pub failed_check: u32,
+    /// Could not hear the sound check.
+    pub cannot_take_part: u32,
     /// Timed out.
     pub timed_out: u32,
     /// Finished with a partner lost (also in `finished`).
@@ -525,6 +545,8 @@ pub enum SessionStatus {
     Consented,
     /// Used up the comprehension check's tries.
     FailedCheck,
+    /// Could not hear the sound check.
+    CannotTakePart,
     /// Past the study's time limit before finishing.
     TimedOut,
     /// Finished, but a partner left the room and a bot took the seat.
@@ -535,13 +557,14 @@ pub enum SessionStatus {
 
 impl SessionStatus {
     /// Every status, in the order the researcher's page lists them.
-    pub const ALL: [SessionStatus; 9] = [
+    pub const ALL: [SessionStatus; 10] = [
         SessionStatus::Consented,
         SessionStatus::Playing,
         SessionStatus::Questionnaire,
         SessionStatus::Finished,
         SessionStatus::PartnerLost,
         SessionStatus::FailedCheck,
+        SessionStatus::CannotTakePart,
         SessionStatus::TimedOut,
         SessionStatus::RoomFailed,
         SessionStatus::Abandoned,
@@ -556,6 +579,7 @@ impl SessionStatus {
             SessionStatus::Playing => "playing",
             SessionStatus::Consented => "consented",
             SessionStatus::FailedCheck => "failed-check",
+            SessionStatus::CannotTakePart => "cannot-take-part",
             SessionStatus::TimedOut => "timed-out",
             SessionStatus::PartnerLost => "partner-lost",
             SessionStatus::RoomFailed => "room-failed",
@@ -603,6 +627,7 @@ impl SessionRow {
         use crate::outcome::Outcome;
         match self.outcome {
             Some(Outcome::FailedCheck) => return SessionStatus::FailedCheck,
+            Some(Outcome::CannotTakePart) => return SessionStatus::CannotTakePart,
             Some(Outcome::TimedOut) => return SessionStatus::TimedOut,
             Some(Outcome::PartnerLost) => return SessionStatus::PartnerLost,
             Some(Outcome::RoomFailed) => return SessionStatus::RoomFailed,

@@ -74,6 +74,9 @@ pub async fn room_socket(
         return Err(AppError::new(ErrorCode::SessionEnded, "the session has ended")
             .with(serde_json::json!({ "ending": ending })));
     }
+    if crate::sound_check::sound_pending(&state, &row) {
+        return Err(AppError::new(ErrorCode::SoundCheckRequired, "the sound check comes before the game"));
+    }
     if crate::check::check_pending(&state, &row) {
         return Err(AppError::new(ErrorCode::CheckRequired, "the comprehension check comes before the game"));
     }

@@ -17,6 +17,7 @@ mod retries;
 mod rooms;
 mod shared_rooms;
 mod signals;
+mod sound_check;
 mod store;
 mod studio;
 mod support;

@@ -1,6 +1,7 @@
 //! The light and sound conditions through the study server: assigned in
 //! balance, each step checked by replay (a changed signal is refused), and
-//! exported with what was lit or heard; `adviser analyze` reads them.
+//! exported with what was lit or heard (a sound session after its sound
+//! check); `adviser analyze` reads them.
 
 use std::collections::BTreeMap;
 
@@ -25,6 +26,12 @@ async fn light_and_sound_sessions_are_assigned_checked_and_exported_like_the_oth
         let a = a.unwrap();
         *seen.entry(a.condition.name()).or_default() += 1;
         let log = play(&srv.kitchen, &a, BotKind::Compliance(0.8), 300);
+        if a.condition == kitchen::Condition::Sound {
+            // The sound check comes first.
+            let r = post_lines(&mut c, &a.session, 0, &lines(&log)[..3]).await;
+            assert_eq!((r.status, r.json()["code"].as_str()), (409, Some("sound_check_required")));
+            hear_sound_check(&mut c, &a).await;
+        }
         if a.condition == kitchen::Condition::Sound && sound.is_none() {
             // A warning left out of a line is caught by the replay, naming the field.
             let all = lines(&log);

@@ -85,7 +85,52 @@ both!(
     a_withdrawn_room_participant_leaves_a_nameless_seat_and_pilot_rooms_go,
     a_waiting_participant_seen_again_keeps_counting_toward_the_cap,
     scenario_versions_are_numbered_once_per_hash_and_made_current_by_time,
+    a_sound_check_is_stored_and_its_last_unheard_try_ends_the_session,
 );
+
+/// The sound check's tries are stored as they come; the last unheard try
+/// ends the session as `cannot-take-part` with its code, in the same write;
+/// an ended session takes no more tries; the counts and the status filter
+/// see the outcome.
+async fn a_sound_check_is_stored_and_its_last_unheard_try_ends_the_session(f: Fresh) {
+    let mut n = new_session("snd", 1);
+    n.forced = Some(Condition::Sound);
+    let r = created(&f.store, n).await;
+    assert_eq!(r.sound, None, "no try yet");
+    let first =
+        store::SoundCheck { tries: 1, heard: None, tries_json: r#"[{"tones":2,"answer":3,"audio":"running"}]"#.into() };
+    assert!(f.store.save_sound(&r.session, first.clone(), None, 20).await.unwrap());
+    let row = f.store.session(&r.session).await.unwrap().unwrap();
+    assert_eq!((row.sound.as_ref(), row.outcome, row.last_seen_ms), (Some(&first), None, 20));
+    let last = store::SoundCheck {
+        tries: 2,
+        heard: Some(false),
+        tries_json: r#"[{"tones":2,"answer":3,"audio":"running"},{"tones":1,"answer":0,"audio":"running"}]"#.into(),
+    };
+    assert!(f.store.save_sound(&r.session, last.clone(), Some("NOSOUND".into()), 30).await.unwrap());
+    let row = f.store.session(&r.session).await.unwrap().unwrap();
+    assert_eq!(row.sound.as_ref(), Some(&last));
+    assert_eq!(row.outcome, Some(study::outcome::Outcome::CannotTakePart));
+    assert_eq!((row.outcome_ms, row.completion_code.as_deref()), (Some(30), Some("NOSOUND")));
+    assert_eq!(row.status(0), "cannot-take-part");
+    let again = store::SoundCheck { tries: 3, heard: Some(true), ..last.clone() };
+    assert!(!f.store.save_sound(&r.session, again, None, 40).await.unwrap(), "an ended session takes no try");
+    assert_eq!(f.store.session(&r.session).await.unwrap().unwrap().sound, Some(last));
+    // Heard: stored, the session stays open.
+    let mut n = new_session("snd2", 2);
+    n.forced = Some(Condition::Sound);
+    let r2 = created(&f.store, n).await;
+    let heard = store::SoundCheck { tries: 1, heard: Some(true), tries_json: "[]".into() };
+    assert!(f.store.save_sound(&r2.session, heard.clone(), None, 50).await.unwrap());
+    let row2 = f.store.session(&r2.session).await.unwrap().unwrap();
+    assert_eq!((row2.sound, row2.outcome), (Some(heard), None));
+    let counts = f.store.counts("s", 0).await.unwrap();
+    assert_eq!(counts.iter().find(|(c, _)| *c == Condition::Sound).map(|(_, k)| k.cannot_take_part), Some(1));
+    let filter =
+        SessionFilter { status: Some(store::SessionStatus::CannotTakePart), limit: 10, ..SessionFilter::default() };
+    let (total, rows) = f.store.sessions_page("s", filter).await.unwrap();
+    assert_eq!((total, rows[0].participant_id.as_str()), (1, "snd"));
+}
 
 fn version(hash: &str, at: i64) -> store::ScenarioVersion {
     store::ScenarioVersion {
@@ -581,6 +626,19 @@ async fn some_study(store: &Store) {
                 store::CheckRecord { tries: 2, passed: Some(false), first_right: 1, answers: "{\"q\":1}".into() };
             assert!(store.save_check(&r.session, record, Some("FAIL".into()), 12).await.unwrap());
         }
+        if i == 1 {
+            let record = store::SoundCheck {
+                tries: 2,
+                heard: Some(false),
+                tries_json:
+                    r#"[{"tones":1,"answer":2,"audio":"running"},{"tones":3,"answer":0,"audio":"no Web Audio"}]"#.into(),
+            };
+            assert!(store.save_sound(&r.session, record, Some("DEAF".into()), 12).await.unwrap());
+        }
+        if i == 4 {
+            let record = store::SoundCheck { tries: 1, heard: Some(true), tries_json: "[]".into() };
+            assert!(store.save_sound(&r.session, record, None, 12).await.unwrap());
+        }
         if i == 5 {
             let record =
                 store::CheckRecord { tries: 1, passed: Some(true), first_right: 3, answers: "{\"q\":0}".into() };
@@ -678,7 +736,7 @@ async fn a_copy_to_portable_sqlite_keeps_everything_but_secrets(f: Fresh) {
         .iter()
         .map(|r| r.status(0).to_string())
         .collect();
-    for want in ["finished", "partner-lost", "failed-check", "timed-out"] {
+    for want in ["finished", "partner-lost", "failed-check", "cannot-take-part", "timed-out"] {
         assert!(statuses.iter().any(|s| s == want), "{want} in {statuses:?}");
     }
     let c = rusqlite_count(&dest);

@@ -158,6 +158,14 @@ pub fn answers() -> Value {
     Value::Object(a)
 }
 
+/// Pass a sound session's sound check: the tones it asks for, heard.
+pub async fn hear_sound_check(c: &mut Client, a: &Assigned) {
+    let path = format!("/api/sessions/{}/sound-check", a.session);
+    let tones = c.get(&path).await.unwrap().json()["tones"].as_u64().expect("a sound check");
+    let r = c.post(&path, &json!({ "answer": tones, "audio": "running" })).await.unwrap();
+    assert_eq!((r.status, r.json()["heard"].as_bool()), (200, Some(true)), "{}", String::from_utf8_lossy(&r.body));
+}
+
 /// Post a whole log in batches, answer, finish; returns the completion reply.
 pub async fn complete(c: &mut Client, a: &Assigned, lines: &[String], batch: usize) -> Reply {
     let mut from = 0;

@@ -306,7 +306,8 @@ impl PgStore {
                  COUNT(*) FILTER (WHERE pilot)::INTEGER, \
                  COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'failed-check')::INTEGER, \
                  COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'timed-out')::INTEGER, \
-                 COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'partner-lost')::INTEGER FROM sessions \
+                 COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'partner-lost')::INTEGER, \
+                 COUNT(*) FILTER (WHERE NOT pilot AND outcome = 'cannot-take-part')::INTEGER FROM sessions \
                  WHERE study = $1 GROUP BY condition ORDER BY condition",
             )
             .await?;
@@ -324,6 +325,7 @@ impl PgStore {
                         failed_check: u32_of(r.try_get(5)?),
                         timed_out: u32_of(r.try_get(6)?),
                         partner_lost: u32_of(r.try_get(7)?),
+                        cannot_take_part: u32_of(r.try_get(8)?),
                     },
                 ))
             })

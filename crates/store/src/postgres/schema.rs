@@ -8,7 +8,7 @@ use crate::error::StoreError;
 
 /// The numbered migrations, applied in order; `adviser_schema.version` is
 /// the number applied. Version N is the same schema as SQLite's version N.
-const MIGRATIONS: [&str; 9] = [
+const MIGRATIONS: [&str; 10] = [
     include_str!("../../migrations/postgres/0001_init.sql"),
     include_str!("../../migrations/postgres/0002_pauses.sql"),
     include_str!("../../migrations/postgres/0003_pilot.sql"),
@@ -18,6 +18,7 @@ const MIGRATIONS: [&str; 9] = [
     include_str!("../../migrations/postgres/0007_languages.sql"),
     include_str!("../../migrations/postgres/0008_shared_rooms.sql"),
     include_str!("../../migrations/postgres/0009_scenario_versions.sql"),
+    include_str!("../../migrations/postgres/0010_sound_check.sql"),
 ];
 
 /// A per-study advisory lock key: the first 8 bytes of the study id's SHA-256.

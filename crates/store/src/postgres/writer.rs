@@ -124,7 +124,10 @@ async fn import(
     let check_first_right = row.check.as_ref().map_or(0, |c| c.first_right as i32);
     let check_answers = row.check.as_ref().map(|c| c.answers.as_str());
     let language = row.language.code();
-    let params: [Param<'_>; 39] = [
+    let sound_tries = row.sound.as_ref().map_or(0, |c| c.tries as i32);
+    let sound_heard = row.sound.as_ref().and_then(|c| c.heard);
+    let sound_json = row.sound.as_ref().map(|c| c.tries_json.as_str());
+    let params: [Param<'_>; 42] = [
         &row.session,
         &row.study,
         &row.participant_id,
@@ -164,8 +167,11 @@ async fn import(
         &check_first_right,
         &check_answers,
         &language,
+        &sound_tries,
+        &sound_heard,
+        &sound_json,
     ];
-    let placeholders: Vec<String> = (1..=39).map(|i| format!("${i}")).collect();
+    let placeholders: Vec<String> = (1..=42).map(|i| format!("${i}")).collect();
     let sid: i64 = c
         .query_one(
             &format!(
@@ -285,6 +291,29 @@ async fn endings(tx: &Transaction<'_>, job: &mut Job) -> Result<(), StoreError> 
                         &r.record.passed,
                         &(r.record.first_right as i32),
                         &r.record.answers,
+                        &r.now_ms,
+                        &failed,
+                        &r.code,
+                    ],
+                )
+                .await?;
+            a.set(n == 1);
+        }
+        Job::Sound(a) => {
+            let r = &a.req;
+            let failed = r.record.heard == Some(false);
+            let n = tx
+                .execute(
+                    "UPDATE sessions SET sound_tries = $2, sound_heard = $3, sound_tries_json = $4, last_seen_ms = $5, \
+                     outcome = CASE WHEN $6::BOOLEAN THEN 'cannot-take-part' ELSE NULL END, \
+                     outcome_ms = CASE WHEN $6::BOOLEAN THEN $5::BIGINT ELSE NULL END, \
+                     completion_code = CASE WHEN $6::BOOLEAN THEN $7::TEXT ELSE NULL END \
+                     WHERE session = $1 AND finished_ms IS NULL AND outcome IS NULL",
+                    &[
+                        &r.session,
+                        &(r.record.tries as i32),
+                        &r.record.heard,
+                        &r.record.tries_json,
                         &r.now_ms,
                         &failed,
                         &r.code,

@@ -29,7 +29,7 @@ use study::rows::{
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; 9] = [
+const MIGRATIONS: [&str; 10] = [
     include_str!("../../migrations/sqlite/0001_init.sql"),
     include_str!("../../migrations/sqlite/0002_pauses.sql"),
     include_str!("../../migrations/sqlite/0003_pilot.sql"),
@@ -39,6 +39,7 @@ const MIGRATIONS: [&str; 9] = [
     include_str!("../../migrations/sqlite/0007_languages.sql"),
     include_str!("../../migrations/sqlite/0008_shared_rooms.sql"),
     include_str!("../../migrations/sqlite/0009_scenario_versions.sql"),
+    include_str!("../../migrations/sqlite/0010_sound_check.sql"),
 ];
 
 /// A consistent read-only view of the database, for streaming exports.
@@ -377,7 +378,8 @@ impl SqliteStore {
                 "SELECT condition, SUM(pilot = 0), SUM(pilot = 0 AND finished_ms IS NOT NULL), \
                  SUM(pilot = 0 AND finished_ms IS NULL AND outcome IS NULL AND last_seen_ms < ?2), SUM(pilot), \
                  SUM(pilot = 0 AND outcome IS 'failed-check'), SUM(pilot = 0 AND outcome IS 'timed-out'), \
-                 SUM(pilot = 0 AND outcome IS 'partner-lost') FROM sessions \
+                 SUM(pilot = 0 AND outcome IS 'partner-lost'), SUM(pilot = 0 AND outcome IS 'cannot-take-part') \
+                 FROM sessions \
                  WHERE study = ?1 GROUP BY condition ORDER BY condition",
             )?;
             let rows = stmt.query_map(params![study, abandoned_before_ms], |r| {
@@ -391,6 +393,7 @@ impl SqliteStore {
                         failed_check: r.get(5)?,
                         timed_out: r.get(6)?,
                         partner_lost: r.get(7)?,
+                        cannot_take_part: r.get(8)?,
                     },
                 ))
             })?;

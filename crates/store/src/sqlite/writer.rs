@@ -122,7 +122,7 @@ pub(crate) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
     let p = &row.progress;
     conn.prepare_cached(&format!(
         "INSERT INTO sessions ({}) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, \
-         ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34, ?35, ?36, ?37, ?38, ?39)",
+         ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, ?29, ?30, ?31, ?32, ?33, ?34, ?35, ?36, ?37, ?38, ?39, ?40, ?41, ?42)",
         &SESSION_COLUMNS["id, ".len()..]
     ))?
     .execute(params![
@@ -164,7 +164,10 @@ pub(crate) fn import(conn: &Connection, row: &SessionRow, lines: &[String]) -> R
         row.check.as_ref().and_then(|c| c.passed),
         row.check.as_ref().map_or(0, |c| c.first_right),
         row.check.as_ref().map(|c| c.answers.as_str()),
-        row.language.code()
+        row.language.code(),
+        row.sound.as_ref().map_or(0, |c| c.tries),
+        row.sound.as_ref().and_then(|c| c.heard),
+        row.sound.as_ref().map(|c| c.tries_json.as_str())
     ])?;
     let sid = conn.last_insert_rowid();
     let mut ins = conn.prepare_cached("INSERT INTO lines (sid, n, text) VALUES (?1, ?2, ?3)")?;
@@ -285,6 +288,28 @@ fn endings(conn: &Connection, job: &mut Job) -> Result<(), StoreError> {
                     r.record.passed,
                     r.record.first_right,
                     r.record.answers,
+                    r.now_ms,
+                    failed,
+                    r.code
+                ])?;
+            a.set(n == 1);
+        }
+        Job::Sound(a) => {
+            let r = &a.req;
+            let failed = r.record.heard == Some(false);
+            let n = conn
+                .prepare_cached(
+                    "UPDATE sessions SET sound_tries = ?2, sound_heard = ?3, sound_tries_json = ?4, last_seen_ms = ?5, \
+                     outcome = CASE WHEN ?6 THEN 'cannot-take-part' ELSE NULL END, \
+                     outcome_ms = CASE WHEN ?6 THEN ?5 ELSE NULL END, \
+                     completion_code = CASE WHEN ?6 THEN ?7 ELSE NULL END \
+                     WHERE session = ?1 AND finished_ms IS NULL AND outcome IS NULL",
+                )?
+                .execute(params![
+                    r.session,
+                    r.record.tries,
+                    r.record.heard,
+                    r.record.tries_json,
                     r.now_ms,
                     failed,
                     r.code

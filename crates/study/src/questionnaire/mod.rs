@@ -18,7 +18,7 @@ use serde_json::Value;
 
 pub use parse::{
     CHECK_COLUMNS, KINDS, LANGUAGE_COLUMN, MAX_TEXT_CHARS, SESSION_COLUMNS_AFTER, SESSION_COLUMNS_BEFORE,
-    is_reserved_column, parse_questionnaire,
+    SOUND_COLUMNS, is_reserved_column, parse_questionnaire,
 };
 
 /// The paper's questionnaire file, as shipped.

@@ -43,6 +43,12 @@ pub const SESSION_COLUMNS_AFTER: [&str; 19] = [
 /// trying), questions right at the first try.
 pub const CHECK_COLUMNS: [&str; 3] = ["check_tries", "check_passed", "check_first_right"];
 
+/// The columns of `sessions.csv` after those, when the study has a sound
+/// check (a `sound` condition): tries made, heard (`True`, `False`, empty
+/// while trying or for another condition), the page's audio state at the
+/// last try (`running`, or why audio could not start).
+pub const SOUND_COLUMNS: [&str; 3] = ["sound_tries", "sound_heard", "sound_audio"];
+
 /// The column of `sessions.csv` after those, when the study runs in a
 /// language other than English: the participant's language's code.
 pub const LANGUAGE_COLUMN: &str = "language";
@@ -52,6 +58,7 @@ pub fn is_reserved_column(id: &str) -> bool {
     SESSION_COLUMNS_BEFORE.contains(&id)
         || SESSION_COLUMNS_AFTER.contains(&id)
         || CHECK_COLUMNS.contains(&id)
+        || SOUND_COLUMNS.contains(&id)
         || id == LANGUAGE_COLUMN
 }
 
