@@ -33,13 +33,20 @@ fn key_input() -> Option<HumanInput> {
     .map(|(_, i)| i)
 }
 
+/// The window, every field given: `Conf::default()` would build miniquad's
+/// logo as the window icon (21 KB of pixels in the wasm, and a browser tab
+/// shows the page's own icon).
 fn window_conf() -> Conf {
     Conf {
         window_title: "adviser".to_string(),
         window_width: 1366,
         window_height: 768,
         high_dpi: true,
-        ..Default::default()
+        fullscreen: false,
+        sample_count: 1,
+        window_resizable: true,
+        icon: None,
+        platform: Default::default(),
     }
 }
 

@@ -5,8 +5,13 @@ use layout::HumanMove;
 use serde::{Deserialize, Serialize};
 
 /// The advice shown for the coming step.
+///
+/// Written as an internally tagged object (`{"kind": "least-limiting",
+/// ...}`) and read through [`AdviceFields`], one flat struct, rather than
+/// serde's derive for tagged enums, which buffers each value and reads it
+/// again (in the browser game that buffer's code was 30 KB of the wasm).
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
+#[serde(tag = "kind", rename_all = "kebab-case", try_from = "AdviceFields")]
 pub enum Advice {
     /// Nothing is shown.
     None,
@@ -58,6 +63,54 @@ pub enum Advice {
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         call: Vec<String>,
     },
+}
+
+/// An [`Advice`]'s kinds, as written.
+#[derive(Clone, Copy, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum AdviceKind {
+    None,
+    LeastLimiting,
+    NextMove,
+    Text,
+    Light,
+    Sound,
+}
+
+/// Every field any [`Advice`] has, as read; a field another kind has is
+/// ignored (as it was by the derived reading).
+#[derive(Deserialize)]
+#[doc(hidden)]
+pub struct AdviceFields {
+    kind: AdviceKind,
+    #[serde(default)]
+    forbidden: Vec<String>,
+    #[serde(default)]
+    encouraged: Vec<String>,
+    human_move: Option<HumanMove>,
+    sentence: Option<String>,
+    #[serde(default)]
+    warn: Vec<String>,
+    #[serde(default)]
+    call: Vec<String>,
+}
+
+impl TryFrom<AdviceFields> for Advice {
+    type Error = &'static str;
+
+    fn try_from(f: AdviceFields) -> Result<Advice, &'static str> {
+        let AdviceFields { kind, forbidden, encouraged, human_move, sentence, warn, call } = f;
+        Ok(match kind {
+            AdviceKind::None => Advice::None,
+            AdviceKind::LeastLimiting => Advice::LeastLimiting { forbidden, encouraged },
+            AdviceKind::NextMove => Advice::NextMove { human_move: human_move.ok_or("missing field `human_move`")? },
+            AdviceKind::Text => {
+                Advice::Text { forbidden, encouraged, sentence: sentence.ok_or("missing field `sentence`")? }
+            }
+            AdviceKind::Light => Advice::Light { forbidden, encouraged },
+            AdviceKind::Sound => Advice::Sound { warn, call },
+        })
+    }
 }
 
 impl Advice {
@@ -116,4 +169,97 @@ pub struct AdviceMasks {
     pub encouraged: u32,
     /// The NextMove advice.
     pub next_move: Option<HumanMove>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The oracle: serde's derived reading of the tagged enum, as
+    /// [`Advice`] was read before [`AdviceFields`].
+    #[derive(Debug, PartialEq, Deserialize)]
+    #[serde(tag = "kind", rename_all = "kebab-case")]
+    enum Derived {
+        None,
+        LeastLimiting {
+            #[serde(default)]
+            forbidden: Vec<String>,
+            #[serde(default)]
+            encouraged: Vec<String>,
+        },
+        NextMove {
+            human_move: HumanMove,
+        },
+        Text {
+            #[serde(default)]
+            forbidden: Vec<String>,
+            #[serde(default)]
+            encouraged: Vec<String>,
+            sentence: String,
+        },
+        Light {
+            #[serde(default)]
+            forbidden: Vec<String>,
+            #[serde(default)]
+            encouraged: Vec<String>,
+        },
+        Sound {
+            #[serde(default)]
+            warn: Vec<String>,
+            #[serde(default)]
+            call: Vec<String>,
+        },
+    }
+
+    fn as_derived(a: Advice) -> Derived {
+        match a {
+            Advice::None => Derived::None,
+            Advice::LeastLimiting { forbidden, encouraged } => Derived::LeastLimiting { forbidden, encouraged },
+            Advice::NextMove { human_move } => Derived::NextMove { human_move },
+            Advice::Text { forbidden, encouraged, sentence } => Derived::Text { forbidden, encouraged, sentence },
+            Advice::Light { forbidden, encouraged } => Derived::Light { forbidden, encouraged },
+            Advice::Sound { warn, call } => Derived::Sound { warn, call },
+        }
+    }
+
+    #[test]
+    fn advice_reads_as_the_derived_tagged_enum_read_it() {
+        let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+        let all = [
+            Advice::None,
+            Advice::LeastLimiting { forbidden: s(&["patty"]), encouraged: s(&["ketchup"]) },
+            Advice::LeastLimiting { forbidden: vec![], encouraged: vec![] },
+            Advice::NextMove { human_move: HumanMove::Wait },
+            Advice::Text { forbidden: s(&["bun"]), encouraged: vec![], sentence: "Please \"wait\".".into() },
+            Advice::Light { forbidden: vec![], encouraged: s(&["lettuce", "tomato"]) },
+            Advice::Sound { warn: s(&["patty"]), call: vec![] },
+        ];
+        for a in all {
+            let text = serde_json::to_string(&a).unwrap();
+            let mine: Advice = serde_json::from_str(&text).unwrap();
+            assert_eq!(mine, a, "{text}");
+            assert_eq!(serde_json::from_str::<Derived>(&text).unwrap(), as_derived(a.clone()), "{text}");
+            // Another kind's field, or one no kind has, is ignored by both.
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            v["later"] = 1.into();
+            v["sentence"] = "x".into();
+            let t = v.to_string();
+            let (mine, theirs) = (serde_json::from_str::<Advice>(&t), serde_json::from_str::<Derived>(&t));
+            let kept = matches!(a, Advice::Text { .. });
+            assert_eq!(mine.map(|m| kept || m == a).ok(), Some(true), "{t}");
+            assert!(theirs.is_ok(), "{t}");
+        }
+        for bad in [
+            r#"{"kind":"next-move"}"#,
+            r#"{"kind":"text","forbidden":[]}"#,
+            r#"{"kind":"lights"}"#,
+            r#"{"forbidden":[]}"#,
+            r#"{"kind":"least-limiting","forbidden":"patty"}"#,
+            r#"{"kind":"next-move","human_move":"jump"}"#,
+            "[]",
+        ] {
+            assert!(serde_json::from_str::<Advice>(bad).is_err(), "{bad}");
+            assert!(serde_json::from_str::<Derived>(bad).is_err(), "{bad}");
+        }
+    }
 }

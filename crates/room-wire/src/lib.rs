@@ -25,6 +25,8 @@
 //! }
 //! ```
 
+mod parse;
+
 use kitchen::crowd::{Controller, CrowdRecord, CrowdView};
 use layout::{Dir, HumanInput};
 use serde::{Deserialize, Serialize};
@@ -271,9 +273,10 @@ impl ServerMsg {
         ServerMsg::Error { code, message: code.message().to_string() }.text()
     }
 
-    /// A text frame as a message.
+    /// A text frame as a message (read by its `type`, then as that
+    /// variant, without serde's buffering: see `parse.rs`).
     pub fn parse(text: &str) -> Result<ServerMsg, String> {
-        serde_json::from_str(text).map_err(|e| e.to_string())
+        parse::server_msg(text)
     }
 }
 
