@@ -3,8 +3,8 @@
 // (window.adviserSound(json): {on, step, warn: [{tray, pan}], call: [...]});
 // this module plays a low buzz panned towards each warned tray at each step
 // that has one, and a rising two-note call towards the tray that needs help
-// when the call begins and again at the first step CALL_REPEAT_MS later
-// while it lasts (steps come with the participant's keys). Browsers
+// when the call begins and again every CALL_REPEAT_MS while it lasts
+// (also while the participant presses no key). Browsers
 // start audio only after a gesture: the context resumes on the first key
 // press or click. A hidden tab or the game's pause silences it. If audio
 // cannot start, the page says so and the session goes on without it.
@@ -26,6 +26,7 @@ let ctx = null;
 let playing = [];
 let last = { step: -1, on: false, call: "" };
 let lastCallAt = -Infinity;
+let lastCue = null;
 
 function fail(reason) {
   if (audio.failed) return;
@@ -98,6 +99,12 @@ function play(cue) {
     record("warn", cue.step, w.tray, w.pan);
     if (ctx) note(WARN_HZ, WARN_MS, now, w.pan, "sawtooth");
   }
+  callIfDue(cue, now);
+}
+
+// The call towards the tray that needs help: when it begins, and again
+// once CALL_REPEAT_MS have passed.
+function callIfDue(cue, now) {
   const call = cue.call.map((c) => c.tray).join(",");
   const due = call && (call !== last.call || performance.now() - lastCallAt >= CALL_REPEAT_MS);
   if (due) {
@@ -109,9 +116,16 @@ function play(cue) {
   last.call = call;
 }
 
+// While help is asked for and the game plays, the call repeats without keys.
+setInterval(() => {
+  if (!last.on || !lastCue || document.hidden || !ctx || ctx.state !== "running") return;
+  callIfDue(lastCue, ctx.currentTime + 0.01);
+}, 250);
+
 window.adviserSound = (json) => {
   let cue;
   try { cue = JSON.parse(json); } catch (e) { return; }
+  lastCue = cue.on ? cue : null;
   if (!cue.on) {
     if (last.on) silence();
     last = { step: cue.step, on: false, call: last.call };

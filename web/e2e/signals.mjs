@@ -167,6 +167,16 @@ export async function signalsFlow({ open, view, screen, startGame, shot, decodeP
     const text = await logText(page);
     const records = text.trim().split("\n").slice(1).map((l) => JSON.parse(l)).filter((r) => r.advice);
     check(records.filter((r) => r.advice.kind === "sound" && (r.advice.warn || []).length).length === due.length, "sound: the log records each warning that was played");
+    // A call for help repeats while it lasts, with no key pressed (a cue
+    // handed to the audio module as the game hands it over).
+    const repeats = await page.evaluate(async () => {
+      window.adviserSound(JSON.stringify({ on: true, step: 9999, warn: [], call: [{ tray: "ketchup", pan: 0.5 }] }));
+      await new Promise((r) => setTimeout(r, 2900));
+      const n = window.adviserAudio.events.filter((e) => e.kind === "call" && e.step === 9999).length;
+      window.adviserSound(JSON.stringify({ on: false, step: 9999, warn: [], call: [] }));
+      return n;
+    });
+    check(repeats === 2, `sound: the call repeats after 2.4 s without a key (${repeats} calls in 2.9 s)`);
     replays(root, site, shots, "sound-session", text, check);
     check(errors.length === 0, `sound: no console errors ${errors.length ? JSON.stringify(errors) : ""}`);
     await page.close();
