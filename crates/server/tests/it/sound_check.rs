@@ -172,3 +172,17 @@ async fn a_study_that_turns_the_sound_check_off_plays_sound_sessions_at_once() {
     let (header, _) = csv_rows(&csv.body);
     assert!(!header.iter().any(|h| h.starts_with("sound_")), "no sound columns without a check: {header:?}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_room_seat_waits_for_its_sound_check_before_the_socket_opens() {
+    let study = crate::rooms::duo_study("").replace("[\"least-limiting\", \"no-advice\"]", "[\"sound\"]");
+    let srv = TestServer::start(&study).await;
+    let mut c = srv.client();
+    let (_, a) = create(&mut c, "room-snd").await;
+    let a = a.unwrap();
+    assert_eq!(a.condition, Condition::Sound);
+    // The upgrade is refused (409 sound_check_required), so the socket does not open.
+    assert!(loadgen::socket::RoomClient::connect(srv.addr, &a.session).await.is_err(), "no seat before the check");
+    hear_sound_check(&mut c, &a).await;
+    assert!(loadgen::socket::RoomClient::connect(srv.addr, &a.session).await.is_ok(), "the lobby after it");
+}
