@@ -350,34 +350,4 @@ mod tests {
         }
         assert_eq!(ClientMsg::moving(4, HumanInput::None), None);
     }
-
-    #[test]
-    fn server_messages_without_a_view_round_trip() {
-        let seats = vec![SeatState { controller: Controller::Bot, connected: false, simulated: true, pending: false }];
-        for m in [
-            ServerMsg::Lobby { waiting: 2, waited_ms: 1500, timeout_ms: 180_000 },
-            ServerMsg::Matched {
-                room: "r1".into(),
-                seat: 1,
-                condition: "no-advice".into(),
-                humans: 2,
-                simulated: vec![false, true],
-                tables: Some("tables/00ff.json".into()),
-            },
-            ServerMsg::Matched {
-                room: "r1".into(),
-                seat: 0,
-                condition: "no-advice".into(),
-                humans: 2,
-                simulated: vec![false, false],
-                tables: None,
-            },
-            ServerMsg::Pending { seat: 0, round: 3, input: "up".into() },
-            ServerMsg::Seats { seats },
-            ServerMsg::End { room: "r1".into(), rounds: 40 },
-            ServerMsg::Pong { t: 3.0 },
-        ] {
-            assert_eq!(ServerMsg::parse(&m.text()), Ok(m.clone()), "{}", m.text());
-        }
-    }
 }

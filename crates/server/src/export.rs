@@ -151,11 +151,7 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
         let c = row.check.as_ref();
         out.extend([
             c.map_or_else(|| "0".into(), |c| c.tries.to_string()),
-            match c.and_then(|c| c.passed) {
-                Some(true) => "True".into(),
-                Some(false) => "False".into(),
-                None => String::new(),
-            },
+            yes_no(c.and_then(|c| c.passed)),
             c.map_or_else(String::new, |c| c.first_right.to_string()),
         ]);
     }
@@ -166,20 +162,22 @@ pub fn session_record(state: &AppState, row: &SessionRow, abandoned_before_ms: i
             .and_then(|c| serde_json::from_str::<Vec<serde_json::Value>>(&c.tries_json).ok())
             .and_then(|t| t.last().and_then(|l| l["audio"].as_str().map(String::from)))
             .unwrap_or_default();
-        out.extend([
-            c.map_or_else(|| "0".into(), |c| c.tries.to_string()),
-            match c.and_then(|c| c.heard) {
-                Some(true) => "True".into(),
-                Some(false) => "False".into(),
-                None => String::new(),
-            },
-            audio,
-        ]);
+        out.extend([c.map_or_else(|| "0".into(), |c| c.tries.to_string()), yes_no(c.and_then(|c| c.heard)), audio]);
     }
     if !state.study.english_only() {
         out.push(row.language.code().to_string());
     }
     out
+}
+
+/// A check's outcome as sessions.csv writes it: `True`, `False`, or empty
+/// while it is still being tried.
+fn yes_no(v: Option<bool>) -> String {
+    match v {
+        Some(true) => "True".into(),
+        Some(false) => "False".into(),
+        None => String::new(),
+    }
 }
 
 pub(crate) fn stream(
