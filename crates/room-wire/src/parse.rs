@@ -10,7 +10,9 @@
 
 use serde::Deserialize;
 
-use super::{CrowdRecord, CrowdView, Refusal, SeatState, ServerMsg};
+use kitchen::crowd::{CrowdRecord, CrowdView};
+
+use crate::messages::{Refusal, SeatState, ServerMsg};
 
 #[derive(Deserialize)]
 struct Tag<'a> {
@@ -90,8 +92,15 @@ fn of<'a, T: Deserialize<'a>>(text: &'a str) -> Result<T, String> {
     serde_json::from_str(text).map_err(|e| e.to_string())
 }
 
-/// A text frame as a message (see the module's note).
-pub(super) fn server_msg(text: &str) -> Result<ServerMsg, String> {
+impl ServerMsg {
+    /// A text frame as a message (read by its `type`, then as that
+    /// variant, without serde's buffering: see this module's note).
+    pub fn parse(text: &str) -> Result<ServerMsg, String> {
+        server_msg(text)
+    }
+}
+
+fn server_msg(text: &str) -> Result<ServerMsg, String> {
     let tag: Tag<'_> = of(text)?;
     Ok(match &*tag.kind {
         "lobby" => {
