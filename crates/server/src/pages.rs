@@ -335,6 +335,20 @@ pub const RESEARCHER_PAGE: &str = include_str!("../pages/researcher.html");
 mod tests {
     use super::*;
 
+    /// The researcher page's state filter offers every status the store
+    /// filters by, and nothing else.
+    #[test]
+    fn the_state_filter_lists_every_session_status() {
+        let at = RESEARCHER_PAGE.find("id=\"filter-status\"").expect("the state filter");
+        let select = &RESEARCHER_PAGE[at..at + RESEARCHER_PAGE[at..].find("</select>").unwrap()];
+        let mut offered: Vec<&str> =
+            select.split("<option>").skip(1).map(|o| o.split("</option>").next().unwrap()).collect();
+        let mut all: Vec<&str> = study::rows::SessionStatus::ALL.iter().map(|s| s.name()).collect();
+        offered.sort_unstable();
+        all.sort_unstable();
+        assert_eq!(offered, all);
+    }
+
     /// The paper's questionnaire renders as the form it had when it was
     /// compiled in (the same controls, names, values and labels), plus the
     /// data attributes the page's script reads answers by.
