@@ -204,6 +204,11 @@ async function studyFlow(study) {
       }, info.time_left_ms + 500);
     }
     if (info.sound_check && !info.sound_check.heard) return soundCheck(info, info.sound_check);
+    return checkThenBegin(info);
+  }
+
+  // The comprehension check if it is still to pass, then the game.
+  function checkThenBegin(info) {
     if (info.check && !info.check.passed) return check(info);
     return begin(info);
   }
@@ -238,10 +243,7 @@ async function studyFlow(study) {
       if (!res) { error.textContent = t("unreachable"); return; }
       if (res.data.ending) return showEnding(res.data.ending);
       if (!res.ok) { error.textContent = res.data.message || t("refused", { status: res.status }); return; }
-      if (res.data.heard) {
-        if (info.check && !info.check.passed) return check(info);
-        return begin(info);
-      }
+      if (res.data.heard) return checkThenBegin(info);
       sc = res.data;
       played = false;
       on.checked = false;

@@ -42,12 +42,14 @@ export async function playToQuestionnaire(page) {
 
 /**
  * A participant's page at the study's consent page (`base` the study's
- * address), its console errors and page errors collected into `errors`.
+ * address), its console errors and page errors collected into `errors`;
+ * `init`, if given, runs in the page before its own scripts.
  */
-export async function openParticipant(browser, base, pid, errors) {
+export async function openParticipant(browser, base, pid, errors, init) {
   const page = await browser.newPage();
   page.on("console", (m) => { if (m.type() === "error") errors.push(`${pid}: ${m.text()}`); });
   page.on("pageerror", (e) => errors.push(`${pid}: ${e}`));
+  if (init) await page.addInitScript(init);
   await page.goto(`${base}/?PROLIFIC_PID=${pid}`);
   await page.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
   return page;

@@ -62,12 +62,8 @@ export async function soundCheckFlow({ browser, root, site, check, shot }) {
   await p1.close();
 
   // 2. A browser without Web Audio: said on screen; nothing heard twice.
-  const p2 = await browser.newPage();
-  p2.on("console", (m) => { if (m.type() === "error") errors.push(`e2e-silent: ${m.text()}`); });
-  p2.on("pageerror", (e) => errors.push(`e2e-silent: ${e}`));
-  await p2.addInitScript(() => { delete window.AudioContext; delete window.webkitAudioContext; });
-  await p2.goto(`${base}/?PROLIFIC_PID=e2e-silent`);
-  await p2.waitForSelector("#page-consent:not([hidden])", { timeout: 20000 });
+  const p2 = await openParticipant(browser, base, "e2e-silent", errors,
+    () => { delete window.AudioContext; delete window.webkitAudioContext; });
   await consent(p2);
   const banner = await p2.evaluate(() => { const b = document.getElementById("sound-banner"); return b ? b.textContent : ""; });
   check(banner.includes("cannot be played"), `sound check without Web Audio: the page says so (${JSON.stringify(banner)})`);
