@@ -8,6 +8,7 @@ mod analyze;
 mod crowd;
 mod dfa;
 mod outcome;
+mod reference;
 mod serve;
 mod sim;
 mod sim_args;
@@ -16,7 +17,7 @@ mod verify;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 use crate::outcome::Outcome;
 
@@ -53,6 +54,9 @@ enum Command {
     /// stored log and room log and compare the stored results (exit 2 on
     /// the first that does not replay, or a file that is no study database).
     Verify(verify::VerifyArgs),
+    /// Write the book's generated reference pages into DIR (or `--check` them).
+    #[command(hide = true)]
+    Reference(reference::ReferenceArgs),
 }
 
 // `adviser dfa` alone. It runs once per formula, often on many formulas in
@@ -87,6 +91,7 @@ fn main() -> ExitCode {
         Command::Loadtest(args) => serve::run_loadtest(&args),
         Command::Migrate(args) => serve::run_migrate(&args),
         Command::Verify(args) => verify::run_verify(&args),
+        Command::Reference(args) => reference::run(&args, &Cli::command()),
     };
     match result {
         Ok(Outcome::Ok) => ExitCode::SUCCESS,

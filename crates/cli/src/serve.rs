@@ -37,13 +37,16 @@ pub struct ServeArgs {
     /// The built game (`cargo xtask web`).
     #[arg(long, value_name = "DIR", default_value = "target/web")]
     web: PathBuf,
+    /// The built book (`cargo xtask docs`), served at `/docs`.
+    #[arg(long, value_name = "DIR", default_value = "target/book")]
+    docs: PathBuf,
     /// Where the scenario files are (default: `scenarios/` beside the study file's folder).
     #[arg(long, value_name = "DIR")]
     scenarios: Option<PathBuf>,
     /// Store the study in PostgreSQL (`postgres://USER@HOST:PORT/DATABASE`)
     /// instead of `study.sqlite` in the data folder; several instances may
     /// share one database.
-    #[arg(long, env = "DATABASE_URL", value_name = "URL")]
+    #[arg(long, env = "DATABASE_URL", hide_env_values = true, value_name = "URL")]
     database: Option<String>,
     /// Commit durability: SQLite's `synchronous`, PostgreSQL's `synchronous_commit` (normal: off).
     #[arg(long, value_enum, default_value = "full")]
@@ -127,6 +130,7 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
     let mut config = server::Config::new(&args.study, &data);
     config.bind = args.bind;
     config.web = args.web.clone();
+    config.docs = args.docs.clone();
     if let Some(s) = &args.scenarios {
         config.scenarios = s.clone();
     }

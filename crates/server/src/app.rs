@@ -28,6 +28,8 @@ pub struct AppState {
     pub token_sha256: crate::token::TokenHash,
     /// The built game.
     pub web: PathBuf,
+    /// The built book (`cargo xtask docs`), served at `/docs`.
+    pub docs: PathBuf,
     /// The data folder (researcher token, temporary export copies).
     pub data: PathBuf,
     /// Sessions being played, checked against their replayed state.

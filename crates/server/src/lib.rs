@@ -26,6 +26,7 @@ pub mod body;
 pub mod check;
 pub mod client;
 pub mod dashboard;
+pub mod docs;
 pub mod ending;
 pub mod error;
 pub mod export;
@@ -63,6 +64,8 @@ pub struct Config {
     pub bind: SocketAddr,
     /// The built game (`cargo xtask web`), served at `/`.
     pub web: PathBuf,
+    /// The built book (`cargo xtask docs`), served at `/docs`.
+    pub docs: PathBuf,
     /// Where scenario files are (`<id>.toml`).
     pub scenarios: PathBuf,
     /// Where the data is stored: `None` is `study.sqlite` in the data folder.
@@ -93,6 +96,7 @@ impl Config {
             data: data.into(),
             bind: SocketAddr::from(([127, 0, 0, 1], 8080)),
             web: PathBuf::from("target/web"),
+            docs: PathBuf::from("target/book"),
             scenarios,
             database: None,
             sync: store::Durability::Full,
@@ -197,6 +201,7 @@ impl Server {
             store,
             token_sha256: token::TokenHash::new(token_sha256, shared),
             web: config.web.clone(),
+            docs: config.docs.clone(),
             data: config.data.clone(),
             pilot,
         });

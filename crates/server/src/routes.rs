@@ -1,5 +1,5 @@
 //! The router: the participant API, the researcher's routes (exports, the
-//! overview), the researcher page, the tables, then the built game.
+//! overview), the researcher page, the tables, the book, then the built game.
 
 use std::sync::Arc;
 
@@ -15,7 +15,7 @@ use crate::api::{
 };
 use crate::app::AppState;
 use crate::error::{AppError, ErrorCode};
-use crate::{dashboard, export, export_rooms, files, pages, studio};
+use crate::{dashboard, docs, export, export_rooms, files, pages, studio};
 
 async fn api_not_found() -> AppError {
     AppError::new(ErrorCode::NotFound, "no such API route")
@@ -124,6 +124,9 @@ pub fn router(state: Arc<AppState>) -> Router {
         .route("/studio/login", post(studio::login))
         .route("/studio/publish", post(studio::publish))
         .route("/studio/{*rest}", get(studio::files))
+        .route("/docs", get(|| async { axum::response::Redirect::permanent("docs/") }))
+        .route("/docs/", get(docs::files))
+        .route("/docs/{*rest}", get(docs::files))
         .fallback_service(static_files)
         .layer(header_layer(header::CACHE_CONTROL, "no-store"))
         .layer(header_layer(header::CONTENT_SECURITY_POLICY, PAGE_CSP))

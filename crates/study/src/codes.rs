@@ -144,6 +144,48 @@ impl ErrorCode {
         }
     }
 
+    /// What the refusal means to a client, for the book's reference.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            ErrorCode::MalformedJson => "The body is not JSON.",
+            ErrorCode::InvalidBody => "The JSON has wrong types, missing or unknown fields, or bad values.",
+            ErrorCode::UnsupportedMediaType => "The body is not sent as `application/json`.",
+            ErrorCode::BodyTooLarge => "The body is over its route's cap.",
+            ErrorCode::UnknownSession => "No session has this key.",
+            ErrorCode::Unauthorized => "The route needs `Authorization: Bearer TOKEN` with the researcher token.",
+            ErrorCode::ConditionNotAllowed => "The requested condition is not one of the study's.",
+            ErrorCode::AlreadyParticipated => "This participant id has finished the study already.",
+            ErrorCode::StudyFull => "The study has `max_participants`.",
+            ErrorCode::Gap => "A batch of log lines starts past the lines stored; send the missing ones first.",
+            ErrorCode::Conflict => "A line of the batch differs from the one stored at its place.",
+            ErrorCode::Finished => "The session is finished.",
+            ErrorCode::LogComplete => "The log's end line is stored already.",
+            ErrorCode::TablesChanged => "The server's advice tables changed since the session started.",
+            ErrorCode::MalformedLine => "A log line is not a log line.",
+            ErrorCode::HeaderMismatch => "The log's header does not match the session.",
+            ErrorCode::ReplayMismatch => "A step differs from the server's replay of it.",
+            ErrorCode::InvalidAnswer => "A questionnaire or check answer is not valid for its item.",
+            ErrorCode::Incomplete => "The session cannot finish yet (the log or the questionnaire is missing).",
+            ErrorCode::NotFound => "No such route or file.",
+            ErrorCode::NotBuilt => "The game (or the book) is not built: run `cargo xtask web` (`cargo xtask docs`).",
+            ErrorCode::MethodNotAllowed => "The route does not take this method.",
+            ErrorCode::PilotLinkInvalid => "A pilot link whose token does not sign its condition.",
+            ErrorCode::TooManySessions => {
+                "Too many new sessions from one address; `Retry-After` says when to try again."
+            }
+            ErrorCode::Internal => "An internal error (logged with its cause).",
+            ErrorCode::StoreUnavailable => {
+                "The database cannot be reached just now; nothing was stored, `Retry-After` says when to send again."
+            }
+            ErrorCode::CheckRequired => "The comprehension check comes before the game.",
+            ErrorCode::SoundCheckRequired => "The sound check comes before the game (the `sound` condition).",
+            ErrorCode::SessionEnded => "The session has ended without finishing; the body's `ending` says how.",
+            ErrorCode::ScenarioInvalid => {
+                "A published scenario does not parse, is unrealizable, is over a limit or does not fit the study."
+            }
+        }
+    }
+
     /// The HTTP status the code is answered with.
     pub fn http_status(self) -> u16 {
         match self {

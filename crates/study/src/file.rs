@@ -715,5 +715,6 @@ fn room_rules_of(raw: &Raw, humans: u32) -> Result<Option<RoomRules>, ScenarioEr
     })
 }
 
+pub mod keys;
 #[cfg(test)]
 mod tests;

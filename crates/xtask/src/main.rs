@@ -4,9 +4,13 @@
 //! `cargo xtask loadtest` measures the server with `synchronous=FULL` and the
 //! `NORMAL` baseline in one run (with `--postgres URL`: SQLite against
 //! PostgreSQL with one and with two instances);
-//! `cargo xtask study-data` regenerates the example analysis in `study-data/example/`.
+//! `cargo xtask study-data` regenerates the example analysis in `study-data/example/`;
+//! `cargo xtask docs` builds the book into `target/book/` (its reference pages
+//! regenerated, its links checked).
 
 mod cmd;
+mod docs;
+mod links;
 mod loadtest;
 mod serve;
 mod study_data;
@@ -20,7 +24,7 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(
     name = "cargo xtask",
-    about = "Build tasks: the browser game, the study server, the load test, the example study data"
+    about = "Build tasks: the browser game, the study server, the load test, the example study data, the book"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -47,6 +51,8 @@ enum Task {
     },
     /// Regenerate the example analysis in study-data/example/.
     StudyData,
+    /// Build the book into target/book/: reference pages regenerated, links checked.
+    Docs,
 }
 
 fn main() -> Result<()> {
@@ -55,5 +61,6 @@ fn main() -> Result<()> {
         Task::Serve { rest } => serve::serve(&rest),
         Task::Loadtest { rest } => loadtest::loadtest(&rest),
         Task::StudyData => study_data::study_data(),
+        Task::Docs => docs::docs().map(|_| ()),
     }
 }

@@ -1,4 +1,4 @@
-//! `cargo xtask serve`: the game, then the study server in the foreground.
+//! `cargo xtask serve`: the game and the book, then the study server in the foreground.
 
 use std::process::Command;
 
@@ -11,6 +11,10 @@ use crate::web::web;
 pub fn serve(args: &[String]) -> Result<()> {
     let root = root();
     let web = web()?;
+    // The book at /docs; the study runs without it.
+    if let Err(e) = crate::docs::book() {
+        eprintln!("warning: the book is not built ({e:#}); /docs answers not_built");
+    }
     let adviser = adviser(&root)?;
     let mut cmd = Command::new(adviser);
     cmd.arg("serve").arg("--web").arg(&web).current_dir(&root);

@@ -1,6 +1,7 @@
 //! Integration tests of the `adviser` binary, run as a subprocess.
 
 mod analyze;
+mod book;
 mod dfa;
 mod postgres;
 mod rooms;

@@ -20,6 +20,6 @@ pub use bots::{
     simulated_sessions,
 };
 pub use index::{Crowd, CrowdOptions, Duty, Priority};
-pub use log::{CROWD_LOG_FORMAT, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
+pub use log::{CROWD_LOG_FORMAT, CROWD_LOG_VERSION, CrowdHeader, CrowdLog, CrowdResult, replay_crowd};
 pub use record::{Controller, CrowdRecord, CrowdState, CrowdView, HumanCounters, SeatRound};
 pub use session::{CrowdError, CrowdOutcome, CrowdSession, CrowdWhy};

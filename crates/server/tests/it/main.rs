@@ -7,6 +7,7 @@ mod api;
 mod backups;
 mod bad_input;
 mod dashboard;
+mod docs;
 mod exports;
 mod hardening;
 mod instances;
