@@ -4,6 +4,11 @@ use std::path::PathBuf;
 
 use super::error::StoreError;
 
+/// The schema version of a database this build writes (SQLite's
+/// `PRAGMA user_version`, PostgreSQL's `adviser_schema.version`); a database
+/// of an earlier version is migrated at start, a later one refused.
+pub const SCHEMA_VERSION: usize = 10;
+
 /// Where the study's data is stored.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Database {

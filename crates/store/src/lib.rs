@@ -30,13 +30,8 @@ mod postgres;
 mod sqlite;
 mod status;
 
-/// The schema version of a database this build writes (SQLite's
-/// `PRAGMA user_version`, PostgreSQL's `adviser_schema.version`); a database
-/// of an earlier version is migrated at start, a later one refused.
-pub const SCHEMA_VERSION: usize = 10;
-
 pub use self::copy::{CopyReport, copy_store};
-pub use self::database::{Database, redact};
+pub use self::database::{Database, SCHEMA_VERSION, redact};
 pub use self::error::StoreError;
 pub use self::handle::{Snapshot, Store};
 #[cfg(feature = "testing")]

@@ -8,7 +8,7 @@ use crate::error::StoreError;
 
 /// The numbered migrations, applied in order; `adviser_schema.version` is
 /// the number applied. Version N is the same schema as SQLite's version N.
-const MIGRATIONS: [&str; crate::SCHEMA_VERSION] = [
+const MIGRATIONS: [&str; crate::database::SCHEMA_VERSION] = [
     include_str!("../../migrations/postgres/0001_init.sql"),
     include_str!("../../migrations/postgres/0002_pauses.sql"),
     include_str!("../../migrations/postgres/0003_pilot.sql"),

@@ -29,7 +29,7 @@ use study::rows::{
 
 /// The numbered migrations, applied in order; `PRAGMA user_version` is the
 /// number applied.
-const MIGRATIONS: [&str; crate::SCHEMA_VERSION] = [
+const MIGRATIONS: [&str; crate::database::SCHEMA_VERSION] = [
     include_str!("../../migrations/sqlite/0001_init.sql"),
     include_str!("../../migrations/sqlite/0002_pauses.sql"),
     include_str!("../../migrations/sqlite/0003_pilot.sql"),
