@@ -8,7 +8,7 @@ minimal sizes (MONA's count includes its extra initial state, subtracted
 here) and both peak memories are printed, then the totals.
 
 Neither MONA nor ltlf2dfa is a dependency of the project: install them in a
-throwaway place to run this (see README, "LTLf against MONA"):
+throwaway place to run this (see the book, Contributing, "Benchmarks"):
 
     apt-get install mona
     python3 -m venv /tmp/l2d && /tmp/l2d/bin/pip install ltlf2dfa

@@ -152,8 +152,8 @@ impl Server {
         let store = store::Store::open(&db, config.sync).await?;
         if study.backup_every_s.is_some() && store.shared() {
             return Err(StartError::Invalid(
-                "`backup_every_s` backs up an SQLite database; on PostgreSQL back up with pg_dump (README: \
-                 \"Backups\") and check the restored copy with `adviser verify`"
+                "`backup_every_s` backs up an SQLite database; on PostgreSQL back up with pg_dump (the book: \
+                 Deploy, \"Backups\") and check the restored copy with `adviser verify`"
                     .into(),
             ));
         }

@@ -168,11 +168,13 @@ fn normalise(p: &Path) -> PathBuf {
     out
 }
 
-/// Check every link of `pages`; links into the book's `src` are checked
-/// against its pages, others against the files of the repository.
+/// Check every link of `pages` against the files they name. A page of a
+/// book (below a folder holding `SUMMARY.md`) links only inside its book:
+/// mdBook publishes nothing else.
 pub fn check(pages: &[PathBuf]) -> std::io::Result<Vec<Broken>> {
     let mut broken = Vec::new();
     for page in pages {
+        let book = book_of(page);
         let text = expanded(page)?;
         for (line, target) in targets(&text) {
             if target.is_empty() || target.contains("://") || target.starts_with("mailto:") {
@@ -180,7 +182,7 @@ pub fn check(pages: &[PathBuf]) -> std::io::Result<Vec<Broken>> {
             }
             let (file, anchor) = target.split_once('#').map_or((target.as_str(), None), |(f, a)| (f, Some(a)));
             let dest = if file.is_empty() {
-                page.clone()
+                normalise(page)
             } else {
                 normalise(&page.parent().unwrap_or(Path::new(".")).join(file))
             };
@@ -188,6 +190,15 @@ pub fn check(pages: &[PathBuf]) -> std::io::Result<Vec<Broken>> {
             if !dest.exists() {
                 broken.push(bad("no such file".into()));
                 continue;
+            }
+            if let Some(book) = &book {
+                if !dest.starts_with(book) {
+                    broken.push(bad(format!(
+                        "outside the book ({}): the published book has no such page",
+                        book.display()
+                    )));
+                    continue;
+                }
             }
             if let Some(a) = anchor {
                 let is_md = dest.extension().is_some_and(|x| x == "md");
@@ -198,6 +209,13 @@ pub fn check(pages: &[PathBuf]) -> std::io::Result<Vec<Broken>> {
         }
     }
     Ok(broken)
+}
+
+/// The source folder of the book `page` belongs to: the nearest folder
+/// above it with a `SUMMARY.md`.
+fn book_of(page: &Path) -> Option<PathBuf> {
+    let page = normalise(page);
+    page.ancestors().skip(1).find(|d| d.join("SUMMARY.md").is_file()).map(Path::to_path_buf)
 }
 
 /// Every `.md` file below `dir`, sorted.
@@ -247,6 +265,22 @@ mod tests {
         let broken = check(&[dir.join("a.md")]).unwrap();
         let found: Vec<(usize, &str)> = broken.iter().map(|b| (b.line, b.target.as_str())).collect();
         assert_eq!(found, [(3, "c.md"), (4, "b.md#three")]);
+        std::fs::remove_dir_all(dir).unwrap();
+    }
+
+    #[test]
+    fn a_book_page_links_only_inside_its_book() {
+        let dir = tempfile_dir();
+        std::fs::create_dir_all(dir.join("src")).unwrap();
+        std::fs::write(dir.join("src/SUMMARY.md"), "- [A](a.md)\n").unwrap();
+        std::fs::write(dir.join("NOTES.md"), "# Notes\n").unwrap();
+        std::fs::write(dir.join("src/a.md"), "[in](SUMMARY.md) [out](../NOTES.md)\n").unwrap();
+        let broken = check(&[dir.join("src/a.md")]).unwrap();
+        assert_eq!(broken.len(), 1, "{broken:?}");
+        assert!(broken[0].target == "../NOTES.md" && broken[0].why.contains("outside the book"));
+        // The same link from outside a book is fine.
+        std::fs::write(dir.join("README.md"), "[notes](NOTES.md)\n").unwrap();
+        assert!(check(&[dir.join("README.md")]).unwrap().is_empty());
         std::fs::remove_dir_all(dir).unwrap();
     }
 
