@@ -19,6 +19,7 @@ import { languagesFlow } from "./languages.mjs";
 import { studioFlow } from "./studio.mjs";
 import { signalsFlow } from "./signals.mjs";
 import { soundCheckFlow } from "./sound_check.mjs";
+import { docsFlow } from "./docs.mjs";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const site = path.join(root, "target/web");
@@ -723,6 +724,12 @@ await soundCheckFlow({ browser, root, site, check, shot });
 await languagesFlow({ browser, root, site, check, shot });
 await proxyFlow({ browser, root, site, check, shot });
 const studioPerf = await studioFlow({ browser, root, site, check, shot });
+await docsFlow({ browser, root, site, check, shot });
+// The book's screenshots are these (docs/src/images/: copy them from target/e2e/book/ to refresh).
+fs.mkdirSync(path.join(shots, "book"), { recursive: true });
+for (const [from, to] of [["least-limiting-safety-advice", "game"], ["researcher", "researcher"]]) {
+  fs.copyFileSync(path.join(shots, `${from}.png`), path.join(shots, "book", `${to}.png`));
+}
 if (process.env.ADVISER_TEST_POSTGRES) {
   const base = process.env.ADVISER_TEST_POSTGRES;
   const name = `adviser_e2e_${process.pid}`;

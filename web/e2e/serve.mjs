@@ -10,8 +10,9 @@ import { spawn } from "node:child_process";
 /**
  * Start the release `adviser serve` for `studyFile` with its data in
  * `dataDir/data`, the built game from `site`, and `args` more; resolves to
- * `{ srv, base, token }` once the banner names the researcher page (`base`:
- * its address with any base path, e.g. `http://127.0.0.1:PORT/lab`).
+ * `{ srv, base, banner, token }` once the banner names the researcher page
+ * (`base`: its address with any base path, e.g. `http://127.0.0.1:PORT/lab`;
+ * `banner`: what it printed up to there).
  */
 export function startServer({ root, site, studyFile, dataDir, args = [] }) {
   const srv = spawn(path.join(root, "target/release/adviser"), ["serve", "--study", studyFile, "--data",
@@ -22,7 +23,7 @@ export function startServer({ root, site, studyFile, dataDir, args = [] }) {
     srv.stdout.on("data", (d) => {
       buf += d;
       const m = buf.match(/researcher page: (http:\/\/[0-9.:]+[^ \n]*)\/researcher\n/);
-      if (m) resolve({ srv, base: m[1], token: fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim() });
+      if (m) resolve({ srv, base: m[1], banner: buf, token: fs.readFileSync(path.join(dataDir, "data/researcher-token"), "utf8").trim() });
     });
     srv.on("exit", (code) => reject(new Error(`adviser serve exited with ${code}`)));
   });

@@ -44,7 +44,7 @@ enum Command {
     /// The paper's statistics (Table I, ANOVAs, Tukey HSD, Poisson regression) from a per-participant CSV.
     Analyze(analyze::AnalyzeArgs),
     /// Run the study server: consent, instructions, the game, the
-    /// questionnaire and the completion code; every step stored in SQLite.
+    /// questionnaire and the completion code; every step stored in SQLite or PostgreSQL.
     Serve(serve::ServeArgs),
     /// Simulated participants posting their sessions to a study server on this machine.
     Loadtest(serve::LoadtestArgs),

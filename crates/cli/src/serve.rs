@@ -37,6 +37,10 @@ pub struct ServeArgs {
     /// The built game (`cargo xtask web`).
     #[arg(long, value_name = "DIR", default_value = "target/web")]
     web: PathBuf,
+    /// Check the study file, everything it names and its scenario's tables,
+    /// print a summary and exit (0, or 2 at the first fault) without serving.
+    #[arg(long)]
+    check: bool,
     /// The built book (`cargo xtask docs`), served at `/docs`.
     #[arg(long, value_name = "DIR", default_value = "target/book")]
     docs: PathBuf,
@@ -163,6 +167,19 @@ pub fn run_serve(args: &ServeArgs) -> Result<Outcome> {
                 return Ok(Outcome::BadInput);
             }
         }
+    }
+    if args.check {
+        return match server::check_study(&config) {
+            Ok(summary) => {
+                print!("{summary}");
+                Ok(Outcome::Ok)
+            }
+            Err(server::StartError::Invalid(msg)) => {
+                eprintln!("{msg}");
+                Ok(Outcome::BadInput)
+            }
+            Err(e) => Err(anyhow::Error::new(e).context("cannot check the study")),
+        };
     }
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().context("tokio runtime")?;
     rt.block_on(async move {

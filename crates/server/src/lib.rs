@@ -139,6 +139,37 @@ pub struct Server {
     listener: tokio::net::TcpListener,
 }
 
+/// Check a study without serving it: read the study file and everything
+/// it names (consent, questionnaire, language files), read the scenario,
+/// synthesize its tables and check that they fit the study, exactly as a
+/// start does, but touch no data folder and no database. The answer is a
+/// summary for people (`adviser serve --check`).
+pub fn check_study(config: &Config) -> Result<String, StartError> {
+    let (src, study) = start::read_study(&config.study)?;
+    let (scenario_path, scenario_src) = start::read_scenario(&config.scenarios, &study)?;
+    let served = start::build_served(&scenario_src, &scenario_path.display().to_string(), &config.study, &src, &study)?;
+    let conditions: Vec<String> = study.conditions.iter().map(|c| c.to_string()).collect();
+    let languages: Vec<String> = study.languages.iter().map(|l| l.to_string()).collect();
+    Ok(format!(
+        "study `{}` ({}): ok
+scenario {} ({}), tables {}
+conditions: {}; {} s per session; languages: {}; {}
+",
+        study.id,
+        study.title,
+        study.scenario,
+        scenario_path.display(),
+        served.kitchen.tables().content_hash,
+        conditions.join(", "),
+        study.duration_s,
+        languages.join(", "),
+        match &study.rooms {
+            Some(r) => format!("rooms of {} humans", r.humans),
+            None => "one participant per game".to_string(),
+        }
+    ))
+}
+
 impl Server {
     /// Read the study, synthesize its tables, open the database, set up the token, bind.
     pub async fn start(config: Config) -> Result<Server, StartError> {

@@ -307,6 +307,17 @@ mod tests {
         assert!(list.is_empty(), "broken links:\n{}", list.join("\n"));
     }
 
+    /// The book's pages stay short enough to read (the contributing
+    /// chapters counted with ARCHITECTURE.md's parts they include).
+    #[test]
+    fn no_page_of_the_book_is_over_400_lines() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        for page in pages_below(&root.join("docs/src")).unwrap() {
+            let lines = expanded(&page).unwrap().lines().count();
+            assert!(lines <= 400, "{} has {lines} lines", page.display());
+        }
+    }
+
     fn tempfile_dir() -> PathBuf {
         let n = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_nanos();
         let d = std::env::temp_dir().join(format!("adviser-links-{}-{n}", std::process::id()));

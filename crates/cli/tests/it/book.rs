@@ -77,17 +77,24 @@ fn every_shell_example_in_the_book_runs_or_says_why_not() {
     assert!(all.len() >= 15, "the book has its shell examples ({} found)", all.len());
     let mut ran = 0;
     let mut failures = Vec::new();
+    // A page's examples run in order in one scratch folder (a walkthrough's
+    // later steps use the files its earlier ones made), with the
+    // repository's assets and example data.
+    let mut scratch: Option<(PathBuf, tempfile::TempDir)> = None;
     for ex in &all {
         let at = format!("{}:{}", ex.page.strip_prefix(&root).unwrap_or(&ex.page).display(), ex.line);
         if let Some(why) = &ex.not_run {
             assert!(!why.is_empty(), "{at}: a `not run` mark needs its reason");
             continue;
         }
-        // A scratch folder with the repository's assets and example data.
-        let dir = tempfile::tempdir().unwrap();
-        for shared in ["assets", "study-data"] {
-            std::os::unix::fs::symlink(root.join(shared), dir.path().join(shared)).unwrap();
+        if scratch.as_ref().is_none_or(|(page, _)| *page != ex.page) {
+            let dir = tempfile::tempdir().unwrap();
+            for shared in ["assets", "study-data"] {
+                std::os::unix::fs::symlink(root.join(shared), dir.path().join(shared)).unwrap();
+            }
+            scratch = Some((ex.page.clone(), dir));
         }
+        let dir = &scratch.as_ref().unwrap().1;
         let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
         let out = Command::new("bash")
             .args(["-euo", "pipefail", "-c", &ex.script])

@@ -424,3 +424,51 @@ fn the_default_data_folder_is_private_and_an_earlier_versions_data_is_kept() {
     assert!(err.contains("an earlier version") && err.contains("mkdir -m 700"), "{err}");
     assert!(banner.contains("database study-data/study.sqlite"), "the earlier database is the study's: {banner}");
 }
+
+/// `adviser serve --check`: the shipped study passes with its summary; a
+/// study file with a fault stops at its FILE:LINE:COL with exit 2; neither
+/// creates a data folder or a database.
+#[test]
+fn serve_check_summarises_a_good_study_and_places_a_fault_without_touching_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    let scenarios = repo().join("assets/scenarios");
+    let study = repo().join("assets/studies/burger-study.toml");
+    let out = adviser(&[
+        "serve",
+        "--check",
+        "--study",
+        study.to_str().unwrap(),
+        "--scenarios",
+        scenarios.to_str().unwrap(),
+        "--data",
+        data.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("study `burger-study`") && stdout.contains(": ok"), "{stdout}");
+    assert!(stdout.contains("least-limiting, next-move, no-advice") && stdout.contains("tables fnv1a64:"), "{stdout}");
+    assert!(!data.exists(), "a check creates no data folder");
+
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(
+        &bad,
+        "id = \"x\"\ntitle = \"T\"\nscenario = \"burger-study\"\nconditions = [\"least-limiting\", \"nope\"]\n\
+         duration_s = 60\nconsent = \"ok\"\n",
+    )
+    .unwrap();
+    let out = adviser(&[
+        "serve",
+        "--check",
+        "--study",
+        bad.to_str().unwrap(),
+        "--scenarios",
+        scenarios.to_str().unwrap(),
+        "--data",
+        data.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("bad.toml:4:33: error: unknown condition `nope`"), "{stderr}");
+    assert!(!data.exists());
+}
