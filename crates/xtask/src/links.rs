@@ -191,14 +191,9 @@ pub fn check(pages: &[PathBuf]) -> std::io::Result<Vec<Broken>> {
                 broken.push(bad("no such file".into()));
                 continue;
             }
-            if let Some(book) = &book {
-                if !dest.starts_with(book) {
-                    broken.push(bad(format!(
-                        "outside the book ({}): the published book has no such page",
-                        book.display()
-                    )));
-                    continue;
-                }
+            if let Some(book) = book.as_ref().filter(|b| !dest.starts_with(b)) {
+                broken.push(bad(format!("outside the book ({}): the published book has no such page", book.display())));
+                continue;
             }
             if let Some(a) = anchor {
                 let is_md = dest.extension().is_some_and(|x| x == "md");
