@@ -34,6 +34,7 @@ pub fn pages(cli: &clap::Command) -> Vec<(&'static str, String)> {
         ("cli-study.md", study_commands),
         ("errors.md", errors_page()),
         ("study-keys.md", study_keys_page()),
+        ("scenario-keys.md", scenario_keys_page()),
         ("versions.md", versions_page()),
     ]
 }
@@ -135,22 +136,37 @@ fn errors_page() -> String {
     out
 }
 
-fn study_keys_page() -> String {
-    use study::file::keys::{STUDY_KEYS, tables};
+/// A page of key tables, one per TOML table.
+fn keys_page(title: &str, intro: &str, keys: &[layout::keys::KeyDoc]) -> String {
     let mut out = String::from(HEADER);
-    out.push_str("# Study file keys\n\n");
-    out.push_str(
-        "A study file is TOML. Every key it takes, table by table; any other key is an error at its \
-         `FILE:LINE:COL`. [Your own study](../own/study-file.md) shows them in use.\n",
-    );
-    for table in tables() {
-        let title = if table.is_empty() { "Top level".to_string() } else { format!("`[{table}]`") };
-        let _ = write!(out, "\n## {title}\n\n| Key | Type | Default | Meaning |\n| --- | --- | --- | --- |\n");
-        for k in STUDY_KEYS.iter().filter(|k| k.table == table) {
+    let _ = write!(out, "# {title}\n\n{intro}\n");
+    for table in layout::keys::tables_of(keys) {
+        let heading = if table.is_empty() { "Top level".to_string() } else { format!("`[{table}]`") };
+        let _ = write!(out, "\n## {heading}\n\n| Key | Type | Default | Meaning |\n| --- | --- | --- | --- |\n");
+        for k in keys.iter().filter(|k| k.table == table) {
             let _ = writeln!(out, "| `{}` | {} | {} | {} |", k.key, cell(k.kind), cell(k.default), cell(k.meaning));
         }
     }
     out
+}
+
+fn study_keys_page() -> String {
+    keys_page(
+        "Study file keys",
+        "A study file is TOML. Every key it takes, table by table; any other key is an error at its \
+         `FILE:LINE:COL`. [The study file](../own/study-file.md) shows them in use.",
+        study::file::keys::STUDY_KEYS,
+    )
+}
+
+fn scenario_keys_page() -> String {
+    keys_page(
+        "Scenario file keys",
+        "A scenario file is TOML: a kitchen map or an explicit MDP, and the robot's task. Every key it \
+         takes, table by table (`[]` marks an entry of an array of tables); any other key is an error at its \
+         `FILE:LINE:COL`. [A kitchen and its task](../own/kitchen.md) shows them in use.",
+        layout::keys::SCENARIO_KEYS,
+    )
 }
 
 fn versions_page() -> String {

@@ -36,6 +36,7 @@
 pub mod family;
 mod grid;
 mod humans;
+pub mod keys;
 mod kitchen_map;
 mod scenario;
 mod source;

@@ -1,34 +1,13 @@
 //! Every key a study file takes, with its type, default and meaning: the
-//! source of the book's generated study-file reference.
+//! source of the book's generated study-file reference (rows of
+//! `layout::keys::KeyDoc`, as the scenario file's).
 //!
 //! **Invariant:** the table lists exactly the keys the parser accepts, table
 //! by table (a test reads the parser's own list of expected keys from its
 //! unknown-key error and compares).
 
-/// One key of a study file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct KeyDoc {
-    /// The TOML table it is in (`""` for the top level, `bonus`, `outcomes.NAME`, ...).
-    pub table: &'static str,
-    /// The key.
-    pub key: &'static str,
-    /// Its TOML type and range.
-    pub kind: &'static str,
-    /// Its default (`required` when it has none).
-    pub default: &'static str,
-    /// What it does.
-    pub meaning: &'static str,
-}
-
-const fn k(
-    table: &'static str,
-    key: &'static str,
-    kind: &'static str,
-    default: &'static str,
-    meaning: &'static str,
-) -> KeyDoc {
-    KeyDoc { table, key, kind, default, meaning }
-}
+pub use layout::keys::KeyDoc;
+use layout::keys::key as k;
 
 /// Every key, table by table, in the order the book lists them.
 pub const STUDY_KEYS: &[KeyDoc] = &[
@@ -198,13 +177,7 @@ pub const STUDY_KEYS: &[KeyDoc] = &[
 
 /// The tables of [`STUDY_KEYS`], in order (the top level first).
 pub fn tables() -> Vec<&'static str> {
-    let mut out: Vec<&'static str> = Vec::new();
-    for key in STUDY_KEYS {
-        if !out.contains(&key.table) {
-            out.push(key.table);
-        }
-    }
-    out
+    layout::keys::tables_of(STUDY_KEYS)
 }
 
 #[cfg(test)]
