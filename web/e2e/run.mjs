@@ -727,7 +727,9 @@ const studioPerf = await studioFlow({ browser, root, site, check, shot });
 await docsFlow({ browser, root, site, check, shot });
 // The book's screenshots are these (docs/src/images/: copy them from target/e2e/book/ to refresh).
 fs.mkdirSync(path.join(shots, "book"), { recursive: true });
-for (const [from, to] of [["least-limiting-safety-advice", "game"], ["researcher", "researcher"]]) {
+for (const [from, to] of [["least-limiting-safety-advice", "game"], ["researcher", "researcher"],
+  ["study-least-limiting-questionnaire", "questionnaire"], ["study-least-limiting-done", "done"],
+  ["studio-advice-preview", "studio"], ["comprehension-check", "check"], ["rooms-playing", "rooms"]]) {
   fs.copyFileSync(path.join(shots, `${from}.png`), path.join(shots, "book", `${to}.png`));
 }
 if (process.env.ADVISER_TEST_POSTGRES) {
