@@ -730,7 +730,9 @@ fs.mkdirSync(path.join(shots, "book"), { recursive: true });
 for (const [from, to] of [["least-limiting-safety-advice", "game"], ["researcher", "researcher"],
   ["study-least-limiting-questionnaire", "questionnaire"], ["study-least-limiting-done", "done"],
   ["studio-advice-preview", "studio"], ["comprehension-check", "check"], ["rooms-playing", "rooms"]]) {
-  fs.copyFileSync(path.join(shots, `${from}.png`), path.join(shots, "book", `${to}.png`));
+  const shotFile = path.join(shots, `${from}.png`);
+  check(fs.existsSync(shotFile), `the book's screenshot ${to}.png is taken (${from}.png)`);
+  if (fs.existsSync(shotFile)) fs.copyFileSync(shotFile, path.join(shots, "book", `${to}.png`));
 }
 if (process.env.ADVISER_TEST_POSTGRES) {
   const base = process.env.ADVISER_TEST_POSTGRES;
