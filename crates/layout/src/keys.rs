@@ -44,6 +44,32 @@ pub fn tables_of(keys: &[KeyDoc]) -> Vec<&'static str> {
     out
 }
 
+/// The tables where `keys` and a parser disagree, each with the keys
+/// documented and the keys the parser expects. `refusal(table)` is the
+/// parser's error message for a file with the unknown key `zz_unknown` in
+/// that table; serde's message lists the keys it expects (`unknown field
+/// `zz_unknown`, expected one of `a`, `b``), which is the parser's own list.
+pub fn disagreements(keys: &[KeyDoc], refusal: impl Fn(&str) -> String) -> Vec<(String, Vec<String>, Vec<String>)> {
+    let mut out = Vec::new();
+    for table in tables_of(keys) {
+        let mut documented: Vec<String> = keys.iter().filter(|k| k.table == table).map(|k| k.key.to_string()).collect();
+        documented.sort();
+        let message = refusal(table);
+        let expected = match message.split_once("zz_unknown").and_then(|(_, rest)| rest.split_once("expected")) {
+            Some((_, list)) => {
+                let mut v: Vec<String> = list.split('`').skip(1).step_by(2).map(String::from).collect();
+                v.sort();
+                v
+            }
+            None => vec![format!("(no list of keys in: {message})")],
+        };
+        if documented != expected {
+            out.push((table.to_string(), documented, expected));
+        }
+    }
+    out
+}
+
 /// Every key of a scenario file, table by table.
 pub const SCENARIO_KEYS: &[KeyDoc] = &[
     key("", "id", "string: letters, digits, `-`, `_`", "required", "The scenario's id (a study's `scenario`)."),
@@ -172,24 +198,20 @@ mod tests {
         }
     }
 
-    /// The keys the parser expects in `table`: from its error for an unknown key there.
-    fn parser_keys(table: &str) -> Vec<String> {
-        let err = crate::parse_scenario(&probe(table)).expect_err("an unknown key is refused").message;
-        let (said, expected) = err.split_once("expected").unwrap_or_else(|| panic!("no key list in: {err}"));
-        assert!(said.contains("zz_unknown"), "[{table}]: the probe's key is what is refused: {err}");
-        let mut keys: Vec<String> = expected.split('`').skip(1).step_by(2).map(String::from).collect();
-        keys.sort();
-        keys
+    #[test]
+    fn the_key_table_lists_exactly_the_keys_the_parser_takes() {
+        let refusal = |table: &str| crate::parse_scenario(&probe(table)).err().map(|e| e.message).unwrap_or_default();
+        assert_eq!(disagreements(SCENARIO_KEYS, refusal), []);
     }
 
     #[test]
-    fn the_key_table_lists_exactly_the_keys_the_parser_takes() {
-        for table in tables_of(SCENARIO_KEYS) {
-            let mut documented: Vec<String> =
-                SCENARIO_KEYS.iter().filter(|k| k.table == table).map(|k| k.key.to_string()).collect();
-            documented.sort();
-            assert_eq!(documented, parser_keys(table), "table [{table}]");
-        }
+    fn a_key_the_table_misses_or_invents_is_a_disagreement() {
+        let refusal = |_: &str| "unknown field `zz_unknown`, expected one of `a`, `b`".to_string();
+        let missing = [key("", "a", "", "", "")];
+        assert_eq!(disagreements(&missing, refusal), [("".into(), vec!["a".into()], vec!["a".into(), "b".into()])]);
+        let exact = [key("", "b", "", "", ""), key("", "a", "", "", "")];
+        assert!(disagreements(&exact, refusal).is_empty());
+        assert_eq!(disagreements(&exact, |_| "a syntax error".into()).len(), 1, "no list is no agreement");
     }
 
     #[test]

@@ -433,17 +433,11 @@ fn serve_check_summarises_a_good_study_and_places_a_fault_without_touching_data(
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     let scenarios = repo().join("assets/scenarios");
-    let study = repo().join("assets/studies/burger-study.toml");
-    let out = adviser(&[
-        "serve",
-        "--check",
-        "--study",
-        study.to_str().unwrap(),
-        "--scenarios",
-        scenarios.to_str().unwrap(),
-        "--data",
-        data.to_str().unwrap(),
-    ]);
+    let check = |study: &Path| {
+        let args = ["--study", study.to_str().unwrap(), "--scenarios", scenarios.to_str().unwrap()];
+        adviser(&[&["serve", "--check", "--data", data.to_str().unwrap()], &args[..]].concat())
+    };
+    let out = check(&repo().join("assets/studies/burger-study.toml"));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(stdout.contains("study `burger-study`") && stdout.contains(": ok"), "{stdout}");
@@ -457,16 +451,7 @@ fn serve_check_summarises_a_good_study_and_places_a_fault_without_touching_data(
          duration_s = 60\nconsent = \"ok\"\n",
     )
     .unwrap();
-    let out = adviser(&[
-        "serve",
-        "--check",
-        "--study",
-        bad.to_str().unwrap(),
-        "--scenarios",
-        scenarios.to_str().unwrap(),
-        "--data",
-        data.to_str().unwrap(),
-    ]);
+    let out = check(&bad);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("bad.toml:4:33: error: unknown condition `nope`"), "{stderr}");

@@ -188,9 +188,9 @@ mod tests {
     const MINIMAL: &str = "id = \"s\"\ntitle = \"T\"\nscenario = \"burger-study\"\n\
         conditions = [\"no-advice\"]\nduration_s = 60\nconsent = \"ok\"\n";
 
-    /// The keys the parser expects in `table`: from its error for an unknown key there.
-    fn parser_keys(table: &str) -> Vec<String> {
-        let src = match table {
+    /// A study file with the unknown key `zz_unknown` in `table`.
+    fn probe(table: &str) -> String {
+        match table {
             "" => format!("zz_unknown = 1\n{MINIMAL}"),
             "bonus" => format!("{MINIMAL}[bonus]\nzz_unknown = 1\n"),
             "outcomes.NAME" => format!("{MINIMAL}[outcomes.declined]\nzz_unknown = 1\n"),
@@ -198,22 +198,15 @@ mod tests {
                 format!("{MINIMAL}languages = [\"en\", \"de\"]\n[translations.de]\nzz_unknown = 1\n")
             }
             other => panic!("no probe for table {other}"),
-        };
-        let err = parse_study(&src, std::path::Path::new(".")).expect_err("an unknown key is refused").message;
-        let (_, expected) = err.split_once("expected").unwrap_or_else(|| panic!("no key list in: {err}"));
-        let mut keys: Vec<String> = expected.split('`').skip(1).step_by(2).map(String::from).collect();
-        keys.sort();
-        keys
+        }
     }
 
     #[test]
     fn the_key_table_lists_exactly_the_keys_the_parser_takes() {
-        for table in tables() {
-            let mut documented: Vec<String> =
-                STUDY_KEYS.iter().filter(|k| k.table == table).map(|k| k.key.to_string()).collect();
-            documented.sort();
-            assert_eq!(documented, parser_keys(table), "table [{table}]");
-        }
+        let refusal = |table: &str| {
+            parse_study(&probe(table), std::path::Path::new(".")).err().map(|e| e.message).unwrap_or_default()
+        };
+        assert_eq!(layout::keys::disagreements(STUDY_KEYS, refusal), []);
     }
 
     #[test]
