@@ -7,9 +7,9 @@
 
 use std::sync::Arc;
 
+use crate::gfx::*;
 use kitchen::crowd::{Crowd, CrowdLog, CrowdOptions, CrowdOutcome, CrowdSession, CrowdView};
 use layout::{Dir, HumanInput};
-use macroquad::prelude::*;
 
 /// A session of several players on one screen.
 pub struct Duo {

@@ -1,9 +1,10 @@
 //! The browser game: a fixed-step loop that feeds the participant's keys to
-//! `kitchen::Session::step` and draws `Session::view` with macroquad; all
-//! rules live in the kitchen crate.
+//! `kitchen::Session::step` and draws `Session::view` with `gfx` (on
+//! miniquad); all rules live in the kitchen crate.
 
 mod app;
 mod duo;
+mod gfx;
 mod params;
 mod remote;
 mod render;
@@ -14,9 +15,9 @@ mod web;
 
 use std::sync::Arc;
 
+use crate::gfx::*;
 use kitchen::Kitchen;
 use layout::{Dir, HumanInput};
-use macroquad::prelude::*;
 
 use crate::app::{App, Loaded, Screen, StudyConfig, load};
 
@@ -50,8 +51,11 @@ fn window_conf() -> Conf {
     }
 }
 
-#[macroquad::main(window_conf)]
-async fn main() {
+fn main() {
+    gfx::run(window_conf(), game());
+}
+
+async fn game() {
     web::install_hook();
     let mut app = App::new(web::now_ms());
     let mut loaded: Option<Loaded> = None;
@@ -63,23 +67,21 @@ async fn main() {
             let path = format!("tables/{}.json", p.scenario);
             let (humans, condition) = (p.humans, p.condition);
             app.params = Some(p);
-            loading = Some(macroquad::experimental::coroutines::start_coroutine(async move {
-                match macroquad::file::load_string(&path).await {
-                    Ok(text) => tables::Tables::from_json_as_written(&text)
-                        .map_err(|e| e.to_string())
-                        .and_then(|t| load(t, humans, condition))
-                        .map_err(|e| format!("The advice tables {path} cannot be used: {e}")),
-                    Err(e) => Err(format!("The advice tables {path} could not be loaded: {e}")),
-                }
-            }));
+            loading = Some((gfx::Fetch::start(&path), path, humans, condition));
         }
         Err(e) => app.screen = Screen::Error(e),
     }
-    let mut frames = 0u64;
-    let mut warmed = false;
-    let mut ready_frame = 0u64; // the first frame drawn with the tables
     loop {
-        if let Some(done) = loading.as_ref().and_then(|c| c.retrieve()) {
+        if let Some((fetch, path, humans, condition)) = &loading
+            && let Some(text) = fetch.retrieve()
+        {
+            let done = match text {
+                Ok(text) => tables::Tables::from_json_as_written(&text)
+                    .map_err(|e| e.to_string())
+                    .and_then(|t| load(t, *humans, *condition))
+                    .map_err(|e| format!("The advice tables {path} cannot be used: {e}")),
+                Err(e) => Err(format!("The advice tables {path} could not be loaded: {e}")),
+            };
             loading = None;
             match done {
                 Ok(k) => loaded = Some(k),
@@ -87,16 +89,6 @@ async fn main() {
             }
         }
         let kitchen: Option<Arc<Kitchen>> = loaded.as_ref().map(|l| l.kitchen().clone());
-        if kitchen.is_none() {
-            ready_frame = frames + 1;
-        }
-        if !warmed && frames > ready_frame {
-            // Once the start screen is complete: the glyphs of every size the game uses
-            // (rasterising them takes a while, so not before the first frames).
-            render::warm_font_cache();
-            warmed = true;
-        }
-        frames += 1;
         app.now = web::now_ms();
         step(&mut app, loaded.as_ref(), key_input());
         if app.screen == Screen::End && !app.study && render::download_clicked() {

@@ -1,9 +1,9 @@
 //! Drawing: reads the app and the session view, never changes them. All art
-//! is drawn with macroquad primitives (no images).
+//! is drawn with `gfx` primitives (no images).
 
+use crate::gfx::*;
 use kitchen::{Advice, Arrow, Condition, Kitchen, View};
 use layout::{Cell, HumanMove, Layout, Pos, Pose};
-use macroquad::prelude::*;
 
 use crate::app::{App, Screen};
 use crate::signal::{self, Lit};
@@ -62,34 +62,12 @@ impl Board {
     }
 }
 
-/// Glyph sizes kept in the font atlas; every text is one of them, scaled.
-/// (A growing atlas is re-created mid-frame, which WebGL reports as an error.)
-const BASE_SIZES: [u16; 4] = [16, 24, 32, 48];
-
-fn base(size: f32) -> (u16, f32) {
-    let b = BASE_SIZES.iter().copied().find(|&b| b as f32 >= size).unwrap_or(48);
-    (b, size / b as f32)
-}
-
-/// Fill the font atlas once, at start-up: printable ASCII and the rest of
-/// Latin-1 (umlauts, å, ß, « »), every character a language file's
-/// `[game]` may use.
-pub fn warm_font_cache() {
-    let chars: Vec<char> = (' '..='~').chain('\u{a1}'..='\u{ff}').collect();
-    let font = get_default_font();
-    for b in BASE_SIZES {
-        font.populate_font_cache(&chars, b);
-    }
-}
-
 pub(crate) fn txt(text: &str, x: f32, y: f32, size: f32, color: Color) {
-    let (font_size, font_scale) = base(size);
-    draw_text_ex(text, x, y, TextParams { font_size, font_scale, color, ..Default::default() });
+    draw_text(text, x, y, size, color);
 }
 
 pub(crate) fn measure(text: &str, size: f32) -> TextDimensions {
-    let (b, scale) = base(size);
-    measure_text(text, None, b, scale)
+    measure_text(text, size)
 }
 
 pub(crate) fn text_centered(text: &str, x: f32, y: f32, size: f32, color: Color) {
@@ -172,13 +150,13 @@ pub(crate) fn button_rect(y_frac: f32) -> Rect {
 }
 
 pub(crate) fn button(r: Rect, label: &str) {
-    let hover = r.contains(mouse_position().into());
+    let hover = r.contains(mouse_position());
     draw_rectangle(r.x, r.y, r.w, r.h, if hover { Color::new(0.2, 0.5, 0.25, 1.0) } else { GREEN });
     text_centered(label, r.x + r.w / 2.0, r.y + r.h * 0.66, r.h * 0.5, WHITE);
 }
 
 fn clicked(r: Rect) -> bool {
-    is_mouse_button_pressed(MouseButton::Left) && r.contains(mouse_position().into())
+    is_mouse_button_pressed(MouseButton::Left) && r.contains(mouse_position())
 }
 
 pub(crate) const START_BUTTON: f32 = 0.88;
@@ -473,7 +451,7 @@ pub(crate) fn inventory_panel(title: &str, items: &[String], layout: &Layout, x:
     }
 }
 
-/// Rectangles as `[x, y, w, h]` in CSS pixels (macroquad's logical pixels).
+/// Rectangles as `[x, y, w, h]` in CSS pixels (`gfx`'s logical pixels).
 pub(crate) fn rect(x: f32, y: f32, w: f32, h: f32) -> [f32; 4] {
     [x, y, w, h]
 }

@@ -3,10 +3,10 @@
 //! headed by the player's figure), and a marker on a player who has chosen
 //! and waits for the partner. Reads the app, never changes it.
 
+use crate::gfx::*;
 use kitchen::crowd::CrowdView;
 use kitchen::{Advice, Arrow, Condition, Kitchen};
 use layout::{HumanId, Layout, Pos, Pose};
-use macroquad::prelude::*;
 
 use crate::app::{App, Screen};
 use crate::duo::Duo;

@@ -3,10 +3,10 @@
 //! the earcon cue handed to the page's audio module (`sound.js`) whenever
 //! it changes. The colours, rhythm and notes are `kitchen::signals`'.
 
+use crate::gfx::*;
 use kitchen::signals::{self, Lamp};
 use kitchen::{Advice, Condition};
 use layout::Layout;
-use macroquad::prelude::*;
 
 pub(crate) fn colour(c: kitchen::glyphs::Colour) -> Color {
     Color::new(c[0], c[1], c[2], c[3])

@@ -212,7 +212,7 @@ mod imp {
 
     /// Milliseconds from the start.
     pub fn now_ms() -> f64 {
-        macroquad::time::get_time() * 1000.0
+        crate::gfx::get_time() * 1000.0
     }
 
     /// No storage natively.

@@ -1,7 +1,7 @@
 //! The game's pictograms as shapes (no graphics here): the ingredients, the
 //! person, the red cross, the arrows and the wait symbol, in units of one
 //! cell around the picture's centre (y grows downwards, as on screen). The
-//! game draws them with macroquad; the study server draws the same shapes
+//! game draws them with its `gfx` layer; the study server draws the same shapes
 //! as SVG for the comprehension check, so a participant is asked about the
 //! very pictures the robot's bubble shows.
 //!

@@ -1,0 +1,242 @@
+//! The game's drawing layer on miniquad: coloured shapes in logical pixels,
+//! text set by the browser, the frame's keys and clicks, files fetched from
+//! the page's origin. It replaces macroquad, whose font rasterizer and
+//! built-in font were a third of the page's weight; the names follow
+//! macroquad's, so the drawing code reads as before.
+//!
+//! ```ignore
+//! gfx::run(conf, async {
+//!     loop {
+//!         clear_background(WHITE);
+//!         draw_rectangle(10.0, 10.0, 100.0, 50.0, Color::new(0.9, 0.1, 0.1, 1.0));
+//!         next_frame().await;
+//!     }
+//! });
+//! ```
+
+mod batch;
+mod stage;
+mod text;
+
+use std::cell::RefCell;
+use std::rc::Rc;
+
+pub use miniquad::conf::Conf;
+pub use miniquad::{KeyCode, MouseButton};
+pub use stage::{mouse_position, next_frame, run};
+pub use text::TextDimensions;
+
+/// A colour, each channel in `0..=1`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Color {
+    pub r: f32,
+    pub g: f32,
+    pub b: f32,
+    pub a: f32,
+}
+
+impl Color {
+    pub const fn new(r: f32, g: f32, b: f32, a: f32) -> Color {
+        Color { r, g, b, a }
+    }
+}
+
+pub const WHITE: Color = Color::new(1.0, 1.0, 1.0, 1.0);
+
+/// A point or a size in logical pixels.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Vec2 {
+    pub x: f32,
+    pub y: f32,
+}
+
+impl Vec2 {
+    pub const fn new(x: f32, y: f32) -> Vec2 {
+        Vec2 { x, y }
+    }
+
+    /// The point `t` of the way from `self` to `to`.
+    pub fn lerp(self, to: Vec2, t: f32) -> Vec2 {
+        self + (to - self) * t
+    }
+}
+
+pub const fn vec2(x: f32, y: f32) -> Vec2 {
+    Vec2 { x, y }
+}
+
+impl std::ops::Add for Vec2 {
+    type Output = Vec2;
+    fn add(self, o: Vec2) -> Vec2 {
+        vec2(self.x + o.x, self.y + o.y)
+    }
+}
+
+impl std::ops::Sub for Vec2 {
+    type Output = Vec2;
+    fn sub(self, o: Vec2) -> Vec2 {
+        vec2(self.x - o.x, self.y - o.y)
+    }
+}
+
+impl std::ops::Mul<f32> for Vec2 {
+    type Output = Vec2;
+    fn mul(self, k: f32) -> Vec2 {
+        vec2(self.x * k, self.y * k)
+    }
+}
+
+impl From<(f32, f32)> for Vec2 {
+    fn from((x, y): (f32, f32)) -> Vec2 {
+        vec2(x, y)
+    }
+}
+
+/// An axis-aligned rectangle in logical pixels.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Rect {
+    pub x: f32,
+    pub y: f32,
+    pub w: f32,
+    pub h: f32,
+}
+
+impl Rect {
+    pub const fn new(x: f32, y: f32, w: f32, h: f32) -> Rect {
+        Rect { x, y, w, h }
+    }
+
+    /// Whether `p` is inside (edges included).
+    pub fn contains(&self, p: Vec2) -> bool {
+        p.x >= self.x && p.x <= self.x + self.w && p.y >= self.y && p.y <= self.y + self.h
+    }
+}
+
+/// Shapes drawn with the white pixel.
+fn shape(color: Color, points: &[batch::Point], indices: &[u16]) {
+    stage::with(|g| {
+        let white = g.white;
+        g.push(white, color, points, indices)
+    });
+}
+
+pub fn clear_background(color: Color) {
+    stage::with(|g| g.clear(color));
+}
+
+pub fn draw_rectangle(x: f32, y: f32, w: f32, h: f32, color: Color) {
+    let (p, i) = batch::rectangle(x, y, w, h);
+    shape(color, &p, &i);
+}
+
+pub fn draw_rectangle_lines(x: f32, y: f32, w: f32, h: f32, thickness: f32, color: Color) {
+    let (p, i) = batch::rectangle_outline(x, y, w, h, thickness);
+    shape(color, &p, &i);
+}
+
+pub fn draw_circle(x: f32, y: f32, r: f32, color: Color) {
+    let (p, i) = batch::disc(x, y, r);
+    shape(color, &p, &i);
+}
+
+pub fn draw_circle_lines(x: f32, y: f32, r: f32, thickness: f32, color: Color) {
+    let (p, i) = batch::ring(x, y, r, thickness);
+    shape(color, &p, &i);
+}
+
+pub fn draw_line(x1: f32, y1: f32, x2: f32, y2: f32, thickness: f32, color: Color) {
+    let (p, i) = batch::line(x1, y1, x2, y2, thickness);
+    shape(color, &p, &i);
+}
+
+pub fn draw_triangle(a: Vec2, b: Vec2, c: Vec2, color: Color) {
+    shape(color, &[(a.x, a.y, 0.0, 0.0), (b.x, b.y, 0.0, 0.0), (c.x, c.y, 0.0, 0.0)], &[0, 1, 2]);
+}
+
+/// `text` with its baseline at `y`, `px` logical pixels high.
+pub fn draw_text(text: &str, x: f32, y: f32, px: f32, color: Color) {
+    stage::with(|g| g.text(text, x, y, px, color));
+}
+
+/// How `text` measures at `px` logical pixels.
+pub fn measure_text(text: &str, px: f32) -> TextDimensions {
+    text::measure(text, px)
+}
+
+/// The logical screen's width (CSS pixels in a browser).
+pub fn screen_width() -> f32 {
+    stage::with(|g| g.screen.0).unwrap_or(1366.0)
+}
+
+/// The logical screen's height.
+pub fn screen_height() -> f32 {
+    stage::with(|g| g.screen.1).unwrap_or(768.0)
+}
+
+/// Whether `key` went down this frame (repeats excluded).
+pub fn is_key_pressed(key: KeyCode) -> bool {
+    stage::with(|g| g.input.pressed.contains(&key)).unwrap_or(false)
+}
+
+/// The last key that went down this frame.
+pub fn get_last_key_pressed() -> Option<KeyCode> {
+    stage::with(|g| g.input.order.last().copied()).flatten()
+}
+
+/// Whether `button` was pressed this frame.
+pub fn is_mouse_button_pressed(button: MouseButton) -> bool {
+    stage::with(|g| g.input.clicked.contains(&button)).unwrap_or(false)
+}
+
+/// Seconds since some fixed moment (the page's clock is `web::now_ms`).
+#[cfg(not(target_arch = "wasm32"))]
+pub fn get_time() -> f64 {
+    miniquad::date::now()
+}
+
+/// A file on its way from the page's origin.
+pub struct Fetch {
+    done: Rc<RefCell<Option<Result<String, String>>>>,
+}
+
+impl Fetch {
+    /// Start fetching `path`, relative to the page.
+    pub fn start(path: &str) -> Fetch {
+        let done = Rc::new(RefCell::new(None));
+        let slot = done.clone();
+        miniquad::fs::load_file(path, move |r| {
+            let text = r
+                .map_err(|e| format!("{e:?}"))
+                .and_then(|bytes| String::from_utf8(bytes).map_err(|_| "the file is not UTF-8".to_string()));
+            *slot.borrow_mut() = Some(text);
+        });
+        Fetch { done }
+    }
+
+    /// The file's text once it is there (once).
+    pub fn retrieve(&self) -> Option<Result<String, String>> {
+        self.done.borrow_mut().take()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn without_a_window_nothing_is_drawn_and_no_key_is_down() {
+        // The drawing calls are no-ops before the window opens (as in tests).
+        draw_rectangle(0.0, 0.0, 10.0, 10.0, WHITE);
+        draw_text("x", 0.0, 0.0, 12.0, WHITE);
+        assert!(!is_key_pressed(KeyCode::Up) && get_last_key_pressed().is_none());
+        assert_eq!((screen_width(), screen_height()), (1366.0, 768.0));
+    }
+
+    #[test]
+    fn a_rectangle_holds_its_edges() {
+        let r = Rect::new(10.0, 20.0, 30.0, 40.0);
+        assert!(r.contains(vec2(10.0, 20.0)) && r.contains(vec2(40.0, 60.0)) && r.contains(vec2(25.0, 30.0)));
+        assert!(!r.contains(vec2(9.9, 30.0)) && !r.contains(vec2(25.0, 60.1)));
+        assert_eq!(vec2(0.0, 10.0).lerp(vec2(10.0, 20.0), 0.25), vec2(2.5, 12.5));
+    }
+}
