@@ -72,26 +72,32 @@ function fail(message) {
   show("page-error");
 }
 
+// The game comes in two builds: `game` for one human, `crowd` for several
+// (one screen for two, a seat in a room); a page loads the one its session
+// needs, so a one-human study's participant never loads the other's code.
+const buildFor = (humans) => ((humans || 1) > 1 ? "crowd" : "game");
+
 // The game is fetched and compiled while the participant reads the consent
 // text (prepareGame), so that its start screen appears at once afterwards.
-let prepared = null;
-function prepareGame() {
-  if (prepared) return prepared;
-  const glue = import("./game.js");
+const prepared = {};
+function prepareGame(build) {
+  if (prepared[build]) return prepared[build];
+  const wasm = `${build}_bg.wasm`;
+  const glue = import(`./${build}.js`);
   const module = typeof WebAssembly.compileStreaming === "function"
-    ? WebAssembly.compileStreaming(fetch("game_bg.wasm")).catch(() => null)
+    ? WebAssembly.compileStreaming(fetch(wasm)).catch(() => null)
     : Promise.resolve(null);
-  prepared = { glue, module };
-  return prepared;
+  prepared[build] = { glue, module, wasm };
+  return prepared[build];
 }
 
 let gameLoaded = false;
-async function loadGame() {
+async function loadGame(build) {
   if (gameLoaded) return;
   gameLoaded = true;
   const canvas = $("glcanvas");
   canvas.addEventListener("click", () => canvas.focus());
-  const { glue, module } = prepareGame();
+  const { glue, module, wasm } = prepareGame(build);
   await glue;
   const compiled = await module;
   if (compiled) {
@@ -100,7 +106,7 @@ async function loadGame() {
     // overrides undo themselves on their first call, which is gl.js's).
     const fetch0 = window.fetch;
     window.fetch = (url, init) => {
-      if (url !== "game_bg.wasm") return fetch0(url, init);
+      if (url !== wasm) return fetch0(url, init);
       window.fetch = fetch0;
       return Promise.resolve(new Response(null));
     };
@@ -111,7 +117,7 @@ async function loadGame() {
     };
   }
   // gl.js's loader; the glue above registered itself as its plugin.
-  window.load("game_bg.wasm");
+  window.load(wasm);
   canvas.focus();
 }
 
@@ -141,7 +147,7 @@ function banner(outbox) {
 async function pilot() {
   show("game");
   await withSound(new URLSearchParams(location.search).get("condition"));
-  await loadGame();
+  await loadGame(buildFor(Number(params.get("humans")) || 1));
 }
 
 // The sound condition's audio module, loaded only for it.
@@ -174,7 +180,7 @@ async function studyFlow(study) {
   applyWords(study);
   document.title = study.title;
   $("study-title").textContent = study.title;
-  prepareGame();
+  prepareGame(buildFor(study.humans));
   const stateKey = `adviser-flow:${study.id}`;
   const urlPid = params.get("PROLIFIC_PID") || params.get("pid");
   const remembered = JSON.parse(localStorage.getItem(stateKey) || "null");
@@ -343,7 +349,7 @@ async function studyFlow(study) {
     window.adviserFlow = { session: info.session, outbox };
     show("game");
     await withSound(info.condition);
-    await loadGame();
+    await loadGame("game");
   }
 
   // A room (several participants per game): the lobby, then the game of
@@ -397,7 +403,7 @@ async function studyFlow(study) {
         text: study.text.game,
       };
       show("game");
-      withSound(m.condition).then(loadGame);
+      withSound(m.condition).then(() => loadGame("crowd"));
     }
     function connect() {
       ws = new WebSocket(url);
@@ -610,7 +616,7 @@ async function studyFlow(study) {
   $("consent-text").innerHTML = study.consent_html;
   $("pid-field").hidden = !!urlPid;
   show("page-consent");
-  prepareGame();
+  prepareGame(buildFor(study.humans));
   const form = $("consent-form");
   $("decline").onclick = async () => {
     const error = $("consent-error");

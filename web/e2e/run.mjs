@@ -301,6 +301,10 @@ await signalsFlow({ open, view, screen, startGame, shot, decodePng, root, site, 
   await page.close();
 }
 
+// One-human pages load the one-human build only (it holds no code of several humans).
+check(served.has("game_bg.wasm") && !served.has("crowd_bg.wasm") && !served.has("crowd.js"),
+  "one human: the page loads the game build, not the crowd build");
+
 // Two players on one screen (?humans=2): lockstep, a marker while one waits,
 // each player's own bubble covering no tray, plate or actor, the log replays.
 {
@@ -308,6 +312,7 @@ await signalsFlow({ open, view, screen, startGame, shot, decodePng, root, site, 
   for (const condition of ["least-limiting", "text", "next-move"]) {
     const { page, errors } = await open(`?humans=2&condition=${condition}&seed=7&pid=duo${condition.length}&duration=12`);
     check((await screen(page)) === "start", `two players ${condition}: the start screen comes up`);
+    check(served.has("crowd_bg.wasm") && served.has("crowd.js"), `two players ${condition}: the page plays the crowd build`);
     await startGame(page);
     const v0 = await view(page);
     check(v0 && v0.humans.length === 2 && v0.advice.length === 2, `two players ${condition}: two humans, advice for each`);
@@ -750,7 +755,9 @@ fs.rmSync(userDir, { recursive: true, force: true });
 // Transfer size: every file the page fetched, gzipped.
 let raw = 0, gz = 0;
 for (const [name, body] of served) {
+  // One participant's page: its tables, and the one-human build (the crowd build is a room's or two players').
   if (name.startsWith("tables/") && name !== "tables/burger-study.json") continue;
+  if (name.startsWith("crowd")) continue;
   raw += body.length;
   gz += zlib.gzipSync(body, { level: 9 }).length;
 }

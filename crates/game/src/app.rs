@@ -129,8 +129,26 @@ impl Loaded {
     }
 }
 
+/// Whether this build plays sessions of several humans (one screen for
+/// two, a seat in a room): the `crowd` feature, the page's second wasm.
+/// Without it every path to them is cut (here and in `main.rs`), so the
+/// one-human wasm a study's participant loads holds none of their code.
+pub const CROWD: bool = cfg!(feature = "crowd");
+
+/// What the one-human build says to a session of several humans (the page
+/// loads the `crowd` build for them, so only a wrong page gets here).
+pub const ONE_HUMAN: &str =
+    "This page's game plays one human; sessions of several humans need its crowd build (crowd_bg.wasm).";
+
 /// The tables as the page asked for them: `humans` must be their kitchen's.
 pub fn load(tables: tables::Tables, humans: u32, condition: Condition) -> Result<Loaded, String> {
+    load_in(tables, humans, condition, CROWD)
+}
+
+/// [`load`] in the build with (`crowd`) or without the sessions of several
+/// humans; inlined, so the one-human build holds no code past the refusal.
+#[inline(always)]
+fn load_in(tables: tables::Tables, humans: u32, condition: Condition, crowd: bool) -> Result<Loaded, String> {
     let k = tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans()) as u32;
     if k != humans {
         return Err(format!(
@@ -143,6 +161,9 @@ pub fn load(tables: tables::Tables, humans: u32, condition: Condition) -> Result
         let k = Kitchen::new(tables).map_err(|e| e.to_string())?;
         k.supports(condition).map_err(|e| e.to_string())?;
         return Ok(Loaded::One(Arc::new(k)));
+    }
+    if !crowd {
+        return Err(ONE_HUMAN.to_string());
     }
     let k = Kitchen::with_humans(tables).map_err(|e| e.to_string())?;
     k.supports(condition).map_err(|e| e.to_string())?;
@@ -480,5 +501,34 @@ impl App {
             self.view = Some(after);
             self.record(*r);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tables(scenario: &str) -> tables::Tables {
+        let path = format!("{}/../../assets/scenarios/{scenario}.toml", env!("CARGO_MANIFEST_DIR"));
+        let scenario = layout::parse_scenario(&std::fs::read_to_string(path).unwrap()).unwrap();
+        synthesis::synthesize(&scenario, &synthesis::Options::default()).unwrap().tables
+    }
+
+    /// The one-human build (what a study's participant loads) refuses a
+    /// kitchen of several humans with a message that names the other
+    /// build; the crowd build (`--features crowd`) loads it.
+    #[test]
+    fn several_humans_load_in_the_crowd_build_only() {
+        let duo = tables("burger-duo");
+        assert!(matches!(load_in(duo.clone(), 2, Condition::LeastLimiting, true), Ok(Loaded::Many(_))));
+        let refused = load_in(duo, 2, Condition::LeastLimiting, false);
+        assert_eq!(refused.err().as_deref(), Some(ONE_HUMAN));
+        assert!(ONE_HUMAN.contains("crowd_bg.wasm"));
+        let one = tables("burger-study");
+        for crowd in [false, true] {
+            let loaded = load_in(one.clone(), 1, Condition::LeastLimiting, crowd);
+            assert!(matches!(loaded, Ok(Loaded::One(_))), "one human loads in both builds");
+        }
+        assert_eq!(CROWD, cfg!(feature = "crowd"));
     }
 }

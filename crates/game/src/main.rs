@@ -19,7 +19,7 @@ use crate::gfx::*;
 use kitchen::Kitchen;
 use layout::{Dir, HumanInput};
 
-use crate::app::{App, Loaded, Screen, StudyConfig, load};
+use crate::app::{App, CROWD, Loaded, Screen, StudyConfig, load};
 
 fn key_input() -> Option<HumanInput> {
     [
@@ -95,7 +95,7 @@ async fn game() {
             let name = if app.duo.is_some() { "adviser-duo" } else { "adviser" };
             web::download(&format!("{name}-{}.jsonl", app.participant_id), app.log_text());
         }
-        if app.params.as_ref().is_some_and(|p| p.humans > 1) {
+        if CROWD && app.params.as_ref().is_some_and(|p| p.humans > 1) {
             render_duo::draw(&app, kitchen.as_deref());
         } else {
             render::draw(&app, kitchen.as_deref());
@@ -115,8 +115,11 @@ fn params_of(app: &mut App) -> Result<params::Params, String> {
             Ok(c) => {
                 app.study = true;
                 app.resume = c.resume;
+                if !CROWD && c.room.is_some() {
+                    return Err(app::ONE_HUMAN.to_string());
+                }
                 let humans = c.room.as_ref().map_or(1, |r| r.humans);
-                app.remote = c.room.as_ref().map(remote::Remote::new);
+                app.remote = c.room.as_ref().filter(|_| CROWD).map(remote::Remote::new);
                 app.words = text::Words::with(&c.text);
                 Ok(params::Params {
                     condition: c.condition,
@@ -140,7 +143,7 @@ fn params_of(app: &mut App) -> Result<params::Params, String> {
 
 /// One frame's input: Start, a room seat's move, or a key for the session.
 fn step(app: &mut App, loaded: Option<&Loaded>, key: Option<HumanInput>) {
-    if app.remote.is_some() {
+    if CROWD && app.remote.is_some() {
         // A seat in a room: Start says ready; the server starts the clock.
         if app.screen == Screen::Start
             && loaded.is_some()
@@ -158,9 +161,10 @@ fn step(app: &mut App, loaded: Option<&Loaded>, key: Option<HumanInput>) {
     {
         match l {
             Loaded::One(k) => app.start(k.clone()),
-            Loaded::Many(c) => app.start_duo(c.clone()),
+            Loaded::Many(c) if CROWD => app.start_duo(c.clone()),
+            Loaded::Many(_) => app.screen = Screen::Error(app::ONE_HUMAN.to_string()),
         }
-    } else if app.duo.is_some() {
+    } else if CROWD && app.duo.is_some() {
         app.update_duo(duo::keys());
     } else {
         let any = key.is_some() || get_last_key_pressed().is_some() || is_mouse_button_pressed(MouseButton::Left);
@@ -174,7 +178,7 @@ fn cue(app: &App, kitchen: Option<&Kitchen>) {
     let Some(k) = kitchen.filter(|_| signal::heard(app.params.as_ref().map(|p| p.condition))) else { return };
     let on = app.screen == Screen::Playing && app.paused.is_none();
     let own = match (&app.remote, &app.view) {
-        (Some(r), _) => r.view.as_ref().and_then(|v| Some((v.step, v.advice.get(r.seat)?.clone()))),
+        (Some(r), _) if CROWD => r.view.as_ref().and_then(|v| Some((v.step, v.advice.get(r.seat)?.clone()))),
         (None, Some(v)) if app.duo.is_none() => Some((v.step, v.advice.clone())),
         _ => None,
     };
@@ -186,11 +190,9 @@ fn cue(app: &App, kitchen: Option<&Kitchen>) {
 /// the screen's name (`loaded`: the tables are in).
 fn publish(app: &App, loaded: bool) {
     let view = match (&app.duo, &app.remote) {
-        (Some(d), _) => d.published(),
-        (None, Some(r)) => r.published(),
-        (None, None) => {
-            app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default()
-        }
+        (Some(d), _) if CROWD => d.published(),
+        (None, Some(r)) if CROWD => r.published(),
+        _ => app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default(),
     };
     let screen = match (&app.screen, loaded) {
         _ if app.paused.is_some() => "paused",

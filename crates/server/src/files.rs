@@ -89,7 +89,9 @@ pub async fn tables(
     })
 }
 
-/// The game's page, marked as served by the study server (so the page runs the study flow).
+/// The game's page, marked as served by the study server (so the page runs
+/// the study flow), its preloads the game build its sessions play: `game`
+/// for one human, `crowd` for a study of rooms.
 pub async fn index(State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
     let path = state.web.join("index.html");
     let html = tokio::fs::read_to_string(&path).await.map_err(|_| {
@@ -98,7 +100,13 @@ pub async fn index(State(state): State<Arc<AppState>>) -> Result<Response, AppEr
             format!("{} is missing: build the game with `cargo xtask web`", path.display()),
         )
     })?;
-    let marked = html.replacen("<head>", "<head>\n  <meta name=\"adviser-server\" content=\"study\">", 1);
+    let mut marked = html.replacen("<head>", "<head>\n  <meta name=\"adviser-server\" content=\"study\">", 1);
+    if state.study.rooms.is_some() {
+        // A study of several humans plays the game's crowd build: preload that one.
+        marked = marked
+            .replace("href=\"game_bg.wasm\"", "href=\"crowd_bg.wasm\"")
+            .replace("href=\"game.js\"", "href=\"crowd.js\"");
+    }
     Ok(([(header::CONTENT_TYPE, "text/html; charset=utf-8"), (header::CACHE_CONTROL, "no-store")], marked)
         .into_response())
 }

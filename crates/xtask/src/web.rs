@@ -36,7 +36,8 @@ fn gl_js(root: &Path) -> Result<PathBuf> {
 /// only point the glue at the instance and fill the externref table: the
 /// glue's own init would call `__wbindgen_start`, i.e. run `main` a second
 /// time after miniquad's `load()` already did.
-pub fn patch_glue(js: &str) -> Result<String> {
+pub fn patch_glue(js: &str, name: &str) -> Result<String> {
+    let module = format!("\"./{name}_bg.js\"");
     let mut out = String::with_capacity(js.len() + 2048);
     let (mut imports, mut entries) = (0, 0);
     for line in js.lines() {
@@ -56,7 +57,7 @@ pub fn patch_glue(js: &str) -> Result<String> {
         "function __wbg_get_imports()",
         "let wasmModule, wasmInstance, wasm;",
         "__wbindgen_init_externref_table",
-        "\"./game_bg.js\"",
+        module.as_str(),
     ] {
         if !out.contains(needed) {
             bail!("unexpected wasm-bindgen output (pinned 0.2.130): `{needed}` not found");
@@ -66,7 +67,7 @@ pub fn patch_glue(js: &str) -> Result<String> {
         bail!("unexpected wasm-bindgen output: {imports} env imports but {entries} env entries");
     }
     out.push_str(
-        r#"
+        &r#"
 // adviser: hand the wasm-bindgen imports to miniquad's loader (gl.js).
 let adviserImports = null;
 miniquad_add_plugin({
@@ -86,29 +87,63 @@ miniquad_add_plugin({
         wasm = wasm_exports;
         cachedDataViewMemory0 = null;
         cachedUint8ArrayMemory0 = null;
-        adviserImports["./game_bg.js"].__wbindgen_init_externref_table();
+        adviserImports[MODULE].__wbindgen_init_externref_table();
     },
 });
-"#,
+"#
+        .replace("MODULE", &module),
     );
     Ok(out)
+}
+
+/// The game's two builds: the page's name of each, and its cargo features.
+const BUILDS: [(&str, &[&str]); 2] = [("game", &[]), ("crowd", &["--features", "crowd"])];
+
+/// Copy `from` to `to` unless `to` already holds the same bytes (so that an
+/// unchanged build keeps its time, which `stamp` reads).
+fn copy_if_changed(from: &Path, to: &Path) -> Result<()> {
+    let new = std::fs::read(from).with_context(|| format!("{}", from.display()))?;
+    if std::fs::read(to).ok().as_ref() != Some(&new) {
+        std::fs::write(to, new).with_context(|| format!("{}", to.display()))?;
+    }
+    Ok(())
 }
 
 /// Builds the game (when stale) and returns its folder.
 pub fn web() -> Result<PathBuf> {
     let root = root();
     run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))?;
-    run(Command::new(env!("CARGO"))
-        .args(["build", "-p", "game", "--target", "wasm32-unknown-unknown", "--profile", "wasm-release", "--locked"])
-        .current_dir(&root))?;
+    // The game twice: one human (what a study's participant loads), and
+    // with the sessions of several humans (`crowd`: one screen for two, a
+    // seat in a room). Both come out as `game.wasm`, so each is kept as it
+    // is built.
+    let built = root.join("target/wasm32-unknown-unknown/wasm-release/game.wasm");
+    let kept = root.join("target/web-wasm");
+    std::fs::create_dir_all(&kept)?;
+    for (name, features) in BUILDS {
+        run(Command::new(env!("CARGO"))
+            .args([
+                "build",
+                "-p",
+                "game",
+                "--target",
+                "wasm32-unknown-unknown",
+                "--profile",
+                "wasm-release",
+                "--locked",
+            ])
+            .args(features)
+            .current_dir(&root))?;
+        copy_if_changed(&built, &kept.join(format!("{name}.wasm")))?;
+    }
     run(Command::new(env!("CARGO"))
         .args(["build", "-p", "studio", "--lib", "--target", "wasm32-unknown-unknown", "--profile", "wasm-studio"])
         .arg("--locked")
         .current_dir(&root))?;
-    let wasm = root.join("target/wasm32-unknown-unknown/wasm-release/game.wasm");
+    let (game, crowd) = (kept.join("game.wasm"), kept.join("crowd.wasm"));
     let studio_wasm = root.join("target/wasm32-unknown-unknown/wasm-studio/studio.wasm");
     let out = root.join("target/web");
-    if fresh(&root, &[&wasm, &studio_wasm], &out) {
+    if fresh(&root, &[&game, &crowd, &studio_wasm], &out) {
         println!("{} is up to date", out.display());
         return Ok(out);
     }
@@ -118,16 +153,18 @@ pub fn web() -> Result<PathBuf> {
     std::fs::create_dir_all(out.join("tables"))?;
     let gen_dir = root.join("target/web-bindgen");
     std::fs::create_dir_all(&gen_dir)?;
-    wasm_bindgen_cli_support::Bindgen::new()
-        .input_path(&wasm)
-        .web(true)?
-        .out_name("game")
-        .typescript(false)
-        .generate(&gen_dir)
-        .context("wasm-bindgen")?;
-    let js = std::fs::read_to_string(gen_dir.join("game.js"))?;
-    std::fs::write(out.join("game.js"), patch_glue(&js)?)?;
-    optimise_wasm(&gen_dir.join("game_bg.wasm"), &out.join("game_bg.wasm"))?;
+    for (name, _) in BUILDS {
+        wasm_bindgen_cli_support::Bindgen::new()
+            .input_path(kept.join(format!("{name}.wasm")))
+            .web(true)?
+            .out_name(name)
+            .typescript(false)
+            .generate(&gen_dir)
+            .with_context(|| format!("wasm-bindgen ({name})"))?;
+        let js = std::fs::read_to_string(gen_dir.join(format!("{name}.js")))?;
+        std::fs::write(out.join(format!("{name}.js")), patch_glue(&js, name)?)?;
+        optimise_wasm(&gen_dir.join(format!("{name}_bg.wasm")), &out.join(format!("{name}_bg.wasm")))?;
+    }
     std::fs::copy(gl_js(&root)?, out.join("gl.js"))?;
     studio(&root, &studio_wasm, &gen_dir, &out.join("studio"))?;
     std::fs::copy(root.join("index.html"), out.join("index.html"))?;
@@ -174,7 +211,7 @@ pub fn web() -> Result<PathBuf> {
             std::fs::write(PathBuf::from(name), data)?;
         }
     }
-    std::fs::write(out.join(".stamp"), stamp(&root, &[&wasm, &studio_wasm])?)?;
+    std::fs::write(out.join(".stamp"), stamp(&root, &[&game, &crowd, &studio_wasm])?)?;
     println!("built {} ({total} bytes, {gz_total} gzipped, {br_total} with Brotli)", out.display());
     Ok(out)
 }

@@ -15,8 +15,8 @@ use miniquad::{
 };
 
 use super::batch::{self, Batch, MAX_INDICES, MAX_VERTICES, Vertex};
+use super::geom::{Color, Vec2};
 use super::text::{Cache, Raster};
-use super::{Color, Vec2};
 
 /// What the frame's drawing calls reach: the GL objects and the batch.
 pub(crate) struct Gfx {
