@@ -28,45 +28,47 @@ pub use miniquad::{KeyCode, MouseButton};
 pub use stage::{mouse_position, next_frame, run};
 pub use text::TextDimensions;
 
-/// Shapes drawn with the white pixel.
-fn shape(color: Color, points: &[batch::Point], indices: &[u16]) {
+/// A shape (its points and triangles) drawn with the white pixel.
+fn shape(color: Color, (points, indices): (impl AsRef<[batch::Point]>, impl AsRef<[u16]>)) {
     stage::with(|g| {
         let white = g.white;
-        g.push(white, color, points, indices)
+        g.push(white, color, points.as_ref(), indices.as_ref())
     });
 }
 
+/// Clear the screen to `color` (what was drawn before it this frame goes).
 pub fn clear_background(color: Color) {
     stage::with(|g| g.clear(color));
 }
 
+/// A filled rectangle, top-left corner at `(x, y)`.
 pub fn draw_rectangle(x: f32, y: f32, w: f32, h: f32, color: Color) {
-    let (p, i) = batch::rectangle(x, y, w, h);
-    shape(color, &p, &i);
+    shape(color, batch::rectangle(x, y, w, h));
 }
 
+/// A rectangle's outline, a band `thickness / 2` wide inside its edges.
 pub fn draw_rectangle_lines(x: f32, y: f32, w: f32, h: f32, thickness: f32, color: Color) {
-    let (p, i) = batch::rectangle_outline(x, y, w, h, thickness);
-    shape(color, &p, &i);
+    shape(color, batch::rectangle_outline(x, y, w, h, thickness));
 }
 
+/// A filled circle around `(x, y)`.
 pub fn draw_circle(x: f32, y: f32, r: f32, color: Color) {
-    let (p, i) = batch::disc(x, y, r);
-    shape(color, &p, &i);
+    shape(color, batch::disc(x, y, r));
 }
 
+/// A circle's outline, `thickness` wide, centred on the radius.
 pub fn draw_circle_lines(x: f32, y: f32, r: f32, thickness: f32, color: Color) {
-    let (p, i) = batch::ring(x, y, r, thickness);
-    shape(color, &p, &i);
+    shape(color, batch::ring(x, y, r, thickness));
 }
 
+/// A line `thickness` wide.
 pub fn draw_line(x1: f32, y1: f32, x2: f32, y2: f32, thickness: f32, color: Color) {
-    let (p, i) = batch::line(x1, y1, x2, y2, thickness);
-    shape(color, &p, &i);
+    shape(color, batch::line(x1, y1, x2, y2, thickness));
 }
 
+/// A filled triangle.
 pub fn draw_triangle(a: Vec2, b: Vec2, c: Vec2, color: Color) {
-    shape(color, &[(a.x, a.y, 0.0, 0.0), (b.x, b.y, 0.0, 0.0), (c.x, c.y, 0.0, 0.0)], &[0, 1, 2]);
+    shape(color, ([(a.x, a.y, 0.0, 0.0), (b.x, b.y, 0.0, 0.0), (c.x, c.y, 0.0, 0.0)], [0, 1, 2]));
 }
 
 /// `text` with its baseline at `y`, `px` logical pixels high.
