@@ -72,10 +72,11 @@ function fail(message) {
   show("page-error");
 }
 
-// The game comes in two builds: `game` for one human, `crowd` for several
-// (one screen for two, a seat in a room); a page loads the one its session
-// needs, so a one-human study's participant never loads the other's code.
-const buildFor = (humans) => ((humans || 1) > 1 ? "crowd" : "game");
+// The game comes in three builds: `game` for one human, `seat` for a seat
+// in a room of several (the server runs the session), `crowd` for several
+// humans on one screen (pilots); a page loads the one its session needs, so
+// a participant never loads code that session does not run.
+const buildFor = (humans, room) => ((humans || 1) > 1 ? (room ? "seat" : "crowd") : "game");
 
 // The game is fetched and compiled while the participant reads the consent
 // text (prepareGame), so that its start screen appears at once afterwards.
@@ -147,7 +148,7 @@ function banner(outbox) {
 async function pilot() {
   show("game");
   await withSound(new URLSearchParams(location.search).get("condition"));
-  await loadGame(buildFor(Number(params.get("humans")) || 1));
+  await loadGame(buildFor(Number(params.get("humans")) || 1, false));
 }
 
 // The sound condition's audio module, loaded only for it.
@@ -180,7 +181,7 @@ async function studyFlow(study) {
   applyWords(study);
   document.title = study.title;
   $("study-title").textContent = study.title;
-  prepareGame(buildFor(study.humans));
+  prepareGame(buildFor(study.humans, true));
   const stateKey = `adviser-flow:${study.id}`;
   const urlPid = params.get("PROLIFIC_PID") || params.get("pid");
   const remembered = JSON.parse(localStorage.getItem(stateKey) || "null");
@@ -403,7 +404,7 @@ async function studyFlow(study) {
         text: study.text.game,
       };
       show("game");
-      withSound(m.condition).then(() => loadGame("crowd"));
+      withSound(m.condition).then(() => loadGame("seat"));
     }
     function connect() {
       ws = new WebSocket(url);
@@ -616,7 +617,7 @@ async function studyFlow(study) {
   $("consent-text").innerHTML = study.consent_html;
   $("pid-field").hidden = !!urlPid;
   show("page-consent");
-  prepareGame(buildFor(study.humans));
+  prepareGame(buildFor(study.humans, true));
   const form = $("consent-form");
   $("decline").onclick = async () => {
     const error = $("consent-error");

@@ -30,8 +30,11 @@ export async function roomsFlow({ browser, root, site, check, shot }) {
   const view = (page) => page.evaluate(() => JSON.parse(window.adviser.view() || "null"));
   const screen = (page) => page.evaluate(() => window.adviser.screen());
 
+  // Which of the game's builds the room pages fetched (a seat's, never the pilots' crowd build).
+  const fetched = new Set();
   async function arrive(pid) {
     const page = await browser.newPage();
+    page.on("request", (r) => fetched.add(new URL(r.url()).pathname.replace(/^\//, "")));
     errors[pid] = errors[pid] || [];
     page.on("console", (m) => { if (m.type() === "error") errors[pid].push(m.text()); });
     page.on("pageerror", (e) => errors[pid].push(String(e)));
@@ -73,6 +76,8 @@ export async function roomsFlow({ browser, root, site, check, shot }) {
   await Promise.all([a, b].map((p) => p.waitForFunction(() => window.adviser.screen() === "playing", null, { timeout: 20000 })));
   const [va, vb] = [await view(a), await view(b)];
   check(va.seat !== vb.seat, `rooms: the two are seated apart (seats ${va.seat}, ${vb.seat})`);
+  check(fetched.has("seat_bg.wasm") && fetched.has("seat.js") && ![...fetched].some((f) => f.startsWith("crowd") || f.startsWith("game")),
+    `rooms: the pages play the seat build, not the crowd or one-human build (${[...fetched].filter((f) => /wasm|\.js$/.test(f)).join(" ")})`);
   await shot(a, "rooms-playing");
   // Play a while, measuring how long a's move takes to show on b's screen (b's marker for a's seat, or the round).
   const seen = [];

@@ -302,8 +302,8 @@ await signalsFlow({ open, view, screen, startGame, shot, decodePng, root, site, 
 }
 
 // One-human pages load the one-human build only (it holds no code of several humans).
-check(served.has("game_bg.wasm") && !served.has("crowd_bg.wasm") && !served.has("crowd.js"),
-  "one human: the page loads the game build, not the crowd build");
+check(served.has("game_bg.wasm") && !["seat_bg.wasm", "seat.js", "crowd_bg.wasm", "crowd.js"].some((f) => served.has(f)),
+  "one human: the page loads the game build, not the seat or crowd build");
 
 // Two players on one screen (?humans=2): lockstep, a marker while one waits,
 // each player's own bubble covering no tray, plate or actor, the log replays.
@@ -755,9 +755,9 @@ fs.rmSync(userDir, { recursive: true, force: true });
 // Transfer size: every file the page fetched, gzipped.
 let raw = 0, gz = 0;
 for (const [name, body] of served) {
-  // One participant's page: its tables, and the one-human build (the crowd build is a room's or two players').
+  // One participant's page: its tables, and the one-human build (the seat build is a room's, the crowd build two players' on one screen).
   if (name.startsWith("tables/") && name !== "tables/burger-study.json") continue;
-  if (name.startsWith("crowd")) continue;
+  if (name.startsWith("crowd") || name.startsWith("seat")) continue;
   raw += body.length;
   gz += zlib.gzipSync(body, { level: 9 }).length;
 }

@@ -113,42 +113,63 @@ pub struct App {
     pub words: crate::text::Words,
 }
 
-/// What the tables loaded into: one human's kitchen, or several humans'.
+/// What the tables loaded into: one human's kitchen, several humans'
+/// kitchen for a seat in a room (the server runs its session), or several
+/// humans indexed for a session on this screen.
 #[derive(Clone)]
 pub enum Loaded {
     One(Arc<Kitchen>),
+    Seat(Arc<Kitchen>),
     Many(Arc<kitchen::Crowd>),
 }
 
 impl Loaded {
     pub fn kitchen(&self) -> &Arc<Kitchen> {
         match self {
-            Loaded::One(k) => k,
+            Loaded::One(k) | Loaded::Seat(k) => k,
             Loaded::Many(c) => c.kitchen(),
         }
     }
 }
 
-/// Whether this build plays sessions of several humans (one screen for
-/// two, a seat in a room): the `crowd` feature, the page's second wasm.
-/// Without it every path to them is cut (here and in `main.rs`), so the
-/// one-human wasm a study's participant loads holds none of their code.
+/// Whether this build plays a seat in a room of several humans (the `seat`
+/// feature; the page's `seat_bg.wasm`, and the crowd build's too).
+pub const SEATS: bool = cfg!(feature = "seat");
+
+/// Whether this build plays several humans on one screen (the `crowd`
+/// feature, which has seats as well: the page's `crowd_bg.wasm`, for
+/// pilots). Where a build lacks one of the two, every path to it is cut (here
+/// and in `main.rs`), so the one-human wasm a study's participant loads
+/// holds none of their code and a seat's none of the session it leaves to
+/// the server.
 pub const CROWD: bool = cfg!(feature = "crowd");
+const _: () = assert!(SEATS || !CROWD, "the crowd build has seats (its feature turns on `seat`)");
 
 /// What the one-human build says to a session of several humans (the page
-/// loads the `crowd` build for them, so only a wrong page gets here).
-pub const ONE_HUMAN: &str =
-    "This page's game plays one human; sessions of several humans need its crowd build (crowd_bg.wasm).";
+/// loads another build for them, so only a wrong page gets here).
+pub const ONE_HUMAN: &str = "This page's game plays one human; a seat in a room needs its seat build (seat_bg.wasm), \
+several humans on one screen its crowd build (crowd_bg.wasm).";
 
-/// The tables as the page asked for them: `humans` must be their kitchen's.
-pub fn load(tables: tables::Tables, humans: u32, condition: Condition) -> Result<Loaded, String> {
-    load_in(tables, humans, condition, CROWD)
+/// What the seat build says to several humans on one screen.
+pub const NO_SCREEN: &str = "This page's game plays one human or a seat in a room; several humans on one screen need its crowd build (crowd_bg.wasm).";
+
+/// The tables as the page asked for them: `humans` must be their kitchen's;
+/// `seat`: the page holds a seat in a room.
+pub fn load(tables: tables::Tables, humans: u32, condition: Condition, seat: bool) -> Result<Loaded, String> {
+    load_in(tables, humans, condition, seat, (SEATS, CROWD))
 }
 
-/// [`load`] in the build with (`crowd`) or without the sessions of several
-/// humans; inlined, so the one-human build holds no code past the refusal.
+/// [`load`] in a build with or without seats and sessions of several humans
+/// on one screen (`(seats, crowd)`); inlined, so a build holds no code past
+/// its refusals.
 #[inline(always)]
-fn load_in(tables: tables::Tables, humans: u32, condition: Condition, crowd: bool) -> Result<Loaded, String> {
+fn load_in(
+    tables: tables::Tables,
+    humans: u32,
+    condition: Condition,
+    seat: bool,
+    (seats, crowd): (bool, bool),
+) -> Result<Loaded, String> {
     let k = tables.kitchen.as_ref().map_or(1, |k| k.layout.num_humans()) as u32;
     if k != humans {
         return Err(format!(
@@ -162,11 +183,17 @@ fn load_in(tables: tables::Tables, humans: u32, condition: Condition, crowd: boo
         k.supports(condition).map_err(|e| e.to_string())?;
         return Ok(Loaded::One(Arc::new(k)));
     }
-    if !crowd {
+    if !seats {
         return Err(ONE_HUMAN.to_string());
+    }
+    if !seat && !crowd {
+        return Err(NO_SCREEN.to_string());
     }
     let k = Kitchen::with_humans(tables).map_err(|e| e.to_string())?;
     k.supports(condition).map_err(|e| e.to_string())?;
+    if seat {
+        return Ok(Loaded::Seat(Arc::new(k)));
+    }
     kitchen::Crowd::new(Arc::new(k)).map(|c| Loaded::Many(Arc::new(c))).map_err(|e| e.to_string())
 }
 
@@ -516,19 +543,26 @@ mod tests {
 
     /// The one-human build (what a study's participant loads) refuses a
     /// kitchen of several humans with a message that names the other
-    /// build; the crowd build (`--features crowd`) loads it.
+    /// builds; the seat build loads it for a seat only, the crowd build for
+    /// both a seat and one screen; every build loads one human.
     #[test]
-    fn several_humans_load_in_the_crowd_build_only() {
+    fn several_humans_load_in_the_builds_made_for_them() {
         let duo = tables("burger-duo");
-        assert!(matches!(load_in(duo.clone(), 2, Condition::LeastLimiting, true), Ok(Loaded::Many(_))));
-        let refused = load_in(duo, 2, Condition::LeastLimiting, false);
-        assert_eq!(refused.err().as_deref(), Some(ONE_HUMAN));
-        assert!(ONE_HUMAN.contains("crowd_bg.wasm"));
-        let one = tables("burger-study");
-        for crowd in [false, true] {
-            let loaded = load_in(one.clone(), 1, Condition::LeastLimiting, crowd);
-            assert!(matches!(loaded, Ok(Loaded::One(_))), "one human loads in both builds");
+        let ls = Condition::LeastLimiting;
+        let (game, seat, crowd) = ((false, false), (true, false), (true, true));
+        for room in [false, true] {
+            assert_eq!(load_in(duo.clone(), 2, ls, room, game).err().as_deref(), Some(ONE_HUMAN));
         }
-        assert_eq!(CROWD, cfg!(feature = "crowd"));
+        assert!(ONE_HUMAN.contains("seat_bg.wasm") && ONE_HUMAN.contains("crowd_bg.wasm"));
+        assert!(matches!(load_in(duo.clone(), 2, ls, true, seat), Ok(Loaded::Seat(_))));
+        assert_eq!(load_in(duo.clone(), 2, ls, false, seat).err().as_deref(), Some(NO_SCREEN));
+        assert!(NO_SCREEN.contains("crowd_bg.wasm"));
+        assert!(matches!(load_in(duo.clone(), 2, ls, true, crowd), Ok(Loaded::Seat(_))));
+        assert!(matches!(load_in(duo, 2, ls, false, crowd), Ok(Loaded::Many(_))));
+        let one = tables("burger-study");
+        for build in [game, seat, crowd] {
+            let loaded = load_in(one.clone(), 1, ls, false, build);
+            assert!(matches!(loaded, Ok(Loaded::One(_))), "one human loads in every build");
+        }
     }
 }

@@ -19,7 +19,7 @@ use crate::gfx::*;
 use kitchen::Kitchen;
 use layout::{Dir, HumanInput};
 
-use crate::app::{App, CROWD, Loaded, Screen, StudyConfig, load};
+use crate::app::{App, CROWD, Loaded, SEATS, Screen, StudyConfig, load};
 
 fn key_input() -> Option<HumanInput> {
     [
@@ -67,18 +67,18 @@ async fn game() {
             let path = format!("tables/{}.json", p.scenario);
             let (humans, condition) = (p.humans, p.condition);
             app.params = Some(p);
-            loading = Some((gfx::Fetch::start(&path), path, humans, condition));
+            loading = Some((gfx::Fetch::start(&path), path, humans, condition, app.remote.is_some()));
         }
         Err(e) => app.screen = Screen::Error(e),
     }
     loop {
-        if let Some((fetch, path, humans, condition)) = &loading
+        if let Some((fetch, path, humans, condition, seat)) = &loading
             && let Some(text) = fetch.retrieve()
         {
             let done = match text {
                 Ok(text) => tables::Tables::from_json_as_written(&text)
                     .map_err(|e| e.to_string())
-                    .and_then(|t| load(t, *humans, *condition))
+                    .and_then(|t| load(t, *humans, *condition, *seat))
                     .map_err(|e| format!("The advice tables {path} cannot be used: {e}")),
                 Err(e) => Err(format!("The advice tables {path} could not be loaded: {e}")),
             };
@@ -95,7 +95,7 @@ async fn game() {
             let name = if app.duo.is_some() { "adviser-duo" } else { "adviser" };
             web::download(&format!("{name}-{}.jsonl", app.participant_id), app.log_text());
         }
-        if CROWD && app.params.as_ref().is_some_and(|p| p.humans > 1) {
+        if SEATS && app.params.as_ref().is_some_and(|p| p.humans > 1) {
             render_duo::draw(&app, kitchen.as_deref());
         } else {
             render::draw(&app, kitchen.as_deref());
@@ -115,11 +115,11 @@ fn params_of(app: &mut App) -> Result<params::Params, String> {
             Ok(c) => {
                 app.study = true;
                 app.resume = c.resume;
-                if !CROWD && c.room.is_some() {
+                if !SEATS && c.room.is_some() {
                     return Err(app::ONE_HUMAN.to_string());
                 }
                 let humans = c.room.as_ref().map_or(1, |r| r.humans);
-                app.remote = c.room.as_ref().filter(|_| CROWD).map(remote::Remote::new);
+                app.remote = c.room.as_ref().filter(|_| SEATS).map(remote::Remote::new);
                 app.words = text::Words::with(&c.text);
                 Ok(params::Params {
                     condition: c.condition,
@@ -143,7 +143,7 @@ fn params_of(app: &mut App) -> Result<params::Params, String> {
 
 /// One frame's input: Start, a room seat's move, or a key for the session.
 fn step(app: &mut App, loaded: Option<&Loaded>, key: Option<HumanInput>) {
-    if CROWD && app.remote.is_some() {
+    if SEATS && app.remote.is_some() {
         // A seat in a room: Start says ready; the server starts the clock.
         if app.screen == Screen::Start
             && loaded.is_some()
@@ -162,7 +162,9 @@ fn step(app: &mut App, loaded: Option<&Loaded>, key: Option<HumanInput>) {
         match l {
             Loaded::One(k) => app.start(k.clone()),
             Loaded::Many(c) if CROWD => app.start_duo(c.clone()),
-            Loaded::Many(_) => app.screen = Screen::Error(app::ONE_HUMAN.to_string()),
+            Loaded::Many(_) => app.screen = Screen::Error(app::NO_SCREEN.to_string()),
+            // Only a room's page loads a seat, and its seat steps above.
+            Loaded::Seat(_) => app.screen = Screen::Error("A seat in a room plays only with its room.".to_string()),
         }
     } else if CROWD && app.duo.is_some() {
         app.update_duo(duo::keys());
@@ -178,7 +180,7 @@ fn cue(app: &App, kitchen: Option<&Kitchen>) {
     let Some(k) = kitchen.filter(|_| signal::heard(app.params.as_ref().map(|p| p.condition))) else { return };
     let on = app.screen == Screen::Playing && app.paused.is_none();
     let own = match (&app.remote, &app.view) {
-        (Some(r), _) if CROWD => r.view.as_ref().and_then(|v| Some((v.step, v.advice.get(r.seat)?.clone()))),
+        (Some(r), _) if SEATS => r.view.as_ref().and_then(|v| Some((v.step, v.advice.get(r.seat)?.clone()))),
         (None, Some(v)) if app.duo.is_none() => Some((v.step, v.advice.clone())),
         _ => None,
     };
@@ -191,7 +193,7 @@ fn cue(app: &App, kitchen: Option<&Kitchen>) {
 fn publish(app: &App, loaded: bool) {
     let view = match (&app.duo, &app.remote) {
         (Some(d), _) if CROWD => d.published(),
-        (None, Some(r)) if CROWD => r.published(),
+        (None, Some(r)) if SEATS => r.published(),
         _ => app.view.as_ref().map(|v| serde_json::to_string(v).expect("view serialises")).unwrap_or_default(),
     };
     let screen = match (&app.screen, loaded) {

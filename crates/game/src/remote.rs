@@ -7,7 +7,7 @@
 
 use kitchen::crowd::{Controller, CrowdView};
 use layout::HumanInput;
-use room_wire::{ClientMsg, Refusal, SeatState, ServerMsg};
+use room_wire::{ClientMsg, Refusal, SeatMsg, SeatState};
 use serde::Deserialize;
 
 /// Which seat the page's participant has (from `window.adviserStudy.room`).
@@ -93,11 +93,12 @@ impl Remote {
         }
     }
 
-    /// Take one message from the server.
+    /// Take one message from the server (read as a seat reads it:
+    /// `room_wire::SeatMsg`, a round's record by its head only).
     pub fn take(&mut self, text: &str) -> Event {
-        let Ok(m) = ServerMsg::parse(text) else { return Event::None };
+        let Ok(m) = SeatMsg::parse(text) else { return Event::None };
         match m {
-            ServerMsg::State { round, started, remaining_ms, view, seats, .. } => {
+            SeatMsg::State { round, started, remaining_ms, view, seats } => {
                 self.round = round;
                 self.seats(&seats);
                 self.prev = Some(view.clone());
@@ -105,16 +106,16 @@ impl Remote {
                 self.started = started;
                 if started { Event::Clock(remaining_ms as f64) } else { Event::None }
             }
-            ServerMsg::Round { record, view, remaining_ms, seats } => {
-                self.round = record.index + 1;
+            SeatMsg::Round { head, view, remaining_ms, seats } => {
+                self.round = head.index + 1;
                 self.prev =
-                    if record.reset { Some(view.clone()) } else { self.view.take().or_else(|| Some(view.clone())) };
+                    if head.reset { Some(view.clone()) } else { self.view.take().or_else(|| Some(view.clone())) };
                 self.view = Some(view);
                 self.seats(&seats);
                 self.refused = None;
-                Event::Round { reset: record.reset, remaining_ms: remaining_ms as f64 }
+                Event::Round { reset: head.reset, remaining_ms: remaining_ms as f64 }
             }
-            ServerMsg::Pending { seat, round, .. } => {
+            SeatMsg::Pending { seat, round } => {
                 if round == self.round
                     && let Some(p) = self.pending.get_mut(seat as usize)
                 {
@@ -122,15 +123,15 @@ impl Remote {
                 }
                 Event::None
             }
-            ServerMsg::Seats { seats } => {
+            SeatMsg::Seats { seats } => {
                 self.seats(&seats);
                 Event::None
             }
-            ServerMsg::End { .. } => {
+            SeatMsg::End => {
                 self.ended = true;
                 Event::Ended
             }
-            ServerMsg::Error { code, .. } => {
+            SeatMsg::Error { code } => {
                 // A refused move: this seat may choose again.
                 if code != Refusal::AlreadyMoved {
                     self.pending[self.seat] = false;
@@ -139,7 +140,7 @@ impl Remote {
                 Event::None
             }
             // The page handles the lobby, the match and the pongs.
-            ServerMsg::Lobby { .. } | ServerMsg::Matched { .. } | ServerMsg::Pong { .. } => Event::None,
+            SeatMsg::Page => Event::None,
         }
     }
 
@@ -183,7 +184,7 @@ mod tests {
         let scenario = layout::parse_scenario(include_str!("../../../assets/scenarios/burger-duo.toml")).unwrap();
         let tables = synthesis::synthesize(&scenario, &synthesis::Options::default()).unwrap().tables;
         let crowd = kitchen::Crowd::new(std::sync::Arc::new(kitchen::Kitchen::with_humans(tables).unwrap())).unwrap();
-        let session = kitchen::CrowdSession::new(
+        let mut session = kitchen::CrowdSession::new(
             std::sync::Arc::new(crowd),
             kitchen::Condition::NoAdvice,
             7,
@@ -206,6 +207,15 @@ mod tests {
         assert!(r.move_for(HumanInput::Wait).is_some(), "after a refusal the seat chooses again");
         r.take(r#"{"type":"pending","seat":0,"round":3,"input":"up"}"#);
         assert_eq!(r.pending, [true, true]);
+        // A round as the server sends it: the seat reads its record's head.
+        let kitchen::crowd::CrowdOutcome::Stepped(record) = session.step(&[HumanInput::Wait, HumanInput::Wait]) else {
+            panic!("two waits step")
+        };
+        let seats: Vec<room_wire::SeatState> = serde_json::from_value(seats).unwrap();
+        let round = room_wire::ServerMsg::Round { record, view: session.view(), remaining_ms: 4000, seats };
+        assert_eq!(r.take(&round.text()), Event::Round { reset: false, remaining_ms: 4000.0 });
+        assert_eq!((r.round, r.pending.as_slice()), (1, [false, false].as_slice()), "the next round's moves are open");
+        assert_eq!(r.view.as_ref().map(|v| v.step), Some(1));
         assert_eq!(r.take(r#"{"type":"end","room":"r","rounds":3}"#), Event::Ended);
         assert_eq!(r.take("not json"), Event::None);
     }

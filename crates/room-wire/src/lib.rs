@@ -27,5 +27,7 @@
 
 mod messages;
 mod parse;
+mod seat;
 
 pub use messages::{ClientMsg, Refusal, SeatState, ServerMsg, input_name, parse_input};
+pub use seat::{RoundHead, SeatMsg};

@@ -155,7 +155,7 @@ fn server_msg(text: &str) -> Result<ServerMsg, String> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use kitchen::crowd::Controller;
     use layout::{Dir, HumanInput};
@@ -187,14 +187,15 @@ mod tests {
         serde_json::from_str::<ServerMsg>(text).map_err(|e| e.to_string())
     }
 
-    #[test]
-    fn every_message_reads_as_the_derived_deserializer_reads_it() {
+    /// One of every message, with a real view and record (both kinds of
+    /// `state` and `matched`).
+    pub(crate) fn every_message() -> Vec<ServerMsg> {
         let (view, record) = view_and_record();
         let seats = vec![
             SeatState { controller: Controller::Human, connected: true, simulated: false, pending: true },
             SeatState { controller: Controller::Bot, connected: false, simulated: true, pending: false },
         ];
-        let all = [
+        [
             ServerMsg::Lobby { waiting: 2, waited_ms: 1500, timeout_ms: 180_000 },
             ServerMsg::Matched {
                 room: "r\"1".into(),
@@ -240,8 +241,13 @@ mod tests {
             ServerMsg::End { room: "r1".into(), rounds: 40 },
             ServerMsg::Error { code: Refusal::StaleRound, message: "late".into() },
             ServerMsg::Pong { t: 3.25 },
-        ];
-        for m in all {
+        ]
+        .into()
+    }
+
+    #[test]
+    fn every_message_reads_as_the_derived_deserializer_reads_it() {
+        for m in every_message() {
             let text = m.text();
             assert_eq!(server_msg(&text), Ok(m.clone()), "{text}");
             assert_eq!(server_msg(&text), derived(&text), "{text}");

@@ -488,13 +488,19 @@ pub(crate) struct StudyQuery {
 
 /// `GET /api/study?lang=`: what the page needs, in the participant's
 /// language: the title, consent, questionnaire form and adviser's own
-/// words (`text`: the page's, the questionnaire's and the game's).
-pub(crate) async fn study_info(State(state): State<Shared>, Query(q): Query<StudyQuery>) -> Json<Value> {
+/// words (`text`: the page's, the questionnaire's and the game's);
+/// compressed as the client takes it (most of a page load's bytes besides
+/// the game).
+pub(crate) async fn study_info(
+    State(state): State<Shared>,
+    Query(q): Query<StudyQuery>,
+    headers: axum::http::HeaderMap,
+) -> Response {
     let st = &state.study;
     let lang = st.language_for(q.lang.as_deref());
     let texts = st.texts(lang);
     let current = state.versions.current();
-    Json(json!({
+    let info = json!({
         "id": st.id,
         "language": lang.code(),
         "languages": st.languages.iter().map(|l| l.code()).collect::<Vec<_>>(),
@@ -519,7 +525,8 @@ pub(crate) async fn study_info(State(state): State<Shared>, Query(q): Query<Stud
             "reconnect_grace_s": r.reconnect_grace_s,
             "start_timeout_s": r.start_timeout_s,
         })),
-    }))
+    });
+    crate::files::negotiated(&headers, "application/json", info.to_string())
 }
 
 /// `GET /healthz`: for a load balancer: 200 when this instance can read

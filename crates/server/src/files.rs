@@ -49,6 +49,43 @@ pub fn best_encoding(headers: &HeaderMap) -> Encoding {
     }
 }
 
+/// `text` as gzip at `level` (0-9).
+pub(crate) fn gzip(text: &[u8], level: u32) -> axum::body::Bytes {
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::new(level));
+    std::io::Write::write_all(&mut enc, text).expect("writing to memory");
+    axum::body::Bytes::from(enc.finish().expect("writing to memory"))
+}
+
+/// `text` as Brotli at `quality` (0-11), with a 4 MB window.
+pub(crate) fn brotli(text: &[u8], quality: i32) -> axum::body::Bytes {
+    let mut out = Vec::new();
+    let params = brotli::enc::BrotliEncoderParams { quality, lgwin: 22, ..Default::default() };
+    brotli::BrotliCompress(&mut &text[..], &mut out, &params).expect("writing to memory");
+    axum::body::Bytes::from(out)
+}
+
+/// How dense a body made for one request is compressed: Brotli's quality
+/// 5 and gzip's level 6 take well under a millisecond for a study's page
+/// and its `/api/study` (tens of KB), within a tenth of the densest size.
+const PER_REQUEST_BROTLI: i32 = 5;
+const PER_REQUEST_GZIP: u32 = 6;
+
+/// A body made for this request (`content_type`), compressed as the
+/// client takes it (Brotli, then gzip), never cached.
+pub(crate) fn negotiated(headers: &HeaderMap, content_type: &'static str, body: String) -> Response {
+    let head =
+        [(header::CONTENT_TYPE, content_type), (header::CACHE_CONTROL, "no-store"), (header::VARY, "accept-encoding")];
+    match best_encoding(headers) {
+        Encoding::Brotli => {
+            (head, [(header::CONTENT_ENCODING, "br")], brotli(body.as_bytes(), PER_REQUEST_BROTLI)).into_response()
+        }
+        Encoding::Gzip => {
+            (head, [(header::CONTENT_ENCODING, "gzip")], gzip(body.as_bytes(), PER_REQUEST_GZIP)).into_response()
+        }
+        Encoding::Identity => (head, body).into_response(),
+    }
+}
+
 /// `GET /tables/{file}`: the study's tables, nothing else: `<scenario>.json`
 /// the current version's, `<key>.json` any version's by its hash's digits
 /// (what a session's page loads: its own version's). Revalidated by their
@@ -91,8 +128,9 @@ pub async fn tables(
 
 /// The game's page, marked as served by the study server (so the page runs
 /// the study flow), its preloads the game build its sessions play: `game`
-/// for one human, `crowd` for a study of rooms.
-pub async fn index(State(state): State<Arc<AppState>>) -> Result<Response, AppError> {
+/// for one human, `seat` for a study of rooms; compressed as the client
+/// takes it.
+pub async fn index(State(state): State<Arc<AppState>>, headers: HeaderMap) -> Result<Response, AppError> {
     let path = state.web.join("index.html");
     let html = tokio::fs::read_to_string(&path).await.map_err(|_| {
         AppError::new(
@@ -102,13 +140,12 @@ pub async fn index(State(state): State<Arc<AppState>>) -> Result<Response, AppEr
     })?;
     let mut marked = html.replacen("<head>", "<head>\n  <meta name=\"adviser-server\" content=\"study\">", 1);
     if state.study.rooms.is_some() {
-        // A study of several humans plays the game's crowd build: preload that one.
+        // A study of several humans plays the game's seat build: preload that one.
         marked = marked
-            .replace("href=\"game_bg.wasm\"", "href=\"crowd_bg.wasm\"")
-            .replace("href=\"game.js\"", "href=\"crowd.js\"");
+            .replace("href=\"game_bg.wasm\"", "href=\"seat_bg.wasm\"")
+            .replace("href=\"game.js\"", "href=\"seat.js\"");
     }
-    Ok(([(header::CONTENT_TYPE, "text/html; charset=utf-8"), (header::CACHE_CONTROL, "no-store")], marked)
-        .into_response())
+    Ok(negotiated(&headers, "text/html; charset=utf-8", marked))
 }
 
 #[cfg(test)]

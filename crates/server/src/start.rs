@@ -150,23 +150,17 @@ pub(crate) fn build_served(
 }
 
 fn gzip(text: &str) -> axum::body::Bytes {
-    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
-    std::io::Write::write_all(&mut enc, text.as_bytes()).expect("writing to memory");
-    axum::body::Bytes::from(enc.finish().expect("writing to memory"))
+    crate::files::gzip(text.as_bytes(), 9)
 }
 
 /// Tables up to this size are compressed at Brotli's densest setting.
 const BROTLI_DENSE_MAX: usize = 2 << 20;
 
 fn brotli(text: &str) -> axum::body::Bytes {
-    let mut out = Vec::new();
     // The densest setting for tables a participant's page loads (the study
     // kitchen's: a few hundred KB); large tables (a 12-ingredient kitchen's
     // are 11 MB) at quality 9, which takes a second where 11 takes half a minute.
-    let quality = if text.len() > BROTLI_DENSE_MAX { 9 } else { 11 };
-    let params = brotli::enc::BrotliEncoderParams { quality, lgwin: 22, ..Default::default() };
-    brotli::BrotliCompress(&mut text.as_bytes(), &mut out, &params).expect("writing to memory");
-    axum::body::Bytes::from(out)
+    crate::files::brotli(text.as_bytes(), if text.len() > BROTLI_DENSE_MAX { 9 } else { 11 })
 }
 
 /// On a database other instances share, every instance must serve the same

@@ -96,8 +96,9 @@ miniquad_add_plugin({
     Ok(out)
 }
 
-/// The game's two builds: the page's name of each, and its cargo features.
-const BUILDS: [(&str, &[&str]); 2] = [("game", &[]), ("crowd", &["--features", "crowd"])];
+/// The game's three builds: the page's name of each, and its cargo features.
+const BUILDS: [(&str, &[&str]); 3] =
+    [("game", &[]), ("seat", &["--features", "seat"]), ("crowd", &["--features", "crowd"])];
 
 /// Copy `from` to `to` unless `to` already holds the same bytes (so that an
 /// unchanged build keeps its time, which `stamp` reads).
@@ -113,10 +114,10 @@ fn copy_if_changed(from: &Path, to: &Path) -> Result<()> {
 pub fn web() -> Result<PathBuf> {
     let root = root();
     run(Command::new("rustup").args(["target", "add", "wasm32-unknown-unknown"]))?;
-    // The game twice: one human (what a study's participant loads), and
-    // with the sessions of several humans (`crowd`: one screen for two, a
-    // seat in a room). Both come out as `game.wasm`, so each is kept as it
-    // is built.
+    // The game three times: one human (what a study's participant loads),
+    // a seat in a room of several (`seat`: the server runs the session), and
+    // several humans on one screen besides (`crowd`, for pilots). Each comes
+    // out as `game.wasm`, so each is kept as it is built.
     let built = root.join("target/wasm32-unknown-unknown/wasm-release/game.wasm");
     let kept = root.join("target/web-wasm");
     std::fs::create_dir_all(&kept)?;
@@ -140,10 +141,11 @@ pub fn web() -> Result<PathBuf> {
         .args(["build", "-p", "studio", "--lib", "--target", "wasm32-unknown-unknown", "--profile", "wasm-studio"])
         .arg("--locked")
         .current_dir(&root))?;
-    let (game, crowd) = (kept.join("game.wasm"), kept.join("crowd.wasm"));
+    let builds: Vec<PathBuf> = BUILDS.iter().map(|(name, _)| kept.join(format!("{name}.wasm"))).collect();
     let studio_wasm = root.join("target/wasm32-unknown-unknown/wasm-studio/studio.wasm");
     let out = root.join("target/web");
-    if fresh(&root, &[&game, &crowd, &studio_wasm], &out) {
+    let inputs: Vec<&Path> = builds.iter().map(PathBuf::as_path).chain([studio_wasm.as_path()]).collect();
+    if fresh(&root, &inputs, &out) {
         println!("{} is up to date", out.display());
         return Ok(out);
     }
@@ -211,7 +213,7 @@ pub fn web() -> Result<PathBuf> {
             std::fs::write(PathBuf::from(name), data)?;
         }
     }
-    std::fs::write(out.join(".stamp"), stamp(&root, &[&game, &crowd, &studio_wasm])?)?;
+    std::fs::write(out.join(".stamp"), stamp(&root, &inputs)?)?;
     println!("built {} ({total} bytes, {gz_total} gzipped, {br_total} with Brotli)", out.display());
     Ok(out)
 }

@@ -119,6 +119,39 @@ async fn responses_carry_security_and_caching_headers() {
     assert_eq!(t2.status, 304);
 }
 
+/// The page and `/api/study` (bodies made per request, most of a page
+/// load's bytes besides the game) come compressed to a client that takes
+/// it, Brotli before gzip, each decoding to the plain body; `Vary` says so.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_page_and_the_study_come_compressed_to_clients_that_take_it() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("web")).unwrap();
+    let page =
+        "<!doctype html><html><head><title>adviser</title></head><body>".to_string() + &"<p>words</p>".repeat(200);
+    std::fs::write(dir.path().join("web/index.html"), page + "</body></html>").unwrap();
+    let srv = TestServer::start_in(dir, &study_toml("")).await;
+    let mut c = srv.client();
+    for path in ["/", "/api/study?lang=en"] {
+        let plain = c.get(path).await.unwrap();
+        assert_eq!((plain.status, plain.header("content-encoding")), (200, ""), "{path}");
+        assert!(plain.body.len() > 1000, "{path}: a body worth compressing");
+        let br = c.request_with("GET", path, None, &[("accept-encoding", "gzip, deflate, br")]).await.unwrap();
+        assert_eq!((br.status, br.header("content-encoding"), br.header("vary")), (200, "br", "accept-encoding"));
+        assert_eq!(br.header("cache-control"), "no-store", "{path}");
+        let mut decoded = Vec::new();
+        brotli::BrotliDecompress(&mut br.body.as_ref(), &mut decoded).unwrap();
+        assert_eq!(decoded, plain.body.as_ref(), "{path}: Brotli decodes to the plain body");
+        assert!(br.body.len() * 2 < plain.body.len(), "{path}: {} of {} bytes", br.body.len(), plain.body.len());
+        let gz = c.request_with("GET", path, None, &[("accept-encoding", "gzip")]).await.unwrap();
+        assert_eq!(gz.header("content-encoding"), "gzip", "{path}");
+        let mut decoded = Vec::new();
+        std::io::Read::read_to_end(&mut flate2::read::GzDecoder::new(gz.body.as_ref()), &mut decoded).unwrap();
+        assert_eq!(decoded, plain.body.as_ref(), "{path}: gzip decodes to the plain body");
+        let refused = c.request_with("GET", path, None, &[("accept-encoding", "br;q=0, gzip;q=0")]).await.unwrap();
+        assert_eq!((refused.header("content-encoding"), refused.body.as_ref()), ("", plain.body.as_ref()), "{path}");
+    }
+}
+
 /// Regression: a missing scenario printed the OS error twice and did not say
 /// which option sets the path.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -656,13 +656,14 @@ async fn a_published_scenario_plays_in_new_rooms_while_a_room_in_play_keeps_its_
 }
 
 /// The page preloads the game build its sessions play: a study of rooms
-/// the `crowd` build, a one-human study the `game` build (which holds no
-/// code of several humans), with the repository's own page.
+/// the `seat` build (no session of several humans on one screen, which only
+/// pilots play), a one-human study the `game` build (which holds no code of
+/// several humans), with the repository's own page.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_page_preloads_the_build_its_sessions_play() {
     let page = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../index.html")).unwrap();
     assert!(page.contains("href=\"game_bg.wasm\"") && page.contains("href=\"game.js\""), "the page's preloads moved");
-    for (study, build, other) in [(duo_study(""), "crowd", "game"), (crate::support::study_toml(""), "game", "crowd")] {
+    for (study, build, other) in [(duo_study(""), "seat", "game"), (crate::support::study_toml(""), "game", "seat")] {
         let dir = tempfile::tempdir().unwrap();
         std::fs::create_dir_all(dir.path().join("web")).unwrap();
         std::fs::write(dir.path().join("web/index.html"), &page).unwrap();
@@ -671,5 +672,6 @@ async fn the_page_preloads_the_build_its_sessions_play() {
         assert!(served.contains(&format!("href=\"{build}_bg.wasm\"")), "{build}: {served}");
         assert!(served.contains(&format!("href=\"{build}.js\"")), "{build}: {served}");
         assert!(!served.contains(&format!("href=\"{other}_bg.wasm\"")), "{build}: {served}");
+        assert!(!served.contains("crowd"), "no study preloads the pilots' build: {served}");
     }
 }
