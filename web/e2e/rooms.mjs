@@ -79,6 +79,11 @@ export async function roomsFlow({ browser, root, site, check, shot }) {
   check(fetched.has("seat_bg.wasm") && fetched.has("seat.js") && ![...fetched].some((f) => f.startsWith("crowd") || f.startsWith("game")),
     `rooms: the pages play the seat build, not the crowd or one-human build (${[...fetched].filter((f) => /wasm|\.js$/.test(f)).join(" ")})`);
   await shot(a, "rooms-playing");
+  // What a seat's page load weighs: every body as sent (compressed), from
+  // the page's resource timing (bodies, since the browser may hold some of
+  // the files from the tests before and only revalidate them).
+  const seatPageBytes = await a.evaluate(() => performance.getEntriesByType("navigation").concat(performance.getEntriesByType("resource"))
+    .reduce((n, e) => n + (e.encodedBodySize || 0), 0));
   // Play a while, measuring how long a's move takes to show on b's screen (b's marker for a's seat, or the round).
   const seen = [];
   for (let i = 0; i < 16; i++) {
@@ -179,5 +184,6 @@ export async function roomsFlow({ browser, root, site, check, shot }) {
     partner_page_has_move_p95_ms: q(wire, 0.95),
     partner_page_has_move_median_ms: q(wire, 0.5),
     bot_takes_seat_ms: took,
+    seat_page_body_bytes: seatPageBytes,
   };
 }

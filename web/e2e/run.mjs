@@ -774,7 +774,8 @@ console.log(`study page: ${studyPerf.transfer_bytes} bytes transferred (wasm ${s
 console.log(`rooms: a move shows on the partner's screen in ${roomsPerf.partner_sees_move_p95_ms} ms at p95 ` +
   `(median ${roomsPerf.partner_sees_move_median_ms} ms; goal: p95 under 100 ms); the partner's page has it after ` +
   `${roomsPerf.partner_page_has_move_p95_ms} ms at p95 (median ${roomsPerf.partner_page_has_move_median_ms} ms); ` +
-  `the bot took a closed seat after ${roomsPerf.bot_takes_seat_ms} ms`);
+  `the bot took a closed seat after ${roomsPerf.bot_takes_seat_ms} ms; a seat's page loads ${roomsPerf.seat_page_body_bytes} bytes ` +
+  `of compressed bodies (goal 220 KB)`);
 if (failures > 0) {
   console.log(`${failures} browser check(s) failed`);
   process.exit(1);
