@@ -526,7 +526,7 @@ pub(crate) async fn study_info(
             "start_timeout_s": r.start_timeout_s,
         })),
     });
-    crate::files::negotiated(&headers, "application/json", info.to_string())
+    crate::encoding::negotiated(&headers, "application/json", info.to_string())
 }
 
 /// `GET /healthz`: for a load balancer: 200 when this instance can read

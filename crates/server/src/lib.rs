@@ -27,6 +27,7 @@ pub mod check;
 pub mod client;
 pub mod dashboard;
 pub mod docs;
+pub mod encoding;
 pub mod ending;
 pub mod error;
 pub mod export;

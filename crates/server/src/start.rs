@@ -150,7 +150,7 @@ pub(crate) fn build_served(
 }
 
 fn gzip(text: &str) -> axum::body::Bytes {
-    crate::files::gzip(text.as_bytes(), 9)
+    crate::encoding::gzip(text.as_bytes(), 9)
 }
 
 /// Tables up to this size are compressed at Brotli's densest setting.
@@ -160,7 +160,7 @@ fn brotli(text: &str) -> axum::body::Bytes {
     // The densest setting for tables a participant's page loads (the study
     // kitchen's: a few hundred KB); large tables (a 12-ingredient kitchen's
     // are 11 MB) at quality 9, which takes a second where 11 takes half a minute.
-    crate::files::brotli(text.as_bytes(), if text.len() > BROTLI_DENSE_MAX { 9 } else { 11 })
+    crate::encoding::brotli(text.as_bytes(), if text.len() > BROTLI_DENSE_MAX { 9 } else { 11 })
 }
 
 /// On a database other instances share, every instance must serve the same
