@@ -14,10 +14,11 @@ use kitchen::crowd::{CrowdRecord, CrowdView};
 
 use crate::messages::{Refusal, SeatState, ServerMsg};
 
+/// A message's `type` (shared with the seat's reading).
 #[derive(Deserialize)]
-struct Tag<'a> {
+pub(crate) struct Tag<'a> {
     #[serde(rename = "type", borrow)]
-    kind: std::borrow::Cow<'a, str>,
+    pub(crate) kind: std::borrow::Cow<'a, str>,
 }
 
 #[derive(Deserialize)]
@@ -67,8 +68,8 @@ struct Pending {
 }
 
 #[derive(Deserialize)]
-struct Seats {
-    seats: Vec<SeatState>,
+pub(crate) struct Seats {
+    pub(crate) seats: Vec<SeatState>,
 }
 
 #[derive(Deserialize)]
@@ -88,7 +89,8 @@ struct Pong {
     t: f64,
 }
 
-fn of<'a, T: Deserialize<'a>>(text: &'a str) -> Result<T, String> {
+/// `text` read as `T`, its error as text.
+pub(crate) fn of<'a, T: Deserialize<'a>>(text: &'a str) -> Result<T, String> {
     serde_json::from_str(text).map_err(|e| e.to_string())
 }
 

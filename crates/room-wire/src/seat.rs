@@ -10,6 +10,7 @@ use kitchen::crowd::CrowdView;
 use serde::Deserialize;
 
 use crate::messages::{Refusal, SeatState, ServerMsg};
+use crate::parse::{Seats, Tag, of};
 
 /// The part of a round's record a seat uses.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -71,12 +72,6 @@ pub enum SeatMsg {
 }
 
 #[derive(Deserialize)]
-struct Tag<'a> {
-    #[serde(rename = "type", borrow)]
-    kind: std::borrow::Cow<'a, str>,
-}
-
-#[derive(Deserialize)]
 struct State {
     round: u32,
     started: bool,
@@ -100,17 +95,8 @@ struct Pending {
 }
 
 #[derive(Deserialize)]
-struct Seats {
-    seats: Vec<SeatState>,
-}
-
-#[derive(Deserialize)]
 struct Error {
     code: Refusal,
-}
-
-fn of<'a, T: Deserialize<'a>>(text: &'a str) -> Result<T, String> {
-    serde_json::from_str(text).map_err(|e| e.to_string())
 }
 
 impl SeatMsg {
